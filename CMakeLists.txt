@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.16)
+project(hdrac VERSION 0.1.0 LANGUAGES C CXX)
+
+# Build with scripts/bootstrap.sh (make build/test/demo): it points CMAKE_PREFIX_PATH at the venv's
+# site-packages, where the lcm wheel keeps its CMake config.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+add_compile_options(-Wall -Wextra)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+include(GNUInstallDirs)
+
+option(BUILD_TESTING "Build the Check suites and end-to-end tests" ON)
+set(HDRAC_VENV "${CMAKE_SOURCE_DIR}/.venv" CACHE PATH "The project's Python venv (holds the lcm wheel)")
+
+# --- dependencies -----------------------------------------------------------------------------------------
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
+find_package(yaml-cpp REQUIRED)
+find_package(Threads REQUIRED)
+
+# The lcm wheel's lcmTargets.cmake names GLib2::glib without defining it.
+if(NOT TARGET GLib2::glib)
+  find_library(HDRAC_GLIB_LIBRARY NAMES glib-2.0 libglib-2.0.so.0 REQUIRED)
+  add_library(GLib2::glib INTERFACE IMPORTED)
+  set_target_properties(GLib2::glib PROPERTIES INTERFACE_LINK_LIBRARIES "${HDRAC_GLIB_LIBRARY}")
+endif()
+find_package(lcm 1.5 CONFIG REQUIRED)
+include(${LCM_USE_FILE})
+get_filename_component(HDRAC_LCM_SITE "${lcm_DIR}/../../.." ABSOLUTE)  # the venv's site-packages
+set(HDRAC_LCM_LOGGER "${HDRAC_LCM_SITE}/bin/lcm-logger")
+set(HDRAC_LCM_JAR "${HDRAC_LCM_SITE}/share/java/lcm.jar")
+
+# --- the rooms ------------------------------------------------------------------------------------------------------
+add_subdirectory(lcmtypes)
+add_subdirectory(robot)
+foreach(room common controller plant tools bench)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${room}/CMakeLists.txt)
+    add_subdirectory(${room})
+  endif()
+endforeach()
+
+if(BUILD_TESTING)
+  enable_testing()
+  pkg_check_modules(CHECK REQUIRED IMPORTED_TARGET check)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,22 @@
+# The two commands of the README. Everything else is reachable through tools/hdrac.
+.PHONY: all build demo test bench soak results clean
+
+all: build
+
+build:
+	@scripts/bootstrap.sh
+
+demo: build
+	@scripts/demo.sh
+
+test: build
+	@scripts/test.sh
+
+bench: build
+	@tools/hdrac bench -o out/bench.json
+
+results: build
+	@scripts/results.sh
+
+clean:
+	rm -rf build out

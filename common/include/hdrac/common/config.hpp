@@ -1,0 +1,115 @@
+// Configuration of a run: plain data, parsed and validated once from a scenario YAML before any loop
+// starts (config_yaml.cpp), published as JSON on HDRAC_CONFIG, and parsed back by the replay tool.
+// Defaults are the paper's (section 5). This header has no dependency beyond Eigen.
+#pragma once
+
+#include <Eigen/Dense>
+#include <string>
+
+namespace hdrac {
+
+enum class Scheme { RAC, DARAC, DRRAC, HDRAC };
+enum class Variant { DDDLSM, SVD, DLSM };
+enum class Task { Position, Pose };
+enum class Damping { Rho1, Rho2, Rho3, Rho4 };
+enum class OrientationError { Theta, TanHalf, Sin, SinHalf };
+
+const char* to_string(Scheme);
+const char* to_string(Variant);
+const char* to_string(Task);
+const char* to_string(Damping);
+const char* to_string(OrientationError);
+// Parse a name; return false on an unknown one.
+bool parse(const std::string&, Scheme&);
+bool parse(const std::string&, Variant&);
+bool parse(const std::string&, Task&);
+bool parse(const std::string&, Damping&);
+bool parse(const std::string&, OrientationError&);
+
+// Parameters of one damping shape as a function of a singular value or singularity parameter s >= 0:
+//   rho1: rho_max                                  (fixed)
+//   rho2: rho_max exp(-(s - rho_max)^2 / (2 rho_max^2))   (55), i.e. (57) and (62)-(63) for rho_max = 0.02
+//   rho3: rho_max (1 - s/epsilon) for s < epsilon, else 0 (53), (58)
+//   rho4: rho_max sqrt(1 - (s/epsilon)^2) for s < epsilon, else 0 (54), (59)
+struct DampingShape {
+  double rho_max = 0.02;
+  double epsilon = 0.1;  // rho3, rho4 only
+};
+
+struct DampingParams {
+  DampingShape rho1{0.02, 0.1};
+  DampingShape rho2{0.02, 0.1};
+  DampingShape rho3{0.02578, 0.1};
+  DampingShape rho4{0.02041, 0.1};
+  // S5 = sin q5 is damped with the same shape, its rho_max and epsilon multiplied by s5_scale:
+  // 0.5 turns (62) into (64) (rho_max 0.01, 0.01 e^{-5000 (|S5| - 0.01)^2}).
+  double s5_scale = 0.5;
+};
+
+struct ControllerConfig {
+  Scheme scheme = Scheme::HDRAC;
+  Variant variant = Variant::DDDLSM;
+  Task task = Task::Position;
+  Damping damping = Damping::Rho2;
+  DampingParams damping_params;
+  OrientationError orientation_error = OrientationError::Sin;
+  double period = 0.003;   // control period Delta t, s
+  double kp = 64.0;        // K_P = kp I
+  double kd = 16.0;        // K_D = kd I
+  double delta = 0.02;     // deceleration region of (29)
+  int watchdog_periods = 3;
+};
+
+struct PlantConfig {
+  double physics_step = 0.001;          // s; divides the control period
+  bool enforce_torque_limits = false;   // the paper assumes ideal actuators
+  bool reject_over_limit = false;       // when enforcing: reject instead of clip
+  double lockstep_timeout = 0.2;        // wall s to wait for the answering command
+  int lockstep_resends = 25;            // resends of an unanswered state before a fault
+  int stale_periods = 3;                // real-time: older commands are stale -> brake
+  Eigen::Matrix<double, 6, 1> friction = Eigen::Matrix<double, 6, 1>::Zero();  // viscous, N m s/rad
+  double payload = 0.0;                 // kg at the tool point
+  double torque_noise = 0.0;            // N m, standard deviation, per joint and period
+  unsigned noise_seed = 1;
+};
+
+struct InitialConfig {
+  bool has_joints = false;
+  Eigen::Matrix<double, 6, 1> joints = Eigen::Matrix<double, 6, 1>::Zero();
+  bool has_position = false;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // wrist centre (position task) or tool point (pose)
+  Eigen::Vector4d orientation{1, 0, 0, 0};             // tool orientation, w x y z
+  int arm = -1;    // -1 right (N < 0), +1 left
+  int elbow = +1;  // +1 up (M > 0), -1 down
+  double singular_offset = 0.0;  // m off the N = 0 circle along the degenerated direction
+};
+
+struct TargetConfig {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  Eigen::Vector4d orientation{1, 0, 0, 0};  // w x y z
+  bool use_orientation = false;
+  double time = 0.0;  // s
+};
+
+struct DisturbanceConfig {
+  bool enabled = false;
+  double time = 2.0;          // s
+  int joint = 4;              // 1-based
+  double delta_velocity = 0.5;  // rad/s added to the joint rate
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string robot = "robot/puma560.urdf";  // as written in the file (relative to the repository root)
+  std::string robot_path;                     // resolved path
+  double duration = 3.0;
+  Eigen::Vector3d gravity{0, 0, -9.81};
+  ControllerConfig controller;
+  PlantConfig plant;
+  InitialConfig initial;
+  TargetConfig target;
+  DisturbanceConfig disturbance;
+};
+
+}  // namespace hdrac

@@ -1,0 +1,28 @@
+# Bindings for C, C++, Python and Java, generated at build time by the wheel's lcm-gen.
+file(GLOB HDRAC_LCM_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.lcm)
+
+lcm_wrap_types(
+  C_SOURCES c_sources C_HEADERS c_headers
+  CPP_HEADERS cpp_headers
+  PYTHON_SOURCES python_sources
+  JAVA_SOURCES java_sources
+  DESTINATION ${CMAKE_BINARY_DIR}/lcmtypes
+  ${HDRAC_LCM_FILES})
+
+lcm_add_library(hdrac_lcmtypes_c C STATIC ${c_sources} ${c_headers})
+target_include_directories(hdrac_lcmtypes_c INTERFACE $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/lcmtypes>)
+
+lcm_add_library(hdrac_lcmtypes_cpp CPP ${cpp_headers})
+target_include_directories(hdrac_lcmtypes_cpp INTERFACE $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/lcmtypes>)
+
+add_custom_target(hdrac_lcmtypes_py ALL DEPENDS ${python_sources})
+
+find_package(Java 11 COMPONENTS Development REQUIRED)
+include(UseJava)
+add_jar(hdrac_lcmtypes_jar SOURCES ${java_sources} INCLUDE_JARS ${HDRAC_LCM_JAR}
+  OUTPUT_NAME hdrac-lcmtypes OUTPUT_DIR ${CMAKE_BINARY_DIR}/share/java)
+
+install(FILES ${HDRAC_LCM_FILES} DESTINATION ${CMAKE_INSTALL_DATADIR}/hdrac/lcmtypes)
+install(DIRECTORY ${CMAKE_BINARY_DIR}/lcmtypes/hdrac DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  FILES_MATCHING PATTERN "*.h" PATTERN "*.hpp")
+install_jar(hdrac_lcmtypes_jar DESTINATION ${CMAKE_INSTALL_DATADIR}/java)

@@ -1,0 +1,15 @@
+# hdrac_robot: the model library (URDF load, kinematics, Jacobians, Table I, Newton-Euler) and its C API.
+add_library(hdrac_robot
+  src/urdf_load.cpp
+  src/kinematics.cpp
+  src/dynamics.cpp
+  src/puma_closed_form.cpp
+  src/model_c_api.cpp)
+target_include_directories(hdrac_robot PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(hdrac_robot PUBLIC Eigen3::Eigen PRIVATE PkgConfig::TINYXML2)
+target_compile_definitions(hdrac_robot PUBLIC HDRAC_DEFAULT_URDF="${CMAKE_CURRENT_SOURCE_DIR}/puma560.urdf")
+
+install(TARGETS hdrac_robot)
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES puma560.urdf DESTINATION ${CMAKE_INSTALL_DATADIR}/hdrac/robot)

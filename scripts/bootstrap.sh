@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Installs what hdrac needs and builds it: Debian packages (apt-get), the Python venv (.venv), then CMake
+# with Ninja into build/. Each step checks first and acts only when something is missing or changed, so a
+# second run installs nothing and rebuilds nothing. Prints the time each step took.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+
+# Debian 12 packages: build (compiler, CMake, Ninja), libraries (Eigen, ODE, Check, yaml-cpp, tinyxml2),
+# Java for lcm-gen's Java bindings and lcm-spy, the venv module, iproute2/util-linux for the test namespaces,
+# and the benchmark and GUI-test peers (rt-tests, Orocos KDL, Xvfb, ImageMagick).
+APT_PACKAGES=(build-essential cmake ninja-build pkg-config libeigen3-dev libode-dev check libyaml-cpp-dev
+  libtinyxml2-dev libglib2.0-0 default-jdk-headless python3 python3-venv iproute2 util-linux
+  rt-tests liborocos-kdl-dev xvfb imagemagick)
+
+step_ns=0
+step() { step_ns=$(date +%s%N); printf '[bootstrap] %-28s ' "$1"; }
+done_step() { local ms=$((($(date +%s%N) - step_ns) / 1000000)); printf '%s (%d.%03d s)\n' "$1" $((ms / 1000)) $((ms % 1000)); }
+
+# --- 1. Debian packages -------------------------------------------------------------------------------
+step "Debian packages"
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  st=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
+  [[ "$st" == "install ok installed" ]] || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  if [[ $(id -u) -ne 0 ]]; then
+    echo; echo "hdrac: missing Debian packages; as root run: apt-get install -y ${missing[*]}" >&2
+    exit 1
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq >/dev/null
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  done_step "installed ${missing[*]}"
+else
+  done_step "all ${#APT_PACKAGES[@]} present"
+fi
+
+# --- 2. Python venv ---------------------------------------------------------------------------------------
+step "Python venv (.venv)"
+REQ=tools/requirements.txt
+STAMP=.venv/.hdrac-requirements
+if [[ -x .venv/bin/python && -f $STAMP ]] && cmp -s "$REQ" "$STAMP"; then
+  done_step "up to date"
+else
+  [[ -x .venv/bin/python ]] || python3 -m venv .venv
+  .venv/bin/python -m pip install -q --disable-pip-version-check -r "$REQ"
+  cp "$REQ" "$STAMP"
+  done_step "installed $(grep -cv '^#' "$REQ") pinned packages"
+fi
+SITE=$(.venv/bin/python -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
+
+# --- 3. CMake configure -------------------------------------------------------------------------------------
+step "CMake configure (build/)"
+if [[ -f build/build.ninja ]]; then
+  done_step "already configured"   # ninja re-runs CMake itself when a CMakeLists changes
+else
+  mkdir -p build
+  cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_PREFIX_PATH="$SITE" \
+    -DHDRAC_VENV="$ROOT/.venv" >build/.configure.log 2>&1 || { cat build/.configure.log >&2; exit 1; }
+  done_step "configured"
+fi
+
+# --- 4. Build ----------------------------------------------------------------------------------------------------
+step "build"
+if ninja -C build -n 2>/dev/null | grep -q '^ninja: no work to do'; then
+  done_step "nothing to rebuild"
+else
+  ninja -C build >build/.build.log 2>&1 || { echo; tail -50 build/.build.log >&2; exit 1; }
+  done_step "built"
+fi
