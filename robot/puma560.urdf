@@ -9,7 +9,7 @@
   of the PUMA 560 arm", ICRA 1986, as compiled by Corke and Armstrong-Helouvry, "A search for
   consensus among model parameters reported for the PUMA 560 robot", ICRA 1994 (Robotics Toolbox
   puma560), re-expressed in the frames above. Corke places the same arm at this pose with
-  q_corke = [3.141592654 3.141592654 3.141592654 0 0 0] rad, once Corke's lengths are replaced by Figure 3's (they differ
+  q_corke = [3.14159 3.14159 3.14159 0 0 0] rad, once Corke's lengths are replaced by Figure 3's (they differ
   by at most 1.3 mm: d4 0.4318 vs 0.4331, shoulder offset 0.15005 vs 0.1501); each centre of
   mass keeps its place in Corke's frame of its link.
   Left out: motor rotor inertia (Jm G^2 on the diagonal of M), gear ratios, viscous and Coulomb
@@ -25,7 +25,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.792526803" upper="2.792526803" effort="97.6" velocity="8.0"/>
+    <limit lower="-2.792526803190927" upper="2.792526803190927" effort="97.6" velocity="8.0"/>
   </joint>
   <link name="link1">
     <inertial>
@@ -37,13 +37,13 @@
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
     <child link="link2"/>
-    <origin xyz="0 0.2435 0" rpy="-1.570796327 0 0"/>
+    <origin xyz="0 0.2435 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.926990817" upper="0.7853981634" effort="186.4" velocity="10.0"/>
+    <limit lower="-3.9269908169872414" upper="0.7853981633974483" effort="186.4" velocity="10.0"/>
   </joint>
   <link name="link2">
     <inertial>
-      <origin xyz="0.068 0.006 -0.016" rpy="0 0 0"/>
+      <origin xyz="0.06800000000000006 0.0059999999999999915 -0.015999999999999986" rpy="0 0 0"/>
       <mass value="17.4"/>
       <inertia ixx="0.13" ixy="0" ixz="0" iyy="0.524" iyz="0" izz="0.539"/>
     </inertial>
@@ -53,11 +53,11 @@
     <child link="link3"/>
     <origin xyz="0.4318 0 -0.0934" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.7853981634" upper="3.926990817" effort="89.4" velocity="10.0"/>
+    <limit lower="-0.7853981633974483" upper="3.9269908169872414" effort="89.4" velocity="10.0"/>
   </joint>
   <link name="link3">
     <inertial>
-      <origin xyz="0 -0.07 0.0141" rpy="0 0 0"/>
+      <origin xyz="0 -0.07000000000000005 0.014099999999999946" rpy="0 0 0"/>
       <mass value="4.8"/>
       <inertia ixx="0.066" ixy="0" ixz="0" iyy="0.0125" iyz="0" izz="0.086"/>
     </inertial>
@@ -65,13 +65,13 @@
   <joint name="joint4" type="revolute">
     <parent link="link3"/>
     <child link="link4"/>
-    <origin xyz="-0.0203 -0.4331 0" rpy="1.570796327 0 0"/>
+    <origin xyz="-0.0203 -0.4331 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.919862177" upper="2.967059728" effort="24.2" velocity="5.0"/>
+    <limit lower="-1.9198621771937625" upper="2.9670597283903604" effort="24.2" velocity="5.0"/>
   </joint>
   <link name="link4">
     <inertial>
-      <origin xyz="0 0 0.019" rpy="0 0 0"/>
+      <origin xyz="0 0 0.019000000000000055" rpy="0 0 0"/>
       <mass value="0.82"/>
       <inertia ixx="0.0018" ixy="0" ixz="0" iyy="0.0018" iyz="0" izz="0.0013"/>
     </inertial>
@@ -79,9 +79,9 @@
   <joint name="joint5" type="revolute">
     <parent link="link4"/>
     <child link="link5"/>
-    <origin xyz="0 0 0" rpy="-1.570796327 0 0"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.745329252" upper="1.745329252" effort="20.1" velocity="5.0"/>
+    <limit lower="-1.7453292519943295" upper="1.7453292519943295" effort="20.1" velocity="5.0"/>
   </joint>
   <link name="link5">
     <inertial>
@@ -93,13 +93,13 @@
   <joint name="joint6" type="revolute">
     <parent link="link5"/>
     <child link="link6"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-4.64257581" upper="4.64257581" effort="21.3" velocity="5.0"/>
+    <limit lower="-4.642575810304916" upper="4.642575810304916" effort="21.3" velocity="5.0"/>
   </joint>
   <link name="link6">
     <inertial>
-      <origin xyz="0 0 0.032" rpy="0 0 0"/>
+      <origin xyz="0 0 0.032000000000000056" rpy="0 0 0"/>
       <mass value="0.09"/>
       <inertia ixx="0.00015" ixy="0" ixz="0" iyy="0.00015" iyz="0" izz="4e-05"/>
     </inertial>

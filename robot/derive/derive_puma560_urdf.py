@@ -112,7 +112,7 @@ def find_corke_angles():
 
 
 def fmt(v):
-    return " ".join(f"{x:.10g}" if abs(x) > 1e-12 else "0" for x in v)
+    return " ".join(repr(float(x)) if abs(x) > 1e-12 else "0" for x in v)
 
 
 def main():
@@ -139,7 +139,7 @@ def main():
     print('  of the PUMA 560 arm", ICRA 1986, as compiled by Corke and Armstrong-Helouvry, "A search for')
     print('  consensus among model parameters reported for the PUMA 560 robot", ICRA 1994 (Robotics Toolbox')
     print('  puma560), re-expressed in the frames above. Corke places the same arm at this pose with')
-    print(f'  q_corke = [{fmt(qc)}] rad, once Corke\'s lengths are replaced by Figure 3\'s (they differ')
+    print(f'  q_corke = [{" ".join(f"{x:.6g}" for x in qc)}] rad, once Corke\'s lengths are replaced by Figure 3\'s (they differ')
     print('  by at most 1.3 mm: d4 0.4318 vs 0.4331, shoulder offset 0.15005 vs 0.1501); each centre of')
     print('  mass keeps its place in Corke\'s frame of its link.')
     print('  Left out: motor rotor inertia (Jm G^2 on the diagonal of M), gear ratios, viscous and Coulomb')
@@ -161,7 +161,7 @@ def main():
         print(f'    <child link="{names[i + 1]}"/>')
         print(f'    <origin xyz="{fmt(xyz)}" rpy="{fmt([beta, 0, 0])}"/>')
         print('    <axis xyz="0 0 1"/>')
-        print(f'    <limit lower="{lo:.10g}" upper="{hi:.10g}" effort="{TAU_MAX[i]}" velocity="{VEL_MAX[i]}"/>')
+        print(f'    <limit lower="{float(lo)!r}" upper="{float(hi)!r}" effort="{TAU_MAX[i]}" velocity="{VEL_MAX[i]}"/>')
         print('  </joint>')
         print(f'  <link name="{names[i + 1]}">')
         print('    <inertial>')

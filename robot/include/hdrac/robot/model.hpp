@@ -116,6 +116,11 @@ double potential_energy(const Model& m, const Vec6& q, const Vec3& gravity);
 bool wrist_ik(const PumaGeometry& g, const Vec3& wrist_center, int arm, int elbow, double& q1, double& q2,
               double& q3);
 
+// Inverse kinematics of the tool pose on a branch (arm, elbow as above; wrist = +1 for q5 >= 0, -1 for
+// q5 <= 0). The spherical wrist: frames 4..6 turn by Rx(90) Rz(q4) Ry(q5) Rz(q6) relative to frame 3 (ZYZ).
+// At q5 = 0 (wrist singular) q4 is set to 0. Returns false when out of reach or the model is not a PUMA.
+bool pose_ik(const Model& m, const Pose& tool, int arm, int elbow, int wrist, Vec6& q);
+
 // Unit quaternion (w, x, y, z) of a rotation matrix and back.
 Eigen::Vector4d quaternion_from_rotation(const Mat3& R);
 Mat3 rotation_from_quaternion(const Eigen::Vector4d& wxyz);

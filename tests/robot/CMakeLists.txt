@@ -1,0 +1,4 @@
+add_executable(test_robot_model test_robot_model.c)
+target_link_libraries(test_robot_model PRIVATE hdrac_robot PkgConfig::CHECK m)
+set_target_properties(test_robot_model PROPERTIES LINKER_LANGUAGE CXX)
+hdrac_check_suites(test_robot_model load kinematics singularity dynamics)
