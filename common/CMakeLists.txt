@@ -1,0 +1,20 @@
+# hdrac_runtime: the daemon runtime both daemons link (LCM bus and receive queues, fixed-rate loop,
+# real-time setup, SIGINT/SIGTERM handling, the common command line). Headers: include/hdrac/common/.
+add_library(hdrac_runtime
+  src/bus.cpp
+  src/joint_codec.cpp
+  src/rate_loop.cpp
+  src/realtime.cpp
+  src/shutdown.cpp
+  src/cli.cpp)
+target_include_directories(hdrac_runtime PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(hdrac_runtime PUBLIC lcm-static hdrac_lcmtypes_cpp)
+
+# hdrac_config: the configuration structs (config.hpp), scenario YAML in with --set overrides, the
+# effective configuration as JSON out (config_io.hpp).
+add_library(hdrac_config src/config_names.cpp src/config_yaml.cpp)
+target_include_directories(hdrac_config PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(hdrac_config PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
+target_compile_definitions(hdrac_config PRIVATE HDRAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,126 @@
+// The LCM edge of a daemon: one lcm_t, channel names with the --channel-prefix applied, receive queues that
+// the handlers only copy into, and publishing from a preallocated encode buffer.
+//
+// Threading: everything runs on the daemon's one loop thread. LCM dispatches handlers only from inside
+// handle_until()/handle_pending(), on that thread, so the queues need no lock.
+//
+// Receiving:
+//   MessageQueue cmd_q(32, 1024);              // 32 messages of at most 1024 bytes, allocated here once
+//   bus.subscribe("HDRAC_COMMAND", cmd_q);      // listens on prefix + "HDRAC_COMMAND"
+//   ...
+//   if (bus.handle_until(deadline_ns) > 0) {    // handlers copied raw bytes into cmd_q
+//     Received rx;
+//     while (cmd_q.pop(rx)) { decode (joint_codec.hpp) and validate rx; }
+//   }
+// A handler never decodes, allocates or prints: it copies the packet into the next free entry of the
+// queue, or counts it as dropped (queue full, or larger than an entry). Decoding and validation happen in
+// the loop, where bad packets are counted, never fatal.
+//
+// Publishing: bus.publish(channel, msg) encodes into a buffer allocated at construction (no allocation for
+// fixed-size messages; strings are encoded from the caller's std::string) and sends it.
+#pragma once
+
+#include <lcm/lcm.h>
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace hdrac::common {
+
+// LCM's default multicast URL with ttl=0: traffic never leaves the host (CONTRACT.md).
+constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+struct BusError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// One received packet, as the queue holds it. `data` stays valid until the next handle_until() /
+// handle_pending() call on the bus (the entry may then be reused).
+struct Received {
+  const uint8_t* data = nullptr;
+  int size = 0;
+  int64_t recv_mono_ns = 0;  // CLOCK_MONOTONIC when the handler ran
+  int64_t recv_utime = 0;    // LCM's receive timestamp (wall clock, us)
+};
+
+// A bounded FIFO of raw packets, allocated once. Counters are totals since construction.
+class MessageQueue {
+ public:
+  MessageQueue(int depth = 32, int max_bytes = 2048);
+
+  // Oldest unread packet; false when empty.
+  bool pop(Received& out);
+  int pending() const { return count_; }
+  void clear() { head_ = count_ = 0; }
+
+  int64_t received() const { return received_; }          // packets stored by the handler
+  int64_t dropped_full() const { return dropped_full_; }  // arrived while the queue was full
+  int64_t dropped_oversize() const { return dropped_oversize_; }  // larger than max_bytes
+  int depth() const { return depth_; }
+  int max_bytes() const { return max_bytes_; }
+
+  // Called by the LCM handler (public for tests that feed a queue without a bus).
+  void push(const void* data, int size, int64_t recv_utime);
+
+ private:
+  int depth_, max_bytes_;
+  std::vector<uint8_t> storage_;  // depth_ * max_bytes_
+  std::vector<int> sizes_;
+  std::vector<int64_t> mono_, utime_;
+  int head_ = 0, count_ = 0;
+  int64_t received_ = 0, dropped_full_ = 0, dropped_oversize_ = 0;
+};
+
+class Bus {
+ public:
+  // Opens LCM on `url` (empty: kDefaultLcmUrl). Throws BusError with a one-line reason on failure
+  // (a bad URL, or no multicast route: see TOOLCHAIN.md / tests/netns-run).
+  Bus(const std::string& url, const std::string& channel_prefix, int max_message_bytes = 65536);
+  ~Bus();
+  Bus(const Bus&) = delete;
+  Bus& operator=(const Bus&) = delete;
+
+  const std::string& url() const { return url_; }
+  const std::string& prefix() const { return prefix_; }
+  // The full channel name for `name` (prefix + name). Call at setup; keep the string.
+  std::string channel(const std::string& name) const { return prefix_ + name; }
+
+  // Copies every packet on prefix + name into `q` (which must outlive the bus). The name is matched
+  // literally (regex characters in the prefix are escaped). LCM's own per-subscription queue is raised
+  // to the queue's depth.
+  void subscribe(const std::string& name, MessageQueue& q);
+
+  // Serves packets until at least one was dispatched, the monotonic deadline passed, or a stop was
+  // requested (shutdown.hpp); dispatches at most `max_batch` already-waiting packets. Returns the number
+  // dispatched (0: deadline or stop). Never blocks past the deadline; a deadline in the past polls once.
+  int handle_until(int64_t deadline_mono_ns, int max_batch = 256);
+  // Dispatches waiting packets without blocking.
+  int handle_pending(int max_batch = 256) { return handle_until(0, max_batch); }
+
+  // Encodes `msg` (an lcm-gen C++ type) into the bus's buffer and publishes it on the full channel name.
+  // Returns false (and counts it) on an encode or send failure; never throws.
+  template <class T>
+  bool publish(const std::string& full_channel, const T& msg) {
+    const int n = msg.getEncodedSize();
+    if (n <= 0 || n > int(tx_.size()) || msg.encode(tx_.data(), 0, n) != n) {
+      ++publish_errors_;
+      return false;
+    }
+    return publish_raw(full_channel, tx_.data(), n);
+  }
+  bool publish_raw(const std::string& full_channel, const void* data, int size);
+
+  int64_t publish_errors() const { return publish_errors_; }
+  int64_t published() const { return published_; }
+  lcm_t* raw() { return lcm_; }
+
+ private:
+  std::string url_, prefix_;
+  lcm_t* lcm_ = nullptr;
+  std::vector<uint8_t> tx_;
+  int64_t publish_errors_ = 0, published_ = 0;
+};
+
+}  // namespace hdrac::common

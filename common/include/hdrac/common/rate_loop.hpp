@@ -1,0 +1,56 @@
+// A fixed-rate loop on absolute deadlines (CLOCK_MONOTONIC, clock_nanosleep TIMER_ABSTIME).
+//
+//   RateLoop loop(3'000'000);           // 3 ms
+//   loop.start();                       // first deadline one period from now
+//   while (!stop_requested()) {
+//     bus.handle_until(loop.deadline_ns());   // serve LCM until the deadline (optional)
+//     RateLoop::Tick t = loop.wait();         // sleep to the deadline; t.lateness_ns, t.missed
+//     if (stop_requested()) break;
+//     ... one tick of work ...
+//   }
+//
+// Deadlines advance by whole periods from the start time, so there is no drift. When a wake-up comes a
+// full period or more after its deadline, the slots in between are missed: they are counted as overruns
+// and skipped (the next deadline is the first one still in the future), never run in a burst to catch up.
+// No allocation, no system call beyond clock_gettime and clock_nanosleep.
+#pragma once
+
+#include <cstdint>
+
+namespace hdrac::common {
+
+class RateLoop {
+ public:
+  struct Tick {
+    int64_t slot = 0;        // index of this tick's slot since start() (1 = first deadline); skips missed slots
+    int64_t deadline_ns = 0; // the deadline waited for (monotonic ns)
+    int64_t lateness_ns = 0; // wake-up time minus that deadline, ns (>= 0)
+    int64_t missed = 0;      // = lateness / period: whole slots skipped (overruns added by this tick)
+    bool interrupted = false;  // clock_nanosleep was interrupted by a signal before the deadline
+  };
+
+  explicit RateLoop(int64_t period_ns);
+
+  // Starts the clock: the first deadline is `first_delay_ns` (default one period) from now.
+  void start(int64_t first_delay_ns = -1);
+  // Sleeps until the next deadline and advances it. An interrupted sleep (a stop signal) returns at once
+  // with interrupted = true and leaves the deadline in place.
+  Tick wait();
+
+  int64_t period_ns() const { return period_ns_; }
+  int64_t deadline_ns() const { return next_ns_; }  // the next deadline (absolute, monotonic)
+  int64_t overruns() const { return overruns_; }    // missed slots since start()
+  int64_t ticks() const { return ticks_; }          // ticks returned by wait() (not interrupted)
+  int64_t max_lateness_ns() const { return max_lateness_ns_; }
+
+ private:
+  int64_t period_ns_;
+  int64_t start_ns_ = 0;
+  int64_t next_ns_ = 0;
+  int64_t next_slot_ = 1;
+  int64_t overruns_ = 0;
+  int64_t ticks_ = 0;
+  int64_t max_lateness_ns_ = 0;
+};
+
+}  // namespace hdrac::common

@@ -1,0 +1,18 @@
+// Real-time setup of a daemon process: SCHED_FIFO and locked memory when permitted.
+#pragma once
+
+namespace hdrac::common {
+
+struct RealtimeResult {
+  bool fifo = false;    // SCHED_FIFO granted
+  bool locked = false;  // mlockall(MCL_CURRENT | MCL_FUTURE) succeeded
+};
+
+// Asks for SCHED_FIFO at `priority` (1..99) for the calling thread and locks all memory, then pre-faults
+// `stack_bytes` of stack so the loop takes no page faults. Whatever is refused is reported on stderr in
+// one line per refusal, prefixed with `program` ("hdrac-plant: warning: SCHED_FIFO not permitted
+// (Operation not permitted); running with the default scheduler"), and the daemon runs on. Call once,
+// after configuration and allocation, before the loop.
+RealtimeResult setup_realtime(const char* program, int priority = 80, unsigned stack_bytes = 256 * 1024);
+
+}  // namespace hdrac::common

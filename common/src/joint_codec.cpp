@@ -1,0 +1,69 @@
+#include "hdrac/common/joint_codec.hpp"
+
+namespace hdrac::common {
+
+const char* to_string(DecodeResult r) {
+  switch (r) {
+    case DecodeResult::Ok: return "ok";
+    case DecodeResult::Undecodable: return "undecodable";
+    case DecodeResult::WrongNumJoints: return "wrong num_joints";
+  }
+  return "?";
+}
+
+bool peek_i64(const Received& rx, int offset, int64_t& out) {
+  if (offset < 0 || rx.size < offset + 8) return false;
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | rx.data[offset + i];
+  out = int64_t(v);
+  return true;
+}
+
+bool peek_i32(const Received& rx, int offset, int32_t& out) {
+  if (offset < 0 || rx.size < offset + 4) return false;
+  uint32_t v = 0;
+  for (int i = 0; i < 4; ++i) v = (v << 8) | rx.data[offset + i];
+  out = int32_t(v);
+  return true;
+}
+
+void prepare(hdrac::joint_state_t& m, int n) {
+  m.num_joints = n;
+  m.position.reserve(size_t(n));
+  m.velocity.reserve(size_t(n));
+  m.torque_applied.reserve(size_t(n));
+  m.position.assign(size_t(n), 0.0);
+  m.velocity.assign(size_t(n), 0.0);
+  m.torque_applied.assign(size_t(n), 0.0);
+}
+
+void prepare(hdrac::joint_torque_t& m, int n) {
+  m.num_joints = n;
+  m.torque.reserve(size_t(n));
+  m.torque.assign(size_t(n), 0.0);
+}
+
+namespace {
+// Both types start with the fingerprint (8 bytes), utime (8), a seq field (8) and num_joints (4).
+constexpr int kNumJointsOffset = 24;
+
+template <class T>
+DecodeResult decode_checked(const Received& rx, int expected, T& out) {
+  int64_t hash = 0;
+  int32_t n = 0;
+  if (!peek_i64(rx, 0, hash) || hash != T::getHash() || !peek_i32(rx, kNumJointsOffset, n))
+    return DecodeResult::Undecodable;
+  if (n != expected) return DecodeResult::WrongNumJoints;
+  if (out.decode(rx.data, 0, rx.size) < 0) return DecodeResult::Undecodable;
+  return DecodeResult::Ok;
+}
+}  // namespace
+
+DecodeResult decode_joint_state(const Received& rx, int expected, hdrac::joint_state_t& out) {
+  return decode_checked(rx, expected, out);
+}
+DecodeResult decode_joint_torque(const Received& rx, int expected, hdrac::joint_torque_t& out) {
+  return decode_checked(rx, expected, out);
+}
+
+}  // namespace hdrac::common

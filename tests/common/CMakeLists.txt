@@ -1,0 +1,10 @@
+# Check suites of the daemon runtime (hdrac_runtime). The bus suite uses real LCM inside a private
+# network namespace on its own port.
+add_executable(test_runtime test_runtime.cpp)
+target_link_libraries(test_runtime PRIVATE hdrac_runtime PkgConfig::CHECK)
+hdrac_check_suites(test_runtime cli rate_loop queue codec shutdown)
+
+hdrac_next_port(port)
+add_test(NAME test_runtime.bus COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
+set_tests_properties(test_runtime.bus PROPERTIES ENVIRONMENT
+  "CK_RUN_SUITE=bus;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)

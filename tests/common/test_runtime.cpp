@@ -1,0 +1,315 @@
+// Check suites of hdrac_runtime: the command line, the fixed-rate loop (deadlines, overruns skipped not
+// bursted, lateness), the receive queue (bounds and drop counts), the joint-message codec (hostile
+// num_joints, fingerprints, truncation), stop handling, and the LCM bus end to end (in a netns).
+#include <check.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "hdrac/common/bus.hpp"
+#include "hdrac/common/cli.hpp"
+#include "hdrac/common/clock.hpp"
+#include "hdrac/common/joint_codec.hpp"
+#include "hdrac/common/rate_loop.hpp"
+#include "hdrac/common/shutdown.hpp"
+
+using namespace hdrac::common;
+
+namespace {
+struct Argv {
+  std::vector<std::string> s;
+  std::vector<char*> p;
+  Argv(std::initializer_list<const char*> a) {
+    s.push_back("prog");
+    for (auto x : a) s.push_back(x);
+    for (auto& x : s) p.push_back(x.data());
+  }
+  int argc() { return int(p.size()); }
+  char** argv() { return p.data(); }
+};
+}  // namespace
+
+// ---- cli ------------------------------------------------------------------------------------------------
+START_TEST(cli_defaults_and_flags) {
+  CommonOptions o;
+  std::string err;
+  Argv a0{};
+  ck_assert(parse_cli(a0.argc(), a0.argv(), o, err));
+  ck_assert_str_eq(o.lcm_url.c_str(), "udpm://239.255.76.67:7667?ttl=0");
+  ck_assert(o.channel_prefix.empty() && o.config_file.empty() && o.sets.empty());
+  ck_assert(o.mode == Mode::Default && !o.help);
+
+  std::vector<CliOption> extra = {{"--duration", "S", "stop after S", "", false}, {"--verbose", "", "more", "", false}};
+  Argv a{"--lcm-url", "udpm://239.255.76.67:7701?ttl=0", "--channel-prefix=A_", "--set", "plant.payload=1",
+         "--set=controller.kp=9", "--realtime", "--duration", "2.5", "--verbose", "scen.yaml"};
+  ck_assert_msg(parse_cli(a.argc(), a.argv(), o, err, &extra), "%s", err.c_str());
+  ck_assert_str_eq(o.lcm_url.c_str(), "udpm://239.255.76.67:7701?ttl=0");
+  ck_assert_str_eq(o.channel_prefix.c_str(), "A_");
+  ck_assert_int_eq(o.sets.size(), 2);
+  ck_assert_str_eq(o.sets[0].c_str(), "plant.payload=1");
+  ck_assert_str_eq(o.sets[1].c_str(), "controller.kp=9");
+  ck_assert(o.mode == Mode::Realtime);
+  ck_assert(extra[0].given && extra[0].value == "2.5");
+  ck_assert(extra[1].given);
+  ck_assert_str_eq(o.config_file.c_str(), "scen.yaml");
+  const std::string u = usage("prog", "does things", &extra);
+  ck_assert(u.find("--duration S") != std::string::npos && u.find("--channel-prefix P") != std::string::npos);
+}
+END_TEST
+
+START_TEST(cli_errors_are_one_line) {
+  const std::vector<std::pair<Argv, const char*>> bad = {
+      {Argv{"--bogus"}, "unknown option --bogus"},
+      {Argv{"--lcm-url"}, "--lcm-url needs a value"},
+      {Argv{"--set", "novalue"}, "--set wants key=value, got 'novalue'"},
+      {Argv{"--lockstep", "--realtime"}, "--lockstep and --realtime exclude each other"},
+      {Argv{"a.yaml", "b.yaml"}, "unexpected argument 'b.yaml' (one configuration file only)"},
+      {Argv{"--help=3"}, "--help takes no value"},
+  };
+  for (auto [a, want] : bad) {
+    CommonOptions o;
+    std::string err;
+    ck_assert(!parse_cli(a.argc(), a.argv(), o, err));
+    ck_assert_str_eq(err.c_str(), want);
+    ck_assert(err.find('\n') == std::string::npos);
+  }
+}
+END_TEST
+
+// ---- rate_loop ------------------------------------------------------------------------------------------
+START_TEST(rate_loop_keeps_absolute_deadlines) {
+  const int64_t period = 2'000'000;  // 2 ms
+  RateLoop loop(period);
+  loop.start();
+  const int64_t t0 = loop.deadline_ns();
+  int64_t worst = 0;
+  for (int i = 1; i <= 200; ++i) {
+    RateLoop::Tick t = loop.wait();
+    ck_assert(!t.interrupted);
+    ck_assert_int_ge(t.lateness_ns, 0);
+    if (t.missed == 0) ck_assert_int_eq(t.deadline_ns, t0 + (t.slot - 1) * period);
+    worst = std::max(worst, t.lateness_ns);
+  }
+  // No drift: after 200 ticks the next deadline is exactly start + (slots + 1) periods.
+  ck_assert_int_eq(loop.deadline_ns(), t0 + (loop.ticks() + loop.overruns()) * period);
+  ck_assert_int_eq(loop.max_lateness_ns(), worst);
+}
+END_TEST
+
+START_TEST(rate_loop_skips_missed_slots) {
+  const int64_t period = 1'000'000;  // 1 ms
+  RateLoop loop(period);
+  loop.start();
+  loop.wait();
+  const int64_t before = loop.overruns();
+  // A 5.5 ms stall: the next wait wakes ~4.5 periods late, skips 4 slots, and the one after is on time.
+  const timespec stall = to_timespec(5'500'000);
+  nanosleep(&stall, nullptr);
+  RateLoop::Tick late = loop.wait();
+  ck_assert_int_ge(late.missed, 4);
+  ck_assert_int_le(late.missed, 6);
+  ck_assert_int_eq(loop.overruns() - before, late.missed);
+  ck_assert_int_eq(late.missed, late.lateness_ns / period);
+  // The next deadline is in the future (no burst): the following wait sleeps.
+  ck_assert_int_gt(loop.deadline_ns(), mono_ns());
+  const int64_t t = mono_ns();
+  RateLoop::Tick next = loop.wait();
+  ck_assert_int_eq(next.slot, late.slot + 1);
+  ck_assert_int_eq(next.missed, 0);
+  ck_assert_int_gt(mono_ns() - t, 0);
+}
+END_TEST
+
+// ---- queue ----------------------------------------------------------------------------------------------
+START_TEST(queue_bounds_and_counts) {
+  MessageQueue q(4, 16);
+  uint8_t buf[32];
+  for (int i = 0; i < 32; ++i) buf[i] = uint8_t(i);
+  for (int i = 0; i < 6; ++i) q.push(buf + i, 8, 100 + i);  // 4 fit, 2 dropped
+  q.push(buf, 17, 0);                                          // oversize
+  ck_assert_int_eq(q.received(), 4);
+  ck_assert_int_eq(q.dropped_full(), 2);
+  ck_assert_int_eq(q.dropped_oversize(), 1);
+  Received rx;
+  for (int i = 0; i < 4; ++i) {
+    ck_assert(q.pop(rx));
+    ck_assert_int_eq(rx.size, 8);
+    ck_assert_int_eq(rx.data[0], i);
+    ck_assert_int_eq(rx.recv_utime, 100 + i);
+  }
+  ck_assert(!q.pop(rx));
+  q.push(buf, 16, 0);  // wraps around
+  ck_assert(q.pop(rx) && rx.size == 16 && rx.data[15] == 15);
+}
+END_TEST
+
+// ---- codec ----------------------------------------------------------------------------------------------
+START_TEST(codec_rejects_hostile_packets) {
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  m.utime = 123;
+  m.state_seq = 7;
+  for (int i = 0; i < 6; ++i) m.torque[i] = i * 1.5;
+  std::vector<uint8_t> b(m.getEncodedSize());
+  ck_assert_int_eq(m.encode(b.data(), 0, int(b.size())), int(b.size()));
+  ck_assert_int_eq(b.size(), 80);
+
+  hdrac::joint_torque_t out;
+  prepare(out, 6);
+  const double* storage = out.torque.data();
+  Received rx{b.data(), int(b.size()), 0, 0};
+  ck_assert(decode_joint_torque(rx, 6, out) == DecodeResult::Ok);
+  ck_assert_int_eq(out.state_seq, 7);
+  ck_assert(out.torque[5] == 7.5);
+  ck_assert_ptr_eq(out.torque.data(), storage);  // decoded in place, no reallocation
+
+  // Truncated.
+  Received tr{b.data(), 60, 0, 0};
+  ck_assert(decode_joint_torque(tr, 6, out) == DecodeResult::Undecodable);
+  // Another type's fingerprint.
+  hdrac::joint_state_t st;
+  prepare(st, 6);
+  ck_assert(decode_joint_state(rx, 6, st) == DecodeResult::Undecodable);
+  // Hostile num_joints = 2^31 - 1: rejected before any vector is resized.
+  std::vector<uint8_t> h = b;
+  h[24] = 0x7f; h[25] = h[26] = h[27] = 0xff;
+  Received hr{h.data(), int(h.size()), 0, 0};
+  ck_assert(decode_joint_torque(hr, 6, out) == DecodeResult::WrongNumJoints);
+  ck_assert_int_eq(out.torque.capacity(), 6);
+  // Five joints: a well-formed message of the wrong size.
+  hdrac::joint_torque_t five;
+  prepare(five, 5);
+  std::vector<uint8_t> f(five.getEncodedSize());
+  five.encode(f.data(), 0, int(f.size()));
+  Received fr{f.data(), int(f.size()), 0, 0};
+  ck_assert(decode_joint_torque(fr, 6, out) == DecodeResult::WrongNumJoints);
+  // Random bytes.
+  std::vector<uint8_t> r(80);
+  srand(3);
+  int undecodable = 0;
+  for (int k = 0; k < 1000; ++k) {
+    for (auto& c : r) c = uint8_t(rand());
+    Received rr{r.data(), int(r.size()), 0, 0};
+    undecodable += decode_joint_torque(rr, 6, out) == DecodeResult::Undecodable;
+  }
+  ck_assert_int_eq(undecodable, 1000);
+  int32_t v;
+  ck_assert(!peek_i32(tr, 58, v) && peek_i32(tr, 24, v) && v == 6);
+}
+END_TEST
+
+// ---- shutdown -------------------------------------------------------------------------------------------
+START_TEST(sigterm_interrupts_the_loop) {
+  ck_assert(install_stop_handlers());
+  ck_assert(!stop_requested());
+  RateLoop loop(500'000'000);  // 0.5 s period
+  loop.start();
+  const int64_t t = mono_ns();
+  // A SIGTERM 20 ms from now, from a timer.
+  timer_t tm;
+  sigevent sev = {};
+  sev.sigev_notify = SIGEV_SIGNAL;
+  sev.sigev_signo = SIGTERM;
+  ck_assert_int_eq(timer_create(CLOCK_MONOTONIC, &sev, &tm), 0);
+  itimerspec its = {};
+  its.it_value = to_timespec(20'000'000);
+  timer_settime(tm, 0, &its, nullptr);
+  RateLoop::Tick tk = loop.wait();
+  ck_assert(tk.interrupted);
+  ck_assert(stop_requested());
+  ck_assert_int_eq(stop_signal(), SIGTERM);
+  ck_assert_int_lt(mono_ns() - t, 200'000'000);
+  char c;
+  ck_assert_int_eq(read(stop_fd(), &c, 1), 1);  // the self-pipe got its byte
+}
+END_TEST
+
+// ---- bus (real LCM, private namespace) -------------------------------------------------------------------
+START_TEST(bus_round_trip_prefix_and_bad_packets) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  Bus a(url, "P1_"), b(url, "P2_");
+  MessageQueue qa(64, 256), qb(64, 256);
+  a.subscribe("HDRAC_COMMAND", qa);
+  b.subscribe("HDRAC_COMMAND", qb);
+  const std::string cha = a.channel("HDRAC_COMMAND");
+  ck_assert_str_eq(cha.c_str(), "P1_HDRAC_COMMAND");
+
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  int sent_good = 0;
+  for (int i = 0; i < 20; ++i) {
+    m.state_seq = i;
+    ck_assert(a.publish(a.channel("HDRAC_COMMAND"), m));
+    ++sent_good;
+  }
+  const uint8_t junk[5] = {1, 2, 3, 4, 5};
+  for (int i = 0; i < 7; ++i) ck_assert(a.publish_raw(a.channel("HDRAC_COMMAND"), junk, 5));
+  std::vector<uint8_t> big(300, 0);
+  ck_assert(a.publish_raw(a.channel("HDRAC_COMMAND"), big.data(), int(big.size())));
+  // Serve both buses for up to 1 s until everything arrived.
+  int good = 0, bad = 0;
+  const int64_t end = mono_ns() + 1'000'000'000;
+  hdrac::joint_torque_t out;
+  prepare(out, 6);
+  while (mono_ns() < end && good + bad < 27) {
+    a.handle_until(mono_ns() + 10'000'000);
+    b.handle_pending();
+    Received rx;
+    while (qa.pop(rx)) {
+      if (decode_joint_torque(rx, 6, out) == DecodeResult::Ok) {
+        ck_assert_int_eq(out.state_seq, good);
+        ++good;
+      } else {
+        ++bad;
+      }
+    }
+  }
+  ck_assert_int_eq(good, sent_good);
+  ck_assert_int_eq(bad, 7);
+  ck_assert_int_eq(qa.dropped_oversize(), 1);
+  ck_assert_int_eq(qb.received(), 0);  // other prefix: nothing
+  ck_assert_int_eq(a.publish_errors(), 0);
+
+  // handle_until honours its deadline when nothing comes.
+  const int64_t t = mono_ns();
+  ck_assert_int_eq(a.handle_until(t + 30'000'000), 0);
+  const int64_t dt = mono_ns() - t;
+  ck_assert_int_ge(dt, 29'000'000);
+  ck_assert_int_lt(dt, 80'000'000);
+  // ... and returns at once on a stop request.
+  install_stop_handlers();
+  request_stop();
+  const int64_t t2 = mono_ns();
+  ck_assert_int_eq(a.handle_until(t2 + 1'000'000'000), 0);
+  ck_assert_int_lt(mono_ns() - t2, 50'000'000);
+}
+END_TEST
+
+static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr) {
+  Suite* s = suite_create(name);
+  TCase* tc = tcase_create("core");
+  tcase_set_timeout(tc, 30);
+  tcase_add_test(tc, f1);
+  if (f2) tcase_add_test(tc, f2);
+  suite_add_tcase(s, tc);
+  return s;
+}
+
+int main() {
+  SRunner* sr = srunner_create(make("cli", cli_defaults_and_flags, cli_errors_are_one_line));
+  srunner_add_suite(sr, make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots));
+  srunner_add_suite(sr, make("queue", queue_bounds_and_counts));
+  srunner_add_suite(sr, make("codec", codec_rejects_hostile_packets));
+  srunner_add_suite(sr, make("shutdown", sigterm_interrupts_the_loop));
+  srunner_add_suite(sr, make("bus", bus_round_trip_prefix_and_bad_packets));
+  srunner_run_all(sr, CK_NORMAL);
+  const int failed = srunner_ntests_failed(sr);
+  srunner_free(sr);
+  return failed == 0 ? 0 : 1;
+}
