@@ -21,7 +21,7 @@ function(hdrac_check_suites target)
   endforeach()
 endfunction()
 
-foreach(area robot controller common plant daemon tools replay e2e faults)
+foreach(area robot config controller common plant daemon tools replay e2e faults)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt AND NOT area IN_LIST HDRAC_SKIP_ROOMS)
     add_subdirectory(${area})
   endif()

@@ -58,6 +58,10 @@ struct ControllerConfig {
   double kd = 16.0;        // K_D = kd I
   double delta = 0.02;     // deceleration region of (29)
   int watchdog_periods = 3;
+  // Position task: the posture joints 4..6 are held at. The daemon captures it from the first state and
+  // republishes its configuration with it, so a replay sees the same value.
+  bool has_hold = false;
+  Eigen::Vector3d hold_q456 = Eigen::Vector3d::Zero();
 };
 
 struct PlantConfig {

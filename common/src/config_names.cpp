@@ -1,0 +1,37 @@
+#include <cstring>
+
+#include "hdrac/common/config.hpp"
+
+namespace hdrac {
+namespace {
+
+template <typename E, size_t N>
+bool parse_name(const std::string& s, E& out, const char* const (&names)[N]) {
+  for (size_t i = 0; i < N; ++i)
+    if (s == names[i]) {
+      out = static_cast<E>(i);
+      return true;
+    }
+  return false;
+}
+
+const char* const kScheme[] = {"rac", "darac", "drrac", "hdrac"};
+const char* const kVariant[] = {"dddlsm", "svd", "dlsm"};
+const char* const kTask[] = {"position", "pose"};
+const char* const kDamping[] = {"rho1", "rho2", "rho3", "rho4"};
+const char* const kOrientation[] = {"theta", "tan_half", "sin", "sin_half"};
+
+}  // namespace
+
+const char* to_string(Scheme v) { return kScheme[static_cast<int>(v)]; }
+const char* to_string(Variant v) { return kVariant[static_cast<int>(v)]; }
+const char* to_string(Task v) { return kTask[static_cast<int>(v)]; }
+const char* to_string(Damping v) { return kDamping[static_cast<int>(v)]; }
+const char* to_string(OrientationError v) { return kOrientation[static_cast<int>(v)]; }
+bool parse(const std::string& s, Scheme& v) { return parse_name(s, v, kScheme); }
+bool parse(const std::string& s, Variant& v) { return parse_name(s, v, kVariant); }
+bool parse(const std::string& s, Task& v) { return parse_name(s, v, kTask); }
+bool parse(const std::string& s, Damping& v) { return parse_name(s, v, kDamping); }
+bool parse(const std::string& s, OrientationError& v) { return parse_name(s, v, kOrientation); }
+
+}  // namespace hdrac

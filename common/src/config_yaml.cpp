@@ -1,0 +1,417 @@
+#include <yaml-cpp/yaml.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <set>
+#include <sstream>
+#include <sys/stat.h>
+
+#include "hdrac/common/config_io.hpp"
+
+namespace hdrac {
+namespace {
+
+// One mapping of the file: typed reads by key, remembering which keys were read so that an unknown
+// (misspelt) key is an error rather than silently ignored.
+class Section {
+ public:
+  Section(const YAML::Node& node, std::string path, const std::string& src) : node_(node), path_(std::move(path)), src_(src) {
+    if (node_ && !node_.IsNull() && !node_.IsMap()) fail(path_.empty() ? "the file" : path_, "must be a mapping");
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw ConfigError(src_ + ": " + key + " " + what);
+  }
+  std::string full(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  YAML::Node child(const std::string& key) {
+    used_.insert(key);
+    return node_ ? node_[key] : YAML::Node();
+  }
+  Section section(const std::string& key) { return Section(child(key), full(key), src_); }
+
+  bool has(const std::string& key) const { return node_ && node_[key] && !node_[key].IsNull(); }
+
+  void number(const std::string& key, double& out, double lo = -INFINITY, double hi = INFINITY,
+              bool lo_open = false) {
+    YAML::Node n = child(key);
+    if (!n || n.IsNull()) return;
+    double v;
+    if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v))
+      fail(full(key), "must be a finite number, got \"" + dump(n) + "\"");
+    if (v < lo || v > hi || (lo_open && v == lo)) {
+      std::ostringstream r;
+      r << "must be " << (lo_open ? "> " : ">= ") << lo << (std::isfinite(hi) ? " and <= " + fmt(hi) : "") << ", got " << v;
+      fail(full(key), r.str());
+    }
+    out = v;
+  }
+  void integer(const std::string& key, int& out, int lo, int hi) {
+    YAML::Node n = child(key);
+    if (!n || n.IsNull()) return;
+    int v;
+    if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) fail(full(key), "must be an integer, got \"" + dump(n) + "\"");
+    if (v < lo || v > hi) fail(full(key), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    out = v;
+  }
+  void boolean(const std::string& key, bool& out) {
+    YAML::Node n = child(key);
+    if (!n || n.IsNull()) return;
+    bool v;
+    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) fail(full(key), "must be true or false, got \"" + dump(n) + "\"");
+    out = v;
+  }
+  void text(const std::string& key, std::string& out) {
+    YAML::Node n = child(key);
+    if (!n || n.IsNull()) return;
+    if (!n.IsScalar()) fail(full(key), "must be a string");
+    out = n.Scalar();
+  }
+  template <typename E>
+  void name(const std::string& key, E& out, const char* choices) {
+    std::string s;
+    text(key, s);
+    if (!s.empty() && !parse(s, out)) fail(full(key), "must be one of " + std::string(choices) + ", got \"" + s + "\"");
+  }
+  template <int N>
+  void vector(const std::string& key, Eigen::Matrix<double, N, 1>& out) {
+    YAML::Node n = child(key);
+    if (!n || n.IsNull()) return;
+    if (!n.IsSequence() || n.size() != static_cast<size_t>(N))
+      fail(full(key), "must be a list of " + std::to_string(N) + " numbers, got \"" + dump(n) + "\"");
+    for (int i = 0; i < N; ++i) {
+      double v;
+      if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], v) || !std::isfinite(v))
+        fail(full(key), "must be a list of " + std::to_string(N) + " finite numbers, got \"" + dump(n) + "\"");
+      out[i] = v;
+    }
+  }
+  void done() const {
+    if (!node_ || !node_.IsMap()) return;
+    for (auto it = node_.begin(); it != node_.end(); ++it) {
+      const std::string k = it->first.as<std::string>();
+      if (!used_.count(k)) fail(full(k), "is not a known key (see scenarios/README.md)");
+    }
+  }
+
+ private:
+  static std::string dump(const YAML::Node& n) {
+    YAML::Emitter e;
+    e << YAML::Flow << n;
+    return e.c_str();
+  }
+  static std::string fmt(double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  }
+  YAML::Node node_;
+  std::string path_;
+  const std::string& src_;
+  std::set<std::string> used_;
+};
+
+void read_shape(Section s, DampingShape& d) {
+  s.number("rho_max", d.rho_max, 0, INFINITY, true);
+  s.number("epsilon", d.epsilon, 0, INFINITY, true);
+  s.done();
+}
+
+bool file_exists(const std::string& p) {
+  struct stat st;
+  return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+std::string dir_of(const std::string& p) {
+  const size_t k = p.find_last_of('/');
+  return k == std::string::npos ? "." : (k == 0 ? "/" : p.substr(0, k));
+}
+
+std::string resolve_robot(const std::string& robot, const std::string& src) {
+  if (!robot.empty() && robot[0] == '/') return robot;
+  const std::string d = dir_of(src);
+  for (const std::string& base : {d, d + "/..", std::string("."), std::string(HDRAC_SOURCE_DIR)}) {
+    const std::string c = base + "/" + robot;
+    if (file_exists(c)) return c;
+  }
+  return robot;  // the model loader names it in its error
+}
+
+void apply_set(YAML::Node root, const std::string& set, const std::string& src) {
+  const size_t eq = set.find('=');
+  if (eq == std::string::npos || eq == 0) throw ConfigError(src + ": --set \"" + set + "\" must read key=value");
+  const std::string key = set.substr(0, eq), value = set.substr(eq + 1);
+  YAML::Node v;
+  try {
+    v = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(src + ": --set " + key + ": cannot parse \"" + value + "\"");
+  }
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  // yaml-cpp nodes are handles: walk down by reassigning, creating maps as needed
+  std::function<void(YAML::Node, size_t)> put = [&](YAML::Node n, size_t i) {
+    if (i + 1 == parts.size()) {
+      n[parts[i]] = v;
+      return;
+    }
+    if (!n[parts[i]] || !n[parts[i]].IsMap()) n[parts[i]] = YAML::Node(YAML::NodeType::Map);
+    put(n[parts[i]], i + 1);
+  };
+  put(root, 0);
+}
+
+Scenario from_node(const YAML::Node& root, const std::string& src) {
+  Scenario s;
+  Section top(root, "", src);
+  top.text("name", s.name);
+  top.text("description", s.description);
+  top.text("robot", s.robot);
+  top.text("robot_path", s.robot_path);
+  top.number("duration", s.duration, 0, INFINITY, true);
+  top.vector<3>("gravity", s.gravity);
+
+  {
+    Section c = top.section("controller");
+    ControllerConfig& cc = s.controller;
+    c.name("scheme", cc.scheme, "rac, darac, drrac, hdrac");
+    c.name("variant", cc.variant, "dddlsm, svd, dlsm");
+    c.name("task", cc.task, "position, pose");
+    c.name("damping", cc.damping, "rho1, rho2, rho3, rho4");
+    c.name("orientation_error", cc.orientation_error, "theta, tan_half, sin, sin_half");
+    c.number("period", cc.period, 1e-5, 1.0);
+    c.number("kp", cc.kp, 0, INFINITY, true);
+    c.number("kd", cc.kd, 0, INFINITY, true);
+    c.number("delta", cc.delta, 0, INFINITY, true);
+    c.integer("watchdog_periods", cc.watchdog_periods, 1, 1000);
+    if (c.has("hold_q456")) {
+      c.vector<3>("hold_q456", cc.hold_q456);
+      cc.has_hold = true;
+    } else {
+      c.child("hold_q456");
+    }
+    Section d = c.section("damping_params");
+    read_shape(d.section("rho1"), cc.damping_params.rho1);
+    read_shape(d.section("rho2"), cc.damping_params.rho2);
+    read_shape(d.section("rho3"), cc.damping_params.rho3);
+    read_shape(d.section("rho4"), cc.damping_params.rho4);
+    d.number("s5_scale", cc.damping_params.s5_scale, 0, INFINITY, true);
+    d.done();
+    c.done();
+  }
+  {
+    Section p = top.section("plant");
+    PlantConfig& pc = s.plant;
+    p.number("physics_step", pc.physics_step, 1e-6, 0.1);
+    p.boolean("enforce_torque_limits", pc.enforce_torque_limits);
+    std::string action = pc.reject_over_limit ? "reject" : "clip";
+    p.text("torque_limit_action", action);
+    if (action != "clip" && action != "reject")
+      p.fail("plant.torque_limit_action", "must be clip or reject, got \"" + action + "\"");
+    pc.reject_over_limit = action == "reject";
+    p.number("lockstep_timeout", pc.lockstep_timeout, 0, 60, true);
+    p.integer("lockstep_resends", pc.lockstep_resends, 0, 100000);
+    p.integer("stale_periods", pc.stale_periods, 1, 1000);
+    Section m = p.section("mismatch");
+    m.vector<6>("friction", pc.friction);
+    m.number("payload", pc.payload, 0, 100);
+    m.number("torque_noise", pc.torque_noise, 0, 1000);
+    int seed = static_cast<int>(pc.noise_seed);
+    m.integer("seed", seed, 0, 2147483647);
+    pc.noise_seed = static_cast<unsigned>(seed);
+    m.done();
+    p.done();
+    const double ratio = s.controller.period / pc.physics_step;
+    if (std::abs(ratio - std::round(ratio)) > 1e-6 * ratio)
+      p.fail("plant.physics_step", "must divide controller.period (" + std::to_string(s.controller.period) + " s)");
+  }
+  {
+    Section i = top.section("initial");
+    InitialConfig& ic = s.initial;
+    if (i.has("joints")) ic.has_joints = true;
+    i.vector<6>("joints", ic.joints);
+    if (i.has("position")) ic.has_position = true;
+    i.vector<3>("position", ic.position);
+    i.vector<4>("orientation", ic.orientation);
+    std::string arm = ic.arm < 0 ? "right" : "left", elbow = ic.elbow > 0 ? "up" : "down";
+    i.text("arm", arm);
+    i.text("elbow", elbow);
+    if (arm != "right" && arm != "left") i.fail("initial.arm", "must be right or left, got \"" + arm + "\"");
+    if (elbow != "up" && elbow != "down") i.fail("initial.elbow", "must be up or down, got \"" + elbow + "\"");
+    ic.arm = arm == "right" ? -1 : 1;
+    ic.elbow = elbow == "up" ? 1 : -1;
+    i.number("singular_offset", ic.singular_offset, -1, 1);
+    i.done();
+    if (std::abs(ic.orientation.norm() - 1) > 1e-6) i.fail("initial.orientation", "must be a unit quaternion (w, x, y, z)");
+    ic.orientation.normalize();
+  }
+  {
+    Section t = top.section("target");
+    TargetConfig& tc = s.target;
+    t.vector<3>("position", tc.position);
+    t.vector<4>("orientation", tc.orientation);
+    t.boolean("use_orientation", tc.use_orientation);
+    t.number("time", tc.time, 0);
+    t.done();
+    if (std::abs(tc.orientation.norm() - 1) > 1e-6) t.fail("target.orientation", "must be a unit quaternion (w, x, y, z)");
+    tc.orientation.normalize();
+  }
+  {
+    Section d = top.section("disturbance");
+    DisturbanceConfig& dc = s.disturbance;
+    d.boolean("enabled", dc.enabled);
+    d.number("time", dc.time, 0);
+    d.integer("joint", dc.joint, 1, 6);
+    d.number("delta_velocity", dc.delta_velocity, -100, 100);
+    d.done();
+  }
+  top.done();
+  return s;
+}
+
+void json_number(std::ostringstream& o, double v) {  // shortest text that parses back to the same bits
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  o.write(buf, r.ptr - buf);
+}
+template <typename V>
+void json_vector(std::ostringstream& o, const V& v) {
+  o << "[";
+  for (int i = 0; i < v.size(); ++i) {
+    if (i) o << ", ";
+    json_number(o, v[i]);
+  }
+  o << "]";
+}
+std::string json_string(const std::string& s) {
+  std::string r = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') r += '\\', r += c;
+    else if (static_cast<unsigned char>(c) < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      r += b;
+    } else r += c;
+  }
+  return r + "\"";
+}
+
+}  // namespace
+
+Scenario parse_scenario(const std::string& text, const std::string& src, const std::vector<std::string>& sets) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(src + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ": " + e.msg + ")");
+  }
+  if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) throw ConfigError(src + ": the file must be a mapping of keys");
+  for (const std::string& set : sets) apply_set(root, set, src);
+  Scenario s = from_node(root, src);
+  if (s.name.empty()) {
+    std::string base = src.substr(src.find_last_of('/') + 1);
+    s.name = base.substr(0, base.find('.'));
+  }
+  if (s.robot_path.empty() || !file_exists(s.robot_path)) s.robot_path = resolve_robot(s.robot, src);
+  return s;
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot open the configuration file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_scenario(ss.str(), path, sets);
+}
+
+std::string to_json(const Scenario& s) {
+  std::ostringstream o;
+  const ControllerConfig& c = s.controller;
+  const DampingParams& d = c.damping_params;
+  auto shape = [&](const char* name, const DampingShape& sh) {
+    o << json_string(name) << ": {\"rho_max\": ";
+    json_number(o, sh.rho_max);
+    o << ", \"epsilon\": ";
+    json_number(o, sh.epsilon);
+    o << "}";
+  };
+  o << "{\"name\": " << json_string(s.name) << ", \"description\": " << json_string(s.description)
+    << ", \"robot\": " << json_string(s.robot) << ", \"robot_path\": " << json_string(s.robot_path) << ", \"duration\": ";
+  json_number(o, s.duration);
+  o << ", \"gravity\": ";
+  json_vector(o, s.gravity);
+  o << ",\n \"controller\": {\"scheme\": \"" << to_string(c.scheme) << "\", \"variant\": \"" << to_string(c.variant)
+    << "\", \"task\": \"" << to_string(c.task) << "\", \"damping\": \"" << to_string(c.damping)
+    << "\", \"orientation_error\": \"" << to_string(c.orientation_error) << "\", \"period\": ";
+  json_number(o, c.period);
+  o << ", \"kp\": ";
+  json_number(o, c.kp);
+  o << ", \"kd\": ";
+  json_number(o, c.kd);
+  o << ", \"delta\": ";
+  json_number(o, c.delta);
+  o << ", \"watchdog_periods\": " << c.watchdog_periods;
+  if (c.has_hold) {
+    o << ", \"hold_q456\": ";
+    json_vector(o, c.hold_q456);
+  }
+  o << ", \"damping_params\": {";
+  shape("rho1", d.rho1);
+  o << ", ";
+  shape("rho2", d.rho2);
+  o << ", ";
+  shape("rho3", d.rho3);
+  o << ", ";
+  shape("rho4", d.rho4);
+  o << ", \"s5_scale\": ";
+  json_number(o, d.s5_scale);
+  o << "}},\n \"plant\": {\"physics_step\": ";
+  const PlantConfig& p = s.plant;
+  json_number(o, p.physics_step);
+  o << ", \"enforce_torque_limits\": " << (p.enforce_torque_limits ? "true" : "false")
+    << ", \"torque_limit_action\": \"" << (p.reject_over_limit ? "reject" : "clip") << "\", \"lockstep_timeout\": ";
+  json_number(o, p.lockstep_timeout);
+  o << ", \"lockstep_resends\": " << p.lockstep_resends << ", \"stale_periods\": " << p.stale_periods
+    << ", \"mismatch\": {\"friction\": ";
+  json_vector(o, p.friction);
+  o << ", \"payload\": ";
+  json_number(o, p.payload);
+  o << ", \"torque_noise\": ";
+  json_number(o, p.torque_noise);
+  o << ", \"seed\": " << p.noise_seed << "}},\n \"initial\": {";
+  const InitialConfig& i = s.initial;
+  if (i.has_joints) {
+    o << "\"joints\": ";
+    json_vector(o, i.joints);
+    o << ", ";
+  }
+  if (i.has_position) {
+    o << "\"position\": ";
+    json_vector(o, i.position);
+    o << ", ";
+  }
+  o << "\"orientation\": ";
+  json_vector(o, i.orientation);
+  o << ", \"arm\": \"" << (i.arm < 0 ? "right" : "left") << "\", \"elbow\": \"" << (i.elbow > 0 ? "up" : "down")
+    << "\", \"singular_offset\": ";
+  json_number(o, i.singular_offset);
+  o << "},\n \"target\": {\"position\": ";
+  json_vector(o, s.target.position);
+  o << ", \"orientation\": ";
+  json_vector(o, s.target.orientation);
+  o << ", \"use_orientation\": " << (s.target.use_orientation ? "true" : "false") << ", \"time\": ";
+  json_number(o, s.target.time);
+  o << "},\n \"disturbance\": {\"enabled\": " << (s.disturbance.enabled ? "true" : "false") << ", \"time\": ";
+  json_number(o, s.disturbance.time);
+  o << ", \"joint\": " << s.disturbance.joint << ", \"delta_velocity\": ";
+  json_number(o, s.disturbance.delta_velocity);
+  o << "}}\n";
+  return o.str();
+}
+
+}  // namespace hdrac

@@ -1,0 +1,123 @@
+// Scenario loading, --set overrides, one-line errors, and the JSON round trip the replay relies on.
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "hdrac/common/config_io.hpp"
+
+#include <check.h>  // last: it defines a macro named fail
+
+using namespace hdrac;
+
+static std::string src_dir() {
+  const char* d = std::getenv("HDRAC_SOURCE_DIR");
+  return d ? d : ".";
+}
+static std::string scenario(int n) { return src_dir() + "/scenarios/example" + std::to_string(n) + ".yaml"; }
+
+START_TEST(paper_examples_load) {
+  for (int n = 1; n <= 5; ++n) {
+    Scenario s = load_scenario(scenario(n));
+    ck_assert_str_eq(s.name.c_str(), ("example" + std::to_string(n)).c_str());
+    ck_assert(s.controller.kp == 64 && s.controller.kd == 16 && s.controller.period == 0.003);
+    ck_assert(s.controller.delta == 0.02 && s.controller.damping == Damping::Rho2);
+    ck_assert(s.controller.variant == Variant::DDDLSM && s.controller.scheme == Scheme::HDRAC);
+    ck_assert(!s.plant.enforce_torque_limits);
+    ck_assert_msg(s.robot_path.find("robot/puma560.urdf") != std::string::npos, "%s", s.robot_path.c_str());
+    ck_assert(s.initial.has_position && s.initial.arm == -1 && s.initial.elbow == 1);
+    ck_assert(s.controller.task == (n == 3 ? Task::Pose : Task::Position));
+  }
+  Scenario e2 = load_scenario(scenario(2));
+  ck_assert(e2.target.position == Eigen::Vector3d(-0.05, 0.05, 0.8));
+  ck_assert(e2.initial.position == Eigen::Vector3d(-0.1, 0.2, 0.8));
+  Scenario e3 = load_scenario(scenario(3));
+  ck_assert(e3.disturbance.enabled && e3.disturbance.joint == 4 && e3.disturbance.delta_velocity == 0.5);
+  ck_assert(e3.disturbance.time == 2.0 && e3.target.use_orientation);
+  Scenario e5 = load_scenario(scenario(5));
+  ck_assert(e5.initial.singular_offset == 1e-4);
+}
+END_TEST
+
+START_TEST(overrides) {
+  Scenario s = load_scenario(scenario(2), {"controller.scheme=darac", "controller.variant=svd", "duration=1.5",
+                                           "controller.damping=rho3", "plant.mismatch.friction=[1,2,3,4,5,6]"});
+  ck_assert(s.controller.scheme == Scheme::DARAC && s.controller.variant == Variant::SVD);
+  ck_assert(s.controller.damping == Damping::Rho3 && s.duration == 1.5);
+  ck_assert(s.plant.friction[5] == 6.0);
+  Scenario t = load_scenario(scenario(2), {"controller.scheme=darac", "controller.scheme=drrac"});
+  ck_assert(t.controller.scheme == Scheme::DRRAC);  // applied in order
+}
+END_TEST
+
+static void expect_error(const std::string& text, const std::vector<std::string>& sets, const char* needle) {
+  try {
+    parse_scenario(text, "/tmp/bad.yaml", sets);
+    ck_abort_msg("no error for: %s", needle);
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    ck_assert_msg(m.rfind("/tmp/bad.yaml: ", 0) == 0, "error does not start with the file: %s", m.c_str());
+    ck_assert_msg(m.find(needle) != std::string::npos, "error '%s' lacks '%s'", m.c_str(), needle);
+    ck_assert_msg(m.find('\n') == std::string::npos, "not one line: %s", m.c_str());
+  }
+}
+
+START_TEST(bad_configurations) {
+  expect_error("controller: {schem: hdrac}", {}, "controller.schem is not a known key");
+  expect_error("controller: {scheme: fast}", {}, "controller.scheme must be one of");
+  expect_error("controller: {period: 0.003}\nplant: {physics_step: 0.0007}", {}, "plant.physics_step must divide");
+  expect_error("target: {orientation: [1, 1, 0, 0]}", {}, "target.orientation must be a unit quaternion");
+  expect_error("target: {position: [1, 2]}", {}, "target.position must be a list of 3 numbers");
+  expect_error("controller: {kp: -1}", {}, "controller.kp must be > 0");
+  expect_error("controller: {kd: .nan}", {}, "controller.kd must be a finite number");
+  expect_error("disturbance: {joint: 7}", {}, "disturbance.joint must be in [1, 6]");
+  expect_error("controller: [1, 2]", {}, "controller must be a mapping");
+  expect_error("a: [1,", {}, "not valid YAML");
+  expect_error("", {"controller.scheme"}, "must read key=value");
+  try {
+    load_scenario("/nonexistent/x.yaml");
+    ck_abort_msg("missing file loaded");
+  } catch (const ConfigError& e) {
+    ck_assert_str_eq(e.what(), "/nonexistent/x.yaml: cannot open the configuration file");
+  }
+}
+END_TEST
+
+START_TEST(json_round_trip_is_exact) {
+  Scenario s = load_scenario(scenario(3), {"controller.kp=64.00000000000001", "controller.delta=0.30000000000000004"});
+  s.controller.has_hold = true;
+  s.controller.hold_q456 = Eigen::Vector3d(0.1 + 0.2, -1.0 / 3.0, 2.0 / 7.0);
+  const std::string j = to_json(s);
+  Scenario back = parse_scenario(j, "HDRAC_CONFIG");
+  const std::string j2 = to_json(back);
+  ck_assert_str_eq(j2.c_str(), j.c_str());
+  ck_assert(std::memcmp(&back.controller.kp, &s.controller.kp, sizeof(double)) == 0);
+  ck_assert(std::memcmp(&back.controller.delta, &s.controller.delta, sizeof(double)) == 0);
+  ck_assert(back.controller.hold_q456 == s.controller.hold_q456 && back.controller.has_hold);
+  ck_assert(back.controller.kp != 64.0);
+  ck_assert(back.disturbance.enabled && back.target.use_orientation);
+  ck_assert(back.controller.task == Task::Pose);
+}
+END_TEST
+
+int main() {
+  Suite* a = suite_create("scenarios");
+  TCase* t = tcase_create("scenarios");
+  tcase_add_test(t, paper_examples_load);
+  tcase_add_test(t, overrides);
+  suite_add_tcase(a, t);
+  Suite* b = suite_create("errors");
+  t = tcase_create("errors");
+  tcase_add_test(t, bad_configurations);
+  suite_add_tcase(b, t);
+  Suite* c = suite_create("json");
+  t = tcase_create("json");
+  tcase_add_test(t, json_round_trip_is_exact);
+  suite_add_tcase(c, t);
+  SRunner* sr = srunner_create(a);
+  srunner_add_suite(sr, b);
+  srunner_add_suite(sr, c);
+  srunner_run_all(sr, CK_NORMAL);
+  const int failed = srunner_ntests_failed(sr);
+  srunner_free(sr);
+  return failed ? EXIT_FAILURE : EXIT_SUCCESS;
+}
