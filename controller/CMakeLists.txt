@@ -1,0 +1,21 @@
+# hdrac_control: the controller core (laws, damping factors, task errors, computed torque), its C API and
+# the ideal computed-torque simulator. The daemon lives in daemon/ and links this library.
+add_library(hdrac_control
+  core/src/damping.cpp
+  core/src/orientation.cpp
+  core/src/dddlsm.cpp
+  core/src/controller.cpp
+  core/src/controller_c_api.cpp
+  core/src/initial_pose.cpp
+  core/src/simulate.cpp)
+target_include_directories(hdrac_control PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/core/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/common/include>)
+target_link_libraries(hdrac_control PUBLIC hdrac_robot Eigen3::Eigen)
+
+install(TARGETS hdrac_control)
+install(DIRECTORY core/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt)
+  add_subdirectory(daemon)
+endif()

@@ -1,0 +1,112 @@
+// The controller core: one immutable Controller (model + configuration, validated once), one pure call per
+// control tick. step() allocates nothing, does no I/O, keeps no state and throws nothing: the same Input
+// gives a bit-identical Output.
+//
+// Laws (equation numbers of Lin and Wu 1997), with a* of (7) and rho_r the velocity-damping rate:
+//   RAC    (6)   qdd* = J^-1 a*
+//   DARAC  (14)  qdd* = (J^T J + rho^2 I)^-1 J^T a*
+//   HDRAC  (23)  qdd* = (J^T J + rho^2 I)^-1 (J^T a* - rho_r rho^2 qd), rho_r from (29)
+//   DRRAC  (31)  as printed, (31) weighs rho^2 |qd|^2 (a velocity) against accelerations. The reading that
+//                reproduces the paper's example 4 damps the next-sample velocity qd + dt qdd*:
+//                min |J qdd* - a*|^2 + rho^2 |qd/dt + qdd*|^2, i.e. HDRAC with rho_r = 1/dt everywhere.
+// Variants: svd (SVD of the task Jacobian, each sigma_i damped by rho(sigma_i)); dlsm (one rho(sigma_min) for
+// all); dddlsm (44)-(52), the closed form of Table I with rho_M, rho_N, rho_S5, sigma_min = min(|M|,|N|,|S5|)
+// (min(|M|,|N|) in the position task, whose 3x3 problem has no S5).
+// Tasks: pose (tool frame, 6x6); position (the wrist centre by joints 1-3; joints 4-6 held by a PD on
+// hold_q456 with the task's gains kp, kd).
+// Computed torque (4): tau = M(q) qdd* + f(q, qd), by the model's Newton-Euler routine.
+#pragma once
+
+#include <Eigen/Dense>
+#include <hdrac/common/config.hpp>
+#include <hdrac/robot/model.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace hdrac::control {
+
+using robot::Mat3;
+using robot::Mat6;
+using robot::Vec3;
+using robot::Vec6;
+using Vec4 = Eigen::Vector4d;
+
+// A bad configuration, found once at construction. One line, names the field.
+struct ConfigError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class Status : int {
+  Ok = 0,
+  BadInput = 1,             // a non-finite input, or a target quaternion of (near) zero norm; outputs are 0
+  Singular = 2,             // RAC at a singular configuration (sigma_min or min(|M|,|N|,|S5|) < 1e-9):
+                            // the command brakes, qdd* = -kd qd, tau = M qdd* + f
+  OrientationUndefined = 3, // tan(theta/2) error at theta = pi: braking command as for Singular
+  NonFiniteOutput = 4,      // the law gave a non-finite value: braking command (or 0 if that is non-finite)
+};
+const char* to_string(Status);
+
+// One tick's inputs. Units: rad, rad/s, m, m/s, m/s^2, rad/s^2; all vectors in the base frame.
+struct Input {
+  Vec6 q = Vec6::Zero();
+  Vec6 qd = Vec6::Zero();
+  Vec3 target_position = Vec3::Zero();   // the controlled point's target: tool point (pose), wrist centre (position)
+  Vec4 target_orientation{1, 0, 0, 0};   // tool orientation target, w x y z (normalised here); pose task only
+  bool use_orientation = false;          // pose task: false leaves the orientation free (eps_e = 0)
+  Vec6 desired_velocity = Vec6::Zero();      // [r_d'; omega_d]; the position task reads the linear part
+  Vec6 desired_acceleration = Vec6::Zero();  // [r_d''; alpha_d]
+  Vec3 hold_q456 = Vec3::Zero();         // position task: the posture joints 4-6 are held at, rad
+};
+
+// The fields of lcmtypes/controller_status_t.lcm that the core computes, plus the Lyapunov function (32).
+struct Diagnostics {
+  Vec3 ee_position = Vec3::Zero();       // tool point
+  Vec4 ee_orientation{1, 0, 0, 0};       // tool orientation, w x y z
+  Vec3 wrist_center = Vec3::Zero();
+  Vec3 controlled_point = Vec3::Zero();  // tool point (pose) or wrist centre (position)
+  Vec3 target_position = Vec3::Zero();
+  Vec4 target_orientation{1, 0, 0, 0};
+  double position_error = 0;             // |target - controlled point|, m
+  double orientation_error = 0;          // rad; 0 in the position task or without use_orientation
+  double singular_values[6] = {0, 0, 0, 0, 0, 0};  // task Jacobian, descending; unused entries 0
+  int task_dof = 0;                      // 6 (pose) or 3 (position)
+  double M = 0, N = 0, S5 = 0;           // (40)-(42); 0 on a non-PUMA model
+  double sigma_min = 0;                  // what drives rho_r: sigma_n (svd/dlsm) or min(|M|,|N|[,|S5|]) (dddlsm)
+  double rho = 0;                        // svd/dlsm: rho(sigma_min); dddlsm: max(rho_M, rho_N, rho_S5)
+  double rho_M = 0, rho_N = 0, rho_S5 = 0;  // dddlsm; svd/dlsm put rho(sigma_min) in rho_M
+  double rho_r = 0;                      // 1/s
+  double lyapunov = 0;                   // (32) with the reported rho, over the task joints
+  Vec6 qdd = Vec6::Zero();               // = Output::qdd
+  Vec6 torque = Vec6::Zero();            // = Output::tau
+};
+
+struct Output {
+  Vec6 qdd = Vec6::Zero();  // commanded joint accelerations qdd*, rad/s^2
+  Vec6 tau = Vec6::Zero();  // commanded joint torques, N m
+  Diagnostics diag;
+};
+
+// Empty when (model, config, gravity) is usable, else a one-line reason.
+std::string validate(const robot::Model& model, const ControllerConfig& config, const Vec3& gravity);
+
+class Controller {
+ public:
+  // Throws ConfigError (see validate).
+  Controller(robot::Model model, const ControllerConfig& config, const Vec3& gravity = Vec3(0, 0, -9.81));
+
+  Status step(const Input& in, Output& out) const noexcept;
+
+  const robot::Model& model() const { return model_; }
+  const ControllerConfig& config() const { return config_; }
+  const Vec3& gravity() const { return gravity_; }
+
+ private:
+  robot::Model model_;
+  ControllerConfig config_;
+  Vec3 gravity_;
+};
+
+// Threshold below which RAC reports Status::Singular instead of dividing.
+constexpr double kRacSingularTolerance = 1e-9;
+
+}  // namespace hdrac::control

@@ -1,0 +1,38 @@
+#include <hdrac/control/simulate.hpp>
+
+#include <cmath>
+
+namespace hdrac::control {
+
+std::vector<IdealSimSample> simulate_ideal(const Controller& c, const IdealSimSetup& s) {
+  const double dt = s.dt > 0.0 ? s.dt : c.config().period;
+  const long n = std::lround(s.duration / dt);
+  std::vector<IdealSimSample> out;
+  out.reserve(static_cast<size_t>(n + 1));
+  Input in = s.target;
+  if (s.hold_from_start) in.hold_q456 = s.q0.tail<3>();
+  Vec6 q = s.q0, qd = s.qd0;
+  bool kicked = false;
+  Output y;
+  for (long i = 0; i <= n; ++i) {
+    const double t = static_cast<double>(i) * dt;
+    if (s.kick.enabled && !kicked && t >= s.kick.time - 0.5 * dt && s.kick.joint >= 1 && s.kick.joint <= 6) {
+      qd[s.kick.joint - 1] += s.kick.delta_velocity;
+      kicked = true;
+    }
+    in.q = q;
+    in.qd = qd;
+    IdealSimSample smp;
+    smp.t = t;
+    smp.q = q;
+    smp.qd = qd;
+    smp.status = c.step(in, y);
+    smp.diag = y.diag;
+    out.push_back(smp);
+    q += dt * qd + 0.5 * dt * dt * y.qdd;
+    qd += dt * y.qdd;
+  }
+  return out;
+}
+
+}  // namespace hdrac::control
