@@ -252,10 +252,10 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
   {
     Section t = top.section("target");
     TargetConfig& tc = s.target;
+    if (t.has("position")) tc.has_position = true;
     t.vector<3>("position", tc.position);
     t.vector<4>("orientation", tc.orientation);
     t.boolean("use_orientation", tc.use_orientation);
-    t.number("time", tc.time, 0);
     t.done();
     if (std::abs(tc.orientation.norm() - 1) > 1e-6) t.fail("target.orientation", "must be a unit quaternion (w, x, y, z)");
     tc.orientation.normalize();
@@ -400,13 +400,15 @@ std::string to_json(const Scenario& s) {
   o << ", \"arm\": \"" << (i.arm < 0 ? "right" : "left") << "\", \"elbow\": \"" << (i.elbow > 0 ? "up" : "down")
     << "\", \"singular_offset\": ";
   json_number(o, i.singular_offset);
-  o << "},\n \"target\": {\"position\": ";
-  json_vector(o, s.target.position);
-  o << ", \"orientation\": ";
+  o << "},\n \"target\": {";
+  if (s.target.has_position) {
+    o << "\"position\": ";
+    json_vector(o, s.target.position);
+    o << ", ";
+  }
+  o << "\"orientation\": ";
   json_vector(o, s.target.orientation);
-  o << ", \"use_orientation\": " << (s.target.use_orientation ? "true" : "false") << ", \"time\": ";
-  json_number(o, s.target.time);
-  o << "},\n \"disturbance\": {\"enabled\": " << (s.disturbance.enabled ? "true" : "false") << ", \"time\": ";
+  o << ", \"use_orientation\": " << (s.target.use_orientation ? "true" : "false") << "},\n \"disturbance\": {\"enabled\": " << (s.disturbance.enabled ? "true" : "false") << ", \"time\": ";
   json_number(o, s.disturbance.time);
   o << ", \"joint\": " << s.disturbance.joint << ", \"delta_velocity\": ";
   json_number(o, s.disturbance.delta_velocity);

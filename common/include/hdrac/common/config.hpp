@@ -88,11 +88,13 @@ struct InitialConfig {
   double singular_offset = 0.0;  // m off the N = 0 circle along the degenerated direction
 };
 
+// The step target, applied from the first tick. Without one (has_position false) the controller holds the
+// controlled point where the first state puts it, and republishes its configuration with that target.
 struct TargetConfig {
+  bool has_position = false;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Vector4d orientation{1, 0, 0, 0};  // w x y z
   bool use_orientation = false;
-  double time = 0.0;  // s
 };
 
 struct DisturbanceConfig {
