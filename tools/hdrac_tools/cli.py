@@ -1,0 +1,93 @@
+"""The hdrac command line: launch, metrics, plot, spy, replay, bench."""
+import argparse
+import json
+import os
+import sys
+
+from .paths import ToolError, build_program
+
+USAGE = """usage: hdrac COMMAND [ARGS...]
+
+commands:
+  launch SCENARIO.yaml [flags]   run plant, controller and lcm-logger for one scenario (launch --help)
+  metrics LOG                    the run's figures as one JSON object
+  plot LOG... [-o DIR]           PNG figures of one log, or several overlaid
+  spy [lcm-spy args]             lcm-spy with the hdrac types on its classpath
+  replay LOG [args]              build/bin/hdrac-replay: recompute every logged command, compare bit for bit
+  bench [-o FILE] [args]         build/bin/hdrac-bench: the benchmarks, one JSON document
+
+The build tree is <repo>/build, or $HDRAC_BUILD_DIR."""
+
+
+def cmd_metrics(argv):
+    from . import logread, metrics
+    p = argparse.ArgumentParser(prog="hdrac metrics", description="The figures of one run as one JSON object.")
+    p.add_argument("log", metavar="LOG")
+    p.add_argument("--channel-prefix", metavar="P", default=None,
+                   help="the channels' prefix (default: the one found in the log)")
+    p.add_argument("--until", type=float, metavar="S", help="ignore samples after S seconds")
+    p.add_argument("--touch-enter", type=float, default=metrics.TOUCH_ENTER_M, metavar="M",
+                   help=f"|N| below this enters the boundary band, m (default {metrics.TOUCH_ENTER_M})")
+    p.add_argument("--touch-exit", type=float, default=metrics.TOUCH_EXIT_M, metavar="M",
+                   help=f"|N| above this leaves it, m (default {metrics.TOUCH_EXIT_M})")
+    p.add_argument("--indent", type=int, default=2, metavar="N")
+    a = p.parse_args(argv)
+    if not 0 < a.touch_enter <= a.touch_exit:
+        raise ToolError("need 0 < --touch-enter <= --touch-exit")
+    log = logread.read_log(a.log, a.channel_prefix)
+    out = metrics.compute(log, until=a.until, touch_enter=a.touch_enter, touch_exit=a.touch_exit)
+    print(json.dumps(out, indent=a.indent if a.indent > 0 else None))
+    return 0
+
+
+def cmd_plot(argv):
+    from . import logread, plots
+    p = argparse.ArgumentParser(prog="hdrac plot",
+                                description="PNG figures of one log, or of several overlaid; prints their paths.")
+    p.add_argument("logs", nargs="+", metavar="LOG")
+    p.add_argument("-o", "--output", metavar="DIR", help="default: <first log without extension>-plots/")
+    p.add_argument("--channel-prefix", metavar="P", default=None)
+    a = p.parse_args(argv)
+    logs = [logread.read_log(path, a.channel_prefix) for path in a.logs]
+    out_dir = a.output or os.path.splitext(a.logs[0])[0] + "-plots"
+    for path in plots.write_plots(logs, out_dir):
+        print(path)
+    return 0
+
+
+def exec_build_program(name, argv, what):
+    prog = build_program(name)
+    if not os.access(prog, os.X_OK):
+        raise ToolError(f"{prog} is not built ({what}); run make build or set HDRAC_BUILD_DIR", code=127)
+    sys.stdout.flush()
+    os.execv(prog, [prog] + list(argv))
+
+
+def main(argv=None):
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(USAGE)
+        return 0 if argv else 2
+    cmd, rest = argv[0], argv[1:]
+    try:
+        if cmd == "launch":
+            from . import launch
+            return launch.main(rest)
+        if cmd == "metrics":
+            return cmd_metrics(rest)
+        if cmd == "plot":
+            return cmd_plot(rest)
+        if cmd == "spy":
+            from . import spy
+            return spy.main(rest)
+        if cmd == "replay":
+            return exec_build_program("hdrac-replay", rest, "the replay tool")
+        if cmd == "bench":
+            return exec_build_program("hdrac-bench", rest, "the benchmarks")
+        print(f"hdrac: unknown command {cmd!r}\n\n{USAGE}", file=sys.stderr)
+        return 2
+    except ToolError as e:
+        print(f"hdrac {cmd}: {e}", file=sys.stderr)
+        return e.code
+    except KeyboardInterrupt:
+        return 130

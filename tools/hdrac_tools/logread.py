@@ -1,0 +1,275 @@
+"""Reading an lcm-logger log of an hdrac run: lcm.EventLog plus the generated Python types.
+
+    log = read_log("out/example2-hdrac.lcmlog")
+    log.state["velocity"]        # (n, 6) rad/s, one row per HDRAC_STATE in log order
+    log.status_time()            # s from the log's first sample
+"""
+import json
+import os
+import sys
+
+import numpy as np
+import yaml
+
+from .paths import ToolError, import_types
+
+# Channel name (without prefix) -> name of the generated type.
+CHANNEL_TYPES = {
+    "HDRAC_STATE": "joint_state_t",
+    "HDRAC_COMMAND": "joint_torque_t",
+    "HDRAC_STATUS": "controller_status_t",
+    "HDRAC_TARGET": "cartesian_target_t",
+    "HDRAC_CONFIG": "config_t",
+}
+
+# A log this large (bytes) gets a progress bar on a terminal.
+PROGRESS_MIN_BYTES = 4 << 20
+
+# In lockstep utime is simulation time from 0; a value past this (about 11.6 days in µs) is wall time.
+REALTIME_UTIME_FLOOR = 10**12
+
+
+class NoHdracChannels(ToolError):
+    pass
+
+
+def split_channel(channel):
+    """(prefix, name) when channel ends in an hdrac channel name, else None."""
+    for name in CHANNEL_TYPES:
+        if channel.endswith(name):
+            return channel[: -len(name)], name
+    return None
+
+
+class Progress:
+    def __init__(self, label, total, stream=sys.stderr):
+        force = os.environ.get("HDRAC_PROGRESS") == "1"
+        self.on = force or (total >= PROGRESS_MIN_BYTES and stream.isatty())
+        self.label, self.total, self.stream, self.shown = label, max(total, 1), stream, -1
+
+    def update(self, done):
+        if not self.on:
+            return
+        pct = int(100 * done / self.total)
+        if pct != self.shown:
+            self.shown = pct
+            bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+            self.stream.write(f"\rreading {self.label} [{bar}] {pct:3d}%")
+            self.stream.flush()
+
+    def close(self):
+        if self.on:
+            self.update(self.total)
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _stack(rows, dtype=float):
+    return np.array(rows, dtype=dtype)
+
+
+def _decode_config_text(text):
+    """The config text is JSON (a subset of YAML); YAML is tried second so a YAML text works too."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        pass
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def lookup(data, *paths):
+    """The first present key path ("controller.scheme") in a nested dict, else None."""
+    for path in paths:
+        node = data
+        for key in path.split("."):
+            if not isinstance(node, dict) or key not in node:
+                node = None
+                break
+            node = node[key]
+        if node is not None:
+            return node
+    return None
+
+
+class Log:
+    """One run's messages, as numpy arrays per channel (rows in log order)."""
+
+    def __init__(self, path, prefix):
+        self.path = path
+        self.prefix = prefix
+        self.counts = {}           # every channel in the file -> message count
+        self.undecodable = {}      # hdrac channel -> messages whose fingerprint did not match
+        self.state = {}
+        self.command = {}
+        self.status = {}
+        self.target = {}
+        self.configs = []          # dicts: utime, recv, source, text, data (parsed, or None)
+        self.status_strings = {}   # scheme, variant, damping, task of the last status
+
+    @property
+    def label(self):
+        return os.path.basename(self.path)
+
+    # --- time ---------------------------------------------------------------------------------------
+    @property
+    def t0_utime(self):
+        firsts = [d["utime"][0] for d in (self.state, self.status) if len(d.get("utime", ())) > 0]
+        return int(min(firsts)) if firsts else 0
+
+    def seconds(self, utime):
+        return (np.asarray(utime, dtype=np.int64) - self.t0_utime) / 1e6
+
+    def state_time(self):
+        return self.seconds(self.state["utime"])
+
+    def status_time(self):
+        return self.seconds(self.status["utime"])
+
+    def command_time(self):
+        return self.seconds(self.command["utime"])
+
+    def has(self, table):
+        return len(getattr(self, table).get("utime", ())) > 0
+
+    # --- configuration ------------------------------------------------------------------------------
+    def config(self, source):
+        """The parsed text of the last HDRAC_CONFIG from source ("controller" or "plant"), or None."""
+        for c in reversed(self.configs):
+            if c["source"] == source and c["data"] is not None:
+                return c["data"]
+        return None
+
+    def describe(self):
+        """scheme, variant, damping, task, name, mode: from HDRAC_CONFIG, else from the status strings."""
+        ctl = self.config("controller") or {}
+        plant = self.config("plant") or {}
+        out = {}
+        for key in ("scheme", "variant", "damping", "task"):
+            out[key] = lookup(ctl, "controller." + key, key) or self.status_strings.get(key) or None
+        out["name"] = lookup(ctl, "name") or lookup(plant, "name")
+        mode = lookup(ctl, "mode") or lookup(plant, "mode")
+        if mode is None:
+            for cfg in (ctl, plant):
+                rt = lookup(cfg, "realtime")
+                ls = lookup(cfg, "lockstep")
+                if isinstance(rt, bool):
+                    mode = "realtime" if rt else "lockstep"
+                elif isinstance(ls, bool):
+                    mode = "lockstep" if ls else "realtime"
+                if mode:
+                    break
+        if mode is None and self.t0_utime >= REALTIME_UTIME_FLOOR:
+            mode = "realtime"
+        out["mode"] = mode or "lockstep"
+        period = lookup(ctl, "controller.period", "period")
+        out["period"] = float(period) if isinstance(period, (int, float)) else None
+        return out
+
+
+def _select_prefix(path, found, prefix):
+    prefixes = sorted(found)
+    if prefix is not None:
+        if prefix not in found:
+            seen = ", ".join(repr(p) for p in prefixes) or "none"
+            raise NoHdracChannels(f"{path}: no hdrac channels with prefix {prefix!r} (prefixes seen: {seen})")
+        return prefix
+    if len(prefixes) > 1:
+        raise ToolError(f"{path}: hdrac channels under several prefixes ({', '.join(repr(p) for p in prefixes)}); "
+                        f"choose one with --channel-prefix")
+    return prefixes[0]
+
+
+def read_log(path, prefix=None, progress_label=None):
+    """Reads an lcm-logger log. prefix None: the one channel prefix found in the log (error if several)."""
+    import lcm
+    types = import_types()
+    if not os.path.isfile(path):
+        raise ToolError(f"{path}: no such log file")
+    try:
+        ev_log = lcm.EventLog(path, "r")
+    except (IOError, OSError, ValueError) as e:
+        raise ToolError(f"{path}: cannot open as an LCM log ({e})")
+
+    counts = {}
+    raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
+    progress = Progress(progress_label or os.path.basename(path), ev_log.size())
+    try:
+        while True:
+            try:
+                ev = ev_log.read_next_event()
+            except (IOError, OSError, ValueError) as e:
+                raise ToolError(f"{path}: corrupt LCM log after {sum(counts.values())} events ({e})")
+            if ev is None:
+                break
+            counts[ev.channel] = counts.get(ev.channel, 0) + 1
+            split = split_channel(ev.channel)
+            if split is not None:
+                raw.setdefault(split, []).append((ev.timestamp, ev.data))
+            if progress.on and sum(counts.values()) % 2000 == 0:
+                progress.update(ev_log.tell())
+    finally:
+        progress.close()
+        ev_log.close()
+
+    found = {p for p, _ in raw}
+    if not found:
+        seen = f"channels: {', '.join(sorted(counts))}" if counts else "the log is empty"
+        raise NoHdracChannels(f"{path}: no hdrac channels (HDRAC_STATE, HDRAC_STATUS, ...) in this log "
+                              f"({seen})")
+    prefix = _select_prefix(path, found, prefix)
+
+    log = Log(path, prefix)
+    log.counts = counts
+    decoded = {}
+    for name, type_name in CHANNEL_TYPES.items():
+        cls = getattr(types, type_name)
+        msgs = []
+        for recv, data in raw.get((prefix, name), ()):
+            try:
+                msgs.append((recv, cls.decode(data)))
+            except ValueError:
+                log.undecodable[prefix + name] = log.undecodable.get(prefix + name, 0) + 1
+        decoded[name] = msgs
+
+    log.state = _table(path, "HDRAC_STATE", decoded["HDRAC_STATE"],
+                       ["utime", "seq", "flags"], ["position", "velocity", "torque_applied"])
+    log.command = _table(path, "HDRAC_COMMAND", decoded["HDRAC_COMMAND"],
+                         ["utime", "state_seq", "flags"], ["torque"])
+    log.status = _table(path, "HDRAC_STATUS", decoded["HDRAC_STATUS"],
+                        ["utime", "state_seq", "position_error", "orientation_error", "sing_M", "sing_N",
+                         "sing_S5", "sigma_min", "rho", "rho_M", "rho_N", "rho_S5", "rho_r", "compute_ns",
+                         "overruns", "rejected", "faults"],
+                        ["ee_position", "ee_orientation", "wrist_center", "target_position",
+                         "target_orientation", "singular_values", "qdd_command", "torque_command"])
+    log.target = _table(path, "HDRAC_TARGET", decoded["HDRAC_TARGET"],
+                        ["utime", "use_orientation"], ["position", "orientation"])
+    if decoded["HDRAC_STATUS"]:
+        last = decoded["HDRAC_STATUS"][-1][1]
+        log.status_strings = {k: getattr(last, k) for k in ("scheme", "variant", "damping", "task")}
+    for recv, m in decoded["HDRAC_CONFIG"]:
+        log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
+                            "data": _decode_config_text(m.text)})
+    return log
+
+
+_INT_FIELDS = {"utime", "seq", "state_seq", "flags", "compute_ns", "overruns", "rejected", "faults"}
+
+
+def _table(path, channel, msgs, scalars, vectors):
+    """Columns of one channel: scalars as 1-D arrays, vectors as (n, k) arrays, recv (logger µs)."""
+    out = {"recv": _stack([r for r, _ in msgs], np.int64)}
+    for f in scalars:
+        dtype = np.int64 if f in _INT_FIELDS else (bool if f == "use_orientation" else float)
+        out[f] = _stack([getattr(m, f) for _, m in msgs], dtype)
+    for f in vectors:
+        rows = [list(getattr(m, f)) for _, m in msgs]
+        widths = {len(r) for r in rows}
+        if len(widths) > 1:
+            raise ToolError(f"{path}: {channel}.{f} changes size within the log ({sorted(widths)})")
+        width = widths.pop() if widths else 0
+        out[f] = _stack(rows).reshape(len(rows), width)
+    return out

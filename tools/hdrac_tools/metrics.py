@@ -1,0 +1,175 @@
+"""The figures of one run, from its log, as one JSON-ready dict.
+
+Definitions (times in s from the log's first HDRAC_STATE or HDRAC_STATUS, i.e. simulation time in lockstep):
+- final_error_m: position_error of the last HDRAC_STATUS (the controlled point: wrist centre in the position
+  task, tool point in the pose task); final_orientation_error_rad likewise.
+- time_to_1mm_s: the first status time from which position_error stays below 1 mm to the end of the log
+  (null if the last sample is not below); first_within_1mm_s: the first time it is below at all.
+- boundary_touches: entries into the band around the N = 0 circle, counted on sing_N with hysteresis: an
+  entry when |N| < touch_enter_m (or N changes sign between two samples), the band is left only when
+  |N| > touch_exit_m. Defaults 5 mm and 10 mm. In wrist-centre terms |N| = sqrt(r_xy^2 - (d2 - d3)^2), so
+  |N| = 5 mm is r_xy within 0.08 mm of the circle's radius d2 - d3 = 0.1501 m.
+- joint_speed_rms_last_1s_rad_s: sqrt(mean over the HDRAC_STATE samples in (t_end - 1 s, t_end] of
+  |qdot|^2), |qdot| the Euclidean norm over the six joints.
+- rejected: the controller's count of rejected inputs (the largest `rejected` in the status; it is
+  cumulative); plant_rejected_command_states counts states flagged FLAG_CMD_REJECTED.
+- overruns: the largest `overruns` in the status (cumulative count of missed control periods).
+"""
+import numpy as np
+
+from .logread import lookup
+
+# Radius of the N = 0 circle about the z-axis: d2 - d3 of Figure 3 (0.2435 - 0.0934 m).
+N0_CIRCLE_RADIUS_M = 0.1501
+
+TOUCH_ENTER_M = 0.005
+TOUCH_EXIT_M = 0.010
+SETTLE_M = 0.001
+LAST_WINDOW_S = 1.0
+
+# joint_state_t flags
+FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
+
+
+def count_touches(n_values, enter=TOUCH_ENTER_M, exit_=TOUCH_EXIT_M):
+    touches = 0
+    inside = False
+    prev = None
+    for n in n_values:
+        crossed = prev is not None and np.sign(n) != np.sign(prev) and n != 0 and prev != 0
+        if not inside and (abs(n) < enter or crossed):
+            touches += 1
+            inside = True
+        if inside and abs(n) > exit_:
+            inside = False
+        prev = n
+    return touches
+
+
+def sign_changes(values):
+    s = np.sign(np.asarray(values, dtype=float))
+    s = s[s != 0]
+    return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def settle_time(t, err, threshold=SETTLE_M):
+    """First time from which err stays < threshold to the end; None if the last sample is not below."""
+    below = np.asarray(err) < threshold
+    if len(below) == 0 or not below[-1]:
+        return None
+    above = np.nonzero(~below)[0]
+    i = above[-1] + 1 if len(above) else 0
+    return float(t[i])
+
+
+def _f(x):
+    return None if x is None else float(x)
+
+
+def _percentiles(values):
+    v = np.asarray(values, dtype=float)
+    if len(v) == 0:
+        return None
+    return {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99)),
+            "max": float(v.max()), "mean": float(v.mean())}
+
+
+def _cut(table, t, until):
+    if until is None:
+        return table, t
+    keep = t <= until + 1e-12
+    return {k: v[keep] for k, v in table.items()}, t[keep]
+
+
+def compute(log, until=None, touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
+    desc = log.describe()
+    out = {"log": log.path, "channel_prefix": log.prefix}
+    out.update({k: desc[k] for k in ("name", "scheme", "variant", "damping", "task", "mode")})
+
+    st, st_t = _cut(log.state, log.state_time(), until) if log.has("state") else ({}, np.zeros(0))
+    ss, ss_t = _cut(log.status, log.status_time(), until) if log.has("status") else ({}, np.zeros(0))
+    cm, _ = _cut(log.command, log.command_time(), until) if log.has("command") else ({}, np.zeros(0))
+    ends = [a[-1] for a in (st_t, ss_t) if len(a)]
+    out["window_s"] = [0.0, float(max(ends)) if ends else 0.0]
+
+    # --- task error -------------------------------------------------------------------------------------
+    if len(ss_t):
+        err = ss["position_error"]
+        out["final_error_m"] = float(err[-1])
+        out["final_orientation_error_rad"] = float(ss["orientation_error"][-1])
+        out["time_to_1mm_s"] = settle_time(ss_t, err)
+        below = np.nonzero(err < SETTLE_M)[0]
+        out["first_within_1mm_s"] = float(ss_t[below[0]]) if len(below) else None
+        out["max_error_m"] = float(err.max())
+        wc = ss["wrist_center"][-1]
+        tgt = ss["target_position"][-1]
+        out["final_wrist_center_m"] = [float(x) for x in wc]
+        out["final_target_m"] = [float(x) for x in tgt]
+        out["final_ee_position_m"] = [float(x) for x in ss["ee_position"][-1]]
+        controlled = wc if desc["task"] != "pose" else ss["ee_position"][-1]
+        out["final_distance_to_target_m"] = float(np.linalg.norm(controlled - tgt))
+        r_xy = np.hypot(ss["wrist_center"][:, 0], ss["wrist_center"][:, 1])
+        out["final_wrist_radius_m"] = float(r_xy[-1])
+        out["final_circle_distance_m"] = float(r_xy[-1] - N0_CIRCLE_RADIUS_M)
+        out["min_circle_distance_m"] = float((r_xy - N0_CIRCLE_RADIUS_M).min())
+
+        # --- the N = 0 boundary -----------------------------------------------------------------------
+        n = ss["sing_N"]
+        out["boundary_touches"] = count_touches(n, touch_enter, touch_exit)
+        out["touch_threshold_m"] = {"enter": touch_enter, "exit": touch_exit}
+        out["n_sign_changes"] = sign_changes(n)
+        out["min_abs_N_m"] = float(np.abs(n).min())
+        out["final_N_m"] = float(n[-1])
+        out["final_S5"] = float(ss["sing_S5"][-1])
+        out["final_M_m2"] = float(ss["sing_M"][-1])
+
+        out["rejected"] = int(ss["rejected"].max())
+        out["overruns"] = int(ss["overruns"].max())
+        out["compute_ns"] = _percentiles(ss["compute_ns"])
+        faulted = ss["faults"] != 0
+        out["faults"] = {"statuses_with_faults": int(faulted.sum()),
+                         "mask": int(np.bitwise_or.reduce(ss["faults"])) if len(ss["faults"]) else 0,
+                         "first_s": float(ss_t[faulted][0]) if faulted.any() else None}
+    else:
+        for k in ("final_error_m", "time_to_1mm_s", "boundary_touches", "rejected", "overruns"):
+            out[k] = None
+
+    # --- joint speeds -----------------------------------------------------------------------------------
+    if len(st_t):
+        t_end = st_t[-1]
+        last = st_t > t_end - LAST_WINDOW_S
+        qd = st["velocity"][last]
+        out["joint_speed_rms_last_1s_rad_s"] = float(np.sqrt(np.mean(np.sum(qd ** 2, axis=1))))
+        out["joint_speed_rms_per_joint_last_1s_rad_s"] = [float(x) for x in np.sqrt(np.mean(qd ** 2, axis=0))]
+        out["max_abs_qd4_last_1s_rad_s"] = float(np.abs(qd[:, 3]).max())
+        out["max_abs_qd6_last_1s_rad_s"] = float(np.abs(qd[:, 5]).max())
+        out["final_joints_rad"] = [float(x) for x in st["position"][-1]]
+        out["max_abs_torque_applied_Nm"] = [float(x) for x in np.abs(st["torque_applied"]).max(axis=0)]
+
+        seq = st["seq"]
+        d = np.diff(seq)
+        out["state_seq_gaps"] = int(np.count_nonzero(d > 1))
+        out["state_seq_missing"] = int(np.sum(d[d > 1] - 1))
+        out["state_seq_backwards"] = int(np.count_nonzero(d < 0))
+        out["state_repeats"] = int(np.count_nonzero(d == 0))
+        flags = st["flags"]
+        out["plant_flags"] = {name: int(np.count_nonzero(flags & bit)) for name, bit in
+                              (("braking", FLAG_BRAKING), ("torque_clipped", FLAG_TORQUE_CLIPPED),
+                               ("cmd_rejected", FLAG_CMD_REJECTED), ("resend", FLAG_RESEND),
+                               ("fault", FLAG_FAULT))}
+        out["plant_rejected_command_states"] = out["plant_flags"]["cmd_rejected"]
+        answered = set(cm["state_seq"].tolist()) if cm else set()
+        out["states_unanswered"] = int(sum(1 for s in set(seq.tolist()) if s not in answered))
+    else:
+        out["joint_speed_rms_last_1s_rad_s"] = None
+
+    out["messages"] = dict(sorted(log.counts.items()))
+    if log.undecodable:
+        out["undecodable"] = dict(sorted(log.undecodable.items()))
+    out["configs"] = {src: sum(1 for c in log.configs if c["source"] == src)
+                      for src in sorted({c["source"] for c in log.configs})}
+    ctl = log.config("controller")
+    if ctl is not None:
+        dur = lookup(ctl, "duration")
+        out["scenario_duration_s"] = _f(dur) if isinstance(dur, (int, float)) else None
+    return out

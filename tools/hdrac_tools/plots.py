@@ -1,0 +1,224 @@
+"""PNG figures of one or several logs (overlaid): the paper's Figures 5-10 and the run's diagnostics."""
+import os
+
+import numpy as np
+
+from .metrics import N0_CIRCLE_RADIUS_M, TOUCH_ENTER_M
+from .paths import ToolError
+
+FIGURES = ("xy_path", "position_error", "wrist_joints", "singularity", "torques")
+
+
+def _pyplot():
+    import matplotlib
+    if os.environ.get("MPLBACKEND") is None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def labels(logs):
+    """One label per log from its HDRAC_CONFIG: "scheme / damping", plus what else tells the logs apart."""
+    descs = [log.describe() for log in logs]
+    keys = ["scheme", "damping"]
+    for extra in ("variant", "task", "name", "mode"):
+        if len({d[extra] for d in descs}) > 1:
+            keys.append(extra)
+    out = [" / ".join(str(d[k]) for k in keys if d[k] is not None) or log.label
+           for d, log in zip(descs, logs)]
+    if len(set(out)) < len(out):
+        out = [f"{lab} ({log.label})" for lab, log in zip(out, logs)]
+    return out
+
+
+def _finish(fig, path, plt):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _need_status(logs, what):
+    missing = [log.label for log in logs if not log.has("status")]
+    if missing:
+        raise ToolError(f"{what}: no HDRAC_STATUS in {', '.join(missing)}")
+
+
+def fig_xy_path(logs, names, path, plt):
+    fig, ax = plt.subplots(figsize=(6.4, 6.4))
+    a = np.linspace(0, 2 * np.pi, 721)
+    ax.plot(N0_CIRCLE_RADIUS_M * np.cos(a), N0_CIRCLE_RADIUS_M * np.sin(a), color="0.4", lw=1.2, ls="--",
+            label=f"N = 0 circle (r = {N0_CIRCLE_RADIUS_M} m)")
+    targets = set()
+    for i, (log, name) in enumerate(zip(logs, names)):
+        wc = log.status["wrist_center"]
+        color = f"C{i}"
+        ax.plot(wc[:, 0], wc[:, 1], color=color, lw=1.4, label=name)
+        ax.plot(wc[0, 0], wc[0, 1], "o", color=color, ms=7, mfc="none")
+        ax.plot(wc[-1, 0], wc[-1, 1], "s", color=color, ms=5)
+        for tgt in np.unique(log.status["target_position"][:, :2], axis=0):
+            targets.add(tuple(tgt))
+    for j, (x, y) in enumerate(sorted(targets)):
+        ax.plot(x, y, "x", color="k", ms=10, mew=2, label="target" if j == 0 else None)
+    ax.plot([], [], "o", color="0.3", mfc="none", label="start")
+    ax.plot([], [], "s", color="0.3", label="end")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Wrist-centre path, x-y plane (base frame)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _finish(fig, path, plt)
+
+
+def fig_position_error(logs, names, path, plt):
+    pose = any(log.describe()["task"] == "pose" for log in logs)
+    rows = 3 if pose else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.6 * rows + 0.6), sharex=True)
+    for i, (log, name) in enumerate(zip(logs, names)):
+        t = log.status_time()
+        e = log.status["position_error"]
+        axes[0].plot(t, e * 1e3, color=f"C{i}", label=name)
+        axes[1].semilogy(t, np.maximum(e, 1e-9) * 1e3, color=f"C{i}", label=name)
+        if pose:
+            axes[2].plot(t, log.status["orientation_error"], color=f"C{i}", label=name)
+    axes[0].set_ylabel("position error (mm)")
+    axes[0].set_title("Position error of the controlled point")
+    axes[1].axhline(1.0, color="0.5", ls=":", lw=1)
+    axes[1].set_ylabel("position error (mm, log)")
+    if pose:
+        axes[2].set_ylabel("orientation error (rad)")
+    axes[-1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    return _finish(fig, path, plt)
+
+
+def fig_wrist_joints(logs, names, path, plt):
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    for i, (log, name) in enumerate(zip(logs, names)):
+        t = log.state_time()
+        for r, j in enumerate((3, 4, 5)):
+            axes[r, 0].plot(t, log.state["position"][:, j], color=f"C{i}", label=name)
+            axes[r, 1].plot(t, log.state["velocity"][:, j], color=f"C{i}", label=name)
+    for r, j in enumerate((4, 5, 6)):
+        axes[r, 0].set_ylabel(f"q{j} (rad)")
+        axes[r, 1].set_ylabel(f"q̇{j} (rad/s)")
+    axes[0, 0].set_title("Wrist joint angles q4, q5, q6")
+    axes[0, 1].set_title("Wrist joint rates")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    return _finish(fig, path, plt)
+
+
+def fig_singularity(logs, names, path, plt):
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
+    (a_sv, a_m), (a_n, a_s5), (a_rho, a_rr) = axes
+    for i, (log, name) in enumerate(zip(logs, names)):
+        t = log.status_time()
+        s = log.status
+        c = f"C{i}"
+        sv = s["singular_values"]
+        for k in range(sv.shape[1]):
+            if np.any(sv[:, k] > 0):
+                a_sv.semilogy(t, np.maximum(sv[:, k], 1e-12), color=c, lw=1, alpha=0.5 + 0.5 * (k == 5),
+                              label=name if k == 0 else None)
+        a_m.plot(t, s["sing_M"], color=c, label=name)
+        a_n.plot(t, s["sing_N"], color=c, label=name)
+        a_s5.plot(t, s["sing_S5"], color=c, label=name)
+        a_rho.plot(t, s["rho"], color=c, label=f"{name}: ρ")
+        if np.any(s["rho_N"] != s["rho"]):
+            a_rho.plot(t, s["rho_N"], color=c, ls="--", lw=0.9, label=f"{name}: ρ_N")
+        a_rr.plot(t, s["rho_r"], color=c, label=name)
+    for band in (-TOUCH_ENTER_M, TOUCH_ENTER_M):
+        a_n.axhline(band, color="0.6", ls=":", lw=0.8)
+    a_sv.set_ylabel("singular values (task units)")
+    a_sv.set_title("Singular values of the task Jacobian")
+    a_m.set_ylabel("M (m²)")
+    a_m.set_title("Singularity parameter M (eq. 40)")
+    a_n.set_ylabel("N (m)")
+    a_n.set_title("Singularity parameter N (eq. 41); dotted: touch band")
+    a_s5.set_ylabel("S5 = sin q5 (1)")
+    a_s5.set_title("Singularity parameter S5 (eq. 42)")
+    a_rho.set_ylabel("ρ (task units)")
+    a_rho.set_title("Damping factor ρ")
+    a_rr.set_ylabel("ρ_r (1/s)")
+    a_rr.set_title("Velocity-damping rate ρ_r (eq. 29)")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    return _finish(fig, path, plt)
+
+
+def fig_torques(logs, names, path, plt):
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for i, (log, name) in enumerate(zip(logs, names)):
+        if log.has("command"):
+            t, tau, what = log.command_time(), log.command["torque"], "commanded"
+        else:
+            t, tau, what = log.state_time(), log.state["torque_applied"], "applied"
+        for j in range(min(6, tau.shape[1])):
+            axes.flat[j].plot(t, tau[:, j], color=f"C{i}", lw=1, label=f"{name} ({what})")
+    for j, ax in enumerate(axes.flat):
+        ax.set_ylabel(f"τ{j + 1} (N·m)")
+        ax.set_title(f"Joint {j + 1} torque")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    axes.flat[0].legend(fontsize=7)
+    return _finish(fig, path, plt)
+
+
+def fig_timing(logs, names, path, plt):
+    fig, (a_c, a_j) = plt.subplots(1, 2, figsize=(11, 4.4))
+    overruns = []
+    for i, (log, name) in enumerate(zip(logs, names)):
+        s = log.status
+        compute_us = s["compute_ns"] * 1e-3
+        a_c.hist(compute_us, bins=60, histtype="step", color=f"C{i}", lw=1.3, label=name)
+        period = log.describe()["period"]
+        recv = s["recv"]
+        if len(recv) > 2:
+            dt = np.diff(recv).astype(float)
+            if period is None:
+                period = float(np.median(dt)) * 1e-6
+            a_j.hist(dt - period * 1e6, bins=80, histtype="step", color=f"C{i}", lw=1.3,
+                     label=f"{name} (period {period * 1e3:g} ms)")
+        overruns.append(f"{name}: {int(s['overruns'].max()) if len(s['overruns']) else 0}")
+    a_c.set_xlabel("compute time per tick (µs)")
+    a_c.set_ylabel("ticks (count)")
+    a_c.set_title("Controller compute time")
+    a_c.set_yscale("log")
+    a_j.set_xlabel("status interval − period at the logger (µs)")
+    a_j.set_ylabel("ticks (count)")
+    a_j.set_title("Period jitter; overruns: " + ", ".join(overruns), fontsize=9)
+    a_j.set_yscale("log")
+    for ax in (a_c, a_j):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    return _finish(fig, path, plt)
+
+
+def write_plots(logs, out_dir):
+    """Writes the figures of the logs (overlaid) into out_dir; returns the paths written."""
+    _need_status(logs, "plot")
+    missing_state = [log.label for log in logs if not log.has("state")]
+    if missing_state:
+        raise ToolError(f"plot: no HDRAC_STATE in {', '.join(missing_state)}")
+    plt = _pyplot()
+    os.makedirs(out_dir, exist_ok=True)
+    names = labels(logs)
+    makers = [("xy_path", fig_xy_path), ("position_error", fig_position_error),
+              ("wrist_joints", fig_wrist_joints), ("singularity", fig_singularity), ("torques", fig_torques)]
+    paths = [make(logs, names, os.path.join(out_dir, f"{key}.png"), plt) for key, make in makers]
+    realtime = [i for i, log in enumerate(logs) if log.describe()["mode"] == "realtime"]
+    if realtime:
+        paths.append(fig_timing([logs[i] for i in realtime], [names[i] for i in realtime],
+                                os.path.join(out_dir, "timing.png"), plt))
+    return paths
