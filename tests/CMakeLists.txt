@@ -22,7 +22,7 @@ function(hdrac_check_suites target)
 endfunction()
 
 foreach(area robot config controller common plant daemon tools replay e2e faults)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt AND NOT area IN_LIST HDRAC_SKIP_ROOMS)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt AND NOT area IN_LIST HDRAC_SKIP_ROOMS AND NOT area IN_LIST HDRAC_SKIP_TESTS)
     add_subdirectory(${area})
   endif()
 endforeach()

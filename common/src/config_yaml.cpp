@@ -7,6 +7,8 @@
 #include <functional>
 #include <set>
 #include <sstream>
+#include <climits>
+#include <cstdlib>
 #include <sys/stat.h>
 
 #include "hdrac/common/config_io.hpp"
@@ -135,7 +137,10 @@ std::string resolve_robot(const std::string& robot, const std::string& src) {
   const std::string d = dir_of(src);
   for (const std::string& base : {d, d + "/..", std::string("."), std::string(HDRAC_SOURCE_DIR)}) {
     const std::string c = base + "/" + robot;
-    if (file_exists(c)) return c;
+    if (file_exists(c)) {
+      char real[PATH_MAX];
+      return ::realpath(c.c_str(), real) ? std::string(real) : c;
+    }
   }
   return robot;  // the model loader names it in its error
 }

@@ -1,0 +1,223 @@
+// hdrac-controller: the fixed-rate controller daemon. Lockstep (default): answers each HDRAC_STATE as it
+// arrives. Real-time: its own loop on absolute deadlines at 1/controller.period, using the newest state.
+// Publishes HDRAC_COMMAND and HDRAC_STATUS per tick, HDRAC_CONFIG at start, on every change and once a
+// second. Watchdog: no fresh state for watchdog_periods periods -> FAULT_STALE_STATE, no commands (the plant
+// brakes); a fresh state resumes control, whose torque is a function of that state alone (no jump beyond
+// what the state itself implies).
+#include <cstdio>
+#include <cstring>
+#include <exception>
+
+#include <hdrac/config_t.hpp>
+
+#include <algorithm>
+#include <memory>
+
+#include "controller_node.hpp"
+#include "hdrac/common/bus.hpp"
+#include "hdrac/common/cli.hpp"
+#include "hdrac/common/clock.hpp"
+#include "hdrac/common/joint_codec.hpp"
+#include "hdrac/common/rate_loop.hpp"
+#include "hdrac/common/realtime.hpp"
+#include "hdrac/common/shutdown.hpp"
+
+using namespace hdrac;
+using namespace hdrac::common;
+using hdrac::controller::ControllerNode;
+using hdrac::controller::Reject;
+
+namespace {
+
+const char* kProgram = "hdrac-controller";
+
+struct Daemon {
+  Bus& bus;
+  ControllerNode& node;
+  const std::string ch_state, ch_target, ch_command, ch_status, ch_config;
+  MessageQueue state_q{64, 4096}, target_q{32, 1024};
+  hdrac::joint_state_t state, newest;
+  hdrac::joint_torque_t cmd;
+  hdrac::controller_status_t status;
+  hdrac::cartesian_target_t target;
+  hdrac::config_t config;
+  int64_t overruns = 0;
+  int64_t undecodable = 0;
+  int64_t last_config_utime = 0;
+  int64_t last_config_mono = 0;
+  int64_t last_fresh_mono = 0;  // receive time of the last state used
+  int64_t last_used_seq = -1;
+  bool have_newest = false;
+  bool stale = false;
+
+  Daemon(Bus& b, ControllerNode& n)
+      : bus(b), node(n), ch_state(b.channel("HDRAC_STATE")), ch_target(b.channel("HDRAC_TARGET")),
+        ch_command(b.channel("HDRAC_COMMAND")), ch_status(b.channel("HDRAC_STATUS")),
+        ch_config(b.channel("HDRAC_CONFIG")) {
+    prepare(state, robot::kDof);
+    prepare(newest, robot::kDof);
+    prepare(cmd, robot::kDof);
+    const ControllerConfig& c = node.scenario().controller;
+    status.scheme = to_string(c.scheme);
+    status.variant = to_string(c.variant);
+    status.damping = to_string(c.damping);
+    status.task = to_string(c.task);
+    config.source = "controller";
+    bus.subscribe("HDRAC_STATE", state_q);
+    bus.subscribe("HDRAC_TARGET", target_q);
+  }
+
+  int64_t rejected() const { return node.rejected() + undecodable + state_q.dropped_oversize() + target_q.dropped_oversize(); }
+
+  void publish_config(int64_t utime) {
+    config.utime = utime;
+    config.text = node.config_json();  // outside the tick: once a second or on a change
+    bus.publish(ch_config, config);
+    last_config_utime = utime;
+    last_config_mono = mono_ns();
+  }
+
+  void drain_targets() {
+    Received rx;
+    while (target_q.pop(rx)) {
+      if (target.decode(rx.data, 0, rx.size) != rx.size) {
+        ++undecodable;
+        continue;
+      }
+      node.accept_target(target);
+    }
+  }
+
+  // Decodes one state packet; true when it is valid and newer than or as new as the last one used.
+  bool decode_state(const Received& rx, hdrac::joint_state_t& out) {
+    switch (decode_joint_state(rx, robot::kDof, out)) {
+      case DecodeResult::Ok: break;
+      case DecodeResult::WrongNumJoints: node.count_rejected(Reject::WrongNumJoints); return false;
+      default: ++undecodable; return false;
+    }
+    return node.check_state(out) == Reject::None;
+  }
+
+  void answer(const hdrac::joint_state_t& st, int64_t recv_mono) {
+    const int64_t t0 = mono_ns();
+    node.tick(st, cmd, status);
+    const int64_t t1 = mono_ns();
+    if (node.take_config_changed()) publish_config(st.utime);
+    bus.publish(ch_command, cmd);
+    status.compute_ns = t1 - t0;
+    status.overruns = overruns;
+    status.rejected = rejected();
+    bus.publish(ch_status, status);
+    last_fresh_mono = recv_mono;
+    last_used_seq = st.seq;
+    stale = false;
+  }
+
+  // Watchdog: a status with FAULT_STALE_STATE, no command.
+  void report_stale() {
+    stale = true;
+    status.faults |= hdrac::controller_status_t::FAULT_STALE_STATE;
+    status.overruns = overruns;
+    status.rejected = rejected();
+    status.compute_ns = 0;
+    bus.publish(ch_status, status);
+    status.faults &= ~hdrac::controller_status_t::FAULT_STALE_STATE;
+  }
+
+  int run_lockstep(double period) {
+    const int64_t watchdog_ns = int64_t(node.scenario().controller.watchdog_periods * period * 1e9);
+    // In lockstep the plant waits for us, so silence means it is gone; wall time stands in for its clock,
+    // with at least 100 ms so that a slow plant is not taken for a dead one.
+    const int64_t silence_ns = std::max<int64_t>(watchdog_ns, 100'000'000);
+    last_fresh_mono = mono_ns();
+    while (!stop_requested()) {
+      const int64_t now = mono_ns();
+      const int64_t wake = last_fresh_mono + silence_ns * (stale ? 2 : 1);
+      bus.handle_until(std::max(wake, now + 1'000'000));
+      if (stop_requested()) break;
+      drain_targets();
+      Received rx;
+      while (state_q.pop(rx)) {
+        if (!decode_state(rx, state)) continue;
+        answer(state, rx.recv_mono_ns);
+        if (state.utime - last_config_utime >= 1'000'000) publish_config(state.utime);
+      }
+      if (last_used_seq >= 0 && mono_ns() - last_fresh_mono > silence_ns) {
+        report_stale();
+        last_fresh_mono = mono_ns() - silence_ns;  // report again after another silence_ns
+      }
+    }
+    return 0;
+  }
+
+  int run_realtime(double period) {
+    const int64_t period_ns = int64_t(period * 1e9 + 0.5);
+    const int64_t watchdog_ns = node.scenario().controller.watchdog_periods * period_ns;
+    setup_realtime(kProgram);
+    RateLoop loop(period_ns);
+    loop.start();
+    last_fresh_mono = mono_ns();
+    while (!stop_requested()) {
+      bus.handle_until(loop.deadline_ns());  // copy packets in while waiting for the deadline
+      const RateLoop::Tick t = loop.wait();
+      if (stop_requested() || t.interrupted) continue;
+      overruns = loop.overruns();
+      bus.handle_pending();
+      drain_targets();
+      Received rx;
+      int64_t newest_mono = 0;
+      while (state_q.pop(rx))
+        if (decode_state(rx, state) && state.seq != last_used_seq) {
+          std::swap(state, newest);
+          have_newest = true;
+          newest_mono = rx.recv_mono_ns;
+        }
+      if (have_newest) {
+        have_newest = false;
+        answer(newest, newest_mono);
+      } else if (last_used_seq >= 0 && mono_ns() - last_fresh_mono > watchdog_ns) {
+        report_stale();
+      }
+      if (mono_ns() - last_config_mono >= kNsPerSec) publish_config(last_used_seq >= 0 ? newest.utime : wall_utime());
+    }
+    return 0;
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  install_stop_handlers();
+  CommonOptions opt;
+  std::string err;
+  if (!parse_cli(argc, argv, opt, err)) exit_usage_error(kProgram, err);
+  if (opt.help) {
+    std::fputs(usage(kProgram,
+                     "The HDRAC controller daemon: answers HDRAC_STATE with HDRAC_COMMAND (computed torque of the\n"
+                     "configured resolved-acceleration law) and HDRAC_STATUS; publishes HDRAC_CONFIG. Lockstep\n"
+                     "(default) answers each state as it comes; --realtime runs its own fixed-rate loop at\n"
+                     "1/controller.period on absolute deadlines and uses the newest state.")
+                   .c_str(),
+               stdout);
+    return 0;
+  }
+  std::unique_ptr<ControllerNode> node;
+  try {
+    Scenario s = opt.config_file.empty() ? parse_scenario("", "(defaults)", opt.sets)
+                                         : load_scenario(opt.config_file, opt.sets);
+    node = std::make_unique<ControllerNode>(std::move(s));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
+    return 2;
+  }
+  try {
+    Bus bus(opt.lcm_url, opt.channel_prefix);
+    Daemon d(bus, *node);
+    d.publish_config(opt.mode == Mode::Realtime ? wall_utime() : 0);
+    const double period = node->scenario().controller.period;
+    return opt.mode == Mode::Realtime ? d.run_realtime(period) : d.run_lockstep(period);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
+    return 1;
+  }
+}
