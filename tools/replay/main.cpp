@@ -1,0 +1,84 @@
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "replay.hpp"
+
+int main(int argc, char** argv) {
+  const char* prog = "hdrac-replay";
+  std::string log, prefix;
+  bool json = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::printf(
+          "usage: %s LOG [--channel-prefix P] [--json]\n"
+          "Recomputes every HDRAC_COMMAND of an lcm-logger LOG from the logged HDRAC_STATE messages and the\n"
+          "controller's logged HDRAC_CONFIG, through the same code the daemon runs. Prints the count and the\n"
+          "largest absolute torque difference; exits 0 only when every compared command is bit-identical\n"
+          "(1: a mismatch, named; 2: bad arguments, an unreadable log or no configuration).\n",
+          prog);
+      return 0;
+    } else if (a == "--channel-prefix" && i + 1 < argc) {
+      prefix = argv[++i];
+    } else if (a.rfind("--channel-prefix=", 0) == 0) {
+      prefix = a.substr(17);
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--lcm-url" && i + 1 < argc) {
+      ++i;  // accepted for uniformity with the other programs; a replay reads a file, not the bus
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "%s: error: unknown option %s (try --help)\n", prog, a.c_str());
+      return 2;
+    } else if (log.empty()) {
+      log = a;
+    } else {
+      std::fprintf(stderr, "%s: error: more than one log given (try --help)\n", prog);
+      return 2;
+    }
+  }
+  if (log.empty()) {
+    std::fprintf(stderr, "%s: error: no log given (try --help)\n", prog);
+    return 2;
+  }
+  try {
+    const hdrac::replay::Result r = hdrac::replay::replay_log(log, prefix);
+    const double rate = r.seconds > 0 ? r.compared / r.seconds : 0;
+    if (json) {
+      std::printf("{\"commands\": %lld, \"compared\": %lld, \"identical\": %lld, \"skipped_no_config\": %lld, "
+                  "\"skipped_no_state\": %lld, \"configs\": %lld, \"max_abs_diff\": %.17g, \"states_per_s\": %.0f, "
+                  "\"bit_identical\": %s}\n",
+                  (long long)r.commands, (long long)r.compared, (long long)r.identical, (long long)r.skipped_no_config,
+                  (long long)r.skipped_no_state, (long long)r.configs, r.max_abs_diff, rate,
+                  r.has_mismatch ? "false" : "true");
+    } else {
+      std::printf("%s: %lld commands, %lld compared, %lld bit-identical, max |torque difference| %.3g N m"
+                  " (%lld skipped: %lld before a configuration, %lld without their state; %lld configurations;"
+                  " %.0f states/s)\n",
+                  log.c_str(), (long long)r.commands, (long long)r.compared, (long long)r.identical, r.max_abs_diff,
+                  (long long)(r.skipped_no_config + r.skipped_no_state), (long long)r.skipped_no_config,
+                  (long long)r.skipped_no_state, (long long)r.configs, rate);
+    }
+    if (r.has_mismatch) {
+      const auto& m = r.first;
+      if (m.joint >= 0)
+        std::printf("first difference: command #%lld (log event %lld, utime %lld, state_seq %lld), joint %d: "
+                    "logged %.17g, replayed %.17g\n",
+                    (long long)m.index, (long long)m.event, (long long)m.utime, (long long)m.state_seq, m.joint + 1,
+                    m.logged, m.replayed);
+      else
+        std::printf("first difference: command #%lld (log event %lld, utime %lld, state_seq %lld): %s differs\n",
+                    (long long)m.index, (long long)m.event, (long long)m.utime, (long long)m.state_seq, m.what.c_str());
+      return 1;
+    }
+    if (r.compared == 0) {
+      std::fprintf(stderr, "%s: error: %s: no command could be compared\n", prog, log.c_str());
+      return 1;
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", prog, e.what());
+    return 2;
+  }
+}

@@ -1,0 +1,132 @@
+#include "replay.hpp"
+
+#include <hdrac/config_t.hpp>
+#include <lcm/eventlog.h>
+
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <stdexcept>
+
+#include "controller_node.hpp"
+#include "hdrac/common/clock.hpp"
+#include "hdrac/common/joint_codec.hpp"
+
+namespace hdrac::replay {
+namespace {
+
+struct LogFile {
+  lcm_eventlog_t* log;
+  explicit LogFile(const std::string& path) : log(lcm_eventlog_create(path.c_str(), "r")) {
+    if (!log) throw std::runtime_error(path + ": cannot open the log");
+  }
+  ~LogFile() { lcm_eventlog_destroy(log); }
+};
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+}  // namespace
+
+Result replay_log(const std::string& path, const std::string& prefix) {
+  LogFile f(path);
+  const std::string ch_state = prefix + "HDRAC_STATE", ch_cmd = prefix + "HDRAC_COMMAND",
+                    ch_config = prefix + "HDRAC_CONFIG";
+  Result r;
+  std::unique_ptr<controller::ControllerNode> node;
+  std::string config_text;
+  constexpr int kKeep = 256;
+  std::array<hdrac::joint_state_t, kKeep> states;
+  std::array<bool, kKeep> have{};
+  for (auto& s : states) common::prepare(s, 6);
+  hdrac::joint_torque_t logged, cmd;
+  common::prepare(logged, 6);
+  common::prepare(cmd, 6);
+  hdrac::controller_status_t status;
+  hdrac::config_t config;
+  bool saw_config = false;
+
+  const int64_t t0 = common::mono_ns();
+  while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f.log)) {
+    std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> hold(ev, lcm_eventlog_free_event);
+    ++r.events;
+    const std::string channel(ev->channel, ev->channellen);
+    common::Received rx;
+    rx.data = static_cast<const uint8_t*>(ev->data);
+    rx.size = ev->datalen;
+    if (channel == ch_state) {
+      hdrac::joint_state_t st;
+      common::prepare(st, 6);
+      if (common::decode_joint_state(rx, 6, st) != common::DecodeResult::Ok) {
+        ++r.undecodable;
+        continue;
+      }
+      ++r.states;
+      const int slot = int(((st.seq % kKeep) + kKeep) % kKeep);
+      states[slot] = st;
+      have[slot] = true;
+    } else if (channel == ch_config) {
+      if (config.decode(ev->data, 0, ev->datalen) != ev->datalen) {
+        ++r.undecodable;
+        continue;
+      }
+      if (config.source != "controller" || config.text == config_text) continue;
+      saw_config = true;
+      try {
+        node = std::make_unique<controller::ControllerNode>(parse_scenario(config.text, path + " HDRAC_CONFIG"));
+      } catch (const std::exception& e) {
+        throw std::runtime_error(std::string("the logged controller configuration does not load: ") + e.what());
+      }
+      config_text = config.text;
+      ++r.configs;
+    } else if (channel == ch_cmd) {
+      const int64_t index = r.commands++;
+      if (common::decode_joint_torque(rx, 6, logged) != common::DecodeResult::Ok) {
+        ++r.undecodable;
+        continue;
+      }
+      if (!node) {
+        ++r.skipped_no_config;
+        continue;
+      }
+      const int slot = int(((logged.state_seq % kKeep) + kKeep) % kKeep);
+      if (!have[slot] || states[slot].seq != logged.state_seq) {
+        ++r.skipped_no_state;
+        continue;
+      }
+      node->tick(states[slot], cmd, status);
+      ++r.compared;
+      bool same = cmd.num_joints == logged.num_joints && cmd.flags == logged.flags && cmd.utime == logged.utime;
+      Mismatch m;
+      if (!same) m.what = cmd.num_joints != logged.num_joints ? "num_joints" : cmd.flags != logged.flags ? "flags" : "utime";
+      for (int j = 0; j < 6; ++j) {
+        const double d = std::abs(cmd.torque[j] - logged.torque[j]);
+        if (d > r.max_abs_diff || std::isnan(d)) r.max_abs_diff = std::isnan(d) ? INFINITY : std::max(r.max_abs_diff, d);
+        if (!same_bits(cmd.torque[j], logged.torque[j]) && m.joint < 0 && m.what.empty()) {
+          same = false;
+          m.joint = j;
+          m.what = "torque";
+          m.logged = logged.torque[j];
+          m.replayed = cmd.torque[j];
+        }
+      }
+      if (same) {
+        ++r.identical;
+      } else if (!r.has_mismatch) {
+        r.has_mismatch = true;
+        m.index = index;
+        m.event = r.events - 1;
+        m.utime = logged.utime;
+        m.state_seq = logged.state_seq;
+        r.first = m;
+      }
+    }
+  }
+  r.seconds = double(common::mono_ns() - t0) * 1e-9;
+  if (!saw_config)
+    throw std::runtime_error(path + ": no controller configuration (HDRAC_CONFIG from the controller) in the log; "
+                             "replay needs one and will not guess");
+  return r;
+}
+
+}  // namespace hdrac::replay
