@@ -4,6 +4,9 @@
 // second. Watchdog: no fresh state for watchdog_periods periods -> FAULT_STALE_STATE, no commands (the plant
 // brakes); a fresh state resumes control, whose torque is a function of that state alone (no jump beyond
 // what the state itself implies).
+// --replay: plant-less live replay. The configuration comes from the controller's HDRAC_CONFIG on the bus
+// (as lcm-logplayer plays it from a log) instead of a file, and is rebuilt whenever its text changes; the
+// daemon answers the played states on HDRAC_COMMAND and publishes no HDRAC_CONFIG of its own.
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -33,9 +36,13 @@ const char* kProgram = "hdrac-controller";
 
 struct Daemon {
   Bus& bus;
-  ControllerNode& node;
+  std::unique_ptr<ControllerNode>& node_ptr;
+  ControllerNode* nodep;
+  bool replay;
   const std::string ch_state, ch_target, ch_command, ch_status, ch_config;
-  MessageQueue state_q{64, 4096}, target_q{32, 1024};
+  MessageQueue state_q{64, 4096}, target_q{32, 1024}, config_q{8, 65536};
+  std::string replay_text;
+  int64_t replay_waiting = 0;  // states that came before any configuration (replay mode)
   hdrac::joint_state_t state, newest;
   hdrac::joint_torque_t cmd;
   hdrac::controller_status_t status;
@@ -50,28 +57,57 @@ struct Daemon {
   bool have_newest = false;
   bool stale = false;
 
-  Daemon(Bus& b, ControllerNode& n)
-      : bus(b), node(n), ch_state(b.channel("HDRAC_STATE")), ch_target(b.channel("HDRAC_TARGET")),
+  ControllerNode& node() { return *nodep; }
+
+  Daemon(Bus& b, std::unique_ptr<ControllerNode>& n, bool replay_mode)
+      : bus(b), node_ptr(n), nodep(n.get()), replay(replay_mode), ch_state(b.channel("HDRAC_STATE")), ch_target(b.channel("HDRAC_TARGET")),
         ch_command(b.channel("HDRAC_COMMAND")), ch_status(b.channel("HDRAC_STATUS")),
         ch_config(b.channel("HDRAC_CONFIG")) {
     prepare(state, robot::kDof);
     prepare(newest, robot::kDof);
     prepare(cmd, robot::kDof);
-    const ControllerConfig& c = node.scenario().controller;
+    if (nodep) label_status();
+    config.source = "controller";
+    bus.subscribe("HDRAC_STATE", state_q);
+    bus.subscribe("HDRAC_TARGET", target_q);
+    if (replay) bus.subscribe("HDRAC_CONFIG", config_q);
+  }
+
+  void label_status() {
+    const ControllerConfig& c = node().scenario().controller;
     status.scheme = to_string(c.scheme);
     status.variant = to_string(c.variant);
     status.damping = to_string(c.damping);
     status.task = to_string(c.task);
-    config.source = "controller";
-    bus.subscribe("HDRAC_STATE", state_q);
-    bus.subscribe("HDRAC_TARGET", target_q);
   }
 
-  int64_t rejected() const { return node.rejected() + undecodable + state_q.dropped_oversize() + target_q.dropped_oversize(); }
+  // Replay mode: a changed controller configuration from the bus rebuilds the node (outside any tick).
+  void drain_configs() {
+    Received rx;
+    while (config_q.pop(rx)) {
+      if (config.decode(rx.data, 0, rx.size) != rx.size) {
+        ++undecodable;
+        continue;
+      }
+      if (config.source != "controller" || config.text == replay_text) continue;
+      try {
+        node_ptr = std::make_unique<ControllerNode>(parse_scenario(config.text, "HDRAC_CONFIG"));
+        nodep = node_ptr.get();
+        replay_text = config.text;
+        label_status();
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "%s: warning: a played configuration does not load: %s\n", kProgram, e.what());
+      }
+    }
+  }
+
+  int64_t rejected() { return node().rejected() + undecodable + state_q.dropped_oversize() + target_q.dropped_oversize(); }
 
   void publish_config(int64_t utime) {
+    if (replay || !nodep) return;
     config.utime = utime;
-    config.text = node.config_json();  // outside the tick: once a second or on a change
+    config.source = "controller";
+    config.text = node().config_json();  // outside the tick: once a second or on a change
     bus.publish(ch_config, config);
     last_config_utime = utime;
     last_config_mono = mono_ns();
@@ -84,25 +120,29 @@ struct Daemon {
         ++undecodable;
         continue;
       }
-      node.accept_target(target);
+      if (nodep) node().accept_target(target);
     }
   }
 
   // Decodes one state packet; true when it is valid and newer than or as new as the last one used.
   bool decode_state(const Received& rx, hdrac::joint_state_t& out) {
+    if (!nodep) {
+      ++replay_waiting;
+      return false;
+    }
     switch (decode_joint_state(rx, robot::kDof, out)) {
       case DecodeResult::Ok: break;
-      case DecodeResult::WrongNumJoints: node.count_rejected(Reject::WrongNumJoints); return false;
+      case DecodeResult::WrongNumJoints: node().count_rejected(Reject::WrongNumJoints); return false;
       default: ++undecodable; return false;
     }
-    return node.check_state(out) == Reject::None;
+    return node().check_state(out) == Reject::None;
   }
 
   void answer(const hdrac::joint_state_t& st, int64_t recv_mono) {
     const int64_t t0 = mono_ns();
-    node.tick(st, cmd, status);
+    node().tick(st, cmd, status);
     const int64_t t1 = mono_ns();
-    if (node.take_config_changed()) publish_config(st.utime);
+    if (node().take_config_changed()) publish_config(st.utime);
     bus.publish(ch_command, cmd);
     status.compute_ns = t1 - t0;
     status.overruns = overruns;
@@ -125,7 +165,7 @@ struct Daemon {
   }
 
   int run_lockstep(double period) {
-    const int64_t watchdog_ns = int64_t(node.scenario().controller.watchdog_periods * period * 1e9);
+    const int64_t watchdog_ns = int64_t((nodep ? node().scenario().controller.watchdog_periods : 3) * period * 1e9);
     // In lockstep the plant waits for us, so silence means it is gone; wall time stands in for its clock,
     // with at least 100 ms so that a slow plant is not taken for a dead one.
     const int64_t silence_ns = std::max<int64_t>(watchdog_ns, 100'000'000);
@@ -135,6 +175,7 @@ struct Daemon {
       const int64_t wake = last_fresh_mono + silence_ns * (stale ? 2 : 1);
       bus.handle_until(std::max(wake, now + 1'000'000));
       if (stop_requested()) break;
+      if (replay) drain_configs();
       drain_targets();
       Received rx;
       while (state_q.pop(rx)) {
@@ -152,7 +193,7 @@ struct Daemon {
 
   int run_realtime(double period) {
     const int64_t period_ns = int64_t(period * 1e9 + 0.5);
-    const int64_t watchdog_ns = node.scenario().controller.watchdog_periods * period_ns;
+    const int64_t watchdog_ns = node().scenario().controller.watchdog_periods * period_ns;
     setup_realtime(kProgram);
     RateLoop loop(period_ns);
     loop.start();
@@ -190,19 +231,25 @@ int main(int argc, char** argv) {
   install_stop_handlers();
   CommonOptions opt;
   std::string err;
-  if (!parse_cli(argc, argv, opt, err)) exit_usage_error(kProgram, err);
+  std::vector<CliOption> extra = {
+      {"--replay", "", "plant-less live replay: take the configuration from HDRAC_CONFIG on the bus (as\n"
+                       "                          lcm-logplayer plays it) and answer the played states; publish no HDRAC_CONFIG", "", false}};
+  if (!parse_cli(argc, argv, opt, err, &extra)) exit_usage_error(kProgram, err);
+  const bool replay = extra[0].given;
+  if (replay && opt.mode == Mode::Realtime) exit_usage_error(kProgram, "--replay answers each played state: it excludes --realtime");
   if (opt.help) {
     std::fputs(usage(kProgram,
                      "The HDRAC controller daemon: answers HDRAC_STATE with HDRAC_COMMAND (computed torque of the\n"
                      "configured resolved-acceleration law) and HDRAC_STATUS; publishes HDRAC_CONFIG. Lockstep\n"
                      "(default) answers each state as it comes; --realtime runs its own fixed-rate loop at\n"
-                     "1/controller.period on absolute deadlines and uses the newest state.")
+                     "1/controller.period on absolute deadlines and uses the newest state.",
+                     &extra)
                    .c_str(),
                stdout);
     return 0;
   }
   std::unique_ptr<ControllerNode> node;
-  try {
+  if (!replay) try {
     Scenario s = opt.config_file.empty() ? parse_scenario("", "(defaults)", opt.sets)
                                          : load_scenario(opt.config_file, opt.sets);
     node = std::make_unique<ControllerNode>(std::move(s));
@@ -212,9 +259,9 @@ int main(int argc, char** argv) {
   }
   try {
     Bus bus(opt.lcm_url, opt.channel_prefix);
-    Daemon d(bus, *node);
+    Daemon d(bus, node, replay);
     d.publish_config(opt.mode == Mode::Realtime ? wall_utime() : 0);
-    const double period = node->scenario().controller.period;
+    const double period = node ? node->scenario().controller.period : 0.003;
     return opt.mode == Mode::Realtime ? d.run_realtime(period) : d.run_lockstep(period);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
