@@ -12,6 +12,7 @@
 #include <exception>
 
 #include <hdrac/config_t.hpp>
+#include <hdrac/controller_timing_t.hpp>
 
 #include <algorithm>
 #include <memory>
@@ -39,7 +40,7 @@ struct Daemon {
   std::unique_ptr<ControllerNode>& node_ptr;
   ControllerNode* nodep;
   bool replay;
-  const std::string ch_state, ch_target, ch_command, ch_status, ch_config;
+  const std::string ch_state, ch_target, ch_command, ch_status, ch_config, ch_timing;
   MessageQueue state_q{64, 4096}, target_q{32, 1024}, config_q{8, 65536};
   std::string replay_text;
   int64_t replay_waiting = 0;  // states that came before any configuration (replay mode)
@@ -48,6 +49,9 @@ struct Daemon {
   hdrac::controller_status_t status;
   hdrac::cartesian_target_t target;
   hdrac::config_t config;
+  hdrac::controller_timing_t timing;
+  bool lockstep = true;
+  int64_t lateness_ns = 0;
   int64_t overruns = 0;
   int64_t undecodable = 0;
   int64_t last_config_utime = 0;
@@ -62,7 +66,7 @@ struct Daemon {
   Daemon(Bus& b, std::unique_ptr<ControllerNode>& n, bool replay_mode)
       : bus(b), node_ptr(n), nodep(n.get()), replay(replay_mode), ch_state(b.channel("HDRAC_STATE")), ch_target(b.channel("HDRAC_TARGET")),
         ch_command(b.channel("HDRAC_COMMAND")), ch_status(b.channel("HDRAC_STATUS")),
-        ch_config(b.channel("HDRAC_CONFIG")) {
+        ch_config(b.channel("HDRAC_CONFIG")), ch_timing(b.channel("HDRAC_TIMING")) {
     prepare(state, robot::kDof);
     prepare(newest, robot::kDof);
     prepare(cmd, robot::kDof);
@@ -144,10 +148,19 @@ struct Daemon {
     const int64_t t1 = mono_ns();
     if (node().take_config_changed()) publish_config(st.utime);
     bus.publish(ch_command, cmd);
-    status.compute_ns = t1 - t0;
+    // lockstep keeps wall-clock figures off HDRAC_STATUS (they go to HDRAC_TIMING) so that it replays
+    // byte for byte
+    status.compute_ns = lockstep ? 0 : t1 - t0;
     status.overruns = overruns;
     status.rejected = rejected();
     bus.publish(ch_status, status);
+    timing.utime = st.utime;
+    timing.state_seq = st.seq;
+    timing.compute_ns = t1 - t0;
+    timing.lateness_ns = lateness_ns;
+    timing.latency_ns = mono_ns() - recv_mono;
+    timing.overruns = overruns;
+    bus.publish(ch_timing, timing);
     last_fresh_mono = recv_mono;
     last_used_seq = st.seq;
     stale = false;
@@ -165,6 +178,7 @@ struct Daemon {
   }
 
   int run_lockstep(double period) {
+    lockstep = true;
     const int64_t watchdog_ns = int64_t((nodep ? node().scenario().controller.watchdog_periods : 3) * period * 1e9);
     // In lockstep the plant waits for us, so silence means it is gone; wall time stands in for its clock,
     // with at least 100 ms so that a slow plant is not taken for a dead one.
@@ -192,6 +206,7 @@ struct Daemon {
   }
 
   int run_realtime(double period) {
+    lockstep = false;
     const int64_t period_ns = int64_t(period * 1e9 + 0.5);
     const int64_t watchdog_ns = node().scenario().controller.watchdog_periods * period_ns;
     setup_realtime(kProgram);
@@ -203,6 +218,7 @@ struct Daemon {
       const RateLoop::Tick t = loop.wait();
       if (stop_requested() || t.interrupted) continue;
       overruns = loop.overruns();
+      lateness_ns = t.lateness_ns;
       bus.handle_pending();
       drain_targets();
       Received rx;
