@@ -11,6 +11,9 @@ const char* to_string(Reject r) {
     case Reject::WrongNumJoints: return "wrong num_joints";
     case Reject::OutOfOrder: return "out-of-order seq";
     case Reject::BadQuaternion: return "not a unit quaternion";
+    case Reject::OutOfRange: return "value out of range";
+    case Reject::Duplicate: return "duplicate seq";
+    case Reject::FutureUtime: return "utime far in the future";
     default: return "?";
   }
 }
@@ -24,6 +27,13 @@ bool finite(const T* v, int n) {
   return true;
 }
 
+template <typename T>
+bool within(const T* v, int n, double bound) {
+  for (int i = 0; i < n; ++i)
+    if (!(std::abs(v[i]) <= bound)) return false;
+  return true;
+}
+
 }  // namespace
 
 ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
@@ -33,12 +43,20 @@ ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
 
 Reject ControllerNode::check_state(const hdrac::joint_state_t& st) {
   Reject r = Reject::None;
-  if (st.num_joints != robot::kDof || int(st.position.size()) != robot::kDof || int(st.velocity.size()) != robot::kDof)
+  if (st.num_joints != robot::kDof || int(st.position.size()) != robot::kDof || int(st.velocity.size()) != robot::kDof ||
+      int(st.torque_applied.size()) != robot::kDof)
     r = Reject::WrongNumJoints;
-  else if (!finite(st.position.data(), robot::kDof) || !finite(st.velocity.data(), robot::kDof))
+  else if (!finite(st.position.data(), robot::kDof) || !finite(st.velocity.data(), robot::kDof) ||
+           !finite(st.torque_applied.data(), robot::kDof))
     r = Reject::NonFinite;
+  else if (!within(st.position.data(), robot::kDof, kMaxJointAngle) ||
+           !within(st.velocity.data(), robot::kDof, kMaxJointRate) ||
+           !within(st.torque_applied.data(), robot::kDof, kMaxAppliedTorque))
+    r = Reject::OutOfRange;
   else if (have_state_ && st.seq < last_seq_ && st.seq != 0)
     r = Reject::OutOfOrder;
+  else if (have_state_ && st.seq == last_seq_ && !(st.flags & hdrac::joint_state_t::FLAG_RESEND))
+    r = Reject::Duplicate;
   if (r != Reject::None) count_rejected(r);
   return r;
 }
@@ -47,6 +65,8 @@ Reject ControllerNode::accept_target(const hdrac::cartesian_target_t& t) {
   Reject r = Reject::None;
   if (!finite(t.position, 3) || !finite(t.orientation, 4))
     r = Reject::NonFinite;
+  else if (Eigen::Map<const Eigen::Vector3d>(t.position).norm() > kMaxTargetDistance)
+    r = Reject::OutOfRange;
   else if (std::abs(Eigen::Map<const Eigen::Vector4d>(t.orientation).norm() - 1.0) > 1e-6)
     r = Reject::BadQuaternion;
   if (r != Reject::None) {

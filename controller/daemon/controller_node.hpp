@@ -20,7 +20,13 @@
 namespace hdrac::controller {
 
 // Why a state or target was not used; each is counted.
-enum class Reject { None, NonFinite, WrongNumJoints, OutOfOrder, BadQuaternion, Count_ };
+enum class Reject { None, NonFinite, WrongNumJoints, OutOfOrder, BadQuaternion, OutOfRange, Duplicate, FutureUtime, Count_ };
+
+// Plausibility bounds of an input (finite but absurd values such as 1e308 are rejected, OutOfRange): joint
+// angles beyond kMaxJointAngle rad, rates beyond kMaxJointRate rad/s, applied torques beyond
+// kMaxAppliedTorque N m, target positions farther than kMaxTargetDistance m from the base. Generous: the
+// PUMA 560's joints turn less than 5 rad and 10 rad/s, the paper's ideal actuators reach ~1e4 N m.
+constexpr double kMaxJointAngle = 100.0, kMaxJointRate = 100.0, kMaxAppliedTorque = 1e7, kMaxTargetDistance = 100.0;
 const char* to_string(Reject);
 
 class ControllerNode {
@@ -29,15 +35,16 @@ class ControllerNode {
   // control::ConfigError with a one-line reason.
   explicit ControllerNode(Scenario scenario);
 
-  // A decoded state: finite positions and velocities of 6 joints, seq not older than the last one used
-  // (equal is a lockstep resend; seq 0 after a higher one is a restarted plant). Counts rejections.
+  // A decoded state: 6 joints, finite positions, velocities and applied torques within the plausibility
+  // bounds, seq newer than the last one used (equal only with FLAG_RESEND, a lockstep resend; otherwise a
+  // Duplicate; seq 0 after a higher one is a restarted plant). Counts rejections.
   Reject check_state(const hdrac::joint_state_t& st);
   // One tick for an accepted state: fills `cmd` and `status` (timing fields compute_ns, overruns and the
   // counters are the caller's). On the first state it captures the hold posture of joints 4..6 (position
   // task) and, without a configured target, the current pose as the target; config_changed() then says so.
   void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd, hdrac::controller_status_t& status);
 
-  // A target from HDRAC_TARGET: finite, unit quaternion (to 1e-6). An accepted one replaces the target
+  // A target from HDRAC_TARGET: finite, within kMaxTargetDistance, unit quaternion (to 1e-6). An accepted one replaces the target
   // from the next tick on and changes the configuration.
   Reject accept_target(const hdrac::cartesian_target_t& t);
 

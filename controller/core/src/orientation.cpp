@@ -26,7 +26,7 @@ bool orientation_error(OrientationError kind, const Eigen::Matrix3d& R, const Ei
       eps = 2.0 * w * v;
       return true;
     case OrientationError::TanHalf:
-      if (!(w > 0.0)) {
+      if (!(w > 1e-9)) {  // theta within 2e-9 of pi: tan(theta/2) > 5e8
         eps.setZero();
         return false;
       }

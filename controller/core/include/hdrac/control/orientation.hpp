@@ -8,7 +8,7 @@
 namespace hdrac::control {
 
 // f(theta) u for the chosen f: theta, tan(theta/2), sin(theta) (Luh's), sin(theta/2). Writes theta.
-// Returns false only for tan(theta/2) at theta = pi, where the Rodrigues parameters are infinite.
+// Returns false only for tan(theta/2) at theta = pi (within 2e-9), where the Rodrigues parameters are infinite.
 bool orientation_error(OrientationError kind, const Eigen::Matrix3d& R, const Eigen::Matrix3d& R_d,
                        Eigen::Vector3d& eps, double& theta);
 

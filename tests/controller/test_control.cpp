@@ -1,0 +1,821 @@
+// The controller core against the paper's own claims. Tolerances: identities between two exact formulas of
+// the same solution 1e-9 (a few hundred flops on values of order 1-1e3 in double precision, with the
+// paper's damping rho2 contributing below 1e-12 far from singularities); closed-loop figures of the ideal
+// computed-torque simulation carry the tolerance stated at each assertion, set from the measured figure
+// and the paper's own precision (it quotes figures to 1-3 digits).
+#define EIGEN_RUNTIME_NO_MALLOC
+#include <hdrac/control/controller.hpp>
+#include <hdrac/control/damping.hpp>
+#include <hdrac/control/dddlsm.hpp>
+#include <hdrac/control/initial_pose.hpp>
+#include <hdrac/control/orientation.hpp>
+#include <hdrac/control/simulate.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include <check.h>  // after the standard headers: it defines a macro named fail
+
+extern "C" {
+extern volatile int alloc_count_enabled;
+extern volatile long alloc_count;
+}
+
+using namespace hdrac;
+using namespace hdrac::control;
+
+namespace {
+
+const robot::Model& model() {
+  static const robot::Model m = robot::Model::load(std::getenv("HDRAC_URDF") ? std::getenv("HDRAC_URDF")
+                                                                              : HDRAC_DEFAULT_URDF);
+  return m;
+}
+
+ControllerConfig cfg(Scheme s, Variant v, Task t, Damping d = Damping::Rho2) {
+  ControllerConfig c;
+  c.scheme = s;
+  c.variant = v;
+  c.task = t;
+  c.damping = d;
+  return c;
+}
+
+unsigned rng = 2024u;
+double urand(double lo, double hi) {
+  rng = rng * 1103515245u + 12345u;
+  return lo + (hi - lo) * ((rng >> 8) & 0xffffff) / double(0xffffff);
+}
+Vec6 random_q() {
+  Vec6 q;
+  for (int i = 0; i < 6; ++i) q[i] = urand(-M_PI, M_PI);
+  return q;
+}
+
+const Scheme kSchemes[] = {Scheme::RAC, Scheme::DARAC, Scheme::DRRAC, Scheme::HDRAC};
+const Variant kVariants[] = {Variant::DDDLSM, Variant::SVD, Variant::DLSM};
+const Task kTasks[] = {Task::Position, Task::Pose};
+
+// Task Jacobian, J qd-dot term and controlled point, as the core should see them.
+struct TaskTerms {
+  Eigen::MatrixXd J;
+  Eigen::VectorXd jdqd, x;
+};
+TaskTerms task_terms(Task t, const Vec6& q, const Vec6& qd) {
+  robot::Kinematics k;
+  robot::forward_kinematics(model(), q, k);
+  TaskTerms r;
+  if (t == Task::Pose) {
+    Mat6 J;
+    Vec6 j;
+    robot::tool_jacobian(model(), k, J);
+    robot::tool_jdot_qdot(model(), k, qd, j);
+    r.J = J;
+    r.jdqd = j;
+    r.x = k.tool.p;
+  } else {
+    robot::Mat36 Jw;
+    Vec3 j;
+    robot::wrist_jacobian(model(), k, Jw);
+    robot::wrist_jdot_qdot(model(), k, qd, j);
+    r.J = Jw.leftCols<3>();
+    r.jdqd = j;
+    r.x = k.wrist_center;
+  }
+  return r;
+}
+
+// A configuration far from every singularity: |M|, |N| >= 0.12, |S5| >= 0.3 and the task Jacobians'
+// smallest singular values >= 0.12 (rho2 there is below 1e-7, rho2^2 / sigma^2 below 1e-12).
+Vec6 far_configuration() {
+  for (;;) {
+    Vec6 q = random_q();
+    const robot::Singularity s = robot::singularity(model().puma, q);
+    if (std::fabs(s.M) < 0.12 || std::fabs(s.N) < 0.12 || std::fabs(s.S5) < 0.3) continue;
+    bool ok = true;
+    for (Task t : kTasks) {
+      const TaskTerms tt = task_terms(t, q, Vec6::Zero());
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(tt.J);
+      if (svd.singularValues().minCoeff() < 0.12) ok = false;
+    }
+    if (ok) return q;
+  }
+}
+
+Input input_near(const Vec6& q, const Vec6& qd, Task t) {
+  Input in;
+  in.q = q;
+  in.qd = qd;
+  robot::Kinematics k;
+  robot::forward_kinematics(model(), q, k);
+  in.target_position = (t == Task::Pose ? k.tool.p : k.wrist_center) + Vec3(0.03, -0.02, 0.04);
+  const Mat3 R = Eigen::AngleAxisd(0.2, Vec3(1, 2, 3).normalized()).toRotationMatrix() * k.tool.R;
+  in.target_orientation = robot::quaternion_from_rotation(R);
+  in.use_orientation = t == Task::Pose;
+  in.hold_q456 = q.tail<3>() + Vec3(0.05, -0.03, 0.02);
+  return in;
+}
+
+// The first n entries as a dynamic vector (n = 3 or 6 is known only at run time).
+Eigen::VectorXd head(const Vec6& v, int n) {
+  Eigen::VectorXd r(n);
+  for (int i = 0; i < n; ++i) r[i] = v[i];
+  return r;
+}
+
+Vec6 random_qd(double scale) {
+  Vec6 qd;
+  for (int i = 0; i < 6; ++i) qd[i] = urand(-scale, scale);
+  return qd;
+}
+
+// Example start postures (section 5): right arm, elbow up, tool along +z.
+Vec6 start(Task t, const Vec3& p) {
+  Vec6 q;
+  std::string why;
+  const bool ok = initial_joints(model(), t, p, Vec4(1, 0, 0, 0), -1, +1, q, &why);
+  ck_assert_msg(ok, "%s", why.c_str());
+  return q;
+}
+
+std::vector<IdealSimSample> run_example(const ControllerConfig& c, Task t, const Vec3& from, const Vec3& target,
+                                        double duration, bool use_orientation = false, bool kick = false) {
+  const Controller ctl(model(), c);
+  IdealSimSetup s;
+  s.q0 = start(t, from);
+  s.target.target_position = target;
+  s.target.use_orientation = use_orientation;
+  s.duration = duration;
+  s.kick.enabled = kick;
+  return simulate_ideal(ctl, s);
+}
+
+const IdealSimSample& at(const std::vector<IdealSimSample>& r, double t) {
+  const size_t i = static_cast<size_t>(std::lround(t / 0.003));
+  ck_assert_uint_lt(i, r.size());
+  return r[i];
+}
+
+// Bitwise equality of every value of two outputs (field by field: the structs have padding).
+template <typename T>
+bool bits(const T& a, const T& b) {
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+template <typename D>
+bool bits(const Eigen::MatrixBase<D>& a, const Eigen::MatrixBase<D>& b) {
+  return std::memcmp(a.derived().data(), b.derived().data(), sizeof(double) * a.size()) == 0;
+}
+bool same_bits(const Output& x, const Output& y) {
+  const Diagnostics &a = x.diag, &b = y.diag;
+  return bits(x.qdd, y.qdd) && bits(x.tau, y.tau) && bits(a.ee_position, b.ee_position) &&
+         bits(a.ee_orientation, b.ee_orientation) && bits(a.wrist_center, b.wrist_center) &&
+         bits(a.controlled_point, b.controlled_point) && bits(a.target_position, b.target_position) &&
+         bits(a.target_orientation, b.target_orientation) && bits(a.position_error, b.position_error) &&
+         bits(a.orientation_error, b.orientation_error) && bits(a.singular_values, b.singular_values) &&
+         bits(a.task_dof, b.task_dof) && bits(a.M, b.M) && bits(a.N, b.N) && bits(a.S5, b.S5) &&
+         bits(a.sigma_min, b.sigma_min) && bits(a.rho, b.rho) && bits(a.rho_M, b.rho_M) && bits(a.rho_N, b.rho_N) &&
+         bits(a.rho_S5, b.rho_S5) && bits(a.rho_r, b.rho_r) && bits(a.lyapunov, b.lyapunov) && bits(a.qdd, b.qdd) &&
+         bits(a.torque, b.torque);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------- damping
+START_TEST(t_damping_peak_25) {
+  // Section 4.4: with (57)-(59) the one-dimensional DLS solution sigma/(sigma^2+rho^2) (a* = 1) peaks at
+  // about 25; rho2's peak is at sigma = rho_max = 0.02, exactly 1/(2 rho_max). rho3 and rho4 were fitted to
+  // 25 with 4-digit constants (0.02578, 0.02041), hence 0.1 % on their peaks.
+  const DampingParams p;
+  const Damping kinds[] = {Damping::Rho2, Damping::Rho3, Damping::Rho4};
+  for (Damping d : kinds) {
+    double best = 0, arg = 0;
+    for (int i = 0; i <= 200000; ++i) {
+      const double s = i * 1e-6;
+      const double v = damped_inverse(s, damping_factor(d, p, s));
+      if (v > best) {
+        best = v;
+        arg = s;
+      }
+    }
+    ck_assert_msg(std::fabs(best - 25.0) < 0.05, "rho%d: peak %.6f at %.6f", int(d) + 1, best, arg);
+    if (d == Damping::Rho2) {
+      ck_assert_msg(std::fabs(best - 25.0) < 1e-9, "rho2 peak %.12f", best);
+      // The peak is flat to the 4th order (the first three derivatives vanish), so the grid's argmax is
+      // within a few 1e-4 of 0.02.
+      ck_assert_msg(std::fabs(arg - 0.02) < 1e-3, "rho2 argmax %.6f", arg);
+    }
+  }
+  ck_assert(std::fabs(damped_inverse(0.02, damping_factor(Damping::Rho1, p, 0.02)) - 25.0) < 1e-12);
+}
+END_TEST
+
+START_TEST(t_damping_values) {
+  const DampingParams p;
+  // rho2 ~ 0 at the edge of the singular region: 0.02 e^-8.
+  const double r2 = damping_factor(Damping::Rho2, p, 0.1);
+  ck_assert_msg(r2 < 1e-5 && std::fabs(r2 - 0.02 * std::exp(-8.0)) < 1e-15, "rho2(0.1) = %g", r2);
+  ck_assert(damping_factor(Damping::Rho3, p, 0.1) == 0.0 && damping_factor(Damping::Rho4, p, 0.1) == 0.0);
+  ck_assert(std::fabs(damping_factor(Damping::Rho3, p, 0.0) - 0.02578) < 1e-15);
+  ck_assert(std::fabs(damping_factor(Damping::Rho4, p, 0.0) - 0.02041) < 1e-15);
+  ck_assert(std::fabs(damping_factor(Damping::Rho3, p, 0.05) - 0.01289) < 1e-15);
+  ck_assert(std::fabs(damping_factor(Damping::Rho4, p, 0.05) - 0.02041 * std::sqrt(0.75)) < 1e-15);
+  for (double s : {0.0, 0.3, 1.0}) ck_assert(damping_factor(Damping::Rho1, p, s) == 0.02);
+  // (62)-(64) for M, N (negative values enter as |.|) and S5.
+  for (double s : {-0.05, -0.01, 0.0, 0.013, 0.02, 0.04, 0.07}) {
+    const double e62 = 0.02 * std::exp(-1250.0 * (std::fabs(s) - 0.02) * (std::fabs(s) - 0.02));
+    const double e64 = 0.01 * std::exp(-5000.0 * (std::fabs(s) - 0.01) * (std::fabs(s) - 0.01));
+    ck_assert_msg(std::fabs(damping_factor(Damping::Rho2, p, s) - e62) < 1e-15, "(62) at %g", s);
+    ck_assert_msg(std::fabs(damping_factor_s5(Damping::Rho2, p, s) - e64) < 1e-15, "(64) at %g", s);
+  }
+  // (29) with dt = 3 ms, delta = 0.02.
+  ck_assert(std::fabs(velocity_damping_rate(0.0, 0.003, 0.02) - 1.0 / 0.003) < 1e-9);
+  ck_assert(std::fabs(velocity_damping_rate(0.01, 0.003, 0.02) - 0.5 / 0.003) < 1e-9);
+  ck_assert(std::fabs(velocity_damping_rate(-0.015, 0.003, 0.02) - 0.25 / 0.003) < 1e-9);
+  ck_assert(velocity_damping_rate(0.02, 0.003, 0.02) == 0.0 && velocity_damping_rate(0.5, 0.003, 0.02) == 0.0);
+}
+END_TEST
+
+START_TEST(t_orientation_errors) {
+  // A rotation of theta = 0.7 rad about u from R to R_d: each f(theta) u of Theorem 1, and (34).
+  const Vec3 u = Vec3(1, -2, 0.5).normalized();
+  const Mat3 R = Eigen::AngleAxisd(1.1, Vec3(0.3, 0.1, -1).normalized()).toRotationMatrix();
+  const double th = 0.7;
+  const Mat3 Rd = Eigen::AngleAxisd(th, u).toRotationMatrix() * R;
+  const struct {
+    OrientationError k;
+    double f, V;
+  } cases[] = {{OrientationError::Theta, th, th * th / 2},
+               {OrientationError::TanHalf, std::tan(th / 2), -2 * std::log(std::cos(th / 2))},
+               {OrientationError::Sin, std::sin(th), 1 - std::cos(th)},
+               {OrientationError::SinHalf, std::sin(th / 2), 2 * (1 - std::cos(th / 2))}};
+  for (const auto& c : cases) {
+    Vec3 e;
+    double theta;
+    ck_assert(orientation_error(c.k, R, Rd, e, theta));
+    ck_assert_msg((e - c.f * u).norm() < 1e-12, "kind %d: |e - f u| = %g", int(c.k), (e - c.f * u).norm());
+    ck_assert(std::fabs(theta - th) < 1e-12);
+    ck_assert(std::fabs(orientation_potential(c.k, th) - c.V) < 1e-12);
+  }
+  // theta u stays finite and exact at a tiny angle.
+  Vec3 e;
+  double theta;
+  // (A rotation matrix resolves angles to about 1e-16 absolute.)
+  ck_assert(orientation_error(OrientationError::Theta, R, Eigen::AngleAxisd(1e-7, u).toRotationMatrix() * R, e, theta));
+  ck_assert_msg((e - 1e-7 * u).norm() < 1e-15, "%g", (e - 1e-7 * u).norm());
+  // Rodrigues parameters are infinite at theta = pi.
+  ck_assert(!orientation_error(OrientationError::TanHalf, R, Eigen::AngleAxisd(M_PI, u).toRotationMatrix() * R, e, theta));
+}
+END_TEST
+
+// ------------------------------------------------------------------------------------------------- laws
+START_TEST(t_dddlsm_zero_damping_is_inverse) {
+  // Table I Steps II-IV with the two typo fixes and zero damping equal J^-1 abar (pose) and Jw^-1 a
+  // (position) wherever J is invertible; relative 1e-9 (conditioning: configurations with |M|,|N|,|S5| > 0.02).
+  int n = 0;
+  while (n < 200) {
+    const Vec6 q = random_q();
+    const robot::Singularity s = robot::singularity(model().puma, q);
+    if (std::fabs(s.M) < 0.02 || std::fabs(s.N) < 0.02 || std::fabs(s.S5) < 0.02) continue;
+    ++n;
+    robot::Kinematics k;
+    robot::forward_kinematics(model(), q, k);
+    Mat6 J;
+    robot::tool_jacobian(model(), k, J);
+    Vec6 a = random_qd(5.0);
+    Vec6 abar;
+    abar << k.frame[2].R.transpose() * a.head<3>(), k.frame[4].R.transpose() * a.tail<3>();
+    Vec6 xi;
+    dddlsm_solve_pose(model().puma, q, abar, {}, xi);
+    const Vec6 ref = J.fullPivLu().solve(a);
+    ck_assert_msg((xi - ref).norm() <= 1e-9 * ref.norm(), "pose: %g vs |ref| %g", (xi - ref).norm(), ref.norm());
+    robot::Mat36 Jw;
+    robot::wrist_jacobian(model(), k, Jw);
+    Vec3 x3;
+    dddlsm_solve_position(model().puma, q, k.frame[2].R.transpose() * a.head<3>(), {}, x3);
+    const Vec3 ref3 = Jw.leftCols<3>().fullPivLu().solve(a.head<3>());
+    ck_assert_msg((x3 - ref3).norm() <= 1e-9 * ref3.norm(), "position: %g", (x3 - ref3).norm());
+  }
+}
+END_TEST
+
+START_TEST(t_far_all_equal) {
+  // Far from singularities HDRAC = DARAC = RAC, in every variant and task, to 1e-9; and RAC's command
+  // realises a* exactly: J qdd* + Jdot qd = a_d + Kd (v_d - J qd) + Kp eps.
+  for (int trial = 0; trial < 10; ++trial) {
+    const Vec6 q = far_configuration();
+    const Vec6 qd = random_qd(0.5);
+    for (Task t : kTasks) {
+      Input in = input_near(q, qd, t);
+      in.desired_velocity = random_qd(0.1);
+      in.desired_acceleration = random_qd(0.2);
+      Output ref;
+      ck_assert(Controller(model(), cfg(Scheme::RAC, Variant::SVD, t)).step(in, ref) == Status::Ok);
+      for (Variant v : kVariants)
+        for (Scheme s : {Scheme::RAC, Scheme::DARAC, Scheme::HDRAC}) {
+          Output out;
+          ck_assert(Controller(model(), cfg(s, v, t)).step(in, out) == Status::Ok);
+          ck_assert_msg((out.qdd - ref.qdd).norm() < 1e-9, "task %d variant %d scheme %d: %g (|qdd| %g)", int(t),
+                        int(v), int(s), (out.qdd - ref.qdd).norm(), ref.qdd.norm());
+          ck_assert(out.diag.rho_r == 0.0);
+        }
+      const TaskTerms tt = task_terms(t, q, qd);
+      const int n = int(tt.J.rows());
+      const ControllerConfig c;
+      const Eigen::VectorXd eps = [&] {
+        Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+        e.head(3) = in.target_position - tt.x;
+        if (n == 6) {
+          Vec3 eo;
+          double th;
+          robot::Kinematics k;
+          robot::forward_kinematics(model(), q, k);
+          orientation_error(OrientationError::Sin, k.tool.R, robot::rotation_from_quaternion(in.target_orientation), eo, th);
+          e.tail(3) = eo;
+        }
+        return e;
+      }();
+      const Eigen::VectorXd qdn = head(qd, n), lhs = tt.J * head(ref.qdd, n) + tt.jdqd;
+      const Eigen::VectorXd rhs =
+          head(in.desired_acceleration, n) + c.kd * (head(in.desired_velocity, n) - tt.J * qdn) + c.kp * eps;
+      ck_assert_msg((lhs - rhs).norm() < 1e-9, "a* mismatch %g", (lhs - rhs).norm());
+      if (t == Task::Position) {
+        const Vec3 hold = c.kp * (in.hold_q456 - q.tail<3>()) - c.kd * qd.tail<3>();
+        ck_assert((ref.qdd.tail<3>() - hold).norm() < 1e-12);
+      }
+    }
+  }
+}
+END_TEST
+
+START_TEST(t_svd_forms_match_23) {
+  // Near a singularity (rho, rho_r > 0): the dlsm form equals (23) written with matrices,
+  // (J^T J + rho^2 I)^-1 (J^T a* - rho_r rho^2 qd), and DRRAC is (23) with rho_r = 1/dt. 1e-9 relative.
+  const Vec6 q = start(Task::Pose, Vec3(-0.0203, 0.1501, 0.87));  // near the arm-up pose: M, N, S5 small
+  const Vec6 qd = random_qd(0.4);
+  for (Task t : kTasks)
+    for (Scheme s : {Scheme::DARAC, Scheme::HDRAC, Scheme::DRRAC}) {
+      Input in = input_near(q, qd, t);
+      const ControllerConfig c = cfg(s, Variant::DLSM, t);
+      Output out;
+      ck_assert(Controller(model(), c).step(in, out) == Status::Ok);
+      const TaskTerms tt = task_terms(t, q, qd);
+      const int n = int(tt.J.rows());
+      // a* from RAC's identity: J qdd_rac = a* for the same input (far-test above), computed here directly.
+      Output rac;
+      Controller(model(), cfg(Scheme::RAC, Variant::SVD, t)).step(in, rac);
+      const Eigen::VectorXd a = tt.J * head(rac.qdd, n);
+      const double rho = out.diag.rho, rr = out.diag.rho_r;
+      ck_assert(rho > 1e-4);
+      if (s == Scheme::HDRAC) ck_assert(rr > 0 && std::fabs(rr - velocity_damping_rate(out.diag.sigma_min, 0.003, 0.02)) < 1e-9);
+      if (s == Scheme::DRRAC) ck_assert(std::fabs(rr - 1 / 0.003) < 1e-9);
+      if (s == Scheme::DARAC) ck_assert(rr == 0.0);
+      const Eigen::MatrixXd A = tt.J.transpose() * tt.J + rho * rho * Eigen::MatrixXd::Identity(n, n);
+      const Eigen::VectorXd ref = A.ldlt().solve(tt.J.transpose() * a - rr * rho * rho * head(qd, n));
+      ck_assert_msg((head(out.qdd, n) - ref).norm() <= 1e-9 * (1 + ref.norm()), "task %d scheme %d: %g (|ref| %g)",
+                    int(t), int(s), (head(out.qdd, n) - ref).norm(), ref.norm());
+      // (44) = (23): the dddlsm rewriting holds for the svd form too (checked through the identity).
+      const Eigen::VectorXd alt = A.ldlt().solve(tt.J.transpose() * (a + rr * tt.J * head(qd, n))) - rr * head(qd, n);
+      ck_assert((alt - ref).norm() <= 1e-9 * (1 + ref.norm()));
+    }
+}
+END_TEST
+
+START_TEST(t_computed_torque) {
+  // (4): tau = M(q) qdd* + f(q, qd), f by Newton-Euler with qdd = 0. 1e-9 relative to |tau|.
+  const Vec3 g(0, 0, -9.81);
+  for (int i = 0; i < 5; ++i) {
+    const Vec6 q = random_q(), qd = random_qd(1.0);
+    for (Task t : kTasks) {
+      const Input in = input_near(q, qd, t);
+      Output out;
+      Controller(model(), cfg(Scheme::HDRAC, Variant::SVD, t), g).step(in, out);
+      const Vec6 ref = robot::mass_matrix(model(), q) * out.qdd + robot::inverse_dynamics(model(), q, qd, Vec6::Zero(), g);
+      ck_assert_msg((out.tau - ref).norm() <= 1e-9 * (1 + ref.norm()), "%g", (out.tau - ref).norm());
+      ck_assert(out.diag.torque == out.tau && out.diag.qdd == out.qdd);
+    }
+  }
+}
+END_TEST
+
+START_TEST(t_bounded_at_singular) {
+  // At the arm-up pose (q5 = 0 exactly; M = b3 b4 = 0.0088, N = -b4: three near-degenerate directions) with
+  // a target 0.3 m away: every damped law returns a finite command. In the svd/dlsm forms with rho2 each
+  // direction's gain is sigma/(sigma^2 + rho2(sigma)^2) <= 25 (section 4.4) and the velocity term is at most
+  // rho_r |qd|, so |qdd*| <= 25 |a*| + |qd|/dt exactly; dddlsm's triangular solve (47)-(52) chains the
+  // damped gains, bounded here by 25^2 |a*| + |qd|/dt. RAC reports Singular with a finite braking command.
+  Vec6 q;
+  q << 0, -M_PI / 2, M_PI / 2, 0, 0, 0;
+  const Vec6 qd = random_qd(0.3);
+  for (Task t : kTasks) {
+    Input in = input_near(q, qd, t);
+    in.target_position += Vec3(0.2, -0.2, -0.1);
+    Output rac;
+    ck_assert(Controller(model(), cfg(Scheme::RAC, Variant::SVD, t)).step(in, rac) ==
+              (t == Task::Pose ? Status::Singular : Status::Ok));
+    if (t == Task::Pose) {
+      ck_assert(rac.qdd.allFinite() && rac.tau.allFinite());
+      ck_assert((rac.qdd + 16.0 * qd).norm() < 1e-12);
+    }
+    // |a*| from the undamped problem's right-hand side: Kp eps - Kd J qd - Jdot qd (+ orientation).
+    const TaskTerms tt = task_terms(t, q, qd);
+    const int n = int(tt.J.rows());
+    Eigen::VectorXd eps = Eigen::VectorXd::Zero(n);
+    eps.head(3) = in.target_position - tt.x;
+    if (n == 6) {
+      Vec3 eo;
+      double th;
+      robot::Kinematics k;
+      robot::forward_kinematics(model(), q, k);
+      orientation_error(OrientationError::Sin, k.tool.R, robot::rotation_from_quaternion(in.target_orientation), eo, th);
+      eps.tail(3) = eo;
+    }
+    const double a_norm = (64.0 * eps - 16.0 * tt.J * head(qd, n) - tt.jdqd).norm();
+    for (Scheme s : {Scheme::DARAC, Scheme::HDRAC, Scheme::DRRAC})
+      for (Variant v : kVariants) {
+        Output out;
+        ck_assert(Controller(model(), cfg(s, v, t)).step(in, out) == Status::Ok);
+        const double bound = (v == Variant::DDDLSM ? 625.0 : 25.0) * a_norm + head(qd, n).norm() / 0.003;
+        ck_assert_msg(head(out.qdd, n).allFinite() && head(out.qdd, n).norm() <= bound,
+                      "task %d scheme %d variant %d: |qdd| %g > %g", int(t), int(s), int(v), head(out.qdd, n).norm(), bound);
+      }
+  }
+}
+END_TEST
+
+// ------------------------------------------------------------------------------------------- degenerate
+START_TEST(t_eq28_one_sample) {
+  // (28): with rho_r = 1/dt (HDRAC at sigma_min = 0, and DRRAC) one ideal sample qd <- qd + dt qdd* removes
+  // the velocity along the degenerated direction: |v_n^T qd+| <= 1e-9 |qd| (rho^2/(sigma^2+rho^2) = 1 - 1e-30
+  // there). DARAC leaves that component unchanged (its gamma_n = 0). dddlsm: the damped coordinate
+  // (q4 at S5 = 0, q1 at N = 0) is zeroed, qd+_i = dt xi_i with xi_i = 0.
+  Vec6 q_up;
+  q_up << 0, -M_PI / 2, M_PI / 2, 0, 0, 0;                   // S5 = 0 exactly
+  const Vec6 q_n = start(Task::Position, Vec3(0, 0.1501, 0.8));  // N = 0 (wrist on the circle)
+  ck_assert(std::fabs(robot::singularity(model().puma, q_n).N) < 1e-12);
+  const struct {
+    Task t;
+    const Vec6& q;
+    int dd_coord;
+  } cases[] = {{Task::Pose, q_up, 3}, {Task::Position, q_n, 0}};
+  for (const auto& cs : cases) {
+    const Vec6 qd = random_qd(0.5);
+    const Input in = input_near(cs.q, qd, cs.t);
+    const TaskTerms tt = task_terms(cs.t, cs.q, qd);
+    const int n = int(tt.J.rows());
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(tt.J, Eigen::ComputeFullV);
+    ck_assert(svd.singularValues()[n - 1] < 1e-12);
+    const Eigen::VectorXd vn = svd.matrixV().col(n - 1);
+    const double before = vn.dot(head(qd, n));
+    ck_assert(std::fabs(before) > 1e-3);
+    for (Variant v : kVariants)
+      for (Scheme s : {Scheme::HDRAC, Scheme::DRRAC, Scheme::DARAC}) {
+        Output out;
+        ck_assert(Controller(model(), cfg(s, v, cs.t)).step(in, out) == Status::Ok);
+        const Vec6 next = qd + 0.003 * out.qdd;
+        if (s != Scheme::DARAC) ck_assert(std::fabs(out.diag.rho_r - 1 / 0.003) < 1e-6);
+        if (v == Variant::DDDLSM) {
+          if (s != Scheme::DARAC) ck_assert_msg(std::fabs(next[cs.dd_coord]) < 1e-12, "dd coord %g", next[cs.dd_coord]);
+          continue;
+        }
+        const double after = vn.dot(head(next, n));
+        if (s == Scheme::DARAC)
+          ck_assert_msg(std::fabs(after - before) < 1e-9, "darac changed v_n^T qd: %g -> %g", before, after);
+        else
+          ck_assert_msg(std::fabs(after) < 1e-9 * qd.norm(), "task %d variant %d scheme %d: %g -> %g", int(cs.t),
+                        int(v), int(s), before, after);
+      }
+  }
+}
+END_TEST
+
+START_TEST(t_lyapunov) {
+  // (32) along an ideal closed loop (pose task, target = the start pose) from the wrist singularity with the
+  // self-motion qd4 = -qd6 = 0.5 rad/s, in the svd and dlsm forms (which (32) is written for), at q5 = 0 and
+  // q5 = 0.005 (inside the deceleration region delta = 0.02): under HDRAC V never increases (1e-12 V0 of
+  // rounding) and falls below 1e-4 V0 within 2 s; under DARAC (38) the degenerate velocity persists
+  // (qd4 >= 0.4 rad/s, qd4 + qd6 ~ 0 after 2 s) and V stays above half its start.
+  for (double q5 : {0.0, 0.005})
+    for (Variant v : {Variant::SVD, Variant::DLSM})
+      for (Scheme s : {Scheme::HDRAC, Scheme::DARAC}) {
+        const Controller ctl(model(), cfg(s, v, Task::Pose));
+        IdealSimSetup su;
+        su.q0 << 0, -M_PI / 2, M_PI / 2, 0, q5, 0;
+        robot::Kinematics k;
+        robot::forward_kinematics(model(), su.q0, k);
+        su.target.target_position = k.tool.p;
+        su.target.target_orientation = robot::quaternion_from_rotation(k.tool.R);
+        su.target.use_orientation = true;
+        su.qd0 << 0, 0, 0, 0.5, 0, -0.5;
+        su.duration = 2.0;
+        const auto r = simulate_ideal(ctl, su);
+        const double V0 = r.front().diag.lyapunov, V1 = r.back().diag.lyapunov;
+        ck_assert(V0 > 1e-5);
+        if (s == Scheme::HDRAC) {
+          for (size_t i = 1; i < r.size(); ++i)
+            ck_assert_msg(r[i].diag.lyapunov <= r[i - 1].diag.lyapunov + 1e-12 * V0, "q5 %g variant %d: V rises at %g s",
+                          q5, int(v), r[i].t);
+          ck_assert_msg(V1 < 1e-4 * V0, "q5 %g variant %d: V %g -> %g", q5, int(v), V0, V1);
+          ck_assert(std::fabs(r.back().qd[3]) < 1e-3 && std::fabs(r.back().qd[5]) < 1e-3);
+        } else {
+          ck_assert_msg(r.back().qd[3] >= 0.4 && std::fabs(r.back().qd[3] + r.back().qd[5]) < 1e-3,
+                        "q5 %g variant %d: qd4 %g qd6 %g", q5, int(v), r.back().qd[3], r.back().qd[5]);
+          ck_assert(V1 > 0.5 * V0);
+        }
+      }
+}
+END_TEST
+
+// --------------------------------------------------------------------------------------------- examples
+START_TEST(t_example2) {
+  // Target (-0.05, 0.05, 0.8) inside the N = 0 circle (radius d2 - d3 = 0.1501). The nearest boundary point
+  // is 0.1501 (-1, 1)/sqrt2 = (-0.10614, 0.10614, 0.8), 0.1501 - 0.0707 = 79.39 mm from the target.
+  // HDRAC: rests there at 4 s (within 0.5 mm, |qd| < 1e-3; measured 0.02 mm, 4e-4), never crossing the
+  // circle after 0.5 s. DARAC: keeps crossing it (N changes sign >= 4 times in [1, 4] s; measured ~10) with
+  // joint speeds above 1 rad/s in the last second (measured ~4-5 rad/s).
+  const Vec3 from(-0.1, 0.2, 0.8), target(-0.05, 0.05, 0.8);
+  const Vec3 nearest(-0.1501 / std::sqrt(2.0), 0.1501 / std::sqrt(2.0), 0.8);
+  const auto hd = run_example(cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Position), Task::Position, from, target, 4.0);
+  const auto da = run_example(cfg(Scheme::DARAC, Variant::DDDLSM, Task::Position), Task::Position, from, target, 4.0);
+  const IdealSimSample& end = hd.back();
+  ck_assert_msg((end.diag.controlled_point - nearest).norm() < 5e-4, "HDRAC rests at (%g %g %g)",
+                end.diag.controlled_point.x(), end.diag.controlled_point.y(), end.diag.controlled_point.z());
+  ck_assert_msg(std::fabs(end.diag.position_error - 0.0794) < 5e-4, "HDRAC error %g", end.diag.position_error);
+  ck_assert_msg(end.qd.norm() < 1e-3, "HDRAC |qd| %g", end.qd.norm());
+  auto crossings = [](const std::vector<IdealSimSample>& r, double t0) {
+    int c = 0;
+    for (size_t i = 1; i < r.size(); ++i)
+      if (r[i].t >= t0 && (r[i].diag.N > 0) != (r[i - 1].diag.N > 0)) ++c;
+    return c;
+  };
+  ck_assert_int_eq(crossings(hd, 0.5), 0);
+  const int dc = crossings(da, 1.0);
+  ck_assert_msg(dc >= 4, "DARAC crossings %d", dc);
+  double vmax = 0;
+  for (const auto& x : da)
+    if (x.t >= 3.0) vmax = std::max(vmax, x.qd.head<3>().norm());
+  ck_assert_msg(vmax > 1.0, "DARAC max |qd| in the last second %g", vmax);
+  for (const auto& x : da) ck_assert(x.status == Status::Ok && x.diag.torque.allFinite());
+}
+END_TEST
+
+START_TEST(t_example3) {
+  // Pose task, tool up, from the tool point (-0.1, 0.2, 0.94) to the arm-up pose (q5 = 0), kick of 0.5 rad/s
+  // on qd4 at 2 s. Before the kick the setup is symmetric: qd4 = 0 (to 1e-9). After it DARAC keeps the
+  // self-motion qd4 = -qd6 (at 4 s |qd4| > 0.1 rad/s, |qd4 + qd6| < 1 % of it; measured 0.155), HDRAC stops
+  // both (|qd4|, |qd6| < 5e-3 at 4 s; measured 1e-3).
+  const Vec3 from(-0.1, 0.2, 0.94), target(-0.0203, 0.1501, 1.0049);
+  const auto hd = run_example(cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Pose), Task::Pose, from, target, 4.0, true, true);
+  const auto da = run_example(cfg(Scheme::DARAC, Variant::DDDLSM, Task::Pose), Task::Pose, from, target, 4.0, true, true);
+  ck_assert(std::fabs(at(da, 1.995).qd[3]) < 1e-9 && std::fabs(at(hd, 1.995).qd[3]) < 1e-9);
+  const Vec6 d = da.back().qd, h = hd.back().qd;
+  ck_assert_msg(std::fabs(d[3]) > 0.1 && std::fabs(d[3] + d[5]) < 0.01 * std::fabs(d[3]), "DARAC qd4 %g qd6 %g", d[3], d[5]);
+  ck_assert_msg(std::fabs(h[3]) < 5e-3 && std::fabs(h[5]) < 5e-3, "HDRAC qd4 %g qd6 %g", h[3], h[5]);
+  ck_assert(std::fabs(da.back().diag.S5) < 0.01);
+  ck_assert(hd.back().diag.position_error < 1e-3 && da.back().diag.position_error < 1e-3);
+}
+END_TEST
+
+START_TEST(t_example4) {
+  // From (-0.1, 0.2, 0.8) to the singular point (0, 0.1501, 0.8). At 1.2 s DRRAC is clearly behind: about
+  // 2 mm left (1.5-3 mm; measured 2.19), more than twice HDRAC's (measured 0.60 mm) and DARAC's (0.12 mm),
+  // both below 1 mm.
+  const Vec3 from(-0.1, 0.2, 0.8), target(0, 0.1501, 0.8);
+  double e[3];
+  const Scheme s[3] = {Scheme::DARAC, Scheme::DRRAC, Scheme::HDRAC};
+  for (int i = 0; i < 3; ++i)
+    e[i] = at(run_example(cfg(s[i], Variant::DDDLSM, Task::Position), Task::Position, from, target, 1.2), 1.2)
+               .diag.position_error;
+  ck_assert_msg(e[1] > 1.5e-3 && e[1] < 3e-3, "DRRAC %g", e[1]);
+  ck_assert_msg(e[0] < 1e-3 && e[2] < 1e-3, "DARAC %g HDRAC %g", e[0], e[2]);
+  ck_assert_msg(e[1] > 2 * std::max(e[0], e[2]), "DRRAC %g vs %g %g", e[1], e[0], e[2]);
+}
+END_TEST
+
+START_TEST(t_example5) {
+  // From (0, 0.1501, 0.8) moved 1e-4 m radially off the N = 0 circle, to (0, 0.2, 0.8), HDRAC with each
+  // damping factor: the time the wrist centre needs to move 1 mm. rho2 leaves first (measured 0.126 s), then
+  // rho4 and rho1 (0.153, 0.156 s), then rho3 (0.171 s); margins of at least 3 ticks between rho2 and the
+  // rest and between rho1/rho4 and rho3. All reach the target (< 1 mm by 1 s, < 1e-5 m by 3 s).
+  const Vec3 from = offset_from_circle(Vec3(0, 0.1501, 0.8), 1e-4);
+  ck_assert((from - Vec3(0, 0.1502, 0.8)).norm() < 1e-15);
+  double leave[4];
+  const Damping d[4] = {Damping::Rho1, Damping::Rho2, Damping::Rho3, Damping::Rho4};
+  for (int i = 0; i < 4; ++i) {
+    const auto r = run_example(cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Position, d[i]), Task::Position, from,
+                               Vec3(0, 0.2, 0.8), 3.0);
+    leave[i] = -1;
+    for (const auto& x : r)
+      if ((x.diag.controlled_point - r.front().diag.controlled_point).norm() > 1e-3) {
+        leave[i] = x.t;
+        break;
+      }
+    ck_assert(leave[i] > 0);
+    ck_assert_msg(at(r, 1.0).diag.position_error < 1e-3 && r.back().diag.position_error < 1e-5, "rho%d", i + 1);
+  }
+  const double tick = 0.003;
+  ck_assert_msg(leave[1] + 3 * tick <= std::min(leave[0], leave[3]), "rho2 %g rho1 %g rho4 %g", leave[1], leave[0], leave[3]);
+  ck_assert_msg(std::max(leave[0], leave[3]) + 3 * tick <= leave[2], "rho1 %g rho4 %g rho3 %g", leave[0], leave[3], leave[2]);
+}
+END_TEST
+
+// --------------------------------------------------------------------------------------------- realtime
+START_TEST(t_no_allocation) {
+  // Every scheme, variant and task, near and far from singularities: step() allocates nothing (a counting
+  // malloc/calloc/realloc/aligned_alloc over the whole process, and Eigen's runtime check in this unit).
+  std::vector<Controller> ctls;
+  for (Scheme s : kSchemes)
+    for (Variant v : kVariants)
+      for (Task t : kTasks) ctls.emplace_back(model(), cfg(s, v, t));
+  Vec6 q_up;
+  q_up << 0, -M_PI / 2, M_PI / 2, 0, 0, 0;
+  std::vector<Input> inputs = {input_near(far_configuration(), random_qd(0.5), Task::Pose),
+                               input_near(q_up, random_qd(0.5), Task::Pose),
+                               input_near(random_q(), random_qd(1.0), Task::Position)};
+  Input bad = inputs[0];
+  bad.qd[2] = NAN;
+  inputs.push_back(bad);
+  Output out;
+  long steps = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  alloc_count = 0;
+  alloc_count_enabled = 1;
+  for (const Controller& c : ctls)
+    for (const Input& in : inputs) {
+      c.step(in, out);
+      ++steps;
+    }
+  alloc_count_enabled = 0;
+  Eigen::internal::set_is_malloc_allowed(true);
+  ck_assert_int_eq(steps, 4 * 3 * 2 * 4);
+  ck_assert_msg(alloc_count == 0, "%ld allocations in %ld steps", alloc_count, steps);
+  // The counter does count: a vector push allocates.
+  alloc_count_enabled = 1;
+  std::vector<int>* v = new std::vector<int>(10);
+  alloc_count_enabled = 0;
+  delete v;
+  ck_assert_int_ge(alloc_count, 1);
+}
+END_TEST
+
+START_TEST(t_determinism) {
+  // Same inputs, bit-identical outputs: twice on one controller, once on a second one built from the same
+  // configuration, and two whole ideal runs of example 2.
+  for (Scheme s : kSchemes)
+    for (Variant v : kVariants)
+      for (Task t : kTasks) {
+        const Controller a(model(), cfg(s, v, t)), b(model(), cfg(s, v, t));
+        const Input in = input_near(random_q(), random_qd(1.0), t);
+        Output o1, o2, o3;
+        const Status s1 = a.step(in, o1), s2 = a.step(in, o2), s3 = b.step(in, o3);
+        ck_assert(s1 == s2 && s2 == s3);
+        ck_assert(same_bits(o1, o2) && same_bits(o1, o3));
+      }
+  const ControllerConfig c = cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Position);
+  const auto r1 = run_example(c, Task::Position, Vec3(-0.1, 0.2, 0.8), Vec3(-0.05, 0.05, 0.8), 1.0);
+  const auto r2 = run_example(c, Task::Position, Vec3(-0.1, 0.2, 0.8), Vec3(-0.05, 0.05, 0.8), 1.0);
+  ck_assert_uint_eq(r1.size(), r2.size());
+  for (size_t i = 0; i < r1.size(); ++i)
+    ck_assert(std::memcmp(r1[i].q.data(), r2[i].q.data(), sizeof(double) * 6) == 0 &&
+              std::memcmp(r1[i].diag.torque.data(), r2[i].diag.torque.data(), sizeof(double) * 6) == 0);
+}
+END_TEST
+
+// ----------------------------------------------------------------------------------------------- errors
+START_TEST(t_bad_input) {
+  // Any non-finite input, or a zero target quaternion: BadInput and an all-zero (finite) output.
+  const Controller c(model(), cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Pose));
+  const Input good = input_near(far_configuration(), random_qd(0.5), Task::Pose);
+  Output out;
+  ck_assert(c.step(good, out) == Status::Ok);
+  for (int field = 0; field < 7; ++field)
+    for (double bad : {double(NAN), double(INFINITY), -double(INFINITY)}) {
+      Input in = good;
+      switch (field) {
+        case 0: in.q[4] = bad; break;
+        case 1: in.qd[0] = bad; break;
+        case 2: in.target_position[1] = bad; break;
+        case 3: in.target_orientation[2] = bad; break;
+        case 4: in.desired_velocity[5] = bad; break;
+        case 5: in.desired_acceleration[3] = bad; break;
+        case 6: in.hold_q456[0] = bad; break;
+      }
+      ck_assert_msg(c.step(in, out) == Status::BadInput, "field %d", field);
+      ck_assert(out.qdd.isZero(0) && out.tau.isZero(0));
+    }
+  Input in = good;
+  in.target_orientation.setZero();
+  ck_assert(c.step(in, out) == Status::BadInput);
+  // Rodrigues error at theta = pi: a finite braking command.
+  ControllerConfig tc = cfg(Scheme::HDRAC, Variant::SVD, Task::Pose);
+  tc.orientation_error = OrientationError::TanHalf;
+  in = good;
+  robot::Kinematics k;
+  robot::forward_kinematics(model(), in.q, k);
+  in.target_orientation = robot::quaternion_from_rotation(Eigen::AngleAxisd(M_PI, Vec3::UnitX()).toRotationMatrix() * k.tool.R);
+  ck_assert(Controller(model(), tc).step(in, out) == Status::OrientationUndefined);
+  ck_assert((out.qdd + 16.0 * in.qd).norm() < 1e-12 && out.tau.allFinite());
+}
+END_TEST
+
+START_TEST(t_bad_config) {
+  auto rejects = [](const ControllerConfig& c, const char* word, const robot::Model& m) {
+    try {
+      Controller x(m, c);
+    } catch (const ConfigError& e) {
+      ck_assert_msg(std::strstr(e.what(), word) != nullptr, "message '%s' lacks '%s'", e.what(), word);
+      ck_assert(std::strchr(e.what(), '\n') == nullptr);
+      return;
+    }
+    ck_abort_msg("accepted a bad configuration (%s)", word);
+  };
+  ControllerConfig c;
+  c.period = 0;
+  rejects(c, "period", model());
+  c = {};
+  c.kp = -1;
+  rejects(c, "kp", model());
+  c = {};
+  c.delta = NAN;
+  rejects(c, "delta", model());
+  c = {};
+  c.damping_params.rho3.epsilon = 0;
+  rejects(c, "rho3", model());
+  // A chain without the PUMA shape (joint 5 moved off the wrist): dddlsm is refused, svd accepted.
+  std::ifstream f(std::getenv("HDRAC_URDF") ? std::getenv("HDRAC_URDF") : HDRAC_DEFAULT_URDF);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string xml = ss.str();
+  const size_t j5 = xml.find("<joint name=\"joint5\"");
+  ck_assert(j5 != std::string::npos);
+  const std::string xyz = "xyz=\"0 0 0\"";
+  const size_t at5 = xml.find(xyz, j5);
+  ck_assert(at5 != std::string::npos && at5 < xml.find("</joint>", j5));
+  xml.replace(at5, xyz.size(), "xyz=\"0 0 0.05\"");
+  const robot::Model other = robot::Model::from_urdf_string(xml, "offset-wrist.urdf");
+  ck_assert(!other.puma.valid);
+  c = {};
+  c.variant = Variant::DDDLSM;
+  rejects(c, "dddlsm", other);
+  c.variant = Variant::SVD;
+  c.task = Task::Pose;
+  const Controller ok(other, c);
+  Output out;
+  ck_assert(ok.step(input_near(random_q(), random_qd(0.2), Task::Pose), out) == Status::Ok);
+  ck_assert(out.diag.M == 0 && out.diag.N == 0 && out.diag.S5 == 0);
+}
+END_TEST
+
+START_TEST(t_initial_pose) {
+  // The ZYZ wrist reading: frames 4..6 = R(joint 4 origin) Rz(q4) Ry(q5) Rz(q6) relative to frame 3, for
+  // random wrist angles (checked by forward kinematics, 1e-12), and the examples' start postures.
+  for (int i = 0; i < 50; ++i) {
+    Vec6 q = random_q();
+    robot::Kinematics k;
+    robot::forward_kinematics(model(), q, k);
+    const Mat3 W = Eigen::AngleAxisd(q[3], Vec3::UnitZ()).toRotationMatrix() *
+                   Eigen::AngleAxisd(q[4], Vec3::UnitY()).toRotationMatrix() *
+                   Eigen::AngleAxisd(q[5], Vec3::UnitZ()).toRotationMatrix();
+    const Mat3 R36 = k.frame[2].R.transpose() * k.frame[5].R;
+    ck_assert((R36 - model().joints[3].origin.R * W).norm() < 1e-12);
+  }
+  Vec6 q;
+  q << 0, -M_PI / 2, M_PI / 2, 0, 0, 0;
+  robot::Kinematics k;
+  robot::forward_kinematics(model(), q, k);
+  ck_assert((k.tool.p - Vec3(-0.0203, 0.1501, 1.0049)).norm() < 1e-12 && (k.tool.R - Mat3::Identity()).norm() < 1e-12);
+  // Example 3's tool start has its wrist centre at examples 1, 2, 4's start: the same joints.
+  const Vec6 a = start(Task::Position, Vec3(-0.1, 0.2, 0.8)), b = start(Task::Pose, Vec3(-0.1, 0.2, 0.94));
+  ck_assert((a - b).norm() < 1e-12);
+  const robot::Singularity s = robot::singularity(model().puma, a);
+  ck_assert(s.N < 0 && s.M > 0);
+  forward_kinematics(model(), a, k);
+  ck_assert((k.tool.R - Mat3::Identity()).norm() < 1e-12);
+  ck_assert(!initial_joints(model(), Task::Position, Vec3(0, 0.1, 0.8), Vec4(1, 0, 0, 0), -1, 1, q));
+}
+END_TEST
+
+static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
+  Suite* s = suite_create(name);
+  TCase* tc = tcase_create(name);
+  tcase_set_timeout(tc, 120);
+  for (const TTest* t : tests) _tcase_add_test(tc, t, 0, 0, 0, 1);
+  suite_add_tcase(s, tc);
+  return s;
+}
+
+int main() {
+  SRunner* sr = srunner_create(make("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors}));
+  srunner_add_suite(sr, make("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23,
+                                      t_computed_torque, t_bounded_at_singular}));
+  srunner_add_suite(sr, make("degenerate", {t_eq28_one_sample, t_lyapunov}));
+  srunner_add_suite(sr, make("examples", {t_example2, t_example3, t_example4, t_example5}));
+  srunner_add_suite(sr, make("realtime", {t_no_allocation, t_determinism}));
+  srunner_add_suite(sr, make("errors", {t_bad_input, t_bad_config, t_initial_pose}));
+  srunner_run_all(sr, CK_NORMAL);
+  const int failed = srunner_ntests_failed(sr);
+  srunner_free(sr);
+  return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+}
