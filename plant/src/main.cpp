@@ -1,0 +1,295 @@
+// hdrac-plant: the PUMA 560 in ODE behind the same LCM messages as the real arm.
+//
+//   --lockstep (default): publish state k, wait for the command whose state_seq is k, integrate one control
+//     period, publish k+1; utime is simulation time from 0. No answer within plant.lockstep_timeout wall
+//     seconds: state k again (FLAG_RESEND), at most plant.lockstep_resends times, then FLAG_FAULT, exit 3.
+//   --realtime: a fixed-rate loop on absolute deadlines; each period applies the newest valid command (zero-
+//     order hold); a command older than plant.stale_periods periods is stale: the brake holds the joints
+//     (FLAG_BRAKING) until fresh commands come. Before the first command the brake holds the start pose.
+// Exit: 0 on SIGINT/SIGTERM or --duration reached, 2 on bad arguments/configuration, 1 when LCM cannot be
+// opened, 3 on a fault (lockstep timeout, ODE failure).
+#include <hdrac/common/bus.hpp>
+#include <hdrac/common/cli.hpp>
+#include <hdrac/common/clock.hpp>
+#include <hdrac/common/config_io.hpp>
+#include <hdrac/common/joint_codec.hpp>
+#include <hdrac/common/rate_loop.hpp>
+#include <hdrac/common/realtime.hpp>
+#include <hdrac/common/shutdown.hpp>
+#include <hdrac/config_t.hpp>
+#include <hdrac/joint_state_t.hpp>
+#include <hdrac/plant_status_t.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+
+#include "hdrac/plant/plant.hpp"
+#include "hdrac/plant/validate.hpp"
+
+namespace {
+using namespace hdrac;
+using common::mono_ns;
+constexpr const char* kProgram = "hdrac-plant";
+using S = hdrac::joint_state_t;
+
+// All the daemon's state; everything is allocated in the constructor, before the loop.
+struct Daemon {
+  common::Mode mode;
+  Scenario scenario;
+  robot::Model model;
+  std::unique_ptr<plant::Plant> plant;
+  std::unique_ptr<plant::CommandValidator> validator;
+  std::unique_ptr<common::Bus> bus;
+  common::MessageQueue commands{64, 1024};
+  std::string ch_state, ch_command, ch_config, ch_status;
+  S state;
+  plant_status_t status;
+  config_t config;
+  int64_t seq = 0;            // seq of the newest published state (its index k)
+  int64_t answered = -1;      // newest state answered by an applied command
+  int32_t pending_flags = 0;  // FLAG_CMD_REJECTED since the last published state
+  int64_t resends = 0, overruns = 0, stale_events = 0, braking_periods = 0, step_ns = 0, max_step_ns = 0;
+  int64_t max_lateness_ns = 0;
+  double duration = 0;        // --duration: stop after this many (sim or wall) seconds; 0: never
+
+  void publish_state(int32_t flags, int64_t utime) {
+    state.utime = utime;
+    state.seq = seq;
+    for (int i = 0; i < robot::kDof; ++i) {
+      state.position[size_t(i)] = plant->q()[i];
+      state.velocity[size_t(i)] = plant->qd()[i];
+      state.torque_applied[size_t(i)] = plant->torque_applied()[i];
+    }
+    state.flags = flags;
+    bus->publish(ch_state, state);
+    const plant::CommandCounters& c = validator->counters();
+    status.utime = utime;
+    status.seq = seq;
+    status.flags = flags;
+    status.commands_received = c.received;
+    status.commands_applied = c.applied;
+    status.duplicates = c.duplicates;
+    status.rejected = c.rejected();
+    status.rejected_undecodable = c.undecodable;
+    status.rejected_num_joints = c.num_joints;
+    status.rejected_non_finite = c.non_finite;
+    status.rejected_seq = c.bad_seq;
+    status.rejected_over_limit = c.over_limit;
+    status.clipped = c.clipped;
+    status.dropped = commands.dropped_full() + commands.dropped_oversize();
+    status.resends = resends;
+    status.overruns = overruns;
+    status.stale_events = stale_events;
+    status.braking_periods = braking_periods;
+    status.step_ns = step_ns;
+    status.max_step_ns = max_step_ns;
+    status.max_lateness_ns = max_lateness_ns;
+    status.joint_separation = plant->world().joint_separation();
+    bus->publish(ch_status, status);
+  }
+
+  void publish_config(int64_t utime) {
+    config.utime = utime;
+    bus->publish(ch_config, config);
+  }
+
+  bool integrate(const robot::Vec6& tau, bool brake) {
+    const int64_t t0 = mono_ns();
+    const bool ok = plant->step_period(tau, brake);
+    step_ns = mono_ns() - t0;
+    if (step_ns > max_step_ns) max_step_ns = step_ns;
+    if (brake) ++braking_periods;
+    ++seq;
+    return ok;
+  }
+
+  int fault(const char* what, int64_t utime) {
+    publish_state(S::FLAG_FAULT | pending_flags, utime);
+    std::fprintf(stderr, "%s: fault: %s; stopping\n", kProgram, what);
+    return 3;
+  }
+
+  int run_lockstep();
+  int run_realtime();
+};
+
+int Daemon::run_lockstep() {
+  const robot::Vec6 zero = robot::Vec6::Zero();
+  const int64_t timeout_ns = std::llround(scenario.plant.lockstep_timeout * 1e9);
+  const int64_t per_second = std::llround(1.0 / plant->period());
+  const int64_t max_k = duration > 0 ? std::llround(duration / plant->period()) : -1;
+  publish_config(0);
+  publish_state(0, 0);
+  int32_t next_flags = 0;
+  int resends_here = 0;
+  int64_t deadline = mono_ns() + timeout_ns;
+  robot::Vec6 tau;
+  while (!common::stop_requested()) {
+    bus->handle_until(deadline);
+    bool have = false, clipped = false;
+    common::Received rx;
+    while (commands.pop(rx)) {
+      robot::Vec6 t;
+      bool c = false;
+      const plant::Verdict v = validator->check(rx, seq, answered, t, c);
+      if (v == plant::Verdict::Apply) {
+        if (validator->last().state_seq == seq && !have) {
+          have = true;
+          tau = t;
+          clipped = c;
+          answered = seq;
+        }
+      } else if (v != plant::Verdict::Duplicate) {
+        pending_flags |= S::FLAG_CMD_REJECTED;
+      }
+    }
+    if (have) {
+      if (!integrate(tau, false)) return fault("ODE step failed", plant->utime());
+      next_flags = (clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
+      pending_flags = 0;
+      publish_state(next_flags, plant->utime());
+      if (seq % per_second == 0) publish_config(plant->utime());
+      if (max_k >= 0 && seq >= max_k) return 0;
+      resends_here = 0;
+      deadline = mono_ns() + timeout_ns;
+      continue;
+    }
+    if (mono_ns() >= deadline) {
+      if (resends_here >= scenario.plant.lockstep_resends) {
+        char what[160];
+        std::snprintf(what, sizeof what, "no valid command for state %lld after %d resends (%.3g s each)",
+                      (long long)seq, resends_here, scenario.plant.lockstep_timeout);
+        return fault(what, plant->utime());
+      }
+      ++resends_here;
+      ++resends;
+      publish_state(next_flags | S::FLAG_RESEND | pending_flags, plant->utime());
+      pending_flags = 0;
+      deadline = mono_ns() + timeout_ns;
+    }
+  }
+  (void)zero;
+  return 0;
+}
+
+int Daemon::run_realtime() {
+  const int64_t period_ns = std::llround(plant->period() * 1e9);
+  common::RateLoop loop(period_ns);
+  const int stale = scenario.plant.stale_periods;
+  publish_config(common::wall_utime());
+  int64_t next_config = mono_ns() + common::kNsPerSec;
+  const int64_t t_end = duration > 0 ? mono_ns() + std::llround(duration * 1e9) : INT64_MAX;
+  robot::Vec6 tau = robot::Vec6::Zero();
+  bool have = false, clipped = false, braking = true;
+  publish_state(S::FLAG_BRAKING, common::wall_utime());
+  loop.start();
+  while (!common::stop_requested()) {
+    // Serve commands until the deadline, keeping the newest valid one (zero-order hold).
+    auto drain = [&]() {
+      common::Received rx;
+      while (commands.pop(rx)) {
+        robot::Vec6 t;
+        bool c = false;
+        const plant::Verdict v = validator->check(rx, seq, answered, t, c);
+        if (v == plant::Verdict::Apply) {
+          tau = t;
+          clipped = c;
+          have = true;
+          answered = validator->last().state_seq;
+        } else if (v != plant::Verdict::Duplicate) {
+          pending_flags |= S::FLAG_CMD_REJECTED;
+        }
+      }
+    };
+    while (mono_ns() < loop.deadline_ns() && !common::stop_requested()) {
+      if (bus->handle_until(loop.deadline_ns()) > 0) drain();
+    }
+    const common::RateLoop::Tick tick = loop.wait();
+    if (tick.interrupted) continue;
+    if (bus->handle_pending() > 0) drain();
+    drain();
+    overruns = loop.overruns();
+    max_lateness_ns = loop.max_lateness_ns();
+    // The command answering state `answered` is seq - answered periods old.
+    const bool fresh = have && seq - answered <= stale;
+    if (!fresh && !braking) ++stale_events;
+    braking = !fresh;
+    if (!integrate(tau, braking)) return fault("ODE step failed", common::wall_utime());
+    const int32_t flags = (braking ? S::FLAG_BRAKING : 0) | (!braking && clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
+    pending_flags = 0;
+    publish_state(flags, common::wall_utime());
+    const int64_t now = mono_ns();
+    if (now >= next_config) {
+      publish_config(common::wall_utime());
+      next_config += common::kNsPerSec;
+      if (next_config <= now) next_config = now + common::kNsPerSec;
+    }
+    if (now >= t_end) return 0;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<common::CliOption> extra = {
+      {"--duration", "S", "stop after S seconds (simulated in lockstep, wall in real time); 0: run until signalled", "", false},
+  };
+  common::CommonOptions opt;
+  std::string err;
+  if (!common::parse_cli(argc, argv, opt, err, &extra)) common::exit_usage_error(kProgram, err);
+  if (opt.help) {
+    std::fputs(common::usage(kProgram,
+                             "The PUMA 560 in ODE over LCM: publishes HDRAC_STATE, applies HDRAC_COMMAND, publishes\n"
+                             "HDRAC_PLANT_STATUS after each state and HDRAC_CONFIG at start and once a second.\n"
+                             "Reads the plant:, initial: and disturbance: blocks of the scenario (default: lockstep).",
+                             &extra)
+                   .c_str(),
+               stdout);
+    return 0;
+  }
+  Daemon d;
+  d.mode = opt.mode == common::Mode::Realtime ? common::Mode::Realtime : common::Mode::Lockstep;
+  if (extra[0].given) {
+    char* end = nullptr;
+    d.duration = std::strtod(extra[0].value.c_str(), &end);
+    if (end == extra[0].value.c_str() || *end || !(d.duration >= 0) || !std::isfinite(d.duration))
+      common::exit_usage_error(kProgram, "--duration wants seconds >= 0, got '" + extra[0].value + "'");
+  }
+  try {
+    d.scenario = opt.config_file.empty() ? parse_scenario("{}", "<defaults>", opt.sets)
+                                         : load_scenario(opt.config_file, opt.sets);
+    d.model = robot::Model::load(d.scenario.robot_path);
+    d.plant = std::make_unique<plant::Plant>(d.model, d.scenario);
+  } catch (const std::exception& e) {
+    common::exit_usage_error(kProgram, e.what());
+  }
+  const PlantConfig& pc = d.scenario.plant;
+  d.validator = std::make_unique<plant::CommandValidator>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
+  try {
+    d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);
+    d.ch_state = d.bus->channel("HDRAC_STATE");
+    d.ch_command = d.bus->channel("HDRAC_COMMAND");
+    d.ch_config = d.bus->channel("HDRAC_CONFIG");
+    d.ch_status = d.bus->channel("HDRAC_PLANT_STATUS");
+    d.bus->subscribe("HDRAC_COMMAND", d.commands);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
+    return 1;
+  }
+  common::prepare(d.state, robot::kDof);
+  d.status.mode = common::to_string(d.mode);
+  d.config.source = "plant";
+  d.config.text = to_json(d.scenario);
+  common::install_stop_handlers();
+  if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
+  std::fprintf(stderr, "%s: %s, period %g ms, physics step %g ms (%d per period), %s%s\n", kProgram,
+               common::to_string(d.mode), d.plant->period() * 1e3, d.plant->period() / d.plant->substeps() * 1e3,
+               d.plant->substeps(), d.bus->url().c_str(),
+               opt.channel_prefix.empty() ? "" : (", prefix " + opt.channel_prefix).c_str());
+  const int rc = d.mode == common::Mode::Realtime ? d.run_realtime() : d.run_lockstep();
+  return rc;
+}

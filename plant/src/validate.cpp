@@ -1,0 +1,67 @@
+#include "hdrac/plant/validate.hpp"
+
+#include <hdrac/common/joint_codec.hpp>
+
+#include <cmath>
+
+namespace hdrac::plant {
+
+const char* to_string(Verdict v) {
+  switch (v) {
+    case Verdict::Apply: return "apply";
+    case Verdict::Duplicate: return "duplicate";
+    case Verdict::Undecodable: return "undecodable";
+    case Verdict::NumJoints: return "wrong num_joints";
+    case Verdict::NonFinite: return "non-finite torque";
+    case Verdict::BadSeq: return "state_seq answers no recent state";
+    case Verdict::OverLimit: return "torque beyond its limit";
+  }
+  return "?";
+}
+
+CommandValidator::CommandValidator(const robot::Vec6& limits, bool enforce, bool reject_over_limit, int64_t window)
+    : limits_(limits), enforce_(enforce), reject_(reject_over_limit), window_(window) {
+  common::prepare(msg_, robot::kDof);
+}
+
+Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int64_t answered, robot::Vec6& tau,
+                                bool& clipped) {
+  ++c_.received;
+  clipped = false;
+  switch (common::decode_joint_torque(rx, robot::kDof, msg_)) {
+    case common::DecodeResult::Undecodable: ++c_.undecodable; return Verdict::Undecodable;
+    case common::DecodeResult::WrongNumJoints: ++c_.num_joints; return Verdict::NumJoints;
+    case common::DecodeResult::Ok: break;
+  }
+  for (int i = 0; i < robot::kDof; ++i) {
+    if (!std::isfinite(msg_.torque[size_t(i)])) {
+      ++c_.non_finite;
+      return Verdict::NonFinite;
+    }
+  }
+  if (msg_.state_seq > newest || msg_.state_seq < newest - window_) {
+    ++c_.bad_seq;
+    return Verdict::BadSeq;
+  }
+  if (msg_.state_seq <= answered) {
+    ++c_.duplicates;
+    return Verdict::Duplicate;
+  }
+  for (int i = 0; i < robot::kDof; ++i) {
+    double t = msg_.torque[size_t(i)];
+    if (enforce_ && std::abs(t) > limits_[i]) {
+      if (reject_) {
+        ++c_.over_limit;
+        return Verdict::OverLimit;
+      }
+      t = std::copysign(limits_[i], t);
+      clipped = true;
+    }
+    tau[i] = t;
+  }
+  if (clipped) ++c_.clipped;
+  ++c_.applied;
+  return Verdict::Apply;
+}
+
+}  // namespace hdrac::plant
