@@ -25,17 +25,25 @@ def cmd_metrics(argv):
     p.add_argument("log", metavar="LOG")
     p.add_argument("--channel-prefix", metavar="P", default=None,
                    help="the channels' prefix (default: the one found in the log)")
-    p.add_argument("--until", type=float, metavar="S", help="ignore samples after S seconds")
+    p.add_argument("--until", metavar="S|config|end", default="config",
+                   help="end of the window: S seconds, the configured duration (default; the end of the log "
+                        "when the log has no HDRAC_CONFIG with one), or the end of the log")
     p.add_argument("--touch-enter", type=float, default=metrics.TOUCH_ENTER_M, metavar="M",
                    help=f"|N| below this enters the boundary band, m (default {metrics.TOUCH_ENTER_M})")
     p.add_argument("--touch-exit", type=float, default=metrics.TOUCH_EXIT_M, metavar="M",
                    help=f"|N| above this leaves it, m (default {metrics.TOUCH_EXIT_M})")
     p.add_argument("--indent", type=int, default=2, metavar="N")
     a = p.parse_args(argv)
+    until = {"config": "config", "end": None}.get(a.until)
+    if until is None and a.until != "end":
+        try:
+            until = float(a.until)
+        except ValueError:
+            raise ToolError(f"--until {a.until!r}: expected seconds, config or end")
     if not 0 < a.touch_enter <= a.touch_exit:
         raise ToolError("need 0 < --touch-enter <= --touch-exit")
     log = logread.read_log(a.log, a.channel_prefix)
-    out = metrics.compute(log, until=a.until, touch_enter=a.touch_enter, touch_exit=a.touch_exit)
+    out = metrics.compute(log, until=until, touch_enter=a.touch_enter, touch_exit=a.touch_exit)
     print(json.dumps(out, indent=a.indent if a.indent > 0 else None))
     return 0
 

@@ -22,6 +22,9 @@ import yaml
 from .paths import ToolError, build_program, import_types, lcm_bin
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+# The logger's UDP receive buffer (the kernel caps it at net.core.rmem_max): at the default 208 KiB a
+# logger starved of CPU for a few ms drops messages of a lockstep run going at thousands of ticks/s.
+LOGGER_RECV_BUF = 8 << 20
 STOP_TIMEOUT_S = 5.0
 LOGGER_DRAIN_S = 0.3
 POLL_MS = 20
@@ -157,6 +160,13 @@ def lcm_port(url):
         except ValueError:
             return None
     return 7667
+
+
+def with_recv_buf(url, size=LOGGER_RECV_BUF):
+    """url with recv_buf_size=size added, for a udpm:// URL that does not set it."""
+    if lcm_port(url) is None or "recv_buf_size=" in url:
+        return url
+    return url + ("&" if "?" in url else "?") + f"recv_buf_size={size}"
 
 
 def has_multicast_route():
@@ -297,7 +307,7 @@ def commands(args, sets, url, log_path):
     if args.channel_prefix:
         daemon_args += ["--channel-prefix", args.channel_prefix]
     logger = program("HDRAC_LOGGER_BIN", lcm_bin("lcm-logger")) + [
-        "-q", "-f", f"--lcm-url={url}", f"--channel={re.escape(args.channel_prefix)}HDRAC_.*", log_path]
+        "-q", "-f", f"--lcm-url={with_recv_buf(url)}", f"--channel={re.escape(args.channel_prefix)}HDRAC_.*", log_path]
     controller = program("HDRAC_CONTROLLER_BIN", build_program("hdrac-controller")) + daemon_args
     plant = program("HDRAC_PLANT_BIN", build_program("hdrac-plant")) + daemon_args
     return logger, controller, plant
@@ -369,7 +379,7 @@ class Launch:
             os.makedirs(os.path.dirname(log_path), exist_ok=True)
 
         self.state_type = import_types().joint_state_t
-        lc = open_lcm(url)
+        lc = open_lcm(with_recv_buf(url))
         lc.subscribe(re.escape(args.channel_prefix) + "HDRAC_STATE", self.on_state)
         port = lcm_port(url)
         logger_argv, controller_argv, plant_argv = commands(args, sets, url, log_path)

@@ -1,6 +1,8 @@
 """The figures of one run, from its log, as one JSON-ready dict.
 
-Definitions (times in s from the log's first HDRAC_STATE or HDRAC_STATUS, i.e. simulation time in lockstep):
+Definitions (times in s from the log's first HDRAC_STATE or HDRAC_STATUS, i.e. simulation time in lockstep).
+The window ends at the scenario's duration as the controller's HDRAC_CONFIG states it (the launcher stops a
+run a few periods after it), or at the end of the log when no configuration says; compute(until=...) sets it.
 - final_error_m: position_error of the last HDRAC_STATUS (the controlled point: wrist centre in the position
   task, tool point in the pose task); final_orientation_error_rad likewise.
 - time_to_1mm_s: the first status time from which position_error stays below 1 mm to the end of the log
@@ -62,10 +64,6 @@ def settle_time(t, err, threshold=SETTLE_M):
     return float(t[i])
 
 
-def _f(x):
-    return None if x is None else float(x)
-
-
 def _percentiles(values):
     v = np.asarray(values, dtype=float)
     if len(v) == 0:
@@ -81,8 +79,17 @@ def _cut(table, t, until):
     return {k: v[keep] for k, v in table.items()}, t[keep]
 
 
-def compute(log, until=None, touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
+def config_duration(log):
+    ctl = log.config("controller")
+    dur = lookup(ctl, "duration") if ctl is not None else None
+    return float(dur) if isinstance(dur, (int, float)) and not isinstance(dur, bool) and dur > 0 else None
+
+
+def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
+    """until: seconds, "config" (the configured duration, else the end) or None (the end of the log)."""
     desc = log.describe()
+    if until == "config":
+        until = config_duration(log)
     out = {"log": log.path, "channel_prefix": log.prefix}
     out.update({k: desc[k] for k in ("name", "scheme", "variant", "damping", "task", "mode")})
 
@@ -168,8 +175,10 @@ def compute(log, until=None, touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M)
         out["undecodable"] = dict(sorted(log.undecodable.items()))
     out["configs"] = {src: sum(1 for c in log.configs if c["source"] == src)
                       for src in sorted({c["source"] for c in log.configs})}
-    ctl = log.config("controller")
-    if ctl is not None:
-        dur = lookup(ctl, "duration")
-        out["scenario_duration_s"] = _f(dur) if isinstance(dur, (int, float)) else None
+    dur = config_duration(log)
+    if dur is not None:
+        out["scenario_duration_s"] = dur
+    ends_all = [log.state_time()[-1] if log.has("state") else None, log.status_time()[-1] if log.has("status") else None]
+    ends_all = [e for e in ends_all if e is not None]
+    out["log_end_s"] = float(max(ends_all)) if ends_all else 0.0
     return out

@@ -1,0 +1,31 @@
+# The Python log tools and the launcher (tools/hdrac), tested with synthetic logs and fake daemons, with the
+# venv's Python. They need the generated Python types (and the jar, for spy): the fixture builds them.
+set(HDRAC_TOOLS_PY ${HDRAC_VENV}/bin/python)
+
+add_test(NAME tools.lcmtypes
+  COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdrac_lcmtypes_py hdrac_lcmtypes_jar)
+set_tests_properties(tools.lcmtypes PROPERTIES FIXTURES_SETUP hdrac_tools_types LABELS tools TIMEOUT 300)
+
+# hdrac_tools_test(NAME SCRIPT [NETNS]): ctest entry tools.NAME; NETNS runs it in a private network
+# namespace with a port of its own.
+function(hdrac_tools_test name script)
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/${name})
+  set(env "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_TEST_OUT=${out};MPLBACKEND=Agg")
+  if("NETNS" IN_LIST ARGN)
+    hdrac_next_port(port)
+    add_test(NAME tools.${name}
+      COMMAND ${HDRAC_NETNS_RUN} ${HDRAC_TOOLS_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
+    list(APPEND env "HDRAC_TEST_PORT=${port}")
+  else()
+    add_test(NAME tools.${name} COMMAND ${HDRAC_TOOLS_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
+  endif()
+  file(MAKE_DIRECTORY ${out})
+  set_tests_properties(tools.${name} PROPERTIES ENVIRONMENT "${env}" FIXTURES_REQUIRED hdrac_tools_types
+    LABELS tools TIMEOUT 300 SKIP_RETURN_CODE 77)
+endfunction()
+
+hdrac_tools_test(cli test_cli.py)
+hdrac_tools_test(metrics test_metrics.py)
+hdrac_tools_test(plot test_plot.py)
+hdrac_tools_test(launch test_launch.py NETNS)
+hdrac_tools_test(spy test_spy.py NETNS)

@@ -1,0 +1,94 @@
+"""tools/hdrac itself: usage, errors, and the replay/bench/spy dispatch (with stand-in programs)."""
+import os
+import stat
+import subprocess
+import sys
+import tempfile
+import unittest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+HDRAC = os.path.join(REPO, "tools", "hdrac")
+sys.path.insert(0, os.path.join(REPO, "tools"))
+
+
+def run(*args, env=None, cwd=None):
+    return subprocess.run([HDRAC, *args], capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, **(env or {})), cwd=cwd)
+
+
+def script(path, body):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as f:
+        f.write("#!/bin/sh\n" + body)
+    os.chmod(path, os.stat(path).st_mode | stat.S_IXUSR)
+
+
+class Cli(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="hdrac-cli-", dir=os.environ.get("HDRAC_TEST_OUT"))
+
+    def test_usage(self):
+        r = run()
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("usage: hdrac COMMAND", r.stdout)
+        r = run("--help")
+        self.assertEqual(r.returncode, 0)
+        for cmd in ("launch", "metrics", "plot", "spy", "replay", "bench"):
+            self.assertIn(f"\n  {cmd} ", r.stdout)
+        r = run("frobnicate")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("unknown command 'frobnicate'", r.stderr)
+        for cmd in ("launch", "metrics", "plot"):
+            r = run(cmd, "--help")
+            self.assertEqual(r.returncode, 0, cmd)
+            self.assertIn(f"usage: hdrac {cmd}", r.stdout)
+
+    def test_runs_from_anywhere_through_a_symlink(self):
+        link = os.path.join(self.dir, "hdrac")
+        os.symlink(HDRAC, link)
+        r = subprocess.run([link, "--help"], capture_output=True, text=True, cwd="/")
+        self.assertEqual(r.returncode, 0, r.stderr)
+
+    def test_replay_and_bench_pass_arguments_and_exit_code(self):
+        build = os.path.join(self.dir, "build")
+        script(os.path.join(build, "bin", "hdrac-replay"), 'echo "replay:$*"; exit 5\n')
+        script(os.path.join(build, "bin", "hdrac-bench"), 'echo "bench:$*"; exit 0\n')
+        r = run("replay", "some log.lcmlog", "--verbose", env={"HDRAC_BUILD_DIR": build})
+        self.assertEqual((r.returncode, r.stdout), (5, "replay:some log.lcmlog --verbose\n"))
+        r = run("bench", "-o", "out/b.json", env={"HDRAC_BUILD_DIR": build})
+        self.assertEqual((r.returncode, r.stdout), (0, "bench:-o out/b.json\n"))
+
+    def test_replay_and_bench_not_built(self):
+        empty = os.path.join(self.dir, "empty")
+        os.makedirs(empty)
+        for cmd, prog in (("replay", "hdrac-replay"), ("bench", "hdrac-bench")):
+            r = run(cmd, "x.lcmlog", env={"HDRAC_BUILD_DIR": empty})
+            self.assertEqual(r.returncode, 127, cmd)
+            self.assertIn(f"{empty}/bin/{prog} is not built", r.stderr)
+
+    def test_spy_needs_the_jar(self):
+        empty = os.path.join(self.dir, "nojar")
+        os.makedirs(empty)
+        r = run("spy", env={"HDRAC_BUILD_DIR": empty})
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("hdrac-lcmtypes.jar is not built", r.stderr)
+
+    def test_spy_command_puts_the_jar_first_on_the_classpath(self):
+        from hdrac_tools import spy, paths
+        os.environ["CLASSPATH"] = "/elsewhere/x.jar"
+        argv, env = spy.spy_command(["--lcm-url=udpm://239.255.76.67:7999?ttl=0"])
+        self.assertEqual(argv, [os.path.join(paths.lcm_site(), "bin", "lcm-spy"),
+                                "--lcm-url=udpm://239.255.76.67:7999?ttl=0"])
+        self.assertEqual(env["CLASSPATH"], paths.types_jar() + ":/elsewhere/x.jar")
+        self.assertTrue(os.path.isfile(paths.types_jar()))
+
+    def test_missing_types_are_explained(self):
+        empty = os.path.join(self.dir, "notypes")
+        os.makedirs(empty)
+        r = run("metrics", "x.lcmlog", env={"HDRAC_BUILD_DIR": empty})
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("generated Python types are not in", r.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)

@@ -1,0 +1,191 @@
+"""tools/hdrac launch with fake daemons (fake_daemon.py) and the real lcm-logger; run inside netns-run
+with its own port ($HDRAC_TEST_PORT)."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+HDRAC = os.path.join(REPO, "tools", "hdrac")
+sys.path.insert(0, os.path.join(REPO, "tools"))
+from hdrac_tools import logread, metrics  # noqa: E402
+
+PORT = int(os.environ.get("HDRAC_TEST_PORT", "17790"))
+URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
+FAKE = [sys.executable, os.path.join(HERE, "fake_daemon.py")]
+
+
+class Launch(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix=f"hdrac-launch-{self._testMethodName}-",
+                                    dir=os.environ.get("HDRAC_TEST_OUT"))
+        self.scenario = os.path.join(self.dir, "fake.yaml")
+        with open(self.scenario, "w") as f:
+            f.write("name: fakescen\nduration: 0.6\ncontroller:\n  scheme: hdrac\n  period: 0.003\n")
+        self.log = os.path.join(self.dir, "run.lcmlog")
+        self.env = dict(os.environ, FAKE_RECORD_DIR=self.dir,
+                        HDRAC_PLANT_BIN=" ".join(FAKE + ["plant"]),
+                        HDRAC_CONTROLLER_BIN=" ".join(FAKE + ["controller"]))
+        for k in list(self.env):
+            if k.startswith("FAKE_") and k != "FAKE_RECORD_DIR":
+                del self.env[k]
+
+    def launch(self, *args, env=None, timeout=60):
+        t0 = time.monotonic()
+        r = subprocess.run([HDRAC, "launch", self.scenario, "--lcm-url", URL, "--log", self.log, *args],
+                           capture_output=True, text=True, timeout=timeout, env=dict(self.env, **(env or {})))
+        r.wall = time.monotonic() - t0
+        return r
+
+    def record(self, role):
+        with open(os.path.join(self.dir, f"{role}.json")) as f:
+            return json.load(f)
+
+    def stopped_by(self, role):
+        ev = [e for e in self.record(role)["events"] if e["what"] == "signal"]
+        self.assertEqual(len(ev), 1, f"{role} was not stopped by a signal")
+        return ev[0]
+
+    def test_lockstep_run_for_the_duration_with_overrides(self):
+        r = self.launch("--scheme", "darac", "--damping", "rho3", "--rate", "250", "--duration", "0.4",
+                        "--set", "controller.kp=100")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertRegex(r.stderr, r"done: 0\.(4\d\d|5\d\d|6[0-4]\d) s simulated")
+        for role in ("plant", "controller"):
+            argv = self.record(role)["argv"]
+            self.assertEqual(argv[1:3], ["--config", self.scenario])
+            sets = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]
+            self.assertEqual(sets, ["controller.scheme=darac", "controller.damping=rho3",
+                                    "controller.period=0.004", "duration=0.4", "controller.kp=100"])
+            self.assertIn("--lockstep", argv)
+            self.assertEqual(argv[argv.index("--lcm-url") + 1], URL)
+            self.assertEqual(self.stopped_by(role)["sig"], signal.SIGTERM)
+        self.assertLess(self.stopped_by("plant")["t"], self.stopped_by("controller")["t"])
+
+        log = logread.read_log(self.log)
+        utime = log.state["utime"]
+        self.assertEqual(int(utime[0]), 0)
+        # Stopped once simulation time reached 0.4 s: a few periods of 4 ms late, more on a loaded machine
+        # (the fakes run lockstep at thousands of periods per second).
+        self.assertGreaterEqual(int(utime[-1]), 400000)
+        self.assertLess(int(utime[-1]), 650000)
+        m = metrics.compute(log)
+        self.assertEqual(m["state_seq_gaps"], 0)
+        self.assertEqual(m["state_seq_missing"], 0)
+        self.assertEqual(int(log.state["seq"][0]), 0)
+        # The last state may go unanswered (the plant stops first); every other one has its command.
+        self.assertLessEqual(m["states_unanswered"], 1)
+        self.assertEqual(len(log.status["utime"]), len(log.command["utime"]))
+        self.assertEqual({c["source"] for c in log.configs}, {"plant", "controller"})
+        self.assertTrue(set(log.counts) <= {"HDRAC_STATE", "HDRAC_COMMAND", "HDRAC_STATUS", "HDRAC_CONFIG"})
+
+    def test_channel_prefix_and_default_log_name(self):
+        cwd = os.path.join(self.dir, "cwd")
+        os.makedirs(cwd)
+        r = subprocess.run([HDRAC, "launch", self.scenario, "--lcm-url", URL, "--channel-prefix", "T9_",
+                            "--duration", "0.1", "--variant", "svd"], capture_output=True, text=True,
+                           timeout=60, env=self.env, cwd=cwd)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        path = os.path.join(cwd, "out", "fakescen-hdrac-svd.lcmlog")
+        log = logread.read_log(path)
+        self.assertEqual(log.prefix, "T9_")
+        self.assertTrue(all(ch.startswith("T9_HDRAC_") for ch in log.counts), log.counts)
+        self.assertGreaterEqual(int(log.state["utime"][-1]), 100000)
+        argv = self.record("plant")["argv"]
+        self.assertEqual(argv[argv.index("--channel-prefix") + 1], "T9_")
+
+    def test_a_dying_child_is_named_and_the_others_run_on_for_the_grace(self):
+        r = self.launch("--duration", "30", "--grace", "1.5", env={"FAKE_CONTROLLER_DIE_AT": "0.2"})
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("the controller (pid ", r.stderr)
+        self.assertIn("exited with status 3", r.stderr)
+        self.assertIn("failed: the controller exited with status 3", r.stderr)
+        died = [e for e in self.record("controller")["events"] if e["what"] == "die"][0]
+        plant_stop = self.stopped_by("plant")
+        gap = plant_stop["t"] - died["t"]
+        self.assertGreaterEqual(gap, 1.5)
+        self.assertLess(gap, 4.0)
+        # The plant's resends during the grace period reached the log.
+        log = logread.read_log(self.log)
+        m = metrics.compute(log)
+        self.assertGreaterEqual(m["plant_flags"]["resend"], 5)
+        self.assertLess(int(log.state["utime"][-1]), 300000)
+
+    def test_the_plant_dying_stops_the_controller_too(self):
+        r = self.launch("--duration", "30", "--grace", "0.2", env={"FAKE_PLANT_DIE_AT": "0.1"})
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("failed: the plant exited with status 3", r.stderr)
+        self.assertEqual(self.stopped_by("controller")["sig"], signal.SIGTERM)
+
+    def test_sigint_stops_everything_cleanly(self):
+        p = subprocess.Popen([HDRAC, "launch", self.scenario, "--lcm-url", URL, "--log", self.log,
+                              "--duration", "100000"], env=self.env, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not (os.path.exists(self.log) and os.path.getsize(self.log) > 20000):
+            time.sleep(0.05)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=20)
+        self.assertEqual(p.returncode, 0, err)
+        self.assertIn("stopped by SIGINT", err)
+        for role in ("plant", "controller"):
+            self.assertEqual(self.stopped_by(role)["sig"], signal.SIGTERM)
+        log = logread.read_log(self.log)
+        self.assertGreater(len(log.state["utime"]), 10)
+        self.assertEqual(metrics.compute(log)["state_seq_gaps"], 0)
+
+    def test_realtime_runs_for_wall_seconds(self):
+        r = self.launch("--realtime", "--duration", "0.8")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("--realtime", self.record("plant")["argv"])
+        log = logread.read_log(self.log)
+        span = (int(log.state["utime"][-1]) - int(log.state["utime"][0])) * 1e-6
+        self.assertGreaterEqual(span, 0.8)
+        self.assertLess(span, 1.5)
+        self.assertEqual(log.describe()["mode"], "realtime")
+
+    def test_no_state_is_a_failure(self):
+        r = self.launch("--startup-timeout", "1", env={"FAKE_PLANT_SILENT": "1"})
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("no HDRAC_STATE within 1 s", r.stderr)
+        self.assertLess(r.wall, 10)
+
+    def test_missing_daemon(self):
+        r = self.launch(env={"HDRAC_PLANT_BIN": os.path.join(self.dir, "no-such-plant")})
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("no-such-plant is not built", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "controller.json")))
+
+    def test_bad_arguments(self):
+        r = self.launch("--scheme", "pid")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("invalid choice: 'pid'", r.stderr)
+        r = self.launch("--set", "nokey")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("expected KEY=VALUE", r.stderr)
+        r = subprocess.run([HDRAC, "launch", os.path.join(self.dir, "none.yaml")], capture_output=True,
+                           text=True, env=self.env)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("No such file", r.stderr)
+
+    @unittest.skipUnless(shutil.which("unshare") and shutil.which("ip"), "needs unshare and ip")
+    def test_no_multicast_route_is_explained(self):
+        # A namespace of our own holding loopback and no route at all.
+        r = subprocess.run(["unshare", "-rn", "sh", "-c", 'ip link set lo up && exec "$@"', "sh",
+                            HDRAC, "launch", self.scenario, "--log", self.log],
+                           capture_output=True, text=True, timeout=60, env=self.env)
+        if "unshare failed" in r.stderr or "Operation not permitted" in r.stderr:
+            self.skipTest(f"cannot make a network namespace here: {r.stderr.strip()}")
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("no multicast route", r.stderr)
+        self.assertIn("netns-run", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "plant.json")))
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)

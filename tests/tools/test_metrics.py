@@ -1,0 +1,169 @@
+"""tools/hdrac metrics on synthetic logs whose figures are known in closed form (synthlog.py)."""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import synthlog  # noqa: E402
+
+HDRAC = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools", "hdrac")
+
+
+def run(*args):
+    return subprocess.run([HDRAC, *args], capture_output=True, text=True, timeout=120)
+
+
+def metrics(path, *extra):
+    r = run("metrics", path, *extra)
+    if r.returncode != 0:
+        raise AssertionError(f"metrics failed ({r.returncode}): {r.stderr}")
+    return json.loads(r.stdout)
+
+
+class Metrics(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.mkdtemp(prefix="hdrac-metrics-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        cls.log = synthlog.write(os.path.join(cls.dir, "synthetic.lcmlog"))
+        cls.m = metrics(cls.log)
+
+    def test_figures_match_the_closed_form(self):
+        m = self.m
+        exact = ("boundary_touches", "n_sign_changes", "rejected", "overruns", "state_seq_gaps",
+                 "state_seq_missing", "state_repeats", "states_unanswered")
+        for key in exact:
+            self.assertEqual(m[key], synthlog.EXPECTED[key], key)
+        for key in ("min_abs_N_m", "final_N_m", "first_within_1mm_s", "time_to_1mm_s", "final_error_m",
+                    "final_wrist_radius_m", "final_circle_distance_m", "min_circle_distance_m",
+                    "joint_speed_rms_last_1s_rad_s", "max_abs_qd4_last_1s_rad_s", "max_abs_qd6_last_1s_rad_s"):
+            self.assertAlmostEqual(m[key], synthlog.EXPECTED[key], delta=1e-9 * max(1, abs(synthlog.EXPECTED[key])),
+                                   msg=key)
+        self.assertEqual(m["compute_ns"], synthlog.EXPECTED["compute_ns"])
+        self.assertEqual(m["messages"], synthlog.EXPECTED["messages"])
+
+    def test_extras(self):
+        m = self.m
+        self.assertEqual((m["scheme"], m["variant"], m["damping"], m["task"], m["name"], m["mode"]),
+                         ("darac", "dddlsm", "rho2", "position", "synthetic", "lockstep"))
+        self.assertEqual(m["undecodable"], {"HDRAC_STATUS": 1})
+        self.assertEqual(m["configs"], {"controller": 5, "plant": 5})
+        self.assertEqual(m["faults"], {"statuses_with_faults": 5, "mask": 1, "first_s": 2.8})
+        self.assertEqual(m["plant_flags"]["torque_clipped"], 10)
+        self.assertEqual(m["plant_flags"]["resend"], 1)
+        self.assertEqual(m["window_s"], [0.0, 4.0])
+        self.assertAlmostEqual(m["final_distance_to_target_m"], synthlog.EXPECTED["final_error_m"], delta=1e-12)
+        tgt = synthlog.target_position()
+        for got, want in zip(m["final_target_m"], tgt):
+            self.assertAlmostEqual(got, want, delta=1e-15)
+        rms = [abs(a) / math.sqrt(2) for a in synthlog.AMPLITUDES]
+        for got, want in zip(m["joint_speed_rms_per_joint_last_1s_rad_s"], rms):
+            self.assertAlmostEqual(got, want, delta=1e-12)
+        self.assertEqual(m["touch_threshold_m"], {"enter": 0.005, "exit": 0.01})
+
+    def test_thresholds_and_window_are_options(self):
+        # Without hysteresis (exit = enter) the dip to -1 mm after -8 mm counts as a touch of its own.
+        m = metrics(self.log, "--touch-exit", "0.005")
+        self.assertEqual(m["boundary_touches"], 4)
+        # Up to t = 2.2 s: the error has only come down to 0.1 exp(-0.8) m.
+        m = metrics(self.log, "--until", "2.2")
+        self.assertEqual(m["window_s"], [0.0, 2.2])
+        self.assertAlmostEqual(m["final_error_m"], 0.1 * math.exp(-0.8), delta=1e-12)
+        self.assertIsNone(m["time_to_1mm_s"])
+        self.assertIsNone(m["first_within_1mm_s"])
+        self.assertEqual(m["boundary_touches"], 3)
+        self.assertEqual(m["rejected"], 0)
+        r = run("metrics", self.log, "--touch-enter", "0.02", "--touch-exit", "0.01")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--touch-enter", r.stderr)
+
+    def test_the_window_ends_at_the_configured_duration(self):
+        path = synthlog.write(os.path.join(self.dir, "short.lcmlog"), config_duration=3.0)
+        m = metrics(path)
+        self.assertEqual(m["window_s"], [0.0, 3.0])
+        self.assertEqual(m["scenario_duration_s"], 3.0)
+        self.assertEqual(m["log_end_s"], 4.0)
+        self.assertAlmostEqual(m["final_error_m"], 0.1 * math.exp(-4), delta=1e-12)
+        self.assertIsNone(m["time_to_1mm_s"])
+        m = metrics(path, "--until", "end")
+        self.assertEqual(m["window_s"], [0.0, 4.0])
+        self.assertAlmostEqual(m["time_to_1mm_s"], 3.5, delta=1e-9)
+        r = run("metrics", path, "--until", "soon")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("expected seconds, config or end", r.stderr)
+
+    def test_channel_prefix(self):
+        path = synthlog.write(os.path.join(self.dir, "prefixed.lcmlog"), prefix="RUN7_", scheme="hdrac")
+        m = metrics(path)
+        self.assertEqual(m["channel_prefix"], "RUN7_")
+        self.assertEqual(m["scheme"], "hdrac")
+        self.assertEqual(m["boundary_touches"], 3)
+        self.assertEqual(m["messages"]["RUN7_HDRAC_STATE"], 999)
+        self.assertEqual(metrics(path, "--channel-prefix", "RUN7_")["boundary_touches"], 3)
+        r = run("metrics", path, "--channel-prefix", "OTHER_")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("no hdrac channels with prefix 'OTHER_'", r.stderr)
+        self.assertIn("'RUN7_'", r.stderr)
+
+    def test_two_prefixes_need_a_choice(self):
+        import lcm
+        both = os.path.join(self.dir, "both.lcmlog")
+        out = lcm.EventLog(both, "w", overwrite=True)
+        for prefix in ("", "B_"):
+            src = lcm.EventLog(self.log, "r")
+            ev = src.read_next_event()
+            while ev is not None:
+                out.write_event(ev.timestamp, prefix + ev.channel, ev.data)
+                ev = src.read_next_event()
+            src.close()
+        out.close()
+        r = run("metrics", both)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("several prefixes", r.stderr)
+        self.assertIn("--channel-prefix", r.stderr)
+        self.assertEqual(metrics(both, "--channel-prefix", "B_")["messages"]["B_HDRAC_STATE"], 999)
+
+    def test_status_strings_when_no_config(self):
+        path = synthlog.write(os.path.join(self.dir, "noconfig.lcmlog"), with_config=False, scheme="drrac",
+                              damping="rho4")
+        m = metrics(path)
+        self.assertEqual((m["scheme"], m["damping"]), ("drrac", "rho4"))
+        self.assertEqual(m["configs"], {})
+        self.assertNotIn("scenario_duration_s", m)
+
+    def test_realtime_log(self):
+        path = synthlog.write(os.path.join(self.dir, "rt.lcmlog"), realtime=True)
+        m = metrics(path)
+        self.assertEqual(m["mode"], "realtime")
+        self.assertEqual(m["boundary_touches"], 3)
+        # utime is wall time with up to ±150 µs of jitter (2.5 ms once): times move by at most that much.
+        self.assertAlmostEqual(m["time_to_1mm_s"], 3.5, delta=200e-6)
+        self.assertAlmostEqual(m["window_s"][1], 4.0, delta=200e-6)
+
+    def test_no_hdrac_channels(self):
+        import lcm
+        path = os.path.join(self.dir, "foreign.lcmlog")
+        log = lcm.EventLog(path, "w", overwrite=True)
+        log.write_event(1, "POSE", b"\x00" * 16)
+        log.write_event(2, "CAMERA", b"\x01" * 16)
+        log.close()
+        r = run("metrics", path)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("no hdrac channels", r.stderr)
+        self.assertIn("CAMERA, POSE", r.stderr)
+        self.assertEqual(r.stdout, "")
+        r = run("metrics", os.path.join(self.dir, "missing.lcmlog"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("no such log file", r.stderr)
+        with open(os.path.join(self.dir, "garbage.lcmlog"), "wb") as f:
+            f.write(b"this is not an LCM log at all" * 10)
+        r = run("metrics", os.path.join(self.dir, "garbage.lcmlog"))
+        self.assertNotEqual(r.returncode, 0)
+        self.assertNotIn("Traceback", r.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
