@@ -24,6 +24,7 @@ struct LawResult {
 double scheme_rho_r(Scheme s, double sigma_min, const ControllerConfig& c) {
   switch (s) {
     case Scheme::HDRAC: return velocity_damping_rate(sigma_min, c.period, c.delta);
+    // DRRAC (31) read as damping the next-sample velocity qd + dt qdd*: HDRAC with rho_r = 1/dt everywhere.
     case Scheme::DRRAC: return 1.0 / c.period;
     case Scheme::RAC:
     case Scheme::DARAC: return 0.0;
