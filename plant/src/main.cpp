@@ -54,6 +54,7 @@ struct Daemon {
   int64_t resends = 0, overruns = 0, stale_events = 0, braking_periods = 0, step_ns = 0, max_step_ns = 0;
   int64_t max_lateness_ns = 0;
   double duration = 0;        // --duration: stop after this many (sim or wall) seconds; 0: never
+  robot::Vec6 speed_limit;    // URDF velocity limits, rad/s
 
   void publish_state(int32_t flags, int64_t utime) {
     state.utime = utime;
@@ -84,9 +85,12 @@ struct Daemon {
     status.overruns = overruns;
     status.stale_events = stale_events;
     status.braking_periods = braking_periods;
-    status.step_ns = step_ns;
-    status.max_step_ns = max_step_ns;
-    status.max_lateness_ns = max_lateness_ns;
+    // Wall-clock figures only in real time: in lockstep every hdrac channel but HDRAC_TIMING is
+    // byte-identical across runs (README).
+    const bool rt = mode == common::Mode::Realtime;
+    status.step_ns = rt ? step_ns : 0;
+    status.max_step_ns = rt ? max_step_ns : 0;
+    status.max_lateness_ns = rt ? max_lateness_ns : 0;
     status.joint_separation = plant->world().joint_separation();
     bus->publish(ch_status, status);
   }
@@ -96,9 +100,13 @@ struct Daemon {
     bus->publish(ch_config, config);
   }
 
+  // False on an ODE failure or a diverging simulation (a joint beyond 100x its speed limit: an unstable
+  // controller under ideal actuators), which the caller reports as a fault before ODE itself would abort.
   bool integrate(const robot::Vec6& tau, bool brake) {
     const int64_t t0 = mono_ns();
-    const bool ok = plant->step_period(tau, brake);
+    bool ok = plant->step_period(tau, brake);
+    for (int i = 0; i < robot::kDof; ++i)
+      if (!(std::abs(plant->qd()[i]) <= 100 * speed_limit[i])) ok = false;
     step_ns = mono_ns() - t0;
     if (step_ns > max_step_ns) max_step_ns = step_ns;
     if (brake) ++braking_periods;
@@ -147,7 +155,7 @@ int Daemon::run_lockstep() {
       }
     }
     if (have) {
-      if (!integrate(tau, false)) return fault("ODE step failed", plant->utime());
+      if (!integrate(tau, false)) return fault("the simulation failed or diverged (ODE error, or a joint beyond 100x its speed limit)", plant->utime());
       next_flags = (clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
       pending_flags = 0;
       publish_state(next_flags, plant->utime());
@@ -217,7 +225,7 @@ int Daemon::run_realtime() {
     const bool fresh = have && seq - answered <= stale;
     if (!fresh && !braking) ++stale_events;
     braking = !fresh;
-    if (!integrate(tau, braking)) return fault("ODE step failed", common::wall_utime());
+    if (!integrate(tau, braking)) return fault("the simulation failed or diverged (ODE error, or a joint beyond 100x its speed limit)", common::wall_utime());
     const int32_t flags = (braking ? S::FLAG_BRAKING : 0) | (!braking && clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
     pending_flags = 0;
     publish_state(flags, common::wall_utime());
@@ -268,6 +276,7 @@ int main(int argc, char** argv) {
     common::exit_usage_error(kProgram, e.what());
   }
   const PlantConfig& pc = d.scenario.plant;
+  for (int i = 0; i < robot::kDof; ++i) d.speed_limit[i] = d.model.joints[size_t(i)].velocity > 0 ? d.model.joints[size_t(i)].velocity : 10.0;
   d.validator = std::make_unique<plant::CommandValidator>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
   try {
     d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);

@@ -3,11 +3,23 @@
 #include <ode/ode.h>
 
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 namespace hdrac::plant {
 namespace {
 int g_ode_users = 0;
+
+// ODE's fatal errors and failed internal assertions would abort() with a core dump; report them in one
+// line and exit with the plant's fault status instead.
+void ode_fatal(int num, const char* msg, va_list ap) {
+  std::fprintf(stderr, "hdrac-plant: fault: ODE error %d: ", num);
+  std::vfprintf(stderr, msg, ap);
+  std::fprintf(stderr, "; stopping\n");
+  std::_Exit(3);
+}
 
 void to_ode(const Mat3& R, dMatrix3 out) {
   for (int r = 0; r < 3; ++r) {
@@ -37,7 +49,11 @@ struct World::Impl {
 
 World::World(const robot::Model& model, const WorldOptions& opt) : impl_(new Impl), model_(model) {
   static_assert(sizeof(dReal) == 8, "hdrac needs ODE in double precision");
-  if (g_ode_users++ == 0) dInitODE2(0);
+  if (g_ode_users++ == 0) {
+    dInitODE2(0);
+    dSetErrorHandler(ode_fatal);
+    dSetDebugHandler(ode_fatal);
+  }
   Impl& w = *impl_;
   w.gyro_explicit = !opt.ode_gyroscopic;
   w.world = dWorldCreate();

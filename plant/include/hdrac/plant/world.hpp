@@ -6,6 +6,8 @@
 // ODE's implicit gyroscopic term is switched off on every body and the exact explicit one, -w x (R I R^T) w,
 // is added before each step (TOOLCHAIN.md: ODE's own scheme errs by up to 25 % on the light wrist links).
 // Joint angles are unwrapped across steps, so q is continuous beyond +-pi (joints 2, 3 and 6 range past it).
+// ODE's fatal errors and internal assertion failures print one line and exit the process with status 3
+// (the plant's fault status) instead of aborting.
 #pragma once
 
 #include <hdrac/robot/model.hpp>
