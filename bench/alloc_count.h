@@ -1,0 +1,14 @@
+/* The counting allocator linked into hdrac-bench (alloc_count.c): malloc, calloc, realloc and the aligned
+ * allocators of the whole process (libstdc++'s operator new, Eigen, KDL, LCM, glib) pass through it. Each
+ * thread has its own switch; an allocation made by a thread whose switch is on is counted. */
+#pragma once
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+void hdrac_alloc_counting(int on); /* the calling thread's switch */
+long hdrac_alloc_count(void);      /* allocations counted since start, all threads */
+
+#ifdef __cplusplus
+}
+#endif

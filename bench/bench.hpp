@@ -1,0 +1,41 @@
+// hdrac-bench: the sections of the benchmark report and what they share.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "json.hpp"
+
+namespace hdrac::bench {
+
+struct Options {
+  bool quick = false;
+  std::string source_dir;   // the repository (scenarios/, robot/, tests/netns-run)
+  std::string bin_dir;      // where hdrac-controller, hdrac-plant, hdrac-replay live (beside hdrac-bench)
+  std::string lib_dir;      // where libhdrac_alloc_shim.so lives
+  std::string work_dir;     // scratch files (logs), removed at the end unless --keep
+  std::string lcm_url;      // inside the private network namespace
+  int64_t ticks = 100000;   // controller ticks per scheme x form x task (and as many for the peer)
+  int configs = 2000;       // distinct configurations the ticks cycle through
+  int64_t round_trips = 10000;
+  double jitter_seconds = 10;  // per rate, and as long for cyclictest
+  int rt_priority = 80;
+  std::string scenario = "scenarios/example2.yaml";
+};
+
+// Each writes one member object of the report (its key included). Failures inside a section are written
+// as {"ok": false, "error": "..."} in that section, so the document always has every section.
+void section_tick(const Options& o, Json& j);
+void section_round_trip(const Options& o, Json& j);
+void section_lockstep(const Options& o, Json& j);  // lockstep speed, replay throughput, daemon memory
+void section_jitter(const Options& o, Json& j);
+void write_machine(Json& j);
+
+// The ns percentile of the tick of one configuration (filled by section_tick) for other sections' baselines.
+struct TickReference {
+  bool valid = false;
+  double hdrac_dddlsm_position_p50_ns = 0;   // HDRAC, dddlsm, position: example 2's controller
+};
+extern TickReference g_tick_reference;
+
+}  // namespace hdrac::bench

@@ -1,0 +1,382 @@
+// Section "controller_tick": the core tick of every scheme x form x task, timed per tick over configurations
+// spread over the workspace (near-singular ones included), against the same tick built from Orocos KDL
+// (kdl_peer.hpp), interleaved in blocks so that load on the machine falls on both alike. Also the model
+// routines one by one against KDL's, and the allocation count around the ticks (must be 0 for hdrac).
+#include <kdl/chainiksolvervel_wdls.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <hdrac/common/clock.hpp>
+#include <hdrac/control/controller.hpp>
+#include <hdrac/control/initial_pose.hpp>
+
+#include "alloc_count.h"
+#include "bench.hpp"
+#include "kdl_peer.hpp"
+#include "stats.hpp"
+
+namespace hdrac::bench {
+
+TickReference g_tick_reference;
+
+namespace {
+
+using common::mono_ns;
+using control::Input;
+using control::Output;
+using robot::Vec6;
+
+// One tick's input: a configuration and the targets for both tasks.
+struct Sample {
+  Vec6 q, qd;
+  Vec3 target_pose, target_wc;
+  control::Vec4 target_orientation;
+  Vec3 hold;
+  int kind;  // 0 random, 1 near M = 0, 2 near N = 0, 3 near S5 = 0, 4 all three
+};
+
+const char* kKindNames[] = {"random", "near_M0", "near_N0", "near_S5_0", "near_all"};
+
+double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
+// N(q2) for a fixed q3, Table I's form.
+double n_of(const robot::PumaGeometry& g, double q2, double q3) {
+  return std::sin(q2 + q3) * g.d4 - std::cos(q2 + q3) * g.b4 + std::cos(q2) * g.b3;
+}
+
+// A q2 in [lo, hi] with N(q2, q3) = 0, by a scan and bisection; false when there is none.
+bool solve_n0(const robot::PumaGeometry& g, double q3, double lo, double hi, std::mt19937_64& rng, double& q2) {
+  const int n = 64;
+  std::vector<double> roots;
+  double a = lo, fa = n_of(g, a, q3);
+  for (int i = 1; i <= n; ++i) {
+    const double b = lo + (hi - lo) * i / n, fb = n_of(g, b, q3);
+    if ((fa <= 0) != (fb <= 0)) {
+      double x0 = a, x1 = b, f0 = fa;
+      for (int k = 0; k < 60; ++k) {
+        const double m = 0.5 * (x0 + x1), fm = n_of(g, m, q3);
+        if ((f0 <= 0) == (fm <= 0)) {
+          x0 = m;
+          f0 = fm;
+        } else {
+          x1 = m;
+        }
+      }
+      roots.push_back(0.5 * (x0 + x1));
+    }
+    a = b;
+    fa = fb;
+  }
+  if (roots.empty()) return false;
+  q2 = roots[std::uniform_int_distribution<size_t>(0, roots.size() - 1)(rng)];
+  return true;
+}
+
+std::vector<Sample> make_samples(const robot::Model& m, int count, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  const Vec6 lo = m.lower_limits(), hi = m.upper_limits();
+  const robot::PumaGeometry& g = m.puma;
+  // C3 d4 + S3 b4 = 0: tan q3 = -d4 / b4; of the two roots the one inside the limits.
+  double q3_m0 = std::atan2(g.d4, -g.b4);
+  if (q3_m0 < lo[2] || q3_m0 > hi[2]) q3_m0 = wrap(q3_m0 + M_PI);
+  std::vector<Sample> out;
+  out.reserve(count);
+  for (int i = 0; i < count; ++i) {
+    Sample s;
+    // 60 % anywhere within the limits, 10 % near each singularity, 10 % near all three at once.
+    const int r = i % 10;
+    s.kind = r < 6 ? 0 : r - 5;
+    for (int j = 0; j < 6; ++j) s.q[j] = lo[j] + (hi[j] - lo[j]) * u01(rng);
+    const double tiny = std::pow(10.0, -1.0 - 4.0 * u01(rng));  // 1e-5 .. 1e-1 rad off the singular value
+    if (s.kind == 1 || s.kind == 4) s.q[2] = q3_m0 + tiny * (u(rng) < 0 ? -1 : 1) * 0.1;
+    if (s.kind == 2 || s.kind == 4) {
+      double q2;
+      if (solve_n0(g, s.q[2], lo[1], hi[1], rng, q2)) s.q[1] = q2 + tiny * (u(rng) < 0 ? -1 : 1) * 0.1;
+    }
+    if (s.kind == 3 || s.kind == 4) s.q[4] = tiny * (u(rng) < 0 ? -1 : 1) * 0.1;
+    for (int j = 0; j < 6; ++j) s.qd[j] = 1.0 * u(rng);
+    robot::Kinematics k;
+    robot::forward_kinematics(m, s.q, k);
+    const Vec3 dp(u(rng), u(rng), u(rng));
+    s.target_pose = k.tool.p + 0.3 * dp;
+    s.target_wc = k.wrist_center + 0.3 * dp;
+    // A target orientation up to ~90 degrees from the current one.
+    const Eigen::AngleAxisd turn(0.5 * M_PI * u01(rng), Vec3(u(rng), u(rng), u(rng) + 1e-3).normalized());
+    s.target_orientation = robot::quaternion_from_rotation(turn.toRotationMatrix() * k.tool.R);
+    s.hold = s.q.tail<3>() + 0.05 * Vec3(u(rng), u(rng), u(rng));
+    out.push_back(s);
+  }
+  return out;
+}
+
+void fill_input(const Sample& s, Task task, Input& in) {
+  in.q = s.q;
+  in.qd = s.qd;
+  in.target_position = task == Task::Pose ? s.target_pose : s.target_wc;
+  in.target_orientation = s.target_orientation;
+  in.use_orientation = task == Task::Pose;
+  in.hold_q456 = s.hold;
+}
+
+struct Combo {
+  Scheme scheme;
+  Variant variant;
+  Task task;
+};
+
+volatile double g_sink;
+
+// Times `ticks` calls of f(sample), one per tick, over the samples in blocks of `block` starting at `start`.
+template <class F>
+void time_block(F&& f, const std::vector<Input>& inputs, int64_t start, int64_t block, std::vector<int32_t>& ns,
+                Output& out) {
+  double sink = 0;
+  const int64_t n = int64_t(inputs.size());
+  for (int64_t t = start; t < start + block; ++t) {
+    const Input& in = inputs[size_t(t % n)];
+    const int64_t t0 = mono_ns();
+    f(in, out);
+    const int64_t t1 = mono_ns();
+    ns.push_back(int32_t(t1 - t0));
+    sink += out.tau[0];
+  }
+  g_sink = g_sink + sink;
+}
+
+// Per-call time of a short routine: p50 over batches of `batch` calls, ns per call.
+template <class F>
+double per_call_ns(F&& f, int batches, int batch) {
+  std::vector<double> v;
+  v.reserve(batches);
+  for (int b = 0; b < batches; ++b) {
+    const int64_t t0 = mono_ns();
+    for (int i = 0; i < batch; ++i) f(i);
+    const int64_t t1 = mono_ns();
+    v.push_back(double(t1 - t0) / batch);
+  }
+  return summarize(v).p50;
+}
+
+void components(const robot::Model& m, const std::vector<Sample>& samples, bool quick, Json& j) {
+  KdlPeer peer(m, ControllerConfig(), Vec3(0, 0, -9.81));
+  const int batches = quick ? 50 : 400, batch = 100;
+  const size_t n = samples.size();
+  robot::Kinematics k;
+  robot::Mat6 J;
+  Vec6 v6;
+  double sink = 0;
+  auto S = [&](int i) -> const Sample& { return samples[size_t(i) % n]; };
+  j.begin_object("components");
+  j.kv("what", "ns per call, p50 over batches of 100 calls cycling through the configurations");
+  const double h_fk = per_call_ns([&](int i) { robot::forward_kinematics(m, S(i).q, k); sink += k.tool.p[0]; }, batches, batch);
+  const double k_fk = per_call_ns([&](int i) { peer.set_state(S(i).q, S(i).qd); peer.fk_all(); sink += peer.frames()[6].p.x(); }, batches, batch);
+  const double h_jac = per_call_ns([&](int i) { robot::forward_kinematics(m, S(i).q, k); robot::tool_jacobian(m, k, J); sink += J(0, 0); }, batches, batch);
+  const double k_jac = per_call_ns([&](int i) { peer.set_state(S(i).q, S(i).qd); peer.jacobian(); sink += peer.jac()(0, 0); }, batches, batch);
+  const double h_jd = per_call_ns([&](int i) { robot::forward_kinematics(m, S(i).q, k); robot::tool_jdot_qdot(m, k, S(i).qd, v6); sink += v6[0]; }, batches, batch);
+  const double k_jd = per_call_ns([&](int i) { peer.set_state(S(i).q, S(i).qd); peer.jdot_qdot(); sink += peer.jdqd().vel.x(); }, batches, batch);
+  const Vec6 qdd = Vec6::Constant(0.3);
+  const Vec3 g(0, 0, -9.81);
+  const double h_rne = per_call_ns([&](int i) { v6 = robot::inverse_dynamics(m, S(i).q, S(i).qd, qdd, g); sink += v6[0]; }, batches, batch);
+  const double k_rne = per_call_ns([&](int i) { peer.set_state(S(i).q, S(i).qd); peer.rne(qdd); sink += peer.torque()(0); }, batches, batch);
+  std::vector<robot::Mat6> Js(n);
+  for (size_t i = 0; i < n; ++i) {
+    robot::forward_kinematics(m, samples[i].q, k);
+    robot::tool_jacobian(m, k, Js[i]);
+  }
+  const double svd_full = per_call_ns([&](int i) {
+    const Eigen::JacobiSVD<robot::Mat6> svd(Js[size_t(i) % n], Eigen::ComputeFullU | Eigen::ComputeFullV);
+    sink += svd.singularValues()[5] + svd.matrixV()(0, 0);
+  }, batches, batch);
+  const double svd_values = per_call_ns([&](int i) {
+    const Eigen::JacobiSVD<robot::Mat6> svd(Js[size_t(i) % n]);
+    sink += svd.singularValues()[5];
+  }, batches, batch);
+  // KDL's own damped least-squares velocity IK, a reference from TOOLCHAIN.md (about 3.4 us there).
+  KDL::Chain chain = kdl_chain(m);
+  KDL::ChainIkSolverVel_wdls wdls(chain);
+  wdls.setLambda(0.02);
+  KDL::JntArray kq(6), kqd(6);
+  KDL::Twist tw(KDL::Vector(0.1, -0.2, 0.05), KDL::Vector(0.01, 0.02, -0.03));
+  const double k_wdls = per_call_ns([&](int i) {
+    for (int a = 0; a < 6; ++a) kq(a) = S(i).q[a];
+    wdls.CartToJnt(kq, tw, kqd);
+    sink += kqd(0);
+  }, batches, batch);
+  g_sink = g_sink + sink;
+  auto row = [&](const char* key, double h, double kd) {
+    j.begin_object(key).kv("hdrac_ns", h).kv("kdl_ns", kd).kv("ratio", ratio(h, kd)).end_object();
+  };
+  row("forward_kinematics", h_fk, k_fk);
+  row("tool_jacobian_with_fk", h_jac, k_jac);
+  row("tool_jdot_qdot_with_fk", h_jd, k_jd);
+  row("inverse_dynamics_rne", h_rne, k_rne);
+  j.kv("eigen_jacobisvd_6x6_full_uv_ns", svd_full);
+  j.kv("eigen_jacobisvd_6x6_values_only_ns", svd_values);
+  j.kv("kdl_chainiksolvervel_wdls_ns", k_wdls);
+  j.end_object();
+}
+
+// The largest difference between hdrac's and KDL's model routines over the samples (both built from one
+// model): it says the peer computes the same thing.
+void agreement(const robot::Model& m, const std::vector<Sample>& samples, Json& j) {
+  KdlPeer peer(m, ControllerConfig(), Vec3(0, 0, -9.81));
+  double d_fk = 0, d_jac = 0, d_jd = 0, d_rne = 0;
+  robot::Kinematics k;
+  robot::Mat6 J;
+  Vec6 jd;
+  const Vec6 qdd = Vec6::Constant(0.3);
+  for (const Sample& s : samples) {
+    robot::forward_kinematics(m, s.q, k);
+    robot::tool_jacobian(m, k, J);
+    robot::tool_jdot_qdot(m, k, s.qd, jd);
+    const Vec6 tau = robot::inverse_dynamics(m, s.q, s.qd, qdd, Vec3(0, 0, -9.81));
+    peer.set_state(s.q, s.qd);
+    peer.fk_all();
+    peer.jacobian();
+    peer.jdot_qdot();
+    peer.rne(qdd);
+    const KDL::Frame& f = peer.frames()[6];
+    for (int a = 0; a < 3; ++a) {
+      d_fk = std::max(d_fk, std::fabs(f.p(a) - k.tool.p[a]));
+      for (int b = 0; b < 3; ++b) d_fk = std::max(d_fk, std::fabs(f.M(a, b) - k.tool.R(a, b)));
+    }
+    d_jac = std::max(d_jac, (J - robot::Mat6(peer.jac().data)).cwiseAbs().maxCoeff());
+    const KDL::Twist& t = peer.jdqd();
+    Vec6 kjd;
+    kjd << t.vel.x(), t.vel.y(), t.vel.z(), t.rot.x(), t.rot.y(), t.rot.z();
+    d_jd = std::max(d_jd, (jd - kjd).cwiseAbs().maxCoeff());
+    d_rne = std::max(d_rne, (tau - Vec6(peer.torque().data)).cwiseAbs().maxCoeff());
+  }
+  j.begin_object("peer_agreement")
+      .kv("what", "max |hdrac - KDL| over the configurations (same chain, same state)")
+      .kv("tool_pose", d_fk)
+      .kv("tool_jacobian", d_jac)
+      .kv("tool_jdot_qdot", d_jd)
+      .kv("rne_torque_Nm", d_rne)
+      .end_object();
+}
+
+}  // namespace
+
+void section_tick(const Options& o, Json& j) {
+  j.begin_object("controller_tick");
+  const int depth = j.depth();
+  try {
+    const robot::Model model = robot::Model::load(o.source_dir + "/robot/puma560.urdf");
+    const Vec3 gravity(0, 0, -9.81);
+    const std::vector<Sample> samples = make_samples(model, o.configs, 20261213);
+    {
+      int kinds[5] = {0, 0, 0, 0, 0};
+      int near_delta = 0;
+      for (const Sample& s : samples) {
+        ++kinds[s.kind];
+        const robot::Singularity sg = robot::singularity(model.puma, s.q);
+        if (std::min({std::fabs(sg.M), std::fabs(sg.N), std::fabs(sg.S5)}) < 0.02) ++near_delta;
+      }
+      j.begin_object("configurations").kv("count", int64_t(samples.size()));
+      for (int i = 0; i < 5; ++i) j.kv(kKindNames[i], kinds[i]);
+      j.kv("min_singularity_param_below_delta_0.02", near_delta);
+      j.kv("joint_speeds", "uniform in [-1, 1] rad/s");
+      j.kv("targets", "controlled point + up to 0.3 m per axis; orientation up to 90 deg away (pose)");
+      j.end_object();
+    }
+    j.kv("ticks_per_case", o.ticks);
+    j.kv("timing", "clock_gettime(CLOCK_MONOTONIC) around each call; blocks of 1000 ticks alternate hdrac / peer");
+    {
+      std::vector<int32_t> v;
+      for (int i = 0; i < 10000; ++i) {
+        const int64_t a = mono_ns(), b = mono_ns();
+        v.push_back(int32_t(b - a));
+      }
+      j.kv("clock_overhead_p50_ns", summarize(v).p50);
+    }
+
+    std::vector<Combo> combos;
+    for (Task t : {Task::Position, Task::Pose})
+      for (Variant v : {Variant::DDDLSM, Variant::SVD, Variant::DLSM})
+        for (Scheme s : {Scheme::RAC, Scheme::DARAC, Scheme::DRRAC, Scheme::HDRAC}) combos.push_back({s, v, t});
+
+    long allocs_hdrac = 0, allocs_peer = 0;
+    int64_t total_hdrac_ticks = 0;
+    double worst_tau_diff = 0;
+    j.begin_array("cases");
+    for (const Combo& cb : combos) {
+      ControllerConfig cfg;
+      cfg.scheme = cb.scheme;
+      cfg.variant = cb.variant;
+      cfg.task = cb.task;
+      const control::Controller ctl(model, cfg, gravity);
+      KdlPeer peer(model, cfg, gravity);
+      std::vector<Input> inputs(samples.size());
+      for (size_t i = 0; i < samples.size(); ++i) fill_input(samples[i], cb.task, inputs[i]);
+      // The two ticks agree (same law, model routines from two libraries).
+      double tau_diff = 0;
+      int statuses[5] = {0, 0, 0, 0, 0};
+      for (const Input& in : inputs) {
+        Output a, b;
+        const control::Status sa = ctl.step(in, a);
+        peer.step(in, b);
+        ++statuses[int(sa)];
+        tau_diff = std::max(tau_diff, ((a.tau - b.tau).cwiseAbs() / (1.0 + a.tau.cwiseAbs().maxCoeff())).maxCoeff());
+      }
+      worst_tau_diff = std::max(worst_tau_diff, tau_diff);
+      std::vector<int32_t> th, tp;
+      th.reserve(size_t(o.ticks));
+      tp.reserve(size_t(o.ticks));
+      Output out;
+      const int64_t block = 1000;
+      for (int64_t start = 0; start < o.ticks; start += block) {
+        const int64_t n = std::min(block, o.ticks - start);
+        hdrac_alloc_counting(1);
+        const long a0 = hdrac_alloc_count();
+        time_block([&](const Input& in, Output& ot) { ctl.step(in, ot); }, inputs, start, n, th, out);
+        const long a1 = hdrac_alloc_count();
+        time_block([&](const Input& in, Output& ot) { peer.step(in, ot); }, inputs, start, n, tp, out);
+        const long a2 = hdrac_alloc_count();
+        hdrac_alloc_counting(0);
+        allocs_hdrac += a1 - a0;
+        allocs_peer += a2 - a1;
+      }
+      total_hdrac_ticks += o.ticks;
+      const Summary sh = summarize(th), sp = summarize(tp);
+      if (cb.scheme == Scheme::HDRAC && cb.variant == Variant::DDDLSM && cb.task == Task::Position) {
+        g_tick_reference.valid = true;
+        g_tick_reference.hdrac_dddlsm_position_p50_ns = sh.p50;
+      }
+      j.begin_object();
+      j.kv("scheme", to_string(cb.scheme)).kv("variant", to_string(cb.variant)).kv("task", to_string(cb.task));
+      write_us(j, "hdrac", sh);
+      write_us(j, "kdl_peer", sp);
+      write_ratios(j, "ratio_hdrac_over_peer", sh, sp);
+      j.kv("max_rel_torque_diff_vs_peer", tau_diff);
+      j.begin_object("status_counts")
+          .kv("ok", statuses[0])
+          .kv("singular", statuses[2])
+          .kv("orientation_undefined", statuses[3])
+          .kv("non_finite", statuses[4])
+          .end_object();
+      j.end_object();
+    }
+    j.end_array();
+    j.begin_object("allocations")
+        .kv("hdrac_ticks", total_hdrac_ticks)
+        .kv("hdrac_core_tick", int64_t(allocs_hdrac))
+        .kv("kdl_peer_tick", int64_t(allocs_peer))
+        .kv("what", "heap allocations (malloc/calloc/realloc/aligned, operator new included) counted on the timing thread around every timed tick")
+        .end_object();
+    j.kv("max_rel_torque_diff_vs_peer", worst_tau_diff);
+    agreement(model, samples, j);
+    components(model, samples, o.quick, j);
+    j.kv("ok", true);
+  } catch (const std::exception& e) {
+    j.close_to(depth);
+    j.kv("ok", false).kv("error", e.what());
+  }
+  j.end_object();
+}
+
+}  // namespace hdrac::bench
