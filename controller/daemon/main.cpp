@@ -7,6 +7,7 @@
 // --replay: plant-less live replay. The configuration comes from the controller's HDRAC_CONFIG on the bus
 // (as lcm-logplayer plays it from a log) instead of a file, and is rebuilt whenever its text changes; the
 // daemon answers the played states on HDRAC_COMMAND and publishes no HDRAC_CONFIG of its own.
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -58,6 +59,9 @@ struct Daemon {
   int64_t last_config_mono = 0;
   int64_t last_fresh_mono = 0;  // receive time of the last state used
   int64_t last_used_seq = -1;
+  int64_t last_used_utime = 0;  // utime of the last state used
+  int64_t period_ns = 3'000'000;
+  int64_t non_finite_commands = 0;  // commands not sent because a torque was not finite
   bool have_newest = false;
   bool stale = false;
 
@@ -139,7 +143,25 @@ struct Daemon {
       case DecodeResult::WrongNumJoints: node().count_rejected(Reject::WrongNumJoints); return false;
       default: ++undecodable; return false;
     }
-    return node().check_state(out) == Reject::None;
+    if (node().check_state(out) != Reject::None) return false;
+    // A state from far ahead of the last one used is not believed: its seq may exceed the last by the
+    // periods that passed plus kSeqSlack, its utime the last by the time that passed (one period per seq
+    // step, since simulation time in lockstep runs faster than the wall) plus kFutureSlackUs. Otherwise one
+    // such packet would make every genuine state look old (and, in lockstep, stop the config republishing).
+    if (last_used_seq >= 0) {
+      constexpr double kSeqSlack = 1000, kFutureSlackUs = 10e6;
+      const double elapsed_ns = double(mono_ns() - last_fresh_mono);
+      const double steps = out.seq > last_used_seq ? double(out.seq) - double(last_used_seq) : 1.0;
+      if (double(out.seq) > double(last_used_seq) + elapsed_ns / double(period_ns) + kSeqSlack) {
+        node().count_rejected(Reject::OutOfOrder);
+        return false;
+      }
+      if (double(out.utime) > double(last_used_utime) + steps * double(period_ns) * 1e-3 + elapsed_ns * 1e-3 + kFutureSlackUs) {
+        node().count_rejected(Reject::FutureUtime);
+        return false;
+      }
+    }
+    return true;
   }
 
   void answer(const hdrac::joint_state_t& st, int64_t recv_mono) {
@@ -147,7 +169,16 @@ struct Daemon {
     node().tick(st, cmd, status);
     const int64_t t1 = mono_ns();
     if (node().take_config_changed()) publish_config(st.utime);
-    bus.publish(ch_command, cmd);
+    // The last check before sending (as libfranka's checkFinite): a non-finite torque is never sent; the
+    // status says why, and the plant, without a command, holds (lockstep) or brakes (real time).
+    bool finite = true;
+    for (int i = 0; i < robot::kDof; ++i) finite = finite && std::isfinite(cmd.torque[size_t(i)]);
+    if (finite) {
+      bus.publish(ch_command, cmd);
+    } else {
+      ++non_finite_commands;
+      status.faults |= hdrac::controller_status_t::FAULT_CORE_ERROR;
+    }
     // lockstep keeps wall-clock figures off HDRAC_STATUS (they go to HDRAC_TIMING) so that it replays
     // byte for byte
     status.compute_ns = lockstep ? 0 : t1 - t0;
@@ -163,6 +194,7 @@ struct Daemon {
     bus.publish(ch_timing, timing);
     last_fresh_mono = recv_mono;
     last_used_seq = st.seq;
+    last_used_utime = st.utime;
     stale = false;
   }
 
@@ -179,6 +211,7 @@ struct Daemon {
 
   int run_lockstep(double period) {
     lockstep = true;
+    period_ns = int64_t(period * 1e9 + 0.5);
     const int64_t watchdog_ns = int64_t((nodep ? node().scenario().controller.watchdog_periods : 3) * period * 1e9);
     // In lockstep the plant waits for us, so silence means it is gone; wall time stands in for its clock,
     // with at least 100 ms so that a slow plant is not taken for a dead one.
@@ -207,7 +240,7 @@ struct Daemon {
 
   int run_realtime(double period) {
     lockstep = false;
-    const int64_t period_ns = int64_t(period * 1e9 + 0.5);
+    period_ns = int64_t(period * 1e9 + 0.5);
     const int64_t watchdog_ns = node().scenario().controller.watchdog_periods * period_ns;
     setup_realtime(kProgram);
     RateLoop loop(period_ns);
@@ -223,12 +256,17 @@ struct Daemon {
       drain_targets();
       Received rx;
       int64_t newest_mono = 0;
-      while (state_q.pop(rx))
-        if (decode_state(rx, state) && state.seq != last_used_seq) {
-          std::swap(state, newest);
-          have_newest = true;
-          newest_mono = rx.recv_mono_ns;
+      while (state_q.pop(rx)) {
+        if (!decode_state(rx, state) || state.seq == last_used_seq) continue;
+        // Several states in one period: each must also be newer than the newest so far (seq 0: a restart).
+        if (have_newest && state.seq <= newest.seq && state.seq != 0) {
+          node().count_rejected(state.seq == newest.seq ? Reject::Duplicate : Reject::OutOfOrder);
+          continue;
         }
+        std::swap(state, newest);
+        have_newest = true;
+        newest_mono = rx.recv_mono_ns;
+      }
       if (have_newest) {
         have_newest = false;
         answer(newest, newest_mono);
