@@ -528,6 +528,41 @@ START_TEST(t_lyapunov) {
 }
 END_TEST
 
+START_TEST(t_lyapunov_wrist_centre) {
+  // The same at the wrist-centre degeneracy (position task, wrist on the N = 0 circle, target = the start,
+  // qd123 = 0.5 v_3 along Jw's null direction), in all three forms. HDRAC: V never increases (1e-12 V0),
+  // V(2 s) < 1e-6 V0, |qd| < 1e-6 (measured 5e-14 V0, 6e-9 rad/s). DARAC: the motion persists,
+  // |qd(2 s)| > 0.01 rad/s (measured 0.035) and V(2 s) > 1e-2 V0 (measured 4e-2).
+  const Vec6 q0 = start(Task::Position, Vec3(0, 0.1501, 0.8));
+  robot::Kinematics k;
+  robot::forward_kinematics(model(), q0, k);
+  robot::Mat36 Jw;
+  robot::wrist_jacobian(model(), k, Jw);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Eigen::MatrixXd(Jw.leftCols<3>()), Eigen::ComputeFullV);
+  ck_assert(svd.singularValues()[2] < 1e-12);
+  for (Variant v : kVariants)
+    for (Scheme s : {Scheme::HDRAC, Scheme::DARAC}) {
+      IdealSimSetup su;
+      su.q0 = q0;
+      for (int i = 0; i < 3; ++i) su.qd0[i] = 0.5 * svd.matrixV()(i, 2);
+      su.target.target_position = k.wrist_center;
+      su.duration = 2.0;
+      const auto r = simulate_ideal(Controller(model(), cfg(s, v, Task::Position)), su);
+      const double V0 = r.front().diag.lyapunov, V1 = r.back().diag.lyapunov;
+      if (s == Scheme::HDRAC) {
+        for (size_t i = 1; i < r.size(); ++i)
+          ck_assert_msg(r[i].diag.lyapunov <= r[i - 1].diag.lyapunov + 1e-12 * V0, "variant %d: V rises at %g s",
+                        int(v), r[i].t);
+        ck_assert_msg(V1 < 1e-6 * V0 && r.back().qd.norm() < 1e-6, "variant %d: V %g -> %g, |qd| %g", int(v), V0, V1,
+                      r.back().qd.norm());
+      } else {
+        ck_assert_msg(r.back().qd.norm() > 0.01 && V1 > 1e-2 * V0, "variant %d: |qd| %g V %g -> %g", int(v),
+                      r.back().qd.norm(), V0, V1);
+      }
+    }
+}
+END_TEST
+
 // --------------------------------------------------------------------------------------------- examples
 START_TEST(t_example2) {
   // Target (-0.05, 0.05, 0.8) inside the N = 0 circle (radius d2 - d3 = 0.1501). The nearest boundary point
@@ -810,7 +845,7 @@ int main() {
   SRunner* sr = srunner_create(make("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors}));
   srunner_add_suite(sr, make("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23,
                                       t_computed_torque, t_bounded_at_singular}));
-  srunner_add_suite(sr, make("degenerate", {t_eq28_one_sample, t_lyapunov}));
+  srunner_add_suite(sr, make("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre}));
   srunner_add_suite(sr, make("examples", {t_example2, t_example3, t_example4, t_example5}));
   srunner_add_suite(sr, make("realtime", {t_no_allocation, t_determinism}));
   srunner_add_suite(sr, make("errors", {t_bad_input, t_bad_config, t_initial_pose}));
