@@ -3,7 +3,7 @@
 # the target. Orientation ignored: the controlled point is the wrist centre.
 name: example2
 description: target outside the workspace; DARAC oscillates at the boundary, HDRAC stops at the nearest boundary point
-duration: 3.0
+duration: 4.0
 controller:
   scheme: hdrac
   variant: dddlsm

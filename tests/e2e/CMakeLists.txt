@@ -1,0 +1,12 @@
+# End-to-end: real daemons over real LCM (inside tests/netns-run, a port each) with real lcm-logger logs.
+set(E2E_PY ${HDRAC_VENV}/bin/python)
+
+function(hdrac_e2e name script)
+  hdrac_next_port(port)
+  add_test(NAME e2e.${name} COMMAND ${HDRAC_NETNS_RUN} ${E2E_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${ARGN})
+  set_tests_properties(e2e.${name} PROPERTIES
+    ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_LCM_URL=udpm://239.255.76.67:${port}?ttl=0;PYTHONDONTWRITEBYTECODE=1"
+    LABELS e2e TIMEOUT 600 PASS_REGULAR_EXPRESSION "all checks passed" FAIL_REGULAR_EXPRESSION "FAIL ")
+endfunction()
+
+hdrac_e2e(example2_lockstep test_example2_lockstep.py)

@@ -1,0 +1,45 @@
+"""Example 2 (target outside the workspace) in lockstep through both daemons and lcm-logger, once with HDRAC
+and once with DARAC: the paper's verdict in metrics, bit-exact replay of both logs, and lockstep
+determinism (a second HDRAC run gives byte-identical payloads on every deterministic channel)."""
+import math
+
+from e2e import check, finish, launch, log_metrics, payloads, replay, workdir
+
+d = workdir("example2_lockstep")
+logs = {}
+for scheme in ("hdrac", "darac"):
+    logs[scheme] = f"{d}/example2-{scheme}.lcmlog"
+    check(launch("example2.yaml", logs[scheme], "--scheme", scheme) == 0, f"{scheme}: launch exits 0")
+
+h, a = log_metrics(logs["hdrac"]), log_metrics(logs["darac"])
+# the boundary point nearest the target (-0.05, 0.05, 0.8): on the N = 0 circle, radius d2 - d3 = 0.1501 m
+r = 0.1501
+nearest = (-r / math.sqrt(2), r / math.sqrt(2), 0.8)
+wc = h["final_wrist_center_m"]
+dist = math.dist(wc, nearest)
+print(f"hdrac: final wrist centre {wc}, {dist * 1e3:.4f} mm from the nearest boundary point, "
+      f"joint-speed RMS last 1 s {h['joint_speed_rms_last_1s_rad_s']:.3g} rad/s, N sign changes {h['n_sign_changes']}")
+print(f"darac: joint-speed RMS last 1 s {a['joint_speed_rms_last_1s_rad_s']:.3g} rad/s, "
+      f"N sign changes {a['n_sign_changes']}, boundary touches {a['boundary_touches']}")
+check(dist < 1e-4, "hdrac comes to rest within 0.1 mm of the boundary point nearest the target")
+check(abs(h["final_error_m"] - (0.1501 - math.hypot(0.05, 0.05))) < 1e-4, "hdrac's final error is the 79.4 mm the paper predicts")
+check(h["joint_speed_rms_last_1s_rad_s"] < 0.01, "hdrac: joint-speed RMS over the last second below 0.01 rad/s")
+check(a["joint_speed_rms_last_1s_rad_s"] > 1.0, "darac keeps oscillating: joint-speed RMS over the last second above 1 rad/s")
+check(a["n_sign_changes"] >= 4, "darac: repeated N sign changes at the boundary")
+check(h["states_unanswered"] == 0 and a["states_unanswered"] == 0, "every state was answered")
+
+for scheme, log in logs.items():
+    rc, out, text = replay(log)
+    check(rc == 0 and out.get("bit_identical") and out.get("compared", 0) > 900,
+          f"{scheme}: replay recomputes {out.get('compared')} commands bit for bit ({text.strip()[:200]})")
+
+again = f"{d}/example2-hdrac-again.lcmlog"
+check(launch("example2.yaml", again, "--scheme", "hdrac") == 0, "hdrac again: launch exits 0")
+p1, p2 = payloads(logs["hdrac"]), payloads(again)
+for ch in ("HDRAC_STATE", "HDRAC_COMMAND", "HDRAC_STATUS", "HDRAC_CONFIG"):
+    a1, a2 = p1.get(ch, []), p2.get(ch, [])
+    n = min(len(a1), len(a2))
+    same = n > 0 and a1[:n] == a2[:n]
+    check(same and abs(len(a1) - len(a2)) <= 2,
+          f"{ch}: two lockstep runs give byte-identical payloads ({len(a1)} and {len(a2)} messages)")
+finish()
