@@ -127,7 +127,7 @@ struct Daemon {
 int Daemon::run_lockstep() {
   const robot::Vec6 zero = robot::Vec6::Zero();
   const int64_t timeout_ns = std::llround(scenario.plant.lockstep_timeout * 1e9);
-  const int64_t per_second = std::llround(1.0 / plant->period());
+  int64_t next_config_utime = 1000000;  // HDRAC_CONFIG once a simulated second
   const int64_t max_k = duration > 0 ? std::llround(duration / plant->period()) : -1;
   publish_config(0);
   publish_state(0, 0);
@@ -159,7 +159,10 @@ int Daemon::run_lockstep() {
       next_flags = (clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
       pending_flags = 0;
       publish_state(next_flags, plant->utime());
-      if (seq % per_second == 0) publish_config(plant->utime());
+      if (plant->utime() >= next_config_utime) {
+        publish_config(plant->utime());
+        next_config_utime += 1000000;
+      }
       if (max_k >= 0 && seq >= max_k) return 0;
       resends_here = 0;
       deadline = mono_ns() + timeout_ns;

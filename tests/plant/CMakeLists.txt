@@ -2,16 +2,16 @@
 # hdrac-plant against a gravity-compensation test controller over real LCM in a private network namespace,
 # one port per test (label e2e).
 add_executable(test_plant_sim test_plant_sim.cpp)
-target_link_libraries(test_plant_sim PRIVATE hdrac_plant_sim hdrac_config PkgConfig::CHECK)
-hdrac_check_suites(test_plant_sim angles accuracy drift trajectory step_time initial features validate)
+target_link_libraries(test_plant_sim PRIVATE hdrac_plant_sim hdrac_config PkgConfig::CHECK PkgConfig::ODE)
+hdrac_check_suites(test_plant_sim angles accuracy drift trajectory step_time initial features validate no_alloc)
 
 add_executable(plant_testctl plant_testctl.cpp)
 target_link_libraries(plant_testctl PRIVATE hdrac_runtime hdrac_robot)
 
-foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once validate_clip validate_reject realtime_stale cli)
+foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once validate_clip validate_reject realtime_stale realtime_logged cli)
   hdrac_next_port(port)
   add_test(NAME plant.e2e.${case}
     COMMAND ${HDRAC_NETNS_RUN} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.sh ${case})
   set_tests_properties(plant.e2e.${case} PROPERTIES LABELS "e2e" TIMEOUT 120 ENVIRONMENT
-    "PLANT=$<TARGET_FILE:hdrac-plant>;CTL=$<TARGET_FILE:plant_testctl>;SRC=${CMAKE_SOURCE_DIR};URL=udpm://239.255.76.67:${port}?ttl=0;WORK=${CMAKE_CURRENT_BINARY_DIR}/e2e/${case}")
+    "PLANT=$<TARGET_FILE:hdrac-plant>;CTL=$<TARGET_FILE:plant_testctl>;SRC=${CMAKE_SOURCE_DIR};URL=udpm://239.255.76.67:${port}?ttl=0;WORK=${CMAKE_CURRENT_BINARY_DIR}/e2e/${case};LCM_LOGGER=${HDRAC_LCM_LOGGER};PYTHON=${HDRAC_VENV}/bin/python;LCMTYPES_PY=${CMAKE_BINARY_DIR}/lcmtypes")
 endforeach()

@@ -27,7 +27,7 @@ wait_ctl() { wait "$cp" || die "test controller failed"; }
 case $case_name in
   lockstep_determinism)
     for run in a b; do
-      ctl_bg --mode gravity --states 333 --record "$WORK/states_$run.bin"
+      ctl_bg --mode gravity --move 1 --states 333 --record "$WORK/states_$run.bin" --record-status "$WORK/status_$run.bin"
       start_plant --lockstep --duration 0.999 "$scen"
       wait_ctl
       wait_plant 0 30
@@ -35,7 +35,9 @@ case $case_name in
     sa=$(stat -c %s "$WORK/states_a.bin"); sb=$(stat -c %s "$WORK/states_b.bin")
     (( sa == 334 * (4 + 176) )) || die "run a recorded $sa bytes, expected 334 states of 176 B"
     cmp "$WORK/states_a.bin" "$WORK/states_b.bin" || die "HDRAC_STATE payloads differ between two lockstep runs"
-    say "334 HDRAC_STATE payloads ($sa bytes) byte-identical across two runs"
+    cmp "$WORK/status_a.bin" "$WORK/status_b.bin" || die "HDRAC_PLANT_STATUS payloads differ between two lockstep runs"
+    (( $(stat -c %s "$WORK/status_a.bin") > 334 * 100 )) || die "too few plant statuses recorded"
+    say "334 HDRAC_STATE payloads ($sa bytes) and their HDRAC_PLANT_STATUS byte-identical across two runs"
     ;;
   lockstep_resend_fault)
     ctl_bg --mode silent-after --at 10 --expect-resends 3
@@ -59,11 +61,21 @@ case $case_name in
     stop_plant
     ;;
   realtime_stale)
-    ctl_bg --mode stale --stale-periods 3
+    ctl_bg --mode stale --stale-periods 3 --move 1
     start_plant --realtime "$scen"
     wait_ctl
     stop_plant
     grep -q "realtime" "$WORK/plant.err" || die "no start line"
+    ;;
+  realtime_logged)
+    # A real-time run recorded by the wheel's lcm-logger (run directly, not through its Python wrapper).
+    "$LCM_LOGGER" --lcm-url="$URL" -q -f "$WORK/run.lcmlog" & lp=$!
+    ctl_bg --mode stale --stale-periods 3 --move 1
+    start_plant --realtime "$scen"
+    wait_ctl
+    stop_plant
+    sleep 0.2; kill -INT "$lp"; wait "$lp"
+    PYTHONPATH="$LCMTYPES_PY" "$PYTHON" "$SRC/tests/plant/check_log.py" "$WORK/run.lcmlog" 0.003 1.5 || die "log check"
     ;;
   cli)
     "$PLANT" --help | grep -q -- "--channel-prefix" || die "--help"

@@ -11,6 +11,8 @@
 //   --mode validate       lockstep: inject one bad command of each kind before answering; check the flag on
 //                         the next state and that exactly the matching counter of HDRAC_PLANT_STATUS moved by 1
 //                         (--limit-action clip|reject says what the plant does with over-limit torques)
+//   --move 1              track a 1 Hz sine on joints 1 and 4 (computed torque) instead of holding still
+//   --record-status FILE  the same for HDRAC_PLANT_STATUS payloads
 //   --mode stale          real time: answer 1 s, keep silent 0.5 s, answer 0.7 s; check the brake engages
 //                         within stale_periods + 2 states of the last answer, holds the arm still, and releases
 //                         within 2 states of the first new answer
@@ -26,7 +28,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <csignal>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 using namespace hdrac;
@@ -55,6 +59,10 @@ struct Client {
   bool have_ps = false;
   joint_torque_t cmd;
   FILE* record = nullptr;
+  FILE* record_status = nullptr;
+  bool move = false;             // track a 1 Hz sine (0.3 rad on joints 1 and 4) instead of holding still
+  robot::Vec6 q_start;
+  bool have_start = false;
   Client(common::Bus& b, const robot::Model& m) : bus(b), model(m), ch_cmd(b.channel("HDRAC_COMMAND")) {
     b.subscribe("HDRAC_STATE", states);
     b.subscribe("HDRAC_PLANT_STATUS", statuses);
@@ -66,7 +74,22 @@ struct Client {
   void fill_answer() {
     // Gravity compensation with damping, as computed torque (qdd* = -5 qd): a plain -kd qd on the light
     // wrist links would be unstable under a 3 ms hold (kd T / I > 2).
-    const robot::Vec6 tau = robot::inverse_dynamics(model, q(), qd(), -5.0 * qd(), robot::Vec3(0, 0, -9.81));
+    robot::Vec6 a = -5.0 * qd();
+    if (!have_start) {
+      q_start = q();
+      have_start = true;
+    }
+    if (move) {  // computed torque on r(t) = q_start + 0.3 sin(2 pi t) e1,4 with Kp = 64, Kd = 16
+      const double t = double(st.seq) * 3e-3, w = 2 * M_PI;
+      robot::Vec6 r = q_start, rd = robot::Vec6::Zero(), rdd = robot::Vec6::Zero();
+      for (int i : {0, 3}) {
+        r[i] += 0.3 * std::sin(w * t);
+        rd[i] = 0.3 * w * std::cos(w * t);
+        rdd[i] = -0.3 * w * w * std::sin(w * t);
+      }
+      a = rdd + 64 * (r - q()) + 16 * (rd - qd());
+    }
+    const robot::Vec6 tau = robot::inverse_dynamics(model, q(), qd(), a, robot::Vec3(0, 0, -9.81));
     cmd.utime = st.utime;
     cmd.state_seq = st.seq;
     cmd.num_joints = 6;
@@ -100,6 +123,11 @@ struct Client {
   void absorb_status() {
     common::Received rx;
     while (statuses.pop(rx)) {
+      if (record_status) {
+        const uint32_t n = uint32_t(rx.size);
+        std::fwrite(&n, 4, 1, record_status);
+        std::fwrite(rx.data, 1, n, record_status);
+      }
       if (have_ps) ps_prev = ps;
       if (ps.decode(rx.data, 0, rx.size) < 0) fail("undecodable HDRAC_PLANT_STATUS");
       have_ps = true;
@@ -116,6 +144,13 @@ struct Client {
     }
   }
 };
+
+void on_alarm(int) {
+  const char msg[] = "plant_testctl: FAIL: watchdog: no end after 60 s\n";
+  ssize_t r = write(2, msg, sizeof msg - 1);
+  (void)r;
+  _exit(1);
+}
 
 std::string arg(int argc, char** argv, const char* name, const char* def) {
   for (int i = 1; i + 1 < argc; ++i)
@@ -138,6 +173,7 @@ int run_gravity(Client& c, int64_t n_states) {
     c.answer();
   }
   if (last != n_states) fail("got states up to %lld, wanted %lld", (long long)last, (long long)n_states);
+  if (!c.status_for(n_states, 1.0)) fail("no plant status for the last state");
   std::printf("gravity: %lld states, %lld resends, final q2 %.6f qd_max %.3g\n", (long long)last + 1, (long long)resends,
               c.st.position[1], c.qd().cwiseAbs().maxCoeff());
   return 0;
@@ -298,7 +334,7 @@ int run_stale(Client& c, int stale_periods) {
   const int64_t t0 = mono_ns();
   int64_t last_answered = -1, silent_since = 0, first_brake = -1, brake_wall = 0, resume_seq = -1, release = -1;
   int64_t spurious = 0, states = 0, answered_phase1 = 0;
-  double qd_end_silence = 1e9;
+  double qd_end_silence = 1e9, qd_at_silence = 0;
   while (c.next_state(1.0)) {
     ++states;
     const double t = double(mono_ns() - t0) * 1e-9;
@@ -310,6 +346,7 @@ int run_stale(Client& c, int stale_periods) {
       ++answered_phase1;
       silent_since = mono_ns();
     } else if (t < T1 + T2) {
+      if (first_brake < 0) qd_at_silence = std::max(qd_at_silence, c.qd().cwiseAbs().maxCoeff());
       if (braking && first_brake < 0) {
         first_brake = c.st.seq;
         brake_wall = mono_ns() - silent_since;
@@ -326,11 +363,11 @@ int run_stale(Client& c, int stale_periods) {
   c.status_for(c.st.seq, 0.5);
   const double period = 3e-3;
   std::printf("stale: %lld states; last answer to state %lld, first braking state %lld (%lld states later, %.1f ms "
-              "after the last answer); |qd| at the end of the silence %.2e rad/s; answers resumed at state %lld, "
+              "after the last answer); max |qd| before the brake %.3f rad/s, at the end of the silence %.2e rad/s; answers resumed at state %lld, "
               "brake released at state %lld; spurious braking states while answering %lld; plant stale_events %lld, "
               "overruns %lld, max lateness %.2f ms, max step %.1f us\n",
               (long long)states, (long long)last_answered, (long long)first_brake, (long long)(first_brake - last_answered),
-              brake_wall * 1e-6, qd_end_silence, (long long)resume_seq, (long long)release, (long long)spurious,
+              brake_wall * 1e-6, qd_at_silence, qd_end_silence, (long long)resume_seq, (long long)release, (long long)spurious,
               (long long)c.ps.stale_events, (long long)c.ps.overruns, c.ps.max_lateness_ns * 1e-6, c.ps.max_step_ns * 1e-3);
   if (answered_phase1 < int64_t(0.5 * T1 / period)) fail("only %lld states in the first second", (long long)answered_phase1);
   if (first_brake < 0) fail("the plant never braked");
@@ -338,6 +375,7 @@ int run_stale(Client& c, int stale_periods) {
     fail("braking began %lld states after the last answer (stale_periods %d)", (long long)(first_brake - last_answered), stale_periods);
   if (brake_wall > int64_t((stale_periods + 2) * period * 1e9) + 30'000'000) fail("braking began %.1f ms after the last answer", brake_wall * 1e-6);
   if (qd_end_silence > 1e-3) fail("the brake left |qd| = %g rad/s", qd_end_silence);
+  if (c.move && qd_at_silence < 0.3) fail("the arm was not moving when the commands stopped (|qd| %g)", qd_at_silence);
   if (release < 0 || release - resume_seq > 2) fail("brake released at %lld, answers resumed at %lld", (long long)release, (long long)resume_seq);
   if (spurious > answered_phase1 / 20) fail("%lld spurious braking states", (long long)spurious);
   if (c.ps.stale_events < 1 || c.ps.stale_events > 1 + spurious) fail("stale_events %lld", (long long)c.ps.stale_events);
@@ -356,9 +394,14 @@ int main(int argc, char** argv) {
   const int expect_resends = std::atoi(arg(argc, argv, "--expect-resends", "3").c_str());
   const std::string action = arg(argc, argv, "--limit-action", "clip");
   const int stale = std::atoi(arg(argc, argv, "--stale-periods", "3").c_str());
+  std::signal(SIGALRM, on_alarm);
+  alarm(60);  // no mode takes more than a few seconds: a hang fails loudly instead of timing ctest out
   const robot::Model model = robot::Model::load(urdf);
   common::Bus bus(url, prefix);
   Client c(bus, model);
+  c.move = arg(argc, argv, "--move", "0") == std::string("1");
+  const std::string record_status = arg(argc, argv, "--record-status", "");
+  if (!record_status.empty() && !(c.record_status = std::fopen(record_status.c_str(), "wb"))) fail("cannot write %s", record_status.c_str());
   if (!record.empty()) {
     c.record = std::fopen(record.c_str(), "wb");
     if (!c.record) fail("cannot write %s", record.c_str());
@@ -371,5 +414,6 @@ int main(int argc, char** argv) {
   else if (mode == "stale") rc = run_stale(c, stale);
   else fail("unknown mode %s", mode.c_str());
   if (c.record) std::fclose(c.record);
+  if (c.record_status) std::fclose(c.record_status);
   return rc;
 }

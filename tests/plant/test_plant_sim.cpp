@@ -17,11 +17,30 @@
 #include "hdrac/plant/validate.hpp"
 #include "hdrac/plant/world.hpp"
 
+#include <ode/ode.h>
+
+#include <atomic>
+#include <new>
+
 #include <check.h>  // last: it defines macros (fail) that clash with the standard library
 
 using namespace hdrac;
 using namespace hdrac::plant;
 using robot::Vec6;
+
+// Heap accounting for the no_alloc suite: every C++ allocation of this process and every ODE allocation.
+static std::atomic<long> g_allocs{0}, g_ode_allocs{0};
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  ++g_allocs;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+static void* ode_alloc(dsizeint n) { ++g_allocs; ++g_ode_allocs; return std::malloc(n); }
+static void* ode_realloc(void* p, dsizeint, dsizeint n) { ++g_allocs; ++g_ode_allocs; return std::realloc(p, n); }
+static void ode_free(void* p, dsizeint) { std::free(p); }
 
 namespace {
 const robot::Model& model() {
@@ -387,6 +406,41 @@ START_TEST(validation_rules) {
 }
 END_TEST
 
+START_TEST(no_allocation_per_period) {
+  // A plant with every feature on, and the validator, run after a warm-up with the heap counted.
+  Scenario s = scenario({"plant.mismatch.friction=[0.1, 0.1, 0.1, 0.01, 0.01, 0.01]", "plant.mismatch.payload=1.0",
+                         "plant.mismatch.torque_noise=0.1", "disturbance.enabled=true", "disturbance.time=0.3",
+                         "plant.enforce_torque_limits=true"});
+  Plant p(model(), s);
+  CommandValidator v(p.limits(), true, false, 32);
+  joint_torque_t m;
+  common::prepare(m, 6);
+  std::vector<uint8_t> good(80), big(80);
+  m.state_seq = 5;
+  m.encode(good.data(), 0, 80);
+  for (auto& t : m.torque) t = 1e5;
+  m.encode(big.data(), 0, 80);
+  const common::Received rg{good.data(), 80, 0, 0}, rb{big.data(), 80, 0, 0};
+  Vec6 tau;
+  bool c;
+  auto period = [&](int k) {
+    v.check(rg, 5, 4, tau, c);
+    v.check(rb, 5, 4, tau, c);
+    const Vec6 g = robot::inverse_dynamics(model(), p.q(), p.qd(), -5.0 * p.qd(), s.gravity);
+    ck_assert(p.step_period(g, k % 50 >= 40));
+  };
+  for (int k = 0; k < 60; ++k) period(k);  // warm-up: ODE sizes its step arena once
+  const long before = g_allocs.load();
+  for (int k = 60; k < 400; ++k) period(k);
+  const long n = g_allocs.load() - before;
+  std::printf("heap allocations in 340 periods (4080 physics steps, brake on and off, kick, noise, friction, "
+              "680 validations): %ld\n", n);
+  ck_assert(p.kicked());
+  ck_assert_int_eq(n, 0);
+  ck_assert_int_gt(g_ode_allocs.load(), 0);  // the handlers do see ODE's allocations (during set-up)
+}
+END_TEST
+
 static Suite* suite(const char* name, const TTest* t, int timeout = 120) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create("core");
@@ -397,6 +451,9 @@ static Suite* suite(const char* name, const TTest* t, int timeout = 120) {
 }
 
 int main() {
+  dSetAllocHandler(ode_alloc);
+  dSetReallocHandler(ode_realloc);
+  dSetFreeHandler(ode_free);
   SRunner* sr = srunner_create(suite("angles", angles_read_back));
   srunner_add_suite(sr, suite("accuracy", accelerations_match_model));
   srunner_add_suite(sr, suite("drift", drift_over_10_s, 240));
@@ -405,6 +462,7 @@ int main() {
   srunner_add_suite(sr, suite("initial", initial_state_from_scenarios));
   srunner_add_suite(sr, suite("features", kick_brake_friction_payload_noise));
   srunner_add_suite(sr, suite("validate", validation_rules));
+  srunner_add_suite(sr, suite("no_alloc", no_allocation_per_period));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);
