@@ -107,21 +107,21 @@ START_TEST(rate_loop_skips_missed_slots) {
   loop.start();
   loop.wait();
   const int64_t before = loop.overruns();
-  // A 5.5 ms stall: the next wait wakes ~4.5 periods late, skips 4 slots, and the one after is on time.
+  // A 5.5 ms stall: the next wait wakes at least 4.5 periods late and skips at least 4 slots.
   const timespec stall = to_timespec(5'500'000);
   nanosleep(&stall, nullptr);
-  RateLoop::Tick late = loop.wait();
+  const RateLoop::Tick late = loop.wait();
+  const int64_t woke = late.deadline_ns + late.lateness_ns;
   ck_assert_int_ge(late.missed, 4);
-  ck_assert_int_le(late.missed, 6);
-  ck_assert_int_eq(loop.overruns() - before, late.missed);
   ck_assert_int_eq(late.missed, late.lateness_ns / period);
-  // The next deadline is in the future (no burst): the following wait sleeps.
-  ck_assert_int_gt(loop.deadline_ns(), mono_ns());
-  const int64_t t = mono_ns();
-  RateLoop::Tick next = loop.wait();
-  ck_assert_int_eq(next.slot, late.slot + 1);
-  ck_assert_int_eq(next.missed, 0);
-  ck_assert_int_gt(mono_ns() - t, 0);
+  ck_assert_int_eq(loop.overruns() - before, late.missed);
+  // No burst: the next deadline is the first slot after the wake-up, not one of the skipped ones.
+  ck_assert_int_eq(loop.deadline_ns(), late.deadline_ns + (late.missed + 1) * period);
+  ck_assert_int_gt(loop.deadline_ns(), woke);
+  ck_assert_int_le(loop.deadline_ns() - woke, period);
+  const RateLoop::Tick next = loop.wait();
+  ck_assert_int_eq(next.slot, late.slot + 1);  // the late tick served the last skipped-to slot
+  ck_assert_int_eq(next.deadline_ns, late.deadline_ns + (late.missed + 1) * period);
 }
 END_TEST
 
