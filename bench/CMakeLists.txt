@@ -9,13 +9,32 @@ if(NOT orocos_kdl_FOUND AND NOT OROCOS_KDL_FOUND)
   return()
 endif()
 
-add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp alloc_count.c)
+add_library(hdrac_alloc_shim SHARED alloc_shim.c)
+set_target_properties(hdrac_alloc_shim PROPERTIES C_VISIBILITY_PRESET default)
+
+add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp lcm_util.cpp proc.cpp
+  alloc_count.c)
+add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay)
+if(TARGET hdrac-plant)
+  add_dependencies(hdrac-bench hdrac-plant)
+endif()
 target_compile_definitions(hdrac-bench PRIVATE HDRAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  HDRAC_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
-target_link_libraries(hdrac-bench PRIVATE hdrac_control hdrac_config hdrac_runtime)
+  HDRAC_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}" HDRAC_LCM_LOGGER="${HDRAC_LCM_LOGGER}")
+target_link_libraries(hdrac-bench PRIVATE hdrac_controller_node hdrac_plant_sim hdrac_control hdrac_config hdrac_runtime)
 if(orocos_kdl_FOUND)
   target_include_directories(hdrac-bench PRIVATE ${orocos_kdl_INCLUDE_DIRS})
   target_link_libraries(hdrac-bench PRIVATE ${orocos_kdl_LIBRARIES})
 else()
   target_link_libraries(hdrac-bench PRIVATE PkgConfig::OROCOS_KDL)
+endif()
+
+# ctest bench.quick (label bench): the report of --quick is well-formed, has every section, and every
+# control loop's allocation count is 0. Timings are not asserted.
+# The top level calls enable_testing() after adding the rooms, so call it here too (idempotent).
+if(BUILD_TESTING)
+  enable_testing()
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  add_test(NAME bench.quick COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/bench/check_bench.py
+    $<TARGET_FILE:hdrac-bench>)
+  set_tests_properties(bench.quick PROPERTIES LABELS bench TIMEOUT 300 RUN_SERIAL TRUE)
 endif()

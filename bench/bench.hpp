@@ -38,4 +38,12 @@ struct TickReference {
 };
 extern TickReference g_tick_reference;
 
+// Figures of section round_trip that section lockstep uses as baselines.
+struct RoundTripReference {
+  bool valid = false;
+  double raw_p50_ns = 0;  // raw LCM ping-pong
+  long pong_rss_kb = 0;   // peak RSS of the bare LCM responder
+};
+extern RoundTripReference g_rtt_reference;
+
 }  // namespace hdrac::bench

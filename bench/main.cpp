@@ -18,6 +18,7 @@
 #include <hdrac/common/clock.hpp>
 
 #include "bench.hpp"
+#include "lcm_util.hpp"
 
 using namespace hdrac::bench;
 
@@ -64,6 +65,8 @@ std::string self_exe() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Hidden mode: the raw LCM responder of the round-trip baseline (started by the bench itself).
+  if (argc == 6 && std::strcmp(argv[1], "--pong") == 0) return pong_main(argv[2], argv[3], argv[4], std::atoi(argv[5]));
   Options o;
   std::string out_file, keep_dir;
   std::set<std::string> only;
@@ -162,6 +165,18 @@ int main(int argc, char** argv) {
   if (want("tick")) {
     std::fprintf(stderr, "%s: controller tick...\n", kProgram);
     section_tick(o, j);
+  }
+  if (want("round_trip")) {
+    std::fprintf(stderr, "%s: LCM round trip...\n", kProgram);
+    section_round_trip(o, j);
+  }
+  if (want("lockstep")) {
+    std::fprintf(stderr, "%s: lockstep example 2, replay, memory...\n", kProgram);
+    section_lockstep(o, j);
+  }
+  if (want("jitter")) {
+    std::fprintf(stderr, "%s: real-time loop jitter at 1 and 4 kHz vs cyclictest...\n", kProgram);
+    section_jitter(o, j);
   }
   j.kv("wall_seconds", double(hdrac::common::mono_ns() - t0) / 1e9);
   j.end_object();

@@ -1,0 +1,115 @@
+#include "lcm_util.hpp"
+
+#include <poll.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+#include <hdrac/common/clock.hpp>
+
+namespace hdrac::bench {
+
+using common::mono_ns;
+
+void put_i64_be(uint8_t* p, int64_t v) {
+  for (int i = 7; i >= 0; --i) {
+    p[i] = uint8_t(v & 0xff);
+    v = int64_t(uint64_t(v) >> 8);
+  }
+}
+int64_t get_i64_be(const uint8_t* p) {
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | p[i];
+  return int64_t(v);
+}
+
+RoundTripper::RoundTripper(const std::string& url, const std::string& answer_channel) {
+  lcm_ = lcm_create(url.c_str());
+  if (!lcm_) throw std::runtime_error("cannot open LCM on " + url);
+  sub_ = lcm_subscribe(lcm_, answer_channel.c_str(), &RoundTripper::on_answer, this);
+  lcm_subscription_set_queue_capacity(sub_, 1000);
+}
+
+RoundTripper::~RoundTripper() {
+  if (lcm_) lcm_destroy(lcm_);
+}
+
+void RoundTripper::on_answer(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  const int64_t now = mono_ns();
+  auto* self = static_cast<RoundTripper*>(user);
+  if (rbuf->data_size >= uint32_t(kSeqOffset + 8) &&
+      get_i64_be(static_cast<const uint8_t*>(rbuf->data) + kSeqOffset) == self->want_) {
+    self->got_at_ = now;
+  } else {
+    ++self->other_;
+  }
+}
+
+int64_t RoundTripper::once(const std::string& channel, const std::vector<uint8_t>& payload, int64_t seq,
+                           double timeout_s) {
+  want_ = seq;
+  got_at_ = -1;
+  const int fd = lcm_get_fileno(lcm_);
+  const int64_t t0 = mono_ns();
+  if (lcm_publish(lcm_, channel.c_str(), payload.data(), unsigned(payload.size())) != 0) return -1;
+  const int64_t end = t0 + int64_t(timeout_s * 1e9);
+  while (got_at_ < 0) {
+    const int64_t left = end - mono_ns();
+    if (left <= 0) return -1;
+    pollfd p{fd, POLLIN, 0};
+    const int rc = poll(&p, 1, int(left / 1000000) + 1);
+    if (rc > 0) lcm_handle(lcm_);
+  }
+  return got_at_ - t0;
+}
+
+namespace {
+struct Pong {
+  lcm_t* lcm;
+  std::string out;
+  std::vector<uint8_t> buf;
+};
+void on_ping(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* p = static_cast<Pong*>(user);
+  if (rbuf->data_size >= uint32_t(kSeqOffset + 8) && p->buf.size() >= size_t(kSeqOffset + 8))
+    std::memcpy(p->buf.data() + kSeqOffset, static_cast<const uint8_t*>(rbuf->data) + kSeqOffset, 8);
+  lcm_publish(p->lcm, p->out.c_str(), p->buf.data(), unsigned(p->buf.size()));
+}
+}  // namespace
+
+int pong_main(const std::string& url, const std::string& in, const std::string& out, int bytes) {
+  Pong p;
+  p.lcm = lcm_create(url.c_str());
+  if (!p.lcm) {
+    std::fprintf(stderr, "hdrac-bench --pong: cannot open LCM on %s\n", url.c_str());
+    return 1;
+  }
+  p.out = out;
+  p.buf.assign(size_t(bytes > 0 ? bytes : 1), 0);
+  lcm_subscribe(p.lcm, in.c_str(), on_ping, &p);
+  std::printf("pong listening on %s\n", in.c_str());
+  std::fflush(stdout);
+  for (;;)
+    if (lcm_handle(p.lcm) != 0) return 1;
+}
+
+bool alloc_snapshots(const std::string& path, size_t lines, double timeout_s, std::vector<AllocSnapshot>& out) {
+  const int64_t end = mono_ns() + int64_t(timeout_s * 1e9);
+  for (;;) {
+    out.clear();
+    std::stringstream s(read_file(path));
+    std::string line;
+    while (std::getline(s, line)) {
+      AllocSnapshot a;
+      if (std::sscanf(line.c_str(), "main=%ld other=%ld", &a.main, &a.other) == 2) out.push_back(a);
+    }
+    if (out.size() >= lines) return true;
+    if (mono_ns() > end) return false;
+    sleep_s(0.005);
+  }
+}
+
+}  // namespace hdrac::bench

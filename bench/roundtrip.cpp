@@ -1,0 +1,247 @@
+// Section "round_trip": a state published -> the answering command received, through the real
+// hdrac-controller (lockstep, example 2's configuration) driven by the bench's own publisher at 1 kHz;
+// baseline: a raw LCM ping-pong (hdrac-bench --pong) of the same message sizes and channel-name lengths on
+// the same URL, same pacing. The responders run one at a time, in two alternating rounds each. In the
+// first controller round the daemon runs under the counting allocator (LD_PRELOAD) and the steady-state
+// window's heap allocations are reported; the controller's and the pong's peak RSS are reported too.
+#include <signal.h>
+#include <time.h>
+
+#include <cmath>
+#include <hdrac/joint_state_t.hpp>
+#include <hdrac/joint_torque_t.hpp>
+#include <stdexcept>
+
+#include <hdrac/common/clock.hpp>
+#include <hdrac/common/config_io.hpp>
+#include <hdrac/control/initial_pose.hpp>
+
+#include "bench.hpp"
+#include "lcm_util.hpp"
+#include "stats.hpp"
+
+namespace hdrac::bench {
+
+namespace {
+
+using common::mono_ns;
+
+// Example 2's start posture (the scenario's initial block, through the controller's own IK).
+robot::Vec6 start_posture(const Scenario& s) {
+  const robot::Model m = robot::Model::load(s.robot_path);
+  robot::Vec6 q = robot::Vec6::Zero();
+  std::string why;
+  if (s.initial.has_joints) return s.initial.joints;
+  if (!control::initial_joints(m, s.controller.task, s.initial.position, s.initial.orientation, s.initial.arm,
+                               s.initial.elbow, q, &why))
+    throw std::runtime_error(why);
+  return q;
+}
+
+// The state of seq k: the start posture with a small motion, so that no two ticks see the same input.
+void make_state(const robot::Vec6& q0, int64_t k, double period, joint_state_t& st) {
+  st.utime = int64_t(std::llround(double(k) * period * 1e6));
+  st.seq = k;
+  st.num_joints = 6;
+  st.position.resize(6);
+  st.velocity.resize(6);
+  st.torque_applied.assign(6, 0.0);
+  for (int i = 0; i < 6; ++i) {
+    const double w = 1.0 + 0.3 * i;
+    st.position[i] = q0[i] + 0.01 * std::sin(w * 0.003 * double(k));
+    st.velocity[i] = 0.01 * w * std::cos(w * 0.003 * double(k));
+  }
+  st.flags = 0;
+}
+
+std::vector<uint8_t> encode(const joint_state_t& st) {
+  std::vector<uint8_t> b(size_t(st.getEncodedSize()));
+  st.encode(b.data(), 0, int(b.size()));
+  return b;
+}
+
+// Sleeps to the absolute monotonic time t (ns).
+void sleep_until(int64_t t) {
+  const timespec ts = common::to_timespec(t);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+struct Run {
+  std::vector<int64_t> rtt;
+  int64_t timeouts = 0;
+};
+
+// n requests on `channel`, one per 1 ms slot (a late answer pushes the next request to the next free slot).
+void drive(RoundTripper& rt, const std::string& channel, const robot::Vec6& q0, double period, int64_t first_seq,
+           int64_t n, Run& run) {
+  joint_state_t st;
+  int64_t next = mono_ns();
+  for (int64_t k = first_seq; k < first_seq + n; ++k) {
+    make_state(q0, k, period, st);
+    const std::vector<uint8_t> b = encode(st);
+    sleep_until(next);
+    const int64_t ns = rt.once(channel, b, k, 0.2);
+    if (ns < 0)
+      ++run.timeouts;
+    else
+      run.rtt.push_back(ns);
+    next += 1000000;
+    const int64_t now = mono_ns();
+    if (next < now) next = now + 1000000 - (now - next) % 1000000;
+  }
+}
+
+// Waits until the responder answers (it has subscribed): up to timeout_s, one request every 20 ms.
+bool wait_listening(RoundTripper& rt, const std::string& channel, const robot::Vec6& q0, double period,
+                    int64_t& seq, double timeout_s, Child& c) {
+  const int64_t end = mono_ns() + int64_t(timeout_s * 1e9);
+  joint_state_t st;
+  while (mono_ns() < end) {
+    if (poll_exit(c)) return false;
+    make_state(q0, seq, period, st);
+    const int64_t ns = rt.once(channel, encode(st), seq, 0.02);
+    ++seq;
+    if (ns >= 0) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+void section_round_trip(const Options& o, Json& j) {
+  j.begin_object("round_trip");
+  const int depth = j.depth();
+  std::vector<Child> children;
+  try {
+    const Scenario sc = load_scenario(o.source_dir + "/" + o.scenario);
+    const robot::Vec6 q0 = start_posture(sc);
+    const double period = sc.controller.period;
+    joint_state_t st;
+    make_state(q0, 1, period, st);
+    joint_torque_t cmd;
+    cmd.num_joints = 6;
+    cmd.torque.assign(6, 0.0);
+    const int state_bytes = st.getEncodedSize(), cmd_bytes = cmd.getEncodedSize();
+    // Channel names of the same lengths as the real ones (LCM puts the name in every packet).
+    const std::string ping_ch = "BENCH_STATE", pong_ch = "BENCH_COMMAND";
+    static_assert(sizeof("BENCH_STATE") == sizeof("HDRAC_STATE"), "same channel-name length");
+    static_assert(sizeof("BENCH_COMMAND") == sizeof("HDRAC_COMMAND"), "same channel-name length");
+    const int64_t per_round = std::max<int64_t>(o.round_trips / 2, 1);
+    const int64_t warmup = o.quick ? 50 : 300;
+
+    RoundTripper to_pong(o.lcm_url, pong_ch), to_ctl(o.lcm_url, "HDRAC_COMMAND");
+    Run raw, ctl;
+    long ctl_rss_kb = -1, pong_rss_kb = -1;
+    std::vector<AllocSnapshot> snaps;
+    bool alloc_ok = false;
+    int64_t alloc_window_ticks = 0;
+    std::string alloc_error;
+    int64_t seq = 1;
+    const std::string shim = o.lib_dir + "/libhdrac_alloc_shim.so";
+    const std::string alloc_file = o.work_dir + "/controller-alloc.txt";
+
+    for (int round = 0; round < 2; ++round) {
+      // Baseline: the raw responder.
+      {
+        Child pong = spawn("pong", {o.bin_dir + "/hdrac-bench", "--pong", o.lcm_url, ping_ch, pong_ch,
+                                    std::to_string(cmd_bytes)},
+                           o.work_dir + "/pong.log");
+        children.push_back(pong);
+        Child& c = children.back();
+        if (!wait_listening(to_pong, ping_ch, q0, period, seq, 10.0, c))
+          throw std::runtime_error("the pong responder never answered: " + how_ended(c) + " " + log_tail(c));
+        Run warm;
+        drive(to_pong, ping_ch, q0, period, seq, warmup, warm);
+        seq += warmup;
+        drive(to_pong, ping_ch, q0, period, seq, per_round, raw);
+        seq += per_round;
+        pong_rss_kb = std::max(pong_rss_kb, proc_status_kb(c.pid, "VmHWM"));
+        stop(c);
+      }
+      // The controller.
+      {
+        std::vector<std::string> env;
+        const bool with_shim = round == 0;
+        if (with_shim) env = {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + alloc_file};
+        Child ctl_c = spawn("hdrac-controller",
+                            {o.bin_dir + "/hdrac-controller", "--config", o.source_dir + "/" + o.scenario, "--lcm-url",
+                             o.lcm_url},
+                            o.work_dir + "/controller-rtt.log", env);
+        children.push_back(ctl_c);
+        Child& c = children.back();
+        // The states restart at seq 1 for a new controller (a restarted plant).
+        int64_t cseq = 0;
+        if (!wait_listening(to_ctl, "HDRAC_STATE", q0, period, cseq, 10.0, c))
+          throw std::runtime_error("hdrac-controller never answered: " + how_ended(c) + " " + log_tail(c));
+        Run warm;
+        drive(to_ctl, "HDRAC_STATE", q0, period, cseq, warmup, warm);
+        cseq += warmup;
+        if (with_shim) {
+          sleep_s(0.005);
+          kill(c.pid, SIGUSR1);
+          if (!alloc_snapshots(alloc_file, 1, 2.0, snaps)) alloc_error = "no snapshot from the shim (is it preloaded?)";
+        }
+        drive(to_ctl, "HDRAC_STATE", q0, period, cseq, per_round, ctl);
+        cseq += per_round;
+        if (with_shim && alloc_error.empty()) {
+          sleep_s(0.005);
+          kill(c.pid, SIGUSR1);
+          if (alloc_snapshots(alloc_file, 2, 2.0, snaps)) {
+            alloc_ok = true;
+            alloc_window_ticks = per_round;
+          } else {
+            alloc_error = "no second snapshot from the shim";
+          }
+        }
+        ctl_rss_kb = std::max(ctl_rss_kb, proc_status_kb(c.pid, "VmHWM"));
+        stop(c);
+      }
+    }
+    children.clear();
+
+    const Summary sr = summarize(raw.rtt), sc2 = summarize(ctl.rtt);
+    g_rtt_reference.valid = sr.n > 0;
+    g_rtt_reference.raw_p50_ns = sr.p50;
+    g_rtt_reference.pong_rss_kb = pong_rss_kb;
+    j.kv("what", "publish of a state -> receipt of the command answering it (same process, CLOCK_MONOTONIC), 1 kHz pacing");
+    j.kv("state_bytes", state_bytes).kv("command_bytes", cmd_bytes);
+    j.kv("controller_config", o.scenario);
+    j.kv("scheduling", "default (SCHED_OTHER) for the bench and both responders, as a lockstep run");
+    write_us(j, "controller", sc2);
+    j.kv("controller_timeouts", ctl.timeouts);
+    write_us(j, "raw_lcm_ping_pong", sr);
+    j.kv("raw_timeouts", raw.timeouts);
+    write_ratios(j, "ratio_controller_over_raw", sc2, sr);
+    j.begin_object("controller_overhead_us")
+        .kv("p50", (sc2.p50 - sr.p50) / 1e3)
+        .kv("what", "controller p50 - raw p50: decode, validation, the tick, encode of command and status, the status publish")
+        .end_object();
+    j.begin_object("controller_steady_state_allocations");
+    if (alloc_ok) {
+      j.kv("ticks", alloc_window_ticks)
+          .kv("main_thread", int64_t(snaps[1].main - snaps[0].main))
+          .kv("other_threads", int64_t(snaps[1].other - snaps[0].other))
+          .kv("per_tick_main_thread", double(snaps[1].main - snaps[0].main) / double(alloc_window_ticks))
+          .kv("what", "heap allocations in hdrac-controller (lockstep) between two snapshots around the measured round trips (LD_PRELOAD counting allocator); main_thread is the daemon's loop")
+          .kv("ok", true);
+    } else {
+      j.kv("ok", false).kv("error", alloc_error);
+    }
+    j.end_object();
+    j.begin_object("peak_rss_kb")
+        .kv("hdrac_controller_lockstep", int64_t(ctl_rss_kb))
+        .kv("raw_lcm_pong", int64_t(pong_rss_kb))
+        .kv("ratio", ratio(double(ctl_rss_kb), double(pong_rss_kb)))
+        .kv("what", "VmHWM before stopping; the pong is a bare LCM C process (the floor of any LCM daemon)")
+        .end_object();
+    j.kv("ok", true);
+  } catch (const std::exception& e) {
+    for (Child& c : children) stop(c);
+    j.close_to(depth);
+    j.kv("ok", false).kv("error", e.what());
+  }
+  j.end_object();
+}
+
+}  // namespace hdrac::bench

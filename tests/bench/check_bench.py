@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""ctest bench.quick: runs `hdrac-bench --quick` and checks its report. Asserts that the JSON is one
+well-formed document, that every section is there and ran (ok: true), and that every heap-allocation count
+of a control loop is exactly 0: the core tick, hdrac-controller's steady-state loop (lockstep round trips,
+the lockstep run of example 2, the real-time runs) and hdrac-plant's lockstep loop. Timings are reported,
+never asserted: speed goals live in the benchmark, not in timed unit tests."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+
+def main():
+    if len(sys.argv) != 2:
+        print("usage: check_bench.py PATH/TO/hdrac-bench", file=sys.stderr)
+        return 2
+    bench = sys.argv[1]
+    failures = []
+    with tempfile.TemporaryDirectory(prefix="hdrac-bench-test.") as tmp:
+        out = os.path.join(tmp, "bench.json")
+        r = subprocess.run([bench, "--quick", "-o", out], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True, timeout=240)
+        sys.stderr.write(r.stderr)
+        if r.returncode != 0:
+            print(f"FAIL: hdrac-bench --quick exited {r.returncode}")
+            return 1
+        with open(out) as f:
+            text = f.read()
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as e:
+        print(f"FAIL: the report is not valid JSON: {e}")
+        return 1
+    if not isinstance(d, dict):
+        print("FAIL: the report is not one JSON object")
+        return 1
+
+    def need(cond, what):
+        if not cond:
+            failures.append(what)
+        return cond
+
+    machine = d.get("machine", {})
+    need(machine.get("cpu_model") and machine.get("kernel") and machine.get("online_cpus"),
+         "machine: cpu_model, kernel and online_cpus")
+    for s in ("controller_tick", "round_trip", "lockstep", "jitter"):
+        sec = d.get(s)
+        if need(isinstance(sec, dict), f"section {s} present"):
+            need(sec.get("ok") is True, f"section {s} ran (ok: true){': ' + sec.get('error', '') if sec.get('error') else ''}")
+
+    def get(path):
+        node = d
+        for key in path:
+            if isinstance(node, dict) and key in node:
+                node = node[key]
+            elif isinstance(node, list) and isinstance(key, int) and key < len(node):
+                node = node[key]
+            else:
+                return None
+        return node
+
+    tick = d.get("controller_tick") or {}
+    cases = tick.get("cases") or []
+    need(len(cases) == 24, f"controller_tick: 24 cases (4 schemes x 3 forms x 2 tasks), got {len(cases)}")
+    for c in cases:
+        for side in ("hdrac", "kdl_peer"):
+            need(all(k in (c.get(side) or {}) for k in ("p50_us", "p99_us", "max_us")),
+                 f"controller_tick {c.get('scheme')}/{c.get('variant')}/{c.get('task')}: {side} p50/p99/max")
+        need("ratio_hdrac_over_peer" in c, "controller_tick: ratio per case")
+
+    zero = [
+        (("controller_tick", "allocations", "hdrac_core_tick"), "core tick"),
+        (("round_trip", "controller_steady_state_allocations", "main_thread"), "hdrac-controller lockstep round trips"),
+        (("lockstep", "memory", "steady_state_allocations", "hdrac_controller", "main_thread"),
+         "hdrac-controller lockstep loop (example 2)"),
+        (("lockstep", "memory", "steady_state_allocations", "hdrac_plant", "main_thread"),
+         "hdrac-plant lockstep loop (example 2)"),
+        (("jitter", "rates", 0, "controller_loop_allocations", "main_thread"), "hdrac-controller real-time loop, 1 kHz"),
+        (("jitter", "rates", 1, "controller_loop_allocations", "main_thread"), "hdrac-controller real-time loop, 4 kHz"),
+    ]
+    for path, what in zero:
+        v = get(path)
+        if need(isinstance(v, int), f"allocation count of the {what} reported ({'.'.join(map(str, path))})"):
+            need(v == 0, f"heap allocations in the {what}: {v}, must be 0")
+
+    need(isinstance(get(("round_trip", "ratio_controller_over_raw", "p50")), (int, float)), "round_trip ratio")
+    need(isinstance(get(("lockstep", "speed", "sim_s_per_wall_s")), (int, float)), "lockstep speed")
+    need(isinstance(get(("lockstep", "replay", "hdrac_replay_states_per_s")), (int, float)), "replay throughput")
+
+    if failures:
+        for f in failures:
+            print("FAIL: " + f)
+        return 1
+    print("bench report OK: every section present and ran; every allocation count 0")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
