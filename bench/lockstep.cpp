@@ -180,7 +180,8 @@ void section_lockstep(const Options& o, Json& j) {
     }
     kids.push_back(spawn("hdrac-controller", {o.bin_dir + "/hdrac-controller", "--config", scenario, "--lcm-url", o.lcm_url},
                          o.work_dir + "/controller-lockstep.log",
-                         {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + ctl_alloc}));
+                         {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + ctl_alloc,
+                          "HDRAC_ALLOC_SHIM_TRACE=" + o.work_dir + "/controller-lockstep-alloc-trace.txt"}));
     {
       const int64_t end = mono_ns() + 10'000'000'000;
       while (!w.controller_config) {
@@ -194,7 +195,8 @@ void section_lockstep(const Options& o, Json& j) {
                          {o.bin_dir + "/hdrac-plant", "--config", scenario, "--lcm-url", o.lcm_url, "--duration",
                           std::to_string(duration)},
                          o.work_dir + "/plant-lockstep.log",
-                         {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + plant_alloc}));
+                         {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + plant_alloc,
+                          "HDRAC_ALLOC_SHIM_TRACE=" + o.work_dir + "/plant-lockstep-alloc-trace.txt"}));
     Child& ctl = kids[1];
     Child& plant = kids[2];
     // Snapshots of both daemons' allocation counters at 0.3 s and at duration - 0.2 s (simulated).
