@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Regenerates the golden logs of tests/data/ (the log-replay regression tests): short lockstep runs of the
+# paper's scenarios, trimmed to what a replay reads (HDRAC_STATE, HDRAC_COMMAND and the controller's
+# HDRAC_CONFIG). A change meant to alter the controller's output regenerates them in the same commit,
+# saying why. Usage: scripts/make-goldens.sh   (after make build)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+URL="udpm://239.255.76.67:7688?ttl=0"
+# name | scenario | flags (each 0.45 s of simulated time: 150 periods, the boundary reached in 1 and 2)
+RUNS="example1-hdrac|example1|--scheme hdrac
+example2-hdrac|example2|--scheme hdrac
+example2-darac|example2|--scheme darac
+example2-hdrac-svd|example2|--scheme hdrac --variant svd
+example2-darac-dlsm|example2|--scheme darac --variant dlsm
+example3-hdrac-pose|example3|--scheme hdrac
+example4-drrac|example4|--scheme drrac
+example5-rho3|example5|--scheme hdrac --damping rho3
+example3-rac-0.3s|example3|--scheme rac --duration 0.3"
+# (RAC only for the first 0.3 s of example 3, far from the wrist singularity: at a singularity RAC diverges
+# — q' of hundreds of rad/s, the paper's point — and the controller then refuses the states)
+while IFS='|' read -r name scenario flags; do
+  # the launcher fails a run whose log lost a message (a busy machine): try again
+  for try in 1 2 3 4 5; do
+    # shellcheck disable=SC2086
+    tests/netns-run tools/hdrac launch "scenarios/$scenario.yaml" --duration 0.45 $flags --lcm-url "$URL" \
+      --log "$TMP/$name.lcmlog" -q 2>"$TMP/err" && break
+    [[ $try == 5 ]] && { cat "$TMP/err" >&2; exit 1; }
+  done
+  .venv/bin/python - "$TMP/$name.lcmlog" "tests/data/$name.lcmlog" <<'PY'
+import sys
+import lcm
+sys.path.insert(0, "build/lcmtypes")
+from hdrac import config_t
+keep = {"HDRAC_STATE", "HDRAC_COMMAND"}
+src, dst = lcm.EventLog(sys.argv[1], "r"), lcm.EventLog(sys.argv[2], "w", overwrite=True)
+n = 0
+for ev in src:
+    if ev.channel in keep or (ev.channel == "HDRAC_CONFIG" and config_t.decode(ev.data).source == "controller"):
+        dst.write_event(ev.timestamp, ev.channel, ev.data)
+        n += 1
+dst.close()
+print(f"{sys.argv[2]}: {n} events")
+PY
+done <<< "$RUNS"
+ls -la tests/data

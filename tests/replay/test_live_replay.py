@@ -1,0 +1,65 @@
+"""Live replay with LCM's own lcm-logplayer: a plant-less controller (hdrac-controller --replay) answers the
+states that lcm-logplayer plays from a golden log, taking its configuration from the played HDRAC_CONFIG;
+its commands must match the logged ones bit for bit."""
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import lcm
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BUILD = os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build"))
+sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
+from hdrac import joint_torque_t  # noqa: E402
+
+URL = os.environ.get("HDRAC_LCM_URL", "udpm://239.255.76.67:7667?ttl=0")
+SITE = os.path.dirname(os.path.dirname(lcm.__file__))
+failures = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    if not cond:
+        failures.append(what)
+
+
+for name in ("example2-darac", "example3-hdrac-pose"):
+    golden = os.path.join(ROOT, "tests", "data", name + ".lcmlog")
+    if not os.path.exists(golden):
+        continue
+    logged = {}
+    for ev in lcm.EventLog(golden, "r"):
+        if ev.channel == "HDRAC_COMMAND":
+            m = joint_torque_t.decode(ev.data)
+            logged[m.state_seq] = ev.data
+    got = {}
+    lc = lcm.LCM(URL)
+    lc.subscribe("HDRAC_COMMAND", lambda ch, data: got.setdefault(joint_torque_t.decode(data).state_seq, data))
+    stop = False
+
+    def pump():
+        while not stop:
+            lc.handle_timeout(20)
+
+    th = threading.Thread(target=pump, daemon=True)
+    th.start()
+    ctl = subprocess.Popen([os.path.join(BUILD, "bin", "hdrac-controller"), "--replay", "--lcm-url", URL])
+    time.sleep(0.5)
+    play = subprocess.run([os.path.join(SITE, "bin", "lcm-logplayer"), "-s", "0.5", "-e", "^HDRAC_(STATE|CONFIG)$",
+                           "-l", URL, golden], capture_output=True, text=True, timeout=120)
+    time.sleep(0.5)
+    ctl.terminate()
+    rc = ctl.wait(timeout=10)
+    stop = True
+    th.join()
+    same = sum(1 for s, d in logged.items() if got.get(s) == d)
+    print(f"{name}: {len(logged)} logged commands, {len(got)} answered live, {same} byte-identical")
+    check(play.returncode == 0, f"{name}: lcm-logplayer played the log")
+    check(rc == 0, f"{name}: the replaying controller exits 0 on SIGTERM")
+    check(len(logged) > 100 and same == len(logged), f"{name}: every logged command is reproduced byte for byte live")
+    check(set(got) <= set(logged), f"{name}: no command for a state that is not in the log")
+
+print(f"{len(failures)} failed" if failures else "all checks passed")
+sys.exit(1 if failures else 0)

@@ -1,0 +1,105 @@
+"""hdrac-replay against doctored copies of a golden log: one altered byte inside a logged torque makes it
+fail and name that very message; a log with no controller configuration is a clear error; a log cut so it
+starts mid-run replays what it can; a log with two configurations applies both."""
+import os
+import struct
+import subprocess
+import sys
+
+import lcm
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BUILD = os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build"))
+sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
+from hdrac import config_t, joint_torque_t  # noqa: E402
+
+REPLAY = os.path.join(BUILD, "bin", "hdrac-replay")
+GOLDEN = os.path.join(ROOT, "tests", "data", "example2-hdrac.lcmlog")
+OUT = os.path.join(BUILD, "test-output", "replay_cli")
+os.makedirs(OUT, exist_ok=True)
+failures = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    if not cond:
+        failures.append(what)
+
+
+def rewrite(dst, transform):
+    """Copies GOLDEN to dst through transform(index, event) -> list of (channel, data)."""
+    src, out = lcm.EventLog(GOLDEN, "r"), lcm.EventLog(dst, "w", overwrite=True)
+    for i, ev in enumerate(src):
+        for ch, data in transform(i, ev):
+            out.write_event(ev.timestamp, ch, data)
+    out.close()
+
+
+def run(log):
+    r = subprocess.run([REPLAY, log], capture_output=True, text=True, timeout=120)
+    return r.returncode, r.stdout + r.stderr
+
+
+rc, text = run(GOLDEN)
+check(rc == 0, f"the golden log replays: {text.strip()}")
+
+# one altered byte: the last byte of joint 3's torque of the 40th command
+events = list(lcm.EventLog(GOLDEN, "r"))
+cmd_events = [i for i, ev in enumerate(events) if ev.channel == "HDRAC_COMMAND"]
+target_event, target_index = cmd_events[40], 40
+msg = joint_torque_t.decode(events[target_event].data)
+# payload: 8-byte fingerprint, utime, state_seq (int64), num_joints (int32), then the doubles
+offset = 8 + 8 + 8 + 4 + 2 * 8 + 7
+
+
+def flip(i, ev):
+    data = bytearray(ev.data)
+    if i == target_event:
+        data[offset] ^= 0x01
+    return [(ev.channel, bytes(data))]
+
+
+altered = os.path.join(OUT, "altered.lcmlog")
+rewrite(altered, flip)
+logged = struct.unpack(">d", bytearray(events[target_event].data)[offset - 7:offset + 1])[0]
+rc, text = run(altered)
+print(text.strip())
+check(rc == 1, "an altered byte makes the replay fail (exit 1)")
+check(f"command #{target_index} " in text and f"state_seq {msg.state_seq}" in text and "joint 3" in text,
+      f"it names the first differing message: command #{target_index}, state_seq {msg.state_seq}, joint 3")
+check(f"{len(cmd_events) - 1} bit-identical" in text or f"{len(cmd_events) - 2} bit-identical" in text,
+      "every other command still compares bit-identical")
+
+# no controller configuration at all
+noconf = os.path.join(OUT, "noconfig.lcmlog")
+rewrite(noconf, lambda i, ev: [] if ev.channel == "HDRAC_CONFIG" else [(ev.channel, ev.data)])
+rc, text = run(noconf)
+check(rc == 2 and "no controller configuration" in text and text.count("\n") == 1,
+      f"a log without a configuration is a one-line error, exit 2: {text.strip()}")
+
+# a log that starts mid-run: drop the first 100 events, configuration included; re-add the configuration
+# 150 events later, as the controller's once-a-second republication would
+conf = [ev for ev in events if ev.channel == "HDRAC_CONFIG"][-1]  # the last: it has the hold posture
+mid = os.path.join(OUT, "midrun.lcmlog")
+rewrite(mid, lambda i, ev: [] if i < 100 else ([(ev.channel, ev.data)] + ([("HDRAC_CONFIG", conf.data)] if i == 150 else [])))
+rc, text = run(mid)
+print(text.strip())
+check(rc == 0 and "before a configuration" in text, "a log starting mid-run replays from its first configuration on")
+
+# two configurations: a second, different controller configuration halfway (another target) must be
+# applied: the commands after it were computed with it, so the replay of the golden with it inserted
+# differs right there
+other = config_t.decode(conf.data)
+other.text = other.text.replace('"position": [-0.05, 0.05, 0.8]', '"position": [-0.05, 0.06, 0.8]')
+assert other.text != config_t.decode(conf.data).text
+two = os.path.join(OUT, "twoconfigs.lcmlog")
+half = cmd_events[len(cmd_events) // 2]
+rewrite(two, lambda i, ev: [("HDRAC_CONFIG", other.encode())] + [(ev.channel, ev.data)] if i == half else [(ev.channel, ev.data)])
+rc, text = run(two)
+idx = len(cmd_events) // 2
+print(text.strip())
+check(rc == 1 and f"first difference: command #{idx} " in text,
+      f"a second configuration is applied from where it appears (first difference at command #{idx})")
+
+print(f"{len(failures)} failed" if failures else "all checks passed")
+sys.exit(1 if failures else 0)
