@@ -7,6 +7,8 @@ and a record of what happened to it, written to $FAKE_RECORD_DIR/<role>.json.
 Behaviour by environment (ROLE is PLANT or CONTROLLER):
     FAKE_ROLE_DIE_AT=S   exit with status 3 once simulation time reaches S seconds
     FAKE_ROLE_SILENT=1   publish nothing
+    FAKE_CONTROLLER_TICK_S=S  the controller's time per state (default 1 ms: a message rate lcm-logger
+                              keeps up with on a busy machine)
 """
 import json
 import os
@@ -58,6 +60,7 @@ def main():
     die_at = os.environ.get(f"FAKE_{env}_DIE_AT")
     die_at = float(die_at) if die_at else None
     silent = os.environ.get(f"FAKE_{env}_SILENT") == "1"
+    tick_s = float(os.environ.get("FAKE_CONTROLLER_TICK_S", "0.001"))
     record = {"role": role, "argv": sys.argv[1:], "pid": os.getpid(), "start": time.time(), "events": []}
     record_path = os.path.join(os.environ["FAKE_RECORD_DIR"], f"{role}.json")
 
@@ -126,6 +129,7 @@ def main():
             if m.utime * 1e-6 - state["last_config_s"] >= 1.0 or state["last_config_s"] < 0:
                 config(m.utime)
                 state["last_config_s"] = m.utime * 1e-6
+            time.sleep(tick_s)
             c = joint_torque_t()
             c.utime, c.state_seq, c.num_joints, c.torque, c.flags = m.utime, m.seq, 6, [0.0] * 6, 0
             lc.publish(p + "HDRAC_COMMAND", c.encode())

@@ -13,6 +13,8 @@ Timeline (period 4 ms, t_k = k * 4 ms, k = 0..1000, 4 s):
   second flagged FLAG_RESEND; k = 10..19 flagged FLAG_TORQUE_CLIPPED; no command answers k = 300.
 - status: compute_ns a permutation of 1000, 2000, ..., 998000 ns; rejected 0 then 2 from k = 600;
   overruns 0 then 7 from k = 900; faults = 1 for k = 700..704.
+- with_timing: compute_ns on HDRAC_TIMING (0 in the status, as in lockstep), and HDRAC_PLANT_STATUS with
+  rejected 0 then 3 from k = 800; without: compute_ns in the status.
 - also: 1 message on OTHER_CHANNEL, 1 message on HDRAC_STATUS that is not a controller_status_t.
 """
 import json
@@ -30,8 +32,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
                                 "tools"))
 
 import lcm  # noqa: E402
-from hdrac import (cartesian_target_t, config_t, controller_status_t, joint_state_t,  # noqa: E402
-                   joint_torque_t)
+from hdrac import (cartesian_target_t, config_t, controller_status_t, controller_timing_t,  # noqa: E402
+                   joint_state_t, joint_torque_t, plant_status_t)
 
 R0 = 0.1501
 PERIOD_US = 4000
@@ -60,7 +62,8 @@ EXPECTED = {
     "joint_speed_rms_last_1s_rad_s": math.sqrt(sum(a * a for a in AMPLITUDES) / 2),
     "max_abs_qd4_last_1s_rad_s": 0.5 * math.sin(0.48 * math.pi),
     "max_abs_qd6_last_1s_rad_s": 0.5 * math.sin(0.48 * math.pi),
-    "rejected": 2,
+    "rejected": 5,
+    "rejected_by": {"controller": 2, "plant": 3},
     "overruns": 7,
     "state_seq_gaps": 2,
     "state_seq_missing": 3,
@@ -68,7 +71,7 @@ EXPECTED = {
     "states_unanswered": 1,
     "compute_ns": {"p50": 499500.0, "p99": 988030.0, "max": 998000.0, "mean": 499500.0},
     "messages": {"HDRAC_STATE": 999, "HDRAC_COMMAND": 997, "HDRAC_STATUS": 999, "HDRAC_CONFIG": 10,
-                 "HDRAC_TARGET": 1, "OTHER_CHANNEL": 1},
+                 "HDRAC_TARGET": 1, "HDRAC_TIMING": 998, "HDRAC_PLANT_STATUS": 998, "OTHER_CHANNEL": 1},
 }
 
 
@@ -99,7 +102,8 @@ def target_position():
 
 
 def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", with_config=True,
-          realtime=False, status_scheme=None, config_duration=STEPS * PERIOD_US / 1e6):
+          realtime=False, status_scheme=None, config_duration=STEPS * PERIOD_US / 1e6,
+          with_timing=True):
     """Writes the synthetic log; realtime: utime is wall time (µs since 1970) with jitter."""
     rng = np.random.default_rng(7)
     compute = (rng.permutation(STEPS + 1 - len(DROPPED)) + 1) * 1000
@@ -189,12 +193,26 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
         st.rho_r = 50.0 * max(0.0, 1 - abs(n) / 0.02)
         st.qdd_command = [0.0] * 6
         st.torque_command = list(s.torque_applied)
-        st.compute_ns = int(compute[ci])
-        ci += 1
+        st.compute_ns = 0 if with_timing else int(compute[ci])
         st.overruns = 7 if k >= 900 else 0
         st.rejected = 2 if k >= 600 else 0
         st.faults = 1 if 700 <= k <= 704 else 0
         put(recv + 350, "HDRAC_STATUS", st.encode())
+        if with_timing:
+            tm = controller_timing_t()
+            tm.utime, tm.state_seq = utime, s.seq
+            tm.compute_ns = int(compute[ci])
+            tm.lateness_ns = 1000 * (k % 10)
+            tm.latency_ns = 50000
+            tm.overruns = st.overruns
+            put(recv + 360, "HDRAC_TIMING", tm.encode())
+            ps = plant_status_t()
+            ps.utime, ps.seq, ps.mode, ps.flags = utime, s.seq, "realtime" if realtime else "lockstep", s.flags
+            ps.rejected = 3 if k >= 800 else 0
+            ps.rejected_non_finite = ps.rejected
+            ps.commands_received = ps.commands_applied = k
+            put(recv + 10, "HDRAC_PLANT_STATUS", ps.encode())
+        ci += 1
         if k == 50:
             put(recv + 400, "HDRAC_STATUS", s.encode())
     log.close()

@@ -1,5 +1,6 @@
 """tools/hdrac itself: usage, errors, and the replay/bench/spy dispatch (with stand-in programs)."""
 import os
+import shutil
 import stat
 import subprocess
 import sys
@@ -91,4 +92,7 @@ class Cli(unittest.TestCase):
 
 
 if __name__ == "__main__":
+    if os.environ.get("HDRAC_TEST_OUT"):  # a fresh output folder per run
+        shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
+        os.makedirs(os.environ["HDRAC_TEST_OUT"])
     unittest.main(verbosity=2)

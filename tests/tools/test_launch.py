@@ -139,13 +139,75 @@ class Launch(unittest.TestCase):
         self.assertGreater(len(log.state["utime"]), 10)
         self.assertEqual(metrics.compute(log)["state_seq_gaps"], 0)
 
+    def logger_of(self, launcher_pid, timeout=20):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for pid in filter(str.isdigit, os.listdir("/proc")):
+                try:
+                    with open(f"/proc/{pid}/stat") as f:
+                        stat = f.read()
+                except OSError:
+                    continue
+                comm = stat[stat.index("(") + 1:stat.rindex(")")]
+                ppid = int(stat[stat.rindex(")") + 2:].split()[1])
+                if comm == "lcm-logger" and ppid == launcher_pid:
+                    return int(pid)
+            time.sleep(0.01)
+        self.fail("no lcm-logger child of the launcher")
+
+    def run_with_logger_paused(self, duration, pause_at_s=0.0, env=None):
+        """Pauses the logger once simulation time reaches pause_at_s, until the daemons have been stopped."""
+        import lcm
+        from hdrac_tools.paths import import_types
+        state_t = import_types().joint_state_t
+        lc = lcm.LCM(URL)
+        sim = {"utime": -1}
+        lc.subscribe("HDRAC_STATE", lambda _c, d: sim.update(utime=state_t.decode(d).utime))
+        p = subprocess.Popen([HDRAC, "launch", self.scenario, "--lcm-url", URL, "--log", self.log,
+                              "--duration", str(duration)], env=dict(self.env, **(env or {})),
+                             stderr=subprocess.PIPE, text=True)
+        logger = self.logger_of(p.pid)
+        deadline = time.monotonic() + 60
+        while sim["utime"] < pause_at_s * 1e6 and time.monotonic() < deadline and p.poll() is None:
+            lc.handle_timeout(5)
+        os.kill(logger, signal.SIGSTOP)
+        try:
+            while time.monotonic() < deadline and not all(
+                    os.path.exists(os.path.join(self.dir, f"{r}.json")) for r in ("plant", "controller")):
+                time.sleep(0.05)
+            time.sleep(0.5)
+            self.assertIsNone(p.poll(), "the launcher stopped the logger before it had read its queue")
+        finally:
+            os.kill(logger, signal.SIGCONT)
+        _, err = p.communicate(timeout=60)
+        return p.returncode, err
+
+    def test_the_logger_reads_everything_queued_before_it_is_stopped(self):
+        # 50 periods a second; the logger is paused for the last three or four (a dozen messages).
+        code, err = self.run_with_logger_paused(0.3, pause_at_s=0.291, env={"FAKE_CONTROLLER_TICK_S": "0.02"})
+        self.assertEqual(code, 0, err)
+        log = logread.read_log(self.log)
+        m = metrics.compute(log)
+        self.assertEqual(int(log.state["seq"][0]), 0)
+        seq = log.state["seq"]
+        gaps = [(int(seq[i]), int(seq[i + 1])) for i in range(len(seq) - 1) if seq[i + 1] - seq[i] > 1]
+        self.assertEqual(gaps, [], err)
+        self.assertGreaterEqual(int(log.state["utime"][-1]), 300000)
+        self.assertLessEqual(m["states_unanswered"], 1)
+
+    def test_messages_the_logger_dropped_fail_the_run(self):
+        # Paused from the start, lcm-logger meets a backlog of thousands of messages when it resumes.
+        code, err = self.run_with_logger_paused(3.0, env={"FAKE_CONTROLLER_TICK_S": "0.0002"})
+        self.assertEqual(code, 1, err)
+        self.assertRegex(err, r"the log lacks \d+ of the \d+ messages the launcher received \(HDRAC_COMMAND \d+")
+
     def test_realtime_runs_for_wall_seconds(self):
         r = self.launch("--realtime", "--duration", "0.8")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("--realtime", self.record("plant")["argv"])
         log = logread.read_log(self.log)
         span = (int(log.state["utime"][-1]) - int(log.state["utime"][0])) * 1e-6
-        self.assertGreaterEqual(span, 0.8)
+        self.assertGreaterEqual(span, 0.8 - 0.006)  # the last state may be a period before the stop
         self.assertLess(span, 1.5)
         self.assertEqual(log.describe()["mode"], "realtime")
 
@@ -188,4 +250,7 @@ class Launch(unittest.TestCase):
 
 
 if __name__ == "__main__":
+    if os.environ.get("HDRAC_TEST_OUT"):  # a fresh output folder per run
+        shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
+        os.makedirs(os.environ["HDRAC_TEST_OUT"])
     unittest.main(verbosity=2)

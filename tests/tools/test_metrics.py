@@ -2,6 +2,7 @@
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -43,6 +44,11 @@ class Metrics(unittest.TestCase):
             self.assertAlmostEqual(m[key], synthlog.EXPECTED[key], delta=1e-9 * max(1, abs(synthlog.EXPECTED[key])),
                                    msg=key)
         self.assertEqual(m["compute_ns"], synthlog.EXPECTED["compute_ns"])
+        self.assertEqual(m["rejected_by"], synthlog.EXPECTED["rejected_by"])
+        self.assertEqual(m["latency_ns"], {"p50": 50000.0, "p99": 50000.0, "max": 50000.0, "mean": 50000.0})
+        self.assertEqual(m["lateness_ns"]["max"], 9000.0)
+        self.assertEqual(m["plant_status"]["rejected_non_finite"], 3)
+        self.assertEqual(m["plant_status"]["mode"], "lockstep")
         self.assertEqual(m["messages"], synthlog.EXPECTED["messages"])
 
     def test_extras(self):
@@ -76,6 +82,7 @@ class Metrics(unittest.TestCase):
         self.assertIsNone(m["first_within_1mm_s"])
         self.assertEqual(m["boundary_touches"], 3)
         self.assertEqual(m["rejected"], 0)
+        self.assertEqual(m["overruns"], 0)
         r = run("metrics", self.log, "--touch-enter", "0.02", "--touch-exit", "0.01")
         self.assertEqual(r.returncode, 2)
         self.assertIn("--touch-enter", r.stderr)
@@ -126,10 +133,14 @@ class Metrics(unittest.TestCase):
         self.assertIn("--channel-prefix", r.stderr)
         self.assertEqual(metrics(both, "--channel-prefix", "B_")["messages"]["B_HDRAC_STATE"], 999)
 
-    def test_status_strings_when_no_config(self):
+    def test_status_strings_when_no_config_and_timing_in_the_status(self):
         path = synthlog.write(os.path.join(self.dir, "noconfig.lcmlog"), with_config=False, scheme="drrac",
-                              damping="rho4")
+                              damping="rho4", with_timing=False)
         m = metrics(path)
+        self.assertEqual(m["compute_ns"], synthlog.EXPECTED["compute_ns"])
+        self.assertEqual(m["rejected_by"], {"controller": 2})
+        self.assertEqual(m["rejected"], 2)
+        self.assertNotIn("latency_ns", m)
         self.assertEqual((m["scheme"], m["damping"]), ("drrac", "rho4"))
         self.assertEqual(m["configs"], {})
         self.assertNotIn("scenario_duration_s", m)
@@ -166,4 +177,7 @@ class Metrics(unittest.TestCase):
 
 
 if __name__ == "__main__":
+    if os.environ.get("HDRAC_TEST_OUT"):  # a fresh output folder per run
+        shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
+        os.makedirs(os.environ["HDRAC_TEST_OUT"])
     unittest.main(verbosity=2)

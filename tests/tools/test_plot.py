@@ -1,5 +1,6 @@
 """tools/hdrac plot: the figures it writes, overlays, the progress bar, and its errors."""
 import os
+import shutil
 import struct
 import subprocess
 import sys
@@ -102,4 +103,7 @@ class Plot(unittest.TestCase):
 
 
 if __name__ == "__main__":
+    if os.environ.get("HDRAC_TEST_OUT"):  # a fresh output folder per run
+        shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
+        os.makedirs(os.environ["HDRAC_TEST_OUT"])
     unittest.main(verbosity=2)

@@ -48,13 +48,19 @@ def main():
         msg = hdrac.joint_state_t()
         msg.num_joints = 6
         msg.position = msg.velocity = msg.torque_applied = [0.0] * 6
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline:
+        # Java starts slowly on a busy machine: publish until lcm-spy has said what it found, and 3 s more.
+        deadline = time.monotonic() + 120
+        found_at = None
+        while time.monotonic() < deadline and spy.poll() is None:
             msg.seq += 1
             msg.utime = msg.seq * 10000
             lc.publish("HDRAC_STATE", msg.encode())
             time.sleep(0.01)
-            if spy.poll() is not None:
+            if found_at is None and msg.seq % 20 == 0:
+                with open(spy_log) as f:
+                    if "LCM types" in f.read():
+                        found_at = time.monotonic()
+            if found_at is not None and time.monotonic() - found_at > 3.0:
                 break
         if spy.poll() is not None:
             print(f"FAIL: lcm-spy exited with {spy.returncode}; see {spy_log}")

@@ -26,7 +26,8 @@ DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 # logger starved of CPU for a few ms drops messages of a lockstep run going at thousands of ticks/s.
 LOGGER_RECV_BUF = 8 << 20
 STOP_TIMEOUT_S = 5.0
-LOGGER_DRAIN_S = 0.3
+LOGGER_DRAIN_S = 0.1
+LOGGER_DRAIN_TIMEOUT_S = 20.0
 POLL_MS = 20
 
 SCHEMES = ("rac", "darac", "drrac", "hdrac")
@@ -214,23 +215,33 @@ def _socket_inodes(pid):
     return out
 
 
-def _udp_inodes_on_port(port):
-    out = set()
+def _udp_sockets_on_port(port):
+    """inode -> (rx_queue bytes, drops) of every UDP socket bound to port (this network namespace)."""
+    out = {}
     for table in ("/proc/net/udp", "/proc/net/udp6"):
         try:
             with open(table) as f:
                 for line in f.readlines()[1:]:
                     cols = line.split()
-                    if len(cols) > 9 and int(cols[1].rsplit(":", 1)[1], 16) == port:
-                        out.add(cols[9])
-        except OSError:
+                    if len(cols) > 12 and int(cols[1].rsplit(":", 1)[1], 16) == port:
+                        out[cols[9]] = (int(cols[4].split(":")[1], 16), int(cols[12]))
+        except (OSError, ValueError):
             continue
     return out
 
 
+def socket_stats(pid, port):
+    """(rx_queue bytes, drops) summed over the sockets of process pid bound to port; None if it has none."""
+    mine = _socket_inodes(pid)
+    stats = [v for inode, v in _udp_sockets_on_port(port).items() if inode in mine]
+    if not stats:
+        return None
+    return sum(v[0] for v in stats), sum(v[1] for v in stats)
+
+
 def listening(pid, port):
     """True when process pid has a UDP socket bound to port (LCM binds it on the first subscribe)."""
-    return bool(_socket_inodes(pid) & _udp_inodes_on_port(port))
+    return socket_stats(pid, port) is not None
 
 
 # --- children ----------------------------------------------------------------------------------------
@@ -322,11 +333,18 @@ class Launch:
         self.states = 0
         self.last_state_wall = None
         self.first_state_wall = None
+        self.port = None
+        self.seen = {}  # channel -> messages the launcher received
 
     def on_signal(self, signum, _frame):
         self.signalled = signum
 
-    def on_state(self, _channel, data):
+    def on_message(self, channel, data):
+        self.seen[channel] = self.seen.get(channel, 0) + 1
+        if channel == self.state_channel:
+            self.on_state(data)
+
+    def on_state(self, data):
         msg = self.state_type.decode(data)
         self.states += 1
         now = time.monotonic()
@@ -351,20 +369,22 @@ class Launch:
         while time.monotonic() < end:
             self.handle(lc)
 
-    def wait_listening(self, lc, child, port):
+    def wait_listening(self, lc, child, port, last):
+        """None once child listens on the port; a failure message if it dies first (unless it is the last
+        child to start: then the supervisor reports its death, after the grace period)."""
         if port is None:
             self.pump(lc, 0.2)
             return None
         end = time.monotonic() + self.args.startup_timeout
         while time.monotonic() < end:
             if child.poll() is not None:
-                return f"{child.name} {describe_status(child.poll())} while starting"
+                return None if last else f"the {child.name} {describe_status(child.poll())} while starting"
             if self.signalled:
                 return None
             if listening(child.pid, port):
                 return None
             self.handle(lc)
-        return f"{child.name} did not subscribe on LCM port {port} within {self.args.startup_timeout:g} s"
+        return f"the {child.name} did not subscribe on LCM port {port} within {self.args.startup_timeout:g} s"
 
     def run(self):
         args = self.args
@@ -380,8 +400,10 @@ class Launch:
 
         self.state_type = import_types().joint_state_t
         lc = open_lcm(with_recv_buf(url))
-        lc.subscribe(re.escape(args.channel_prefix) + "HDRAC_STATE", self.on_state)
-        port = lcm_port(url)
+        self.state_channel = args.channel_prefix + "HDRAC_STATE"
+        # No queue limit: the launcher counts every message, to check the log against.
+        lc.subscribe(re.escape(args.channel_prefix) + "HDRAC_.*", self.on_message).set_queue_capacity(0)
+        port = self.port = lcm_port(url)
         logger_argv, controller_argv, plant_argv = commands(args, sets, url, log_path)
         for argv, what in ((controller_argv, "controller"), (plant_argv, "plant")):
             if os.path.sep in argv[0] and not os.access(argv[0], os.X_OK):
@@ -399,7 +421,7 @@ class Launch:
                 if self.signalled:
                     break
                 child.start()
-                failure = self.wait_listening(lc, child, port)
+                failure = self.wait_listening(lc, child, port, child is children[-1])
                 if failure:
                     break
             if not failure and not self.signalled:
@@ -408,6 +430,10 @@ class Launch:
             stop_failures = self.stop_all(lc, children)
             for s, h in old.items():
                 signal.signal(s, h)
+        if not failure and not stop_failures and os.path.exists(log_path):
+            lost = self.missing_from_log(log_path)
+            if lost:
+                stop_failures.append(lost)
         failure = failure or (stop_failures[0] if stop_failures else None)
         for extra in stop_failures[1:]:
             self.say(extra)
@@ -462,6 +488,41 @@ class Launch:
             return time.monotonic() - self.first_state_wall >= duration
         return self.last_utime >= duration * 1e6
 
+    def missing_from_log(self, log_path):
+        """A failure message when the log holds fewer messages on a channel than the launcher received."""
+        import lcm
+        logged = {}
+        ev_log = lcm.EventLog(log_path, "r")
+        try:
+            ev = ev_log.read_next_event()
+            while ev is not None:
+                logged[ev.channel] = logged.get(ev.channel, 0) + 1
+                ev = ev_log.read_next_event()
+        except (IOError, OSError, ValueError) as e:
+            return f"the log {log_path} is unreadable after {sum(logged.values())} events ({e})"
+        finally:
+            ev_log.close()
+        short = {ch: n - logged.get(ch, 0) for ch, n in sorted(self.seen.items()) if logged.get(ch, 0) < n}
+        if not short:
+            return None
+        detail = ", ".join(f"{ch} {n}" for ch, n in short.items())
+        return (f"the log lacks {sum(short.values())} of the {sum(self.seen.values())} messages the launcher "
+                f"received ({detail}): lcm-logger fell behind (a busy machine) and dropped them")
+
+    def drain_logger(self, lc, logger):
+        """Waits until the logger has read everything queued on its socket; returns the socket's drops."""
+        if self.port is None:
+            self.pump(lc, 3 * LOGGER_DRAIN_S)
+            return 0
+        end = time.monotonic() + LOGGER_DRAIN_TIMEOUT_S
+        quiet = 0
+        stats = None
+        while time.monotonic() < end and quiet < 3:
+            self.pump(lc, LOGGER_DRAIN_S)
+            stats = socket_stats(logger.pid, self.port)
+            quiet = quiet + 1 if stats is None or stats[0] == 0 else 0
+        return stats[1] if stats else 0
+
     def stop_all(self, lc, children):
         """Plant, then controller, then (after the last messages are in) the logger."""
         failures = []
@@ -470,9 +531,13 @@ class Launch:
             msg = by_name[name].stop(signal.SIGTERM)
             if msg:
                 failures.append(msg)
-        if by_name["logger"].proc is not None and by_name["logger"].poll() is None:
-            self.pump(lc, LOGGER_DRAIN_S)
-        msg = by_name["logger"].stop(signal.SIGINT)
+        logger = by_name["logger"]
+        if logger.proc is not None and logger.poll() is None:
+            drops = self.drain_logger(lc, logger)
+            if drops:
+                failures.append(f"the logger's socket dropped {drops} datagrams (the machine was too busy "
+                                f"for it): the log is incomplete")
+        msg = logger.stop(signal.SIGINT)
         if msg:
             failures.append(msg)
         return failures

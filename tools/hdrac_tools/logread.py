@@ -20,7 +20,12 @@ CHANNEL_TYPES = {
     "HDRAC_STATUS": "controller_status_t",
     "HDRAC_TARGET": "cartesian_target_t",
     "HDRAC_CONFIG": "config_t",
+    "HDRAC_TIMING": "controller_timing_t",
+    "HDRAC_PLANT_STATUS": "plant_status_t",
 }
+# Table attribute of Log per channel.
+TABLES = {"HDRAC_STATE": "state", "HDRAC_COMMAND": "command", "HDRAC_STATUS": "status",
+          "HDRAC_TARGET": "target", "HDRAC_TIMING": "timing", "HDRAC_PLANT_STATUS": "plant_status"}
 
 # A log this large (bytes) gets a progress bar on a terminal.
 PROGRESS_MIN_BYTES = 4 << 20
@@ -35,7 +40,7 @@ class NoHdracChannels(ToolError):
 
 def split_channel(channel):
     """(prefix, name) when channel ends in an hdrac channel name, else None."""
-    for name in CHANNEL_TYPES:
+    for name in sorted(CHANNEL_TYPES, key=len, reverse=True):
         if channel.endswith(name):
             return channel[: -len(name)], name
     return None
@@ -107,6 +112,8 @@ class Log:
         self.command = {}
         self.status = {}
         self.target = {}
+        self.timing = {}
+        self.plant_status = {}
         self.configs = []          # dicts: utime, recv, source, text, data (parsed, or None)
         self.status_strings = {}   # scheme, variant, damping, task of the last status
 
@@ -152,6 +159,8 @@ class Log:
             out[key] = lookup(ctl, "controller." + key, key) or self.status_strings.get(key) or None
         out["name"] = lookup(ctl, "name") or lookup(plant, "name")
         mode = lookup(ctl, "mode") or lookup(plant, "mode")
+        if mode is None and len(self.plant_status.get("mode", ())):
+            mode = self.plant_status["mode"][-1] or None
         if mode is None:
             for cfg in (ctl, plant):
                 rt = lookup(cfg, "realtime")
@@ -226,50 +235,47 @@ def read_log(path, prefix=None, progress_label=None):
     log.counts = counts
     decoded = {}
     for name, type_name in CHANNEL_TYPES.items():
-        cls = getattr(types, type_name)
+        cls = getattr(types, type_name, None)
         msgs = []
-        for recv, data in raw.get((prefix, name), ()):
+        for recv, data in raw.get((prefix, name), ()) if cls is not None else ():
             try:
                 msgs.append((recv, cls.decode(data)))
             except ValueError:
                 log.undecodable[prefix + name] = log.undecodable.get(prefix + name, 0) + 1
         decoded[name] = msgs
-
-    log.state = _table(path, "HDRAC_STATE", decoded["HDRAC_STATE"],
-                       ["utime", "seq", "flags"], ["position", "velocity", "torque_applied"])
-    log.command = _table(path, "HDRAC_COMMAND", decoded["HDRAC_COMMAND"],
-                         ["utime", "state_seq", "flags"], ["torque"])
-    log.status = _table(path, "HDRAC_STATUS", decoded["HDRAC_STATUS"],
-                        ["utime", "state_seq", "position_error", "orientation_error", "sing_M", "sing_N",
-                         "sing_S5", "sigma_min", "rho", "rho_M", "rho_N", "rho_S5", "rho_r", "compute_ns",
-                         "overruns", "rejected", "faults"],
-                        ["ee_position", "ee_orientation", "wrist_center", "target_position",
-                         "target_orientation", "singular_values", "qdd_command", "torque_command"])
-    log.target = _table(path, "HDRAC_TARGET", decoded["HDRAC_TARGET"],
-                        ["utime", "use_orientation"], ["position", "orientation"])
+        if name in TABLES:
+            setattr(log, TABLES[name], _table(path, prefix + name, cls, msgs))
     if decoded["HDRAC_STATUS"]:
         last = decoded["HDRAC_STATUS"][-1][1]
-        log.status_strings = {k: getattr(last, k) for k in ("scheme", "variant", "damping", "task")}
+        log.status_strings = {k: getattr(last, k, None) for k in ("scheme", "variant", "damping", "task")}
     for recv, m in decoded["HDRAC_CONFIG"]:
         log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
                             "data": _decode_config_text(m.text)})
     return log
 
 
-_INT_FIELDS = {"utime", "seq", "state_seq", "flags", "compute_ns", "overruns", "rejected", "faults"}
+_NUMERIC = {"int8_t": np.int64, "int16_t": np.int64, "int32_t": np.int64, "int64_t": np.int64,
+            "byte": np.int64, "boolean": bool, "float": float, "double": float}
 
 
-def _table(path, channel, msgs, scalars, vectors):
-    """Columns of one channel: scalars as 1-D arrays, vectors as (n, k) arrays, recv (logger µs)."""
+def _table(path, channel, cls, msgs):
+    """Columns of one channel, from the generated type's field list: numbers as 1-D arrays, arrays of
+    numbers as (n, k) arrays, strings as object arrays; recv is the logger's receive time (µs)."""
     out = {"recv": _stack([r for r, _ in msgs], np.int64)}
-    for f in scalars:
-        dtype = np.int64 if f in _INT_FIELDS else (bool if f == "use_orientation" else float)
-        out[f] = _stack([getattr(m, f) for _, m in msgs], dtype)
-    for f in vectors:
-        rows = [list(getattr(m, f)) for _, m in msgs]
-        widths = {len(r) for r in rows}
-        if len(widths) > 1:
-            raise ToolError(f"{path}: {channel}.{f} changes size within the log ({sorted(widths)})")
-        width = widths.pop() if widths else 0
-        out[f] = _stack(rows).reshape(len(rows), width)
+    if cls is None:
+        return out
+    for field, typename, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
+        values = [getattr(m, field) for _, m in msgs]
+        if typename == "string" and dims is None:
+            out[field] = np.array(values, dtype=object)
+        elif typename not in _NUMERIC:
+            continue
+        elif dims is None:
+            out[field] = _stack(values, _NUMERIC[typename])
+        elif len(dims) == 1:
+            widths = {len(v) for v in values}
+            if len(widths) > 1:
+                raise ToolError(f"{path}: {channel}.{field} changes size within the log ({sorted(widths)})")
+            width = widths.pop() if widths else 0
+            out[field] = _stack([list(v) for v in values], _NUMERIC[typename]).reshape(len(values), width)
     return out

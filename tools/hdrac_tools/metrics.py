@@ -13,9 +13,12 @@ run a few periods after it), or at the end of the log when no configuration says
   |N| = 5 mm is r_xy within 0.08 mm of the circle's radius d2 - d3 = 0.1501 m.
 - joint_speed_rms_last_1s_rad_s: sqrt(mean over the HDRAC_STATE samples in (t_end - 1 s, t_end] of
   |qdot|^2), |qdot| the Euclidean norm over the six joints.
-- rejected: the controller's count of rejected inputs (the largest `rejected` in the status; it is
-  cumulative); plant_rejected_command_states counts states flagged FLAG_CMD_REJECTED.
-- overruns: the largest `overruns` in the status (cumulative count of missed control periods).
+- rejected: inputs rejected, controller plus plant: the largest `rejected` in HDRAC_STATUS (cumulative) plus
+  the last `rejected` of HDRAC_PLANT_STATUS when the log has it (rejected_by splits them);
+  plant_rejected_command_states counts states flagged FLAG_CMD_REJECTED.
+- overruns: missed control periods, the largest `overruns` in HDRAC_STATUS or HDRAC_TIMING (cumulative).
+- compute_ns, latency_ns, lateness_ns: p50/p99 (numpy's linear interpolation)/max/mean over the ticks,
+  from HDRAC_TIMING when the log has it, else compute_ns from HDRAC_STATUS.
 """
 import numpy as np
 
@@ -130,7 +133,7 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["final_S5"] = float(ss["sing_S5"][-1])
         out["final_M_m2"] = float(ss["sing_M"][-1])
 
-        out["rejected"] = int(ss["rejected"].max())
+        out["rejected_by"] = {"controller": int(ss["rejected"].max())}
         out["overruns"] = int(ss["overruns"].max())
         out["compute_ns"] = _percentiles(ss["compute_ns"])
         faulted = ss["faults"] != 0
@@ -140,6 +143,25 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
     else:
         for k in ("final_error_m", "time_to_1mm_s", "boundary_touches", "rejected", "overruns"):
             out[k] = None
+
+    # --- timing and the plant's own counters --------------------------------------------------------------
+    if log.has("timing"):
+        tm, _ = _cut(log.timing, log.seconds(log.timing["utime"]), until)
+        if len(tm["utime"]):
+            for key in ("compute_ns", "latency_ns", "lateness_ns"):
+                if key in tm:
+                    out[key] = _percentiles(tm[key])
+            if "overruns" in tm:
+                out["overruns"] = max(out.get("overruns") or 0, int(tm["overruns"].max()))
+    if log.has("plant_status"):
+        ps, _ = _cut(log.plant_status, log.seconds(log.plant_status["utime"]), until)
+        if len(ps["utime"]):
+            out["plant_status"] = {k: (v[-1].item() if hasattr(v[-1], "item") else v[-1])
+                                   for k, v in ps.items() if k not in ("recv", "utime", "seq")}
+            if "rejected" in ps:
+                out.setdefault("rejected_by", {})["plant"] = int(ps["rejected"][-1])
+    if "rejected_by" in out:
+        out["rejected"] = sum(out["rejected_by"].values())
 
     # --- joint speeds -----------------------------------------------------------------------------------
     if len(st_t):

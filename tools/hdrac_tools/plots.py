@@ -178,24 +178,28 @@ def fig_torques(logs, names, path, plt):
 def fig_timing(logs, names, path, plt):
     fig, (a_c, a_j) = plt.subplots(1, 2, figsize=(11, 4.4))
     overruns = []
+    jitter_kinds = set()
     for i, (log, name) in enumerate(zip(logs, names)):
-        s = log.status
-        compute_us = s["compute_ns"] * 1e-3
-        a_c.hist(compute_us, bins=60, histtype="step", color=f"C{i}", lw=1.3, label=name)
-        period = log.describe()["period"]
-        recv = s["recv"]
-        if len(recv) > 2:
-            dt = np.diff(recv).astype(float)
+        src = log.timing if log.has("timing") else log.status
+        a_c.hist(src["compute_ns"] * 1e-3, bins=60, histtype="step", color=f"C{i}", lw=1.3, label=name)
+        if "lateness_ns" in src and np.any(src["lateness_ns"] != 0):
+            a_j.hist(src["lateness_ns"] * 1e-3, bins=80, histtype="step", color=f"C{i}", lw=1.3, label=name)
+            jitter_kinds.add("wake-up lateness of the controller's tick (µs)")
+        elif len(log.status["recv"]) > 2:
+            period = log.describe()["period"]
+            dt = np.diff(log.status["recv"]).astype(float)
             if period is None:
                 period = float(np.median(dt)) * 1e-6
             a_j.hist(dt - period * 1e6, bins=80, histtype="step", color=f"C{i}", lw=1.3,
                      label=f"{name} (period {period * 1e3:g} ms)")
-        overruns.append(f"{name}: {int(s['overruns'].max()) if len(s['overruns']) else 0}")
+            jitter_kinds.add("status interval at the logger − period (µs)")
+        counts = [int(t["overruns"].max()) for t in (log.status, log.timing) if len(t.get("overruns", ()))]
+        overruns.append(f"{name}: {max(counts) if counts else 0}")
     a_c.set_xlabel("compute time per tick (µs)")
     a_c.set_ylabel("ticks (count)")
     a_c.set_title("Controller compute time")
     a_c.set_yscale("log")
-    a_j.set_xlabel("status interval − period at the logger (µs)")
+    a_j.set_xlabel("\n".join(sorted(jitter_kinds)) or "period jitter (µs)")
     a_j.set_ylabel("ticks (count)")
     a_j.set_title("Period jitter; overruns: " + ", ".join(overruns), fontsize=9)
     a_j.set_yscale("log")
