@@ -1,5 +1,6 @@
 #include "hdrac/plant/plant.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -85,8 +86,11 @@ bool Plant::step_period(const Vec6& tau_cmd, bool brake) {
     kicked_ = true;
   }
   Vec6 tau = brake ? Vec6::Zero() : tau_cmd;
-  if (!brake && cfg_.torque_noise > 0)
+  if (!brake && cfg_.torque_noise > 0) {
     for (int i = 0; i < kDof; ++i) tau[i] += cfg_.torque_noise * normal_(rng_);
+    if (cfg_.enforce_torque_limits)  // a drive saturates whatever the noise
+      for (int i = 0; i < kDof; ++i) tau[i] = std::clamp(tau[i], -limits_[i], limits_[i]);
+  }
   if (brake != world_.braking()) world_.set_brake(brake, limits_);
   Vec6 brake_sum = Vec6::Zero();
   for (int s = 0; s < substeps_; ++s) {

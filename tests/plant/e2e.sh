@@ -67,6 +67,27 @@ case $case_name in
     stop_plant
     grep -q "realtime" "$WORK/plant.err" || die "no start line"
     ;;
+  realtime_rates)
+    # 1 kHz (4 physics steps per period, stale after 3 periods) and 4 kHz (1 step; stale after 12 periods,
+    # 3 ms: LCM's loopback p99 of ~0.8 ms exceeds 3 periods there): the stale-command brake at each rate,
+    # the test controller under SCHED_FIFO like a real one.
+    for spec in "0.001 0.00025 3" "0.00025 0.00025 12"; do
+      set -- $spec
+      ctl_bg --mode stale --stale-periods "$3" --move 1 --period "$1" --rt 1
+      start_plant --realtime "$scen" --set controller.period="$1" --set plant.physics_step="$2" --set plant.stale_periods="$3"
+      wait_ctl
+      stop_plant
+    done
+    ;;
+  prefix)
+    # Two prefixes on one URL: the pair on A_ runs; a listener on the plain channels hears nothing.
+    "$CTL" --lcm-url "$URL" --urdf "$SRC/robot/puma560.urdf" --mode count --seconds 1.2 --expect 0 & lp=$!
+    ctl_bg --mode gravity --states 100 --channel-prefix A_
+    start_plant --lockstep --duration 0.3 --channel-prefix A_ "$scen"
+    wait_ctl
+    wait_plant 0 10
+    wait "$lp" || die "the unprefixed listener heard the A_ plant"
+    ;;
   realtime_logged)
     # A real-time run recorded by the wheel's lcm-logger (run directly, not through its Python wrapper).
     "$LCM_LOGGER" --lcm-url="$URL" -q -f "$WORK/run.lcmlog" & lp=$!
@@ -87,11 +108,13 @@ case $case_name in
     [[ $rc == 2 && $(wc -l <<<"$out") == 1 ]] || die "missing file: rc $rc, '$out'"
     out=$("$PLANT" --lcm-url "$URL" "$scen" --set initial.position=[3,3,3] 2>&1); rc=$?
     [[ $rc == 2 && $(wc -l <<<"$out") == 1 && $out == *"out of reach"* ]] || die "unreachable start: rc $rc, '$out'"
+    out=$("$PLANT" --lcm-url "udpm://300.1.2.3:7667?ttl=0" "$scen" 2>&1); rc=$?
+    [[ $rc == 1 && $out == *"cannot open LCM"* ]] || die "bad LCM URL: rc $rc, '$out'"
     out=$("$PLANT" --lockstep --realtime 2>&1); rc=$?
     [[ $rc == 2 && $out == *exclude* ]] || die "conflicting modes: rc $rc, '$out'"
     # SIGINT in lockstep while waiting for a command: a clean exit 0.
     start_plant --lockstep "$scen"; sleep 0.5; kill -INT "$pp"; wait_plant 0 2
-    say "help, bad flag, bad config, missing file, unreachable start, conflicting modes, SIGINT: as specified"
+    say "help, bad flag, bad config, missing file, unreachable start, bad URL, conflicting modes, SIGINT: as specified"
     ;;
   *) die "unknown case" ;;
 esac

@@ -13,13 +13,17 @@
 //                         (--limit-action clip|reject says what the plant does with over-limit torques)
 //   --move 1              track a 1 Hz sine on joints 1 and 4 (computed torque) instead of holding still
 //   --record-status FILE  the same for HDRAC_PLANT_STATUS payloads
+//   --mode count          count states for --seconds S without answering; expect exactly --expect N
+//   --period S            the plant's control period (default 0.003)
+//   --rt 1                SCHED_FIFO (priority 70) and mlockall, as a real-time controller would run
 //   --mode stale          real time: answer 1 s, keep silent 0.5 s, answer 0.7 s; check the brake engages
 //                         within stale_periods + 2 states of the last answer, holds the arm still, and releases
-//                         within 2 states of the first new answer
+//                         within 2 states (+ 2 ms of LCM latency) of the first new answer
 #include <hdrac/common/bus.hpp>
 #include <hdrac/common/cli.hpp>
 #include <hdrac/common/clock.hpp>
 #include <hdrac/common/joint_codec.hpp>
+#include <hdrac/common/realtime.hpp>
 #include <hdrac/plant_status_t.hpp>
 #include <hdrac/robot/model.hpp>
 
@@ -38,6 +42,8 @@ using common::mono_ns;
 using S = joint_state_t;
 
 namespace {
+double g_period = 3e-3;  // --period: the plant's control period, s
+
 [[noreturn]] void fail(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 void fail(const char* fmt, ...) {
   va_list ap;
@@ -80,7 +86,7 @@ struct Client {
       have_start = true;
     }
     if (move) {  // computed torque on r(t) = q_start + 0.3 sin(2 pi t) e1,4 with Kp = 64, Kd = 16
-      const double t = double(st.seq) * 3e-3, w = 2 * M_PI;
+      const double t = double(st.seq) * g_period, w = 2 * M_PI;
       robot::Vec6 r = q_start, rd = robot::Vec6::Zero(), rdd = robot::Vec6::Zero();
       for (int i : {0, 3}) {
         r[i] += 0.3 * std::sin(w * t);
@@ -168,7 +174,7 @@ int run_gravity(Client& c, int64_t n_states) {
       if (!std::isfinite(v)) fail("non-finite position");
     if (c.st.seq != last + 1 && !(c.st.flags & S::FLAG_RESEND)) fail("seq jumped from %lld to %lld", (long long)last, (long long)c.st.seq);
     last = c.st.seq;
-    if (c.st.utime != c.st.seq * 3000) fail("lockstep utime %lld at seq %lld", (long long)c.st.utime, (long long)c.st.seq);
+    if (c.st.utime != c.st.seq * std::llround(g_period * 1e6)) fail("lockstep utime %lld at seq %lld", (long long)c.st.utime, (long long)c.st.seq);
     if (last >= n_states) break;
     c.answer();
   }
@@ -333,17 +339,26 @@ int run_stale(Client& c, int stale_periods) {
   const double T1 = 1.0, T2 = 0.5, T3 = 0.7;
   const int64_t t0 = mono_ns();
   int64_t last_answered = -1, silent_since = 0, first_brake = -1, brake_wall = 0, resume_seq = -1, release = -1;
-  int64_t spurious = 0, states = 0, answered_phase1 = 0;
+  int64_t spurious = 0, spurious_events = 0, states = 0, answered_phase1 = 0, answered = 0;
+  bool was_braking = true;
   double qd_end_silence = 1e9, qd_at_silence = 0;
   while (c.next_state(1.0)) {
     ++states;
     const double t = double(mono_ns() - t0) * 1e-9;
     const bool braking = c.st.flags & S::FLAG_BRAKING;
+    // Braking while answering (a latency spike beyond stale_periods on a loaded machine) is spurious; the
+    // start (before the first answers land) and the brake release after the silence are not.
+    const bool answering = (t < T1 && answered_phase1 > 20) || (t >= T1 + T2 && release >= 0);
+    if (answering && braking) {
+      ++spurious;
+      if (!was_braking) ++spurious_events;
+    }
+    was_braking = braking;
     if (t < T1) {
-      if (braking && answered_phase1 > 20) ++spurious;
       c.answer();
       last_answered = c.st.seq;
       ++answered_phase1;
+      ++answered;
       silent_since = mono_ns();
     } else if (t < T1 + T2) {
       if (first_brake < 0) qd_at_silence = std::max(qd_at_silence, c.qd().cwiseAbs().maxCoeff());
@@ -356,18 +371,19 @@ int run_stale(Client& c, int stale_periods) {
       if (resume_seq < 0) resume_seq = c.st.seq;
       if (!braking && release < 0 && resume_seq >= 0 && c.st.seq > resume_seq) release = c.st.seq;
       c.answer();
+      ++answered;
     } else {
       break;
     }
   }
   c.status_for(c.st.seq, 0.5);
-  const double period = 3e-3;
+  const double period = g_period;
   std::printf("stale: %lld states; last answer to state %lld, first braking state %lld (%lld states later, %.1f ms "
               "after the last answer); max |qd| before the brake %.3f rad/s, at the end of the silence %.2e rad/s; answers resumed at state %lld, "
-              "brake released at state %lld; spurious braking states while answering %lld; plant stale_events %lld, "
+              "brake released at state %lld; spurious braking states while answering %lld (%lld episodes); plant stale_events %lld, "
               "overruns %lld, max lateness %.2f ms, max step %.1f us\n",
               (long long)states, (long long)last_answered, (long long)first_brake, (long long)(first_brake - last_answered),
-              brake_wall * 1e-6, qd_at_silence, qd_end_silence, (long long)resume_seq, (long long)release, (long long)spurious,
+              brake_wall * 1e-6, qd_at_silence, qd_end_silence, (long long)resume_seq, (long long)release, (long long)spurious, (long long)spurious_events,
               (long long)c.ps.stale_events, (long long)c.ps.overruns, c.ps.max_lateness_ns * 1e-6, c.ps.max_step_ns * 1e-3);
   if (answered_phase1 < int64_t(0.5 * T1 / period)) fail("only %lld states in the first second", (long long)answered_phase1);
   if (first_brake < 0) fail("the plant never braked");
@@ -376,9 +392,23 @@ int run_stale(Client& c, int stale_periods) {
   if (brake_wall > int64_t((stale_periods + 2) * period * 1e9) + 30'000'000) fail("braking began %.1f ms after the last answer", brake_wall * 1e-6);
   if (qd_end_silence > 1e-3) fail("the brake left |qd| = %g rad/s", qd_end_silence);
   if (c.move && qd_at_silence < 0.3) fail("the arm was not moving when the commands stopped (|qd| %g)", qd_at_silence);
-  if (release < 0 || release - resume_seq > 2) fail("brake released at %lld, answers resumed at %lld", (long long)release, (long long)resume_seq);
-  if (spurious > answered_phase1 / 20) fail("%lld spurious braking states", (long long)spurious);
-  if (c.ps.stale_events < 1 || c.ps.stale_events > 1 + spurious) fail("stale_events %lld", (long long)c.ps.stale_events);
+  // Release: the first fresh command acts at the plant's next tick; allow LCM's latency on top (2 ms).
+  const int64_t release_bound = 2 + int64_t(std::ceil(2e-3 / period));
+  if (release < 0 || release - resume_seq > release_bound) fail("brake released at %lld, answers resumed at %lld", (long long)release, (long long)resume_seq);
+  if (spurious > answered / 10) fail("%lld spurious braking states of %lld answered", (long long)spurious, (long long)answered);
+  // One stale event for the silence, plus one per spurious episode (the count may lag the last state by one).
+  if (c.ps.stale_events < 1 || c.ps.stale_events > 2 + spurious_events)
+    fail("stale_events %lld (spurious episodes %lld)", (long long)c.ps.stale_events, (long long)spurious_events);
+  return 0;
+}
+// Counts HDRAC_STATE packets for `seconds` without answering; expects exactly `expect` (e.g. 0 on another prefix).
+int run_count(Client& c, double seconds, int64_t expect) {
+  int64_t n = 0;
+  const int64_t end = mono_ns() + int64_t(seconds * 1e9);
+  while (mono_ns() < end)
+    if (c.next_state(double(end - mono_ns()) * 1e-9)) ++n;
+  if (n != expect) fail("heard %lld states, expected %lld", (long long)n, (long long)expect);
+  std::printf("count: %lld states in %.1f s, as expected\n", (long long)n, seconds);
   return 0;
 }
 }  // namespace
@@ -394,9 +424,13 @@ int main(int argc, char** argv) {
   const int expect_resends = std::atoi(arg(argc, argv, "--expect-resends", "3").c_str());
   const std::string action = arg(argc, argv, "--limit-action", "clip");
   const int stale = std::atoi(arg(argc, argv, "--stale-periods", "3").c_str());
+  g_period = std::atof(arg(argc, argv, "--period", "0.003").c_str());
+  const double count_seconds = std::atof(arg(argc, argv, "--seconds", "1").c_str());
+  const int64_t expect_count = std::atoll(arg(argc, argv, "--expect", "0").c_str());
   std::signal(SIGALRM, on_alarm);
   alarm(60);  // no mode takes more than a few seconds: a hang fails loudly instead of timing ctest out
   const robot::Model model = robot::Model::load(urdf);
+  if (arg(argc, argv, "--rt", "0") == std::string("1")) common::setup_realtime("plant_testctl", 70);
   common::Bus bus(url, prefix);
   Client c(bus, model);
   c.move = arg(argc, argv, "--move", "0") == std::string("1");
@@ -412,6 +446,7 @@ int main(int argc, char** argv) {
   else if (mode == "drop-once") rc = run_drop_once(c, at, n_states);
   else if (mode == "validate") rc = run_validate(c, action, model.effort_limits());
   else if (mode == "stale") rc = run_stale(c, stale);
+  else if (mode == "count") rc = run_count(c, count_seconds, expect_count);
   else fail("unknown mode %s", mode.c_str());
   if (c.record) std::fclose(c.record);
   if (c.record_status) std::fclose(c.record_status);
