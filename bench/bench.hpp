@@ -21,6 +21,9 @@ struct Options {
   double jitter_seconds = 10;  // per rate, and as long for cyclictest
   int rt_priority = 80;
   std::string scenario = "scenarios/example2.yaml";
+  // Experiment (--promote-lcm-threads): in section jitter, move the daemons' other threads (LCM's receive
+  // thread, created before setup_realtime and so left SCHED_OTHER) to SCHED_FIFO at rt_priority.
+  bool promote_lcm_threads = false;
 };
 
 // Each writes one member object of the report (its key included). Failures inside a section are written

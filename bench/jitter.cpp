@@ -6,7 +6,9 @@
 // deadlines (its default), as many loops as the window holds periods, --default-system (no PM QoS tuning,
 // as the daemon does none). The controller also runs under the counting allocator: its loop's heap
 // allocations over the window.
+#include <dirent.h>
 #include <lcm/lcm.h>
+#include <sched.h>
 #include <poll.h>
 #include <signal.h>
 
@@ -106,6 +108,22 @@ Cyclic cyclictest(const Options& o, int interval_us, int64_t loops) {
   return r;
 }
 
+// Moves every thread of `pid` but its main thread to SCHED_FIFO `prio`; returns how many were moved.
+int promote_threads(pid_t pid, int prio) {
+  int n = 0;
+  DIR* d = opendir(("/proc/" + std::to_string(pid) + "/task").c_str());
+  if (!d) return 0;
+  while (dirent* e = readdir(d)) {
+    const pid_t tid = pid_t(std::atoi(e->d_name));
+    if (tid <= 0 || tid == pid) continue;
+    sched_param sp{};
+    sp.sched_priority = prio;
+    if (sched_setscheduler(tid, SCHED_FIFO, &sp) == 0) ++n;
+  }
+  closedir(d);
+  return n;
+}
+
 }  // namespace
 
 void section_jitter(const Options& o, Json& j) {
@@ -157,6 +175,11 @@ void section_jitter(const Options& o, Json& j) {
           if (poll(&p, 1, 5) > 0) lcm_handle(lcm);
         }
       };
+      int promoted = 0;
+      if (o.promote_lcm_threads) {
+        sleep_s(0.2);
+        promoted = promote_threads(ctl.pid, o.rt_priority) + promote_threads(plant.pid, o.rt_priority);
+      }
       serve_until(mono_ns() + int64_t(warm * 1e9));
       if (col.ticks == 0) throw std::runtime_error("no HDRAC_TIMING from hdrac-controller --realtime at " + std::to_string(hz) + " Hz");
       kill(ctl.pid, SIGUSR1);
@@ -182,6 +205,7 @@ void section_jitter(const Options& o, Json& j) {
       j.kv("controller_ticks_reported", int64_t(col.lateness.size()));
       j.kv("controller_periods_in_window", int64_t(std::llround(window * hz)));
       j.kv("controller_overruns_in_window", col.first_overruns >= 0 ? col.last_overruns - col.first_overruns : 0);
+      j.kv("lcm_threads_promoted_to_fifo", promoted);
       j.kv("controller_fifo_granted", ctl_log.find("SCHED_FIFO not permitted") == std::string::npos);
       j.kv("controller_mlockall_granted", ctl_log.find("mlockall not permitted") == std::string::npos);
       if (cy.ok) {

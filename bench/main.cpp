@@ -30,7 +30,7 @@ const char* kSections[] = {"tick", "round_trip", "lockstep", "jitter"};
 void usage() {
   std::printf(
       "usage: %s [-o FILE] [--quick] [--only SECTION[,SECTION...]] [--ticks N] [--round-trips N]\n"
-      "       [--jitter-seconds S] [--priority P] [--keep DIR]\n"
+      "       [--jitter-seconds S] [--priority P] [--keep DIR] [--promote-lcm-threads]\n"
       "The hdrac benchmarks, one JSON document on stdout (or in FILE):\n"
       "  tick        controller tick of every scheme x form x task vs the same tick on Orocos KDL,\n"
       "              allocation count around the tick (must be 0)\n"
@@ -39,6 +39,8 @@ void usage() {
       "              time goes; hdrac-replay throughput on the recorded log; peak RSS and heap allocations\n"
       "              of each daemon's steady-state loop\n"
       "  jitter      wake-up lateness of the controller's real-time loop at 1 and 4 kHz vs cyclictest\n"
+      "--promote-lcm-threads: an experiment for section jitter: the daemons' LCM receive threads (left\n"
+      "SCHED_OTHER by setup_realtime) are moved to SCHED_FIFO at the same priority.\n"
       "--quick: short runs of every section (tests). Default: about 3 minutes. LCM runs in a private\n"
       "network namespace (tests/netns-run). SCHED_FIFO and mlockall need root or CAP_SYS_NICE/IPC_LOCK.\n",
       kProgram);
@@ -106,6 +108,8 @@ int main(int argc, char** argv) {
       o.jitter_seconds = number(value());
     } else if (a == "--priority") {
       o.rt_priority = int(number(value()));
+    } else if (a == "--promote-lcm-threads") {
+      o.promote_lcm_threads = true;
     } else if (a == "--keep") {
       keep_dir = value();
     } else if (a == "--lcm-url") {
