@@ -247,7 +247,10 @@ struct Daemon {
     loop.start();
     last_fresh_mono = mono_ns();
     while (!stop_requested()) {
-      bus.handle_until(loop.deadline_ns());  // copy packets in while waiting for the deadline
+      // Copy packets in until the deadline: handle_until returns after the first batch, and a loop that
+      // then slept to the deadline left LCM's own subscription queue (64) to overflow, silently, under a
+      // burst (seen with the fault injector: 15 % of the hostile states never counted, the watchdog firing).
+      while (mono_ns() < loop.deadline_ns() && !stop_requested()) bus.handle_until(loop.deadline_ns());
       const RateLoop::Tick t = loop.wait();
       if (stop_requested() || t.interrupted) continue;
       overruns = loop.overruns();
