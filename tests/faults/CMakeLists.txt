@@ -1,0 +1,32 @@
+# Fault injection (issue 7): hostile input, killed and stalled daemons, a lossy link between two network
+# namespaces, isolation by channel prefix. Label `faults`; the soak (scripts/soak.sh) has label `soak`.
+# Each test runs inside tests/netns-run with its own LCM port; the ones that need the CPU to themselves
+# (real time, kill timing, netem) are RUN_SERIAL.
+set(HDRAC_FAULTS_PY ${HDRAC_VENV}/bin/python)
+set(HDRAC_FAULTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+# hdrac_fault_test(NAME SCRIPT [SERIAL] [TIMEOUT s] ARGS...)
+function(hdrac_fault_test name script)
+  cmake_parse_arguments(F "SERIAL" "TIMEOUT" "ARGS" ${ARGN})
+  hdrac_next_port(port)
+  if(NOT F_TIMEOUT)
+    set(F_TIMEOUT 120)
+  endif()
+  add_test(NAME faults.${name}
+    COMMAND ${HDRAC_NETNS_RUN} ${HDRAC_FAULTS_PY} ${HDRAC_FAULTS_DIR}/${script} --port ${port} ${F_ARGS})
+  set_tests_properties(faults.${name} PROPERTIES LABELS faults TIMEOUT ${F_TIMEOUT}
+    ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_SOURCE_DIR=${CMAKE_SOURCE_DIR};HDRAC_LCM_LOGGER=${HDRAC_LCM_LOGGER};HDRAC_PORT=${port}")
+  if(F_SERIAL)
+    set_tests_properties(faults.${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+endfunction()
+
+foreach(mode lockstep realtime)
+  foreach(target controller plant)
+    if(mode STREQUAL realtime)
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target})
+    else()
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py ARGS --mode ${mode} --target ${target})
+    endif()
+  endforeach()
+endforeach()

@@ -1,0 +1,253 @@
+"""Shared pieces of the fault tests: daemons and a logger as child processes, the log read back, checks.
+
+Every test runs inside tests/netns-run (a private network namespace) with its own LCM port; the
+environment gives HDRAC_BUILD_DIR, HDRAC_SOURCE_DIR, HDRAC_LCM_LOGGER and HDRAC_PORT.
+"""
+import hashlib
+import json
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+
+BUILD = os.environ.get("HDRAC_BUILD_DIR", "build")
+SOURCE = os.environ.get("HDRAC_SOURCE_DIR", os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+LOGGER = os.environ.get("HDRAC_LCM_LOGGER", "lcm-logger")
+PORT = int(os.environ.get("HDRAC_PORT", "17800"))
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
+import lcm  # noqa: E402
+from hdrac import (controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
+
+FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
+FAULT_STALE_STATE = 1
+TYPES = {"HDRAC_STATE": joint_state_t, "HDRAC_COMMAND": joint_torque_t, "HDRAC_STATUS": controller_status_t,
+         "HDRAC_PLANT_STATUS": plant_status_t}
+
+
+# The kernel caps a socket's receive buffer at net.core.rmem_max (4 MiB here, and not settable inside a
+# network namespace); LCM's default, the kernel's 208 KiB default, overflows under the injector's bursts.
+RECV_BUF = 4 << 20
+
+
+def url(port=PORT, ttl=0, group="239.255.76.67", recv_buf=RECV_BUF):
+    u = f"udpm://{group}:{port}?ttl={ttl}"
+    return u + f"&recv_buf_size={recv_buf}" if recv_buf else u
+
+
+def scenario(name):
+    return os.path.join(SOURCE, "scenarios", name) if "/" not in name else name
+
+
+def torque_limits():
+    """Peak joint torques of robot/puma560.urdf, N m (joint 1..6)."""
+    root = ET.parse(os.path.join(SOURCE, "robot", "puma560.urdf")).getroot()
+    out = []
+    for j in root.iter("joint"):
+        lim = j.find("limit")
+        if j.get("type") in ("revolute", "continuous") and lim is not None:
+            out.append(float(lim.get("effort")))
+    assert len(out) == 6, out
+    return out
+
+
+class Failures:
+    def __init__(self, name):
+        self.name, self.items, self.figures = name, [], {}
+
+    def check(self, ok, what):
+        print(("ok   " if ok else "FAIL ") + what, flush=True)
+        if not ok:
+            self.items.append(what)
+        return ok
+
+    def figure(self, key, value):
+        self.figures[key] = value
+        print(f"figure {key} = {value}", flush=True)
+
+    def finish(self):
+        out = os.environ.get("HDRAC_FAULT_FIGURES")
+        if out:
+            with open(out, "a") as f:
+                f.write(json.dumps({"test": self.name, "figures": self.figures, "failures": self.items}) + "\n")
+        if self.items:
+            print(f"{self.name}: {len(self.items)} check(s) failed:", *self.items, sep="\n  ", flush=True)
+            sys.exit(1)
+        print(f"{self.name}: all checks passed", flush=True)
+        sys.exit(0)
+
+
+class Proc:
+    """A child process; its stderr goes to a file that the test prints when it fails."""
+
+    def __init__(self, name, argv, workdir, env=None, netns=None):
+        self.name, self.argv = name, argv
+        if netns:
+            argv = ["ip", "netns", "exec", netns] + argv
+        self.err_path = os.path.join(workdir, f"{name}.{int(time.monotonic()*1e6)}.err")
+        self.err = open(self.err_path, "w")
+        self.p = subprocess.Popen(argv, stdout=self.err, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+    @property
+    def pid(self):
+        return self.p.pid
+
+    def alive(self):
+        return self.p.poll() is None
+
+    def send(self, sig):
+        if self.alive():
+            os.kill(self.p.pid, sig)
+
+    def stop(self, sig=signal.SIGTERM, timeout=5.0):
+        if self.alive():
+            os.kill(self.p.pid, sig)
+            try:
+                self.p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.kill(self.p.pid, signal.SIGKILL)
+                self.p.wait()
+        self.err.close()
+        return self.p.returncode
+
+    def output(self):
+        try:
+            with open(self.err_path) as f:
+                return f.read()
+        except OSError:
+            return ""
+
+
+def daemon_argv(which, mode, lcm_url, scen, sets=(), prefix=""):
+    argv = [os.path.join(BUILD, "bin", f"hdrac-{which}"), "--config", scenario(scen), f"--{mode}", "--lcm-url", lcm_url]
+    for s in sets:
+        argv += ["--set", s]
+    if prefix:
+        argv += ["--channel-prefix", prefix]
+    return argv
+
+
+def logger_argv(lcm_url, path, prefix="", rt=True):
+    """lcm-logger on the hdrac channels. lcm-logger subscribes with LCM's default queue of 30 messages and
+    drops silently (its own drop count covers only its disk queue) when its loop falls 30 messages behind:
+    on 2 busy cores that happened to ~10 % of a burst. Under SCHED_FIFO (as root) it keeps up."""
+    argv = [LOGGER, "-f", f"--lcm-url={lcm_url}", f"--channel={re.escape(prefix)}HDRAC_.*", path]
+    return (["chrt", "-f", "20"] + argv) if rt and os.geteuid() == 0 else argv
+
+
+class Event:
+    __slots__ = ("channel", "utime", "data", "msg")
+
+    def __init__(self, channel, utime, data):
+        self.channel, self.utime, self.data, self.msg = channel, utime, data, None
+
+
+def read_log(path, prefix=""):
+    """All events of an lcm-logger log; .msg is decoded for the known types when decodable (else None)."""
+    out = []
+    for e in lcm.EventLog(path, "r"):
+        ev = Event(e.channel, e.timestamp, e.data)
+        name = e.channel[len(prefix):] if e.channel.startswith(prefix) else e.channel
+        T = TYPES.get(name)
+        if T is not None:
+            try:
+                ev.msg = T.decode(e.data)
+            except Exception:
+                ev.msg = None
+        out.append(ev)
+    return out
+
+
+def sha1(b):
+    return hashlib.sha1(b).hexdigest()
+
+
+def genuine(events, channel, injected=frozenset()):
+    """Decoded messages on `channel` whose payload the injector did not send."""
+    return [e for e in events if e.channel == channel and e.msg is not None and sha1(e.data) not in injected]
+
+
+def seq_gaps(seqs):
+    """(gaps, missing): places where seq jumps forward by more than one, and the states missing there."""
+    gaps = missing = 0
+    for a, b in zip(seqs, seqs[1:]):
+        if b > a + 1:
+            gaps += 1
+            missing += b - a - 1
+    return gaps, missing
+
+
+def logger_drops(text):
+    """Messages the logger says it dropped (lcm-logger prints 'dropped' lines when its queue overflows)."""
+    n = 0
+    for m in re.finditer(r"[Dd]ropp?ed\D{0,40}?(\d+)", text):
+        n += int(m.group(1))
+    return n
+
+
+def wait_for(pred, timeout, step=0.01):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(step)
+    return pred()
+
+
+class Listener:
+    """An LCM subscriber in this process (for live observation; the log is the record)."""
+
+    def __init__(self, lcm_url, prefix=""):
+        self.lc = lcm.LCM(lcm_url)
+        self.prefix = prefix
+        self.states = []     # (mono, msg)
+        self.commands = []
+        self.statuses = []
+        self.lc.subscribe(re.escape(prefix) + "HDRAC_STATE", lambda c, d: self._on(self.states, joint_state_t, d))
+        self.lc.subscribe(re.escape(prefix) + "HDRAC_COMMAND", lambda c, d: self._on(self.commands, joint_torque_t, d))
+        self.lc.subscribe(re.escape(prefix) + "HDRAC_STATUS", lambda c, d: self._on(self.statuses, controller_status_t, d))
+
+    @staticmethod
+    def _on(lst, T, d):
+        try:
+            lst.append((time.monotonic(), T.decode(d)))
+        except Exception:
+            pass
+
+    def pump(self, seconds):
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            self.lc.handle_timeout(max(1, int(left * 1000)))
+        while self.lc.handle_timeout(0) > 0:
+            pass
+
+
+def workdir(name):
+    d = os.environ.get("HDRAC_FAULT_WORKDIR") or tempfile.mkdtemp(prefix=f"hdrac-{name}-")
+    os.makedirs(d, exist_ok=True)
+    return d
+
+
+def finite_within(cmds, limits):
+    """(non-finite count, beyond-limit count, max |tau_i|/limit_i) over joint_torque_t messages."""
+    nonfinite = beyond = 0
+    worst = 0.0
+    for c in cmds:
+        m = c.msg if hasattr(c, "msg") else c
+        for i, t in enumerate(m.torque[:6]):
+            if not math.isfinite(t):
+                nonfinite += 1
+                continue
+            worst = max(worst, abs(t) / limits[i])
+            if abs(t) > limits[i]:
+                beyond += 1
+    return nonfinite, beyond, worst

@@ -1,0 +1,181 @@
+#!/usr/bin/env python3
+"""Hostile input against a live plant/controller pair (lockstep or real time), logged by lcm-logger.
+
+    hostile.py --mode lockstep|realtime --target controller|plant [--count N] [--rate HZ]
+
+target controller: the injector floods HDRAC_STATE, HDRAC_TARGET, HDRAC_STATUS and HDRAC_CONFIG (and raw
+non-LCM datagrams); target plant: HDRAC_COMMAND. The pair holds the start pose (hold.yaml, torque limits
+enforced by the plant). Asserts:
+  - both daemons alive at the end, and exit 0 on SIGTERM;
+  - no stall: genuine states kept coming (largest gap between them in the log below a bound) and, in
+    real time, the plant never braked for want of a command while the input was hostile;
+  - counts: the controller's `rejected` grew by exactly the number of messages sent on its input
+    channels; the plant's counters by class (undecodable, num_joints, non_finite, seq, clipped,
+    duplicates, dropped) match the classes sent on HDRAC_COMMAND;
+  - every genuine command finite and within the URDF torque limits;
+  - the log holds every injected payload (SHA-1, per channel) and every genuine state (no seq gap), and
+    the logger reports no drop.
+"""
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import faultlib as F  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--mode", choices=["lockstep", "realtime"], required=True)
+    ap.add_argument("--target", choices=["controller", "plant"], required=True)
+    ap.add_argument("--count", type=int, default=1000)
+    ap.add_argument("--rate", type=float, default=4000)
+    ap.add_argument("--port", type=int, default=F.PORT)
+    ap.add_argument("--raw-udp", type=int, default=500)
+    ap.add_argument("--raw-kind", default="safe")
+    a = ap.parse_args()
+    name = f"hostile.{a.mode}.{a.target}"
+    T = F.Failures(name)
+    wd = F.workdir(name)
+    u = F.url(a.port)
+    log = os.path.join(wd, "run.lcmlog")
+    scen = os.path.join(F.HERE, "hold.yaml")
+    channels = "STATE,TARGET,STATUS,CONFIG" if a.target == "controller" else "COMMAND"
+
+    logger = F.Proc("logger", F.logger_argv(u, log), wd)
+    time.sleep(0.3)
+    ctl = F.Proc("controller", F.daemon_argv("controller", a.mode, u, scen), wd)
+    time.sleep(0.3)
+    plant = F.Proc("plant", F.daemon_argv("plant", a.mode, u, scen), wd)
+    manifest_path = os.path.join(wd, "manifest.json")
+    inj = subprocess.run([sys.executable, os.path.join(F.HERE, "inject.py"), "--lcm-url", u, "--channels", channels,
+                          "--count", str(a.count), "--rate", str(a.rate), "--manifest", manifest_path,
+                          "--wait-states", "100", "--raw-udp", str(a.raw_udp) if a.target == "controller" else "0", "--raw-kind", a.raw_kind,
+                          "--build", F.BUILD], capture_output=True, text=True, timeout=180)
+    print(inj.stdout.strip(), inj.stderr.strip(), sep="\n")
+    time.sleep(0.5)
+    alive = {"controller": ctl.alive(), "plant": plant.alive()}
+    rc_plant = plant.stop()
+    time.sleep(0.1)
+    rc_ctl = ctl.stop()
+    time.sleep(0.3)
+    logger.stop(signal.SIGINT)
+    for p in (ctl, plant, logger):
+        out = p.output().strip()
+        if out:
+            print(f"--- {p.name}:\n{out[-3000:]}")
+    T.check(inj.returncode == 0, f"the injector ran (exit {inj.returncode})")
+    if inj.returncode != 0:
+        T.finish()
+    man = json.load(open(manifest_path))
+    counts = man["counts"]
+    T.figure("sent", man["total"])
+    T.figure("sent_by_class", counts)
+    T.check(alive["controller"] and alive["plant"], f"both daemons alive after the injection ({alive})")
+    T.check(rc_ctl == 0 and rc_plant == 0, f"both exit 0 on SIGTERM (controller {rc_ctl}, plant {rc_plant})")
+
+    ev = F.read_log(log)
+    injected = {d for ds in man["digests"].values() for d in ds}
+    states = F.genuine(ev, "HDRAC_STATE", injected)
+    cmds = F.genuine(ev, "HDRAC_COMMAND", injected)
+    statuses = F.genuine(ev, "HDRAC_STATUS", injected)
+    pstatus = F.genuine(ev, "HDRAC_PLANT_STATUS", injected)
+
+    # --- the log keeps every message -----------------------------------------------------------------
+    for ch, ds in man["digests"].items():
+        in_log = {}
+        for e in ev:
+            if e.channel == "HDRAC_" + ch:
+                h = F.sha1(e.data)
+                in_log[h] = in_log.get(h, 0) + 1
+        found = sum(1 for d in ds if d in in_log)
+        lost = {}
+        for d, k in zip(ds, man["classes"][ch]):
+            if d not in in_log:
+                lost[k] = lost.get(k, 0) + 1
+        T.check(found == len(ds), f"log holds every injected HDRAC_{ch} payload: {found} of {len(ds)}"
+                + (f" (missing by class: {lost})" if lost else ""))
+    seqs = [s.msg.seq for s in states if not s.msg.flags & F.FLAG_RESEND]
+    gaps, missing = F.seq_gaps(seqs)
+    T.check(len(seqs) > 100 and gaps == 0, f"genuine states in the log: {len(seqs)}, seq gaps {gaps} ({missing} missing)")
+    T.figure("genuine_states", len(seqs))
+    drops = F.logger_drops(logger.output())
+    T.check(drops == 0, f"the logger reports {drops} dropped messages")
+
+    # --- no stall --------------------------------------------------------------------------------------
+    t = [s.utime for s in states]
+    max_gap_ms = max((b - a for a, b in zip(t, t[1:])), default=0) / 1000.0
+    bound_ms = 200.0 if a.mode == "lockstep" else 30.0  # lockstep: the plant resends after 200 ms
+    T.check(max_gap_ms < bound_ms, f"largest gap between genuine states in the log {max_gap_ms:.1f} ms < {bound_ms:g} ms")
+    T.figure("max_state_gap_ms", round(max_gap_ms, 2))
+    if a.mode == "realtime":
+        # after the first command, a braking state means the plant went 3 periods without a fresh one
+        first = next((i for i, s in enumerate(states) if not s.msg.flags & F.FLAG_BRAKING), None)
+        braking = sum(1 for s in states[first:] if s.msg.flags & F.FLAG_BRAKING) if first is not None else -1
+        T.check(first is not None and braking == 0, f"real time: braking states after control began: {braking}")
+    else:
+        resends = sum(1 for s in states if s.msg.flags & F.FLAG_RESEND)
+        T.check(resends == 0, f"lockstep: resent states {resends}")
+
+    # --- commands finite and within the limits ---------------------------------------------------------
+    nonfinite, beyond, worst = F.finite_within(cmds, F.torque_limits())
+    T.check(len(cmds) > 100 and nonfinite == 0 and beyond == 0,
+            f"{len(cmds)} genuine commands: {nonfinite} non-finite torques, {beyond} beyond the limits "
+            f"(largest |tau|/limit {worst:.3f})")
+    T.figure("max_torque_over_limit", round(worst, 4))
+    err = max((s.msg.position_error for s in statuses[len(statuses) // 2:]), default=float("inf"))
+    T.check(err < 1e-3, f"the pose is held: largest position error over the second half {err:.2e} m < 1 mm")
+
+    # --- counts ------------------------------------------------------------------------------------------
+    if a.target == "controller":
+        sent = sum(sum(counts.get(ch, {}).values()) for ch in ("STATE", "TARGET"))
+        rejected = statuses[-1].msg.rejected if statuses else -1
+        first_rej = statuses[0].msg.rejected if statuses else -1
+        T.check(first_rej == 0, f"controller rejected nothing before the injection (first status: {first_rej})")
+        T.check(rejected == sent, f"controller rejected {rejected} == sent on HDRAC_STATE + HDRAC_TARGET {sent}")
+        T.figure("controller_rejected", rejected)
+        T.figure("raw_udp", man["raw_udp"])
+    else:
+        c = counts["COMMAND"]
+        ps = pstatus[-1].msg if pstatus else None
+        if ps is None:
+            T.check(False, "plant status in the log")
+        else:
+            # the plant's counters by class; utime far ahead has no counter of its own: it must be in `rejected`
+            exp = {
+                "rejected_undecodable": c["random"] + c["truncated"] + c["fingerprint"],
+                "rejected_num_joints + dropped": c["num_joints"] + c["huge"],
+                "rejected_non_finite": c["nan"] + c["inf"],
+                "rejected_seq": c["ooo"],
+                "clipped + rejected_over_limit": c["big"],
+                "duplicates": c["dup"],
+                "rejected + dropped": sum(c[k] for k in ("random", "truncated", "fingerprint", "num_joints", "huge",
+                                                        "nan", "inf", "ooo", "future")) + ps.rejected_over_limit,
+            }
+            got = {
+                "rejected_undecodable": ps.rejected_undecodable,
+                "rejected_num_joints + dropped": ps.rejected_num_joints + ps.dropped,
+                "rejected_non_finite": ps.rejected_non_finite,
+                "rejected_seq": ps.rejected_seq,
+                "clipped + rejected_over_limit": ps.clipped + ps.rejected_over_limit,
+                "duplicates": ps.duplicates,
+                "rejected + dropped": ps.rejected + ps.dropped,
+            }
+            for k, v in exp.items():
+                T.check(got[k] == v, f"plant {k}: {got[k]} == sent {v}")
+            applied = [s.msg for s in states]
+            nf, bey, w = F.finite_within([type("M", (), {"torque": m.torque_applied})() for m in applied], F.torque_limits())
+            T.check(nf == 0 and bey == 0, f"applied torques in {len(applied)} states: {nf} non-finite, {bey} beyond the limits")
+            T.figure("plant_counters", {k: getattr(ps, k) for k in (
+                "commands_received", "commands_applied", "duplicates", "rejected", "rejected_undecodable",
+                "rejected_num_joints", "rejected_non_finite", "rejected_seq", "rejected_over_limit", "clipped",
+                "dropped")})
+    T.finish()
+
+
+if __name__ == "__main__":
+    main()
