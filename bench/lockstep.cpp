@@ -275,6 +275,12 @@ void section_lockstep(const Options& o, Json& j) {
         .kv("controller_compute", ratio(s_comp.mean, s_whole.mean))
         .kv("lcm_messaging_and_rest", ratio(lcm_mean, s_whole.mean))
         .end_object();
+    // The same with medians (robust to the preemptions of a loaded machine; medians do not add exactly).
+    j.begin_object("share_of_p50_period")
+        .kv("physics", ratio(s_phys.p50, s_whole.p50))
+        .kv("controller_compute", ratio(s_comp.p50, s_whole.p50))
+        .kv("lcm_messaging_and_rest", ratio(s_whole.p50 - s_phys.p50 - s_comp.p50, s_whole.p50))
+        .end_object();
     j.end_object();
     const double bound_nolcm = ratio(period * 1e9, s_comp.p50 + s_phys.p50);
     j.begin_object("bounds_sim_s_per_wall_s");

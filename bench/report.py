@@ -91,6 +91,10 @@ def main():
         sh = pp["share_of_mean_period"]
         out.append(f"| · share of the mean period: physics / compute / LCM and the rest | "
                    f"{sh['physics']:.0%} / {sh['controller_compute']:.0%} / {sh['lcm_messaging_and_rest']:.0%} | | |")
+        sh = pp.get("share_of_p50_period")
+        if sh:
+            out.append(f"| · share of the median period: physics / compute / LCM and the rest | "
+                       f"{sh['physics']:.0%} / {sh['controller_compute']:.0%} / {sh['lcm_messaging_and_rest']:.0%} | | |")
         rp = ls["replay"]
         out.append(f"| replay throughput (hdrac-replay --json, bit-identical: {str(rp['bit_identical']).lower()}) | "
                    f"{rp['hdrac_replay_states_per_s']:.0f} states/s | ControllerNode::tick alone: "

@@ -1,7 +1,7 @@
 // Section "round_trip": a state published -> the answering command received, through the real
 // hdrac-controller (lockstep, example 2's configuration) driven by the bench's own publisher at 1 kHz;
 // baseline: a raw LCM ping-pong (hdrac-bench --pong) of the same message sizes and channel-name lengths on
-// the same URL, same pacing. The responders run one at a time, in two alternating rounds each. In the
+// the same URL, same pacing. The responders run one at a time, in alternating rounds (4, --quick 2). In the
 // first controller round the daemon runs under the counting allocator (LD_PRELOAD) and the steady-state
 // window's heap allocations are reported; the controller's and the pong's peak RSS are reported too.
 #include <signal.h>
@@ -127,7 +127,8 @@ void section_round_trip(const Options& o, Json& j) {
     const std::string ping_ch = "BENCH_STATE", pong_ch = "BENCH_COMMAND";
     static_assert(sizeof("BENCH_STATE") == sizeof("HDRAC_STATE"), "same channel-name length");
     static_assert(sizeof("BENCH_COMMAND") == sizeof("HDRAC_COMMAND"), "same channel-name length");
-    const int64_t per_round = std::max<int64_t>(o.round_trips / 2, 1);
+    const int rounds = o.quick ? 2 : 4;
+    const int64_t per_round = std::max<int64_t>(o.round_trips / rounds, 1);
     const int64_t warmup = o.quick ? 50 : 300;
 
     RoundTripper to_pong(o.lcm_url, pong_ch), to_ctl(o.lcm_url, "HDRAC_COMMAND");
@@ -141,7 +142,7 @@ void section_round_trip(const Options& o, Json& j) {
     const std::string shim = o.lib_dir + "/libhdrac_alloc_shim.so";
     const std::string alloc_file = o.work_dir + "/controller-alloc.txt";
 
-    for (int round = 0; round < 2; ++round) {
+    for (int round = 0; round < rounds; ++round) {
       // Baseline: the raw responder.
       {
         Child pong = spawn("pong", {o.bin_dir + "/hdrac-bench", "--pong", o.lcm_url, ping_ch, pong_ch,

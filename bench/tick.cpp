@@ -163,7 +163,8 @@ double per_call_ns(F&& f, int batches, int batch) {
 
 void components(const robot::Model& m, const std::vector<Sample>& samples, bool quick, Json& j) {
   KdlPeer peer(m, ControllerConfig(), Vec3(0, 0, -9.81));
-  const int batches = quick ? 50 : 400, batch = 100;
+  // Short batches, so that few of them are preempted on a loaded machine; the p50 over batches.
+  const int batches = quick ? 200 : 4000, batch = 10;
   const size_t n = samples.size();
   robot::Kinematics k;
   robot::Mat6 J;
@@ -171,7 +172,7 @@ void components(const robot::Model& m, const std::vector<Sample>& samples, bool 
   double sink = 0;
   auto S = [&](int i) -> const Sample& { return samples[size_t(i) % n]; };
   j.begin_object("components");
-  j.kv("what", "ns per call, p50 over batches of 100 calls cycling through the configurations");
+  j.kv("what", "ns per call, p50 over batches of 10 calls cycling through the configurations");
   const double h_fk = per_call_ns([&](int i) { robot::forward_kinematics(m, S(i).q, k); sink += k.tool.p[0]; }, batches, batch);
   const double k_fk = per_call_ns([&](int i) { peer.set_state(S(i).q, S(i).qd); peer.fk_all(); sink += peer.frames()[6].p.x(); }, batches, batch);
   const double h_jac = per_call_ns([&](int i) { robot::forward_kinematics(m, S(i).q, k); robot::tool_jacobian(m, k, J); sink += J(0, 0); }, batches, batch);
