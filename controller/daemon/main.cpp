@@ -62,6 +62,7 @@ struct Daemon {
   int64_t last_used_utime = 0;  // utime of the last state used
   int64_t period_ns = 3'000'000;
   int64_t non_finite_commands = 0;  // commands not sent because a torque was not finite
+  int64_t resync_until = 0;         // real time: states are discarded until then (after a stall)
   bool have_newest = false;
   bool stale = false;
 
@@ -259,7 +260,14 @@ struct Daemon {
       drain_targets();
       Received rx;
       int64_t newest_mono = 0;
+      // After a stall of the loop itself (SIGSTOP, a long preemption) longer than the watchdog, the kernel
+      // and LCM hold a backlog of states long gone, delivered over the next ticks (LCM stamps them when it
+      // reads them, so their age is not visible); answering them made a burst of commands for old states.
+      // Discard every state for one watchdog interval, then resume on the newest.
+      if (t.missed >= node().scenario().controller.watchdog_periods) resync_until = mono_ns() + watchdog_ns;
+      const bool resyncing = mono_ns() < resync_until;
       while (state_q.pop(rx)) {
+        if (resyncing) continue;
         if (!decode_state(rx, state) || state.seq == last_used_seq) continue;
         // Several states in one period: each must also be newer than the newest so far (seq 0: a restart).
         if (have_newest && state.seq <= newest.seq && state.seq != 0) {

@@ -30,3 +30,11 @@ foreach(mode lockstep realtime)
     endif()
   endforeach()
 endforeach()
+
+# Killed and stalled daemons, the launcher naming the dead child.
+hdrac_fault_test(kill.plant.realtime kill.py SERIAL ARGS --case plant --mode realtime)
+hdrac_fault_test(kill.plant.lockstep kill.py ARGS --case plant --mode lockstep)
+hdrac_fault_test(kill.controller.realtime kill.py SERIAL ARGS --case controller --mode realtime)
+hdrac_fault_test(kill.controller.lockstep kill.py ARGS --case controller --mode lockstep)
+hdrac_fault_test(kill.stop.realtime kill.py SERIAL ARGS --case stop --mode realtime)
+hdrac_fault_test(kill.launcher.realtime kill.py SERIAL ARGS --case launcher --mode realtime)
