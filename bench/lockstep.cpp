@@ -13,6 +13,7 @@
 #include <poll.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <stdexcept>
@@ -268,6 +269,16 @@ void section_lockstep(const Options& o, Json& j) {
     write_us(j, "controller_arrival_to_publish", s_lat);
     write_us(j, "physics_step_period", s_phys);
     j.kv("physics_substeps", int64_t(std::llround(period / sc.plant.physics_step)));
+    {
+      // The slowest physics periods and where they fall in the run (a preemption is random; a cost is not).
+      std::vector<std::pair<int64_t, size_t>> slow;
+      for (size_t i = 0; i < physics.size(); ++i) slow.push_back({physics[i], i});
+      std::sort(slow.rbegin(), slow.rend());
+      j.begin_array("physics_slowest_periods");
+      for (size_t i = 0; i < std::min<size_t>(8, slow.size()); ++i)
+        j.begin_object().kv("period", int64_t(slow[i].second)).kv("us", double(slow[i].first) / 1e3).end_object();
+      j.end_array();
+    }
     const double lcm_mean = s_whole.mean - s_comp.mean - s_phys.mean;
     j.kv("lcm_and_rest_mean_us", lcm_mean / 1e3);
     j.begin_object("share_of_mean_period")
