@@ -69,6 +69,8 @@ class Metrics(unittest.TestCase):
         for got, want in zip(m["joint_speed_rms_per_joint_last_1s_rad_s"], rms):
             self.assertAlmostEqual(got, want, delta=1e-12)
         self.assertEqual(m["touch_threshold_m"], {"enter": 0.005, "exit": 0.01})
+        self.assertFalse(m["target_inside_circle"])
+        self.assertNotIn("final_distance_to_nearest_boundary_point_m", m)
 
     def test_thresholds_and_window_are_options(self):
         # Without hysteresis (exit = enter) the dip to -1 mm after -8 mm counts as a touch of its own.

@@ -245,8 +245,23 @@ def listening(pid, port):
 
 
 # --- children ----------------------------------------------------------------------------------------
-def _child_setup():
+# lcm-logger's scheduling when the launcher may raise it (root): SCHED_FIFO at the lowest real-time
+# priority (below a real-time controller), else nice -10. At normal priority, on a busy machine, lcm-logger
+# falls behind a lockstep run (thousands of messages a second) and LCM drops messages inside it silently.
+LOGGER_FIFO_PRIORITY = 1
+LOGGER_NICE = -10
+
+
+def _child_setup(boost=False):
     os.setsid()
+    if boost:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(LOGGER_FIFO_PRIORITY))
+        except OSError:
+            try:
+                os.setpriority(os.PRIO_PROCESS, 0, LOGGER_NICE)
+            except OSError:
+                pass
     try:  # the child gets SIGTERM if the launcher dies without stopping it
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
@@ -265,14 +280,15 @@ def describe_status(code):
 
 
 class Child:
-    def __init__(self, name, argv):
-        self.name, self.argv = name, argv
+    def __init__(self, name, argv, boost=False):
+        self.name, self.argv, self.boost = name, argv, boost
         self.proc = None
         self.stopping = False
 
     def start(self):
         try:
-            self.proc = subprocess.Popen(self.argv, preexec_fn=_child_setup, stdin=subprocess.DEVNULL)
+            self.proc = subprocess.Popen(self.argv, preexec_fn=lambda: _child_setup(self.boost),
+                                         stdin=subprocess.DEVNULL)
         except OSError as e:
             raise ToolError(f"cannot start the {self.name} ({self.argv[0]}): {e.strerror}", code=1)
 
@@ -411,7 +427,7 @@ class Launch:
 
         mode = "real time" if args.realtime else "lockstep"
         self.say(f"{eff['name']} ({eff['scheme']}, {mode}, {duration:g} s) -> {log_path}")
-        children = [Child("logger", logger_argv), Child("controller", controller_argv),
+        children = [Child("logger", logger_argv, boost=True), Child("controller", controller_argv),
                     Child("plant", plant_argv)]
         old = {s: signal.signal(s, self.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         failure = None
@@ -421,6 +437,15 @@ class Launch:
                 if self.signalled:
                     break
                 child.start()
+                if child.boost:
+                    try:
+                        raised = (os.sched_getscheduler(child.pid) == os.SCHED_FIFO
+                                  or os.getpriority(os.PRIO_PROCESS, child.pid) == LOGGER_NICE)
+                    except OSError:
+                        raised = True
+                    if not raised:
+                        self.say(f"note: not permitted to raise the {child.name}'s priority; on a busy machine "
+                                 f"it may fall behind (the launcher checks the log)")
                 failure = self.wait_listening(lc, child, port, child is children[-1])
                 if failure:
                     break

@@ -11,6 +11,8 @@ run a few periods after it), or at the end of the log when no configuration says
   entry when |N| < touch_enter_m (or N changes sign between two samples), the band is left only when
   |N| > touch_exit_m. Defaults 5 mm and 10 mm. In wrist-centre terms |N| = sqrt(r_xy^2 - (d2 - d3)^2), so
   |N| = 5 mm is r_xy within 0.08 mm of the circle's radius d2 - d3 = 0.1501 m.
+- final_distance_to_nearest_boundary_point_m (position task, target inside the circle): from the final wrist
+  centre to the point of the N = 0 cylinder r_xy = d2 - d3 nearest the target (same z, same azimuth).
 - joint_speed_rms_last_1s_rad_s: sqrt(mean over the HDRAC_STATE samples in (t_end - 1 s, t_end] of
   |qdot|^2), |qdot| the Euclidean norm over the six joints.
 - rejected: inputs rejected, controller plus plant: the largest `rejected` in HDRAC_STATUS (cumulative) plus
@@ -122,6 +124,12 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["final_wrist_radius_m"] = float(r_xy[-1])
         out["final_circle_distance_m"] = float(r_xy[-1] - N0_CIRCLE_RADIUS_M)
         out["min_circle_distance_m"] = float((r_xy - N0_CIRCLE_RADIUS_M).min())
+        t_xy = float(np.hypot(tgt[0], tgt[1]))
+        out["target_inside_circle"] = bool(t_xy < N0_CIRCLE_RADIUS_M)
+        if out["target_inside_circle"] and t_xy > 0 and desc["task"] != "pose":
+            nearest = np.array([tgt[0] * N0_CIRCLE_RADIUS_M / t_xy, tgt[1] * N0_CIRCLE_RADIUS_M / t_xy, tgt[2]])
+            out["nearest_boundary_point_m"] = [float(x) for x in nearest]
+            out["final_distance_to_nearest_boundary_point_m"] = float(np.linalg.norm(wc - nearest))
 
         # --- the N = 0 boundary -----------------------------------------------------------------------
         n = ss["sing_N"]

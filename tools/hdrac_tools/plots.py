@@ -44,16 +44,15 @@ def _need_status(logs, what):
         raise ToolError(f"{what}: no HDRAC_STATUS in {', '.join(missing)}")
 
 
-def fig_xy_path(logs, names, path, plt):
-    fig, ax = plt.subplots(figsize=(6.4, 6.4))
-    a = np.linspace(0, 2 * np.pi, 721)
+def _draw_xy(ax, logs, names, legend):
+    a = np.linspace(0, 2 * np.pi, 1441)
     ax.plot(N0_CIRCLE_RADIUS_M * np.cos(a), N0_CIRCLE_RADIUS_M * np.sin(a), color="0.4", lw=1.2, ls="--",
             label=f"N = 0 circle (r = {N0_CIRCLE_RADIUS_M} m)")
     targets = set()
     for i, (log, name) in enumerate(zip(logs, names)):
         wc = log.status["wrist_center"]
         color = f"C{i}"
-        ax.plot(wc[:, 0], wc[:, 1], color=color, lw=1.4, label=name)
+        ax.plot(wc[:, 0], wc[:, 1], color=color, lw=1.3, label=name)
         ax.plot(wc[0, 0], wc[0, 1], "o", color=color, ms=7, mfc="none")
         ax.plot(wc[-1, 0], wc[-1, 1], "s", color=color, ms=5)
         for tgt in np.unique(log.status["target_position"][:, :2], axis=0):
@@ -62,12 +61,29 @@ def fig_xy_path(logs, names, path, plt):
         ax.plot(x, y, "x", color="k", ms=10, mew=2, label="target" if j == 0 else None)
     ax.plot([], [], "o", color="0.3", mfc="none", label="start")
     ax.plot([], [], "s", color="0.3", label="end")
-    ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title("Wrist-centre path, x-y plane (base frame)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    if legend:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0)
+    return targets
+
+
+def fig_xy_path(logs, names, path, plt):
+    """The paper's Figures 5 and 7: the whole circle, and a close-up of the paths near it."""
+    fig, (a_all, a_zoom) = plt.subplots(1, 2, figsize=(13, 5.6))
+    _draw_xy(a_all, logs, names, legend=False)
+    a_all.set_aspect("equal", adjustable="datalim")
+    a_all.set_title("Wrist-centre path, x-y plane (base frame)")
+    targets = _draw_xy(a_zoom, logs, names, legend=True)
+    pts = np.vstack([log.status["wrist_center"][:, :2] for log in logs] + [np.array(sorted(targets))])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    half = max(float((hi - lo).max()) / 2 * 1.15, 0.005)
+    mid = (lo + hi) / 2
+    a_zoom.set_xlim(mid[0] - half, mid[0] + half)
+    a_zoom.set_ylim(mid[1] - half, mid[1] + half)
+    a_zoom.set_aspect("equal", adjustable="box")
+    a_zoom.set_title("Close-up of the paths")
     return _finish(fig, path, plt)
 
 
