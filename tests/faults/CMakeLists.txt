@@ -38,3 +38,8 @@ hdrac_fault_test(kill.controller.realtime kill.py SERIAL ARGS --case controller 
 hdrac_fault_test(kill.controller.lockstep kill.py ARGS --case controller --mode lockstep)
 hdrac_fault_test(kill.stop.realtime kill.py SERIAL ARGS --case stop --mode realtime)
 hdrac_fault_test(kill.launcher.realtime kill.py SERIAL ARGS --case launcher --mode realtime)
+
+# Two hosts: plant and controller in two network namespaces made by the test (veth, multicast route,
+# ttl=1), 10 % loss and 1 ms delay each way (netem, or relay.py where the kernel has no netem).
+hdrac_fault_test(twohosts.realtime twohosts.py SERIAL ARGS --mode realtime)
+hdrac_fault_test(twohosts.lockstep twohosts.py SERIAL ARGS --mode lockstep)
