@@ -77,14 +77,15 @@ Bus::~Bus() {
   if (lcm_) lcm_destroy(lcm_);
 }
 
-void Bus::subscribe(const std::string& name, MessageQueue& q) {
+void Bus::subscribe(const std::string& name, MessageQueue& q, int lcm_queue_capacity) {
   const std::string ch = regex_escape(channel(name));
   lcm_subscription_t* s = lcm_subscribe(lcm_, ch.c_str(), on_packet, &q);
   if (!s) throw BusError("cannot subscribe to " + channel(name));
-  lcm_subscription_set_queue_capacity(s, q.depth());
+  lcm_subscription_set_queue_capacity(s, lcm_queue_capacity > 0 ? lcm_queue_capacity : q.depth());
 }
 
 int Bus::handle_until(int64_t deadline_mono_ns, int max_batch) {
+  if (max_batch < 1) max_batch = 1;
   const int lcm_fd = lcm_get_fileno(lcm_);
   int handled = 0;
   for (;;) {

@@ -43,7 +43,7 @@ struct Daemon {
   std::unique_ptr<plant::Plant> plant;
   std::unique_ptr<plant::CommandValidator> validator;
   std::unique_ptr<common::Bus> bus;
-  common::MessageQueue commands{64, 1024};
+  common::MessageQueue commands{256, 1024};  // entries of 1 KiB: a 6-joint command is 80 B
   std::string ch_state, ch_command, ch_config, ch_status;
   S state;
   plant_status_t status;
@@ -65,6 +65,7 @@ struct Daemon {
       state.torque_applied[size_t(i)] = plant->torque_applied()[i];
     }
     state.flags = flags;
+    validator->record_state(seq, utime);
     bus->publish(ch_state, state);
     const plant::CommandCounters& c = validator->counters();
     status.utime = utime;
@@ -79,6 +80,7 @@ struct Daemon {
     status.rejected_non_finite = c.non_finite;
     status.rejected_seq = c.bad_seq;
     status.rejected_over_limit = c.over_limit;
+    status.rejected_utime = c.bad_utime;
     status.clipped = c.clipped;
     status.dropped = commands.dropped_full() + commands.dropped_oversize();
     status.resends = resends;
@@ -136,7 +138,7 @@ int Daemon::run_lockstep() {
   int64_t deadline = mono_ns() + timeout_ns;
   robot::Vec6 tau;
   while (!common::stop_requested()) {
-    bus->handle_until(deadline);
+    bus->handle_until(deadline, commands.depth() - commands.pending());
     bool have = false, clipped = false;
     common::Received rx;
     while (commands.pop(rx)) {
@@ -216,12 +218,12 @@ int Daemon::run_realtime() {
       }
     };
     while (mono_ns() < loop.deadline_ns() && !common::stop_requested()) {
-      if (bus->handle_until(loop.deadline_ns()) > 0) drain();
+      if (bus->handle_until(loop.deadline_ns(), commands.depth() - commands.pending()) > 0) drain();
     }
     const common::RateLoop::Tick tick = loop.wait();
     if (tick.interrupted) continue;
-    if (bus->handle_pending() > 0) drain();
     drain();
+    for (int r = 0; r < 4 && bus->handle_pending(commands.depth() - commands.pending()) > 0; ++r) drain();
     overruns = loop.overruns();
     max_lateness_ns = loop.max_lateness_ns();
     // The command answering state `answered` is seq - answered periods old.
@@ -281,6 +283,9 @@ int main(int argc, char** argv) {
   const PlantConfig& pc = d.scenario.plant;
   for (int i = 0; i < robot::kDof; ++i) d.speed_limit[i] = d.model.joints[size_t(i)].velocity > 0 ? d.model.joints[size_t(i)].velocity : 10.0;
   d.validator = std::make_unique<plant::CommandValidator>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
+  // Real-time setup before the bus: LCM's receive thread (started on the first subscribe) inherits
+  // SCHED_FIFO; left at SCHED_OTHER it starves on a loaded machine and commands arrive stale.
+  if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
   try {
     d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);
     d.ch_state = d.bus->channel("HDRAC_STATE");
@@ -297,7 +302,6 @@ int main(int argc, char** argv) {
   d.config.source = "plant";
   d.config.text = to_json(d.scenario);
   common::install_stop_handlers();
-  if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
   std::fprintf(stderr, "%s: %s, period %g ms, physics step %g ms (%d per period), %s%s\n", kProgram,
                common::to_string(d.mode), d.plant->period() * 1e3, d.plant->period() / d.plant->substeps() * 1e3,
                d.plant->substeps(), d.bus->url().c_str(),

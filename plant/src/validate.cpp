@@ -14,14 +14,22 @@ const char* to_string(Verdict v) {
     case Verdict::NumJoints: return "wrong num_joints";
     case Verdict::NonFinite: return "non-finite torque";
     case Verdict::BadSeq: return "state_seq answers no recent state";
+    case Verdict::BadUtime: return "utime is not the answered state's";
     case Verdict::OverLimit: return "torque beyond its limit";
   }
   return "?";
 }
 
 CommandValidator::CommandValidator(const robot::Vec6& limits, bool enforce, bool reject_over_limit, int64_t window)
-    : limits_(limits), enforce_(enforce), reject_(reject_over_limit), window_(window) {
+    : limits_(limits), enforce_(enforce), reject_(reject_over_limit), window_(window < kRing ? window : kRing - 1) {
   common::prepare(msg_, robot::kDof);
+  for (int i = 0; i < kRing; ++i) ring_seq_[i] = ring_utime_[i] = -1;
+}
+
+void CommandValidator::record_state(int64_t seq, int64_t utime) {
+  const int i = int(seq % kRing);
+  ring_seq_[i] = seq;
+  ring_utime_[i] = utime;
 }
 
 Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int64_t answered, robot::Vec6& tau,
@@ -42,6 +50,18 @@ Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int6
   if (msg_.state_seq > newest || msg_.state_seq < newest - window_) {
     ++c_.bad_seq;
     return Verdict::BadSeq;
+  }
+  const int slot = int(msg_.state_seq % kRing);
+  if (ring_seq_[slot] != msg_.state_seq || std::abs(msg_.utime - ring_utime_[slot]) > kUtimeTolerance) {
+    ++c_.bad_utime;
+    return Verdict::BadUtime;
+  }
+  for (int i = 0; i < robot::kDof; ++i) {
+    const double bound = enforce_ ? kImplausibleFactor * limits_[i] : kImplausibleTorque;
+    if (std::abs(msg_.torque[size_t(i)]) > bound) {
+      ++c_.over_limit;
+      return Verdict::OverLimit;
+    }
   }
   if (msg_.state_seq <= answered) {
     ++c_.duplicates;

@@ -231,9 +231,10 @@ int run_drop_once(Client& c, int64_t at, int64_t n_states) {
 }
 
 int run_validate(Client& c, const std::string& action, const robot::Vec6& limits) {
-  enum Kind { NumJoints, NaN, Inf, SeqFuture, SeqOld, Random, Fingerprint, Truncated, OverLimit, Duplicate, kKinds };
+  enum Kind { NumJoints, NaN, Inf, SeqFuture, SeqOld, Random, Fingerprint, Truncated, Utime, Implausible, OverLimit,
+              Duplicate, kKinds };
   const char* names[kKinds] = {"num_joints", "nan", "inf", "seq_future", "seq_old", "random_bytes", "fingerprint",
-                               "truncated", "over_limit", "duplicate"};
+                               "truncated", "utime", "implausible", "over_limit", "duplicate"};
   int kind = 0;
   int64_t inject_at = -1;
   int checked = 0;
@@ -252,6 +253,7 @@ int run_validate(Client& c, const std::string& action, const robot::Vec6& limits
           {"rejected_seq", b.rejected_seq - a.rejected_seq},
           {"rejected_undecodable", b.rejected_undecodable - a.rejected_undecodable},
           {"rejected_over_limit", b.rejected_over_limit - a.rejected_over_limit},
+          {"rejected_utime", b.rejected_utime - a.rejected_utime},
           {"clipped", b.clipped - a.clipped},
           {"duplicates", b.duplicates - a.duplicates}};
       const char* want = nullptr;
@@ -261,6 +263,8 @@ int run_validate(Client& c, const std::string& action, const robot::Vec6& limits
         case NaN: case Inf: want = "rejected_non_finite"; break;
         case SeqFuture: case SeqOld: want = "rejected_seq"; break;
         case Random: case Fingerprint: case Truncated: want = "rejected_undecodable"; break;
+        case Utime: want = "rejected_utime"; break;
+        case Implausible: want = "rejected_over_limit"; break;
         case OverLimit:
           want = action == "reject" ? "rejected_over_limit" : "clipped";
           want_flag = action == "reject" ? int32_t(S::FLAG_CMD_REJECTED) : int32_t(S::FLAG_TORQUE_CLIPPED);
@@ -274,7 +278,8 @@ int run_validate(Client& c, const std::string& action, const robot::Vec6& limits
       const int32_t flag_mask = S::FLAG_CMD_REJECTED | S::FLAG_TORQUE_CLIPPED;
       if ((c.st.flags & flag_mask) != want_flag) fail("%s: state flags %d, expected %d", names[kind], c.st.flags, want_flag);
       if (b.flags != c.st.flags) fail("status flags %d != state flags %d", b.flags, c.st.flags);
-      if (b.rejected != b.rejected_undecodable + b.rejected_num_joints + b.rejected_non_finite + b.rejected_seq + b.rejected_over_limit)
+      if (b.rejected != b.rejected_undecodable + b.rejected_num_joints + b.rejected_non_finite + b.rejected_seq +
+                            b.rejected_over_limit + b.rejected_utime)
         fail("rejected is not the sum of its reasons");
       if (kind == OverLimit && action == "clip") {
         if (std::abs(c.st.torque_applied[1] - limits[1]) > 1e-12 || std::abs(c.st.torque_applied[2] + limits[2]) > 1e-12)
@@ -310,9 +315,11 @@ int run_validate(Client& c, const std::string& action, const robot::Vec6& limits
           bad.encode(raw.data(), 0, int(raw.size()));
           c.bus.publish_raw(c.ch_cmd, raw.data(), 50);
           break;
+        case Utime: bad.utime += 5'000'000; send(bad); break;  // 5 s from the state's utime
+        case Implausible: bad.torque[4] = 1e308; send(bad); break;  // rejected even when clipping
         case OverLimit:
-          bad.torque[1] = 10 * limits[1];
-          bad.torque[2] = -10 * limits[2];
+          bad.torque[1] = 3 * limits[1];
+          bad.torque[2] = -3 * limits[2];
           send(bad);
           if (action == "clip") continue;  // applied clipped: that is the answer
           break;

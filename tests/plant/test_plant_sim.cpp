@@ -385,6 +385,7 @@ joint_torque_t cmd(int64_t seq, double t = 1.0, int n = 6) {
   joint_torque_t m;
   common::prepare(m, n);
   m.state_seq = seq;
+  m.utime = seq * 3000;  // echoes its state's utime
   for (auto& x : m.torque) x = t;
   return m;
 }
@@ -396,7 +397,9 @@ Verdict check(CommandValidator& v, const std::vector<uint8_t>& b, int64_t newest
 
 START_TEST(validation_rules) {
   const Vec6 lim = model().effort_limits();
-  CommandValidator v(lim, true, false, 32);
+  CommandValidator v(lim, true, false, 32), vr(lim, true, true, 32), vi(lim, false, false, 32);
+  for (int64_t k = 0; k <= 10; ++k)
+    for (CommandValidator* x : {&v, &vr, &vi}) x->record_state(k, k * 3000);
   Vec6 tau;
   bool c;
   ck_assert(check(v, encode(cmd(10)), 10, 9, tau, c) == Verdict::Apply && !c && tau[0] == 1.0);
@@ -414,26 +417,46 @@ START_TEST(validation_rules) {
   ck_assert(check(v, junk, 10, 9, tau, c) == Verdict::Undecodable);
   const std::vector<uint8_t> whole = encode(cmd(10));
   ck_assert(check(v, std::vector<uint8_t>(whole.begin(), whole.begin() + 50), 10, 9, tau, c) == Verdict::Undecodable);
+  // utime: the answered state's within 1 s; 10^12 us ahead is rejected, even for an answered state.
+  joint_torque_t fut = cmd(10);
+  fut.utime += 1000000000000LL;
+  ck_assert(check(v, encode(fut), 10, 10, tau, c) == Verdict::BadUtime);
+  fut.utime = 10 * 3000 + 999999;
+  ck_assert(check(v, encode(fut), 10, 9, tau, c) == Verdict::Apply);
   // Over the limit: clipped (sign kept) when clipping ...
-  joint_torque_t big = cmd(10, -1e4);
+  joint_torque_t big = cmd(10);
+  for (int i = 0; i < 6; ++i) big.torque[size_t(i)] = -1.5 * lim[i];
   ck_assert(check(v, encode(big), 10, 9, tau, c) == Verdict::Apply && c);
   for (int i = 0; i < 6; ++i) ck_assert(tau[i] == -lim[i]);
-  // ... rejected when rejecting, and left alone when limits are not enforced.
-  CommandValidator vr(lim, true, true, 32);
+  // ... but ten times beyond, or 1e308, is implausible: rejected in every mode, answered state or not.
+  joint_torque_t absurd = cmd(10);
+  absurd.torque[4] = 1e308;
+  ck_assert(check(v, encode(absurd), 10, 10, tau, c) == Verdict::OverLimit);
+  absurd.torque[4] = -10.5 * lim[4];
+  ck_assert(check(v, encode(absurd), 10, 9, tau, c) == Verdict::OverLimit);
+  // Rejected when rejecting; left alone when limits are not enforced, up to 1e7 N m.
   ck_assert(check(vr, encode(big), 10, 9, tau, c) == Verdict::OverLimit);
-  CommandValidator vi(lim, false, false, 32);
-  ck_assert(check(vi, encode(big), 10, 9, tau, c) == Verdict::Apply && !c && tau[0] == -1e4);
+  joint_torque_t ideal = cmd(10, -1e4);
+  ck_assert(check(vi, encode(ideal), 10, 9, tau, c) == Verdict::Apply && !c && tau[0] == -1e4);
+  ideal.torque[0] = 2e7;
+  ck_assert(check(vi, encode(ideal), 10, 9, tau, c) == Verdict::OverLimit);
+  // A state_seq whose utime was never recorded (no such state) is a utime mismatch.
+  CommandValidator fresh(lim, true, false, 32);
+  ck_assert(check(fresh, encode(cmd(0)), 0, -1, tau, c) == Verdict::BadUtime);
   const CommandCounters& k = v.counters();
-  ck_assert_int_eq(k.received, 10);
-  ck_assert_int_eq(k.applied, 2);
+  ck_assert_int_eq(k.received, 14);
+  ck_assert_int_eq(k.applied, 3);
   ck_assert_int_eq(k.duplicates, 1);
   ck_assert_int_eq(k.bad_seq, 2);
   ck_assert_int_eq(k.num_joints, 1);
   ck_assert_int_eq(k.non_finite, 2);
   ck_assert_int_eq(k.undecodable, 2);
+  ck_assert_int_eq(k.bad_utime, 1);
+  ck_assert_int_eq(k.over_limit, 2);
   ck_assert_int_eq(k.clipped, 1);
-  ck_assert_int_eq(k.rejected(), 7);
+  ck_assert_int_eq(k.rejected(), 10);
   ck_assert_int_eq(vr.counters().over_limit, 1);
+  ck_assert_int_eq(vi.counters().over_limit, 1);
 }
 END_TEST
 
@@ -452,6 +475,7 @@ START_TEST(no_allocation_per_period) {
   for (auto& t : m.torque) t = 1e5;
   m.encode(big.data(), 0, 80);
   const common::Received rg{good.data(), 80, 0, 0}, rb{big.data(), 80, 0, 0};
+  v.record_state(5, 0);
   Vec6 tau;
   bool c;
   auto period = [&](int k) {

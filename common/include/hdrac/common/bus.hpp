@@ -2,7 +2,9 @@
 // the handlers only copy into, and publishing from a preallocated encode buffer.
 //
 // Threading: everything runs on the daemon's one loop thread. LCM dispatches handlers only from inside
-// handle_until()/handle_pending(), on that thread, so the queues need no lock.
+// handle_until()/handle_pending(), on that thread, so the queues need no lock. (LCM's udpm provider has
+// its own receive thread, which inherits the scheduling policy of the thread that subscribes first: in
+// real-time mode call setup_realtime() before constructing the Bus.)
 //
 // Receiving:
 //   MessageQueue cmd_q(32, 1024);              // 32 messages of at most 1024 bytes, allocated here once
@@ -88,9 +90,11 @@ class Bus {
   std::string channel(const std::string& name) const { return prefix_ + name; }
 
   // Copies every packet on prefix + name into `q` (which must outlive the bus). The name is matched
-  // literally (regex characters in the prefix are escaped). LCM's own per-subscription queue is raised
-  // to the queue's depth.
-  void subscribe(const std::string& name, MessageQueue& q);
+  // literally (regex characters in the prefix are escaped). LCM's own per-subscription queue (packets its
+  // receive thread holds until handle_until() dispatches them; what overflows it is lost uncounted) is set
+  // to `lcm_queue_capacity` (default 4096, LCM's own default is 30). To keep every loss visible in q's
+  // counters, serve with handle_until(deadline, q.depth() - q.pending()) and drain q after each call.
+  void subscribe(const std::string& name, MessageQueue& q, int lcm_queue_capacity = 4096);
 
   // Serves packets until at least one was dispatched, the monotonic deadline passed, or a stop was
   // requested (shutdown.hpp); dispatches at most `max_batch` already-waiting packets. Returns the number

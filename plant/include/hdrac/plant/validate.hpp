@@ -1,7 +1,17 @@
-// Validation of HDRAC_COMMAND packets, in the order they are checked: undecodable (fingerprint,
-// truncation), num_joints != 6, a non-finite torque, a state_seq that answers no recent state, a torque
-// beyond the URDF's effort (only when plant.enforce_torque_limits: clipped, or rejected when
-// torque_limit_action = reject). Every packet gets exactly one verdict and one counter; none is applied raw.
+// Validation of HDRAC_COMMAND packets. The checks, in order:
+//   1. undecodable: wrong fingerprint, truncated, malformed;
+//   2. num_joints != 6 (read before decoding: a hostile count allocates nothing);
+//   3. a NaN or Inf torque;
+//   4. a state_seq that answers no recent state: newer than the newest state, or older than `window`;
+//   5. a utime that is not the answered state's: a command echoes the utime of the state it answers
+//      (CONTRACT.md); one more than kUtimeTolerance off is inconsistent (a stray or forged packet);
+//   6. an implausible torque, rejected in every mode as over-limit: beyond kImplausibleFactor times the
+//      URDF effort when limits are enforced (a corrupt command, not a saturating controller), or beyond
+//      kImplausibleTorque N m with ideal actuators;
+//   7. a valid answer to a state already answered (after a resend, or a copy): a Duplicate, ignored;
+//   8. beyond the URDF effort, only when plant.enforce_torque_limits: clipped (sign kept), or rejected when
+//      torque_limit_action = reject.
+// Every packet gets exactly one verdict and one counter; none is applied raw.
 #pragma once
 
 #include <hdrac/joint_torque_t.hpp>
@@ -19,20 +29,28 @@ enum class Verdict {
   NumJoints,
   NonFinite,
   BadSeq,
-  OverLimit,      // rejected for exceeding a limit
+  BadUtime,       // utime is not the answered state's
+  OverLimit,      // rejected for exceeding a limit (or an implausible torque)
 };
 const char* to_string(Verdict);
 
 struct CommandCounters {
   int64_t received = 0, applied = 0, duplicates = 0;
-  int64_t undecodable = 0, num_joints = 0, non_finite = 0, bad_seq = 0, over_limit = 0, clipped = 0;
-  int64_t rejected() const { return undecodable + num_joints + non_finite + bad_seq + over_limit; }
+  int64_t undecodable = 0, num_joints = 0, non_finite = 0, bad_seq = 0, bad_utime = 0, over_limit = 0, clipped = 0;
+  int64_t rejected() const { return undecodable + num_joints + non_finite + bad_seq + bad_utime + over_limit; }
 };
+
+constexpr int64_t kUtimeTolerance = 1000000;   // us: a command's utime within 1 s of its state's
+constexpr double kImplausibleFactor = 10.0;     // x effort, when limits are enforced
+constexpr double kImplausibleTorque = 1e7;      // N m, with ideal actuators (the paper's worst is ~3e4)
 
 class CommandValidator {
  public:
   // limits: |tau_i| <= limits[i] when enforce; window: states older than newest - window answer nothing.
   CommandValidator(const robot::Vec6& limits, bool enforce, bool reject_over_limit, int64_t window = 32);
+
+  // Records the utime of a published state (call for every state, resends included).
+  void record_state(int64_t seq, int64_t utime);
 
   // Classifies one packet. `newest` is the seq of the newest published state; `answered` the newest state
   // already answered by an applied command (-1: none); a valid command whose state_seq <= answered is a
@@ -46,6 +64,8 @@ class CommandValidator {
   robot::Vec6 limits_;
   bool enforce_, reject_;
   int64_t window_;
+  static constexpr int kRing = 64;  // > window
+  int64_t ring_seq_[kRing], ring_utime_[kRing];
   hdrac::joint_torque_t msg_;
   CommandCounters c_;
 };
