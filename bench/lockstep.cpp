@@ -11,6 +11,7 @@
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 
 #include <algorithm>
@@ -170,6 +171,14 @@ void section_lockstep(const Options& o, Json& j) {
 
     kids.push_back(spawn("lcm-logger", {HDRAC_LCM_LOGGER, "-q", "-f", "-l", o.lcm_url, "-c", "HDRAC_.*", log},
                          o.work_dir + "/logger.log"));
+    // As tools/hdrac launch does: lcm-logger at SCHED_FIFO 1 when permitted (else it falls behind on a busy
+    // machine and drops messages).
+    bool logger_fifo = false;
+    {
+      sched_param sp{};
+      sp.sched_priority = 1;
+      logger_fifo = sched_setscheduler(kids[0].pid, SCHED_FIFO, &sp) == 0;
+    }
     {
       const int64_t end = mono_ns() + 10'000'000'000;
       while (!has_socket(kids[0].pid)) {
@@ -260,6 +269,8 @@ void section_lockstep(const Options& o, Json& j) {
     j.kv("scenario", o.scenario).kv("periods", int64_t(d.states.size())).kv("resends", d.resends);
     j.kv("simulated_s", sim_s).kv("wall_s", wall_s).kv("sim_s_per_wall_s", ratio(sim_s, wall_s));
     j.kv("wall_s_including_start", run_wall);
+    j.kv("lcm_logger_sched_fifo_1", logger_fifo);
+    j.kv("states_without_logged_command", int64_t(d.states.size()) - int64_t(d.commands.size()));
     j.kv("what", "first to last HDRAC_STATE in the log: simulated time over the logger's receive time");
     j.begin_object("per_period");
     write_us(j, "whole_period", s_whole);
