@@ -35,7 +35,7 @@ using common::mono_ns;
 constexpr const char* kProgram = "hdrac-plant";
 using S = hdrac::joint_state_t;
 
-// All the daemon's state; everything is allocated in the constructor, before the loop.
+// All the daemon's state; everything is allocated in main(), before the loop starts.
 struct Daemon {
   common::Mode mode;
   Scenario scenario;
@@ -116,6 +116,9 @@ struct Daemon {
     return ok;
   }
 
+  static constexpr const char* kDiverged =
+      "the simulation failed or diverged (ODE error, or a joint beyond 100x its speed limit)";
+
   int fault(const char* what, int64_t utime) {
     publish_state(S::FLAG_FAULT | pending_flags, utime);
     std::fprintf(stderr, "%s: fault: %s; stopping\n", kProgram, what);
@@ -127,7 +130,6 @@ struct Daemon {
 };
 
 int Daemon::run_lockstep() {
-  const robot::Vec6 zero = robot::Vec6::Zero();
   const int64_t timeout_ns = std::llround(scenario.plant.lockstep_timeout * 1e9);
   int64_t next_config_utime = 1000000;  // HDRAC_CONFIG once a simulated second
   const int64_t max_k = duration > 0 ? std::llround(duration / plant->period()) : -1;
@@ -157,7 +159,7 @@ int Daemon::run_lockstep() {
       }
     }
     if (have) {
-      if (!integrate(tau, false)) return fault("the simulation failed or diverged (ODE error, or a joint beyond 100x its speed limit)", plant->utime());
+      if (!integrate(tau, false)) return fault(kDiverged, plant->utime());
       next_flags = (clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
       pending_flags = 0;
       publish_state(next_flags, plant->utime());
@@ -184,7 +186,6 @@ int Daemon::run_lockstep() {
       deadline = mono_ns() + timeout_ns;
     }
   }
-  (void)zero;
   return 0;
 }
 
@@ -230,7 +231,7 @@ int Daemon::run_realtime() {
     const bool fresh = have && seq - answered <= stale;
     if (!fresh && !braking) ++stale_events;
     braking = !fresh;
-    if (!integrate(tau, braking)) return fault("the simulation failed or diverged (ODE error, or a joint beyond 100x its speed limit)", common::wall_utime());
+    if (!integrate(tau, braking)) return fault(kDiverged, common::wall_utime());
     const int32_t flags = (braking ? S::FLAG_BRAKING : 0) | (!braking && clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
     pending_flags = 0;
     publish_state(flags, common::wall_utime());

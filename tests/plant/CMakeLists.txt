@@ -8,7 +8,7 @@ hdrac_check_suites(test_plant_sim angles accuracy drift trajectory step_time ini
 add_executable(plant_testctl plant_testctl.cpp)
 target_link_libraries(plant_testctl PRIVATE hdrac_runtime hdrac_robot)
 
-foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once validate_clip validate_reject realtime_stale realtime_rates realtime_logged prefix cli)
+foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once validate_clip validate_reject realtime_stale realtime_rates realtime_logged lockstep_logged prefix cli)
   hdrac_next_port(port)
   add_test(NAME plant.e2e.${case}
     COMMAND ${HDRAC_NETNS_RUN} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.sh ${case})

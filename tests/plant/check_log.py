@@ -1,6 +1,8 @@
 """Checks an lcm-logger log of a real-time plant run: HDRAC_CONFIG from the plant at start and once a second
 with its effective configuration as JSON, HDRAC_STATE without seq gaps at the configured period,
-HDRAC_PLANT_STATUS after every state. Usage: check_log.py LOG PERIOD_S MIN_SECONDS"""
+HDRAC_PLANT_STATUS after every state. Usage: check_log.py LOG PERIOD_S MIN_SECONDS [--lockstep]
+With --lockstep: utime is simulation time (seq * period exactly), and HDRAC_CONFIG comes at utime 0 and at
+the first state at or after every whole simulated second."""
 import json
 import statistics
 import sys
@@ -15,6 +17,7 @@ def fail(msg):
 
 
 log, period, min_s = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+lockstep = "--lockstep" in sys.argv[4:]
 configs, states, statuses = [], [], []
 for ev in lcm.EventLog(log, "r"):
     if ev.channel == "HDRAC_CONFIG":
@@ -25,21 +28,33 @@ for ev in lcm.EventLog(log, "r"):
         statuses.append(plant_status_t.decode(ev.data))
 if not states:
     fail("no HDRAC_STATE in the log")
-span = (states[-1][0] - states[0][0]) * 1e-6
+span = (states[-1][1].utime - states[0][1].utime) * 1e-6
 if span < min_s:
     fail(f"states span {span:.2f} s < {min_s}")
 seqs = [s.seq for _, s in states]
 gaps = sum(1 for a, b in zip(seqs, seqs[1:]) if b != a + 1)
 if gaps:
     fail(f"{gaps} seq gaps in HDRAC_STATE")
-dts = [(b[0] - a[0]) * 1e-6 for a, b in zip(states, states[1:])]
-med = statistics.median(dts)
-if abs(med - period) > 0.1 * period:
-    fail(f"median state period {med * 1e3:.3f} ms, configured {period * 1e3:.3f} ms")
-# utime in real time is the wall clock (epoch microseconds), close to the logger's receive time.
-skew = max(abs(ev_t - s.utime) for ev_t, s in states) * 1e-6
-if skew > 0.05:
-    fail(f"state utime differs from the receive time by {skew:.3f} s")
+if lockstep:
+    med = period
+    bad = [s.seq for _, s in states if s.utime != s.seq * round(period * 1e6)]
+    if bad:
+        fail(f"{len(bad)} states whose utime is not seq * period (first seq {bad[0]})")
+    cu = [c.utime for _, c in configs]
+    # at utime 0, then with the first state at or after each whole simulated second
+    pu = round(period * 1e6)
+    want_cu = [-(-k * 1000000 // pu) * pu for k in range(int(states[-1][1].utime // 1000000) + 1)]
+    if cu != want_cu:
+        fail(f"HDRAC_CONFIG at utimes {cu}, expected {want_cu}")
+else:
+    dts = [(b[0] - a[0]) * 1e-6 for a, b in zip(states, states[1:])]
+    med = statistics.median(dts)
+    if abs(med - period) > 0.1 * period:
+        fail(f"median state period {med * 1e3:.3f} ms, configured {period * 1e3:.3f} ms")
+    # utime in real time is the wall clock (epoch microseconds), close to the logger's receive time.
+    skew = max(abs(ev_t - s.utime) for ev_t, s in states) * 1e-6
+    if skew > 0.05:
+        fail(f"state utime differs from the receive time by {skew:.3f} s")
 if len(statuses) < len(states) - 2:
     fail(f"{len(statuses)} plant statuses for {len(states)} states")
 if not all(c.source == "plant" for _, c in configs):
@@ -50,7 +65,7 @@ if len(configs) < want:
 cfg = json.loads(configs[0][1].text)
 if abs(cfg["plant"]["physics_step"] - 0.00025) > 1e-15 or abs(cfg["controller"]["period"] - period) > 1e-15:
     fail(f"effective configuration: {cfg['plant']}")
-print(f"check_log: {len(states)} states over {span:.2f} s, no seq gaps, median period {med * 1e3:.3f} ms, "
+print(f"check_log ({'lockstep' if lockstep else 'real time'}): {len(states)} states over {span:.2f} s, no seq gaps, median period {med * 1e3:.3f} ms, "
       f"{len(configs)} HDRAC_CONFIG (source plant, JSON, physics_step {cfg['plant']['physics_step']}), "
       f"{len(statuses)} plant statuses, last overruns {statuses[-1].overruns}, "
       f"max lateness {statuses[-1].max_lateness_ns / 1e6:.2f} ms")

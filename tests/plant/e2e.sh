@@ -88,6 +88,16 @@ case $case_name in
     wait_plant 0 10
     wait "$lp" || die "the unprefixed listener heard the A_ plant"
     ;;
+  lockstep_logged)
+    # A 2.1 s lockstep run recorded by lcm-logger: HDRAC_CONFIG at simulated 0, 1 and 2 s, utime = seq * period.
+    "$LCM_LOGGER" --lcm-url="$URL" -q -f "$WORK/run.lcmlog" & lp=$!
+    ctl_bg --mode gravity --move 1 --states 700
+    start_plant --lockstep --duration 2.1 "$scen"
+    wait_ctl
+    wait_plant 0 30
+    sleep 0.2; kill -INT "$lp"; wait "$lp"
+    PYTHONPATH="$LCMTYPES_PY" "$PYTHON" "$SRC/tests/plant/check_log.py" "$WORK/run.lcmlog" 0.003 2.0 --lockstep || die "log check"
+    ;;
   realtime_logged)
     # A real-time run recorded by the wheel's lcm-logger (run directly, not through its Python wrapper).
     "$LCM_LOGGER" --lcm-url="$URL" -q -f "$WORK/run.lcmlog" & lp=$!
