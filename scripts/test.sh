@@ -1,8 +1,16 @@
 #!/usr/bin/env bash
-# Runs the whole ctest suite (unit, replay, end-to-end, fault tests). Tests that use LCM put themselves
-# into a private network namespace (tests/netns-run), so nothing here needs a multicast route.
-set -euo pipefail
+# Runs the whole ctest suite: first everything that does not time real daemons over LCM, two at a time;
+# then the end-to-end, fault and benchmark tests one at a time, because on a 2-core machine a real-time
+# run or a lockstep pair at full speed beside another such test starves the other one's lcm-logger and
+# loops of CPU. Tests that use LCM put themselves into a private network namespace (tests/netns-run).
+# Extra arguments go to both ctest runs (e.g. -R NAME).
+set -uo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
-ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE soak "$@"
+serial='e2e|faults|bench'
+ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|$serial" "$@"
+parallel_rc=$?
+ctest --test-dir build --output-on-failure --timeout 900 -L "$serial" -LE soak "$@"
+serial_rc=$?
 echo "[test] suite took $(( $(date +%s) - start )) s"
+[[ $parallel_rc -eq 0 && $serial_rc -eq 0 ]]
