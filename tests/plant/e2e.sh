@@ -20,6 +20,13 @@ wait_plant() {
 }
 # stop_plant: SIGTERM, then it must exit 0 within 2 s
 stop_plant() { kill -TERM "$pp"; wait_plant 0 2; }
+# logger FILE: the wheel's lcm-logger (run directly, not through its Python wrapper), at SCHED_FIFO 1 when
+# permitted (else as is), so a loaded machine does not make it drop messages; its pid in $lp
+logger() {
+  if chrt -f 1 true 2>/dev/null; then chrt -f 1 "$LCM_LOGGER" --lcm-url="$URL" -q -f "$1" & lp=$!
+  else "$LCM_LOGGER" --lcm-url="$URL" -q -f "$1" & lp=$!; fi
+  sleep 0.2
+}
 # run_ctl ARGS...: the test controller, first, so it hears state 0; then the plant
 ctl_bg() { "$CTL" --lcm-url "$URL" --urdf "$SRC/robot/puma560.urdf" "$@" & cp=$!; sleep 0.3; }
 wait_ctl() { wait "$cp" || die "test controller failed"; }
@@ -61,7 +68,7 @@ case $case_name in
     stop_plant
     ;;
   realtime_stale)
-    ctl_bg --mode stale --stale-periods 3 --move 1
+    ctl_bg --mode stale --stale-periods 3 --move 1 --rt 1
     start_plant --realtime "$scen"
     wait_ctl
     stop_plant
@@ -90,7 +97,7 @@ case $case_name in
     ;;
   lockstep_logged)
     # A 2.1 s lockstep run recorded by lcm-logger: HDRAC_CONFIG at simulated 0, 1 and 2 s, utime = seq * period.
-    "$LCM_LOGGER" --lcm-url="$URL" -q -f "$WORK/run.lcmlog" & lp=$!
+    logger "$WORK/run.lcmlog"
     ctl_bg --mode gravity --move 1 --states 700
     start_plant --lockstep --duration 2.1 "$scen"
     wait_ctl
@@ -99,9 +106,9 @@ case $case_name in
     PYTHONPATH="$LCMTYPES_PY" "$PYTHON" "$SRC/tests/plant/check_log.py" "$WORK/run.lcmlog" 0.003 2.0 --lockstep || die "log check"
     ;;
   realtime_logged)
-    # A real-time run recorded by the wheel's lcm-logger (run directly, not through its Python wrapper).
-    "$LCM_LOGGER" --lcm-url="$URL" -q -f "$WORK/run.lcmlog" & lp=$!
-    ctl_bg --mode stale --stale-periods 3 --move 1
+    # A real-time run recorded by the wheel's lcm-logger.
+    logger "$WORK/run.lcmlog"
+    ctl_bg --mode stale --stale-periods 3 --move 1 --rt 1
     start_plant --realtime "$scen"
     wait_ctl
     stop_plant
