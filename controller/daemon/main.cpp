@@ -243,7 +243,6 @@ struct Daemon {
     lockstep = false;
     period_ns = int64_t(period * 1e9 + 0.5);
     const int64_t watchdog_ns = node().scenario().controller.watchdog_periods * period_ns;
-    setup_realtime(kProgram);
     RateLoop loop(period_ns);
     loop.start();
     last_fresh_mono = mono_ns();
@@ -323,6 +322,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    // before the bus: LCM's receive thread inherits the scheduling policy of the thread that creates it
+    if (opt.mode == Mode::Realtime) setup_realtime(kProgram);
     Bus bus(opt.lcm_url, opt.channel_prefix);
     Daemon d(bus, node, replay);
     d.publish_config(opt.mode == Mode::Realtime ? wall_utime() : 0);
