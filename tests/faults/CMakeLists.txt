@@ -43,3 +43,6 @@ hdrac_fault_test(kill.launcher.realtime kill.py SERIAL ARGS --case launcher --mo
 # ttl=1), 10 % loss and 1 ms delay each way (netem, or relay.py where the kernel has no netem).
 hdrac_fault_test(twohosts.realtime twohosts.py SERIAL ARGS --mode realtime)
 hdrac_fault_test(twohosts.lockstep twohosts.py SERIAL ARGS --mode lockstep)
+
+# Isolation: two pairs on one URL, different --channel-prefix.
+hdrac_fault_test(isolation isolation.py)

@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""Isolation: two plant/controller pairs on one LCM URL with different --channel-prefix do not affect each
+other.
+
+    isolation.py [--port P]
+
+Pair A (prefix ISO_A_, example 2, HDRAC) and pair B (prefix ISO_B_, example 2 with DARAC), lockstep,
+3 s simulated. Each pair is run alone, then both at once on the same URL, one lcm-logger recording
+everything. Asserts: each pair's HDRAC_STATE and HDRAC_COMMAND payloads in the shared run are byte-
+identical, message for message, to its solo run (lockstep is deterministic, so any cross-talk that reached
+a daemon would change them); neither controller rejected anything and neither plant rejected or dropped a
+command (the other pair's traffic never reached their queues); every channel in the shared log carries one
+of the two prefixes (but LCM's own LCM_SELF_TEST).
+"""
+import argparse
+import os
+import signal
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import faultlib as F  # noqa: E402
+
+PAIRS = {"ISO_A_": ["controller.scheme=hdrac"], "ISO_B_": ["controller.scheme=darac"]}
+
+
+def run(wd, u, prefixes, tag):
+    log = os.path.join(wd, f"{tag}.lcmlog")
+    logger = F.Proc("logger-" + tag, [F.LOGGER, "-f", f"--lcm-url={u}", log] if os.geteuid() != 0 else
+                    ["chrt", "-f", "20", F.LOGGER, "-f", f"--lcm-url={u}", log], wd)
+    time.sleep(0.3)
+    scen = F.scenario("example2.yaml")
+    ctls, plants = [], []
+    for p in prefixes:
+        ctls.append(F.Proc(f"controller-{tag}-{p}", F.daemon_argv("controller", "lockstep", u, scen, PAIRS[p], prefix=p), wd))
+    time.sleep(0.3)
+    for p in prefixes:
+        plants.append(F.Proc(f"plant-{tag}-{p}", F.daemon_argv("plant", "lockstep", u, scen, PAIRS[p], prefix=p) + ["--duration", "3"], wd))
+    rcs = []
+    for pl in plants:
+        try:
+            pl.p.wait(timeout=60)
+        except Exception:
+            pass
+        rcs.append(pl.stop())
+    time.sleep(0.2)
+    for c in ctls:
+        rcs.append(c.stop())
+    time.sleep(0.3)
+    logger.stop(signal.SIGINT)
+    return log, rcs
+
+
+def payloads(ev, prefix, name):
+    return [e.data for e in ev if e.channel == prefix + name]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--port", type=int, default=F.PORT)
+    a = ap.parse_args()
+    T = F.Failures("isolation")
+    wd = F.workdir("isolation")
+    u = F.url(a.port)
+    solo = {}
+    for p in PAIRS:
+        log, rcs = run(wd, u, [p], "solo" + p.strip("_"))
+        T.check(all(rc == 0 for rc in rcs), f"solo run {p}: exit codes {rcs}")
+        solo[p] = F.read_log(log, p)
+    log, rcs = run(wd, u, list(PAIRS), "shared")
+    T.check(all(rc == 0 for rc in rcs), f"shared run: exit codes {rcs}")
+    ev = F.read_log(log)
+    for p in PAIRS:
+        evp = [e for e in ev if e.channel.startswith(p)]
+        for name in ("HDRAC_STATE", "HDRAC_COMMAND"):
+            a0, a1 = payloads(solo[p], p, name), payloads(evp, p, name)
+            same = sum(1 for x, y in zip(a0, a1) if x == y)
+            T.check(len(a0) > 900 and a0 == a1, f"{p}{name}: shared run {len(a1)} messages, {same} identical to the solo run's {len(a0)}")
+        from hdrac import controller_status_t, plant_status_t
+        st = [controller_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_STATUS"]
+        ps = [plant_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_PLANT_STATUS"]
+        rej = max((s.rejected for s in st), default=-1)
+        prej = max((s.rejected + s.dropped for s in ps), default=-1)
+        T.check(rej == 0, f"{p} controller rejected {rej}")
+        T.check(prej == 0, f"{p} plant rejected or dropped {prej} commands")
+    # LCM_SELF_TEST: LCM's own start-up message, which every lcm_create sends once
+    stray = sorted({e.channel for e in ev if not e.channel.startswith(tuple(PAIRS)) and e.channel != "LCM_SELF_TEST"})
+    T.check(not stray, f"every channel of the shared run carries a pair's prefix (others: {stray})")
+    T.figure("shared_run_channels", sorted({e.channel for e in ev}))
+    T.finish()
+
+
+if __name__ == "__main__":
+    main()
