@@ -24,6 +24,9 @@ struct Options {
   // Experiment (--promote-lcm-threads): in section jitter, move the daemons' other threads (LCM's receive
   // thread, created before setup_realtime and so left SCHED_OTHER) to SCHED_FIFO at rt_priority.
   bool promote_lcm_threads = false;
+  // Section lockstep: lcm-logger at SCHED_FIFO 1 as tools/hdrac launch runs it (default), or left at the
+  // default scheduler (--logger-sched other), to compare.
+  bool logger_fifo = true;
 };
 
 // Each writes one member object of the report (its key included). Failures inside a section are written

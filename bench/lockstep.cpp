@@ -174,7 +174,7 @@ void section_lockstep(const Options& o, Json& j) {
     // As tools/hdrac launch does: lcm-logger at SCHED_FIFO 1 when permitted (else it falls behind on a busy
     // machine and drops messages).
     bool logger_fifo = false;
-    {
+    if (o.logger_fifo) {
       sched_param sp{};
       sp.sched_priority = 1;
       logger_fifo = sched_setscheduler(kids[0].pid, SCHED_FIFO, &sp) == 0;
