@@ -12,6 +12,10 @@ demo: build
 test: build
 	@scripts/test.sh
 
+# Log integrity over 10 minutes at 1 kHz in real time (SOAK_SECONDS=N for a shorter run); not in make test.
+soak: build
+	@scripts/soak.sh
+
 bench: build
 	@tools/hdrac bench -o out/bench.json
 

@@ -46,3 +46,9 @@ hdrac_fault_test(twohosts.lockstep twohosts.py SERIAL ARGS --mode lockstep)
 
 # Isolation: two pairs on one URL, different --channel-prefix.
 hdrac_fault_test(isolation isolation.py)
+
+# The soak (make soak; label soak, so make test leaves it out): 10 minutes at 1 kHz, real time.
+hdrac_next_port(soak_port)
+add_test(NAME faults.soak COMMAND ${CMAKE_SOURCE_DIR}/scripts/soak.sh)
+set_tests_properties(faults.soak PROPERTIES LABELS soak TIMEOUT 900 RUN_SERIAL TRUE
+  ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};SOAK_PORT=${soak_port};SOAK_OUT=${CMAKE_BINARY_DIR}/soak")
