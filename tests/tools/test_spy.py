@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import zipfile
 
@@ -19,6 +20,19 @@ from hdrac_tools import paths  # noqa: E402
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "17791"))
 URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
 DISPLAY = f":{60 + PORT % 30}"
+
+
+def row_ink(shot):
+    """Dark pixels in the Channel and Type cells of lcm-spy's first table row (header at y 0-18, first row
+    at y 20-38; Channel x 0-160, Type x 165-320)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    img = plt.imread(shot)
+    if img.ndim == 3:  # an all-black screen is saved as greyscale
+        img = img[..., :3].mean(axis=2)
+    row = img[21:37]
+    return int((row[:, 5:160] < 0.5).sum()), int((row[:, 168:320] < 0.5).sum())
 
 
 def main():
@@ -48,25 +62,38 @@ def main():
         msg = hdrac.joint_state_t()
         msg.num_joints = 6
         msg.position = msg.velocity = msg.torque_applied = [0.0] * 6
-        # Java starts slowly on a busy machine: publish until lcm-spy has said what it found, and 3 s more.
+        running = threading.Event()
+        running.set()
+
+        def publish():
+            while running.is_set():
+                msg.seq += 1
+                msg.utime = msg.seq * 10000
+                lc.publish("HDRAC_STATE", msg.encode())
+                time.sleep(0.01)
+
+        publisher = threading.Thread(target=publish, daemon=True)
+        publisher.start()
+        # Java starts slowly on a busy machine: look at the screen and the output every 2 s until the row
+        # shows and lcm-spy has said how many types it found (or 120 s).
+        shot = os.path.join(out, "spy.png")
         deadline = time.monotonic() + 120
-        found_at = None
-        while time.monotonic() < deadline and spy.poll() is None:
-            msg.seq += 1
-            msg.utime = msg.seq * 10000
-            lc.publish("HDRAC_STATE", msg.encode())
-            time.sleep(0.01)
-            if found_at is None and msg.seq % 20 == 0:
+        ink = (0, 0)
+        try:
+            while time.monotonic() < deadline and spy.poll() is None:
+                time.sleep(2.0)
+                subprocess.run(["import", "-display", DISPLAY, "-window", "root", shot], check=True, timeout=30)
+                ink = row_ink(shot)
                 with open(spy_log) as f:
-                    if "LCM types" in f.read():
-                        found_at = time.monotonic()
-            if found_at is not None and time.monotonic() - found_at > 3.0:
-                break
+                    said = "LCM types" in f.read()
+                if min(ink) >= 20 and said:
+                    break
+        finally:
+            running.clear()
+            publisher.join(5)
         if spy.poll() is not None:
             print(f"FAIL: lcm-spy exited with {spy.returncode}; see {spy_log}")
             return 1
-        shot = os.path.join(out, "spy.png")
-        subprocess.run(["import", "-display", DISPLAY, "-window", "root", shot], check=True, timeout=30)
     finally:
         if spy is not None and spy.poll() is None:
             spy.send_signal(signal.SIGTERM)
@@ -82,16 +109,8 @@ def main():
         print(f"FAIL: expected {found!r} in lcm-spy's output, got {lines}")
         return 1
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    img = plt.imread(shot)[..., :3].mean(axis=2)
-    # lcm-spy's table: header row at y 0-18, first channel row at y 20-38; Channel x 0-160, Type x 165-320.
-    row = img[21:37]
-    channel_ink = int((row[:, 5:160] < 0.5).sum())
-    type_ink = int((row[:, 168:320] < 0.5).sum())
-    print(f"{found}; first row ink: channel {channel_ink} px, type {type_ink} px; screenshot {shot}")
-    if channel_ink < 20 or type_ink < 20:
+    print(f"{found}; first row ink: channel {ink[0]} px, type {ink[1]} px; screenshot {shot}")
+    if min(ink) < 20:
         print("FAIL: the HDRAC_STATE row or its type is missing from lcm-spy's table")
         return 1
     print("ok")

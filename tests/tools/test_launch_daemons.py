@@ -1,0 +1,101 @@
+"""tools/hdrac launch, metrics and plot with the real hdrac-plant and hdrac-controller (inside netns-run, own
+port): flags reach the daemons' effective configuration, the log is complete under a channel prefix, the
+metrics window ends at the requested duration, Ctrl-C ends a run cleanly, real-time logs get the timing
+figure. Exit 77 (skipped) when the daemons are not built."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+HDRAC = os.path.join(REPO, "tools", "hdrac")
+sys.path.insert(0, os.path.join(REPO, "tools"))
+from hdrac_tools import logread, metrics, paths  # noqa: E402
+
+PORT = int(os.environ.get("HDRAC_TEST_PORT", "17792"))
+URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
+SCENARIO = os.path.join(REPO, "scenarios", "example2.yaml")
+ENV = {k: v for k, v in os.environ.items() if k not in ("HDRAC_PLANT_BIN", "HDRAC_CONTROLLER_BIN")}
+
+
+class LaunchDaemons(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix=f"{self._testMethodName}-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        self.log = os.path.join(self.dir, "run.lcmlog")
+
+    def launch(self, *flags):
+        return subprocess.run([HDRAC, "launch", SCENARIO, "--lcm-url", URL, "--log", self.log, *flags],
+                              capture_output=True, text=True, timeout=300, env=ENV)
+
+    def test_lockstep_with_prefix_and_overrides(self):
+        r = self.launch("--scheme", "darac", "--damping", "rho3", "--duration", "0.6", "--channel-prefix", "TT_")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        log = logread.read_log(self.log)
+        self.assertEqual(log.prefix, "TT_")
+        self.assertTrue(all(ch.startswith("TT_HDRAC_") for ch in log.counts), log.counts)
+        ctl = log.config("controller")
+        self.assertEqual((ctl["controller"]["scheme"], ctl["controller"]["damping"], ctl["duration"]),
+                         ("darac", "rho3", 0.6))
+        self.assertEqual(log.config("plant")["controller"]["scheme"], "darac")
+        m = metrics.compute(log)
+        self.assertEqual((m["scheme"], m["damping"], m["mode"]), ("darac", "rho3", "lockstep"))
+        self.assertEqual(m["window_s"][1], 0.6)
+        self.assertGreaterEqual(m["log_end_s"], 0.6)
+        self.assertEqual(m["state_seq_gaps"], 0)
+        self.assertEqual(m["states_unanswered"], 0)
+        self.assertEqual(m["rejected"], 0)
+        self.assertEqual(m["plant_flags"]["resend"], 0)
+        self.assertEqual(int(log.state["utime"][0]), 0)
+        self.assertEqual(int(log.state["seq"][-1]) + 1, len(log.state["seq"]))
+        # A lockstep state every 3 ms of simulation time.
+        self.assertEqual(set((log.state["utime"][1:] - log.state["utime"][:-1]).tolist()), {3000})
+        out = os.path.join(self.dir, "plots")
+        p = subprocess.run([HDRAC, "plot", self.log, "-o", out], capture_output=True, text=True, timeout=300)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertEqual(sorted(os.listdir(out)), sorted(["xy_path.png", "position_error.png", "wrist_joints.png",
+                                                          "singularity.png", "torques.png"]))
+
+    def test_ctrl_c(self):
+        p = subprocess.Popen([HDRAC, "launch", SCENARIO, "--lcm-url", URL, "--log", self.log, "--duration", "100000"],
+                             stderr=subprocess.PIPE, text=True, env=ENV)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (os.path.exists(self.log) and os.path.getsize(self.log) > 200000):
+            time.sleep(0.05)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        self.assertEqual(p.returncode, 0, err)
+        self.assertIn("stopped by SIGINT", err)
+        m = metrics.compute(logread.read_log(self.log))
+        self.assertEqual(m["state_seq_gaps"], 0)
+        self.assertLessEqual(m["states_unanswered"], 1)
+        self.assertGreater(m["messages"]["HDRAC_STATE"], 100)
+
+    def test_realtime_1khz(self):
+        r = self.launch("--realtime", "--rate", "1000", "--duration", "1.5")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        log = logread.read_log(self.log)
+        m = metrics.compute(log)
+        self.assertEqual(m["mode"], "realtime")
+        self.assertEqual(log.config("controller")["controller"]["period"], 0.001)
+        self.assertEqual(m["state_seq_gaps"], 0)
+        span = (int(log.state["utime"][-1]) - int(log.state["utime"][0])) * 1e-6
+        self.assertGreater(span, 1.45)
+        self.assertLess(span, 3.0)
+        out = os.path.join(self.dir, "plots")
+        p = subprocess.run([HDRAC, "plot", self.log, "-o", out], capture_output=True, text=True, timeout=300)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("timing.png", os.listdir(out))
+
+
+if __name__ == "__main__":
+    if not all(os.access(paths.build_program(n), os.X_OK) for n in ("hdrac-plant", "hdrac-controller")):
+        print("skipped: hdrac-plant or hdrac-controller not built")
+        sys.exit(77)
+    if os.environ.get("HDRAC_TEST_OUT"):
+        shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
+        os.makedirs(os.environ["HDRAC_TEST_OUT"])
+    unittest.main(verbosity=2)
