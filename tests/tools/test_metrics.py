@@ -70,6 +70,10 @@ class Metrics(unittest.TestCase):
             self.assertAlmostEqual(got, want, delta=1e-12)
         self.assertEqual(m["touch_threshold_m"], {"enter": 0.005, "exit": 0.01})
         self.assertFalse(m["target_inside_circle"])
+        start = synthlog.wrist_center(0.0)
+        first = next(k for k in range(synthlog.STEPS + 1) if k not in synthlog.DROPPED
+                     and math.dist(synthlog.wrist_center(synthlog.t_of(k)), start) > 0.001)
+        self.assertAlmostEqual(m["departure_1mm_s"], synthlog.t_of(first), delta=1e-12)
         self.assertNotIn("final_distance_to_nearest_boundary_point_m", m)
 
     def test_thresholds_and_window_are_options(self):

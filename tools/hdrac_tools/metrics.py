@@ -7,6 +7,8 @@ run a few periods after it), or at the end of the log when no configuration says
   task, tool point in the pose task); final_orientation_error_rad likewise.
 - time_to_1mm_s: the first status time from which position_error stays below 1 mm to the end of the log
   (null if the last sample is not below); first_within_1mm_s: the first time it is below at all.
+- departure_1mm_s: the first time the controlled point is more than 1 mm from where it was at the first
+  status (example 5: the delay in leaving the singular point).
 - boundary_touches: entries into the band around the N = 0 circle, counted on sing_N with hysteresis: an
   entry when |N| < touch_enter_m (or N changes sign between two samples), the band is left only when
   |N| > touch_exit_m. Defaults 5 mm and 10 mm. In wrist-centre terms |N| = sqrt(r_xy^2 - (d2 - d3)^2), so
@@ -113,6 +115,9 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         below = np.nonzero(err < SETTLE_M)[0]
         out["first_within_1mm_s"] = float(ss_t[below[0]]) if len(below) else None
         out["max_error_m"] = float(err.max())
+        point = ss["ee_position"] if desc["task"] == "pose" else ss["wrist_center"]
+        moved = np.nonzero(np.linalg.norm(point - point[0], axis=1) > SETTLE_M)[0]
+        out["departure_1mm_s"] = float(ss_t[moved[0]]) if len(moved) else None
         wc = ss["wrist_center"][-1]
         tgt = ss["target_position"][-1]
         out["final_wrist_center_m"] = [float(x) for x in wc]
