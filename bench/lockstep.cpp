@@ -44,7 +44,8 @@ using common::mono_ns;
 struct Watch {
   lcm_t* lcm = nullptr;
   bool controller_config = false;
-  int64_t last_utime = -1;
+  int64_t last_utime = -1, first_utime = -1;
+  int64_t first_mono = -1, last_mono = -1;  // receipt of the first and the last state (the bench's view)
   int64_t states = 0;
 };
 
@@ -56,6 +57,11 @@ void on_config(const lcm_recv_buf_t* rbuf, const char*, void* user) {
 void on_state(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   auto* w = static_cast<Watch*>(user);
   if (rbuf->data_size >= 16) w->last_utime = get_i64_be(static_cast<const uint8_t*>(rbuf->data) + 8);
+  w->last_mono = mono_ns();
+  if (w->first_mono < 0) {
+    w->first_mono = w->last_mono;
+    w->first_utime = w->last_utime;
+  }
   ++w->states;
 }
 
@@ -146,6 +152,46 @@ double json_number(const std::string& text, const std::string& key, bool& found)
   const double v = std::strtod(text.c_str() + c + 1, &end);
   found = end != text.c_str() + c + 1;
   return v;
+}
+
+// Example 2 through the two daemons alone (no logger, no shim): simulated s per wall s between the first and
+// the last state the bench received. Returns NaN on a failure (and says why in `why`).
+double speed_without_logger(const Options& o, const std::string& scenario, double duration, std::string& why) {
+  Watch w;
+  w.lcm = lcm_create(o.lcm_url.c_str());
+  if (!w.lcm) {
+    why = "cannot open LCM";
+    return std::nan("");
+  }
+  lcm_subscribe(w.lcm, "HDRAC_CONFIG", on_config, &w);
+  lcm_subscribe(w.lcm, "HDRAC_STATE", on_state, &w);
+  Child ctl = spawn("hdrac-controller", {o.bin_dir + "/hdrac-controller", "--config", scenario, "--lcm-url", o.lcm_url},
+                    o.work_dir + "/controller-nologger.log");
+  double result = std::nan("");
+  const int64_t t_end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
+  while (!w.controller_config && mono_ns() < t_end && !poll_exit(ctl)) serve(w, 0.01);
+  if (w.controller_config) {
+    Child plant = spawn("hdrac-plant",
+                        {o.bin_dir + "/hdrac-plant", "--config", scenario, "--lcm-url", o.lcm_url, "--duration",
+                         std::to_string(duration)},
+                        o.work_dir + "/plant-nologger.log");
+    while (!poll_exit(plant) && mono_ns() < t_end) serve(w, 0.002);
+    for (int i = 0; i < 50 && lcm_handle_timeout(w.lcm, 1) > 0;) {
+    }
+    if (!plant.exited) {
+      stop(plant);
+      why = "hdrac-plant did not finish";
+    } else if (w.states > 1 && w.last_mono > w.first_mono) {
+      result = (double(w.last_utime - w.first_utime) / 1e6) / (double(w.last_mono - w.first_mono) / 1e9);
+    } else {
+      why = "no states received";
+    }
+  } else {
+    why = "hdrac-controller did not start: " + how_ended(ctl);
+  }
+  stop(ctl);
+  lcm_destroy(w.lcm);
+  return result;
 }
 
 }  // namespace
@@ -270,6 +316,13 @@ void section_lockstep(const Options& o, Json& j) {
     j.kv("simulated_s", sim_s).kv("wall_s", wall_s).kv("sim_s_per_wall_s", ratio(sim_s, wall_s));
     j.kv("wall_s_including_start", run_wall);
     j.kv("lcm_logger_sched_fifo_1", logger_fifo);
+    {
+      std::string why;
+      const double v = speed_without_logger(o, scenario, duration, why);
+      j.kv("sim_s_per_wall_s_without_logger", v);
+      if (!why.empty()) j.kv("without_logger_error", why);
+      j.kv("without_logger_what", "a second run of the two daemons alone (no lcm-logger, no counting allocator); first to last HDRAC_STATE as the bench received them");
+    }
     j.kv("states_without_logged_command", int64_t(d.states.size()) - int64_t(d.commands.size()));
     j.kv("what", "first to last HDRAC_STATE in the log: simulated time over the logger's receive time");
     j.begin_object("per_period");
@@ -323,12 +376,22 @@ void section_lockstep(const Options& o, Json& j) {
     j.begin_object("replay");
     {
       std::string out;
-      const int rc = run_capture({o.bin_dir + "/hdrac-replay", log, "--json"}, out, o.work_dir + "/replay.err");
+      int rc = 0;
+      std::vector<double> replay_rates;
       bool f1 = false, f2 = false;
-      const double sps = json_number(out, "states_per_s", f1);
-      const double compared = json_number(out, "compared", f2);
+      double compared = 0;
+      for (int r = 0; r < (o.quick ? 1 : 5); ++r) {
+        rc = run_capture({o.bin_dir + "/hdrac-replay", log, "--json"}, out, o.work_dir + "/replay.err");
+        const double v = json_number(out, "states_per_s", f1);
+        if (!f1 || rc != 0) break;
+        replay_rates.push_back(v);
+        compared = json_number(out, "compared", f2);
+      }
+      f1 = !replay_rates.empty();
+      const double sps = f1 ? summarize(replay_rates).p50 : 0.0;
       j.kv("exit_code", rc).kv("bit_identical", out.find("\"bit_identical\": true") != std::string::npos);
       j.kv("compared", int64_t(compared));
+      j.kv("runs", int64_t(replay_rates.size()));
       if (f1) j.kv("hdrac_replay_states_per_s", sps); else j.null("hdrac_replay_states_per_s");
       // Baseline: the same ticks in-process (ControllerNode on the decoded states), no log reading.
       controller::ControllerNode node(parse_scenario(d.controller_config, "logged HDRAC_CONFIG"));
@@ -346,7 +409,7 @@ void section_lockstep(const Options& o, Json& j) {
       const double node_rate = summarize(rates).p50;
       j.kv("node_tick_only_states_per_s", node_rate);
       j.kv("ratio_replay_over_node_tick", f1 ? ratio(sps, node_rate) : std::nan(""));
-      j.kv("what", "hdrac-replay's own states/s (log read, decode, tick, compare) vs ControllerNode::tick alone on the same states (p50 of repeats)");
+      j.kv("what", "hdrac-replay's own states/s (log read, decode, tick, compare; p50 of 5 runs) vs ControllerNode::tick alone on the same states (p50 of repeats)");
     }
     j.end_object();
 

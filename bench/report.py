@@ -82,10 +82,16 @@ def main():
                    f"bound with raw LCM + compute + physics: {b.get('raw_lcm_plus_compute_plus_physics') or 0:.1f}; "
                    f"no LCM: {b['no_lcm_compute_plus_physics_p50']:.1f} | "
                    f"{r(b.get('ratio_achieved_over_raw_lcm_bound'))} / {r(b['ratio_achieved_over_no_lcm'])} |")
+        if s.get("sim_s_per_wall_s_without_logger") is not None:
+            out.append(f"| lockstep speed, example 2, the two daemons without lcm-logger | "
+                       f"{s['sim_s_per_wall_s_without_logger']:.1f} sim s / wall s | with the logger (above): "
+                       f"{s['sim_s_per_wall_s']:.1f} | {r(s['sim_s_per_wall_s'] / s['sim_s_per_wall_s_without_logger'])} |")
         out.append(f"| · per period, p50 / p99 / max: whole | {pct(pp['whole_period'])} | | |")
         out.append(f"| · controller leg (state → command, logger's view) | {pct(pp['controller_leg_state_to_command'])} | | |")
         out.append(f"| · plant leg (command → next state) | {pct(pp['plant_leg_command_to_next_state'])} | | |")
         out.append(f"| · controller compute (HDRAC_TIMING) | {pct(pp['controller_compute'])} | | |")
+        out.append(f"| · controller, state arrival → command published (HDRAC_TIMING) | "
+                   f"{pct(pp['controller_arrival_to_publish'])} | | |")
         out.append(f"| · physics, {pp['physics_substeps']} ODE steps per period (timed in the bench) | "
                    f"{pct(pp['physics_step_period'])} | | |")
         sh = pp["share_of_mean_period"]
@@ -96,7 +102,8 @@ def main():
             out.append(f"| · share of the median period: physics / compute / LCM and the rest | "
                        f"{sh['physics']:.0%} / {sh['controller_compute']:.0%} / {sh['lcm_messaging_and_rest']:.0%} | | |")
         rp = ls["replay"]
-        out.append(f"| replay throughput (hdrac-replay --json, bit-identical: {str(rp['bit_identical']).lower()}) | "
+        out.append(f"| replay throughput (hdrac-replay --json, p50 of {rp.get('runs', 1)} runs, bit-identical: "
+                   f"{str(rp['bit_identical']).lower()}) | "
                    f"{rp['hdrac_replay_states_per_s']:.0f} states/s | ControllerNode::tick alone: "
                    f"{rp['node_tick_only_states_per_s']:.0f} states/s | {r(rp['ratio_replay_over_node_tick'])} |")
         mem = ls["memory"]
