@@ -350,13 +350,15 @@ class Launch:
         self.last_state_wall = None
         self.first_state_wall = None
         self.port = None
-        self.seen = {}  # channel -> messages the launcher received
+        self.seen = {}  # channel -> messages the launcher received since the logger listens
+        self.counting = False
 
     def on_signal(self, signum, _frame):
         self.signalled = signum
 
     def on_message(self, channel, data):
-        self.seen[channel] = self.seen.get(channel, 0) + 1
+        if self.counting:
+            self.seen[channel] = self.seen.get(channel, 0) + 1
         if channel == self.state_channel:
             self.on_state(data)
 
@@ -449,6 +451,8 @@ class Launch:
                 failure = self.wait_listening(lc, child, port, child is children[-1])
                 if failure:
                     break
+                if child.name == "logger":
+                    self.counting = True
             if not failure and not self.signalled:
                 failure = self.supervise(lc, children, duration, wall0)
         finally:
