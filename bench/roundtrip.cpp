@@ -14,7 +14,7 @@
 
 #include <hdrac/common/clock.hpp>
 #include <hdrac/common/config_io.hpp>
-#include <hdrac/control/initial_pose.hpp>
+#include <hdrac/common/initial_state.hpp>
 
 #include "bench.hpp"
 #include "lcm_util.hpp"
@@ -28,14 +28,7 @@ using common::mono_ns;
 
 // Example 2's start posture (the scenario's initial block, through the controller's own IK).
 robot::Vec6 start_posture(const Scenario& s) {
-  const robot::Model m = robot::Model::load(s.robot_path);
-  robot::Vec6 q = robot::Vec6::Zero();
-  std::string why;
-  if (s.initial.has_joints) return s.initial.joints;
-  if (!control::initial_joints(m, s.controller.task, s.initial.position, s.initial.orientation, s.initial.arm,
-                               s.initial.elbow, q, &why))
-    throw std::runtime_error(why);
-  return q;
+  return initial_joints(robot::Model::load(s.robot_path), s);
 }
 
 // The state of seq k: the start posture with a small motion, so that no two ticks see the same input.

@@ -11,7 +11,6 @@
 
 #include <hdrac/common/clock.hpp>
 #include <hdrac/control/controller.hpp>
-#include <hdrac/control/initial_pose.hpp>
 
 #include "alloc_count.h"
 #include "bench.hpp"

@@ -6,7 +6,6 @@ add_library(hdrac_control
   core/src/dddlsm.cpp
   core/src/controller.cpp
   core/src/controller_c_api.cpp
-  core/src/initial_pose.cpp
   core/src/simulate.cpp)
 target_include_directories(hdrac_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/core/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

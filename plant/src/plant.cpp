@@ -7,42 +7,6 @@
 
 namespace hdrac::plant {
 
-Vec6 initial_joints(const robot::Model& m, const Scenario& s) {
-  const InitialConfig& ic = s.initial;
-  if (ic.has_joints) return ic.joints;
-  if (!ic.has_position) return Vec6::Zero();
-  if (!m.puma.valid) throw std::runtime_error("initial.position needs a PUMA-shaped model for its inverse kinematics");
-  robot::Pose tool;
-  tool.R = robot::rotation_from_quaternion(ic.orientation);
-  const Mat3 R6 = tool.R * m.tool.R.transpose();
-  // The wrist centre: given (position task) or from the tool point (pose task).
-  Vec3 wc = s.controller.task == Task::Position ? Vec3(ic.position) : Vec3(ic.position - R6 * m.tool.p);
-  if (ic.singular_offset != 0) {
-    // Off the N = 0 circle along its degenerated direction: horizontally, radially away from the joint-1 axis.
-    const Vec3 radial(wc.x(), wc.y(), 0);
-    if (radial.norm() < 1e-9) throw std::runtime_error("initial.singular_offset: the wrist centre is on the joint-1 axis");
-    wc += ic.singular_offset * radial.normalized();
-  }
-  tool.p = wc + R6 * m.tool.p;
-  Vec6 q;
-  if (!robot::pose_ik(m, tool, ic.arm, ic.elbow, +1, q)) {
-    std::ostringstream o;
-    o << "initial.position (" << ic.position.transpose() << ") is out of reach on the "
-      << (ic.arm < 0 ? "right" : "left") << "/" << (ic.elbow > 0 ? "up" : "down") << " branch";
-    throw std::runtime_error(o.str());
-  }
-  // Check the solution by forward kinematics.
-  robot::Kinematics k;
-  robot::forward_kinematics(m, q, k);
-  const double ep = (k.wrist_center - wc).norm(), er = (k.tool.R - tool.R).norm();
-  if (!(ep < 1e-9 && er < 1e-9)) {
-    std::ostringstream o;
-    o << "initial: inverse kinematics missed the start pose by " << ep << " m / " << er << " (rotation)";
-    throw std::runtime_error(o.str());
-  }
-  return q;
-}
-
 Plant::Plant(const robot::Model& m, const Scenario& s)
     : model_(m),
       cfg_(s.plant),
@@ -59,7 +23,7 @@ Plant::Plant(const robot::Model& m, const Scenario& s)
   if (std::abs(period_us_ * 1e-6 - period_) > 1e-12) throw std::runtime_error("controller.period must be a whole number of microseconds");
   if (kick_.enabled && (kick_.joint < 1 || kick_.joint > kDof)) throw std::runtime_error("disturbance.joint must be 1..6");
   limits_ = m.effort_limits();
-  q0_ = initial_joints(m, s);
+  q0_ = hdrac::initial_joints(m, s);
   reset();
 }
 

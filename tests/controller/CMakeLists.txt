@@ -1,5 +1,5 @@
 add_executable(test_controller_core test_controller_core.cpp alloc_count.c)
-target_link_libraries(test_controller_core PRIVATE hdrac_control PkgConfig::CHECK m)
+target_link_libraries(test_controller_core PRIVATE hdrac_control hdrac_config PkgConfig::CHECK m)
 hdrac_check_suites(test_controller_core damping laws degenerate examples realtime errors)
 
 add_executable(test_controller_core_c test_controller_core_c.c)

@@ -7,7 +7,7 @@
 #include <hdrac/control/controller.hpp>
 #include <hdrac/control/damping.hpp>
 #include <hdrac/control/dddlsm.hpp>
-#include <hdrac/control/initial_pose.hpp>
+#include <hdrac/common/initial_state.hpp>
 #include <hdrac/control/orientation.hpp>
 #include <hdrac/control/simulate.hpp>
 
@@ -133,13 +133,7 @@ Vec6 random_qd(double scale) {
 }
 
 // Example start postures (section 5): right arm, elbow up, tool along +z.
-Vec6 start(Task t, const Vec3& p) {
-  Vec6 q;
-  std::string why;
-  const bool ok = initial_joints(model(), t, p, Vec4(1, 0, 0, 0), -1, +1, q, &why);
-  ck_assert_msg(ok, "%s", why.c_str());
-  return q;
-}
+Vec6 start(Task t, const Vec3& p) { return hdrac::start_joints(model(), t, p, Vec4(1, 0, 0, 0), -1, +1); }
 
 std::vector<IdealSimSample> run_example(const ControllerConfig& c, Task t, const Vec3& from, const Vec3& target,
                                         double duration, bool use_orientation = false, bool kick = false) {
@@ -634,7 +628,7 @@ START_TEST(t_example5) {
   // damping factor: the time the wrist centre needs to move 1 mm. rho2 leaves first (measured 0.126 s), then
   // rho4 and rho1 (0.153, 0.156 s), then rho3 (0.171 s); margins of at least 3 ticks between rho2 and the
   // rest and between rho1/rho4 and rho3. All reach the target (< 1 mm by 1 s, < 1e-5 m by 3 s).
-  const Vec3 from = offset_from_circle(Vec3(0, 0.1501, 0.8), 1e-4);
+  const Vec3 from = hdrac::radial_offset(Vec3(0, 0.1501, 0.8), 1e-4);
   ck_assert((from - Vec3(0, 0.1502, 0.8)).norm() < 1e-15);
   double leave[4];
   const Damping d[4] = {Damping::Rho1, Damping::Rho2, Damping::Rho3, Damping::Rho4};
@@ -759,7 +753,7 @@ START_TEST(t_bad_config) {
   auto rejects = [](const ControllerConfig& c, const char* word, const robot::Model& m) {
     try {
       Controller x(m, c);
-    } catch (const ConfigError& e) {
+    } catch (const control::ConfigError& e) {
       ck_assert_msg(std::strstr(e.what(), word) != nullptr, "message '%s' lacks '%s'", e.what(), word);
       ck_assert(std::strchr(e.what(), '\n') == nullptr);
       return;
@@ -828,7 +822,13 @@ START_TEST(t_initial_pose) {
   ck_assert(s.N < 0 && s.M > 0);
   forward_kinematics(model(), a, k);
   ck_assert((k.tool.R - Mat3::Identity()).norm() < 1e-12);
-  ck_assert(!initial_joints(model(), Task::Position, Vec3(0, 0.1, 0.8), Vec4(1, 0, 0, 0), -1, 1, q));
+  bool threw = false;
+  try {
+    hdrac::start_joints(model(), Task::Position, Vec3(0, 0.1, 0.8), Vec4(1, 0, 0, 0), -1, 1);
+  } catch (const hdrac::ConfigError& e) {
+    threw = std::string(e.what()).find("out of reach") != std::string::npos;
+  }
+  ck_assert(threw);
 }
 END_TEST
 

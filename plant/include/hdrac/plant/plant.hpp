@@ -5,6 +5,7 @@
 #pragma once
 
 #include <hdrac/common/config.hpp>
+#include <hdrac/common/initial_state.hpp>  // the start joints: hdrac::initial_joints(model, scenario)
 #include <hdrac/robot/model.hpp>
 
 #include <cstdint>
@@ -14,13 +15,6 @@
 #include "hdrac/plant/world.hpp"
 
 namespace hdrac::plant {
-
-// The start joint angles of a scenario: initial.joints, or initial.position (the wrist centre in the
-// position task, the tool point in the pose task) with initial.orientation solved by inverse kinematics on
-// the named arm/elbow branch (wrist branch q5 >= 0), the wrist centre first moved initial.singular_offset
-// metres off the N = 0 circle along the degenerated direction (radially outward, horizontally, away from
-// the joint-1 axis). Throws std::runtime_error with a one-line reason when unreachable or inconsistent.
-Vec6 initial_joints(const robot::Model& m, const Scenario& s);
 
 class Plant {
  public:
