@@ -39,6 +39,7 @@ bool within(const T* v, int n, double bound) {
 ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
   robot::Model model = robot::Model::load(scenario_.robot_path);
   core_ = std::make_unique<control::Controller>(std::move(model), scenario_.controller, scenario_.gravity);
+  config_json_ = to_json(scenario_);
 }
 
 Reject ControllerNode::check_state(const hdrac::joint_state_t& st) {
@@ -78,7 +79,7 @@ Reject ControllerNode::accept_target(const hdrac::cartesian_target_t& t) {
   tc.position = Eigen::Map<const Eigen::Vector3d>(t.position);
   tc.orientation = Eigen::Map<const Eigen::Vector4d>(t.orientation).normalized();
   tc.use_orientation = t.use_orientation;
-  config_changed_ = true;
+  changed();
   return r;
 }
 
@@ -94,10 +95,11 @@ void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t&
   in_.qd = Eigen::Map<const robot::Vec6>(st.velocity.data());
   if (!have_state_) {
     ControllerConfig& cc = scenario_.controller;
+    bool captured = false;
     if (cc.task == Task::Position && !cc.has_hold) {
       cc.has_hold = true;
       cc.hold_q456 = in_.q.tail<3>();
-      config_changed_ = true;
+      captured = true;
     }
     if (!scenario_.target.has_position) {
       robot::Kinematics k;
@@ -107,8 +109,9 @@ void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t&
       tc.position = cc.task == Task::Position ? k.wrist_center : k.tool.p;
       tc.orientation = robot::quaternion_from_rotation(k.tool.R);
       tc.use_orientation = cc.task == Task::Pose;
-      config_changed_ = true;
+      captured = true;
     }
+    if (captured) changed();
   }
   have_state_ = true;
   last_seq_ = st.seq;

@@ -49,7 +49,9 @@ class ControllerNode {
   Reject accept_target(const hdrac::cartesian_target_t& t);
 
   const Scenario& scenario() const { return scenario_; }
-  std::string config_json() const { return to_json(scenario_); }
+  // The effective configuration as JSON, rendered again only when it changes (the first state, a target),
+  // so that republishing it once a second allocates nothing.
+  const std::string& config_json() const { return config_json_; }
   // True once after a tick or target that changed the effective configuration.
   bool take_config_changed();
 
@@ -71,6 +73,11 @@ class ControllerNode {
   bool have_state_ = false;
   int64_t last_seq_ = -1;
   bool config_changed_ = false;
+  std::string config_json_;
+  void changed() {
+    config_changed_ = true;
+    config_json_ = to_json(scenario_);
+  }
   int64_t ticks_ = 0;
   int64_t rejected_[static_cast<int>(Reject::Count_)] = {};
   int64_t rejected_total_ = 0;
