@@ -36,11 +36,17 @@ def workdir(name):
     return d
 
 
-def launch(scenario, log, *flags, timeout=300):
+def launch(scenario, log, *flags, timeout=300, tries=2):
+    """tools/hdrac launch; its exit code. A run whose log lost messages because lcm-logger was starved of
+    CPU (the launcher checks and says so) is run once more, and says so here."""
     cmd = [HDRAC, "launch", os.path.join(ROOT, "scenarios", scenario), "--log", log, "--lcm-url", URL, "-q", *flags]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    if r.returncode != 0:
-        print(r.stdout, r.stderr, sep="\n")
+    for attempt in range(tries):
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        if r.returncode != 0:
+            print(r.stdout, r.stderr, sep="\n")
+        if r.returncode == 0 or "lcm-logger fell behind" not in r.stderr:
+            break
+        print(f"note: lcm-logger was starved of CPU on attempt {attempt + 1}; running {scenario} again")
     return r.returncode
 
 

@@ -2,8 +2,10 @@
 and once with DARAC: the paper's verdict in metrics, bit-exact replay of both logs, and lockstep
 determinism (a second HDRAC run gives byte-identical payloads on every deterministic channel)."""
 import math
+import struct
 
 from e2e import check, finish, launch, log_metrics, payloads, replay, workdir
+from hdrac import config_t  # (after e2e, which puts the generated types on the path)
 
 d = workdir("example2_lockstep")
 logs = {}
@@ -35,11 +37,28 @@ for scheme, log in logs.items():
 
 again = f"{d}/example2-hdrac-again.lcmlog"
 check(launch("example2.yaml", again, "--scheme", "hdrac") == 0, "hdrac again: launch exits 0")
-p1, p2 = payloads(logs["hdrac"]), payloads(again)
-for ch in ("HDRAC_STATE", "HDRAC_COMMAND", "HDRAC_STATUS", "HDRAC_CONFIG"):
-    a1, a2 = p1.get(ch, []), p2.get(ch, [])
-    n = min(len(a1), len(a2))
-    same = n > 0 and a1[:n] == a2[:n]
-    check(same and abs(len(a1) - len(a2)) <= 2,
-          f"{ch}: two lockstep runs give byte-identical payloads ({len(a1)} and {len(a2)} messages)")
+# Up to the scenario's duration (the launcher stops the run a few periods after it, by wall clock), each
+# channel carries byte-identical payloads; HDRAC_CONFIG has two publishers whose order at the same
+# simulated instant is a race, so it is compared per source. HDRAC_TIMING holds wall-clock figures.
+DURATION_US = 4_000_000
+
+
+def deterministic(log):
+    out = {}
+    for ch, msgs in payloads(log).items():
+        for data in msgs:
+            utime = struct.unpack(">q", data[8:16])[0]  # every hdrac type starts with int64 utime
+            if utime > DURATION_US or ch == "HDRAC_TIMING":
+                continue
+            key = (ch, config_t.decode(data).source) if ch == "HDRAC_CONFIG" else (ch,)
+            out.setdefault(key, []).append(data)
+    return out
+
+
+p1, p2 = deterministic(logs["hdrac"]), deterministic(again)
+check(len(p1.get(("HDRAC_STATE",), [])) == 1334, "the first run has a state every 3 ms up to 4 s (1334)")
+for key in sorted(set(p1) | set(p2)):
+    a1, a2 = p1.get(key, []), p2.get(key, [])
+    check(len(a1) > 0 and a1 == a2, f"{'/'.join(key)}: two lockstep runs give byte-identical payloads "
+                                    f"({len(a1)} and {len(a2)} messages up to 4 s)")
 finish()
