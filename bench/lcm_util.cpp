@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include <hdrac/common/clock.hpp>
+#include <hdrac/controller_timing_t.hpp>
 
 namespace hdrac::bench {
 
@@ -46,6 +47,20 @@ void RoundTripper::on_answer(const lcm_recv_buf_t* rbuf, const char*, void* user
   } else {
     ++self->other_;
   }
+}
+
+void RoundTripper::subscribe_timing() {
+  lcm_subscription_t* s = lcm_subscribe(lcm_, "HDRAC_TIMING", &RoundTripper::on_timing, this);
+  lcm_subscription_set_queue_capacity(s, 1000);
+}
+
+void RoundTripper::on_timing(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* self = static_cast<RoundTripper*>(user);
+  if (!self->collect_) return;
+  controller_timing_t t;
+  if (t.decode(rbuf->data, 0, int(rbuf->data_size)) != int(rbuf->data_size)) return;
+  self->compute_.push_back(t.compute_ns);
+  self->latency_.push_back(t.latency_ns);
 }
 
 int64_t RoundTripper::once(const std::string& channel, const std::vector<uint8_t>& payload, int64_t seq,

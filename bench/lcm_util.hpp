@@ -27,9 +27,18 @@ class RoundTripper {
   // int64 at kSeqOffset equals `seq`. Returns the round trip in ns, or -1 on a timeout.
   int64_t once(const std::string& channel, const std::vector<uint8_t>& payload, int64_t seq, double timeout_s);
   int64_t other_answers() const { return other_; }
+  // Also decodes HDRAC_TIMING (controller_timing_t) while collecting is on: the controller's own view of
+  // each tick (compute_ns, latency_ns = state arrival -> after the status publish).
+  void subscribe_timing();
+  void collect_timing(bool on) { collect_ = on; }
+  const std::vector<int64_t>& timing_compute_ns() const { return compute_; }
+  const std::vector<int64_t>& timing_latency_ns() const { return latency_; }
 
  private:
   static void on_answer(const lcm_recv_buf_t* rbuf, const char*, void* user);
+  static void on_timing(const lcm_recv_buf_t* rbuf, const char*, void* user);
+  bool collect_ = false;
+  std::vector<int64_t> compute_, latency_;
   lcm_t* lcm_ = nullptr;
   lcm_subscription_t* sub_ = nullptr;
   int64_t want_ = -1, got_at_ = -1, other_ = 0;

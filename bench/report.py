@@ -66,6 +66,10 @@ def main():
         out.append(f"| round trip state → command through hdrac-controller (lockstep), p50 / p99 / max | "
                    f"{pct(rt['controller'])} | raw LCM ping-pong {rt['state_bytes']} B / {rt['command_bytes']} B: "
                    f"{pct(rt['raw_lcm_ping_pong'])} | {r(rr['p50'])} / {r(rr['p99'])} / {r(rr['max'])} |")
+        ov = rt.get("controller_own_view")
+        if ov:
+            out.append(f"| · inside the controller (HDRAC_TIMING): compute / arrival → command and status published, p50 | "
+                       f"{us(ov['compute']['p50_us'])} / {us(ov['arrival_to_publish']['p50_us'])} | | |")
         a = rt["controller_steady_state_allocations"]
         if a.get("ok"):
             out.append(f"| hdrac-controller heap allocations over {a['ticks']} lockstep round trips (loop thread) | "

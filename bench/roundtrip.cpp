@@ -125,6 +125,7 @@ void section_round_trip(const Options& o, Json& j) {
     const int64_t warmup = o.quick ? 50 : 300;
 
     RoundTripper to_pong(o.lcm_url, pong_ch), to_ctl(o.lcm_url, "HDRAC_COMMAND");
+    to_ctl.subscribe_timing();
     Run raw, ctl;
     long ctl_rss_kb = -1, pong_rss_kb = -1;
     std::vector<AllocSnapshot> snaps;
@@ -176,7 +177,9 @@ void section_round_trip(const Options& o, Json& j) {
           kill(c.pid, SIGUSR1);
           if (!alloc_snapshots(alloc_file, 1, 2.0, snaps)) alloc_error = "no snapshot from the shim (is it preloaded?)";
         }
+        to_ctl.collect_timing(true);
         drive(to_ctl, "HDRAC_STATE", q0, period, cseq, per_round, ctl);
+        to_ctl.collect_timing(false);
         cseq += per_round;
         if (with_shim && alloc_error.empty()) {
           sleep_s(0.005);
@@ -207,6 +210,14 @@ void section_round_trip(const Options& o, Json& j) {
     write_us(j, "raw_lcm_ping_pong", sr);
     j.kv("raw_timeouts", raw.timeouts);
     write_ratios(j, "ratio_controller_over_raw", sc2, sr);
+    {
+      const Summary tc = summarize(to_ctl.timing_compute_ns()), tl = summarize(to_ctl.timing_latency_ns());
+      j.begin_object("controller_own_view");
+      j.kv("what", "HDRAC_TIMING of the measured ticks: compute_ns (the core tick) and latency_ns (state arrival in the daemon -> after its command and status publishes)");
+      write_us(j, "compute", tc);
+      write_us(j, "arrival_to_publish", tl);
+      j.end_object();
+    }
     j.begin_object("controller_overhead_us")
         .kv("p50", (sc2.p50 - sr.p50) / 1e3)
         .kv("what", "controller p50 - raw p50: decode, validation, the tick, encode of command and status, the status publish")
