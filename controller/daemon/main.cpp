@@ -110,6 +110,13 @@ struct Daemon {
     }
   }
 
+  // Free entries in the receive queues: the most packets one handle_until() may dispatch without a drop.
+  int free_slots() const {
+    int f = std::min(state_q.depth() - state_q.pending(), target_q.depth() - target_q.pending());
+    if (replay) f = std::min(f, config_q.depth() - config_q.pending());
+    return f;  // callers serve only while it is > 0 (it is the full depth right after a drain)
+  }
+
   int64_t rejected() { return node().rejected() + undecodable + state_q.dropped_oversize() + target_q.dropped_oversize(); }
 
   void publish_config(int64_t utime) {
@@ -221,7 +228,7 @@ struct Daemon {
     while (!stop_requested()) {
       const int64_t now = mono_ns();
       const int64_t wake = last_fresh_mono + silence_ns * (stale ? 2 : 1);
-      bus.handle_until(std::max(wake, now + 1'000'000));
+      bus.handle_until(std::max(wake, now + 1'000'000), free_slots());
       if (stop_requested()) break;
       if (replay) drain_configs();
       drain_targets();
@@ -250,13 +257,14 @@ struct Daemon {
       // Copy packets in until the deadline: handle_until returns after the first batch, and a loop that
       // then slept to the deadline left LCM's own subscription queue (64) to overflow, silently, under a
       // burst (seen with the fault injector: 15 % of the hostile states never counted, the watchdog firing).
-      while (mono_ns() < loop.deadline_ns() && !stop_requested()) bus.handle_until(loop.deadline_ns());
+      // Batches never exceed the free entries of our queues, so nothing is dropped on the way in; what
+      // does not fit waits in LCM's queue (4096) for the tick.
+      while (mono_ns() < loop.deadline_ns() && !stop_requested() && free_slots() > 0)
+        bus.handle_until(loop.deadline_ns(), free_slots());
       const RateLoop::Tick t = loop.wait();
       if (stop_requested() || t.interrupted) continue;
       overruns = loop.overruns();
       lateness_ns = t.lateness_ns;
-      bus.handle_pending();
-      drain_targets();
       Received rx;
       int64_t newest_mono = 0;
       // After a stall of the loop itself (SIGSTOP, a long preemption) longer than the watchdog, the kernel
@@ -265,17 +273,22 @@ struct Daemon {
       // Discard every state for one watchdog interval, then resume on the newest.
       if (t.missed >= node().scenario().controller.watchdog_periods) resync_until = mono_ns() + watchdog_ns;
       const bool resyncing = mono_ns() < resync_until;
-      while (state_q.pop(rx)) {
-        if (resyncing) continue;
-        if (!decode_state(rx, state) || state.seq == last_used_seq) continue;
-        // Several states in one period: each must also be newer than the newest so far (seq 0: a restart).
-        if (have_newest && state.seq <= newest.seq && state.seq != 0) {
-          node().count_rejected(state.seq == newest.seq ? Reject::Duplicate : Reject::OutOfOrder);
-          continue;
+      // Take everything waiting (our queues, then LCM's backlog, a queue's worth at a time).
+      for (int round = 0; round < 64; ++round) {
+        drain_targets();
+        while (state_q.pop(rx)) {
+          if (resyncing) continue;
+          if (!decode_state(rx, state) || state.seq == last_used_seq) continue;
+          // Several states in one period: each must also be newer than the newest so far (seq 0: a restart).
+          if (have_newest && state.seq <= newest.seq && state.seq != 0) {
+            node().count_rejected(state.seq == newest.seq ? Reject::Duplicate : Reject::OutOfOrder);
+            continue;
+          }
+          std::swap(state, newest);
+          have_newest = true;
+          newest_mono = rx.recv_mono_ns;
         }
-        std::swap(state, newest);
-        have_newest = true;
-        newest_mono = rx.recv_mono_ns;
+        if (bus.handle_pending(free_slots()) == 0) break;
       }
       if (have_newest) {
         have_newest = false;
