@@ -21,12 +21,17 @@ function(hdrac_fault_test name script)
   endif()
 endfunction()
 
+# Serial: a lockstep pair runs flat out and the injector takes a core; two at once starve each other's
+# lcm-logger and receive threads on 2 cores.
 foreach(mode lockstep realtime)
   foreach(target controller plant)
-    if(mode STREQUAL realtime)
-      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target})
+    if(mode STREQUAL lockstep)
+      # Beside a flat-out lockstep pair (~6500 messages/s) and the injector, lcm-logger (LCM's default
+      # subscription queue of 30) lost 0.01..0.4 % of the messages even at SCHED_FIFO on 2 cores: up to 1 % tolerated
+      # here and reported (figure log_missing); the soak holds the log to zero loss at a real rate.
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --rate 2500 --log-loss-tolerance 1e-2)
     else()
-      hdrac_fault_test(hostile.${mode}.${target} hostile.py ARGS --mode ${mode} --target ${target})
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target})
     endif()
   endforeach()
 endforeach()

@@ -37,6 +37,8 @@ def main():
     ap.add_argument("--port", type=int, default=F.PORT)
     ap.add_argument("--raw-udp", type=int, default=500)
     ap.add_argument("--raw-kind", default="safe")
+    ap.add_argument("--log-loss-tolerance", type=float, default=0.0,
+                    help="fraction of messages the log may miss (lcm-logger's limit beside a flat-out lockstep pair)")
     a = ap.parse_args()
     name = f"hostile.{a.mode}.{a.target}"
     T = F.Failures(name)
@@ -86,6 +88,7 @@ def main():
     pstatus = F.genuine(ev, "HDRAC_PLANT_STATUS", injected)
 
     # --- the log keeps every message -----------------------------------------------------------------
+    log_missing = {}
     for ch, ds in man["digests"].items():
         in_log = {}
         for e in ev:
@@ -97,11 +100,17 @@ def main():
         for d, k in zip(ds, man["classes"][ch]):
             if d not in in_log:
                 lost[k] = lost.get(k, 0) + 1
-        T.check(found == len(ds), f"log holds every injected HDRAC_{ch} payload: {found} of {len(ds)}"
-                + (f" (missing by class: {lost})" if lost else ""))
+        allowed = int(a.log_loss_tolerance * len(ds))
+        T.check(len(ds) - found <= allowed, f"log holds every injected HDRAC_{ch} payload: {found} of {len(ds)}"
+                + (f" (missing by class: {lost})" if lost else "") + (f" (tolerated: {allowed})" if allowed else ""))
+        log_missing[ch] = len(ds) - found
     seqs = [s.msg.seq for s in states if not s.msg.flags & F.FLAG_RESEND]
     gaps, missing = F.seq_gaps(seqs)
-    T.check(len(seqs) > 100 and gaps == 0, f"genuine states in the log: {len(seqs)}, seq gaps {gaps} ({missing} missing)")
+    allowed = int(a.log_loss_tolerance * len(seqs))
+    T.check(len(seqs) > 100 and missing <= allowed,
+            f"genuine states in the log: {len(seqs)}, seq gaps {gaps} ({missing} missing)" + (f" (tolerated: {allowed})" if allowed else ""))
+    log_missing["genuine STATE"] = missing
+    T.figure("log_missing", log_missing)
     T.figure("genuine_states", len(seqs))
     drops = F.logger_drops(logger.output())
     T.check(drops == 0, f"the logger reports {drops} dropped messages")
@@ -145,26 +154,32 @@ def main():
         if ps is None:
             T.check(False, "plant status in the log")
         else:
-            # the plant's counters by class; utime far ahead has no counter of its own: it must be in `rejected`
+            # The plant's counters by class. Malformed classes are caught by the first checks, whatever the
+            # timing; a valid-looking command (ooo, dup, future, big) is caught by whichever of the seq,
+            # utime, plausibility and duplicate rules it meets first, which depends on how old the genuine
+            # command it was made from is when it arrives: those four are compared as a group, and each
+            # counter must hold at least 90 % of its own class.
+            seq_like = ps.rejected_seq + ps.duplicates + ps.rejected_utime + ps.rejected_over_limit + ps.clipped
             exp = {
                 "rejected_undecodable": c["random"] + c["truncated"] + c["fingerprint"],
                 "rejected_num_joints + dropped": c["num_joints"] + c["huge"],
                 "rejected_non_finite": c["nan"] + c["inf"],
-                "rejected_seq": c["ooo"],
-                "clipped + rejected_over_limit": c["big"],
-                "duplicates": c["dup"],
-                "rejected + dropped": sum(c[k] for k in ("random", "truncated", "fingerprint", "num_joints", "huge",
-                                                        "nan", "inf", "ooo", "future")) + ps.rejected_over_limit,
+                "rejected_seq + duplicates + rejected_utime + rejected_over_limit + clipped":
+                    c["ooo"] + c["dup"] + c["future"] + c["big"],
+                "rejected + dropped + duplicates + clipped": man["total"],
             }
             got = {
                 "rejected_undecodable": ps.rejected_undecodable,
                 "rejected_num_joints + dropped": ps.rejected_num_joints + ps.dropped,
                 "rejected_non_finite": ps.rejected_non_finite,
-                "rejected_seq": ps.rejected_seq,
-                "clipped + rejected_over_limit": ps.clipped + ps.rejected_over_limit,
-                "duplicates": ps.duplicates,
-                "rejected + dropped": ps.rejected + ps.dropped,
+                "rejected_seq + duplicates + rejected_utime + rejected_over_limit + clipped": seq_like,
+                "rejected + dropped + duplicates + clipped": ps.rejected + ps.dropped + ps.duplicates + ps.clipped,
             }
+            for counter, cls in (("rejected_seq", "ooo"), ("duplicates", "dup"), ("rejected_utime", "future")):
+                v = getattr(ps, counter)
+                T.check(v >= 0.9 * c[cls], f"plant {counter} {v} holds >= 90 % of the {c[cls]} {cls} commands")
+            v = ps.rejected_over_limit + ps.clipped
+            T.check(v >= 0.9 * c["big"], f"plant rejected_over_limit + clipped {v} holds >= 90 % of the {c['big']} 1e308 commands")
             for k, v in exp.items():
                 T.check(got[k] == v, f"plant {k}: {got[k]} == sent {v}")
             applied = [s.msg for s in states]
@@ -172,8 +187,8 @@ def main():
             T.check(nf == 0 and bey == 0, f"applied torques in {len(applied)} states: {nf} non-finite, {bey} beyond the limits")
             T.figure("plant_counters", {k: getattr(ps, k) for k in (
                 "commands_received", "commands_applied", "duplicates", "rejected", "rejected_undecodable",
-                "rejected_num_joints", "rejected_non_finite", "rejected_seq", "rejected_over_limit", "clipped",
-                "dropped")})
+                "rejected_num_joints", "rejected_non_finite", "rejected_seq", "rejected_utime", "rejected_over_limit",
+                "clipped", "dropped")})
     T.finish()
 
 
