@@ -220,6 +220,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     pc.reject_over_limit = action == "reject";
     p.number("lockstep_timeout", pc.lockstep_timeout, 0, 60, true);
     p.integer("lockstep_resends", pc.lockstep_resends, 0, 100000);
+    p.number("lockstep_max_rate", pc.lockstep_max_rate, 0, 1e7);
     p.integer("stale_periods", pc.stale_periods, 1, 1000);
     Section m = p.section("mismatch");
     m.vector<6>("friction", pc.friction);
@@ -381,6 +382,8 @@ std::string to_json(const Scenario& s) {
   o << ", \"enforce_torque_limits\": " << (p.enforce_torque_limits ? "true" : "false")
     << ", \"torque_limit_action\": \"" << (p.reject_over_limit ? "reject" : "clip") << "\", \"lockstep_timeout\": ";
   json_number(o, p.lockstep_timeout);
+  o << ", \"lockstep_max_rate\": ";
+  json_number(o, p.lockstep_max_rate);
   o << ", \"lockstep_resends\": " << p.lockstep_resends << ", \"stale_periods\": " << p.stale_periods
     << ", \"mismatch\": {\"friction\": ";
   json_vector(o, p.friction);

@@ -8,6 +8,8 @@
 //     (FLAG_BRAKING) until fresh commands come. Before the first command the brake holds the start pose.
 // Exit: 0 on SIGINT/SIGTERM or --duration reached, 2 on bad arguments/configuration, 1 when LCM cannot be
 // opened, 3 on a fault (lockstep timeout, ODE failure).
+#include <time.h>
+
 #include <hdrac/common/bus.hpp>
 #include <hdrac/common/cli.hpp>
 #include <hdrac/common/clock.hpp>
@@ -21,6 +23,7 @@
 #include <hdrac/plant_status_t.hpp>
 
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -138,6 +141,8 @@ int Daemon::run_lockstep() {
   int32_t next_flags = 0;
   int resends_here = 0;
   int64_t deadline = mono_ns() + timeout_ns;
+  const double max_rate = scenario.plant.lockstep_max_rate;
+  const int64_t pace_ns = max_rate > 0 ? std::llround(1e9 / max_rate) : 0, pace_start = mono_ns();
   robot::Vec6 tau;
   while (!common::stop_requested()) {
     bus->handle_until(deadline, commands.depth() - commands.pending());
@@ -162,6 +167,11 @@ int Daemon::run_lockstep() {
       if (!integrate(tau, false)) return fault(kDiverged, plant->utime());
       next_flags = (clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
       pending_flags = 0;
+      if (pace_ns > 0) {  // plant.lockstep_max_rate: wait for this state's slot on the wall clock
+        const timespec ts = common::to_timespec(pace_start + (seq + 1) * pace_ns);
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && !common::stop_requested()) {
+        }
+      }
       publish_state(next_flags, plant->utime());
       if (plant->utime() >= next_config_utime) {
         publish_config(plant->utime());

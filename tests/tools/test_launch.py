@@ -62,7 +62,8 @@ class Launch(unittest.TestCase):
             self.assertEqual(argv[1:3], ["--config", self.scenario])
             sets = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]
             self.assertEqual(sets, ["controller.scheme=darac", "controller.damping=rho3",
-                                    "controller.period=0.004", "duration=0.4", "controller.kp=100"])
+                                    "controller.period=0.004", "duration=0.4", "plant.lockstep_max_rate=600.0",
+                                    "controller.kp=100"])
             self.assertIn("--lockstep", argv)
             self.assertEqual(argv[argv.index("--lcm-url") + 1], URL)
             self.assertEqual(self.stopped_by(role)["sig"], signal.SIGTERM)

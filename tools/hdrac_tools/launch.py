@@ -53,6 +53,12 @@ def parser():
     mode.add_argument("--lockstep", dest="realtime", action="store_false", help="(default)")
     mode.add_argument("--realtime", dest="realtime", action="store_true")
     p.set_defaults(realtime=False)
+    p.add_argument("--lockstep-rate", type=float, default=600.0, metavar="HZ",
+                   help="lockstep: at most HZ periods per wall second (plant.lockstep_max_rate; default 600, "
+                        "0: as fast as the pair goes). lcm-logger keeps at most 30 messages queued per "
+                        "subscription and drops the rest silently when it falls behind; unpaced on a busy "
+                        "2-core machine it lost messages in about half the runs, at 600 in none. The states "
+                        "do not depend on it")
     p.add_argument("--log", metavar="FILE",
                    help="default out/<name>-<scheme>[-<variant>][-<task>][-<damping>][-realtime].lcmlog")
     p.add_argument("--lcm-url", metavar="URL",
@@ -101,6 +107,10 @@ def overrides(args):
         if not args.duration > 0:
             raise ToolError("--duration must be positive")
         sets.append(f"duration={args.duration!r}")
+    if not args.realtime:
+        if not args.lockstep_rate >= 0:
+            raise ToolError("--lockstep-rate must be >= 0")
+        sets.append(f"plant.lockstep_max_rate={args.lockstep_rate!r}")
     for s in args.sets:
         if "=" not in s or not s.split("=", 1)[0]:
             raise ToolError(f"--set {s!r}: expected KEY=VALUE")

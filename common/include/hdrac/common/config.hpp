@@ -70,6 +70,8 @@ struct PlantConfig {
   bool reject_over_limit = false;       // when enforcing: reject instead of clip
   double lockstep_timeout = 0.2;        // wall s to wait for the answering command
   int lockstep_resends = 25;            // resends of an unanswered state before a fault
+  double lockstep_max_rate = 0;         // lockstep: at most this many periods per wall second (0: no limit);
+                                        // pacing only, the states do not depend on it
   int stale_periods = 3;                // real-time: older commands are stale -> brake
   Eigen::Matrix<double, 6, 1> friction = Eigen::Matrix<double, 6, 1>::Zero();  // viscous, N m s/rad
   double payload = 0.0;                 // kg at the tool point
