@@ -39,6 +39,8 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   std::array<hdrac::joint_state_t, kKeep> states;
   std::array<bool, kKeep> have{};
   for (auto& s : states) common::prepare(s, 6);
+  hdrac::joint_state_t scratch;
+  common::prepare(scratch, 6);
   hdrac::joint_torque_t logged, cmd;
   common::prepare(logged, 6);
   common::prepare(cmd, 6);
@@ -50,22 +52,22 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f.log)) {
     std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> hold(ev, lcm_eventlog_free_event);
     ++r.events;
-    const std::string channel(ev->channel, ev->channellen);
+    const auto is = [&](const std::string& name) {
+      return size_t(ev->channellen) == name.size() && std::memcmp(ev->channel, name.data(), name.size()) == 0;
+    };
     common::Received rx;
     rx.data = static_cast<const uint8_t*>(ev->data);
     rx.size = ev->datalen;
-    if (channel == ch_state) {
-      hdrac::joint_state_t st;
-      common::prepare(st, 6);
-      if (common::decode_joint_state(rx, 6, st) != common::DecodeResult::Ok) {
+    if (is(ch_state)) {
+      if (common::decode_joint_state(rx, 6, scratch) != common::DecodeResult::Ok) {
         ++r.undecodable;
         continue;
       }
       ++r.states;
-      const int slot = int(((st.seq % kKeep) + kKeep) % kKeep);
-      states[slot] = st;
+      const int slot = int(((scratch.seq % kKeep) + kKeep) % kKeep);
+      std::swap(states[slot], scratch);  // both keep their capacity: no allocation per state
       have[slot] = true;
-    } else if (channel == ch_config) {
+    } else if (is(ch_config)) {
       if (config.decode(ev->data, 0, ev->datalen) != ev->datalen) {
         ++r.undecodable;
         continue;
@@ -79,7 +81,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
       }
       config_text = config.text;
       ++r.configs;
-    } else if (channel == ch_cmd) {
+    } else if (is(ch_cmd)) {
       const int64_t index = r.commands++;
       if (common::decode_joint_torque(rx, 6, logged) != common::DecodeResult::Ok) {
         ++r.undecodable;
