@@ -24,6 +24,9 @@ struct Options {
   // Experiment (--promote-lcm-threads): in section jitter, move the daemons' other threads (LCM's receive
   // thread, created before setup_realtime and so left SCHED_OTHER) to SCHED_FIFO at rt_priority.
   bool promote_lcm_threads = false;
+  // Experiment (--plant-priority P): in section jitter, every thread of hdrac-plant --realtime is moved to
+  // SCHED_FIFO P (0: left as the plant sets itself).
+  int plant_priority = 0;
   // Section lockstep: lcm-logger at SCHED_FIFO 1 as tools/hdrac launch runs it (default), or left at the
   // default scheduler (--logger-sched other), to compare.
   bool logger_fifo = true;

@@ -31,7 +31,7 @@ using common::mono_ns;
 
 struct Collect {
   bool on = false;
-  std::vector<int64_t> lateness;
+  std::vector<int64_t> lateness, latency;
   int64_t ticks = 0, first_overruns = -1, last_overruns = 0;
 };
 
@@ -42,6 +42,7 @@ void on_timing(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   ++c->ticks;
   if (!c->on) return;
   c->lateness.push_back(t.lateness_ns);
+  c->latency.push_back(t.latency_ns);
   if (c->first_overruns < 0) c->first_overruns = t.overruns;
   c->last_overruns = t.overruns;
 }
@@ -108,14 +109,14 @@ Cyclic cyclictest(const Options& o, int interval_us, int64_t loops) {
   return r;
 }
 
-// Moves every thread of `pid` but its main thread to SCHED_FIFO `prio`; returns how many were moved.
-int promote_threads(pid_t pid, int prio) {
+// Moves every thread of `pid` (but its main thread unless `all`) to SCHED_FIFO `prio`; returns how many.
+int promote_threads(pid_t pid, int prio, bool all = false) {
   int n = 0;
   DIR* d = opendir(("/proc/" + std::to_string(pid) + "/task").c_str());
   if (!d) return 0;
   while (dirent* e = readdir(d)) {
     const pid_t tid = pid_t(std::atoi(e->d_name));
-    if (tid <= 0 || tid == pid) continue;
+    if (tid <= 0 || (tid == pid && !all)) continue;
     sched_param sp{};
     sp.sched_priority = prio;
     if (sched_setscheduler(tid, SCHED_FIFO, &sp) == 0) ++n;
@@ -180,6 +181,11 @@ void section_jitter(const Options& o, Json& j) {
         sleep_s(0.2);
         promoted = promote_threads(ctl.pid, o.rt_priority) + promote_threads(plant.pid, o.rt_priority);
       }
+      int plant_threads_moved = 0;
+      if (o.plant_priority > 0) {
+        if (!o.promote_lcm_threads) sleep_s(0.2);
+        plant_threads_moved = promote_threads(plant.pid, o.plant_priority, true);
+      }
       serve_until(mono_ns() + int64_t(warm * 1e9));
       if (col.ticks == 0) throw std::runtime_error("no HDRAC_TIMING from hdrac-controller --realtime at " + std::to_string(hz) + " Hz");
       kill(ctl.pid, SIGUSR1);
@@ -203,9 +209,13 @@ void section_jitter(const Options& o, Json& j) {
       j.kv("rate_hz", hz).kv("interval_us", interval_us);
       write_us(j, "controller_lateness", sd);
       j.kv("controller_ticks_reported", int64_t(col.lateness.size()));
+      // State arrival -> command and status published: how long before the deadline the state came (the
+      // two loops' phase), plus the tick's own work.
+      write_us(j, "controller_state_arrival_to_publish", summarize(col.latency));
       j.kv("controller_periods_in_window", int64_t(std::llround(window * hz)));
       j.kv("controller_overruns_in_window", col.first_overruns >= 0 ? col.last_overruns - col.first_overruns : 0);
       j.kv("lcm_threads_promoted_to_fifo", promoted);
+      if (o.plant_priority > 0) j.kv("plant_threads_at_priority", o.plant_priority).kv("plant_threads_moved", plant_threads_moved);
       j.kv("controller_fifo_granted", ctl_log.find("SCHED_FIFO not permitted") == std::string::npos);
       j.kv("controller_mlockall_granted", ctl_log.find("mlockall not permitted") == std::string::npos);
       if (cy.ok) {

@@ -31,7 +31,7 @@ void usage() {
   std::printf(
       "usage: %s [-o FILE] [--quick] [--only SECTION[,SECTION...]] [--ticks N] [--round-trips N]\n"
       "       [--jitter-seconds S] [--priority P] [--keep DIR] [--promote-lcm-threads]\n"
-      "       [--logger-sched fifo|other]\n"
+      "       [--logger-sched fifo|other] [--plant-priority P]\n"
       "The hdrac benchmarks, one JSON document on stdout (or in FILE):\n"
       "  tick        controller tick of every scheme x form x task vs the same tick on Orocos KDL,\n"
       "              allocation count around the tick (must be 0)\n"
@@ -42,6 +42,8 @@ void usage() {
       "  jitter      wake-up lateness of the controller's real-time loop at 1 and 4 kHz vs cyclictest\n"
       "--promote-lcm-threads: an experiment for section jitter: the daemons' LCM receive threads (left\n"
       "SCHED_OTHER by setup_realtime) are moved to SCHED_FIFO at the same priority.\n"
+      "--plant-priority P: an experiment for section jitter: every thread of hdrac-plant --realtime is moved\n"
+      "to SCHED_FIFO P (e.g. below the controller's).\n"
       "--logger-sched: lcm-logger's scheduling in section lockstep: fifo (priority 1, as tools/hdrac launch\n"
       "runs it; the default) or other.\n"
       "--quick: short runs of every section (tests). Default: about 3 minutes. LCM runs in a private\n"
@@ -115,6 +117,8 @@ int main(int argc, char** argv) {
       const std::string v = value();
       if (v != "fifo" && v != "other") die_usage("--logger-sched wants fifo or other");
       o.logger_fifo = v == "fifo";
+    } else if (a == "--plant-priority") {
+      o.plant_priority = int(number(value()));
     } else if (a == "--promote-lcm-threads") {
       o.promote_lcm_threads = true;
     } else if (a == "--keep") {
