@@ -5,7 +5,7 @@
 
   plant       kill -9 the plant mid-run. Real time: the controller's first FAULT_STALE_STATE status comes
               within 3 periods of the first missing state (the plant's next state was due one period after
-              its last); lockstep: within its silence bound, max(3 periods, 100 ms) + 2 periods. No command
+              its last); lockstep: within its silence bound, max(3 periods, 100 ms), + 20 ms. No command
               after the last state but the answer to it. A new plant: control resumes (commands answer its
               states, faults clear, the plant stops braking within 5 periods), the first command after the
               resume differs from the last one before the kill by at most TORQUE_JUMP_NM per joint.
@@ -102,8 +102,8 @@ def case_plant(T, a, wd, u, scen, log):
     if a.mode == "realtime":
         T.check(due_ms <= 3 * PERIOD_S * 1e3, f"real time: fault {due_ms:.2f} ms after the first missing state <= 3 periods")
     else:
-        bound = 100.0 + 2 * PERIOD_S * 1e3
-        T.check(detect_ms <= bound, f"lockstep: fault {detect_ms:.1f} ms after the last state <= {bound:g} ms (silence bound)")
+        bound = 100.0 + 20.0  # the silence bound max(3 periods, 100 ms), plus 20 ms of wake-up slack
+        T.check(detect_ms <= bound, f"lockstep: fault {detect_ms:.1f} ms after the last state <= {bound:g} ms (silence bound + 20 ms)")
     cmds_after = [e for e in cm if last.utime < e.utime < t_restart and e.msg.state_seq != last.msg.seq]
     T.check(len(cmds_after) == 0, f"no command after the plant's death but the answer to its last state ({len(cmds_after)})")
     T.check(len(st2) > 100, f"the restarted plant published {len(st2)} states")
