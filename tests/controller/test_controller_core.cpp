@@ -20,8 +20,7 @@
 #include <check.h>  // after the standard headers: it defines a macro named fail
 
 extern "C" {
-extern volatile int alloc_count_enabled;
-extern volatile long alloc_count;
+#include "alloc_count.h"
 }
 
 using namespace hdrac;
@@ -669,23 +668,24 @@ START_TEST(t_no_allocation) {
   Output out;
   long steps = 0;
   Eigen::internal::set_is_malloc_allowed(false);
-  alloc_count = 0;
-  alloc_count_enabled = 1;
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
   for (const Controller& c : ctls)
     for (const Input& in : inputs) {
       c.step(in, out);
       ++steps;
     }
-  alloc_count_enabled = 0;
+  hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
+  const long during = hdrac_alloc_count() - before;
   ck_assert_int_eq(steps, 4 * 3 * 2 * 4);
-  ck_assert_msg(alloc_count == 0, "%ld allocations in %ld steps", alloc_count, steps);
+  ck_assert_msg(during == 0, "%ld allocations in %ld steps", during, steps);
   // The counter does count: a vector push allocates.
-  alloc_count_enabled = 1;
+  hdrac_alloc_counting(1);
   std::vector<int>* v = new std::vector<int>(10);
-  alloc_count_enabled = 0;
+  hdrac_alloc_counting(0);
   delete v;
-  ck_assert_int_ge(alloc_count, 1);
+  ck_assert_int_ge(hdrac_alloc_count() - before, 1);
 }
 END_TEST
 

@@ -1,18 +1,21 @@
-/* A counting allocator for the no-allocation test: malloc, calloc, realloc and the aligned allocators of the
- * whole process (libstdc++'s operator new, Eigen's aligned_malloc, the model library) come through here and
- * are counted while alloc_count_enabled is set. Memory is glibc's, so glibc's free releases it. */
+/* The counting allocator: see alloc_count.h. Memory is glibc's, so glibc's free releases it. */
 #include <stddef.h>
+
+#include "alloc_count.h"
 
 extern void* __libc_malloc(size_t);
 extern void* __libc_calloc(size_t, size_t);
 extern void* __libc_realloc(void*, size_t);
 extern void* __libc_memalign(size_t, size_t);
 
-volatile int alloc_count_enabled = 0;
-volatile long alloc_count = 0;
+static __thread int counting __attribute__((tls_model("initial-exec")));
+static volatile long count_total;
+
+void hdrac_alloc_counting(int on) { counting = on; }
+long hdrac_alloc_count(void) { return __atomic_load_n(&count_total, __ATOMIC_RELAXED); }
 
 static void count(void) {
-  if (alloc_count_enabled) ++alloc_count;
+  if (counting) __atomic_add_fetch(&count_total, 1, __ATOMIC_RELAXED);
 }
 void* malloc(size_t n) {
   count();
