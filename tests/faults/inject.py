@@ -125,13 +125,16 @@ class Injector:
             self.command = m
 
     def pump(self, timeout_ms=0):
+        """Handles incoming packets for timeout_ms (all of it: the pacing relies on it), then what is queued."""
         fd = self.lc.fileno()
+        end = time.monotonic() + timeout_ms / 1000.0
         while True:
-            r, _, _ = select.select([fd], [], [], timeout_ms / 1000.0)
-            if not r:
+            left = end - time.monotonic()
+            r, _, _ = select.select([fd], [], [], max(0.0, left))
+            if r:
+                self.lc.handle()
+            elif left <= 0:
                 return
-            self.lc.handle()
-            timeout_ms = 0
 
     # ---- payloads -------------------------------------------------------------------------------------
     def valid(self, ch):
