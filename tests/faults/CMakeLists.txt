@@ -57,3 +57,6 @@ hdrac_next_port(soak_port)
 add_test(NAME faults.soak COMMAND ${CMAKE_SOURCE_DIR}/scripts/soak.sh)
 set_tests_properties(faults.soak PROPERTIES LABELS soak TIMEOUT 900 RUN_SERIAL TRUE
   ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};SOAK_PORT=${soak_port};SOAK_OUT=${CMAKE_BINARY_DIR}/soak")
+
+# Garbage LCM fragment headers (LC03): the daemons survive and recover (the loss during it is a figure).
+hdrac_fault_test(lc03.realtime lc03.py SERIAL)
