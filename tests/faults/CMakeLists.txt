@@ -48,6 +48,8 @@ hdrac_fault_test(kill.launcher.realtime kill.py SERIAL ARGS --case launcher --mo
 # ttl=1), 10 % loss and 1 ms delay each way (netem, or relay.py where the kernel has no netem).
 hdrac_fault_test(twohosts.realtime twohosts.py SERIAL ARGS --mode realtime)
 hdrac_fault_test(twohosts.lockstep twohosts.py SERIAL ARGS --mode lockstep)
+# without real root (tests/netns-run falls back to a user namespace) ip netns add is refused: skipped, said so
+set_tests_properties(faults.twohosts.realtime faults.twohosts.lockstep PROPERTIES SKIP_RETURN_CODE 77)
 
 # Isolation: two pairs on one URL, different --channel-prefix.
 hdrac_fault_test(isolation isolation.py)

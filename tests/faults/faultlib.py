@@ -138,7 +138,21 @@ def logger_argv(lcm_url, path, prefix="", rt=True):
     drops silently (its own drop count covers only its disk queue) when its loop falls 30 messages behind:
     on 2 busy cores that happened to ~10 % of a burst. Under SCHED_FIFO (as root) it keeps up."""
     argv = [LOGGER, "-f", f"--lcm-url={lcm_url}", f"--channel={re.escape(prefix)}HDRAC_.*", path]
-    return (["chrt", "-f", "20"] + argv) if rt and os.geteuid() == 0 else argv
+    return (["chrt", "-f", "20"] + argv) if rt and can_fifo() else argv
+
+
+_CAN_FIFO = None
+
+
+def can_fifo():
+    """True when this process may start a child at SCHED_FIFO (root, not just root of a user namespace)."""
+    global _CAN_FIFO
+    if _CAN_FIFO is None:
+        try:
+            _CAN_FIFO = subprocess.run(["chrt", "-f", "20", "true"], capture_output=True).returncode == 0
+        except OSError:
+            _CAN_FIFO = False
+    return _CAN_FIFO
 
 
 class Event:

@@ -7,7 +7,7 @@ other.
 Pair A (prefix ISO_A_, example 2, HDRAC) and pair B (prefix ISO_B_, example 2 with DARAC), lockstep,
 3 s simulated. Each pair is run alone, then both at once on the same URL, one lcm-logger recording
 everything. Asserts: each pair's HDRAC_STATE and HDRAC_COMMAND payloads in the shared run are byte-
-identical, message for message, to its solo run (lockstep is deterministic, so any cross-talk that reached
+identical, seq by seq, to its solo run (at most 1 % missing from one of the logs: lcm-logger's limit) (lockstep is deterministic, so any cross-talk that reached
 a daemon would change them); neither controller rejected anything and neither plant rejected or dropped a
 command (the other pair's traffic never reached their queues); every channel in the shared log carries one
 of the two prefixes (but LCM's own LCM_SELF_TEST).
@@ -22,12 +22,13 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
 
 PAIRS = {"ISO_A_": ["controller.scheme=hdrac"], "ISO_B_": ["controller.scheme=darac"]}
+LOG_LOSS_TOLERANCE = 0.01  # lcm-logger's limit beside two flat-out lockstep pairs (docs/reliability.md)
 
 
 def run(wd, u, prefixes, tag):
     log = os.path.join(wd, f"{tag}.lcmlog")
-    logger = F.Proc("logger-" + tag, [F.LOGGER, "-f", f"--lcm-url={u}", log] if os.geteuid() != 0 else
-                    ["chrt", "-f", "20", F.LOGGER, "-f", f"--lcm-url={u}", log], wd)
+    argv = [F.LOGGER, "-f", f"--lcm-url={u}", log]
+    logger = F.Proc("logger-" + tag, (["chrt", "-f", "20"] + argv) if F.can_fifo() else argv, wd)
     time.sleep(0.3)
     scen = F.scenario("example2.yaml")
     ctls, plants = [], []
@@ -72,10 +73,18 @@ def main():
     ev = F.read_log(log)
     for p in PAIRS:
         evp = [e for e in ev if e.channel.startswith(p)]
-        for name in ("HDRAC_STATE", "HDRAC_COMMAND"):
-            a0, a1 = payloads(solo[p], p, name), payloads(evp, p, name)
-            same = sum(1 for x, y in zip(a0, a1) if x == y)
-            T.check(len(a0) > 900 and a0 == a1, f"{p}{name}: shared run {len(a1)} messages, {same} identical to the solo run's {len(a0)}")
+        for name, key in (("HDRAC_STATE", "seq"), ("HDRAC_COMMAND", "state_seq")):
+            # keyed by seq: two flat-out pairs beside lcm-logger on 2 cores, the log may miss a few messages
+            # (LOG_LOSS_TOLERANCE); every message present in both runs must be byte-identical
+            T_ = F.joint_state_t if name == "HDRAC_STATE" else F.joint_torque_t
+            m0 = {getattr(T_.decode(x), key): x for x in payloads(solo[p], p, name)}
+            m1 = {getattr(T_.decode(x), key): x for x in payloads(evp, p, name)}
+            both = set(m0) & set(m1)
+            same = sum(1 for k in both if m0[k] == m1[k])
+            lost = len(set(m0) ^ set(m1))
+            T.check(len(m0) > 900 and same == len(both) and lost <= LOG_LOSS_TOLERANCE * len(m0),
+                    f"{p}{name}: {same} of {len(both)} messages in both runs identical (solo {len(m0)}, shared {len(m1)}, "
+                    f"{lost} in one log only, tolerated {int(LOG_LOSS_TOLERANCE * len(m0))})")
         from hdrac import controller_status_t, plant_status_t
         st = [controller_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_STATUS"]
         ps = [plant_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_PLANT_STATUS"]

@@ -81,6 +81,7 @@ def case_plant(T, a, wd, u, scen, log):
     t_kill = t_us()
     procs["plant"].send(signal.SIGKILL)
     procs["plant"].p.wait()
+    t_dead = t_us()
     time.sleep(1.0)
     t_restart = t_us()
     procs["plants"] = [procs.pop("plant"), F.Proc("plant2", F.daemon_argv("plant", a.mode, u, scen), wd)]
@@ -104,8 +105,10 @@ def case_plant(T, a, wd, u, scen, log):
     else:
         bound = 100.0 + 20.0  # the silence bound max(3 periods, 100 ms), plus 20 ms of wake-up slack
         T.check(detect_ms <= bound, f"lockstep: fault {detect_ms:.1f} ms after the last state <= {bound:g} ms (silence bound + 20 ms)")
-    cmds_after = [e for e in cm if last.utime < e.utime < t_restart and e.msg.state_seq != last.msg.seq]
-    T.check(len(cmds_after) == 0, f"no command after the plant's death but the answer to its last state ({len(cmds_after)})")
+    # the plant is dead once wait() returned; 2 ms for what was in flight (the log may miss a state or two
+    # of a flat-out lockstep run, so "after its last state" is judged by time, not by the logged seq)
+    cmds_after = [e for e in cm if t_dead + 2000 < e.utime < t_restart]
+    T.check(len(cmds_after) == 0, f"no command once the plant was dead ({len(cmds_after)} in the {(t_restart - t_dead) / 1e6:.1f} s before the restart)")
     T.check(len(st2) > 100, f"the restarted plant published {len(st2)} states")
     ans2 = [e for e in cm if e.utime > t_restart]
     T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states")

@@ -181,7 +181,11 @@ def main():
     T = F.Failures(name)
     wd = F.workdir(name)
     u = F.url(a.port, ttl=1)
-    netem = have_netem()
+    try:
+        netem = have_netem()
+    except RuntimeError as e:  # ip netns add needs real root (a user namespace's root cannot mount /run/netns)
+        print(f"twohosts: skipped: cannot create network namespaces here ({e})", flush=True)
+        sys.exit(77)
     T.figure("link", "tc netem on a veth pair" if netem else
              "veth pairs through a relay namespace (relay.py: the kernel has no sch_netem)")
     link = Link(f"{os.getpid() % 10000}{os.urandom(1).hex()}", netem)
