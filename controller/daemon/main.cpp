@@ -277,7 +277,10 @@ struct Daemon {
       for (int round = 0; round < 64; ++round) {
         drain_targets();
         while (state_q.pop(rx)) {
-          if (resyncing) continue;
+          if (resyncing) {  // still validated, so every bad one is counted; a good one is history
+            decode_state(rx, state);
+            continue;
+          }
           if (!decode_state(rx, state) || state.seq == last_used_seq) continue;
           // Several states in one period: each must also be newer than the newest so far (seq 0: a restart).
           if (have_newest && state.seq <= newest.seq && state.seq != 0) {

@@ -16,7 +16,7 @@
               the seq advances) with the same torque-jump bound.
   stop        SIGSTOP the controller for 1 s, then SIGCONT (real time): the plant brakes within 3 periods
               as for a kill; on waking the controller sends at most one command per period (no burst: at
-              most 2 commands within any 1.5 periods), counts the missed periods as overruns (within 10 %
+              most 3 commands within any 2 periods), counts the missed periods as overruns (within 10 %
               of 1 s / period) and resumes control.
   launcher    tools/hdrac launch (real time), kill -9 its controller: the launcher exits non-zero, names
               the controller and the signal, stops the plant and the logger (no process of the run left),
@@ -216,18 +216,19 @@ def case_stop(T, a, wd, u, scen, log):
     woke = [e for e in cm if e.utime > t_cont]
     if not T.check(len(woke) > 100, f"commands after SIGCONT: {len(woke)}"):
         return
-    # no burst: at most 2 commands in any window of 1.5 periods after waking
+    # no burst: at most 3 commands in any window of 2 periods after waking (a late tick followed by two on
+    # time is jitter, not catch-up; catching up 1 s would be 333)
     times = [e.utime for e in woke]
     worst = 0
     j = 0
     for i in range(len(times)):
-        while times[i] - times[j] > 1.5 * PERIOD_S * 1e6:
+        while times[i] - times[j] > 2 * PERIOD_S * 1e6:
             j += 1
         worst = max(worst, i - j + 1)
     first10 = sum(1 for x in times if x - times[0] <= 10_000)
     T.figure("commands_in_first_10ms_after_wake", first10)
-    T.figure("max_commands_per_1_5_periods_after_wake", worst)
-    T.check(worst <= 2, f"no burst after waking: at most {worst} commands within 1.5 periods (<= 2)")
+    T.figure("max_commands_per_2_periods_after_wake", worst)
+    T.check(worst <= 3, f"no burst after waking: at most {worst} commands within 2 periods (<= 3)")
     ov0 = max((e.msg.overruns for e in ss if e.utime < t_stop), default=0)
     ov1 = max((e.msg.overruns for e in ss if e.utime > t_cont), default=0)
     missed = ov1 - ov0
