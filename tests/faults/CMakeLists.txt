@@ -26,10 +26,11 @@ endfunction()
 foreach(mode lockstep realtime)
   foreach(target controller plant)
     if(mode STREQUAL lockstep)
-      # Beside a flat-out lockstep pair (~6500 messages/s) and the injector, lcm-logger (LCM's default
-      # subscription queue of 30) lost 0.01..0.4 % of the messages even at SCHED_FIFO on 2 cores: up to 1 % tolerated
-      # here and reported (figure log_missing); the soak holds the log to zero loss at a real rate.
-      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --rate 2500 --log-loss-tolerance 1e-2)
+      # Flat out (~6500 messages/s) beside the injector, lcm-logger (LCM's default subscription queue of
+      # 30) lost 0.01..0.4 % of the messages even at SCHED_FIFO on 2 cores; paced at 600 periods per wall
+      # second (plant.lockstep_max_rate, as the launcher does) it kept every one in 6 runs of 8 and lost
+      # 0.2 % once: up to 1 % tolerated, the loss reported (figure log_missing).
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --lockstep-rate 600 --log-loss-tolerance 1e-2)
     else()
       hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target})
     endif()

@@ -37,6 +37,8 @@ def main():
     ap.add_argument("--port", type=int, default=F.PORT)
     ap.add_argument("--raw-udp", type=int, default=500)
     ap.add_argument("--raw-kind", default="safe")
+    ap.add_argument("--lockstep-rate", type=float, default=0.0,
+                    help="plant.lockstep_max_rate (periods per wall second; 0: flat out)")
     ap.add_argument("--log-loss-tolerance", type=float, default=0.0,
                     help="fraction of messages the log may miss (lcm-logger's limit beside a flat-out lockstep pair)")
     a = ap.parse_args()
@@ -50,9 +52,10 @@ def main():
 
     logger = F.Proc("logger", F.logger_argv(u, log), wd)
     time.sleep(0.3)
-    ctl = F.Proc("controller", F.daemon_argv("controller", a.mode, u, scen), wd)
+    sets = [f"plant.lockstep_max_rate={a.lockstep_rate}"] if a.mode == "lockstep" and a.lockstep_rate else []
+    ctl = F.Proc("controller", F.daemon_argv("controller", a.mode, u, scen, sets), wd)
     time.sleep(0.3)
-    plant = F.Proc("plant", F.daemon_argv("plant", a.mode, u, scen), wd)
+    plant = F.Proc("plant", F.daemon_argv("plant", a.mode, u, scen, sets), wd)
     manifest_path = os.path.join(wd, "manifest.json")
     inj = subprocess.run([sys.executable, os.path.join(F.HERE, "inject.py"), "--lcm-url", u, "--channels", channels,
                           "--count", str(a.count), "--rate", str(a.rate), "--manifest", manifest_path,

@@ -21,8 +21,11 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
 
-PAIRS = {"ISO_A_": ["controller.scheme=hdrac"], "ISO_B_": ["controller.scheme=darac"]}
-LOG_LOSS_TOLERANCE = 0.01  # lcm-logger's limit beside two flat-out lockstep pairs (docs/reliability.md)
+# Both paced at 600 periods per wall second (plant.lockstep_max_rate; the launcher's default too): flat out,
+# two pairs made lcm-logger miss a few messages (6 of 1001 states once in five runs).
+PAIRS = {"ISO_A_": ["controller.scheme=hdrac", "plant.lockstep_max_rate=600"],
+         "ISO_B_": ["controller.scheme=darac", "plant.lockstep_max_rate=600"]}
+LOG_LOSS_TOLERANCE = 0.01  # paced, lcm-logger still lost a few messages now and then on this shared VM
 
 
 def run(wd, u, prefixes, tag):
