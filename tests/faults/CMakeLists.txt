@@ -32,7 +32,9 @@ foreach(mode lockstep realtime)
       # 0.2 % once: up to 1 % tolerated, the loss reported (figure log_missing).
       hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --lockstep-rate 600 --log-loss-tolerance 1e-2)
     else()
-      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target})
+      # real time: lcm-logger kept every message when the machine was quiet, and lost up to 0.2 % while
+      # other rooms' real-time runs shared the 2 cores: up to 1 % tolerated, reported (log_missing)
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --log-loss-tolerance 1e-2)
     endif()
   endforeach()
 endforeach()
