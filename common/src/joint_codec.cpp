@@ -54,7 +54,7 @@ DecodeResult decode_checked(const Received& rx, int expected, T& out) {
   if (!peek_i64(rx, 0, hash) || hash != T::getHash() || !peek_i32(rx, kNumJointsOffset, n))
     return DecodeResult::Undecodable;
   if (n != expected) return DecodeResult::WrongNumJoints;
-  if (out.decode(rx.data, 0, rx.size) < 0) return DecodeResult::Undecodable;
+  if (out.decode(rx.data, 0, rx.size) != rx.size) return DecodeResult::Undecodable;  // short, or trailing bytes
   return DecodeResult::Ok;
 }
 }  // namespace

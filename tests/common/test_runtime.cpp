@@ -171,6 +171,11 @@ START_TEST(codec_rejects_hostile_packets) {
   // Truncated.
   Received tr{b.data(), 60, 0, 0};
   ck_assert(decode_joint_torque(tr, 6, out) == DecodeResult::Undecodable);
+  // A valid encoding with bytes after it.
+  std::vector<uint8_t> longer = b;
+  longer.resize(b.size() + 3, 0xab);
+  Received lr{longer.data(), int(longer.size()), 0, 0};
+  ck_assert(decode_joint_torque(lr, 6, out) == DecodeResult::Undecodable);
   // Another type's fingerprint.
   hdrac::joint_state_t st;
   prepare(st, 6);

@@ -212,6 +212,18 @@ class Launch(unittest.TestCase):
         self.assertLess(span, 1.5)
         self.assertEqual(log.describe()["mode"], "realtime")
 
+    def test_a_packet_that_is_no_state_does_not_stop_the_launcher(self):
+        from hdrac_tools import launch
+        run = launch.Launch(launch.parser().parse_args([self.scenario, "-q"]))
+        run.state_type = launch.import_types().joint_state_t
+        run.state_channel = "HDRAC_STATE"
+        run.on_message("HDRAC_STATE", b"0123456789")  # 10 bytes: no joint_state_t
+        self.assertEqual((run.states, run.undecodable_states, run.last_utime), (0, 1, None))
+        st = run.state_type()
+        st.utime, st.num_joints = 3000, 0
+        run.on_message("HDRAC_STATE", st.encode())
+        self.assertEqual((run.states, run.undecodable_states, run.last_utime), (1, 1, 3000))
+
     def test_no_state_is_a_failure(self):
         r = self.launch("--startup-timeout", "1", env={"FAKE_PLANT_SILENT": "1"})
         self.assertEqual(r.returncode, 1)

@@ -362,6 +362,7 @@ class Launch:
         self.port = None
         self.seen = {}  # channel -> messages the launcher received since the logger listens
         self.counting = False
+        self.undecodable_states = 0
 
     def on_signal(self, signum, _frame):
         self.signalled = signum
@@ -373,7 +374,11 @@ class Launch:
             self.on_state(data)
 
     def on_state(self, data):
-        msg = self.state_type.decode(data)
+        try:
+            msg = self.state_type.decode(data)
+        except ValueError:  # not a joint_state_t (a foreign or hostile packet): not the plant's clock
+            self.undecodable_states += 1
+            return
         self.states += 1
         now = time.monotonic()
         if self.last_utime is None or msg.utime != self.last_utime:

@@ -16,7 +16,7 @@ namespace hdrac::common {
 
 enum class DecodeResult {
   Ok,
-  Undecodable,     // wrong fingerprint (another type), truncated or malformed
+  Undecodable,     // wrong fingerprint (another type), truncated, malformed, or bytes after the message
   WrongNumJoints,  // the right type, but num_joints differs from the expected count
 };
 const char* to_string(DecodeResult);
