@@ -63,10 +63,12 @@ else
 fi
 
 # --- 4. Build ----------------------------------------------------------------------------------------------------
+# (ninja itself decides what is stale; the globs of lcmtypes/ and tests/data/ are re-checked every time)
 step "build"
-if ninja -C build -n 2>/dev/null | grep -q '^ninja: no work to do'; then
-  done_step "nothing to rebuild"
+if ninja -C build >build/.build.log 2>&1; then
+  n=$(grep -cE '^\[[0-9]+/[0-9]+\] (Building|Linking|Generating|Creating|Running)' build/.build.log || true)
+  if [[ $n -eq 0 ]]; then done_step "nothing to rebuild"; else done_step "built ($n steps)"; fi
 else
-  ninja -C build >build/.build.log 2>&1 || { echo; tail -50 build/.build.log >&2; exit 1; }
-  done_step "built"
+  echo; tail -50 build/.build.log >&2
+  exit 1
 fi
