@@ -9,20 +9,11 @@ import time
 
 import lcm
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-BUILD = os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build"))
-sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "e2e"))
+from e2e import BUILD, ROOT, URL, check, finish  # noqa: E402  (also puts the generated types on the path)
 from hdrac import joint_torque_t  # noqa: E402
 
-URL = os.environ.get("HDRAC_LCM_URL", "udpm://239.255.76.67:7667?ttl=0")
 SITE = os.path.dirname(os.path.dirname(lcm.__file__))
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        failures.append(what)
 
 
 for name in ("example2-darac", "example3-hdrac-pose"):
@@ -61,5 +52,4 @@ for name in ("example2-darac", "example3-hdrac-pose"):
     check(len(logged) > 100 and same == len(logged), f"{name}: every logged command is reproduced byte for byte live")
     check(set(got) <= set(logged), f"{name}: no command for a state that is not in the log")
 
-print(f"{len(failures)} failed" if failures else "all checks passed")
-sys.exit(1 if failures else 0)
+finish()

@@ -8,22 +8,14 @@ import sys
 
 import lcm
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-BUILD = os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build"))
-sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "e2e"))
+from e2e import BUILD, ROOT, check, finish  # noqa: E402  (also puts the generated types on the path)
 from hdrac import config_t, joint_torque_t  # noqa: E402
 
 REPLAY = os.path.join(BUILD, "bin", "hdrac-replay")
 GOLDEN = os.path.join(ROOT, "tests", "data", "example2-hdrac.lcmlog")
 OUT = os.path.join(BUILD, "test-output", "replay_cli")
 os.makedirs(OUT, exist_ok=True)
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        failures.append(what)
 
 
 def rewrite(dst, transform):
@@ -101,5 +93,4 @@ print(text.strip())
 check(rc == 1 and f"first difference: command #{idx} " in text,
       f"a second configuration is applied from where it appears (first difference at command #{idx})")
 
-print(f"{len(failures)} failed" if failures else "all checks passed")
-sys.exit(1 if failures else 0)
+finish()
