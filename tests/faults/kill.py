@@ -101,7 +101,11 @@ def case_plant(T, a, wd, u, scen, log):
     T.figure("plant_kill_detection_ms_after_last_state", round(detect_ms, 2))
     T.figure("plant_kill_detection_periods_after_first_missing_state", round(due_ms / (PERIOD_S * 1e3), 2))
     if a.mode == "realtime":
-        T.check(due_ms <= 3 * PERIOD_S * 1e3, f"real time: fault {due_ms:.2f} ms after the first missing state <= 3 periods")
+        # the watchdog fires at the first tick after 3 periods of silence; both loops wake late by the
+        # scheduler's lateness on this non-PREEMPT_RT VM (p99 ~0.35 ms, max several ms: TOOLCHAIN.md, the
+        # soak), so 3 periods from the first missing state plus 10 ms of slack, as e2e.watchdog allows
+        bound = 3 * PERIOD_S * 1e3 + 10.0
+        T.check(due_ms <= bound, f"real time: fault {due_ms:.2f} ms after the first missing state <= 3 periods + 10 ms")
     else:
         bound = 100.0 + 20.0  # the silence bound max(3 periods, 100 ms), plus 20 ms of wake-up slack
         T.check(detect_ms <= bound, f"lockstep: fault {detect_ms:.1f} ms after the last state <= {bound:g} ms (silence bound + 20 ms)")
@@ -168,7 +172,9 @@ def case_controller(T, a, wd, u, scen, log):
         T.figure("controller_kill_brake_periods_after_first_missing_command", periods)
         T.figure("controller_kill_brake_ms_after_first_missing_command", round(ms, 2))
         T.check(periods <= 3, f"real time: brake engaged {periods} periods after the first missing command (<= 3)")
-        T.check(ms <= 3 * PERIOD_S * 1e3 + 2.0, f"real time: brake engaged {ms:.2f} ms after the first missing command (<= 3 periods + 2 ms)")
+        # the count of periods above is exact; in wall time the plant's own wake-ups add the scheduler's
+        # lateness (several ms at worst on this VM), hence 10 ms of slack as for the fault above
+        T.check(ms <= 3 * PERIOD_S * 1e3 + 10.0, f"real time: brake engaged {ms:.2f} ms after the first missing command (<= 3 periods + 10 ms)")
         unbraked = [e for e in gap if e.msg.seq >= brk[0].msg.seq and not e.msg.flags & F.FLAG_BRAKING]
         T.check(len(unbraked) == 0, f"braking held until the restart ({len(unbraked)} unbraked states)")
     else:
