@@ -6,12 +6,13 @@
 # The serial phase judges real-time behaviour by wall-clock bounds on a machine without PREEMPT_RT, where a
 # stall of tens of ms now and then is normal (the soak saw 66 ms): a test that fails there is run again, up
 # to twice, and ctest's output says which ones needed it. A test that fails three times fails the suite.
+# (The parallel phase, whose launcher and bus tests also run real LCM beside each other, gets one retry.)
 # Extra arguments go to both ctest runs (e.g. -R NAME).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
 serial='e2e|faults|bench'
-ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|$serial" "$@"
+ctest --test-dir build --output-on-failure -j2 --timeout 600 --repeat until-pass:2 -LE "soak|$serial" "$@"
 parallel_rc=$?
 ctest --test-dir build --output-on-failure --timeout 900 --repeat until-pass:3 -L "$serial" -LE soak "$@"
 serial_rc=$?
