@@ -10,6 +10,7 @@ if(NOT orocos_kdl_FOUND AND NOT OROCOS_KDL_FOUND)
 endif()
 
 add_library(hdrac_alloc_shim SHARED alloc_shim.c)
+target_include_directories(hdrac_alloc_shim PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 set_target_properties(hdrac_alloc_shim PROPERTIES C_VISIBILITY_PRESET default)
 
 add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp loop_experiment.cpp lcm_util.cpp proc.cpp

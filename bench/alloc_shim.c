@@ -13,11 +13,6 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
-extern void* __libc_malloc(size_t);
-extern void* __libc_calloc(size_t, size_t);
-extern void* __libc_realloc(void*, size_t);
-extern void* __libc_memalign(size_t, size_t);
-
 static volatile long count_main, count_other;
 static pid_t main_tid;
 /* 0 unknown, 1 main thread, 2 another thread (initial-exec TLS: no allocation on first access). */
@@ -102,28 +97,4 @@ __attribute__((constructor)) static void shim_init(void) {
   sigaction(SIGUSR1, &sa, NULL);
 }
 
-void* malloc(size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(size_t n, size_t s) {
-  count();
-  return __libc_calloc(n, s);
-}
-void* realloc(void* p, size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
-void* aligned_alloc(size_t a, size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-void* memalign(size_t a, size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-int posix_memalign(void** p, size_t a, size_t n) {
-  count();
-  *p = __libc_memalign(a, n);
-  return *p ? 0 : 12; /* ENOMEM */
-}
+#include "alloc_wrappers.h"
