@@ -87,6 +87,22 @@ TaskTerms task_terms(Task t, const Vec6& q, const Vec6& qd) {
   return r;
 }
 
+// The task error (position, and Luh's orientation error in the pose task) for the terms of task_terms.
+Eigen::VectorXd task_error(const TaskTerms& tt, const Vec6& q, const Input& in) {
+  const int n = int(tt.J.rows());
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+  e.head(3) = in.target_position - tt.x;
+  if (n == 6) {
+    Vec3 eo;
+    double th;
+    robot::Kinematics k;
+    robot::forward_kinematics(model(), q, k);
+    orientation_error(OrientationError::Sin, k.tool.R, robot::rotation_from_quaternion(in.target_orientation), eo, th);
+    e.tail(3) = eo;
+  }
+  return e;
+}
+
 // A configuration far from every singularity: |M|, |N| >= 0.12, |S5| >= 0.3 and the task Jacobians'
 // smallest singular values >= 0.12 (rho2 there is below 1e-7, rho2^2 / sigma^2 below 1e-12).
 Vec6 far_configuration() {
@@ -317,19 +333,7 @@ START_TEST(t_far_all_equal) {
       const TaskTerms tt = task_terms(t, q, qd);
       const int n = int(tt.J.rows());
       const ControllerConfig c;
-      const Eigen::VectorXd eps = [&] {
-        Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
-        e.head(3) = in.target_position - tt.x;
-        if (n == 6) {
-          Vec3 eo;
-          double th;
-          robot::Kinematics k;
-          robot::forward_kinematics(model(), q, k);
-          orientation_error(OrientationError::Sin, k.tool.R, robot::rotation_from_quaternion(in.target_orientation), eo, th);
-          e.tail(3) = eo;
-        }
-        return e;
-      }();
+      const Eigen::VectorXd eps = task_error(tt, q, in);
       const Eigen::VectorXd qdn = head(qd, n), lhs = tt.J * head(ref.qdd, n) + tt.jdqd;
       const Eigen::VectorXd rhs =
           head(in.desired_acceleration, n) + c.kd * (head(in.desired_velocity, n) - tt.J * qdn) + c.kp * eps;
@@ -415,16 +419,7 @@ START_TEST(t_bounded_at_singular) {
     // |a*| from the undamped problem's right-hand side: Kp eps - Kd J qd - Jdot qd (+ orientation).
     const TaskTerms tt = task_terms(t, q, qd);
     const int n = int(tt.J.rows());
-    Eigen::VectorXd eps = Eigen::VectorXd::Zero(n);
-    eps.head(3) = in.target_position - tt.x;
-    if (n == 6) {
-      Vec3 eo;
-      double th;
-      robot::Kinematics k;
-      robot::forward_kinematics(model(), q, k);
-      orientation_error(OrientationError::Sin, k.tool.R, robot::rotation_from_quaternion(in.target_orientation), eo, th);
-      eps.tail(3) = eo;
-    }
+    const Eigen::VectorXd eps = task_error(tt, q, in);
     const double a_norm = (64.0 * eps - 16.0 * tt.J * head(qd, n) - tt.jdqd).norm();
     for (Scheme s : {Scheme::DARAC, Scheme::HDRAC, Scheme::DRRAC})
       for (Variant v : kVariants) {
