@@ -24,13 +24,17 @@ namespace {
 struct Argv {
   std::vector<std::string> s;
   std::vector<char*> p;
+  // p points into s, so it is rebuilt on every use: a copied Argv must not point into the original's strings.
   Argv(std::initializer_list<const char*> a) {
     s.push_back("prog");
     for (auto x : a) s.push_back(x);
-    for (auto& x : s) p.push_back(x.data());
   }
-  int argc() { return int(p.size()); }
-  char** argv() { return p.data(); }
+  int argc() const { return int(s.size()); }
+  char** argv() {
+    p.clear();
+    for (auto& x : s) p.push_back(x.data());
+    return p.data();
+  }
 };
 }  // namespace
 
