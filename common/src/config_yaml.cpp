@@ -193,6 +193,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     c.number("kd", cc.kd, 0, INFINITY, true);
     c.number("delta", cc.delta, 0, INFINITY, true);
     c.integer("watchdog_periods", cc.watchdog_periods, 1, 1000);
+    c.number("phase_lag", cc.phase_lag, 0, 1.0);
     if (c.has("hold_q456")) {
       c.vector<3>("hold_q456", cc.hold_q456);
       cc.has_hold = true;
@@ -361,7 +362,8 @@ std::string to_json(const Scenario& s) {
   json_number(o, c.kd);
   o << ", \"delta\": ";
   json_number(o, c.delta);
-  o << ", \"watchdog_periods\": " << c.watchdog_periods;
+  o << ", \"watchdog_periods\": " << c.watchdog_periods << ", \"phase_lag\": ";
+  json_number(o, c.phase_lag);
   if (c.has_hold) {
     o << ", \"hold_q456\": ";
     json_vector(o, c.hold_q456);

@@ -15,7 +15,7 @@ void RateLoop::start(int64_t first_delay_ns) {
   start_ns_ = mono_ns();
   next_ns_ = start_ns_ + (first_delay_ns < 0 ? period_ns_ : first_delay_ns);
   next_slot_ = 1;
-  overruns_ = ticks_ = max_lateness_ns_ = 0;
+  overruns_ = ticks_ = max_lateness_ns_ = phase_ns_ = 0;
 }
 
 RateLoop::Tick RateLoop::wait() {

@@ -129,6 +129,27 @@ START_TEST(rate_loop_skips_missed_slots) {
 }
 END_TEST
 
+// A shift moves the phase of every later deadline and keeps the period (the controller's phase lock).
+START_TEST(rate_loop_shift_moves_the_phase) {
+  const int64_t period = 2'000'000;
+  RateLoop loop(period);
+  loop.start();
+  const int64_t t0 = loop.deadline_ns();
+  loop.wait();
+  loop.shift(300'000);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + period + 300'000);
+  RateLoop::Tick t = loop.wait();
+  ck_assert_int_eq(t.deadline_ns, t0 + period + 300'000);
+  loop.shift(-500'000);
+  ck_assert_int_eq(loop.phase_ns(), -200'000);
+  t = loop.wait();
+  ck_assert_int_eq(t.deadline_ns, t0 + 2 * period - 200'000 + t.missed * period);
+  ck_assert_int_eq(loop.deadline_ns(), t.deadline_ns + (t.missed + 1) * period);
+  loop.start();
+  ck_assert_int_eq(loop.phase_ns(), 0);
+}
+END_TEST
+
 // ---- queue ----------------------------------------------------------------------------------------------
 START_TEST(queue_bounds_and_counts) {
   MessageQueue q(4, 16);
@@ -300,19 +321,21 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 }
 END_TEST
 
-static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr) {
+static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr, const TTest* f3 = nullptr) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create("core");
   tcase_set_timeout(tc, 30);
   tcase_add_test(tc, f1);
   if (f2) tcase_add_test(tc, f2);
+  if (f3) tcase_add_test(tc, f3);
   suite_add_tcase(s, tc);
   return s;
 }
 
 int main() {
   SRunner* sr = srunner_create(make("cli", cli_defaults_and_flags, cli_errors_are_one_line));
-  srunner_add_suite(sr, make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots));
+  srunner_add_suite(sr, make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots,
+                              rate_loop_shift_moves_the_phase));
   srunner_add_suite(sr, make("queue", queue_bounds_and_counts));
   srunner_add_suite(sr, make("codec", codec_rejects_hostile_packets));
   srunner_add_suite(sr, make("shutdown", sigterm_interrupts_the_loop));

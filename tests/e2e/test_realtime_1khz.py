@@ -19,10 +19,10 @@ print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['sta
 check(3800 <= states <= 4100, "about 1000 states per second for 4 s")
 # a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (TOOLCHAIN.md): allow 1 %
 check(m["overruns"] <= 0.01 * states, "controller overruns at most 1 % of the periods")
-# two free-running 1 kHz loops: when jitter puts two states into one controller period the older one is
-# skipped (the controller uses the newest). How often depends on the loops' random relative phase:
-# 0.2-3 % measured here, up to 19 % in the fault suite's 333 Hz runs
-check(m["states_unanswered"] <= 0.10 * states, "at most 10 % of the states unanswered (the controller uses the newest)")
+# when jitter puts two states into one controller period the older one is skipped (the controller uses the
+# newest); the controller's phase lock (controller.phase_lag) keeps its tick 0.3 ms after the state's
+# arrival, which left 0.1-1.5 % unanswered over 5 runs (0.2-17 % with free-running loops)
+check(m["states_unanswered"] <= 0.03 * states, "at most 3 % of the states unanswered (the controller uses the newest)")
 check(dist < 1e-3, "HDRAC comes to rest within 1 mm of the boundary point nearest the target")
 check(m["joint_speed_rms_last_1s_rad_s"] < 0.02, "joint-speed RMS over the last second below 0.02 rad/s")
 rc, out, text = replay(log)

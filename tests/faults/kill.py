@@ -115,11 +115,11 @@ def case_plant(T, a, wd, u, scen, log):
     T.check(len(cmds_after) == 0, f"no command once the plant was dead ({len(cmds_after)} in the {(t_restart - t_dead) / 1e6:.1f} s before the restart)")
     T.check(len(st2) > 100, f"the restarted plant published {len(st2)} states")
     ans2 = [e for e in cm if e.utime > t_restart]
-    # two free-running loops at the same rate: when the plant's state lands near the controller's tick, wake-up
-    # jitter puts two states into some periods and none into others, and the older of two goes unanswered
-    # (the controller uses the newest). The share depends on the loops' random relative phase: 0.2-19 %
-    # measured. What this checks is that control resumes.
-    T.check(len(ans2) > 0.5 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states")
+    # The real-time controller phase-locks its ticks to the states' arrival (controller.phase_lag), so it
+    # answers nearly every state; before it did, two free-running loops left 0.2-19 % unanswered by their
+    # random relative phase. In lockstep every state is answered. The first ~20 periods re-lock the phase.
+    T.figure("answered_after_restart", f"{len(ans2)}/{len(st2)}")
+    T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)")
     faults_after = [e for e in ss if e.utime > (ans2[0].utime if ans2 else 0) and e.msg.faults]
     T.check(len(faults_after) == 0, f"no fault in the status once control resumed ({len(faults_after)})")
     if a.mode == "realtime":
@@ -194,8 +194,9 @@ def case_controller(T, a, wd, u, scen, log):
         answered = {e.msg.state_seq for e in cm2}
         st2a = [e for e in st2 if e.utime > cm2[0].utime]
         frac = sum(1 for e in st2a if e.msg.seq in answered) / max(1, len(st2a))
-        # (the share of answered states depends on the two loops' relative phase: see the plant kill above)
-        T.check(frac > 0.5, f"control resumed: {frac:.1%} of the states after the first new command answered")
+        # (the phase lock: see the plant kill above)
+        T.figure("answered_after_restart", f"{frac:.4f}")
+        T.check(frac > 0.9, f"control resumed: {frac:.1%} of the states after the first new command answered (> 90 %)")
         flagged = sum(1 for e in st2a[5:] if e.msg.flags & (F.FLAG_BRAKING | F.FLAG_RESEND | F.FLAG_FAULT))
         T.check(flagged == 0, f"no braking/resend/fault 5 periods after the resume ({flagged} states)")
         j = torque_jump(last_cmd, cm2[0])

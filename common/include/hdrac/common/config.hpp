@@ -58,6 +58,10 @@ struct ControllerConfig {
   double kd = 16.0;        // K_D = kd I
   double delta = 0.02;     // deceleration region of (29)
   int watchdog_periods = 3;
+  // Real time: the loop's deadlines are nudged so that each tick comes phase_lag seconds (at most half a
+  // period) after the state it answers arrived: a phase-locked loop on the plant's clock. 0 leaves the
+  // phase where start() put it.
+  double phase_lag = 0.0003;
   // Position task: the posture joints 4..6 are held at. The daemon captures it from the first state and
   // republishes its configuration with it, so a replay sees the same value.
   bool has_hold = false;

@@ -37,7 +37,15 @@ class RateLoop {
   // with interrupted = true and leaves the deadline in place.
   Tick wait();
 
+  // Moves every future deadline by `ns` (the phase; the period is unchanged). The caller bounds the step:
+  // a phase-locked loop nudges by a small fraction of a period per tick, so it never bursts nor stalls.
+  void shift(int64_t ns) {
+    next_ns_ += ns;
+    phase_ns_ += ns;
+  }
+
   int64_t period_ns() const { return period_ns_; }
+  int64_t phase_ns() const { return phase_ns_; }    // the sum of all shifts since start()
   int64_t deadline_ns() const { return next_ns_; }  // the next deadline (absolute, monotonic)
   int64_t overruns() const { return overruns_; }    // missed slots since start()
   int64_t ticks() const { return ticks_; }          // ticks returned by wait() (not interrupted)
@@ -51,6 +59,7 @@ class RateLoop {
   int64_t overruns_ = 0;
   int64_t ticks_ = 0;
   int64_t max_lateness_ns_ = 0;
+  int64_t phase_ns_ = 0;
 };
 
 }  // namespace hdrac::common
