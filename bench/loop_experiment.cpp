@@ -99,7 +99,7 @@ void loop_experiment(const Options& o, Json& j) {
   const int depth = j.depth();
   Child plant;
   try {
-    j.kv("what", "a replica of the daemon's real-time loop in the bench, against hdrac-plant --realtime: serving LCM to the deadline (as now) vs to 100 us before it, then clock_nanosleep to the deadline; alternating runs");
+    j.kv("what", "a replica of the daemon's real-time loop in the bench, against hdrac-plant --realtime: serving LCM to the deadline (as the daemon did before its phase lock) vs to 100 us before it (as it does now), then clock_nanosleep to the deadline; alternating runs");
     const std::string scenario = o.source_dir + "/" + o.scenario;
     const int reps = o.quick ? 1 : 3;
     const double seconds = o.quick ? 0.5 : 3.0;

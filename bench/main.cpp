@@ -45,7 +45,7 @@ void usage() {
       "--plant-priority P: an experiment for section jitter: every thread of hdrac-plant --realtime is moved\n"
       "to SCHED_FIFO P (e.g. below the controller's).\n"
       "--loop-experiment: after section jitter, a replica of the controller's real-time loop in the bench,\n"
-      "serving LCM to the deadline (as the daemon does) vs to 100 us before it (about 40 s).\n"
+      "serving LCM to the deadline vs to 100 us before it, as the daemon now does (about 40 s).\n"
       "--logger-sched: lcm-logger's scheduling in section lockstep: fifo (priority 1, as tools/hdrac launch\n"
       "runs it; the default) or other.\n"
       "--quick: short runs of every section (tests). Default: about 3 minutes. LCM runs in a private\n"

@@ -1,5 +1,6 @@
 // hdrac-controller: the fixed-rate controller daemon. Lockstep (default): answers each HDRAC_STATE as it
-// arrives. Real-time: its own loop on absolute deadlines at 1/controller.period, using the newest state.
+// arrives. Real-time: its own loop on absolute deadlines at 1/controller.period, using the newest state, its
+// phase locked to the states' arrival (controller.phase_lag after it).
 // Publishes HDRAC_COMMAND and HDRAC_STATUS per tick, HDRAC_CONFIG at start, on every change and once a
 // second. Watchdog: no fresh state for watchdog_periods periods -> FAULT_STALE_STATE, no commands (the plant
 // brakes); a fresh state resumes control, whose torque is a function of that state alone (no jump beyond
@@ -269,13 +270,16 @@ struct Daemon {
     loop.start();
     last_fresh_mono = mono_ns();
     while (!stop_requested()) {
-      // Copy packets in until the deadline: handle_until returns after the first batch, and a loop that
-      // then slept to the deadline left LCM's own subscription queue (64) to overflow, silently, under a
-      // burst (seen with the fault injector: 15 % of the hostile states never counted, the watchdog firing).
-      // Batches never exceed the free entries of our queues, so nothing is dropped on the way in; what
-      // does not fit waits in LCM's queue (4096) for the tick.
-      while (mono_ns() < loop.deadline_ns() && !stop_requested() && free_slots() > 0)
-        bus.handle_until(loop.deadline_ns(), free_slots());
+      // Copy packets in until shortly before the deadline: handle_until returns after the first batch, and
+      // a loop that then slept to the deadline left LCM's own subscription queue (64) to overflow, silently,
+      // under a burst (seen with the fault injector: 15 % of the hostile states never counted, the watchdog
+      // firing). Batches never exceed the free entries of our queues, so nothing is dropped on the way in;
+      // what does not fit waits in LCM's queue (4096) for the tick. The last serve_margin is slept in
+      // clock_nanosleep, which wakes on time where a timed-out ppoll wakes some 30 us late (docs/benchmarks.md);
+      // the phase lock puts the state's arrival before that margin, and what arrives in it is taken below.
+      const int64_t serve_margin = std::min<int64_t>(100'000, period_ns / 4);
+      while (mono_ns() < loop.deadline_ns() - serve_margin && !stop_requested() && free_slots() > 0)
+        bus.handle_until(loop.deadline_ns() - serve_margin, free_slots());
       const RateLoop::Tick t = loop.wait();
       if (stop_requested() || t.interrupted) continue;
       overruns = loop.overruns();
