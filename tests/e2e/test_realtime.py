@@ -1,0 +1,59 @@
+"""A real-time run: both daemons on their own absolute-deadline loops, example 2 with HDRAC.
+
+    test_realtime.py --rate HZ --duration S [--compare-lockstep]
+
+Asserts the overrun count, that (almost) every state was answered, that the log replays bit for bit, and the
+tracking: at 1 kHz the wrist centre comes to rest near the boundary point nearest the target, as in lockstep.
+At 4 kHz HDRAC's damping along the boundary (rho_r up to 1/dt) slows the final slide, so the arm is still
+moving after a few seconds in lockstep too; --compare-lockstep then runs the same scenario in lockstep at the
+same rate and asserts that the real-time run ends where the lockstep one does."""
+import argparse
+import math
+
+from e2e import check, finish, launch, log_metrics, replay, workdir
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--rate", type=int, required=True)
+ap.add_argument("--duration", type=float, required=True)
+ap.add_argument("--compare-lockstep", action="store_true")
+a = ap.parse_args()
+
+d = workdir(f"realtime_{a.rate}hz")
+log = f"{d}/example2-hdrac-{a.rate}hz.lcmlog"
+dur = f"{a.duration:g}"
+check(launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", str(a.rate), "--duration", dur) == 0,
+      f"launch --realtime --rate {a.rate} exits 0 (the log holds every message the launcher saw)")
+m = log_metrics(log)
+states = m["messages"].get("HDRAC_STATE", 0)
+periods = a.rate * a.duration
+r = 0.1501
+final = m["final_wrist_center_m"]
+dist = math.dist(final, (-r / math.sqrt(2), r / math.sqrt(2), 0.8))
+print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['states_unanswered']}, "
+      f"plant braking periods {m['plant_flags']['braking']}, compute p50/p99/max {m['compute_ns']} ns, "
+      f"{dist * 1e3:.3f} mm from the nearest boundary point, speed RMS {m['joint_speed_rms_last_1s_rad_s']:.3g} rad/s")
+check(0.95 * periods <= states <= 1.025 * periods, f"about {a.rate} states per second for {dur} s")
+# a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (TOOLCHAIN.md): 1 % of the
+# periods at 1 kHz; at 4 kHz one such stall costs 12 periods (measured 0.2-1.3 %), so 3 %
+check(m["overruns"] <= (0.01 if a.rate <= 1000 else 0.03) * periods,
+      f"controller overruns at most {1 if a.rate <= 1000 else 3} % of the periods")
+# when jitter puts two states into one controller period the older one is skipped (the controller uses the
+# newest); the controller's phase lock (controller.phase_lag) keeps its tick 0.3 ms (at most half a period)
+# after the state's arrival, which left 0.1-1.5 % unanswered over 5 runs at 1 kHz (0.2-17 % with
+# free-running loops) and 0.8 % at 4 kHz
+check(m["states_unanswered"] <= 0.03 * states, "at most 3 % of the states unanswered (the controller uses the newest)")
+if a.compare_lockstep:
+    ref = f"{d}/example2-hdrac-{a.rate}hz-lockstep.lcmlog"
+    check(launch("example2.yaml", ref, "--scheme", "hdrac", "--rate", str(a.rate), "--duration", dur,
+                 "--lockstep-rate", "2000") == 0, f"the same scenario in lockstep at {a.rate} Hz exits 0")
+    m0 = log_metrics(ref)
+    gap = math.dist(final, m0["final_wrist_center_m"])
+    print(f"lockstep: {math.dist(m0['final_wrist_center_m'], (-r / math.sqrt(2), r / math.sqrt(2), 0.8)) * 1e3:.3f} mm "
+          f"from the boundary point; real time ends {gap * 1e3:.3f} mm from the lockstep end point")
+    check(gap < 1e-3, "the real-time run ends within 1 mm of where the lockstep run at the same rate ends")
+else:
+    check(dist < 1e-3, "HDRAC comes to rest within 1 mm of the boundary point nearest the target")
+    check(m["joint_speed_rms_last_1s_rad_s"] < 0.02, "joint-speed RMS over the last second below 0.02 rad/s")
+rc, out, text = replay(log)
+check(rc == 0 and out.get("compared", 0) > 0.85 * periods, f"the real-time log replays bit for bit ({text.strip()[:160]})")
+finish()
