@@ -202,6 +202,17 @@ class Launch(unittest.TestCase):
         self.assertEqual(code, 1, err)
         self.assertRegex(err, r"the log lacks \d+ of the \d+ messages the launcher received \(HDRAC_COMMAND \d+")
 
+    def test_a_run_that_lost_messages_to_a_starved_logger_is_run_again_when_asked(self):
+        from hdrac_tools.launch import LOGGER_STARVED, run_retrying_starved
+        notes = []
+        starved = [sys.executable, "-c", f"import sys; sys.exit('the log lacks 1 message: {LOGGER_STARVED}')"]
+        r = run_retrying_starved(starved, 3, notes.append)
+        self.assertEqual((r.returncode, notes), (1, [1, 2]))
+        notes.clear()
+        other = [sys.executable, "-c", "import sys; sys.exit('the controller exited with status 2')"]
+        self.assertEqual((run_retrying_starved(other, 3, notes.append).returncode, notes), (1, []))
+        self.assertEqual(run_retrying_starved([sys.executable, "-c", "pass"], 3, notes.append).returncode, 0)
+
     def test_realtime_runs_for_wall_seconds(self):
         r = self.launch("--realtime", "--duration", "0.8")
         self.assertEqual(r.returncode, 0, r.stderr)

@@ -29,6 +29,8 @@ STOP_TIMEOUT_S = 5.0
 LOGGER_DRAIN_S = 0.1
 LOGGER_DRAIN_TIMEOUT_S = 20.0
 POLL_MS = 20
+# The launcher's failure message when the log lacks messages it received itself (run_retrying_starved).
+LOGGER_STARVED = "lcm-logger fell behind"
 
 SCHEMES = ("rac", "darac", "drrac", "hdrac")
 VARIANTS = ("dddlsm", "svd", "dlsm")
@@ -551,7 +553,7 @@ class Launch:
             return None
         detail = ", ".join(f"{ch} {n}" for ch, n in short.items())
         return (f"the log lacks {sum(short.values())} of the {sum(self.seen.values())} messages the launcher "
-                f"received ({detail}): lcm-logger fell behind (a busy machine) and dropped them")
+                f"received ({detail}): {LOGGER_STARVED} (a busy machine) and dropped them")
 
     def drain_logger(self, lc, logger):
         """Waits until the logger has read everything queued on its socket; returns the socket's drops."""
@@ -585,6 +587,17 @@ class Launch:
         if msg:
             failures.append(msg)
         return failures
+
+
+def run_retrying_starved(cmd, tries, note, **kwargs):
+    """Runs a `tools/hdrac launch ...` command line (subprocess.run, output captured) up to `tries` times
+    while its runs fail only because lcm-logger was starved of CPU and lost messages; `note(attempt)` is
+    called before each rerun. Returns the last CompletedProcess."""
+    for attempt in range(1, tries + 1):
+        r = subprocess.run(cmd, capture_output=True, text=True, **kwargs)
+        if r.returncode == 0 or LOGGER_STARVED not in r.stderr or attempt == tries:
+            return r
+        note(attempt)
 
 
 def main(argv):
