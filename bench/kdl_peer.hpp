@@ -1,6 +1,6 @@
-// The benchmark's peer of the controller tick: the same law, task errors and damped solve (Eigen, and the
-// same closed-form Table I solve for dddlsm) as hdrac::control::Controller::step, but with every model
-// routine taken from Orocos KDL on a KDL chain built from the same robot::Model: forward kinematics
+// The benchmark's peer of the controller tick: the core's own law (hdrac/control/law.hpp: task errors,
+// damping, the SVD or closed-form Table I solve), as hdrac::control::Controller::step calls it, but with
+// every model routine taken from Orocos KDL on a KDL chain built from the same robot::Model: forward kinematics
 // (ChainFkSolverPos_recursive), the Jacobian (ChainJntToJacSolver), Jdot qdot (ChainJntToJacDotSolver) and
 // computed torque (ChainIdSolver_RNE). The ratio hdrac / peer therefore measures hdrac's model library
 // against KDL's for one whole tick.

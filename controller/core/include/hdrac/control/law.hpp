@@ -1,0 +1,40 @@
+// One control tick split at its seam with the model routines. Controller::step feeds the law with the
+// model library's kinematics and computed torque; the benchmark's peer feeds the same law with Orocos
+// KDL's, so the two ticks differ only in the model routines. All of it allocates nothing and throws nothing.
+//
+//   Vec4 q_d;  if (check_input(in, q_d) != Status::Ok) ...    // finite inputs, normalised target quaternion
+//   TaskKinematics k = ...;                                    // from any kinematics provider, at in.q
+//   Status s = task_law(model, config, in, q_d, k, qdd, out.diag);  // qdd* (the brake on a bad status)
+//   s = finish_tick(s, qdd, tau_of(qdd), out);                 // tau = M qdd* + f from any RNEA
+#pragma once
+
+#include <hdrac/control/controller.hpp>
+
+namespace hdrac::control {
+
+// What the law reads from the kinematics at q, base frame.
+struct TaskKinematics {
+  Vec3 tool_p = Vec3::Zero();
+  Mat3 tool_R = Mat3::Identity();
+  Vec3 wrist_center = Vec3::Zero();
+  Mat3 R03 = Mat3::Identity(), R05 = Mat3::Identity();  // frames 3 and 5: the rotations of J^s (39)
+  // Pose task: the tool Jacobian and Jdot qdot. Position task: J.topLeftCorner<3, 3>() holds the wrist
+  // centre's Jacobian over joints 1-3 and jdqd.head<3>() its Jdot qdot; the rest is not read.
+  Mat6 J = Mat6::Zero();
+  Vec6 jdqd = Vec6::Zero();
+};
+
+// BadInput on a non-finite input or a target quaternion of (near) zero norm; else Ok and q_d normalised.
+Status check_input(const Input& in, Vec4& q_d) noexcept;
+
+// The task error, a* of (7) and the scheme's solve in the configured form; the position task's joints 4-6
+// by their PD. Writes qdd* (on a bad status the brake -kd qd) and every diagnostic except ee_position,
+// ee_orientation, wrist_center, qdd and torque.
+Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& in, const Vec4& q_d,
+                const TaskKinematics& k, Vec6& qdd, Diagnostics& d) noexcept;
+
+// With the computed torque of qdd: a non-finite torque zeroes the command (NonFiniteOutput); fills out's
+// qdd, tau and their diagnostics. Returns the tick's status.
+Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept;
+
+}  // namespace hdrac::control

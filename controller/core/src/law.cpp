@@ -1,0 +1,205 @@
+#include <hdrac/control/damping.hpp>
+#include <hdrac/control/dddlsm.hpp>
+#include <hdrac/control/law.hpp>
+#include <hdrac/control/orientation.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace hdrac::control {
+namespace {
+
+// The law's damping and velocity-rate settings of one tick.
+struct LawResult {
+  double sigma_min = 0, rho = 0, rho_M = 0, rho_N = 0, rho_S5 = 0, rho_r = 0;
+  bool singular = false;
+};
+
+double scheme_rho_r(Scheme s, double sigma_min, const ControllerConfig& c) {
+  switch (s) {
+    case Scheme::HDRAC: return velocity_damping_rate(sigma_min, c.period, c.delta);
+    // DRRAC (31) read as damping the next-sample velocity qd + dt qdd*: HDRAC with rho_r = 1/dt everywhere.
+    case Scheme::DRRAC: return 1.0 / c.period;
+    case Scheme::RAC:
+    case Scheme::DARAC: return 0.0;
+  }
+  return 0.0;
+}
+
+// svd / dlsm: qdd = sum_i [s_i/(s_i^2+r_i^2) (u_i^T a) - rho_r r_i^2/(s_i^2+r_i^2) (v_i^T qd)] v_i,
+// i.e. (23) with each direction's own rho (svd) or one rho (dlsm); RAC has r_i = 0, rho_r = 0.
+template <int n>
+LawResult svd_law(const ControllerConfig& c, const Eigen::JacobiSVD<Eigen::Matrix<double, n, n>>& svd,
+                  const Eigen::Matrix<double, n, 1>& a, const Eigen::Matrix<double, n, 1>& qd,
+                  Eigen::Matrix<double, n, 1>& qdd) {
+  LawResult r;
+  const auto& s = svd.singularValues();
+  r.sigma_min = s[n - 1];
+  const bool damped = c.scheme != Scheme::RAC;
+  const double rho_min = damped ? damping_factor(c.damping, c.damping_params, r.sigma_min) : 0.0;
+  r.rho = r.rho_M = rho_min;
+  r.rho_r = scheme_rho_r(c.scheme, r.sigma_min, c);
+  if (!damped && !(r.sigma_min >= kRacSingularTolerance)) {
+    r.singular = true;
+    return r;
+  }
+  const auto& U = svd.matrixU();
+  const auto& V = svd.matrixV();
+  qdd.setZero();
+  for (int i = 0; i < n; ++i) {
+    double rho_i = 0.0;
+    if (damped) rho_i = c.variant == Variant::SVD ? damping_factor(c.damping, c.damping_params, s[i]) : rho_min;
+    const double coef = damped_inverse(s[i], rho_i) * U.col(i).dot(a) -
+                        r.rho_r * damped_share(s[i], rho_i) * V.col(i).dot(qd);
+    qdd += coef * V.col(i);
+  }
+  return r;
+}
+
+DirectionDamping direction_damping(const ControllerConfig& c, const robot::Singularity& sg, bool with_s5) {
+  DirectionDamping d;
+  if (c.scheme == Scheme::RAC) return d;
+  d.rho_M = damping_factor(c.damping, c.damping_params, sg.M);
+  d.rho_N = damping_factor(c.damping, c.damping_params, sg.N);
+  d.rho_S5 = with_s5 ? damping_factor_s5(c.damping, c.damping_params, sg.S5) : 0.0;
+  return d;
+}
+
+LawResult dd_settings(const ControllerConfig& c, const robot::Singularity& sg, bool with_s5) {
+  LawResult r;
+  r.sigma_min = std::min(std::fabs(sg.M), std::fabs(sg.N));
+  if (with_s5) r.sigma_min = std::min(r.sigma_min, std::fabs(sg.S5));
+  const DirectionDamping d = direction_damping(c, sg, with_s5);
+  r.rho_M = d.rho_M;
+  r.rho_N = d.rho_N;
+  r.rho_S5 = d.rho_S5;
+  r.rho = std::max(d.rho_M, std::max(d.rho_N, d.rho_S5));
+  r.rho_r = scheme_rho_r(c.scheme, r.sigma_min, c);
+  r.singular = c.scheme == Scheme::RAC && !(r.sigma_min >= kRacSingularTolerance);
+  return r;
+}
+
+void copy_singular_values(const double* s, int n, Diagnostics& d) {
+  for (int i = 0; i < 6; ++i) d.singular_values[i] = i < n ? s[i] : 0.0;
+}
+
+}  // namespace
+
+Status check_input(const Input& in, Vec4& q_d) noexcept {
+  if (!(in.q.allFinite() && in.qd.allFinite() && in.target_position.allFinite() &&
+        in.target_orientation.allFinite() && in.desired_velocity.allFinite() &&
+        in.desired_acceleration.allFinite() && in.hold_q456.allFinite()))
+    return Status::BadInput;
+  const double qn = in.target_orientation.norm();
+  if (!(qn > 1e-9)) return Status::BadInput;
+  q_d = in.target_orientation / qn;
+  return Status::Ok;
+}
+
+Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& in, const Vec4& q_d,
+                const TaskKinematics& k, Vec6& qdd, Diagnostics& d) noexcept {
+  d.target_position = in.target_position;
+  d.target_orientation = q_d;
+  robot::Singularity sg;
+  if (m.puma.valid) sg = robot::singularity(m.puma, in.q);
+  d.M = sg.M;
+  d.N = sg.N;
+  d.S5 = sg.S5;
+
+  qdd = Vec6::Zero();
+  LawResult law;
+  Status status = Status::Ok;
+  const bool dd = c.variant == Variant::DDDLSM;
+
+  if (c.task == Task::Pose) {
+    d.task_dof = 6;
+    d.controlled_point = k.tool_p;
+    const Mat6& J = k.J;
+    const Vec6 v = J * in.qd;
+    Vec6 eps;
+    eps.head<3>() = in.target_position - k.tool_p;
+    eps.tail<3>().setZero();
+    double theta = 0.0;
+    if (in.use_orientation) {
+      const Mat3 R_d = robot::rotation_from_quaternion(q_d);
+      Vec3 e;
+      if (!orientation_error(c.orientation_error, k.tool_R, R_d, e, theta)) status = Status::OrientationUndefined;
+      eps.tail<3>() = e;
+      d.orientation_error = theta;
+    }
+    const Vec6 a = in.desired_acceleration + c.kd * (in.desired_velocity - v) + c.kp * eps - k.jdqd;
+    const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    copy_singular_values(svd.singularValues().data(), 6, d);
+    if (dd) {
+      law = dd_settings(c, sg, true);
+      if (!law.singular) {
+        Vec6 abar;
+        abar.head<3>() = k.R03.transpose() * (a.head<3>() + law.rho_r * v.head<3>());
+        abar.tail<3>() = k.R05.transpose() * (a.tail<3>() + law.rho_r * v.tail<3>());
+        Vec6 xi;
+        dddlsm_solve_pose(m.puma, in.q, abar, {law.rho_M, law.rho_N, law.rho_S5}, xi);
+        qdd = xi - law.rho_r * in.qd;
+      }
+    } else {
+      law = svd_law<6>(c, svd, a, in.qd, qdd);
+    }
+    const Mat6 A = J.transpose() * J + law.rho * law.rho * Mat6::Identity();
+    d.lyapunov = 0.5 * c.kp * eps.head<3>().squaredNorm() +
+                 (in.use_orientation ? c.kp * orientation_potential(c.orientation_error, theta) : 0.0) +
+                 0.5 * in.qd.dot(A * in.qd);
+  } else {
+    d.task_dof = 3;
+    d.controlled_point = k.wrist_center;
+    const Mat3 J = k.J.topLeftCorner<3, 3>();
+    const Vec3 jdqd = k.jdqd.head<3>();
+    const Vec3 qd3 = in.qd.head<3>();
+    const Vec3 v = J * qd3;
+    const Vec3 eps = in.target_position - k.wrist_center;
+    const Vec3 a = in.desired_acceleration.head<3>() + c.kd * (in.desired_velocity.head<3>() - v) + c.kp * eps - jdqd;
+    const Eigen::JacobiSVD<Mat3> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    copy_singular_values(svd.singularValues().data(), 3, d);
+    Vec3 qdd3 = Vec3::Zero();
+    if (dd) {
+      law = dd_settings(c, sg, false);
+      if (!law.singular) {
+        const Vec3 abar = k.R03.transpose() * (a + law.rho_r * v);
+        Vec3 xi;
+        dddlsm_solve_position(m.puma, in.q, abar, {law.rho_M, law.rho_N, 0.0}, xi);
+        qdd3 = xi - law.rho_r * qd3;
+      }
+    } else {
+      law = svd_law<3>(c, svd, a, qd3, qdd3);
+    }
+    qdd.head<3>() = qdd3;
+    qdd.tail<3>() = c.kp * (in.hold_q456 - in.q.tail<3>()) - c.kd * in.qd.tail<3>();
+    const Mat3 A = J.transpose() * J + law.rho * law.rho * Mat3::Identity();
+    d.lyapunov = 0.5 * c.kp * eps.squaredNorm() + 0.5 * qd3.dot(A * qd3);
+  }
+  d.position_error = (in.target_position - d.controlled_point).norm();
+  d.sigma_min = law.sigma_min;
+  d.rho = law.rho;
+  d.rho_M = law.rho_M;
+  d.rho_N = law.rho_N;
+  d.rho_S5 = law.rho_S5;
+  d.rho_r = law.rho_r;
+
+  if (law.singular) status = Status::Singular;
+  if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
+  if (status != Status::Ok) qdd = -c.kd * in.qd;  // brake
+  return status;
+}
+
+Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept {
+  if (!tau.allFinite()) {
+    s = Status::NonFiniteOutput;
+    qdd.setZero();
+    tau.setZero();
+  }
+  out.qdd = qdd;
+  out.tau = tau;
+  out.diag.qdd = qdd;
+  out.diag.torque = tau;
+  return s;
+}
+
+}  // namespace hdrac::control
