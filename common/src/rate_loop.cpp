@@ -1,5 +1,6 @@
 #include "hdrac/common/rate_loop.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <stdexcept>
 
@@ -41,6 +42,16 @@ RateLoop::Tick RateLoop::wait() {
   ++ticks_;
   if (t.lateness_ns > max_lateness_ns_) max_lateness_ns_ = t.lateness_ns;
   return t;
+}
+
+PhaseLock::PhaseLock(int64_t period_ns, int64_t lag_ns)
+    : period_ns_(period_ns), lag_ns_(std::clamp<int64_t>(lag_ns, 0, period_ns / 2)) {}
+
+int64_t PhaseLock::correction(int64_t deadline_ns, int64_t arrival_ns) const {
+  if (lag_ns_ <= 0) return 0;
+  const int64_t err = (deadline_ns - arrival_ns) - lag_ns_;
+  const int64_t bound = period_ns_ / 16;
+  return std::clamp<int64_t>(-err / 10, -bound, bound);
 }
 
 }  // namespace hdrac::common

@@ -247,26 +247,16 @@ struct Daemon {
     return 0;
   }
 
-  // Phase lock on the plant's clock. Two free-running loops at one rate keep whatever relative phase they
-  // started with; when the state lands near the tick, arrival jitter puts two states into one period now
-  // and then (the older one goes unanswered: 0.2-19 % measured, by the start phase), and a state that
-  // waits most of a period for its tick makes the command miss the plant's next step. Each answered tick
-  // moves the deadlines by a tenth of the error between the tick-to-arrival lag and phase_lag (at most
-  // half a period), by at most 1/16 period per tick: the rate stays fixed, the phase converges in some
-  // 20 ticks and then follows the plant's clock.
-  void lock_phase(RateLoop& loop, int64_t deadline_ns, int64_t arrival_ns) {
-    const double lag = std::min(node().scenario().controller.phase_lag * 1e9, 0.5 * double(period_ns));
-    if (lag <= 0) return;
-    const int64_t err = (deadline_ns - arrival_ns) - int64_t(lag);
-    const int64_t bound = period_ns / 16;
-    loop.shift(std::clamp<int64_t>(-err / 10, -bound, bound));
-  }
-
   int run_realtime(double period) {
     lockstep = false;
     period_ns = int64_t(period * 1e9 + 0.5);
     const int64_t watchdog_ns = node().scenario().controller.watchdog_periods * period_ns;
     RateLoop loop(period_ns);
+    // The loop's phase follows the plant's clock: when the state lands near the tick, arrival jitter puts
+    // two states into one period now and then (the older goes unanswered: 0.2-19 % with free-running
+    // loops, by their start phase), and a state that waits most of a period for its tick makes the command
+    // miss the plant's next step.
+    const PhaseLock lock(period_ns, int64_t(node().scenario().controller.phase_lag * 1e9));
     loop.start();
     last_fresh_mono = mono_ns();
     while (!stop_requested()) {
@@ -315,7 +305,7 @@ struct Daemon {
       if (have_newest) {
         have_newest = false;
         answer(newest, newest_mono);
-        if (!resyncing) lock_phase(loop, t.deadline_ns, newest_mono);
+        if (!resyncing) loop.shift(lock.correction(t.deadline_ns, newest_mono));
       } else if (last_used_seq >= 0 && mono_ns() - last_fresh_mono > watchdog_ns) {
         report_stale();
       }

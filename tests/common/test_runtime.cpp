@@ -5,7 +5,9 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <string>
@@ -147,6 +149,64 @@ START_TEST(rate_loop_shift_moves_the_phase) {
   ck_assert_int_eq(loop.deadline_ns(), t.deadline_ns + (t.missed + 1) * period);
   loop.start();
   ck_assert_int_eq(loop.phase_ns(), 0);
+}
+END_TEST
+
+// The phase lock on a simulated clock pair (no sleeping): events (states) every period with up to 150 us of
+// arrival jitter, the first ones landing right at the ticks. Each tick uses the newest event that arrived by
+// its deadline. Free-running, such a phase puts two events into some periods and none into others; locked,
+// every tick after the first 100 uses exactly one event, `lag` after it (within the jitter).
+struct PhaseSim {
+  int64_t ticks_used_two_or_more = 0, ticks_without_event = 0, max_abs_correction = 0;
+  int64_t min_lag = INT64_MAX, max_lag = INT64_MIN;
+};
+static PhaseSim simulate_phase(int64_t lag_ns, int settle, int n) {
+  const int64_t period = 1'000'000, jitter = 150'000;
+  PhaseLock lock(period, lag_ns);
+  uint64_t rng = 12345;
+  auto arrival = [&](int64_t k) {  // deterministic jitter in [0, jitter)
+    rng = rng * 6364136223846793005ULL + 1442695040888963407ULL;
+    return k * period - 20'000 + int64_t((rng >> 33) % uint64_t(jitter));
+  };
+  PhaseSim s;
+  int64_t shift = 0, next_event = 1, next_arrival = arrival(1);
+  for (int64_t k = 1; k <= settle + n; ++k) {
+    const int64_t deadline = k * period + shift;
+    int used = 0;
+    int64_t newest = 0;
+    while (next_arrival <= deadline) {
+      ++used;
+      newest = next_arrival;
+      next_arrival = arrival(++next_event);
+    }
+    int64_t c = 0;
+    if (used > 0) c = lock.correction(deadline, newest);
+    shift += c;
+    if (k <= settle) continue;
+    if (used == 0) ++s.ticks_without_event;
+    if (used >= 2) ++s.ticks_used_two_or_more;
+    if (used > 0) {
+      s.min_lag = std::min(s.min_lag, deadline - newest);
+      s.max_lag = std::max(s.max_lag, deadline - newest);
+    }
+    s.max_abs_correction = std::max(s.max_abs_correction, c < 0 ? -c : c);
+  }
+  return s;
+}
+
+START_TEST(phase_lock_keeps_one_state_per_tick) {
+  const PhaseSim free_running = simulate_phase(0, 100, 2000);
+  ck_assert_int_gt(free_running.ticks_used_two_or_more, 100);  // the failure the lock removes
+  const PhaseSim locked = simulate_phase(300'000, 100, 2000);
+  ck_assert_int_eq(locked.ticks_used_two_or_more, 0);
+  ck_assert_int_eq(locked.ticks_without_event, 0);
+  ck_assert_int_ge(locked.min_lag, 300'000 - 150'000);
+  ck_assert_int_le(locked.max_lag, 300'000 + 150'000);
+  ck_assert_int_le(locked.max_abs_correction, 1'000'000 / 16);
+  // the lag is clamped to half a period
+  ck_assert_int_eq(PhaseLock(1'000'000, 900'000).lag_ns(), 500'000);
+  ck_assert_int_eq(PhaseLock(1'000'000, 0).correction(5'000'000, 1'000'000), 0);
+  ck_assert_int_eq(PhaseLock(1'000'000, 300'000).correction(5'000'000, 1'000'000), -1'000'000 / 16);
 }
 END_TEST
 
@@ -336,6 +396,7 @@ int main() {
   SRunner* sr = srunner_create(make("cli", cli_defaults_and_flags, cli_errors_are_one_line));
   srunner_add_suite(sr, make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots,
                               rate_loop_shift_moves_the_phase));
+  srunner_add_suite(sr, make("phase_lock", phase_lock_keeps_one_state_per_tick));
   srunner_add_suite(sr, make("queue", queue_bounds_and_counts));
   srunner_add_suite(sr, make("codec", codec_rejects_hostile_packets));
   srunner_add_suite(sr, make("shutdown", sigterm_interrupts_the_loop));

@@ -62,4 +62,24 @@ class RateLoop {
   int64_t phase_ns_ = 0;
 };
 
+// Locks a RateLoop's phase to an outside clock: the ticks come `lag` after the event each one uses (for the
+// controller, the arrival of the state it answers). Two loops at one rate otherwise keep whatever relative
+// phase they started with. Each correction is a tenth of the phase error, at most 1/16 period: the rate
+// stays fixed (no burst, no stall), the phase converges in some 20-40 ticks and then follows the other
+// clock; the jitter of single events moves it by a tenth of theirs.
+//
+//   PhaseLock lock(period_ns, lag_ns);
+//   RateLoop::Tick t = loop.wait();  ... use the newest event, received at arrival_ns ...
+//   loop.shift(lock.correction(t.deadline_ns, arrival_ns));
+class PhaseLock {
+ public:
+  // lag_ns is clamped to [0, period/2]; 0 disables the lock (every correction is 0).
+  PhaseLock(int64_t period_ns, int64_t lag_ns);
+  int64_t correction(int64_t deadline_ns, int64_t arrival_ns) const;
+  int64_t lag_ns() const { return lag_ns_; }
+
+ private:
+  int64_t period_ns_, lag_ns_;
+};
+
 }  // namespace hdrac::common
