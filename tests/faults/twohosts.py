@@ -8,8 +8,9 @@ The test creates both namespaces and the link (ip netns add, ip link add ... typ
 on every exit path (finally, SIGTERM/SIGINT handlers). Each run is done twice, once without netem and once
 with `tc netem loss L delay D` on both ends of the link (both directions), on scenarios/example2.yaml:
   realtime: 5 s wall at 3 ms. Asserts the lossy run converges like the lossless one: its final position
-            error (mean over the last 0.3 s of HDRAC_STATUS), and every error of its last second, within
-            REALTIME_ERROR_BOUND_M (5 mm) of the lossless run's final error; the lossless run at rest
+            error (mean over the last 0.3 s of HDRAC_STATUS) within REALTIME_ERROR_BOUND_M (5 mm) of the
+            lossless run's final error, and every error of its last second within
+            REALTIME_RANGE_BOUND_M (10 mm) of it; the lossless run at rest
             (joint-speed RMS over the last second < 0.05 rad/s), the lossy one not diverging (< 6 rad/s:
             with 1 ms delay joint 1 chatters at the boundary, see below); the loss was real (gaps in the
             controller's answered seq as heard across the link).
@@ -29,6 +30,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
 
 REALTIME_ERROR_BOUND_M = 5e-3  # measured 0.2..1.7 mm off the lossless run over 4 runs
+# When joint 1 chatters at the boundary (below; 1 run in 6 since the controller's phase lock) the wrist
+# centre swings up to 6.1 mm (measured) about the same mean
+REALTIME_RANGE_BOUND_M = 10e-3
 SPEED_RMS_BOUND = 0.05
 SPEED_DIVERGENCE_BOUND = 6.0
 
@@ -245,8 +249,8 @@ def main():
         T.check(abs(e1 - e0) <= REALTIME_ERROR_BOUND_M,
                 f"lossy final error {e1:.6f} m within {REALTIME_ERROR_BOUND_M} m of the lossless {e0:.6f} m")
         dev = max(abs(b1[0] - e0), abs(b1[1] - e0))
-        T.check(dev <= REALTIME_ERROR_BOUND_M,
-                f"lossy position error over the whole last second within {REALTIME_ERROR_BOUND_M} m of the lossless final error (off by {dev:.6f} m)")
+        T.check(dev <= REALTIME_RANGE_BOUND_M,
+                f"lossy position error over the whole last second within {REALTIME_RANGE_BOUND_M} m of the lossless final error (off by {dev:.6f} m)")
         T.check(r0 < SPEED_RMS_BOUND, f"lossless joint-speed RMS over the last second {r0:.4f} rad/s < {SPEED_RMS_BOUND}")
         # With 1 ms each way the command often misses the plant's next tick: the effective delay varies
         # between one and two periods, and at the N = 0 boundary joint 1 (which barely moves the wrist
