@@ -3,7 +3,11 @@
 # paper's scenarios, trimmed to what a replay reads (HDRAC_STATE, HDRAC_COMMAND and the controller's
 # HDRAC_CONFIG). A change meant to alter the controller's output regenerates them in the same commit,
 # saying why. Usage: scripts/make-goldens.sh   (after make build)
+# The runs use glibc's baseline x86-64 libm variants, as tests/replay does when it replays them: libm's
+# FMA/AVX2 variants, picked by CPU, differ in the last bit now and then, which would tie the goldens to
+# the CPU that recorded them.
 set -euo pipefail
+export GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX,-AVX2,-FMA,-FMA4
 cd "$(dirname "$0")/.."
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
