@@ -13,5 +13,6 @@ hdrac_e2e(example2_lockstep test_example2_lockstep.py)
 hdrac_e2e(realtime_1khz test_realtime.py --rate 1000 --duration 4)
 hdrac_e2e(realtime_4khz test_realtime.py --rate 4000 --duration 3 --compare-lockstep)
 hdrac_e2e(watchdog test_watchdog.py)
+hdrac_e2e(target test_target.py)
 # real-time runs and wall-clock measurements: not beside other tests on 2 cores
-set_tests_properties(e2e.realtime_1khz e2e.realtime_4khz e2e.watchdog PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(e2e.realtime_1khz e2e.realtime_4khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)

@@ -1,4 +1,4 @@
-"""The hdrac command line: launch, metrics, plot, spy, replay, bench."""
+"""The hdrac command line: launch, target, metrics, plot, spy, replay, bench."""
 import argparse
 import json
 import os
@@ -10,6 +10,7 @@ USAGE = """usage: hdrac COMMAND [ARGS...]
 
 commands:
   launch SCENARIO.yaml [flags]   run plant, controller and lcm-logger for one scenario (launch --help)
+  target X Y Z [--orientation W X Y Z]   send the controller a new step target (HDRAC_TARGET)
   metrics LOG                    the run's figures as one JSON object
   plot LOG... [-o DIR]           PNG figures of one log, or several overlaid
   spy [lcm-spy args]             lcm-spy with the hdrac types on its classpath
@@ -81,6 +82,9 @@ def main(argv=None):
         if cmd == "launch":
             from . import launch
             return launch.main(rest)
+        if cmd == "target":
+            from . import target
+            return target.main(rest)
         if cmd == "metrics":
             return cmd_metrics(rest)
         if cmd == "plot":

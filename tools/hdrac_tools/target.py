@@ -1,0 +1,68 @@
+"""tools/hdrac target: publish one HDRAC_TARGET, the run-time step target of the controller.
+
+The controller validates it (finite, within 100 m of the base, unit quaternion to 1e-6) and uses it from
+its next tick on; a rejected target is counted in HDRAC_STATUS.rejected and the old target stays.
+"""
+import argparse
+import math
+import time
+
+from .launch import DEFAULT_LCM_URL, open_lcm
+from .paths import ToolError, import_types
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="hdrac target", description=__doc__.split("\n\n")[0] + ".",
+                                epilog="Example: hdrac target 0 0.25 0.8   (a new wrist-centre target, m)")
+    p.add_argument("position", nargs=3, type=float, metavar=("X", "Y", "Z"),
+                   help="target of the controlled point, base frame, m (the wrist centre in the position task)")
+    p.add_argument("--orientation", nargs=4, type=float, metavar=("W", "X", "Y", "Z"),
+                   help="target tool orientation, a unit quaternion (pose task); without it the orientation is free")
+    p.add_argument("--normalize", action="store_true", help="scale --orientation to unit norm before sending")
+    p.add_argument("--repeat", type=int, default=1, metavar="N",
+                   help="send it N times, 10 ms apart (LCM is lossy; the controller takes each, same target)")
+    p.add_argument("--lcm-url", default=DEFAULT_LCM_URL, metavar="URL")
+    p.add_argument("--channel-prefix", default="", metavar="P")
+    return p
+
+
+def message(a, types):
+    t = types.cartesian_target_t()
+    t.utime = int(time.time() * 1e6)
+    t.position = list(a.position)
+    if a.orientation is not None:
+        q = list(a.orientation)
+        n = math.sqrt(sum(x * x for x in q))
+        if not all(math.isfinite(x) for x in q) or n == 0:
+            raise ToolError(f"--orientation {q}: not a quaternion")
+        if a.normalize:
+            q = [x / n for x in q]
+        elif abs(n - 1) > 1e-6:
+            raise ToolError(f"--orientation has norm {n:.9g}, the controller wants a unit quaternion "
+                            "(to 1e-6); pass --normalize to scale it")
+        t.orientation = q
+        t.use_orientation = True
+    else:
+        t.orientation = [1.0, 0.0, 0.0, 0.0]
+        t.use_orientation = False
+    if not all(math.isfinite(x) for x in t.position):
+        raise ToolError(f"position {list(t.position)}: not finite")
+    return t
+
+
+def main(argv):
+    a = parser().parse_args(argv)
+    if a.repeat < 1:
+        raise ToolError("--repeat must be at least 1")
+    types = import_types()
+    msg = message(a, types)
+    lc = open_lcm(a.lcm_url)
+    channel = a.channel_prefix + "HDRAC_TARGET"
+    for i in range(a.repeat):
+        if i:
+            time.sleep(0.01)
+        lc.publish(channel, msg.encode())
+    print(f"hdrac target: sent {channel} position {list(msg.position)}"
+          + (f" orientation {list(msg.orientation)}" if msg.use_orientation else " (orientation free)")
+          + (f" x{a.repeat}" if a.repeat > 1 else ""))
+    return 0
