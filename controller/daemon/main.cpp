@@ -264,12 +264,11 @@ struct Daemon {
       // a loop that then slept to the deadline left LCM's own subscription queue (64) to overflow, silently,
       // under a burst (seen with the fault injector: 15 % of the hostile states never counted, the watchdog
       // firing). Batches never exceed the free entries of our queues, so nothing is dropped on the way in;
-      // what does not fit waits in LCM's queue (4096) for the tick. The last serve_margin is slept in
-      // clock_nanosleep, which wakes on time where a timed-out ppoll wakes some 30 us late (docs/benchmarks.md);
-      // the phase lock puts the state's arrival before that margin, and what arrives in it is taken below.
-      const int64_t serve_margin = std::min<int64_t>(100'000, period_ns / 4);
-      while (mono_ns() < loop.deadline_ns() - serve_margin && !stop_requested() && free_slots() > 0)
-        bus.handle_until(loop.deadline_ns() - serve_margin, free_slots());
+      // what does not fit waits in LCM's queue (4096) for the tick. The last 100 us are slept (see
+      // serve_until_ns); the phase lock puts the state's arrival before them, and what arrives in them is
+      // taken below.
+      while (mono_ns() < loop.serve_until_ns() && !stop_requested() && free_slots() > 0)
+        bus.handle_until(loop.serve_until_ns(), free_slots());
       const RateLoop::Tick t = loop.wait();
       if (stop_requested() || t.interrupted) continue;
       overruns = loop.overruns();

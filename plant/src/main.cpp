@@ -211,7 +211,8 @@ int Daemon::run_realtime() {
   publish_state(S::FLAG_BRAKING, common::wall_utime());
   loop.start();
   while (!common::stop_requested()) {
-    // Serve commands until the deadline, keeping the newest valid one (zero-order hold).
+    // Serve commands until shortly before the deadline (the rest is slept), keeping the newest valid one
+    // (zero-order hold); what arrives in the last stretch is read after the wake-up.
     auto drain = [&]() {
       common::Received rx;
       while (commands.pop(rx)) {
@@ -228,8 +229,8 @@ int Daemon::run_realtime() {
         }
       }
     };
-    while (mono_ns() < loop.deadline_ns() && !common::stop_requested()) {
-      if (bus->handle_until(loop.deadline_ns(), commands.depth() - commands.pending()) > 0) drain();
+    while (mono_ns() < loop.serve_until_ns() && !common::stop_requested()) {
+      if (bus->handle_until(loop.serve_until_ns(), commands.depth() - commands.pending()) > 0) drain();
     }
     const common::RateLoop::Tick tick = loop.wait();
     if (tick.interrupted) continue;

@@ -43,7 +43,7 @@ def launch(scenario, log, *flags, timeout=300, tries=2):
     cmd = [HDRAC, "launch", os.path.join(ROOT, "scenarios", scenario), "--log", log, "--lcm-url", URL, "-q", *flags]
 
     def note(attempt):
-        print(f"note: lcm-logger was starved of CPU on attempt {attempt}; running {scenario} again")
+        print(f"note: lcm-logger was starved of CPU on attempt {attempt}; running {scenario} again", flush=True)
     r = run_retrying_starved(cmd, tries, note, timeout=timeout)
     if r.returncode != 0:
         print(r.stdout, r.stderr, sep="\n")

@@ -21,7 +21,10 @@ a = ap.parse_args()
 d = workdir(f"realtime_{a.rate}hz")
 log = f"{d}/example2-hdrac-{a.rate}hz.lcmlog"
 dur = f"{a.duration:g}"
-check(launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", str(a.rate), "--duration", dur) == 0,
+# at 4 kHz lcm-logger takes 20 000 messages/s, and on a loaded 2-core machine it lost 8 of 59 409 twice in
+# a row (its LCM queue holds 30): one more try there
+check(launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", str(a.rate), "--duration", dur,
+             tries=2 if a.rate <= 1000 else 3) == 0,
       f"launch --realtime --rate {a.rate} exits 0 (the log holds every message the launcher saw)")
 m = log_metrics(log)
 states = m["messages"].get("HDRAC_STATE", 0)

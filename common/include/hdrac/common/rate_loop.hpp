@@ -44,6 +44,12 @@ class RateLoop {
     phase_ns_ += ns;
   }
 
+  // Until when to serve I/O (poll) before wait(): shortly before the deadline, so that the last stretch is
+  // slept in clock_nanosleep, which wakes on time where a timed-out ppoll wakes some 30 us late
+  // (docs/benchmarks.md). kServeMarginNs, at most a quarter period; what arrives in it is read after wait().
+  static constexpr int64_t kServeMarginNs = 100'000;
+  int64_t serve_until_ns() const { return next_ns_ - (period_ns_ / 4 < kServeMarginNs ? period_ns_ / 4 : kServeMarginNs); }
+
   int64_t period_ns() const { return period_ns_; }
   int64_t phase_ns() const { return phase_ns_; }    // the sum of all shifts since start()
   int64_t deadline_ns() const { return next_ns_; }  // the next deadline (absolute, monotonic)
