@@ -18,7 +18,8 @@ static std::string scenario(int n) { return src_dir() + "/scenarios/example" + s
 START_TEST(paper_examples_load) {
   for (int n = 1; n <= 5; ++n) {
     Scenario s = load_scenario(scenario(n));
-    ck_assert_str_eq(s.name.c_str(), ("example" + std::to_string(n)).c_str());
+    const std::string name = "example" + std::to_string(n);  // named: ck_assert_str_eq keeps the pointer
+    ck_assert_str_eq(s.name.c_str(), name.c_str());
     ck_assert(s.controller.kp == 64 && s.controller.kd == 16 && s.controller.period == 0.003);
     ck_assert(s.controller.delta == 0.02 && s.controller.damping == Damping::Rho2);
     ck_assert(s.controller.variant == Variant::DDDLSM && s.controller.scheme == Scheme::HDRAC);
