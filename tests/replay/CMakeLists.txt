@@ -8,9 +8,11 @@ set(HDRAC_PORTABLE_LIBM "GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX,-AVX2,-FMA,-FMA4")
 file(GLOB HDRAC_GOLDEN_LOGS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/data/*.lcmlog)
 foreach(log ${HDRAC_GOLDEN_LOGS})
   get_filename_component(name ${log} NAME_WLE)
+  # hdrac-replay's exit status decides (1 on any difference); no PASS_REGULAR_EXPRESSION, which would override
+  # it (", N bit-identical" also matched a replay that differed); nothing may be skipped.
   add_test(NAME replay.golden.${name} COMMAND hdrac-replay ${log})
   set_tests_properties(replay.golden.${name} PROPERTIES LABELS replay TIMEOUT 120
-    ENVIRONMENT "${HDRAC_PORTABLE_LIBM}" PASS_REGULAR_EXPRESSION " 0 skipped|, [0-9]+ bit-identical")
+    ENVIRONMENT "${HDRAC_PORTABLE_LIBM}" FAIL_REGULAR_EXPRESSION "[(][1-9][0-9]* skipped")
 endforeach()
 
 add_test(NAME replay.altered_byte COMMAND ${HDRAC_VENV}/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_cli.py)
