@@ -12,6 +12,14 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 add_compile_options(-Wall -Wextra)
+# The sanitizer sweep: AddressSanitizer (with LeakSanitizer) and UndefinedBehaviorSanitizer in every target;
+# use with CMAKE_BUILD_TYPE=Debug in a build tree of its own. hdrac-bench's LD_PRELOAD shim cannot run
+# under ASan (label bench); the real-time tests are too slow under it to meet their bounds.
+option(HDRAC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(HDRAC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)

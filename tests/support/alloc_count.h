@@ -2,7 +2,8 @@
  * into a test program, it replaces malloc, calloc, realloc and the aligned allocators of the whole process
  * (libstdc++'s operator new, Eigen, KDL, LCM, glib pass through it). Each thread has its own switch; an
  * allocation made by a thread whose switch is on is counted. Never link it into a daemon. (The daemons are
- * measured from outside by bench/alloc_shim.c, an LD_PRELOAD shim.) */
+ * measured from outside by bench/alloc_shim.c, an LD_PRELOAD shim.) Under AddressSanitizer it counts in ASan's
+ * allocation hook instead of replacing malloc (alloc_count.c). */
 #pragma once
 #ifdef __cplusplus
 extern "C" {
