@@ -1,4 +1,6 @@
 # End-to-end: real daemons over real LCM (inside tests/netns-run, a port each) with real lcm-logger logs.
+# The exit status decides (e2e.finish() exits 1 on a failed check, as does an exception), and any "FAIL "
+# line fails the test too; a PASS_REGULAR_EXPRESSION would override the exit status.
 set(E2E_PY ${HDRAC_VENV}/bin/python)
 
 function(hdrac_e2e name script)
@@ -6,7 +8,7 @@ function(hdrac_e2e name script)
   add_test(NAME e2e.${name} COMMAND ${HDRAC_NETNS_RUN} ${E2E_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${ARGN})
   set_tests_properties(e2e.${name} PROPERTIES
     ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_LCM_URL=udpm://239.255.76.67:${port}?ttl=0;PYTHONDONTWRITEBYTECODE=1"
-    LABELS e2e TIMEOUT 600 PASS_REGULAR_EXPRESSION "all checks passed" FAIL_REGULAR_EXPRESSION "FAIL ")
+    LABELS e2e TIMEOUT 600 FAIL_REGULAR_EXPRESSION "FAIL ")
 endfunction()
 
 hdrac_e2e(example2_lockstep test_example2_lockstep.py)

@@ -18,11 +18,11 @@ endforeach()
 add_test(NAME replay.altered_byte COMMAND ${HDRAC_VENV}/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_cli.py)
 set_tests_properties(replay.altered_byte PROPERTIES LABELS replay TIMEOUT 300
   ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1;${HDRAC_PORTABLE_LIBM}"
-  PASS_REGULAR_EXPRESSION "all checks passed" FAIL_REGULAR_EXPRESSION "FAIL ")
+  FAIL_REGULAR_EXPRESSION "FAIL ")
 
 hdrac_next_port(port)
 add_test(NAME replay.live_logplayer COMMAND ${HDRAC_NETNS_RUN} ${HDRAC_VENV}/bin/python
   ${CMAKE_CURRENT_SOURCE_DIR}/test_live_replay.py)
 set_tests_properties(replay.live_logplayer PROPERTIES LABELS "replay;e2e" TIMEOUT 300
   ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_LCM_URL=udpm://239.255.76.67:${port}?ttl=0;PYTHONDONTWRITEBYTECODE=1;${HDRAC_PORTABLE_LIBM}"
-  PASS_REGULAR_EXPRESSION "all checks passed" FAIL_REGULAR_EXPRESSION "FAIL ")
+  FAIL_REGULAR_EXPRESSION "FAIL ")
