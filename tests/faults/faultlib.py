@@ -36,6 +36,15 @@ TYPES = {"HDRAC_STATE": joint_state_t, "HDRAC_COMMAND": joint_torque_t, "HDRAC_S
 RECV_BUF = 4 << 20
 
 
+def socket_drops(pid, port):
+    """Datagrams the kernel dropped on process pid's UDP sockets bound to port (its receive buffer was full
+    while the process did not read: /proc/net/udp's drops column); None when it has no such socket."""
+    sys.path.insert(0, os.path.join(SOURCE, "tools"))
+    from hdrac_tools.launch import socket_stats
+    stats = socket_stats(pid, port)
+    return None if stats is None else stats[1]
+
+
 def url(port=PORT, ttl=0, group="239.255.76.67", recv_buf=RECV_BUF):
     u = f"udpm://{group}:{port}?ttl={ttl}"
     return u + f"&recv_buf_size={recv_buf}" if recv_buf else u

@@ -64,6 +64,7 @@ def main():
     print(inj.stdout.strip(), inj.stderr.strip(), sep="\n")
     time.sleep(0.5)
     alive = {"controller": ctl.alive(), "plant": plant.alive()}
+    ctl_drops = F.socket_drops(ctl.pid, a.port) if alive["controller"] else None
     rc_plant = plant.stop()
     time.sleep(0.1)
     rc_ctl = ctl.stop()
@@ -153,7 +154,15 @@ def main():
         rejected = statuses[-1].msg.rejected if statuses else -1
         first_rej = statuses[0].msg.rejected if statuses else -1
         T.check(first_rej == 0, f"controller rejected nothing before the injection (first status: {first_rej})")
-        T.check(rejected == sent, f"controller rejected {rejected} == sent on HDRAC_STATE + HDRAC_TARGET {sent}")
+        # Every bad message that reached the controller's socket is counted. A message the kernel dropped
+        # because the socket's 4 MiB buffer was full (LCM's receive thread stalled: the raw LC03 fragments
+        # stall it, and on 2 cores a stall of the whole machine for ~80 ms was seen) never reached it; the
+        # kernel reports those, and only they are excused.
+        drops = ctl_drops or 0
+        T.figure("controller_socket_drops", ctl_drops)
+        T.check(sent - drops <= rejected <= sent,
+                f"controller rejected {rejected} == sent on HDRAC_STATE + HDRAC_TARGET {sent}"
+                + (f" less at most the {drops} datagrams the kernel dropped on its socket" if drops else ""))
         T.figure("controller_rejected", rejected)
         T.figure("raw_udp", man["raw_udp"])
     else:
