@@ -1,7 +1,7 @@
 # Log-replay regression tests: every golden log of tests/data/ (scripts/make-goldens.sh) must replay bit for
 # bit; a copy with one altered torque byte must fail, naming the first differing message.
 # glibc's libm picks sin, cos, exp, log, atan2... by CPU (FMA/AVX2 variants that differ in the last bit
-# now and then): measured, 1-2 of ~150 commands per golden differ between the two. The goldens are
+# now and then): measured, 1-3 of ~150 commands differ between the two in 7-8 of the 9 goldens. The goldens are
 # recorded, and replayed here, on the baseline x86-64 variants (the same on every x86-64 CPU), so that they
 # replay on any machine; a log recorded and replayed on one machine needs nothing of the kind.
 set(HDRAC_PORTABLE_LIBM "GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX,-AVX2,-FMA,-FMA4")
