@@ -192,12 +192,15 @@ def fig_torques(logs, names, path, plt):
 
 
 def fig_timing(logs, names, path, plt):
-    fig, (a_c, a_j) = plt.subplots(1, 2, figsize=(11, 4.4))
+    fig, (a_c, a_j, a_l) = plt.subplots(1, 3, figsize=(15, 4.4))
     overruns = []
     jitter_kinds = set()
     for i, (log, name) in enumerate(zip(logs, names)):
         src = log.timing if log.has("timing") else log.status
         a_c.hist(src["compute_ns"] * 1e-3, bins=60, histtype="step", color=f"C{i}", lw=1.3, label=name)
+        if "latency_ns" in src and np.any(src["latency_ns"] != 0):
+            # real time: the phase lock keeps this near controller.phase_lag + wake-up lateness + compute
+            a_l.hist(src["latency_ns"] * 1e-3, bins=80, histtype="step", color=f"C{i}", lw=1.3, label=name)
         if "lateness_ns" in src and np.any(src["lateness_ns"] != 0):
             a_j.hist(src["lateness_ns"] * 1e-3, bins=80, histtype="step", color=f"C{i}", lw=1.3, label=name)
             jitter_kinds.add("wake-up lateness of the controller's tick (µs)")
@@ -219,7 +222,11 @@ def fig_timing(logs, names, path, plt):
     a_j.set_ylabel("ticks (count)")
     a_j.set_title("Period jitter; overruns: " + ", ".join(overruns), fontsize=9)
     a_j.set_yscale("log")
-    for ax in (a_c, a_j):
+    a_l.set_xlabel("state arrival → command and status published (µs)")
+    a_l.set_ylabel("ticks (count)")
+    a_l.set_title("State age at the answer (real time: phase lag + lateness + compute)", fontsize=9)
+    a_l.set_yscale("log")
+    for ax in (a_c, a_j, a_l):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
     return _finish(fig, path, plt)
