@@ -34,15 +34,26 @@ class Cli(unittest.TestCase):
         self.assertIn("usage: hdrac COMMAND", r.stdout)
         r = run("--help")
         self.assertEqual(r.returncode, 0)
-        for cmd in ("launch", "metrics", "plot", "spy", "replay", "bench"):
+        for cmd in ("launch", "target", "metrics", "plot", "spy", "replay", "bench"):
             self.assertIn(f"\n  {cmd} ", r.stdout)
         r = run("frobnicate")
         self.assertEqual(r.returncode, 2)
         self.assertIn("unknown command 'frobnicate'", r.stderr)
-        for cmd in ("launch", "metrics", "plot"):
+        for cmd in ("launch", "target", "metrics", "plot"):
             r = run(cmd, "--help")
             self.assertEqual(r.returncode, 0, cmd)
             self.assertIn(f"usage: hdrac {cmd}", r.stdout)
+
+    def test_target_refuses_what_the_controller_would_reject(self):
+        # (sending a valid one is e2e.target's part, over LCM)
+        for args, why in ((["0", "0.2"], "the following arguments are required|expected 3 arguments"),
+                          (["0", "nan", "0.8"], "not finite"),
+                          (["0", "0.2", "0.8", "--orientation", "1", "0", "0", "0.1"], "norm 1.00498756.*--normalize"),
+                          (["0", "0.2", "0.8", "--orientation", "0", "0", "0", "0"], "not a quaternion"),
+                          (["0", "0.2", "0.8", "--repeat", "0"], "--repeat must be at least 1")):
+            r = run("target", *args)
+            self.assertEqual(r.returncode, 2, (args, r.stderr))
+            self.assertRegex(r.stderr, why)
 
     def test_runs_from_anywhere_through_a_symlink(self):
         link = os.path.join(self.dir, "hdrac")

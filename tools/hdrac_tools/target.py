@@ -12,10 +12,12 @@ from .paths import ToolError, import_types
 
 
 def parser():
-    p = argparse.ArgumentParser(prog="hdrac target", description=__doc__.split("\n\n")[0] + ".",
+    p = argparse.ArgumentParser(prog="hdrac target", description=__doc__.split("\n\n")[0],
                                 epilog="Example: hdrac target 0 0.25 0.8   (a new wrist-centre target, m)")
-    p.add_argument("position", nargs=3, type=float, metavar=("X", "Y", "Z"),
-                   help="target of the controlled point, base frame, m (the wrist centre in the position task)")
+    # (three positionals: argparse cannot print a tuple metavar of a positional)
+    for axis in "xyz":
+        p.add_argument(axis, type=float, metavar=axis.upper(),
+                       help=f"{axis} of the controlled point's target, base frame, m (the wrist centre in the position task)")
     p.add_argument("--orientation", nargs=4, type=float, metavar=("W", "X", "Y", "Z"),
                    help="target tool orientation, a unit quaternion (pose task); without it the orientation is free")
     p.add_argument("--normalize", action="store_true", help="scale --orientation to unit norm before sending")
@@ -29,7 +31,7 @@ def parser():
 def message(a, types):
     t = types.cartesian_target_t()
     t.utime = int(time.time() * 1e6)
-    t.position = list(a.position)
+    t.position = [a.x, a.y, a.z]
     if a.orientation is not None:
         q = list(a.orientation)
         n = math.sqrt(sum(x * x for x in q))
