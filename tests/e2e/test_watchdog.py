@@ -18,6 +18,13 @@ common = ["--config", cfg, "--realtime", "--lcm-url", URL, "--set", f"controller
 
 events = []  # (recv monotonic s, channel, decoded)
 lock = threading.Lock()
+# This listener times the watchdog. At normal priority, beside two SCHED_FIFO daemons on 2 cores, it heard
+# messages up to 6 ms late now and then, which made a fault on time look early. Above the daemons (when
+# permitted) it hears them as they come; LCM's receive thread, made by lcm.LCM below, inherits the policy.
+try:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(85))
+except (PermissionError, OSError):
+    print("note: SCHED_FIFO not permitted; the listener's receive times may lag")
 lc = lcm.LCM(URL)
 
 
@@ -61,20 +68,38 @@ time.sleep(0.05)
 with lock:
     ev = list(events)
 before = ev[:mark]
-last_state = max(t for t, ch, m in before if ch == "HDRAC_STATE")
+# The watchdog counts from the last state the controller used, i.e. answered. That is normally the plant's
+# last state; but when a stall of the machine stops both daemons for 3 periods, the controller discards the
+# states of one watchdog interval after it (its guard against answering a backlog, see docs/reliability.md),
+# and a plant stopped right after such a stall leaves a last state or two that were never used.
+answered = {m.state_seq: t for t, ch, m in before if ch == "HDRAC_COMMAND"}
+last_seq = max(m.seq for t, ch, m in before if ch == "HDRAC_STATE" and m.seq in answered)
+unused_tail = sum(1 for t, ch, m in before if ch == "HDRAC_STATE" and m.seq > last_seq)
+if unused_tail:
+    print(f"note: the plant's last {unused_tail} state(s) were not answered (a stall before it stopped)")
+last_state = max(t for t, ch, m in before if ch == "HDRAC_STATE" and m.seq == last_seq)
 # (a loaded machine may delay the plant by 3 periods mid-run too: that is the watchdog doing its job; the
-# fault this test provokes is the first one after the last state)
+# fault this test provokes is the first one after the last state used)
 faults = [(t, m) for t, ch, m in before
           if ch == "HDRAC_STATUS" and t > last_state and m.faults & controller_status_t.FAULT_STALE_STATE]
 cmds_after_fault = [t for t, ch, m in before if ch == "HDRAC_COMMAND" and faults and t > faults[0][0]]
 check(len(faults) > 0, "a FAULT_STALE_STATE status after the plant stopped")
 if faults:
     delay = faults[0][0] - last_state
-    print(f"fault {delay * 1e3:.2f} ms after the last state (watchdog 3 periods = {3 * PERIOD * 1e3:.0f} ms)")
+    print(f"fault {delay * 1e3:.2f} ms after the last state answered (watchdog 3 periods = {3 * PERIOD * 1e3:.0f} ms)")
     # 3 periods of silence, then the next tick: at most 4 periods plus the scheduler's lateness on this
     # shared VM (p99 ~0.35 ms, max ~3 ms, TOOLCHAIN.md) and the listener's own receive delay
     check(delay <= 4 * PERIOD + 0.010, "the fault comes within 3 periods (+1 tick +10 ms of scheduling slack)")
-    check(delay >= 3 * PERIOD - 0.0005, "and not before 3 periods of silence")
+    early = delay < 3 * PERIOD - 0.0005
+    check(not early, "and not before 3 periods of silence")
+    if early or delay > 4 * PERIOD + 0.010:  # what the listener heard around it
+        tf = faults[0][0]
+        for t, ch, m in before:
+            if tf - 0.008 < t < tf + 0.002:
+                what = {"HDRAC_STATE": lambda m: f"seq {m.seq} flags {m.flags} utime {m.utime}",
+                        "HDRAC_COMMAND": lambda m: f"state_seq {m.state_seq}",
+                        "HDRAC_STATUS": lambda m: f"state_seq {m.state_seq} faults {m.faults}"}[ch](m)
+                print(f"  {(t - tf) * 1e3:8.3f} ms  {ch:14s} {what}")
 check(not cmds_after_fault, f"no command after the fault ({len(cmds_after_fault)} seen)")
 
 after = ev[mark:]
