@@ -342,12 +342,12 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
   for (int i = 0; i < 7; ++i) ck_assert(a.publish_raw(a.channel("HDRAC_COMMAND"), junk, 5));
   std::vector<uint8_t> big(300, 0);
   ck_assert(a.publish_raw(a.channel("HDRAC_COMMAND"), big.data(), int(big.size())));
-  // Serve both buses for up to 1 s until everything arrived.
+  // Serve both buses for up to 1 s until everything arrived (the oversize packet, sent last, included).
   int good = 0, bad = 0;
   const int64_t end = mono_ns() + 1'000'000'000;
   hdrac::joint_torque_t out;
   prepare(out, 6);
-  while (mono_ns() < end && good + bad < 27) {
+  while (mono_ns() < end && (good + bad < 27 || qa.dropped_oversize() < 1)) {
     a.handle_until(mono_ns() + 10'000'000);
     b.handle_pending();
     Received rx;

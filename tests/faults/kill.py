@@ -122,6 +122,11 @@ def case_plant(T, a, wd, u, scen, log):
     T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)")
     faults_after = [e for e in ss if e.utime > (ans2[0].utime if ans2 else 0) and e.msg.faults]
     T.check(len(faults_after) == 0, f"no fault in the status once control resumed ({len(faults_after)})")
+    for e in faults_after[:3]:  # for the reader of a failure: the fault and the states' spacing around it
+        near = [s.utime for s in st2 if abs(s.utime - e.utime) < 10_000]
+        gaps = [round((b - a) / 1000.0, 2) for a, b in zip(near, near[1:])]
+        print(f"  fault mask {e.msg.faults} at log time {(e.utime - ans2[0].utime) / 1000.0:.1f} ms after the "
+              f"first new command; state spacing around it (ms): {gaps}")
     if a.mode == "realtime":
         k = next((i for i, e in enumerate(st2) if not e.msg.flags & F.FLAG_BRAKING), None)
         T.check(k is not None and k <= 5, f"the new plant stopped braking after {k} periods (<= 5)")
