@@ -72,7 +72,7 @@ before = ev[:mark]
 # last state; but when a stall of the machine stops both daemons for 3 periods, the controller discards the
 # states of one watchdog interval after it (its guard against answering a backlog, see docs/reliability.md),
 # and a plant stopped right after such a stall leaves a last state or two that were never used.
-answered = {m.state_seq: t for t, ch, m in before if ch == "HDRAC_COMMAND"}
+answered = {m.state_seq for t, ch, m in before if ch == "HDRAC_COMMAND"}
 last_seq = max(m.seq for t, ch, m in before if ch == "HDRAC_STATE" and m.seq in answered)
 unused_tail = sum(1 for t, ch, m in before if ch == "HDRAC_STATE" and m.seq > last_seq)
 if unused_tail:

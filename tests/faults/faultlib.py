@@ -22,7 +22,9 @@ PORT = int(os.environ.get("HDRAC_PORT", "17800"))
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
+sys.path.insert(0, os.path.join(SOURCE, "tools"))
 import lcm  # noqa: E402
+from hdrac_tools.launch import socket_stats  # noqa: E402
 from hdrac import (controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
 
 FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
@@ -39,8 +41,6 @@ RECV_BUF = 4 << 20
 def socket_drops(pid, port):
     """Datagrams the kernel dropped on process pid's UDP sockets bound to port (its receive buffer was full
     while the process did not read: /proc/net/udp's drops column); None when it has no such socket."""
-    sys.path.insert(0, os.path.join(SOURCE, "tools"))
-    from hdrac_tools.launch import socket_stats
     stats = socket_stats(pid, port)
     return None if stats is None else stats[1]
 
