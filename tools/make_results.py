@@ -15,7 +15,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BUILD = os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build"))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
 from hdrac_tools import logread, metrics  # noqa: E402
-from hdrac_tools.launch import run_retrying_starved  # noqa: E402
 
 OUT = os.path.join(ROOT, "out", "results")
 URL = os.environ.get("HDRAC_LCM_URL", "udpm://239.255.76.67:7667?ttl=0")
@@ -26,8 +25,7 @@ def run(example, tag, *flags):
     log = os.path.join(OUT, f"example{example}-{tag}.lcmlog")
     cmd = [os.path.join(ROOT, "tools", "hdrac"), "launch", os.path.join(ROOT, "scenarios", f"example{example}.yaml"),
            "--log", log, "--lcm-url", URL, "-q", *flags]
-    r = run_retrying_starved(cmd, 3, lambda _: print(f"make_results: lcm-logger starved on {os.path.basename(log)}; "
-                                                     "running it again", file=sys.stderr))
+    r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit(f"make_results: {' '.join(cmd)} failed:\n{r.stdout}{r.stderr}")
     lg = logread.read_log(log, None)

@@ -17,7 +17,8 @@ const char* to_string(Mode m) {
   return "?";
 }
 
-bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, std::vector<CliOption>* extra) {
+bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, std::vector<CliOption>* extra,
+               const CliShape& shape) {
   out = CommonOptions{};
   out.lcm_url = kDefaultLcmUrl;
   bool lockstep = false, realtime = false, positional = false;
@@ -60,9 +61,12 @@ bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, st
       }
     } else if (arg == "--channel-prefix") {
       if (!take(out.channel_prefix)) return false;
-    } else if (arg == "--config") {
+    } else if (arg == "--print-config") {
+      if (!no_value()) return false;
+      out.print_config = true;
+    } else if (arg == "--config" && shape.scenario) {
       if (!take(out.config_file)) return false;
-    } else if (arg == "--set") {
+    } else if (arg == "--set" && shape.scenario) {
       std::string kv;
       if (!take(kv)) return false;
       const auto eq = kv.find('=');
@@ -71,10 +75,10 @@ bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, st
         return false;
       }
       out.sets.push_back(kv);
-    } else if (arg == "--lockstep") {
+    } else if (arg == "--lockstep" && shape.mode) {
       if (!no_value()) return false;
       lockstep = true;
-    } else if (arg == "--realtime") {
+    } else if (arg == "--realtime" && shape.mode) {
       if (!no_value()) return false;
       realtime = true;
     } else if (arg.rfind("-", 0) == 0 && arg.size() > 1) {
@@ -95,11 +99,13 @@ bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, st
       o->given = true;
     } else {
       if (positional || !out.config_file.empty()) {
-        error = "unexpected argument '" + arg + "' (one configuration file only)";
+        error = "unexpected argument '" + arg + "' (" +
+                (shape.scenario ? std::string("one configuration file only") : "one " + shape.positional + " only") + ")";
         return false;
       }
       positional = true;
-      out.config_file = arg;
+      out.positional = arg;
+      if (shape.scenario) out.config_file = arg;
     }
   }
   if (lockstep && realtime) {
@@ -110,8 +116,10 @@ bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, st
   return true;
 }
 
-std::string usage(const std::string& program, const std::string& summary, const std::vector<CliOption>* extra) {
-  std::string s = "usage: " + program + " [options] [--config] [FILE]\n" + summary + "\n\noptions:\n";
+std::string usage(const std::string& program, const std::string& summary, const std::vector<CliOption>* extra,
+                  const CliShape& shape) {
+  std::string s = "usage: " + program + " [options] " + (shape.scenario ? "[--config] [" + shape.positional + "]" : shape.positional) +
+                  "\n" + summary + "\n\noptions:\n";
   auto line = [&](const std::string& flag, const std::string& help) {
     std::string l = "  " + flag;
     if (l.size() < 26) l.append(26 - l.size(), ' ');
@@ -121,10 +129,16 @@ std::string usage(const std::string& program, const std::string& summary, const 
   line("-h, --help", "print this help and exit");
   line("--lcm-url URL", std::string("LCM URL (default ") + kDefaultLcmUrl + ")");
   line("--channel-prefix P", "prefix every channel name with P (default: none)");
-  line("--config FILE", "the scenario / configuration file (YAML)");
-  line("--set KEY=VALUE", "override one configuration key (repeatable)");
-  line("--lockstep", "lockstep mode: clocked by the other daemon, simulation time");
-  line("--realtime", "real-time mode: fixed-rate loop on absolute deadlines");
+  if (shape.scenario) {
+    line("--config FILE", "the scenario / configuration file (YAML)");
+    line("--set KEY=VALUE", "override one configuration key (repeatable)");
+  }
+  if (shape.mode) {
+    line("--lockstep", "lockstep mode: clocked by the other daemon, simulation time");
+    line("--realtime", "real-time mode: fixed-rate loop on absolute deadlines");
+  }
+  line("--print-config", shape.scenario ? "print the effective configuration (after --config and --set) as JSON and exit"
+                                        : "print the effective configuration as JSON and exit");
   if (extra)
     for (const auto& e : *extra) line(e.flag + (e.metavar.empty() ? "" : " " + e.metavar), e.help);
   return s;

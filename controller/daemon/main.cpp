@@ -346,6 +346,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
     return 2;
   }
+  if (opt.print_config) {  // what HDRAC_CONFIG carries (--replay: the configuration comes from the bus)
+    if (!node) exit_usage_error(kProgram, "--print-config: with --replay the configuration comes from the bus");
+    std::printf("%s\n", node->config_json().c_str());
+    return 0;
+  }
   try {
     // before the bus: LCM's receive thread inherits the scheduling policy of the thread that creates it
     if (opt.mode == Mode::Realtime) setup_realtime(kProgram);

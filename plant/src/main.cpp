@@ -6,6 +6,11 @@
 //   --realtime: a fixed-rate loop on absolute deadlines; each period applies the newest valid command (zero-
 //     order hold); a command older than plant.stale_periods periods is stale: the brake holds the joints
 //     (FLAG_BRAKING) until fresh commands come. Before the first command the brake holds the start pose.
+// --duration S ends the run from inside: lockstep, states 0..N (N = round(S / period)) are published and
+//   the plant exits once the command answering state N has arrived (it is validated and counted, not
+//   integrated), so two runs of a scenario carry the same messages; real time, at the first period that
+//   ends S wall seconds or more after the first state.
+// --print-config: the effective configuration as JSON (what HDRAC_CONFIG carries), then exit 0.
 // Exit: 0 on SIGINT/SIGTERM or --duration reached, 2 on bad arguments/configuration, 1 when LCM cannot be
 // opened, 3 on a fault (lockstep timeout, ODE failure).
 #include <time.h>
@@ -164,6 +169,7 @@ int Daemon::run_lockstep() {
       }
     }
     if (have) {
+      if (max_k >= 0 && seq >= max_k) return 0;  // the last state is answered: the run is over
       if (!integrate(tau, false)) return fault(kDiverged, plant->utime());
       next_flags = (clipped ? S::FLAG_TORQUE_CLIPPED : 0) | pending_flags;
       pending_flags = 0;
@@ -177,7 +183,6 @@ int Daemon::run_lockstep() {
         publish_config(plant->utime());
         next_config_utime += 1000000;
       }
-      if (max_k >= 0 && seq >= max_k) return 0;
       resends_here = 0;
       deadline = mono_ns() + timeout_ns;
       continue;
@@ -261,7 +266,8 @@ int Daemon::run_realtime() {
 
 int main(int argc, char** argv) {
   std::vector<common::CliOption> extra = {
-      {"--duration", "S", "stop after S seconds (simulated in lockstep, wall in real time); 0: run until signalled", "", false},
+      {"--duration", "S", "end the run: lockstep, once the state at utime S (nearest) is answered; real time,\n"
+                          "                          S wall seconds after the first state; exit 0 (default 0: run until signalled)", "", false},
   };
   common::CommonOptions opt;
   std::string err;
@@ -292,6 +298,10 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     common::exit_usage_error(kProgram, e.what());
   }
+  if (opt.print_config) {
+    std::printf("%s\n", to_json(d.scenario).c_str());
+    return 0;
+  }
   const PlantConfig& pc = d.scenario.plant;
   for (int i = 0; i < robot::kDof; ++i) d.speed_limit[i] = d.model.joints[size_t(i)].velocity > 0 ? d.model.joints[size_t(i)].velocity : 10.0;
   d.validator = std::make_unique<plant::CommandValidator>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
@@ -319,5 +329,8 @@ int main(int argc, char** argv) {
                d.plant->substeps(), d.bus->url().c_str(),
                opt.channel_prefix.empty() ? "" : (", prefix " + opt.channel_prefix).c_str());
   const int rc = d.mode == common::Mode::Realtime ? d.run_realtime() : d.run_lockstep();
+  std::fprintf(stderr, "%s: %s after %lld states (seq 0..%lld), %lld resends, %lld overruns\n", kProgram,
+               rc == 0 ? "done" : "stopped", (long long)d.seq + 1, (long long)d.seq, (long long)d.resends,
+               (long long)d.overruns);
   return rc;
 }

@@ -87,6 +87,34 @@ START_TEST(cli_errors_are_one_line) {
 }
 END_TEST
 
+START_TEST(cli_print_config_and_a_program_without_scenario) {
+  CommonOptions o;
+  std::string err;
+  Argv a{"--print-config", "--set", "duration=2", "s.yaml"};
+  ck_assert_msg(parse_cli(a.argc(), a.argv(), o, err), "%s", err.c_str());
+  ck_assert(o.print_config && o.config_file == "s.yaml" && o.positional == "s.yaml");
+  ck_assert(usage("prog", "x").find("--print-config") != std::string::npos);
+
+  // A program that takes no scenario and no mode: its positional argument is its own, --config is unknown.
+  const CliShape logger{false, false, "LOG"};
+  Argv b{"--print-config", "run.lcmlog"};
+  ck_assert_msg(parse_cli(b.argc(), b.argv(), o, err, nullptr, logger), "%s", err.c_str());
+  ck_assert(o.print_config && o.positional == "run.lcmlog" && o.config_file.empty());
+  for (const char* flag : {"--config", "--set", "--lockstep", "--realtime"}) {
+    Argv c{flag, "x=1"};
+    ck_assert(!parse_cli(c.argc(), c.argv(), o, err, nullptr, logger));
+    const std::string want = std::string("unknown option ") + flag;  // named: check keeps the pointer
+    ck_assert_str_eq(err.c_str(), want.c_str());
+  }
+  Argv d{"a.lcmlog", "b.lcmlog"};
+  ck_assert(!parse_cli(d.argc(), d.argv(), o, err, nullptr, logger));
+  ck_assert_str_eq(err.c_str(), "unexpected argument 'b.lcmlog' (one LOG only)");
+  const std::string u = usage("hdrac-logger", "logs", nullptr, logger);
+  ck_assert(u.find("usage: hdrac-logger [options] LOG\n") == 0);
+  ck_assert(u.find("--set") == std::string::npos && u.find("--lockstep") == std::string::npos);
+}
+END_TEST
+
 // ---- rate_loop ------------------------------------------------------------------------------------------
 START_TEST(rate_loop_keeps_absolute_deadlines) {
   const int64_t period = 2'000'000;  // 2 ms
@@ -381,19 +409,22 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 }
 END_TEST
 
-static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr, const TTest* f3 = nullptr) {
+static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr, const TTest* f3 = nullptr,
+                   const TTest* f4 = nullptr) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create("core");
   tcase_set_timeout(tc, 30);
   tcase_add_test(tc, f1);
   if (f2) tcase_add_test(tc, f2);
   if (f3) tcase_add_test(tc, f3);
+  if (f4) tcase_add_test(tc, f4);
   suite_add_tcase(s, tc);
   return s;
 }
 
 int main() {
-  SRunner* sr = srunner_create(make("cli", cli_defaults_and_flags, cli_errors_are_one_line));
+  SRunner* sr = srunner_create(make("cli", cli_defaults_and_flags, cli_errors_are_one_line,
+                                       cli_print_config_and_a_program_without_scenario));
   srunner_add_suite(sr, make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots,
                               rate_loop_shift_moves_the_phase));
   srunner_add_suite(sr, make("phase_lock", phase_lock_keeps_one_state_per_tick));

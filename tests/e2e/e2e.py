@@ -12,7 +12,6 @@ sys.path.insert(0, os.path.join(ROOT, "tools"))
 sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
 
 from hdrac_tools import logread, metrics  # noqa: E402
-from hdrac_tools.launch import run_retrying_starved  # noqa: E402
 
 URL = os.environ.get("HDRAC_LCM_URL", "udpm://239.255.76.67:7667?ttl=0")
 HDRAC = os.path.join(ROOT, "tools", "hdrac")
@@ -37,14 +36,10 @@ def workdir(name):
     return d
 
 
-def launch(scenario, log, *flags, timeout=300, tries=2):
-    """tools/hdrac launch; its exit code. A run whose log lost messages because lcm-logger was starved of
-    CPU (the launcher checks and says so) is run once more, and says so here."""
+def launch(scenario, log, *flags, timeout=300):
+    """tools/hdrac launch (hdrac-logger, which loses nothing silently); its exit code."""
     cmd = [HDRAC, "launch", os.path.join(ROOT, "scenarios", scenario), "--log", log, "--lcm-url", URL, "-q", *flags]
-
-    def note(attempt):
-        print(f"note: lcm-logger was starved of CPU on attempt {attempt}; running {scenario} again", flush=True)
-    r = run_retrying_starved(cmd, tries, note, timeout=timeout)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if r.returncode != 0:
         print(r.stdout, r.stderr, sep="\n")
     return r.returncode

@@ -2,7 +2,6 @@
 and once with DARAC: the paper's verdict in metrics, bit-exact replay of both logs, and lockstep
 determinism (a second HDRAC run gives byte-identical payloads on every deterministic channel)."""
 import math
-import struct
 
 from e2e import check, finish, launch, log_metrics, payloads, replay, workdir
 from hdrac import config_t  # (after e2e, which puts the generated types on the path)
@@ -37,19 +36,17 @@ for scheme, log in logs.items():
 
 again = f"{d}/example2-hdrac-again.lcmlog"
 check(launch("example2.yaml", again, "--scheme", "hdrac") == 0, "hdrac again: launch exits 0")
-# Up to the scenario's duration (the launcher stops the run a few periods after it, by wall clock), each
-# channel carries byte-identical payloads; HDRAC_CONFIG has two publishers whose order at the same
-# simulated instant is a race, so it is compared per source. HDRAC_TIMING holds wall-clock figures.
-DURATION_US = 4_000_000
+# The plant ends the run itself (states 0..1333, the last one answered), so two runs carry the same messages,
+# count for count and byte for byte, on every channel but HDRAC_TIMING (wall-clock figures). HDRAC_CONFIG
+# has two publishers, whose order at the same simulated instant is a race: it is compared per source.
 
 
 def deterministic(log):
     out = {}
     for ch, msgs in payloads(log).items():
+        if ch == "HDRAC_TIMING":
+            continue
         for data in msgs:
-            utime = struct.unpack(">q", data[8:16])[0]  # every hdrac type starts with int64 utime
-            if utime > DURATION_US or ch == "HDRAC_TIMING":
-                continue
             key = (ch, config_t.decode(data).source) if ch == "HDRAC_CONFIG" else (ch,)
             out.setdefault(key, []).append(data)
     return out
@@ -57,8 +54,13 @@ def deterministic(log):
 
 p1, p2 = deterministic(logs["hdrac"]), deterministic(again)
 check(len(p1.get(("HDRAC_STATE",), [])) == 1334, "the first run has a state every 3 ms up to 4 s (1334)")
+check(sorted(p1) == sorted(p2), f"both runs have the same channels ({sorted(p1)}, {sorted(p2)})")
+total = 0
 for key in sorted(set(p1) | set(p2)):
     a1, a2 = p1.get(key, []), p2.get(key, [])
+    same = sum(1 for x, y in zip(a1, a2) if x == y)
+    total += same
     check(len(a1) > 0 and a1 == a2, f"{'/'.join(key)}: two lockstep runs give byte-identical payloads "
-                                    f"({len(a1)} and {len(a2)} messages up to 4 s)")
+                                    f"({len(a1)} and {len(a2)} messages, {same} identical)")
+print(f"two runs: {total} messages on {len(p1)} channel/source lists byte-identical")
 finish()

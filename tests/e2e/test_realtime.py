@@ -21,10 +21,7 @@ a = ap.parse_args()
 d = workdir(f"realtime_{a.rate}hz")
 log = f"{d}/example2-hdrac-{a.rate}hz.lcmlog"
 dur = f"{a.duration:g}"
-# at 4 kHz lcm-logger takes 20 000 messages/s, and on a loaded 2-core machine it lost 8 of 59 409 twice in
-# a row (its LCM queue holds 30): one more try there
-check(launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", str(a.rate), "--duration", dur,
-             tries=2 if a.rate <= 1000 else 3) == 0,
+check(launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", str(a.rate), "--duration", dur) == 0,
       f"launch --realtime --rate {a.rate} exits 0 (the log holds every message the launcher saw)")
 m = log_metrics(log)
 states = m["messages"].get("HDRAC_STATE", 0)
@@ -35,7 +32,9 @@ dist = math.dist(final, (-r / math.sqrt(2), r / math.sqrt(2), 0.8))
 print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['states_unanswered']}, "
       f"plant braking periods {m['plant_flags']['braking']}, compute p50/p99/max {m['compute_ns']} ns, "
       f"{dist * 1e3:.3f} mm from the nearest boundary point, speed RMS {m['joint_speed_rms_last_1s_rad_s']:.3g} rad/s")
-check(0.95 * periods <= states <= 1.025 * periods, f"about {a.rate} states per second for {dur} s")
+# the plant ends the run itself, dur wall seconds after its first state: periods + 1 states, less the
+# periods its loop skipped after a stall of the machine (counted as overruns)
+check(0.95 * periods <= states <= periods + 1, f"{a.rate} states per second for {dur} s, the plant ending the run")
 # a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (TOOLCHAIN.md): 1 % of the
 # periods at 1 kHz; at 4 kHz one such stall costs 12 periods (measured 0.2-1.3 %), so 3 %
 check(m["overruns"] <= (0.01 if a.rate <= 1000 else 0.03) * periods,

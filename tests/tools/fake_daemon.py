@@ -3,7 +3,10 @@ LCM traffic in miniature (lockstep: one state per command; real time: a state pe
 and a record of what happened to it, written to $FAKE_RECORD_DIR/<role>.json.
 
     fake_daemon.py plant|controller --config S.yaml [--set k=v]... [--lockstep|--realtime] --lcm-url URL
-                                   [--channel-prefix P]
+                                   [--channel-prefix P] [--duration S] [--print-config]
+The plant ends the run itself at --duration as hdrac-plant does (lockstep: once the state at utime S is
+answered; real time: S wall seconds after its first state); --print-config prints the scenario, overrides
+applied, as JSON.
 Behaviour by environment (ROLE is PLANT or CONTROLLER):
     FAKE_ROLE_DIE_AT=S   exit with status 3 once simulation time reaches S seconds
     FAKE_ROLE_SILENT=1   publish nothing
@@ -28,7 +31,8 @@ RESEND_S = 0.2
 
 def parse(argv):
     role = argv[0]
-    opts = {"sets": [], "realtime": False, "prefix": "", "url": None, "config": None}
+    opts = {"sets": [], "realtime": False, "prefix": "", "url": None, "config": None, "duration": 0.0,
+            "print_config": False}
     i = 1
     while i < len(argv):
         a = argv[i]
@@ -48,6 +52,11 @@ def parse(argv):
         elif a == "--channel-prefix":
             opts["prefix"] = argv[i + 1]
             i += 1
+        elif a == "--duration":
+            opts["duration"] = float(argv[i + 1])
+            i += 1
+        elif a == "--print-config":
+            opts["print_config"] = True
         else:
             sys.exit(f"fake {role}: unknown argument {a}")
         i += 1
@@ -71,12 +80,21 @@ def main():
 
     with open(opts["config"]) as f:
         scenario = yaml.safe_load(f)
-    period = float((scenario.get("controller") or {}).get("period", 0.003))
     for s in opts["sets"]:
         k, v = s.split("=", 1)
-        if k == "controller.period":
-            period = float(v)
+        node = scenario
+        *path, last = k.split(".")
+        for key in path:
+            node = node.setdefault(key, {})
+        node[last] = yaml.safe_load(v)
+    scenario.setdefault("controller", {}).setdefault("period", 0.003)
+    scenario.setdefault("duration", 3.0)
+    if opts["print_config"]:
+        print(json.dumps(scenario))
+        return 0
+    period = float(scenario["controller"]["period"])
     period_us = int(round(period * 1e6))
+    last_k = int(round(opts["duration"] / period)) if opts["duration"] > 0 else None
 
     stop = {"sig": None}
 
@@ -116,11 +134,18 @@ def main():
         lc.publish(p + "HDRAC_STATE", s.encode())
         state["sent_at"] = time.monotonic()
 
+    def done():
+        record["events"].append({"what": "done", "t": time.time(), "seq": state["seq"]})
+        save()
+        sys.exit(0)
+
     if role == "plant":
         def on_command(_ch, data):
             m = joint_torque_t.decode(data)
             if not opts["realtime"] and m.state_seq == state["seq"]:
                 state["answered"] = True
+                if last_k is not None and state["seq"] >= last_k:
+                    done()
         lc.subscribe(p + "HDRAC_COMMAND", on_command)
     else:
         def on_state(_ch, data):
@@ -158,6 +183,8 @@ def main():
             continue
         now = time.monotonic()
         if opts["realtime"]:
+            if opts["duration"] > 0 and now - t_start >= opts["duration"]:
+                done()
             if now - state["sent_at"] >= period:
                 state["seq"] += 1
                 state["utime"] = int(time.time() * 1e6)

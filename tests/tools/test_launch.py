@@ -1,5 +1,5 @@
-"""tools/hdrac launch with fake daemons (fake_daemon.py) and the real lcm-logger; run inside netns-run
-with its own port ($HDRAC_TEST_PORT)."""
+"""tools/hdrac launch with fake daemons (fake_daemon.py) and the real loggers (hdrac-logger, and lcm-logger
+with --logger lcm-logger); run inside netns-run with its own port ($HDRAC_TEST_PORT)."""
 import json
 import os
 import shutil
@@ -52,11 +52,16 @@ class Launch(unittest.TestCase):
         self.assertEqual(len(ev), 1, f"{role} was not stopped by a signal")
         return ev[0]
 
+    def ended_itself(self, role):
+        ev = [e for e in self.record(role)["events"] if e["what"] in ("done", "signal")]
+        self.assertEqual([e["what"] for e in ev], ["done"], f"{role} did not end the run itself")
+        return ev[0]
+
     def test_lockstep_run_for_the_duration_with_overrides(self):
         r = self.launch("--scheme", "darac", "--damping", "rho3", "--rate", "250", "--duration", "0.4",
                         "--set", "controller.kp=100")
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertRegex(r.stderr, r"done: 0\.(4\d\d|5\d\d|6[0-4]\d) s simulated")
+        self.assertIn("done: 0.400 s simulated", r.stderr)
         for role in ("plant", "controller"):
             argv = self.record(role)["argv"]
             self.assertEqual(argv[1:3], ["--config", self.scenario])
@@ -66,22 +71,21 @@ class Launch(unittest.TestCase):
                                     "controller.kp=100"])
             self.assertIn("--lockstep", argv)
             self.assertEqual(argv[argv.index("--lcm-url") + 1], URL)
-            self.assertEqual(self.stopped_by(role)["sig"], signal.SIGTERM)
-        self.assertLess(self.stopped_by("plant")["t"], self.stopped_by("controller")["t"])
+        # The plant ends the run itself at the duration; then the controller is stopped.
+        self.assertEqual(self.record("plant")["argv"][-2:], ["--duration", "0.4"])
+        self.assertNotIn("--duration", self.record("controller")["argv"])
+        self.assertEqual(self.stopped_by("controller")["sig"], signal.SIGTERM)
+        self.assertLess(self.ended_itself("plant")["t"], self.stopped_by("controller")["t"])
 
         log = logread.read_log(self.log)
         utime = log.state["utime"]
-        self.assertEqual(int(utime[0]), 0)
-        # Stopped once simulation time reached 0.4 s: a few periods of 4 ms late, more on a loaded machine
-        # (the fakes run lockstep at thousands of periods per second).
-        self.assertGreaterEqual(int(utime[-1]), 400000)
-        self.assertLess(int(utime[-1]), 650000)
+        # States 0..100 (4 ms apart), the last one answered: the same count in every run.
+        self.assertEqual(utime.tolist(), [4000 * k for k in range(101)])
         m = metrics.compute(log)
         self.assertEqual(m["state_seq_gaps"], 0)
         self.assertEqual(m["state_seq_missing"], 0)
         self.assertEqual(int(log.state["seq"][0]), 0)
-        # The last state may go unanswered (the plant stops first); every other one has its command.
-        self.assertLessEqual(m["states_unanswered"], 1)
+        self.assertEqual(m["states_unanswered"], 0)
         self.assertEqual(len(log.status["utime"]), len(log.command["utime"]))
         self.assertEqual({c["source"] for c in log.configs}, {"plant", "controller"})
         self.assertTrue(set(log.counts) <= {"HDRAC_STATE", "HDRAC_COMMAND", "HDRAC_STATUS", "HDRAC_CONFIG"})
@@ -97,7 +101,7 @@ class Launch(unittest.TestCase):
         log = logread.read_log(path)
         self.assertEqual(log.prefix, "T9_")
         self.assertTrue(all(ch.startswith("T9_HDRAC_") for ch in log.counts), log.counts)
-        self.assertGreaterEqual(int(log.state["utime"][-1]), 100000)
+        self.assertEqual(int(log.state["utime"][-1]), 99000)  # the state nearest 0.1 s: round(0.1 / 0.003) = 33
         argv = self.record("plant")["argv"]
         self.assertEqual(argv[argv.index("--channel-prefix") + 1], "T9_")
 
@@ -140,7 +144,7 @@ class Launch(unittest.TestCase):
         self.assertGreater(len(log.state["utime"]), 10)
         self.assertEqual(metrics.compute(log)["state_seq_gaps"], 0)
 
-    def logger_of(self, launcher_pid, timeout=20):
+    def logger_of(self, launcher_pid, name="hdrac-logger", timeout=20):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             for pid in filter(str.isdigit, os.listdir("/proc")):
@@ -151,12 +155,12 @@ class Launch(unittest.TestCase):
                     continue
                 comm = stat[stat.index("(") + 1:stat.rindex(")")]
                 ppid = int(stat[stat.rindex(")") + 2:].split()[1])
-                if comm == "lcm-logger" and ppid == launcher_pid:
+                if comm == name and ppid == launcher_pid:
                     return int(pid)
             time.sleep(0.01)
-        self.fail("no lcm-logger child of the launcher")
+        self.fail(f"no {name} child of the launcher")
 
-    def run_with_logger_paused(self, duration, pause_at_s=0.0, env=None):
+    def run_with_logger_paused(self, duration, pause_at_s=0.0, env=None, logger="hdrac"):
         """Pauses the logger once simulation time reaches pause_at_s, until the daemons have been stopped."""
         import lcm
         from hdrac_tools.paths import import_types
@@ -165,16 +169,15 @@ class Launch(unittest.TestCase):
         sim = {"utime": -1}
         lc.subscribe("HDRAC_STATE", lambda _c, d: sim.update(utime=state_t.decode(d).utime))
         p = subprocess.Popen([HDRAC, "launch", self.scenario, "--lcm-url", URL, "--log", self.log,
-                              "--duration", str(duration)], env=dict(self.env, **(env or {})),
+                              "--duration", str(duration), "--logger", logger], env=dict(self.env, **(env or {})),
                              stderr=subprocess.PIPE, text=True)
-        logger = self.logger_of(p.pid)
+        logger = self.logger_of(p.pid, "hdrac-logger" if logger == "hdrac" else logger)
         deadline = time.monotonic() + 60
         while sim["utime"] < pause_at_s * 1e6 and time.monotonic() < deadline and p.poll() is None:
             lc.handle_timeout(5)
         os.kill(logger, signal.SIGSTOP)
         try:
-            while time.monotonic() < deadline and not all(
-                    os.path.exists(os.path.join(self.dir, f"{r}.json")) for r in ("plant", "controller")):
+            while time.monotonic() < deadline and not os.path.exists(os.path.join(self.dir, "controller.json")):
                 time.sleep(0.05)
             time.sleep(0.5)
             self.assertIsNone(p.poll(), "the launcher stopped the logger before it had read its queue")
@@ -196,22 +199,30 @@ class Launch(unittest.TestCase):
         self.assertGreaterEqual(int(log.state["utime"][-1]), 300000)
         self.assertLessEqual(m["states_unanswered"], 1)
 
-    def test_messages_the_logger_dropped_fail_the_run(self):
-        # Paused from the start, lcm-logger meets a backlog of thousands of messages when it resumes.
-        code, err = self.run_with_logger_paused(3.0, env={"FAKE_CONTROLLER_TICK_S": "0.0002"})
+    def test_messages_lcm_logger_lost_fail_the_run(self):
+        # Paused from the start, lcm-logger meets a backlog of thousands of messages when it resumes and loses
+        # most of them in LCM's queue of 30, silently: the launcher's own count finds out.
+        code, err = self.run_with_logger_paused(3.0, env={"FAKE_CONTROLLER_TICK_S": "0.0002"}, logger="lcm-logger")
         self.assertEqual(code, 1, err)
-        self.assertRegex(err, r"the log lacks \d+ of the \d+ messages the launcher received \(HDRAC_COMMAND \d+")
+        self.assertRegex(err, r"the log lacks \d+ of the \d+ messages the launcher received \(HDRAC_COMMAND \d+"
+                              r".*lcm-logger lost them")
 
-    def test_a_run_that_lost_messages_to_a_starved_logger_is_run_again_when_asked(self):
-        from hdrac_tools.launch import LOGGER_STARVED, run_retrying_starved
-        notes = []
-        starved = [sys.executable, "-c", f"import sys; sys.exit('the log lacks 1 message: {LOGGER_STARVED}')"]
-        r = run_retrying_starved(starved, 3, notes.append)
-        self.assertEqual((r.returncode, notes), (1, [1, 2]))
-        notes.clear()
-        other = [sys.executable, "-c", "import sys; sys.exit('the controller exited with status 2')"]
-        self.assertEqual((run_retrying_starved(other, 3, notes.append).returncode, notes), (1, []))
-        self.assertEqual(run_retrying_starved([sys.executable, "-c", "pass"], 3, notes.append).returncode, 0)
+    def test_hdrac_logger_paused_keeps_everything_or_says_what_the_kernel_dropped(self):
+        # The same backlog: hdrac-logger's LCM queue takes it (exit 0, a complete log), unless the kernel's
+        # socket buffer overflowed before it resumed, which the run must then report.
+        code, err = self.run_with_logger_paused(3.0, env={"FAKE_CONTROLLER_TICK_S": "0.0002"})
+        if code == 0:
+            m = metrics.compute(logread.read_log(self.log))
+            self.assertEqual((m["state_seq_gaps"], m["states_unanswered"]), (0, 0), err)
+        else:
+            self.assertRegex(err, r"the kernel dropped \d+ datagrams on the logger's socket|hdrac-logger dropped "
+                                  r"\d+ messages \(.*socket [1-9]")
+            self.assertNotIn("lost them", err)
+
+    def test_lcm_logger_on_request(self):
+        r = self.launch("--duration", "0.2", "--logger", "lcm-logger")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(int(logread.read_log(self.log).state["utime"][-1]), 201000 // 3000 * 3000)
 
     def test_realtime_runs_for_wall_seconds(self):
         r = self.launch("--realtime", "--duration", "0.8")
@@ -219,8 +230,9 @@ class Launch(unittest.TestCase):
         self.assertIn("--realtime", self.record("plant")["argv"])
         log = logread.read_log(self.log)
         span = (int(log.state["utime"][-1]) - int(log.state["utime"][0])) * 1e-6
-        self.assertGreaterEqual(span, 0.8 - 0.006)  # the last state may be a period before the stop
+        self.assertGreaterEqual(span, 0.8 - 0.006)  # the last state may be a period before the end
         self.assertLess(span, 1.5)
+        self.ended_itself("plant")
         self.assertEqual(log.describe()["mode"], "realtime")
 
     def test_a_packet_that_is_no_state_does_not_stop_the_launcher(self):

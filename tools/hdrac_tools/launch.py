@@ -1,36 +1,28 @@
-"""tools/hdrac launch: the plant, the controller and lcm-logger for one scenario run.
+"""tools/hdrac launch: the plant, the controller and a logger for one scenario run (harness.py starts and
+stops them).
 
-Order: the logger starts first and the plant last, each once the previous one listens on the LCM port, so
-the log holds every message and the plant's first state finds the controller subscribed. The launcher
-watches HDRAC_STATE itself: in lockstep it stops the run when the state's utime (simulation time) reaches
-the duration; in real time after the duration in wall seconds from the first state. Stopping goes plant
-(the clock) first, then the controller, then - once their last messages are in - the logger.
+The plant ends the run itself: `--duration` is the scenario's (after the overrides), which the launcher
+reads from `hdrac-plant --print-config`. In lockstep the plant publishes the states up to utime = duration
+and exits once the last one is answered; in real time it exits `duration` wall seconds after its first
+state. The launcher then stops the controller and, once its last messages are in, the logger. It watches
+HDRAC_STATE itself, to fail a run whose simulation time stops advancing, and counts every hdrac message it
+receives, to check the log against.
 """
 import argparse
-import ctypes
 import os
 import re
-import shlex
 import signal
-import subprocess
 import sys
+import tempfile
 import time
-import urllib.parse
 
-import yaml
+from . import harness
+from .harness import DEFAULT_LCM_URL, describe_status
+from .paths import ToolError, import_types
 
-from .paths import ToolError, build_program, import_types, lcm_bin
-
-DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
-# The logger's UDP receive buffer (the kernel caps it at net.core.rmem_max): at the default 208 KiB a
-# logger starved of CPU for a few ms drops messages of a lockstep run going at thousands of ticks/s.
-LOGGER_RECV_BUF = 8 << 20
-STOP_TIMEOUT_S = 5.0
-LOGGER_DRAIN_S = 0.1
-LOGGER_DRAIN_TIMEOUT_S = 20.0
-POLL_MS = 20
-# The launcher's failure message when the log lacks messages it received itself (run_retrying_starved).
-LOGGER_STARVED = "lcm-logger fell behind"
+POLL_S = 0.02
+# A real-time plant that has not ended the run this long after the duration is stuck or not honouring it.
+OVERTIME_S = 5.0
 
 SCHEMES = ("rac", "darac", "drrac", "hdrac")
 VARIANTS = ("dddlsm", "svd", "dlsm")
@@ -41,8 +33,8 @@ DAMPINGS = ("rho1", "rho2", "rho3", "rho4")
 def parser():
     p = argparse.ArgumentParser(
         prog="hdrac launch",
-        description="Run one scenario: hdrac-plant, hdrac-controller and lcm-logger over LCM, for the "
-                    "scenario's duration; flags override the scenario file.")
+        description="Run one scenario: hdrac-plant, hdrac-controller and a logger over LCM, for the "
+                    "scenario's duration (the plant ends the run); flags override the scenario file.")
     p.add_argument("scenario", metavar="SCENARIO.yaml")
     p.add_argument("--scheme", choices=SCHEMES)
     p.add_argument("--variant", choices=VARIANTS)
@@ -57,12 +49,14 @@ def parser():
     p.set_defaults(realtime=False)
     p.add_argument("--lockstep-rate", type=float, default=600.0, metavar="HZ",
                    help="lockstep: at most HZ periods per wall second (plant.lockstep_max_rate; default 600, "
-                        "0: as fast as the pair goes). lcm-logger keeps at most 30 messages queued per "
-                        "subscription and drops the rest silently when it falls behind; unpaced on a busy "
-                        "2-core machine it lost messages in about half the runs, at 600 in none. The states "
-                        "do not depend on it")
+                        "0: as fast as the pair goes, which takes both cores of a 2-core machine; unpaced, "
+                        "lcm-logger lost messages in about half the runs). The states do not depend on it")
     p.add_argument("--log", metavar="FILE",
                    help="default out/<name>-<scheme>[-<variant>][-<task>][-<damping>][-realtime].lcmlog")
+    p.add_argument("--logger", choices=harness.LOGGERS + ("none",), default="hdrac",
+                   help="hdrac (default): build/bin/hdrac-logger, which counts what it drops; lcm-logger: "
+                        "LCM's own (its queue of 30 messages per subscription overflows silently when it is "
+                        "kept off the CPU); none: no log (measurements of the daemons alone)")
     p.add_argument("--lcm-url", metavar="URL",
                    help=f"default $LCM_DEFAULT_URL, else {DEFAULT_LCM_URL}")
     p.add_argument("--channel-prefix", metavar="P", default="")
@@ -70,31 +64,19 @@ def parser():
                    help="when a child dies, the others run on this long before they are stopped (default 1)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="any scenario key, passed to both daemons (repeatable; after the flags above)")
+    p.add_argument("--summary-json", metavar="FILE",
+                   help="write the run's outcome: each child's command line, pid, exit status and peak RSS, "
+                        "the states seen, the logger's counts")
     p.add_argument("--startup-timeout", type=float, default=10.0, metavar="S",
                    help="longest wait for a child to listen and for the first HDRAC_STATE (default 10)")
     p.add_argument("--stall-timeout", type=float, default=10.0, metavar="S",
-                   help="lockstep: fail when simulation time stops advancing this long (default 10)")
+                   help="fail when no new HDRAC_STATE comes this long (lockstep: simulation time stuck; "
+                        "default 10)")
     p.add_argument("-q", "--quiet", action="store_true")
     return p
 
 
 # --- configuration ---------------------------------------------------------------------------------------
-def _yaml_scalar(text):
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
-        return text
-
-
-def _get(data, path):
-    node = data
-    for key in path.split("."):
-        if not isinstance(node, dict) or key not in node:
-            return None
-        node = node[key]
-    return node
-
-
 def overrides(args):
     sets = []
     for key, value in (("controller.scheme", args.scheme), ("controller.variant", args.variant),
@@ -120,38 +102,8 @@ def overrides(args):
     return sets
 
 
-def effective(scenario, sets):
-    """The values the launcher itself needs: name, duration, scheme..., with the overrides applied."""
-    try:
-        with open(scenario) as f:
-            data = yaml.safe_load(f)
-    except OSError as e:
-        raise ToolError(f"{scenario}: {e.strerror}")
-    except yaml.YAMLError as e:
-        raise ToolError(f"{scenario}: not valid YAML ({str(e).splitlines()[0]})")
-    if not isinstance(data, dict):
-        raise ToolError(f"{scenario}: expected a mapping of scenario keys")
-    eff = {"name": data.get("name") or os.path.splitext(os.path.basename(scenario))[0],
-           "duration": data.get("duration", 3.0),
-           "scheme": _get(data, "controller.scheme") or "hdrac"}
-    for s in sets:
-        key, value = s.split("=", 1)
-        value = _yaml_scalar(value)
-        if key in ("name", "duration"):
-            eff[key] = value
-        elif key.startswith("controller."):
-            eff[key.split(".", 1)[1]] = value
-    try:
-        eff["duration"] = float(eff["duration"])
-    except (TypeError, ValueError):
-        raise ToolError(f"{scenario}: duration {eff['duration']!r} is not a number")
-    if not eff["duration"] > 0:
-        raise ToolError(f"{scenario}: duration must be positive")
-    return eff
-
-
 def default_log(eff, args):
-    parts = [str(eff["name"]), str(eff["scheme"])]
+    parts = [str(eff["name"]), str(eff["controller"]["scheme"])]
     for flag in ("variant", "task", "damping"):
         if getattr(args, flag) is not None:
             parts.append(getattr(args, flag))
@@ -160,47 +112,9 @@ def default_log(eff, args):
     return os.path.join("out", "-".join(parts) + ".lcmlog")
 
 
-# --- LCM ---------------------------------------------------------------------------------------------
-def lcm_port(url):
-    """The UDP port of a udpm:// URL (LCM's default 7667), else None."""
-    u = urllib.parse.urlsplit(url)
-    if u.scheme != "udpm":
-        return None
-    host_port = u.netloc or u.path.split("?")[0]
-    if ":" in host_port:
-        try:
-            return int(host_port.rsplit(":", 1)[1])
-        except ValueError:
-            return None
-    return 7667
-
-
-def with_recv_buf(url, size=LOGGER_RECV_BUF):
-    """url with recv_buf_size=size added, for a udpm:// URL that does not set it."""
-    if lcm_port(url) is None or "recv_buf_size=" in url:
-        return url
-    return url + ("&" if "?" in url else "?") + f"recv_buf_size={size}"
-
-
-def has_multicast_route():
-    """True when /proc/net/route has a default route or one covering 224.0.0.0/4."""
-    try:
-        with open("/proc/net/route") as f:
-            rows = [line.split() for line in f.readlines()[1:]]
-    except OSError:
-        return True
-    for r in rows:
-        if len(r) < 8:
-            continue
-        dest, mask = int(r[1], 16), int(r[7], 16)
-        if mask == 0 or (dest & mask) == (0xE0 & mask):  # little-endian hex: first octet in the low byte
-            return True
-    return False
-
-
 def open_lcm(url):
     import lcm
-    if lcm_port(url) is not None and not has_multicast_route():
+    if harness.lcm_port(url) is not None and not harness.has_multicast_route():
         raise ToolError(f"no multicast route: LCM cannot use {url} here. Run inside a private network "
                         f"namespace (tests/netns-run tools/hdrac launch ...), or as root add one: "
                         f"ip route add 224.0.0.0/4 dev lo", code=1)
@@ -210,146 +124,6 @@ def open_lcm(url):
         msg = " ".join(str(e).split())
         hint = " (no multicast route? see tests/netns-run)" if "multicast" in msg or "unreachable" in msg else ""
         raise ToolError(f"cannot create LCM on {url}{hint}: {msg[:200]}", code=1)
-
-
-def _socket_inodes(pid):
-    out = set()
-    try:
-        for fd in os.listdir(f"/proc/{pid}/fd"):
-            try:
-                link = os.readlink(f"/proc/{pid}/fd/{fd}")
-            except OSError:
-                continue
-            if link.startswith("socket:["):
-                out.add(link[8:-1])
-    except OSError:
-        pass
-    return out
-
-
-def _udp_sockets_on_port(port):
-    """inode -> (rx_queue bytes, drops) of every UDP socket bound to port (this network namespace)."""
-    out = {}
-    for table in ("/proc/net/udp", "/proc/net/udp6"):
-        try:
-            with open(table) as f:
-                for line in f.readlines()[1:]:
-                    cols = line.split()
-                    if len(cols) > 12 and int(cols[1].rsplit(":", 1)[1], 16) == port:
-                        out[cols[9]] = (int(cols[4].split(":")[1], 16), int(cols[12]))
-        except (OSError, ValueError):
-            continue
-    return out
-
-
-def socket_stats(pid, port):
-    """(rx_queue bytes, drops) summed over the sockets of process pid bound to port; None if it has none."""
-    mine = _socket_inodes(pid)
-    stats = [v for inode, v in _udp_sockets_on_port(port).items() if inode in mine]
-    if not stats:
-        return None
-    return sum(v[0] for v in stats), sum(v[1] for v in stats)
-
-
-def listening(pid, port):
-    """True when process pid has a UDP socket bound to port (LCM binds it on the first subscribe)."""
-    return socket_stats(pid, port) is not None
-
-
-# --- children ----------------------------------------------------------------------------------------
-# lcm-logger's scheduling when the launcher may raise it (root): SCHED_FIFO at the lowest real-time
-# priority (below a real-time controller), else nice -10. At normal priority, on a busy machine, lcm-logger
-# falls behind a lockstep run (thousands of messages a second) and LCM drops messages inside it silently.
-LOGGER_FIFO_PRIORITY = 1
-LOGGER_NICE = -10
-
-
-def _child_setup(boost=False):
-    os.setsid()
-    if boost:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(LOGGER_FIFO_PRIORITY))
-        except OSError:
-            try:
-                os.setpriority(os.PRIO_PROCESS, 0, LOGGER_NICE)
-            except OSError:
-                pass
-    try:  # the child gets SIGTERM if the launcher dies without stopping it
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def describe_status(code):
-    if code is None:
-        return "running"
-    if code < 0:
-        try:
-            return f"killed by {signal.Signals(-code).name}"
-        except ValueError:
-            return f"killed by signal {-code}"
-    return f"exited with status {code}"
-
-
-class Child:
-    def __init__(self, name, argv, boost=False):
-        self.name, self.argv, self.boost = name, argv, boost
-        self.proc = None
-        self.stopping = False
-
-    def start(self):
-        try:
-            self.proc = subprocess.Popen(self.argv, preexec_fn=lambda: _child_setup(self.boost),
-                                         stdin=subprocess.DEVNULL)
-        except OSError as e:
-            raise ToolError(f"cannot start the {self.name} ({self.argv[0]}): {e.strerror}", code=1)
-
-    @property
-    def pid(self):
-        return self.proc.pid
-
-    def poll(self):
-        return self.proc.poll() if self.proc else None
-
-    def stop(self, sig=signal.SIGTERM, timeout=STOP_TIMEOUT_S):
-        """Signals the child and waits; returns a failure message or None."""
-        if self.proc is None or (self.proc.poll() is not None and not self.stopping):
-            return None  # never started, or died on its own: the supervisor reported it
-        self.stopping = True
-        if self.proc.poll() is None:
-            try:
-                self.proc.send_signal(sig)
-            except ProcessLookupError:
-                pass
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-                return f"{self.name} did not stop within {timeout:g} s of {sig.name}; killed"
-        code = self.proc.returncode
-        if code not in (0, -sig):
-            return f"{self.name} {describe_status(code)} when stopped"
-        return None
-
-
-def program(env_name, default):
-    override = os.environ.get(env_name)
-    return shlex.split(override) if override else [default]
-
-
-def commands(args, sets, url, log_path):
-    daemon_args = ["--config", args.scenario]
-    for s in sets:
-        daemon_args += ["--set", s]
-    daemon_args += ["--realtime" if args.realtime else "--lockstep", "--lcm-url", url]
-    if args.channel_prefix:
-        daemon_args += ["--channel-prefix", args.channel_prefix]
-    logger = program("HDRAC_LOGGER_BIN", lcm_bin("lcm-logger")) + [
-        "-q", "-f", f"--lcm-url={with_recv_buf(url)}", f"--channel={re.escape(args.channel_prefix)}HDRAC_.*", log_path]
-    controller = program("HDRAC_CONTROLLER_BIN", build_program("hdrac-controller")) + daemon_args
-    plant = program("HDRAC_PLANT_BIN", build_program("hdrac-plant")) + daemon_args
-    return logger, controller, plant
 
 
 class Launch:
@@ -362,6 +136,7 @@ class Launch:
         self.last_state_wall = None
         self.first_state_wall = None
         self.port = None
+        self.lc = None
         self.seen = {}  # channel -> messages the launcher received since the logger listens
         self.counting = False
         self.undecodable_states = 0
@@ -389,126 +164,127 @@ class Launch:
             self.first_state_wall = now
         self.last_utime = msg.utime
 
-    @staticmethod
-    def handle(lc, wait_ms=POLL_MS):
-        """Waits up to wait_ms for a message, then handles every message already queued."""
+    def handle_pending(self):
         try:
-            n = lc.handle_timeout(wait_ms)
-            while n > 0:
-                n = lc.handle_timeout(0)
+            while self.lc.handle_timeout(0) > 0:
+                pass
         except OSError:  # EINTR: a signal arrived
             pass
 
-    def pump(self, lc, seconds):
+    def idle(self, seconds, children=()):
+        """Handles LCM traffic for `seconds`, returning early when one of `children` exits."""
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.handle(lc)
-
-    def wait_listening(self, lc, child, port, last):
-        """None once child listens on the port; a failure message if it dies first (unless it is the last
-        child to start: then the supervisor reports its death, after the grace period)."""
-        if port is None:
-            self.pump(lc, 0.2)
-            return None
-        end = time.monotonic() + self.args.startup_timeout
-        while time.monotonic() < end:
-            if child.poll() is not None:
-                return None if last else f"the {child.name} {describe_status(child.poll())} while starting"
-            if self.signalled:
-                return None
-            if listening(child.pid, port):
-                return None
-            self.handle(lc)
-        return f"the {child.name} did not subscribe on LCM port {port} within {self.args.startup_timeout:g} s"
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                return
+            if harness.wait_any(children, self.lc.fileno(), min(left, POLL_S)):
+                self.handle_pending()
+            if any(c.poll() is not None for c in children):
+                return
 
     def run(self):
         args = self.args
         url = args.lcm_url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
         sets = overrides(args)
-        eff = effective(args.scenario, sets)
-        log_path = args.log or default_log(eff, args)
-        duration = eff["duration"]
         if args.grace < 0:
             raise ToolError("--grace must not be negative")
+        if not os.path.isfile(args.scenario):
+            raise ToolError(f"{args.scenario}: {os.strerror(2) if not os.path.exists(args.scenario) else 'not a file'}")
+        mode = "realtime" if args.realtime else "lockstep"
+        base = {which: harness.daemon_argv(which, args.scenario, sets) for which in ("controller", "plant")}
+        for what, argv in base.items():
+            if os.path.sep in argv[0] and not os.access(argv[0], os.X_OK):
+                raise ToolError(f"the {what} {argv[0]} is not built (make build)", code=1)
+        eff = harness.print_config(base["plant"])
+        duration = float(eff["duration"])
+        if not duration > 0:
+            raise ToolError(f"{args.scenario}: duration must be positive")
+        log_path = args.log or default_log(eff, args)
         if os.path.dirname(log_path):
             os.makedirs(os.path.dirname(log_path), exist_ok=True)
+        controller_argv = harness.daemon_argv("controller", args.scenario, sets, mode, url, args.channel_prefix)
+        plant_argv = harness.daemon_argv("plant", args.scenario, sets, mode, url, args.channel_prefix, duration)
 
         self.state_type = import_types().joint_state_t
-        lc = open_lcm(with_recv_buf(url))
+        lc = self.lc = open_lcm(harness.with_recv_buf(url))
         self.state_channel = args.channel_prefix + "HDRAC_STATE"
         # No queue limit: the launcher counts every message, to check the log against.
         lc.subscribe(re.escape(args.channel_prefix) + "HDRAC_.*", self.on_message).set_queue_capacity(0)
-        port = self.port = lcm_port(url)
-        logger_argv, controller_argv, plant_argv = commands(args, sets, url, log_path)
-        for argv, what in ((controller_argv, "controller"), (plant_argv, "plant")):
-            if os.path.sep in argv[0] and not os.access(argv[0], os.X_OK):
-                raise ToolError(f"the {what} {argv[0]} is not built (make build)", code=1)
+        port = self.port = harness.lcm_port(url)
+        stats_path = None
+        children = []
+        if args.logger != "none":
+            if args.logger == "hdrac":
+                fd, stats_path = tempfile.mkstemp(prefix="hdrac-logger-", suffix=".json")
+                os.close(fd)
+            children.append(harness.logger_child(args.logger, url, log_path, args.channel_prefix,
+                                                 stats_json=stats_path, quiet=args.quiet))
+        children += [harness.Child("controller", controller_argv), harness.Child("plant", plant_argv)]
+        daemons = children[-2:]
 
-        mode = "real time" if args.realtime else "lockstep"
-        self.say(f"{eff['name']} ({eff['scheme']}, {mode}, {duration:g} s) -> {log_path}")
-        children = [Child("logger", logger_argv, boost=True), Child("controller", controller_argv),
-                    Child("plant", plant_argv)]
+        self.say(f"{eff['name']} ({eff['controller']['scheme']}, {'real time' if args.realtime else 'lockstep'}, "
+                 f"{duration:g} s) -> {log_path if args.logger != 'none' else 'no log'}")
         old = {s: signal.signal(s, self.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         failure = None
         wall0 = time.monotonic()
+
+        def started(child):
+            if child.priority and not child.raised():
+                self.say(f"note: not permitted to raise the {child.name}'s priority; on a busy machine it may "
+                         f"fall behind (the launcher checks the log)")
+            if child is children[0] and args.logger != "none":
+                self.counting = True
+
         try:
-            for child in children:
-                if self.signalled:
-                    break
-                child.start()
-                if child.boost:
-                    try:
-                        raised = (os.sched_getscheduler(child.pid) == os.SCHED_FIFO
-                                  or os.getpriority(os.PRIO_PROCESS, child.pid) == LOGGER_NICE)
-                    except OSError:
-                        raised = True
-                    if not raised:
-                        self.say(f"note: not permitted to raise the {child.name}'s priority; on a busy machine "
-                                 f"it may fall behind (the launcher checks the log)")
-                failure = self.wait_listening(lc, child, port, child is children[-1])
-                if failure:
-                    break
-                if child.name == "logger":
-                    self.counting = True
+            failure = harness.start_all(children, port, args.startup_timeout, idle=self.idle,
+                                        stop=lambda: self.signalled, on_started=started)
             if not failure and not self.signalled:
-                failure = self.supervise(lc, children, duration, wall0)
+                failure = self.supervise(children, daemons[1], duration, wall0)
         finally:
-            stop_failures = self.stop_all(lc, children)
+            stop_failures = harness.stop_all([daemons[1], daemons[0]], children[:-2], port, idle=self.idle)
             for s, h in old.items():
                 signal.signal(s, h)
-        if not failure and not stop_failures and os.path.exists(log_path):
-            lost = self.missing_from_log(log_path)
+        stats = harness.logger_stats(stats_path) if stats_path else None
+        if stats_path:
+            os.unlink(stats_path)
+        if not failure and not stop_failures and args.logger != "none" and os.path.exists(log_path):
+            lost = self.missing_from_log(log_path) or (self.logger_dropped(stats) if stats_path else None)
             if lost:
                 stop_failures.append(lost)
         failure = failure or (stop_failures[0] if stop_failures else None)
         for extra in stop_failures[1:]:
             self.say(extra)
         wall = time.monotonic() - wall0
+        if args.summary_json:
+            self.write_summary(args.summary_json, children, log_path, wall, failure, stats)
+        where = f"log {log_path}" if args.logger != "none" else "no log"
         if self.signalled and not failure:
-            self.say(f"stopped by {signal.Signals(self.signalled).name} after {wall:.1f} s wall; log {log_path}")
+            self.say(f"stopped by {signal.Signals(self.signalled).name} after {wall:.1f} s wall; {where}")
             return 0
         if failure:
-            print(f"hdrac launch: failed: {failure}; log {log_path}", file=sys.stderr, flush=True)
+            print(f"hdrac launch: failed: {failure}; {where}", file=sys.stderr, flush=True)
             return 1
         sim = (self.last_utime or 0) * 1e-6
         what = f"{sim:.3f} s simulated" if not args.realtime else f"{duration:g} s"
-        self.say(f"done: {what} in {wall:.1f} s wall, {self.states} states; log {log_path}")
+        self.say(f"done: {what} in {wall:.1f} s wall, {self.states} states; {where}")
         return 0
 
-    def supervise(self, lc, children, duration, wall0):
+    def supervise(self, children, plant, duration, wall0):
+        """Until the plant ends the run (exit 0), a child dies (then the grace period), or a signal."""
         args = self.args
         died = None
         died_at = None
         while True:
-            self.handle(lc)
+            self.idle(POLL_S, children)
             now = time.monotonic()
             if self.signalled:
                 return None
             for child in children:
                 code = child.poll()
                 if code is not None and not child.stopping and died is None:
-                    if code == 0 and child.name == "plant" and self.reached(duration):
-                        return None
+                    if child is plant and code == 0:
+                        return None  # the run is complete
                     died, died_at = child, now
                     self.say(f"the {child.name} (pid {child.pid}) {describe_status(code)}; "
                              f"the others run on for {args.grace:g} s")
@@ -520,19 +296,13 @@ class Launch:
                 if now - wall0 > args.startup_timeout:
                     return f"no HDRAC_STATE within {args.startup_timeout:g} s"
                 continue
-            if self.reached(duration):
-                return None
-            if not args.realtime:
-                if now - self.last_state_wall > args.stall_timeout:
-                    return (f"simulation time stuck at {self.last_utime * 1e-6:.3f} s for "
-                            f"{args.stall_timeout:g} s (no new HDRAC_STATE)")
-
-    def reached(self, duration):
-        if self.first_state_wall is None:
-            return False
-        if self.args.realtime:
-            return time.monotonic() - self.first_state_wall >= duration
-        return self.last_utime >= duration * 1e6
+            if now - self.last_state_wall > args.stall_timeout:
+                return (f"simulation time stuck at {self.last_utime * 1e-6:.3f} s for {args.stall_timeout:g} s "
+                        f"(no new HDRAC_STATE)")
+            if args.realtime and now - self.first_state_wall > duration + OVERTIME_S:
+                return f"the plant did not end the run {OVERTIME_S:g} s after its duration of {duration:g} s"
+            if not args.realtime and self.last_utime > (duration + 1.0) * 1e6:
+                return f"the plant ran past the duration of {duration:g} s (simulation time {self.last_utime * 1e-6:.3f} s)"
 
     def missing_from_log(self, log_path):
         """A failure message when the log holds fewer messages on a channel than the launcher received."""
@@ -552,52 +322,30 @@ class Launch:
         if not short:
             return None
         detail = ", ".join(f"{ch} {n}" for ch, n in short.items())
+        who = "hdrac-logger" if self.args.logger == "hdrac" else self.args.logger
         return (f"the log lacks {sum(short.values())} of the {sum(self.seen.values())} messages the launcher "
-                f"received ({detail}): {LOGGER_STARVED} (a busy machine) and dropped them")
+                f"received ({detail}): {who} lost them")
 
-    def drain_logger(self, lc, logger):
-        """Waits until the logger has read everything queued on its socket; returns the socket's drops."""
-        if self.port is None:
-            self.pump(lc, 3 * LOGGER_DRAIN_S)
-            return 0
-        end = time.monotonic() + LOGGER_DRAIN_TIMEOUT_S
-        quiet = 0
-        stats = None
-        while time.monotonic() < end and quiet < 3:
-            self.pump(lc, LOGGER_DRAIN_S)
-            stats = socket_stats(logger.pid, self.port)
-            quiet = quiet + 1 if stats is None or stats[0] == 0 else 0
-        return stats[1] if stats else 0
+    @staticmethod
+    def logger_dropped(stats):
+        """A failure message when hdrac-logger says it dropped messages (or wrote no summary)."""
+        if stats is None:
+            return "hdrac-logger wrote no summary (--stats-json)"
+        d = stats["dropped"]
+        if not d["total"]:
+            return None
+        return (f"hdrac-logger dropped {d['total']} messages (ring full {d['ring_full']}, oversize {d['oversize']}, "
+                f"write failed {d['write_failed']}, socket {d['socket']}): the log is incomplete")
 
-    def stop_all(self, lc, children):
-        """Plant, then controller, then (after the last messages are in) the logger."""
-        failures = []
-        by_name = {c.name: c for c in children}
-        for name in ("plant", "controller"):
-            msg = by_name[name].stop(signal.SIGTERM)
-            if msg:
-                failures.append(msg)
-        logger = by_name["logger"]
-        if logger.proc is not None and logger.poll() is None:
-            drops = self.drain_logger(lc, logger)
-            if drops:
-                failures.append(f"the logger's socket dropped {drops} datagrams (the machine was too busy "
-                                f"for it): the log is incomplete")
-        msg = logger.stop(signal.SIGINT)
-        if msg:
-            failures.append(msg)
-        return failures
-
-
-def run_retrying_starved(cmd, tries, note, **kwargs):
-    """Runs a `tools/hdrac launch ...` command line (subprocess.run, output captured) up to `tries` times
-    while its runs fail only because lcm-logger was starved of CPU and lost messages; `note(attempt)` is
-    called before each rerun. Returns the last CompletedProcess."""
-    for attempt in range(1, tries + 1):
-        r = subprocess.run(cmd, capture_output=True, text=True, **kwargs)
-        if r.returncode == 0 or LOGGER_STARVED not in r.stderr or attempt == tries:
-            return r
-        note(attempt)
+    def write_summary(self, path, children, log_path, wall, failure, stats):
+        import json
+        out = {"log": log_path if self.args.logger != "none" else None, "logger": self.args.logger,
+               "wall_s": wall, "states_seen": self.states, "failure": failure,
+               "children": {c.name: {"argv": c.argv, "pid": c.proc.pid if c.proc else None,
+                                     "exit": c.returncode, "max_rss_kb": c.max_rss_kb} for c in children},
+               "logger_stats": stats}
+        with open(path, "w") as f:
+            json.dump(out, f, indent=1)
 
 
 def main(argv):

@@ -1,23 +1,59 @@
+#include <hdrac/config_t.hpp>
+#include <lcm/eventlog.h>
+
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <memory>
 #include <string>
 
+#include "hdrac/common/config_io.hpp"
 #include "replay.hpp"
+
+namespace {
+// --print-config: the configuration a replay of `log` starts from (its first controller HDRAC_CONFIG), as
+// the replay loads it. Returns the exit code.
+int print_config(const char* prog, const std::string& log, const std::string& prefix) {
+  lcm_eventlog_t* f = lcm_eventlog_create(log.c_str(), "r");
+  if (!f) {
+    std::fprintf(stderr, "%s: error: %s: cannot open the log\n", prog, log.c_str());
+    return 2;
+  }
+  std::unique_ptr<lcm_eventlog_t, void (*)(lcm_eventlog_t*)> hold(f, lcm_eventlog_destroy);
+  const std::string channel = prefix + "HDRAC_CONFIG";
+  hdrac::config_t c;
+  while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f)) {
+    std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> e(ev, lcm_eventlog_free_event);
+    if (channel != std::string(ev->channel, size_t(ev->channellen))) continue;
+    if (c.decode(ev->data, 0, ev->datalen) != ev->datalen || c.source != "controller") continue;
+    try {
+      std::printf("%s\n", hdrac::to_json(hdrac::parse_scenario(c.text, log + ": HDRAC_CONFIG")).c_str());
+      return 0;
+    } catch (const std::exception& ex) {
+      std::fprintf(stderr, "%s: error: %s\n", prog, ex.what());
+      return 2;
+    }
+  }
+  std::fprintf(stderr, "%s: error: %s: no controller HDRAC_CONFIG in the log\n", prog, log.c_str());
+  return 2;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   const char* prog = "hdrac-replay";
   std::string log, prefix;
-  bool json = false;
+  bool json = false, show_config = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
       std::printf(
-          "usage: %s LOG [--channel-prefix P] [--json]\n"
+          "usage: %s LOG [--channel-prefix P] [--json] [--print-config]\n"
           "Recomputes every HDRAC_COMMAND of an lcm-logger LOG from the logged HDRAC_STATE messages and the\n"
           "controller's logged HDRAC_CONFIG, through the same code the daemon runs. Prints the count and the\n"
           "largest absolute torque difference; exits 0 only when every compared command is bit-identical\n"
-          "(1: a mismatch, named; 2: bad arguments, an unreadable log or no configuration).\n",
+          "(1: a mismatch, named; 2: bad arguments, an unreadable log or no configuration).\n"
+          "--print-config prints the configuration the replay starts from (the log's first controller\n"
+          "HDRAC_CONFIG) as JSON and exits 0.\n",
           prog);
       return 0;
     } else if (a == "--channel-prefix" && i + 1 < argc) {
@@ -26,6 +62,8 @@ int main(int argc, char** argv) {
       prefix = a.substr(17);
     } else if (a == "--json") {
       json = true;
+    } else if (a == "--print-config") {
+      show_config = true;
     } else if (a == "--lcm-url" && i + 1 < argc) {
       ++i;  // accepted for uniformity with the other programs; a replay reads a file, not the bus
     } else if (!a.empty() && a[0] == '-') {
@@ -42,6 +80,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: error: no log given (try --help)\n", prog);
     return 2;
   }
+  if (show_config) return print_config(prog, log, prefix);
   try {
     const hdrac::replay::Result r = hdrac::replay::replay_log(log, prefix);
     const double rate = r.seconds > 0 ? r.compared / r.seconds : 0;

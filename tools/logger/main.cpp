@@ -1,0 +1,486 @@
+// hdrac-logger: records LCM traffic into an lcm_eventlog file (what lcm-logplayer and LCM's EventLog read),
+// losing nothing silently.
+//
+// Threads and who owns what:
+//   main     lcm_handle() dispatches on_message(), which only copies the message into the preallocated ring
+//            (RecordRing) or, when it does not fit, counts it as dropped (Shared::dropped_*). LCM's own
+//            queue for the subscription is raised from its default of 30 messages (--lcm-queue).
+//   LCM's    receive thread (udpm), started on the first subscribe: socket -> LCM's queue. It inherits the
+//            main thread's SCHED_FIFO priority.
+//   writer   ring -> lcm_eventlog_write_event(), per-channel counts and seq accounting (ChannelStats),
+//            throttled warnings, the kernel's drop count on our socket once a second. All disk I/O is here.
+// On SIGINT/SIGTERM the main thread dispatches what LCM still holds, the writer empties the ring and
+// flushes, the summary goes to stderr (and --stats-json), and the exit status is 0 (1 if a write failed).
+#include <fcntl.h>
+#include <lcm/eventlog.h>
+#include <lcm/lcm.h>
+#include <poll.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/eventfd.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <cerrno>
+#include <cinttypes>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <dirent.h>
+#include <fstream>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <hdrac/common/bus.hpp>
+#include <hdrac/common/cli.hpp>
+#include <hdrac/common/clock.hpp>
+#include <hdrac/common/realtime.hpp>
+#include <hdrac/common/shutdown.hpp>
+
+#include "channel_stats.hpp"
+#include "record_ring.hpp"
+
+namespace {
+using namespace hdrac;
+using logger::ChannelStats;
+using logger::RecordRing;
+using common::mono_ns;
+
+constexpr const char* kProgram = "hdrac-logger";
+constexpr int kOther = logger::kSeqChannels;  // drop-count slot of every channel without a seq
+
+struct Settings {
+  std::string lcm_url, prefix, channels, log, stats_json;
+  bool force = false, quiet = false;
+  double ring_mib = 64;
+  int lcm_queue = 100000;
+  int priority = 20;
+};
+
+std::string json_str(const std::string& s) {
+  std::string o = "\"";
+  for (unsigned char c : s) {
+    if (c == '"' || c == '\\') o += '\\', o += char(c);
+    else if (c < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      o += b;
+    } else o += char(c);
+  }
+  return o + "\"";
+}
+
+std::string settings_json(const Settings& s) {
+  std::ostringstream o;
+  o << "{\"program\": \"" << kProgram << "\", \"lcm_url\": " << json_str(s.lcm_url)
+    << ", \"channel_prefix\": " << json_str(s.prefix) << ", \"channels\": " << json_str(s.channels)
+    << ", \"log\": " << json_str(s.log) << ", \"force\": " << (s.force ? "true" : "false")
+    << ", \"ring_mib\": " << s.ring_mib << ", \"lcm_queue\": " << s.lcm_queue << ", \"priority\": " << s.priority
+    << ", \"stats_json\": " << json_str(s.stats_json) << ", \"quiet\": " << (s.quiet ? "true" : "false") << "}";
+  return o.str();
+}
+
+// State the LCM handler (main thread) and the writer share; the rest of each side is its own.
+struct Shared {
+  explicit Shared(size_t ring_bytes) : ring(ring_bytes) {}
+  RecordRing ring;
+  int wake_fd = -1;                     // eventfd: the handler wakes a sleeping writer
+  std::atomic<bool> writer_sleeping{false};
+  std::atomic<bool> done{false};        // main -> writer: nothing more will be pushed
+  std::atomic<int64_t> received{0};     // messages the handler saw
+  std::atomic<int64_t> dropped_full{0}, dropped_oversize{0};
+  std::array<std::atomic<int64_t>, logger::kSeqChannels + 1> dropped_by{};
+};
+
+void on_message(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+  auto* sh = static_cast<Shared*>(user);
+  sh->received.fetch_add(1, std::memory_order_relaxed);
+  const size_t len = std::strlen(channel);
+  if (!sh->ring.push(rbuf->recv_utime, channel, uint32_t(len), rbuf->data, rbuf->data_size)) {
+    (sh->ring.oversize(uint32_t(len), rbuf->data_size) ? sh->dropped_oversize : sh->dropped_full)
+        .fetch_add(1, std::memory_order_relaxed);
+    const int k = logger::seq_channel_index(channel, len);
+    sh->dropped_by[size_t(k < 0 ? kOther : k)].fetch_add(1, std::memory_order_relaxed);
+  }
+  if (sh->writer_sleeping.load()) {
+    const uint64_t one = 1;
+    ssize_t r = write(sh->wake_fd, &one, sizeof one);
+    (void)r;
+  }
+}
+
+// Datagrams the kernel dropped on this process's UDP sockets (receive buffer full: /proc/net/udp's drops).
+int64_t socket_drops() {
+  std::set<std::string> inodes;
+  if (DIR* d = opendir("/proc/self/fd")) {
+    while (dirent* e = readdir(d)) {
+      char link[64];
+      const std::string p = std::string("/proc/self/fd/") + e->d_name;
+      const ssize_t n = readlink(p.c_str(), link, sizeof link - 1);
+      if (n > 9 && std::strncmp(link, "socket:[", 8) == 0) inodes.insert(std::string(link + 8, size_t(n) - 9));
+    }
+    closedir(d);
+  }
+  int64_t drops = 0;
+  for (const char* table : {"/proc/self/net/udp", "/proc/self/net/udp6"}) {
+    std::ifstream f(table);
+    std::string line;
+    std::getline(f, line);
+    while (std::getline(f, line)) {
+      std::istringstream in(line);
+      std::vector<std::string> col;
+      for (std::string c; in >> c;) col.push_back(c);
+      if (col.size() > 12 && inodes.count(col[9])) drops += std::atoll(col[12].c_str());
+    }
+  }
+  return drops;
+}
+
+// The writer thread's side.
+class Writer {
+ public:
+  Writer(Shared& sh, lcm_eventlog_t* log, const Settings& s) : sh_(sh), log_(log), s_(s) {}
+
+  void run() {
+    int64_t last_flush = mono_ns(), last_check = 0, unflushed = 0;
+    for (;;) {
+      RecordRing::Record r;
+      int batch = 0;
+      while (sh_.ring.front(r)) {
+        write(r);
+        unflushed += r.data_len;
+        sh_.ring.pop();
+        if (++batch == 4096) break;  // now and then: the warnings and the flush below
+      }
+      const int64_t now = mono_ns();
+      const bool drained = sh_.ring.empty();
+      if (unflushed && (unflushed > (1 << 20) || (drained && now - last_flush > 50'000'000))) {
+        if (std::fflush(log_->f) != 0) flush_failed_ = true;
+        unflushed = 0;
+        last_flush = now;
+      }
+      if (now - last_check >= common::kNsPerSec) {
+        check_drops();
+        last_check = now;
+      }
+      if (!drained) continue;
+      if (sh_.done.load()) break;
+      sh_.writer_sleeping.store(true);
+      if (sh_.ring.empty() && !sh_.done.load()) {
+        pollfd p{sh_.wake_fd, POLLIN, 0};
+        if (poll(&p, 1, 100) > 0) {
+          uint64_t v;
+          ssize_t n = read(sh_.wake_fd, &v, sizeof v);
+          (void)n;
+        }
+      }
+      sh_.writer_sleeping.store(false);
+    }
+    if (std::fflush(log_->f) != 0) flush_failed_ = true;
+    check_drops();
+    if (suppressed_)
+      std::fprintf(stderr, "%s: warning: %lld more event(s) not shown (throttled; see the summary)\n", kProgram,
+                   (long long)suppressed_);
+  }
+
+  int64_t written() const { return written_; }
+  int64_t write_failed() const { return write_failed_ + (flush_failed_ ? 1 : 0); }
+  int64_t socket_dropped() const { return socket_drops_; }
+  const std::vector<ChannelStats>& channels() const { return channels_; }
+
+ private:
+  ChannelStats& stats_for(const RecordRing::Record& r) {
+    for (ChannelStats& c : channels_)
+      if (c.name.size() == r.channel_len && std::memcmp(c.name.data(), r.channel, r.channel_len) == 0) return c;
+    channels_.emplace_back();
+    ChannelStats& c = channels_.back();
+    c.name.assign(r.channel, r.channel_len);
+    c.kind = logger::seq_channel_index(c.name.data(), c.name.size());  // any prefix: each channel on its own
+    return c;
+  }
+
+  void write(const RecordRing::Record& r) {
+    lcm_eventlog_event_t ev{};
+    ev.timestamp = r.utime;
+    ev.channellen = int32_t(r.channel_len);
+    ev.datalen = int32_t(r.data_len);
+    ev.channel = const_cast<char*>(r.channel);
+    ev.data = const_cast<uint8_t*>(r.data);
+    if (lcm_eventlog_write_event(log_, &ev) != 0) {
+      if (write_failed_++ == 0)
+        warn("cannot write to %s (%s): the log is incomplete", s_.log.c_str(), std::strerror(errno));
+      return;
+    }
+    ++written_;
+    ChannelStats& c = stats_for(r);
+    int64_t prev = 0, seq = 0;
+    switch (c.add(r.data, r.data_len, prev, seq)) {
+      case ChannelStats::Event::None: break;
+      case ChannelStats::Event::Gap:
+        warn("%s: %s gap %lld -> %lld (%lld missing)", c.name.c_str(), logger::seq_channel(c.kind).field,
+             (long long)prev, (long long)seq, (long long)(seq - prev - 1));
+        break;
+      case ChannelStats::Event::Repeat:
+        if (!(c.kind == 0 && c.resends)) warn("%s: %s %lld repeated", c.name.c_str(), logger::seq_channel(c.kind).field, (long long)seq);
+        break;
+      case ChannelStats::Event::OutOfOrder:
+        warn("%s: %s %lld after %lld (out of order)", c.name.c_str(), logger::seq_channel(c.kind).field,
+             (long long)seq, (long long)prev);
+        break;
+      case ChannelStats::Event::Restart:
+        warn("%s: %s back to 0 after %lld (a restarted publisher)", c.name.c_str(), logger::seq_channel(c.kind).field,
+             (long long)prev);
+        break;
+      case ChannelStats::Event::Undecodable:
+        warn("%s: a message of %u bytes that does not decode as this channel's type (logged, not counted in "
+             "the sequence)", c.name.c_str(), r.data_len);
+        break;
+    }
+  }
+
+  void check_drops() {
+    const int64_t ring = sh_.dropped_full.load() + sh_.dropped_oversize.load();
+    if (ring > ring_seen_) {
+      warn("dropped %lld message(s) (%lld in all): the ring of %.0f MiB was full or a message larger than half of it",
+           (long long)(ring - ring_seen_), (long long)ring, s_.ring_mib);
+      ring_seen_ = ring;
+    }
+    const int64_t sock = socket_drops();
+    if (sock > socket_drops_) {
+      warn("the kernel dropped %lld datagram(s) on the logger's socket (%lld in all): its receive buffer was full",
+           (long long)(sock - socket_drops_), (long long)sock);
+      socket_drops_ = sock;
+    }
+  }
+
+  // One line per second at most; what is held back is counted into the next line.
+  void warn(const char* fmt, ...) __attribute__((format(printf, 2, 3))) {
+    const int64_t now = mono_ns();
+    if (last_warn_ != 0 && now - last_warn_ < common::kNsPerSec) {
+      ++suppressed_;
+      return;
+    }
+    char buf[512];
+    va_list ap;
+    va_start(ap, fmt);
+    std::vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    if (suppressed_)
+      std::fprintf(stderr, "%s: warning: %s (and %lld more event(s) in the last %.1f s)\n", kProgram, buf,
+                   (long long)suppressed_, double(now - last_warn_) / 1e9);
+    else
+      std::fprintf(stderr, "%s: warning: %s\n", kProgram, buf);
+    suppressed_ = 0;
+    last_warn_ = now;
+  }
+
+  Shared& sh_;
+  lcm_eventlog_t* log_;
+  const Settings& s_;
+  std::vector<ChannelStats> channels_;
+  int64_t written_ = 0, write_failed_ = 0, ring_seen_ = 0, socket_drops_ = 0;
+  bool flush_failed_ = false;
+  int64_t last_warn_ = 0, suppressed_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<common::CliOption> extra = {
+      {"--channels", "REGEX", "channels to record, an LCM regex (default: PREFIX + HDRAC_.*)", "", false},
+      {"--stats-json", "FILE", "write the summary (counts, seq gaps and repeats, drops) as JSON at exit", "", false},
+      {"--force", "", "overwrite LOG if it exists", "", false},
+      {"--ring-mib", "M", "the buffer between receiving and writing, MiB (default 64)", "", false},
+      {"--lcm-queue", "N", "LCM's own queue for the subscription, messages (default 100000; LCM's is 30)", "", false},
+      {"--priority", "P", "SCHED_FIFO priority when permitted (default 20: below the daemons' 80); 0: none", "", false},
+      {"-q", "", "no start line and no summary unless something was lost (warnings always)", "", false},
+  };
+  const common::CliShape shape{false, false, "LOG"};
+  common::CommonOptions opt;
+  std::string err;
+  if (!common::parse_cli(argc, argv, opt, err, &extra, shape)) common::exit_usage_error(kProgram, err);
+  if (opt.help) {
+    std::fputs(common::usage(kProgram,
+                             "Records the hdrac channels (or --channels) into LOG, an lcm_eventlog file as lcm-logger\n"
+                             "writes it. Counts gaps and repeats of the seq on HDRAC_STATE and HDRAC_PLANT_STATUS and\n"
+                             "of state_seq on HDRAC_COMMAND, HDRAC_STATUS and HDRAC_TIMING, and every message it drops\n"
+                             "itself; warns (at most once a second) when either happens; prints a summary at the end.",
+                             &extra, shape)
+                   .c_str(),
+               stdout);
+    return 0;
+  }
+  Settings s;
+  s.lcm_url = opt.lcm_url;
+  s.prefix = opt.channel_prefix;
+  s.log = opt.positional;
+  std::string prefix_re;
+  for (char c : s.prefix) {
+    if (std::strchr(".^$|()[]{}*+?\\", c)) prefix_re += '\\';
+    prefix_re += c;
+  }
+  s.channels = extra[0].given ? extra[0].value : prefix_re + "HDRAC_.*";
+  s.stats_json = extra[1].value;
+  s.force = extra[2].given;
+  s.quiet = extra[6].given;
+  auto number = [&](const common::CliOption& o, double lo, double hi, double& out) {
+    if (!o.given) return;
+    char* end = nullptr;
+    const double v = std::strtod(o.value.c_str(), &end);
+    if (end == o.value.c_str() || *end || !(v >= lo && v <= hi))
+      common::exit_usage_error(kProgram, o.flag + " wants a number in [" + std::to_string(int64_t(lo)) + ", " +
+                                             std::to_string(int64_t(hi)) + "], got '" + o.value + "'");
+    out = v;
+  };
+  double q = s.lcm_queue, prio = s.priority;
+  number(extra[3], 1, 65536, s.ring_mib);
+  number(extra[4], 1, 1e8, q);
+  number(extra[5], 0, 99, prio);
+  s.lcm_queue = int(q);
+  s.priority = int(prio);
+  if (opt.print_config) {
+    std::printf("%s\n", settings_json(s).c_str());
+    return 0;
+  }
+  if (s.log.empty()) common::exit_usage_error(kProgram, "no LOG given");
+  if (!s.force && access(s.log.c_str(), F_OK) == 0)
+    common::exit_usage_error(kProgram, s.log + " exists (--force to overwrite)");
+
+  // Before anything else runs: the ring is written (resident) now, then locked with the rest.
+  auto sh = std::make_unique<Shared>(size_t(s.ring_mib * 1024 * 1024));
+  common::RealtimeResult rt;
+  if (s.priority > 0) {
+    rt = common::setup_realtime(kProgram, s.priority);
+  } else if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+    rt.locked = true;
+  } else {
+    std::fprintf(stderr, "%s: warning: mlockall not permitted (%s); memory may page\n", kProgram, std::strerror(errno));
+  }
+  sh->wake_fd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+  if (sh->wake_fd < 0) {
+    std::fprintf(stderr, "%s: error: eventfd: %s\n", kProgram, std::strerror(errno));
+    return 1;
+  }
+  lcm_eventlog_t* log = lcm_eventlog_create(s.log.c_str(), "w");
+  if (!log) {
+    std::fprintf(stderr, "%s: error: cannot create %s: %s\n", kProgram, s.log.c_str(), std::strerror(errno));
+    return 1;
+  }
+  std::setvbuf(log->f, nullptr, _IOFBF, 1 << 20);
+  common::install_stop_handlers();
+  std::unique_ptr<common::Bus> bus;
+  try {
+    bus = std::make_unique<common::Bus>(s.lcm_url, s.prefix, 64);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
+    return 1;
+  }
+  lcm_subscription_t* sub = lcm_subscribe(bus->raw(), s.channels.c_str(), on_message, sh.get());
+  if (!sub) {
+    std::fprintf(stderr, "%s: error: cannot subscribe to '%s'\n", kProgram, s.channels.c_str());
+    return 1;
+  }
+  lcm_subscription_set_queue_capacity(sub, s.lcm_queue);
+
+  Writer writer(*sh, log, s);
+  std::thread wt([&] {
+    if (rt.fifo && s.priority > 1) {  // below the receiving side: a backlog is copied in before it is written
+      sched_param sp{};
+      sp.sched_priority = s.priority - 1;
+      pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    }
+    writer.run();
+  });
+  if (!s.quiet)
+    std::fprintf(stderr, "%s: recording '%s' from %s to %s (ring %.0f MiB, LCM queue %d, %s, %s)\n", kProgram,
+                 s.channels.c_str(), bus->url().c_str(), s.log.c_str(), s.ring_mib, s.lcm_queue,
+                 rt.fifo ? ("SCHED_FIFO " + std::to_string(s.priority)).c_str() : "default scheduler",
+                 rt.locked ? "memory locked" : "memory not locked");
+  const int64_t t0 = mono_ns();
+
+  while (!common::stop_requested()) bus->handle_until(mono_ns() + 200'000'000, 1 << 30);
+  // What LCM already holds, and whatever is still arriving (up to 0.5 s, until 10 ms pass without one).
+  const int64_t drain_end = mono_ns() + 500'000'000;
+  while (lcm_handle_timeout(bus->raw(), 0) > 0) {
+  }
+  while (mono_ns() < drain_end && lcm_handle_timeout(bus->raw(), 10) > 0) {
+  }
+  sh->done.store(true);
+  {
+    const uint64_t one = 1;
+    ssize_t r = write(sh->wake_fd, &one, sizeof one);
+    (void)r;
+  }
+  wt.join();
+  const double wall = double(mono_ns() - t0) / 1e9;
+  lcm_unsubscribe(bus->raw(), sub);
+  bus.reset();
+  const bool close_failed = std::fclose(log->f) != 0;
+  log->f = nullptr;
+  std::free(log);
+
+  // The summary.
+  const int64_t full = sh->dropped_full.load(), oversize = sh->dropped_oversize.load();
+  const int64_t write_failed = writer.write_failed() + (close_failed ? 1 : 0), sock = writer.socket_dropped();
+  const int64_t dropped = full + oversize + write_failed + sock;
+  int64_t bytes = 0;
+  for (const ChannelStats& c : writer.channels()) bytes += c.bytes;
+  if (!s.quiet || dropped) {
+    std::fprintf(stderr,
+                 "%s: %lld messages (%.1f MB) in %.1f s to %s; dropped %lld (ring full %lld, oversize %lld, write "
+                 "failed %lld, socket %lld); ring high water %.2f of %.0f MiB\n",
+                 kProgram, (long long)writer.written(), double(bytes) / 1e6, wall, s.log.c_str(), (long long)dropped,
+                 (long long)full, (long long)oversize, (long long)write_failed, (long long)sock,
+                 double(sh->ring.high_water()) / (1 << 20), s.ring_mib);
+    for (const ChannelStats& c : writer.channels()) {
+      if (c.kind < 0) {
+        std::fprintf(stderr, "%s:   %s %lld\n", kProgram, c.name.c_str(), (long long)c.messages);
+        continue;
+      }
+      std::fprintf(stderr,
+                   "%s:   %s %lld (%s %lld..%lld): %lld gaps (%lld missing), %lld repeats, %lld out of order, %lld "
+                   "restarts, %lld undecodable%s\n",
+                   kProgram, c.name.c_str(), (long long)c.messages, logger::seq_channel(c.kind).field,
+                   (long long)c.first_seq, (long long)c.last_seq, (long long)c.gaps, (long long)c.missing,
+                   (long long)c.repeats, (long long)c.out_of_order, (long long)c.restarts, (long long)c.undecodable,
+                   c.kind == 0 ? (", " + std::to_string(c.resends) + " resends").c_str() : "");
+    }
+  }
+  if (!s.stats_json.empty()) {
+    std::ostringstream o;
+    o << "{\"program\": \"" << kProgram << "\", \"log\": " << json_str(s.log) << ", \"wall_s\": " << wall
+      << ", \"messages\": " << writer.written() << ", \"bytes\": " << bytes << ", \"received\": " << sh->received.load()
+      << ",\n \"dropped\": {\"total\": " << dropped << ", \"ring_full\": " << full << ", \"oversize\": " << oversize
+      << ", \"write_failed\": " << write_failed << ", \"socket\": " << sock << ", \"by_channel\": {";
+    for (int k = 0; k <= kOther; ++k)
+      o << (k ? ", " : "") << json_str(k == kOther ? "other" : logger::seq_channel(k).name) << ": " << sh->dropped_by[size_t(k)].load();
+    o << "}},\n \"ring\": {\"bytes\": " << sh->ring.capacity() << ", \"high_water_bytes\": " << sh->ring.high_water()
+      << "}, \"lcm_queue\": " << s.lcm_queue << ", \"realtime\": {\"sched_fifo\": " << (rt.fifo ? "true" : "false")
+      << ", \"priority\": " << (rt.fifo ? s.priority : 0) << ", \"mlockall\": " << (rt.locked ? "true" : "false")
+      << "},\n \"channels\": {";
+    bool first = true;
+    for (const ChannelStats& c : writer.channels()) {
+      o << (first ? "" : ",\n  ") << json_str(c.name) << ": {\"messages\": " << c.messages << ", \"bytes\": " << c.bytes;
+      if (c.kind >= 0)
+        o << ", \"seq_field\": \"" << logger::seq_channel(c.kind).field << "\", \"first_seq\": " << c.first_seq
+          << ", \"last_seq\": " << c.last_seq << ", \"gaps\": " << c.gaps << ", \"missing\": " << c.missing
+          << ", \"repeats\": " << c.repeats << ", \"out_of_order\": " << c.out_of_order << ", \"restarts\": " << c.restarts
+          << ", \"undecodable\": " << c.undecodable << (c.kind == 0 ? ", \"resends\": " + std::to_string(c.resends) : "");
+      o << "}";
+      first = false;
+    }
+    o << "}}\n";
+    std::ofstream f(s.stats_json);
+    f << o.str();
+    if (!f) std::fprintf(stderr, "%s: error: cannot write %s\n", kProgram, s.stats_json.c_str());
+  }
+  return write_failed ? 1 : 0;
+}
