@@ -1,5 +1,6 @@
-# Fault injection (issue 7): hostile input, killed and stalled daemons, a lossy link between two network
-# namespaces, isolation by channel prefix. Label `faults`; the soak (scripts/soak.sh) has label `soak`.
+# Fault injection: hostile input, killed and stalled daemons, a lossy link between two network namespaces,
+# isolation by channel prefix, the logger under stalls. Label `faults`; the soak (scripts/soak.sh) has label
+# `soak`. The daemons and loggers are started and stopped through tools/hdrac_tools/harness.py (faultlib).
 # Each test runs inside tests/netns-run with its own LCM port; the ones that need the CPU to themselves
 # (real time, kill timing, netem) are RUN_SERIAL.
 set(HDRAC_FAULTS_PY ${HDRAC_VENV}/bin/python)
@@ -15,26 +16,21 @@ function(hdrac_fault_test name script)
   add_test(NAME faults.${name}
     COMMAND ${HDRAC_NETNS_RUN} ${HDRAC_FAULTS_PY} ${HDRAC_FAULTS_DIR}/${script} --port ${port} ${F_ARGS})
   set_tests_properties(faults.${name} PROPERTIES LABELS faults TIMEOUT ${F_TIMEOUT}
-    ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_SOURCE_DIR=${CMAKE_SOURCE_DIR};HDRAC_LCM_LOGGER=${HDRAC_LCM_LOGGER};HDRAC_PORT=${port}")
+    ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_SOURCE_DIR=${CMAKE_SOURCE_DIR};HDRAC_PORT=${port}")
   if(F_SERIAL)
     set_tests_properties(faults.${name} PROPERTIES RUN_SERIAL TRUE)
   endif()
 endfunction()
 
-# Serial: a lockstep pair runs flat out and the injector takes a core; two at once starve each other's
-# lcm-logger and receive threads on 2 cores.
+# Serial: a lockstep pair runs at 600 periods per wall second beside the injector, which takes a core.
+# hdrac-logger must keep every message (no loss tolerated; lcm-logger, with its LCM queue of 30, lost up to
+# 0.4 % here).
 foreach(mode lockstep realtime)
   foreach(target controller plant)
     if(mode STREQUAL lockstep)
-      # Flat out (~6500 messages/s) beside the injector, lcm-logger (LCM's default subscription queue of
-      # 30) lost 0.01..0.4 % of the messages even at SCHED_FIFO on 2 cores; paced at 600 periods per wall
-      # second (plant.lockstep_max_rate, as the launcher does) it kept every one in 6 runs of 8 and lost
-      # 0.2 % once: up to 1 % tolerated, the loss reported (figure log_missing).
-      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --lockstep-rate 600 --log-loss-tolerance 1e-2)
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --lockstep-rate 600)
     else()
-      # real time: lcm-logger kept every message when the machine was quiet, and lost up to 0.2 % while
-      # other rooms' real-time runs shared the 2 cores: up to 1 % tolerated, reported (log_missing)
-      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --log-loss-tolerance 1e-2)
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target})
     endif()
   endforeach()
 endforeach()
@@ -57,10 +53,14 @@ set_tests_properties(faults.twohosts.realtime faults.twohosts.lockstep PROPERTIE
 # Isolation: two pairs on one URL, different --channel-prefix.
 hdrac_fault_test(isolation isolation.py)
 
-# The soak (make soak; label soak, so make test leaves it out): 10 minutes at 1 kHz, real time.
+# The logger under stalls (logger_stall.py): 1 kHz real time, hdrac-logger and lcm-logger recording at once
+# while every core stalls 20 ms a second; 60 s here, 10 minutes in the soak (make soak; label soak, so
+# make test leaves it out). Skipped (77) where SCHED_FIFO is not permitted.
+hdrac_fault_test(logger_stall logger_stall.py SERIAL TIMEOUT 300 ARGS --seconds 60)
+set_tests_properties(faults.logger_stall PROPERTIES SKIP_RETURN_CODE 77)
 hdrac_next_port(soak_port)
 add_test(NAME faults.soak COMMAND ${CMAKE_SOURCE_DIR}/scripts/soak.sh)
-set_tests_properties(faults.soak PROPERTIES LABELS soak TIMEOUT 900 RUN_SERIAL TRUE
+set_tests_properties(faults.soak PROPERTIES LABELS soak TIMEOUT 1200 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
   ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};SOAK_PORT=${soak_port};SOAK_OUT=${CMAKE_BINARY_DIR}/soak")
 
 # Garbage LCM fragment headers (LC03): the daemons survive and recover (the loss during it is a figure).

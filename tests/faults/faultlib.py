@@ -1,7 +1,8 @@
-"""Shared pieces of the fault tests: daemons and a logger as child processes, the log read back, checks.
+"""Shared pieces of the fault tests: daemons and a logger as child processes (tools/hdrac_tools/harness.py,
+the launcher's own), the log read back, checks.
 
 Every test runs inside tests/netns-run (a private network namespace) with its own LCM port; the
-environment gives HDRAC_BUILD_DIR, HDRAC_SOURCE_DIR, HDRAC_LCM_LOGGER and HDRAC_PORT.
+environment gives HDRAC_BUILD_DIR, HDRAC_SOURCE_DIR and HDRAC_PORT.
 """
 import hashlib
 import json
@@ -17,14 +18,14 @@ import xml.etree.ElementTree as ET
 
 BUILD = os.environ.get("HDRAC_BUILD_DIR", "build")
 SOURCE = os.environ.get("HDRAC_SOURCE_DIR", os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-LOGGER = os.environ.get("HDRAC_LCM_LOGGER", "lcm-logger")
 PORT = int(os.environ.get("HDRAC_PORT", "17800"))
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
 sys.path.insert(0, os.path.join(SOURCE, "tools"))
 import lcm  # noqa: E402
-from hdrac_tools.launch import socket_stats  # noqa: E402
+from hdrac_tools import harness  # noqa: E402
+from hdrac_tools.harness import socket_stats  # noqa: E402
 from hdrac import (controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
 
 FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
@@ -92,76 +93,53 @@ class Failures:
         sys.exit(0)
 
 
-class Proc:
-    """A child process; its stderr goes to a file that the test prints when it fails."""
+class Proc(harness.Child):
+    """A child process, started at once; its output goes to a file that the test prints when it fails."""
 
-    def __init__(self, name, argv, workdir, env=None, netns=None):
-        self.name, self.argv = name, argv
-        if netns:
-            argv = ["ip", "netns", "exec", netns] + argv
-        self.err_path = os.path.join(workdir, f"{name}.{int(time.monotonic()*1e6)}.err")
-        self.err = open(self.err_path, "w")
-        self.p = subprocess.Popen(argv, stdout=self.err, stderr=subprocess.STDOUT, env=env, start_new_session=True)
-
-    @property
-    def pid(self):
-        return self.p.pid
-
-    def alive(self):
-        return self.p.poll() is None
-
-    def send(self, sig):
-        if self.alive():
-            os.kill(self.p.pid, sig)
+    def __init__(self, name, argv, workdir, env=None, netns=None, priority=None):
+        super().__init__(name, argv, priority=priority, env=env, netns=netns,
+                         output=os.path.join(workdir, f"{name}.{int(time.monotonic() * 1e6)}.out"))
+        self.start()
 
     def stop(self, sig=signal.SIGTERM, timeout=5.0):
-        if self.alive():
-            os.kill(self.p.pid, sig)
-            try:
-                self.p.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.kill(self.p.pid, signal.SIGKILL)
-                self.p.wait()
-        self.err.close()
-        return self.p.returncode
-
-    def output(self):
-        try:
-            with open(self.err_path) as f:
-                return f.read()
-        except OSError:
-            return ""
+        """Signals it (if still running), waits, and returns its exit code (negative: the signal)."""
+        super().stop(sig, timeout)
+        return self.wait()
 
 
 def daemon_argv(which, mode, lcm_url, scen, sets=(), prefix=""):
-    argv = [os.path.join(BUILD, "bin", f"hdrac-{which}"), "--config", scenario(scen), f"--{mode}", "--lcm-url", lcm_url]
-    for s in sets:
-        argv += ["--set", s]
-    if prefix:
-        argv += ["--channel-prefix", prefix]
-    return argv
+    return harness.daemon_argv(which, scenario(scen), sets, mode, lcm_url, prefix)
 
 
-def logger_argv(lcm_url, path, prefix="", rt=True):
-    """lcm-logger on the hdrac channels. lcm-logger subscribes with LCM's default queue of 30 messages and
-    drops silently (its own drop count covers only its disk queue) when its loop falls 30 messages behind:
-    on 2 busy cores that happened to ~10 % of a burst. Under SCHED_FIFO (as root) it keeps up."""
-    argv = [LOGGER, "-f", f"--lcm-url={lcm_url}", f"--channel={re.escape(prefix)}HDRAC_.*", path]
-    return (["chrt", "-f", "20"] + argv) if rt and can_fifo() else argv
+def logger(workdir, lcm_url, log, prefix="", channels=None, netns=None, name="logger", kind="hdrac"):
+    """The run's logger, under the launcher's priority policy; hdrac-logger writes its counts to
+    LOG.stats.json (logger_stats)."""
+    stats = log + ".stats.json" if kind == "hdrac" else None
+    p = Proc(name, harness.logger_argv(kind, lcm_url, log, prefix, channels, stats, quiet=False), workdir,
+             netns=netns, priority=harness.LOGGER_PRIORITY)
+    p.kind, p.stats_path = kind, stats
+    return p
 
 
-_CAN_FIFO = None
+def up(proc, port=None, timeout=10.0):
+    """Waits until proc listens on the LCM port (as the launcher waits for each child); fails loudly."""
+    failure = harness.wait_listening(proc, port or PORT, timeout)
+    if failure or not proc.alive():
+        sys.exit(f"{failure or proc.name + ' died while starting'}:\n{proc.output()[-2000:]}")
+    return proc
 
 
-def can_fifo():
-    """True when this process may start a child at SCHED_FIFO (root, not just root of a user namespace)."""
-    global _CAN_FIFO
-    if _CAN_FIFO is None:
-        try:
-            _CAN_FIFO = subprocess.run(["chrt", "-f", "20", "true"], capture_output=True).returncode == 0
-        except OSError:
-            _CAN_FIFO = False
-    return _CAN_FIFO
+def stop_all(daemons, loggers, port=None):
+    """The launcher's stop: daemons in the order given (plant first), then each logger once its socket
+    queue is empty. Returns the daemons' exit codes."""
+    for msg in harness.stop_all(daemons, loggers, port or PORT):
+        print(f"note: {msg}", flush=True)
+    return [d.wait() for d in daemons]
+
+
+def logger_stats(proc):
+    """hdrac-logger's summary (dropped, channels with their seq gaps and repeats), None for lcm-logger."""
+    return harness.logger_stats(proc.stats_path) if getattr(proc, "stats_path", None) else None
 
 
 class Event:
@@ -172,7 +150,7 @@ class Event:
 
 
 def read_log(path, prefix=""):
-    """All events of an lcm-logger log; .msg is decoded for the known types when decodable (else None)."""
+    """All events of a log; .msg is decoded for the known types when decodable (else None)."""
     out = []
     for e in lcm.EventLog(path, "r"):
         ev = Event(e.channel, e.timestamp, e.data)
@@ -206,10 +184,15 @@ def seq_gaps(seqs):
     return gaps, missing
 
 
-def logger_drops(text):
-    """Messages the logger says it dropped (lcm-logger prints 'dropped' lines when its queue overflows)."""
+def logger_drops(proc):
+    """Messages the logger says it dropped: hdrac-logger's count (ring, oversize, write, socket); lcm-logger's
+    'dropped' lines (which cover only its disk queue, not LCM's queue of 30). -1: hdrac-logger wrote no
+    summary."""
+    if getattr(proc, "kind", None) == "hdrac":
+        st = logger_stats(proc)
+        return st["dropped"]["total"] if st else -1
     n = 0
-    for m in re.finditer(r"[Dd]ropp?ed\D{0,40}?(\d+)", text):
+    for m in re.finditer(r"[Dd]ropp?ed\D{0,40}?(\d+)", proc.output()):
         n += int(m.group(1))
     return n
 

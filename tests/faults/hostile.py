@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Hostile input against a live plant/controller pair (lockstep or real time), logged by lcm-logger.
+"""Hostile input against a live plant/controller pair (lockstep or real time), logged by hdrac-logger.
 
     hostile.py --mode lockstep|realtime --target controller|plant [--count N] [--rate HZ]
 
@@ -14,12 +14,11 @@ enforced by the plant). Asserts:
     duplicates, dropped) match the classes sent on HDRAC_COMMAND;
   - every genuine command finite and within the URDF torque limits;
   - the log holds every injected payload (SHA-1, per channel) and every genuine state (no seq gap), and
-    the logger reports no drop.
+    the logger reports no drop (hdrac-logger counts its own and the kernel's drops on its socket).
 """
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -40,7 +39,7 @@ def main():
     ap.add_argument("--lockstep-rate", type=float, default=0.0,
                     help="plant.lockstep_max_rate (periods per wall second; 0: flat out)")
     ap.add_argument("--log-loss-tolerance", type=float, default=0.0,
-                    help="fraction of messages the log may miss (lcm-logger's limit beside a flat-out lockstep pair)")
+                    help="fraction of messages the log may miss (default 0)")
     a = ap.parse_args()
     name = f"hostile.{a.mode}.{a.target}"
     T = F.Failures(name)
@@ -50,11 +49,9 @@ def main():
     scen = os.path.join(F.HERE, "hold.yaml")
     channels = "STATE,TARGET,STATUS,CONFIG" if a.target == "controller" else "COMMAND"
 
-    logger = F.Proc("logger", F.logger_argv(u, log), wd)
-    time.sleep(0.3)
+    logger = F.up(F.logger(wd, u, log), a.port)
     sets = [f"plant.lockstep_max_rate={a.lockstep_rate}"] if a.mode == "lockstep" and a.lockstep_rate else []
-    ctl = F.Proc("controller", F.daemon_argv("controller", a.mode, u, scen, sets), wd)
-    time.sleep(0.3)
+    ctl = F.up(F.Proc("controller", F.daemon_argv("controller", a.mode, u, scen, sets), wd), a.port)
     plant = F.Proc("plant", F.daemon_argv("plant", a.mode, u, scen, sets), wd)
     manifest_path = os.path.join(wd, "manifest.json")
     inj = subprocess.run([sys.executable, os.path.join(F.HERE, "inject.py"), "--lcm-url", u, "--channels", channels,
@@ -65,11 +62,7 @@ def main():
     time.sleep(0.5)
     alive = {"controller": ctl.alive(), "plant": plant.alive()}
     ctl_drops = F.socket_drops(ctl.pid, a.port) if alive["controller"] else None
-    rc_plant = plant.stop()
-    time.sleep(0.1)
-    rc_ctl = ctl.stop()
-    time.sleep(0.3)
-    logger.stop(signal.SIGINT)
+    rc_plant, rc_ctl = F.stop_all([plant, ctl], [logger], a.port)
     for p in (ctl, plant, logger):
         out = p.output().strip()
         if out:
@@ -116,7 +109,7 @@ def main():
     log_missing["genuine STATE"] = missing
     T.figure("log_missing", log_missing)
     T.figure("genuine_states", len(seqs))
-    drops = F.logger_drops(logger.output())
+    drops = F.logger_drops(logger)
     T.check(drops == 0, f"the logger reports {drops} dropped messages")
 
     # --- no stall --------------------------------------------------------------------------------------

@@ -5,54 +5,40 @@ other.
     isolation.py [--port P]
 
 Pair A (prefix ISO_A_, example 2, HDRAC) and pair B (prefix ISO_B_, example 2 with DARAC), lockstep,
-3 s simulated. Each pair is run alone, then both at once on the same URL, one lcm-logger recording
-everything. Asserts: each pair's HDRAC_STATE and HDRAC_COMMAND payloads in the shared run are byte-
-identical, seq by seq, to its solo run (at most 1 % missing from one of the logs: lcm-logger's limit) (lockstep is deterministic, so any cross-talk that reached
-a daemon would change them); neither controller rejected anything and neither plant rejected or dropped a
+3 s simulated. Each pair is run alone, then both at once on the same URL, one hdrac-logger recording
+every channel. Asserts: each pair's HDRAC_STATE and HDRAC_COMMAND payloads in the shared run are byte-
+identical, seq by seq, to its solo run, none missing from either log (lockstep is deterministic, so any
+cross-talk that reached a daemon would change them); neither controller rejected anything and neither
+plant rejected or dropped a
 command (the other pair's traffic never reached their queues); every channel in the shared log carries one
 of the two prefixes (but LCM's own LCM_SELF_TEST).
 """
 import argparse
 import os
-import signal
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
 
-# Both paced at 600 periods per wall second (plant.lockstep_max_rate; the launcher's default too): flat out,
-# two pairs made lcm-logger miss a few messages (6 of 1001 states once in five runs).
+# Both paced at 600 periods per wall second (plant.lockstep_max_rate; the launcher's default too).
 PAIRS = {"ISO_A_": ["controller.scheme=hdrac", "plant.lockstep_max_rate=600"],
          "ISO_B_": ["controller.scheme=darac", "plant.lockstep_max_rate=600"]}
-LOG_LOSS_TOLERANCE = 0.01  # paced, lcm-logger still lost a few messages now and then on this shared VM
 
 
 def run(wd, u, prefixes, tag):
     log = os.path.join(wd, f"{tag}.lcmlog")
-    argv = [F.LOGGER, "-f", f"--lcm-url={u}", log]
-    logger = F.Proc("logger-" + tag, (["chrt", "-f", "20"] + argv) if F.can_fifo() else argv, wd)
-    time.sleep(0.3)
+    logger = F.up(F.logger(wd, u, log, channels=".*", name="logger-" + tag))
     scen = F.scenario("example2.yaml")
     ctls, plants = [], []
     for p in prefixes:
-        ctls.append(F.Proc(f"controller-{tag}-{p}", F.daemon_argv("controller", "lockstep", u, scen, PAIRS[p], prefix=p), wd))
-    time.sleep(0.3)
+        ctls.append(F.up(F.Proc(f"controller-{tag}-{p}", F.daemon_argv("controller", "lockstep", u, scen, PAIRS[p], prefix=p), wd)))
     for p in prefixes:
         plants.append(F.Proc(f"plant-{tag}-{p}", F.daemon_argv("plant", "lockstep", u, scen, PAIRS[p], prefix=p) + ["--duration", "3"], wd))
-    rcs = []
     for pl in plants:
-        try:
-            pl.p.wait(timeout=60)
-        except Exception:
-            pass
-        rcs.append(pl.stop())
-    time.sleep(0.2)
-    for c in ctls:
-        rcs.append(c.stop())
-    time.sleep(0.3)
-    logger.stop(signal.SIGINT)
-    return log, rcs
+        pl.wait(timeout=60)
+    rcs = F.stop_all(plants + ctls, [logger])
+    drops = F.logger_drops(logger)
+    return log, rcs, drops
 
 
 def payloads(ev, prefix, name):
@@ -68,26 +54,26 @@ def main():
     u = F.url(a.port)
     solo = {}
     for p in PAIRS:
-        log, rcs = run(wd, u, [p], "solo" + p.strip("_"))
+        log, rcs, drops = run(wd, u, [p], "solo" + p.strip("_"))
         T.check(all(rc == 0 for rc in rcs), f"solo run {p}: exit codes {rcs}")
+        T.check(drops == 0, f"solo run {p}: the logger dropped {drops} messages")
         solo[p] = F.read_log(log, p)
-    log, rcs = run(wd, u, list(PAIRS), "shared")
+    log, rcs, drops = run(wd, u, list(PAIRS), "shared")
     T.check(all(rc == 0 for rc in rcs), f"shared run: exit codes {rcs}")
+    T.check(drops == 0, f"shared run: the logger dropped {drops} messages")
     ev = F.read_log(log)
     for p in PAIRS:
         evp = [e for e in ev if e.channel.startswith(p)]
         for name, key in (("HDRAC_STATE", "seq"), ("HDRAC_COMMAND", "state_seq")):
-            # keyed by seq: two flat-out pairs beside lcm-logger on 2 cores, the log may miss a few messages
-            # (LOG_LOSS_TOLERANCE); every message present in both runs must be byte-identical
             T_ = F.joint_state_t if name == "HDRAC_STATE" else F.joint_torque_t
             m0 = {getattr(T_.decode(x), key): x for x in payloads(solo[p], p, name)}
             m1 = {getattr(T_.decode(x), key): x for x in payloads(evp, p, name)}
             both = set(m0) & set(m1)
             same = sum(1 for k in both if m0[k] == m1[k])
             lost = len(set(m0) ^ set(m1))
-            T.check(len(m0) > 900 and same == len(both) and lost <= LOG_LOSS_TOLERANCE * len(m0),
+            T.check(len(m0) > 900 and same == len(both) and lost == 0,
                     f"{p}{name}: {same} of {len(both)} messages in both runs identical (solo {len(m0)}, shared {len(m1)}, "
-                    f"{lost} in one log only, tolerated {int(LOG_LOSS_TOLERANCE * len(m0))})")
+                    f"{lost} in one log only)")
         from hdrac import controller_status_t, plant_status_t
         st = [controller_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_STATUS"]
         ps = [plant_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_PLANT_STATUS"]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Killed and stalled daemons, measured from the lcm-logger log (receive times of one process).
+"""Killed and stalled daemons, measured from the hdrac-logger log (receive times of one process).
 
     kill.py --case plant|controller|stop|launcher --mode realtime|lockstep [--port P]
 
@@ -38,26 +38,17 @@ TORQUE_JUMP_NM = 2.0
 PERIOD_S = 0.003
 
 
-def start_pair(wd, u, mode, scen, log, which=("logger", "controller", "plant")):
-    procs = {}
-    if "logger" in which:
-        procs["logger"] = F.Proc("logger", F.logger_argv(u, log), wd)
-        time.sleep(0.3)
-    if "controller" in which:
-        procs["controller"] = F.Proc("controller", F.daemon_argv("controller", mode, u, scen), wd)
-        time.sleep(0.3)
-    if "plant" in which:
-        procs["plant"] = F.Proc("plant", F.daemon_argv("plant", mode, u, scen), wd)
+def start_pair(wd, u, mode, scen, log):
+    """Logger, controller, plant, each started once the one before listens (as the launcher does)."""
+    procs = {"logger": F.up(F.logger(wd, u, log))}
+    procs["controller"] = F.up(F.Proc("controller", F.daemon_argv("controller", mode, u, scen), wd))
+    procs["plant"] = F.Proc("plant", F.daemon_argv("plant", mode, u, scen), wd)
     return procs
 
 
 def stop_all(procs):
-    for name in ("plant", "controller"):
-        for p in procs.get(name + "s", []) + ([procs[name]] if name in procs else []):
-            p.stop()
-    time.sleep(0.3)
-    if "logger" in procs:
-        procs["logger"].stop(signal.SIGINT)
+    daemons = [p for name in ("plant", "controller") for p in procs.get(name + "s", []) + ([procs[name]] if name in procs else [])]
+    F.stop_all(daemons, [procs["logger"]])
 
 
 def t_us():
@@ -80,7 +71,7 @@ def case_plant(T, a, wd, u, scen, log):
     time.sleep(1.5)
     t_kill = t_us()
     procs["plant"].send(signal.SIGKILL)
-    procs["plant"].p.wait()
+    procs["plant"].wait()
     t_dead = t_us()
     time.sleep(1.0)
     t_restart = t_us()
@@ -161,7 +152,7 @@ def case_controller(T, a, wd, u, scen, log):
     time.sleep(1.5)
     t_kill = t_us()
     procs["controller"].send(signal.SIGKILL)
-    procs["controller"].p.wait()
+    procs["controller"].wait()
     time.sleep(1.0)
     t_restart = t_us()
     procs["controllers"] = [procs.pop("controller"), F.Proc("controller2", F.daemon_argv("controller", a.mode, u, scen), wd)]
@@ -267,7 +258,6 @@ def case_launcher(T, a, wd, u, scen, log):
             "--lcm-url", u, "--grace", "1"]
     env["HDRAC_CONTROLLER_BIN"] = os.path.join(F.BUILD, "bin", "hdrac-controller")
     env["HDRAC_PLANT_BIN"] = os.path.join(F.BUILD, "bin", "hdrac-plant")
-    env["HDRAC_LOGGER_BIN"] = F.LOGGER
     before = {pid for pid in os.listdir("/proc") if pid.isdigit()}
     p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True)
 

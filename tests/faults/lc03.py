@@ -15,7 +15,6 @@ import argparse
 import os
 import random
 import re
-import signal
 import socket
 import sys
 import time
@@ -35,10 +34,8 @@ def main():
     u = F.url(a.port)
     log = os.path.join(wd, "run.lcmlog")
     scen = os.path.join(F.HERE, "hold.yaml")
-    logger = F.Proc("logger", F.logger_argv(u, log), wd)
-    time.sleep(0.3)
-    ctl = F.Proc("controller", F.daemon_argv("controller", "realtime", u, scen), wd)
-    time.sleep(0.3)
+    logger = F.up(F.logger(wd, u, log), a.port)
+    ctl = F.up(F.Proc("controller", F.daemon_argv("controller", "realtime", u, scen), wd), a.port)
     plant = F.Proc("plant", F.daemon_argv("plant", "realtime", u, scen), wd)
     time.sleep(1.0)
     m = re.match(r"udpm://([0-9.]+):(\d+)", u)
@@ -52,11 +49,7 @@ def main():
     t_end = int(time.time() * 1e6)
     time.sleep(1.5)
     alive = ctl.alive() and plant.alive()
-    rc_p = plant.stop()
-    time.sleep(0.1)
-    rc_c = ctl.stop()
-    time.sleep(0.3)
-    logger.stop(signal.SIGINT)
+    rc_p, rc_c = F.stop_all([plant, ctl], [logger], a.port)
     T.check(alive, "both daemons alive after the garbage")
     T.check(rc_p == 0 and rc_c == 0, f"both exit 0 on SIGTERM (plant {rc_p}, controller {rc_c})")
     ev = F.read_log(log)

@@ -134,21 +134,12 @@ def run_once(link, mode, u, wd, tag, seconds):
     log = os.path.join(wd, f"{tag}.lcmlog")
     scen = F.scenario("example2.yaml")
     sets = ["plant.lockstep_timeout=0.02"] if mode == "lockstep" else []
-    logger = F.Proc("logger-" + tag, F.logger_argv(u, log), wd, netns=link.p)
-    time.sleep(0.3)
-    ctl = F.Proc("controller-" + tag, F.daemon_argv("controller", mode, u, scen, sets), wd, netns=link.c)
-    time.sleep(0.3)
+    logger = F.up(F.logger(wd, u, log, netns=link.p, name="logger-" + tag))
+    ctl = F.up(F.Proc("controller-" + tag, F.daemon_argv("controller", mode, u, scen, sets), wd, netns=link.c))
     plant_argv = F.daemon_argv("plant", mode, u, scen, sets) + ["--duration", str(seconds)]
     plant = F.Proc("plant-" + tag, plant_argv, wd, netns=link.p)
-    try:
-        plant.p.wait(timeout=seconds * 20 + 30)
-    except subprocess.TimeoutExpired:
-        pass
-    rc = plant.stop()
-    time.sleep(0.2)
-    ctl_rc = ctl.stop()
-    time.sleep(0.3)
-    logger.stop(signal.SIGINT)
+    plant.wait(timeout=seconds * 20 + 30)
+    rc, ctl_rc = F.stop_all([plant, ctl], [logger])
     return log, rc, ctl_rc, plant, ctl
 
 

@@ -13,5 +13,5 @@ foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once valid
   add_test(NAME plant.e2e.${case}
     COMMAND ${HDRAC_NETNS_RUN} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.sh ${case})
   set_tests_properties(plant.e2e.${case} PROPERTIES LABELS "e2e" TIMEOUT 120 ENVIRONMENT
-    "PLANT=$<TARGET_FILE:hdrac-plant>;CTL=$<TARGET_FILE:plant_testctl>;SRC=${CMAKE_SOURCE_DIR};URL=udpm://239.255.76.67:${port}?ttl=0;WORK=${CMAKE_CURRENT_BINARY_DIR}/e2e/${case};LCM_LOGGER=${HDRAC_LCM_LOGGER};PYTHON=${HDRAC_VENV}/bin/python;LCMTYPES_PY=${CMAKE_BINARY_DIR}/lcmtypes")
+    "PLANT=$<TARGET_FILE:hdrac-plant>;CTL=$<TARGET_FILE:plant_testctl>;SRC=${CMAKE_SOURCE_DIR};URL=udpm://239.255.76.67:${port}?ttl=0;WORK=${CMAKE_CURRENT_BINARY_DIR}/e2e/${case};HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};PYTHON=${HDRAC_VENV}/bin/python;LCMTYPES_PY=${CMAKE_BINARY_DIR}/lcmtypes")
 endforeach()

@@ -1,8 +1,8 @@
-"""Checks an lcm-logger log of a real-time plant run: HDRAC_CONFIG from the plant at start and once a second
-with its effective configuration as JSON, HDRAC_STATE without seq gaps at the configured period,
-HDRAC_PLANT_STATUS after every state. Usage: check_log.py LOG PERIOD_S MIN_SECONDS [--lockstep]
+"""Checks the log of a plant run: HDRAC_CONFIG from the plant at start and once a second with its effective
+configuration as JSON, HDRAC_STATE without seq gaps at the configured period, HDRAC_PLANT_STATUS after
+every state. Usage: check_log.py LOG PERIOD_S MIN_SECONDS [--lockstep] [--states N]
 With --lockstep: utime is simulation time (seq * period exactly), and HDRAC_CONFIG comes at utime 0 and at
-the first state at or after every whole simulated second."""
+the first state at or after every whole simulated second. --states N: exactly N states (seq 0..N-1)."""
 import json
 import statistics
 import sys
@@ -18,10 +18,13 @@ def fail(msg):
 
 log, period, min_s = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 lockstep = "--lockstep" in sys.argv[4:]
+want_states = int(sys.argv[sys.argv.index("--states") + 1]) if "--states" in sys.argv else None
 configs, states, statuses = [], [], []
 for ev in lcm.EventLog(log, "r"):
     if ev.channel == "HDRAC_CONFIG":
-        configs.append((ev.timestamp, config_t.decode(ev.data)))
+        c = config_t.decode(ev.data)
+        if c.source == "plant":  # (the controller publishes its own)
+            configs.append((ev.timestamp, c))
     elif ev.channel == "HDRAC_STATE":
         states.append((ev.timestamp, joint_state_t.decode(ev.data)))
     elif ev.channel == "HDRAC_PLANT_STATUS":
@@ -35,6 +38,8 @@ seqs = [s.seq for _, s in states]
 gaps = sum(1 for a, b in zip(seqs, seqs[1:]) if b != a + 1)
 if gaps:
     fail(f"{gaps} seq gaps in HDRAC_STATE")
+if want_states is not None and seqs != list(range(want_states)):
+    fail(f"states seq {seqs[0]}..{seqs[-1]} ({len(seqs)}), expected 0..{want_states - 1}")
 if lockstep:
     med = period
     bad = [s.seq for _, s in states if s.utime != s.seq * round(period * 1e6)]
@@ -57,8 +62,6 @@ else:
         fail(f"state utime differs from the receive time by {skew:.3f} s")
 if len(statuses) < len(states) - 2:
     fail(f"{len(statuses)} plant statuses for {len(states)} states")
-if not all(c.source == "plant" for _, c in configs):
-    fail("HDRAC_CONFIG from a source other than the plant")
 want = 1 + int(span)  # at start, then once a second
 if len(configs) < want:
     fail(f"{len(configs)} HDRAC_CONFIG messages over {span:.2f} s, expected at least {want}")

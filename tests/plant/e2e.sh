@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end tests of hdrac-plant over real LCM, run inside tests/netns-run (private namespace) on the port
 # in $URL. Usage: e2e.sh CASE; needs PLANT (hdrac-plant), CTL (plant_testctl), SRC (source dir), URL, WORK.
+# The logged cases run the trio through tools/hdrac launch (hdrac-logger, hdrac-controller, this plant).
 set -uo pipefail
 case_name=$1
 scen="$SRC/scenarios/example2.yaml"
@@ -20,12 +21,11 @@ wait_plant() {
 }
 # stop_plant: SIGTERM, then it must exit 0 within 2 s
 stop_plant() { kill -TERM "$pp"; wait_plant 0 2; }
-# logger FILE: the wheel's lcm-logger (run directly, not through its Python wrapper), at SCHED_FIFO 1 when
-# permitted (else as is), so a loaded machine does not make it drop messages; its pid in $lp
-logger() {
-  if chrt -f 1 true 2>/dev/null; then chrt -f 1 "$LCM_LOGGER" --lcm-url="$URL" -q -f "$1" & lp=$!
-  else "$LCM_LOGGER" --lcm-url="$URL" -q -f "$1" & lp=$!; fi
-  sleep 0.2
+# launch LOG ARGS...: example 2 through tools/hdrac launch with this plant; it must exit 0
+launch() {
+  local log=$1; shift
+  HDRAC_PLANT_BIN="$PLANT" "$SRC/tools/hdrac" launch "$scen" --log "$log" --lcm-url "$URL" -q "$@" \
+    || die "tools/hdrac launch $* failed"
 }
 # run_ctl ARGS...: the test controller, first, so it hears state 0; then the plant
 ctl_bg() { "$CTL" --lcm-url "$URL" --urdf "$SRC/robot/puma560.urdf" "$@" & cp=$!; sleep 0.3; }
@@ -96,24 +96,14 @@ case $case_name in
     wait "$lp" || die "the unprefixed listener heard the A_ plant"
     ;;
   lockstep_logged)
-    # A 2.1 s lockstep run recorded by lcm-logger: HDRAC_CONFIG at simulated 0, 1 and 2 s, utime = seq * period.
-    logger "$WORK/run.lcmlog"
-    ctl_bg --mode gravity --move 1 --states 700
-    start_plant --lockstep --duration 2.1 "$scen"
-    wait_ctl
-    wait_plant 0 30
-    sleep 0.2; kill -INT "$lp"; wait "$lp"
-    PYTHONPATH="$LCMTYPES_PY" "$PYTHON" "$SRC/tests/plant/check_log.py" "$WORK/run.lcmlog" 0.003 2.0 --lockstep || die "log check"
+    # A 2.1 s lockstep run: HDRAC_CONFIG at simulated 0, 1 and 2 s, utime = seq * period, states 0..700.
+    launch "$WORK/run.lcmlog" --lockstep --duration 2.1
+    PYTHONPATH="$LCMTYPES_PY" "$PYTHON" "$SRC/tests/plant/check_log.py" "$WORK/run.lcmlog" 0.003 2.1 --lockstep --states 701 || die "log check"
     ;;
   realtime_logged)
-    # A real-time run recorded by the wheel's lcm-logger.
-    logger "$WORK/run.lcmlog"
-    ctl_bg --mode stale --stale-periods 3 --move 1 --rt 1
-    start_plant --realtime "$scen"
-    wait_ctl
-    stop_plant
-    sleep 0.2; kill -INT "$lp"; wait "$lp"
-    PYTHONPATH="$LCMTYPES_PY" "$PYTHON" "$SRC/tests/plant/check_log.py" "$WORK/run.lcmlog" 0.003 1.5 || die "log check"
+    # A real-time run of 2 s (the plant ends it).
+    launch "$WORK/run.lcmlog" --realtime --duration 2
+    PYTHONPATH="$LCMTYPES_PY" "$PYTHON" "$SRC/tests/plant/check_log.py" "$WORK/run.lcmlog" 0.003 1.99 || die "log check"
     ;;
   cli)
     "$PLANT" --help | grep -q -- "--channel-prefix" || die "--help"

@@ -3,7 +3,8 @@
 // damping) on HDRAC_COMMAND and checks what
 // the plant does, exiting non-zero with a one-line reason on the first violated expectation.
 //
-//   --mode gravity        answer every state; --states N: stop at state N; --record FILE: write every
+//   --mode gravity        answer every state; --states N: stop after answering state N (a plant run with
+//                         --duration N * period exits once it has the answer); --record FILE: write every
 //                         HDRAC_STATE payload (u32 length + bytes, in arrival order) for a byte comparison
 //   --mode silent-after   answer states below --at K, then none: expect --expect-resends R resends of state K
 //                         (FLAG_RESEND) and then a FLAG_FAULT state
@@ -175,8 +176,8 @@ int run_gravity(Client& c, int64_t n_states) {
     if (c.st.seq != last + 1 && !(c.st.flags & S::FLAG_RESEND)) fail("seq jumped from %lld to %lld", (long long)last, (long long)c.st.seq);
     last = c.st.seq;
     if (c.st.utime != c.st.seq * std::llround(g_period * 1e6)) fail("lockstep utime %lld at seq %lld", (long long)c.st.utime, (long long)c.st.seq);
-    if (last >= n_states) break;
     c.answer();
+    if (last >= n_states) break;
   }
   if (last != n_states) fail("got states up to %lld, wanted %lld", (long long)last, (long long)n_states);
   if (!c.status_for(n_states, 1.0)) fail("no plant status for the last state");
@@ -216,12 +217,12 @@ int run_drop_once(Client& c, int64_t at, int64_t n_states) {
       ++resends;
       if (c.st.seq != at) fail("resend of state %lld, not %lld", (long long)c.st.seq, (long long)at);
     }
-    if (c.st.seq >= n_states) break;
     if (c.st.seq == at && !dropped) {
       dropped = true;
       continue;
     }
     c.answer();
+    if (c.st.seq >= n_states) break;
   }
   if (c.st.seq != n_states) fail("ended at state %lld", (long long)c.st.seq);
   if (resends != 1) fail("%d resends, expected 1", resends);

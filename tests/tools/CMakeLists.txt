@@ -30,3 +30,9 @@ hdrac_tools_test(plot test_plot.py)
 hdrac_tools_test(launch test_launch.py NETNS)
 hdrac_tools_test(spy test_spy.py NETNS)
 hdrac_tools_test(launch_daemons test_launch_daemons.py NETNS)
+
+# hdrac-logger: its ring and seq accounting (Check), and the program over real LCM (netns).
+add_executable(test_logger_core test_logger_core.cpp)
+target_link_libraries(test_logger_core PRIVATE hdrac_logger_core PkgConfig::CHECK Threads::Threads)
+hdrac_check_suites(test_logger_core logger_core)
+hdrac_tools_test(logger test_logger.py NETNS)
