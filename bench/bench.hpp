@@ -28,9 +28,8 @@ struct Options {
   // SCHED_FIFO P (0: left as the plant sets itself).
   int plant_priority = 0;
   bool loop_experiment = false;  // --loop-experiment: add jitter.loop_experiment
-  // Section lockstep: lcm-logger at SCHED_FIFO 1 as tools/hdrac launch runs it (default), or left at the
-  // default scheduler (--logger-sched other), to compare.
-  bool logger_fifo = true;
+  // Section lockstep: the logger tools/hdrac launch runs (--logger hdrac|lcm-logger; default hdrac).
+  std::string logger = "hdrac";
 };
 
 // Each writes one member object of the report (its key included). Failures inside a section are written

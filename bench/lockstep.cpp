@@ -1,13 +1,15 @@
-// Section "lockstep": example 2 through the real daemons (lcm-logger, hdrac-controller, hdrac-plant, all in
-// lockstep, both daemons under the counting allocator), then from the recorded log:
+// Section "lockstep": example 2 through the real daemons, started by tools/hdrac launch as every run is
+// (hdrac-logger, hdrac-controller, hdrac-plant, lockstep, unpaced; both daemons under the counting allocator
+// by way of HDRAC_CONTROLLER_BIN / HDRAC_PLANT_BIN), then from the recorded log:
 //   - speed: simulated seconds per wall second, with where each period's wall time goes (the controller leg
 //     state -> command and the plant leg command -> next state, as the logger saw them; the controller's own
 //     compute_ns from HDRAC_TIMING; the physics of each period timed in the bench on the same scenario and
 //     the logged commands), against two bounds: no LCM at all (compute + physics) and raw LCM (the raw
 //     ping-pong p50 of section round_trip + compute + physics);
 //   - replay: hdrac-replay --json on the log, against the ControllerNode tick alone on the same states;
-//   - memory: peak RSS of each daemon (getrusage of the reaped child) against a bare LCM process, and the
-//     heap allocations of each daemon's loop thread between two snapshots (0.3 s and duration - 0.2 s).
+//   - memory: peak RSS of each daemon (the launcher's wait4 of it, in its --summary-json) against a bare LCM
+//     process, and the heap allocations of each daemon's loop thread between two snapshots (0.3 s and
+//     duration - 0.2 s, SIGUSR1 to the launcher's children).
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 #include <poll.h>
@@ -43,17 +45,11 @@ using common::mono_ns;
 
 struct Watch {
   lcm_t* lcm = nullptr;
-  bool controller_config = false;
   int64_t last_utime = -1, first_utime = -1;
   int64_t first_mono = -1, last_mono = -1;  // receipt of the first and the last state (the bench's view)
   int64_t states = 0;
 };
 
-void on_config(const lcm_recv_buf_t* rbuf, const char*, void* user) {
-  config_t c;
-  if (c.decode(rbuf->data, 0, int(rbuf->data_size)) == int(rbuf->data_size) && c.source == "controller")
-    static_cast<Watch*>(user)->controller_config = true;
-}
 void on_state(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   auto* w = static_cast<Watch*>(user);
   if (rbuf->data_size >= 16) w->last_utime = get_i64_be(static_cast<const uint8_t*>(rbuf->data) + 8);
@@ -70,14 +66,25 @@ void serve(Watch& w, double seconds) {
   if (poll(&p, 1, int(seconds * 1000)) > 0) lcm_handle(w.lcm);
 }
 
-bool has_socket(pid_t pid) {
-  const std::string dir = "/proc/" + std::to_string(pid) + "/fd/";
-  for (int fd = 0; fd < 64; ++fd) {
-    char buf[64];
-    const ssize_t n = readlink((dir + std::to_string(fd)).c_str(), buf, sizeof buf - 1);
-    if (n > 0 && std::string(buf, size_t(n)).rfind("socket:", 0) == 0) return true;
-  }
-  return false;
+double json_number(const std::string& text, const std::string& key, bool& found);
+
+// tools/hdrac launch with the bench's LCM URL and build tree; `daemon_env` replaces the daemons' command lines.
+Child launch(const Options& o, const std::string& name, const std::vector<std::string>& flags,
+             const std::vector<std::string>& daemon_env) {
+  std::vector<std::string> argv = {o.source_dir + "/tools/hdrac", "launch", o.source_dir + "/" + o.scenario,
+                                   "--lockstep", "--lcm-url", o.lcm_url, "-q"};
+  argv.insert(argv.end(), flags.begin(), flags.end());
+  std::vector<std::string> env = {"HDRAC_BUILD_DIR=" + o.bin_dir + "/.."};
+  env.insert(env.end(), daemon_env.begin(), daemon_env.end());
+  return spawn(name, argv, o.work_dir + "/" + name + ".log", env);
+}
+
+// A number in the launcher's --summary-json: `key` of child `child`.
+double child_field(const std::string& summary, const std::string& child, const std::string& key) {
+  const size_t at = summary.find("\"" + child + "\": {");
+  bool found = false;
+  const double v = at == std::string::npos ? 0 : json_number(summary.substr(at), key, found);
+  return found ? v : std::nan("");
 }
 
 struct LogData {
@@ -154,42 +161,32 @@ double json_number(const std::string& text, const std::string& key, bool& found)
   return v;
 }
 
-// Example 2 through the two daemons alone (no logger, no shim): simulated s per wall s between the first and
-// the last state the bench received. Returns NaN on a failure (and says why in `why`).
-double speed_without_logger(const Options& o, const std::string& scenario, double duration, std::string& why) {
+// Example 2 through the two daemons alone (tools/hdrac launch --logger none, no shim): simulated s per wall s
+// between the first and the last state the bench received. Returns NaN on a failure (and says why in `why`).
+double speed_without_logger(const Options& o, double duration, std::string& why) {
   Watch w;
   w.lcm = lcm_create(o.lcm_url.c_str());
   if (!w.lcm) {
     why = "cannot open LCM";
     return std::nan("");
   }
-  lcm_subscribe(w.lcm, "HDRAC_CONFIG", on_config, &w);
   lcm_subscribe(w.lcm, "HDRAC_STATE", on_state, &w);
-  Child ctl = spawn("hdrac-controller", {o.bin_dir + "/hdrac-controller", "--config", scenario, "--lcm-url", o.lcm_url},
-                    o.work_dir + "/controller-nologger.log");
+  Child run = launch(o, "launch-nologger", {"--lockstep-rate", "0", "--logger", "none"}, {});
   double result = std::nan("");
   const int64_t t_end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
-  while (!w.controller_config && mono_ns() < t_end && !poll_exit(ctl)) serve(w, 0.01);
-  if (w.controller_config) {
-    Child plant = spawn("hdrac-plant",
-                        {o.bin_dir + "/hdrac-plant", "--config", scenario, "--lcm-url", o.lcm_url, "--duration",
-                         std::to_string(duration)},
-                        o.work_dir + "/plant-nologger.log");
-    while (!poll_exit(plant) && mono_ns() < t_end) serve(w, 0.002);
-    for (int i = 0; i < 50 && lcm_handle_timeout(w.lcm, 1) > 0;) {
-    }
-    if (!plant.exited) {
-      stop(plant);
-      why = "hdrac-plant did not finish";
-    } else if (w.states > 1 && w.last_mono > w.first_mono) {
-      result = (double(w.last_utime - w.first_utime) / 1e6) / (double(w.last_mono - w.first_mono) / 1e9);
-    } else {
-      why = "no states received";
-    }
-  } else {
-    why = "hdrac-controller did not start: " + how_ended(ctl);
+  while (!poll_exit(run) && mono_ns() < t_end) serve(w, 0.002);
+  for (int i = 0; i < 50 && lcm_handle_timeout(w.lcm, 1) > 0;) {
   }
-  stop(ctl);
+  if (!run.exited) {
+    stop(run);
+    why = "tools/hdrac launch --logger none did not finish";
+  } else if (!(WIFEXITED(run.status) && WEXITSTATUS(run.status) == 0)) {
+    why = "tools/hdrac launch --logger none ended with " + how_ended(run) + ": " + log_tail(run);
+  } else if (w.states > 1 && w.last_mono > w.first_mono) {
+    result = (double(w.last_utime - w.first_utime) / 1e6) / (double(w.last_mono - w.first_mono) / 1e9);
+  } else {
+    why = "no states received";
+  }
   lcm_destroy(w.lcm);
   return result;
 }
@@ -199,86 +196,51 @@ double speed_without_logger(const Options& o, const std::string& scenario, doubl
 void section_lockstep(const Options& o, Json& j) {
   j.begin_object("lockstep");
   const int depth = j.depth();
-  std::vector<Child> kids;
+  Child run;
   Watch w;
   try {
     const std::string scenario = o.source_dir + "/" + o.scenario;
     const Scenario sc = load_scenario(scenario);
     const double duration = sc.duration;
-    const std::string log = o.work_dir + "/example2.lcmlog";
+    const std::string log = o.work_dir + "/example2.lcmlog", summary_path = o.work_dir + "/launch-summary.json";
     const std::string shim = o.lib_dir + "/libhdrac_alloc_shim.so";
     const std::string ctl_alloc = o.work_dir + "/controller-lockstep-alloc.txt",
                       plant_alloc = o.work_dir + "/plant-lockstep-alloc.txt";
+    auto with_shim = [&](const std::string& daemon, const std::string& out) {
+      return "env LD_PRELOAD=" + shim + " HDRAC_ALLOC_SHIM_OUT=" + out + " HDRAC_ALLOC_SHIM_TRACE=" + o.work_dir + "/" +
+             daemon + "-lockstep-alloc-trace.txt " + o.bin_dir + "/" + daemon;
+    };
 
     w.lcm = lcm_create(o.lcm_url.c_str());
     if (!w.lcm) throw std::runtime_error("cannot open LCM on " + o.lcm_url);
-    lcm_subscribe(w.lcm, "HDRAC_CONFIG", on_config, &w);
     lcm_subscribe(w.lcm, "HDRAC_STATE", on_state, &w);
-
-    kids.push_back(spawn("lcm-logger", {HDRAC_LCM_LOGGER, "-q", "-f", "-l", o.lcm_url, "-c", "HDRAC_.*", log},
-                         o.work_dir + "/logger.log"));
-    // As tools/hdrac launch does: lcm-logger at SCHED_FIFO 1 when permitted (else it falls behind on a busy
-    // machine and drops messages).
-    bool logger_fifo = false;
-    if (o.logger_fifo) {
-      sched_param sp{};
-      sp.sched_priority = 1;
-      logger_fifo = sched_setscheduler(kids[0].pid, SCHED_FIFO, &sp) == 0;
-    }
-    {
-      const int64_t end = mono_ns() + 10'000'000'000;
-      while (!has_socket(kids[0].pid)) {
-        if (poll_exit(kids[0]) || mono_ns() > end)
-          throw std::runtime_error("lcm-logger did not start: " + how_ended(kids[0]) + " " + log_tail(kids[0]));
-        sleep_s(0.01);
-      }
-      sleep_s(0.1);
-    }
-    kids.push_back(spawn("hdrac-controller", {o.bin_dir + "/hdrac-controller", "--config", scenario, "--lcm-url", o.lcm_url},
-                         o.work_dir + "/controller-lockstep.log",
-                         {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + ctl_alloc,
-                          "HDRAC_ALLOC_SHIM_TRACE=" + o.work_dir + "/controller-lockstep-alloc-trace.txt"}));
-    {
-      const int64_t end = mono_ns() + 10'000'000'000;
-      while (!w.controller_config) {
-        if (poll_exit(kids[1]) || mono_ns() > end)
-          throw std::runtime_error("hdrac-controller did not start: " + how_ended(kids[1]) + " " + log_tail(kids[1]));
-        serve(w, 0.01);
-      }
-    }
     const int64_t t_start = mono_ns();
-    kids.push_back(spawn("hdrac-plant",
-                         {o.bin_dir + "/hdrac-plant", "--config", scenario, "--lcm-url", o.lcm_url, "--duration",
-                          std::to_string(duration)},
-                         o.work_dir + "/plant-lockstep.log",
-                         {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + plant_alloc,
-                          "HDRAC_ALLOC_SHIM_TRACE=" + o.work_dir + "/plant-lockstep-alloc-trace.txt"}));
-    Child& ctl = kids[1];
-    Child& plant = kids[2];
+    run = launch(o, "launch", {"--lockstep-rate", "0", "--logger", o.logger, "--log", log, "--summary-json", summary_path},
+                 {"HDRAC_CONTROLLER_BIN=" + with_shim("hdrac-controller", ctl_alloc),
+                  "HDRAC_PLANT_BIN=" + with_shim("hdrac-plant", plant_alloc)});
     // Snapshots of both daemons' allocation counters at 0.3 s and at duration - 0.2 s (simulated).
     const int64_t snap_us[2] = {300000, int64_t((duration - 0.2) * 1e6)};
     int64_t snap_at[2] = {-1, -1};
     int snaps = 0;
     const int64_t end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
-    while (!poll_exit(plant)) {
-      if (mono_ns() > end) throw std::runtime_error("hdrac-plant did not finish example 2 in time");
-      if (poll_exit(ctl)) throw std::runtime_error("hdrac-controller died: " + how_ended(ctl) + " " + log_tail(ctl));
+    while (!poll_exit(run)) {
+      if (mono_ns() > end) throw std::runtime_error("tools/hdrac launch did not finish example 2 in time");
       serve(w, 0.002);
       if (snaps < 2 && w.last_utime >= snap_us[snaps]) {
-        kill(ctl.pid, SIGUSR1);
-        kill(plant.pid, SIGUSR1);
+        const pid_t ctl = child_named(run.pid, "hdrac-controller"), plant = child_named(run.pid, "hdrac-plant");
+        if (ctl <= 0 || plant <= 0) throw std::runtime_error("the launcher's daemons were not found for the snapshot");
+        kill(ctl, SIGUSR1);
+        kill(plant, SIGUSR1);
         snap_at[snaps++] = w.last_utime;
       }
     }
     const double run_wall = double(mono_ns() - t_start) / 1e9;
-    const std::string plant_end = how_ended(plant);
-    if (!(WIFEXITED(plant.status) && WEXITSTATUS(plant.status) == 0))
-      throw std::runtime_error("hdrac-plant ended with " + plant_end + ": " + log_tail(plant));
-    stop(ctl);
-    sleep_s(0.3);
-    stop(kids[0]);
+    if (!(WIFEXITED(run.status) && WEXITSTATUS(run.status) == 0))
+      throw std::runtime_error("tools/hdrac launch ended with " + how_ended(run) + ": " + log_tail(run));
     lcm_destroy(w.lcm);
     w.lcm = nullptr;
+    const std::string summary = read_file(summary_path);
+    const bool logger_fifo = summary.find("\"sched_fifo\": true") != std::string::npos;
 
     const LogData d = read_log(log);
     if (d.states.size() < 2) throw std::runtime_error("the log holds fewer than 2 states");
@@ -315,13 +277,15 @@ void section_lockstep(const Options& o, Json& j) {
     j.kv("scenario", o.scenario).kv("periods", int64_t(d.states.size())).kv("resends", d.resends);
     j.kv("simulated_s", sim_s).kv("wall_s", wall_s).kv("sim_s_per_wall_s", ratio(sim_s, wall_s));
     j.kv("wall_s_including_start", run_wall);
-    j.kv("lcm_logger_sched_fifo_1", logger_fifo);
+    j.kv("wall_s_including_start_what", "tools/hdrac launch from its start to its exit (configuration, the three starts and stops)");
+    j.kv("logger", o.logger == "hdrac" ? "hdrac-logger" : o.logger);
+    if (o.logger == "hdrac") j.kv("logger_sched_fifo", logger_fifo);
     {
       std::string why;
-      const double v = speed_without_logger(o, scenario, duration, why);
+      const double v = speed_without_logger(o, duration, why);
       j.kv("sim_s_per_wall_s_without_logger", v);
       if (!why.empty()) j.kv("without_logger_error", why);
-      j.kv("without_logger_what", "a second run of the two daemons alone (no lcm-logger, no counting allocator); first to last HDRAC_STATE as the bench received them");
+      j.kv("without_logger_what", "a second run of the two daemons alone (tools/hdrac launch --logger none, no counting allocator); first to last HDRAC_STATE as the bench received them");
     }
     j.kv("states_without_logged_command", int64_t(d.states.size()) - int64_t(d.commands.size()));
     j.kv("what", "first to last HDRAC_STATE in the log: simulated time over the logger's receive time");
@@ -415,16 +379,18 @@ void section_lockstep(const Options& o, Json& j) {
 
     // Memory.
     j.begin_object("memory");
+    const double ctl_rss = child_field(summary, "controller", "max_rss_kb"),
+                 plant_rss = child_field(summary, "plant", "max_rss_kb"), logger_rss = child_field(summary, "logger", "max_rss_kb");
     j.begin_object("peak_rss_kb")
-        .kv("hdrac_controller", int64_t(ctl.max_rss_kb))
-        .kv("hdrac_plant", int64_t(plant.max_rss_kb))
-        .kv("lcm_logger", int64_t(kids[0].max_rss_kb));
+        .kv("hdrac_controller", int64_t(ctl_rss))
+        .kv("hdrac_plant", int64_t(plant_rss))
+        .kv("logger", int64_t(logger_rss));
     if (g_rtt_reference.pong_rss_kb > 0) {
       j.kv("bare_lcm_process", int64_t(g_rtt_reference.pong_rss_kb))
-          .kv("ratio_controller_over_bare", ratio(double(ctl.max_rss_kb), double(g_rtt_reference.pong_rss_kb)))
-          .kv("ratio_plant_over_bare", ratio(double(plant.max_rss_kb), double(g_rtt_reference.pong_rss_kb)));
+          .kv("ratio_controller_over_bare", ratio(ctl_rss, double(g_rtt_reference.pong_rss_kb)))
+          .kv("ratio_plant_over_bare", ratio(plant_rss, double(g_rtt_reference.pong_rss_kb)));
     }
-    j.kv("what", "ru_maxrss of the reaped daemon (lockstep example 2, under the counting allocator)");
+    j.kv("what", "ru_maxrss of the daemon as the launcher reaped it (lockstep example 2, under the counting allocator); the logger's includes its 64 MiB ring, locked");
     j.end_object();
     auto alloc = [&](const char* key, const std::string& file) {
       std::vector<AllocSnapshot> s;
@@ -449,7 +415,7 @@ void section_lockstep(const Options& o, Json& j) {
     j.end_object();
     j.kv("ok", true);
   } catch (const std::exception& e) {
-    for (Child& c : kids) stop(c);
+    stop(run);
     if (w.lcm) lcm_destroy(w.lcm);
     j.close_to(depth);
     j.kv("ok", false).kv("error", e.what());

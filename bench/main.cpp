@@ -31,7 +31,7 @@ void usage() {
   std::printf(
       "usage: %s [-o FILE] [--quick] [--only SECTION[,SECTION...]] [--ticks N] [--round-trips N]\n"
       "       [--jitter-seconds S] [--priority P] [--keep DIR] [--promote-lcm-threads]\n"
-      "       [--logger-sched fifo|other] [--plant-priority P] [--loop-experiment]\n"
+      "       [--logger hdrac|lcm-logger] [--plant-priority P] [--loop-experiment]\n"
       "The hdrac benchmarks, one JSON document on stdout (or in FILE):\n"
       "  tick        controller tick of every scheme x form x task vs the same tick on Orocos KDL,\n"
       "              allocation count around the tick (must be 0)\n"
@@ -46,8 +46,7 @@ void usage() {
       "to SCHED_FIFO P (e.g. below the controller's).\n"
       "--loop-experiment: after section jitter, a replica of the controller's real-time loop in the bench,\n"
       "serving LCM to the deadline vs to 100 us before it, as the daemon now does (about 40 s).\n"
-      "--logger-sched: lcm-logger's scheduling in section lockstep: fifo (priority 1, as tools/hdrac launch\n"
-      "runs it; the default) or other.\n"
+      "--logger hdrac|lcm-logger: the logger of section lockstep (tools/hdrac launch --logger; default hdrac).\n"
       "--quick: short runs of every section (tests). Default: about 3 minutes. LCM runs in a private\n"
       "network namespace (tests/netns-run). SCHED_FIFO and mlockall need root or CAP_SYS_NICE/IPC_LOCK.\n",
       kProgram);
@@ -115,10 +114,9 @@ int main(int argc, char** argv) {
       o.jitter_seconds = number(value());
     } else if (a == "--priority") {
       o.rt_priority = int(number(value()));
-    } else if (a == "--logger-sched") {
-      const std::string v = value();
-      if (v != "fifo" && v != "other") die_usage("--logger-sched wants fifo or other");
-      o.logger_fifo = v == "fifo";
+    } else if (a == "--logger") {
+      o.logger = value();
+      if (o.logger != "hdrac" && o.logger != "lcm-logger") die_usage("--logger wants hdrac or lcm-logger");
     } else if (a == "--loop-experiment") {
       o.loop_experiment = true;
     } else if (a == "--plant-priority") {

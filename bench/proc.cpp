@@ -1,5 +1,6 @@
 #include "proc.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -118,6 +119,32 @@ std::string log_tail(const Child& c, size_t bytes) {
   for (char& ch : s)
     if (ch == '\n') ch = ' ';
   return s;
+}
+
+pid_t child_named(pid_t parent, const std::string& name) {
+  DIR* d = opendir("/proc");
+  if (!d) return -1;
+  pid_t found = -1;
+  while (dirent* e = readdir(d)) {
+    const pid_t pid = pid_t(std::atoi(e->d_name));
+    if (pid <= 0) continue;
+    const std::string stat = read_file("/proc/" + std::to_string(pid) + "/stat");
+    const size_t close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    std::string state;
+    long ppid = 0;
+    rest >> state >> ppid;
+    if (ppid != parent) continue;
+    const std::string cmd = read_file("/proc/" + std::to_string(pid) + "/cmdline");
+    const std::string argv0 = cmd.substr(0, cmd.find('\0'));
+    if (argv0.substr(argv0.rfind('/') == std::string::npos ? 0 : argv0.rfind('/') + 1) == name) {
+      found = pid;
+      break;
+    }
+  }
+  closedir(d);
+  return found;
 }
 
 long proc_status_kb(pid_t pid, const char* field) {

@@ -33,6 +33,8 @@ std::string how_ended(const Child& c);
 // The last `bytes` of the child's log, for error messages.
 std::string log_tail(const Child& c, size_t bytes = 600);
 
+// The child of `parent` whose program (argv[0]) is named `name`, -1 when there is none.
+pid_t child_named(pid_t parent, const std::string& name);
 // /proc/PID/status field in kB (VmHWM, VmRSS), -1 when unreadable.
 long proc_status_kb(pid_t pid, const char* field);
 // Whole file as a string ("" when unreadable).
