@@ -2,6 +2,7 @@
 port): flags reach the daemons' effective configuration, the log is complete under a channel prefix, the
 metrics window ends at the requested duration, Ctrl-C ends a run cleanly, real-time logs get the timing
 figure. Exit 77 (skipped) when the daemons are not built."""
+import json
 import os
 import shutil
 import signal
@@ -58,6 +59,35 @@ class LaunchDaemons(unittest.TestCase):
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertEqual(sorted(os.listdir(out)), sorted(["xy_path.png", "position_error.png", "wrist_joints.png",
                                                           "singularity.png", "torques.png"]))
+
+    def test_print_config_is_what_the_log_carries(self):
+        sets = ["--set", "controller.kd=20", "--set", "duration=0.3"]
+        cfg = {}
+        for d in ("controller", "plant"):
+            r = subprocess.run([paths.build_program(f"hdrac-{d}"), "--config", SCENARIO, *sets, "--print-config"],
+                               capture_output=True, text=True, timeout=60)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            cfg[d] = r.stdout.strip()
+        self.assertEqual(cfg["controller"], cfg["plant"])
+        self.assertEqual((json.loads(cfg["plant"])["controller"]["kd"], json.loads(cfg["plant"])["duration"]), (20, 0.3))
+        r = self.launch("--set", "controller.kd=20", "--duration", "0.3", "--lockstep-rate", "0")  # 0: the default
+        self.assertEqual(r.returncode, 0, r.stderr)
+        log = logread.read_log(self.log)
+        logged = {}
+        for c in log.configs:  # the first of each source, at utime 0 (the controller adds its hold posture later)
+            logged.setdefault(c["source"], c["text"])
+        self.assertEqual(json.loads(logged["controller"]), json.loads(cfg["controller"]))
+        self.assertEqual(logged["plant"], logged["controller"])
+        r = subprocess.run([paths.build_program("hdrac-replay"), self.log, "--print-config"], capture_output=True,
+                           text=True, timeout=60)
+        self.assertEqual((r.returncode, json.loads(r.stdout)), (0, json.loads(cfg["controller"])), r.stderr)
+        # a configuration a daemon refuses: one line, exit 2, before anything starts
+        r = subprocess.run([paths.build_program("hdrac-plant"), "--config", SCENARIO, "--set", "plant.physics_step=0.0007",
+                            "--print-config"], capture_output=True, text=True, timeout=60)
+        self.assertEqual((r.returncode, r.stdout, r.stderr.count("\n")), (2, "", 1), r.stderr)
+        r = self.launch("--set", "plant.physics_step=0.0007")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("physics_step", r.stderr)
 
     def test_ctrl_c(self):
         p = subprocess.Popen([HDRAC, "launch", SCENARIO, "--lcm-url", URL, "--log", self.log, "--duration", "100000"],
