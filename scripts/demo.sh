@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: example 2 of the paper (target outside the workspace) run by both daemons in lockstep,
-# once with HDRAC and once with DARAC, logged by lcm-logger, plotted, measured and replayed bit for bit.
+# once with HDRAC and once with DARAC, logged by hdrac-logger, plotted, measured and replayed bit for bit.
 # All LCM traffic stays inside a private network namespace (tests/netns-run).
 set -euo pipefail
 cd "$(dirname "$0")/.."

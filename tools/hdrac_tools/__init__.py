@@ -1,1 +1,1 @@
-"""The Python side of hdrac: reading lcm-logger logs, metrics, plots, the launcher and lcm-spy."""
+"""The Python side of hdrac: reading logs, metrics, plots, the launcher (and its harness) and lcm-spy."""

@@ -9,7 +9,7 @@ from .paths import ToolError, build_program
 USAGE = """usage: hdrac COMMAND [ARGS...]
 
 commands:
-  launch SCENARIO.yaml [flags]   run plant, controller and lcm-logger for one scenario (launch --help)
+  launch SCENARIO.yaml [flags]   run plant, controller and a logger for one scenario (launch --help)
   target X Y Z [--orientation W X Y Z]   send the controller a new step target (HDRAC_TARGET)
   metrics LOG                    the run's figures as one JSON object
   plot LOG... [-o DIR]           PNG figures of one log, or several overlaid

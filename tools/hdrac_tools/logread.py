@@ -1,4 +1,4 @@
-"""Reading an lcm-logger log of an hdrac run: lcm.EventLog plus the generated Python types.
+"""Reading the log of an hdrac run: lcm.EventLog plus the generated Python types.
 
     log = read_log("out/example2-hdrac.lcmlog")
     log.state["velocity"]        # (n, 6) rad/s, one row per HDRAC_STATE in log order
@@ -193,7 +193,7 @@ def _select_prefix(path, found, prefix):
 
 
 def read_log(path, prefix=None, progress_label=None):
-    """Reads an lcm-logger log. prefix None: the one channel prefix found in the log (error if several)."""
+    """Reads a log. prefix None: the one channel prefix found in the log (error if several)."""
     import lcm
     types = import_types()
     if not os.path.isfile(path):

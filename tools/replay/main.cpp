@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
     if (a == "--help" || a == "-h") {
       std::printf(
           "usage: %s LOG [--channel-prefix P] [--json] [--print-config]\n"
-          "Recomputes every HDRAC_COMMAND of an lcm-logger LOG from the logged HDRAC_STATE messages and the\n"
+          "Recomputes every HDRAC_COMMAND of a LOG from the logged HDRAC_STATE messages and the\n"
           "controller's logged HDRAC_CONFIG, through the same code the daemon runs. Prints the count and the\n"
           "largest absolute torque difference; exits 0 only when every compared command is bit-identical\n"
           "(1: a mismatch, named; 2: bad arguments, an unreadable log or no configuration).\n"

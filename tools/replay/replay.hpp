@@ -1,4 +1,4 @@
-// Deterministic replay of an lcm-logger log through the controller core.
+// Deterministic replay of a log through the controller core.
 //
 // The log is read in order with LCM's own event-log reader. Every controller HDRAC_CONFIG (a changed text)
 // rebuilds the ControllerNode from that configuration; every HDRAC_STATE is kept (the last 256 by seq);
