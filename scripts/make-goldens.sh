@@ -25,13 +25,9 @@ example3-rac-0.3s|example3|--scheme rac --duration 0.3"
 # (RAC only for the first 0.3 s of example 3, far from the wrist singularity: at a singularity RAC diverges
 # — q' of hundreds of rad/s, the paper's point — and the controller then refuses the states)
 while IFS='|' read -r name scenario flags; do
-  # the launcher fails a run whose log lost a message (a busy machine): try again
-  for try in 1 2 3 4 5; do
-    # shellcheck disable=SC2086
-    tests/netns-run tools/hdrac launch "scenarios/$scenario.yaml" --duration 0.45 $flags --lcm-url "$URL" \
-      --log "$TMP/$name.lcmlog" -q 2>"$TMP/err" && break
-    [[ $try == 5 ]] && { cat "$TMP/err" >&2; exit 1; }
-  done
+  # shellcheck disable=SC2086
+  tests/netns-run tools/hdrac launch "scenarios/$scenario.yaml" --duration 0.45 $flags --lcm-url "$URL" \
+    --log "$TMP/$name.lcmlog" -q 2>"$TMP/err" || { cat "$TMP/err" >&2; exit 1; }
   .venv/bin/python - "$TMP/$name.lcmlog" "tests/data/$name.lcmlog" <<'PY'
 import sys
 import lcm

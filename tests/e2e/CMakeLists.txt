@@ -1,4 +1,4 @@
-# End-to-end: real daemons over real LCM (inside tests/netns-run, a port each) with real lcm-logger logs.
+# End-to-end: real daemons over real LCM (inside tests/netns-run, a port each) with real hdrac-logger logs.
 # The exit status decides (e2e.finish() exits 1 on a failed check, as does an exception), and any "FAIL "
 # line fails the test too; a PASS_REGULAR_EXPRESSION would override the exit status.
 set(E2E_PY ${HDRAC_VENV}/bin/python)

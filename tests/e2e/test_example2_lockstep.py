@@ -1,4 +1,4 @@
-"""Example 2 (target outside the workspace) in lockstep through both daemons and lcm-logger, once with HDRAC
+"""Example 2 (target outside the workspace) in lockstep through both daemons and hdrac-logger, once with HDRAC
 and once with DARAC: the paper's verdict in metrics, bit-exact replay of both logs, and lockstep
 determinism (a second HDRAC run gives byte-identical payloads on every deterministic channel)."""
 import math

@@ -10,7 +10,6 @@ import math
 import os
 import re
 import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -111,12 +110,12 @@ def daemon_argv(which, mode, lcm_url, scen, sets=(), prefix=""):
     return harness.daemon_argv(which, scenario(scen), sets, mode, lcm_url, prefix)
 
 
-def logger(workdir, lcm_url, log, prefix="", channels=None, netns=None, name="logger", kind="hdrac"):
+def logger(workdir, lcm_url, log, prefix="", channels=None, netns=None, name="logger", kind="hdrac", realtime=False):
     """The run's logger, under the launcher's priority policy; hdrac-logger writes its counts to
     LOG.stats.json (logger_stats)."""
     stats = log + ".stats.json" if kind == "hdrac" else None
-    p = Proc(name, harness.logger_argv(kind, lcm_url, log, prefix, channels, stats, quiet=False), workdir,
-             netns=netns, priority=harness.LOGGER_PRIORITY)
+    p = Proc(name, harness.logger_argv(kind, lcm_url, log, prefix, channels, stats, quiet=False, realtime=realtime),
+             workdir, netns=netns, priority=harness.LOGGER_PRIORITY)
     p.kind, p.stats_path = kind, stats
     return p
 

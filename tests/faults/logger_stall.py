@@ -68,7 +68,7 @@ def main():
     logs = {"hdrac-logger": os.path.join(wd, "hdrac-logger.lcmlog"), "lcm-logger": os.path.join(wd, "lcm-logger.lcmlog")}
     scen = F.scenario("example2.yaml")
     sets = ["controller.period=0.001"]
-    loggers = [F.up(F.logger(wd, u, logs["hdrac-logger"], name="hdrac-logger"), a.port),
+    loggers = [F.up(F.logger(wd, u, logs["hdrac-logger"], name="hdrac-logger", realtime=True), a.port),
                F.up(F.logger(wd, u, logs["lcm-logger"], name="lcm-logger", kind="lcm-logger"), a.port)]
     ctl = F.up(F.Proc("controller", F.daemon_argv("controller", "realtime", u, scen, sets), wd), a.port)
     stallers = []

@@ -124,6 +124,18 @@ class Logger(unittest.TestCase):
         self.lc.unsubscribe(sub)
         self.assertEqual(heard, sent)
 
+    def test_quiet_answers_counts_the_controllers_gaps_without_a_warning(self):
+        p = self.start("--quiet-answers")
+        for k in (0, 1, 3, 3, 4):  # the controller skipped state 2 and reported state 3 twice
+            self.lc.publish("HDRAC_COMMAND", command(k))
+        for k in (0, 1, 2, 5):
+            self.lc.publish("HDRAC_STATE", state(k))
+        st, err = self.stop(p)
+        c = st["channels"]["HDRAC_COMMAND"]
+        self.assertEqual((c["gaps"], c["missing"], c["repeats"]), (1, 1, 1))
+        self.assertNotIn("warning: HDRAC_COMMAND", err)
+        self.assertIn("warning: HDRAC_STATE: seq gap 2 -> 5 (2 missing)", err)
+
     def test_a_full_ring_is_counted_message_by_message(self):
         # The log is a FIFO nobody reads yet: the writer blocks, the 1 MiB ring fills, messages are dropped.
         os.mkfifo(self.log)

@@ -143,10 +143,11 @@ def daemon_argv(which, scenario, sets=(), mode=None, url=None, prefix="", durati
     return argv
 
 
-def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True):
+def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, realtime=False):
     """The logger's command line: `hdrac` (build/bin/hdrac-logger, $HDRAC_LOGGER_BIN) or `lcm-logger` (the
     wheel's, $HDRAC_LCM_LOGGER_BIN), recording `channels` (an LCM regex; default the prefix's hdrac
-    channels) from url (with LOGGER_RECV_BUF) into log, overwriting it."""
+    channels) from url (with LOGGER_RECV_BUF) into log, overwriting it. `realtime`: the controller answers
+    only the newest state, so hdrac-logger counts its state_seq gaps without warning of each."""
     channels = channels if channels is not None else re.escape(prefix) + "HDRAC_.*"
     url = with_recv_buf(url)
     if kind == "lcm-logger":
@@ -162,6 +163,8 @@ def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet
         argv += ["--stats-json", stats_json]
     if quiet:
         argv.append("-q")
+    if realtime:
+        argv.append("--quiet-answers")
     return argv + [log]
 
 
@@ -342,9 +345,11 @@ class Child:
             return ""
 
 
-def logger_child(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, name="logger", **kw):
+def logger_child(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, realtime=False,
+                 name="logger", **kw):
     """A logger Child under the logger priority policy."""
-    return Child(name, logger_argv(kind, url, log, prefix, channels, stats_json, quiet), priority=LOGGER_PRIORITY, **kw)
+    return Child(name, logger_argv(kind, url, log, prefix, channels, stats_json, quiet, realtime),
+                 priority=LOGGER_PRIORITY, **kw)
 
 
 def wait_listening(child, port, timeout, idle=None, last=False, stop=None):

@@ -219,7 +219,7 @@ class Launch:
                 fd, stats_path = tempfile.mkstemp(prefix="hdrac-logger-", suffix=".json")
                 os.close(fd)
             children.append(harness.logger_child(args.logger, url, log_path, args.channel_prefix,
-                                                 stats_json=stats_path, quiet=args.quiet))
+                                                 stats_json=stats_path, quiet=args.quiet, realtime=args.realtime))
         children += [harness.Child("controller", controller_argv), harness.Child("plant", plant_argv)]
         daemons = children[-2:]
 

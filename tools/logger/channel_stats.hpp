@@ -20,7 +20,7 @@ struct SeqChannel {
   const char* field;    // "seq" or "state_seq"
 };
 constexpr int kSeqChannels = 5;
-const SeqChannel& seq_channel(int index);
+const SeqChannel& seq_channel(int index);  // 0, 1: the plant's channels; 2..4: the controller's
 // The index of the seq channel `channel` names (PREFIX + one of the names above, any prefix), else -1.
 int seq_channel_index(const char* channel, size_t len);
 

@@ -60,6 +60,7 @@ constexpr int kOther = logger::kSeqChannels;  // drop-count slot of every channe
 struct Settings {
   std::string lcm_url, prefix, channels, log, stats_json;
   bool force = false, quiet = false;
+  bool quiet_answers = false;  // no warnings about state_seq on the controller's channels (still counted)
   double ring_mib = 64;
   int lcm_queue = 100000;
   int priority = 20;
@@ -84,7 +85,8 @@ std::string settings_json(const Settings& s) {
     << ", \"channel_prefix\": " << json_str(s.prefix) << ", \"channels\": " << json_str(s.channels)
     << ", \"log\": " << json_str(s.log) << ", \"force\": " << (s.force ? "true" : "false")
     << ", \"ring_mib\": " << s.ring_mib << ", \"lcm_queue\": " << s.lcm_queue << ", \"priority\": " << s.priority
-    << ", \"stats_json\": " << json_str(s.stats_json) << ", \"quiet\": " << (s.quiet ? "true" : "false") << "}";
+    << ", \"stats_json\": " << json_str(s.stats_json) << ", \"quiet\": " << (s.quiet ? "true" : "false")
+    << ", \"quiet_answers\": " << (s.quiet_answers ? "true" : "false") << "}";
   return o.str();
 }
 
@@ -222,7 +224,9 @@ class Writer {
     ++written_;
     ChannelStats& c = stats_for(r);
     int64_t prev = 0, seq = 0;
-    switch (c.add(r.data, r.data_len, prev, seq)) {
+    const ChannelStats::Event e = c.add(r.data, r.data_len, prev, seq);
+    if (s_.quiet_answers && c.kind >= 2 && e != ChannelStats::Event::Undecodable) return;
+    switch (e) {
       case ChannelStats::Event::None: break;
       case ChannelStats::Event::Gap:
         warn("%s: %s gap %lld -> %lld (%lld missing)", c.name.c_str(), logger::seq_channel(c.kind).field,
@@ -302,6 +306,9 @@ int main(int argc, char** argv) {
       {"--lcm-queue", "N", "LCM's own queue for the subscription, messages (default 100000; LCM's is 30)", "", false},
       {"--priority", "P", "SCHED_FIFO priority when permitted (default 20: below the daemons' 80); 0: none", "", false},
       {"-q", "", "no start line and no summary unless something was lost (warnings always)", "", false},
+      {"--quiet-answers", "", "no warnings about state_seq gaps and repeats on HDRAC_COMMAND, HDRAC_STATUS and\n"
+                              "                          HDRAC_TIMING (counted all the same): in real time the controller\n"
+                              "                          answers only the newest state", "", false},
   };
   const common::CliShape shape{false, false, "LOG"};
   common::CommonOptions opt;
@@ -331,6 +338,7 @@ int main(int argc, char** argv) {
   s.stats_json = extra[1].value;
   s.force = extra[2].given;
   s.quiet = extra[6].given;
+  s.quiet_answers = extra[7].given;
   auto number = [&](const common::CliOption& o, double lo, double hi, double& out) {
     if (!o.given) return;
     char* end = nullptr;
