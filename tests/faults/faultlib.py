@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.join(SOURCE, "tools"))
 import lcm  # noqa: E402
 from hdrac_tools import harness  # noqa: E402
 from hdrac_tools.harness import socket_stats  # noqa: E402
-from hdrac import (controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
+from hdrac import (config_t, controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
 
 FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
 FAULT_STALE_STATE = 1
@@ -114,14 +114,48 @@ def logger(workdir, lcm_url, log, prefix="", channels=None, netns=None, name="lo
     """The run's logger, under the launcher's priority policy; hdrac-logger writes its counts to
     LOG.stats.json (logger_stats)."""
     stats = log + ".stats.json" if kind == "hdrac" else None
-    p = Proc(name, harness.logger_argv(kind, lcm_url, log, prefix, channels, stats, quiet=False, realtime=realtime),
-             workdir, netns=netns, priority=harness.LOGGER_PRIORITY)
+    spec = harness.logger_child(kind, lcm_url, log, prefix, channels, stats, quiet=False, realtime=realtime, name=name)
+    p = Proc(name, spec.argv, workdir, netns=netns, priority=spec.priority)
+    p.ready, p.ready_what = spec.ready, spec.ready_what
     p.kind, p.stats_path = kind, stats
     return p
 
 
+class ConfigWatch:
+    """Hears HDRAC_CONFIG (any prefix) on lcm_url: which (channel, source) published one."""
+
+    def __init__(self, lcm_url):
+        self.lc = lcm.LCM(lcm_url)
+        self.heard = set()
+        self.lc.subscribe(".*HDRAC_CONFIG", self._on)
+
+    def _on(self, channel, data):
+        try:
+            self.heard.add((channel, config_t.decode(data).source))
+        except ValueError:
+            pass
+
+    def saw(self, channel, source):
+        while self.lc.handle_timeout(0) > 0:
+            pass
+        return (channel, source) in self.heard
+
+
+def start_controller(name, argv, workdir, lcm_url, prefix="", netns=None, port=None):
+    """Starts a controller and waits until it is up as the launcher does: its socket bound and its first
+    HDRAC_CONFIG heard (published once its subscriptions are in place). From another network namespace it
+    cannot be heard: there, LCM_SETTLE_S after its socket is bound."""
+    if netns:
+        return up(Proc(name, argv, workdir, netns=netns), port)
+    watch = ConfigWatch(lcm_url)  # before the controller starts, to hear its first configuration
+    p = Proc(name, argv, workdir)
+    p.ready, p.ready_what = (lambda: watch.saw(prefix + "HDRAC_CONFIG", "controller")), "published its HDRAC_CONFIG"
+    return up(p, port)
+
+
 def up(proc, port=None, timeout=10.0):
-    """Waits until proc listens on the LCM port (as the launcher waits for each child); fails loudly."""
+    """Waits until proc is up (as the launcher waits for each child: its socket bound and its sign of a
+    subscription, harness.wait_listening); fails loudly."""
     failure = harness.wait_listening(proc, port or PORT, timeout)
     if failure or not proc.alive():
         sys.exit(f"{failure or proc.name + ' died while starting'}:\n{proc.output()[-2000:]}")

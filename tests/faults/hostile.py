@@ -51,7 +51,7 @@ def main():
 
     logger = F.up(F.logger(wd, u, log), a.port)
     sets = [f"plant.lockstep_max_rate={a.lockstep_rate}"] if a.mode == "lockstep" and a.lockstep_rate else []
-    ctl = F.up(F.Proc("controller", F.daemon_argv("controller", a.mode, u, scen, sets), wd), a.port)
+    ctl = F.start_controller("controller", F.daemon_argv("controller", a.mode, u, scen, sets), wd, u, port=a.port)
     plant = F.Proc("plant", F.daemon_argv("plant", a.mode, u, scen, sets), wd)
     manifest_path = os.path.join(wd, "manifest.json")
     inj = subprocess.run([sys.executable, os.path.join(F.HERE, "inject.py"), "--lcm-url", u, "--channels", channels,

@@ -31,7 +31,8 @@ def run(wd, u, prefixes, tag):
     scen = F.scenario("example2.yaml")
     ctls, plants = [], []
     for p in prefixes:
-        ctls.append(F.up(F.Proc(f"controller-{tag}-{p}", F.daemon_argv("controller", "lockstep", u, scen, PAIRS[p], prefix=p), wd)))
+        ctls.append(F.start_controller(f"controller-{tag}-{p}", F.daemon_argv("controller", "lockstep", u, scen, PAIRS[p], prefix=p),
+                                       wd, u, prefix=p))
     for p in prefixes:
         plants.append(F.Proc(f"plant-{tag}-{p}", F.daemon_argv("plant", "lockstep", u, scen, PAIRS[p], prefix=p) + ["--duration", "3"], wd))
     for pl in plants:

@@ -41,7 +41,7 @@ PERIOD_S = 0.003
 def start_pair(wd, u, mode, scen, log):
     """Logger, controller, plant, each started once the one before listens (as the launcher does)."""
     procs = {"logger": F.up(F.logger(wd, u, log))}
-    procs["controller"] = F.up(F.Proc("controller", F.daemon_argv("controller", mode, u, scen), wd))
+    procs["controller"] = F.start_controller("controller", F.daemon_argv("controller", mode, u, scen), wd, u)
     procs["plant"] = F.Proc("plant", F.daemon_argv("plant", mode, u, scen), wd)
     return procs
 
@@ -111,7 +111,10 @@ def case_plant(T, a, wd, u, scen, log):
     # random relative phase. In lockstep every state is answered. The first ~20 periods re-lock the phase.
     T.figure("answered_after_restart", f"{len(ans2)}/{len(st2)}")
     T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)")
-    faults_after = [e for e in ss if e.utime > (ans2[0].utime if ans2 else 0) and e.msg.faults]
+    # up to the new plant's last state: the stop takes the plant first, and the controller rightly reports the
+    # silence until it is stopped too
+    t_end = st2[-1].utime if st2 else 0
+    faults_after = [e for e in ss if (ans2[0].utime if ans2 else 0) < e.utime <= t_end and e.msg.faults]
     T.check(len(faults_after) == 0, f"no fault in the status once control resumed ({len(faults_after)})")
     for e in faults_after[:3]:  # for the reader of a failure: the fault and the states' spacing around it
         near = [s.utime for s in st2 if abs(s.utime - e.utime) < 10_000]

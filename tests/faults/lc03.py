@@ -35,7 +35,7 @@ def main():
     log = os.path.join(wd, "run.lcmlog")
     scen = os.path.join(F.HERE, "hold.yaml")
     logger = F.up(F.logger(wd, u, log), a.port)
-    ctl = F.up(F.Proc("controller", F.daemon_argv("controller", "realtime", u, scen), wd), a.port)
+    ctl = F.start_controller("controller", F.daemon_argv("controller", "realtime", u, scen), wd, u, port=a.port)
     plant = F.Proc("plant", F.daemon_argv("plant", "realtime", u, scen), wd)
     time.sleep(1.0)
     m = re.match(r"udpm://([0-9.]+):(\d+)", u)

@@ -70,7 +70,7 @@ def main():
     sets = ["controller.period=0.001"]
     loggers = [F.up(F.logger(wd, u, logs["hdrac-logger"], name="hdrac-logger", realtime=True), a.port),
                F.up(F.logger(wd, u, logs["lcm-logger"], name="lcm-logger", kind="lcm-logger"), a.port)]
-    ctl = F.up(F.Proc("controller", F.daemon_argv("controller", "realtime", u, scen, sets), wd), a.port)
+    ctl = F.start_controller("controller", F.daemon_argv("controller", "realtime", u, scen, sets), wd, u, port=a.port)
     stallers = []
     if not a.no_stall:  # all in place before the run starts; the spinners stall in phase, once a second
         start = time.monotonic() + 1.0

@@ -135,7 +135,7 @@ def run_once(link, mode, u, wd, tag, seconds):
     scen = F.scenario("example2.yaml")
     sets = ["plant.lockstep_timeout=0.02"] if mode == "lockstep" else []
     logger = F.up(F.logger(wd, u, log, netns=link.p, name="logger-" + tag))
-    ctl = F.up(F.Proc("controller-" + tag, F.daemon_argv("controller", mode, u, scen, sets), wd, netns=link.c))
+    ctl = F.start_controller("controller-" + tag, F.daemon_argv("controller", mode, u, scen, sets), wd, u, netns=link.c)
     plant_argv = F.daemon_argv("plant", mode, u, scen, sets) + ["--duration", str(seconds)]
     plant = F.Proc("plant-" + tag, plant_argv, wd, netns=link.p)
     plant.wait(timeout=seconds * 20 + 30)

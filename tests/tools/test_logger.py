@@ -46,8 +46,11 @@ class Logger(unittest.TestCase):
         self.lc = lcm.LCM(URL)
 
     def start(self, *args):
+        out = os.path.join(self.dir, "logger.out")
+        # up once it says it records (after it has subscribed; a bound socket is not yet a subscription)
         p = harness.Child("logger", [LOGGER, "--lcm-url", harness.with_recv_buf(URL), "--stats-json", self.stats,
-                                     *args, self.log], output=os.path.join(self.dir, "logger.out")).start()
+                                     *args, self.log], output=out,
+                          ready=lambda: "recording" in p.output(), ready_what="said it records").start()
         self.assertIsNone(harness.wait_listening(p, PORT, 10), p.output())
         return p
 

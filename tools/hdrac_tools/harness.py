@@ -3,10 +3,13 @@ command lines, the logger's priority, how to tell that a child listens on LCM, a
 `tools/hdrac launch` runs a scenario with it; the fault tests use the same pieces to kill, stop and restart
 daemons mid-run.
 
-Order: a logger first, then the controller, then the plant, each once the one before has bound the LCM port
-(its UDP socket shows in /proc/PID/net/udp), so the log holds every message and the plant's first state
-finds the controller subscribed. The plant ends a run itself (`--duration`). A stop goes plant (the clock)
-first, then the controller, then - once each logger's socket queue is empty - the loggers (SIGINT).
+Order: a logger first, then the controller, then the plant, each once the one before is up, so the log holds
+every message and the plant's first state finds the controller subscribed. Up means its UDP socket is bound
+to the LCM port (it shows in /proc/PID/net/udp) and, since LCM binds the socket, runs a self-test round trip
+and only then registers the handler, a sign that the subscription is in place: hdrac-logger creates its log
+after subscribing, the controller publishes its HDRAC_CONFIG, and lcm-logger (which gives no sign) gets
+LCM_SETTLE_S. The plant ends a run itself (`--duration`). A stop goes plant (the clock) first, then the
+controller, then - once each logger's socket queue is empty - the loggers (SIGINT).
 
 Logger priority, one policy for both loggers: SCHED_FIFO LOGGER_PRIORITY (20) when permitted - above every
 normal process, below the daemons' real-time loops (80) - else nice -10 (LOGGER_NICE).
@@ -32,6 +35,9 @@ LOGGER_NICE = -10
 # kept off the CPU for a few ms overflows it beside a lockstep run going at thousands of ticks/s.
 LOGGER_RECV_BUF = 8 << 20
 STOP_TIMEOUT_S = 5.0
+# A child that gives no sign of its subscription is taken as subscribed this long after its socket is bound
+# (LCM's self-test retransmits after 100 ms).
+LCM_SETTLE_S = 0.3
 LOGGER_DRAIN_S = 0.1
 LOGGER_DRAIN_TIMEOUT_S = 20.0
 
@@ -235,8 +241,11 @@ class Child:
     `output`: a file for its stdout and stderr (None: inherited). `netns`: run it in that network namespace
     (ip netns exec). Reaped with wait4, so its peak RSS is known (max_rss_kb)."""
 
-    def __init__(self, name, argv, priority=None, output=None, env=None, netns=None):
+    def __init__(self, name, argv, priority=None, output=None, env=None, netns=None, ready=None, ready_what=None):
         self.name, self.argv, self.priority, self.output_path, self.env, self.netns = name, argv, priority, output, env, netns
+        # ready(): true once its subscription is in place (see the module's docstring); None: LCM_SETTLE_S
+        # after its socket is bound
+        self.ready, self.ready_what = ready or settled(), ready_what or f"settled {LCM_SETTLE_S:g} s"
         self.proc = None
         self.stopping = False
         self.returncode = None
@@ -345,31 +354,50 @@ class Child:
             return ""
 
 
+def settled(seconds=LCM_SETTLE_S):
+    """A ready() that holds `seconds` after its first call (made once the child's socket is bound)."""
+    first = []
+
+    def ready():
+        if not first:
+            first.append(time.monotonic())
+        return time.monotonic() - first[0] >= seconds
+    return ready
+
+
 def logger_child(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, realtime=False,
                  name="logger", **kw):
-    """A logger Child under the logger priority policy."""
+    """A logger Child under the logger priority policy. An existing log is removed (it would be overwritten):
+    hdrac-logger creating it again is the sign that it has subscribed."""
+    if kind == "hdrac":
+        if os.path.lexists(log) and not os.path.isdir(log):
+            os.unlink(log)
+        kw.setdefault("ready", lambda: os.path.exists(log))
+        kw.setdefault("ready_what", f"created {log}")
     return Child(name, logger_argv(kind, url, log, prefix, channels, stats_json, quiet, realtime),
                  priority=LOGGER_PRIORITY, **kw)
 
 
 def wait_listening(child, port, timeout, idle=None, last=False, stop=None):
-    """None once the child listens on the LCM port; a failure message if it dies first (unless it is the
-    last child of a run: then whoever supervises the run reports its death) or the timeout passes.
-    `idle(seconds)` is called while waiting (default: sleep); `stop()` true ends the wait early."""
+    """None once the child is up: it listens on the LCM port and child.ready() holds (the last child of a
+    run is not waited for beyond its socket). A failure message if it dies first (unless it is the last
+    child: then whoever supervises the run reports its death) or the timeout passes. `idle(seconds)` is
+    called while waiting (default: sleep); `stop()` true ends the wait early."""
     idle = idle or time.sleep
-    if port is None:
-        idle(0.2)
-        return None
     end = time.monotonic() + timeout
+    bound = port is None
     while time.monotonic() < end:
         if child.poll() is not None:
             return None if last else f"the {child.name} {describe_status(child.returncode)} while starting"
         if stop and stop():
             return None
-        if listening(child.pid, port):
+        bound = bound or listening(child.pid, port)
+        if bound and (last or child.ready()):
             return None
         idle(0.01)
-    return f"the {child.name} did not subscribe on LCM port {port} within {timeout:g} s"
+    if not bound:
+        return f"the {child.name} did not subscribe on LCM port {port} within {timeout:g} s"
+    return f"the {child.name} listens on LCM port {port} but has not {child.ready_what} within {timeout:g} s"
 
 
 def start_all(children, port, timeout=10.0, idle=None, stop=None, on_started=None):
@@ -430,8 +458,11 @@ def wait_any(children, fd=None, timeout=0.02):
     fds = [c.pidfd for c in children if c.pidfd is not None and c.returncode is None]
     if fd is not None:
         fds.append(fd)
+    if not fds:
+        time.sleep(timeout)
+        return False
     try:
-        ready, _, _ = select.select(fds, [], [], timeout) if fds else ([], [], time.sleep(timeout))
+        ready, _, _ = select.select(fds, [], [], timeout)
     except InterruptedError:
         return False
     return fd is not None and fd in ready

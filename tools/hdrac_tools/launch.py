@@ -139,6 +139,7 @@ class Launch:
         self.lc = None
         self.seen = {}  # channel -> messages the launcher received since the logger listens
         self.counting = False
+        self.config_sources = set()  # of the HDRAC_CONFIG heard: the controller's is its sign of life
         self.undecodable_states = 0
 
     def on_signal(self, signum, _frame):
@@ -149,6 +150,11 @@ class Launch:
             self.seen[channel] = self.seen.get(channel, 0) + 1
         if channel == self.state_channel:
             self.on_state(data)
+        elif channel == self.config_channel:
+            try:
+                self.config_sources.add(self.config_type.decode(data).source)
+            except ValueError:
+                pass
 
     def on_state(self, data):
         try:
@@ -206,9 +212,11 @@ class Launch:
         controller_argv = harness.daemon_argv("controller", args.scenario, sets, mode, url, args.channel_prefix)
         plant_argv = harness.daemon_argv("plant", args.scenario, sets, mode, url, args.channel_prefix, duration)
 
-        self.state_type = import_types().joint_state_t
+        types = import_types()
+        self.state_type, self.config_type = types.joint_state_t, types.config_t
         lc = self.lc = open_lcm(harness.with_recv_buf(url))
         self.state_channel = args.channel_prefix + "HDRAC_STATE"
+        self.config_channel = args.channel_prefix + "HDRAC_CONFIG"
         # No queue limit: the launcher counts every message, to check the log against.
         lc.subscribe(re.escape(args.channel_prefix) + "HDRAC_.*", self.on_message).set_queue_capacity(0)
         port = self.port = harness.lcm_port(url)
@@ -220,7 +228,9 @@ class Launch:
                 os.close(fd)
             children.append(harness.logger_child(args.logger, url, log_path, args.channel_prefix,
                                                  stats_json=stats_path, quiet=args.quiet, realtime=args.realtime))
-        children += [harness.Child("controller", controller_argv), harness.Child("plant", plant_argv)]
+        children += [harness.Child("controller", controller_argv, ready=lambda: "controller" in self.config_sources,
+                                   ready_what="published its HDRAC_CONFIG"),
+                     harness.Child("plant", plant_argv)]
         daemons = children[-2:]
 
         self.say(f"{eff['name']} ({eff['controller']['scheme']}, {'real time' if args.realtime else 'lockstep'}, "

@@ -112,6 +112,7 @@ void on_message(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
     const int k = logger::seq_channel_index(channel, len);
     sh->dropped_by[size_t(k < 0 ? kOther : k)].fetch_add(1, std::memory_order_relaxed);
   }
+  std::atomic_thread_fence(std::memory_order_seq_cst);
   if (sh->writer_sleeping.load()) {
     const uint64_t one = 1;
     ssize_t r = write(sh->wake_fd, &one, sizeof one);
@@ -174,8 +175,12 @@ class Writer {
         last_check = now;
       }
       if (!drained) continue;
-      if (sh_.done.load()) break;
+      if (sh_.done.load()) {
+        if (sh_.ring.empty()) break;  // (seen after `done`: every push before it is visible now)
+        continue;
+      }
       sh_.writer_sleeping.store(true);
+      std::atomic_thread_fence(std::memory_order_seq_cst);  // pairs with the handler's: one of us sees the other
       if (sh_.ring.empty() && !sh_.done.load()) {
         pollfd p{sh_.wake_fd, POLLIN, 0};
         if (poll(&p, 1, 100) > 0) {
@@ -377,12 +382,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: error: eventfd: %s\n", kProgram, std::strerror(errno));
     return 1;
   }
-  lcm_eventlog_t* log = lcm_eventlog_create(s.log.c_str(), "w");
-  if (!log) {
-    std::fprintf(stderr, "%s: error: cannot create %s: %s\n", kProgram, s.log.c_str(), std::strerror(errno));
-    return 1;
-  }
-  std::setvbuf(log->f, nullptr, _IOFBF, 1 << 20);
   common::install_stop_handlers();
   std::unique_ptr<common::Bus> bus;
   try {
@@ -397,6 +396,15 @@ int main(int argc, char** argv) {
     return 1;
   }
   lcm_subscription_set_queue_capacity(sub, s.lcm_queue);
+  // The log is created once the subscription is in place (what arrives meanwhile waits in LCM's queue):
+  // a bound socket is no sign of that (LCM binds it, runs a self-test round trip, and only then registers
+  // the handler), the log's existence is.
+  lcm_eventlog_t* log = lcm_eventlog_create(s.log.c_str(), "w");
+  if (!log) {
+    std::fprintf(stderr, "%s: error: cannot create %s: %s\n", kProgram, s.log.c_str(), std::strerror(errno));
+    return 1;
+  }
+  std::setvbuf(log->f, nullptr, _IOFBF, 1 << 20);
 
   Writer writer(*sh, log, s);
   std::thread wt([&] {
