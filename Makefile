@@ -12,7 +12,8 @@ demo: build
 test: build
 	@scripts/test.sh
 
-# Log integrity over 10 minutes at 1 kHz in real time (SOAK_SECONDS=N for a shorter run); not in make test.
+# Log integrity over 10 minutes at 1 kHz in real time while every core stalls 20 ms a second, hdrac-logger
+# beside lcm-logger (SOAK_SECONDS=N for a shorter run; make test runs 60 s of it, faults.logger_stall).
 soak: build
 	@scripts/soak.sh
 
