@@ -398,6 +398,7 @@ void section_lockstep(const Options& o, Json& j) {
       joint_torque_t cmd;
       controller_status_t status;
       common::prepare(cmd, 6);
+      common::prepare(status, 6);
       const int reps = o.quick ? 2 : 20;
       std::vector<double> rates;
       for (int r = 0; r < reps; ++r) {

@@ -188,6 +188,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     c.name("task", cc.task, "position, pose");
     c.name("damping", cc.damping, "rho1, rho2, rho3, rho4");
     c.name("orientation_error", cc.orientation_error, "theta, tan_half, sin, sin_half");
+    c.name("limits", cc.limits, "ignore, scale");
     c.number("period", cc.period, 1e-5, 1.0);
     c.number("kp", cc.kp, 0, INFINITY, true);
     c.number("kd", cc.kd, 0, INFINITY, true);
@@ -354,7 +355,8 @@ std::string to_json(const Scenario& s) {
   json_vector(o, s.gravity);
   o << ",\n \"controller\": {\"scheme\": \"" << to_string(c.scheme) << "\", \"variant\": \"" << to_string(c.variant)
     << "\", \"task\": \"" << to_string(c.task) << "\", \"damping\": \"" << to_string(c.damping)
-    << "\", \"orientation_error\": \"" << to_string(c.orientation_error) << "\", \"period\": ";
+    << "\", \"orientation_error\": \"" << to_string(c.orientation_error) << "\", \"limits\": \""
+    << to_string(c.limits) << "\", \"period\": ";
   json_number(o, c.period);
   o << ", \"kp\": ";
   json_number(o, c.kp);

@@ -43,6 +43,12 @@ void prepare(hdrac::joint_torque_t& m, int n) {
   m.torque.assign(size_t(n), 0.0);
 }
 
+void prepare(hdrac::controller_status_t& m, int n) {
+  m.num_joints = n;
+  m.qdd_command.assign(size_t(n), 0.0);
+  m.torque_command.assign(size_t(n), 0.0);
+}
+
 namespace {
 // Both types start with the fingerprint (8 bytes), utime (8), a seq field (8) and num_joints (4).
 constexpr int kNumJointsOffset = 24;

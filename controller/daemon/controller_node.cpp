@@ -145,11 +145,21 @@ void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t&
   }
   status.position_error = d.position_error;
   status.orientation_error = d.orientation_error;
-  for (int i = 0; i < 6; ++i) {
-    status.singular_values[i] = d.singular_values[i];
-    status.qdd_command[i] = out_.qdd[i];
-    status.torque_command[i] = out_.tau[i];
+  status.num_joints = robot::kDof;
+  status.qdd_command.resize(robot::kDof);  // capacity reserved by the caller (prepare): no allocation
+  status.torque_command.resize(robot::kDof);
+  for (int i = 0; i < 6; ++i) status.singular_values[i] = d.singular_values[i];
+  for (int i = 0; i < robot::kDof; ++i) {
+    status.qdd_command[size_t(i)] = out_.qdd[i];
+    status.torque_command[size_t(i)] = out_.tau[i];
   }
+  for (int k = 0; k < control::kLimitParts; ++k) {
+    status.limit_scale[k] = d.limits.scale[k];
+    status.limit_joint[k] = d.limits.joint[k];
+    status.limit_kind[k] = static_cast<int32_t>(d.limits.kind[k]);
+  }
+  status.limit_flags = (d.limits.infeasible ? hdrac::controller_status_t::LIMIT_INFEASIBLE : 0) |
+                       (d.limits.speed_exceeded ? hdrac::controller_status_t::LIMIT_SPEED_EXCEEDED : 0);
   status.sing_M = d.M;
   status.sing_N = d.N;
   status.sing_S5 = d.S5;

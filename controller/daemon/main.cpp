@@ -76,6 +76,7 @@ struct Daemon {
     prepare(state, robot::kDof);
     prepare(newest, robot::kDof);
     prepare(cmd, robot::kDof);
+    prepare(status, robot::kDof);
     if (nodep) label_status();
     config.source = "controller";
     bus.subscribe("HDRAC_STATE", state_q);
@@ -89,6 +90,7 @@ struct Daemon {
     status.variant = to_string(c.variant);
     status.damping = to_string(c.damping);
     status.task = to_string(c.task);
+    status.limits = to_string(c.limits);
   }
 
   // Replay mode: a changed controller configuration from the bus rebuilds the node (outside any tick).

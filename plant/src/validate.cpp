@@ -57,8 +57,7 @@ Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int6
     return Verdict::BadUtime;
   }
   for (int i = 0; i < robot::kDof; ++i) {
-    const double bound = enforce_ ? kImplausibleFactor * limits_[i] : kImplausibleTorque;
-    if (std::abs(msg_.torque[size_t(i)]) > bound) {
+    if (std::abs(msg_.torque[size_t(i)]) > kImplausibleTorque) {
       ++c_.over_limit;
       return Verdict::OverLimit;
     }

@@ -51,6 +51,10 @@ Vec6 inverse_dynamics(const Model& m, const Vec6& q, const Vec6& qd, const Vec6&
   return rnea(m, k, qd, qdd, gravity);
 }
 
+Vec6 inverse_dynamics(const Model& m, const Kinematics& k, const Vec6& qd, const Vec6& qdd, const Vec3& gravity) {
+  return rnea(m, k, qd, qdd, gravity);
+}
+
 Mat6 mass_matrix(const Model& m, const Vec6& q) {
   Kinematics k;
   forward_kinematics(m, q, k);

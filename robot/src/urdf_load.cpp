@@ -224,6 +224,11 @@ Vec6 Model::effort_limits() const {
   for (int i = 0; i < kDof; ++i) v[i] = joints[i].effort;
   return v;
 }
+Vec6 Model::velocity_limits() const {
+  Vec6 v;
+  for (int i = 0; i < kDof; ++i) v[i] = joints[i].velocity;
+  return v;
+}
 Vec6 Model::lower_limits() const {
   Vec6 v;
   for (int i = 0; i < kDof; ++i) v[i] = joints[i].lower;

@@ -187,7 +187,8 @@ bool same_bits(const Output& x, const Output& y) {
          bits(a.task_dof, b.task_dof) && bits(a.M, b.M) && bits(a.N, b.N) && bits(a.S5, b.S5) &&
          bits(a.sigma_min, b.sigma_min) && bits(a.rho, b.rho) && bits(a.rho_M, b.rho_M) && bits(a.rho_N, b.rho_N) &&
          bits(a.rho_S5, b.rho_S5) && bits(a.rho_r, b.rho_r) && bits(a.lyapunov, b.lyapunov) && bits(a.qdd, b.qdd) &&
-         bits(a.torque, b.torque);
+         bits(a.torque, b.torque) && bits(a.limits.scale, b.limits.scale) && bits(a.limits.joint, b.limits.joint) &&
+         bits(a.limits.kind, b.limits.kind) && a.limits.infeasible == b.limits.infeasible;
 }
 
 }  // namespace
@@ -651,7 +652,12 @@ START_TEST(t_no_allocation) {
   std::vector<Controller> ctls;
   for (Scheme s : kSchemes)
     for (Variant v : kVariants)
-      for (Task t : kTasks) ctls.emplace_back(model(), cfg(s, v, t));
+      for (Task t : kTasks) {
+        ctls.emplace_back(model(), cfg(s, v, t));
+        ControllerConfig c = cfg(s, v, t);
+        c.limits = Limits::Scale;
+        ctls.emplace_back(model(), c);
+      }
   Vec6 q_up;
   q_up << 0, -M_PI / 2, M_PI / 2, 0, 0, 0;
   std::vector<Input> inputs = {input_near(far_configuration(), random_qd(0.5), Task::Pose),
@@ -673,7 +679,7 @@ START_TEST(t_no_allocation) {
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, 4 * 3 * 2 * 4);
+  ck_assert_int_eq(steps, 4 * 3 * 2 * 2 * 4);
   ck_assert_msg(during == 0, "%ld allocations in %ld steps", during, steps);
   // The counter does count: a vector push allocates.
   hdrac_alloc_counting(1);
@@ -689,9 +695,13 @@ START_TEST(t_determinism) {
   // configuration, and two whole ideal runs of example 2.
   for (Scheme s : kSchemes)
     for (Variant v : kVariants)
-      for (Task t : kTasks) {
-        const Controller a(model(), cfg(s, v, t)), b(model(), cfg(s, v, t));
-        const Input in = input_near(random_q(), random_qd(1.0), t);
+      for (Task t : kTasks)
+        for (Limits l : {Limits::Ignore, Limits::Scale}) {
+        ControllerConfig c0 = cfg(s, v, t);
+        c0.limits = l;
+        const Controller a(model(), c0), b(model(), c0);
+        Input in = input_near(random_q(), random_qd(1.0), t);
+        in.target_position += Vec3(0.3, -0.2, 0.1);  // far: the limit-aware law scales
         Output o1, o2, o3;
         const Status s1 = a.step(in, o1), s2 = a.step(in, o2), s3 = b.step(in, o3);
         ck_assert(s1 == s2 && s2 == s3);
@@ -827,6 +837,188 @@ START_TEST(t_initial_pose) {
 }
 END_TEST
 
+
+// ------------------------------------------------------------------------------------------------ limits
+// scale_to_limits on hand-made parts: factors, the bound that set each, and the limits kept.
+START_TEST(t_scale_parts) {
+  JointLimits lim;
+  lim.effort << 100, 200, 50, 20, 20, 20;
+  lim.velocity << 8, 10, 10, 5, 5, 5;
+  const double dt = 0.003;
+  Vec6 qdd_p[kLimitParts], tau_p[kLimitParts], qdd, tau;
+  LimitReport r;
+  auto parts = [&](const Vec6& hold, const Vec6& brake, const Vec6& pull, const Vec6& th, const Vec6& tb,
+                   const Vec6& tp) {
+    qdd_p[0] = hold, qdd_p[1] = brake, qdd_p[2] = pull;
+    tau_p[0] = th, tau_p[1] = tb, tau_p[2] = tp;
+  };
+  const Vec6 z = Vec6::Zero(), f = (Vec6() << 10, -40, 5, 0, 1, 0).finished();
+  Vec6 qd = Vec6::Zero();
+  // Everything within the limits: factors 1, the plain sum.
+  parts(Vec6::Constant(1), Vec6::Constant(-2), Vec6::Constant(3), Vec6::Constant(1), Vec6::Constant(2),
+        Vec6::Constant(4));
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r);
+  for (int k = 0; k < kLimitParts; ++k) ck_assert(r.scale[k] == 1.0 && r.joint[k] == 0 && r.kind[k] == LimitKind::None);
+  ck_assert((qdd - Vec6::Constant(2)).norm() < 1e-15 && (tau - f - Vec6::Constant(7)).norm() < 1e-12);
+  ck_assert(!r.infeasible && !r.speed_exceeded);
+  // The pull asks 4x joint 2's headroom (200 + 40 = 240 N m down... here up: 200 - (-40) = 240): s3 = 240/960.
+  Vec6 tp = z;
+  tp[1] = 960;
+  parts(z, z, Vec6::Constant(1), z, z, tp);
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r);
+  ck_assert(r.scale[0] == 1 && r.scale[1] == 1);
+  ck_assert_msg(std::fabs(r.scale[2] - 0.25) < 1e-9, "s3 %g", r.scale[2]);
+  ck_assert(r.joint[2] == 2 && r.kind[2] == LimitKind::Torque);
+  ck_assert(tau[1] <= 200 && tau[1] > 200 * (1 - 1e-8));
+  ck_assert((qdd - Vec6::Constant(r.scale[2])).norm() < 1e-15);
+  // The brake alone exceeds joint 1 (needs -300 N m on top of f = 10: limit -100): s2 = 110/300, and the
+  // pull, pushing joint 1 the same way, gets nothing.
+  Vec6 tb = z, tpp = z;
+  tb[0] = -300;
+  tpp[0] = -5;
+  parts(z, Vec6::Constant(-1), Vec6::Constant(1), z, tb, tpp);
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r);
+  ck_assert_msg(std::fabs(r.scale[1] - 110.0 / 300.0) < 1e-9, "s2 %g", r.scale[1]);
+  ck_assert(r.joint[1] == 1 && r.kind[1] == LimitKind::Torque);
+  ck_assert_msg(r.scale[2] < 1e-12 && r.joint[2] == 1, "s3 %g joint %d", r.scale[2], r.joint[2]);
+  ck_assert(tau[0] >= -100);
+  // ... but a pull that eases joint 1 passes whole.
+  tpp[0] = +5;
+  parts(z, Vec6::Constant(-1), Vec6::Constant(1), z, tb, tpp);
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r);
+  ck_assert(r.scale[2] == 1.0);
+  // Speed: joint 4 at 4.9 of 5 rad/s; a pull of +100 rad/s^2 would reach 5.2 at the next sample: s3 = 1/3.
+  qd = z;
+  qd[3] = 4.9;
+  Vec6 pq = z;
+  pq[3] = 100;
+  parts(z, z, pq, z, z, z);
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r);
+  ck_assert_msg(std::fabs(r.scale[2] - 1.0 / 3.0) < 1e-9, "s3 %g", r.scale[2]);
+  ck_assert(r.joint[2] == 4 && r.kind[2] == LimitKind::Speed);
+  ck_assert(qd[3] + dt * qdd[3] <= 5.0);
+  // A joint already beyond its speed limit: what speeds it up further is dropped, what slows it passes.
+  qd[3] = 5.5;
+  pq[3] = 10;
+  Vec6 bq = z;
+  bq[3] = -50;
+  parts(z, bq, pq, z, z, z);
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r);
+  ck_assert(r.speed_exceeded && !r.infeasible);
+  ck_assert(r.scale[1] == 1.0 && r.scale[2] == 0.0 && r.kind[2] == LimitKind::Speed);
+  // f alone beyond joint 5's effort (25 > 20): infeasible; no pull, the torque saturated at the effort.
+  qd = z;
+  Vec6 fbad = f;
+  fbad[4] = 25;
+  parts(z, Vec6::Constant(-1), Vec6::Constant(1), z, Vec6::Constant(1), Vec6::Constant(1));
+  scale_to_limits(lim, dt, qd, fbad, qdd_p, tau_p, qdd, tau, r);
+  ck_assert(r.infeasible && r.scale[2] == 0.0);
+  for (int i = 0; i < 6; ++i) ck_assert(std::fabs(tau[i]) <= lim.effort[i]);
+}
+END_TEST
+
+// The PUMA with its URDF limits: for every scheme, form and task, at random and near-singular states with
+// far targets, the limit-aware command never exceeds an effort, keeps the next-sample speeds within the
+// velocity limits, and is the computed torque of its own qdd* (tau = M qdd* + f, nothing clipped).
+START_TEST(t_scale_keeps_limits) {
+  const JointLimits lim = JointLimits::of(model());
+  const Vec6 effort = model().effort_limits();
+  Vec6 q_up;
+  q_up << 0, -M_PI / 2, M_PI / 2, 0, 0, 0;
+  int scaled = 0, cases = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const Vec6 q = trial % 4 == 0 ? q_up + random_qd(1e-3) : random_q();
+    Vec6 qd = random_qd(trial % 2 ? 4.0 : 0.5);
+    for (int i = 0; i < 6; ++i) qd[i] = std::max(-0.99 * lim.velocity[i], std::min(0.99 * lim.velocity[i], qd[i]));
+    for (Task t : kTasks) {
+      Input in = input_near(q, qd, t);
+      in.target_position += Vec3(urand(-0.6, 0.6), urand(-0.6, 0.6), urand(-0.6, 0.6));
+      for (Scheme s : kSchemes)
+        for (Variant v : kVariants) {
+          ControllerConfig c = cfg(s, v, t);
+          c.limits = Limits::Scale;
+          Output out;
+          const Status st = Controller(model(), c).step(in, out);
+          ++cases;
+          ck_assert(out.tau.allFinite() && out.qdd.allFinite());
+          if (out.diag.limits.infeasible) continue;
+          for (int i = 0; i < 6; ++i) {
+            ck_assert_msg(std::fabs(out.tau[i]) <= effort[i], "tau%d %.17g > %.17g", i + 1, out.tau[i], effort[i]);
+            ck_assert_msg(std::fabs(qd[i] + 0.003 * out.qdd[i]) <= lim.velocity[i] * (1 + 1e-9), "speed %d", i + 1);
+          }
+          const Vec6 ct = robot::inverse_dynamics(model(), q, qd, out.qdd, Vec3(0, 0, -9.81));
+          ck_assert_msg((ct - out.tau).norm() <= 1e-9 * (1 + ct.norm()), "tau != M qdd + f (%g)", (ct - out.tau).norm());
+          for (int k = 0; k < kLimitParts; ++k) ck_assert(out.diag.limits.scale[k] >= 0 && out.diag.limits.scale[k] <= 1);
+          if (out.diag.limits.scale[2] < 1) ++scaled;
+          (void)st;
+        }
+    }
+  }
+  // the far targets ask beyond the PUMA's efforts in most cases: the test does exercise the scaling
+  ck_assert_msg(scaled > cases / 4, "%d of %d cases scaled", scaled, cases);
+}
+END_TEST
+
+// With limits no command reaches, scale is the paper's law: factors 1, the same qdd* and tau to rounding.
+START_TEST(t_scale_loose_is_paper_law) {
+  robot::Model loose = model();
+  for (auto& j : loose.joints) j.effort = j.velocity = 1e12;
+  for (int trial = 0; trial < 10; ++trial) {
+    const Vec6 q = random_q(), qd = random_qd(1.0);
+    for (Task t : kTasks) {
+      const Input in = input_near(q, qd, t);
+      for (Scheme s : kSchemes)
+        for (Variant v : kVariants) {
+          ControllerConfig c = cfg(s, v, t);
+          Output paper, scaled;
+          const Status s1 = Controller(loose, c).step(in, paper);
+          c.limits = Limits::Scale;
+          const Status s2 = Controller(loose, c).step(in, scaled);
+          ck_assert(s1 == s2);
+          for (int k = 0; k < kLimitParts; ++k) ck_assert(scaled.diag.limits.scale[k] == 1.0);
+          ck_assert_msg((paper.qdd - scaled.qdd).norm() <= 1e-10 * (1 + paper.qdd.norm()), "qdd differs by %g",
+                        (paper.qdd - scaled.qdd).norm());
+          ck_assert((paper.tau - scaled.tau).norm() <= 1e-10 * (1 + paper.tau.norm()));
+          // with limits ignore nothing is reported as scaled
+          for (int k = 0; k < kLimitParts; ++k)
+            ck_assert(paper.diag.limits.scale[k] == 1.0 && paper.diag.limits.kind[k] == LimitKind::None);
+        }
+    }
+  }
+}
+END_TEST
+
+// The ideal loop (qdd = qdd* exactly, held over 3 ms) of example 2 within the PUMA's limits: HDRAC still
+// rests on the boundary point nearest the target; DARAC still oscillates. Measured: HDRAC 79.39 mm from
+// the target, |qd| < 1e-5 rad/s at 8 s; DARAC's joint speeds above 1 rad/s in the last second.
+START_TEST(t_scale_example2) {
+  const Vec3 from(-0.1, 0.2, 0.8), target(-0.05, 0.05, 0.8);
+  const Vec3 nearest(-0.1501 / std::sqrt(2.0), 0.1501 / std::sqrt(2.0), 0.8);
+  const Vec6 effort = model().effort_limits();
+  ControllerConfig h = cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Position), d = h;
+  d.scheme = Scheme::DARAC;
+  h.limits = d.limits = Limits::Scale;
+  const auto hd = run_example(h, Task::Position, from, target, 8.0);
+  const auto da = run_example(d, Task::Position, from, target, 8.0);
+  const IdealSimSample& end = hd.back();
+  ck_assert_msg((end.diag.controlled_point - nearest).norm() < 5e-4, "HDRAC rests %g m from the boundary point",
+                (end.diag.controlled_point - nearest).norm());
+  ck_assert_msg(end.qd.norm() < 1e-3, "HDRAC |qd| %g", end.qd.norm());
+  bool scaled = false;
+  for (const auto& x : hd) {
+    for (int i = 0; i < 6; ++i)
+      ck_assert_msg(std::fabs(x.diag.torque[i]) <= effort[i], "t %g tau%d %.17g > %.17g", x.t, i + 1,
+                    x.diag.torque[i], effort[i]);
+    scaled = scaled || x.diag.limits.scale[2] < 1.0;
+  }
+  ck_assert(scaled);
+  double vmax = 0;
+  for (const auto& x : da)
+    if (x.t >= 7.0) vmax = std::max(vmax, x.qd.head<3>().norm());
+  ck_assert_msg(vmax > 1.0, "DARAC max |qd| in the last second %g", vmax);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create(name);
@@ -844,6 +1036,8 @@ int main() {
   srunner_add_suite(sr, make("examples", {t_example2, t_example3, t_example4, t_example5}));
   srunner_add_suite(sr, make("realtime", {t_no_allocation, t_determinism}));
   srunner_add_suite(sr, make("errors", {t_bad_input, t_bad_config, t_initial_pose}));
+  srunner_add_suite(sr, make("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law,
+                                        t_scale_example2}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);

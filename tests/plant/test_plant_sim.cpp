@@ -428,11 +428,18 @@ START_TEST(validation_rules) {
   for (int i = 0; i < 6; ++i) big.torque[size_t(i)] = -1.5 * lim[i];
   ck_assert(check(v, encode(big), 10, 9, tau, c) == Verdict::Apply && c);
   for (int i = 0; i < 6; ++i) ck_assert(tau[i] == -lim[i]);
-  // ... but ten times beyond, or 1e308, is implausible: rejected in every mode, answered state or not.
+  // ... however far beyond: a real drive saturates (the paper's law asks up to ~57x on joint 1) ...
+  joint_torque_t far = cmd(10);
+  far.torque[0] = 60.0 * lim[0];
+  far.torque[4] = -1e6;
+  ck_assert(check(v, encode(far), 10, 9, tau, c) == Verdict::Apply && c);
+  ck_assert(tau[0] == lim[0] && tau[4] == -lim[4]);
+  // ... but 1e308 (beyond 1e7 N m, a value no law produces) is implausible: rejected in every mode,
+  // answered state or not.
   joint_torque_t absurd = cmd(10);
   absurd.torque[4] = 1e308;
   ck_assert(check(v, encode(absurd), 10, 10, tau, c) == Verdict::OverLimit);
-  absurd.torque[4] = -10.5 * lim[4];
+  absurd.torque[4] = -2e7;
   ck_assert(check(v, encode(absurd), 10, 9, tau, c) == Verdict::OverLimit);
   // Rejected when rejecting; left alone when limits are not enforced, up to 1e7 N m.
   ck_assert(check(vr, encode(big), 10, 9, tau, c) == Verdict::OverLimit);
@@ -444,8 +451,8 @@ START_TEST(validation_rules) {
   CommandValidator fresh(lim, true, false, 32);
   ck_assert(check(fresh, encode(cmd(0)), 0, -1, tau, c) == Verdict::BadUtime);
   const CommandCounters& k = v.counters();
-  ck_assert_int_eq(k.received, 14);
-  ck_assert_int_eq(k.applied, 3);
+  ck_assert_int_eq(k.received, 15);
+  ck_assert_int_eq(k.applied, 4);
   ck_assert_int_eq(k.duplicates, 1);
   ck_assert_int_eq(k.bad_seq, 2);
   ck_assert_int_eq(k.num_joints, 1);
@@ -453,7 +460,7 @@ START_TEST(validation_rules) {
   ck_assert_int_eq(k.undecodable, 2);
   ck_assert_int_eq(k.bad_utime, 1);
   ck_assert_int_eq(k.over_limit, 2);
-  ck_assert_int_eq(k.clipped, 1);
+  ck_assert_int_eq(k.clipped, 2);
   ck_assert_int_eq(k.rejected(), 10);
   ck_assert_int_eq(vr.counters().over_limit, 1);
   ck_assert_int_eq(vi.counters().over_limit, 1);

@@ -36,6 +36,10 @@ SCHEMES = ("rac", "darac", "drrac", "hdrac")
 VARIANTS = ("dddlsm", "svd", "dlsm")
 TASKS = ("position", "pose")
 DAMPINGS = ("rho1", "rho2", "rho3", "rho4")
+ACTUATORS = {
+    "ideal": ("plant.enforce_torque_limits=false", "controller.limits=ignore"),
+    "real": ("plant.enforce_torque_limits=true", "plant.torque_limit_action=clip", "controller.limits=scale"),
+}
 
 
 def parser():
@@ -48,6 +52,13 @@ def parser():
     p.add_argument("--variant", choices=VARIANTS)
     p.add_argument("--task", choices=TASKS)
     p.add_argument("--damping", choices=DAMPINGS)
+    p.add_argument("--actuators", choices=ACTUATORS,
+                   help="ideal: the paper's ideal actuators (the plant applies any torque, the controller runs "
+                        "the paper's law: plant.enforce_torque_limits=false, controller.limits=ignore); real: "
+                        "the plant clips every torque at the URDF's effort (counted) and the controller runs "
+                        "the limit-aware law (plant.enforce_torque_limits=true, plant.torque_limit_action=clip, "
+                        "controller.limits=scale). Default: as the scenario says. --set comes after it, so "
+                        "'--actuators real --set controller.limits=ignore' is the paper's law on clipping drives")
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate; sets controller.period = 1/HZ")
     p.add_argument("--duration", type=float, metavar="S",
                    help="simulated seconds (lockstep) or wall seconds (real time)")
@@ -96,7 +107,7 @@ def _get(data, path):
 
 
 def overrides(args):
-    sets = []
+    sets = list(ACTUATORS[args.actuators]) if args.actuators else []
     for key, value in (("controller.scheme", args.scheme), ("controller.variant", args.variant),
                        ("controller.task", args.task), ("controller.damping", args.damping)):
         if value is not None:
@@ -155,6 +166,8 @@ def default_log(eff, args):
     for flag in ("variant", "task", "damping"):
         if getattr(args, flag) is not None:
             parts.append(getattr(args, flag))
+    if args.actuators == "real":
+        parts.append("real")
     if args.realtime:
         parts.append("realtime")
     return os.path.join("out", "-".join(parts) + ".lcmlog")

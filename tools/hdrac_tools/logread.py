@@ -115,7 +115,7 @@ class Log:
         self.timing = {}
         self.plant_status = {}
         self.configs = []          # dicts: utime, recv, source, text, data (parsed, or None)
-        self.status_strings = {}   # scheme, variant, damping, task of the last status
+        self.status_strings = {}   # scheme, variant, damping, task, limits of the last status
 
     @property
     def label(self):
@@ -247,7 +247,7 @@ def read_log(path, prefix=None, progress_label=None):
             setattr(log, TABLES[name], _table(path, prefix + name, cls, msgs))
     if decoded["HDRAC_STATUS"]:
         last = decoded["HDRAC_STATUS"][-1][1]
-        log.status_strings = {k: getattr(last, k, None) for k in ("scheme", "variant", "damping", "task")}
+        log.status_strings = {k: getattr(last, k, None) for k in ("scheme", "variant", "damping", "task", "limits")}
     for recv, m in decoded["HDRAC_CONFIG"]:
         log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
                             "data": _decode_config_text(m.text)})

@@ -23,10 +23,19 @@ run a few periods after it), or at the end of the log when no configuration says
 - overruns: missed control periods, the largest `overruns` in HDRAC_STATUS or HDRAC_TIMING (cumulative).
 - compute_ns, latency_ns, lateness_ns: p50/p99 (numpy's linear interpolation)/max/mean over the ticks,
   from HDRAC_TIMING when the log has it, else compute_ns from HDRAC_STATUS.
+- Limits (the URDF's effort and velocity of the robot the log's HDRAC_CONFIG names): commands_clipped, the
+  plant's count of commands it clipped at an effort (last HDRAC_PLANT_STATUS); peak_torque_over_effort, per
+  joint max |tau_commanded| / effort over HDRAC_COMMAND; peak_applied_torque_over_effort, the same of the
+  states' torque_applied; peak_speed_over_velocity, per joint max |qdot| / velocity over HDRAC_STATE;
+  limit_scale_min: per level (hold, brake, pull) the smallest factor of the limit-aware law in
+  HDRAC_STATUS, limit_scaled_ticks the statuses with any factor below 1, limit_infeasible_ticks those
+  flagged LIMIT_INFEASIBLE.
 """
 import numpy as np
 
 from .logread import lookup
+from .paths import ToolError
+from .robot import log_limits
 
 # Radius of the N = 0 circle about the z-axis: d2 - d3 of Figure 3 (0.2435 - 0.0934 m).
 N0_CIRCLE_RADIUS_M = 0.1501
@@ -90,6 +99,40 @@ def config_duration(log):
     ctl = log.config("controller")
     dur = lookup(ctl, "duration") if ctl is not None else None
     return float(dur) if isinstance(dur, (int, float)) and not isinstance(dur, bool) and dur > 0 else None
+
+
+LIMIT_INFEASIBLE = 1  # controller_status_t.LIMIT_INFEASIBLE
+
+
+def _peak_over(values, limits):
+    if values is None or not len(values) or not limits:
+        return None
+    peak = np.abs(np.asarray(values, dtype=float)).max(axis=0)
+    return [float(p / lim) if lim > 0 else None for p, lim in zip(peak, limits)]
+
+
+def _limit_figures(log, out, st, cm, ss):
+    try:
+        chain = log_limits(log)
+    except ToolError as e:
+        out["limits_error"] = str(e)
+        chain = []
+    effort = [j["effort"] for j in chain]
+    velocity = [j["velocity"] for j in chain]
+    out["effort_limits_Nm"] = effort
+    out["velocity_limits_rad_s"] = velocity
+    out["limits"] = lookup(log.config("controller") or {}, "controller.limits") or (
+        log.status_strings.get("limits") or "ignore")
+    out["enforce_torque_limits"] = bool(lookup(log.config("plant") or {}, "plant.enforce_torque_limits"))
+    out["commands_clipped"] = int(out.get("plant_status", {}).get("clipped", 0))
+    out["peak_torque_over_effort"] = _peak_over(cm.get("torque") if cm else None, effort)
+    out["peak_applied_torque_over_effort"] = _peak_over(st.get("torque_applied") if st else None, effort)
+    out["peak_speed_over_velocity"] = _peak_over(st.get("velocity") if st else None, velocity)
+    if ss and "limit_scale" in ss and len(ss["limit_scale"]):
+        sc = ss["limit_scale"]
+        out["limit_scale_min"] = [float(x) for x in sc.min(axis=0)]
+        out["limit_scaled_ticks"] = int(np.count_nonzero((sc < 1.0).any(axis=1)))
+        out["limit_infeasible_ticks"] = int(np.count_nonzero(ss["limit_flags"] & LIMIT_INFEASIBLE))
 
 
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
@@ -204,6 +247,8 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["states_unanswered"] = int(sum(1 for s in set(seq.tolist()) if s not in answered))
     else:
         out["joint_speed_rms_last_1s_rad_s"] = None
+
+    _limit_figures(log, out, st, cm, ss)
 
     out["messages"] = dict(sorted(log.counts.items()))
     if log.undecodable:

@@ -45,6 +45,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   common::prepare(logged, 6);
   common::prepare(cmd, 6);
   hdrac::controller_status_t status;
+  common::prepare(status, 6);
   hdrac::config_t config;
   bool saw_config = false;
 

@@ -63,7 +63,7 @@ std::string validate(const robot::Model& m, const ControllerConfig& c, const Vec
 }
 
 Controller::Controller(robot::Model model, const ControllerConfig& config, const Vec3& gravity)
-    : model_(std::move(model)), config_(config), gravity_(gravity) {
+    : model_(std::move(model)), config_(config), gravity_(gravity), limits_(JointLimits::of(model_)) {
   const std::string why = validate(model_, config_, gravity_);
   if (!why.empty()) throw ConfigError(why);
 }
@@ -96,8 +96,21 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
   d.ee_orientation = robot::quaternion_from_rotation(k.tool.R);
   d.wrist_center = k.wrist_center;
   Vec6 qdd;
-  const Status s = task_law(model_, config_, in, q_d, t, qdd, d);
-  return finish_tick(s, qdd, robot::inverse_dynamics(model_, in.q, in.qd, qdd, gravity_), out);
+  if (config_.limits == Limits::Ignore) {
+    const Status s = task_law(model_, config_, in, q_d, t, qdd, d);
+    return finish_tick(s, qdd, robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_), out);
+  }
+  LawParts parts;
+  const Status s = task_law(model_, config_, in, q_d, t, qdd, d, &parts);
+  const Vec6 f = robot::inverse_dynamics(model_, k, in.qd, Vec6::Zero(), gravity_);
+  Vec6 tau_part[kLimitParts];
+  for (int i = 0; i < kLimitParts; ++i)
+    tau_part[i] = (parts.qdd[i].array() == 0.0).all()
+                      ? Vec6::Zero()
+                      : robot::inverse_dynamics(model_, k, Vec6::Zero(), parts.qdd[i], Vec3::Zero());
+  Vec6 tau;
+  scale_to_limits(limits_, config_.period, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits);
+  return finish_tick(s, qdd, tau, out);
 }
 
 }  // namespace hdrac::control

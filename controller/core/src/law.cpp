@@ -27,34 +27,42 @@ double scheme_rho_r(Scheme s, double sigma_min, const ControllerConfig& c) {
 }
 
 // svd / dlsm: qdd = sum_i [s_i/(s_i^2+r_i^2) (u_i^T a) - rho_r r_i^2/(s_i^2+r_i^2) (v_i^T qd)] v_i,
-// i.e. (23) with each direction's own rho (svd) or one rho (dlsm); RAC has r_i = 0, rho_r = 0.
+// i.e. (23) with each direction's own rho (svd) or one rho (dlsm); RAC has r_i = 0, rho_r = 0. The settings
+// are fixed once per tick; solve() is linear in (a, rho_r qd), so the limit-aware law calls it once per part.
 template <int n>
-LawResult svd_law(const ControllerConfig& c, const Eigen::JacobiSVD<Eigen::Matrix<double, n, n>>& svd,
-                  const Eigen::Matrix<double, n, 1>& a, const Eigen::Matrix<double, n, 1>& qd,
-                  Eigen::Matrix<double, n, 1>& qdd) {
+struct SvdLaw {
+  using Vec = Eigen::Matrix<double, n, 1>;
+  const Eigen::JacobiSVD<Eigen::Matrix<double, n, n>>& svd;
   LawResult r;
-  const auto& s = svd.singularValues();
-  r.sigma_min = s[n - 1];
-  const bool damped = c.scheme != Scheme::RAC;
-  const double rho_min = damped ? damping_factor(c.damping, c.damping_params, r.sigma_min) : 0.0;
-  r.rho = r.rho_M = rho_min;
-  r.rho_r = scheme_rho_r(c.scheme, r.sigma_min, c);
-  if (!damped && !(r.sigma_min >= kRacSingularTolerance)) {
-    r.singular = true;
-    return r;
+  double rho_i[n] = {};
+
+  // active false (the dddlsm form, which only reports the singular values): no settings computed
+  SvdLaw(const ControllerConfig& c, const Eigen::JacobiSVD<Eigen::Matrix<double, n, n>>& svd_, bool active)
+      : svd(svd_) {
+    if (!active) return;
+    const auto& s = svd.singularValues();
+    r.sigma_min = s[n - 1];
+    const bool damped = c.scheme != Scheme::RAC;
+    const double rho_min = damped ? damping_factor(c.damping, c.damping_params, r.sigma_min) : 0.0;
+    r.rho = r.rho_M = rho_min;
+    r.rho_r = scheme_rho_r(c.scheme, r.sigma_min, c);
+    if (!damped && !(r.sigma_min >= kRacSingularTolerance)) r.singular = true;
+    for (int i = 0; i < n; ++i)
+      if (damped) rho_i[i] = c.variant == Variant::SVD ? damping_factor(c.damping, c.damping_params, s[i]) : rho_min;
   }
-  const auto& U = svd.matrixU();
-  const auto& V = svd.matrixV();
-  qdd.setZero();
-  for (int i = 0; i < n; ++i) {
-    double rho_i = 0.0;
-    if (damped) rho_i = c.variant == Variant::SVD ? damping_factor(c.damping, c.damping_params, s[i]) : rho_min;
-    const double coef = damped_inverse(s[i], rho_i) * U.col(i).dot(a) -
-                        r.rho_r * damped_share(s[i], rho_i) * V.col(i).dot(qd);
-    qdd += coef * V.col(i);
+
+  void solve(const Vec& a, const Vec& qd, double rho_r, Vec& qdd) const {
+    const auto& s = svd.singularValues();
+    const auto& U = svd.matrixU();
+    const auto& V = svd.matrixV();
+    qdd.setZero();
+    for (int i = 0; i < n; ++i) {
+      const double coef = damped_inverse(s[i], rho_i[i]) * U.col(i).dot(a) -
+                          rho_r * damped_share(s[i], rho_i[i]) * V.col(i).dot(qd);
+      qdd += coef * V.col(i);
+    }
   }
-  return r;
-}
+};
 
 DirectionDamping direction_damping(const ControllerConfig& c, const robot::Singularity& sg, bool with_s5) {
   DirectionDamping d;
@@ -97,7 +105,7 @@ Status check_input(const Input& in, Vec4& q_d) noexcept {
 }
 
 Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& in, const Vec4& q_d,
-                const TaskKinematics& k, Vec6& qdd, Diagnostics& d) noexcept {
+                const TaskKinematics& k, Vec6& qdd, Diagnostics& d, LawParts* parts) noexcept {
   d.target_position = in.target_position;
   d.target_orientation = q_d;
   robot::Singularity sg;
@@ -107,6 +115,7 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
   d.S5 = sg.S5;
 
   qdd = Vec6::Zero();
+  if (parts) *parts = LawParts();
   LawResult law;
   Status status = Status::Ok;
   const bool dd = c.variant == Variant::DDDLSM;
@@ -127,21 +136,32 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
       eps.tail<3>() = e;
       d.orientation_error = theta;
     }
-    const Vec6 a = in.desired_acceleration + c.kd * (in.desired_velocity - v) + c.kp * eps - k.jdqd;
     const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
     copy_singular_values(svd.singularValues().data(), 6, d);
-    if (dd) {
-      law = dd_settings(c, sg, true);
-      if (!law.singular) {
+    const SvdLaw<6> sl(c, svd, !dd);
+    if (dd) law = dd_settings(c, sg, true);
+    else law = sl.r;
+    // (44)-(52): qdd = xi - rho_r qd with xi the degenerated-direction solve of abar = Js-frame (a + rho_r v)
+    const auto solve = [&](const Vec6& a, double rho_r, Vec6& out) {
+      if (dd) {
         Vec6 abar;
-        abar.head<3>() = k.R03.transpose() * (a.head<3>() + law.rho_r * v.head<3>());
-        abar.tail<3>() = k.R05.transpose() * (a.tail<3>() + law.rho_r * v.tail<3>());
+        abar.head<3>() = k.R03.transpose() * (a.head<3>() + rho_r * v.head<3>());
+        abar.tail<3>() = k.R05.transpose() * (a.tail<3>() + rho_r * v.tail<3>());
         Vec6 xi;
         dddlsm_solve_pose(m.puma, in.q, abar, {law.rho_M, law.rho_N, law.rho_S5}, xi);
-        qdd = xi - law.rho_r * in.qd;
+        out = xi - rho_r * in.qd;
+      } else {
+        sl.solve(a, in.qd, rho_r, out);
       }
-    } else {
-      law = svd_law<6>(c, svd, a, in.qd, qdd);
+    };
+    if (!law.singular) {
+      if (!parts) {
+        const Vec6 a = in.desired_acceleration + c.kd * (in.desired_velocity - v) + c.kp * eps - k.jdqd;
+        solve(a, law.rho_r, qdd);
+      } else {
+        solve(-(c.kd * v) - k.jdqd, law.rho_r, parts->qdd[kBrake]);
+        solve(in.desired_acceleration + c.kd * in.desired_velocity + c.kp * eps, 0.0, parts->qdd[kPull]);
+      }
     }
     const Mat6 A = J.transpose() * J + law.rho * law.rho * Mat6::Identity();
     d.lyapunov = 0.5 * c.kp * eps.head<3>().squaredNorm() +
@@ -155,23 +175,41 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     const Vec3 qd3 = in.qd.head<3>();
     const Vec3 v = J * qd3;
     const Vec3 eps = in.target_position - k.wrist_center;
-    const Vec3 a = in.desired_acceleration.head<3>() + c.kd * (in.desired_velocity.head<3>() - v) + c.kp * eps - jdqd;
     const Eigen::JacobiSVD<Mat3> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
     copy_singular_values(svd.singularValues().data(), 3, d);
-    Vec3 qdd3 = Vec3::Zero();
-    if (dd) {
-      law = dd_settings(c, sg, false);
-      if (!law.singular) {
-        const Vec3 abar = k.R03.transpose() * (a + law.rho_r * v);
+    const SvdLaw<3> sl(c, svd, !dd);
+    if (dd) law = dd_settings(c, sg, false);
+    else law = sl.r;
+    const auto solve = [&](const Vec3& a, double rho_r, Vec3& out) {
+      if (dd) {
+        const Vec3 abar = k.R03.transpose() * (a + rho_r * v);
         Vec3 xi;
         dddlsm_solve_position(m.puma, in.q, abar, {law.rho_M, law.rho_N, 0.0}, xi);
-        qdd3 = xi - law.rho_r * qd3;
+        out = xi - rho_r * qd3;
+      } else {
+        sl.solve(a, qd3, rho_r, out);
       }
+    };
+    // joints 4-6: a PD on the hold posture with the task's gains
+    const Vec3 hold = c.kp * (in.hold_q456 - in.q.tail<3>()) - c.kd * in.qd.tail<3>();
+    if (!parts) {
+      Vec3 qdd3 = Vec3::Zero();
+      if (!law.singular) {
+        const Vec3 a = in.desired_acceleration.head<3>() + c.kd * (in.desired_velocity.head<3>() - v) + c.kp * eps - jdqd;
+        solve(a, law.rho_r, qdd3);
+      }
+      qdd.head<3>() = qdd3;
+      qdd.tail<3>() = hold;
     } else {
-      law = svd_law<3>(c, svd, a, qd3, qdd3);
+      parts->qdd[kHold].tail<3>() = hold;
+      if (!law.singular) {
+        Vec3 brake, pull;
+        solve(-(c.kd * v) - jdqd, law.rho_r, brake);
+        solve(in.desired_acceleration.head<3>() + c.kd * in.desired_velocity.head<3>() + c.kp * eps, 0.0, pull);
+        parts->qdd[kBrake].head<3>() = brake;
+        parts->qdd[kPull].head<3>() = pull;
+      }
     }
-    qdd.head<3>() = qdd3;
-    qdd.tail<3>() = c.kp * (in.hold_q456 - in.q.tail<3>()) - c.kd * in.qd.tail<3>();
     const Mat3 A = J.transpose() * J + law.rho * law.rho * Mat3::Identity();
     d.lyapunov = 0.5 * c.kp * eps.squaredNorm() + 0.5 * qd3.dot(A * qd3);
   }
@@ -184,7 +222,16 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
   d.rho_r = law.rho_r;
 
   if (law.singular) status = Status::Singular;
-  if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
+  if (parts) {
+    for (const Vec6& p : parts->qdd) qdd += p;
+    if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
+    if (status != Status::Ok) {  // brake: all of it in the brake part
+      *parts = LawParts();
+      parts->qdd[kBrake] = -c.kd * in.qd;
+    }
+  } else if (status == Status::Ok && !qdd.allFinite()) {
+    status = Status::NonFiniteOutput;
+  }
   if (status != Status::Ok) qdd = -c.kd * in.qd;  // brake
   return status;
 }

@@ -13,18 +13,24 @@ enum class Variant { DDDLSM, SVD, DLSM };
 enum class Task { Position, Pose };
 enum class Damping { Rho1, Rho2, Rho3, Rho4 };
 enum class OrientationError { Theta, TanHalf, Sin, SinHalf };
+// ignore: the paper's law, which assumes ideal actuators. scale: the limit-aware law, which scales the parts
+// of qdd* (hold, brake, pull toward the target, in that order of priority) so that no torque exceeds the
+// URDF's effort and no joint speed its velocity limit at the next sample.
+enum class Limits { Ignore, Scale };
 
 const char* to_string(Scheme);
 const char* to_string(Variant);
 const char* to_string(Task);
 const char* to_string(Damping);
 const char* to_string(OrientationError);
+const char* to_string(Limits);
 // Parse a name; return false on an unknown one.
 bool parse(const std::string&, Scheme&);
 bool parse(const std::string&, Variant&);
 bool parse(const std::string&, Task&);
 bool parse(const std::string&, Damping&);
 bool parse(const std::string&, OrientationError&);
+bool parse(const std::string&, Limits&);
 
 // Parameters of one damping shape as a function of a singular value or singularity parameter s >= 0:
 //   rho1: rho_max                                  (fixed)
@@ -53,6 +59,7 @@ struct ControllerConfig {
   Damping damping = Damping::Rho2;
   DampingParams damping_params;
   OrientationError orientation_error = OrientationError::Sin;
+  Limits limits = Limits::Ignore;
   double period = 0.003;   // control period Delta t, s
   double kp = 64.0;        // K_P = kp I
   double kd = 16.0;        // K_D = kd I

@@ -7,6 +7,7 @@
 // decoding allocates nothing).
 #pragma once
 
+#include <hdrac/controller_status_t.hpp>
 #include <hdrac/joint_state_t.hpp>
 #include <hdrac/joint_torque_t.hpp>
 
@@ -24,6 +25,7 @@ const char* to_string(DecodeResult);
 // Reserves the arrays of a message for `n` joints and sets num_joints = n (call at setup).
 void prepare(hdrac::joint_state_t& m, int n);
 void prepare(hdrac::joint_torque_t& m, int n);
+void prepare(hdrac::controller_status_t& m, int n);
 
 DecodeResult decode_joint_state(const Received& rx, int expected_joints, hdrac::joint_state_t& out);
 DecodeResult decode_joint_torque(const Received& rx, int expected_joints, hdrac::joint_torque_t& out);

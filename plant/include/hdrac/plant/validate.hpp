@@ -5,12 +5,11 @@
 //   4. a state_seq that answers no recent state: newer than the newest state, or older than `window`;
 //   5. a utime that is not the answered state's: a command echoes the utime of the state it answers
 //      (CONTRACT.md); one more than kUtimeTolerance off is inconsistent (a stray or forged packet);
-//   6. an implausible torque, rejected in every mode as over-limit: beyond kImplausibleFactor times the
-//      URDF effort when limits are enforced (a corrupt command, not a saturating controller), or beyond
-//      kImplausibleTorque N m with ideal actuators;
+//   6. an implausible torque, rejected in every mode as over-limit: beyond kImplausibleTorque N m, a value
+//      no control law produces (1e308, a corrupt packet); a large but honest request is not implausible;
 //   7. a valid answer to a state already answered (after a resend, or a copy): a Duplicate, ignored;
-//   8. beyond the URDF effort, only when plant.enforce_torque_limits: clipped (sign kept), or rejected when
-//      torque_limit_action = reject.
+//   8. beyond the URDF effort, only when plant.enforce_torque_limits: clipped (sign kept) however far beyond
+//      (a real drive saturates), or rejected when torque_limit_action = reject.
 // Every packet gets exactly one verdict and one counter; none is applied raw.
 #pragma once
 
@@ -41,8 +40,7 @@ struct CommandCounters {
 };
 
 constexpr int64_t kUtimeTolerance = 1000000;   // us: a command's utime within 1 s of its state's
-constexpr double kImplausibleFactor = 10.0;     // x effort, when limits are enforced
-constexpr double kImplausibleTorque = 1e7;      // N m, with ideal actuators (the paper's worst is ~3e4)
+constexpr double kImplausibleTorque = 1e7;      // N m (the paper's ideal-actuator worst is ~3e4)
 
 class CommandValidator {
  public:

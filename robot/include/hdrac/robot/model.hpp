@@ -67,6 +67,7 @@ struct Model {
   static Model from_urdf_string(const std::string& xml, const std::string& source_name);
 
   Vec6 effort_limits() const;
+  Vec6 velocity_limits() const;
   Vec6 lower_limits() const;
   Vec6 upper_limits() const;
 };
@@ -103,6 +104,8 @@ Singularity singularity(const PumaGeometry& g, const Vec6& q);
 
 // Recursive Newton-Euler: tau = M(q) qdd + f(q, qd), gravity g (base frame, m/s^2) included.
 Vec6 inverse_dynamics(const Model& m, const Vec6& q, const Vec6& qd, const Vec6& qdd, const Vec3& gravity);
+// The same on the frames of q already computed by forward_kinematics (bit-identical to the call above).
+Vec6 inverse_dynamics(const Model& m, const Kinematics& k, const Vec6& qd, const Vec6& qdd, const Vec3& gravity);
 // M(q), symmetric positive definite.
 Mat6 mass_matrix(const Model& m, const Vec6& q);
 // qdd = M(q)^-1 (tau - f(q, qd)).

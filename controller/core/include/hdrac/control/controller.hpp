@@ -15,10 +15,13 @@
 // Tasks: pose (tool frame, 6x6); position (the wrist centre by joints 1-3; joints 4-6 held by a PD on
 // hold_q456 with the task's gains kp, kd).
 // Computed torque (4): tau = M(q) qdd* + f(q, qd), by the model's Newton-Euler routine.
+// Limits (controller.limits): ignore, the paper's law as above; scale, the same law with qdd*'s parts scaled
+// to keep the URDF's effort and velocity limits (limits.hpp): tau = f + sum_k s_k M qdd_k.
 #pragma once
 
 #include <Eigen/Dense>
 #include <hdrac/common/config.hpp>
+#include <hdrac/control/limits.hpp>
 #include <hdrac/robot/model.hpp>
 #include <stdexcept>
 #include <string>
@@ -78,6 +81,7 @@ struct Diagnostics {
   double lyapunov = 0;                   // (32) with the reported rho, over the task joints
   Vec6 qdd = Vec6::Zero();               // = Output::qdd
   Vec6 torque = Vec6::Zero();            // = Output::tau
+  LimitReport limits;                    // the limit-aware law's factors (1, 1, 1 with limits ignore)
 };
 
 struct Output {
@@ -104,6 +108,7 @@ class Controller {
   robot::Model model_;
   ControllerConfig config_;
   Vec3 gravity_;
+  JointLimits limits_;
 };
 
 // Threshold below which RAC reports Status::Singular instead of dividing.

@@ -6,6 +6,7 @@
 //   TaskKinematics k = ...;                                    // from any kinematics provider, at in.q
 //   Status s = task_law(model, config, in, q_d, k, qdd, out.diag);  // qdd* (the brake on a bad status)
 //   s = finish_tick(s, qdd, tau_of(qdd), out);                 // tau = M qdd* + f from any RNEA
+// The limit-aware law passes a LawParts to task_law and scales the parts (limits.hpp) before finish_tick.
 #pragma once
 
 #include <hdrac/control/controller.hpp>
@@ -24,14 +25,22 @@ struct TaskKinematics {
   Vec6 jdqd = Vec6::Zero();
 };
 
+// qdd* = hold + brake + pull (limits.hpp): the parts the limit-aware law scales.
+enum LawPart { kHold = 0, kBrake = 1, kPull = 2 };
+struct LawParts {
+  Vec6 qdd[3] = {Vec6::Zero(), Vec6::Zero(), Vec6::Zero()};
+};
+
 // BadInput on a non-finite input or a target quaternion of (near) zero norm; else Ok and q_d normalised.
 Status check_input(const Input& in, Vec4& q_d) noexcept;
 
 // The task error, a* of (7) and the scheme's solve in the configured form; the position task's joints 4-6
 // by their PD. Writes qdd* (on a bad status the brake -kd qd) and every diagnostic except ee_position,
-// ee_orientation, wrist_center, qdd and torque.
+// ee_orientation, wrist_center, qdd, torque and the limit fields. With parts, also writes qdd* split into
+// its parts (on a bad status all of the brake in parts->qdd[kBrake]); qdd is then their sum. Without, qdd
+// is the paper's law as one expression (bit for bit what the goldens hold).
 Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& in, const Vec4& q_d,
-                const TaskKinematics& k, Vec6& qdd, Diagnostics& d) noexcept;
+                const TaskKinematics& k, Vec6& qdd, Diagnostics& d, LawParts* parts = nullptr) noexcept;
 
 // With the computed torque of qdd: a non-finite torque zeroes the command (NonFiniteOutput); fills out's
 // qdd, tau and their diagnostics. Returns the tick's status.
