@@ -157,6 +157,9 @@ class Log:
         out = {}
         for key in ("scheme", "variant", "damping", "task"):
             out[key] = lookup(ctl, "controller." + key, key) or self.status_strings.get(key) or None
+        out["limits"] = lookup(ctl, "controller.limits") or self.status_strings.get("limits") or "ignore"
+        enforce = lookup(plant, "plant.enforce_torque_limits")
+        out["actuators"] = "real" if enforce is True else "ideal"
         out["name"] = lookup(ctl, "name") or lookup(plant, "name")
         mode = lookup(ctl, "mode") or lookup(plant, "mode")
         if mode is None and len(self.plant_status.get("mode", ())):

@@ -5,8 +5,9 @@ import numpy as np
 
 from .metrics import N0_CIRCLE_RADIUS_M, TOUCH_ENTER_M
 from .paths import ToolError
+from .robot import log_limits
 
-FIGURES = ("xy_path", "position_error", "wrist_joints", "singularity", "torques")
+FIGURES = ("xy_path", "position_error", "wrist_joints", "singularity", "torques", "limits")
 
 
 def _pyplot():
@@ -21,10 +22,12 @@ def labels(logs):
     """One label per log from its HDRAC_CONFIG: "scheme / damping", plus what else tells the logs apart."""
     descs = [log.describe() for log in logs]
     keys = ["scheme", "damping"]
-    for extra in ("variant", "task", "name", "mode"):
+    for extra in ("variant", "task", "name", "mode", "actuators", "limits"):
         if len({d[extra] for d in descs}) > 1:
             keys.append(extra)
-    out = [" / ".join(str(d[k]) for k in keys if d[k] is not None) or log.label
+    def part(d, k):
+        return {"actuators": f"{d[k]} actuators", "limits": f"limits {d[k]}"}.get(k, str(d[k]))
+    out = [" / ".join(part(d, k) for k in keys if d[k] is not None) or log.label
            for d, log in zip(descs, logs)]
     if len(set(out)) < len(out):
         out = [f"{lab} ({log.label})" for lab, log in zip(out, logs)]
@@ -172,22 +175,95 @@ def fig_singularity(logs, names, path, plt):
     return _finish(fig, path, plt)
 
 
+def _limits(log, key):
+    try:
+        return [j[key] for j in log_limits(log)]
+    except ToolError:
+        return []
+
+
 def fig_torques(logs, names, path, plt):
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    """Each joint's commanded torque (applied, without commands), with the URDF's ±effort."""
+    n = max((log.state["torque_applied"].shape[1] for log in logs), default=6)
+    rows = (n + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 2.6 * rows + 0.2), sharex=True, squeeze=False)
+    efforts = {}
     for i, (log, name) in enumerate(zip(logs, names)):
         if log.has("command"):
             t, tau, what = log.command_time(), log.command["torque"], "commanded"
         else:
             t, tau, what = log.state_time(), log.state["torque_applied"], "applied"
-        for j in range(min(6, tau.shape[1])):
+        for j in range(min(n, tau.shape[1])):
             axes.flat[j].plot(t, tau[:, j], color=f"C{i}", lw=1, label=f"{name} ({what})")
+        for j, e in enumerate(_limits(log, "effort")):
+            efforts.setdefault(j, set()).add(e)
     for j, ax in enumerate(axes.flat):
+        if j >= n:
+            ax.set_visible(False)
+            continue
         ax.set_ylabel(f"τ{j + 1} (N·m)")
         ax.set_title(f"Joint {j + 1} torque")
+        for e in sorted(efforts.get(j, ())):
+            if e > 0:
+                # the paper's ideal actuators may ask far beyond it: keep the line, not the scale, in view
+                ax.axhline(e, color="k", ls="--", lw=0.9, label="± effort (URDF)" if j == 0 else None)
+                ax.axhline(-e, color="k", ls="--", lw=0.9)
         ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
     axes.flat[0].legend(fontsize=7)
+    return _finish(fig, path, plt)
+
+
+LEVELS = ("hold", "brake", "pull")
+
+
+def fig_limits(logs, names, path, plt):
+    """The limit-aware law at work: the factor of each part of q̈* (1 = unscaled), and each joint's speed and
+    torque as a share of its limit."""
+    fig, axes = plt.subplots(3, 2, figsize=(12, 8.5), sharex=True)
+    (a_hold, a_brake), (a_pull, a_which), (a_tau, a_qd) = axes
+    kinds = {0: "none", 1: "torque", 2: "speed"}
+    for i, (log, name) in enumerate(zip(logs, names)):
+        c = f"C{i}"
+        t = log.status_time()
+        sc = log.status.get("limit_scale")
+        if sc is not None and len(sc):
+            for ax, k in ((a_hold, 0), (a_brake, 1), (a_pull, 2)):
+                ax.plot(t, sc[:, k], color=c, lw=1, label=name)
+            joint, kind = log.status["limit_joint"][:, 2], log.status["limit_kind"][:, 2]
+            for kd, marker in ((1, "o"), (2, "^")):
+                sel = kind == kd
+                if sel.any():
+                    a_which.plot(t[sel], joint[sel], marker, color=c, ms=3, ls="none",
+                                 label=f"{name}: {kinds[kd]} limit")
+        effort, velocity = _limits(log, "effort"), _limits(log, "velocity")
+        if log.has("command") and effort:
+            tau = np.abs(log.command["torque"])
+            share = (tau[:, :len(effort)] / np.array(effort)[None, :tau.shape[1]]).max(axis=1)
+            a_tau.semilogy(log.command_time(), np.maximum(share, 1e-6), color=c, lw=1, label=name)
+        if log.has("state") and velocity:
+            qd = np.abs(log.state["velocity"])
+            share = (qd[:, :len(velocity)] / np.array(velocity)[None, :qd.shape[1]]).max(axis=1)
+            a_qd.plot(log.state_time(), share, color=c, lw=1, label=name)
+    for ax, k in ((a_hold, 0), (a_brake, 1), (a_pull, 2)):
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel(f"s{k + 1}")
+        ax.set_title(f"Factor of the {LEVELS[k]} part of q̈* (controller.limits: scale)")
+    a_which.set_ylabel("joint")
+    a_which.set_title("Which joint's limit bound the pull")
+    a_tau.axhline(1.0, color="k", ls="--", lw=0.9)
+    a_tau.set_ylabel("max_i |τ_i| / effort_i")
+    a_tau.set_title("Largest commanded torque over its effort")
+    a_qd.axhline(1.0, color="k", ls="--", lw=0.9)
+    a_qd.set_ylabel("max_i |q̇_i| / velocity_i")
+    a_qd.set_title("Largest joint speed over its limit")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     return _finish(fig, path, plt)
 
 
@@ -242,7 +318,8 @@ def write_plots(logs, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     names = labels(logs)
     makers = [("xy_path", fig_xy_path), ("position_error", fig_position_error),
-              ("wrist_joints", fig_wrist_joints), ("singularity", fig_singularity), ("torques", fig_torques)]
+              ("wrist_joints", fig_wrist_joints), ("singularity", fig_singularity), ("torques", fig_torques),
+              ("limits", fig_limits)]
     paths = [make(logs, names, os.path.join(out_dir, f"{key}.png"), plt) for key, make in makers]
     realtime = [i for i, log in enumerate(logs) if log.describe()["mode"] == "realtime"]
     if realtime:
