@@ -260,6 +260,69 @@ void agreement(const robot::Model& m, const std::vector<Sample>& samples, Json& 
       .end_object();
 }
 
+// The limit-aware law's cost: each scheme x form x task with controller.limits: scale against the same tick
+// with ignore, interleaved in blocks; the delta of the p50s is what the scaling adds.
+void limits_cost(const robot::Model& m, const std::vector<Sample>& samples, const std::vector<Combo>& combos,
+                 int64_t ticks, Json& j) {
+  const Vec3 gravity(0, 0, -9.81);
+  const control::JointLimits lim = control::JointLimits::of(m);
+  long allocs = 0;
+  double worst_delta_p50 = -1e9;
+  int64_t scaled_ticks = 0, all_ticks = 0;
+  j.begin_object("limits_scale");
+  j.kv("what", "controller.limits: scale against ignore, same inputs, blocks of 1000 ticks alternating; "
+               "delta = p50(scale) - p50(ignore)");
+  j.begin_array("cases");
+  for (const Combo& cb : combos) {
+    ControllerConfig cfg;
+    cfg.scheme = cb.scheme;
+    cfg.variant = cb.variant;
+    cfg.task = cb.task;
+    const control::Controller paper(m, cfg, gravity);
+    cfg.limits = Limits::Scale;
+    const control::Controller scaled(m, cfg, gravity);
+    std::vector<Input> inputs(samples.size());
+    for (size_t i = 0; i < samples.size(); ++i) fill_input(samples[i], cb.task, inputs[i]);
+    int64_t n_scaled = 0;
+    double worst = 0;  // largest |tau_i| / effort_i: must stay <= 1 unless flagged infeasible
+    for (const Input& in : inputs) {
+      Output o;
+      scaled.step(in, o);
+      if (o.diag.limits.scale[2] < 1.0) ++n_scaled;
+      if (!o.diag.limits.infeasible) worst = std::max(worst, (o.tau.cwiseAbs().cwiseQuotient(lim.effort)).maxCoeff());
+    }
+    scaled_ticks += n_scaled;
+    all_ticks += int64_t(inputs.size());
+    std::vector<int32_t> ti, ts;
+    ti.reserve(size_t(ticks));
+    ts.reserve(size_t(ticks));
+    Output out;
+    for (int64_t start = 0; start < ticks; start += 1000) {
+      const int64_t n = std::min<int64_t>(1000, ticks - start);
+      time_block([&](const Input& in, Output& ot) { paper.step(in, ot); }, inputs, start, n, ti, out);
+      hdrac_alloc_counting(1);
+      const long a0 = hdrac_alloc_count();
+      time_block([&](const Input& in, Output& ot) { scaled.step(in, ot); }, inputs, start, n, ts, out);
+      allocs += hdrac_alloc_count() - a0;
+      hdrac_alloc_counting(0);
+    }
+    const Summary si = summarize(ti), ss = summarize(ts);
+    worst_delta_p50 = std::max(worst_delta_p50, (ss.p50 - si.p50) * 1e-3);
+    j.begin_object();
+    j.kv("scheme", to_string(cb.scheme)).kv("variant", to_string(cb.variant)).kv("task", to_string(cb.task));
+    write_us(j, "ignore", si);
+    write_us(j, "scale", ss);
+    j.kv("delta_p50_us", (ss.p50 - si.p50) * 1e-3).kv("delta_p99_us", (ss.p99 - si.p99) * 1e-3);
+    j.kv("configurations_with_pull_scaled", n_scaled).kv("max_torque_over_effort", worst);
+    j.end_object();
+  }
+  j.end_array();
+  j.kv("max_delta_p50_us", worst_delta_p50);
+  j.kv("share_of_configurations_scaled", all_ticks ? double(scaled_ticks) / double(all_ticks) : 0.0);
+  j.kv("allocations_in_scaled_ticks", int64_t(allocs));
+  j.end_object();
+}
+
 }  // namespace
 
 void section_tick(const Options& o, Json& j) {
@@ -370,6 +433,7 @@ void section_tick(const Options& o, Json& j) {
         .end_object();
     j.kv("max_rel_torque_diff_vs_peer", worst_tau_diff);
     agreement(model, samples, j);
+    limits_cost(model, samples, combos, o.quick ? o.ticks : std::max<int64_t>(o.ticks / 4, 1000), j);
     components(model, samples, o.quick, j);
     j.kv("ok", true);
   } catch (const std::exception& e) {

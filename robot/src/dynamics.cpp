@@ -55,6 +55,44 @@ Vec6 inverse_dynamics(const Model& m, const Kinematics& k, const Vec6& qd, const
   return rnea(m, k, qd, qdd, gravity);
 }
 
+void inverse_dynamics_parts(const Model& m, const Kinematics& k, const Vec6& qd, const Vec3& gravity,
+                            const Vec6* qdd, int n, Vec6& f, Vec6* Mqdd) {
+  // What every pass shares: joint axes, link origins and centres of mass, inertias in the base frame.
+  std::array<Vec3, kDof> z, r, c;
+  std::array<Mat3, kDof> I;
+  Vec3 o_prev = Vec3::Zero();
+  for (int i = 0; i < kDof; ++i) {
+    const Mat3& R = k.frame[i].R;
+    z[i] = R.col(2);
+    r[i] = k.frame[i].p - o_prev;
+    c[i] = R * m.links[i].com;
+    I[i] = R * m.links[i].inertia * R.transpose();
+    o_prev = k.frame[i].p;
+  }
+  f = rnea(m, k, qd, Vec6::Zero(), gravity);
+  for (int p = 0; p < n; ++p) {
+    std::array<Vec3, kDof> alpha, a_com;
+    Vec3 alpha_prev = Vec3::Zero(), a_prev = Vec3::Zero();
+    for (int i = 0; i < kDof; ++i) {
+      const Vec3 a_o = a_prev + alpha_prev.cross(r[i]);
+      alpha[i] = alpha_prev + z[i] * qdd[p][i];
+      a_com[i] = a_o + alpha[i].cross(c[i]);
+      alpha_prev = alpha[i];
+      a_prev = a_o;
+    }
+    Vec3 f_next = Vec3::Zero(), n_next = Vec3::Zero(), r_next = Vec3::Zero();
+    for (int i = kDof - 1; i >= 0; --i) {
+      const Vec3 F = m.links[i].mass * a_com[i];
+      const Vec3 fi = F + f_next;
+      const Vec3 ni = I[i] * alpha[i] + n_next + c[i].cross(F) + r_next.cross(f_next);
+      Mqdd[p][i] = z[i].dot(ni);
+      f_next = fi;
+      n_next = ni;
+      r_next = r[i];
+    }
+  }
+}
+
 Mat6 mass_matrix(const Model& m, const Vec6& q) {
   Kinematics k;
   forward_kinematics(m, q, k);

@@ -12,6 +12,7 @@ function(hdrac_e2e name script)
 endfunction()
 
 hdrac_e2e(example2_lockstep test_example2_lockstep.py)
+hdrac_e2e(real_actuators test_real_actuators.py)
 hdrac_e2e(realtime_1khz test_realtime.py --rate 1000 --duration 4)
 hdrac_e2e(realtime_4khz test_realtime.py --rate 4000 --duration 3 --compare-lockstep)
 hdrac_e2e(watchdog test_watchdog.py)

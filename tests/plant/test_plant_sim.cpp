@@ -297,15 +297,25 @@ START_TEST(initial_state_from_scenarios) {
   const Vec6 q3 = initial_joints(model(), s3);
   robot::forward_kinematics(model(), q3, k);
   ck_assert((k.tool.p - s3.initial.position).norm() < 1e-9);
-  // Example 5: on the N = 0 circle, moved singular_offset off it (outward); |N| grows with the offset.
+  // Example 5 starts on the N = 0 circle itself (|N| only the rounding of the inverse kinematics); a
+  // singular_offset moves it outward, and |N| grows with the offset.
   const Scenario s5 = load_scenario(source_dir() + "/scenarios/example5.yaml");
-  const Vec6 q5 = initial_joints(model(), s5);
-  robot::forward_kinematics(model(), q5, k);
-  const double r = std::hypot(k.wrist_center.x(), k.wrist_center.y());
-  ck_assert_msg(std::abs(r - (std::hypot(s5.initial.position.x(), s5.initial.position.y()) + 1e-4)) < 1e-9, "r %g", r);
-  const double N5 = robot::singularity(model().puma, q5).N;
-  std::printf("example 5 start: N = %.3e m for singular_offset 1e-4 m\n", N5);
-  ck_assert(std::abs(N5) > 1e-3 && std::abs(N5) < 2e-2);  // sqrt(r^2 - e^2) ~ sqrt(2 e 1e-4) = 5.5 mm
+  ck_assert(s5.initial.singular_offset == 0.0);
+  const double e = std::hypot(s5.initial.position.x(), s5.initial.position.y());
+  for (double off : {0.0, 1e-4}) {
+    Scenario s = s5;
+    s.initial.singular_offset = off;
+    const Vec6 q5 = initial_joints(model(), s);
+    robot::forward_kinematics(model(), q5, k);
+    const double r = std::hypot(k.wrist_center.x(), k.wrist_center.y());
+    ck_assert_msg(std::abs(r - (e + off)) < 1e-12, "r %g", r);
+    const double N5 = robot::singularity(model().puma, q5).N;
+    std::printf("example 5 start: N = %.3e m for singular_offset %g m\n", N5, off);
+    if (off == 0.0)
+      ck_assert(std::abs(N5) < 1e-12);
+    else
+      ck_assert(std::abs(N5) > 1e-3 && std::abs(N5) < 2e-2);  // sqrt(r^2 - e^2) ~ sqrt(2 e 1e-4) = 5.5 mm
+  }
   // Joints win over position; out of reach is a one-line error.
   const Vec6 qj = initial_joints(model(), scenario({"initial.joints=[0.1, -0.2, 0.3, 0.4, 0.5, 0.6]"}));
   ck_assert(std::abs(qj[5] - 0.6) < 1e-15);

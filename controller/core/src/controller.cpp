@@ -102,12 +102,8 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
   }
   LawParts parts;
   const Status s = task_law(model_, config_, in, q_d, t, qdd, d, &parts);
-  const Vec6 f = robot::inverse_dynamics(model_, k, in.qd, Vec6::Zero(), gravity_);
-  Vec6 tau_part[kLimitParts];
-  for (int i = 0; i < kLimitParts; ++i)
-    tau_part[i] = (parts.qdd[i].array() == 0.0).all()
-                      ? Vec6::Zero()
-                      : robot::inverse_dynamics(model_, k, Vec6::Zero(), parts.qdd[i], Vec3::Zero());
+  Vec6 f, tau_part[kLimitParts];
+  robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, parts.qdd, kLimitParts, f, tau_part);
   Vec6 tau;
   scale_to_limits(limits_, config_.period, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits);
   return finish_tick(s, qdd, tau, out);

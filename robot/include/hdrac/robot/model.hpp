@@ -106,6 +106,11 @@ Singularity singularity(const PumaGeometry& g, const Vec6& q);
 Vec6 inverse_dynamics(const Model& m, const Vec6& q, const Vec6& qd, const Vec6& qdd, const Vec3& gravity);
 // The same on the frames of q already computed by forward_kinematics (bit-identical to the call above).
 Vec6 inverse_dynamics(const Model& m, const Kinematics& k, const Vec6& qd, const Vec6& qdd, const Vec3& gravity);
+// tau = f + M qdd as parts on the frames of q: f = tau(qd, qdd = 0, gravity) and, for each of the n parts,
+// Mqdd[p] = M qdd[p] (no velocity terms, no gravity). One pass shares the link inertias in the base frame; equal
+// to inverse_dynamics to rounding (not bit for bit).
+void inverse_dynamics_parts(const Model& m, const Kinematics& k, const Vec6& qd, const Vec3& gravity,
+                            const Vec6* qdd, int n, Vec6& f, Vec6* Mqdd);
 // M(q), symmetric positive definite.
 Mat6 mass_matrix(const Model& m, const Vec6& q);
 // qdd = M(q)^-1 (tau - f(q, qd)).
