@@ -22,7 +22,7 @@ if(TARGET hdrac-plant)
 endif()
 target_compile_definitions(hdrac-bench PRIVATE HDRAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   HDRAC_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}" HDRAC_LCM_LOGGER="${HDRAC_LCM_LOGGER}")
-target_link_libraries(hdrac-bench PRIVATE hdrac_controller_node hdrac_plant_sim hdrac_control hdrac_config hdrac_runtime)
+target_link_libraries(hdrac-bench PRIVATE hdrac_controller_node hdrac_state_gate hdrac_plant_sim hdrac_control hdrac_config hdrac_runtime)
 if(orocos_kdl_FOUND)
   target_include_directories(hdrac-bench PRIVATE ${orocos_kdl_INCLUDE_DIRS})
   target_link_libraries(hdrac-bench PRIVATE ${orocos_kdl_LIBRARIES})

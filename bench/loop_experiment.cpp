@@ -28,6 +28,7 @@
 #include "bench.hpp"
 #include "controller_node.hpp"
 #include "proc.hpp"
+#include "state_gate.hpp"
 #include "stats.hpp"
 
 namespace hdrac::bench {
@@ -42,19 +43,19 @@ void replica(const Options& o, const Scenario& sc, double period, int64_t margin
   common::MessageQueue state_q(64, 4096);
   bus.subscribe("HDRAC_STATE", state_q);
   controller::ControllerNode node(sc);
-  joint_state_t state, newest;
   joint_torque_t cmd;
   controller_status_t status;
   controller_timing_t timing;
-  common::prepare(state, 6);
-  common::prepare(newest, 6);
   common::prepare(cmd, 6);
   const std::string ch_cmd = "HDRAC_COMMAND", ch_status = "HDRAC_STATUS", ch_timing = "HDRAC_TIMING";
   const int64_t period_ns = int64_t(period * 1e9 + 0.5);
   common::RateLoop loop(period_ns);
+  controller::GateConfig gc;
+  gc.period_ns = period_ns;
+  gc.lockstep = false;
+  controller::StateGate gate(gc);
   loop.start();
   const int64_t end = mono_ns() + int64_t(seconds * 1e9);
-  int64_t last_seq = -1;
   while (mono_ns() < end) {
     const int64_t serve_to = loop.deadline_ns() - margin_ns;
     while (mono_ns() < serve_to && state_q.pending() < state_q.depth())
@@ -64,16 +65,12 @@ void replica(const Options& o, const Scenario& sc, double period, int64_t margin
     lateness.push_back(t.lateness_ns);
     bus.handle_pending(state_q.depth() - state_q.pending());
     common::Received rx;
-    bool have = false;
+    gate.begin_period(mono_ns(), t.missed);
+    while (state_q.pop(rx)) gate.admit_state(rx, mono_ns());
     int64_t newest_mono = 0;
-    while (state_q.pop(rx))
-      if (common::decode_joint_state(rx, 6, state) == common::DecodeResult::Ok && state.seq != last_seq &&
-          node.check_state(state) == controller::Reject::None) {
-        std::swap(state, newest);
-        have = true;
-        newest_mono = rx.recv_mono_ns;
-      }
-    if (!have) continue;
+    const joint_state_t* st = gate.take(&newest_mono);
+    if (!st) continue;
+    const joint_state_t& newest = *st;
     const int64_t t0 = mono_ns();
     node.tick(newest, cmd, status);
     const int64_t t1 = mono_ns();
@@ -86,7 +83,6 @@ void replica(const Options& o, const Scenario& sc, double period, int64_t margin
     timing.latency_ns = mono_ns() - newest_mono;
     timing.overruns = loop.overruns();
     bus.publish(ch_timing, timing);
-    last_seq = newest.seq;
     ++answered;
   }
   overruns += loop.overruns();

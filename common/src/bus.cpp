@@ -118,7 +118,6 @@ bool Bus::publish_raw(const std::string& full_channel, const void* data, int siz
     ++publish_errors_;
     return false;
   }
-  ++published_;
   return true;
 }
 

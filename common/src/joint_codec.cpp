@@ -11,14 +11,6 @@ const char* to_string(DecodeResult r) {
   return "?";
 }
 
-bool peek_i64(const Received& rx, int offset, int64_t& out) {
-  if (offset < 0 || rx.size < offset + 8) return false;
-  uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v = (v << 8) | rx.data[offset + i];
-  out = int64_t(v);
-  return true;
-}
-
 bool peek_i32(const Received& rx, int offset, int32_t& out) {
   if (offset < 0 || rx.size < offset + 4) return false;
   uint32_t v = 0;
@@ -44,6 +36,14 @@ void prepare(hdrac::joint_torque_t& m, int n) {
 }
 
 namespace {
+bool peek_i64(const Received& rx, int offset, int64_t& out) {
+  if (offset < 0 || rx.size < offset + 8) return false;
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | rx.data[offset + i];
+  out = int64_t(v);
+  return true;
+}
+
 // Both types start with the fingerprint (8 bytes), utime (8), a seq field (8) and num_joints (4).
 constexpr int kNumJointsOffset = 24;
 

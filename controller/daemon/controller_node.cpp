@@ -1,40 +1,6 @@
 #include "controller_node.hpp"
 
-#include <cmath>
-
 namespace hdrac::controller {
-
-const char* to_string(Reject r) {
-  switch (r) {
-    case Reject::None: return "none";
-    case Reject::NonFinite: return "non-finite value";
-    case Reject::WrongNumJoints: return "wrong num_joints";
-    case Reject::OutOfOrder: return "out-of-order seq";
-    case Reject::BadQuaternion: return "not a unit quaternion";
-    case Reject::OutOfRange: return "value out of range";
-    case Reject::Duplicate: return "duplicate seq";
-    case Reject::FutureUtime: return "utime far in the future";
-    default: return "?";
-  }
-}
-
-namespace {
-
-template <typename T>
-bool finite(const T* v, int n) {
-  for (int i = 0; i < n; ++i)
-    if (!std::isfinite(v[i])) return false;
-  return true;
-}
-
-template <typename T>
-bool within(const T* v, int n, double bound) {
-  for (int i = 0; i < n; ++i)
-    if (!(std::abs(v[i]) <= bound)) return false;
-  return true;
-}
-
-}  // namespace
 
 ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
   robot::Model model = robot::Model::load(scenario_.robot_path);
@@ -42,45 +8,13 @@ ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
   config_json_ = to_json(scenario_);
 }
 
-Reject ControllerNode::check_state(const hdrac::joint_state_t& st) {
-  Reject r = Reject::None;
-  if (st.num_joints != robot::kDof || int(st.position.size()) != robot::kDof || int(st.velocity.size()) != robot::kDof ||
-      int(st.torque_applied.size()) != robot::kDof)
-    r = Reject::WrongNumJoints;
-  else if (!finite(st.position.data(), robot::kDof) || !finite(st.velocity.data(), robot::kDof) ||
-           !finite(st.torque_applied.data(), robot::kDof))
-    r = Reject::NonFinite;
-  else if (!within(st.position.data(), robot::kDof, kMaxJointAngle) ||
-           !within(st.velocity.data(), robot::kDof, kMaxJointRate) ||
-           !within(st.torque_applied.data(), robot::kDof, kMaxAppliedTorque))
-    r = Reject::OutOfRange;
-  else if (have_state_ && st.seq < last_seq_ && st.seq != 0)
-    r = Reject::OutOfOrder;
-  else if (have_state_ && st.seq == last_seq_ && !(st.flags & hdrac::joint_state_t::FLAG_RESEND))
-    r = Reject::Duplicate;
-  if (r != Reject::None) count_rejected(r);
-  return r;
-}
-
-Reject ControllerNode::accept_target(const hdrac::cartesian_target_t& t) {
-  Reject r = Reject::None;
-  if (!finite(t.position, 3) || !finite(t.orientation, 4))
-    r = Reject::NonFinite;
-  else if (Eigen::Map<const Eigen::Vector3d>(t.position).norm() > kMaxTargetDistance)
-    r = Reject::OutOfRange;
-  else if (std::abs(Eigen::Map<const Eigen::Vector4d>(t.orientation).norm() - 1.0) > 1e-6)
-    r = Reject::BadQuaternion;
-  if (r != Reject::None) {
-    count_rejected(r);
-    return r;
-  }
+void ControllerNode::set_target(const hdrac::cartesian_target_t& t) {
   TargetConfig& tc = scenario_.target;
   tc.has_position = true;
   tc.position = Eigen::Map<const Eigen::Vector3d>(t.position);
   tc.orientation = Eigen::Map<const Eigen::Vector4d>(t.orientation).normalized();
   tc.use_orientation = t.use_orientation;
   changed();
-  return r;
 }
 
 bool ControllerNode::take_config_changed() {
@@ -114,7 +48,6 @@ void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t&
     if (captured) changed();
   }
   have_state_ = true;
-  last_seq_ = st.seq;
   ++ticks_;
 
   const TargetConfig& tc = scenario_.target;

@@ -2,9 +2,9 @@
 // arrives. Real-time: its own loop on absolute deadlines at 1/controller.period, using the newest state, its
 // phase locked to the states' arrival (controller.phase_lag after it).
 // Publishes HDRAC_COMMAND and HDRAC_STATUS per tick, HDRAC_CONFIG at start, on every change and once a
-// second. Watchdog: no fresh state for watchdog_periods periods -> FAULT_STALE_STATE, no commands (the plant
-// brakes); a fresh state resumes control, whose torque is a function of that state alone (no jump beyond
-// what the state itself implies).
+// second. Which input is used, and the watchdog, are the StateGate's (state_gate.hpp): no fresh state for
+// watchdog_periods periods -> FAULT_STALE_STATE, no commands (the plant brakes); a fresh state resumes
+// control, whose torque is a function of that state alone (no jump beyond what the state itself implies).
 // --replay: plant-less live replay. The configuration comes from the controller's HDRAC_CONFIG on the bus
 // (as lcm-logplayer plays it from a log) instead of a file, and is rebuilt whenever its text changes; the
 // daemon answers the played states on HDRAC_COMMAND and publishes no HDRAC_CONFIG of its own.
@@ -20,6 +20,7 @@
 #include <memory>
 
 #include "controller_node.hpp"
+#include "state_gate.hpp"
 #include "hdrac/common/bus.hpp"
 #include "hdrac/common/cli.hpp"
 #include "hdrac/common/clock.hpp"
@@ -31,7 +32,8 @@
 using namespace hdrac;
 using namespace hdrac::common;
 using hdrac::controller::ControllerNode;
-using hdrac::controller::Reject;
+using hdrac::controller::StateGate;
+using hdrac::controller::Verdict;
 
 namespace {
 
@@ -46,36 +48,25 @@ struct Daemon {
   MessageQueue state_q{64, 4096}, target_q{32, 1024}, config_q{8, 65536};
   std::string replay_text;
   int64_t replay_waiting = 0;  // states that came before any configuration (replay mode)
-  hdrac::joint_state_t state, newest;
+  StateGate gate;
   hdrac::joint_torque_t cmd;
   hdrac::controller_status_t status;
   hdrac::cartesian_target_t target;
   hdrac::config_t config;
   hdrac::controller_timing_t timing;
-  bool lockstep = true;
   int64_t lateness_ns = 0;
   int64_t overruns = 0;
-  int64_t undecodable = 0;
   int64_t last_config_utime = 0;
   int64_t last_config_mono = 0;
-  int64_t last_fresh_mono = 0;  // receive time of the last state used
-  int64_t last_used_seq = -1;
-  int64_t last_used_utime = 0;  // utime of the last state used
-  int64_t period_ns = 3'000'000;
-  int64_t non_finite_commands = 0;  // commands not sent because a torque was not finite
-  int64_t resync_until = 0;         // real time: states are discarded until then (after a stall)
-  bool have_newest = false;
-  bool stale = false;
+  int64_t commands_withheld = 0;  // commands not sent because a torque was not finite
 
   ControllerNode& node() { return *nodep; }
 
-  Daemon(Bus& b, std::unique_ptr<ControllerNode>& n, bool replay_mode)
+  Daemon(Bus& b, std::unique_ptr<ControllerNode>& n, bool replay_mode, const controller::GateConfig& g)
       : bus(b), node_ptr(n), nodep(n.get()), replay(replay_mode), ch_state(b.channel("HDRAC_STATE")), ch_target(b.channel("HDRAC_TARGET")),
         ch_command(b.channel("HDRAC_COMMAND")), ch_status(b.channel("HDRAC_STATUS")),
-        ch_config(b.channel("HDRAC_CONFIG")), ch_timing(b.channel("HDRAC_TIMING")) {
-    prepare(state, robot::kDof);
-    prepare(newest, robot::kDof);
-    prepare(cmd, robot::kDof);
+        ch_config(b.channel("HDRAC_CONFIG")), ch_timing(b.channel("HDRAC_TIMING")), gate(g) {
+    prepare(cmd, g.num_joints);
     if (nodep) label_status();
     config.source = "controller";
     bus.subscribe("HDRAC_STATE", state_q);
@@ -95,10 +86,7 @@ struct Daemon {
   void drain_configs() {
     Received rx;
     while (config_q.pop(rx)) {
-      if (config.decode(rx.data, 0, rx.size) != rx.size) {
-        ++undecodable;
-        continue;
-      }
+      if (gate.admit_config(rx, config) != Verdict::Use) continue;
       if (config.source != "controller" || config.text == replay_text) continue;
       try {
         node_ptr = std::make_unique<ControllerNode>(parse_scenario(config.text, "HDRAC_CONFIG"));
@@ -118,7 +106,32 @@ struct Daemon {
     return f;  // callers serve only while it is > 0 (it is the full depth right after a drain)
   }
 
-  int64_t rejected() { return node().rejected() + undecodable + state_q.dropped_oversize() + target_q.dropped_oversize(); }
+  // The counters of HDRAC_STATUS: the gate's, and what the queues dropped before it.
+  void fill_counters() {
+    const controller::GateCounters& c = gate.counters();
+    status.overruns = overruns;
+    status.states_received = c.states;
+    status.states_used = c.used;
+    status.targets_received = c.targets;
+    status.targets_used = c.targets_used;
+    status.rejected_undecodable = c.undecodable;
+    status.rejected_num_joints = c.num_joints;
+    status.rejected_non_finite = c.non_finite;
+    status.rejected_out_of_range = c.out_of_range;
+    status.rejected_quaternion = c.bad_quaternion;
+    status.rejected_seq = c.bad_seq;
+    status.rejected_duplicate = c.duplicate;
+    status.rejected_utime = c.bad_utime;
+    status.dropped_oversize = state_q.dropped_oversize() + target_q.dropped_oversize() + config_q.dropped_oversize();
+    status.dropped = status.dropped_oversize + state_q.dropped_full() + target_q.dropped_full() + config_q.dropped_full();
+    status.rejected = c.rejected() + status.dropped_oversize;
+    status.superseded = c.superseded;
+    status.repeats = c.repeats;
+    status.discarded_resync = c.resyncing;
+    status.stale_events = c.stale_events;
+    status.commands_withheld = commands_withheld;
+    status.publish_errors = bus.publish_errors();
+  }
 
   void publish_config(int64_t utime) {
     if (replay || !nodep) return;
@@ -132,45 +145,17 @@ struct Daemon {
 
   void drain_targets() {
     Received rx;
-    while (target_q.pop(rx)) {
-      if (target.decode(rx.data, 0, rx.size) != rx.size) {
-        ++undecodable;
-        continue;
-      }
-      if (nodep) node().accept_target(target);
-    }
+    while (target_q.pop(rx))
+      if (gate.admit_target(rx, target) == Verdict::Use && nodep) node().set_target(target);
   }
 
-  // Decodes one state packet; true when it is valid and newer than or as new as the last one used.
-  bool decode_state(const Received& rx, hdrac::joint_state_t& out) {
+  // One packet from HDRAC_STATE to the gate; true when admitted (then the gate's newest until take()).
+  bool admit(const Received& rx) {
     if (!nodep) {
       ++replay_waiting;
       return false;
     }
-    switch (decode_joint_state(rx, robot::kDof, out)) {
-      case DecodeResult::Ok: break;
-      case DecodeResult::WrongNumJoints: node().count_rejected(Reject::WrongNumJoints); return false;
-      default: ++undecodable; return false;
-    }
-    if (node().check_state(out) != Reject::None) return false;
-    // A state from far ahead of the last one used is not believed: its seq may exceed the last by the
-    // periods that passed plus kSeqSlack, its utime the last by the time that passed (one period per seq
-    // step, since simulation time in lockstep runs faster than the wall) plus kFutureSlackUs. Otherwise one
-    // such packet would make every genuine state look old (and, in lockstep, stop the config republishing).
-    if (last_used_seq >= 0) {
-      constexpr double kSeqSlack = 1000, kFutureSlackUs = 10e6;
-      const double elapsed_ns = double(mono_ns() - last_fresh_mono);
-      const double steps = out.seq > last_used_seq ? double(out.seq) - double(last_used_seq) : 1.0;
-      if (double(out.seq) > double(last_used_seq) + elapsed_ns / double(period_ns) + kSeqSlack) {
-        node().count_rejected(Reject::OutOfOrder);
-        return false;
-      }
-      if (double(out.utime) > double(last_used_utime) + steps * double(period_ns) * 1e-3 + elapsed_ns * 1e-3 + kFutureSlackUs) {
-        node().count_rejected(Reject::FutureUtime);
-        return false;
-      }
-    }
-    return true;
+    return gate.admit_state(rx, mono_ns()) == Verdict::Use;
   }
 
   void answer(const hdrac::joint_state_t& st, int64_t recv_mono) {
@@ -181,18 +166,17 @@ struct Daemon {
     // The last check before sending (as libfranka's checkFinite): a non-finite torque is never sent; the
     // status says why, and the plant, without a command, holds (lockstep) or brakes (real time).
     bool finite = true;
-    for (int i = 0; i < robot::kDof; ++i) finite = finite && std::isfinite(cmd.torque[size_t(i)]);
+    for (double t : cmd.torque) finite = finite && std::isfinite(t);
     if (finite) {
       bus.publish(ch_command, cmd);
     } else {
-      ++non_finite_commands;
+      ++commands_withheld;
       status.faults |= hdrac::controller_status_t::FAULT_CORE_ERROR;
     }
     // lockstep keeps wall-clock figures off HDRAC_STATUS (they go to HDRAC_TIMING) so that it replays
     // byte for byte
-    status.compute_ns = lockstep ? 0 : t1 - t0;
-    status.overruns = overruns;
-    status.rejected = rejected();
+    status.compute_ns = gate.config().lockstep ? 0 : t1 - t0;
+    fill_counters();
     bus.publish(ch_status, status);
     timing.utime = st.utime;
     timing.state_seq = st.seq;
@@ -201,56 +185,41 @@ struct Daemon {
     timing.latency_ns = mono_ns() - recv_mono;
     timing.overruns = overruns;
     bus.publish(ch_timing, timing);
-    last_fresh_mono = recv_mono;
-    last_used_seq = st.seq;
-    last_used_utime = st.utime;
-    stale = false;
   }
 
   // Watchdog: a status with FAULT_STALE_STATE, no command.
   void report_stale() {
-    stale = true;
     status.faults |= hdrac::controller_status_t::FAULT_STALE_STATE;
-    status.overruns = overruns;
-    status.rejected = rejected();
+    fill_counters();
     status.compute_ns = 0;
     bus.publish(ch_status, status);
     status.faults &= ~hdrac::controller_status_t::FAULT_STALE_STATE;
   }
 
-  int run_lockstep(double period) {
-    lockstep = true;
-    period_ns = int64_t(period * 1e9 + 0.5);
-    const int64_t watchdog_ns = int64_t((nodep ? node().scenario().controller.watchdog_periods : 3) * period * 1e9);
-    // In lockstep the plant waits for us, so silence means it is gone; wall time stands in for its clock,
-    // with at least 100 ms so that a slow plant is not taken for a dead one.
-    const int64_t silence_ns = std::max<int64_t>(watchdog_ns, 100'000'000);
-    last_fresh_mono = mono_ns();
+  // Lockstep: each admitted state is answered at once. In lockstep the plant waits for us, so silence means
+  // it is gone: the gate's watchdog waits max(watchdog, 100 ms) of wall time for the plant's clock.
+  int run_lockstep() {
     while (!stop_requested()) {
       const int64_t now = mono_ns();
-      const int64_t wake = last_fresh_mono + silence_ns * (stale ? 2 : 1);
-      bus.handle_until(std::max(wake, now + 1'000'000), free_slots());
+      bus.handle_until(std::max(gate.watchdog_deadline_ns(), now + 1'000'000), free_slots());
       if (stop_requested()) break;
       if (replay) drain_configs();
       drain_targets();
       Received rx;
       while (state_q.pop(rx)) {
-        if (!decode_state(rx, state)) continue;
-        answer(state, rx.recv_mono_ns);
-        if (state.utime - last_config_utime >= 1'000'000) publish_config(state.utime);
+        if (!admit(rx)) continue;
+        int64_t recv = 0;
+        const hdrac::joint_state_t& st = *gate.take(&recv);
+        answer(st, recv);
+        if (st.utime - last_config_utime >= 1'000'000) publish_config(st.utime);
       }
-      if (last_used_seq >= 0 && mono_ns() - last_fresh_mono > silence_ns) {
-        report_stale();
-        last_fresh_mono = mono_ns() - silence_ns;  // report again after another silence_ns
-      }
+      if (gate.stale_due(mono_ns())) report_stale();
     }
     return 0;
   }
 
-  int run_realtime(double period) {
-    lockstep = false;
-    period_ns = int64_t(period * 1e9 + 0.5);
-    const int64_t watchdog_ns = node().scenario().controller.watchdog_periods * period_ns;
+  int run_realtime() {
+    const int64_t period_ns = gate.config().period_ns;
     RateLoop loop(period_ns);
     // The loop's phase follows the plant's clock: when the state lands near the tick, arrival jitter puts
     // two states into one period now and then (the older goes unanswered: 0.2-19 % with free-running
@@ -258,7 +227,6 @@ struct Daemon {
     // miss the plant's next step.
     const PhaseLock lock(period_ns, int64_t(node().scenario().controller.phase_lag * 1e9));
     loop.start();
-    last_fresh_mono = mono_ns();
     while (!stop_requested()) {
       // Copy packets in until shortly before the deadline: handle_until returns after the first batch, and
       // a loop that then slept to the deadline left LCM's own subscription queue (64) to overflow, silently,
@@ -273,42 +241,25 @@ struct Daemon {
       if (stop_requested() || t.interrupted) continue;
       overruns = loop.overruns();
       lateness_ns = t.lateness_ns;
-      Received rx;
-      int64_t newest_mono = 0;
-      // After a stall of the loop itself (SIGSTOP, a long preemption) longer than the watchdog, the kernel
-      // and LCM hold a backlog of states long gone, delivered over the next ticks (LCM stamps them when it
-      // reads them, so their age is not visible); answering them made a burst of commands for old states.
-      // Discard every state for one watchdog interval, then resume on the newest.
-      if (t.missed >= node().scenario().controller.watchdog_periods) resync_until = mono_ns() + watchdog_ns;
-      const bool resyncing = mono_ns() < resync_until;
+      // After a stall of the loop itself (SIGSTOP, a long preemption) the kernel and LCM hold a backlog of
+      // states long gone (LCM stamps them when it reads them, so their age is not visible): the gate
+      // discards states for one watchdog interval, then resumes on the newest.
+      gate.begin_period(mono_ns(), t.missed);
       // Take everything waiting (our queues, then LCM's backlog, a queue's worth at a time).
+      Received rx;
       for (int round = 0; round < 64; ++round) {
         drain_targets();
-        while (state_q.pop(rx)) {
-          if (resyncing) {  // still validated, so every bad one is counted; a good one is history
-            decode_state(rx, state);
-            continue;
-          }
-          if (!decode_state(rx, state) || state.seq == last_used_seq) continue;
-          // Several states in one period: each must also be newer than the newest so far (seq 0: a restart).
-          if (have_newest && state.seq <= newest.seq && state.seq != 0) {
-            node().count_rejected(state.seq == newest.seq ? Reject::Duplicate : Reject::OutOfOrder);
-            continue;
-          }
-          std::swap(state, newest);
-          have_newest = true;
-          newest_mono = rx.recv_mono_ns;
-        }
+        while (state_q.pop(rx)) admit(rx);
         if (bus.handle_pending(free_slots()) == 0) break;
       }
-      if (have_newest) {
-        have_newest = false;
-        answer(newest, newest_mono);
-        if (!resyncing) loop.shift(lock.correction(t.deadline_ns, newest_mono));
-      } else if (last_used_seq >= 0 && mono_ns() - last_fresh_mono > watchdog_ns) {
+      int64_t recv = 0;
+      if (const hdrac::joint_state_t* st = gate.take(&recv)) {
+        answer(*st, recv);
+        loop.shift(lock.correction(t.deadline_ns, recv));
+      } else if (gate.stale_due(mono_ns())) {
         report_stale();
       }
-      if (mono_ns() - last_config_mono >= kNsPerSec) publish_config(last_used_seq >= 0 ? newest.utime : wall_utime());
+      if (mono_ns() - last_config_mono >= kNsPerSec) publish_config(gate.has_used() ? gate.last_utime() : wall_utime());
     }
     return 0;
   }
@@ -350,10 +301,17 @@ int main(int argc, char** argv) {
     // before the bus: LCM's receive thread inherits the scheduling policy of the thread that creates it
     if (opt.mode == Mode::Realtime) setup_realtime(kProgram);
     Bus bus(opt.lcm_url, opt.channel_prefix);
-    Daemon d(bus, node, replay);
-    d.publish_config(opt.mode == Mode::Realtime ? wall_utime() : 0);
-    const double period = node ? node->scenario().controller.period : 0.003;
-    return opt.mode == Mode::Realtime ? d.run_realtime(period) : d.run_lockstep(period);
+    controller::GateConfig g;
+    g.num_joints = robot::kDof;
+    g.lockstep = opt.mode != Mode::Realtime;
+    if (node) {
+      const ControllerConfig& c = node->scenario().controller;
+      g.period_ns = int64_t(c.period * 1e9 + 0.5);
+      g.watchdog_periods = c.watchdog_periods;
+    }
+    Daemon d(bus, node, replay, g);
+    d.publish_config(g.lockstep ? 0 : wall_utime());
+    return g.lockstep ? d.run_lockstep() : d.run_realtime();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
     return 1;

@@ -84,6 +84,7 @@ struct Daemon {
     status.rejected_seq = c.bad_seq;
     status.rejected_over_limit = c.over_limit;
     status.rejected_utime = c.bad_utime;
+    status.publish_errors = bus->publish_errors();
     status.clipped = c.clipped;
     status.dropped = commands.dropped_full() + commands.dropped_oversize();
     status.resends = resends;

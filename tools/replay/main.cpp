@@ -47,18 +47,18 @@ int main(int argc, char** argv) {
     const double rate = r.seconds > 0 ? r.compared / r.seconds : 0;
     if (json) {
       std::printf("{\"commands\": %lld, \"compared\": %lld, \"identical\": %lld, \"skipped_no_config\": %lld, "
-                  "\"skipped_no_state\": %lld, \"configs\": %lld, \"max_abs_diff\": %.17g, \"states_per_s\": %.0f, "
+                  "\"skipped_no_state\": %lld, \"states_rejected\": %lld, \"configs\": %lld, \"max_abs_diff\": %.17g, \"states_per_s\": %.0f, "
                   "\"bit_identical\": %s}\n",
                   (long long)r.commands, (long long)r.compared, (long long)r.identical, (long long)r.skipped_no_config,
-                  (long long)r.skipped_no_state, (long long)r.configs, r.max_abs_diff, rate,
+                  (long long)r.skipped_no_state, (long long)r.states_rejected, (long long)r.configs, r.max_abs_diff, rate,
                   r.has_mismatch ? "false" : "true");
     } else {
       std::printf("%s: %lld commands, %lld compared, %lld bit-identical, max |torque difference| %.3g N m"
-                  " (%lld skipped: %lld before a configuration, %lld without their state; %lld configurations;"
-                  " %.0f states/s)\n",
+                  " (%lld skipped: %lld before a configuration, %lld without their state; %lld states rejected;"
+                  " %lld configurations; %.0f states/s)\n",
                   log.c_str(), (long long)r.commands, (long long)r.compared, (long long)r.identical, r.max_abs_diff,
                   (long long)(r.skipped_no_config + r.skipped_no_state), (long long)r.skipped_no_config,
-                  (long long)r.skipped_no_state, (long long)r.configs, rate);
+                  (long long)r.skipped_no_state, (long long)r.states_rejected, (long long)r.configs, rate);
     }
     if (r.has_mismatch) {
       const auto& m = r.first;

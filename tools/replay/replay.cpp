@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "controller_node.hpp"
+#include "state_gate.hpp"
 #include "hdrac/common/clock.hpp"
 #include "hdrac/common/joint_codec.hpp"
 
@@ -47,6 +48,9 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   hdrac::controller_status_t status;
   hdrac::config_t config;
   bool saw_config = false;
+  // The content rules of the daemon's gate; its seq and time rules need the controller's clock, and which
+  // states the controller answered the logged commands say.
+  controller::StateGate gate(controller::GateConfig{});
 
   const int64_t t0 = common::mono_ns();
   while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f.log)) {
@@ -59,11 +63,16 @@ Result replay_log(const std::string& path, const std::string& prefix) {
     rx.data = static_cast<const uint8_t*>(ev->data);
     rx.size = ev->datalen;
     if (is(ch_state)) {
-      if (common::decode_joint_state(rx, 6, scratch) != common::DecodeResult::Ok) {
+      const controller::Verdict v = gate.inspect_state(rx, scratch);
+      if (v == controller::Verdict::Undecodable) {
         ++r.undecodable;
         continue;
       }
       ++r.states;
+      if (v != controller::Verdict::Use) {
+        ++r.states_rejected;  // no command may answer it: one that does is counted without its state
+        continue;
+      }
       const int slot = int(((scratch.seq % kKeep) + kKeep) % kKeep);
       std::swap(states[slot], scratch);  // both keep their capacity: no allocation per state
       have[slot] = true;

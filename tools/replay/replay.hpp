@@ -1,8 +1,9 @@
 // Deterministic replay of an lcm-logger log through the controller core.
 //
 // The log is read in order with LCM's own event-log reader. Every controller HDRAC_CONFIG (a changed text)
-// rebuilds the ControllerNode from that configuration; every HDRAC_STATE is kept (the last 256 by seq);
-// every HDRAC_COMMAND is recomputed from the state it answers (state_seq) under the configuration in force
+// rebuilds the ControllerNode from that configuration; every HDRAC_STATE that passes the content rules of the
+// daemon's StateGate (state_gate.hpp: num_joints, finite, in range) is kept (the last 256 by seq); every
+// HDRAC_COMMAND is recomputed from the state it answers (state_seq) under the configuration in force
 // when it was logged, and compared bit for bit. Commands that come before any configuration, or whose
 // state is not in the log (a log that starts mid-run), are counted as skipped, not compared.
 #pragma once
@@ -25,6 +26,7 @@ struct Mismatch {
 struct Result {
   int64_t events = 0;
   int64_t states = 0;
+  int64_t states_rejected = 0;  // by the controller's content rules (num_joints, finite, range)
   int64_t commands = 0;       // HDRAC_COMMAND messages in the log
   int64_t compared = 0;
   int64_t identical = 0;

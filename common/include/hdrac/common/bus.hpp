@@ -116,15 +116,13 @@ class Bus {
   }
   bool publish_raw(const std::string& full_channel, const void* data, int size);
 
-  int64_t publish_errors() const { return publish_errors_; }
-  int64_t published() const { return published_; }
-  lcm_t* raw() { return lcm_; }
+  int64_t publish_errors() const { return publish_errors_; }  // reported in HDRAC_STATUS and HDRAC_PLANT_STATUS
 
  private:
   std::string url_, prefix_;
   lcm_t* lcm_ = nullptr;
   std::vector<uint8_t> tx_;
-  int64_t publish_errors_ = 0, published_ = 0;
+  int64_t publish_errors_ = 0;
 };
 
 }  // namespace hdrac::common

@@ -28,8 +28,7 @@ void prepare(hdrac::joint_torque_t& m, int n);
 DecodeResult decode_joint_state(const Received& rx, int expected_joints, hdrac::joint_state_t& out);
 DecodeResult decode_joint_torque(const Received& rx, int expected_joints, hdrac::joint_torque_t& out);
 
-// Big-endian int32 / int64 at `offset` of a packet; false when the packet is too short.
+// Big-endian int32 at `offset` of a packet; false when the packet is too short.
 bool peek_i32(const Received& rx, int offset, int32_t& out);
-bool peek_i64(const Received& rx, int offset, int64_t& out);
 
 }  // namespace hdrac::common
