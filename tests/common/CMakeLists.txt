@@ -2,7 +2,7 @@
 # network namespace on its own port.
 add_executable(test_runtime test_runtime.cpp)
 target_link_libraries(test_runtime PRIVATE hdrac_runtime PkgConfig::CHECK)
-hdrac_check_suites(test_runtime cli rate_loop phase_lock queue codec shutdown)
+hdrac_check_suites(test_runtime cli rate_loop rate_loop_sim phase_lock queue codec shutdown)
 
 hdrac_next_port(port)
 add_test(NAME test_runtime.bus COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)

@@ -1,11 +1,14 @@
-// Check suites of hdrac_runtime: the command line, the fixed-rate loop (deadlines, overruns skipped not
-// bursted, lateness), the receive queue (bounds and drop counts), the joint-message codec (hostile
-// num_joints, fingerprints, truncation), stop handling, and the LCM bus end to end (in a netns).
+// Check suites of hdrac_runtime: the command line, the fixed-rate loop (on the real clock, and its slot
+// arithmetic exactly on a simulated one: deadlines, overruns skipped not bursted, interrupts, shifts), the
+// receive queue (bounds and drop counts), the joint-message codec (hostile num_joints, fingerprints,
+// truncation), stop handling, and the LCM bus end to end (in a netns).
 #include <check.h>
 #include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <initializer_list>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -131,22 +134,161 @@ START_TEST(rate_loop_skips_missed_slots) {
 }
 END_TEST
 
-// A shift moves the phase of every later deadline and keeps the period (the controller's phase lock).
-START_TEST(rate_loop_shift_moves_the_phase) {
-  const int64_t period = 2'000'000;
-  RateLoop loop(period);
+// ---- rate_loop on a simulated clock: the slot arithmetic exactly, through the same wait() ------------------
+// now_ns() is the simulated time; sleep_until_ns() jumps to the deadline (never back) and then `oversleep`
+// further (a late wake-up, once), or returns EINTR at once when `interrupt` is set (once).
+struct SimClock {
+  int64_t t = 7'000'000'000;
+  int64_t oversleep = 0;
+  bool interrupt = false;
+  int64_t sleeps = 0;
+  int64_t now_ns() const { return t; }
+  int sleep_until_ns(int64_t deadline) {
+    ++sleeps;
+    if (interrupt) {
+      interrupt = false;
+      return EINTR;
+    }
+    if (deadline > t) t = deadline;
+    t += oversleep;
+    oversleep = 0;
+    return 0;
+  }
+};
+using SimLoop = BasicRateLoop<SimClock>;
+
+START_TEST(rate_loop_sim_deadlines) {
+  const int64_t P = 3'000'000;
+  SimLoop loop(P);
+  const int64_t t0 = loop.clock().t;
   loop.start();
-  const int64_t t0 = loop.deadline_ns();
+  ck_assert_int_eq(loop.deadline_ns(), t0 + P);
+  for (int64_t k = 1; k <= 1000; ++k) {
+    loop.clock().t += P / 3;  // a third of a period of work
+    const RateTick t = loop.wait();
+    ck_assert(!t.interrupted);
+    ck_assert_int_eq(t.slot, k);
+    ck_assert_int_eq(t.deadline_ns, t0 + k * P);  // absolute: no drift however long the work
+    ck_assert_int_eq(t.lateness_ns, 0);
+    ck_assert_int_eq(t.missed, 0);
+  }
+  ck_assert_int_eq(loop.ticks(), 1000);
+  ck_assert_int_eq(loop.overruns(), 0);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + 1001 * P);
+  // A first deadline of one's own, and start() resets everything.
+  loop.start(500);
+  ck_assert_int_eq(loop.deadline_ns(), loop.clock().t + 500);
+  ck_assert_int_eq(loop.ticks(), 0);
+  ck_assert_int_eq(loop.wait().slot, 1);
+  ck_assert_int_eq(loop.deadline_ns(), loop.clock().t + P);
+}
+END_TEST
+
+// A late wake-up of a whole period or more skips the missed slots (counted as overruns): the next deadline
+// is the first one still in the future, never a burst of ticks to catch up.
+START_TEST(rate_loop_sim_skips_missed_slots) {
+  const int64_t P = 1'000'000;
+  SimLoop loop(P);
+  const int64_t t0 = loop.clock().t;
+  loop.start();
+  loop.wait();                           // slot 1 at t0 + P
+  loop.clock().oversleep = 4 * P + P / 2;  // slot 2's wake-up comes 4.5 periods late
+  const RateTick late = loop.wait();
+  ck_assert_int_eq(late.deadline_ns, t0 + 2 * P);
+  ck_assert_int_eq(late.lateness_ns, 4 * P + P / 2);
+  ck_assert_int_eq(late.missed, 4);
+  ck_assert_int_eq(late.slot, 6);
+  ck_assert_int_eq(loop.overruns(), 4);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + 7 * P);  // the first after the wake-up (t0 + 6.5 P)
+  const RateTick next = loop.wait();
+  ck_assert_int_eq(next.slot, 7);
+  ck_assert_int_eq(next.deadline_ns, t0 + 7 * P);
+  ck_assert_int_eq(next.lateness_ns, 0);
+  ck_assert_int_eq(loop.clock().sleeps, 3);  // one sleep per tick: nothing bursted
+  // Late by less than a period: late, but no slot missed; by exactly one period: one missed.
+  loop.clock().oversleep = P - 1;
+  RateTick t = loop.wait();
+  ck_assert_int_eq(t.missed, 0);
+  ck_assert_int_eq(t.lateness_ns, P - 1);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + 9 * P);
+  t = loop.wait();  // its deadline is 1 ns away
+  ck_assert_int_eq(t.slot, 9);
+  ck_assert_int_eq(t.lateness_ns, 0);
+  loop.clock().oversleep = P;
+  t = loop.wait();
+  ck_assert_int_eq(t.missed, 1);
+  ck_assert_int_eq(t.slot, 11);
+  ck_assert_int_eq(loop.overruns(), 5);
+  ck_assert_int_eq(loop.max_lateness_ns(), 4 * P + P / 2);
+  // Work that overruns its period: the next wait returns at once (its deadline passed) and skips the slots
+  // whose deadline passed entirely.
+  const int64_t d = loop.deadline_ns();  // t0 + 12 P; now t0 + 11 P
+  loop.clock().t += 3 * P + P / 4;       // work until t0 + 14.25 P
+  t = loop.wait();
+  ck_assert_int_eq(t.deadline_ns, d);
+  ck_assert_int_eq(t.lateness_ns, 2 * P + P / 4);
+  ck_assert_int_eq(t.missed, 2);
+  ck_assert_int_eq(t.slot, 14);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + 15 * P);
+  ck_assert_int_eq(loop.overruns(), 7);
+  ck_assert_int_eq(loop.ticks(), 7);
+}
+END_TEST
+
+// An interrupted sleep (a stop signal) returns at once and leaves the deadline and the counts in place.
+START_TEST(rate_loop_sim_interrupted) {
+  const int64_t P = 2'000'000;
+  SimLoop loop(P);
+  const int64_t t0 = loop.clock().t;
+  loop.start();
+  loop.clock().interrupt = true;
+  const RateTick i = loop.wait();
+  ck_assert(i.interrupted);
+  ck_assert_int_eq(i.deadline_ns, t0 + P);
+  ck_assert_int_eq(i.slot, 1);
+  ck_assert_int_eq(loop.ticks(), 0);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + P);
+  const RateTick t = loop.wait();
+  ck_assert(!t.interrupted);
+  ck_assert_int_eq(t.slot, 1);
+  ck_assert_int_eq(t.deadline_ns, t0 + P);
+}
+END_TEST
+
+// shift() moves the phase of every later deadline and keeps the period (the controller's phase lock); a
+// shift into the past makes one late tick, not a burst. serve_until_ns() follows the deadline.
+START_TEST(rate_loop_sim_shift_and_serve_until) {
+  const int64_t P = 3'000'000;
+  SimLoop loop(P);
+  const int64_t t0 = loop.clock().t;
+  loop.start();
+  ck_assert_int_eq(loop.serve_until_ns(), t0 + P - SimLoop::kServeMarginNs);
   loop.wait();
   loop.shift(300'000);
-  ck_assert_int_eq(loop.deadline_ns(), t0 + period + 300'000);
-  RateLoop::Tick t = loop.wait();
-  ck_assert_int_eq(t.deadline_ns, t0 + period + 300'000);
+  ck_assert_int_eq(loop.phase_ns(), 300'000);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + 2 * P + 300'000);
+  ck_assert_int_eq(loop.serve_until_ns(), t0 + 2 * P + 300'000 - 100'000);
+  RateTick t = loop.wait();
+  ck_assert_int_eq(t.deadline_ns, t0 + 2 * P + 300'000);
+  ck_assert_int_eq(loop.deadline_ns(), t0 + 3 * P + 300'000);  // the period is unchanged
   loop.shift(-500'000);
   ck_assert_int_eq(loop.phase_ns(), -200'000);
   t = loop.wait();
-  ck_assert_int_eq(t.deadline_ns, t0 + 2 * period - 200'000 + t.missed * period);
-  ck_assert_int_eq(loop.deadline_ns(), t.deadline_ns + (t.missed + 1) * period);
+  ck_assert_int_eq(t.deadline_ns, t0 + 3 * P - 200'000);
+  ck_assert_int_eq(t.lateness_ns, 0);
+  // Shifted 1.5 periods back: the deadline is half a period in the past; one tick at once, late by it.
+  loop.shift(-(P + P / 2));
+  t = loop.wait();
+  ck_assert_int_eq(t.lateness_ns, P / 2);
+  ck_assert_int_eq(t.missed, 0);
+  ck_assert_int_eq(loop.deadline_ns(), loop.clock().t + P / 2);
+  t = loop.wait();
+  ck_assert_int_eq(t.lateness_ns, 0);
+  ck_assert_int_eq(loop.overruns(), 0);
+  // The serve margin is at most a quarter period.
+  SimLoop fast(200'000);
+  fast.start();
+  ck_assert_int_eq(fast.serve_until_ns(), fast.deadline_ns() - 50'000);
   loop.start();
   ck_assert_int_eq(loop.phase_ns(), 0);
 }
@@ -381,26 +523,25 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 }
 END_TEST
 
-static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr, const TTest* f3 = nullptr) {
+static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create("core");
   tcase_set_timeout(tc, 30);
-  tcase_add_test(tc, f1);
-  if (f2) tcase_add_test(tc, f2);
-  if (f3) tcase_add_test(tc, f3);
+  for (const TTest* t : tests) tcase_add_test(tc, t);
   suite_add_tcase(s, tc);
   return s;
 }
 
 int main() {
-  SRunner* sr = srunner_create(make("cli", cli_defaults_and_flags, cli_errors_are_one_line));
-  srunner_add_suite(sr, make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots,
-                              rate_loop_shift_moves_the_phase));
-  srunner_add_suite(sr, make("phase_lock", phase_lock_keeps_one_state_per_tick));
-  srunner_add_suite(sr, make("queue", queue_bounds_and_counts));
-  srunner_add_suite(sr, make("codec", codec_rejects_hostile_packets));
-  srunner_add_suite(sr, make("shutdown", sigterm_interrupts_the_loop));
-  srunner_add_suite(sr, make("bus", bus_round_trip_prefix_and_bad_packets));
+  SRunner* sr = srunner_create(make("cli", {cli_defaults_and_flags, cli_errors_are_one_line}));
+  srunner_add_suite(sr, make("rate_loop", {rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots}));
+  srunner_add_suite(sr, make("rate_loop_sim", {rate_loop_sim_deadlines, rate_loop_sim_skips_missed_slots,
+                                               rate_loop_sim_interrupted, rate_loop_sim_shift_and_serve_until}));
+  srunner_add_suite(sr, make("phase_lock", {phase_lock_keeps_one_state_per_tick}));
+  srunner_add_suite(sr, make("queue", {queue_bounds_and_counts}));
+  srunner_add_suite(sr, make("codec", {codec_rejects_hostile_packets}));
+  srunner_add_suite(sr, make("shutdown", {sigterm_interrupts_the_loop}));
+  srunner_add_suite(sr, make("bus", {bus_round_trip_prefix_and_bad_packets}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);
