@@ -11,7 +11,8 @@ Timeline (period 4 ms, t_k = k * 4 ms, k = 0..1000, 4 s):
 - joint rates: A_i sin(2 pi 5 t), A = AMPLITUDES: RMS over (3, 4] is sqrt(sum A^2 / 2).
 - states: seq = 1000 + k; k = 100, 101 and 500 dropped (2 gaps, 3 missing); k = 200 sent twice, the
   second flagged FLAG_RESEND; k = 10..19 flagged FLAG_TORQUE_CLIPPED; no command answers k = 300.
-- status: compute_ns a permutation of 1000, 2000, ..., 998000 ns; rejected 0 then 2 from k = 600;
+- status: compute_ns a permutation of 1000, 2000, ..., 998000 ns; rejected 0 then 2 from k = 600 (one
+  rejected_seq, one rejected_out_of_range);
   overruns 0 then 7 from k = 900; faults = 1 for k = 700..704.
 - with_timing: compute_ns on HDRAC_TIMING (0 in the status, as in lockstep), and HDRAC_PLANT_STATUS with
   rejected 0 then 3 from k = 800; without: compute_ns in the status.
@@ -196,6 +197,7 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
         st.compute_ns = 0 if with_timing else int(compute[ci])
         st.overruns = 7 if k >= 900 else 0
         st.rejected = 2 if k >= 600 else 0
+        st.rejected_seq = st.rejected_out_of_range = 1 if k >= 600 else 0
         st.faults = 1 if 700 <= k <= 704 else 0
         put(recv + 350, "HDRAC_STATUS", st.encode())
         if with_timing:

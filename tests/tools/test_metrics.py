@@ -146,6 +146,9 @@ class Metrics(unittest.TestCase):
         self.assertEqual(m["compute_ns"], synthlog.EXPECTED["compute_ns"])
         self.assertEqual(m["rejected_by"], {"controller": 2})
         self.assertEqual(m["rejected"], 2)
+        by_reason = m["controller_rejected_by_reason"]
+        self.assertEqual((by_reason["seq"], by_reason["out_of_range"]), (1, 1))
+        self.assertEqual(sum(by_reason.values()), 2)
         self.assertNotIn("latency_ns", m)
         self.assertEqual((m["scheme"], m["damping"]), ("drrac", "rho4"))
         self.assertEqual(m["configs"], {})

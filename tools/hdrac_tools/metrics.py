@@ -19,7 +19,8 @@ run a few periods after it), or at the end of the log when no configuration says
   |qdot|^2), |qdot| the Euclidean norm over the six joints.
 - rejected: inputs rejected, controller plus plant: the largest `rejected` in HDRAC_STATUS (cumulative) plus
   the last `rejected` of HDRAC_PLANT_STATUS when the log has it (rejected_by splits them);
-  plant_rejected_command_states counts states flagged FLAG_CMD_REJECTED.
+  plant_rejected_command_states counts states flagged FLAG_CMD_REJECTED; controller_rejected_by_reason: the
+  largest of each rejected_* counter of HDRAC_STATUS (the state gate's reasons, docs/reliability.md).
 - overruns: missed control periods, the largest `overruns` in HDRAC_STATUS or HDRAC_TIMING (cumulative).
 - compute_ns, latency_ns, lateness_ns: p50/p99 (numpy's linear interpolation)/max/mean over the ticks,
   from HDRAC_TIMING when the log has it, else compute_ns from HDRAC_STATUS.
@@ -147,6 +148,9 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["final_M_m2"] = float(ss["sing_M"][-1])
 
         out["rejected_by"] = {"controller": int(ss["rejected"].max())}
+        by_reason = {k[len("rejected_"):]: int(ss[k].max()) for k in sorted(ss) if k.startswith("rejected_")}
+        if by_reason:  # logs of a controller that reports its admission counters by reason
+            out["controller_rejected_by_reason"] = by_reason
         out["overruns"] = int(ss["overruns"].max())
         out["compute_ns"] = _percentiles(ss["compute_ns"])
         faulted = ss["faults"] != 0
