@@ -125,7 +125,21 @@ struct Combo {
   Scheme scheme;
   Variant variant;
   Task task;
+  ControllerConfig config(Limits limits = Limits::Ignore) const {
+    ControllerConfig c;
+    c.scheme = scheme;
+    c.variant = variant;
+    c.task = task;
+    c.limits = limits;
+    return c;
+  }
 };
+
+std::vector<Input> inputs_for(const std::vector<Sample>& samples, Task task) {
+  std::vector<Input> inputs(samples.size());
+  for (size_t i = 0; i < samples.size(); ++i) fill_input(samples[i], task, inputs[i]);
+  return inputs;
+}
 
 volatile double g_sink;
 
@@ -274,15 +288,8 @@ void limits_cost(const robot::Model& m, const std::vector<Sample>& samples, cons
                "delta = p50(scale) - p50(ignore)");
   j.begin_array("cases");
   for (const Combo& cb : combos) {
-    ControllerConfig cfg;
-    cfg.scheme = cb.scheme;
-    cfg.variant = cb.variant;
-    cfg.task = cb.task;
-    const control::Controller paper(m, cfg, gravity);
-    cfg.limits = Limits::Scale;
-    const control::Controller scaled(m, cfg, gravity);
-    std::vector<Input> inputs(samples.size());
-    for (size_t i = 0; i < samples.size(); ++i) fill_input(samples[i], cb.task, inputs[i]);
+    const control::Controller paper(m, cb.config(), gravity), scaled(m, cb.config(Limits::Scale), gravity);
+    const std::vector<Input> inputs = inputs_for(samples, cb.task);
     int64_t n_scaled = 0;
     double worst = 0;  // largest |tau_i| / effort_i: must stay <= 1 unless flagged infeasible
     for (const Input& in : inputs) {
@@ -368,14 +375,10 @@ void section_tick(const Options& o, Json& j) {
     double worst_tau_diff = 0;
     j.begin_array("cases");
     for (const Combo& cb : combos) {
-      ControllerConfig cfg;
-      cfg.scheme = cb.scheme;
-      cfg.variant = cb.variant;
-      cfg.task = cb.task;
+      const ControllerConfig cfg = cb.config();
       const control::Controller ctl(model, cfg, gravity);
       KdlPeer peer(model, cfg, gravity);
-      std::vector<Input> inputs(samples.size());
-      for (size_t i = 0; i < samples.size(); ++i) fill_input(samples[i], cb.task, inputs[i]);
+      const std::vector<Input> inputs = inputs_for(samples, cb.task);
       // The two ticks agree (same law, model routines from two libraries).
       double tau_diff = 0;
       int statuses[5] = {0, 0, 0, 0, 0};

@@ -182,6 +182,13 @@ def _limits(log, key):
         return []
 
 
+def _largest_share(values, limits):
+    """Per row, max_i |values_i| / limits_i over the joints both cover."""
+    a = np.abs(values)
+    k = min(a.shape[1], len(limits))
+    return (a[:, :k] / np.array(limits[:k])[None, :]).max(axis=1)
+
+
 def fig_torques(logs, names, path, plt):
     """Each joint's commanded torque (applied, without commands), with the URDF's ±effort."""
     n = max((log.state["torque_applied"].shape[1] for log in logs), default=6)
@@ -239,13 +246,10 @@ def fig_limits(logs, names, path, plt):
                                  label=f"{name}: {kinds[kd]} limit")
         effort, velocity = _limits(log, "effort"), _limits(log, "velocity")
         if log.has("command") and effort:
-            tau = np.abs(log.command["torque"])
-            share = (tau[:, :len(effort)] / np.array(effort)[None, :tau.shape[1]]).max(axis=1)
+            share = _largest_share(log.command["torque"], effort)
             a_tau.semilogy(log.command_time(), np.maximum(share, 1e-6), color=c, lw=1, label=name)
         if log.has("state") and velocity:
-            qd = np.abs(log.state["velocity"])
-            share = (qd[:, :len(velocity)] / np.array(velocity)[None, :qd.shape[1]]).max(axis=1)
-            a_qd.plot(log.state_time(), share, color=c, lw=1, label=name)
+            a_qd.plot(log.state_time(), _largest_share(log.state["velocity"], velocity), color=c, lw=1, label=name)
     for ax, k in ((a_hold, 0), (a_brake, 1), (a_pull, 2)):
         ax.set_ylim(-0.05, 1.05)
         ax.set_ylabel(f"s{k + 1}")
