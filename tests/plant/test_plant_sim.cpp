@@ -297,15 +297,25 @@ START_TEST(initial_state_from_scenarios) {
   const Vec6 q3 = initial_joints(model(), s3);
   robot::forward_kinematics(model(), q3, k);
   ck_assert((k.tool.p - s3.initial.position).norm() < 1e-9);
-  // Example 5: on the N = 0 circle, moved singular_offset off it (outward); |N| grows with the offset.
+  // Example 5 starts on the N = 0 circle itself (|N| only the rounding of the inverse kinematics); a
+  // singular_offset moves it outward, and |N| grows with the offset.
   const Scenario s5 = load_scenario(source_dir() + "/scenarios/example5.yaml");
-  const Vec6 q5 = initial_joints(model(), s5);
-  robot::forward_kinematics(model(), q5, k);
-  const double r = std::hypot(k.wrist_center.x(), k.wrist_center.y());
-  ck_assert_msg(std::abs(r - (std::hypot(s5.initial.position.x(), s5.initial.position.y()) + 1e-4)) < 1e-9, "r %g", r);
-  const double N5 = robot::singularity(model().puma, q5).N;
-  std::printf("example 5 start: N = %.3e m for singular_offset 1e-4 m\n", N5);
-  ck_assert(std::abs(N5) > 1e-3 && std::abs(N5) < 2e-2);  // sqrt(r^2 - e^2) ~ sqrt(2 e 1e-4) = 5.5 mm
+  ck_assert(s5.initial.singular_offset == 0.0);
+  const double e = std::hypot(s5.initial.position.x(), s5.initial.position.y());
+  for (double off : {0.0, 1e-4}) {
+    Scenario s = s5;
+    s.initial.singular_offset = off;
+    const Vec6 q5 = initial_joints(model(), s);
+    robot::forward_kinematics(model(), q5, k);
+    const double r = std::hypot(k.wrist_center.x(), k.wrist_center.y());
+    ck_assert_msg(std::abs(r - (e + off)) < 1e-12, "r %g", r);
+    const double N5 = robot::singularity(model().puma, q5).N;
+    std::printf("example 5 start: N = %.3e m for singular_offset %g m\n", N5, off);
+    if (off == 0.0)
+      ck_assert(std::abs(N5) < 1e-12);
+    else
+      ck_assert(std::abs(N5) > 1e-3 && std::abs(N5) < 2e-2);  // sqrt(r^2 - e^2) ~ sqrt(2 e 1e-4) = 5.5 mm
+  }
   // Joints win over position; out of reach is a one-line error.
   const Vec6 qj = initial_joints(model(), scenario({"initial.joints=[0.1, -0.2, 0.3, 0.4, 0.5, 0.6]"}));
   ck_assert(std::abs(qj[5] - 0.6) < 1e-15);
@@ -428,11 +438,18 @@ START_TEST(validation_rules) {
   for (int i = 0; i < 6; ++i) big.torque[size_t(i)] = -1.5 * lim[i];
   ck_assert(check(v, encode(big), 10, 9, tau, c) == Verdict::Apply && c);
   for (int i = 0; i < 6; ++i) ck_assert(tau[i] == -lim[i]);
-  // ... but ten times beyond, or 1e308, is implausible: rejected in every mode, answered state or not.
+  // ... however far beyond: a real drive saturates (the paper's law asks up to ~57x on joint 1) ...
+  joint_torque_t far = cmd(10);
+  far.torque[0] = 60.0 * lim[0];
+  far.torque[4] = -1e6;
+  ck_assert(check(v, encode(far), 10, 9, tau, c) == Verdict::Apply && c);
+  ck_assert(tau[0] == lim[0] && tau[4] == -lim[4]);
+  // ... but 1e308 (beyond 1e7 N m, a value no law produces) is implausible: rejected in every mode,
+  // answered state or not.
   joint_torque_t absurd = cmd(10);
   absurd.torque[4] = 1e308;
   ck_assert(check(v, encode(absurd), 10, 10, tau, c) == Verdict::OverLimit);
-  absurd.torque[4] = -10.5 * lim[4];
+  absurd.torque[4] = -2e7;
   ck_assert(check(v, encode(absurd), 10, 9, tau, c) == Verdict::OverLimit);
   // Rejected when rejecting; left alone when limits are not enforced, up to 1e7 N m.
   ck_assert(check(vr, encode(big), 10, 9, tau, c) == Verdict::OverLimit);
@@ -444,8 +461,8 @@ START_TEST(validation_rules) {
   CommandValidator fresh(lim, true, false, 32);
   ck_assert(check(fresh, encode(cmd(0)), 0, -1, tau, c) == Verdict::BadUtime);
   const CommandCounters& k = v.counters();
-  ck_assert_int_eq(k.received, 14);
-  ck_assert_int_eq(k.applied, 3);
+  ck_assert_int_eq(k.received, 15);
+  ck_assert_int_eq(k.applied, 4);
   ck_assert_int_eq(k.duplicates, 1);
   ck_assert_int_eq(k.bad_seq, 2);
   ck_assert_int_eq(k.num_joints, 1);
@@ -453,7 +470,7 @@ START_TEST(validation_rules) {
   ck_assert_int_eq(k.undecodable, 2);
   ck_assert_int_eq(k.bad_utime, 1);
   ck_assert_int_eq(k.over_limit, 2);
-  ck_assert_int_eq(k.clipped, 1);
+  ck_assert_int_eq(k.clipped, 2);
   ck_assert_int_eq(k.rejected(), 10);
   ck_assert_int_eq(vr.counters().over_limit, 1);
   ck_assert_int_eq(vi.counters().over_limit, 1);

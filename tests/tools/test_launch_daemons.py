@@ -58,7 +58,7 @@ class LaunchDaemons(unittest.TestCase):
         p = subprocess.run([HDRAC, "plot", self.log, "-o", out], capture_output=True, text=True, timeout=300)
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertEqual(sorted(os.listdir(out)), sorted(["xy_path.png", "position_error.png", "wrist_joints.png",
-                                                          "singularity.png", "torques.png"]))
+                                                          "singularity.png", "torques.png", "limits.png"]))
 
     def test_print_config_is_what_the_log_carries(self):
         sets = ["--set", "controller.kd=20", "--set", "duration=0.3"]

@@ -12,7 +12,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import synthlog  # noqa: E402
 
 HDRAC = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools", "hdrac")
-LOCKSTEP_FIGURES = ["xy_path.png", "position_error.png", "wrist_joints.png", "singularity.png", "torques.png"]
+LOCKSTEP_FIGURES = ["xy_path.png", "position_error.png", "wrist_joints.png", "singularity.png", "torques.png", "limits.png"]
 
 
 def run(*args, env=None):

@@ -39,7 +39,7 @@
 #include <thread>
 #include <vector>
 
-#include <hdrac/common/bus.hpp>
+#include <hdrac/common/bus.hpp>  // kDefaultLcmUrl
 #include <hdrac/common/cli.hpp>
 #include <hdrac/common/clock.hpp>
 #include <hdrac/common/realtime.hpp>
@@ -383,14 +383,13 @@ int main(int argc, char** argv) {
     return 1;
   }
   common::install_stop_handlers();
-  std::unique_ptr<common::Bus> bus;
-  try {
-    bus = std::make_unique<common::Bus>(s.lcm_url, s.prefix, 64);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
+  lcm_t* lcm = lcm_create(s.lcm_url.c_str());
+  if (!lcm) {
+    std::fprintf(stderr, "%s: error: cannot open LCM on %s (a bad URL, or no multicast route: ip route add "
+                 "224.0.0.0/4 dev lo, or tests/netns-run)\n", kProgram, s.lcm_url.c_str());
     return 1;
   }
-  lcm_subscription_t* sub = lcm_subscribe(bus->raw(), s.channels.c_str(), on_message, sh.get());
+  lcm_subscription_t* sub = lcm_subscribe(lcm, s.channels.c_str(), on_message, sh.get());
   if (!sub) {
     std::fprintf(stderr, "%s: error: cannot subscribe to '%s'\n", kProgram, s.channels.c_str());
     return 1;
@@ -417,17 +416,20 @@ int main(int argc, char** argv) {
   });
   if (!s.quiet)
     std::fprintf(stderr, "%s: recording '%s' from %s to %s (ring %.0f MiB, LCM queue %d, %s, %s)\n", kProgram,
-                 s.channels.c_str(), bus->url().c_str(), s.log.c_str(), s.ring_mib, s.lcm_queue,
+                 s.channels.c_str(), s.lcm_url.c_str(), s.log.c_str(), s.ring_mib, s.lcm_queue,
                  rt.fifo ? ("SCHED_FIFO " + std::to_string(s.priority)).c_str() : "default scheduler",
                  rt.locked ? "memory locked" : "memory not locked");
   const int64_t t0 = mono_ns();
 
-  while (!common::stop_requested()) bus->handle_until(mono_ns() + 200'000'000, 1 << 30);
+  while (!common::stop_requested()) {  // dispatch until a signal (its self-pipe wakes the poll)
+    pollfd fds[2] = {{lcm_get_fileno(lcm), POLLIN, 0}, {common::stop_fd(), POLLIN, 0}};
+    if (poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) lcm_handle_timeout(lcm, 0);
+  }
   // What LCM already holds, and whatever is still arriving (up to 0.5 s, until 10 ms pass without one).
   const int64_t drain_end = mono_ns() + 500'000'000;
-  while (lcm_handle_timeout(bus->raw(), 0) > 0) {
+  while (lcm_handle_timeout(lcm, 0) > 0) {
   }
-  while (mono_ns() < drain_end && lcm_handle_timeout(bus->raw(), 10) > 0) {
+  while (mono_ns() < drain_end && lcm_handle_timeout(lcm, 10) > 0) {
   }
   sh->done.store(true);
   {
@@ -437,8 +439,8 @@ int main(int argc, char** argv) {
   }
   wt.join();
   const double wall = double(mono_ns() - t0) / 1e9;
-  lcm_unsubscribe(bus->raw(), sub);
-  bus.reset();
+  lcm_unsubscribe(lcm, sub);
+  lcm_destroy(lcm);
   const bool close_failed = std::fclose(log->f) != 0;
   log->f = nullptr;
   std::free(log);
