@@ -111,6 +111,16 @@ def main():
     T.figure("genuine_states", len(seqs))
     drops = F.logger_drops(logger)
     T.check(drops == 0, f"the logger reports {drops} dropped messages")
+    # An "LC02" datagram of 8 bytes or less may become, inside LCM, a message of negative size on a channel
+    # named by stale bytes of its buffer (docs/reliability.md): hdrac-logger counts it as malformed, the
+    # controller as a rejected (oversize) packet. At most one per such datagram sent.
+    short = man.get("raw_lc02_short", 0)
+    st = F.logger_stats(logger)
+    malformed = st["malformed"]["total"] if st else -1
+    T.figure("raw_lc02_short_sent", short)
+    T.figure("logger_malformed_from_lcm", malformed)
+    T.check(0 <= malformed <= short, f"hdrac-logger saw {malformed} malformed messages from LCM, at most the {short} "
+                                     f"short LC02 datagrams sent")
 
     # --- no stall --------------------------------------------------------------------------------------
     t = [s.utime for s in states]
@@ -153,9 +163,10 @@ def main():
         # kernel reports those, and only they are excused.
         drops = ctl_drops or 0
         T.figure("controller_socket_drops", ctl_drops)
-        T.check(sent - drops <= rejected <= sent,
+        T.check(sent - drops <= rejected <= sent + short,
                 f"controller rejected {rejected} == sent on HDRAC_STATE + HDRAC_TARGET {sent}"
-                + (f" less at most the {drops} datagrams the kernel dropped on its socket" if drops else ""))
+                + (f" less at most the {drops} datagrams the kernel dropped on its socket" if drops else "")
+                + (f" (plus at most the {short} short LC02 datagrams LCM may make a message of)" if short else ""))
         T.figure("controller_rejected", rejected)
         T.figure("raw_udp", man["raw_udp"])
     else:

@@ -26,7 +26,9 @@ counter). Classes:
                  quaternion   a non-unit quaternion (norm 0 or 0.5..2, never within 1e-3 of 1)
   --raw-udp N    N datagrams that are not LCM packets (random bytes, or LCM's "LC02" short-message magic
                  over random bytes) sent to the LCM group and port: LCM discards them before any daemon
-                 sees them; they must not crash anything. --raw-kind lc03 sends LCM fragment headers over
+                 sees them, but for an "LC02" datagram of 8 bytes or less LCM 1.5.3 may take a stale channel
+                 name from its buffer and deliver a message of negative size (counted: raw_lc02_short);
+                 they must not crash anything. --raw-kind lc03 sends LCM fragment headers over
                  random bytes instead (see docs/reliability.md: LCM itself then loses genuine messages).
 
 Values of the genuine messages (seq, utime, positions) are learnt by listening to HDRAC_STATE and
@@ -100,6 +102,7 @@ class Injector:
         self.counts = {}
         self.digests = {}
         self.raw_udp = 0
+        self.raw_lc02_short = 0  # "LC02" datagrams of 8 bytes or less: LCM 1.5.3 may make a message of them
         self.serial = 0
         self.classes = {}  # channel -> class of each payload, in the order of digests
 
@@ -272,11 +275,14 @@ class Injector:
             self.classes.setdefault(ch, []).append(cls)
             if udp is not None and i in raw_at:
                 magic = self.rng.choice(RAW_MAGIC[a.raw_kind])
-                udp.sendto(magic + self.rng.randbytes(self.rng.randint(0, 300)), udp_addr)
+                raw = magic + self.rng.randbytes(self.rng.randint(0, 300))
+                udp.sendto(raw, udp_addr)
                 self.raw_udp += 1
+                self.raw_lc02_short += magic == b"LC02" and len(raw) <= 8
         wall = time.monotonic() - t0
         total = sum(sum(v.values()) for v in self.counts.values())
-        out = {"counts": self.counts, "total": total, "raw_udp": self.raw_udp, "seconds": wall,
+        out = {"counts": self.counts, "total": total, "raw_udp": self.raw_udp,
+               "raw_lc02_short": self.raw_lc02_short, "seconds": wall,
                "genuine_states_seen": self.genuine_states, "digests": self.digests, "classes": self.classes}
         if a.manifest:
             with open(a.manifest, "w") as f:

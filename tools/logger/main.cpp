@@ -21,6 +21,7 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cerrno>
@@ -100,12 +101,23 @@ struct Shared {
   std::atomic<int64_t> received{0};     // messages the handler saw
   std::atomic<int64_t> dropped_full{0}, dropped_oversize{0};
   std::array<std::atomic<int64_t>, logger::kSeqChannels + 1> dropped_by{};
+  // Messages LCM delivered with an impossible size (2 GiB or more: its short-message parser, given a stray
+  // datagram of 8 bytes or less, takes a stale channel name from its buffer and a negative length). Not
+  // logged, not a drop: no one sent them. The first channel names are kept (no allocation here).
+  std::atomic<int64_t> malformed{0};
+  std::array<std::array<char, 64>, 16> malformed_channel{};
 };
 
 void on_message(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
   auto* sh = static_cast<Shared*>(user);
   sh->received.fetch_add(1, std::memory_order_relaxed);
   const size_t len = std::strlen(channel);
+  if (rbuf->data_size >= 0x80000000u) {
+    const int64_t k = sh->malformed.fetch_add(1, std::memory_order_relaxed);
+    if (k < int64_t(sh->malformed_channel.size()))
+      std::memcpy(sh->malformed_channel[size_t(k)].data(), channel, std::min<size_t>(len, 63));
+    return;
+  }
   if (!sh->ring.push(rbuf->recv_utime, channel, uint32_t(len), rbuf->data, rbuf->data_size)) {
     (sh->ring.oversize(uint32_t(len), rbuf->data_size) ? sh->dropped_oversize : sh->dropped_full)
         .fetch_add(1, std::memory_order_relaxed);
@@ -256,6 +268,13 @@ class Writer {
   }
 
   void check_drops() {
+    const int64_t bad = sh_.malformed.load();
+    if (bad > malformed_seen_) {
+      warn("LCM delivered %lld message(s) with an impossible size (%lld in all; a stray datagram it misparsed, "
+           "on %s): not logged", (long long)(bad - malformed_seen_), (long long)bad,
+           sh_.malformed_channel[size_t(std::min<int64_t>(bad, 16) - 1)].data());
+      malformed_seen_ = bad;
+    }
     const int64_t ring = sh_.dropped_full.load() + sh_.dropped_oversize.load();
     if (ring > ring_seen_) {
       warn("dropped %lld message(s) (%lld in all): the ring of %.0f MiB was full or a message larger than half of it",
@@ -295,7 +314,7 @@ class Writer {
   lcm_eventlog_t* log_;
   const Settings& s_;
   std::vector<ChannelStats> channels_;
-  int64_t written_ = 0, write_failed_ = 0, ring_seen_ = 0, socket_drops_ = 0;
+  int64_t written_ = 0, write_failed_ = 0, ring_seen_ = 0, socket_drops_ = 0, malformed_seen_ = 0;
   bool flush_failed_ = false;
   int64_t last_warn_ = 0, suppressed_ = 0;
 };
@@ -454,10 +473,12 @@ int main(int argc, char** argv) {
   if (!s.quiet || dropped) {
     std::fprintf(stderr,
                  "%s: %lld messages (%.1f MB) in %.1f s to %s; dropped %lld (ring full %lld, oversize %lld, write "
-                 "failed %lld, socket %lld); ring high water %.2f of %.0f MiB\n",
+                 "failed %lld, socket %lld); ring high water %.2f of %.0f MiB%s\n",
                  kProgram, (long long)writer.written(), double(bytes) / 1e6, wall, s.log.c_str(), (long long)dropped,
                  (long long)full, (long long)oversize, (long long)write_failed, (long long)sock,
-                 double(sh->ring.high_water()) / (1 << 20), s.ring_mib);
+                 double(sh->ring.high_water()) / (1 << 20), s.ring_mib,
+                 sh->malformed.load() ? ("; " + std::to_string(sh->malformed.load()) +
+                                         " malformed from LCM (an impossible size), not logged").c_str() : "");
     for (const ChannelStats& c : writer.channels()) {
       if (c.kind < 0) {
         std::fprintf(stderr, "%s:   %s %lld\n", kProgram, c.name.c_str(), (long long)c.messages);
@@ -480,7 +501,10 @@ int main(int argc, char** argv) {
       << ", \"write_failed\": " << write_failed << ", \"socket\": " << sock << ", \"by_channel\": {";
     for (int k = 0; k <= kOther; ++k)
       o << (k ? ", " : "") << json_str(k == kOther ? "other" : logger::seq_channel(k).name) << ": " << sh->dropped_by[size_t(k)].load();
-    o << "}},\n \"ring\": {\"bytes\": " << sh->ring.capacity() << ", \"high_water_bytes\": " << sh->ring.high_water()
+    o << "}},\n \"malformed\": {\"total\": " << sh->malformed.load() << ", \"channels\": [";
+    for (int64_t k = 0; k < std::min<int64_t>(sh->malformed.load(), 16); ++k)
+      o << (k ? ", " : "") << json_str(sh->malformed_channel[size_t(k)].data());
+    o << "]},\n \"ring\": {\"bytes\": " << sh->ring.capacity() << ", \"high_water_bytes\": " << sh->ring.high_water()
       << "}, \"lcm_queue\": " << s.lcm_queue << ", \"realtime\": {\"sched_fifo\": " << (rt.fifo ? "true" : "false")
       << ", \"priority\": " << (rt.fifo ? s.priority : 0) << ", \"mlockall\": " << (rt.locked ? "true" : "false")
       << "},\n \"channels\": {";
