@@ -183,12 +183,12 @@ def main():
             continue
         now = time.monotonic()
         if opts["realtime"]:
-            if opts["duration"] > 0 and now - t_start >= opts["duration"]:
-                done()
             if now - state["sent_at"] >= period:
                 state["seq"] += 1
                 state["utime"] = int(time.time() * 1e6)
                 publish_state()
+                if opts["duration"] > 0 and now - t_start >= opts["duration"]:
+                    done()  # after a state, as hdrac-plant: the last one is at the duration or later
         elif state["answered"]:
             state["seq"] += 1
             state["utime"] += period_us
