@@ -10,6 +10,10 @@ target_include_directories(hdrac_robot PUBLIC
 target_link_libraries(hdrac_robot PUBLIC Eigen3::Eigen PRIVATE PkgConfig::TINYXML2)
 target_compile_definitions(hdrac_robot PUBLIC HDRAC_DEFAULT_URDF="${CMAKE_CURRENT_SOURCE_DIR}/puma560.urdf")
 
-install(TARGETS hdrac_robot)
+# The C API as a shared library, for other languages (the Python tools load it with ctypes).
+add_library(hdrac_robot_c SHARED src/model_c_api.cpp)
+target_link_libraries(hdrac_robot_c PRIVATE hdrac_robot)
+
+install(TARGETS hdrac_robot hdrac_robot_c)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES puma560.urdf DESTINATION ${CMAKE_INSTALL_DATADIR}/hdrac/robot)

@@ -38,6 +38,8 @@ hdrac_model_t* hdrac_model_load(const char* path, char* err, int err_len) {
 
 void hdrac_model_free(hdrac_model_t* m) { delete m; }
 
+int hdrac_model_num_joints(const hdrac_model_t* m) { return m ? kDof : HDRAC_E_ARG; }
+
 int hdrac_model_puma_geometry(const hdrac_model_t* m, double out[6]) {
   if (!m || !out) return HDRAC_E_ARG;
   const PumaGeometry& g = m->model.puma;

@@ -76,6 +76,8 @@ START_TEST(figure3_lengths) {
   ck_assert_int_eq(hdrac_model_puma_geometry(model, g), HDRAC_OK);
   const double fig3[6] = {0.2435, 0.4318, 0.0934, 0.0203, 0.4331, 0.14};
   for (int i = 0; i < 6; ++i) ck_assert_double_eq_tol(g[i], fig3[i], 1e-12);
+  ck_assert_int_eq(hdrac_model_num_joints(model), 6);
+  ck_assert_int_eq(hdrac_model_num_joints(NULL), HDRAC_E_ARG);
   double lo[6], hi[6], eff[6];
   ck_assert_int_eq(hdrac_model_limits(model, lo, hi, eff), HDRAC_OK);
   for (int i = 0; i < 6; ++i) {

@@ -17,6 +17,8 @@ typedef struct hdrac_model hdrac_model_t;
 /* Loads a URDF. On failure returns NULL and writes a one-line message into err (if not NULL). */
 hdrac_model_t* hdrac_model_load(const char* urdf_path, char* err, int err_len);
 void hdrac_model_free(hdrac_model_t* m);
+/* Number of joints of the chain: the length of every joint-indexed array below. */
+int hdrac_model_num_joints(const hdrac_model_t* m);
 
 /* Figure 3 lengths read back from the URDF: d2, b3, d3, b4, d4, h7 (m). */
 int hdrac_model_puma_geometry(const hdrac_model_t* m, double out[6]);
