@@ -8,10 +8,10 @@ ROOT=$PWD
 
 # Debian 12 packages: build (compiler, CMake, Ninja), libraries (Eigen, ODE, Check, yaml-cpp, tinyxml2),
 # Java for lcm-gen's Java bindings and lcm-spy, the venv module, iproute2/util-linux for the test namespaces,
-# and the benchmark and GUI-test peers (rt-tests, Orocos KDL, Xvfb, ImageMagick).
+# and the benchmark and GUI-test peers (rt-tests, Orocos KDL, Xvfb, ImageMagick, Chromium for the 3D view).
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config libeigen3-dev libode-dev check libyaml-cpp-dev
   libtinyxml2-dev libglib2.0-0 default-jdk-headless python3 python3-venv iproute2 util-linux
-  rt-tests liborocos-kdl-dev xvfb imagemagick)
+  rt-tests liborocos-kdl-dev xvfb imagemagick chromium)
 
 step_ns=0
 step() { step_ns=$(date +%s%N); printf '[bootstrap] %-28s ' "$1"; }
@@ -40,14 +40,16 @@ fi
 # --- 2. Python venv ---------------------------------------------------------------------------------------
 step "Python venv (.venv)"
 REQ=tools/requirements.txt
+REQ_NODEPS=tools/requirements-nodeps.txt   # used for the files they ship: installed with --no-deps
 STAMP=.venv/.hdrac-requirements
-if [[ -x .venv/bin/python && -f $STAMP ]] && cmp -s "$REQ" "$STAMP"; then
+if [[ -x .venv/bin/python && -f $STAMP ]] && cat "$REQ" "$REQ_NODEPS" | cmp -s - "$STAMP"; then
   done_step "up to date"
 else
   [[ -x .venv/bin/python ]] || python3 -m venv .venv
   .venv/bin/python -m pip install -q --disable-pip-version-check -r "$REQ"
-  cp "$REQ" "$STAMP"
-  done_step "installed $(grep -cv '^#' "$REQ") pinned packages"
+  .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps -r "$REQ_NODEPS"
+  cat "$REQ" "$REQ_NODEPS" > "$STAMP"
+  done_step "installed $(cat "$REQ" "$REQ_NODEPS" | grep -cv '^#') pinned packages"
 fi
 SITE=$(.venv/bin/python -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
 

@@ -1,4 +1,4 @@
-"""The hdrac command line: launch, target, metrics, plot, spy, replay, bench."""
+"""The hdrac command line: launch, target, metrics, plot, view, export, spy, replay, bench."""
 import argparse
 import json
 import os
@@ -13,6 +13,9 @@ commands:
   target X Y Z [--orientation W X Y Z]   send the controller a new step target (HDRAC_TARGET)
   metrics LOG                    the run's figures as one JSON object
   plot LOG... [-o DIR]           PNG figures of one log, or several overlaid
+  view LOG [LOG2] [-o FILE.html] the arm in 3D: one self-contained page (a second log is a ghost arm)
+  view --live [--lcm-url URL]    the same page on http://127.0.0.1:8765/, fed by a running launch
+  export LOG -o FILE.mcap        the log as MCAP with JSON schemas, for Foxglove
   spy [lcm-spy args]             lcm-spy with the hdrac types on its classpath
   replay LOG [args]              build/bin/hdrac-replay: recompute every logged command, compare bit for bit
   bench [-o FILE] [args]         build/bin/hdrac-bench: the benchmarks, one JSON document
@@ -89,6 +92,12 @@ def main(argv=None):
             return cmd_metrics(rest)
         if cmd == "plot":
             return cmd_plot(rest)
+        if cmd == "view":
+            from . import view
+            return view.main(rest)
+        if cmd == "export":
+            from . import export
+            return export.main(rest)
         if cmd == "spy":
             from . import spy
             return spy.main(rest)

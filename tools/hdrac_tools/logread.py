@@ -192,37 +192,45 @@ def _select_prefix(path, found, prefix):
     return prefixes[0]
 
 
-def read_log(path, prefix=None, progress_label=None):
-    """Reads an lcm-logger log. prefix None: the one channel prefix found in the log (error if several)."""
+def events(path, progress_label=None):
+    """Every event of an LCM log in file order (lcm.EventLog events: channel, timestamp µs, data), with
+    one-line errors for a missing, unreadable or corrupt file."""
     import lcm
-    types = import_types()
     if not os.path.isfile(path):
         raise ToolError(f"{path}: no such log file")
     try:
         ev_log = lcm.EventLog(path, "r")
     except (IOError, OSError, ValueError) as e:
         raise ToolError(f"{path}: cannot open as an LCM log ({e})")
-
-    counts = {}
-    raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
     progress = Progress(progress_label or os.path.basename(path), ev_log.size())
+    n = 0
     try:
         while True:
             try:
                 ev = ev_log.read_next_event()
             except (IOError, OSError, ValueError) as e:
-                raise ToolError(f"{path}: corrupt LCM log after {sum(counts.values())} events ({e})")
+                raise ToolError(f"{path}: corrupt LCM log after {n} events ({e})")
             if ev is None:
                 break
-            counts[ev.channel] = counts.get(ev.channel, 0) + 1
-            split = split_channel(ev.channel)
-            if split is not None:
-                raw.setdefault(split, []).append((ev.timestamp, ev.data))
-            if progress.on and sum(counts.values()) % 2000 == 0:
+            n += 1
+            yield ev
+            if progress.on and n % 2000 == 0:
                 progress.update(ev_log.tell())
     finally:
         progress.close()
         ev_log.close()
+
+
+def read_log(path, prefix=None, progress_label=None):
+    """Reads an lcm-logger log. prefix None: the one channel prefix found in the log (error if several)."""
+    types = import_types()
+    counts = {}
+    raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
+    for ev in events(path, progress_label):
+        counts[ev.channel] = counts.get(ev.channel, 0) + 1
+        split = split_channel(ev.channel)
+        if split is not None:
+            raw.setdefault(split, []).append((ev.timestamp, ev.data))
 
     found = {p for p, _ in raw}
     if not found:

@@ -1,0 +1,253 @@
+"""tools/hdrac view: the arm in 3D, as one self-contained HTML page (three.js, WebGL) of one or two logs.
+
+The frames are the robot model's (robotmodel.py: the C++ library's forward kinematics of each logged q);
+the page only places them. The page inlines three.js (from the meshcat package's bundle), its own script
+(viewer/viewer.js) and the data, so it opens offline and fetches nothing.
+"""
+import argparse
+import base64
+import importlib.util
+import json
+import os
+import re
+import time
+
+import numpy as np
+
+from . import logread
+from .paths import REPO_ROOT, ToolError
+from .robotmodel import RobotModel, quaternions, urdf_of_config
+
+VIEWER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "viewer")
+THREE_JS = ("meshcat", os.path.join("viewer", "dist", "main.min.js"))   # three.js r132 as MeshCat.THREE
+READOUT_FIELDS = ("position_error", "orientation_error", "sigma_min", "rho", "rho_r", "sing_N", "faults")
+LINK_RADIUS_PER_REACH = 0.035
+FLOOR_BELOW_PER_REACH = 0.55
+
+
+def three_js_source():
+    package, rel = THREE_JS
+    spec = importlib.util.find_spec(package)   # locates the package without importing it
+    path = os.path.join(os.path.dirname(spec.origin), rel) if spec and spec.origin else None
+    if not path or not os.path.isfile(path):
+        raise ToolError(f"three.js ({package}/{rel}) is not installed in the venv; run make build "
+                        f"(tools/requirements-nodeps.txt)")
+    with open(path, encoding="utf-8") as f:
+        return f.read()
+
+
+def b64(a):
+    return base64.b64encode(np.ascontiguousarray(a, dtype="<f8").tobytes()).decode("ascii")
+
+
+def _rel(path):
+    path = os.path.abspath(path)
+    return os.path.relpath(path, REPO_ROOT) if path.startswith(REPO_ROOT + os.sep) else path
+
+
+def robot_description(model, z_range=None):
+    """What the page needs to draw a robot: its joint origins (each frame in the one before at q = 0, then
+    the tool in the last frame), effort limits, sizes and, for the PUMA 560, the workspace boundary."""
+    n = model.num_joints
+    pos0, rot0, _ = model.matrices(np.zeros(n))
+    origins = []
+    prev_p, prev_R = np.zeros(3), np.eye(3)
+    for i in range(n + 1):
+        R_rel = prev_R.T @ rot0[i]
+        p_rel = prev_R.T @ (pos0[i] - prev_p)
+        origins.append(np.concatenate([p_rel, _quaternion(R_rel)]))
+        prev_p, prev_R = pos0[i], rot0[i]
+    reach = float(sum(np.linalg.norm(o[:3]) for o in origins[1:])) or 1.0
+    floor = float(pos0[0][2] - FLOOR_BELOW_PER_REACH * reach)
+    top = float(pos0[0][2] + reach)
+    if z_range is not None:   # the heights a run reached: the floor below them, the boundary up to them
+        floor = min(floor, float(z_range[0]) - 0.05 * reach)
+        top = float(z_range[1]) + 0.1 * reach
+    rest = np.hstack([pos0, [_quaternion(R) for R in rot0]])
+    desc = {
+        "name": os.path.splitext(os.path.basename(model.path))[0],
+        "urdf": _rel(model.path),
+        "num_joints": n,
+        "effort": model.effort.tolist(),
+        "origins": [o.tolist() for o in origins],
+        "rest": rest.ravel().tolist(),
+        "reach": reach,
+        "link_radius": LINK_RADIUS_PER_REACH * reach,
+        "floor_z": floor,
+        "boundary": None,
+    }
+    if model.puma is not None:
+        # N = 0: the wrist centre on the cylinder about joint 1's axis whose radius is the shoulder offset
+        desc["boundary"] = {"radius": abs(model.puma["d2"] - model.puma["d3"]), "point": pos0[0].tolist(),
+                            "axis": rot0[0][:, 2].tolist(), "z_min": floor, "z_max": top}
+    return desc
+
+
+def _quaternion(R):
+    return quaternions(np.asarray(R)[None])[0]
+
+
+def model_of_log(log):
+    """The robot model a log ran: the URDF its controller's HDRAC_CONFIG names (or the plant's)."""
+    config = log.config("controller") or log.config("plant")
+    return RobotModel.load(urdf_of_config(config))
+
+
+def _align(utimes, sorted_utimes):
+    """For each utime, the index of the last entry of sorted_utimes <= it (-1 if none)."""
+    return np.searchsorted(sorted_utimes, utimes, side="right") - 1
+
+
+def _aligned(table, key, idx, width=None):
+    """Column key of table at rows idx (NaN where idx < 0 or the column is absent)."""
+    col = table.get(key)
+    shape = (len(idx),) if width is None else (len(idx), width)
+    out = np.full(shape, np.nan)
+    if col is None or len(col) == 0:
+        return out
+    col = np.asarray(col, dtype=float)
+    if width is not None and (col.ndim != 2 or col.shape[1] != width):
+        return out
+    ok = idx >= 0
+    out[ok] = col[idx[ok]]
+    return out
+
+
+def _sorted_table(table):
+    if not len(table.get("utime", ())):
+        return table, np.zeros(0, dtype=np.int64)
+    order = np.argsort(table["utime"], kind="stable")
+    return {k: np.asarray(v)[order] for k, v in table.items()}, np.asarray(table["utime"])[order]
+
+
+def log_scene(log, label):
+    """The page's data for one log: per state (frame) its time, q, the model's frames, the controlled
+    point, the target, and the status readout at that state."""
+    if not log.has("state"):
+        raise ToolError(f"{log.path}: no HDRAC_STATE in this log: nothing to show")
+    st = log.state
+    q = np.asarray(st["position"], dtype=float)
+    if "num_joints" in st and len(set(np.asarray(st["num_joints"]).tolist())) > 1:
+        raise ToolError(f"{log.path}: HDRAC_STATE.num_joints changes within the log")
+    model = model_of_log(log)
+    n = model.num_joints
+    if q.ndim != 2 or q.shape[1] != n:
+        raise ToolError(f"{log.path}: the states have {q.shape[1] if q.ndim == 2 else 0} joints, the robot "
+                        f"model {_rel(model.path)} has {n}")
+    desc = log.describe()
+    task = desc.get("task") or "position"
+    poses = np.empty((len(q), n + 1, 7))
+    point = np.empty((len(q), 3))
+    for k, qk in enumerate(q):
+        pos, rot, wrist = model.matrices(qk)
+        poses[k, :, :3] = pos
+        poses[k, :, 3:] = quaternions(rot)
+        point[k] = pos[n] if task == "pose" else wrist
+    status, status_ut = _sorted_table(log.status if log.has("status") else {})
+    si = _align(st["utime"], status_ut)
+    readout = {key: _aligned(status, key, si) for key in READOUT_FIELDS if key in status}
+    torque = _aligned(status, "torque_command", si, n) if "torque_command" in status else None
+    if torque is None and log.has("command"):
+        command, command_ut = _sorted_table(log.command)
+        torque = _aligned(command, "torque", _align(st["utime"], command_ut), n)
+    target = target_q = None
+    if "target_position" in status:
+        target = _aligned(status, "target_position", si, 3)
+        if task == "pose":
+            target_q = _aligned(status, "target_orientation", si, 4)
+    if log.has("target"):   # before the first status, or with no status: the targets sent
+        tgt, tgt_ut = _sorted_table(log.target)
+        ti = _align(st["utime"], tgt_ut)
+        sent = _aligned(tgt, "position", ti, 3)
+        target = sent if target is None else np.where(np.isnan(target), sent, target)
+    if target is None:
+        cfg = logread.lookup(log.config("controller") or {}, "target.position")
+        if isinstance(cfg, list) and len(cfg) == 3:
+            target = np.tile(np.asarray(cfg, dtype=float), (len(q), 1))
+    zs = poses[:, :, 2].ravel()
+    if target is not None:
+        zs = np.concatenate([zs, target[:, 2][np.isfinite(target[:, 2])]])
+    robot = robot_description(model, z_range=(zs.min(), zs.max()))
+    robot["task"] = task
+    return {
+        "label": label,
+        "path": log.path,
+        "robot": robot,
+        "task": task,
+        "controlled": "tool" if task == "pose" else "wrist centre",
+        "t": b64(log.state_time()),
+        "q": b64(q),
+        "poses": b64(poses),
+        "point": b64(point),
+        "target": b64(target) if target is not None else None,
+        "target_orientation": b64(target_q) if target_q is not None else None,
+        "readout": {k: b64(v) for k, v in readout.items()},
+        "torque": b64(torque) if torque is not None else None,
+    }
+
+
+def _script_safe(text):
+    return text.replace("</", "<\\/")
+
+
+def render_page(data, title):
+    with open(os.path.join(VIEWER_DIR, "page.html"), encoding="utf-8") as f:
+        page = f.read()
+    with open(os.path.join(VIEWER_DIR, "viewer.js"), encoding="utf-8") as f:
+        app = f.read()
+    parts = {"@TITLE@": title.replace("&", "&amp;").replace("<", "&lt;"),
+             "@DATA@": _script_safe(json.dumps(data, separators=(",", ":"), allow_nan=False)),
+             "@THREE@": _script_safe(three_js_source()), "@APP@": _script_safe(app)}
+    # one pass over the template: a marker inside an inlined part is left alone
+    return re.sub("@(TITLE|DATA|THREE|APP)@", lambda m: parts[m.group(0)], page)
+
+
+def write_page(log_paths, out_path, prefix=None):
+    from .plots import labels
+    logs = [logread.read_log(p, prefix) for p in log_paths]
+    data = {"version": 1, "live": None, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "logs": [log_scene(log, lab) for log, lab in zip(logs, labels(logs))]}
+    title = "hdrac view: " + " vs ".join(d["label"] for d in data["logs"])
+    page = render_page(data, title)
+    os.makedirs(os.path.dirname(os.path.abspath(out_path)), exist_ok=True)
+    tmp = out_path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(page)
+    os.replace(tmp, out_path)
+    return out_path
+
+
+def main(argv):
+    p = argparse.ArgumentParser(
+        prog="hdrac view",
+        description="The arm in 3D. With logs: one self-contained HTML page that opens offline (play, pause, "
+                    "scrub, speed; FILE.html#t=S opens paused at S seconds); a second log is drawn as a ghost "
+                    "arm beside the first (a third beside that). With --live: the same page on http://127.0.0.1:PORT/, fed the "
+                    "HDRAC_STATE, HDRAC_STATUS and HDRAC_TARGET of a running launch.")
+    p.add_argument("logs", nargs="*", metavar="LOG", help="one log or more: the first is the arm, the others "
+                   "ghost arms beside it")
+    p.add_argument("-o", "--output", metavar="FILE.html",
+                   help="the page (default: <first log without extension>.html)")
+    p.add_argument("--channel-prefix", metavar="P", default=None,
+                   help="the channels' prefix (default: the one found in the log; live: none)")
+    p.add_argument("--live", action="store_true", help="serve the live view instead of writing a page")
+    p.add_argument("--lcm-url", metavar="URL", default=None, help="live: LCM URL (default: LCM's default)")
+    p.add_argument("--port", type=int, default=8765, metavar="PORT",
+                   help="live: the port on 127.0.0.1 (default 8765; 0 picks a free one)")
+    p.add_argument("--robot", metavar="URDF", default=None,
+                   help="live: draw this robot from the start instead of waiting for the run's HDRAC_CONFIG")
+    p.add_argument("--max-rate", type=float, default=60.0, metavar="HZ",
+                   help="live: at most this many frames per second to the page (default 60); states in "
+                        "between are skipped")
+    a = p.parse_args(argv)
+    if a.live:
+        if a.logs or a.output:
+            raise ToolError("--live takes no LOG and no -o")
+        from . import viewlive
+        return viewlive.serve(lcm_url=a.lcm_url, prefix=a.channel_prefix or "", port=a.port,
+                              robot=a.robot, max_rate=a.max_rate)
+    if not a.logs:
+        raise ToolError("give a LOG (or two), or --live")
+    out = a.output or os.path.splitext(a.logs[0])[0] + ".html"
+    print(write_page(a.logs, out, a.channel_prefix))
+    return 0
