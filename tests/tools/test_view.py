@@ -1,0 +1,319 @@
+"""tools/hdrac view and export on real runs: example 2 with HDRAC and DARAC, launched here in lockstep (real
+daemons, real LCM, real logs), opened in headless Chromium (Debian's, SwiftShader WebGL) over the DevTools
+protocol; and a synthetic log of a 6-joint arm that is not a PUMA. Runs inside tests/netns-run.
+
+Writes <HDRAC_TEST_OUT>/example2.html, the screenshots (example2-end.png is the one in docs/) and
+view-figures.json (page size, load time, readback error).
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+HDRAC = os.path.join(REPO, "tools", "hdrac")
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(os.environ["HDRAC_BUILD_DIR"], "lcmtypes"))
+
+import chromium  # noqa: E402
+import lcm  # noqa: E402
+import hdrac as hdrac_types  # noqa: E402
+
+OUT = os.environ.get("HDRAC_TEST_OUT") or tempfile.mkdtemp(prefix="hdrac-view-")
+PORT = int(os.environ.get("HDRAC_TEST_PORT", "7700"))
+URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
+READBACK_TOL = 1e-9
+FIGURES = {}
+
+CHANNEL_TYPES = {"HDRAC_STATE": "joint_state_t", "HDRAC_COMMAND": "joint_torque_t",
+                 "HDRAC_STATUS": "controller_status_t", "HDRAC_TARGET": "cartesian_target_t",
+                 "HDRAC_CONFIG": "config_t", "HDRAC_TIMING": "controller_timing_t",
+                 "HDRAC_PLANT_STATUS": "plant_status_t"}
+
+# A UR5-like arm (standard DH d1 0.089159, a2 -0.425, a3 -0.39225, d4 0.10915, d5 0.09465, d6 0.0823)
+# written as the model library reads a chain: joint i's origin Tx(a) Rx(alpha) Tz(d) from frame i-1, axis z.
+UR5_ORIGINS = [(0, 0, 0.089159, 0), (0, 0, 0, math.pi / 2), (-0.425, 0, 0, 0), (-0.39225, 0, 0.10915, 0),
+               (0, 0, 0.09465, math.pi / 2), (0, 0, 0.0823, -math.pi / 2)]
+UR5_EFFORT = [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
+
+
+def ur5_urdf(path):
+    parts = ['<?xml version="1.0"?>', '<robot name="ur5like">', '<link name="base"/>']
+    parent = "base"
+    for i, (a, y, d, alpha) in enumerate(UR5_ORIGINS, start=1):
+        xyz = (a, -math.sin(alpha) * d, math.cos(alpha) * d)
+        parts += [f'<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="l{i}"/>'
+                  f'<origin xyz="{xyz[0]!r} {xyz[1]!r} {xyz[2]!r}" rpy="{alpha!r} 0 0"/><axis xyz="0 0 1"/>'
+                  f'<limit lower="-6.28" upper="6.28" effort="{UR5_EFFORT[i - 1]}" velocity="3.14"/></joint>',
+                  f'<link name="l{i}"><inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="2"/>'
+                  f'<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>']
+        parent = f"l{i}"
+    parts += ['<joint name="tool_joint" type="fixed"><parent link="l6"/><child link="tool"/>'
+              '<origin xyz="0 0 0.05" rpy="0 0 0"/></joint>', '<link name="tool"/>', '</robot>']
+    with open(path, "w") as f:
+        f.write("\n".join(parts))
+    return path
+
+
+def ur5_log(path, urdf, steps=400, period_us=5000):
+    """A synthetic run of that arm: q_j(t) = 0.3 j + 0.8 sin(2 pi 0.5 t + j); a status per state."""
+    log = lcm.EventLog(path, "w", overwrite=True)
+    c = hdrac_types.config_t()
+    c.utime, c.source = 0, "controller"
+    c.text = json.dumps({"name": "ur5-synthetic", "robot": urdf, "controller": {"scheme": "hdrac", "task": "pose",
+                                                                                "damping": "rho2"}})
+    log.write_event(1, "HDRAC_CONFIG", c.encode())
+    for k in range(steps):
+        t = k * period_us / 1e6
+        s = hdrac_types.joint_state_t()
+        s.utime, s.seq, s.num_joints, s.flags = k * period_us, k, 6, 0
+        s.position = [0.3 * j + 0.8 * math.sin(math.pi * t + j) for j in range(6)]
+        s.velocity = [0.8 * math.pi * math.cos(math.pi * t + j) for j in range(6)]
+        s.torque_applied = [0.0] * 6
+        log.write_event(10 + k * period_us, "HDRAC_STATE", s.encode())
+        st = hdrac_types.controller_status_t()
+        st.utime, st.state_seq = s.utime, s.seq
+        st.scheme, st.variant, st.damping, st.task = "hdrac", "svd", "rho2", "pose"
+        st.target_position, st.target_orientation = [0.3, 0.2, 0.4], [1.0, 0.0, 0.0, 0.0]
+        st.position_error = 0.1 * math.exp(-t)
+        st.sigma_min, st.rho, st.rho_r = 0.05, 0.01, 0.0
+        st.torque_command = [10.0 * math.sin(t + j) for j in range(6)]
+        log.write_event(20 + k * period_us, "HDRAC_STATUS", st.encode())
+    log.close()
+    return path
+
+
+def run(*args, timeout=120):
+    return subprocess.run([HDRAC, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def logged(path, channel="HDRAC_STATE"):
+    """The decoded messages of one channel, read here with LCM's own EventLog (not the tools' reader)."""
+    cls = getattr(hdrac_types, CHANNEL_TYPES[channel])
+    out = []
+    for ev in lcm.EventLog(path, "r"):
+        if ev.channel == channel:
+            out.append(cls.decode(ev.data))
+    return out
+
+
+def as_json(v):
+    """A decoded LCM value as the export writes it: lists for arrays, null for a non-finite float."""
+    if isinstance(v, (list, tuple)):
+        return [as_json(x) for x in v]
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def wrap(a):
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def png_pixels(path):
+    from PIL import Image
+    return np.asarray(Image.open(path).convert("RGB")).astype(int)
+
+
+def arm_pixels(img, points, margin=40):
+    """Pixels of the arm's joint colour (saturated blue) in the box around its projected frames."""
+    pts = np.asarray(points)
+    x0, y0 = np.maximum(pts.min(axis=0) - margin, 0).astype(int)
+    x1, y1 = (pts.max(axis=0) + margin).astype(int)
+    box = img[y0:y1, x0:x1]
+    blue = (box[..., 2] - box[..., 0] > 60) & (box[..., 2] > 120)
+    return int(blue.sum()), box.shape[0] * box.shape[1]
+
+
+class View(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        if not chromium.available():
+            raise unittest.SkipTest(f"{chromium.CHROMIUM} is not installed")
+        cls.logs = {}
+        for scheme in ("hdrac", "darac"):
+            path = os.path.join(OUT, f"example2-{scheme}.lcmlog")
+            r = run("launch", os.path.join(REPO, "scenarios", "example2.yaml"), "--scheme", scheme, "--lockstep",
+                    "--log", path, "--lcm-url", URL, "-q")
+            assert r.returncode == 0, r.stderr
+            cls.logs[scheme] = path
+        cls.page = os.path.join(OUT, "example2.html")
+        t0 = time.monotonic()
+        r = run("view", cls.logs["hdrac"], cls.logs["darac"], "-o", cls.page)
+        assert r.returncode == 0, r.stderr
+        FIGURES["page_write_s"] = round(time.monotonic() - t0, 3)
+        FIGURES["page_bytes"] = os.path.getsize(cls.page)
+        cls.browser = chromium.Chromium(1280, 800).__enter__()
+
+    @classmethod
+    def tearDownClass(cls):
+        if getattr(cls, "browser", None):
+            cls.browser.__exit__(None, None, None)
+        with open(os.path.join(OUT, "view-figures.json"), "w") as f:
+            json.dump(FIGURES, f, indent=2)
+        print("figures:", json.dumps(FIGURES), file=sys.stderr)
+
+    def open(self, url):
+        t0 = time.monotonic()
+        page = self.browser.open(url)
+        page.wait_for("window.hdracView && hdracView.ready")
+        return page, time.monotonic() - t0
+
+    def test_page_loads_offline_plays_from_zero(self):
+        url = "file://" + self.page
+        page, wall = self.open(url)
+        first = page.eval("[hdracView.time(), hdracView.playing()]")
+        page.pump(1.0)
+        later = page.eval("[hdracView.time(), hdracView.playing()]")
+        FIGURES["page_load_ms"] = round(page.eval("hdracView.loadMs"), 1)
+        FIGURES["open_to_ready_s"] = round(wall, 3)
+        self.assertEqual(page.console_errors, [])
+        self.assertEqual({u.split("#")[0] for u in page.requests}, {url}, page.requests)
+        self.assertTrue(first[1], "not playing when opened")
+        self.assertLess(first[0], wall + 0.5, "did not start from t = 0")
+        self.assertGreater(later[0], first[0] + 0.5, "time does not advance while playing")
+        logs = page.eval("hdracView.logs()")
+        self.assertEqual([(d["num_joints"], d["boundary"], d["robot"]) for d in logs],
+                         [(6, True, "puma560")] * 2)
+        page.close()
+
+    def test_hash_opens_paused_at_time(self):
+        states = logged(self.logs["hdrac"])
+        t = np.array([s.utime for s in states]) / 1e6
+        page, _ = self.open("file://" + self.page + "#t=2.5")
+        page.pump(0.5)
+        now, playing, k = page.eval("[hdracView.time(), hdracView.playing(), hdracView.frame(0)]")
+        self.assertFalse(playing)
+        self.assertEqual(now, 2.5)
+        self.assertEqual(k, int(np.searchsorted(t - t[0], 2.5, side="right") - 1))
+        self.assertEqual(page.console_errors, [])
+        page.close()
+
+    def test_seek_puts_every_joint_at_the_logged_q(self):
+        page, _ = self.open("file://" + self.page + "#t=0")
+        q = {s: np.array([m.position for m in logged(p)]) for s, p in self.logs.items()}
+        n = len(q["hdrac"])
+        got = page.eval(f"""(() => {{
+            const out = [];
+            for (let k = 0; k < {n}; ++k) {{
+              const f = hdracView.seek(k);
+              out.push([f, hdracView.jointAngles(0), hdracView.jointAngles(1)]);
+            }}
+            return out; }})()""", timeout=120)
+        self.assertEqual(len(got), n)
+        worst = 0.0
+        for k, (frames, a0, a1) in enumerate(got):
+            self.assertEqual(frames[0], k)
+            worst = max(worst, np.abs(wrap(np.array(a0) - q["hdrac"][k])).max(),
+                        np.abs(wrap(np.array(a1) - q["darac"][frames[1]])).max())
+        FIGURES["readback_max_abs_error_rad"] = worst
+        FIGURES["readback_frames"] = n
+        self.assertLess(worst, READBACK_TOL)
+        self.assertEqual(page.console_errors, [])
+        page.close()
+
+    def test_screenshots_differ_and_show_the_arm(self):
+        page, _ = self.open("file://" + self.page + "#t=0")
+        page.eval("hdracView.seekTime(0.3)")
+        page.pump(0.3)
+        early = page.screenshot(os.path.join(OUT, "example2-0.3s.png"))
+        page.eval("hdracView.seek(hdracView.logs()[0].frames - 1)")
+        page.pump(0.3)
+        end = page.screenshot(os.path.join(OUT, "example2-end.png"))
+        a, b = png_pixels(early), png_pixels(end)
+        changed = int((np.abs(a - b).sum(axis=2) > 30).sum())
+        FIGURES["screenshot_pixels_changed"] = changed
+        self.assertGreater(changed, 500, "the two moments look the same")
+        blue, area = arm_pixels(b, page.eval("hdracView.screenPoints(0)"))
+        FIGURES["final_frame_arm_pixels"] = [blue, area]
+        self.assertGreater(blue, 0.02 * area, "no arm where the arm's frames project")
+        # and the same box in a blank canvas would have none: the check can fail
+        blank = np.full_like(b, [238, 240, 243])
+        self.assertEqual(arm_pixels(blank, page.eval("hdracView.screenPoints(0)"))[0], 0)
+        page.close()
+
+    def test_any_arm_from_its_urdf(self):
+        urdf = ur5_urdf(os.path.join(OUT, "ur5like.urdf"))
+        log = ur5_log(os.path.join(OUT, "ur5like.lcmlog"), urdf)
+        html = os.path.join(OUT, "ur5like.html")
+        r = run("view", log, "-o", html)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        page, _ = self.open("file://" + html + "#t=0")
+        info = page.eval("hdracView.logs()")
+        self.assertEqual([(d["num_joints"], d["boundary"], d["robot"]) for d in info], [(6, False, "ur5like")])
+        q = np.array([m.position for m in logged(log)])
+        got = page.eval(f"Array.from({{length: {len(q)}}}, (_, k) => (hdracView.seek(k), hdracView.jointAngles(0)))")
+        self.assertLess(np.abs(wrap(np.array(got) - q)).max(), READBACK_TOL)
+        page.eval("hdracView.seekTime(1.0)")
+        page.pump(0.3)
+        shot = png_pixels(page.screenshot(os.path.join(OUT, "ur5like.png")))
+        blue, area = arm_pixels(shot, page.eval("hdracView.screenPoints(0)"))
+        self.assertGreater(blue, 0.02 * area)
+        self.assertEqual(page.console_errors, [])
+        page.close()
+
+    def test_export_round_trip(self):
+        from mcap.reader import make_reader
+        for scheme, path in self.logs.items():
+            out = os.path.join(OUT, f"example2-{scheme}.mcap")
+            r = run("export", path, "-o", out)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            events = list(lcm.EventLog(path, "r"))
+            with open(out, "rb") as f:
+                reader = make_reader(f)
+                got = list(reader.iter_messages(log_time_order=False))
+                schemas = {s.name: json.loads(s.data) for s in reader.get_summary().schemas.values()}
+            self.assertEqual(len(got), len(events))
+            per_channel = {}
+            for ev in events:
+                per_channel.setdefault(ev.channel, []).append(ev)
+            exported = {}
+            for schema, channel, message in got:
+                exported.setdefault(channel.topic, []).append((schema, channel, message))
+            self.assertEqual({k: len(v) for k, v in exported.items()}, {k: len(v) for k, v in per_channel.items()})
+            for topic, evs in per_channel.items():
+                cls = getattr(hdrac_types, CHANNEL_TYPES[topic])
+                for ev, (schema, channel, message) in zip(evs, exported[topic]):
+                    self.assertEqual(message.log_time, ev.timestamp * 1000)
+                    self.assertEqual(schema.name, "hdrac." + CHANNEL_TYPES[topic])
+                    self.assertEqual(channel.message_encoding, "json")
+                    decoded = cls.decode(ev.data)
+                    body = json.loads(message.data)
+                    self.assertEqual(list(body), list(cls.__slots__))
+                    for field in cls.__slots__:
+                        self.assertEqual(body[field], as_json(getattr(decoded, field)),
+                                         f"{topic} {field} at {ev.timestamp}")
+                self.assertEqual(set(schemas["hdrac." + CHANNEL_TYPES[topic]]["properties"]),
+                                 set(cls.__slots__))
+
+    def test_errors_are_one_line(self):
+        garbage = os.path.join(OUT, "garbage.lcmlog")
+        with open(garbage, "wb") as f:
+            f.write(os.urandom(4096))
+        missing_robot = os.path.join(OUT, "missing-robot.lcmlog")
+        ur5_log(missing_robot, os.path.join(OUT, "no-such.urdf"), steps=3)
+        cases = [(["view", "/nonexistent/run.lcmlog", "-o", os.path.join(OUT, "x.html")], "no such log file"),
+                 (["view", garbage, "-o", os.path.join(OUT, "x.html")], "no hdrac channels"),
+                 (["view", missing_robot, "-o", os.path.join(OUT, "x.html")], "is not on this machine"),
+                 (["export", "/nonexistent/run.lcmlog", "-o", os.path.join(OUT, "x.mcap")], "no such log file"),
+                 (["export", garbage, "-o", os.path.join(OUT, "x.mcap")], "holds no events"),
+                 (["view"], "give a LOG")]
+        for args, why in cases:
+            r = run(*args)
+            self.assertEqual(r.returncode, 2, (args, r.stderr))
+            self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+            self.assertIn(why, r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(OUT, "x.html")) or os.path.exists(os.path.join(OUT, "x.mcap")))
+        for cmd in ("view", "export"):
+            r = run(cmd, "--help")
+            self.assertEqual(r.returncode, 0)
+            self.assertIn(f"usage: hdrac {cmd}", r.stdout)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
