@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job: example 2 of the paper (target outside the workspace) run by both daemons in lockstep,
-# once with HDRAC and once with DARAC, logged by lcm-logger, plotted, measured and replayed bit for bit.
+# once with HDRAC and once with DARAC, logged by lcm-logger, plotted, shown in 3D (one HTML page), measured and
+# replayed bit for bit.
 # All LCM traffic stays inside a private network namespace (tests/netns-run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,6 +19,8 @@ for scheme in hdrac darac; do
 done
 echo "[demo] plots:"
 tools/hdrac plot "$OUT/example2-hdrac.lcmlog" "$OUT/example2-darac.lcmlog" -o "$OUT/plots" | sed 's/^/  /'
+echo "[demo] 3D view, HDRAC and DARAC side by side (a self-contained page: open it in a browser):"
+tools/hdrac view "$OUT/example2-hdrac.lcmlog" "$OUT/example2-darac.lcmlog" -o "$OUT/example2.html" | sed 's/^/  /'
 echo "[demo] summary:"
 for scheme in hdrac darac; do
   log=$OUT/example2-$scheme.lcmlog
@@ -36,4 +39,4 @@ print(f"  {scheme:6s} final error {g('final_error_m')} m"
 PY
   tools/hdrac replay "$log" | sed 's/^/  replay: /'
 done
-echo "[demo] logs, metrics and plots are in $OUT/"
+echo "[demo] logs, metrics, plots and the 3D view ($OUT/example2.html) are in $OUT/"

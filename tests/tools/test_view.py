@@ -133,8 +133,6 @@ def arm_pixels(img, points, margin=40):
 class View(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        if not chromium.available():
-            raise unittest.SkipTest(f"{chromium.CHROMIUM} is not installed")
         cls.logs = {}
         for scheme in ("hdrac", "darac"):
             path = os.path.join(OUT, f"example2-{scheme}.lcmlog")
@@ -316,4 +314,7 @@ class View(unittest.TestCase):
 
 
 if __name__ == "__main__":
+    if not chromium.available():
+        print(f"skipped: {chromium.CHROMIUM} is not installed (Debian package chromium)")
+        sys.exit(77)
     unittest.main(verbosity=2)
