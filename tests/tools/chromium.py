@@ -16,6 +16,7 @@ import select
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import urllib.request
 
@@ -173,8 +174,8 @@ class Chromium:
             self.__exit__(None, None, None)
             raise PageError("chromium failed to start: " + "".join(err[-10:]))
         # keep reading its stderr so it never blocks on a full pipe
-        import threading
-        threading.Thread(target=lambda: [None for _ in self.proc.stderr], daemon=True).start()
+        self.drain = threading.Thread(target=lambda: [None for _ in self.proc.stderr], daemon=True)
+        self.drain.start()
         return self
 
     def open(self, url, timeout=60):
@@ -198,6 +199,10 @@ class Chromium:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
+        if self.proc:
+            if getattr(self, "drain", None):
+                self.drain.join(5)
+            self.proc.stderr.close()
         if self.profile:
             shutil.rmtree(self.profile, ignore_errors=True)
         return False

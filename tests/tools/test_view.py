@@ -254,6 +254,17 @@ class View(unittest.TestCase):
         self.assertGreater(blue, 0.02 * area)
         self.assertEqual(page.console_errors, [])
         page.close()
+        # a long log is thinned to --max-frames states, first and last kept, each still at its logged q
+        r = run("view", log, "--max-frames", "50", "-o", html)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("400 states, 50 of them shown", r.stderr)
+        page, _ = self.open("file://" + html + "#t=0")
+        kept = np.unique(np.linspace(0, len(q) - 1, 50).round().astype(int))
+        self.assertEqual(page.eval("hdracView.logs()")[0]["frames"], 50)
+        got = page.eval("Array.from({length: 50}, (_, k) => (hdracView.seek(k), hdracView.jointAngles(0)))")
+        self.assertLess(np.abs(wrap(np.array(got) - q[kept])).max(), READBACK_TOL)
+        self.assertAlmostEqual(page.eval("hdracView.duration()"), (len(q) - 1) * 0.005, places=12)
+        page.close()
 
     def test_export_round_trip(self):
         from mcap.reader import make_reader

@@ -10,6 +10,7 @@ import importlib.util
 import json
 import os
 import re
+import sys
 import time
 
 import numpy as np
@@ -22,6 +23,7 @@ VIEWER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "viewer")
 THREE_JS = ("meshcat", os.path.join("viewer", "dist", "main.min.js"))   # three.js r132 as MeshCat.THREE
 READOUT_FIELDS = ("position_error", "orientation_error", "sigma_min", "rho", "rho_r", "sing_N", "faults")
 LINK_RADIUS_PER_REACH = 0.035
+MAX_FRAMES = 20000   # per log: about 10 MB of page for a 6-joint arm
 FLOOR_BELOW_PER_REACH = 0.55
 
 
@@ -33,7 +35,12 @@ def three_js_source():
         raise ToolError(f"three.js ({package}/{rel}) is not installed in the venv; run make build "
                         f"(tools/requirements-nodeps.txt)")
     with open(path, encoding="utf-8") as f:
-        return f.read()
+        code = f.read()
+    notices = path + ".LICENSE.txt"   # the bundle's licence notices, which its first line points to
+    if os.path.isfile(notices):
+        with open(notices, encoding="utf-8") as f:
+            code = "/* " + f.read().replace("*/", "* /") + " */\n" + code
+    return code
 
 
 def b64(a):
@@ -120,12 +127,15 @@ def _sorted_table(table):
     return {k: np.asarray(v)[order] for k, v in table.items()}, np.asarray(table["utime"])[order]
 
 
-def log_scene(log, label):
-    """The page's data for one log: per state (frame) its time, q, the model's frames, the controlled
-    point, the target, and the status readout at that state."""
+def log_scene(log, label, max_frames=MAX_FRAMES):
+    """The page's data for one log: per state (frame) its time, the model's frames at its q, the controlled
+    point, the target, and the status readout at that state. A log of more than max_frames states keeps
+    max_frames of them, evenly spread from the first to the last."""
     if not log.has("state"):
         raise ToolError(f"{log.path}: no HDRAC_STATE in this log: nothing to show")
-    st = log.state
+    count = len(log.state["utime"])
+    keep = np.unique(np.linspace(0, count - 1, min(count, max_frames)).round().astype(int))
+    st = {k: np.asarray(v)[keep] for k, v in log.state.items()}
     q = np.asarray(st["position"], dtype=float)
     if "num_joints" in st and len(set(np.asarray(st["num_joints"]).tolist())) > 1:
         raise ToolError(f"{log.path}: HDRAC_STATE.num_joints changes within the log")
@@ -175,8 +185,8 @@ def log_scene(log, label):
         "robot": robot,
         "task": task,
         "controlled": "tool" if task == "pose" else "wrist centre",
-        "t": b64(log.state_time()),
-        "q": b64(q),
+        "states": count,
+        "t": b64(log.seconds(st["utime"])),
         "poses": b64(poses),
         "point": b64(point),
         "target": b64(target) if target is not None else None,
@@ -202,11 +212,15 @@ def render_page(data, title):
     return re.sub("@(TITLE|DATA|THREE|APP)@", lambda m: parts[m.group(0)], page)
 
 
-def write_page(log_paths, out_path, prefix=None):
+def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES):
     from .plots import labels
     logs = [logread.read_log(p, prefix) for p in log_paths]
     data = {"version": 1, "live": None, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "logs": [log_scene(log, lab) for log, lab in zip(logs, labels(logs))]}
+            "logs": [log_scene(log, lab, max_frames) for log, lab in zip(logs, labels(logs))]}
+    for d in data["logs"]:
+        if d["states"] > max_frames:
+            print(f"hdrac view: {d['path']}: {d['states']} states, {max_frames} of them shown (--max-frames)",
+                  file=sys.stderr)
     title = "hdrac view: " + " vs ".join(d["label"] for d in data["logs"])
     page = render_page(data, title)
     os.makedirs(os.path.dirname(os.path.abspath(out_path)), exist_ok=True)
@@ -230,6 +244,9 @@ def main(argv):
                    help="the page (default: <first log without extension>.html)")
     p.add_argument("--channel-prefix", metavar="P", default=None,
                    help="the channels' prefix (default: the one found in the log; live: none)")
+    p.add_argument("--max-frames", type=int, default=MAX_FRAMES, metavar="N",
+                   help=f"at most N frames per log in the page (default {MAX_FRAMES}); a longer log shows "
+                        f"every k-th state")
     p.add_argument("--live", action="store_true", help="serve the live view instead of writing a page")
     p.add_argument("--lcm-url", metavar="URL", default=None, help="live: LCM URL (default: LCM's default)")
     p.add_argument("--port", type=int, default=8765, metavar="PORT",
@@ -249,5 +266,7 @@ def main(argv):
     if not a.logs:
         raise ToolError("give a LOG (or two), or --live")
     out = a.output or os.path.splitext(a.logs[0])[0] + ".html"
-    print(write_page(a.logs, out, a.channel_prefix))
+    if a.max_frames < 2:
+        raise ToolError("--max-frames must be at least 2")
+    print(write_page(a.logs, out, a.channel_prefix, a.max_frames))
     return 0

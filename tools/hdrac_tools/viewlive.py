@@ -4,7 +4,9 @@ Three threads and the HTTP server's, none of which can hold up another's input:
 - the LCM thread only copies each message into a latest-wins slot per channel (no decoding, no queue);
 - the composer wakes for a new state at most max_rate times a second, decodes the newest state, status,
   target and configuration, runs the robot model and leaves one frame in a latest-wins outbox;
-- each page's Server-Sent Events thread sends the newest frame when it is ready for one.
+- each page asks for the next frame (GET /frame?after=VERSION, a long poll) once it has put the last one in
+  its scene, and gets the newest. A frame is never pushed into a socket or a browser queue that a slow page
+  cannot drain: at most one is in flight per page.
 A state that arrives before the composer took the previous one replaces it (counted as skipped). It only
 subscribes: it never publishes on LCM.
 """
@@ -21,7 +23,8 @@ from .robotmodel import RobotModel, quaternions, urdf_of_config
 from .view import render_page, robot_description
 
 CHANNELS = ("HDRAC_STATE", "HDRAC_STATUS", "HDRAC_TARGET", "HDRAC_CONFIG")
-KEEPALIVE_S = 10.0
+LCM_QUEUE = 2            # messages LCM may hold per subscription before it drops (the copy is immediate)
+POLL_WAIT_S = 10.0       # a /frame request with nothing new answers after this (and is asked again)
 REALTIME_UTIME_FLOOR = 10**12   # µs; below: lockstep simulation time
 
 
@@ -83,7 +86,23 @@ class Outbox:
     def wait(self, seen, timeout):
         with self.cond:
             self.cond.wait_for(lambda: self.version > seen or self.closed, timeout)
-            return self.version, self.robot, self.frame, self.problem, self.closed
+            return self.version, self.robot, self.frame, self.problem
+
+    def answer(self, after, robot_version, timeout):
+        """What a page that has seen version `after` and robot `robot_version` gets: the newest robot if it
+        is another, the newest frame and problem if newer than `after` (JSON text)."""
+        with self.cond:
+            if after > self.version:     # a page that knew an earlier server: start it afresh
+                after, robot_version = 0, -1
+        version, robot, frame, problem = self.wait(after, timeout)
+        parts = [f'"version":{version}']
+        if robot is not None and robot[0] != robot_version:
+            parts.append(f'"robot_version":{robot[0]},"robot":{robot[1]}')
+        if frame is not None and frame[0] > after:
+            parts.append(f'"frame":{frame[1]}')
+        if problem is not None and problem[0] > after:
+            parts.append(f'"problem":{problem[1]}')
+        return "{" + ",".join(parts) + "}"
 
     def close(self):
         with self.cond:
@@ -200,7 +219,8 @@ class Composer(threading.Thread):
             tgt = _finite_list(target.position)
         frame = {"seq": state.seq, "utime": state.utime, "t": (state.utime - self.first_utime) / 1e6,
                  "poses": _finite_list(poses), "point": _finite_list(point), "target": tgt,
-                 "target_orientation": tgt_q, "readout": readout, "dropped": self.skipped}
+                 "target_orientation": tgt_q, "readout": readout, "dropped": self.skipped,
+                 "composed_ms": time.time() * 1000}
         self.composed += 1
         self.outbox.publish("frame", json.dumps(frame, allow_nan=False))
 
@@ -210,6 +230,7 @@ def make_handler(page, outbox, stats):
 
     class Handler(BaseHTTPRequestHandler):
         protocol_version = "HTTP/1.1"
+        disable_nagle_algorithm = True   # headers and body go out at once, not 40 ms apart (delayed ACK)
 
         def log_message(self, *args):
             pass
@@ -223,44 +244,23 @@ def make_handler(page, outbox, stats):
             self.wfile.write(body)
 
         def do_GET(self):
-            path = self.path.split("?", 1)[0]
-            if path in ("/", "/index.html"):
-                self._send(200, page_bytes, "text/html; charset=utf-8")
-            elif path == "/stats":
-                self._send(200, json.dumps(stats()).encode(), "application/json")
-            elif path == "/events":
-                self.events()
-            else:
-                self._send(404, b"not found\n", "text/plain")
-
-        def events(self):
-            self.send_response(200)
-            self.send_header("Content-Type", "text/event-stream")
-            self.send_header("Cache-Control", "no-store")
-            self.send_header("Connection", "close")
-            self.end_headers()
-            self.close_connection = True
-            seen, sent_robot = 0, None
+            path, _, query = self.path.partition("?")
             try:
-                while True:
-                    version, robot, frame, problem, closed = outbox.wait(seen, KEEPALIVE_S)
-                    if closed:
-                        return
-                    out = []
-                    if robot is not None and robot[0] != sent_robot:
-                        out.append(f"event: robot\ndata: {robot[1]}\n\n")
-                        sent_robot = robot[0]
-                    if frame is not None and frame[0] > seen:
-                        out.append(f"event: frame\ndata: {frame[1]}\n\n")
-                    if problem is not None and problem[0] > seen:
-                        out.append(f"event: problem\ndata: {problem[1]}\n\n")
-                    if not out:
-                        out.append(": keepalive\n\n")
-                    seen = version
-                    self.wfile.write("".join(out).encode("utf-8"))
-                    self.wfile.flush()
+                if path in ("/", "/index.html"):
+                    self._send(200, page_bytes, "text/html; charset=utf-8")
+                elif path == "/stats":
+                    self._send(200, json.dumps(stats()).encode(), "application/json")
+                elif path == "/frame":
+                    args = dict(kv.partition("=")[::2] for kv in query.split("&") if kv)
+                    try:
+                        after, robot = int(args.get("after", 0)), int(args.get("robot", -1))
+                    except ValueError:
+                        return self._send(400, b"after and robot are integers\n", "text/plain")
+                    self._send(200, outbox.answer(after, robot, POLL_WAIT_S).encode(), "application/json")
+                else:
+                    self._send(404, b"not found\n", "text/plain")
             except (BrokenPipeError, ConnectionResetError):
-                return
+                self.close_connection = True
 
     return Handler
 
@@ -279,13 +279,14 @@ def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
     slots, outbox = Slots(), Outbox()
     composer = Composer(slots, outbox, types, robot, max_rate)
     for name in CHANNELS:
-        lc.subscribe(prefix + name, lambda _ch, data, name=name: slots.put(name, data))
+        sub = lc.subscribe(prefix + name, lambda _ch, data, name=name: slots.put(name, data))
+        sub.set_queue_capacity(LCM_QUEUE)
 
     def stats():
         return {"received": dict(slots.received), "composed": composer.composed, "skipped": composer.skipped,
                 "robot": composer.robot_key[0] if composer.robot_key else None, "error": composer.error}
 
-    page = render_page({"version": 1, "live": {"events": "/events"}, "logs": []}, "hdrac view: live")
+    page = render_page({"version": 1, "live": {"frames": "/frame"}, "logs": []}, "hdrac view: live")
     try:
         server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(page, outbox, stats))
     except OSError as e:

@@ -1,6 +1,6 @@
 // The hdrac 3D view: arms placed at the joint frames the Python side computed with the robot model, their
 // tool frames, targets, trails of the controlled point, the PUMA's workspace boundary, a timeline and a
-// readout. Static (the data of one or more logs inlined in the page) or live (Server-Sent Events).
+// readout. Static (the data of one or more logs inlined in the page) or live (frames asked of the server).
 // window.hdracView is a small read-only hook for tests and scripts.
 (function () {
   'use strict';
@@ -337,11 +337,10 @@
   }
 
   // --- static mode: the logs in the page -------------------------------------------------------------
-  function Recording(d, index) {
+  function Recording(d) {
     this.d = d;
     this.n = d.robot.num_joints;
     this.t = f64(d.t);
-    this.q = f64(d.q);
     this.poses = f64(d.poses);
     this.point = f64(d.point);
     this.target = d.target ? f64(d.target) : null;
@@ -353,7 +352,6 @@
     const trail = new Float32Array(this.count * 3);
     for (let i = 0; i < trail.length; ++i) trail[i] = this.point[i];
     this.trail = trail;
-    this.index = index;
   }
   Recording.prototype.frameAt = function (t) {   // the last frame with time <= t
     let lo = 0, hi = this.count - 1;
@@ -371,7 +369,8 @@
             tau: this.tau ? Array.from(this.tau.subarray(k * this.n, (k + 1) * this.n)) : null};
   };
 
-  const state = {t: 0, playing: false, speed: 1, lastWall: null, frames: [], tEnd: 0, ghostOffset: null};
+  const state = {t: 0, playing: false, speed: 1, lastWall: null, frames: [], tEnd: 0, ghostSpacing: 0,
+                 ghostAz: view.az};
   const recs = [], arms = [];
 
   function showStatic(t, k0) {
@@ -402,7 +401,7 @@
   // Beside: the ghost's base one workspace width to the right, square to the home view.
   function ghostOffset(i) {
     const s = ui.overlay.checked ? 0 : i * state.ghostSpacing;
-    return new THREE.Vector3(-Math.sin(view.az) * s, Math.cos(view.az) * s, 0);
+    return new THREE.Vector3(-Math.sin(state.ghostAz) * s, Math.cos(state.ghostAz) * s, 0);
   }
 
   function applyGhostOffset() {
@@ -419,7 +418,7 @@
 
   function startStatic() {
     DATA.logs.forEach((d, i) => {
-      const rec = new Recording(d, i);
+      const rec = new Recording(d);
       recs.push(rec);
       const arm = new Arm(scene, d.robot, i, i > 0);
       arm.trailGeom.setAttribute('position', new THREE.BufferAttribute(rec.trail, 3));
@@ -465,9 +464,8 @@
     setPlaying(s === null);
   }
 
-  // --- live mode: frames over Server-Sent Events ----------------------------------------------------
-  const live = {source: null, robot: null, arm: null, frames: 0, last: null, trail: null, trailLen: 0,
-                error: null};
+  // --- live mode: frames asked of the server, one at a time -------------------------------------------
+  const live = {robot: null, arm: null, frames: 0, last: null, trail: null, trailLen: 0, error: null};
 
   function startLive() {
     ui.scrub.style.display = 'none';
@@ -478,57 +476,78 @@
     ui.play.title = 'freeze the view';
     setPlaying(true);
     ui.play.addEventListener('click', () => setPlaying(!state.playing));
-    live.source = new EventSource(DATA.live.events);
-    live.source.addEventListener('robot', (e) => {
-      const d = JSON.parse(e.data);
-      if (live.arm) {
-        // a new run: rebuild the arm for its robot
-        scene.remove(live.arm.root);
-      }
-      live.robot = d;
-      live.arm = new Arm(scene, d.robot, 0, false);
-      live.trail = new Float32Array(TRAIL_LIVE_CAPACITY * 3);
-      live.trailLen = 0;
-      live.arm.trailGeom.setAttribute('position', new THREE.BufferAttribute(live.trail, 3));
-      live.arm.trailGeom.setDrawRange(0, 0);
-      const pts = [new THREE.Vector3(0, 0, d.robot.floor_z)];
-      for (let i = 0; i < d.robot.rest.length; i += 7)
-        pts.push(new THREE.Vector3(d.robot.rest[i], d.robot.rest[i + 1], d.robot.rest[i + 2]));
-      const r = 0.6 * d.robot.reach;
-      pts.push(new THREE.Vector3(r, r, r), new THREE.Vector3(-r, -r, r));
-      if (!live.floor) { addFloor(d.robot.floor_z, Math.ceil(2.4 * r + 1), new THREE.Vector3()); live.floor = true; }
-      frameCamera(pts);
-      live.arm.setPoses(d.robot.rest, 0);
-      ui.live.textContent = 'live: ' + d.label + ' — waiting for states';
-      dirty = true;
-    });
-    live.source.addEventListener('frame', (e) => {
-      if (!live.arm) return;
-      const f = JSON.parse(e.data);
-      live.frames += 1;
-      if (!state.playing) return;
-      live.last = f;
-      live.arm.setPoses(f.poses, 0);
-      live.arm.setTarget(f.target, f.target_orientation);
-      if (live.trailLen === TRAIL_LIVE_CAPACITY) {   // keep the newer half
-        live.trail.copyWithin(0, TRAIL_LIVE_CAPACITY * 3 / 2);
-        live.trailLen = TRAIL_LIVE_CAPACITY / 2;
-      }
-      live.trail.set(f.point, live.trailLen * 3);
-      live.arm.setPoint(f.point);
-      live.trailLen += 1;
-      live.arm.trailGeom.attributes.position.needsUpdate = true;
-      live.arm.trailGeom.setDrawRange(0, live.trailLen);
-      dirty = true;
-    });
-    live.source.addEventListener('problem', (e) => {
-      live.error = JSON.parse(e.data).error;
-      ui.live.textContent = 'live: ' + live.error;
-    });
-    live.source.addEventListener('error', () => {
-      ui.live.textContent = 'live: no connection to the server (retrying)';
-    });
+    // One request in flight: the next frame is asked for once the last one is in the scene, and the server
+    // answers with the newest, so a slow page shows the newest state late rather than a queue of old ones.
+    // (XMLHttpRequest: its load event is one task, where fetch and its body take several.)
+    let version = 0, robotVersion = -1;
+    function poll() {
+      const xhr = new XMLHttpRequest();
+      const t0 = performance.now();
+      xhr.open('GET', DATA.live.frames + '?after=' + version + '&robot=' + robotVersion);
+      xhr.onload = () => {
+        live.fetchMs = performance.now() - t0;
+        let m;
+        try {
+          if (xhr.status !== 200) throw new Error('HTTP ' + xhr.status);
+          m = JSON.parse(xhr.responseText);
+        } catch (e) {
+          retry(e.message);
+          return;
+        }
+        version = m.version;
+        if (m.robot) { robotVersion = m.robot_version; liveRobot(m.robot); }
+        if (m.frame) liveFrame(m.frame);
+        if (m.problem) { live.error = m.problem.error; ui.live.textContent = 'live: ' + live.error; }
+        poll();
+      };
+      xhr.onerror = () => retry('no connection');
+      xhr.send();
+    }
+    function retry(why) {
+      ui.live.textContent = 'live: no answer from the server (' + why + '); trying again';
+      setTimeout(poll, 1000);
+    }
+    poll();
     setInterval(updateLiveReadout, 100);
+  }
+
+  function liveRobot(d) {
+    if (live.arm) scene.remove(live.arm.root);   // a new run: rebuild the arm for its robot
+    live.robot = d;
+    live.arm = new Arm(scene, d.robot, 0, false);
+    live.trail = new Float32Array(TRAIL_LIVE_CAPACITY * 3);
+    live.trailLen = 0;
+    live.arm.trailGeom.setAttribute('position', new THREE.BufferAttribute(live.trail, 3));
+    live.arm.trailGeom.setDrawRange(0, 0);
+    const pts = [new THREE.Vector3(0, 0, d.robot.floor_z)];
+    for (let i = 0; i < d.robot.rest.length; i += 7)
+      pts.push(new THREE.Vector3(d.robot.rest[i], d.robot.rest[i + 1], d.robot.rest[i + 2]));
+    const r = 0.6 * d.robot.reach;
+    pts.push(new THREE.Vector3(r, r, r), new THREE.Vector3(-r, -r, r));
+    if (!live.floor) { addFloor(d.robot.floor_z, Math.ceil(2.4 * r + 1), new THREE.Vector3()); live.floor = true; }
+    frameCamera(pts);
+    live.arm.setPoses(d.robot.rest, 0);
+    ui.live.textContent = 'live: ' + d.label + ' — waiting for states';
+    dirty = true;
+  }
+
+  function liveFrame(f) {
+    if (!live.arm) return;
+    live.frames += 1;
+    if (!state.playing) return;
+    live.last = f;
+    live.arm.setPoses(f.poses, 0);
+    live.arm.setTarget(f.target, f.target_orientation);
+    if (live.trailLen === TRAIL_LIVE_CAPACITY) {   // keep the newer half
+      live.trail.copyWithin(0, TRAIL_LIVE_CAPACITY * 3 / 2);
+      live.trailLen = TRAIL_LIVE_CAPACITY / 2;
+    }
+    live.trail.set(f.point, live.trailLen * 3);
+    live.arm.setPoint(f.point);
+    live.trailLen += 1;
+    live.arm.trailGeom.attributes.position.needsUpdate = true;
+    live.arm.trailGeom.setDrawRange(0, live.trailLen);
+    dirty = true;
   }
 
   function liveAgeMs() {
@@ -551,7 +570,10 @@
   }
 
   // --- render loop ------------------------------------------------------------------------------------------
+  let lastLoop = null, frameMs = null;   // the drawing interval, smoothed
   function loop(now) {
+    if (lastLoop !== null) frameMs = frameMs === null ? now - lastLoop : 0.9 * frameMs + 0.1 * (now - lastLoop);
+    lastLoop = now;
     if (!DATA.live && state.playing) {
       if (state.lastWall !== null) {
         let t = state.t + (now - state.lastWall) / 1000 * state.speed;
@@ -582,7 +604,7 @@
     mode: DATA.live ? 'live' : 'static',
     logs: () => (DATA.live ? (live.robot ? [live.robot] : []) : DATA.logs).map((d) => ({
       label: d.label, num_joints: d.robot.num_joints, robot: d.robot.name, boundary: !!d.robot.boundary,
-      frames: DATA.live ? live.frames : f64(d.t).length})),
+      frames: DATA.live ? live.frames : f64(d.t).length, states: d.states})),
     time: () => state.t,
     duration: () => state.tEnd,
     playing: () => state.playing,
@@ -611,9 +633,12 @@
         return [box.left + (v.x + 1) / 2 * box.width, box.top + (1 - v.y) / 2 * box.height];
       });
     },
+    frameMs: () => frameMs,
     // milliseconds from the start of navigation to this script's end
     loadMs: performance.now(),
     liveState: () => (live.last ? {utime: live.last.utime, seq: live.last.seq, age_ms: liveAgeMs(),
-                                    frames: live.frames} : null),
+                                    frames: live.frames,
+                                    server_ms: live.last.composed_ms - live.last.utime / 1000,   // real time
+                                    request_ms: live.fetchMs} : null),
   };
 })();

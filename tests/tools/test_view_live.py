@@ -1,0 +1,187 @@
+"""tools/hdrac view --live beside a real-time launch (real daemons at SCHED_FIFO, real LCM, headless
+Chromium on the page), inside tests/netns-run:
+- the page shows states less than 100 ms old (median of its readings during the run);
+- the server and the page publish nothing on LCM;
+- the run with the live view open misses no more control periods than a run without it, beyond the
+  run-to-run spread measured on this machine (OVERRUN_TOLERANCE; docs/view.md).
+`test_view_live.py --spread N` runs N pairs (without, with the view) and prints the overrun counts.
+"""
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import unittest
+import urllib.request
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+HDRAC = os.path.join(REPO, "tools", "hdrac")
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(os.environ["HDRAC_BUILD_DIR"], "lcmtypes"))
+
+import chromium  # noqa: E402
+import lcm  # noqa: E402
+import hdrac as hdrac_types  # noqa: E402
+
+OUT = os.environ.get("HDRAC_TEST_OUT") or tempfile.mkdtemp(prefix="hdrac-view-live-")
+PORT = int(os.environ.get("HDRAC_TEST_PORT", "7701"))
+URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
+PREFIX = "LIVE_"
+DURATION_S = 4
+MAX_AGE_MS = 100.0
+# Missed periods (controller + plant) of a 4 s example-2 run at 333 Hz: the with-view run may exceed the
+# run without it by at most this. Measured here, 2 cores shared (docs/view.md): 10 runs without the view
+# ranged 0-6 (median 1), the runs with it 0-5; the largest difference of two runs without the view was 6.
+OVERRUN_TOLERANCE = 8
+
+
+def launch(log, check=True):
+    r = subprocess.run([HDRAC, "launch", os.path.join(REPO, "scenarios", "example2.yaml"), "--realtime",
+                        "--duration", str(DURATION_S), "--log", log, "--lcm-url", URL, "--channel-prefix", PREFIX,
+                        "-q"], capture_output=True, text=True, timeout=120)
+    if r.returncode != 0:
+        if check or not os.path.exists(log):
+            raise AssertionError(f"launch failed: {r.stderr}")
+        print(f"(launch exit {r.returncode}: {r.stderr.strip().splitlines()[-1]})", flush=True)
+    return log
+
+
+def overruns(log):
+    """(controller, plant) missed periods: the largest HDRAC_STATUS/HDRAC_TIMING count, the last plant count."""
+    ctl = plant = 0
+    for ev in lcm.EventLog(log, "r"):
+        name = ev.channel[len(PREFIX):]
+        try:
+            if name in ("HDRAC_STATUS", "HDRAC_TIMING"):
+                cls = hdrac_types.controller_status_t if name == "HDRAC_STATUS" else hdrac_types.controller_timing_t
+                ctl = max(ctl, cls.decode(ev.data).overruns)
+            elif name == "HDRAC_PLANT_STATUS":
+                plant = hdrac_types.plant_status_t.decode(ev.data).overruns
+        except ValueError:
+            pass
+    return ctl, plant
+
+
+class LiveView:
+    """The server, and Chromium on its page."""
+
+    def __init__(self):
+        self.server = subprocess.Popen([HDRAC, "view", "--live", "--port", "0", "--lcm-url", URL,
+                                        "--channel-prefix", PREFIX], stdout=subprocess.PIPE, text=True)
+        line = self.server.stdout.readline()
+        m = re.search(r"(http://127\.0\.0\.1:\d+/)", line)
+        if not m:
+            self.server.kill()
+            raise AssertionError(f"no URL from the live server: {line!r}")
+        self.url = m.group(1)
+        self.browser = chromium.Chromium(1280, 800).__enter__()
+        self.page = self.browser.open(self.url)
+        self.page.wait_for("window.hdracView && hdracView.ready")
+
+    def stats(self):
+        with urllib.request.urlopen(self.url + "stats", timeout=10) as r:
+            return json.loads(r.read())
+
+    def close(self):
+        self.page.close()
+        self.browser.__exit__(None, None, None)
+        self.server.terminate()
+        rc = self.server.wait(20)
+        self.server.stdout.close()
+        return rc
+
+
+def run_with_view(view, log, check=True):
+    """A launch while the page is open; the page's state age read every ~50 ms."""
+    ages, errors = [], []
+    done = threading.Event()
+
+    def go():
+        try:
+            launch(log, check)
+        except AssertionError as e:
+            errors.append(str(e))
+        done.set()
+
+    t = threading.Thread(target=go)
+    t.start()
+    while not done.is_set():
+        s = view.page.eval("hdracView.liveState()")
+        if s and s.get("age_ms") is not None and s["frames"] > 0:
+            ages.append(s["age_ms"])
+        time.sleep(0.05)
+    t.join()
+    if errors:
+        raise AssertionError(errors[0])
+    return ages
+
+
+class Live(unittest.TestCase):
+    def test_live_view_beside_a_real_time_launch(self):
+        without = overruns(launch(os.path.join(OUT, "without-view.lcmlog")))
+        view = LiveView()
+        try:
+            # listen on every channel while the page is open: neither the server nor the page publishes
+            heard = []
+            lc = lcm.LCM(URL)
+            lc.subscribe(".*", lambda ch, data: heard.append(ch))
+            t_end = time.monotonic() + 1.0
+            while time.monotonic() < t_end:
+                lc.handle_timeout(100)
+            self.assertEqual(heard, [])
+            ages = run_with_view(view, os.path.join(OUT, "with-view.lcmlog"))
+            stats = view.stats()
+            view.page.pump(0.2)
+            self.assertEqual(view.page.console_errors, [])
+            self.assertEqual({u.split("?")[0] for u in view.page.requests}, {view.url, view.url + "frame"})
+            info = view.page.eval("hdracView.logs()")
+            view.page.screenshot(os.path.join(OUT, "live.png"))
+        finally:
+            self.assertEqual(view.close(), 0)
+        with_view = overruns(os.path.join(OUT, "with-view.lcmlog"))
+        ages.sort()
+        figures = {"age_ms_p50": statistics.median(ages) if ages else None,
+                   "age_ms_p90": ages[int(0.9 * (len(ages) - 1))] if ages else None,
+                   "age_ms_min": ages[0] if ages else None, "age_ms_max": ages[-1] if ages else None,
+                   "age_samples": len(ages), "overruns_without": without, "overruns_with": with_view,
+                   "server": stats}
+        with open(os.path.join(OUT, "view-live-figures.json"), "w") as f:
+            json.dump(figures, f, indent=2)
+        print("figures:", json.dumps(figures), file=sys.stderr)
+        self.assertEqual([d["num_joints"] for d in info], [6])
+        self.assertGreater(stats["received"]["HDRAC_STATE"], 1000)
+        self.assertGreater(stats["composed"], 100)
+        self.assertGreater(len(ages), 10, "the page showed no live state")
+        self.assertLess(statistics.median(ages), MAX_AGE_MS)
+        self.assertLessEqual(sum(with_view) - sum(without), OVERRUN_TOLERANCE, figures)
+
+
+def spread(n):
+    rows = []
+    for i in range(n):
+        a = overruns(launch(os.path.join(OUT, f"spread-{i}-without.lcmlog"), check=False))
+        view = LiveView()
+        try:
+            ages = run_with_view(view, os.path.join(OUT, f"spread-{i}-with.lcmlog"), check=False)
+        finally:
+            view.close()
+        b = overruns(os.path.join(OUT, f"spread-{i}-with.lcmlog"))
+        rows.append((a, b, statistics.median(ages) if ages else None))
+        print(f"pair {i}: without {a} with {b} age p50 {rows[-1][2]} ms load {open('/proc/loadavg').read().split()[0]}",
+              flush=True)
+    print(json.dumps(rows))
+
+
+if __name__ == "__main__":
+    if not chromium.available():
+        print(f"skipped: {chromium.CHROMIUM} is not installed (Debian package chromium)")
+        sys.exit(77)
+    if len(sys.argv) == 3 and sys.argv[1] == "--spread":
+        spread(int(sys.argv[2]))
+    else:
+        unittest.main(verbosity=2)
