@@ -2,8 +2,8 @@
 Chromium on the page), inside tests/netns-run:
 - the page shows states less than 100 ms old (median of its readings during the run);
 - the server and the page publish nothing on LCM;
-- the run with the live view open misses no more control periods than a run without it, beyond the
-  run-to-run spread measured on this machine (OVERRUN_TOLERANCE; docs/view.md).
+- runs with the live view open miss no more control periods than runs without it, beyond the run-to-run
+  spread measured on this machine (medians of PAIRS runs each, OVERRUN_TOLERANCE; docs/view.md).
 `test_view_live.py --spread N` runs N pairs (without, with the view) and prints the overrun counts.
 """
 import json
@@ -34,9 +34,14 @@ URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
 PREFIX = "LIVE_"
 DURATION_S = 4
 MAX_AGE_MS = 100.0
-# Missed periods (controller + plant) of a 4 s example-2 run at 333 Hz: the with-view run may exceed the
-# run without it by at most this. Measured here, 2 cores shared (docs/view.md): 10 runs without the view
-# ranged 0-6 (median 1), the runs with it 0-5; the largest difference of two runs without the view was 6.
+PAIRS = 3
+# Missed periods (controller + plant) of a 4 s example-2 run at 333 Hz: the median of PAIRS runs with the live
+# view open may exceed the median of PAIRS runs without it by at most this. Measured here (the 2-core VM
+# shared with other test suites, load average 11-14; docs/view.md): 16 runs without the view missed
+# 0, 1 (x5), 2 (x4), 3, 3, 4, 5, 9 and 72 periods, median 2; 15 with it 1 (x5), 2 (x3), 3, 5, 5, 6, 7, 49
+# and 641, median 2. Resampling the runs without the view, the median of three exceeds another such median
+# by more than 8 in 1.2 % of draws (a false alarm; ctest runs a failing test again), and the runs with the
+# view exceed it so in 4.8 %.
 OVERRUN_TOLERANCE = 8
 
 
@@ -123,42 +128,47 @@ def run_with_view(view, log, check=True):
 
 class Live(unittest.TestCase):
     def test_live_view_beside_a_real_time_launch(self):
-        without = overruns(launch(os.path.join(OUT, "without-view.lcmlog")))
-        view = LiveView()
-        try:
-            # listen on every channel while the page is open: neither the server nor the page publishes
-            heard = []
-            lc = lcm.LCM(URL)
-            lc.subscribe(".*", lambda ch, data: heard.append(ch))
-            t_end = time.monotonic() + 1.0
-            while time.monotonic() < t_end:
-                lc.handle_timeout(100)
-            self.assertEqual(heard, [])
-            ages = run_with_view(view, os.path.join(OUT, "with-view.lcmlog"))
-            stats = view.stats()
-            view.page.pump(0.2)
-            self.assertEqual(view.page.console_errors, [])
-            self.assertEqual({u.split("?")[0] for u in view.page.requests}, {view.url, view.url + "frame"})
-            info = view.page.eval("hdracView.logs()")
-            view.page.screenshot(os.path.join(OUT, "live.png"))
-        finally:
-            self.assertEqual(view.close(), 0)
-        with_view = overruns(os.path.join(OUT, "with-view.lcmlog"))
+        without, with_view, ages = [], [], []
+        for i in range(PAIRS):
+            without.append(sum(overruns(launch(os.path.join(OUT, f"without-view-{i}.lcmlog")))))
+            view = LiveView()
+            try:
+                if i == 0:
+                    # listen on every channel while the page is open: neither the server nor the page publishes
+                    heard = []
+                    lc = lcm.LCM(URL)
+                    lc.subscribe(".*", lambda ch, data: heard.append(ch))
+                    t_end = time.monotonic() + 1.0
+                    while time.monotonic() < t_end:
+                        lc.handle_timeout(100)
+                    self.assertEqual(heard, [])
+                log = os.path.join(OUT, f"with-view-{i}.lcmlog")
+                run_ages = run_with_view(view, log)
+                ages += run_ages
+                stats = view.stats()
+                view.page.pump(0.2)
+                self.assertEqual(view.page.console_errors, [])
+                self.assertEqual({u.split("?")[0] for u in view.page.requests},
+                                 {view.url, view.url + "events", view.url + "ack"})
+                info = view.page.eval("hdracView.logs()")
+                view.page.screenshot(os.path.join(OUT, "live.png"))
+            finally:
+                self.assertEqual(view.close(), 0)
+            with_view.append(sum(overruns(log)))
+            self.assertEqual([d["num_joints"] for d in info], [6])
+            self.assertGreater(stats["received"]["HDRAC_STATE"], 1000)
+            self.assertGreater(stats["composed"], 100)
+            self.assertGreater(len(run_ages), 10, "the page showed no live state")
         ages.sort()
-        figures = {"age_ms_p50": statistics.median(ages) if ages else None,
-                   "age_ms_p90": ages[int(0.9 * (len(ages) - 1))] if ages else None,
-                   "age_ms_min": ages[0] if ages else None, "age_ms_max": ages[-1] if ages else None,
-                   "age_samples": len(ages), "overruns_without": without, "overruns_with": with_view,
-                   "server": stats}
+        figures = {"age_ms_p50": statistics.median(ages), "age_ms_p90": ages[int(0.9 * (len(ages) - 1))],
+                   "age_ms_min": ages[0], "age_ms_max": ages[-1], "age_samples": len(ages),
+                   "overruns_without": without, "overruns_with": with_view, "server_last_run": stats}
         with open(os.path.join(OUT, "view-live-figures.json"), "w") as f:
             json.dump(figures, f, indent=2)
         print("figures:", json.dumps(figures), file=sys.stderr)
-        self.assertEqual([d["num_joints"] for d in info], [6])
-        self.assertGreater(stats["received"]["HDRAC_STATE"], 1000)
-        self.assertGreater(stats["composed"], 100)
-        self.assertGreater(len(ages), 10, "the page showed no live state")
         self.assertLess(statistics.median(ages), MAX_AGE_MS)
-        self.assertLessEqual(sum(with_view) - sum(without), OVERRUN_TOLERANCE, figures)
+        self.assertLessEqual(statistics.median(with_view) - statistics.median(without), OVERRUN_TOLERANCE,
+                             figures)
 
 
 def spread(n):

@@ -4,9 +4,9 @@ Three threads and the HTTP server's, none of which can hold up another's input:
 - the LCM thread only copies each message into a latest-wins slot per channel (no decoding, no queue);
 - the composer wakes for a new state at most max_rate times a second, decodes the newest state, status,
   target and configuration, runs the robot model and leaves one frame in a latest-wins outbox;
-- each page asks for the next frame (GET /frame?after=VERSION, a long poll) once it has put the last one in
-  its scene, and gets the newest. A frame is never pushed into a socket or a browser queue that a slow page
-  cannot drain: at most one is in flight per page.
+- each page gets the newest frame pushed as a Server-Sent Event, and acknowledges each one it has put in its
+  scene (POST /ack); the server sends a page a frame only while fewer than WINDOW of its frames are
+  unacknowledged, so frames never pile up in a socket or a browser queue that a slow page cannot drain.
 A state that arrives before the composer took the previous one replaces it (counted as skipped). It only
 subscribes: it never publishes on LCM.
 """
@@ -24,7 +24,8 @@ from .view import render_page, robot_description
 
 CHANNELS = ("HDRAC_STATE", "HDRAC_STATUS", "HDRAC_TARGET", "HDRAC_CONFIG")
 LCM_QUEUE = 2            # messages LCM may hold per subscription before it drops (the copy is immediate)
-POLL_WAIT_S = 10.0       # a /frame request with nothing new answers after this (and is asked again)
+WINDOW = 3               # frames a page may have unacknowledged
+KEEPALIVE_S = 10.0       # a comment on an idle event stream this often
 REALTIME_UTIME_FLOOR = 10**12   # µs; below: lockstep simulation time
 
 
@@ -70,6 +71,8 @@ class Outbox:
         self.problem = None      # (version, json text): why no frame can be made
         self.version = 0
         self.closed = False
+        self.clients = 0
+        self.in_flight = {}      # page -> frames sent, not yet acknowledged
 
     def publish(self, kind, text):
         with self.cond:
@@ -83,26 +86,42 @@ class Outbox:
                 self.frame = (self.version, text)
             self.cond.notify_all()
 
-    def wait(self, seen, timeout):
+    def new_client(self):
         with self.cond:
-            self.cond.wait_for(lambda: self.version > seen or self.closed, timeout)
-            return self.version, self.robot, self.frame, self.problem
+            self.clients += 1
+            self.in_flight[self.clients] = 0
+            return self.clients
 
-    def answer(self, after, robot_version, timeout):
-        """What a page that has seen version `after` and robot `robot_version` gets: the newest robot if it
-        is another, the newest frame and problem if newer than `after` (JSON text)."""
+    def drop_client(self, client):
         with self.cond:
-            if after > self.version:     # a page that knew an earlier server: start it afresh
-                after, robot_version = 0, -1
-        version, robot, frame, problem = self.wait(after, timeout)
-        parts = [f'"version":{version}']
-        if robot is not None and robot[0] != robot_version:
-            parts.append(f'"robot_version":{robot[0]},"robot":{robot[1]}')
-        if frame is not None and frame[0] > after:
-            parts.append(f'"frame":{frame[1]}')
-        if problem is not None and problem[0] > after:
-            parts.append(f'"problem":{problem[1]}')
-        return "{" + ",".join(parts) + "}"
+            self.in_flight.pop(client, None)
+
+    def ack(self, client):
+        with self.cond:
+            if client not in self.in_flight:
+                return False
+            self.in_flight[client] = max(0, self.in_flight[client] - 1)
+            self.cond.notify_all()
+            return True
+
+    def next_for(self, client, seen, robot_sent, timeout):
+        """Waits until there is something for the page: a robot it has not had, a problem, or a frame newer
+        than `seen` while its window has room (taken here). Returns (version, [(event, json text)])."""
+        def ready():
+            return (self.closed or (self.robot is not None and self.robot[0] != robot_sent)
+                    or (self.problem is not None and self.problem[0] > seen)
+                    or (self.frame is not None and self.frame[0] > seen and self.in_flight[client] < WINDOW))
+        with self.cond:
+            self.cond.wait_for(ready, timeout)
+            out = []
+            if self.robot is not None and self.robot[0] != robot_sent:
+                out.append(("robot", self.robot))
+            if self.problem is not None and self.problem[0] > seen:
+                out.append(("problem", self.problem))
+            if self.frame is not None and self.frame[0] > seen and self.in_flight[client] < WINDOW:
+                out.append(("frame", self.frame))
+                self.in_flight[client] += 1
+            return max([seen] + [v for kind, (v, _) in out if kind != "robot"]), out
 
     def close(self):
         with self.cond:
@@ -250,17 +269,43 @@ def make_handler(page, outbox, stats):
                     self._send(200, page_bytes, "text/html; charset=utf-8")
                 elif path == "/stats":
                     self._send(200, json.dumps(stats()).encode(), "application/json")
-                elif path == "/frame":
-                    args = dict(kv.partition("=")[::2] for kv in query.split("&") if kv)
-                    try:
-                        after, robot = int(args.get("after", 0)), int(args.get("robot", -1))
-                    except ValueError:
-                        return self._send(400, b"after and robot are integers\n", "text/plain")
-                    self._send(200, outbox.answer(after, robot, POLL_WAIT_S).encode(), "application/json")
+                elif path == "/events":
+                    self.events()
                 else:
                     self._send(404, b"not found\n", "text/plain")
             except (BrokenPipeError, ConnectionResetError):
                 self.close_connection = True
+
+        def do_POST(self):
+            path, _, query = self.path.partition("?")
+            if path != "/ack":
+                return self._send(404, b"not found\n", "text/plain")
+            try:
+                client = int(dict(kv.partition("=")[::2] for kv in query.split("&") if kv).get("client", ""))
+            except ValueError:
+                return self._send(400, b"client is an integer\n", "text/plain")
+            self._send(200 if outbox.ack(client) else 410, b"", "text/plain")
+
+        def events(self):
+            self.send_response(200)
+            self.send_header("Content-Type", "text/event-stream")
+            self.send_header("Cache-Control", "no-store")
+            self.send_header("Connection", "close")
+            self.end_headers()
+            self.close_connection = True
+            client = outbox.new_client()
+            seen, robot_sent = 0, None
+            try:
+                self.wfile.write(f"event: hello\ndata: {{\"client\": {client}}}\n\n".encode())
+                self.wfile.flush()
+                while not outbox.closed:
+                    seen, events = outbox.next_for(client, seen, robot_sent, KEEPALIVE_S)
+                    text = "".join(f"event: {kind}\ndata: {body}\n\n" for kind, (_, body) in events)
+                    robot_sent = next((v for kind, (v, _) in events if kind == "robot"), robot_sent)
+                    self.wfile.write((text or ": keepalive\n\n").encode("utf-8"))
+                    self.wfile.flush()
+            finally:
+                outbox.drop_client(client)
 
     return Handler
 
@@ -286,7 +331,7 @@ def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
         return {"received": dict(slots.received), "composed": composer.composed, "skipped": composer.skipped,
                 "robot": composer.robot_key[0] if composer.robot_key else None, "error": composer.error}
 
-    page = render_page({"version": 1, "live": {"frames": "/frame"}, "logs": []}, "hdrac view: live")
+    page = render_page({"version": 1, "live": {"events": "/events", "ack": "/ack"}, "logs": []}, "hdrac view: live")
     try:
         server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(page, outbox, stats))
     except OSError as e:

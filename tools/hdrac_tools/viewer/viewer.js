@@ -1,6 +1,6 @@
 // The hdrac 3D view: arms placed at the joint frames the Python side computed with the robot model, their
 // tool frames, targets, trails of the controlled point, the PUMA's workspace boundary, a timeline and a
-// readout. Static (the data of one or more logs inlined in the page) or live (frames asked of the server).
+// readout. Static (the data of one or more logs inlined in the page) or live (frames pushed by the server).
 // window.hdracView is a small read-only hook for tests and scripts.
 (function () {
   'use strict';
@@ -464,7 +464,7 @@
     setPlaying(s === null);
   }
 
-  // --- live mode: frames asked of the server, one at a time -------------------------------------------
+  // --- live mode: frames pushed by the server, a few in flight at most ------------------------------
   const live = {robot: null, arm: null, frames: 0, last: null, trail: null, trailLen: 0, error: null};
 
   function startLive() {
@@ -476,38 +476,24 @@
     ui.play.title = 'freeze the view';
     setPlaying(true);
     ui.play.addEventListener('click', () => setPlaying(!state.playing));
-    // One request in flight: the next frame is asked for once the last one is in the scene, and the server
-    // answers with the newest, so a slow page shows the newest state late rather than a queue of old ones.
-    // (XMLHttpRequest: its load event is one task, where fetch and its body take several.)
-    let version = 0, robotVersion = -1;
-    function poll() {
-      const xhr = new XMLHttpRequest();
-      const t0 = performance.now();
-      xhr.open('GET', DATA.live.frames + '?after=' + version + '&robot=' + robotVersion);
-      xhr.onload = () => {
-        live.fetchMs = performance.now() - t0;
-        let m;
-        try {
-          if (xhr.status !== 200) throw new Error('HTTP ' + xhr.status);
-          m = JSON.parse(xhr.responseText);
-        } catch (e) {
-          retry(e.message);
-          return;
-        }
-        version = m.version;
-        if (m.robot) { robotVersion = m.robot_version; liveRobot(m.robot); }
-        if (m.frame) liveFrame(m.frame);
-        if (m.problem) { live.error = m.problem.error; ui.live.textContent = 'live: ' + live.error; }
-        poll();
-      };
-      xhr.onerror = () => retry('no connection');
-      xhr.send();
-    }
-    function retry(why) {
-      ui.live.textContent = 'live: no answer from the server (' + why + '); trying again';
-      setTimeout(poll, 1000);
-    }
-    poll();
+    // The server pushes the newest frame, and only while fewer than a few of this page's frames are
+    // unacknowledged: each is acknowledged once it is in the scene, so a slow page is sent fewer frames,
+    // never a queue of old ones.
+    const source = new EventSource(DATA.live.events);
+    let client = null;
+    source.addEventListener('hello', (e) => { client = JSON.parse(e.data).client; });
+    source.addEventListener('robot', (e) => liveRobot(JSON.parse(e.data)));
+    source.addEventListener('frame', (e) => {
+      liveFrame(JSON.parse(e.data));
+      fetch(DATA.live.ack + '?client=' + client, {method: 'POST', cache: 'no-store'}).catch(() => {});
+    });
+    source.addEventListener('problem', (e) => {
+      live.error = JSON.parse(e.data).error;
+      ui.live.textContent = 'live: ' + live.error;
+    });
+    source.addEventListener('error', () => {
+      ui.live.textContent = 'live: no connection to the server (trying again)';
+    });
     setInterval(updateLiveReadout, 100);
   }
 
@@ -638,7 +624,6 @@
     loadMs: performance.now(),
     liveState: () => (live.last ? {utime: live.last.utime, seq: live.last.seq, age_ms: liveAgeMs(),
                                     frames: live.frames,
-                                    server_ms: live.last.composed_ms - live.last.utime / 1000,   // real time
-                                    request_ms: live.fetchMs} : null),
+                                    server_ms: live.last.composed_ms - live.last.utime / 1000} : null),
   };
 })();
