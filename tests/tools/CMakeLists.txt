@@ -33,4 +33,4 @@ hdrac_tools_test(launch_daemons test_launch_daemons.py NETNS)
 hdrac_tools_test(view test_view.py NETNS)
 hdrac_tools_test(view_live test_view_live.py NETNS)
 # Real daemons and a browser on 2 cores: run them in the serial phase, with the end-to-end tests.
-set_tests_properties(tools.view tools.view_live PROPERTIES LABELS "tools;e2e" RUN_SERIAL TRUE)
+set_tests_properties(tools.view tools.view_live PROPERTIES LABELS "tools;e2e" RUN_SERIAL TRUE TIMEOUT 600)

@@ -136,8 +136,9 @@ class View(unittest.TestCase):
         cls.logs = {}
         for scheme in ("hdrac", "darac"):
             path = os.path.join(OUT, f"example2-{scheme}.lcmlog")
+            # paced at half the launcher's default rate: half the messages a second for lcm-logger to keep up with
             r = run("launch", os.path.join(REPO, "scenarios", "example2.yaml"), "--scheme", scheme, "--lockstep",
-                    "--log", path, "--lcm-url", URL, "-q")
+                    "--lockstep-rate", "300", "--log", path, "--lcm-url", URL, "-q")
             assert r.returncode == 0, r.stderr
             cls.logs[scheme] = path
         cls.page = os.path.join(OUT, "example2.html")

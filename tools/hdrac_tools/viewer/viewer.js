@@ -384,11 +384,15 @@
       arms[i].trailGeom.setDrawRange(0, k + 1);
       arms[i].setPoint(rec.point.subarray(3 * k, 3 * k + 3));
     });
+    dirty = true;
+  }
+
+  function updateStaticReadout() {   // once per drawn frame, not per seek
+    const t = state.t;
     ui.time.textContent = 't = ' + t.toFixed(3) + ' s / ' + state.tEnd.toFixed(3) + ' s';
     ui.scrub.value = state.tEnd > 0 ? Math.round(t / state.tEnd * SCRUB_STEPS) : 0;
     ui.readout.innerHTML = recs.map((rec, i) => readoutHtml(rec.d.label, COLORS[i % COLORS.length].css,
       rec.d.robot, rec.sample(state.frames[i]))).join('');
-    dirty = true;
   }
 
   function setPlaying(p) {
@@ -569,6 +573,7 @@
       state.lastWall = now;
     }
     if (dirty) {
+      if (!DATA.live) updateStaticReadout();
       renderer.render(scene, camera);
       dirty = false;
     }
