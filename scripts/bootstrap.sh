@@ -2,6 +2,8 @@
 # Installs what hdrac needs and builds it: Debian packages (apt-get), the Python venv (.venv), then CMake
 # with Ninja into build/. Each step checks first and acts only when something is missing or changed, so a
 # second run installs nothing and rebuilds nothing. Prints the time each step took.
+# `bootstrap.sh --test-venv` makes only the test venv (.venv-test, tests/requirements.txt: Pinocchio for the
+# model comparison, ~480 MB), which scripts/test.sh needs and make demo does not.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -38,17 +40,24 @@ else
 fi
 
 # --- 2. Python venv ---------------------------------------------------------------------------------------
-step "Python venv (.venv)"
-REQ=tools/requirements.txt
-STAMP=.venv/.hdrac-requirements
-if [[ -x .venv/bin/python && -f $STAMP ]] && cmp -s "$REQ" "$STAMP"; then
-  done_step "up to date"
-else
-  [[ -x .venv/bin/python ]] || python3 -m venv .venv
-  .venv/bin/python -m pip install -q --disable-pip-version-check -r "$REQ"
-  cp "$REQ" "$STAMP"
-  done_step "installed $(grep -cv '^#' "$REQ") pinned packages"
+# venv DIR REQUIREMENTS: DIR holds exactly the pinned REQUIREMENTS (re-installed when the file changes).
+venv() {
+  local dir=$1 req=$2 stamp=$1/.hdrac-requirements
+  step "Python venv ($dir)"
+  if [[ -x $dir/bin/python && -f $stamp ]] && cmp -s "$req" "$stamp"; then
+    done_step "up to date"
+  else
+    [[ -x $dir/bin/python ]] || python3 -m venv "$dir"
+    "$dir"/bin/python -m pip install -q --disable-pip-version-check -r "$req"
+    cp "$req" "$stamp"
+    done_step "installed $(grep -cv '^#' "$req") pinned packages"
+  fi
+}
+if [[ ${1:-} == --test-venv ]]; then
+  venv .venv-test tests/requirements.txt
+  exit 0
 fi
+venv .venv tools/requirements.txt
 SITE=$(.venv/bin/python -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
 
 # --- 3. CMake configure -------------------------------------------------------------------------------------

@@ -11,6 +11,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
+scripts/bootstrap.sh --test-venv || exit 1
 serial='e2e|faults|bench'
 ctest --test-dir build --output-on-failure -j2 --timeout 600 --repeat until-pass:2 -LE "soak|$serial" "$@"
 parallel_rc=$?

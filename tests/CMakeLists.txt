@@ -21,6 +21,16 @@ function(hdrac_check_suites target)
   endforeach()
 endfunction()
 
+# hdrac_robot_check_suites(TARGET ROBOT SUITE...): "TARGET.ROBOT.SUITE" per suite, run on robot/ROBOT.urdf.
+function(hdrac_robot_check_suites target robot)
+  foreach(suite ${ARGN})
+    add_test(NAME ${target}.${robot}.${suite} COMMAND ${target})
+    set_tests_properties(${target}.${robot}.${suite} PROPERTIES ENVIRONMENT
+      "CK_RUN_SUITE=${suite};HDRAC_URDF=${CMAKE_SOURCE_DIR}/robot/${robot}.urdf;HDRAC_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
+      LABELS unit TIMEOUT 300)
+  endforeach()
+endfunction()
+
 foreach(area robot config controller common plant daemon tools replay e2e faults)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt AND NOT area IN_LIST HDRAC_SKIP_ROOMS AND NOT area IN_LIST HDRAC_SKIP_TESTS)
     add_subdirectory(${area})

@@ -1,95 +1,17 @@
-// Recursive Newton-Euler in base-frame coordinates (Luh, Walker and Paul), the mass matrix column by
-// column from it, and forward dynamics through an LDLT of M.
-#include "hdrac/robot/model.hpp"
+// Dynamics of the 6-joint model (dynamics7.cpp: the 7-joint one).
+#include "dynamics_impl.hpp"
 
 namespace hdrac::robot {
-namespace {
 
-Vec6 rnea(const Model& m, const Kinematics& k, const Vec6& qd, const Vec6& qdd, const Vec3& gravity) {
-  std::array<Vec3, kDof> w, alpha, a_com, com;
-  Vec3 w_prev = Vec3::Zero(), alpha_prev = Vec3::Zero(), o_prev = Vec3::Zero();
-  Vec3 a_prev = -gravity;  // the base accelerates upward: gravity without an explicit force per link
-  for (int i = 0; i < kDof; ++i) {
-    const Vec3 z = k.frame[i].R.col(2);
-    const Vec3 o = k.frame[i].p;
-    const Vec3 r = o - o_prev;
-    const Vec3 a_o = a_prev + alpha_prev.cross(r) + w_prev.cross(w_prev.cross(r));
-    alpha[i] = alpha_prev + z * qdd[i] + w_prev.cross(z * qd[i]);
-    w[i] = w_prev + z * qd[i];
-    com[i] = k.frame[i].apply(m.links[i].com);
-    const Vec3 c = com[i] - o;
-    a_com[i] = a_o + alpha[i].cross(c) + w[i].cross(w[i].cross(c));
-    w_prev = w[i];
-    alpha_prev = alpha[i];
-    a_prev = a_o;
-    o_prev = o;
-  }
-  Vec6 tau;
-  Vec3 f_next = Vec3::Zero(), n_next = Vec3::Zero(), o_next = k.frame[kDof - 1].p;
-  for (int i = kDof - 1; i >= 0; --i) {
-    const Link& l = m.links[i];
-    const Mat3& R = k.frame[i].R;
-    const Mat3 I = R * l.inertia * R.transpose();
-    const Vec3 o = k.frame[i].p;
-    const Vec3 F = l.mass * a_com[i];
-    const Vec3 N = I * alpha[i] + w[i].cross(I * w[i]);
-    const Vec3 f = F + f_next;
-    const Vec3 n = N + n_next + (com[i] - o).cross(F) + (o_next - o).cross(f_next);
-    tau[i] = R.col(2).dot(n);
-    f_next = f;
-    n_next = n;
-    o_next = o;
-  }
-  return tau;
-}
-
-}  // namespace
-
-Vec6 inverse_dynamics(const Model& m, const Vec6& q, const Vec6& qd, const Vec6& qdd, const Vec3& gravity) {
-  Kinematics k;
-  forward_kinematics(m, q, k);
-  return rnea(m, k, qd, qdd, gravity);
-}
-
-Mat6 mass_matrix(const Model& m, const Vec6& q) {
-  Kinematics k;
-  forward_kinematics(m, q, k);
-  Mat6 M;
-  for (int j = 0; j < kDof; ++j) M.col(j) = rnea(m, k, Vec6::Zero(), Vec6::Unit(j), Vec3::Zero());
-  return 0.5 * (M + M.transpose());  // exact symmetry; the columns agree to rounding
-}
-
-Vec6 forward_dynamics(const Model& m, const Vec6& q, const Vec6& qd, const Vec6& tau, const Vec3& gravity) {
-  Kinematics k;
-  forward_kinematics(m, q, k);
-  Mat6 M;
-  for (int j = 0; j < kDof; ++j) M.col(j) = rnea(m, k, Vec6::Zero(), Vec6::Unit(j), Vec3::Zero());
-  const Vec6 f = rnea(m, k, qd, Vec6::Zero(), gravity);
-  return Eigen::LDLT<Mat6>(0.5 * (M + M.transpose())).solve(tau - f);
-}
-
-double kinetic_energy(const Model& m, const Vec6& q, const Vec6& qd) {
-  Kinematics k;
-  forward_kinematics(m, q, k);
-  double T = 0;
-  Vec3 w = Vec3::Zero();
-  for (int i = 0; i < kDof; ++i) {
-    w += k.frame[i].R.col(2) * qd[i];
-    Vec3 v = Vec3::Zero();  // velocity of the centre of mass: sum over joints up to i
-    const Vec3 c = k.frame[i].apply(m.links[i].com);
-    for (int j = 0; j <= i; ++j) v += (k.frame[j].R.col(2) * qd[j]).cross(c - k.frame[j].p);
-    const Mat3 I = k.frame[i].R * m.links[i].inertia * k.frame[i].R.transpose();
-    T += 0.5 * m.links[i].mass * v.squaredNorm() + 0.5 * w.dot(I * w);
-  }
-  return T;
-}
-
-double potential_energy(const Model& m, const Vec6& q, const Vec3& gravity) {
-  Kinematics k;
-  forward_kinematics(m, q, k);
-  double V = 0;
-  for (int i = 0; i < kDof; ++i) V -= m.links[i].mass * gravity.dot(k.frame[i].apply(m.links[i].com));
-  return V;
-}
+#define HDRAC_DYNAMICS(N)                                                                                       \
+  template VecOf<N> inverse_dynamics<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&, const VecOf<N>&,    \
+                                        const Vec3&);                                                          \
+  template MatOf<N> mass_matrix<N>(const ModelN<N>&, const VecOf<N>&);                                          \
+  template VecOf<N> forward_dynamics<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&, const VecOf<N>&,    \
+                                        const Vec3&);                                                          \
+  template double kinetic_energy<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&);                        \
+  template double potential_energy<N>(const ModelN<N>&, const VecOf<N>&, const Vec3&);
+HDRAC_DYNAMICS(6)
+#undef HDRAC_DYNAMICS
 
 }  // namespace hdrac::robot
