@@ -7,13 +7,28 @@
 
 namespace hdrac::plant {
 
-Plant::Plant(const robot::Model& m, const Scenario& s)
+PlantSetup plant_setup(const robot::Model& m, const Scenario& s) {
+  PlantSetup p;
+  p.gravity = s.gravity;
+  p.period = s.controller.period;
+  p.physics_step = s.plant.physics_step;
+  p.friction = s.plant.friction;
+  p.payload = s.plant.payload;
+  p.torque_noise = s.plant.torque_noise;
+  p.noise_seed = s.plant.noise_seed;
+  p.enforce_torque_limits = s.plant.enforce_torque_limits;
+  p.disturbance = s.disturbance;
+  p.q0 = hdrac::initial_joints(m, s);
+  return p;
+}
+
+template <int N>
+PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
     : model_(m),
-      cfg_(s.plant),
-      kick_(s.disturbance),
-      world_(m, WorldOptions{s.gravity, s.plant.payload}),
-      period_(s.controller.period),
-      dt_(s.plant.physics_step) {
+      setup_(setup),
+      world_(m, WorldOptions{setup.gravity, setup.payload}),
+      period_(setup.period),
+      dt_(setup.physics_step) {
   if (!(period_ > 0) || !(dt_ > 0)) throw std::runtime_error("plant: the control period and physics step must be positive");
   substeps_ = int(std::lround(period_ / dt_));
   if (substeps_ < 1 || std::abs(substeps_ * dt_ - period_) > 1e-9 * period_)
@@ -21,51 +36,67 @@ Plant::Plant(const robot::Model& m, const Scenario& s)
   dt_ = period_ / substeps_;
   period_us_ = std::llround(period_ * 1e6);
   if (std::abs(period_us_ * 1e-6 - period_) > 1e-12) throw std::runtime_error("controller.period must be a whole number of microseconds");
-  if (kick_.enabled && (kick_.joint < 1 || kick_.joint > kDof)) throw std::runtime_error("disturbance.joint must be 1..6");
+  const DisturbanceConfig& kick = setup_.disturbance;
+  if (kick.enabled && (kick.joint < 1 || kick.joint > N))
+    throw std::runtime_error("disturbance.joint must be 1.." + std::to_string(N));
   limits_ = m.effort_limits();
-  q0_ = hdrac::initial_joints(m, s);
   reset();
 }
 
-void Plant::reset() { reset(q0_, Vec6::Zero()); }
+template <int N>
+void PlantN<N>::reset() {
+  reset(setup_.q0, Vec::Zero());
+}
 
-void Plant::reset(const Vec6& q, const Vec6& qd) {
+template <int N>
+void PlantN<N>::reset(const Vec& q, const Vec& qd) {
   world_.set_state(q, qd);
   world_.set_brake(false, limits_);
   tau_applied_.setZero();
   k_ = 0;
   kicked_ = false;
-  rng_.seed(cfg_.noise_seed);
+  rng_.seed(setup_.noise_seed);
   normal_.reset();
 }
 
-int64_t Plant::utime() const { return k_ * period_us_; }
-double Plant::time() const { return double(k_) * period_; }
+template <int N>
+int64_t PlantN<N>::utime() const {
+  return k_ * period_us_;
+}
+template <int N>
+double PlantN<N>::time() const {
+  return double(k_) * period_;
+}
 
-bool Plant::step_period(const Vec6& tau_cmd, bool brake) {
-  if (kick_.enabled && !kicked_ && double(k_) * period_ >= kick_.time - 1e-12) {
-    Vec6 qd = world_.qd();
-    qd[kick_.joint - 1] += kick_.delta_velocity;
+template <int N>
+bool PlantN<N>::step_period(const Vec& tau_cmd, bool brake) {
+  const DisturbanceConfig& kick = setup_.disturbance;
+  if (kick.enabled && !kicked_ && double(k_) * period_ >= kick.time - 1e-12) {
+    Vec qd = world_.qd();
+    qd[kick.joint - 1] += kick.delta_velocity;
     world_.set_velocity(qd);
     kicked_ = true;
   }
-  Vec6 tau = brake ? Vec6::Zero() : tau_cmd;
-  if (!brake && cfg_.torque_noise > 0) {
-    for (int i = 0; i < kDof; ++i) tau[i] += cfg_.torque_noise * normal_(rng_);
-    if (cfg_.enforce_torque_limits)  // a drive saturates whatever the noise
-      for (int i = 0; i < kDof; ++i) tau[i] = std::clamp(tau[i], -limits_[i], limits_[i]);
+  Vec tau = brake ? Vec::Zero() : tau_cmd;
+  if (!brake && setup_.torque_noise > 0) {
+    for (int i = 0; i < N; ++i) tau[i] += setup_.torque_noise * normal_(rng_);
+    if (setup_.enforce_torque_limits)  // a drive saturates whatever the noise
+      for (int i = 0; i < N; ++i) tau[i] = std::clamp(tau[i], -limits_[i], limits_[i]);
   }
   if (brake != world_.braking()) world_.set_brake(brake, limits_);
-  Vec6 brake_sum = Vec6::Zero();
+  Vec brake_sum = Vec::Zero();
   for (int s = 0; s < substeps_; ++s) {
-    Vec6 t = tau;
-    for (int i = 0; i < kDof; ++i) t[i] -= cfg_.friction[i] * world_.qd()[i];  // viscous friction
+    Vec t = tau;
+    for (int i = 0; i < N; ++i) t[i] -= setup_.friction[i] * world_.qd()[i];  // viscous friction
     if (!world_.step(dt_, t)) return false;
     brake_sum += world_.brake_torque();
   }
-  tau_applied_ = brake ? Vec6(brake_sum / substeps_) : tau;
+  tau_applied_ = brake ? Vec(brake_sum / substeps_) : tau;
   ++k_;
   return true;
 }
+
+template class PlantN<6>;
+template class PlantN<7>;
 
 }  // namespace hdrac::plant

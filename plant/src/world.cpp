@@ -39,15 +39,17 @@ Vec3 v3(const dReal* p) { return Vec3(p[0], p[1], p[2]); }
 Mat3 point_inertia(double m, const Vec3& d) { return m * (d.squaredNorm() * Mat3::Identity() - d * d.transpose()); }
 }  // namespace
 
-struct World::Impl {
+template <int N>
+struct WorldN<N>::Impl {
   dWorldID world = nullptr;
-  std::array<dBodyID, kDof> body{};
-  std::array<dJointID, kDof> hinge{};
-  std::array<dJointFeedback, kDof> feedback{};
+  std::array<dBodyID, N> body{};
+  std::array<dJointID, N> hinge{};
+  std::array<dJointFeedback, N> feedback{};
   bool gyro_explicit = true;
 };
 
-World::World(const robot::Model& model, const WorldOptions& opt) : impl_(new Impl), model_(model) {
+template <int N>
+WorldN<N>::WorldN(const robot::ModelN<N>& model, const WorldOptions& opt) : impl_(new Impl), model_(model) {
   static_assert(sizeof(dReal) == 8, "hdrac needs ODE in double precision");
   if (g_ode_users++ == 0) {
     dInitODE2(0);
@@ -63,9 +65,9 @@ World::World(const robot::Model& model, const WorldOptions& opt) : impl_(new Imp
   dWorldSetAutoDisableFlag(w.world, 0);
 
   links_ = model.links;
-  if (opt.payload > 0) {  // a point mass at the tool point, merged into link 6 (parallel-axis theorem)
-    robot::Link& l = links_[kDof - 1];
-    const Vec3 p = model.tool.p;  // tool point in frame 6
+  if (opt.payload > 0) {  // a point mass at the tool point, merged into the last link (parallel-axis theorem)
+    robot::Link& l = links_[N - 1];
+    const Vec3 p = model.tool.p;  // tool point in the last joint frame
     const double M = l.mass + opt.payload;
     const Vec3 c = (l.mass * l.com + opt.payload * p) / M;
     l.inertia = l.inertia + point_inertia(l.mass, l.com - c) + point_inertia(opt.payload, p - c);
@@ -73,9 +75,9 @@ World::World(const robot::Model& model, const WorldOptions& opt) : impl_(new Imp
     l.mass = M;
   }
 
-  robot::Kinematics k;
-  robot::forward_kinematics(model, Vec6::Zero(), k);
-  for (int i = 0; i < kDof; ++i) {
+  robot::KinematicsN<N> k;
+  robot::forward_kinematics(model, Vec::Zero(), k);
+  for (int i = 0; i < N; ++i) {
     const robot::Link& l = links_[size_t(i)];
     if (!(l.mass > 0)) throw std::runtime_error("plant: link " + l.name + " has no mass; ODE needs one on every link");
     dBodyID b = dBodyCreate(w.world);
@@ -92,7 +94,7 @@ World::World(const robot::Model& model, const WorldOptions& opt) : impl_(new Imp
     dBodySetRotation(b, R);
     w.body[size_t(i)] = b;
   }
-  for (int i = 0; i < kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     dJointID j = dJointCreateHinge(w.world, nullptr);
     // body1 = the child link, body2 = its parent (or the world): +torque turns the child about the axis.
     dJointAttach(j, w.body[size_t(i)], i > 0 ? w.body[size_t(i - 1)] : nullptr);
@@ -107,15 +109,17 @@ World::World(const robot::Model& model, const WorldOptions& opt) : impl_(new Imp
   read_joints();
 }
 
-World::~World() {
+template <int N>
+WorldN<N>::~WorldN() {
   if (impl_->world) dWorldDestroy(impl_->world);
   if (--g_ode_users == 0) dCloseODE();
 }
 
-void World::set_state(const Vec6& q, const Vec6& qd) {
-  robot::Kinematics k;
+template <int N>
+void WorldN<N>::set_state(const Vec& q, const Vec& qd) {
+  robot::KinematicsN<N> k;
   robot::forward_kinematics(model_, q, k);
-  for (int i = 0; i < kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     dBodyID b = impl_->body[size_t(i)];
     const Vec3 c = k.frame[size_t(i)].apply(links_[size_t(i)].com);
     dBodySetPosition(b, c.x(), c.y(), c.z());
@@ -127,11 +131,12 @@ void World::set_state(const Vec6& q, const Vec6& qd) {
   set_velocity(qd);
 }
 
-void World::set_velocity(const Vec6& qd) {
-  robot::Kinematics k;
+template <int N>
+void WorldN<N>::set_velocity(const Vec& qd) {
+  robot::KinematicsN<N> k;
   robot::forward_kinematics(model_, q_, k);
   Vec3 w = Vec3::Zero();
-  for (int i = 0; i < kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     const Vec3 c = k.frame[size_t(i)].apply(links_[size_t(i)].com);
     w += k.frame[size_t(i)].R.col(2) * qd[i];
     Vec3 v = Vec3::Zero();
@@ -142,17 +147,19 @@ void World::set_velocity(const Vec6& qd) {
   qd_ = qd;
 }
 
-void World::set_brake(bool on, const Vec6& limit) {
+template <int N>
+void WorldN<N>::set_brake(bool on, const Vec& limit) {
   braking_ = on;
-  for (int i = 0; i < kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     dJointSetHingeParam(impl_->hinge[size_t(i)], dParamVel, 0);
     dJointSetHingeParam(impl_->hinge[size_t(i)], dParamFMax, on ? limit[i] : 0.0);
   }
 }
 
-bool World::step(double dt, const Vec6& tau) {
+template <int N>
+bool WorldN<N>::step(double dt, const Vec& tau) {
   Impl& w = *impl_;
-  for (int i = 0; i < kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     dJointAddHingeTorque(w.hinge[size_t(i)], tau[i]);
     if (w.gyro_explicit) {
       dBodyID b = w.body[size_t(i)];
@@ -164,7 +171,7 @@ bool World::step(double dt, const Vec6& tau) {
   }
   if (!dWorldStep(w.world, dt)) return false;
   read_joints();
-  for (int i = 0; i < kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     if (braking_) {
       // The hinge's locking rows act perpendicular to the axis, so the axial part of the joint's torque on
       // the child about the anchor is the motor's. ODE's feedback gives the force f1 and the torque t1 on
@@ -183,17 +190,19 @@ bool World::step(double dt, const Vec6& tau) {
   return std::isfinite(q_.sum()) && std::isfinite(qd_.sum());
 }
 
-void World::read_joints() {
-  for (int i = 0; i < kDof; ++i) {
+template <int N>
+void WorldN<N>::read_joints() {
+  for (int i = 0; i < N; ++i) {
     const double a = dJointGetHingeAngle(impl_->hinge[size_t(i)]);
     q_[i] += std::remainder(a - q_[i], 2 * M_PI);
     qd_[i] = dJointGetHingeAngleRate(impl_->hinge[size_t(i)]);
   }
 }
 
-double World::joint_separation() const {
+template <int N>
+double WorldN<N>::joint_separation() const {
   double worst = 0;
-  for (int i = 0; i < kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     dVector3 a1, a2;
     dJointGetHingeAnchor(impl_->hinge[size_t(i)], a1);
     dJointGetHingeAnchor2(impl_->hinge[size_t(i)], a2);
@@ -202,5 +211,8 @@ double World::joint_separation() const {
   }
   return worst;
 }
+
+template class WorldN<6>;
+template class WorldN<7>;
 
 }  // namespace hdrac::plant

@@ -1,7 +1,9 @@
 // Check suites of hdrac_plant_sim: the ODE world against the analytic model (joint accelerations for
 // random (q, qd, tau), trajectories under a held torque), constraint drift over 10 s, angle read-back,
 // the plant's period-level features (kick, brake, friction, payload, noise determinism), the initial
-// state from a scenario, command validation, and the cost of one physics step.
+// state from a scenario, command validation, and the cost of one physics step. HDRAC_URDF names the robot:
+// the PUMA 560 (default) runs every suite, robot/ur5.urdf and robot/panda.urdf the world suites and the
+// plant's features and allocation count.
 #include <hdrac/common/config_io.hpp>
 #include <hdrac/common/clock.hpp>
 #include <hdrac/common/joint_codec.hpp>
@@ -44,23 +46,80 @@ static void* ode_realloc(void* p, dsizeint, dsizeint n) { ++g_allocs; ++g_ode_al
 static void ode_free(void* p, dsizeint) { std::free(p); }
 
 namespace {
-const robot::Model& model() {
-  static robot::Model m = robot::Model::load(getenv("HDRAC_URDF") ? getenv("HDRAC_URDF") : HDRAC_DEFAULT_URDF);
+const char* urdf() { return getenv("HDRAC_URDF") ? getenv("HDRAC_URDF") : HDRAC_DEFAULT_URDF; }
+// The robot of HDRAC_URDF: the PUMA 560 by default, robot/ur5.urdf, robot/panda.urdf.
+template <int N>
+const robot::ModelN<N>& model_n() {
+  static robot::ModelN<N> m = robot::ModelN<N>::load(urdf());
   return m;
 }
+const robot::Model& model() { return model_n<6>(); }  // the plant, scenario and validation suites: the PUMA
+int dof() {
+  static const int n = robot::urdf_dof(urdf());
+  return n;
+}
+std::string robot_name() { return dof() == 7 ? model_n<7>().name : model_n<6>().name; }
 std::string source_dir() { return getenv("HDRAC_SOURCE_DIR") ? getenv("HDRAC_SOURCE_DIR") : "."; }
 const Vec3 kG(0, 0, -9.81);
 
-Vec6 random_q(std::mt19937_64& r) {
-  Vec6 q;
-  const Vec6 lo = model().lower_limits(), hi = model().upper_limits();
-  for (int i = 0; i < 6; ++i) q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(r);
+template <int N>
+robot::VecOf<N> random_q(std::mt19937_64& r) {
+  robot::VecOf<N> q;
+  const robot::VecOf<N> lo = model_n<N>().lower_limits(), hi = model_n<N>().upper_limits();
+  for (int i = 0; i < N; ++i) q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(r);
   return q;
 }
-Vec6 random_vec(std::mt19937_64& r, double a) {
-  Vec6 v;
-  for (int i = 0; i < 6; ++i) v[i] = std::uniform_real_distribution<double>(-a, a)(r);
+template <int N>
+robot::VecOf<N> random_vec(std::mt19937_64& r, double a) {
+  robot::VecOf<N> v;
+  for (int i = 0; i < N; ++i) v[i] = std::uniform_real_distribution<double>(-a, a)(r);
   return v;
+}
+// The first N of seven numbers.
+template <int N>
+robot::VecOf<N> first(const std::array<double, 7>& a) {
+  return Eigen::Map<const Eigen::Matrix<double, 7, 1>>(a.data()).head<N>();
+}
+
+// One RK4 step of h s of the model's forward dynamics under a constant torque.
+template <int N>
+void rk4(robot::VecOf<N>& q, robot::VecOf<N>& qd, const robot::VecOf<N>& tau, const Vec3& g, double h) {
+  using V = robot::VecOf<N>;
+  auto f = [&](const V& x, const V& v) { return robot::forward_dynamics(model_n<N>(), x, v, tau, g); };
+  const V a1 = f(q, qd), v1 = qd;
+  const V a2 = f(q + h / 2 * v1, qd + h / 2 * a1), v2 = qd + h / 2 * a1;
+  const V a3 = f(q + h / 2 * v2, qd + h / 2 * a2), v3 = qd + h / 2 * a2;
+  const V a4 = f(q + h * v3, qd + h * a3), v4 = qd + h * a3;
+  q += h / 6 * (v1 + 2 * v2 + 2 * v3 + v4);
+  qd += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+}
+
+// What each robot's checks assert: about twice what was measured on it (docs/plant.md). The PUMA's were
+// measured first; the UR5's and the Panda's with the same code.
+struct Bounds {
+  double abs250, rel250;    // accelerations, 0.25 ms, |qd| <= 1.5
+  double abs1000, rel1000;  // 1 ms
+  double abs125, rel125;    // 0.125 ms, |qd| <= 3
+  double gyro_ratio;        // at speed, the explicit gyroscopic term's error below this fraction of ODE's own
+  double drift250, drift1000, track;  // 10 s of tracking: joint separation (m), tracking error (rad)
+  double traj, energy, free_dq;       // 1 s trajectories: |dq| (rad) held torque; free motion
+  std::array<double, 7> q0, q_traj, qd_free;  // postures of the drift and trajectory checks
+};
+const Bounds& bounds() {
+  // Measured (worst |e|, worst relative) at 0.25 ms / 1 ms / 0.125 ms at speed, gyroscopic ratio:
+  // PUMA 0.014, 0.45 % / 0.20, 4.8 % / 0.022, 0.5 %, 0.30; UR5 0.014, 0.29 % / 0.081, 2.4 % / 0.021, 0.4 %,
+  // 0.65; Panda 0.14, 3.0 % / 0.55, 13 % / 0.23, 1.9 %, 1.0 (its error is not the gyroscopic term's).
+  static const Bounds puma{0.03, 0.01, 0.4, 0.1, 0.04, 0.015, 0.5, 1e-6, 1e-5, 0.05, 2e-3, 1e-4, 2e-4,
+                           {0.3, -0.8, 1.9, 0.4, 0.7, -0.5, 0}, {-0.2, -1.0, 2.2, 0.3, 0.9, 0.2, 0},
+                           {1.0, 0.6, -0.4, 0.8, 0.2, 1.2, 0}};
+  static const Bounds ur5{0.03, 0.006, 0.16, 0.05, 0.04, 0.008, 0.8, 1e-6, 1e-5, 0.05, 2e-3, 1.2e-4, 4e-4,
+                          {0.3, -0.8, 1.9, 0.4, 0.7, -0.5, 0}, {-0.2, -1.0, 2.2, 0.3, 0.9, 0.2, 0},
+                          {1.0, 0.6, -0.4, 0.8, 0.2, 1.2, 0}};
+  static const Bounds panda{0.3, 0.06, 1.1, 0.26, 0.46, 0.04, 1.1, 1e-6, 1e-5, 0.05, 2e-3, 2e-4, 4e-5,
+                            {0.3, -0.5, 0.2, -1.9, 0.4, 1.6, -0.5}, {-0.2, 0.3, -0.3, -2.2, 0.3, 1.9, 0.2},
+                            {1.0, 0.6, -0.4, 0.8, 0.2, 1.2, 0.5}};
+  const std::string n = robot_name();
+  return n == "ur5" ? ur5 : n == "panda" ? panda : puma;
 }
 
 struct ErrStats {
@@ -74,193 +133,185 @@ struct ErrStats {
 // The ODE state is first run for one period (`warm`), so the comparison starts from a running state: from a
 // freshly placed, exactly consistent state ODE's velocity-level hinge constraints apply the centripetal
 // constraint forces one physics step late, a one-off transient of ~1/n of them (see docs/plant.md).
-ErrStats compare(World& w, double dt, double speed, int n, unsigned seed, bool warm = true) {
+template <int N>
+ErrStats compare(WorldN<N>& w, double dt, double speed, int n, unsigned seed, bool warm = true) {
+  using V = robot::VecOf<N>;
   std::mt19937_64 r(seed);
   ErrStats s;
   const double T = 3e-3;
   const int steps = int(std::lround(T / dt));
   for (int k = 0; k < n; ++k) {
-    const Vec6 q = random_q(r), qd = random_vec(r, speed), a = random_vec(r, 5.0);
-    const Vec6 tau = robot::inverse_dynamics(model(), q, qd, a, kG);
+    const V q = random_q<N>(r), qd = random_vec<N>(r, speed), a = random_vec<N>(r, 5.0);
+    const V tau = robot::inverse_dynamics(model_n<N>(), q, qd, a, kG);
     w.set_state(q, qd);
     if (warm)
       for (int i = 0; i < steps; ++i) w.step(dt, tau);
-    const Vec6 q1 = w.q(), qd1 = w.qd();
-    // Model: RK4 over the period.
-    Vec6 x = q1, v = qd1;
-    const double h = T / 60;
-    for (int i = 0; i < 60; ++i) {
-      auto f = [&](const Vec6& xx, const Vec6& vv) { return robot::forward_dynamics(model(), xx, vv, tau, kG); };
-      const Vec6 a1 = f(x, v), v1 = v;
-      const Vec6 a2 = f(x + h / 2 * v1, v + h / 2 * a1), v2 = v + h / 2 * a1;
-      const Vec6 a3 = f(x + h / 2 * v2, v + h / 2 * a2), v3 = v + h / 2 * a2;
-      const Vec6 a4 = f(x + h * v3, v + h * a3), v4 = v + h * a3;
-      x += h / 6 * (v1 + 2 * v2 + 2 * v3 + v4);
-      v += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
-    }
-    const Vec6 ref = (v - qd1) / T;
+    const V q1 = w.q(), qd1 = w.qd();
+    V x = q1, v = qd1;
+    for (int i = 0; i < 60; ++i) rk4<N>(x, v, tau, kG, T / 60);
+    const V ref = (v - qd1) / T;
     for (int i = 0; i < steps; ++i) w.step(dt, tau);
-    const Vec6 got = (w.qd() - qd1) / T;
+    const V got = (w.qd() - qd1) / T;
     const double e = (got - ref).cwiseAbs().maxCoeff();
     s.worst_abs = std::max(s.worst_abs, e);
     s.worst_rel = std::max(s.worst_rel, e / ref.cwiseAbs().maxCoeff());
   }
   return s;
 }
+
+// Runs body<6>() or body<7>() for the robot of HDRAC_URDF.
+#define FOR_DOF(body) (dof() == 7 ? body<7>() : body<6>())
 }  // namespace
 
 // ---- world ----------------------------------------------------------------------------------------------
-START_TEST(angles_read_back) {
-  World w(model(), {kG});
+template <int N>
+void angles_read_back_n() {
+  using V = robot::VecOf<N>;
+  WorldN<N> w(model_n<N>(), {kG});
   std::mt19937_64 r(1);
   for (int k = 0; k < 200; ++k) {
-    const Vec6 q = random_q(r), qd = random_vec(r, 2.0);
+    const V q = random_q<N>(r), qd = random_vec<N>(r, 2.0);
     w.set_state(q, qd);
-    w.step(1e-7, robot::inverse_dynamics(model(), q, qd, Vec6::Zero(), kG));  // a negligible step: reads ODE back
-    for (int i = 0; i < 6; ++i) {
+    w.step(1e-7, robot::inverse_dynamics(model_n<N>(), q, qd, V::Zero(), kG));  // a negligible step: reads ODE back
+    for (int i = 0; i < N; ++i) {
       ck_assert_msg(std::abs(w.q()[i] - q[i]) < 1e-6, "joint %d: q %g read %g", i + 1, q[i], w.q()[i]);
       ck_assert_msg(std::abs(w.qd()[i] - qd[i]) < 1e-5, "joint %d: qd %g read %g", i + 1, qd[i], w.qd()[i]);
     }
     ck_assert(w.joint_separation() < 1e-12);
   }
 }
+START_TEST(angles_read_back) { FOR_DOF(angles_read_back_n); }
 END_TEST
 
-START_TEST(accelerations_match_model) {
-  World w(model(), {kG});
+template <int N>
+void accelerations_match_model_n() {
+  const Bounds& b = bounds();
+  WorldN<N> w(model_n<N>(), {kG});
   const ErrStats s1000 = compare(w, 1e-3, 1.5, 300, 7);
   const ErrStats s250 = compare(w, 2.5e-4, 1.5, 300, 7);
   const ErrStats s125 = compare(w, 1.25e-4, 1.5, 300, 7);
   const ErrStats fast250 = compare(w, 2.5e-4, 3.0, 300, 9);
   const ErrStats fast125 = compare(w, 1.25e-4, 3.0, 300, 9);
   const ErrStats cold250 = compare(w, 2.5e-4, 1.5, 300, 7, false);
-  World ode_gyro(model(), {kG, 0.0, true});
+  WorldN<N> ode_gyro(model_n<N>(), {kG, 0.0, true});
   const ErrStats g250 = compare(ode_gyro, 2.5e-4, 3.0, 300, 9);
-  std::printf("mean qdd over a 3 ms period, ODE vs model, 300 random (q, |qd|<=1.5, |qdd*|<=5): worst |e| rad/s^2 "
+  std::printf("%s: mean qdd over a 3 ms period, ODE vs model, 300 random (q, |qd|<=1.5, |qdd*|<=5): worst |e| rad/s^2 "
               "(worst |e|inf/|qdd|inf): 1 ms %.3g (%.2g%%), 0.25 ms %.3g (%.2g%%), 0.125 ms %.3g (%.2g%%); "
               "|qd|<=3: 0.25 ms %.3g (%.2g%%), 0.125 ms %.3g (%.2g%%); from a fresh state, 0.25 ms %.3g (%.2g%%); "
               "ODE's gyroscopic mode, |qd|<=3, 0.25 ms %.3g (%.2g%%)\n",
-              s1000.worst_abs, 100 * s1000.worst_rel, s250.worst_abs, 100 * s250.worst_rel, s125.worst_abs,
-              100 * s125.worst_rel, fast250.worst_abs, 100 * fast250.worst_rel, fast125.worst_abs,
+              robot_name().c_str(), s1000.worst_abs, 100 * s1000.worst_rel, s250.worst_abs, 100 * s250.worst_rel,
+              s125.worst_abs, 100 * s125.worst_rel, fast250.worst_abs, 100 * fast250.worst_rel, fast125.worst_abs,
               100 * fast125.worst_rel, cold250.worst_abs, 100 * cold250.worst_rel, g250.worst_abs, 100 * g250.worst_rel);
-  // Tolerances: about twice the measured worst case (0.25 ms: 0.014 rad/s^2, 0.45 %; 1 ms: 0.20, 4.8 %;
-  // qd <= 3 at 0.125 ms: 0.022, 0.5 %; see docs/plant.md).
-  ck_assert_msg(s250.worst_abs < 0.03 && s250.worst_rel < 0.01, "0.25 ms: %g, %g", s250.worst_abs, s250.worst_rel);
-  ck_assert_msg(s1000.worst_abs < 0.4 && s1000.worst_rel < 0.1, "1 ms: %g, %g", s1000.worst_abs, s1000.worst_rel);
-  ck_assert_msg(fast125.worst_abs < 0.04 && fast125.worst_rel < 0.015, "qd 3, 0.125 ms: %g", fast125.worst_abs);
+  ck_assert_msg(s250.worst_abs < b.abs250 && s250.worst_rel < b.rel250, "0.25 ms: %g, %g", s250.worst_abs, s250.worst_rel);
+  ck_assert_msg(s1000.worst_abs < b.abs1000 && s1000.worst_rel < b.rel1000, "1 ms: %g, %g", s1000.worst_abs, s1000.worst_rel);
+  ck_assert_msg(fast125.worst_abs < b.abs125 && fast125.worst_rel < b.rel125, "qd 3, 0.125 ms: %g, %g",
+                fast125.worst_abs, fast125.worst_rel);
   // First order in the step: halving it about halves the error.
   ck_assert(s125.worst_abs < 0.65 * s250.worst_abs && s250.worst_abs < 0.35 * s1000.worst_abs);
   // The explicit gyroscopic term beats ODE's implicit one at speed.
-  ck_assert_msg(fast250.worst_abs < 0.5 * g250.worst_abs, "explicit %g vs ODE %g", fast250.worst_abs, g250.worst_abs);
+  ck_assert_msg(fast250.worst_abs < b.gyro_ratio * g250.worst_abs, "explicit %g vs ODE %g", fast250.worst_abs, g250.worst_abs);
 }
+START_TEST(accelerations_match_model) { FOR_DOF(accelerations_match_model_n); }
 END_TEST
 
 namespace {
 // A smooth reference motion tracked by computed torque, integrated with the torque held per 3 ms period.
-struct Motion {
-  static Vec6 q(double t, const Vec6& q0) {
-    Vec6 d;
-    for (int i = 0; i < 6; ++i) d[i] = 0.4 * std::sin(1.3 * t + i);
-    return q0 + d - Vec6::NullaryExpr([](int i) { return 0.4 * std::sin(double(i)); });
-  }
-};
-Vec6 tracking_torque(const Vec6& q, const Vec6& qd, double t, const Vec6& q0) {
+template <int N>
+robot::VecOf<N> motion(double t, const robot::VecOf<N>& q0) {
+  robot::VecOf<N> d;
+  for (int i = 0; i < N; ++i) d[i] = 0.4 * std::sin(1.3 * t + i) - 0.4 * std::sin(double(i));
+  return q0 + d;
+}
+template <int N>
+robot::VecOf<N> tracking_torque(const robot::VecOf<N>& q, const robot::VecOf<N>& qd, double t,
+                                const robot::VecOf<N>& q0) {
   const double h = 1e-4;
-  const Vec6 r = Motion::q(t, q0), rd = (Motion::q(t + h, q0) - Motion::q(t - h, q0)) / (2 * h);
-  const Vec6 rdd = (Motion::q(t + h, q0) - 2 * r + Motion::q(t - h, q0)) / (h * h);
-  const Vec6 a = rdd + 64 * (r - q) + 16 * (rd - qd);
-  return robot::inverse_dynamics(model(), q, qd, a, kG);
+  const robot::VecOf<N> r = motion<N>(t, q0), rd = (motion<N>(t + h, q0) - motion<N>(t - h, q0)) / (2 * h);
+  const robot::VecOf<N> rdd = (motion<N>(t + h, q0) - 2 * r + motion<N>(t - h, q0)) / (h * h);
+  const robot::VecOf<N> a = rdd + 64 * (r - q) + 16 * (rd - qd);
+  return robot::inverse_dynamics(model_n<N>(), q, qd, a, kG);
 }
 }  // namespace
 
-START_TEST(drift_over_10_s) {
-  const Vec6 q0 = (Vec6() << 0.3, -0.8, 1.9, 0.4, 0.7, -0.5).finished();
+template <int N>
+void drift_over_10_s_n() {
+  const Bounds& b = bounds();
+  const robot::VecOf<N> q0 = first<N>(b.q0);
   for (double dt : {2.5e-4, 1e-3}) {
-    World w(model(), {kG});
-    w.set_state(q0, Vec6::Zero());
+    WorldN<N> w(model_n<N>(), {kG});
+    w.set_state(q0, robot::VecOf<N>::Zero());
     double worst = 0, worst_track = 0;
     const int sub = int(std::lround(3e-3 / dt));
     for (int k = 0; k < 3334; ++k) {  // 10 s of 3 ms periods
       const double t = k * 3e-3;
-      const Vec6 tau = tracking_torque(w.q(), w.qd(), t, q0);
+      const robot::VecOf<N> tau = tracking_torque<N>(w.q(), w.qd(), t, q0);
       for (int s = 0; s < sub; ++s) {
         ck_assert(w.step(dt, tau));
         worst = std::max(worst, w.joint_separation());
       }
-      worst_track = std::max(worst_track, (w.q() - Motion::q(t + 3e-3, q0)).cwiseAbs().maxCoeff());
+      worst_track = std::max(worst_track, (w.q() - motion<N>(t + 3e-3, q0)).cwiseAbs().maxCoeff());
     }
-    std::printf("drift over 10 s tracking a 1.3 rad/s sine on all joints, physics step %.3g ms: max joint separation "
-                "%.2e m, max tracking error %.2e rad\n", dt * 1e3, worst, worst_track);
-    ck_assert_msg(worst < (dt < 5e-4 ? 1e-6 : 1e-5), "joint separation %g m at dt %g", worst, dt);
-    ck_assert_msg(worst_track < 0.05, "tracking error %g", worst_track);
+    std::printf("%s: drift over 10 s tracking a 1.3 rad/s sine on all joints, physics step %.3g ms: max joint "
+                "separation %.2e m, max tracking error %.2e rad\n", robot_name().c_str(), dt * 1e3, worst, worst_track);
+    ck_assert_msg(worst < (dt < 5e-4 ? b.drift250 : b.drift1000), "joint separation %g m at dt %g", worst, dt);
+    ck_assert_msg(worst_track < b.track, "tracking error %g", worst_track);
   }
 }
+START_TEST(drift_over_10_s) { FOR_DOF(drift_over_10_s_n); }
 END_TEST
 
-START_TEST(trajectory_matches_model) {
+template <int N>
+void trajectory_matches_model_n() {
   // q(t) over 1 s under the same held torques: ODE (0.25 ms) against RK4 of the model's forward dynamics
   // (0.05 ms), both from the same start; torques from the model trajectory so both see identical inputs.
-  const Vec6 q0 = (Vec6() << -0.2, -1.0, 2.2, 0.3, 0.9, 0.2).finished();
-  std::vector<Vec6> taus;
-  Vec6 q = q0, qd = Vec6::Zero();
-  std::vector<Vec6> ref_q;
+  using V = robot::VecOf<N>;
+  const Bounds& b = bounds();
+  const V q0 = first<N>(b.q_traj);
+  std::vector<V> taus;
+  V q = q0, qd = V::Zero();
+  std::vector<V> ref_q;
   for (int k = 0; k < 334; ++k) {
-    const Vec6 tau = tracking_torque(q, qd, k * 3e-3, q0);
+    const V tau = tracking_torque<N>(q, qd, k * 3e-3, q0);
     taus.push_back(tau);
-    const double h = 5e-5;
-    for (int s = 0; s < 60; ++s) {
-      auto f = [&](const Vec6& x, const Vec6& v) { return robot::forward_dynamics(model(), x, v, tau, kG); };
-      const Vec6 a1 = f(q, qd), v1 = qd;
-      const Vec6 a2 = f(q + h / 2 * v1, qd + h / 2 * a1), v2 = qd + h / 2 * a1;
-      const Vec6 a3 = f(q + h / 2 * v2, qd + h / 2 * a2), v3 = qd + h / 2 * a2;
-      const Vec6 a4 = f(q + h * v3, qd + h * a3), v4 = qd + h * a3;
-      q += h / 6 * (v1 + 2 * v2 + 2 * v3 + v4);
-      qd += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
-    }
+    for (int s = 0; s < 60; ++s) rk4<N>(q, qd, tau, kG, 5e-5);
     ref_q.push_back(q);
   }
-  World w(model(), {kG});
-  w.set_state(q0, Vec6::Zero());
+  WorldN<N> w(model_n<N>(), {kG});
+  w.set_state(q0, V::Zero());
   double worst = 0;
   for (size_t k = 0; k < taus.size(); ++k) {
     for (int s = 0; s < 12; ++s) w.step(2.5e-4, taus[k]);
     worst = std::max(worst, (w.q() - ref_q[k]).cwiseAbs().maxCoeff());
   }
-  std::printf("q(t) over 1 s, ODE at 0.25 ms vs RK4 of the model's forward dynamics: max |dq| %.2e rad\n", worst);
-  ck_assert_msg(worst < 2e-3, "trajectory deviates by %g rad", worst);
+  std::printf("%s: q(t) over 1 s, ODE at 0.25 ms vs RK4 of the model's forward dynamics: max |dq| %.2e rad\n",
+              robot_name().c_str(), worst);
+  ck_assert_msg(worst < b.traj, "trajectory deviates by %g rad", worst);
 
   // Torque-free, gravity-free motion for 1 s: kinetic energy is conserved, and q follows the model.
   const Vec3 g0 = Vec3::Zero();
-  const Vec6 qa = (Vec6() << 0.3, -0.8, 1.9, 0.4, 0.7, -0.5).finished();
-  const Vec6 qda = (Vec6() << 1.0, 0.6, -0.4, 0.8, 0.2, 1.2).finished();
-  Vec6 x = qa, v = qda;
-  const double h = 1e-4;
-  for (int i = 0; i < 10000; ++i) {
-    auto f = [&](const Vec6& xx, const Vec6& vv) { return robot::forward_dynamics(model(), xx, vv, Vec6::Zero(), g0); };
-    const Vec6 a1 = f(x, v), v1 = v;
-    const Vec6 a2 = f(x + h / 2 * v1, v + h / 2 * a1), v2 = v + h / 2 * a1;
-    const Vec6 a3 = f(x + h / 2 * v2, v + h / 2 * a2), v3 = v + h / 2 * a2;
-    const Vec6 a4 = f(x + h * v3, v + h * a3), v4 = v + h * a3;
-    x += h / 6 * (v1 + 2 * v2 + 2 * v3 + v4);
-    v += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
-  }
-  World wf(model(), {g0});
+  const V qa = first<N>(b.q0), qda = first<N>(b.qd_free);
+  V x = qa, v = qda;
+  for (int i = 0; i < 10000; ++i) rk4<N>(x, v, V::Zero(), g0, 1e-4);
+  WorldN<N> wf(model_n<N>(), {g0});
   wf.set_state(qa, qda);
-  for (int i = 0; i < 4000; ++i) wf.step(2.5e-4, Vec6::Zero());
-  const double e0 = robot::kinetic_energy(model(), qa, qda), e1 = robot::kinetic_energy(model(), wf.q(), wf.qd());
+  for (int i = 0; i < 4000; ++i) wf.step(2.5e-4, V::Zero());
+  const double e0 = robot::kinetic_energy(model_n<N>(), qa, qda), e1 = robot::kinetic_energy(model_n<N>(), wf.q(), wf.qd());
   const double dq = (wf.q() - x).cwiseAbs().maxCoeff();
-  std::printf("free motion over 1 s at 0.25 ms: kinetic energy %.3e relative drift; |q - q_model| %.2e rad\n",
-              std::abs(e1 - e0) / e0, dq);
-  ck_assert(std::abs(e1 - e0) / e0 < 1e-4);
-  ck_assert(dq < 2e-4);
+  std::printf("%s: free motion over 1 s at 0.25 ms: kinetic energy %.3e relative drift; |q - q_model| %.2e rad\n",
+              robot_name().c_str(), std::abs(e1 - e0) / e0, dq);
+  ck_assert_msg(std::abs(e1 - e0) / e0 < b.energy, "energy drift %g", std::abs(e1 - e0) / e0);
+  ck_assert_msg(dq < b.free_dq, "free motion deviates by %g rad", dq);
 }
+START_TEST(trajectory_matches_model) { FOR_DOF(trajectory_matches_model_n); }
 END_TEST
 
-START_TEST(physics_step_time) {
-  World w(model(), {kG});
-  const Vec6 q0 = (Vec6() << 0.3, -0.8, 1.9, 0.4, 0.7, -0.5).finished();
-  w.set_state(q0, Vec6::Constant(0.5));
-  const Vec6 tau = robot::inverse_dynamics(model(), q0, Vec6::Zero(), Vec6::Zero(), kG);
+template <int N>
+void physics_step_time_n() {
+  using V = robot::VecOf<N>;
+  WorldN<N> w(model_n<N>(), {kG});
+  const V q0 = first<N>(bounds().q0);
+  w.set_state(q0, V::Constant(0.5));
+  const V tau = robot::inverse_dynamics(model_n<N>(), q0, V::Zero(), V::Zero(), kG);
   for (int i = 0; i < 1000; ++i) w.step(2.5e-4, tau);
   // The best of 20 batches of 1000 steps (the least disturbed by other load on the machine) and the median.
   std::vector<double> us;
@@ -270,10 +321,12 @@ START_TEST(physics_step_time) {
     us.push_back(double(common::mono_ns() - t0) / 1000 / 1e3);
   }
   std::sort(us.begin(), us.end());
-  std::printf("one physics step (dWorldStep + explicit gyroscopic terms + joint read-out): best %.2f us, median %.2f us; "
-              "a 3 ms control period at 0.25 ms (12 steps): ~%.0f us\n", us[0], us[10], 12 * us[0]);
+  std::printf("%s: one physics step (dWorldStep + explicit gyroscopic terms + joint read-out): best %.2f us, median "
+              "%.2f us; a 3 ms control period at 0.25 ms (12 steps): ~%.0f us\n", robot_name().c_str(), us[0], us[10],
+              12 * us[0]);
   ck_assert_msg(us[0] < 100, "%g us per step", us[0]);
 }
+START_TEST(physics_step_time) { FOR_DOF(physics_step_time_n); }
 END_TEST
 
 // ---- plant ----------------------------------------------------------------------------------------------
@@ -319,60 +372,6 @@ START_TEST(initial_state_from_scenarios) {
 }
 END_TEST
 
-START_TEST(kick_brake_friction_payload_noise) {
-  // Kick: joint 4's rate jumps by delta_velocity at the first period starting at t >= time.
-  Scenario s = scenario({"disturbance.enabled=true", "disturbance.time=0.03", "disturbance.joint=4",
-                         "disturbance.delta_velocity=0.5"});
-  Plant p(model(), s);
-  const Vec6 g0 = robot::inverse_dynamics(model(), p.q(), Vec6::Zero(), Vec6::Zero(), s.gravity);
-  for (int k = 0; k < 10; ++k) p.step_period(robot::inverse_dynamics(model(), p.q(), p.qd(), Vec6::Zero(), s.gravity), false);
-  ck_assert(!p.kicked());
-  ck_assert(std::abs(p.qd()[3]) < 1e-6);
-  p.step_period(robot::inverse_dynamics(model(), p.q(), p.qd(), Vec6::Zero(), s.gravity), false);
-  ck_assert(p.kicked());
-  ck_assert_msg(std::abs(p.qd()[3] - 0.5) < 0.02, "qd4 after kick %g", p.qd()[3]);
-  ck_assert_int_eq(p.utime(), 33000);
-  // Brake: from the kicked motion, the brake stops every joint within a few periods, within the limits.
-  int periods = 0;
-  while (p.qd().cwiseAbs().maxCoeff() > 1e-3 && periods < 100) {
-    p.step_period(Vec6::Zero(), true);
-    ++periods;
-    for (int i = 0; i < 6; ++i) ck_assert(std::abs(p.torque_applied()[i]) <= p.limits()[i] * (1 + 1e-9));
-  }
-  std::printf("brake: joint 4 at 0.5 rad/s stopped (|qd| < 1e-3) in %d periods\n", periods);
-  ck_assert_int_le(periods, 3);
-  const Vec6 held = p.q();
-  for (int k = 0; k < 100; ++k) p.step_period(Vec6::Zero(), true);
-  ck_assert((p.q() - held).cwiseAbs().maxCoeff() < 1e-4);
-  // The brake holds gravity: its mean torque is the gravity torque.
-  const Vec6 gh = robot::inverse_dynamics(model(), p.q(), Vec6::Zero(), Vec6::Zero(), s.gravity);
-  ck_assert_msg((p.torque_applied() - gh).cwiseAbs().maxCoeff() < 1e-3 * gh.cwiseAbs().maxCoeff() + 1e-3,
-                "brake torque %g vs gravity %g (joint 2)", p.torque_applied()[1], gh[1]);
-  (void)g0;
-
-  // Friction: viscous b = 2 N m s/rad on joint 1, no other torque beyond gravity: qd1 decays.
-  Plant pf(model(), scenario({"plant.mismatch.friction=[2, 0, 0, 0, 0, 0]"}));
-  pf.reset(pf.initial_q(), (Vec6() << 1, 0, 0, 0, 0, 0).finished());
-  for (int k = 0; k < 100; ++k) pf.step_period(robot::inverse_dynamics(model(), pf.q(), Vec6::Zero(), Vec6::Zero(), kG), false);
-  ck_assert_msg(pf.qd()[0] < 0.9 && pf.qd()[0] > 0.0, "qd1 %g", pf.qd()[0]);
-  // Payload 2 kg: gravity compensation from the model (no payload) lets the arm sag.
-  Plant pp(model(), scenario({"plant.mismatch.payload=2.0"}));
-  const Vec6 qs = pp.q();
-  for (int k = 0; k < 50; ++k) pp.step_period(robot::inverse_dynamics(model(), pp.q(), Vec6::Zero(), Vec6::Zero(), kG), false);
-  ck_assert_msg((pp.q() - qs).cwiseAbs().maxCoeff() > 1e-3, "payload moved nothing");
-  ck_assert(std::abs(pp.world().body_link(5).mass - (model().links[5].mass + 2.0)) < 1e-12);
-  // Noise: same seed, same bits; another seed, other bits; applied torque = command + noise.
-  auto run = [&](unsigned seed) {
-    Plant pn(model(), scenario({"plant.mismatch.torque_noise=0.5", "plant.mismatch.seed=" + std::to_string(seed)}));
-    for (int k = 0; k < 30; ++k) pn.step_period(g0, false);
-    return std::make_pair(pn.q(), pn.torque_applied());
-  };
-  const auto a = run(1), b = run(1), c = run(2);
-  ck_assert(a.first == b.first && a.second == b.second);
-  ck_assert(!(a.first == c.first));
-  ck_assert((a.second - g0).cwiseAbs().maxCoeff() > 1e-3 && (a.second - g0).cwiseAbs().maxCoeff() < 5.0);
-}
-END_TEST
 
 // ---- validate -------------------------------------------------------------------------------------------
 namespace {
@@ -496,6 +495,130 @@ START_TEST(no_allocation_per_period) {
 }
 END_TEST
 
+// ---- the plant's features, on every robot ----------------------------------------------------------------
+// What a features check changes in the plant. For the PUMA the change goes through example 2's scenario
+// keys, so that those are what is tested; another robot has no scenario of its own, and gets a PlantSetupN.
+struct Changes {
+  bool kick = false;  // joint 4 +0.5 rad/s at 0.03 s
+  double friction1 = 0, payload = 0, noise = 0;
+  unsigned seed = 1;
+};
+template <int N>
+PlantSetupN<N> setup_with(const Changes& c) {
+  if constexpr (N == 6) {
+    if (robot_name() == "puma560") {
+      std::vector<std::string> sets;
+      if (c.kick)
+        sets = {"disturbance.enabled=true", "disturbance.time=0.03", "disturbance.joint=4", "disturbance.delta_velocity=0.5"};
+      if (c.friction1 != 0) sets.push_back("plant.mismatch.friction=[" + std::to_string(c.friction1) + ", 0, 0, 0, 0, 0]");
+      if (c.payload != 0) sets.push_back("plant.mismatch.payload=" + std::to_string(c.payload));
+      if (c.noise != 0)
+        sets.insert(sets.end(), {"plant.mismatch.torque_noise=" + std::to_string(c.noise),
+                                 "plant.mismatch.seed=" + std::to_string(c.seed)});
+      return plant_setup(model(), scenario(sets));
+    }
+  }
+  PlantSetupN<N> su;
+  su.q0 = first<N>(bounds().q0);
+  su.disturbance.enabled = c.kick;
+  su.disturbance.time = 0.03;
+  su.disturbance.joint = 4;
+  su.disturbance.delta_velocity = 0.5;
+  su.friction[0] = c.friction1;
+  su.payload = c.payload;
+  su.torque_noise = c.noise;
+  su.noise_seed = c.seed;
+  return su;
+}
+
+template <int N>
+void plant_features_n() {
+  using V = robot::VecOf<N>;
+  const robot::ModelN<N>& m = model_n<N>();
+  auto hold = [&](const PlantN<N>& pl) { return robot::inverse_dynamics(m, pl.q(), pl.qd(), V::Zero(), kG); };
+  // Kick: joint 4's rate jumps by delta_velocity at the first period starting at t >= time.
+  PlantN<N> p(m, setup_with<N>({true}));
+  for (int k = 0; k < 10; ++k) p.step_period(hold(p), false);
+  ck_assert(!p.kicked());
+  ck_assert(std::abs(p.qd()[3]) < 1e-6);
+  p.step_period(hold(p), false);
+  ck_assert(p.kicked());
+  ck_assert_msg(std::abs(p.qd()[3] - 0.5) < 0.02, "qd4 after kick %g", p.qd()[3]);
+  ck_assert_int_eq(p.utime(), 33000);
+  // Brake: from the kicked motion, the brake stops every joint within a few periods, within the limits.
+  int periods = 0;
+  while (p.qd().cwiseAbs().maxCoeff() > 1e-3 && periods < 100) {
+    p.step_period(V::Zero(), true);
+    ++periods;
+    // A saturated brake motor reads back from ODE's joint feedback up to 6e-5 of its limit beyond it (the
+    // Panda's joint 6 while the kick on joint 4 is stopped); the PUMA's never saturates here.
+    for (int i = 0; i < N; ++i)
+      ck_assert_msg(std::abs(p.torque_applied()[i]) <= p.limits()[i] * (1 + 1e-4), "period %d joint %d: brake %g N m, limit %g",
+                    periods, i + 1, p.torque_applied()[i], p.limits()[i]);
+  }
+  std::printf("%s: brake: joint 4 at 0.5 rad/s stopped (|qd| < 1e-3) in %d periods\n", robot_name().c_str(), periods);
+  ck_assert_int_le(periods, 3);
+  const V held = p.q();
+  for (int k = 0; k < 100; ++k) p.step_period(V::Zero(), true);
+  ck_assert((p.q() - held).cwiseAbs().maxCoeff() < 1e-4);
+  // The brake holds gravity: its mean torque is the gravity torque.
+  const V gh = robot::inverse_dynamics(m, p.q(), V::Zero(), V::Zero(), kG);
+  ck_assert_msg((p.torque_applied() - gh).cwiseAbs().maxCoeff() < 1e-3 * gh.cwiseAbs().maxCoeff() + 1e-3,
+                "brake torque %g vs gravity %g (joint 2)", p.torque_applied()[1], gh[1]);
+  // Friction: viscous b = 2 N m s/rad on joint 1, no other torque beyond gravity: qd1 decays.
+  PlantN<N> pf(m, setup_with<N>({false, 2.0}));
+  pf.reset(pf.initial_q(), V::Unit(0));
+  for (int k = 0; k < 100; ++k) pf.step_period(robot::inverse_dynamics(m, pf.q(), V::Zero(), V::Zero(), kG), false);
+  ck_assert_msg(pf.qd()[0] < 0.9 && pf.qd()[0] > 0.0, "qd1 %g", pf.qd()[0]);
+  // Payload 2 kg: gravity compensation from the model (no payload) lets the arm sag.
+  PlantN<N> pp(m, setup_with<N>({false, 0, 2.0}));
+  const V qs = pp.q();
+  for (int k = 0; k < 50; ++k) pp.step_period(robot::inverse_dynamics(m, pp.q(), V::Zero(), V::Zero(), kG), false);
+  ck_assert_msg((pp.q() - qs).cwiseAbs().maxCoeff() > 1e-3, "payload moved nothing");
+  ck_assert(std::abs(pp.world().body_link(N - 1).mass - (m.links[N - 1].mass + 2.0)) < 1e-12);
+  // Noise: same seed, same bits; another seed, other bits; applied torque = command + noise.
+  const V g0 = robot::inverse_dynamics(m, p.initial_q(), V::Zero(), V::Zero(), kG);
+  auto run = [&](unsigned seed) {
+    PlantN<N> pn(m, setup_with<N>({false, 0, 0, 0.5, seed}));
+    for (int k = 0; k < 30; ++k) pn.step_period(g0, false);
+    return std::make_pair(pn.q(), pn.torque_applied());
+  };
+  const auto a = run(1), b = run(1), c = run(2);
+  ck_assert(a.first == b.first && a.second == b.second);
+  ck_assert(!(a.first == c.first));
+  ck_assert((a.second - g0).cwiseAbs().maxCoeff() > 1e-3 && (a.second - g0).cwiseAbs().maxCoeff() < 5.0);
+}
+START_TEST(plant_features) { FOR_DOF(plant_features_n); }
+END_TEST
+
+// The PUMA's no_alloc suite also counts the validator's checks; this one the plant alone.
+template <int N>
+void plant_no_allocation_n() {
+  using V = robot::VecOf<N>;
+  PlantSetupN<N> su = setup_with<N>({});
+  su.friction = V::Constant(0.05);
+  su.payload = 1.0;
+  su.torque_noise = 0.1;
+  su.enforce_torque_limits = true;
+  su.disturbance.enabled = true;
+  su.disturbance.time = 0.3;
+  PlantN<N> p(model_n<N>(), su);
+  auto period = [&](int k) {
+    const V g = robot::inverse_dynamics(model_n<N>(), p.q(), p.qd(), -5.0 * p.qd(), kG);
+    ck_assert(p.step_period(g, k % 50 >= 40));
+  };
+  for (int k = 0; k < 60; ++k) period(k);  // warm-up: ODE sizes its step arena once
+  const long before = g_allocs.load();
+  for (int k = 60; k < 400; ++k) period(k);
+  const long n = g_allocs.load() - before;
+  std::printf("%s: heap allocations in 340 periods (4080 physics steps, brake on and off, kick, noise, friction): %ld\n",
+              robot_name().c_str(), n);
+  ck_assert(p.kicked());
+  ck_assert_int_eq(n, 0);
+}
+START_TEST(plant_no_allocation) { FOR_DOF(plant_no_allocation_n); }
+END_TEST
+
 static Suite* suite(const char* name, const TTest* t, int timeout = 120) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create("core");
@@ -505,19 +628,26 @@ static Suite* suite(const char* name, const TTest* t, int timeout = 120) {
   return s;
 }
 
+// The PUMA (the default HDRAC_URDF) runs every suite; another robot the world suites, and the plant's
+// features and allocation count built from a PlantSetupN (the scenarios are the PUMA's).
 int main() {
   dSetAllocHandler(ode_alloc);
   dSetReallocHandler(ode_realloc);
   dSetFreeHandler(ode_free);
+  const bool puma = robot_name() == "puma560";
   SRunner* sr = srunner_create(suite("angles", angles_read_back));
   srunner_add_suite(sr, suite("accuracy", accelerations_match_model));
   srunner_add_suite(sr, suite("drift", drift_over_10_s, 240));
   srunner_add_suite(sr, suite("trajectory", trajectory_matches_model));
   srunner_add_suite(sr, suite("step_time", physics_step_time));
-  srunner_add_suite(sr, suite("initial", initial_state_from_scenarios));
-  srunner_add_suite(sr, suite("features", kick_brake_friction_payload_noise));
-  srunner_add_suite(sr, suite("validate", validation_rules));
-  srunner_add_suite(sr, suite("no_alloc", no_allocation_per_period));
+  if (puma) {
+    srunner_add_suite(sr, suite("initial", initial_state_from_scenarios));
+    srunner_add_suite(sr, suite("validate", validation_rules));
+    srunner_add_suite(sr, suite("no_alloc", no_allocation_per_period));
+  } else {
+    srunner_add_suite(sr, suite("no_alloc", plant_no_allocation));
+  }
+  srunner_add_suite(sr, suite("features", plant_features));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);

@@ -1,7 +1,8 @@
 // The plant one control period at a time: the ODE world (world.hpp) plus what a real arm adds or loses
 // between commands: the torque held over the period (zero-order hold), optional model mismatch (viscous
 // friction, payload, torque noise with a fixed seed), the disturbance kick, and the brake. Pure simulation:
-// no LCM, no clocks; the daemon and the tests drive it identically.
+// no LCM, no clocks; the daemon and the tests drive it identically. PlantN<N> simulates an N-joint model
+// from a PlantSetupN<N>; Plant, the 6-joint plant, is also built straight from a scenario.
 #pragma once
 
 #include <hdrac/common/config.hpp>
@@ -11,51 +12,78 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <type_traits>
 
 #include "hdrac/plant/world.hpp"
 
 namespace hdrac::plant {
 
-class Plant {
+// Everything the plant reads, for N joints.
+template <int N>
+struct PlantSetupN {
+  using Vec = robot::VecOf<N>;
+  Vec3 gravity{0, 0, -9.81};
+  double period = 0.003;          // control period, s
+  double physics_step = 0.001;    // s; divides the period
+  Vec friction = Vec::Zero();     // viscous, N m s/rad
+  double payload = 0.0;           // kg at the tool point
+  double torque_noise = 0.0;      // N m, standard deviation, per joint and period
+  unsigned noise_seed = 1;
+  bool enforce_torque_limits = false;  // the noisy torque saturates at the URDF's effort
+  DisturbanceConfig disturbance;  // the kick (joint 1-based)
+  Vec q0 = Vec::Zero();           // start joints, rad
+};
+using PlantSetup = PlantSetupN<6>;
+
+// A scenario's plant: its plant, controller.period, gravity and disturbance blocks, and its start joints
+// (hdrac::initial_joints). Throws ConfigError.
+PlantSetup plant_setup(const robot::Model& m, const Scenario& s);
+
+template <int N>
+class PlantN {
  public:
-  Plant(const robot::Model& m, const Scenario& s);
+  using Vec = robot::VecOf<N>;
+  PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup);
+  template <int M = N, std::enable_if_t<M == 6, int> = 0>
+  PlantN(const robot::Model& m, const Scenario& s) : PlantN(m, plant_setup(m, s)) {}
 
   // Back to the initial state at t = 0 (and the noise generator to its seed).
   void reset();
-  void reset(const Vec6& q, const Vec6& qd);
+  void reset(const Vec& q, const Vec& qd);
 
   // Integrates one control period holding `tau` (N m, already validated and limited) or, with brake = true,
   // holding the joints by the brake motors (limited to the URDF's effort). Applies the disturbance kick at
   // the start of the first period beginning at or after its time. Returns false on an ODE failure.
-  bool step_period(const Vec6& tau, bool brake);
+  bool step_period(const Vec& tau, bool brake);
 
   int64_t period_index() const { return k_; }   // periods integrated since reset
   int64_t utime() const;                        // k * period, microseconds (exact integer arithmetic)
   double time() const;                          // s
   double period() const { return period_; }
   int substeps() const { return substeps_; }
-  const Vec6& q() const { return world_.q(); }
-  const Vec6& qd() const { return world_.qd(); }
+  const Vec& q() const { return world_.q(); }
+  const Vec& qd() const { return world_.qd(); }
   // Actuator torque over the last period: the command plus noise, or the brake's mean torque, N m.
-  const Vec6& torque_applied() const { return tau_applied_; }
+  const Vec& torque_applied() const { return tau_applied_; }
   bool kicked() const { return kicked_; }
-  World& world() { return world_; }
-  const Vec6& limits() const { return limits_; }
-  const Vec6& initial_q() const { return q0_; }
+  WorldN<N>& world() { return world_; }
+  const Vec& limits() const { return limits_; }
+  const Vec& initial_q() const { return setup_.q0; }
 
  private:
-  const robot::Model& model_;
-  PlantConfig cfg_;
-  DisturbanceConfig kick_;
-  World world_;
+  const robot::ModelN<N>& model_;
+  PlantSetupN<N> setup_;
+  WorldN<N> world_;
   double period_, dt_;
   int64_t period_us_;
   int substeps_;
-  Vec6 limits_, q0_, tau_applied_ = Vec6::Zero();
+  Vec limits_, tau_applied_ = Vec::Zero();
   int64_t k_ = 0;
   bool kicked_ = false;
   std::mt19937_64 rng_;
   std::normal_distribution<double> normal_{0.0, 1.0};
 };
+using Plant = PlantN<6>;
+using Plant7 = PlantN<7>;
 
 }  // namespace hdrac::plant
