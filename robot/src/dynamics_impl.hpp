@@ -105,3 +105,13 @@ double potential_energy(const ModelN<N>& m, const VecOf<N>& q, const Vec3& gravi
 }
 
 }  // namespace hdrac::robot
+
+// Explicit instantiation of every routine above for N joints (one use per unit).
+#define HDRAC_DYNAMICS(N)                                                                                       \
+  template VecOf<N> inverse_dynamics<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&, const VecOf<N>&,    \
+                                        const Vec3&);                                                          \
+  template MatOf<N> mass_matrix<N>(const ModelN<N>&, const VecOf<N>&);                                          \
+  template VecOf<N> forward_dynamics<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&, const VecOf<N>&,    \
+                                        const Vec3&);                                                          \
+  template double kinetic_energy<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&);                        \
+  template double potential_energy<N>(const ModelN<N>&, const VecOf<N>&, const Vec3&);

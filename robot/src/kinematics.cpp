@@ -4,14 +4,7 @@
 
 namespace hdrac::robot {
 
-#define HDRAC_KINEMATICS(N)                                                                           \
-  template void forward_kinematics<N>(const ModelN<N>&, const VecOf<N>&, KinematicsN<N>&);            \
-  template void tool_jacobian<N>(const ModelN<N>&, const KinematicsN<N>&, JacobianOf<N>&);            \
-  template void wrist_jacobian<N>(const ModelN<N>&, const KinematicsN<N>&, PointJacobianOf<N>&);      \
-  template void tool_jdot_qdot<N>(const ModelN<N>&, const KinematicsN<N>&, const VecOf<N>&, Vec6&);   \
-  template void wrist_jdot_qdot<N>(const ModelN<N>&, const KinematicsN<N>&, const VecOf<N>&, Vec3&);
 HDRAC_KINEMATICS(6)
-#undef HDRAC_KINEMATICS
 
 void jacobian_s(const Kinematics& k, const Mat6& J, Mat6& Js) {
   Js.topRows<3>() = k.frame[2].R.transpose() * J.topRows<3>();

@@ -82,3 +82,11 @@ void wrist_jdot_qdot(const ModelN<N>& m, const KinematicsN<N>& k, const VecOf<N>
 }
 
 }  // namespace hdrac::robot
+
+// Explicit instantiation of every routine above for N joints (one use per unit).
+#define HDRAC_KINEMATICS(N)                                                                           \
+  template void forward_kinematics<N>(const ModelN<N>&, const VecOf<N>&, KinematicsN<N>&);            \
+  template void tool_jacobian<N>(const ModelN<N>&, const KinematicsN<N>&, JacobianOf<N>&);            \
+  template void wrist_jacobian<N>(const ModelN<N>&, const KinematicsN<N>&, PointJacobianOf<N>&);      \
+  template void tool_jdot_qdot<N>(const ModelN<N>&, const KinematicsN<N>&, const VecOf<N>&, Vec6&);   \
+  template void wrist_jdot_qdot<N>(const ModelN<N>&, const KinematicsN<N>&, const VecOf<N>&, Vec3&);
