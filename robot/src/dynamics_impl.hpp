@@ -59,6 +59,51 @@ VecOf<N> inverse_dynamics(const ModelN<N>& m, const VecOf<N>& q, const VecOf<N>&
 }
 
 template <int N>
+VecOf<N> inverse_dynamics(const ModelN<N>& m, const KinematicsN<N>& k, const VecOf<N>& qd, const VecOf<N>& qdd,
+                          const Vec3& gravity) {
+  return rnea(m, k, qd, qdd, gravity);
+}
+
+template <int N>
+void inverse_dynamics_parts(const ModelN<N>& m, const KinematicsN<N>& k, const VecOf<N>& qd, const Vec3& gravity,
+                            const VecOf<N>* qdd, int n, VecOf<N>& f, VecOf<N>* Mqdd) {
+  // What every pass shares: joint axes, link origins and centres of mass, inertias in the base frame.
+  std::array<Vec3, N> z, r, c;
+  std::array<Mat3, N> I;
+  Vec3 o_prev = Vec3::Zero();
+  for (int i = 0; i < N; ++i) {
+    const Mat3& R = k.frame[i].R;
+    z[i] = R.col(2);
+    r[i] = k.frame[i].p - o_prev;
+    c[i] = R * m.links[i].com;
+    I[i] = R * m.links[i].inertia * R.transpose();
+    o_prev = k.frame[i].p;
+  }
+  f = rnea(m, k, qd, VecOf<N>::Zero(), gravity);
+  for (int p = 0; p < n; ++p) {
+    std::array<Vec3, N> alpha, a_com;
+    Vec3 alpha_prev = Vec3::Zero(), a_prev = Vec3::Zero();
+    for (int i = 0; i < N; ++i) {
+      const Vec3 a_o = a_prev + alpha_prev.cross(r[i]);
+      alpha[i] = alpha_prev + z[i] * qdd[p][i];
+      a_com[i] = a_o + alpha[i].cross(c[i]);
+      alpha_prev = alpha[i];
+      a_prev = a_o;
+    }
+    Vec3 f_next = Vec3::Zero(), n_next = Vec3::Zero(), r_next = Vec3::Zero();
+    for (int i = N - 1; i >= 0; --i) {
+      const Vec3 F = m.links[i].mass * a_com[i];
+      const Vec3 fi = F + f_next;
+      const Vec3 ni = I[i] * alpha[i] + n_next + c[i].cross(F) + r_next.cross(f_next);
+      Mqdd[p][i] = z[i].dot(ni);
+      f_next = fi;
+      n_next = ni;
+      r_next = r[i];
+    }
+  }
+}
+
+template <int N>
 MatOf<N> mass_matrix(const ModelN<N>& m, const VecOf<N>& q) {
   KinematicsN<N> k;
   forward_kinematics(m, q, k);
@@ -110,6 +155,10 @@ double potential_energy(const ModelN<N>& m, const VecOf<N>& q, const Vec3& gravi
 #define HDRAC_DYNAMICS(N)                                                                                       \
   template VecOf<N> inverse_dynamics<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&, const VecOf<N>&,    \
                                         const Vec3&);                                                          \
+  template VecOf<N> inverse_dynamics<N>(const ModelN<N>&, const KinematicsN<N>&, const VecOf<N>&, const VecOf<N>&, \
+                                        const Vec3&);                                                          \
+  template void inverse_dynamics_parts<N>(const ModelN<N>&, const KinematicsN<N>&, const VecOf<N>&, const Vec3&,    \
+                                          const VecOf<N>*, int, VecOf<N>&, VecOf<N>*);                         \
   template MatOf<N> mass_matrix<N>(const ModelN<N>&, const VecOf<N>&);                                          \
   template VecOf<N> forward_dynamics<N>(const ModelN<N>&, const VecOf<N>&, const VecOf<N>&, const VecOf<N>&,    \
                                         const Vec3&);                                                          \

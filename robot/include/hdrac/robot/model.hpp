@@ -179,6 +179,16 @@ Singularity singularity(const PumaGeometry& g, const Vec6& q);
 template <int N>
 VecOf<N> inverse_dynamics(const ModelN<N>& m, const VecOf<N>& q, const VecOf<N>& qd, const VecOf<N>& qdd,
                           const Vec3& gravity);
+// The same on the frames of q already computed by forward_kinematics (bit-identical to the call above).
+template <int N>
+VecOf<N> inverse_dynamics(const ModelN<N>& m, const KinematicsN<N>& k, const VecOf<N>& qd, const VecOf<N>& qdd,
+                          const Vec3& gravity);
+// tau = f + M qdd as parts on the frames of q: f = tau(qd, qdd = 0, gravity) and, for each of the n parts,
+// Mqdd[p] = M qdd[p] (no velocity terms, no gravity). One pass shares the link inertias in the base frame; equal
+// to inverse_dynamics to rounding (not bit for bit).
+template <int N>
+void inverse_dynamics_parts(const ModelN<N>& m, const KinematicsN<N>& k, const VecOf<N>& qd, const Vec3& gravity,
+                            const VecOf<N>* qdd, int n, VecOf<N>& f, VecOf<N>* Mqdd);
 // M(q), symmetric positive definite.
 template <int N>
 MatOf<N> mass_matrix(const ModelN<N>& m, const VecOf<N>& q);
