@@ -2,6 +2,8 @@
 # Installs what hdrac needs and builds it: Debian packages (apt-get), the Python venv (.venv), then CMake
 # with Ninja into build/. Each step checks first and acts only when something is missing or changed, so a
 # second run installs nothing and rebuilds nothing. Prints the time each step took.
+# `bootstrap.sh --test-venv` makes only the test venv (.venv-test, tests/requirements.txt: Pinocchio for the
+# model comparison, ~480 MB), which scripts/test.sh needs and make demo does not.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -38,19 +40,28 @@ else
 fi
 
 # --- 2. Python venv ---------------------------------------------------------------------------------------
-step "Python venv (.venv)"
-REQ=tools/requirements.txt
-REQ_NODEPS=tools/requirements-nodeps.txt   # used for the files they ship: installed with --no-deps
-STAMP=.venv/.hdrac-requirements
-if [[ -x .venv/bin/python && -f $STAMP ]] && cat "$REQ" "$REQ_NODEPS" | cmp -s - "$STAMP"; then
-  done_step "up to date"
-else
-  [[ -x .venv/bin/python ]] || python3 -m venv .venv
-  .venv/bin/python -m pip install -q --disable-pip-version-check -r "$REQ"
-  .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps -r "$REQ_NODEPS"
-  cat "$REQ" "$REQ_NODEPS" > "$STAMP"
-  done_step "installed $(cat "$REQ" "$REQ_NODEPS" | grep -cv '^#') pinned packages"
+# venv DIR REQUIREMENTS [NODEPS]: DIR holds exactly the pinned REQUIREMENTS (re-installed when a file
+# changes); NODEPS, if given, are installed with --no-deps (used only for the files they ship).
+venv() {
+  local dir=$1 req=$2 nodeps=${3:-} stamp=$1/.hdrac-requirements
+  local files=("$req")
+  [[ -n $nodeps ]] && files+=("$nodeps")
+  step "Python venv ($dir)"
+  if [[ -x $dir/bin/python && -f $stamp ]] && cat "${files[@]}" | cmp -s - "$stamp"; then
+    done_step "up to date"
+  else
+    [[ -x $dir/bin/python ]] || python3 -m venv "$dir"
+    "$dir"/bin/python -m pip install -q --disable-pip-version-check -r "$req"
+    [[ -z $nodeps ]] || "$dir"/bin/python -m pip install -q --disable-pip-version-check --no-deps -r "$nodeps"
+    cat "${files[@]}" > "$stamp"
+    done_step "installed $(cat "${files[@]}" | grep -cv '^#') pinned packages"
+  fi
+}
+if [[ ${1:-} == --test-venv ]]; then
+  venv .venv-test tests/requirements.txt
+  exit 0
 fi
+venv .venv tools/requirements.txt tools/requirements-nodeps.txt
 SITE=$(.venv/bin/python -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
 
 # --- 3. CMake configure -------------------------------------------------------------------------------------

@@ -37,7 +37,7 @@ def _load_library():
     lib.hdrac_model_load.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_int]
     lib.hdrac_model_free.argtypes = [ctypes.c_void_p]
     lib.hdrac_model_free.restype = None
-    lib.hdrac_model_num_joints.argtypes = [ctypes.c_void_p]
+    lib.hdrac_model_dof.argtypes = [ctypes.c_void_p]
     for name, n in (("hdrac_model_puma_geometry", 1), ("hdrac_model_limits", 3)):
         getattr(lib, name).argtypes = [ctypes.c_void_p] + [_dbl_p] * n
     lib.hdrac_model_fk.argtypes = [ctypes.c_void_p, _dbl_p, _dbl_p, _dbl_p, _dbl_p]
@@ -79,7 +79,7 @@ class RobotModel:
         self._h = handle
         self.path = path
         lib = _load_library()
-        self.num_joints = lib.hdrac_model_num_joints(handle)
+        self.num_joints = lib.hdrac_model_dof(handle)
         if self.num_joints <= 0:
             raise ToolError(f"{path}: the model library reports {self.num_joints} joints")
         n = self.num_joints
