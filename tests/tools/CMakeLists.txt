@@ -30,6 +30,10 @@ hdrac_tools_test(plot test_plot.py)
 hdrac_tools_test(launch test_launch.py NETNS)
 hdrac_tools_test(spy test_spy.py NETNS)
 hdrac_tools_test(launch_daemons test_launch_daemons.py NETNS)
+hdrac_tools_test(view test_view.py NETNS)
+hdrac_tools_test(view_live test_view_live.py NETNS)
+# Real daemons and a browser on 2 cores: run them in the serial phase, with the end-to-end tests.
+set_tests_properties(tools.view tools.view_live PROPERTIES LABELS "tools;e2e" RUN_SERIAL TRUE TIMEOUT 600)
 
 # hdrac-logger: its ring and seq accounting (Check), and the program over real LCM (netns).
 add_executable(test_logger_core test_logger_core.cpp)
