@@ -33,14 +33,17 @@ STALL_PRIORITY = 50  # above the loggers (harness.LOGGER_PRIORITY, 20), below th
 assert harness.LOGGER_PRIORITY < STALL_PRIORITY < 80
 
 
-def scan(log):
-    """Per channel: [(seq or None, receive utime)], for the channels whose payload starts with utime, seq."""
+def scan(log, last=None):
+    """Per channel: [(seq or None, receive utime)], for the channels whose payload starts with utime, seq;
+    `last` (a dict) gets the last payload of each channel."""
     import lcm
     out = {}
     for e in lcm.EventLog(log, "r"):
         d = e.data
         seq = struct.unpack_from(">q", d, 16)[0] if len(d) >= 24 else None
         out.setdefault(e.channel, []).append((seq, e.timestamp))
+        if last is not None:
+            last[e.channel] = d
     return out
 
 
@@ -58,6 +61,7 @@ def main():
     ap.add_argument("--stall-ms", type=float, default=20.0)
     ap.add_argument("--no-stall", action="store_true")
     a = ap.parse_args()
+    began = time.monotonic()
     T = F.Failures("logger_stall")
     if not harness.can_fifo(STALL_PRIORITY):
         print("logger_stall: skipped: SCHED_FIFO is not permitted here (no real-time stalls can be made)", flush=True)
@@ -105,7 +109,8 @@ def main():
         T.figure("stalls", stalls)
 
     # --- hdrac-logger: nothing lost ---------------------------------------------------------------------
-    H = scan(logs["hdrac-logger"])
+    last = {}
+    H = scan(logs["hdrac-logger"], last)
     states = [s for s, _ in H.get("HDRAC_STATE", [])]
     gaps, missing = F.seq_gaps(states)
     repeats = sum(1 for x, y in zip(states, states[1:]) if y <= x)
@@ -140,15 +145,8 @@ def main():
     T.figure("lcm_logger_reported_drops", F.logger_drops(loggers[1]))
 
     # --- the daemons meanwhile -------------------------------------------------------------------------
-    import lcm
-    last_ps = last_cs = None
-    for e in lcm.EventLog(logs["hdrac-logger"], "r"):
-        if e.channel == "HDRAC_PLANT_STATUS":
-            last_ps = e.data
-        elif e.channel == "HDRAC_STATUS":
-            last_cs = e.data
-    ps = F.plant_status_t.decode(last_ps) if last_ps else None
-    cs = F.controller_status_t.decode(last_cs) if last_cs else None
+    ps = F.plant_status_t.decode(last["HDRAC_PLANT_STATUS"]) if "HDRAC_PLANT_STATUS" in last else None
+    cs = F.controller_status_t.decode(last["HDRAC_STATUS"]) if "HDRAC_STATUS" in last else None
     fig = {"seconds": a.seconds, "states": len(states), "commands": len(cmds), "messages": total,
            "plant_overruns": ps.overruns if ps else None, "plant_braking_periods": ps.braking_periods if ps else None,
            "plant_stale_events": ps.stale_events if ps else None,
@@ -156,6 +154,7 @@ def main():
            "controller_overruns": cs.overruns if cs else None, "controller_rejected": cs.rejected if cs else None,
            "log_bytes": os.path.getsize(logs["hdrac-logger"])}
     T.figure("run", fig)
+    T.figure("test_wall_s", round(time.monotonic() - began, 1))
     T.finish()
 
 
