@@ -1,7 +1,9 @@
 // Section "controller_tick": the core tick of every scheme x form x task, timed per tick over configurations
 // spread over the workspace (near-singular ones included), against the same tick built from Orocos KDL
-// (kdl_peer.hpp), interleaved in blocks so that load on the machine falls on both alike. Also the model
-// routines one by one against KDL's, and the allocation count around the ticks (must be 0 for hdrac).
+// (kdl_peer.hpp), interleaved in blocks so that load on the machine falls on both alike; the same tick with
+// controller.limits: scale (the URDF's limits kept) in a third interleaved block, against the ignore tick.
+// Also the model routines one by one against KDL's, and the allocation count around the ticks (must be 0 for
+// hdrac, both ticks).
 #include <kdl/chainiksolvervel_wdls.hpp>
 
 #include <algorithm>
@@ -303,6 +305,12 @@ void section_tick(const Options& o, Json& j) {
     long allocs_hdrac = 0, allocs_peer = 0;
     int64_t total_hdrac_ticks = 0;
     double worst_tau_diff = 0;
+    struct ScaleCase {
+      Combo cb;
+      Summary ignore, scale;
+      int scaled, bounded;
+    };
+    std::vector<ScaleCase> scale_cases;
     j.begin_array("cases");
     for (const Combo& cb : combos) {
       ControllerConfig cfg;
@@ -310,6 +318,9 @@ void section_tick(const Options& o, Json& j) {
       cfg.variant = cb.variant;
       cfg.task = cb.task;
       const control::Controller ctl(model, cfg, gravity);
+      ControllerConfig cfg_scale = cfg;
+      cfg_scale.limits = Limits::Scale;
+      const control::Controller ctl_scale(model, cfg_scale, gravity);
       KdlPeer peer(model, cfg, gravity);
       std::vector<Input> inputs(samples.size());
       for (size_t i = 0; i < samples.size(); ++i) fill_input(samples[i], cb.task, inputs[i]);
@@ -324,9 +335,19 @@ void section_tick(const Options& o, Json& j) {
         tau_diff = std::max(tau_diff, ((a.tau - b.tau).cwiseAbs() / (1.0 + a.tau.cwiseAbs().maxCoeff())).maxCoeff());
       }
       worst_tau_diff = std::max(worst_tau_diff, tau_diff);
-      std::vector<int32_t> th, tp;
+      // the inputs on which scale changes the law's command, and those on which it evaluates the approach bound
+      int scaled = 0, bounded = 0;
+      for (const Input& in : inputs) {
+        Output a;
+        ctl_scale.step(in, a);
+        const control::LimitReport& r = a.diag.limits;
+        scaled += r.scale[0] < 1 || r.scale[1] < 1 || r.scale[2] < 1 || r.approach_cut < 1 || r.approach_brake > 0;
+        bounded += std::isfinite(r.approach_bound);
+      }
+      std::vector<int32_t> th, tp, ts;
       th.reserve(size_t(o.ticks));
       tp.reserve(size_t(o.ticks));
+      ts.reserve(size_t(o.ticks));
       Output out;
       const int64_t block = 1000;
       for (int64_t start = 0; start < o.ticks; start += block) {
@@ -337,12 +358,15 @@ void section_tick(const Options& o, Json& j) {
         const long a1 = hdrac_alloc_count();
         time_block([&](const Input& in, Output& ot) { peer.step(in, ot); }, inputs, start, n, tp, out);
         const long a2 = hdrac_alloc_count();
+        time_block([&](const Input& in, Output& ot) { ctl_scale.step(in, ot); }, inputs, start, n, ts, out);
+        const long a3 = hdrac_alloc_count();
         hdrac_alloc_counting(0);
-        allocs_hdrac += a1 - a0;
+        allocs_hdrac += (a1 - a0) + (a3 - a2);
         allocs_peer += a2 - a1;
       }
-      total_hdrac_ticks += o.ticks;
+      total_hdrac_ticks += 2 * o.ticks;
       const Summary sh = summarize(th), sp = summarize(tp);
+      scale_cases.push_back({cb, sh, summarize(ts), scaled, bounded});
       if (cb.scheme == Scheme::HDRAC && cb.variant == Variant::DDDLSM && cb.task == Task::Position) {
         g_tick_reference.valid = true;
         g_tick_reference.hdrac_dddlsm_position_p50_ns = sh.p50;
@@ -359,6 +383,21 @@ void section_tick(const Options& o, Json& j) {
           .kv("orientation_undefined", statuses[3])
           .kv("non_finite", statuses[4])
           .end_object();
+      j.end_object();
+    }
+    j.end_array();
+    j.kv("limits_scale_what", "controller.limits: scale against ignore, same inputs, interleaved blocks; "
+                              "inputs_scaled: inputs whose command the limits change (the rest send the law's own "
+                              "command), inputs_bound_evaluated: those on which the approach bound is computed");
+    j.begin_array("limits_scale");
+    for (const ScaleCase& c : scale_cases) {
+      j.begin_object();
+      j.kv("scheme", to_string(c.cb.scheme)).kv("variant", to_string(c.cb.variant)).kv("task", to_string(c.cb.task));
+      write_us(j, "ignore", c.ignore);
+      write_us(j, "scale", c.scale);
+      j.kv("scale_minus_ignore_p50_us", (c.scale.p50 - c.ignore.p50) / 1e3);
+      j.kv("scale_minus_ignore_p99_us", (c.scale.p99 - c.ignore.p99) / 1e3);
+      j.kv("inputs_scaled", c.scaled).kv("inputs_bound_evaluated", c.bounded);
       j.end_object();
     }
     j.end_array();

@@ -7,6 +7,7 @@
 #include <hdrac/control/controller.hpp>
 #include <hdrac/control/damping.hpp>
 #include <hdrac/control/dddlsm.hpp>
+#include <hdrac/control/law.hpp>
 #include <hdrac/common/initial_state.hpp>
 #include <hdrac/control/orientation.hpp>
 #include <hdrac/control/simulate.hpp>
@@ -663,6 +664,19 @@ START_TEST(t_no_allocation) {
   std::vector<Input> inputs = {input_near(far_configuration(), random_qd(0.5), Task::Pose),
                                input_near(q_up, random_qd(0.5), Task::Pose),
                                input_near(random_q(), random_qd(1.0), Task::Position)};
+  {
+    // example 2 under the limits at 0.17 s: approaching the N = 0 circle beyond the braking-distance bound
+    ControllerConfig c = cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Position);
+    c.limits = Limits::Scale;
+    const auto r = run_example(c, Task::Position, Vec3(-0.1, 0.2, 0.8), Vec3(-0.05, 0.05, 0.8), 0.2);
+    ck_assert(at(r, 0.171).diag.limits.approach_brake > 0);
+    Input in;
+    in.q = at(r, 0.171).q;
+    in.qd = at(r, 0.171).qd;
+    in.target_position = Vec3(-0.05, 0.05, 0.8);
+    in.hold_q456 = r.front().q.tail<3>();
+    inputs.push_back(in);
+  }
   Input bad = inputs[0];
   bad.qd[2] = NAN;
   inputs.push_back(bad);
@@ -679,7 +693,7 @@ START_TEST(t_no_allocation) {
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, 4 * 3 * 2 * 2 * 4);
+  ck_assert_int_eq(steps, 4 * 3 * 2 * 2 * 5);
   ck_assert_msg(during == 0, "%ld allocations in %ld steps", during, steps);
   // The counter does count: a vector push allocates.
   hdrac_alloc_counting(1);
@@ -988,13 +1002,232 @@ START_TEST(t_scale_loose_is_paper_law) {
 }
 END_TEST
 
-// The ideal loop (qdd = qdd* exactly, held over 3 ms) of example 2 within the PUMA's limits: HDRAC still
-// rests on the boundary point nearest the target; DARAC still oscillates. Measured: HDRAC 79.39 mm from
-// the target, |qd| < 1e-5 rad/s at 8 s; DARAC's joint speeds above 1 rad/s in the last second.
+// The braking-distance bound in closed form: a = min_i headroom_i(f) / |(M r)_i| over the joints M r moves,
+// y_max = sqrt(2 kApproachShare a sigma / rate).
+START_TEST(t_approach_bound) {
+  JointLimits lim;
+  lim.effort << 100, 200, 50, 20, 20, 20;
+  const Vec6 f = (Vec6() << 10, -40, 5, 0, 1, 0).finished();
+  Approach ap;
+  ap.active = true;
+  ap.r = Vec6::Unit(0);
+  ap.tau_r << 2, -4, 0, 0, 0.5, 0;
+  ap.sigma = 0.02;
+  ap.rate = 0.15;
+  // joint 1: (100 - 10) / 2 = 45; joint 2 (M r < 0): (200 + (-40)) / 4 = 40; joint 5: (20 - 1) / 0.5 = 38
+  ck_assert(kApproachShare == 0.5);
+  const double y = std::sqrt(2 * 0.5 * 38 * 0.02 / 0.15);
+  ck_assert_msg(std::fabs(approach_bound(lim, f, ap) - y) < 1e-12, "y_max %.15g", approach_bound(lim, f, ap));
+  // no braking headroom on joint 5: no approach at all; at the singularity likewise
+  Vec6 f5 = f;
+  f5[4] = 20;
+  ck_assert(approach_bound(lim, f5, ap) == 0.0);
+  Approach at0 = ap;
+  at0.sigma = 0;
+  ck_assert(approach_bound(lim, f, at0) == 0.0);
+  // four times the distance, twice the speed
+  Approach far = ap;
+  far.sigma = 0.08;
+  ck_assert(std::fabs(approach_bound(lim, f, far) - 2 * y) < 1e-12);
+  // no effort bounds the deceleration: no bound
+  ck_assert(std::isinf(approach_bound(JointLimits(), f, ap)));
+}
+END_TEST
+
+// scale_to_limits with the bound, on hand-made parts (r = joint 1, M r as above, y_max = 2.2509 rad/s).
+START_TEST(t_approach_levels) {
+  JointLimits lim;
+  lim.effort << 100, 200, 50, 20, 20, 20;
+  lim.velocity = Vec6::Constant(100);
+  const double dt = 0.003;
+  const Vec6 f = (Vec6() << 10, -40, 5, 0, 1, 0).finished(), z = Vec6::Zero();
+  Approach ap;
+  ap.active = true;
+  ap.r = Vec6::Unit(0);
+  ap.tau_r << 2, -4, 0, 0, 0.5, 0;
+  ap.sigma = 0.02;
+  ap.rate = 0.15;
+  const double y_max = std::sqrt(2 * 0.5 * 38 * 0.02 / 0.15);
+  Vec6 qdd_p[kLimitParts], tau_p[kLimitParts], qdd, tau;
+  LimitReport r;
+  // A: 3 rad/s toward the singularity, above y_max. The excess would need (3 - y_max)/dt = 250 rad/s^2 along
+  // r; joint 5's effort allows 38 (= a: with nothing before it the brake gets all the headroom the bound
+  // planned with). The pull approaches too: its component along r is cut whole, the rest (joint 2) passes.
+  Vec6 qd = -3 * Vec6::Unit(0);
+  qdd_p[0] = qdd_p[1] = z;
+  tau_p[0] = tau_p[1] = z;
+  qdd_p[2] = (Vec6() << -10, 1, 0, 0, 0, 0).finished();
+  tau_p[2] = -10 * ap.tau_r + 3 * Vec6::Unit(1);
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r, &ap);
+  ck_assert_msg(std::fabs(r.approach_bound - y_max) < 1e-12, "bound %g", r.approach_bound);
+  ck_assert_msg(std::fabs(r.approach_brake - 38) < 1e-9, "approach brake %.12g", r.approach_brake);
+  ck_assert(r.approach_cut == 0.0 && r.scale[2] == 1.0 && r.kind[2] == LimitKind::Approach);
+  ck_assert((qdd - (Vec6() << 38, 1, 0, 0, 0, 0).finished()).norm() < 1e-9);
+  ck_assert((tau - (f + 38 * ap.tau_r + 3 * Vec6::Unit(1))).norm() < 1e-9);
+  ck_assert(std::fabs(tau[4]) <= 20);
+  ck_assert(std::fabs(r.approach_speed - (3 - dt * 38)) < 1e-12);
+  // B: 2.2 rad/s, below y_max: no brake; the pull (20 rad/s^2 along r, M r of it) keeps only the share that
+  // reaches y_max at the next sample: (y_max - 2.2) / (dt 20).
+  qd = -2.2 * Vec6::Unit(0);
+  qdd_p[2] = -20 * ap.r;
+  tau_p[2] = -20 * ap.tau_r;
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r, &ap);
+  const double c = (y_max - 2.2) / (dt * 20);
+  ck_assert(r.approach_brake == 0.0 && r.scale[2] == 1.0 && r.kind[2] == LimitKind::Approach);
+  ck_assert_msg(std::fabs(r.approach_cut - c) < 1e-12, "cut %.15g, expected %.15g", r.approach_cut, c);
+  ck_assert(std::fabs(r.approach_speed - y_max) < 1e-12);
+  ck_assert((tau - (f - 20 * c * ap.tau_r)).norm() < 1e-9);
+  // C: a pull that moves away from the singularity passes whole (the brake still removes the excess first)
+  qd = -3 * Vec6::Unit(0);
+  qdd_p[2] = 20 * ap.r;
+  tau_p[2] = 20 * ap.tau_r;
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r, &ap);
+  ck_assert(r.approach_cut == 1.0 && r.approach_brake > 0);
+  // moving away at the start: nothing to do; an inactive bound is the plain law of t_scale_parts
+  qd = 3 * Vec6::Unit(0);
+  qdd_p[2] = -20 * ap.r;
+  tau_p[2] = -20 * ap.tau_r;
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r, &ap);
+  ck_assert(r.approach_cut == 1.0 && r.approach_brake == 0.0 && r.scale[2] == 1.0);
+  Vec6 qdd2, tau2;
+  LimitReport r2;
+  Approach off = ap;
+  off.active = false;
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd, tau, r);
+  scale_to_limits(lim, dt, qd, f, qdd_p, tau_p, qdd2, tau2, r2, &off);
+  ck_assert(bits(qdd, qdd2) && bits(tau, tau2) && std::isinf(r2.approach_bound));
+}
+END_TEST
+
+// The rate of the bound is d sigma_n / dt along r: against a central difference of the smallest singular
+// value of the task Jacobian, both tasks, near N = 0 and at random configurations (sigma gap >= 1e-3).
+START_TEST(t_approach_rate) {
+  auto sigma_n = [](Task t, const Vec6& q) {
+    const TaskTerms tt = task_terms(t, q, Vec6::Zero());
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(tt.J);
+    return svd.singularValues()[tt.J.rows() - 1];
+  };
+  int checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Vec6 q = random_q();
+    const double b = 0.1501 / std::sqrt(2.0);  // the N = 0 circle at 135 degrees
+    if (trial % 2 == 0) q = start(Task::Position, hdrac::radial_offset(Vec3(-b, b, 0.8), 5e-4 + 2e-3 * trial)) +
+                            0.01 * random_qd(1.0);
+    for (Task t : kTasks) {
+      const TaskTerms tt = task_terms(t, q, Vec6::Zero());
+      const int n = int(tt.J.rows());
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(tt.J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      const auto& sv = svd.singularValues();
+      if (sv[n - 2] - sv[n - 1] < 1e-3 || sv[n - 1] < 1e-4) continue;
+      Vec6 u = Vec6::Zero(), v = Vec6::Zero();
+      u.head(n) = svd.matrixU().col(n - 1);
+      v.head(n) = svd.matrixV().col(n - 1);
+      robot::Kinematics k;
+      robot::forward_kinematics(model(), q, k);
+      const Approach ap = approach_direction(model(), k, n, sv[n - 1], u, v);
+      ck_assert(ap.active && ap.rate > 0 && std::fabs(ap.r.norm() - 1) < 1e-12 && ap.sigma == sv[n - 1]);
+      const double h = 1e-6;
+      const double fd = (sigma_n(t, q + h * ap.r) - sigma_n(t, q - h * ap.r)) / (2 * h);
+      ck_assert_msg(std::fabs(fd - ap.rate) < 1e-6 + 1e-5 * ap.rate, "task %d: rate %.9g, difference quotient %.9g",
+                    n, ap.rate, fd);
+      ++checked;
+    }
+  }
+  ck_assert_int_ge(checked, 40);
+}
+END_TEST
+
+// Where the law's own command keeps every limit, scale sends it unchanged, even where one of its parts alone
+// would break a limit that a later part relieves. Example 5's start, at 63 ms: the brake alone asks beyond
+// joint 1's effort, brake + pull do not.
+START_TEST(t_scale_feasible_is_law) {
+  const Vec3 from = hdrac::radial_offset(Vec3(0, 0.1501, 0.8), 1e-4), target(0, 0.2, 0.8);
+  const Vec6 effort = model().effort_limits();
+  for (Scheme sc : {Scheme::DARAC, Scheme::HDRAC}) {
+    ControllerConfig c = cfg(sc, Variant::DDDLSM, Task::Position);
+    const auto run = run_example(c, Task::Position, from, target, 0.1);
+    const IdealSimSample& x = at(run, 0.063);
+    Input in;
+    in.q = x.q;
+    in.qd = x.qd;
+    in.target_position = target;
+    in.hold_q456 = run.front().q.tail<3>();
+    Output law, scaled;
+    ck_assert(Controller(model(), c).step(in, law) == Status::Ok);
+    for (int i = 0; i < 6; ++i) ck_assert(std::fabs(law.tau[i]) < effort[i]);
+    // the brake part alone: f + M qdd_brake beyond joint 1's effort
+    robot::Kinematics k;
+    robot::forward_kinematics(model(), in.q, k);
+    robot::Mat36 Jw;
+    robot::wrist_jacobian(model(), k, Jw);
+    TaskKinematics tk;
+    tk.wrist_center = k.wrist_center;
+    tk.R03 = k.frame[2].R;
+    tk.R05 = k.frame[4].R;
+    tk.J.topLeftCorner<3, 3>() = Jw.leftCols<3>();
+    Vec3 jd;
+    robot::wrist_jdot_qdot(model(), k, in.qd, jd);
+    tk.jdqd.head<3>() = jd;
+    Vec6 qdd;
+    Diagnostics dg;
+    LawParts parts;
+    task_law(model(), c, in, Vec4(1, 0, 0, 0), tk, qdd, dg, &parts);
+    const Vec6 brake_only = robot::inverse_dynamics(model(), in.q, in.qd, parts.qdd[kHold] + parts.qdd[kBrake],
+                                                    Vec3(0, 0, -9.81));
+    ck_assert_msg(std::fabs(brake_only[0]) > effort[0], "scheme %d: brake alone %g N m", int(sc), brake_only[0]);
+    c.limits = Limits::Scale;
+    ck_assert(Controller(model(), c).step(in, scaled) == Status::Ok);
+    for (int k2 = 0; k2 < kLimitParts; ++k2) ck_assert(scaled.diag.limits.scale[k2] == 1.0);
+    ck_assert(scaled.diag.limits.approach_brake == 0.0 && scaled.diag.limits.approach_cut == 1.0);
+    ck_assert((scaled.qdd - law.qdd).norm() <= 1e-12 * law.qdd.norm());
+    ck_assert((scaled.tau - law.tau).norm() <= 1e-12 * law.tau.norm());
+    // and it is the computed torque of its own qdd*, bit for bit
+    ck_assert(bits(scaled.tau, robot::inverse_dynamics(model(), in.q, in.qd, scaled.qdd, Vec3(0, 0, -9.81))));
+  }
+}
+END_TEST
+
+// N = 0 circle figures of a run, as tools/hdrac metrics counts them: sign changes of N, and entries into the
+// band |N| < 5 mm (or a sign change), left only beyond 10 mm.
+struct BoundaryFigures {
+  int sign_changes = 0, touches = 0;
+};
+BoundaryFigures boundary_figures(const std::vector<IdealSimSample>& r) {
+  BoundaryFigures b;
+  bool inside = false;
+  for (size_t i = 0; i < r.size(); ++i) {
+    const double N = r[i].diag.N;
+    const bool crossed = i > 0 && (N > 0) != (r[i - 1].diag.N > 0);
+    b.sign_changes += crossed;
+    if (!inside && (std::fabs(N) < 0.005 || crossed)) {
+      ++b.touches;
+      inside = true;
+    }
+    if (inside && std::fabs(N) > 0.010) inside = false;
+  }
+  return b;
+}
+
+// Every command of a limit-aware run within the efforts, every next-sample speed within the velocity limits.
+void assert_within_limits(const std::vector<IdealSimSample>& r) {
+  const Vec6 effort = model().effort_limits(), velocity = model().velocity_limits();
+  for (const auto& x : r)
+    for (int i = 0; i < 6; ++i) {
+      ck_assert_msg(std::fabs(x.diag.torque[i]) <= effort[i], "t %g tau%d %.17g > %.17g", x.t, i + 1,
+                    x.diag.torque[i], effort[i]);
+      ck_assert_msg(std::fabs(x.qd[i] + 0.003 * x.diag.qdd[i]) <= velocity[i], "t %g speed %d", x.t, i + 1);
+    }
+}
+
+// The ideal loop (qdd = qdd* exactly, held over 3 ms) of example 2 within the PUMA's limits. HDRAC still
+// rests on the boundary point nearest the target, and as with ideal actuators it touches the circle once and
+// slides along it without crossing: the braking-distance bound holds joint 1 at 5.9 rad/s (of 8) at 0.16 s
+// and brakes it along the bound, so the rho_r brake has little left to remove. Measured: 1 touch, no sign
+// change of N, |qd| < 1e-2 rad/s from 2.5 s, 79.39 mm at 8 s (without the bound: 19 touches, 20 sign changes,
+// 4.0 s). DARAC, which has no rho_r brake and so no bound, still oscillates.
 START_TEST(t_scale_example2) {
   const Vec3 from(-0.1, 0.2, 0.8), target(-0.05, 0.05, 0.8);
   const Vec3 nearest(-0.1501 / std::sqrt(2.0), 0.1501 / std::sqrt(2.0), 0.8);
-  const Vec6 effort = model().effort_limits();
   ControllerConfig h = cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Position), d = h;
   d.scheme = Scheme::DARAC;
   h.limits = d.limits = Limits::Scale;
@@ -1004,18 +1237,45 @@ START_TEST(t_scale_example2) {
   ck_assert_msg((end.diag.controlled_point - nearest).norm() < 5e-4, "HDRAC rests %g m from the boundary point",
                 (end.diag.controlled_point - nearest).norm());
   ck_assert_msg(end.qd.norm() < 1e-3, "HDRAC |qd| %g", end.qd.norm());
-  bool scaled = false;
+  assert_within_limits(hd);
+  bool scaled = false, braked = false;
   for (const auto& x : hd) {
-    for (int i = 0; i < 6; ++i)
-      ck_assert_msg(std::fabs(x.diag.torque[i]) <= effort[i], "t %g tau%d %.17g > %.17g", x.t, i + 1,
-                    x.diag.torque[i], effort[i]);
     scaled = scaled || x.diag.limits.scale[2] < 1.0;
+    braked = braked || x.diag.limits.approach_brake > 0.0;
   }
-  ck_assert(scaled);
+  ck_assert(scaled && braked);
+  const BoundaryFigures b = boundary_figures(hd);
+  ck_assert_msg(b.touches == 1 && b.sign_changes == 0, "HDRAC: %d touches, %d sign changes of N", b.touches,
+                b.sign_changes);
+  for (const auto& x : hd)
+    if (x.t >= 3.0) ck_assert_msg(x.qd.norm() < 1e-2, "HDRAC still moving at %g s: %g rad/s", x.t, x.qd.norm());
   double vmax = 0;
-  for (const auto& x : da)
+  for (const auto& x : da) {
     if (x.t >= 7.0) vmax = std::max(vmax, x.qd.head<3>().norm());
+    ck_assert(std::isinf(x.diag.limits.approach_bound) && x.diag.limits.approach_brake == 0.0);
+  }
   ck_assert_msg(vmax > 1.0, "DARAC max |qd| in the last second %g", vmax);
+  ck_assert_int_ge(boundary_figures(da).sign_changes, 10);
+}
+END_TEST
+
+// Example 1 within the limits: HDRAC flips from the right-arm to the left-arm branch once, as with ideal
+// actuators, and slides along the circle to the target (measured: 1 sign change, below 1 mm from 1.34 s, as
+// with ideal actuators 1.37 s; without the bound 7 sign changes and 2.9 s). DARAC bounces (8 sign changes).
+START_TEST(t_scale_example1) {
+  const Vec3 from(-0.1, 0.2, 0.8), target(0.15, -0.15, 0.6);
+  ControllerConfig h = cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Position), d = h;
+  d.scheme = Scheme::DARAC;
+  h.limits = d.limits = Limits::Scale;
+  const auto hd = run_example(h, Task::Position, from, target, 3.0);
+  const auto da = run_example(d, Task::Position, from, target, 3.0);
+  assert_within_limits(hd);
+  const BoundaryFigures b = boundary_figures(hd);
+  ck_assert_msg(b.sign_changes == 1 && b.touches == 1, "HDRAC: %d touches, %d sign changes", b.touches,
+                b.sign_changes);
+  for (const auto& x : hd)
+    if (x.t >= 1.5) ck_assert_msg(x.diag.position_error < 1e-3, "HDRAC %g mm at %g s", 1e3 * x.diag.position_error, x.t);
+  ck_assert_int_ge(boundary_figures(da).sign_changes, 4);
 }
 END_TEST
 
@@ -1037,7 +1297,8 @@ int main() {
   srunner_add_suite(sr, make("realtime", {t_no_allocation, t_determinism}));
   srunner_add_suite(sr, make("errors", {t_bad_input, t_bad_config, t_initial_pose}));
   srunner_add_suite(sr, make("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law,
-                                        t_scale_example2}));
+                                        t_approach_bound, t_approach_levels, t_approach_rate,
+                                        t_scale_feasible_is_law, t_scale_example2, t_scale_example1}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);

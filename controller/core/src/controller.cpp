@@ -100,16 +100,62 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
     const Status s = task_law(model_, config_, in, q_d, t, qdd, d);
     return finish_tick(s, qdd, robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_), out);
   }
+  // controller.limits: scale. The law's own command, when it keeps every limit, is sent as is (one Newton-Euler
+  // call, as above); otherwise its parts are scaled (limits.hpp).
   LawParts parts;
   const Status s = task_law(model_, config_, in, q_d, t, qdd, d, &parts);
-  const Vec6 f = robot::inverse_dynamics(model_, k, in.qd, Vec6::Zero(), gravity_);
+  const Vec6 tau_law = robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_);
+  const double dt = config_.period;
+  Approach ap;
+  if (s == Status::Ok && (config_.scheme == Scheme::HDRAC || config_.scheme == Scheme::DRRAC))
+    ap = approach_direction(model_, k, config_.task == Task::Pose ? 6 : 3, parts.sigma_n, parts.u_n, parts.v_n);
+  // f and M r only when needed: the bound is evaluated only for a command that approaches the singularity
+  Vec6 f;
+  bool have_f = false, have_tau_r = false;
+  const auto need_f = [&] {
+    if (!have_f) f = robot::inverse_dynamics(model_, k, in.qd, Vec6::Zero(), gravity_);
+    have_f = true;
+  };
+  const auto need_tau_r = [&] {
+    if (!have_tau_r) ap.tau_r = robot::inverse_dynamics(model_, k, Vec6::Zero(), ap.r, Vec3::Zero());
+    have_tau_r = true;
+  };
+  if (within_limits(limits_, dt, in.qd, qdd, tau_law)) {
+    const double y = ap.active ? -ap.r.dot(in.qd + dt * qdd) : 0.0;
+    bool keeps = true;
+    if (y > 0.0) {
+      need_f();
+      need_tau_r();
+      d.limits.approach_bound = approach_bound(limits_, f, ap);
+      d.limits.approach_speed = y;
+      keeps = y <= d.limits.approach_bound;
+    }
+    if (keeps) {
+      for (int i = 0; i < robot::kDof; ++i)
+        if (std::fabs(in.qd[i]) > limits_.velocity[i]) d.limits.speed_exceeded = true;
+      return finish_tick(s, qdd, tau_law, out);
+    }
+  }
+  need_f();
+  if (ap.active) {
+    // The bound matters only if some share of the parts can move toward the singularity at the next sample:
+    // the largest y over factors in [0, 1] (the approach brake only lowers it).
+    double y_top = -ap.r.dot(in.qd);
+    for (const Vec6& p : parts.qdd) y_top += dt * std::max(0.0, -ap.r.dot(p));
+    if (y_top > 0.0) need_tau_r();
+    else ap.active = false;
+  }
   Vec6 tau_part[kLimitParts];
-  for (int i = 0; i < kLimitParts; ++i)
+  for (int i = 0; i < kLimitParts - 1; ++i)
     tau_part[i] = (parts.qdd[i].array() == 0.0).all()
                       ? Vec6::Zero()
                       : robot::inverse_dynamics(model_, k, Vec6::Zero(), parts.qdd[i], Vec3::Zero());
+  // the pull's torque by linearity: tau_law = f + sum_k M qdd_k
+  tau_part[kLimitParts - 1] = (parts.qdd[kLimitParts - 1].array() == 0.0).all()
+                                  ? Vec6::Zero()
+                                  : Vec6(tau_law - f - tau_part[0] - tau_part[1]);
   Vec6 tau;
-  scale_to_limits(limits_, config_.period, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits);
+  scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap);
   return finish_tick(s, qdd, tau, out);
 }
 

@@ -138,6 +138,11 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     }
     const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
     copy_singular_values(svd.singularValues().data(), 6, d);
+    if (parts) {
+      parts->sigma_n = svd.singularValues()[5];
+      parts->u_n = svd.matrixU().col(5);
+      parts->v_n = svd.matrixV().col(5);
+    }
     const SvdLaw<6> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, true);
     else law = sl.r;
@@ -177,6 +182,11 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     const Vec3 eps = in.target_position - k.wrist_center;
     const Eigen::JacobiSVD<Mat3> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
     copy_singular_values(svd.singularValues().data(), 3, d);
+    if (parts) {
+      parts->sigma_n = svd.singularValues()[2];
+      parts->u_n.head<3>() = svd.matrixU().col(2);
+      parts->v_n.head<3>() = svd.matrixV().col(2);
+    }
     const SvdLaw<3> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, false);
     else law = sl.r;
@@ -226,7 +236,7 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     for (const Vec6& p : parts->qdd) qdd += p;
     if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
     if (status != Status::Ok) {  // brake: all of it in the brake part
-      *parts = LawParts();
+      for (Vec6& p : parts->qdd) p.setZero();
       parts->qdd[kBrake] = -c.kd * in.qd;
     }
   } else if (status == Status::Ok && !qdd.allFinite()) {

@@ -1,5 +1,6 @@
 #include <hdrac/control/limits.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 namespace hdrac::control {
@@ -8,6 +9,7 @@ namespace {
 // Kept below the limit by this share of it, so that rounding in tau = f + s M qdd never lands a command a
 // few ulp beyond an effort (which the plant would clip).
 constexpr double kMargin = 1e-9;
+constexpr int kPull = kLimitParts - 1;
 
 double bound_of(double limit) { return std::isfinite(limit) && limit > 0 ? limit * (1.0 - kMargin) : INFINITY; }
 
@@ -20,6 +22,45 @@ bool tighten(double x, double d, double hi, double& s) {
   return true;
 }
 
+// One-sided: the largest value in [0, s] with x + s d <= hi (a row already above admits only d <= 0).
+bool tighten_above(double x, double d, double hi, double& s) {
+  const double lim = d > 0 ? (hi - x) / d : INFINITY;
+  if (!(lim < s)) return false;
+  s = lim > 0 ? lim : 0.0;
+  return true;
+}
+
+// The running sum of the parts taken so far and the limits it keeps.
+struct Levels {
+  const JointLimits& lim;
+  double dt;
+  Vec6& tau;
+  Vec6& qdd;
+  Vec6 v;  // the joint speeds at the next sample with the parts taken so far
+
+  // Adds the largest share s in [0, 1] of (qk, tk) that keeps every effort and next-sample speed; the bound
+  // that set it goes to joint and kind.
+  double take(const Vec6& qk, const Vec6& tk, int& joint, LimitKind& kind) {
+    double s = 1.0;
+    for (int i = 0; i < robot::kDof; ++i) {
+      if (tighten(tau[i], tk[i], lim.effort[i], s)) {
+        joint = i + 1;
+        kind = LimitKind::Torque;
+      }
+      if (tighten(v[i], dt * qk[i], lim.velocity[i], s)) {
+        joint = i + 1;
+        kind = LimitKind::Speed;
+      }
+    }
+    if (s > 0.0) {
+      tau += s * tk;
+      qdd += s * qk;
+      v += (dt * s) * qk;
+    }
+    return s;
+  }
+};
+
 }  // namespace
 
 JointLimits JointLimits::of(const robot::Model& m) {
@@ -31,39 +72,84 @@ JointLimits JointLimits::of(const robot::Model& m) {
   return l;
 }
 
+Approach approach_direction(const robot::Model& m, const robot::Kinematics& k, int task_dof, double sigma_n,
+                            const Vec6& u_n, const Vec6& v_n) noexcept {
+  double g;
+  if (task_dof == 6) {
+    Vec6 jv;
+    robot::tool_jdot_qdot(m, k, v_n, jv);
+    g = u_n.dot(jv);
+  } else {
+    robot::Vec3 jv;
+    robot::wrist_jdot_qdot(m, k, v_n, jv);
+    g = u_n.head<3>().dot(jv);
+  }
+  Approach ap;
+  if (!(std::isfinite(g) && g != 0.0 && std::isfinite(sigma_n))) return ap;
+  ap.active = true;
+  ap.r = g > 0 ? v_n : Vec6(-v_n);
+  ap.rate = std::fabs(g);
+  ap.sigma = sigma_n;
+  return ap;
+}
+
+double approach_bound(const JointLimits& lim, const Vec6& f, const Approach& ap) noexcept {
+  // the deceleration along r (torque f + alpha M r) that every effort allows
+  double a = INFINITY;
+  for (int i = 0; i < robot::kDof; ++i) {
+    const double m = ap.tau_r[i];
+    if (m == 0.0) continue;
+    const double headroom = m > 0 ? lim.effort[i] - f[i] : lim.effort[i] + f[i];
+    a = std::min(a, std::max(headroom, 0.0) / std::fabs(m));
+  }
+  if (!std::isfinite(a)) return INFINITY;
+  return std::sqrt(2.0 * kApproachShare * a * std::max(ap.sigma, 0.0) / ap.rate);
+}
+
+bool within_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& qdd, const Vec6& tau) noexcept {
+  for (int i = 0; i < robot::kDof; ++i)
+    if (!(std::fabs(tau[i]) <= lim.effort[i]) || !(std::fabs(qd[i] + dt * qdd[i]) <= lim.velocity[i])) return false;
+  return true;
+}
+
 void scale_to_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& f,
                      const Vec6 (&qdd_part)[kLimitParts], const Vec6 (&tau_part)[kLimitParts], Vec6& qdd,
-                     Vec6& tau, LimitReport& r) noexcept {
+                     Vec6& tau, LimitReport& r, const Approach* ap) noexcept {
   r = LimitReport();
   tau = f;
   qdd.setZero();
-  Vec6 v = qd;  // the joint speeds at the next sample with the parts taken so far
+  Levels L{lim, dt, tau, qdd, qd};
   for (int i = 0; i < robot::kDof; ++i) {
     if (std::fabs(f[i]) > lim.effort[i]) r.infeasible = true;
     if (std::fabs(qd[i]) > lim.velocity[i]) r.speed_exceeded = true;
   }
-  for (int k = 0; k < kLimitParts; ++k) {
-    double s = 1.0;
-    if (k == kLimitParts - 1 && r.infeasible) {
-      s = 0.0;  // no pull toward the target while the arm cannot be held
-    } else {
-      for (int i = 0; i < robot::kDof; ++i) {
-        if (tighten(tau[i], tau_part[k][i], lim.effort[i], s)) {
-          r.joint[k] = i + 1;
-          r.kind[k] = LimitKind::Torque;
-        }
-        if (tighten(v[i], dt * qdd_part[k][i], lim.velocity[i], s)) {
-          r.joint[k] = i + 1;
-          r.kind[k] = LimitKind::Speed;
-        }
-      }
+  for (int k = 0; k < kPull; ++k) r.scale[k] = L.take(qdd_part[k], tau_part[k], r.joint[k], r.kind[k]);
+  Vec6 pull = qdd_part[kPull], tau_pull = tau_part[kPull];
+  const bool bounded = ap && ap->active;
+  if (bounded) {
+    const double y_max = r.approach_bound = approach_bound(lim, f, *ap);
+    // Beyond the bound after hold and brake: the excess speed toward the singularity is removed along r in
+    // this sample (the one-sample removal of eq. 28, of the excess only), as far as the limits allow.
+    const double y = -ap->r.dot(L.v);
+    if (y > y_max) {
+      const double alpha = (y - y_max) / dt;
+      int joint = 0;
+      LimitKind kind = LimitKind::None;
+      r.approach_brake = alpha * L.take(alpha * ap->r, alpha * ap->tau_r, joint, kind);
     }
-    r.scale[k] = s;
-    if (s == 0.0) continue;
-    tau += s * tau_part[k];
-    qdd += s * qdd_part[k];
-    v += (dt * s) * qdd_part[k];
+    // the pull's component along r, cut where it would take the approach beyond the bound
+    const double pr = ap->r.dot(pull);
+    tighten_above(-ap->r.dot(L.v), -dt * pr, y_max, r.approach_cut);
+    pull -= ((1.0 - r.approach_cut) * pr) * ap->r;
+    tau_pull -= ((1.0 - r.approach_cut) * pr) * ap->tau_r;
   }
+  if (r.infeasible) {
+    r.scale[kPull] = 0.0;  // no pull toward the target while the arm cannot be held
+  } else {
+    r.scale[kPull] = L.take(pull, tau_pull, r.joint[kPull], r.kind[kPull]);
+    if (r.approach_cut < 1.0 && r.kind[kPull] == LimitKind::None) r.kind[kPull] = LimitKind::Approach;
+  }
+  if (bounded) r.approach_speed = -ap->r.dot(L.v);
   if (r.infeasible) tau = tau.cwiseMax(-lim.effort).cwiseMin(lim.effort);
 }
 

@@ -29,6 +29,10 @@ struct TaskKinematics {
 enum LawPart { kHold = 0, kBrake = 1, kPull = 2 };
 struct LawParts {
   Vec6 qdd[3] = {Vec6::Zero(), Vec6::Zero(), Vec6::Zero()};
+  // The task Jacobian's smallest singular value and its singular vectors (task space, first task_dof
+  // entries; joint space), in every variant.
+  double sigma_n = 0;
+  Vec6 u_n = Vec6::Zero(), v_n = Vec6::Zero();
 };
 
 // BadInput on a non-finite input or a target quaternion of (near) zero norm; else Ok and q_d normalised.

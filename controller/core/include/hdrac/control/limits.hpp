@@ -6,10 +6,19 @@
 // Each part k gets the largest factor s_k in [0, 1] that keeps, given the parts before it,
 //   |tau_i| <= effort_i             (tau = f + sum_k s_k M qdd_k)
 //   |qd_i + dt qdd*_i| <= velocity_i (the joint speed at the next sample)
-// for every joint. A bound already exceeded before a part admits only the share of it that does not take
-// the joint farther out. Where f alone exceeds an effort (gravity and velocity terms no torque can hold)
-// the tick is infeasible: the pull is dropped, the command brakes and is saturated at the efforts.
-// Allocation-free, deterministic; never clips a torque except in that infeasible case.
+// for every joint. A bound already exceeded before a part admits only the share of it that does not take the
+// joint farther out. Where f alone exceeds an effort (gravity and velocity terms no torque can hold) the tick
+// is infeasible: the pull is dropped, the command brakes and is saturated at the efforts.
+//
+// Schemes with a velocity-damping rate (HDRAC, DRRAC) also keep a braking-distance bound on the approach to
+// the singularity (docs/control-laws.md, "Limits"): with sigma_n the task Jacobian's smallest singular value
+// and r its right singular vector oriented so that moving along r raises sigma_n at `rate` per rad/s, the
+// speed toward the singularity at the next sample, y = -r^T (qd + dt qdd*), is kept at or below
+//   y_max = sqrt(2 a sigma_n / rate),   a = kApproachShare * min_i headroom_i(f) / |(M r)_i|,
+// the speed a fraction of the deceleration the efforts allow along r can remove before sigma_n reaches 0,
+// where the rho_r brake needs it removed. After hold and brake, an excess over y_max is removed along r in
+// that sample (as far as the limits allow); the pull's component along r is then cut to stay within y_max.
+// Allocation-free, deterministic; never clips a torque except in the infeasible case.
 #pragma once
 
 #include <hdrac/robot/model.hpp>
@@ -18,9 +27,16 @@ namespace hdrac::control {
 
 using robot::Vec6;
 
-enum class LimitKind : int { None = 0, Torque = 1, Speed = 2 };  // the values of controller_status_t LIMIT_*
+// the values of controller_status_t LIMIT_*; Approach: the braking-distance bound cut the pull's component
+// along the degenerated direction (the pull's factor itself was set by no other limit)
+enum class LimitKind : int { None = 0, Torque = 1, Speed = 2, Approach = 3 };
 
 constexpr int kLimitParts = 3;  // hold, brake, pull
+
+// The share of the deceleration along r that the bound plans with: the rest is left to the pull's other
+// components, to f changing on the way and to the plant differing from the model. Examples 1 and 2 on the
+// PUMA's limits are best between 0.4 and 0.7 (docs/control-laws.md).
+constexpr double kApproachShare = 0.5;
 
 struct LimitReport {
   double scale[kLimitParts] = {1, 1, 1};
@@ -28,6 +44,11 @@ struct LimitReport {
   LimitKind kind[kLimitParts] = {LimitKind::None, LimitKind::None, LimitKind::None};
   bool infeasible = false;             // f alone beyond an effort: saturated and braking
   bool speed_exceeded = false;         // a joint was already beyond its speed limit
+  // The braking-distance bound (INFINITY and 0s where it does not apply or was not needed):
+  double approach_bound = INFINITY;    // y_max, rad/s
+  double approach_speed = 0;           // y of the command, rad/s (> 0 toward the singularity)
+  double approach_brake = 0;           // rad/s^2 added along r to remove the excess over y_max
+  double approach_cut = 1;             // factor of the pull's component along r
 };
 
 // The limits the law keeps. A non-positive or non-finite entry means no limit on that joint.
@@ -37,10 +58,33 @@ struct JointLimits {
   static JointLimits of(const robot::Model& m);
 };
 
-// qdd_part[k], tau_part[k] = M qdd_part[k] (no velocity terms, no gravity); f = tau at qdd* = 0.
-// Writes qdd = sum s_k qdd_part[k], tau = f + sum s_k tau_part[k] (saturated when infeasible) and r.
+// The degenerated direction of this tick, for the braking-distance bound.
+struct Approach {
+  bool active = false;        // the scheme has a rho_r brake and the direction is defined
+  Vec6 r = Vec6::Zero();      // unit right singular vector of sigma_n, oriented: d sigma_n/dt = rate r^T qd
+  double sigma = 0;           // sigma_n >= 0
+  double rate = 0;            // |u_n^T J'(v_n) v_n| > 0
+  Vec6 tau_r = Vec6::Zero();  // M r (no velocity terms, no gravity)
+};
+
+// The direction of sigma_n for a task of task_dof (3: the wrist centre over joints 1-3, 6: the tool) with
+// singular vectors u_n (task space, first task_dof entries) and v_n (joint space) at kinematics k:
+// d sigma_n/dt along v_n is u_n^T J'(v_n) v_n, the Jdot qdot term at qdot = v_n. Inactive where that rate is
+// 0 or not finite. tau_r is left to the caller.
+Approach approach_direction(const robot::Model& m, const robot::Kinematics& k, int task_dof, double sigma_n,
+                            const Vec6& u_n, const Vec6& v_n) noexcept;
+
+// y_max of the header comment at f (INFINITY when no effort bounds the deceleration along r).
+double approach_bound(const JointLimits& lim, const Vec6& f, const Approach& ap) noexcept;
+
+// True when tau and the next-sample speeds qd + dt qdd keep every limit.
+bool within_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& qdd, const Vec6& tau) noexcept;
+
+// qdd_part[k], tau_part[k] = M qdd_part[k] (no velocity terms, no gravity); f = tau at qdd* = 0; ap active
+// needs its tau_r. Writes qdd = sum s_k qdd_part[k] (+ the approach brake along r, the pull's component along
+// r cut), tau = f + the same sum of torques (saturated when infeasible) and r.
 void scale_to_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& f,
                      const Vec6 (&qdd_part)[kLimitParts], const Vec6 (&tau_part)[kLimitParts], Vec6& qdd,
-                     Vec6& tau, LimitReport& r) noexcept;
+                     Vec6& tau, LimitReport& r, const Approach* ap = nullptr) noexcept;
 
 }  // namespace hdrac::control
