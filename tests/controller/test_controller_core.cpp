@@ -1099,6 +1099,36 @@ START_TEST(t_approach_levels) {
 }
 END_TEST
 
+// The model's inertia bound holds at every configuration (M_ii <= diag_i, lambda_max(M) <= trace, so
+// |(M r)_i| <= sqrt(diag_i trace)), and the bound below it never exceeds the bound itself.
+START_TEST(t_inertia_bound) {
+  const InertiaBound b = InertiaBound::of(model());
+  const JointLimits lim = JointLimits::of(model());
+  // the PUMA's figures: joint 1 at most 7.04 kg m^2 (4.26 seen over 20 000 configurations), trace 10.4
+  ck_assert_msg(std::fabs(b.diag[0] - 7.04) < 0.01 && std::fabs(b.trace - 10.38) < 0.01, "diag1 %g trace %g",
+                b.diag[0], b.trace);
+  int below = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Vec6 q = random_q(), qd = random_qd(2.0);
+    const Mat6 M = robot::mass_matrix(model(), q);
+    const double lambda = Eigen::SelfAdjointEigenSolver<Mat6>(M).eigenvalues().maxCoeff();
+    ck_assert(lambda <= b.trace);
+    for (int i = 0; i < 6; ++i) ck_assert_msg(M(i, i) <= b.diag[i], "M%d%d %g > %g", i + 1, i + 1, M(i, i), b.diag[i]);
+    Approach ap;
+    ap.active = true;
+    ap.r = random_qd(1.0).normalized();
+    ap.tau_r = M * ap.r;
+    ap.sigma = urand(0, 0.3);
+    ap.rate = urand(0.01, 1.0);
+    const Vec6 f = robot::inverse_dynamics(model(), q, qd, Vec6::Zero(), Vec3(0, 0, -9.81));
+    const double lo = approach_bound_below(lim, f, ap, b), hi = approach_bound(lim, f, ap);
+    ck_assert_msg(lo <= hi, "below %g > bound %g", lo, hi);
+    below += lo > 0.3 * hi;
+  }
+  ck_assert_msg(below > 1000, "the bound below is within 0.3 of the bound in only %d of 2000 cases", below);
+}
+END_TEST
+
 // The rate of the bound is d sigma_n / dt along r: against a central difference of the smallest singular
 // value of the task Jacobian, both tasks, near N = 0 and at random configurations (sigma gap >= 1e-3).
 START_TEST(t_approach_rate) {
@@ -1297,7 +1327,7 @@ int main() {
   srunner_add_suite(sr, make("realtime", {t_no_allocation, t_determinism}));
   srunner_add_suite(sr, make("errors", {t_bad_input, t_bad_config, t_initial_pose}));
   srunner_add_suite(sr, make("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law,
-                                        t_approach_bound, t_approach_levels, t_approach_rate,
+                                        t_approach_bound, t_approach_levels, t_approach_rate, t_inertia_bound,
                                         t_scale_feasible_is_law, t_scale_example2, t_scale_example1}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);

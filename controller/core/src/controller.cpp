@@ -63,7 +63,11 @@ std::string validate(const robot::Model& m, const ControllerConfig& c, const Vec
 }
 
 Controller::Controller(robot::Model model, const ControllerConfig& config, const Vec3& gravity)
-    : model_(std::move(model)), config_(config), gravity_(gravity), limits_(JointLimits::of(model_)) {
+    : model_(std::move(model)),
+      config_(config),
+      gravity_(gravity),
+      limits_(JointLimits::of(model_)),
+      inertia_(InertiaBound::of(model_)) {
   const std::string why = validate(model_, config_, gravity_);
   if (!why.empty()) throw ConfigError(why);
 }
@@ -109,23 +113,26 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
   Approach ap;
   if (s == Status::Ok && (config_.scheme == Scheme::HDRAC || config_.scheme == Scheme::DRRAC))
     ap = approach_direction(model_, k, config_.task == Task::Pose ? 6 : 3, parts.sigma_n, parts.u_n, parts.v_n);
-  // f and M r only when needed: the bound is evaluated only for a command that approaches the singularity
+  // f and M r only when needed: the bound is evaluated only where the command approaches the singularity
+  // faster than a lower bound of y_max from the model's inertia bound (approach_bound_below) allows.
   Vec6 f;
   bool have_f = false, have_tau_r = false;
   const auto need_f = [&] {
     if (!have_f) f = robot::inverse_dynamics(model_, k, in.qd, Vec6::Zero(), gravity_);
     have_f = true;
   };
-  const auto need_tau_r = [&] {
-    if (!have_tau_r) ap.tau_r = robot::inverse_dynamics(model_, k, Vec6::Zero(), ap.r, Vec3::Zero());
+  const auto bound_can_bind = [&](double y) {
+    if (!ap.active || !(y > 0.0)) return false;
+    need_f();
+    if (y <= approach_bound_below(limits_, f, ap, inertia_)) return false;
+    ap.tau_r = robot::inverse_dynamics(model_, k, Vec6::Zero(), ap.r, Vec3::Zero());
     have_tau_r = true;
+    return true;
   };
   if (within_limits(limits_, dt, in.qd, qdd, tau_law)) {
     const double y = ap.active ? -ap.r.dot(in.qd + dt * qdd) : 0.0;
     bool keeps = true;
-    if (y > 0.0) {
-      need_f();
-      need_tau_r();
+    if (bound_can_bind(y)) {
       d.limits.approach_bound = approach_bound(limits_, f, ap);
       d.limits.approach_speed = y;
       keeps = y <= d.limits.approach_bound;
@@ -137,13 +144,12 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
     }
   }
   need_f();
-  if (ap.active) {
-    // The bound matters only if some share of the parts can move toward the singularity at the next sample:
-    // the largest y over factors in [0, 1] (the approach brake only lowers it).
+  if (ap.active && !have_tau_r) {
+    // The bound can bind only if some share of the parts moves toward the singularity faster than its lower
+    // bound: the largest y over factors in [0, 1] (the approach brake only lowers it).
     double y_top = -ap.r.dot(in.qd);
     for (const Vec6& p : parts.qdd) y_top += dt * std::max(0.0, -ap.r.dot(p));
-    if (y_top > 0.0) need_tau_r();
-    else ap.active = false;
+    ap.active = bound_can_bind(y_top);
   }
   Vec6 tau_part[kLimitParts];
   for (int i = 0; i < kLimitParts - 1; ++i)

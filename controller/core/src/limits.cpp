@@ -72,6 +72,26 @@ JointLimits JointLimits::of(const robot::Model& m) {
   return l;
 }
 
+InertiaBound InertiaBound::of(const robot::Model& m) {
+  InertiaBound b;
+  b.trace = 0;
+  for (int i = 0; i < robot::kDof; ++i) {
+    double diag = 0;
+    for (int j = i; j < robot::kDof; ++j) {
+      double D = m.links[size_t(j)].com.norm();
+      for (int k = i + 1; k <= j; ++k) D += m.joints[size_t(k)].origin.p.norm();
+      const double lambda = Eigen::SelfAdjointEigenSolver<robot::Mat3>(m.links[size_t(j)].inertia,
+                                                                        Eigen::EigenvaluesOnly)
+                                .eigenvalues()
+                                .maxCoeff();
+      diag += m.links[size_t(j)].mass * D * D + std::max(lambda, 0.0);
+    }
+    b.diag[i] = diag * (1.0 + 1e-9);  // equality holds in aligned postures: keep rounding on the safe side
+    b.trace += b.diag[i];
+  }
+  return b;
+}
+
 Approach approach_direction(const robot::Model& m, const robot::Kinematics& k, int task_dof, double sigma_n,
                             const Vec6& u_n, const Vec6& v_n) noexcept {
   double g;
@@ -103,6 +123,18 @@ double approach_bound(const JointLimits& lim, const Vec6& f, const Approach& ap)
     a = std::min(a, std::max(headroom, 0.0) / std::fabs(m));
   }
   if (!std::isfinite(a)) return INFINITY;
+  return std::sqrt(2.0 * kApproachShare * a * std::max(ap.sigma, 0.0) / ap.rate);
+}
+
+double approach_bound_below(const JointLimits& lim, const Vec6& f, const Approach& ap,
+                            const InertiaBound& inertia) noexcept {
+  double a = INFINITY;
+  for (int i = 0; i < robot::kDof; ++i) {
+    const double m = std::sqrt(inertia.diag[i] * inertia.trace);
+    if (m == 0.0) continue;
+    a = std::min(a, std::max(lim.effort[i] - std::fabs(f[i]), 0.0) / m);
+  }
+  if (!std::isfinite(a)) return INFINITY;  // as approach_bound: no effort bounds the deceleration
   return std::sqrt(2.0 * kApproachShare * a * std::max(ap.sigma, 0.0) / ap.rate);
 }
 

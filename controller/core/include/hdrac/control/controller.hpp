@@ -109,6 +109,7 @@ class Controller {
   ControllerConfig config_;
   Vec3 gravity_;
   JointLimits limits_;
+  InertiaBound inertia_;
 };
 
 // Threshold below which RAC reports Status::Singular instead of dividing.

@@ -58,6 +58,16 @@ struct JointLimits {
   static JointLimits of(const robot::Model& m);
 };
 
+// Bounds on the joint-space inertia M(q) over every configuration, from the links' masses, centres of mass,
+// inertias and the chain's joint offsets: M_ii(q) <= diag_i = sum_{j >= i} (m_j D_ij^2 + lambda_max(I_j)) with
+// D_ij = |com_j| + the lengths of the joint offsets from joint i to link j (triangle inequality along the
+// chain), and lambda_max(M) <= trace = sum_i diag_i. So |(M r)_i| <= sqrt(diag_i trace) for a unit r.
+struct InertiaBound {
+  Vec6 diag = Vec6::Constant(INFINITY);  // kg m^2
+  double trace = INFINITY;               // kg m^2
+  static InertiaBound of(const robot::Model& m);
+};
+
 // The degenerated direction of this tick, for the braking-distance bound.
 struct Approach {
   bool active = false;        // the scheme has a rho_r brake and the direction is defined
@@ -76,6 +86,11 @@ Approach approach_direction(const robot::Model& m, const robot::Kinematics& k, i
 
 // y_max of the header comment at f (INFINITY when no effort bounds the deceleration along r).
 double approach_bound(const JointLimits& lim, const Vec6& f, const Approach& ap) noexcept;
+
+// A lower bound of approach_bound that needs no M r: |(M r)_i| replaced by its InertiaBound bound and the
+// headroom by effort_i - |f_i|. Where the command approaches no faster than this, the bound cannot bind.
+double approach_bound_below(const JointLimits& lim, const Vec6& f, const Approach& ap,
+                            const InertiaBound& inertia) noexcept;
 
 // True when tau and the next-sample speeds qd + dt qdd keep every limit.
 bool within_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& qdd, const Vec6& tau) noexcept;
