@@ -1,5 +1,6 @@
-// The limit-aware law (controller.limits: scale). qdd* is linear in its parts, and so is the computed torque
-// tau = M qdd* + f. The parts, in order of priority:
+// The limit-aware law (controller.limits: scale). Controller::step sends the law's own command when it keeps
+// every limit below (within_limits, and the approach bound where it applies); otherwise scale_to_limits.
+// qdd* is linear in its parts, and so is the computed torque tau = M qdd* + f. The parts, in order of priority:
 //   0 hold:  what holds the arm: the position task's PD on joints 4-6 (gravity is in f, never scaled);
 //   1 brake: -Kd v, -Jdot qd and the rho_r term, through the scheme's damped solve;
 //   2 pull:  Kp eps (and the desired velocity and acceleration feed-forward), through the same solve.
@@ -11,7 +12,7 @@
 // is infeasible: the pull is dropped, the command brakes and is saturated at the efforts.
 //
 // Schemes with a velocity-damping rate (HDRAC, DRRAC) also keep a braking-distance bound on the approach to
-// the singularity (docs/control-laws.md, "Limits"): with sigma_n the task Jacobian's smallest singular value
+// the singularity (docs/control-laws.md, "Actuator limits"): with sigma_n the task Jacobian's smallest singular value
 // and r its right singular vector oriented so that moving along r raises sigma_n at `rate` per rad/s, the
 // speed toward the singularity at the next sample, y = -r^T (qd + dt qdd*), is kept at or below
 //   y_max = sqrt(2 a sigma_n / rate),   a = kApproachShare * min_i headroom_i(f) / |(M r)_i|,
