@@ -1002,21 +1002,33 @@ START_TEST(t_scale_loose_is_paper_law) {
 }
 END_TEST
 
+// A hand-made degenerated direction: r = joint 1, M r = (2, -4, 0, 0, 0.5, 0), sigma 0.02, rate 0.15, with
+// efforts (100, 200, 50, 20, 20, 20) and f = (10, -40, 5, 0, 1, 0). Per joint the deceleration along r is
+// joint 1: (100 - 10) / 2 = 45; joint 2 (M r < 0): (200 + (-40)) / 4 = 40; joint 5: (20 - 1) / 0.5 = 38: a = 38.
+struct ApproachCase {
+  JointLimits lim;
+  Vec6 f = (Vec6() << 10, -40, 5, 0, 1, 0).finished();
+  Approach ap;
+  double y_max = std::sqrt(2 * 0.5 * 38 * 0.02 / 0.15);  // kApproachShare = 0.5
+  ApproachCase() {
+    lim.effort << 100, 200, 50, 20, 20, 20;
+    ap.active = true;
+    ap.r = Vec6::Unit(0);
+    ap.tau_r << 2, -4, 0, 0, 0.5, 0;
+    ap.sigma = 0.02;
+    ap.rate = 0.15;
+  }
+};
+
 // The braking-distance bound in closed form: a = min_i headroom_i(f) / |(M r)_i| over the joints M r moves,
 // y_max = sqrt(2 kApproachShare a sigma / rate).
 START_TEST(t_approach_bound) {
-  JointLimits lim;
-  lim.effort << 100, 200, 50, 20, 20, 20;
-  const Vec6 f = (Vec6() << 10, -40, 5, 0, 1, 0).finished();
-  Approach ap;
-  ap.active = true;
-  ap.r = Vec6::Unit(0);
-  ap.tau_r << 2, -4, 0, 0, 0.5, 0;
-  ap.sigma = 0.02;
-  ap.rate = 0.15;
-  // joint 1: (100 - 10) / 2 = 45; joint 2 (M r < 0): (200 + (-40)) / 4 = 40; joint 5: (20 - 1) / 0.5 = 38
+  const ApproachCase c;
+  const JointLimits& lim = c.lim;
+  const Vec6& f = c.f;
+  const Approach& ap = c.ap;
+  const double y = c.y_max;
   ck_assert(kApproachShare == 0.5);
-  const double y = std::sqrt(2 * 0.5 * 38 * 0.02 / 0.15);
   ck_assert_msg(std::fabs(approach_bound(lim, f, ap) - y) < 1e-12, "y_max %.15g", approach_bound(lim, f, ap));
   // no braking headroom on joint 5: no approach at all; at the singularity likewise
   Vec6 f5 = f;
@@ -1036,18 +1048,13 @@ END_TEST
 
 // scale_to_limits with the bound, on hand-made parts (r = joint 1, M r as above, y_max = 2.2509 rad/s).
 START_TEST(t_approach_levels) {
-  JointLimits lim;
-  lim.effort << 100, 200, 50, 20, 20, 20;
-  lim.velocity = Vec6::Constant(100);
-  const double dt = 0.003;
-  const Vec6 f = (Vec6() << 10, -40, 5, 0, 1, 0).finished(), z = Vec6::Zero();
-  Approach ap;
-  ap.active = true;
-  ap.r = Vec6::Unit(0);
-  ap.tau_r << 2, -4, 0, 0, 0.5, 0;
-  ap.sigma = 0.02;
-  ap.rate = 0.15;
-  const double y_max = std::sqrt(2 * 0.5 * 38 * 0.02 / 0.15);
+  ApproachCase ac;
+  ac.lim.velocity = Vec6::Constant(100);
+  const JointLimits& lim = ac.lim;
+  const Vec6& f = ac.f;
+  const Approach& ap = ac.ap;
+  const double dt = 0.003, y_max = ac.y_max;
+  const Vec6 z = Vec6::Zero();
   Vec6 qdd_p[kLimitParts], tau_p[kLimitParts], qdd, tau;
   LimitReport r;
   // A: 3 rad/s toward the singularity, above y_max. The excess would need (3 - y_max)/dt = 250 rad/s^2 along
