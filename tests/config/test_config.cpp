@@ -35,7 +35,7 @@ START_TEST(paper_examples_load) {
   ck_assert(e3.disturbance.enabled && e3.disturbance.joint == 4 && e3.disturbance.delta_velocity == 0.5);
   ck_assert(e3.disturbance.time == 2.0 && e3.target.use_orientation);
   Scenario e5 = load_scenario(scenario(5));
-  ck_assert(e5.initial.singular_offset == 1e-4);
+  ck_assert(e5.initial.singular_offset == 0.0 && e5.initial.position == Eigen::Vector3d(0.0, 0.1501, 0.8));  // the singular point itself
 }
 END_TEST
 

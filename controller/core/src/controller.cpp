@@ -66,8 +66,7 @@ Controller::Controller(robot::Model model, const ControllerConfig& config, const
     : model_(std::move(model)),
       config_(config),
       gravity_(gravity),
-      limits_(JointLimits::of(model_)),
-      inertia_(InertiaBound::of(model_)) {
+      limits_(JointLimits::of(model_)) {
   const std::string why = validate(model_, config_, gravity_);
   if (!why.empty()) throw ConfigError(why);
 }
@@ -113,26 +112,13 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
   Approach ap;
   if (s == Status::Ok && (config_.scheme == Scheme::HDRAC || config_.scheme == Scheme::DRRAC))
     ap = approach_direction(model_, k, config_.task == Task::Pose ? 6 : 3, parts.sigma_n, parts.u_n, parts.v_n);
-  // f and M r only when needed: the bound is evaluated only where the command approaches the singularity
-  // faster than a lower bound of y_max from the model's inertia bound (approach_bound_below) allows.
-  Vec6 f;
-  bool have_f = false, have_tau_r = false;
-  const auto need_f = [&] {
-    if (!have_f) f = robot::inverse_dynamics(model_, k, in.qd, Vec6::Zero(), gravity_);
-    have_f = true;
-  };
-  const auto bound_can_bind = [&](double y) {
-    if (!ap.active || !(y > 0.0)) return false;
-    need_f();
-    if (y <= approach_bound_below(limits_, f, ap, inertia_)) return false;
-    ap.tau_r = robot::inverse_dynamics(model_, k, Vec6::Zero(), ap.r, Vec3::Zero());
-    have_tau_r = true;
-    return true;
-  };
   if (within_limits(limits_, dt, in.qd, qdd, tau_law)) {
+    // the bound is evaluated (f and M r, one pass) only for a command that approaches the singularity
     const double y = ap.active ? -ap.r.dot(in.qd + dt * qdd) : 0.0;
     bool keeps = true;
-    if (bound_can_bind(y)) {
+    if (y > 0.0) {
+      Vec6 f;
+      robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, &ap.r, 1, f, &ap.tau_r);
       d.limits.approach_bound = approach_bound(limits_, f, ap);
       d.limits.approach_speed = y;
       keeps = y <= d.limits.approach_bound;
@@ -143,23 +129,21 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
       return finish_tick(s, qdd, tau_law, out);
     }
   }
-  need_f();
-  if (ap.active && !have_tau_r) {
-    // The bound can bind only if some share of the parts moves toward the singularity faster than its lower
-    // bound: the largest y over factors in [0, 1] (the approach brake only lowers it).
+  if (ap.active) {
+    // The bound can bind only if some share of the parts moves toward the singularity: the largest y over
+    // factors in [0, 1] (the approach brake only lowers it).
     double y_top = -ap.r.dot(in.qd);
     for (const Vec6& p : parts.qdd) y_top += dt * std::max(0.0, -ap.r.dot(p));
-    ap.active = bound_can_bind(y_top);
+    ap.active = y_top > 0.0;
   }
-  Vec6 tau_part[kLimitParts];
-  for (int i = 0; i < kLimitParts - 1; ++i)
-    tau_part[i] = (parts.qdd[i].array() == 0.0).all()
-                      ? Vec6::Zero()
-                      : robot::inverse_dynamics(model_, k, Vec6::Zero(), parts.qdd[i], Vec3::Zero());
-  // the pull's torque by linearity: tau_law = f + sum_k M qdd_k
-  tau_part[kLimitParts - 1] = (parts.qdd[kLimitParts - 1].array() == 0.0).all()
-                                  ? Vec6::Zero()
-                                  : Vec6(tau_law - f - tau_part[0] - tau_part[1]);
+  // f, M hold, M brake and M r in one pass; the pull's torque by linearity: tau_law = f + sum_k M qdd_k
+  const Vec6 in_pass[3] = {parts.qdd[kHold], parts.qdd[kBrake], ap.r};
+  Vec6 f, out_pass[3];
+  robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, in_pass, ap.active ? 3 : 2, f, out_pass);
+  const bool no_pull = (parts.qdd[kPull].array() == 0.0).all();
+  const Vec6 tau_part[kLimitParts] = {out_pass[0], out_pass[1],
+                                      no_pull ? Vec6::Zero() : Vec6(tau_law - f - out_pass[0] - out_pass[1])};
+  if (ap.active) ap.tau_r = out_pass[2];
   Vec6 tau;
   scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap);
   return finish_tick(s, qdd, tau, out);
