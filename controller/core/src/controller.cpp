@@ -63,7 +63,10 @@ std::string validate(const robot::Model& m, const ControllerConfig& c, const Vec
 }
 
 Controller::Controller(robot::Model model, const ControllerConfig& config, const Vec3& gravity)
-    : model_(std::move(model)), config_(config), gravity_(gravity), limits_(JointLimits::of(model_)) {
+    : model_(std::move(model)),
+      config_(config),
+      gravity_(gravity),
+      limits_(JointLimits::of(model_)) {
   const std::string why = validate(model_, config_, gravity_);
   if (!why.empty()) throw ConfigError(why);
 }
@@ -100,12 +103,49 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
     const Status s = task_law(model_, config_, in, q_d, t, qdd, d);
     return finish_tick(s, qdd, robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_), out);
   }
+  // controller.limits: scale. The law's own command, when it keeps every limit, is sent as is (one Newton-Euler
+  // call, as above); otherwise its parts are scaled (limits.hpp).
   LawParts parts;
   const Status s = task_law(model_, config_, in, q_d, t, qdd, d, &parts);
-  Vec6 f, tau_part[kLimitParts];
-  robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, parts.qdd, kLimitParts, f, tau_part);
+  const Vec6 tau_law = robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_);
+  const double dt = config_.period;
+  Approach ap;
+  if (s == Status::Ok && (config_.scheme == Scheme::HDRAC || config_.scheme == Scheme::DRRAC))
+    ap = approach_direction(model_, k, config_.task == Task::Pose ? 6 : 3, parts.sigma_n, parts.u_n, parts.v_n);
+  if (within_limits(limits_, dt, in.qd, qdd, tau_law)) {
+    // the bound is evaluated (f and M r, one pass) only for a command that approaches the singularity
+    const double y = ap.active ? -ap.r.dot(in.qd + dt * qdd) : 0.0;
+    bool keeps = true;
+    if (y > 0.0) {
+      Vec6 f;
+      robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, &ap.r, 1, f, &ap.tau_r);
+      d.limits.approach_bound = approach_bound(limits_, f, ap);
+      d.limits.approach_speed = y;
+      keeps = y <= d.limits.approach_bound;
+    }
+    if (keeps) {
+      for (int i = 0; i < robot::kDof; ++i)
+        if (std::fabs(in.qd[i]) > limits_.velocity[i]) d.limits.speed_exceeded = true;
+      return finish_tick(s, qdd, tau_law, out);
+    }
+  }
+  if (ap.active) {
+    // The bound can bind only if some share of the parts moves toward the singularity: the largest y over
+    // factors in [0, 1] (the approach brake only lowers it).
+    double y_top = -ap.r.dot(in.qd);
+    for (const Vec6& p : parts.qdd) y_top += dt * std::max(0.0, -ap.r.dot(p));
+    ap.active = y_top > 0.0;
+  }
+  // f, M hold, M brake and M r in one pass; the pull's torque by linearity: tau_law = f + sum_k M qdd_k
+  const Vec6 in_pass[3] = {parts.qdd[kHold], parts.qdd[kBrake], ap.r};
+  Vec6 f, out_pass[3];
+  robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, in_pass, ap.active ? 3 : 2, f, out_pass);
+  const bool no_pull = (parts.qdd[kPull].array() == 0.0).all();
+  const Vec6 tau_part[kLimitParts] = {out_pass[0], out_pass[1],
+                                      no_pull ? Vec6::Zero() : Vec6(tau_law - f - out_pass[0] - out_pass[1])};
+  if (ap.active) ap.tau_r = out_pass[2];
   Vec6 tau;
-  scale_to_limits(limits_, config_.period, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits);
+  scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap);
   return finish_tick(s, qdd, tau, out);
 }
 
