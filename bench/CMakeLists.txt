@@ -1,4 +1,4 @@
-# hdrac-bench: the benchmarks (issue 8), one JSON document; its peers: Orocos KDL (liborocos-kdl-dev),
+# hdrac-bench: the benchmarks, one JSON document; its peers: Orocos KDL (liborocos-kdl-dev),
 # raw LCM, cyclictest (rt-tests). libhdrac_alloc_shim.so: an LD_PRELOAD counting allocator for the daemons.
 find_package(orocos_kdl QUIET)
 if(NOT orocos_kdl_FOUND)

@@ -1,4 +1,4 @@
-// hdrac-bench: the benchmarks of issue 8 as one JSON document (stdout, or -o FILE). Every figure comes with
+// hdrac-bench: the benchmarks as one JSON document (stdout, or -o FILE). Every figure comes with
 // a baseline measured in the same run (a peer library, raw LCM, cyclictest, a physical bound) and the
 // ratio. All LCM traffic runs inside a private network namespace: when not already in one, the program
 // re-executes itself through tests/netns-run.

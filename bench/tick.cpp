@@ -211,7 +211,7 @@ void components(const robot::Model& m, const std::vector<Sample>& samples, bool 
     const Eigen::JacobiSVD<robot::Mat6> svd(Js[size_t(i) % n]);
     sink += svd.singularValues()[5];
   }, batches, batch);
-  // KDL's own damped least-squares velocity IK, a reference from TOOLCHAIN.md (about 3.4 us there).
+  // KDL's own damped least-squares velocity IK, as a reference.
   KDL::Chain chain = kdl_chain(m);
   KDL::ChainIkSolverVel_wdls wdls(chain);
   wdls.setLambda(0.02);

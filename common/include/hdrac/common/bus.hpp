@@ -31,7 +31,7 @@
 
 namespace hdrac::common {
 
-// LCM's default multicast URL with ttl=0: traffic never leaves the host (CONTRACT.md).
+// LCM's default multicast URL with ttl=0: traffic never leaves the host.
 constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
 
 struct BusError : std::runtime_error {
@@ -78,7 +78,7 @@ class MessageQueue {
 class Bus {
  public:
   // Opens LCM on `url` (empty: kDefaultLcmUrl). Throws BusError with a one-line reason on failure
-  // (a bad URL, or no multicast route: see TOOLCHAIN.md / tests/netns-run).
+  // (a bad URL, or no multicast route: `ip route add 224.0.0.0/4 dev lo`, or run under tests/netns-run).
   Bus(const std::string& url, const std::string& channel_prefix, int max_message_bytes = 65536);
   ~Bus();
   Bus(const Bus&) = delete;

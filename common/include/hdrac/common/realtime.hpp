@@ -13,9 +13,8 @@ struct RealtimeResult {
 // one line per refusal, prefixed with `program` ("hdrac-plant: warning: SCHED_FIFO not permitted
 // (Operation not permitted); running with the default scheduler"), and the daemon runs on. Call once,
 // after loading the configuration and BEFORE constructing the Bus: LCM's receive thread, started on the
-// first subscribe, inherits the scheduling policy. Left at SCHED_OTHER it starves on a loaded machine
-// (measured: commands ~100 ms late under a 4000 msg/s flood with other jobs running), so packets arrive
-// stale even though the loop itself is on time.
+// first subscribe, inherits the scheduling policy. Left at SCHED_OTHER it starves on a loaded machine, so
+// packets arrive stale even though the loop itself is on time (docs/reliability.md).
 RealtimeResult setup_realtime(const char* program, int priority = 80, unsigned stack_bytes = 256 * 1024);
 
 }  // namespace hdrac::common

@@ -4,7 +4,7 @@
 //   3. a NaN or Inf torque;
 //   4. a state_seq that answers no recent state: newer than the newest state, or older than `window`;
 //   5. a utime that is not the answered state's: a command echoes the utime of the state it answers
-//      (CONTRACT.md); one more than kUtimeTolerance off is inconsistent (a stray or forged packet);
+//      (joint_torque_t.lcm); one more than kUtimeTolerance off is inconsistent (a stray or forged packet);
 //   6. an implausible torque, rejected in every mode as over-limit: beyond kImplausibleTorque N m, a value
 //      no control law produces (1e308, a corrupt packet); a large but honest request is not implausible;
 //   7. a valid answer to a state already answered (after a resend, or a copy): a Duplicate, ignored;

@@ -5,7 +5,7 @@
 // Order (ODE's demos): dInitODE2 -> world -> bodies and masses at q = 0 -> hinges (anchor and axis set at
 // q = 0, so dJointGetHingeAngle reads q) -> bodies moved to the start pose -> steps -> destroy -> dCloseODE.
 // ODE's implicit gyroscopic term is switched off on every body and the exact explicit one, -w x (R I R^T) w,
-// is added before each step (TOOLCHAIN.md: ODE's own scheme errs by up to 25 % on the light wrist links).
+// is added before each step (ODE's own implicit scheme is 3x less accurate at 3 rad/s: docs/plant.md).
 // Joint angles are unwrapped across steps, so q is continuous beyond +-pi (the PUMA's joints 2, 3 and 6 and
 // every UR5 joint but the elbow range past it).
 // ODE's fatal errors and internal assertion failures print one line and exit the process with status 3
@@ -28,7 +28,7 @@ struct WorldOptions {
   Vec3 gravity{0, 0, -9.81};
   double payload = 0.0;          // kg, a point mass at the tool point, merged into the last link
   bool ode_gyroscopic = false;   // true: ODE's own implicit gyroscopic term instead (for comparison only)
-  double erp = 0.8;              // ODE error reduction (TOOLCHAIN: 0.8 cut drift about 4x)
+  double erp = 0.8;              // ODE error reduction (docs/plant.md)
   double cfm = 1e-10;            // ODE constraint force mixing
 };
 
