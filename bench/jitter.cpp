@@ -16,6 +16,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/common/clock.hpp>
 #include <hdrac/controller_timing_t.hpp>
 
@@ -150,7 +151,7 @@ void section_jitter(const Options& o, Json& j) {
       lcm = lcm_create(o.lcm_url.c_str());
       if (!lcm) throw std::runtime_error("cannot open LCM on " + o.lcm_url);
       Collect col;
-      lcm_subscription_t* sub = lcm_subscribe(lcm, "HDRAC_TIMING", on_timing, &col);
+      lcm_subscription_t* sub = lcm_subscribe(lcm, channels::kTiming, on_timing, &col);
       lcm_subscription_set_queue_capacity(sub, 20000);
       kids.clear();
       kids.push_back(spawn("hdrac-controller",

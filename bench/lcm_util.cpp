@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/common/clock.hpp>
 #include <hdrac/controller_timing_t.hpp>
 
@@ -50,7 +51,7 @@ void RoundTripper::on_answer(const lcm_recv_buf_t* rbuf, const char*, void* user
 }
 
 void RoundTripper::subscribe_timing() {
-  lcm_subscription_t* s = lcm_subscribe(lcm_, "HDRAC_TIMING", &RoundTripper::on_timing, this);
+  lcm_subscription_t* s = lcm_subscribe(lcm_, channels::kTiming, &RoundTripper::on_timing, this);
   lcm_subscription_set_queue_capacity(s, 1000);
 }
 

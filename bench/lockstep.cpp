@@ -21,6 +21,7 @@
 #include <map>
 #include <stdexcept>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/common/clock.hpp>
 #include <hdrac/common/config_io.hpp>
 #include <hdrac/common/joint_codec.hpp>
@@ -106,7 +107,7 @@ LogData read_log(const std::string& path) {
     common::Received rx;
     rx.data = static_cast<const uint8_t*>(ev->data);
     rx.size = ev->datalen;
-    if (ch == "HDRAC_STATE") {
+    if (ch == channels::kState) {
       joint_state_t st;
       common::prepare(st, 6);
       if (common::decode_joint_state(rx, 6, st) == common::DecodeResult::Ok) {
@@ -123,7 +124,7 @@ LogData read_log(const std::string& path) {
           d.last_utime = st.utime;
         }
       }
-    } else if (ch == "HDRAC_COMMAND") {
+    } else if (ch == channels::kCommand) {
       joint_torque_t c;
       common::prepare(c, 6);
       if (common::decode_joint_torque(rx, 6, c) == common::DecodeResult::Ok && !d.cmd_ts.count(c.state_seq)) {
@@ -132,13 +133,13 @@ LogData read_log(const std::string& path) {
         for (int i = 0; i < 6; ++i) t[i] = c.torque[size_t(i)];
         d.commands[c.state_seq] = t;
       }
-    } else if (ch == "HDRAC_TIMING") {
+    } else if (ch == channels::kTiming) {
       controller_timing_t t;
       if (t.decode(ev->data, 0, ev->datalen) == ev->datalen) {
         d.compute_ns.push_back(t.compute_ns);
         d.latency_ns.push_back(t.latency_ns);
       }
-    } else if (ch == "HDRAC_CONFIG" && d.controller_config.empty()) {
+    } else if (ch == channels::kConfig && d.controller_config.empty()) {
       config_t c;
       if (c.decode(ev->data, 0, ev->datalen) == ev->datalen && c.source == "controller") d.controller_config = c.text;
     }
@@ -170,7 +171,7 @@ double speed_without_logger(const Options& o, double duration, std::string& why)
     why = "cannot open LCM";
     return std::nan("");
   }
-  lcm_subscribe(w.lcm, "HDRAC_STATE", on_state, &w);
+  lcm_subscribe(w.lcm, channels::kState, on_state, &w);
   Child run = launch(o, "launch-nologger", {"--lockstep-rate", "0", "--logger", "none"}, {});
   double result = std::nan("");
   const int64_t t_end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
@@ -213,7 +214,7 @@ void section_lockstep(const Options& o, Json& j) {
 
     w.lcm = lcm_create(o.lcm_url.c_str());
     if (!w.lcm) throw std::runtime_error("cannot open LCM on " + o.lcm_url);
-    lcm_subscribe(w.lcm, "HDRAC_STATE", on_state, &w);
+    lcm_subscribe(w.lcm, channels::kState, on_state, &w);
     const int64_t t_start = mono_ns();
     run = launch(o, "launch", {"--lockstep-rate", "0", "--logger", o.logger, "--log", log, "--summary-json", summary_path},
                  {"HDRAC_CONTROLLER_BIN=" + with_shim("hdrac-controller", ctl_alloc),

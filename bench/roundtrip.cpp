@@ -12,6 +12,7 @@
 #include <hdrac/joint_torque_t.hpp>
 #include <stdexcept>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/common/clock.hpp>
 #include <hdrac/common/config_io.hpp>
 #include <hdrac/common/initial_state.hpp>
@@ -118,13 +119,13 @@ void section_round_trip(const Options& o, Json& j) {
     const int state_bytes = st.getEncodedSize(), cmd_bytes = cmd.getEncodedSize();
     // Channel names of the same lengths as the real ones (LCM puts the name in every packet).
     const std::string ping_ch = "BENCH_STATE", pong_ch = "BENCH_COMMAND";
-    static_assert(sizeof("BENCH_STATE") == sizeof("HDRAC_STATE"), "same channel-name length");
-    static_assert(sizeof("BENCH_COMMAND") == sizeof("HDRAC_COMMAND"), "same channel-name length");
+    static_assert(std::char_traits<char>::length(channels::kState) == sizeof("BENCH_STATE") - 1, "same channel-name length");
+    static_assert(std::char_traits<char>::length(channels::kCommand) == sizeof("BENCH_COMMAND") - 1, "same channel-name length");
     const int rounds = o.quick ? 2 : 4;
     const int64_t per_round = std::max<int64_t>(o.round_trips / rounds, 1);
     const int64_t warmup = o.quick ? 50 : 300;
 
-    RoundTripper to_pong(o.lcm_url, pong_ch), to_ctl(o.lcm_url, "HDRAC_COMMAND");
+    RoundTripper to_pong(o.lcm_url, pong_ch), to_ctl(o.lcm_url, channels::kCommand);
     to_ctl.subscribe_timing();
     Run raw, ctl;
     long ctl_rss_kb = -1, pong_rss_kb = -1;
@@ -167,10 +168,10 @@ void section_round_trip(const Options& o, Json& j) {
         Child& c = children.back();
         // The states restart at seq 1 for a new controller (a restarted plant).
         int64_t cseq = 0;
-        if (!wait_listening(to_ctl, "HDRAC_STATE", q0, period, cseq, 10.0, c))
+        if (!wait_listening(to_ctl, channels::kState, q0, period, cseq, 10.0, c))
           throw std::runtime_error("hdrac-controller never answered: " + how_ended(c) + " " + log_tail(c));
         Run warm;
-        drive(to_ctl, "HDRAC_STATE", q0, period, cseq, warmup, warm);
+        drive(to_ctl, channels::kState, q0, period, cseq, warmup, warm);
         cseq += warmup;
         if (with_shim) {
           sleep_s(0.005);
@@ -178,7 +179,7 @@ void section_round_trip(const Options& o, Json& j) {
           if (!alloc_snapshots(alloc_file, 1, 2.0, snaps)) alloc_error = "no snapshot from the shim (is it preloaded?)";
         }
         to_ctl.collect_timing(true);
-        drive(to_ctl, "HDRAC_STATE", q0, period, cseq, per_round, ctl);
+        drive(to_ctl, channels::kState, q0, period, cseq, per_round, ctl);
         to_ctl.collect_timing(false);
         cseq += per_round;
         if (with_shim && alloc_error.empty()) {

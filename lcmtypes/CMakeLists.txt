@@ -12,7 +12,15 @@ lcm_wrap_types(
 lcm_add_library(hdrac_lcmtypes_c C STATIC ${c_sources} ${c_headers})
 target_include_directories(hdrac_lcmtypes_c INTERFACE $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/lcmtypes>)
 
-lcm_add_library(hdrac_lcmtypes_cpp CPP ${cpp_headers})
+# The channel names (lcmtypes/channels.txt) as constexpr strings, <hdrac/channels.hpp>.
+set(HDRAC_CHANNELS_HPP ${CMAKE_BINARY_DIR}/lcmtypes/hdrac/channels.hpp)
+add_custom_command(OUTPUT ${HDRAC_CHANNELS_HPP}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/channels.txt -DOUT=${HDRAC_CHANNELS_HPP}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/channels.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/channels.txt ${CMAKE_CURRENT_SOURCE_DIR}/channels.cmake
+  COMMENT "Generating hdrac/channels.hpp")
+
+lcm_add_library(hdrac_lcmtypes_cpp CPP ${cpp_headers} ${HDRAC_CHANNELS_HPP})
 target_include_directories(hdrac_lcmtypes_cpp INTERFACE $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/lcmtypes>)
 
 add_custom_target(hdrac_lcmtypes_py ALL DEPENDS ${python_sources})

@@ -31,13 +31,14 @@ while IFS='|' read -r name scenario flags; do
   .venv/bin/python - "$TMP/$name.lcmlog" "tests/data/$name.lcmlog" <<'PY'
 import sys
 import lcm
-sys.path.insert(0, "build/lcmtypes")
+sys.path[:0] = ["build/lcmtypes", "tools"]
 from hdrac import config_t
-keep = {"HDRAC_STATE", "HDRAC_COMMAND"}
+from hdrac_tools import channels
+keep = {channels.STATE, channels.COMMAND}
 src, dst = lcm.EventLog(sys.argv[1], "r"), lcm.EventLog(sys.argv[2], "w", overwrite=True)
 n = 0
 for ev in src:
-    if ev.channel in keep or (ev.channel == "HDRAC_CONFIG" and config_t.decode(ev.data).source == "controller"):
+    if ev.channel in keep or (ev.channel == channels.CONFIG and config_t.decode(ev.data).source == "controller"):
         dst.write_event(ev.timestamp, ev.channel, ev.data)
         n += 1
 dst.close()

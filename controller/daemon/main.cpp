@@ -13,6 +13,7 @@
 #include <cstring>
 #include <exception>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/config_t.hpp>
 #include <hdrac/controller_timing_t.hpp>
 
@@ -63,16 +64,16 @@ struct Daemon {
   ControllerNode& node() { return *nodep; }
 
   Daemon(Bus& b, std::unique_ptr<ControllerNode>& n, bool replay_mode, const controller::GateConfig& g)
-      : bus(b), node_ptr(n), nodep(n.get()), replay(replay_mode), ch_state(b.channel("HDRAC_STATE")), ch_target(b.channel("HDRAC_TARGET")),
-        ch_command(b.channel("HDRAC_COMMAND")), ch_status(b.channel("HDRAC_STATUS")),
-        ch_config(b.channel("HDRAC_CONFIG")), ch_timing(b.channel("HDRAC_TIMING")), gate(g) {
+      : bus(b), node_ptr(n), nodep(n.get()), replay(replay_mode), ch_state(b.channel(channels::kState)), ch_target(b.channel(channels::kTarget)),
+        ch_command(b.channel(channels::kCommand)), ch_status(b.channel(channels::kStatus)),
+        ch_config(b.channel(channels::kConfig)), ch_timing(b.channel(channels::kTiming)), gate(g) {
     prepare(cmd, g.num_joints);
     prepare(status, g.num_joints);
     if (nodep) label_status();
     config.source = "controller";
-    bus.subscribe("HDRAC_STATE", state_q);
-    bus.subscribe("HDRAC_TARGET", target_q);
-    if (replay) bus.subscribe("HDRAC_CONFIG", config_q);
+    bus.subscribe(channels::kState, state_q);
+    bus.subscribe(channels::kTarget, target_q);
+    if (replay) bus.subscribe(channels::kConfig, config_q);
   }
 
   void label_status() {
@@ -91,7 +92,7 @@ struct Daemon {
       if (gate.admit_config(rx, config) != Verdict::Use) continue;
       if (config.source != "controller" || config.text == replay_text) continue;
       try {
-        node_ptr = std::make_unique<ControllerNode>(parse_scenario(config.text, "HDRAC_CONFIG"));
+        node_ptr = std::make_unique<ControllerNode>(parse_scenario(config.text, channels::kConfig));
         nodep = node_ptr.get();
         replay_text = config.text;
         label_status();

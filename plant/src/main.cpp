@@ -15,6 +15,7 @@
 // opened, 3 on a fault (lockstep timeout, ODE failure).
 #include <time.h>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/common/bus.hpp>
 #include <hdrac/common/cli.hpp>
 #include <hdrac/common/clock.hpp>
@@ -311,11 +312,11 @@ int main(int argc, char** argv) {
   if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
   try {
     d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);
-    d.ch_state = d.bus->channel("HDRAC_STATE");
-    d.ch_command = d.bus->channel("HDRAC_COMMAND");
-    d.ch_config = d.bus->channel("HDRAC_CONFIG");
-    d.ch_status = d.bus->channel("HDRAC_PLANT_STATUS");
-    d.bus->subscribe("HDRAC_COMMAND", d.commands);
+    d.ch_state = d.bus->channel(channels::kState);
+    d.ch_command = d.bus->channel(channels::kCommand);
+    d.ch_config = d.bus->channel(channels::kConfig);
+    d.ch_status = d.bus->channel(channels::kPlantStatus);
+    d.bus->subscribe(channels::kCommand, d.commands);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
     return 1;

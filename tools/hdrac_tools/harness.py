@@ -17,7 +17,6 @@ normal process, below the daemons' real-time loops (80) - else nice -10 (LOGGER_
 import ctypes
 import json
 import os
-import re
 import select
 import shlex
 import signal
@@ -25,6 +24,7 @@ import subprocess
 import time
 import urllib.parse
 
+from . import channels as hdrac_channels
 from .paths import ToolError, build_program, lcm_bin
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
@@ -154,7 +154,7 @@ def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet
     wheel's, $HDRAC_LCM_LOGGER_BIN), recording `channels` (an LCM regex; default the prefix's hdrac
     channels) from url (with LOGGER_RECV_BUF) into log, overwriting it. `realtime`: the controller answers
     only the newest state, so hdrac-logger counts its state_seq gaps without warning of each."""
-    channels = channels if channels is not None else re.escape(prefix) + "HDRAC_.*"
+    channels = channels if channels is not None else hdrac_channels.pattern(prefix)
     url = with_recv_buf(url)
     if kind == "lcm-logger":
         return program("HDRAC_LCM_LOGGER_BIN", lcm_bin("lcm-logger")) + (["-q"] if quiet else []) + [

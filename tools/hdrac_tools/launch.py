@@ -10,13 +10,12 @@ receives, to check the log against.
 """
 import argparse
 import os
-import re
 import signal
 import sys
 import tempfile
 import time
 
-from . import harness
+from . import channels, harness
 from .harness import DEFAULT_LCM_URL, describe_status
 from .paths import ToolError, import_types
 
@@ -228,10 +227,10 @@ class Launch:
         types = import_types()
         self.state_type, self.config_type = types.joint_state_t, types.config_t
         lc = self.lc = open_lcm(harness.with_recv_buf(url))
-        self.state_channel = args.channel_prefix + "HDRAC_STATE"
-        self.config_channel = args.channel_prefix + "HDRAC_CONFIG"
+        self.state_channel = args.channel_prefix + channels.STATE
+        self.config_channel = args.channel_prefix + channels.CONFIG
         # No queue limit: the launcher counts every message, to check the log against.
-        lc.subscribe(re.escape(args.channel_prefix) + "HDRAC_.*", self.on_message).set_queue_capacity(0)
+        lc.subscribe(channels.pattern(args.channel_prefix), self.on_message).set_queue_capacity(0)
         port = self.port = harness.lcm_port(url)
         stats_path = None
         children = []

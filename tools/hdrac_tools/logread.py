@@ -11,21 +11,14 @@ import sys
 import numpy as np
 import yaml
 
+from . import channels
 from .paths import ToolError, import_types
 
 # Channel name (without prefix) -> name of the generated type.
-CHANNEL_TYPES = {
-    "HDRAC_STATE": "joint_state_t",
-    "HDRAC_COMMAND": "joint_torque_t",
-    "HDRAC_STATUS": "controller_status_t",
-    "HDRAC_TARGET": "cartesian_target_t",
-    "HDRAC_CONFIG": "config_t",
-    "HDRAC_TIMING": "controller_timing_t",
-    "HDRAC_PLANT_STATUS": "plant_status_t",
-}
+CHANNEL_TYPES = channels.TYPES
 # Table attribute of Log per channel.
-TABLES = {"HDRAC_STATE": "state", "HDRAC_COMMAND": "command", "HDRAC_STATUS": "status",
-          "HDRAC_TARGET": "target", "HDRAC_TIMING": "timing", "HDRAC_PLANT_STATUS": "plant_status"}
+TABLES = {channels.STATE: "state", channels.COMMAND: "command", channels.STATUS: "status",
+          channels.TARGET: "target", channels.TIMING: "timing", channels.PLANT_STATUS: "plant_status"}
 
 # A log this large (bytes) gets a progress bar on a terminal.
 PROGRESS_MIN_BYTES = 4 << 20
@@ -256,10 +249,10 @@ def read_log(path, prefix=None, progress_label=None):
         decoded[name] = msgs
         if name in TABLES:
             setattr(log, TABLES[name], _table(path, prefix + name, cls, msgs))
-    if decoded["HDRAC_STATUS"]:
-        last = decoded["HDRAC_STATUS"][-1][1]
+    if decoded[channels.STATUS]:
+        last = decoded[channels.STATUS][-1][1]
         log.status_strings = {k: getattr(last, k, None) for k in ("scheme", "variant", "damping", "task", "limits")}
-    for recv, m in decoded["HDRAC_CONFIG"]:
+    for recv, m in decoded[channels.CONFIG]:
         log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
                             "data": _decode_config_text(m.text)})
     return log

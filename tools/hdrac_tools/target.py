@@ -7,6 +7,7 @@ import argparse
 import math
 import time
 
+from . import channels
 from .launch import DEFAULT_LCM_URL, open_lcm
 from .paths import ToolError, import_types
 
@@ -59,7 +60,7 @@ def main(argv):
     types = import_types()
     msg = message(a, types)
     lc = open_lcm(a.lcm_url)
-    channel = a.channel_prefix + "HDRAC_TARGET"
+    channel = a.channel_prefix + channels.TARGET
     for i in range(a.repeat):
         if i:
             time.sleep(0.01)

@@ -18,11 +18,12 @@ import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
+from . import channels
 from .paths import ToolError, import_types
 from .robotmodel import RobotModel, quaternions, urdf_of_config
 from .view import render_page, robot_description
 
-CHANNELS = ("HDRAC_STATE", "HDRAC_STATUS", "HDRAC_TARGET", "HDRAC_CONFIG")
+CHANNELS = (channels.STATE, channels.STATUS, channels.TARGET, channels.CONFIG)
 LCM_QUEUE = 2            # messages LCM may hold per subscription before it drops (the copy is immediate)
 WINDOW = 3               # frames a page may have unacknowledged
 KEEPALIVE_S = 10.0       # a comment on an idle event stream this often
@@ -50,7 +51,7 @@ class Slots:
         with self.cond:
             self.raw[name] = data
             self.received[name] += 1
-            if name == "HDRAC_STATE":
+            if name == channels.STATE:
                 self.state_version += 1
                 self.cond.notify_all()
 
@@ -166,23 +167,23 @@ class Composer(threading.Thread):
             if delay > 0:
                 self.stop.wait(delay)
 
-    def _decode(self, raw, name, type_name):
+    def _decode(self, raw, name):
         data = raw.get(name)
         if data is None:
             return None
         try:
-            return getattr(self.types, type_name).decode(data)
+            return getattr(self.types, channels.TYPES[name]).decode(data)
         except ValueError:
             return None
 
     def _ensure_robot(self, raw, state):
-        if raw.get("HDRAC_CONFIG") is not self._config[0]:
-            config = self._decode(raw, "HDRAC_CONFIG", "config_t")
+        if raw.get(channels.CONFIG) is not self._config[0]:
+            config = self._decode(raw, channels.CONFIG)
             try:
                 desc = json.loads(config.text) if config is not None else {}
             except ValueError:
                 desc = {}
-            self._config = (raw.get("HDRAC_CONFIG"), desc if isinstance(desc, dict) else {})
+            self._config = (raw.get(channels.CONFIG), desc if isinstance(desc, dict) else {})
         have_config, desc = self._config[0] is not None, self._config[1]
         if self.fixed_robot:
             path = self.fixed_robot
@@ -211,7 +212,7 @@ class Composer(threading.Thread):
         return True
 
     def compose(self, raw):
-        state = self._decode(raw, "HDRAC_STATE", "joint_state_t")
+        state = self._decode(raw, channels.STATE)
         if state is None or not self._ensure_robot(raw, state):
             return
         self.last = (state.utime, state.seq)
@@ -219,8 +220,8 @@ class Composer(threading.Thread):
             self.first_utime = state.utime if state.utime >= REALTIME_UTIME_FLOOR else 0
         pos, rot, wrist = self.model.matrices(list(state.position))
         poses = [c for p, q in zip(pos.tolist(), quaternions(rot).tolist()) for c in p + q]
-        status = self._decode(raw, "HDRAC_STATUS", "controller_status_t")
-        target = self._decode(raw, "HDRAC_TARGET", "cartesian_target_t")
+        status = self._decode(raw, channels.STATUS)
+        target = self._decode(raw, channels.TARGET)
         pose_task = status is not None and getattr(status, "task", "") == "pose"
         point = pos[-1] if pose_task else wrist
         readout = {}

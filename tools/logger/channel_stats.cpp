@@ -1,5 +1,6 @@
 #include "channel_stats.hpp"
 
+#include <hdrac/channels.hpp>
 #include <hdrac/controller_status_t.hpp>
 #include <hdrac/controller_timing_t.hpp>
 #include <hdrac/joint_state_t.hpp>
@@ -13,11 +14,11 @@ namespace hdrac::logger {
 namespace {
 
 const SeqChannel kChannels[kSeqChannels] = {
-    {"HDRAC_STATE", joint_state_t::getHash(), "seq"},
-    {"HDRAC_PLANT_STATUS", plant_status_t::getHash(), "seq"},
-    {"HDRAC_COMMAND", joint_torque_t::getHash(), "state_seq"},
-    {"HDRAC_STATUS", controller_status_t::getHash(), "state_seq"},
-    {"HDRAC_TIMING", controller_timing_t::getHash(), "state_seq"},
+    {channels::kState, joint_state_t::getHash(), "seq"},
+    {channels::kPlantStatus, plant_status_t::getHash(), "seq"},
+    {channels::kCommand, joint_torque_t::getHash(), "state_seq"},
+    {channels::kStatus, controller_status_t::getHash(), "state_seq"},
+    {channels::kTiming, controller_timing_t::getHash(), "state_seq"},
 };
 
 int64_t be64(const uint8_t* p) {

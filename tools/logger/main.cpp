@@ -40,6 +40,7 @@
 #include <thread>
 #include <vector>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/common/bus.hpp>  // kDefaultLcmUrl
 #include <hdrac/common/cli.hpp>
 #include <hdrac/common/clock.hpp>
@@ -358,7 +359,7 @@ int main(int argc, char** argv) {
     if (std::strchr(".^$|()[]{}*+?\\", c)) prefix_re += '\\';
     prefix_re += c;
   }
-  s.channels = extra[0].given ? extra[0].value : prefix_re + "HDRAC_.*";
+  s.channels = extra[0].given ? extra[0].value : prefix_re + hdrac::channels::kFamilyRegex;
   s.stats_json = extra[1].value;
   s.force = extra[2].given;
   s.quiet = extra[6].given;

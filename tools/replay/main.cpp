@@ -1,3 +1,4 @@
+#include <hdrac/channels.hpp>
 #include <hdrac/config_t.hpp>
 #include <lcm/eventlog.h>
 
@@ -20,7 +21,7 @@ int print_config(const char* prog, const std::string& log, const std::string& pr
     return 2;
   }
   std::unique_ptr<lcm_eventlog_t, void (*)(lcm_eventlog_t*)> hold(f, lcm_eventlog_destroy);
-  const std::string channel = prefix + "HDRAC_CONFIG";
+  const std::string channel = prefix + hdrac::channels::kConfig;
   hdrac::config_t c;
   while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f)) {
     std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> e(ev, lcm_eventlog_free_event);

@@ -1,5 +1,6 @@
 #include "replay.hpp"
 
+#include <hdrac/channels.hpp>
 #include <hdrac/config_t.hpp>
 #include <lcm/eventlog.h>
 
@@ -31,8 +32,8 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 
 Result replay_log(const std::string& path, const std::string& prefix) {
   LogFile f(path);
-  const std::string ch_state = prefix + "HDRAC_STATE", ch_cmd = prefix + "HDRAC_COMMAND",
-                    ch_config = prefix + "HDRAC_CONFIG";
+  const std::string ch_state = prefix + channels::kState, ch_cmd = prefix + channels::kCommand,
+                    ch_config = prefix + channels::kConfig;
   Result r;
   std::unique_ptr<controller::ControllerNode> node;
   std::string config_text;

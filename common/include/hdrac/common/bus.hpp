@@ -8,7 +8,7 @@
 //
 // Receiving:
 //   MessageQueue cmd_q(32, 1024);              // 32 messages of at most 1024 bytes, allocated here once
-//   bus.subscribe("HDRAC_COMMAND", cmd_q);      // listens on prefix + "HDRAC_COMMAND"
+//   bus.subscribe(channels::kCommand, cmd_q);   // listens on prefix + "HDRAC_COMMAND" (<hdrac/channels.hpp>)
 //   ...
 //   if (bus.handle_until(deadline_ns) > 0) {    // handlers copied raw bytes into cmd_q
 //     Received rx;
