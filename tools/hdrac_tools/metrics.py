@@ -35,7 +35,7 @@ run a few periods after it), or at the end of the log when no configuration says
 import numpy as np
 
 from .logread import lookup
-from .paths import ToolError
+from .paths import ToolError, import_types
 from .robot import log_limits
 
 # Radius of the N = 0 circle about the z-axis: d2 - d3 of Figure 3 (0.2435 - 0.0934 m).
@@ -45,9 +45,6 @@ TOUCH_ENTER_M = 0.005
 TOUCH_EXIT_M = 0.010
 SETTLE_M = 0.001
 LAST_WINDOW_S = 1.0
-
-# joint_state_t flags
-FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
 
 
 def count_touches(n_values, enter=TOUCH_ENTER_M, exit_=TOUCH_EXIT_M):
@@ -102,9 +99,6 @@ def config_duration(log):
     return float(dur) if isinstance(dur, (int, float)) and not isinstance(dur, bool) and dur > 0 else None
 
 
-LIMIT_INFEASIBLE = 1  # controller_status_t.LIMIT_INFEASIBLE
-
-
 def _peak_over(values, limits):
     if values is None or not len(values) or not limits:
         return None
@@ -133,7 +127,7 @@ def _limit_figures(log, out, st, cm, ss):
         sc = ss["limit_scale"]
         out["limit_scale_min"] = [float(x) for x in sc.min(axis=0)]
         out["limit_scaled_ticks"] = int(np.count_nonzero((sc < 1.0).any(axis=1)))
-        out["limit_infeasible_ticks"] = int(np.count_nonzero(ss["limit_flags"] & LIMIT_INFEASIBLE))
+        out["limit_infeasible_ticks"] = int(np.count_nonzero(ss["limit_flags"] & import_types().controller_status_t.LIMIT_INFEASIBLE))
 
 
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
@@ -241,11 +235,11 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["state_seq_missing"] = int(np.sum(d[d > 1] - 1))
         out["state_seq_backwards"] = int(np.count_nonzero(d < 0))
         out["state_repeats"] = int(np.count_nonzero(d == 0))
-        flags = st["flags"]
+        flags, S = st["flags"], import_types().joint_state_t
         out["plant_flags"] = {name: int(np.count_nonzero(flags & bit)) for name, bit in
-                              (("braking", FLAG_BRAKING), ("torque_clipped", FLAG_TORQUE_CLIPPED),
-                               ("cmd_rejected", FLAG_CMD_REJECTED), ("resend", FLAG_RESEND),
-                               ("fault", FLAG_FAULT))}
+                              (("braking", S.FLAG_BRAKING), ("torque_clipped", S.FLAG_TORQUE_CLIPPED),
+                               ("cmd_rejected", S.FLAG_CMD_REJECTED), ("resend", S.FLAG_RESEND),
+                               ("fault", S.FLAG_FAULT))}
         out["plant_rejected_command_states"] = out["plant_flags"]["cmd_rejected"]
         answered = set(cm["state_seq"].tolist()) if cm else set()
         out["states_unanswered"] = int(sum(1 for s in set(seq.tolist()) if s not in answered))

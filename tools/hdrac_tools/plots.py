@@ -4,7 +4,7 @@ import os
 import numpy as np
 
 from .metrics import N0_CIRCLE_RADIUS_M, TOUCH_ENTER_M
-from .paths import ToolError
+from .paths import ToolError, import_types
 from .robot import log_limits
 
 FIGURES = ("xy_path", "position_error", "wrist_joints", "singularity", "torques", "limits")
@@ -230,7 +230,8 @@ def fig_limits(logs, names, path, plt):
     torque as a share of its limit."""
     fig, axes = plt.subplots(3, 2, figsize=(12, 8.5), sharex=True)
     (a_hold, a_brake), (a_pull, a_which), (a_tau, a_qd) = axes
-    kinds = {0: "none", 1: "torque", 2: "speed"}
+    S = import_types().controller_status_t
+    kinds = {S.LIMIT_TORQUE: "torque", S.LIMIT_SPEED: "speed"}
     for i, (log, name) in enumerate(zip(logs, names)):
         c = f"C{i}"
         t = log.status_time()
@@ -239,7 +240,7 @@ def fig_limits(logs, names, path, plt):
             for ax, k in ((a_hold, 0), (a_brake, 1), (a_pull, 2)):
                 ax.plot(t, sc[:, k], color=c, lw=1, label=name)
             joint, kind = log.status["limit_joint"][:, 2], log.status["limit_kind"][:, 2]
-            for kd, marker in ((1, "o"), (2, "^")):
+            for kd, marker in ((S.LIMIT_TORQUE, "o"), (S.LIMIT_SPEED, "^")):
                 sel = kind == kd
                 if sel.any():
                     a_which.plot(t[sel], joint[sel], marker, color=c, ms=3, ls="none",
