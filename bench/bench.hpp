@@ -27,7 +27,6 @@ struct Options {
   // Experiment (--plant-priority P): in section jitter, every thread of hdrac-plant --realtime is moved to
   // SCHED_FIFO P (0: left as the plant sets itself).
   int plant_priority = 0;
-  bool loop_experiment = false;  // --loop-experiment: add jitter.loop_experiment
   // Section lockstep: the logger tools/hdrac launch runs (--logger hdrac|lcm-logger; default hdrac).
   std::string logger = "hdrac";
 };
@@ -39,8 +38,6 @@ void section_round_trip(const Options& o, Json& j);
 void section_lockstep(const Options& o, Json& j);  // lockstep speed, replay throughput, daemon memory
 void section_jitter(const Options& o, Json& j);
 void write_machine(Json& j);
-// Experiment (--loop-experiment): a replica of the daemon's real-time loop, two ways of waiting.
-void loop_experiment(const Options& o, Json& j);
 
 // The ns percentile of the tick of one configuration (filled by section_tick) for other sections' baselines.
 struct TickReference {

@@ -16,12 +16,6 @@ namespace hdrac::bench {
 
 using common::mono_ns;
 
-void put_i64_be(uint8_t* p, int64_t v) {
-  for (int i = 7; i >= 0; --i) {
-    p[i] = uint8_t(v & 0xff);
-    v = int64_t(uint64_t(v) >> 8);
-  }
-}
 int64_t get_i64_be(const uint8_t* p) {
   uint64_t v = 0;
   for (int i = 0; i < 8; ++i) v = (v << 8) | p[i];
@@ -43,11 +37,8 @@ void RoundTripper::on_answer(const lcm_recv_buf_t* rbuf, const char*, void* user
   const int64_t now = mono_ns();
   auto* self = static_cast<RoundTripper*>(user);
   if (rbuf->data_size >= uint32_t(kSeqOffset + 8) &&
-      get_i64_be(static_cast<const uint8_t*>(rbuf->data) + kSeqOffset) == self->want_) {
+      get_i64_be(static_cast<const uint8_t*>(rbuf->data) + kSeqOffset) == self->want_)
     self->got_at_ = now;
-  } else {
-    ++self->other_;
-  }
 }
 
 void RoundTripper::subscribe_timing() {

@@ -16,7 +16,6 @@ namespace hdrac::bench {
 // both sit after the 8-byte fingerprint and the 8-byte utime.
 constexpr int kSeqOffset = 16;
 
-void put_i64_be(uint8_t* p, int64_t v);
 int64_t get_i64_be(const uint8_t* p);
 
 class RoundTripper {
@@ -26,7 +25,6 @@ class RoundTripper {
   // Publishes `payload` on `channel` and waits up to timeout_s for a message on the answer channel whose
   // int64 at kSeqOffset equals `seq`. Returns the round trip in ns, or -1 on a timeout.
   int64_t once(const std::string& channel, const std::vector<uint8_t>& payload, int64_t seq, double timeout_s);
-  int64_t other_answers() const { return other_; }
   // Also decodes HDRAC_TIMING (controller_timing_t) while collecting is on: the controller's own view of
   // each tick (compute_ns, latency_ns = state arrival -> after the status publish).
   void subscribe_timing();
@@ -41,7 +39,7 @@ class RoundTripper {
   std::vector<int64_t> compute_, latency_;
   lcm_t* lcm_ = nullptr;
   lcm_subscription_t* sub_ = nullptr;
-  int64_t want_ = -1, got_at_ = -1, other_ = 0;
+  int64_t want_ = -1, got_at_ = -1;
 };
 
 // The raw responder (hdrac-bench --pong URL IN OUT BYTES): answers every message on IN with BYTES bytes on

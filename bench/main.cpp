@@ -31,7 +31,7 @@ void usage() {
   std::printf(
       "usage: %s [-o FILE] [--quick] [--only SECTION[,SECTION...]] [--ticks N] [--round-trips N]\n"
       "       [--jitter-seconds S] [--priority P] [--keep DIR] [--promote-lcm-threads]\n"
-      "       [--logger hdrac|lcm-logger] [--plant-priority P] [--loop-experiment]\n"
+      "       [--logger hdrac|lcm-logger] [--plant-priority P]\n"
       "The hdrac benchmarks, one JSON document on stdout (or in FILE):\n"
       "  tick        controller tick of every scheme x form x task vs the same tick on Orocos KDL,\n"
       "              allocation count around the tick (must be 0)\n"
@@ -44,8 +44,6 @@ void usage() {
       "SCHED_OTHER by setup_realtime) are moved to SCHED_FIFO at the same priority.\n"
       "--plant-priority P: an experiment for section jitter: every thread of hdrac-plant --realtime is moved\n"
       "to SCHED_FIFO P (e.g. below the controller's).\n"
-      "--loop-experiment: after section jitter, a replica of the controller's real-time loop in the bench,\n"
-      "serving LCM to the deadline vs to 100 us before it, as the daemon now does (about 40 s).\n"
       "--logger hdrac|lcm-logger: the logger of section lockstep (tools/hdrac launch --logger; default hdrac).\n"
       "--quick: short runs of every section (tests). Default: about 3 minutes. LCM runs in a private\n"
       "network namespace (tests/netns-run). SCHED_FIFO and mlockall need root or CAP_SYS_NICE/IPC_LOCK.\n",
@@ -117,8 +115,6 @@ int main(int argc, char** argv) {
     } else if (a == "--logger") {
       o.logger = value();
       if (o.logger != "hdrac" && o.logger != "lcm-logger") die_usage("--logger wants hdrac or lcm-logger");
-    } else if (a == "--loop-experiment") {
-      o.loop_experiment = true;
     } else if (a == "--plant-priority") {
       o.plant_priority = int(number(value()));
     } else if (a == "--promote-lcm-threads") {
@@ -194,10 +190,6 @@ int main(int argc, char** argv) {
   if (want("jitter")) {
     std::fprintf(stderr, "%s: real-time loop jitter at 1 and 4 kHz vs cyclictest...\n", kProgram);
     section_jitter(o, j);
-    if (o.loop_experiment) {
-      std::fprintf(stderr, "%s: loop experiment...\n", kProgram);
-      loop_experiment(o, j);
-    }
   }
   j.kv("wall_seconds", double(hdrac::common::mono_ns() - t0) / 1e9);
   j.end_object();

@@ -41,7 +41,6 @@ class ControllerNode {
   // True once after a tick or target that changed the effective configuration.
   bool take_config_changed();
 
-  control::Status last_status() const { return last_status_; }
   int64_t ticks() const { return ticks_; }
 
  private:

@@ -130,7 +130,6 @@ class StateGate {
   bool has_used() const { return have_used_; }
   int64_t last_seq() const { return last_seq_; }
   int64_t last_utime() const { return last_utime_; }
-  int64_t watchdog_ns() const { return watchdog_ns_; }
   int64_t silence_ns() const { return silence_ns_; }
   const GateConfig& config() const { return cfg_; }
   const GateCounters& counters() const { return c_; }

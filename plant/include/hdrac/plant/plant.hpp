@@ -56,7 +56,6 @@ class PlantN {
   // the start of the first period beginning at or after its time. Returns false on an ODE failure.
   bool step_period(const Vec& tau, bool brake);
 
-  int64_t period_index() const { return k_; }   // periods integrated since reset
   int64_t utime() const;                        // k * period, microseconds (exact integer arithmetic)
   double time() const;                          // s
   double period() const { return period_; }
