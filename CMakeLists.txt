@@ -49,15 +49,21 @@ set(HDRAC_LCM_LOGGER "${HDRAC_LCM_SITE}/bin/lcm-logger")
 set(HDRAC_LCM_JAR "${HDRAC_LCM_SITE}/share/java/lcm.jar")
 
 # --- the rooms ------------------------------------------------------------------------------------------------------
+# Every room and every test area is part of every build: a missing one is a configure error, never a
+# quietly smaller build or suite.
+if(HDRAC_SKIP_ROOMS OR HDRAC_SKIP_TESTS)
+  message(FATAL_ERROR "HDRAC_SKIP_ROOMS/HDRAC_SKIP_TESTS are gone: every room and test area is built; "
+    "configure without them (cmake -U 'HDRAC_SKIP_*')")
+endif()
+unset(HDRAC_SKIP_ROOMS CACHE)
+unset(HDRAC_SKIP_TESTS CACHE)
 add_subdirectory(lcmtypes)
 add_subdirectory(robot)
-set(HDRAC_SKIP_ROOMS "" CACHE STRING "Rooms (and their tests) to leave out of this build tree, e.g. while one is mid-edit")
-set(HDRAC_SKIP_TESTS "" CACHE STRING "Test areas (tests/AREA) to leave out of this build tree")
-foreach(room common controller plant tools bench)
-  if(EXISTS ${CMAKE_SOURCE_DIR}/${room}/CMakeLists.txt AND NOT room IN_LIST HDRAC_SKIP_ROOMS)
-    add_subdirectory(${room})
-  endif()
-endforeach()
+add_subdirectory(common)
+add_subdirectory(controller)
+add_subdirectory(plant)
+add_subdirectory(tools)
+add_subdirectory(bench)
 
 if(BUILD_TESTING)
   enable_testing()

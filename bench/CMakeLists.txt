@@ -1,12 +1,9 @@
 # hdrac-bench: the benchmarks (issue 8), one JSON document; its peers: Orocos KDL (liborocos-kdl-dev),
 # raw LCM, cyclictest (rt-tests). libhdrac_alloc_shim.so: an LD_PRELOAD counting allocator for the daemons.
+# (KDL is a bootstrap package: without it the configure fails rather than leave bench.quick out.)
 find_package(orocos_kdl QUIET)
 if(NOT orocos_kdl_FOUND)
-  pkg_check_modules(OROCOS_KDL IMPORTED_TARGET orocos-kdl)
-endif()
-if(NOT orocos_kdl_FOUND AND NOT OROCOS_KDL_FOUND)
-  message(WARNING "bench: Orocos KDL not found (apt-get install liborocos-kdl-dev); hdrac-bench is not built")
-  return()
+  pkg_check_modules(OROCOS_KDL REQUIRED IMPORTED_TARGET orocos-kdl)
 endif()
 
 add_library(hdrac_alloc_shim SHARED alloc_shim.c)
@@ -16,10 +13,7 @@ set_target_properties(hdrac_alloc_shim PROPERTIES C_VISIBILITY_PRESET default)
 add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp loop_experiment.cpp lcm_util.cpp proc.cpp
   ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
 target_include_directories(hdrac-bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
-add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay)
-if(TARGET hdrac-plant)
-  add_dependencies(hdrac-bench hdrac-plant)
-endif()
+add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay hdrac-plant)
 target_compile_definitions(hdrac-bench PRIVATE HDRAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   HDRAC_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}" HDRAC_LCM_LOGGER="${HDRAC_LCM_LOGGER}")
 target_link_libraries(hdrac-bench PRIVATE hdrac_controller_node hdrac_plant_sim hdrac_control hdrac_config hdrac_runtime)

@@ -16,6 +16,4 @@ target_link_libraries(hdrac_control PUBLIC hdrac_robot Eigen3::Eigen)
 install(TARGETS hdrac_control)
 install(DIRECTORY core/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt)
-  add_subdirectory(daemon)
-endif()
+add_subdirectory(daemon)

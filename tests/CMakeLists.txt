@@ -1,6 +1,7 @@
 # One ctest entry per Check suite (CK_RUN_SUITE), LCM tests inside a private network namespace
 # (netns-run), a port per test (hdrac_next_port).
 set(HDRAC_NETNS_RUN ${CMAKE_CURRENT_SOURCE_DIR}/netns-run)
+set(HDRAC_CHECK_SELECTION ${CMAKE_CURRENT_SOURCE_DIR}/support/check-selection.sh)
 set_property(GLOBAL PROPERTY HDRAC_PORT 17700)
 
 # hdrac_next_port(VAR): a distinct LCM port for each test, so parallel ctest runs do not cross.
@@ -11,8 +12,19 @@ function(hdrac_next_port var)
   set(${var} ${p} PARENT_SCOPE)
 endfunction()
 
-# hdrac_check_suites(TARGET SUITE...): one ctest entry "TARGET.SUITE" per Check suite of TARGET.
+# Every Check program runs its suites through hdrac_check_main (support/check_main.h): a selection that
+# runs no test fails.
+add_library(hdrac_check_main STATIC support/check_main.c)
+target_include_directories(hdrac_check_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(hdrac_check_main PUBLIC PkgConfig::CHECK)
+
+# hdrac_check_suites(TARGET SUITE...): links TARGET with hdrac_check_main; one ctest entry "TARGET.SUITE" per
+# Check suite of TARGET, and "TARGET.selection": a suite, a case or a tag that names nothing fails.
 function(hdrac_check_suites target)
+  target_link_libraries(${target} PRIVATE hdrac_check_main)
+  list(GET ARGN 0 first)
+  add_test(NAME ${target}.selection COMMAND ${HDRAC_CHECK_SELECTION} $<TARGET_FILE:${target}> ${first})
+  set_tests_properties(${target}.selection PROPERTIES LABELS unit TIMEOUT 60)
   foreach(suite ${ARGN})
     add_test(NAME ${target}.${suite} COMMAND ${target})
     set_tests_properties(${target}.${suite} PROPERTIES ENVIRONMENT
@@ -21,8 +33,12 @@ function(hdrac_check_suites target)
   endforeach()
 endfunction()
 
-foreach(area robot config controller common plant daemon tools replay e2e faults)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt AND NOT area IN_LIST HDRAC_SKIP_ROOMS AND NOT area IN_LIST HDRAC_SKIP_TESTS)
-    add_subdirectory(${area})
-  endif()
-endforeach()
+add_subdirectory(robot)
+add_subdirectory(config)
+add_subdirectory(controller)
+add_subdirectory(common)
+add_subdirectory(plant)
+add_subdirectory(tools)
+add_subdirectory(replay)
+add_subdirectory(e2e)
+add_subdirectory(faults)

@@ -1,5 +1,3 @@
 # tools/hdrac and its Python package (tools/hdrac_tools) run from the source tree with the venv's Python:
 # nothing to compile. hdrac-replay (C++) lives in replay/.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/replay/CMakeLists.txt)
-  add_subdirectory(replay)
-endif()
+add_subdirectory(replay)

@@ -1,7 +1,7 @@
 // Check suites of hdrac_runtime: the command line, the fixed-rate loop (deadlines, overruns skipped not
 // bursted, lateness), the receive queue (bounds and drop counts), the joint-message codec (hostile
 // num_joints, fingerprints, truncation), stop handling, and the LCM bus end to end (in a netns).
-#include <check.h>
+#include "check_main.h"
 #include <signal.h>
 #include <unistd.h>
 
@@ -382,7 +382,7 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 END_TEST
 
 static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr, const TTest* f3 = nullptr) {
-  Suite* s = suite_create(name);
+  Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
   tcase_set_timeout(tc, 30);
   tcase_add_test(tc, f1);
@@ -393,16 +393,12 @@ static Suite* make(const char* name, const TTest* f1, const TTest* f2 = nullptr,
 }
 
 int main() {
-  SRunner* sr = srunner_create(make("cli", cli_defaults_and_flags, cli_errors_are_one_line));
-  srunner_add_suite(sr, make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots,
-                              rate_loop_shift_moves_the_phase));
-  srunner_add_suite(sr, make("phase_lock", phase_lock_keeps_one_state_per_tick));
-  srunner_add_suite(sr, make("queue", queue_bounds_and_counts));
-  srunner_add_suite(sr, make("codec", codec_rejects_hostile_packets));
-  srunner_add_suite(sr, make("shutdown", sigterm_interrupts_the_loop));
-  srunner_add_suite(sr, make("bus", bus_round_trip_prefix_and_bad_packets));
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? 0 : 1;
+  make("cli", cli_defaults_and_flags, cli_errors_are_one_line);
+  make("rate_loop", rate_loop_keeps_absolute_deadlines, rate_loop_skips_missed_slots, rate_loop_shift_moves_the_phase);
+  make("phase_lock", phase_lock_keeps_one_state_per_tick);
+  make("queue", queue_bounds_and_counts);
+  make("codec", codec_rejects_hostile_packets);
+  make("shutdown", sigterm_interrupts_the_loop);
+  make("bus", bus_round_trip_prefix_and_bad_packets);
+  return hdrac_check_main();
 }

@@ -5,7 +5,7 @@
 
 #include "hdrac/common/config_io.hpp"
 
-#include <check.h>  // last: it defines a macro named fail
+#include "check_main.h"  // (check.h) last: it defines a macro named fail
 
 using namespace hdrac;
 
@@ -101,24 +101,18 @@ START_TEST(json_round_trip_is_exact) {
 END_TEST
 
 int main() {
-  Suite* a = suite_create("scenarios");
+  Suite* a = hdrac_suite_create("scenarios");
   TCase* t = tcase_create("scenarios");
   tcase_add_test(t, paper_examples_load);
   tcase_add_test(t, overrides);
   suite_add_tcase(a, t);
-  Suite* b = suite_create("errors");
+  Suite* b = hdrac_suite_create("errors");
   t = tcase_create("errors");
   tcase_add_test(t, bad_configurations);
   suite_add_tcase(b, t);
-  Suite* c = suite_create("json");
+  Suite* c = hdrac_suite_create("json");
   t = tcase_create("json");
   tcase_add_test(t, json_round_trip_is_exact);
   suite_add_tcase(c, t);
-  SRunner* sr = srunner_create(a);
-  srunner_add_suite(sr, b);
-  srunner_add_suite(sr, c);
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed ? EXIT_FAILURE : EXIT_SUCCESS;
+  return hdrac_check_main();
 }

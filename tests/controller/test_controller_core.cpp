@@ -17,7 +17,7 @@
 #include <fstream>
 #include <sstream>
 
-#include <check.h>  // after the standard headers: it defines a macro named fail
+#include "check_main.h"  // (check.h) after the standard headers: it defines a macro named fail
 
 extern "C" {
 #include "alloc_count.h"
@@ -828,7 +828,7 @@ START_TEST(t_initial_pose) {
 END_TEST
 
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
-  Suite* s = suite_create(name);
+  Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create(name);
   tcase_set_timeout(tc, 120);
   for (const TTest* t : tests) _tcase_add_test(tc, t, 0, 0, 0, 1);
@@ -837,15 +837,12 @@ static Suite* make(const char* name, std::initializer_list<const TTest*> tests) 
 }
 
 int main() {
-  SRunner* sr = srunner_create(make("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors}));
-  srunner_add_suite(sr, make("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23,
-                                      t_computed_torque, t_bounded_at_singular}));
-  srunner_add_suite(sr, make("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre}));
-  srunner_add_suite(sr, make("examples", {t_example2, t_example3, t_example4, t_example5}));
-  srunner_add_suite(sr, make("realtime", {t_no_allocation, t_determinism}));
-  srunner_add_suite(sr, make("errors", {t_bad_input, t_bad_config, t_initial_pose}));
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+  make("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors});
+  make("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23,
+                t_computed_torque, t_bounded_at_singular});
+  make("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre});
+  make("examples", {t_example2, t_example3, t_example4, t_example5});
+  make("realtime", {t_no_allocation, t_determinism});
+  make("errors", {t_bad_input, t_bad_config, t_initial_pose});
+  return hdrac_check_main();
 }

@@ -1,6 +1,6 @@
 /* The controller core through its C API: defaults, creation errors, one tick's outputs against the model's
  * C API, the safe outputs on bad input. Tolerances: 1e-12 for the same quantity computed twice. */
-#include <check.h>
+#include "check_main.h"
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -94,15 +94,11 @@ START_TEST(t_step) {
 END_TEST
 
 int main(void) {
-  Suite* s = suite_create("c_api");
+  Suite* s = hdrac_suite_create("c_api");
   TCase* tc = tcase_create("c_api");
   tcase_add_test(tc, t_defaults);
   tcase_add_test(tc, t_create_errors);
   tcase_add_test(tc, t_step);
   suite_add_tcase(s, tc);
-  SRunner* sr = srunner_create(s);
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+  return hdrac_check_main();
 }

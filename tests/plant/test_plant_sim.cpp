@@ -23,7 +23,7 @@
 #include <atomic>
 #include <new>
 
-#include <check.h>  // last: it defines macros (fail) that clash with the standard library
+#include "check_main.h"  // (check.h) last: it defines macros (fail) that clash with the standard library
 
 using namespace hdrac;
 using namespace hdrac::plant;
@@ -497,7 +497,7 @@ START_TEST(no_allocation_per_period) {
 END_TEST
 
 static Suite* suite(const char* name, const TTest* t, int timeout = 120) {
-  Suite* s = suite_create(name);
+  Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
   tcase_set_timeout(tc, timeout);
   tcase_add_test(tc, t);
@@ -509,17 +509,14 @@ int main() {
   dSetAllocHandler(ode_alloc);
   dSetReallocHandler(ode_realloc);
   dSetFreeHandler(ode_free);
-  SRunner* sr = srunner_create(suite("angles", angles_read_back));
-  srunner_add_suite(sr, suite("accuracy", accelerations_match_model));
-  srunner_add_suite(sr, suite("drift", drift_over_10_s, 240));
-  srunner_add_suite(sr, suite("trajectory", trajectory_matches_model));
-  srunner_add_suite(sr, suite("step_time", physics_step_time));
-  srunner_add_suite(sr, suite("initial", initial_state_from_scenarios));
-  srunner_add_suite(sr, suite("features", kick_brake_friction_payload_noise));
-  srunner_add_suite(sr, suite("validate", validation_rules));
-  srunner_add_suite(sr, suite("no_alloc", no_allocation_per_period));
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? 0 : 1;
+  suite("angles", angles_read_back);
+  suite("accuracy", accelerations_match_model);
+  suite("drift", drift_over_10_s, 240);
+  suite("trajectory", trajectory_matches_model);
+  suite("step_time", physics_step_time);
+  suite("initial", initial_state_from_scenarios);
+  suite("features", kick_brake_friction_payload_noise);
+  suite("validate", validation_rules);
+  suite("no_alloc", no_allocation_per_period);
+  return hdrac_check_main();
 }

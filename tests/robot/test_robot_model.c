@@ -2,7 +2,7 @@
  * the singularity parameters, Newton-Euler against energy. Tolerances: analytic identities 1e-12 (a few
  * hundred flops in double precision); central finite differences with h = 1e-6 have O(h^2) truncation and
  * O(eps/h) rounding, so 1e-8 is their honest bound; the energy check integrates with RK4 at 0.1 ms. */
-#include <check.h>
+#include "check_main.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -397,15 +397,14 @@ START_TEST(power_balance) {
 END_TEST
 
 int main(void) {
-  SRunner* sr;
-  Suite* s1 = suite_create("load");
+  Suite* s1 = hdrac_suite_create("load");
   TCase* t = tcase_create("load");
   tcase_add_checked_fixture(t, setup, teardown);
   tcase_add_test(t, figure3_lengths);
   tcase_add_test(t, bad_files);
   suite_add_tcase(s1, t);
 
-  Suite* s2 = suite_create("kinematics");
+  Suite* s2 = hdrac_suite_create("kinematics");
   t = tcase_create("kinematics");
   tcase_add_checked_fixture(t, setup, teardown);
   tcase_add_test(t, jacobian_matches_finite_differences);
@@ -416,7 +415,7 @@ int main(void) {
   tcase_add_test(t, paper_start_point_branch);
   suite_add_tcase(s2, t);
 
-  Suite* s3 = suite_create("singularity");
+  Suite* s3 = hdrac_suite_create("singularity");
   t = tcase_create("singularity");
   tcase_add_checked_fixture(t, setup, teardown);
   tcase_add_test(t, det_j_is_m_n_s5);
@@ -424,7 +423,7 @@ int main(void) {
   tcase_add_test(t, example3_target_is_arm_straight_up);
   suite_add_tcase(s3, t);
 
-  Suite* s4 = suite_create("dynamics");
+  Suite* s4 = hdrac_suite_create("dynamics");
   t = tcase_create("dynamics");
   tcase_set_timeout(t, 60);
   tcase_add_checked_fixture(t, setup, teardown);
@@ -433,12 +432,5 @@ int main(void) {
   tcase_add_test(t, power_balance);
   suite_add_tcase(s4, t);
 
-  sr = srunner_create(s1);
-  srunner_add_suite(sr, s2);
-  srunner_add_suite(sr, s3);
-  srunner_add_suite(sr, s4);
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+  return hdrac_check_main();
 }
