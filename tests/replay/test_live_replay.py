@@ -18,6 +18,7 @@ SITE = os.path.dirname(os.path.dirname(lcm.__file__))
 
 for name in ("example2-darac", "example3-hdrac-pose"):
     golden = os.path.join(ROOT, "tests", "data", name + ".lcmlog")
+    check(os.path.exists(golden), f"{name}: the golden log is there")
     if not os.path.exists(golden):
         continue
     logged = {}

@@ -1,7 +1,7 @@
 """tools/hdrac launch, metrics and plot with the real hdrac-plant and hdrac-controller (inside netns-run, own
 port): flags reach the daemons' effective configuration, the log is complete under a channel prefix, the
 metrics window ends at the requested duration, Ctrl-C ends a run cleanly, real-time logs get the timing
-figure. Exit 77 (skipped) when the daemons are not built."""
+figure."""
 import os
 import shutil
 import signal
@@ -14,7 +14,7 @@ import unittest
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 HDRAC = os.path.join(REPO, "tools", "hdrac")
 sys.path.insert(0, os.path.join(REPO, "tools"))
-from hdrac_tools import logread, metrics, paths  # noqa: E402
+from hdrac_tools import logread, metrics  # noqa: E402
 
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "17792"))
 URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
@@ -92,10 +92,9 @@ class LaunchDaemons(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    if not all(os.access(paths.build_program(n), os.X_OK) for n in ("hdrac-plant", "hdrac-controller")):
-        print("skipped: hdrac-plant or hdrac-controller not built")
-        sys.exit(77)
     if os.environ.get("HDRAC_TEST_OUT"):
         shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
         os.makedirs(os.environ["HDRAC_TEST_OUT"])
-    unittest.main(verbosity=2)
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+    import unittest_main
+    unittest_main.main()

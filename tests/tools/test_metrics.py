@@ -186,4 +186,6 @@ if __name__ == "__main__":
     if os.environ.get("HDRAC_TEST_OUT"):  # a fresh output folder per run
         shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
         os.makedirs(os.environ["HDRAC_TEST_OUT"])
-    unittest.main(verbosity=2)
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+    import unittest_main
+    unittest_main.main()

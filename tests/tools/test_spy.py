@@ -1,7 +1,7 @@
 """tools/hdrac spy under Xvfb, inside netns-run, while HDRAC_STATE is published: lcm-spy must find every
 hdrac type in the jar (its own "Found N LCM types" line) and show the channel decoded (its row's Type
-cell is not empty). The screenshot goes to $HDRAC_TEST_OUT/spy.png. Exit 77 (skipped) without Xvfb,
-ImageMagick's import or Java."""
+cell is not empty). The screenshot goes to $HDRAC_TEST_OUT/spy.png. Xvfb, ImageMagick's import and Java
+come with scripts/bootstrap.sh: without one the test fails, naming it."""
 import os
 import shutil
 import signal
@@ -38,8 +38,8 @@ def row_ink(shot):
 def main():
     for tool in ("Xvfb", "import", "java"):
         if not shutil.which(tool):
-            print(f"skipped: {tool} not found")
-            return 77
+            print(f"FAIL {tool} not found (scripts/bootstrap.sh installs it)")
+            return 1
     out = os.environ.get("HDRAC_TEST_OUT") or tempfile.mkdtemp(prefix="hdrac-spy-")
     os.makedirs(out, exist_ok=True)
     with zipfile.ZipFile(paths.types_jar()) as jar:
