@@ -3,18 +3,33 @@
 # then the end-to-end, fault and benchmark tests one at a time, because on a 2-core machine a real-time
 # run or a lockstep pair at full speed beside another such test starves the other one's lcm-logger and
 # loops of CPU. Tests that use LCM put themselves into a private network namespace (tests/netns-run).
-# The serial phase judges real-time behaviour by wall-clock bounds on a machine without PREEMPT_RT, where a
-# stall of tens of ms now and then is normal (the soak saw 66 ms): a test that fails there is run again, up
-# to twice, and ctest's output says which ones needed it. A test that fails three times fails the suite.
-# (The parallel phase, whose launcher and bus tests also run real LCM beside each other, gets one retry.)
+# ctest repeats nothing. The real-time tests (label realtime) run under tests/rt-evidence, beside a record
+# of the machine's own stalls: a failure is excused, and that test run once more, only when every failed
+# check was a timing bound and a stall longer than the bound overlapped it. The excused failures are listed
+# at the end with the stall behind each; every other failure fails the suite.
 # Extra arguments go to both ctest runs (e.g. -R NAME).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
+report=build/rt-evidence.jsonl  # tests/CMakeLists.txt: HDRAC_RT_EVIDENCE_REPORT
+: >"$report"
 serial='e2e|faults|bench'
-ctest --test-dir build --output-on-failure -j2 --timeout 600 --repeat until-pass:2 -LE "soak|$serial" "$@"
+ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|$serial" "$@"
 parallel_rc=$?
-ctest --test-dir build --output-on-failure --timeout 900 --repeat until-pass:3 -L "$serial" -LE soak "$@"
+ctest --test-dir build --output-on-failure --timeout 1200 -L "$serial" -LE soak "$@"
 serial_rc=$?
+python3 - "$report" <<'EOF'
+import json, sys
+records = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
+excused = [r for r in records if "excused" in r]
+inner = [r for r in records if "inner_rerun" in r]
+print(f"[test] excused failures: {len(excused)}" + ("" if excused else " (none)"))
+for r in excused:
+    print(f"[test]   {r['test']}: the rerun {r['rerun']}")
+    for e in r["excused"]:
+        print(f"[test]     {e}")
+for r in inner:
+    print(f"[test] {r['test']} ran a part of itself again (attempt {r['attempt']}): {r['inner_rerun']}")
+EOF
 echo "[test] suite took $(( $(date +%s) - start )) s"
 [[ $parallel_rc -eq 0 && $serial_rc -eq 0 ]]

@@ -1,5 +1,6 @@
 # One ctest entry per Check suite (CK_RUN_SUITE), LCM tests inside a private network namespace
-# (netns-run), a port per test (hdrac_next_port).
+# (netns-run), a port per test (hdrac_next_port), real-time tests beside a record of the machine's stalls
+# (rt-evidence).
 set(HDRAC_NETNS_RUN ${CMAKE_CURRENT_SOURCE_DIR}/netns-run)
 set(HDRAC_CHECK_SELECTION ${CMAKE_CURRENT_SOURCE_DIR}/support/check-selection.sh)
 set_property(GLOBAL PROPERTY HDRAC_PORT 17700)
@@ -32,6 +33,26 @@ function(hdrac_check_suites target)
       LABELS unit TIMEOUT 300)
   endforeach()
 endfunction()
+
+# Real-time tests: tests/rt-evidence runs each beside stall_probe (a thread per CPU at the daemons'
+# SCHED_FIFO priority timing its own wake-ups) and runs it once more only when a stall of the machine longer
+# than a failed timing bound overlapped it; every excused failure goes to HDRAC_RT_EVIDENCE_REPORT, which
+# scripts/test.sh prints. Lockstep tests are deterministic: they never run under it.
+add_executable(stall_probe support/stall_probe.c)
+target_link_libraries(stall_probe PRIVATE Threads::Threads)
+set(HDRAC_RT_EVIDENCE_REPORT ${CMAKE_BINARY_DIR}/rt-evidence.jsonl)
+set(HDRAC_RT_EVIDENCE_RUN ${CMAKE_CURRENT_SOURCE_DIR}/rt-evidence --probe $<TARGET_FILE:stall_probe>
+  --report ${HDRAC_RT_EVIDENCE_REPORT})
+
+# hdrac_rt_evidence(VAR NAME [OPTION...]): in VAR, the command prefix that runs the real-time test NAME under
+# rt-evidence (OPTIONs are rt-evidence's, e.g. --fail-text "FAIL ").
+function(hdrac_rt_evidence var name)
+  set(${var} ${HDRAC_RT_EVIDENCE_RUN} --name ${name} ${ARGN} -- PARENT_SCOPE)
+endfunction()
+
+add_test(NAME rt_evidence.rules COMMAND ${HDRAC_VENV}/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/support/test_rtevidence.py)
+set_tests_properties(rt_evidence.rules PROPERTIES LABELS unit TIMEOUT 120
+  ENVIRONMENT "HDRAC_STALL_PROBE=$<TARGET_FILE:stall_probe>;PYTHONDONTWRITEBYTECODE=1")
 
 add_subdirectory(robot)
 add_subdirectory(config)

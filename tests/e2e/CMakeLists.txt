@@ -1,20 +1,32 @@
 # End-to-end: real daemons over real LCM (inside tests/netns-run, a port each) with real lcm-logger logs.
-# The exit status decides (e2e.finish() exits 1 on a failed check, as does an exception), and any "FAIL "
-# line fails the test too; a PASS_REGULAR_EXPRESSION would override the exit status.
+# The exit status decides (e2e.finish() exits 1 on a failed check or when no check ran, as does an
+# exception), and any "FAIL " line fails the test too; a PASS_REGULAR_EXPRESSION would override the exit
+# status. REALTIME tests run under tests/rt-evidence (label realtime), which applies the "FAIL " rule to
+# the attempt whose result counts: an excused first attempt's FAIL lines stay in the output.
 set(E2E_PY ${HDRAC_VENV}/bin/python)
 
+# hdrac_e2e(NAME SCRIPT [REALTIME] ARGS...)
 function(hdrac_e2e name script)
+  cmake_parse_arguments(E "REALTIME" "" "" ${ARGN})
   hdrac_next_port(port)
-  add_test(NAME e2e.${name} COMMAND ${HDRAC_NETNS_RUN} ${E2E_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${ARGN})
-  set_tests_properties(e2e.${name} PROPERTIES
-    ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_LCM_URL=udpm://239.255.76.67:${port}?ttl=0;PYTHONDONTWRITEBYTECODE=1"
-    LABELS e2e TIMEOUT 600 FAIL_REGULAR_EXPRESSION "FAIL ")
+  set(cmd ${HDRAC_NETNS_RUN} ${E2E_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${E_UNPARSED_ARGUMENTS})
+  if(E_REALTIME)
+    hdrac_rt_evidence(rt e2e.${name} --fail-text "FAIL ")
+    add_test(NAME e2e.${name} COMMAND ${rt} ${cmd})
+    set_tests_properties(e2e.${name} PROPERTIES LABELS "e2e;realtime")
+  else()
+    add_test(NAME e2e.${name} COMMAND ${cmd})
+    set_tests_properties(e2e.${name} PROPERTIES LABELS e2e FAIL_REGULAR_EXPRESSION "FAIL ")
+  endif()
+  set_property(TEST e2e.${name} APPEND PROPERTY ENVIRONMENT
+    "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_LCM_URL=udpm://239.255.76.67:${port}?ttl=0;PYTHONDONTWRITEBYTECODE=1")
+  set_tests_properties(e2e.${name} PROPERTIES TIMEOUT 600)
 endfunction()
 
 hdrac_e2e(example2_lockstep test_example2_lockstep.py)
-hdrac_e2e(realtime_1khz test_realtime.py --rate 1000 --duration 4)
-hdrac_e2e(realtime_4khz test_realtime.py --rate 4000 --duration 3 --compare-lockstep)
-hdrac_e2e(watchdog test_watchdog.py)
-hdrac_e2e(target test_target.py)
+hdrac_e2e(realtime_1khz test_realtime.py REALTIME --rate 1000 --duration 4)
+hdrac_e2e(realtime_4khz test_realtime.py REALTIME --rate 4000 --duration 3 --compare-lockstep)
+hdrac_e2e(watchdog test_watchdog.py REALTIME)
+hdrac_e2e(target test_target.py REALTIME)
 # real-time runs and wall-clock measurements: not beside other tests on 2 cores
 set_tests_properties(e2e.realtime_1khz e2e.realtime_4khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)

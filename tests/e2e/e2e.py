@@ -1,5 +1,6 @@
 """Shared pieces of the end-to-end tests: the repository's programs, a private LCM URL, launching a
-scenario, reading a log's metrics. Each test runs inside tests/netns-run with its own port (HDRAC_LCM_URL)."""
+scenario, reading a log's metrics, checks (tests/support/rtevidence.py). Each test runs inside
+tests/netns-run with its own port (HDRAC_LCM_URL); the real-time ones under tests/rt-evidence."""
 import json
 import os
 import subprocess
@@ -10,25 +11,31 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 BUILD = os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build"))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
 sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
+sys.path.insert(0, os.path.join(ROOT, "tests", "support"))
 
 from hdrac_tools import logread, metrics  # noqa: E402
 from hdrac_tools.launch import run_retrying_starved  # noqa: E402
+import rtevidence  # noqa: E402
+from rtevidence import bound, mono_of_wall_us  # noqa: E402,F401  (for the tests: a check's bound and window)
 
 URL = os.environ.get("HDRAC_LCM_URL", "udpm://239.255.76.67:7667?ttl=0")
 HDRAC = os.path.join(ROOT, "tools", "hdrac")
 BIN = os.path.join(BUILD, "bin")
-failures = []
+_checks = rtevidence.CheckLog()
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        failures.append(what)
+def check(cond, what, bound=None):
+    """Prints ok/FAIL what. A check that holds a wall-clock measurement to a bound passes
+    bound=bound(bound_ms, value_ms, (t0, t1)) (CLOCK_MONOTONIC s): its failure may be excused by a stall of
+    the machine (tests/rt-evidence); any other failed check never is."""
+    return _checks.check(cond, what, bound)
 
 
 def finish():
-    print(f"{len(failures)} failed" if failures else "all checks passed")
-    sys.exit(1 if failures else 0)
+    status = _checks.finish_status()
+    n = len(_checks.failures)
+    print(f"{n} failed" if n else "all checks passed" if status == 0 else "no check ran")
+    sys.exit(status)
 
 
 def workdir(name):
@@ -44,6 +51,7 @@ def launch(scenario, log, *flags, timeout=300, tries=2):
 
     def note(attempt):
         print(f"note: lcm-logger was starved of CPU on attempt {attempt}; running {scenario} again", flush=True)
+        print(rtevidence.RERUN_TAG + json.dumps({"what": f"launch {scenario}", "why": "lcm-logger starved", "attempt": attempt}), flush=True)
     r = run_retrying_starved(cmd, tries, note, timeout=timeout)
     if r.returncode != 0:
         print(r.stdout, r.stderr, sep="\n")

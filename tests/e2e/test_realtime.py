@@ -9,8 +9,9 @@ moving after a few seconds in lockstep too; --compare-lockstep then runs the sam
 same rate and asserts that the real-time run ends where the lockstep one does."""
 import argparse
 import math
+import time
 
-from e2e import check, finish, launch, log_metrics, replay, workdir
+from e2e import bound, check, finish, launch, log_metrics, replay, workdir
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--rate", type=int, required=True)
@@ -23,28 +24,37 @@ log = f"{d}/example2-hdrac-{a.rate}hz.lcmlog"
 dur = f"{a.duration:g}"
 # at 4 kHz lcm-logger takes 20 000 messages/s, and on a loaded 2-core machine it lost 8 of 59 409 twice in
 # a row (its LCM queue holds 30): one more try there
-check(launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", str(a.rate), "--duration", dur,
-             tries=2 if a.rate <= 1000 else 3) == 0,
-      f"launch --realtime --rate {a.rate} exits 0 (the log holds every message the launcher saw)")
+t_run = time.monotonic()
+rc = launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", str(a.rate), "--duration", dur,
+            tries=2 if a.rate <= 1000 else 3)
+run = (t_run, time.monotonic())
+check(rc == 0, f"launch --realtime --rate {a.rate} exits 0 (the log holds every message the launcher saw)")
 m = log_metrics(log)
 states = m["messages"].get("HDRAC_STATE", 0)
 periods = a.rate * a.duration
+period_ms = 1e3 / a.rate
 r = 0.1501
 final = m["final_wrist_center_m"]
 dist = math.dist(final, (-r / math.sqrt(2), r / math.sqrt(2), 0.8))
 print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['states_unanswered']}, "
       f"plant braking periods {m['plant_flags']['braking']}, compute p50/p99/max {m['compute_ns']} ns, "
       f"{dist * 1e3:.3f} mm from the nearest boundary point, speed RMS {m['joint_speed_rms_last_1s_rad_s']:.3g} rad/s")
-check(0.95 * periods <= states <= 1.025 * periods, f"about {a.rate} states per second for {dur} s")
+# the plant skips the periods a stall of the machine takes from it: a timing bound below, an exact one above
+check(states <= 1.025 * periods, f"at most {a.rate} states per second for {dur} s (+2.5 %): {states}")
+check(states >= 0.95 * periods, f"at least 95 % of the {periods:.0f} periods published a state: {states}",
+      bound=bound(0.05 * periods * period_ms, (periods - states) * period_ms, run))
 # a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (TOOLCHAIN.md): 1 % of the
 # periods at 1 kHz; at 4 kHz one such stall costs 12 periods (measured 0.2-1.3 %), so 3 %
-check(m["overruns"] <= (0.01 if a.rate <= 1000 else 0.03) * periods,
-      f"controller overruns at most {1 if a.rate <= 1000 else 3} % of the periods")
+allowed = (0.01 if a.rate <= 1000 else 0.03) * periods
+check(m["overruns"] <= allowed, f"controller overruns at most {1 if a.rate <= 1000 else 3} % of the periods "
+      f"({allowed:.0f}): {m['overruns']}", bound=bound(allowed * period_ms, m["overruns"] * period_ms, run))
 # when jitter puts two states into one controller period the older one is skipped (the controller uses the
 # newest); the controller's phase lock (controller.phase_lag) keeps its tick 0.3 ms (at most half a period)
 # after the state's arrival, which left 0.1-1.5 % unanswered over 5 runs at 1 kHz (0.2-17 % with
 # free-running loops) and 0.8 % at 4 kHz
-check(m["states_unanswered"] <= 0.03 * states, "at most 3 % of the states unanswered (the controller uses the newest)")
+check(m["states_unanswered"] <= 0.03 * states,
+      f"at most 3 % of the states unanswered (the controller uses the newest): {m['states_unanswered']}",
+      bound=bound(0.03 * states * period_ms, m["states_unanswered"] * period_ms, run))
 if a.compare_lockstep:
     ref = f"{d}/example2-hdrac-{a.rate}hz-lockstep.lcmlog"
     check(launch("example2.yaml", ref, "--scheme", "hdrac", "--rate", str(a.rate), "--duration", dur,

@@ -8,7 +8,7 @@ import os
 import subprocess
 import time
 
-from e2e import HDRAC, ROOT, URL, check, finish, log_metrics, replay, workdir
+from e2e import HDRAC, ROOT, URL, bound, check, finish, log_metrics, mono_of_wall_us, replay, workdir
 from hdrac_tools import logread
 
 d = workdir("target")
@@ -45,8 +45,11 @@ if switched:
     t_target = int(tg["recv"][0]) if "recv" in tg else None
     t_switch = int(st["recv"][switched[0]]) if "recv" in st else None
     if t_target is not None and t_switch is not None:
-        check(0 <= t_switch - t_target <= 3 * 3000 + 10000,
-              f"the controller used the target {(t_switch - t_target) / 1e3:.1f} ms after it arrived (<= 3 periods + 10 ms)")
+        late_ms = (t_switch - t_target) / 1e3
+        check(t_switch >= t_target, f"the controller used the target after it arrived ({late_ms:.1f} ms)")
+        check(late_ms <= (3 * 3000 + 10000) / 1e3,
+              f"the controller used the target {late_ms:.1f} ms after it arrived (<= 3 periods + 10 ms)",
+              bound=bound((3 * 3000 + 10000) / 1e3, late_ms, (mono_of_wall_us(t_target), mono_of_wall_us(t_switch))))
     far = [i for i in range(switched[0], len(tp)) if math.dist(tp[i], new) > 1e-12]
     check(not far, f"the far-away target never became the target ({len(far)} statuses)")
 rej = st["rejected"]

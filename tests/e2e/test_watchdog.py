@@ -9,7 +9,7 @@ import time
 
 import lcm
 
-from e2e import BIN, ROOT, URL, check, finish
+from e2e import BIN, ROOT, URL, bound, check, finish
 from hdrac import controller_status_t, joint_state_t, joint_torque_t
 
 PERIOD = 0.001
@@ -56,9 +56,11 @@ t_stop = time.monotonic()
 time.sleep(0.5)
 with lock:
     mark = len(events)
+t_restart = time.monotonic()
 plant2 = subprocess.Popen([os.path.join(BIN, "hdrac-plant"), *common])
 time.sleep(1.0)
 plant2.send_signal(signal.SIGTERM)
+t_end = time.monotonic()
 plant2.wait(timeout=10)
 ctl.send_signal(signal.SIGTERM)
 rc = ctl.wait(timeout=10)
@@ -89,9 +91,13 @@ if faults:
     print(f"fault {delay * 1e3:.2f} ms after the last state answered (watchdog 3 periods = {3 * PERIOD * 1e3:.0f} ms)")
     # 3 periods of silence, then the next tick: at most 4 periods plus the scheduler's lateness on this
     # shared VM (p99 ~0.35 ms, max ~3 ms, TOOLCHAIN.md) and the listener's own receive delay
-    check(delay <= 4 * PERIOD + 0.010, "the fault comes within 3 periods (+1 tick +10 ms of scheduling slack)")
+    window = (last_state, faults[0][0])
+    check(delay <= 4 * PERIOD + 0.010, f"the fault comes within 3 periods (+1 tick +10 ms of scheduling slack): "
+          f"{delay * 1e3:.2f} ms", bound=bound((4 * PERIOD + 0.010) * 1e3, delay * 1e3, window))
     early = delay < 3 * PERIOD - 0.0005
-    check(not early, "and not before 3 periods of silence")
+    # (an early fault is a watchdog bug, or the listener hearing the last state late)
+    check(not early, f"and not before 3 periods of silence: {delay * 1e3:.2f} ms",
+          bound=bound((3 * PERIOD - 0.0005) * 1e3, delay * 1e3, window))
     if early or delay > 4 * PERIOD + 0.010:  # what the listener heard around it
         tf = faults[0][0]
         for t, ch, m in before:
@@ -105,7 +111,9 @@ check(not cmds_after_fault, f"no command after the fault ({len(cmds_after_fault)
 after = ev[mark:]
 cmds2 = [m for t, ch, m in after if ch == "HDRAC_COMMAND"]
 stat2 = [m for t, ch, m in after if ch == "HDRAC_STATUS"]
-check(len(cmds2) > 800, f"control resumed with the new plant ({len(cmds2)} commands in 1 s)")
+# the new plant starts and publishes within the second; a stall of the machine takes periods from it
+check(len(cmds2) > 800, f"control resumed with the new plant ({len(cmds2)} commands in 1 s, > 800)",
+      bound=bound(200 * PERIOD * 1e3, (1000 - len(cmds2)) * PERIOD * 1e3, (t_restart, t_end)))
 check(any(s.faults == 0 for s in stat2[-100:]), "the fault cleared after the resume")
 first_run = next(m for t, ch, m in before if ch == "HDRAC_COMMAND")
 if cmds2:

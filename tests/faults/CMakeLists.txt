@@ -1,20 +1,28 @@
 # Fault injection (issue 7): hostile input, killed and stalled daemons, a lossy link between two network
 # namespaces, isolation by channel prefix. Label `faults`; the soak (scripts/soak.sh) has label `soak`.
 # Each test runs inside tests/netns-run with its own LCM port; the ones that need the CPU to themselves
-# (real time, kill timing, netem) are RUN_SERIAL.
+# (real time, kill timing, netem) are RUN_SERIAL; the real-time ones (REALTIME, label realtime) run under
+# tests/rt-evidence. Lockstep ones never do: they are deterministic, and none of their failures is excused.
 set(HDRAC_FAULTS_PY ${HDRAC_VENV}/bin/python)
 set(HDRAC_FAULTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 
-# hdrac_fault_test(NAME SCRIPT [SERIAL] [TIMEOUT s] ARGS...)
+# hdrac_fault_test(NAME SCRIPT [SERIAL] [REALTIME] [TIMEOUT s] ARGS...)
 function(hdrac_fault_test name script)
-  cmake_parse_arguments(F "SERIAL" "TIMEOUT" "ARGS" ${ARGN})
+  cmake_parse_arguments(F "SERIAL;REALTIME" "TIMEOUT" "ARGS" ${ARGN})
   hdrac_next_port(port)
   if(NOT F_TIMEOUT)
     set(F_TIMEOUT 120)
   endif()
+  set(labels faults)
+  set(rt "")
+  if(F_REALTIME)
+    hdrac_rt_evidence(rt faults.${name})
+    set(labels "faults;realtime")
+    math(EXPR F_TIMEOUT "${F_TIMEOUT} * 2")  # room for the one rerun an excused failure gets
+  endif()
   add_test(NAME faults.${name}
-    COMMAND ${HDRAC_NETNS_RUN} ${HDRAC_FAULTS_PY} ${HDRAC_FAULTS_DIR}/${script} --port ${port} ${F_ARGS})
-  set_tests_properties(faults.${name} PROPERTIES LABELS faults TIMEOUT ${F_TIMEOUT}
+    COMMAND ${rt} ${HDRAC_NETNS_RUN} ${HDRAC_FAULTS_PY} ${HDRAC_FAULTS_DIR}/${script} --port ${port} ${F_ARGS})
+  set_tests_properties(faults.${name} PROPERTIES LABELS "${labels}" TIMEOUT ${F_TIMEOUT}
     ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_SOURCE_DIR=${CMAKE_SOURCE_DIR};HDRAC_LCM_LOGGER=${HDRAC_LCM_LOGGER};HDRAC_PORT=${port}")
   if(F_SERIAL)
     set_tests_properties(faults.${name} PROPERTIES RUN_SERIAL TRUE)
@@ -34,22 +42,22 @@ foreach(mode lockstep realtime)
     else()
       # real time: lcm-logger kept every message when the machine was quiet, and lost up to 0.2 % while
       # other rooms' real-time runs shared the 2 cores: up to 1 % tolerated, reported (log_missing)
-      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL ARGS --mode ${mode} --target ${target} --log-loss-tolerance 1e-2)
+      hdrac_fault_test(hostile.${mode}.${target} hostile.py SERIAL REALTIME ARGS --mode ${mode} --target ${target} --log-loss-tolerance 1e-2)
     endif()
   endforeach()
 endforeach()
 
 # Killed and stalled daemons, the launcher naming the dead child.
-hdrac_fault_test(kill.plant.realtime kill.py SERIAL ARGS --case plant --mode realtime)
+hdrac_fault_test(kill.plant.realtime kill.py SERIAL REALTIME ARGS --case plant --mode realtime)
 hdrac_fault_test(kill.plant.lockstep kill.py ARGS --case plant --mode lockstep)
-hdrac_fault_test(kill.controller.realtime kill.py SERIAL ARGS --case controller --mode realtime)
+hdrac_fault_test(kill.controller.realtime kill.py SERIAL REALTIME ARGS --case controller --mode realtime)
 hdrac_fault_test(kill.controller.lockstep kill.py ARGS --case controller --mode lockstep)
-hdrac_fault_test(kill.stop.realtime kill.py SERIAL ARGS --case stop --mode realtime)
-hdrac_fault_test(kill.launcher.realtime kill.py SERIAL ARGS --case launcher --mode realtime)
+hdrac_fault_test(kill.stop.realtime kill.py SERIAL REALTIME ARGS --case stop --mode realtime)
+hdrac_fault_test(kill.launcher.realtime kill.py SERIAL REALTIME ARGS --case launcher --mode realtime)
 
 # Two hosts: plant and controller in two network namespaces made by the test (veth, multicast route,
 # ttl=1), 10 % loss and 1 ms delay each way (netem, or relay.py where the kernel has no netem).
-hdrac_fault_test(twohosts.realtime twohosts.py SERIAL ARGS --mode realtime)
+hdrac_fault_test(twohosts.realtime twohosts.py SERIAL REALTIME ARGS --mode realtime)
 hdrac_fault_test(twohosts.lockstep twohosts.py SERIAL ARGS --mode lockstep)
 # without real root (tests/netns-run falls back to a user namespace) ip netns add is refused: skipped, said so
 set_tests_properties(faults.twohosts.realtime faults.twohosts.lockstep PROPERTIES SKIP_RETURN_CODE 77)
@@ -64,4 +72,4 @@ set_tests_properties(faults.soak PROPERTIES LABELS soak TIMEOUT 900 RUN_SERIAL T
   ENVIRONMENT "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};SOAK_PORT=${soak_port};SOAK_OUT=${CMAKE_BINARY_DIR}/soak")
 
 # Garbage LCM fragment headers (LC03): the daemons survive and recover (the loss during it is a figure).
-hdrac_fault_test(lc03.realtime lc03.py SERIAL)
+hdrac_fault_test(lc03.realtime lc03.py SERIAL REALTIME)

@@ -23,7 +23,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
 sys.path.insert(0, os.path.join(SOURCE, "tools"))
+sys.path.insert(0, os.path.join(SOURCE, "tests", "support"))
 import lcm  # noqa: E402
+import rtevidence  # noqa: E402
+from rtevidence import bound, mono_of_wall_us  # noqa: E402,F401  (for the tests: a check's bound and window)
 from hdrac_tools.launch import socket_stats  # noqa: E402
 from hdrac import (controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
 
@@ -67,14 +70,17 @@ def torque_limits():
 
 
 class Failures:
-    def __init__(self, name):
-        self.name, self.items, self.figures = name, [], {}
+    """The checks and figures of one fault test. check(ok, what, bound=bound(bound_ms, value_ms, (t0, t1)))
+    marks a wall-clock bound (CLOCK_MONOTONIC window; mono_of_wall_us converts log times), whose failure
+    tests/rt-evidence may excuse by a stall of the machine; any other failed check it never excuses."""
 
-    def check(self, ok, what):
-        print(("ok   " if ok else "FAIL ") + what, flush=True)
-        if not ok:
-            self.items.append(what)
-        return ok
+    def __init__(self, name):
+        self.name, self.figures = name, {}
+        self.log = rtevidence.CheckLog()
+        self.items = self.log.failures
+
+    def check(self, ok, what, bound=None):
+        return self.log.check(ok, what, bound)
 
     def figure(self, key, value):
         self.figures[key] = value
@@ -85,11 +91,12 @@ class Failures:
         if out:
             with open(out, "a") as f:
                 f.write(json.dumps({"test": self.name, "figures": self.figures, "failures": self.items}) + "\n")
+        status = self.log.finish_status()
         if self.items:
             print(f"{self.name}: {len(self.items)} check(s) failed:", *self.items, sep="\n  ", flush=True)
-            sys.exit(1)
-        print(f"{self.name}: all checks passed", flush=True)
-        sys.exit(0)
+        elif status == 0:
+            print(f"{self.name}: all checks passed", flush=True)
+        sys.exit(status)
 
 
 class Proc:

@@ -121,20 +121,28 @@ def main():
 
     # --- no stall --------------------------------------------------------------------------------------
     t = [s.utime for s in states]
-    max_gap_ms = max((b - a for a, b in zip(t, t[1:])), default=0) / 1000.0
+    gap_at = max(range(len(t) - 1), key=lambda i: t[i + 1] - t[i], default=None)
+    max_gap_ms = (t[gap_at + 1] - t[gap_at]) / 1000.0 if gap_at is not None else 0.0
     bound_ms = 200.0 if a.mode == "lockstep" else 30.0  # lockstep: the plant resends after 200 ms
-    T.check(max_gap_ms < bound_ms, f"largest gap between genuine states in the log {max_gap_ms:.1f} ms < {bound_ms:g} ms")
+    # in real time the gap is the plant's loop held up: a timing bound (lockstep's never is excused)
+    T.check(max_gap_ms < bound_ms, f"largest gap between genuine states in the log {max_gap_ms:.1f} ms < {bound_ms:g} ms",
+            bound=F.bound(bound_ms, max_gap_ms, (F.mono_of_wall_us(t[gap_at]), F.mono_of_wall_us(t[gap_at + 1])))
+            if a.mode == "realtime" and gap_at is not None else None)
     T.figure("max_state_gap_ms", round(max_gap_ms, 2))
     if a.mode == "realtime":
         # after the first command, a braking state means the plant went 3 periods without a fresh one
         first = next((i for i, s in enumerate(states) if not s.msg.flags & F.FLAG_BRAKING), None)
-        braking = sum(1 for s in states[first:] if s.msg.flags & F.FLAG_BRAKING) if first is not None else -1
+        braked = [s for s in states[first:] if s.msg.flags & F.FLAG_BRAKING] if first is not None else []
         # this shared 2-core VM stalls now and then by 10..130 ms (the soak's log shows them), and the plant
-        # rightly brakes through them: up to 0.5 % of the periods is allowed, and reported
+        # rightly brakes through them (about L / period - 3 periods for a stall of L ms): up to 0.5 % of the
+        # periods is allowed, and reported
         allowed = int(0.005 * len(states))
-        T.figure("braking_periods_after_control_began", braking)
-        T.check(first is not None and 0 <= braking <= allowed,
-                f"real time: braking states after control began: {braking} (tolerated: {allowed})")
+        period_ms = 3.0  # hold.yaml
+        T.figure("braking_periods_after_control_began", len(braked) if first is not None else -1)
+        T.check(first is not None, "real time: control began (a state without braking)")
+        T.check(len(braked) <= allowed, f"real time: braking states after control began: {len(braked)} (tolerated: {allowed})",
+                bound=F.bound((allowed + 3) * period_ms, (len(braked) + 3) * period_ms,
+                              (F.mono_of_wall_us(braked[0].utime), F.mono_of_wall_us(braked[-1].utime)) if braked else (0, 0)))
     else:
         resends = sum(1 for s in states if s.msg.flags & F.FLAG_RESEND)
         T.check(resends == 0, f"lockstep: resent states {resends}")

@@ -64,6 +64,21 @@ def t_us():
     return int(time.time() * 1e6)
 
 
+def mono(us):
+    return F.mono_of_wall_us(us)
+
+
+def rt_window(events):
+    """The CLOCK_MONOTONIC span of logged events (their receive times)."""
+    return (mono(events[0].utime), mono(events[-1].utime)) if events else (time.monotonic(), time.monotonic())
+
+
+def periods_bound(a, allowed, value, window):
+    """In real time, a bound of `allowed` periods (the value in periods too) that a stall of the machine can
+    break; in lockstep none: there a failure is never excused."""
+    return F.bound(allowed * PERIOD_S * 1e3, value * PERIOD_S * 1e3, window) if a.mode == "realtime" else None
+
+
 def split(ev):
     st = [e for e in ev if e.channel == "HDRAC_STATE" and e.msg is not None]
     cm = [e for e in ev if e.channel == "HDRAC_COMMAND" and e.msg is not None]
@@ -104,11 +119,12 @@ def case_plant(T, a, wd, u, scen, log):
         # the watchdog fires at the first tick after 3 periods of silence; both loops wake late by the
         # scheduler's lateness on this non-PREEMPT_RT VM (p99 ~0.35 ms, max several ms: TOOLCHAIN.md, the
         # soak), so 3 periods from the first missing state plus 10 ms of slack, as e2e.watchdog allows
-        bound = 3 * PERIOD_S * 1e3 + 10.0
-        T.check(due_ms <= bound, f"real time: fault {due_ms:.2f} ms after the first missing state <= 3 periods + 10 ms")
+        limit = 3 * PERIOD_S * 1e3 + 10.0
+        T.check(due_ms <= limit, f"real time: fault {due_ms:.2f} ms after the first missing state <= 3 periods + 10 ms",
+                bound=F.bound(limit, due_ms, (mono(last.utime), mono(stale[0].utime))))
     else:
-        bound = 100.0 + 20.0  # the silence bound max(3 periods, 100 ms), plus 20 ms of wake-up slack
-        T.check(detect_ms <= bound, f"lockstep: fault {detect_ms:.1f} ms after the last state <= {bound:g} ms (silence bound + 20 ms)")
+        limit = 100.0 + 20.0  # the silence bound max(3 periods, 100 ms), plus 20 ms of wake-up slack
+        T.check(detect_ms <= limit, f"lockstep: fault {detect_ms:.1f} ms after the last state <= {limit:g} ms (silence bound + 20 ms)")
     # the plant is dead once wait() returned; 2 ms for what was in flight (the log may miss a state or two
     # of a flat-out lockstep run, so "after its last state" is judged by time, not by the logged seq)
     cmds_after = [e for e in cm if t_dead + 2000 < e.utime < t_restart]
@@ -119,9 +135,13 @@ def case_plant(T, a, wd, u, scen, log):
     # answers nearly every state; before it did, two free-running loops left 0.2-19 % unanswered by their
     # random relative phase. In lockstep every state is answered. The first ~20 periods re-lock the phase.
     T.figure("answered_after_restart", f"{len(ans2)}/{len(st2)}")
-    T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)")
+    resumed = rt_window(st2)
+    T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)",
+            bound=periods_bound(a, 0.1 * len(st2), len(st2) - len(ans2), resumed))
     faults_after = [e for e in ss if e.utime > (ans2[0].utime if ans2 else 0) and e.msg.faults]
-    T.check(len(faults_after) == 0, f"no fault in the status once control resumed ({len(faults_after)})")
+    # a stale-state fault after the resume: 3 periods without a state, which a stall of the machine makes
+    T.check(len(faults_after) == 0, f"no fault in the status once control resumed ({len(faults_after)})",
+            bound=periods_bound(a, 3, 3 + len(faults_after), rt_window(faults_after)))
     for e in faults_after[:3]:  # for the reader of a failure: the fault and the states' spacing around it
         near = [s.utime for s in st2 if abs(s.utime - e.utime) < 10_000]
         gaps = [round((b - a) / 1000.0, 2) for a, b in zip(near, near[1:])]
@@ -129,9 +149,13 @@ def case_plant(T, a, wd, u, scen, log):
               f"first new command; state spacing around it (ms): {gaps}")
     if a.mode == "realtime":
         k = next((i for i, e in enumerate(st2) if not e.msg.flags & F.FLAG_BRAKING), None)
-        T.check(k is not None and k <= 5, f"the new plant stopped braking after {k} periods (<= 5)")
-        late = sum(1 for e in st2[(k or 0):] if e.msg.flags & F.FLAG_BRAKING)
-        T.check(late == 0, f"no braking once control resumed ({late} states)")
+        T.check(k is not None and k <= 5, f"the new plant stopped braking after {k} periods (<= 5)",
+                bound=F.bound(5 * PERIOD_S * 1e3, (k if k is not None else len(st2)) * PERIOD_S * 1e3,
+                              rt_window(st2[:(k if k is not None else len(st2)) + 1])))
+        braked = [e for e in st2[(k or 0):] if e.msg.flags & F.FLAG_BRAKING]
+        # the plant brakes after 3 periods without a fresh command: what a stall of the machine makes
+        T.check(not braked, f"no braking once control resumed ({len(braked)} states)",
+                bound=periods_bound(a, 3, 3 + len(braked), rt_window(braked)))
     before = [e for e in cm if e.utime <= last.utime + 5000]
     if before and ans2:
         j = torque_jump(before[-1], ans2[0])
@@ -183,7 +207,8 @@ def case_controller(T, a, wd, u, scen, log):
         T.check(periods <= 3, f"real time: brake engaged {periods} periods after the first missing command (<= 3)")
         # the count of periods above is exact; in wall time the plant's own wake-ups add the scheduler's
         # lateness (several ms at worst on this VM), hence 10 ms of slack as for the fault above
-        T.check(ms <= 3 * PERIOD_S * 1e3 + 10.0, f"real time: brake engaged {ms:.2f} ms after the first missing command (<= 3 periods + 10 ms)")
+        T.check(ms <= 3 * PERIOD_S * 1e3 + 10.0, f"real time: brake engaged {ms:.2f} ms after the first missing command (<= 3 periods + 10 ms)",
+                bound=F.bound(3 * PERIOD_S * 1e3 + 10.0, ms, (mono(last_cmd.utime), mono(brk[0].utime))))
         unbraked = [e for e in gap if e.msg.seq >= brk[0].msg.seq and not e.msg.flags & F.FLAG_BRAKING]
         T.check(len(unbraked) == 0, f"braking held until the restart ({len(unbraked)} unbraked states)")
     else:
@@ -201,9 +226,12 @@ def case_controller(T, a, wd, u, scen, log):
         frac = sum(1 for e in st2a if e.msg.seq in answered) / max(1, len(st2a))
         # (the phase lock: see the plant kill above)
         T.figure("answered_after_restart", f"{frac:.4f}")
-        T.check(frac > 0.9, f"control resumed: {frac:.1%} of the states after the first new command answered (> 90 %)")
-        flagged = sum(1 for e in st2a[5:] if e.msg.flags & (F.FLAG_BRAKING | F.FLAG_RESEND | F.FLAG_FAULT))
-        T.check(flagged == 0, f"no braking/resend/fault 5 periods after the resume ({flagged} states)")
+        T.check(frac > 0.9, f"control resumed: {frac:.1%} of the states after the first new command answered (> 90 %)",
+                bound=periods_bound(a, 0.1 * len(st2a), (1 - frac) * len(st2a), rt_window(st2a)))
+        flagged = [e for e in st2a[5:] if e.msg.flags & (F.FLAG_BRAKING | F.FLAG_RESEND | F.FLAG_FAULT)]
+        # real time: braking after 3 periods without a command (a stall makes it); lockstep: never
+        T.check(not flagged, f"no braking/resend/fault 5 periods after the resume ({len(flagged)} states)",
+                bound=periods_bound(a, 3, 3 + len(flagged), rt_window(flagged)))
         j = torque_jump(last_cmd, cm2[0])
         T.figure("controller_restart_torque_jump_nm", round(j, 4))
         T.check(j <= TORQUE_JUMP_NM, f"torque jump at the resume {j:.4f} N m <= {TORQUE_JUMP_NM} N m")
@@ -251,13 +279,18 @@ def case_stop(T, a, wd, u, scen, log):
     missed = ov1 - ov0
     expect = 1.0 / PERIOD_S
     T.figure("overruns_counted_for_1s_stop", missed)
-    T.check(abs(missed - expect) <= 0.1 * expect, f"the stop counted as {missed} overruns (1 s / period = {expect:.0f}, +-10 %)")
+    # fewer is a counting bug; more, the stall of the machine on top of the stop
+    T.check(missed >= 0.9 * expect, f"the stop counted as {missed} overruns (1 s / period = {expect:.0f}, -10 %)")
+    T.check(missed <= 1.1 * expect, f"the stop counted as {missed} overruns (1 s / period = {expect:.0f}, +10 %)",
+            bound=F.bound(0.1 * expect * PERIOD_S * 1e3, (missed - expect) * PERIOD_S * 1e3,
+                          (mono(t_stop), mono(st[-1].utime if st else t_cont))))
     stale_cmds = [e for e in woke if e.msg.state_seq < brk[-1].msg.seq - 32]
     T.figure("commands_answering_states_older_than_32_periods_after_wake", len(stale_cmds))
     T.check(len(stale_cmds) == 0, f"no command answering a state from before the stop ({len(stale_cmds)})")
     st_after = [e for e in st if e.utime > woke[0].utime]
-    flagged = sum(1 for e in st_after[5:] if e.msg.flags & F.FLAG_BRAKING)
-    T.check(flagged == 0, f"no braking 5 periods after the first command after waking ({flagged} states)")
+    braked = [e for e in st_after[5:] if e.msg.flags & F.FLAG_BRAKING]
+    T.check(not braked, f"no braking 5 periods after the first command after waking ({len(braked)} states)",
+            bound=F.bound(3 * PERIOD_S * 1e3, (3 + len(braked)) * PERIOD_S * 1e3, rt_window(braked)))
 
 
 def case_launcher(T, a, wd, u, scen, log):

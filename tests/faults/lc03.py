@@ -23,6 +23,8 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
 
+PERIOD_MS = 3.0  # hold.yaml
+
 
 def main():
     ap = argparse.ArgumentParser()
@@ -71,16 +73,23 @@ def main():
     T.figure("braking_during_burst", sum(1 for e in during if e.msg.flags & F.FLAG_BRAKING))
     t_last = st[-1].utime if st else 0
     after = [e for e in st if e.utime > max(t_end + 300_000, t_last - 1_000_000)]
-    frac = sum(1 for e in after if e.msg.seq in answered) / max(1, len(after))
-    T.check(len(after) > 100 and frac >= 0.95, f"after the garbage: {frac:.1%} of {len(after)} states answered (>= 95 %)")
+    unanswered = sum(1 for e in after if e.msg.seq not in answered)
+    frac = 1 - unanswered / max(1, len(after))
+    window = (F.mono_of_wall_us(after[0].utime), F.mono_of_wall_us(after[-1].utime)) if after else (0, 0)
+    T.check(len(after) > 100, f"after the garbage: {len(after)} states (> 100)")
+    T.check(frac >= 0.95, f"after the garbage: {frac:.1%} of {len(after)} states answered (>= 95 %)",
+            bound=F.bound(0.05 * len(after) * PERIOD_MS, unanswered * PERIOD_MS, window))
     # a stall of this shared VM (10..130 ms seen) makes the plant brake and the controller report a stale
-    # state for a few periods whatever the input: up to 2 % of the second after the garbage is tolerated
+    # state for a few periods whatever the input (about L / period - 3 of them for a stall of L ms): up to
+    # 2 % of the second after the garbage is tolerated
     allowed = int(0.02 * len(after))
     brk = sum(1 for e in after if e.msg.flags & F.FLAG_BRAKING)
-    T.check(brk <= allowed, f"after the garbage: {brk} braking states (tolerated: {allowed})")
+    T.check(brk <= allowed, f"after the garbage: {brk} braking states (tolerated: {allowed})",
+            bound=F.bound((allowed + 3) * PERIOD_MS, (brk + 3) * PERIOD_MS, window))
     # up to the plant's last state: after it the plant is stopped (first) and the controller rightly says so
-    flt = sum(1 for e in ss if after[0].utime < e.utime <= t_last and e.msg.faults) if after else -1
-    T.check(0 <= flt <= allowed, f"after the garbage: {flt} statuses with a fault (tolerated: {allowed})")
+    flt = sum(1 for e in ss if after[0].utime < e.utime <= t_last and e.msg.faults) if after else 0
+    T.check(flt <= allowed, f"after the garbage: {flt} statuses with a fault (tolerated: {allowed})",
+            bound=F.bound((allowed + 3) * PERIOD_MS, (flt + 3) * PERIOD_MS, window))
     T.finish()
 
 

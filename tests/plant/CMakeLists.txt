@@ -8,10 +8,19 @@ hdrac_check_suites(test_plant_sim angles accuracy drift trajectory step_time ini
 add_executable(plant_testctl plant_testctl.cpp)
 target_link_libraries(plant_testctl PRIVATE hdrac_runtime hdrac_robot)
 
+# (the realtime_* cases run under tests/rt-evidence: plant_testctl and check_log.py mark their timing bounds)
 foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once validate_clip validate_reject realtime_stale realtime_rates realtime_logged lockstep_logged prefix cli)
   hdrac_next_port(port)
+  set(rt "")
+  set(labels e2e)
+  set(timeout 120)
+  if(case MATCHES "^realtime_")
+    hdrac_rt_evidence(rt plant.e2e.${case})
+    set(labels "e2e;realtime")
+    set(timeout 240)  # room for the one rerun an excused failure gets
+  endif()
   add_test(NAME plant.e2e.${case}
-    COMMAND ${HDRAC_NETNS_RUN} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.sh ${case})
-  set_tests_properties(plant.e2e.${case} PROPERTIES LABELS "e2e" TIMEOUT 120 ENVIRONMENT
+    COMMAND ${rt} ${HDRAC_NETNS_RUN} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.sh ${case})
+  set_tests_properties(plant.e2e.${case} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout} ENVIRONMENT
     "PLANT=$<TARGET_FILE:hdrac-plant>;CTL=$<TARGET_FILE:plant_testctl>;SRC=${CMAKE_SOURCE_DIR};URL=udpm://239.255.76.67:${port}?ttl=0;WORK=${CMAKE_CURRENT_BINARY_DIR}/e2e/${case};LCM_LOGGER=${HDRAC_LCM_LOGGER};PYTHON=${HDRAC_VENV}/bin/python;LCMTYPES_PY=${CMAKE_BINARY_DIR}/lcmtypes")
 endforeach()

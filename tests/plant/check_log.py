@@ -4,16 +4,22 @@ HDRAC_PLANT_STATUS after every state. Usage: check_log.py LOG PERIOD_S MIN_SECON
 With --lockstep: utime is simulation time (seq * period exactly), and HDRAC_CONFIG comes at utime 0 and at
 the first state at or after every whole simulated second."""
 import json
+import os
 import statistics
 import sys
 
 import lcm
 from hdrac import config_t, joint_state_t, plant_status_t
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+import rtevidence  # noqa: E402
 
-def fail(msg):
-    print(f"check_log: FAIL: {msg}", file=sys.stderr)
-    sys.exit(1)
+
+def fail(msg, bound=None):
+    """The first failed check ends the run; a timing bound (rtevidence.bound) says so for tests/rt-evidence."""
+    log = rtevidence.CheckLog()
+    log.check(False, f"check_log: {msg}", bound)
+    sys.exit(log.finish_status())
 
 
 log, period, min_s = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
@@ -52,9 +58,12 @@ else:
     if abs(med - period) > 0.1 * period:
         fail(f"median state period {med * 1e3:.3f} ms, configured {period * 1e3:.3f} ms")
     # utime in real time is the wall clock (epoch microseconds), close to the logger's receive time.
-    skew = max(abs(ev_t - s.utime) for ev_t, s in states) * 1e-6
+    # the logger held up by a stall of the machine receives late: a timing bound
+    ev_t, s = max(states, key=lambda x: abs(x[0] - x[1].utime))
+    skew = abs(ev_t - s.utime) * 1e-6
     if skew > 0.05:
-        fail(f"state utime differs from the receive time by {skew:.3f} s")
+        w = (rtevidence.mono_of_wall_us(min(ev_t, s.utime)), rtevidence.mono_of_wall_us(max(ev_t, s.utime)))
+        fail(f"state utime differs from the receive time by {skew:.3f} s", rtevidence.bound(50, skew * 1e3, w))
 if len(statuses) < len(states) - 2:
     fail(f"{len(statuses)} plant statuses for {len(states)} states")
 if not all(c.source == "plant" for _, c in configs):

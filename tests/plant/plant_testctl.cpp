@@ -55,6 +55,29 @@ void fail(const char* fmt, ...) {
   std::exit(1);
 }
 
+// A failed timing bound (tests/support/rtevidence.py): the FAIL line, the rt-bound line with the bound, the
+// value (ms) and the CLOCK_MONOTONIC window it was measured over, and the run's summary (this is its only
+// failure: fail and fail_bound exit). tests/rt-evidence may excuse it by a stall of the machine.
+[[noreturn]] void fail_bound(double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns, const char* fmt, ...)
+    __attribute__((format(printf, 5, 6)));
+void fail_bound(double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns, const char* fmt, ...) {
+  char what[512];
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(what, sizeof what, fmt, ap);
+  va_end(ap);
+  std::string json;
+  for (const char* p = what; *p; ++p) {
+    if (*p == '"' || *p == '\\') json += '\\';
+    json += *p;
+  }
+  std::fprintf(stderr, "plant_testctl: FAIL: %s\n", what);
+  std::fprintf(stderr, "rt-bound {\"check\": \"%s\", \"bound_ms\": %.3f, \"value_ms\": %.3f, \"window\": [%.6f, %.6f]}\n",
+               json.c_str(), bound_ms, value_ms, t0_ns * 1e-9, t1_ns * 1e-9);
+  std::fprintf(stderr, "rt-checks {\"failed\": 1, \"bounds\": 1}\n");
+  std::exit(1);
+}
+
 struct Client {
   common::Bus& bus;
   const robot::Model& model;
@@ -346,6 +369,7 @@ int run_stale(Client& c, int stale_periods) {
   const double T1 = 1.0, T2 = 0.5, T3 = 0.7;
   const int64_t t0 = mono_ns();
   int64_t last_answered = -1, silent_since = 0, first_brake = -1, brake_wall = 0, resume_seq = -1, release = -1;
+  int64_t t_resume = 0;  // CLOCK_MONOTONIC ns of the first answer after the silence
   int64_t spurious = 0, spurious_events = 0, states = 0, answered_phase1 = 0, answered = 0;
   bool was_braking = true;
   double qd_end_silence = 1e9, qd_at_silence = 0;
@@ -375,7 +399,10 @@ int run_stale(Client& c, int stale_periods) {
       }
       qd_end_silence = c.qd().cwiseAbs().maxCoeff();
     } else if (t < T1 + T2 + T3) {
-      if (resume_seq < 0) resume_seq = c.st.seq;
+      if (resume_seq < 0) {
+        resume_seq = c.st.seq;
+        t_resume = mono_ns();
+      }
       if (!braking && release < 0 && resume_seq >= 0 && c.st.seq > resume_seq) release = c.st.seq;
       c.answer();
       ++answered;
@@ -392,17 +419,30 @@ int run_stale(Client& c, int stale_periods) {
               (long long)states, (long long)last_answered, (long long)first_brake, (long long)(first_brake - last_answered),
               brake_wall * 1e-6, qd_at_silence, qd_end_silence, (long long)resume_seq, (long long)release, (long long)spurious, (long long)spurious_events,
               (long long)c.ps.stale_events, (long long)c.ps.overruns, c.ps.max_lateness_ns * 1e-6, c.ps.max_step_ns * 1e-3);
-  if (answered_phase1 < int64_t(0.5 * T1 / period)) fail("only %lld states in the first second", (long long)answered_phase1);
+  const int64_t t_end = mono_ns();
+  // a stall of the machine takes states (periods) from the plant: timing bounds, in ms of periods
+  if (answered_phase1 < int64_t(0.5 * T1 / period))
+    fail_bound(0.5 * T1 * 1e3, (T1 / period - double(answered_phase1)) * period * 1e3, t0, t0 + int64_t(T1 * 1e9),
+               "only %lld states in the first second", (long long)answered_phase1);
   if (first_brake < 0) fail("the plant never braked");
   if (first_brake - last_answered > stale_periods + 2)
     fail("braking began %lld states after the last answer (stale_periods %d)", (long long)(first_brake - last_answered), stale_periods);
-  if (brake_wall > int64_t((stale_periods + 2) * period * 1e9) + 30'000'000) fail("braking began %.1f ms after the last answer", brake_wall * 1e-6);
+  const int64_t brake_bound_ns = int64_t((stale_periods + 2) * period * 1e9) + 30'000'000;
+  if (brake_wall > brake_bound_ns)
+    fail_bound(brake_bound_ns * 1e-6, brake_wall * 1e-6, silent_since, silent_since + brake_wall,
+               "braking began %.1f ms after the last answer (<= stale_periods + 2 periods + 30 ms)", brake_wall * 1e-6);
   if (qd_end_silence > 1e-3) fail("the brake left |qd| = %g rad/s", qd_end_silence);
   if (c.move && qd_at_silence < 0.3) fail("the arm was not moving when the commands stopped (|qd| %g)", qd_at_silence);
   // Release: the first fresh command acts at the plant's next tick; allow LCM's latency on top (2 ms).
   const int64_t release_bound = 2 + int64_t(std::ceil(2e-3 / period));
-  if (release < 0 || release - resume_seq > release_bound) fail("brake released at %lld, answers resumed at %lld", (long long)release, (long long)resume_seq);
-  if (spurious > answered / 10) fail("%lld spurious braking states of %lld answered", (long long)spurious, (long long)answered);
+  if (release < 0 || release - resume_seq > release_bound)
+    fail_bound(double(release_bound) * period * 1e3, double(release < 0 ? states : release - resume_seq) * period * 1e3, t_resume,
+               t_end, "brake released at %lld, answers resumed at %lld (<= %lld states)", (long long)release,
+               (long long)resume_seq, (long long)release_bound);
+  // spurious braking: the plant went stale_periods without a fresh command while we answered (a stall)
+  if (spurious > answered / 10)
+    fail_bound(double(answered / 10 + stale_periods) * period * 1e3, double(spurious + stale_periods) * period * 1e3, t0, t_end,
+               "%lld spurious braking states of %lld answered (<= 10 %%)", (long long)spurious, (long long)answered);
   // One stale event for the silence, plus one per spurious episode (the count may lag the last state by one).
   if (c.ps.stale_events < 1 || c.ps.stale_events > 2 + spurious_events)
     fail("stale_events %lld (spurious episodes %lld)", (long long)c.ps.stale_events, (long long)spurious_events);
