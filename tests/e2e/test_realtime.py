@@ -68,5 +68,9 @@ else:
     check(dist < 1e-3, "HDRAC comes to rest within 1 mm of the boundary point nearest the target")
     check(m["joint_speed_rms_last_1s_rad_s"] < 0.02, "joint-speed RMS over the last second below 0.02 rad/s")
 rc, out, text = replay(log)
-check(rc == 0 and out.get("compared", 0) > 0.85 * periods, f"the real-time log replays bit for bit ({text.strip()[:160]})")
+check(rc == 0, f"the real-time log replays bit for bit ({text.strip()[:160]})")
+# (commands whose state a stall of the machine took from the log are not compared)
+compared = out.get("compared", 0)
+check(compared > 0.85 * periods, f"the replay compared more than 85 % of the {periods:.0f} periods: {compared}",
+      bound=bound(0.15 * periods * period_ms, (periods - compared) * period_ms, run))
 finish()

@@ -8,15 +8,28 @@ import os
 import subprocess
 import time
 
+import lcm
+
 from e2e import HDRAC, ROOT, URL, bound, check, finish, log_metrics, mono_of_wall_us, replay, workdir
 from hdrac_tools import logread
 
 d = workdir("target")
 log = f"{d}/example4-target.lcmlog"
+heard = []
+lc = lcm.LCM(URL)
+lc.subscribe("HDRAC_STATUS", lambda ch, data: heard.append(time.monotonic()))
 run = subprocess.Popen([HDRAC, "launch", os.path.join(ROOT, "scenarios", "example4.yaml"), "--realtime",
                         "--duration", "4", "--log", log, "--lcm-url", URL, "-q"],
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-time.sleep(2.0)  # the launcher's start (logger, controller, plant) takes ~0.5 s; the arm is settling
+# The targets go out 1.5 s into the run (the arm is settling): counted from the controller's first status,
+# since the launcher's start (logger, controller, plant: ~0.5 s) takes longer on a busy machine, and a target
+# sent before the controller and the logger listen is lost.
+end = time.monotonic() + 60
+while not heard and time.monotonic() < end and run.poll() is None:
+    lc.handle_timeout(50)
+check(bool(heard), "the controller's status is heard (the run started)")
+if heard:
+    time.sleep(max(0.0, heard[0] + 1.5 - time.monotonic()))
 new = (0.0, 0.25, 0.8)
 
 
