@@ -56,11 +56,20 @@ t_stop = time.monotonic()
 time.sleep(0.5)
 with lock:
     mark = len(events)
-t_restart = time.monotonic()
 plant2 = subprocess.Popen([os.path.join(BIN, "hdrac-plant"), *common])
-time.sleep(1.0)
-plant2.send_signal(signal.SIGTERM)
+# The new plant runs 1 s from its first state (its start-up, at normal priority until it has loaded the
+# model, took over 1 s on a busy machine).
+t_restart = None
+deadline = time.monotonic() + 30
+while t_restart is None and time.monotonic() < deadline and plant2.poll() is None:
+    time.sleep(0.01)
+    with lock:
+        t_restart = next((t for t, ch, m in events[mark:] if ch == "HDRAC_STATE"), None)
+check(t_restart is not None, "the new plant published a state")
+t_restart = t_restart or time.monotonic()
+time.sleep(max(0.0, t_restart + 1.0 - time.monotonic()))
 t_end = time.monotonic()
+plant2.send_signal(signal.SIGTERM)
 plant2.wait(timeout=10)
 ctl.send_signal(signal.SIGTERM)
 rc = ctl.wait(timeout=10)
@@ -109,8 +118,8 @@ if faults:
 check(not cmds_after_fault, f"no command after the fault ({len(cmds_after_fault)} seen)")
 
 after = ev[mark:]
-cmds2 = [m for t, ch, m in after if ch == "HDRAC_COMMAND"]
-stat2 = [m for t, ch, m in after if ch == "HDRAC_STATUS"]
+cmds2 = [m for t, ch, m in after if ch == "HDRAC_COMMAND" and t <= t_end]
+stat2 = [m for t, ch, m in after if ch == "HDRAC_STATUS" and t <= t_end]
 # the new plant starts and publishes within the second; a stall of the machine takes periods from it
 check(len(cmds2) > 800, f"control resumed with the new plant ({len(cmds2)} commands in 1 s, > 800)",
       bound=bound(200 * PERIOD * 1e3, (1000 - len(cmds2)) * PERIOD * 1e3, (t_restart, t_end)))
