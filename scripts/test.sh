@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Runs the whole ctest suite: first everything that does not time real daemons over LCM, two at a time;
-# then the end-to-end, fault and benchmark tests one at a time, because on a 2-core machine a real-time
-# run or a lockstep pair at full speed beside another such test starves the other one's lcm-logger and
-# loops of CPU. Tests that use LCM put themselves into a private network namespace (tests/netns-run).
+# then the end-to-end, fault, benchmark and other real-time tests one at a time, because on a 2-core
+# machine a real-time run or a lockstep pair at full speed beside another such test starves the other
+# one's lcm-logger and loops of CPU. Tests that use LCM put themselves into a private network namespace (tests/netns-run).
 # ctest repeats nothing. The real-time tests (label realtime) run under tests/rt-evidence, beside a record
 # of the machine's own stalls: a failure is excused, and that test run once more, only when every failed
 # check was a timing bound and a stall longer than the bound overlapped it. The excused failures are listed
@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 start=$(date +%s)
 report=build/rt-evidence.jsonl  # tests/CMakeLists.txt: HDRAC_RT_EVIDENCE_REPORT
 : >"$report"
-serial='e2e|faults|bench'
+serial='e2e|faults|bench|realtime'
 ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|$serial" "$@"
 parallel_rc=$?
 ctest --test-dir build --output-on-failure --timeout 1200 -L "$serial" -LE soak "$@"

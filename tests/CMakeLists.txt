@@ -15,7 +15,7 @@ endfunction()
 
 # Every Check program runs its suites through hdrac_check_main (support/check_main.h): a selection that
 # runs no test fails.
-add_library(hdrac_check_main STATIC support/check_main.c)
+add_library(hdrac_check_main STATIC support/check_main.c support/rt_bound.c)
 target_include_directories(hdrac_check_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(hdrac_check_main PUBLIC PkgConfig::CHECK)
 
@@ -50,9 +50,11 @@ function(hdrac_rt_evidence var name)
   set(${var} ${HDRAC_RT_EVIDENCE_RUN} --name ${name} ${ARGN} -- PARENT_SCOPE)
 endfunction()
 
+add_executable(check_bound_fixture support/check_bound_fixture.c)
+target_link_libraries(check_bound_fixture PRIVATE hdrac_check_main)
 add_test(NAME rt_evidence.rules COMMAND ${HDRAC_VENV}/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/support/test_rtevidence.py)
-set_tests_properties(rt_evidence.rules PROPERTIES LABELS unit TIMEOUT 120
-  ENVIRONMENT "HDRAC_STALL_PROBE=$<TARGET_FILE:stall_probe>;PYTHONDONTWRITEBYTECODE=1")
+set_tests_properties(rt_evidence.rules PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT
+  "HDRAC_STALL_PROBE=$<TARGET_FILE:stall_probe>;HDRAC_CHECK_BOUND_FIXTURE=$<TARGET_FILE:check_bound_fixture>;PYTHONDONTWRITEBYTECODE=1")
 
 add_subdirectory(robot)
 add_subdirectory(config)

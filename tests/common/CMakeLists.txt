@@ -2,9 +2,16 @@
 # network namespace on its own port.
 add_executable(test_runtime test_runtime.cpp)
 target_link_libraries(test_runtime PRIVATE hdrac_runtime PkgConfig::CHECK)
-hdrac_check_suites(test_runtime cli rate_loop phase_lock queue codec shutdown)
+hdrac_check_suites(test_runtime cli rate_loop phase_lock queue codec)
 
+# shutdown and bus hold waits to wall-clock bounds (hdrac_ck_assert_bound): label realtime, so they run in
+# the serial phase of make test, under rt-evidence.
+hdrac_rt_evidence(rt test_runtime.shutdown)
+add_test(NAME test_runtime.shutdown COMMAND ${rt} $<TARGET_FILE:test_runtime>)
+set_tests_properties(test_runtime.shutdown PROPERTIES ENVIRONMENT "CK_RUN_SUITE=shutdown" LABELS "unit;realtime"
+  TIMEOUT 120)
 hdrac_next_port(port)
-add_test(NAME test_runtime.bus COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
+hdrac_rt_evidence(rt test_runtime.bus)
+add_test(NAME test_runtime.bus COMMAND ${rt} ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
 set_tests_properties(test_runtime.bus PROPERTIES ENVIRONMENT
-  "CK_RUN_SUITE=bus;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)
+  "CK_RUN_SUITE=bus;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm;realtime" TIMEOUT 240)

@@ -2,6 +2,7 @@
 // bursted, lateness), the receive queue (bounds and drop counts), the joint-message codec (hostile
 // num_joints, fingerprints, truncation), stop handling, and the LCM bus end to end (in a netns).
 #include "check_main.h"
+#include <sched.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -293,8 +294,18 @@ START_TEST(codec_rejects_hostile_packets) {
 }
 END_TEST
 
+// The timed tests (shutdown, bus) run at the daemons' SCHED_FIFO priority when permitted: there a wait
+// longer than its bound means the machine stalled, which the stall record of tests/rt-evidence (a probe at
+// that priority) shows.
+static void at_the_daemons_priority() {
+  sched_param sp = {};
+  sp.sched_priority = 80;
+  sched_setscheduler(0, SCHED_FIFO, &sp);
+}
+
 // ---- shutdown -------------------------------------------------------------------------------------------
 START_TEST(sigterm_interrupts_the_loop) {
+  at_the_daemons_priority();
   ck_assert(install_stop_handlers());
   ck_assert(!stop_requested());
   RateLoop loop(500'000'000);  // 0.5 s period
@@ -310,10 +321,12 @@ START_TEST(sigterm_interrupts_the_loop) {
   its.it_value = to_timespec(20'000'000);
   timer_settime(tm, 0, &its, nullptr);
   RateLoop::Tick tk = loop.wait();
+  const int64_t woke = mono_ns();
   ck_assert(tk.interrupted);
   ck_assert(stop_requested());
   ck_assert_int_eq(stop_signal(), SIGTERM);
-  ck_assert_int_lt(mono_ns() - t, 200'000'000);
+  hdrac_ck_assert_bound(woke - t < 200'000'000, 200.0, (woke - t) * 1e-6, t, woke,
+                        "the SIGTERM 20 ms in ends the wait within 200 ms: %.1f ms", (woke - t) * 1e-6);
   char c;
   ck_assert_int_eq(read(stop_fd(), &c, 1), 1);  // the self-pipe got its byte
 }
@@ -321,6 +334,7 @@ END_TEST
 
 // ---- bus (real LCM, private namespace) -------------------------------------------------------------------
 START_TEST(bus_round_trip_prefix_and_bad_packets) {
+  at_the_daemons_priority();
   const char* url = getenv("HDRAC_TEST_LCM_URL");
   ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
   Bus a(url, "P1_"), b(url, "P2_");
@@ -371,13 +385,16 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
   ck_assert_int_eq(a.handle_until(t + 30'000'000), 0);
   const int64_t dt = mono_ns() - t;
   ck_assert_int_ge(dt, 29'000'000);
-  ck_assert_int_lt(dt, 80'000'000);
+  hdrac_ck_assert_bound(dt < 80'000'000, 80.0, dt * 1e-6, t, t + dt,
+                        "handle_until(now + 30 ms) returns within 80 ms: %.1f ms", dt * 1e-6);
   // ... and returns at once on a stop request.
   install_stop_handlers();
   request_stop();
   const int64_t t2 = mono_ns();
   ck_assert_int_eq(a.handle_until(t2 + 1'000'000'000), 0);
-  ck_assert_int_lt(mono_ns() - t2, 50'000'000);
+  const int64_t dt2 = mono_ns() - t2;
+  hdrac_ck_assert_bound(dt2 < 50'000'000, 50.0, dt2 * 1e-6, t2, t2 + dt2,
+                        "handle_until returns within 50 ms of a stop request: %.1f ms", dt2 * 1e-6);
 }
 END_TEST
 

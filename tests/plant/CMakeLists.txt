@@ -5,7 +5,8 @@ add_executable(test_plant_sim test_plant_sim.cpp)
 target_link_libraries(test_plant_sim PRIVATE hdrac_plant_sim hdrac_config PkgConfig::CHECK PkgConfig::ODE)
 hdrac_check_suites(test_plant_sim angles accuracy drift trajectory step_time initial features validate no_alloc)
 
-add_executable(plant_testctl plant_testctl.cpp)
+add_executable(plant_testctl plant_testctl.cpp ${CMAKE_SOURCE_DIR}/tests/support/rt_bound.c)
+target_include_directories(plant_testctl PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(plant_testctl PRIVATE hdrac_runtime hdrac_robot)
 
 # (the realtime_* cases run under tests/rt-evidence: plant_testctl and check_log.py mark their timing bounds)

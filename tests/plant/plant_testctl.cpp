@@ -27,6 +27,8 @@
 #include <hdrac/plant_status_t.hpp>
 #include <hdrac/robot/model.hpp>
 
+#include "rt_bound.h"
+
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -55,9 +57,9 @@ void fail(const char* fmt, ...) {
   std::exit(1);
 }
 
-// A failed timing bound (tests/support/rtevidence.py): the FAIL line, the rt-bound line with the bound, the
-// value (ms) and the CLOCK_MONOTONIC window it was measured over, and the run's summary (this is its only
-// failure: fail and fail_bound exit). tests/rt-evidence may excuse it by a stall of the machine.
+// A failed timing bound: the FAIL line, the rt-bound line with the bound, the value (ms) and the
+// CLOCK_MONOTONIC window it was measured over, and the run's summary (tests/support/rt_bound.h; this is its
+// only failure: fail and fail_bound exit). tests/rt-evidence may excuse it by a stall of the machine.
 [[noreturn]] void fail_bound(double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns, const char* fmt, ...)
     __attribute__((format(printf, 5, 6)));
 void fail_bound(double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns, const char* fmt, ...) {
@@ -66,15 +68,9 @@ void fail_bound(double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns, 
   va_start(ap, fmt);
   std::vsnprintf(what, sizeof what, fmt, ap);
   va_end(ap);
-  std::string json;
-  for (const char* p = what; *p; ++p) {
-    if (*p == '"' || *p == '\\') json += '\\';
-    json += *p;
-  }
   std::fprintf(stderr, "plant_testctl: FAIL: %s\n", what);
-  std::fprintf(stderr, "rt-bound {\"check\": \"%s\", \"bound_ms\": %.3f, \"value_ms\": %.3f, \"window\": [%.6f, %.6f]}\n",
-               json.c_str(), bound_ms, value_ms, t0_ns * 1e-9, t1_ns * 1e-9);
-  std::fprintf(stderr, "rt-checks {\"failed\": 1, \"bounds\": 1}\n");
+  hdrac_print_rt_bound(stderr, what, bound_ms, value_ms, t0_ns, t1_ns);
+  hdrac_print_rt_checks(stderr, 1, 1);
   std::exit(1);
 }
 

@@ -1,10 +1,14 @@
 #include "check_main.h"
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "rt_bound.h"
+
 enum { kMaxSuites = 64 };
+static const char kBoundMark[] = "[timing bound] ";
 static struct {
   const char* name;
   Suite* suite;
@@ -21,6 +25,27 @@ Suite* hdrac_suite_create(const char* name) {
   g_suites[g_count].suite = s;
   ++g_count;
   return s;
+}
+
+void hdrac_bound_failed(const char* file, int line, double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns,
+                        const char* fmt, ...) {
+  char what[512];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(what, sizeof what, fmt, ap);
+  va_end(ap);
+  hdrac_print_rt_bound(stdout, what, bound_ms, value_ms, t0_ns, t1_ns);
+  _ck_assert_failed(file, line, "Failed", "%s%s", kBoundMark, what);
+}
+
+/* How many of the runner's failures are timing bounds (their message carries the mark). */
+static int bound_failures(SRunner* sr, int failed) {
+  TestResult** tr = srunner_failures(sr);
+  int n = 0;
+  for (int i = 0; i < failed; ++i)
+    if (tr_rtype(tr[i]) == CK_FAILURE && strncmp(tr_msg(tr[i]), kBoundMark, sizeof kBoundMark - 1) == 0) ++n;
+  free(tr);
+  return n;
 }
 
 static void list_suites(FILE* f) {
@@ -60,6 +85,7 @@ int hdrac_check_main(void) {
   }
   srunner_run_all(sr, CK_NORMAL);
   const int ran = srunner_ntests_run(sr), failed = srunner_ntests_failed(sr);
+  if (failed) hdrac_print_rt_checks(stdout, failed, bound_failures(sr, failed));
   srunner_free(sr);
   if (ran == 0) {
     fprintf(stderr, "FAIL: no test ran (CK_RUN_SUITE=%s CK_RUN_CASE=%s CK_INCLUDE_TAGS=%s CK_EXCLUDE_TAGS=%s)\n",

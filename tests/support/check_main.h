@@ -7,6 +7,7 @@
 #define HDRAC_TESTS_CHECK_MAIN_H
 
 #include <check.h>
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -15,8 +16,17 @@ extern "C" {
 /* suite_create(name), recorded for hdrac_check_main; `name` must outlive the run (a literal). */
 Suite* hdrac_suite_create(const char* name);
 
-/* Runs the recorded suites; returns main's exit status (EXIT_SUCCESS or EXIT_FAILURE). */
+/* Runs the recorded suites; returns main's exit status (EXIT_SUCCESS or EXIT_FAILURE). When tests failed, it
+ * prints the rt-checks summary: how many failed, and how many of those were timing bounds. */
 int hdrac_check_main(void);
+
+/* A timing check inside a test: when `cond` is false, prints the rt-bound line (the bound and the value in
+ * ms, the CLOCK_MONOTONIC window in ns; tests/support/rt_bound.h) and fails the test with the message, marked
+ * as a bound. tests/rt-evidence may excuse such a failure by a stall of the machine; any other never. */
+#define hdrac_ck_assert_bound(cond, bound_ms, value_ms, t0_ns, t1_ns, ...) \
+  ((cond) ? (void)0 : hdrac_bound_failed(__FILE__, __LINE__, (bound_ms), (value_ms), (t0_ns), (t1_ns), __VA_ARGS__))
+void hdrac_bound_failed(const char* file, int line, double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns,
+                        const char* fmt, ...) CK_ATTRIBUTE_NORETURN CK_ATTRIBUTE_FORMAT(printf, 7, 8);
 
 #ifdef __cplusplus
 }

@@ -169,6 +169,7 @@ class ProbeBinary(unittest.TestCase):
             os.kill(p.pid, signal.SIGSTOP)
             time.sleep(0.06)
             os.kill(p.pid, signal.SIGCONT)
+            t_cont = time.monotonic()
             time.sleep(0.2)
             p.send_signal(signal.SIGTERM)
             self.assertEqual(p.wait(10), 0)
@@ -179,8 +180,38 @@ class ProbeBinary(unittest.TestCase):
         held = [s for s in pr.stalls if s.ms >= 50]
         self.assertEqual(len({s.cpu for s in held}), cpus, pr.stalls)
         for s in held:
-            self.assertLess(abs(s.start - t_stop), 0.02, s)  # the deadline missed right after the stop
+            self.assertTrue(t_stop - 0.002 <= s.start <= t_cont, (s, t_stop, t_cont))  # a deadline missed while stopped
         self.assertGreater(int(pr.info["wakeups"]), cpus * 300)
+
+
+class CheckPrograms(unittest.TestCase):
+    """A Check program's timing bound (hdrac_ck_assert_bound) and its summary, from hdrac_check_main."""
+
+    def run_suite(self, suite):
+        fixture = os.environ.get("HDRAC_CHECK_BOUND_FIXTURE", os.path.join(os.path.dirname(PROBE), "check_bound_fixture"))
+        r = subprocess.run([fixture], env=dict(os.environ, CK_RUN_SUITE=suite), capture_output=True, text=True, timeout=60)
+        return r.returncode, (r.stdout + r.stderr).splitlines()
+
+    def test_a_failed_bound(self):
+        rc, lines = self.run_suite("bound")
+        bounds, summaries, _ = R.parse_output(lines)
+        self.assertEqual(rc, 1)
+        self.assertEqual(len(bounds), 1, lines)
+        self.assertEqual((bounds[0].check, bounds[0].bound_ms, bounds[0].value_ms), ('the "fault" came 25.5 ms late', 14.0, 25.5))
+        self.assertAlmostEqual(bounds[0].t1 - bounds[0].t0, 0.0255, places=6)
+        self.assertEqual(summaries, [{"failed": 1, "bounds": 1}])
+        stall = (0, bounds[0].t0 + 0.001, 30.0)
+        self.assertTrue(R.decide(rc, lines, probe(stall), 1).excused)
+
+    def test_a_failed_assertion_is_no_bound(self):
+        rc, lines = self.run_suite("plain")
+        self.assertEqual(rc, 1)
+        self.assertEqual(R.parse_output(lines)[:2], ([], [{"failed": 1, "bounds": 0}]))
+        self.assertFalse(R.decide(rc, lines, probe((0, 0.0, 1e9)), 1).excused)
+
+    def test_passing_prints_no_summary(self):
+        rc, lines = self.run_suite("pass")
+        self.assertEqual((rc, R.parse_output(lines)[:2]), (0, ([], [])))
 
 
 FAKE_TEST = textwrap.dedent("""\
@@ -195,6 +226,8 @@ FAKE_TEST = textwrap.dedent("""\
         f.write(str(n))
     c = R.CheckLog()
     t = time.monotonic()
+    with open({window!r}, "w") as f:
+        f.write("%.6f" % (t - 0.01))
     passes_on = int(sys.argv[1])
     c.check(n >= passes_on, "the fault came in time", bound=R.bound(20, 35, (t - 0.01, t)))
     if sys.argv[2] == "other":
@@ -202,19 +235,22 @@ FAKE_TEST = textwrap.dedent("""\
     sys.exit(c.finish_status())
 """)
 
-# a stand-in for stall_probe: ready at once; on SIGTERM writes one stall of STALL_MS from its start
+# a stand-in for stall_probe: ready at once; on SIGTERM writes one stall of STALL_MS from the start of the
+# fake test's window (the file it wrote), wherever the test's run fell on a busy machine
 FAKE_PROBE = textwrap.dedent("""\
     #!{python}
     import signal, sys, time
     out = sys.argv[sys.argv.index("--out") + 1]
-    t0 = time.monotonic() - 1
+    t0 = time.monotonic()
     signal.pthread_sigmask(signal.SIG_BLOCK, [signal.SIGTERM])
     print("ready policy=fifo priority=80 cpus=1", flush=True)
     signal.sigwait([signal.SIGTERM])
+    with open({window!r}) as f:
+        start = float(f.read())
     with open(out, "w") as f:
         f.write("probe policy=fifo priority=80 threshold_us=1000 cpus=1 start=%.6f end=%.6f\\n" % (t0, time.monotonic()))
         if {stall_ms}:
-            f.write("stall cpu=0 start=%.6f ms={stall_ms}\\n" % t0)
+            f.write("stall cpu=0 start=%.6f ms={stall_ms}\\n" % start)
 """)
 
 
@@ -223,13 +259,13 @@ class Wrapper(unittest.TestCase):
 
     def run_wrapper(self, passes_on, stall_ms, other="none"):
         with tempfile.TemporaryDirectory() as d:
-            count = os.path.join(d, "count")
+            count, window = os.path.join(d, "count"), os.path.join(d, "window")
             test = os.path.join(d, "fake_test.py")
             with open(test, "w") as f:
-                f.write(FAKE_TEST.format(here=HERE, count=count))
+                f.write(FAKE_TEST.format(here=HERE, count=count, window=window))
             fake_probe = os.path.join(d, "probe")
             with open(fake_probe, "w") as f:
-                f.write(FAKE_PROBE.format(python=sys.executable, stall_ms=stall_ms))
+                f.write(FAKE_PROBE.format(python=sys.executable, stall_ms=stall_ms, window=window))
             os.chmod(fake_probe, 0o755)
             rep = os.path.join(d, "report.jsonl")
             r = subprocess.run([sys.executable, WRAPPER, "--probe", fake_probe, "--report", rep, "--name", "fake",
