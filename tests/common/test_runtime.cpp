@@ -132,21 +132,26 @@ START_TEST(rate_loop_skips_missed_slots) {
 }
 END_TEST
 
-// A shift moves the phase of every later deadline and keeps the period (the controller's phase lock).
+// A shift moves the phase of every later deadline and keeps the period (the controller's phase lock). Any
+// wait may wake late and skip slots (t.missed) on a busy machine; the deadlines follow from the ticks.
 START_TEST(rate_loop_shift_moves_the_phase) {
   const int64_t period = 2'000'000;
   RateLoop loop(period);
   loop.start();
   const int64_t t0 = loop.deadline_ns();
-  loop.wait();
-  loop.shift(300'000);
-  ck_assert_int_eq(loop.deadline_ns(), t0 + period + 300'000);
   RateLoop::Tick t = loop.wait();
-  ck_assert_int_eq(t.deadline_ns, t0 + period + 300'000);
+  ck_assert_int_eq(t.deadline_ns, t0);
+  const int64_t d1 = t0 + (t.missed + 1) * period + 300'000;
+  loop.shift(300'000);
+  ck_assert_int_eq(loop.deadline_ns(), d1);
+  t = loop.wait();
+  ck_assert_int_eq(t.deadline_ns, d1);
+  const int64_t d2 = d1 + (t.missed + 1) * period - 500'000;
   loop.shift(-500'000);
   ck_assert_int_eq(loop.phase_ns(), -200'000);
+  ck_assert_int_eq(loop.deadline_ns(), d2);
   t = loop.wait();
-  ck_assert_int_eq(t.deadline_ns, t0 + 2 * period - 200'000 + t.missed * period);
+  ck_assert_int_eq(t.deadline_ns, d2);
   ck_assert_int_eq(loop.deadline_ns(), t.deadline_ns + (t.missed + 1) * period);
   loop.start();
   ck_assert_int_eq(loop.phase_ns(), 0);
