@@ -135,14 +135,15 @@ def main():
         braked = [s for s in states[first:] if s.msg.flags & F.FLAG_BRAKING] if first is not None else []
         # this shared 2-core VM stalls now and then by 10..130 ms (the soak's log shows them), and the plant
         # rightly brakes through them (about L / period - 3 periods for a stall of L ms): up to 0.5 % of the
-        # periods is allowed, and reported
+        # periods is allowed, and reported; the window reaches back over the silence before the first one
         allowed = int(0.005 * len(states))
         period_ms = 3.0  # hold.yaml
         T.figure("braking_periods_after_control_began", len(braked) if first is not None else -1)
         T.check(first is not None, "real time: control began (a state without braking)")
         T.check(len(braked) <= allowed, f"real time: braking states after control began: {len(braked)} (tolerated: {allowed})",
                 bound=F.bound((allowed + 3) * period_ms, (len(braked) + 3) * period_ms,
-                              (F.mono_of_wall_us(braked[0].utime), F.mono_of_wall_us(braked[-1].utime)) if braked else (0, 0)))
+                              (F.mono_of_wall_us(braked[0].utime) - 4 * period_ms / 1e3, F.mono_of_wall_us(braked[-1].utime))
+                              if braked else (0, 0)))
     else:
         resends = sum(1 for s in states if s.msg.flags & F.FLAG_RESEND)
         T.check(resends == 0, f"lockstep: resent states {resends}")

@@ -68,9 +68,12 @@ def mono(us):
     return F.mono_of_wall_us(us)
 
 
-def rt_window(events):
-    """The CLOCK_MONOTONIC span of logged events (their receive times)."""
-    return (mono(events[0].utime), mono(events[-1].utime)) if events else (time.monotonic(), time.monotonic())
+def rt_window(events, lead_periods=0):
+    """The CLOCK_MONOTONIC span of logged events (their receive times), from lead_periods before the first: a
+    fault or a braking state reports the silence of the periods before it."""
+    if not events:
+        return (time.monotonic(), time.monotonic())
+    return (mono(events[0].utime) - lead_periods * PERIOD_S, mono(events[-1].utime))
 
 
 def periods_bound(a, allowed, value, window):
@@ -141,7 +144,7 @@ def case_plant(T, a, wd, u, scen, log):
     faults_after = [e for e in ss if e.utime > (ans2[0].utime if ans2 else 0) and e.msg.faults]
     # a stale-state fault after the resume: 3 periods without a state, which a stall of the machine makes
     T.check(len(faults_after) == 0, f"no fault in the status once control resumed ({len(faults_after)})",
-            bound=periods_bound(a, 3, 3 + len(faults_after), rt_window(faults_after)))
+            bound=periods_bound(a, 3, 3 + len(faults_after), rt_window(faults_after, 4)))
     for e in faults_after[:3]:  # for the reader of a failure: the fault and the states' spacing around it
         near = [s.utime for s in st2 if abs(s.utime - e.utime) < 10_000]
         gaps = [round((b - a) / 1000.0, 2) for a, b in zip(near, near[1:])]
@@ -155,7 +158,7 @@ def case_plant(T, a, wd, u, scen, log):
         braked = [e for e in st2[(k or 0):] if e.msg.flags & F.FLAG_BRAKING]
         # the plant brakes after 3 periods without a fresh command: what a stall of the machine makes
         T.check(not braked, f"no braking once control resumed ({len(braked)} states)",
-                bound=periods_bound(a, 3, 3 + len(braked), rt_window(braked)))
+                bound=periods_bound(a, 3, 3 + len(braked), rt_window(braked, 4)))
     before = [e for e in cm if e.utime <= last.utime + 5000]
     if before and ans2:
         j = torque_jump(before[-1], ans2[0])
@@ -231,7 +234,7 @@ def case_controller(T, a, wd, u, scen, log):
         flagged = [e for e in st2a[5:] if e.msg.flags & (F.FLAG_BRAKING | F.FLAG_RESEND | F.FLAG_FAULT)]
         # real time: braking after 3 periods without a command (a stall makes it); lockstep: never
         T.check(not flagged, f"no braking/resend/fault 5 periods after the resume ({len(flagged)} states)",
-                bound=periods_bound(a, 3, 3 + len(flagged), rt_window(flagged)))
+                bound=periods_bound(a, 3, 3 + len(flagged), rt_window(flagged, 4)))
         j = torque_jump(last_cmd, cm2[0])
         T.figure("controller_restart_torque_jump_nm", round(j, 4))
         T.check(j <= TORQUE_JUMP_NM, f"torque jump at the resume {j:.4f} N m <= {TORQUE_JUMP_NM} N m")
@@ -290,7 +293,7 @@ def case_stop(T, a, wd, u, scen, log):
     st_after = [e for e in st if e.utime > woke[0].utime]
     braked = [e for e in st_after[5:] if e.msg.flags & F.FLAG_BRAKING]
     T.check(not braked, f"no braking 5 periods after the first command after waking ({len(braked)} states)",
-            bound=F.bound(3 * PERIOD_S * 1e3, (3 + len(braked)) * PERIOD_S * 1e3, rt_window(braked)))
+            bound=F.bound(3 * PERIOD_S * 1e3, (3 + len(braked)) * PERIOD_S * 1e3, rt_window(braked, 4)))
 
 
 def case_launcher(T, a, wd, u, scen, log):

@@ -75,7 +75,7 @@ def main():
     after = [e for e in st if e.utime > max(t_end + 300_000, t_last - 1_000_000)]
     unanswered = sum(1 for e in after if e.msg.seq not in answered)
     frac = 1 - unanswered / max(1, len(after))
-    window = (F.mono_of_wall_us(after[0].utime), F.mono_of_wall_us(after[-1].utime)) if after else (0, 0)
+    window = (F.mono_of_wall_us(after[0].utime) - 4 * PERIOD_MS / 1e3, F.mono_of_wall_us(after[-1].utime)) if after else (0, 0)
     T.check(len(after) > 100, f"after the garbage: {len(after)} states (> 100)")
     T.check(frac >= 0.95, f"after the garbage: {frac:.1%} of {len(after)} states answered (>= 95 %)",
             bound=F.bound(0.05 * len(after) * PERIOD_MS, unanswered * PERIOD_MS, window))

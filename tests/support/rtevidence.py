@@ -214,10 +214,15 @@ def decide(rc, lines, probe, attempt):
     for b in bounds:
         s = explaining_stall(b, probe.stalls)
         if s is None:
-            near = [x for x in probe.stalls if overlaps(x, b)]
-            longest = max((x.ms for x in near), default=None)
+            inside = [x for x in probe.stalls if overlaps(x, b)]
+            longest = max((x.ms for x in inside), default=None)
+            around = sorted((x for x in probe.stalls if overlaps(x, b._replace(t0=b.t0 - 0.1, t1=b.t1 + 0.1))),
+                            key=lambda x: -x.ms)[:5]
             reasons.append(f"no stall longer than the bound overlapped it: {b.describe()}; "
-                           + (f"longest stall in the window {longest:.3f} ms" if near else "no stall in the window"))
+                           + (f"longest stall in the window {longest:.3f} ms" if inside else "no stall in the window")
+                           + ("; within 0.1 s of it: " + ", ".join(f"{x.ms:.3f} ms from {x.start:.3f} s (cpu {x.cpu})"
+                                                                    for x in sorted(around, key=lambda x: x.start))
+                              if around else "; none within 0.1 s of it either"))
         else:
             evidence.append((b, s))
     if reasons:
