@@ -2,16 +2,18 @@
 # Installs what hdrac needs and builds it: Debian packages (apt-get), the Python venv (.venv), then CMake
 # with Ninja into build/. Each step checks first and acts only when something is missing or changed, so a
 # second run installs nothing and rebuilds nothing. Prints the time each step took.
+# `bootstrap.sh --test-venv` makes only the test venv (.venv-test, tests/requirements.txt: Pinocchio for the
+# model comparison, ~480 MB), which scripts/test.sh needs and make demo does not.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 
 # Debian 12 packages: build (compiler, CMake, Ninja), libraries (Eigen, ODE, Check, yaml-cpp, tinyxml2),
 # Java for lcm-gen's Java bindings and lcm-spy, the venv module, iproute2/util-linux for the test namespaces,
-# and the benchmark and GUI-test peers (rt-tests, Orocos KDL, Xvfb, ImageMagick).
+# and the benchmark and GUI-test peers (rt-tests, Orocos KDL, Xvfb, ImageMagick, Chromium for the 3D view).
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config libeigen3-dev libode-dev check libyaml-cpp-dev
   libtinyxml2-dev libglib2.0-0 default-jdk-headless python3 python3-venv iproute2 util-linux
-  rt-tests liborocos-kdl-dev xvfb imagemagick)
+  rt-tests liborocos-kdl-dev xvfb imagemagick chromium)
 
 step_ns=0
 step() { step_ns=$(date +%s%N); printf '[bootstrap] %-28s ' "$1"; }
@@ -38,17 +40,28 @@ else
 fi
 
 # --- 2. Python venv ---------------------------------------------------------------------------------------
-step "Python venv (.venv)"
-REQ=tools/requirements.txt
-STAMP=.venv/.hdrac-requirements
-if [[ -x .venv/bin/python && -f $STAMP ]] && cmp -s "$REQ" "$STAMP"; then
-  done_step "up to date"
-else
-  [[ -x .venv/bin/python ]] || python3 -m venv .venv
-  .venv/bin/python -m pip install -q --disable-pip-version-check -r "$REQ"
-  cp "$REQ" "$STAMP"
-  done_step "installed $(grep -cv '^#' "$REQ") pinned packages"
+# venv DIR REQUIREMENTS [NODEPS]: DIR holds exactly the pinned REQUIREMENTS (re-installed when a file
+# changes); NODEPS, if given, are installed with --no-deps (used only for the files they ship).
+venv() {
+  local dir=$1 req=$2 nodeps=${3:-} stamp=$1/.hdrac-requirements
+  local files=("$req")
+  [[ -n $nodeps ]] && files+=("$nodeps")
+  step "Python venv ($dir)"
+  if [[ -x $dir/bin/python && -f $stamp ]] && cat "${files[@]}" | cmp -s - "$stamp"; then
+    done_step "up to date"
+  else
+    [[ -x $dir/bin/python ]] || python3 -m venv "$dir"
+    "$dir"/bin/python -m pip install -q --disable-pip-version-check -r "$req"
+    [[ -z $nodeps ]] || "$dir"/bin/python -m pip install -q --disable-pip-version-check --no-deps -r "$nodeps"
+    cat "${files[@]}" > "$stamp"
+    done_step "installed $(cat "${files[@]}" | grep -cv '^#') pinned packages"
+  fi
+}
+if [[ ${1:-} == --test-venv ]]; then
+  venv .venv-test tests/requirements.txt
+  exit 0
 fi
+venv .venv tools/requirements.txt tools/requirements-nodeps.txt
 SITE=$(.venv/bin/python -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
 
 # --- 3. CMake configure -------------------------------------------------------------------------------------

@@ -56,6 +56,16 @@ add_test(NAME rt_evidence.rules COMMAND ${HDRAC_VENV}/bin/python ${CMAKE_CURRENT
 set_tests_properties(rt_evidence.rules PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT
   "HDRAC_STALL_PROBE=$<TARGET_FILE:stall_probe>;HDRAC_CHECK_BOUND_FIXTURE=$<TARGET_FILE:check_bound_fixture>;PYTHONDONTWRITEBYTECODE=1")
 
+# hdrac_robot_check_suites(TARGET ROBOT SUITE...): "TARGET.ROBOT.SUITE" per suite, run on robot/ROBOT.urdf.
+function(hdrac_robot_check_suites target robot)
+  foreach(suite ${ARGN})
+    add_test(NAME ${target}.${robot}.${suite} COMMAND ${target})
+    set_tests_properties(${target}.${robot}.${suite} PROPERTIES ENVIRONMENT
+      "CK_RUN_SUITE=${suite};HDRAC_URDF=${CMAKE_SOURCE_DIR}/robot/${robot}.urdf;HDRAC_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
+      LABELS unit TIMEOUT 300)
+  endforeach()
+endfunction()
+
 add_subdirectory(robot)
 add_subdirectory(config)
 add_subdirectory(controller)

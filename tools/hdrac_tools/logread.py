@@ -115,7 +115,7 @@ class Log:
         self.timing = {}
         self.plant_status = {}
         self.configs = []          # dicts: utime, recv, source, text, data (parsed, or None)
-        self.status_strings = {}   # scheme, variant, damping, task of the last status
+        self.status_strings = {}   # scheme, variant, damping, task, limits of the last status
 
     @property
     def label(self):
@@ -157,6 +157,9 @@ class Log:
         out = {}
         for key in ("scheme", "variant", "damping", "task"):
             out[key] = lookup(ctl, "controller." + key, key) or self.status_strings.get(key) or None
+        out["limits"] = lookup(ctl, "controller.limits") or self.status_strings.get("limits") or "ignore"
+        enforce = lookup(plant, "plant.enforce_torque_limits")
+        out["actuators"] = "real" if enforce is True else "ideal"
         out["name"] = lookup(ctl, "name") or lookup(plant, "name")
         mode = lookup(ctl, "mode") or lookup(plant, "mode")
         if mode is None and len(self.plant_status.get("mode", ())):
@@ -192,37 +195,45 @@ def _select_prefix(path, found, prefix):
     return prefixes[0]
 
 
-def read_log(path, prefix=None, progress_label=None):
-    """Reads an lcm-logger log. prefix None: the one channel prefix found in the log (error if several)."""
+def events(path, progress_label=None):
+    """Every event of an LCM log in file order (lcm.EventLog events: channel, timestamp µs, data), with
+    one-line errors for a missing, unreadable or corrupt file."""
     import lcm
-    types = import_types()
     if not os.path.isfile(path):
         raise ToolError(f"{path}: no such log file")
     try:
         ev_log = lcm.EventLog(path, "r")
     except (IOError, OSError, ValueError) as e:
         raise ToolError(f"{path}: cannot open as an LCM log ({e})")
-
-    counts = {}
-    raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
     progress = Progress(progress_label or os.path.basename(path), ev_log.size())
+    n = 0
     try:
         while True:
             try:
                 ev = ev_log.read_next_event()
             except (IOError, OSError, ValueError) as e:
-                raise ToolError(f"{path}: corrupt LCM log after {sum(counts.values())} events ({e})")
+                raise ToolError(f"{path}: corrupt LCM log after {n} events ({e})")
             if ev is None:
                 break
-            counts[ev.channel] = counts.get(ev.channel, 0) + 1
-            split = split_channel(ev.channel)
-            if split is not None:
-                raw.setdefault(split, []).append((ev.timestamp, ev.data))
-            if progress.on and sum(counts.values()) % 2000 == 0:
+            n += 1
+            yield ev
+            if progress.on and n % 2000 == 0:
                 progress.update(ev_log.tell())
     finally:
         progress.close()
         ev_log.close()
+
+
+def read_log(path, prefix=None, progress_label=None):
+    """Reads an lcm-logger log. prefix None: the one channel prefix found in the log (error if several)."""
+    types = import_types()
+    counts = {}
+    raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
+    for ev in events(path, progress_label):
+        counts[ev.channel] = counts.get(ev.channel, 0) + 1
+        split = split_channel(ev.channel)
+        if split is not None:
+            raw.setdefault(split, []).append((ev.timestamp, ev.data))
 
     found = {p for p, _ in raw}
     if not found:
@@ -247,7 +258,7 @@ def read_log(path, prefix=None, progress_label=None):
             setattr(log, TABLES[name], _table(path, prefix + name, cls, msgs))
     if decoded["HDRAC_STATUS"]:
         last = decoded["HDRAC_STATUS"][-1][1]
-        log.status_strings = {k: getattr(last, k, None) for k in ("scheme", "variant", "damping", "task")}
+        log.status_strings = {k: getattr(last, k, None) for k in ("scheme", "variant", "damping", "task", "limits")}
     for recv, m in decoded["HDRAC_CONFIG"]:
         log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
                             "data": _decode_config_text(m.text)})
