@@ -13,9 +13,9 @@ set_target_properties(hdrac_alloc_shim PROPERTIES C_VISIBILITY_PRESET default)
 add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp loop_experiment.cpp lcm_util.cpp proc.cpp
   ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
 target_include_directories(hdrac-bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
-add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay hdrac-plant)
+add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay hdrac-plant hdrac-logger)
 target_compile_definitions(hdrac-bench PRIVATE HDRAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  HDRAC_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}" HDRAC_LCM_LOGGER="${HDRAC_LCM_LOGGER}")
+  HDRAC_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 target_link_libraries(hdrac-bench PRIVATE hdrac_controller_node hdrac_state_gate hdrac_plant_sim hdrac_control hdrac_config hdrac_runtime)
 if(orocos_kdl_FOUND)
   target_include_directories(hdrac-bench PRIVATE ${orocos_kdl_INCLUDE_DIRS})

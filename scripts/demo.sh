@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: example 2 of the paper (target outside the workspace) run by both daemons in lockstep,
-# once with HDRAC and once with DARAC, logged by lcm-logger, plotted, shown in 3D (one HTML page), measured and
+# once with HDRAC and once with DARAC, logged by hdrac-logger, plotted, shown in 3D (one HTML page), measured and
 # replayed bit for bit.
 # All LCM traffic stays inside a private network namespace (tests/netns-run).
 set -euo pipefail

@@ -14,8 +14,7 @@ sys.path.insert(0, os.path.join(BUILD, "lcmtypes"))
 sys.path.insert(0, os.path.join(ROOT, "tests", "support"))
 
 from hdrac_tools import logread, metrics  # noqa: E402
-from hdrac_tools.launch import run_retrying_starved  # noqa: E402
-import rtevidence  # noqa: E402
+import rtevidence  # noqa: E402,F401
 from rtevidence import bound, mono_of_wall_us  # noqa: E402,F401  (for the tests: a check's bound and window)
 
 URL = os.environ.get("HDRAC_LCM_URL", "udpm://239.255.76.67:7667?ttl=0")
@@ -44,15 +43,10 @@ def workdir(name):
     return d
 
 
-def launch(scenario, log, *flags, timeout=300, tries=2):
-    """tools/hdrac launch; its exit code. A run whose log lost messages because lcm-logger was starved of
-    CPU (the launcher checks and says so) is run once more, and says so here."""
+def launch(scenario, log, *flags, timeout=300):
+    """tools/hdrac launch (hdrac-logger, which loses nothing silently); its exit code."""
     cmd = [HDRAC, "launch", os.path.join(ROOT, "scenarios", scenario), "--log", log, "--lcm-url", URL, "-q", *flags]
-
-    def note(attempt):
-        print(f"note: lcm-logger was starved of CPU on attempt {attempt}; running {scenario} again", flush=True)
-        print(rtevidence.RERUN_TAG + json.dumps({"what": f"launch {scenario}", "why": "lcm-logger starved", "attempt": attempt}), flush=True)
-    r = run_retrying_starved(cmd, tries, note, timeout=timeout)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if r.returncode != 0:
         print(r.stdout, r.stderr, sep="\n")
     return r.returncode

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Killed and stalled daemons, measured from the lcm-logger log (receive times of one process).
+"""Killed and stalled daemons, measured from the hdrac-logger log (receive times of one process).
 
     kill.py --case plant|controller|stop|launcher --mode realtime|lockstep [--port P]
 
@@ -38,26 +38,17 @@ TORQUE_JUMP_NM = 2.0
 PERIOD_S = 0.003
 
 
-def start_pair(wd, u, mode, scen, log, which=("logger", "controller", "plant")):
-    procs = {}
-    if "logger" in which:
-        procs["logger"] = F.Proc("logger", F.logger_argv(u, log), wd)
-        time.sleep(0.3)
-    if "controller" in which:
-        procs["controller"] = F.Proc("controller", F.daemon_argv("controller", mode, u, scen), wd)
-        time.sleep(0.3)
-    if "plant" in which:
-        procs["plant"] = F.Proc("plant", F.daemon_argv("plant", mode, u, scen), wd)
+def start_pair(wd, u, mode, scen, log):
+    """Logger, controller, plant, each started once the one before listens (as the launcher does)."""
+    procs = {"logger": F.up(F.logger(wd, u, log))}
+    procs["controller"] = F.start_controller("controller", F.daemon_argv("controller", mode, u, scen), wd, u)
+    procs["plant"] = F.Proc("plant", F.daemon_argv("plant", mode, u, scen), wd)
     return procs
 
 
 def stop_all(procs):
-    for name in ("plant", "controller"):
-        for p in procs.get(name + "s", []) + ([procs[name]] if name in procs else []):
-            p.stop()
-    time.sleep(0.3)
-    if "logger" in procs:
-        procs["logger"].stop(signal.SIGINT)
+    daemons = [p for name in ("plant", "controller") for p in procs.get(name + "s", []) + ([procs[name]] if name in procs else [])]
+    F.stop_all(daemons, [procs["logger"]])
 
 
 def t_us():
@@ -98,7 +89,7 @@ def case_plant(T, a, wd, u, scen, log):
     time.sleep(1.5)
     t_kill = t_us()
     procs["plant"].send(signal.SIGKILL)
-    procs["plant"].p.wait()
+    procs["plant"].wait()
     t_dead = t_us()
     time.sleep(1.0)
     t_restart = t_us()
@@ -141,8 +132,11 @@ def case_plant(T, a, wd, u, scen, log):
     resumed = rt_window(st2)
     T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)",
             bound=periods_bound(a, 0.1 * len(st2), len(st2) - len(ans2), resumed))
-    faults_after = [e for e in ss if e.utime > (ans2[0].utime if ans2 else 0) and e.msg.faults]
-    # a stale-state fault after the resume: 3 periods without a state, which a stall of the machine makes
+    # up to the new plant's last state: the stop takes the plant first, and the controller rightly reports the
+    # silence until it is stopped too. A stale-state fault after the resume is 3 periods without a state,
+    # which a stall of the machine makes.
+    t_end = st2[-1].utime if st2 else 0
+    faults_after = [e for e in ss if (ans2[0].utime if ans2 else 0) < e.utime <= t_end and e.msg.faults]
     T.check(len(faults_after) == 0, f"no fault in the status once control resumed ({len(faults_after)})",
             bound=periods_bound(a, 3, 3 + len(faults_after), rt_window(faults_after, 4)))
     for e in faults_after[:3]:  # for the reader of a failure: the fault and the states' spacing around it
@@ -188,7 +182,7 @@ def case_controller(T, a, wd, u, scen, log):
     time.sleep(1.5)
     t_kill = t_us()
     procs["controller"].send(signal.SIGKILL)
-    procs["controller"].p.wait()
+    procs["controller"].wait()
     time.sleep(1.0)
     t_restart = t_us()
     procs["controllers"] = [procs.pop("controller"), F.Proc("controller2", F.daemon_argv("controller", a.mode, u, scen), wd)]
@@ -303,7 +297,6 @@ def case_launcher(T, a, wd, u, scen, log):
             "--lcm-url", u, "--grace", "1"]
     env["HDRAC_CONTROLLER_BIN"] = os.path.join(F.BUILD, "bin", "hdrac-controller")
     env["HDRAC_PLANT_BIN"] = os.path.join(F.BUILD, "bin", "hdrac-plant")
-    env["HDRAC_LOGGER_BIN"] = F.LOGGER
     before = {pid for pid in os.listdir("/proc") if pid.isdigit()}
     p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True)
 

@@ -42,3 +42,9 @@ hdrac_tools_test(view_live test_view_live.py NETNS REALTIME)
 # Real daemons and a browser on 2 cores: run them in the serial phase, with the end-to-end tests.
 set_tests_properties(tools.view tools.view_live PROPERTIES LABELS "tools;e2e" RUN_SERIAL TRUE TIMEOUT 600)
 set_property(TEST tools.view_live APPEND PROPERTY LABELS realtime)
+
+# hdrac-logger: its ring and seq accounting (Check), and the program over real LCM (netns).
+add_executable(test_logger_core test_logger_core.cpp)
+target_link_libraries(test_logger_core PRIVATE hdrac_logger_core PkgConfig::CHECK Threads::Threads)
+hdrac_check_suites(test_logger_core logger_core)
+hdrac_tools_test(logger test_logger.py NETNS)

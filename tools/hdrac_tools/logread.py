@@ -1,4 +1,4 @@
-"""Reading an lcm-logger log of an hdrac run: lcm.EventLog plus the generated Python types.
+"""Reading the log of an hdrac run: lcm.EventLog plus the generated Python types.
 
     log = read_log("out/example2-hdrac.lcmlog")
     log.state["velocity"]        # (n, 6) rad/s, one row per HDRAC_STATE in log order
@@ -225,7 +225,7 @@ def events(path, progress_label=None):
 
 
 def read_log(path, prefix=None, progress_label=None):
-    """Reads an lcm-logger log. prefix None: the one channel prefix found in the log (error if several)."""
+    """Reads a log. prefix None: the one channel prefix found in the log (error if several)."""
     types = import_types()
     counts = {}
     raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
