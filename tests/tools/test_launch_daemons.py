@@ -15,7 +15,7 @@ import unittest
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 HDRAC = os.path.join(REPO, "tools", "hdrac")
 sys.path.insert(0, os.path.join(REPO, "tools"))
-from hdrac_tools import logread, metrics  # noqa: E402
+from hdrac_tools import logread, metrics, paths  # noqa: E402
 
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "17792"))
 URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
