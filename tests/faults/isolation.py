@@ -7,8 +7,9 @@ other.
 Pair A (prefix ISO_A_, example 2, HDRAC) and pair B (prefix ISO_B_, example 2 with DARAC), lockstep,
 3 s simulated. Each pair is run alone, then both at once on the same URL, one hdrac-logger recording
 every channel. Asserts: each pair's HDRAC_STATE and HDRAC_COMMAND payloads in the shared run are byte-
-identical, seq by seq, to its solo run, none missing from either log (lockstep is deterministic, so any
-cross-talk that reached a daemon would change them); neither controller rejected anything and neither
+identical, seq by seq, to its solo run (the first message of each seq), none missing from either log
+(lockstep is deterministic, so any cross-talk that reached a daemon would change them), and a state the
+plant resent after its answer wait ran out equals the first but for FLAG_RESEND; neither controller rejected anything and neither
 plant rejected or dropped a
 command (the other pair's traffic never reached their queues); every channel in the shared log carries one
 of the two prefixes (but LCM's own LCM_SELF_TEST).
@@ -42,8 +43,23 @@ def run(wd, u, prefixes, tag):
     return log, rcs, drops
 
 
-def payloads(ev, prefix, name):
-    return [e.data for e in ev if e.channel == prefix + name]
+def first_and_repeats(ev, prefix, name, key):
+    """The first message per seq (state) or answered seq (command), and the later ones as (key, payload),
+    a repeated state's FLAG_RESEND bit cleared."""
+    T_ = F.joint_state_t if name == "HDRAC_STATE" else F.joint_torque_t
+    first, repeats = {}, []
+    for e in ev:
+        if e.channel != prefix + name:
+            continue
+        m = T_.decode(e.data)
+        k = getattr(m, key)
+        if k not in first:
+            first[k] = e.data
+            continue
+        if name == "HDRAC_STATE":
+            m.flags &= ~F.FLAG_RESEND
+        repeats.append((k, m.encode()))
+    return first, repeats
 
 
 def main():
@@ -66,15 +82,19 @@ def main():
     for p in PAIRS:
         evp = [e for e in ev if e.channel.startswith(p)]
         for name, key in (("HDRAC_STATE", "seq"), ("HDRAC_COMMAND", "state_seq")):
-            T_ = F.joint_state_t if name == "HDRAC_STATE" else F.joint_torque_t
-            m0 = {getattr(T_.decode(x), key): x for x in payloads(solo[p], p, name)}
-            m1 = {getattr(T_.decode(x), key): x for x in payloads(evp, p, name)}
+            (m0, r0), (m1, r1) = first_and_repeats(solo[p], p, name, key), first_and_repeats(evp, p, name, key)
             both = set(m0) & set(m1)
             same = sum(1 for k in both if m0[k] == m1[k])
             lost = len(set(m0) ^ set(m1))
             T.check(len(m0) > 900 and same == len(both) and lost == 0,
                     f"{p}{name}: {same} of {len(both)} messages in both runs identical (solo {len(m0)}, shared {len(m1)}, "
                     f"{lost} in one log only)")
+            # a lockstep resend (the plant's answer wait ran out on a loaded machine) repeats its state with
+            # FLAG_RESEND set, and the controller answers it again: the repeat is the first message, bit for bit
+            # but for that flag
+            bad = [k for k, x in r0 if x != m0[k]] + [k for k, x in r1 if x != m1[k]]
+            T.check(not bad, f"{p}{name}: every repeat equals its first message but for FLAG_RESEND (differ: {bad[:5]})")
+            T.figure(f"{p}{name}_repeats", {"solo": len(r0), "shared": len(r1)})
         from hdrac import controller_status_t, plant_status_t
         st = [controller_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_STATUS"]
         ps = [plant_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_PLANT_STATUS"]
