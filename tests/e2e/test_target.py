@@ -8,15 +8,28 @@ import os
 import subprocess
 import time
 
-from e2e import HDRAC, ROOT, URL, check, finish, log_metrics, replay, workdir
+import lcm
+
+from e2e import HDRAC, ROOT, URL, bound, check, finish, log_metrics, mono_of_wall_us, replay, workdir
 from hdrac_tools import logread
 
 d = workdir("target")
 log = f"{d}/example4-target.lcmlog"
+heard = []
+lc = lcm.LCM(URL)
+lc.subscribe("HDRAC_STATUS", lambda ch, data: heard.append(time.monotonic()))
 run = subprocess.Popen([HDRAC, "launch", os.path.join(ROOT, "scenarios", "example4.yaml"), "--realtime",
                         "--duration", "4", "--log", log, "--lcm-url", URL, "-q"],
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-time.sleep(2.0)  # the launcher's start (logger, controller, plant) takes ~0.5 s; the arm is settling
+# The targets go out 1.5 s into the run (the arm is settling): counted from the controller's first status,
+# since the launcher's start (logger, controller, plant: ~0.5 s) takes longer on a busy machine, and a target
+# sent before the controller and the logger listen is lost.
+end = time.monotonic() + 60
+while not heard and time.monotonic() < end and run.poll() is None:
+    lc.handle_timeout(50)
+check(bool(heard), "the controller's status is heard (the run started)")
+if heard:
+    time.sleep(max(0.0, heard[0] + 1.5 - time.monotonic()))
 new = (0.0, 0.25, 0.8)
 
 
@@ -45,8 +58,11 @@ if switched:
     t_target = int(tg["recv"][0]) if "recv" in tg else None
     t_switch = int(st["recv"][switched[0]]) if "recv" in st else None
     if t_target is not None and t_switch is not None:
-        check(0 <= t_switch - t_target <= 3 * 3000 + 10000,
-              f"the controller used the target {(t_switch - t_target) / 1e3:.1f} ms after it arrived (<= 3 periods + 10 ms)")
+        late_ms = (t_switch - t_target) / 1e3
+        check(t_switch >= t_target, f"the controller used the target after it arrived ({late_ms:.1f} ms)")
+        check(late_ms <= (3 * 3000 + 10000) / 1e3,
+              f"the controller used the target {late_ms:.1f} ms after it arrived (<= 3 periods + 10 ms)",
+              bound=bound((3 * 3000 + 10000) / 1e3, late_ms, (mono_of_wall_us(t_target), mono_of_wall_us(t_switch))))
     far = [i for i in range(switched[0], len(tp)) if math.dist(tp[i], new) > 1e-12]
     check(not far, f"the far-away target never became the target ({len(far)} statuses)")
 rej = st["rejected"]

@@ -25,7 +25,7 @@
 #include <atomic>
 #include <new>
 
-#include <check.h>  // last: it defines macros (fail) that clash with the standard library
+#include "check_main.h"  // (check.h) last: it defines macros (fail) that clash with the standard library
 
 using namespace hdrac;
 using namespace hdrac::plant;
@@ -637,7 +637,7 @@ START_TEST(plant_no_allocation) { FOR_DOF(plant_no_allocation_n); }
 END_TEST
 
 static Suite* suite(const char* name, const TTest* t, int timeout = 120) {
-  Suite* s = suite_create(name);
+  Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
   tcase_set_timeout(tc, timeout);
   tcase_add_test(tc, t);
@@ -652,21 +652,18 @@ int main() {
   dSetReallocHandler(ode_realloc);
   dSetFreeHandler(ode_free);
   const bool puma = robot_name() == "puma560";
-  SRunner* sr = srunner_create(suite("angles", angles_read_back));
-  srunner_add_suite(sr, suite("accuracy", accelerations_match_model));
-  srunner_add_suite(sr, suite("drift", drift_over_10_s, 240));
-  srunner_add_suite(sr, suite("trajectory", trajectory_matches_model));
-  srunner_add_suite(sr, suite("step_time", physics_step_time));
+  suite("angles", angles_read_back);
+  suite("accuracy", accelerations_match_model);
+  suite("drift", drift_over_10_s, 240);
+  suite("trajectory", trajectory_matches_model);
+  suite("step_time", physics_step_time);
   if (puma) {
-    srunner_add_suite(sr, suite("initial", initial_state_from_scenarios));
-    srunner_add_suite(sr, suite("validate", validation_rules));
-    srunner_add_suite(sr, suite("no_alloc", no_allocation_per_period));
+    suite("initial", initial_state_from_scenarios);
+    suite("validate", validation_rules);
+    suite("no_alloc", no_allocation_per_period);
   } else {
-    srunner_add_suite(sr, suite("no_alloc", plant_no_allocation));
+    suite("no_alloc", plant_no_allocation);
   }
-  srunner_add_suite(sr, suite("features", plant_features));
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? 0 : 1;
+  suite("features", plant_features);
+  return hdrac_check_main();
 }

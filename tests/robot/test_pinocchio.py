@@ -193,7 +193,7 @@ def main():
             failed += not ok
             print(f"  {key:18s} {e:.2e}{'' if ok else f'  FAIL (> {TOL:g})'}")
     print(f"{passed} passed, {failed} failed")
-    return 1 if failed else 0
+    return 1 if failed or not passed else 0  # comparing nothing is no pass
 
 
 if __name__ == "__main__":

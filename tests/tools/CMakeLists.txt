@@ -6,22 +6,27 @@ add_test(NAME tools.lcmtypes
   COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdrac_lcmtypes_py hdrac_lcmtypes_jar)
 set_tests_properties(tools.lcmtypes PROPERTIES FIXTURES_SETUP hdrac_tools_types LABELS tools TIMEOUT 300)
 
-# hdrac_tools_test(NAME SCRIPT [NETNS]): ctest entry tools.NAME; NETNS runs it in a private network
-# namespace with a port of its own.
+# hdrac_tools_test(NAME SCRIPT [NETNS] [REALTIME]): ctest entry tools.NAME; NETNS runs it in a private network
+# namespace with a port of its own; REALTIME beside a record of the machine's stalls (rt-evidence, label
+# realtime; its unittest checks carry no bounds, so no failure is excused).
 function(hdrac_tools_test name script)
   set(out ${CMAKE_CURRENT_BINARY_DIR}/${name})
   set(env "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_TEST_OUT=${out};MPLBACKEND=Agg")
+  set(rt "")
+  if("REALTIME" IN_LIST ARGN)
+    hdrac_rt_evidence(rt tools.${name})
+  endif()
   if("NETNS" IN_LIST ARGN)
     hdrac_next_port(port)
     add_test(NAME tools.${name}
-      COMMAND ${HDRAC_NETNS_RUN} ${HDRAC_TOOLS_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
+      COMMAND ${rt} ${HDRAC_NETNS_RUN} ${HDRAC_TOOLS_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
     list(APPEND env "HDRAC_TEST_PORT=${port}")
   else()
     add_test(NAME tools.${name} COMMAND ${HDRAC_TOOLS_PY} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
   endif()
   file(MAKE_DIRECTORY ${out})
   set_tests_properties(tools.${name} PROPERTIES ENVIRONMENT "${env}" FIXTURES_REQUIRED hdrac_tools_types
-    LABELS tools TIMEOUT 300 SKIP_RETURN_CODE 77)
+    LABELS tools TIMEOUT 300)
 endfunction()
 
 hdrac_tools_test(cli test_cli.py)
@@ -30,10 +35,13 @@ hdrac_tools_test(plot test_plot.py)
 hdrac_tools_test(launch test_launch.py NETNS)
 hdrac_tools_test(spy test_spy.py NETNS)
 hdrac_tools_test(launch_daemons test_launch_daemons.py NETNS)
+# real daemons, one run in real time with lcm-logger: with the end-to-end tests, one at a time (label e2e)
+set_property(TEST tools.launch_daemons APPEND PROPERTY LABELS e2e)
 hdrac_tools_test(view test_view.py NETNS)
-hdrac_tools_test(view_live test_view_live.py NETNS)
+hdrac_tools_test(view_live test_view_live.py NETNS REALTIME)
 # Real daemons and a browser on 2 cores: run them in the serial phase, with the end-to-end tests.
 set_tests_properties(tools.view tools.view_live PROPERTIES LABELS "tools;e2e" RUN_SERIAL TRUE TIMEOUT 600)
+set_property(TEST tools.view_live APPEND PROPERTY LABELS realtime)
 
 # hdrac-logger: its ring and seq accounting (Check), and the program over real LCM (netns).
 add_executable(test_logger_core test_logger_core.cpp)

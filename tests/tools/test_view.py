@@ -327,6 +327,8 @@ class View(unittest.TestCase):
 
 if __name__ == "__main__":
     if not chromium.available():
-        print(f"skipped: {chromium.CHROMIUM} is not installed (Debian package chromium)")
-        sys.exit(77)
-    unittest.main(verbosity=2)
+        print(f"FAIL {chromium.CHROMIUM} is not installed (Debian package chromium; scripts/bootstrap.sh installs it)")
+        sys.exit(1)
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+    import unittest_main
+    unittest_main.main()
