@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include <check.h>  // after the standard headers: it defines a macro named fail
+#include "check_main.h"  // (check.h) after the standard headers: it defines a macro named fail
 
 #include "alloc_count.h"
 #include "hdrac/common/joint_codec.hpp"
@@ -471,7 +471,7 @@ START_TEST(one_counter_per_packet_no_allocation) {
 END_TEST
 
 int main() {
-  Suite* s = suite_create("state_gate");
+  Suite* s = hdrac_suite_create("state_gate");
   TCase* tc = tcase_create("rules");
   for (const TTest* t : {states_in_order_are_used, undecodable, num_joints, non_finite, out_of_range, seq_order, duplicate,
                          lockstep_resend, restart_at_seq_0, too_far_ahead, future_utime, newest_per_period,
@@ -479,9 +479,5 @@ int main() {
                          one_counter_per_packet_no_allocation})
     tcase_add_test(tc, t);
   suite_add_tcase(s, tc);
-  SRunner* sr = srunner_create(s);
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? 0 : 1;
+  return hdrac_check_main();
 }

@@ -5,7 +5,7 @@
  * URDF, in the load and singularity suites. Tolerances: analytic identities 1e-12 (a few
  * hundred flops in double precision); central finite differences with h = 1e-6 have O(h^2) truncation and
  * O(eps/h) rounding, so 1e-8 is their honest bound; the energy check integrates with RK4 at 0.1 ms. */
-#include <check.h>
+#include "check_main.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -628,7 +628,7 @@ static TCase* fixture_case(const char* name, int timeout) {
 int main(void) {
   const char* robot = robot_name();
   const int puma = strcmp(robot, "puma560") == 0, ur5 = strcmp(robot, "ur5") == 0;
-  Suite* s1 = suite_create("load");
+  Suite* s1 = hdrac_suite_create("load");
   TCase* t = fixture_case("load", 0);
   if (puma) {
     tcase_add_test(t, figure3_lengths);
@@ -638,7 +638,7 @@ int main(void) {
   }
   suite_add_tcase(s1, t);
 
-  Suite* s2 = suite_create("kinematics");
+  Suite* s2 = hdrac_suite_create("kinematics");
   t = fixture_case("kinematics", 0);
   tcase_add_test(t, jacobian_matches_finite_differences);
   tcase_add_test(t, wrist_jacobian_matches_finite_differences);
@@ -650,7 +650,7 @@ int main(void) {
   }
   suite_add_tcase(s2, t);
 
-  Suite* s3 = suite_create("singularity");
+  Suite* s3 = hdrac_suite_create("singularity");
   t = fixture_case("singularity", 0);
   if (puma) {
     tcase_add_test(t, det_j_is_m_n_s5);
@@ -661,19 +661,12 @@ int main(void) {
   }
   suite_add_tcase(s3, t);
 
-  Suite* s4 = suite_create("dynamics");
+  Suite* s4 = hdrac_suite_create("dynamics");
   t = fixture_case("dynamics", 60);
   tcase_add_test(t, mass_matrix_spd_and_consistent);
   tcase_add_test(t, gravity_is_gradient_of_potential);
   tcase_add_test(t, power_balance);
   suite_add_tcase(s4, t);
 
-  SRunner* sr = srunner_create(s1);
-  srunner_add_suite(sr, s2);
-  srunner_add_suite(sr, s3);
-  srunner_add_suite(sr, s4);
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+  return hdrac_check_main();
 }

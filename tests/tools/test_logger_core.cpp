@@ -3,6 +3,8 @@
 // restarts, undecodable payloads, resends).
 #include <check.h>
 
+#include "check_main.h"
+
 #include <atomic>
 #include <cstdint>
 #include <cstring>
@@ -183,7 +185,7 @@ START_TEST(seq_accounting) {
 END_TEST
 
 int main() {
-  Suite* s = suite_create("logger_core");
+  Suite* s = hdrac_suite_create("logger_core");
   TCase* ring = tcase_create("ring");
   tcase_set_timeout(ring, 60);
   tcase_add_test(ring, ring_keeps_order_and_wraps);
@@ -193,9 +195,5 @@ int main() {
   TCase* seq = tcase_create("seq");
   tcase_add_test(seq, seq_accounting);
   suite_add_tcase(s, seq);
-  SRunner* sr = srunner_create(s);
-  srunner_run_all(sr, CK_NORMAL);
-  const int failed = srunner_ntests_failed(sr);
-  srunner_free(sr);
-  return failed == 0 ? 0 : 1;
+  return hdrac_check_main();
 }

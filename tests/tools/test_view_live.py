@@ -189,9 +189,11 @@ def spread(n):
 
 if __name__ == "__main__":
     if not chromium.available():
-        print(f"skipped: {chromium.CHROMIUM} is not installed (Debian package chromium)")
-        sys.exit(77)
+        print(f"FAIL {chromium.CHROMIUM} is not installed (Debian package chromium; scripts/bootstrap.sh installs it)")
+        sys.exit(1)
     if len(sys.argv) == 3 and sys.argv[1] == "--spread":
         spread(int(sys.argv[2]))
     else:
-        unittest.main(verbosity=2)
+        sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+        import unittest_main
+        unittest_main.main()
