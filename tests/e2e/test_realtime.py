@@ -42,7 +42,7 @@ print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['sta
 check(states <= periods + 1, f"at most {a.rate} states per second for {dur} s, the plant ending the run: {states}")
 check(states >= 0.95 * periods, f"at least 95 % of the {periods:.0f} periods published a state: {states}",
       bound=bound(0.05 * periods * period_ms, (periods - states) * period_ms, run))
-# a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (TOOLCHAIN.md): 1 % of the
+# a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (docs/benchmarks.md): 1 % of the
 # periods at 1 kHz; at 4 kHz one such stall costs 12 periods (measured 0.2-1.3 %), so 3 %
 allowed = (0.01 if a.rate <= 1000 else 0.03) * periods
 check(m["overruns"] <= allowed, f"controller overruns at most {1 if a.rate <= 1000 else 3} % of the periods "

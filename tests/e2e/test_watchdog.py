@@ -99,7 +99,7 @@ if faults:
     delay = faults[0][0] - last_state
     print(f"fault {delay * 1e3:.2f} ms after the last state answered (watchdog 3 periods = {3 * PERIOD * 1e3:.0f} ms)")
     # 3 periods of silence, then the next tick: at most 4 periods plus the scheduler's lateness on this
-    # shared VM (p99 ~0.35 ms, max ~3 ms, TOOLCHAIN.md) and the listener's own receive delay
+    # shared VM (p99 ~0.15 ms, max ~3 ms: docs/benchmarks.md) and the listener's own receive delay
     window = (last_state, faults[0][0])
     check(delay <= 4 * PERIOD + 0.010, f"the fault comes within 3 periods (+1 tick +10 ms of scheduling slack): "
           f"{delay * 1e3:.2f} ms", bound=bound((4 * PERIOD + 0.010) * 1e3, delay * 1e3, window))

@@ -168,7 +168,7 @@ def main():
         T.check(first_rej == 0, f"controller rejected nothing before the injection (first status: {first_rej})")
         # Every bad message that reached the controller's socket is counted. A message the kernel dropped
         # because the socket's 4 MiB buffer was full (LCM's receive thread stalled: the raw LC03 fragments
-        # stall it, and on 2 cores a stall of the whole machine for ~80 ms was seen) never reached it; the
+        # stall it, and so can a stall of the whole machine: docs/reliability.md) never reached it; the
         # kernel reports those, and only they are excused.
         drops = ctl_drops or 0
         T.figure("controller_socket_drops", ctl_drops)

@@ -111,8 +111,8 @@ def case_plant(T, a, wd, u, scen, log):
     T.figure("plant_kill_detection_periods_after_first_missing_state", round(due_ms / (PERIOD_S * 1e3), 2))
     if a.mode == "realtime":
         # the watchdog fires at the first tick after 3 periods of silence; both loops wake late by the
-        # scheduler's lateness on this non-PREEMPT_RT VM (p99 ~0.35 ms, max several ms: TOOLCHAIN.md, the
-        # soak), so 3 periods from the first missing state plus 10 ms of slack, as e2e.watchdog allows
+        # scheduler's lateness on this non-PREEMPT_RT VM (p99 ~0.15 ms, max several ms: docs/benchmarks.md,
+        # the soak), so 3 periods from the first missing state plus 10 ms of slack, as e2e.watchdog allows
         limit = 3 * PERIOD_S * 1e3 + 10.0
         T.check(due_ms <= limit, f"real time: fault {due_ms:.2f} ms after the first missing state <= 3 periods + 10 ms",
                 bound=F.bound(limit, due_ms, (mono(last.utime), mono(stale[0].utime))))
