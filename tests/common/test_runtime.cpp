@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include <hdrac/channels.hpp>
 #include "hdrac/common/bus.hpp"
 #include "hdrac/common/cli.hpp"
 #include "hdrac/common/clock.hpp"
@@ -509,9 +510,9 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
   ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
   Bus a(url, "P1_"), b(url, "P2_");
   MessageQueue qa(64, 256), qb(64, 256);
-  a.subscribe("HDRAC_COMMAND", qa);
-  b.subscribe("HDRAC_COMMAND", qb);
-  const std::string cha = a.channel("HDRAC_COMMAND");
+  a.subscribe(hdrac::channels::kCommand, qa);
+  b.subscribe(hdrac::channels::kCommand, qb);
+  const std::string cha = a.channel(hdrac::channels::kCommand);
   ck_assert_str_eq(cha.c_str(), "P1_HDRAC_COMMAND");
 
   hdrac::joint_torque_t m;
@@ -519,13 +520,13 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
   int sent_good = 0;
   for (int i = 0; i < 20; ++i) {
     m.state_seq = i;
-    ck_assert(a.publish(a.channel("HDRAC_COMMAND"), m));
+    ck_assert(a.publish(a.channel(hdrac::channels::kCommand), m));
     ++sent_good;
   }
   const uint8_t junk[5] = {1, 2, 3, 4, 5};
-  for (int i = 0; i < 7; ++i) ck_assert(a.publish_raw(a.channel("HDRAC_COMMAND"), junk, 5));
+  for (int i = 0; i < 7; ++i) ck_assert(a.publish_raw(a.channel(hdrac::channels::kCommand), junk, 5));
   std::vector<uint8_t> big(300, 0);
-  ck_assert(a.publish_raw(a.channel("HDRAC_COMMAND"), big.data(), int(big.size())));
+  ck_assert(a.publish_raw(a.channel(hdrac::channels::kCommand), big.data(), int(big.size())));
   // Serve both buses for up to 1 s until everything arrived (the oversize packet, sent last, included).
   int good = 0, bad = 0;
   const int64_t end = mono_ns() + 1'000'000'000;

@@ -5,6 +5,7 @@ import math
 
 from e2e import check, finish, launch, log_metrics, payloads, replay, workdir
 from hdrac import config_t  # (after e2e, which puts the generated types on the path)
+from hdrac_tools import channels as CH
 
 d = workdir("example2_lockstep")
 logs = {}
@@ -44,16 +45,16 @@ check(launch("example2.yaml", again, "--scheme", "hdrac") == 0, "hdrac again: la
 def deterministic(log):
     out = {}
     for ch, msgs in payloads(log).items():
-        if ch == "HDRAC_TIMING":
+        if ch == CH.TIMING:
             continue
         for data in msgs:
-            key = (ch, config_t.decode(data).source) if ch == "HDRAC_CONFIG" else (ch,)
+            key = (ch, config_t.decode(data).source) if ch == CH.CONFIG else (ch,)
             out.setdefault(key, []).append(data)
     return out
 
 
 p1, p2 = deterministic(logs["hdrac"]), deterministic(again)
-check(len(p1.get(("HDRAC_STATE",), [])) == 1334, "the first run has a state every 3 ms up to 4 s (1334)")
+check(len(p1.get((CH.STATE,), [])) == 1334, "the first run has a state every 3 ms up to 4 s (1334)")
 check(sorted(p1) == sorted(p2), f"both runs have the same channels ({sorted(p1)}, {sorted(p2)})")
 total = 0
 for key in sorted(set(p1) | set(p2)):

@@ -12,6 +12,7 @@ import math
 import time
 
 from e2e import bound, check, finish, launch, log_metrics, replay, workdir
+from hdrac_tools import channels as CH
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--rate", type=int, required=True)
@@ -27,7 +28,7 @@ rc = launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", s
 run = (t_run, time.monotonic())
 check(rc == 0, f"launch --realtime --rate {a.rate} exits 0 (the log holds every message the launcher saw)")
 m = log_metrics(log)
-states = m["messages"].get("HDRAC_STATE", 0)
+states = m["messages"].get(CH.STATE, 0)
 periods = a.rate * a.duration
 period_ms = 1e3 / a.rate
 r = 0.1501

@@ -12,12 +12,13 @@ import lcm
 
 from e2e import HDRAC, ROOT, URL, bound, check, finish, log_metrics, mono_of_wall_us, replay, workdir
 from hdrac_tools import logread
+from hdrac_tools import channels as CH
 
 d = workdir("target")
 log = f"{d}/example4-target.lcmlog"
 heard = []
 lc = lcm.LCM(URL)
-lc.subscribe("HDRAC_STATUS", lambda ch, data: heard.append(time.monotonic()))
+lc.subscribe(CH.STATUS, lambda ch, data: heard.append(time.monotonic()))
 run = subprocess.Popen([HDRAC, "launch", os.path.join(ROOT, "scenarios", "example4.yaml"), "--realtime",
                         "--duration", "4", "--log", log, "--lcm-url", URL, "-q"],
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -11,6 +11,7 @@ import lcm
 
 from e2e import BIN, ROOT, URL, bound, check, finish
 from hdrac import controller_status_t, joint_state_t, joint_torque_t
+from hdrac_tools import channels as CH
 
 PERIOD = 0.001
 cfg = os.path.join(ROOT, "scenarios", "example2.yaml")
@@ -30,12 +31,12 @@ lc = lcm.LCM(URL)
 
 def on(ch, data):
     t = time.monotonic()
-    msg = {"HDRAC_STATE": joint_state_t, "HDRAC_COMMAND": joint_torque_t, "HDRAC_STATUS": controller_status_t}[ch].decode(data)
+    msg = {CH.STATE: joint_state_t, CH.COMMAND: joint_torque_t, CH.STATUS: controller_status_t}[ch].decode(data)
     with lock:
         events.append((t, ch, msg))
 
 
-for ch in ("HDRAC_STATE", "HDRAC_COMMAND", "HDRAC_STATUS"):
+for ch in (CH.STATE, CH.COMMAND, CH.STATUS):
     lc.subscribe(ch, on)
 running = True
 
@@ -64,7 +65,7 @@ deadline = time.monotonic() + 30
 while t_restart is None and time.monotonic() < deadline and plant2.poll() is None:
     time.sleep(0.01)
     with lock:
-        t_restart = next((t for t, ch, m in events[mark:] if ch == "HDRAC_STATE"), None)
+        t_restart = next((t for t, ch, m in events[mark:] if ch == CH.STATE), None)
 check(t_restart is not None, "the new plant published a state")
 t_restart = t_restart or time.monotonic()
 time.sleep(max(0.0, t_restart + 1.0 - time.monotonic()))
@@ -83,17 +84,17 @@ before = ev[:mark]
 # last state; but when a stall of the machine stops both daemons for 3 periods, the controller discards the
 # states of one watchdog interval after it (its guard against answering a backlog, see docs/reliability.md),
 # and a plant stopped right after such a stall leaves a last state or two that were never used.
-answered = {m.state_seq for t, ch, m in before if ch == "HDRAC_COMMAND"}
-last_seq = max(m.seq for t, ch, m in before if ch == "HDRAC_STATE" and m.seq in answered)
-unused_tail = sum(1 for t, ch, m in before if ch == "HDRAC_STATE" and m.seq > last_seq)
+answered = {m.state_seq for t, ch, m in before if ch == CH.COMMAND}
+last_seq = max(m.seq for t, ch, m in before if ch == CH.STATE and m.seq in answered)
+unused_tail = sum(1 for t, ch, m in before if ch == CH.STATE and m.seq > last_seq)
 if unused_tail:
     print(f"note: the plant's last {unused_tail} state(s) were not answered (a stall before it stopped)")
-last_state = max(t for t, ch, m in before if ch == "HDRAC_STATE" and m.seq == last_seq)
+last_state = max(t for t, ch, m in before if ch == CH.STATE and m.seq == last_seq)
 # (a loaded machine may delay the plant by 3 periods mid-run too: that is the watchdog doing its job; the
 # fault this test provokes is the first one after the last state used)
 faults = [(t, m) for t, ch, m in before
-          if ch == "HDRAC_STATUS" and t > last_state and m.faults & controller_status_t.FAULT_STALE_STATE]
-cmds_after_fault = [t for t, ch, m in before if ch == "HDRAC_COMMAND" and faults and t > faults[0][0]]
+          if ch == CH.STATUS and t > last_state and m.faults & controller_status_t.FAULT_STALE_STATE]
+cmds_after_fault = [t for t, ch, m in before if ch == CH.COMMAND and faults and t > faults[0][0]]
 check(len(faults) > 0, "a FAULT_STALE_STATE status after the plant stopped")
 if faults:
     delay = faults[0][0] - last_state
@@ -111,20 +112,20 @@ if faults:
         tf = faults[0][0]
         for t, ch, m in before:
             if tf - 0.008 < t < tf + 0.002:
-                what = {"HDRAC_STATE": lambda m: f"seq {m.seq} flags {m.flags} utime {m.utime}",
-                        "HDRAC_COMMAND": lambda m: f"state_seq {m.state_seq}",
-                        "HDRAC_STATUS": lambda m: f"state_seq {m.state_seq} faults {m.faults}"}[ch](m)
+                what = {CH.STATE: lambda m: f"seq {m.seq} flags {m.flags} utime {m.utime}",
+                        CH.COMMAND: lambda m: f"state_seq {m.state_seq}",
+                        CH.STATUS: lambda m: f"state_seq {m.state_seq} faults {m.faults}"}[ch](m)
                 print(f"  {(t - tf) * 1e3:8.3f} ms  {ch:14s} {what}")
 check(not cmds_after_fault, f"no command after the fault ({len(cmds_after_fault)} seen)")
 
 after = ev[mark:]
-cmds2 = [m for t, ch, m in after if ch == "HDRAC_COMMAND" and t <= t_end]
-stat2 = [m for t, ch, m in after if ch == "HDRAC_STATUS" and t <= t_end]
+cmds2 = [m for t, ch, m in after if ch == CH.COMMAND and t <= t_end]
+stat2 = [m for t, ch, m in after if ch == CH.STATUS and t <= t_end]
 # the new plant starts and publishes within the second; a stall of the machine takes periods from it
 check(len(cmds2) > 800, f"control resumed with the new plant ({len(cmds2)} commands in 1 s, > 800)",
       bound=bound(200 * PERIOD * 1e3, (1000 - len(cmds2)) * PERIOD * 1e3, (t_restart, t_end)))
 check(any(s.faults == 0 for s in stat2[-100:]), "the fault cleared after the resume")
-first_run = next(m for t, ch, m in before if ch == "HDRAC_COMMAND")
+first_run = next(m for t, ch, m in before if ch == CH.COMMAND)
 if cmds2:
     same = cmds2[0].state_seq == first_run.state_seq and list(cmds2[0].torque) == list(first_run.torque)
     print(f"first command of the run (seq {first_run.state_seq}) {list(first_run.torque)}; "

@@ -26,14 +26,15 @@ sys.path.insert(0, os.path.join(SOURCE, "tests", "support"))
 import lcm  # noqa: E402
 import rtevidence  # noqa: E402
 from rtevidence import bound, mono_of_wall_us  # noqa: E402,F401  (for the tests: a check's bound and window)
+from hdrac_tools import channels as CH  # noqa: E402
 from hdrac_tools import harness  # noqa: E402
 from hdrac_tools.harness import socket_stats  # noqa: E402
 from hdrac import (config_t, controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
 
 FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
 FAULT_STALE_STATE = 1
-TYPES = {"HDRAC_STATE": joint_state_t, "HDRAC_COMMAND": joint_torque_t, "HDRAC_STATUS": controller_status_t,
-         "HDRAC_PLANT_STATUS": plant_status_t}
+TYPES = {CH.STATE: joint_state_t, CH.COMMAND: joint_torque_t, CH.STATUS: controller_status_t,
+         CH.PLANT_STATUS: plant_status_t}
 
 
 # The kernel caps a socket's receive buffer at net.core.rmem_max (4 MiB here, and not settable inside a
@@ -134,7 +135,7 @@ class ConfigWatch:
     def __init__(self, lcm_url):
         self.lc = lcm.LCM(lcm_url)
         self.heard = set()
-        self.lc.subscribe(".*HDRAC_CONFIG", self._on)
+        self.lc.subscribe(".*" + CH.CONFIG, self._on)
 
     def _on(self, channel, data):
         try:
@@ -156,7 +157,7 @@ def start_controller(name, argv, workdir, lcm_url, prefix="", netns=None, port=N
         return up(Proc(name, argv, workdir, netns=netns), port)
     watch = ConfigWatch(lcm_url)  # before the controller starts, to hear its first configuration
     p = Proc(name, argv, workdir)
-    p.ready, p.ready_what = (lambda: watch.saw(prefix + "HDRAC_CONFIG", "controller")), "published its HDRAC_CONFIG"
+    p.ready, p.ready_what = (lambda: watch.saw(prefix + CH.CONFIG, "controller")), "published its HDRAC_CONFIG"
     return up(p, port)
 
 
@@ -255,9 +256,9 @@ class Listener:
         self.states = []     # (mono, msg)
         self.commands = []
         self.statuses = []
-        self.lc.subscribe(re.escape(prefix) + "HDRAC_STATE", lambda c, d: self._on(self.states, joint_state_t, d))
-        self.lc.subscribe(re.escape(prefix) + "HDRAC_COMMAND", lambda c, d: self._on(self.commands, joint_torque_t, d))
-        self.lc.subscribe(re.escape(prefix) + "HDRAC_STATUS", lambda c, d: self._on(self.statuses, controller_status_t, d))
+        self.lc.subscribe(re.escape(prefix) + CH.STATE, lambda c, d: self._on(self.states, joint_state_t, d))
+        self.lc.subscribe(re.escape(prefix) + CH.COMMAND, lambda c, d: self._on(self.commands, joint_torque_t, d))
+        self.lc.subscribe(re.escape(prefix) + CH.STATUS, lambda c, d: self._on(self.statuses, controller_status_t, d))
 
     @staticmethod
     def _on(lst, T, d):

@@ -25,6 +25,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 
 def main():
@@ -79,17 +80,17 @@ def main():
 
     ev = F.read_log(log)
     injected = {d for ds in man["digests"].values() for d in ds}
-    states = F.genuine(ev, "HDRAC_STATE", injected)
-    cmds = F.genuine(ev, "HDRAC_COMMAND", injected)
-    statuses = F.genuine(ev, "HDRAC_STATUS", injected)
-    pstatus = F.genuine(ev, "HDRAC_PLANT_STATUS", injected)
+    states = F.genuine(ev, CH.STATE, injected)
+    cmds = F.genuine(ev, CH.COMMAND, injected)
+    statuses = F.genuine(ev, CH.STATUS, injected)
+    pstatus = F.genuine(ev, CH.PLANT_STATUS, injected)
 
     # --- the log keeps every message -----------------------------------------------------------------
     log_missing = {}
     for ch, ds in man["digests"].items():
         in_log = {}
         for e in ev:
-            if e.channel == "HDRAC_" + ch:
+            if e.channel == CH.FAMILY + ch:
                 h = F.sha1(e.data)
                 in_log[h] = in_log.get(h, 0) + 1
         found = sum(1 for d in ds if d in in_log)

@@ -50,6 +50,8 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "tools"))
+from hdrac_tools import channels as CH  # noqa: E402
 
 COMMON = ["random", "truncated", "fingerprint"]
 JOINT = ["num_joints", "huge", "nan", "inf", "big", "dup", "ooo", "future"]
@@ -96,8 +98,8 @@ class Injector:
         self.state = None     # newest genuine joint_state_t
         self.command = None   # newest genuine joint_torque_t
         self.genuine_states = 0
-        self.lc.subscribe(re.escape(self.p) + "HDRAC_STATE", self.on_state)
-        self.lc.subscribe(re.escape(self.p) + "HDRAC_COMMAND", self.on_command)
+        self.lc.subscribe(re.escape(self.p) + CH.STATE, self.on_state)
+        self.lc.subscribe(re.escape(self.p) + CH.COMMAND, self.on_command)
         self.fp = {k: struct.unpack(">q", v._get_packed_fingerprint())[0] for k, v in types.items()}
         self.counts = {}
         self.digests = {}
@@ -268,7 +270,7 @@ class Injector:
                     raise SystemExit(f"inject: cannot make a new {ch} {cls} payload")
                 b = self.make(ch, cls)
             self.sent_bytes.add(b)
-            self.lc.publish(self.p + "HDRAC_" + ch, b)
+            self.lc.publish(self.p + CH.FAMILY + ch, b)
             self.counts.setdefault(ch, {}).setdefault(cls, 0)
             self.counts[ch][cls] += 1
             self.digests.setdefault(ch, []).append(hashlib.sha1(b).hexdigest())

@@ -20,6 +20,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 # Both paced at 600 periods per wall second (plant.lockstep_max_rate; the launcher's default too).
 PAIRS = {"ISO_A_": ["controller.scheme=hdrac", "plant.lockstep_max_rate=600"],
@@ -46,7 +47,7 @@ def run(wd, u, prefixes, tag):
 def first_and_repeats(ev, prefix, name, key):
     """The first message per seq (state) or answered seq (command), and the later ones as (key, payload),
     a repeated state's FLAG_RESEND bit cleared."""
-    T_ = F.joint_state_t if name == "HDRAC_STATE" else F.joint_torque_t
+    T_ = F.joint_state_t if name == CH.STATE else F.joint_torque_t
     first, repeats = {}, []
     for e in ev:
         if e.channel != prefix + name:
@@ -56,7 +57,7 @@ def first_and_repeats(ev, prefix, name, key):
         if k not in first:
             first[k] = e.data
             continue
-        if name == "HDRAC_STATE":
+        if name == CH.STATE:
             m.flags &= ~F.FLAG_RESEND
         repeats.append((k, m.encode()))
     return first, repeats
@@ -81,7 +82,7 @@ def main():
     ev = F.read_log(log)
     for p in PAIRS:
         evp = [e for e in ev if e.channel.startswith(p)]
-        for name, key in (("HDRAC_STATE", "seq"), ("HDRAC_COMMAND", "state_seq")):
+        for name, key in ((CH.STATE, "seq"), (CH.COMMAND, "state_seq")):
             (m0, r0), (m1, r1) = first_and_repeats(solo[p], p, name, key), first_and_repeats(evp, p, name, key)
             both = set(m0) & set(m1)
             same = sum(1 for k in both if m0[k] == m1[k])
@@ -96,8 +97,8 @@ def main():
             T.check(not bad, f"{p}{name}: every repeat equals its first message but for FLAG_RESEND (differ: {bad[:5]})")
             T.figure(f"{p}{name}_repeats", {"solo": len(r0), "shared": len(r1)})
         from hdrac import controller_status_t, plant_status_t
-        st = [controller_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_STATUS"]
-        ps = [plant_status_t.decode(e.data) for e in evp if e.channel == p + "HDRAC_PLANT_STATUS"]
+        st = [controller_status_t.decode(e.data) for e in evp if e.channel == p + CH.STATUS]
+        ps = [plant_status_t.decode(e.data) for e in evp if e.channel == p + CH.PLANT_STATUS]
         rej = max((s.rejected for s in st), default=-1)
         prej = max((s.rejected + s.dropped for s in ps), default=-1)
         T.check(rej == 0, f"{p} controller rejected {rej}")

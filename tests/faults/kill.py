@@ -31,6 +31,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 # The hold scenario's torques are gravity compensation at one pose; a restart of either daemon must not
 # change the command by more than this, per joint (N m; the limits are 20..186 N m).
@@ -74,9 +75,9 @@ def periods_bound(a, allowed, value, window):
 
 
 def split(ev):
-    st = [e for e in ev if e.channel == "HDRAC_STATE" and e.msg is not None]
-    cm = [e for e in ev if e.channel == "HDRAC_COMMAND" and e.msg is not None]
-    ss = [e for e in ev if e.channel == "HDRAC_STATUS" and e.msg is not None]
+    st = [e for e in ev if e.channel == CH.STATE and e.msg is not None]
+    cm = [e for e in ev if e.channel == CH.COMMAND and e.msg is not None]
+    ss = [e for e in ev if e.channel == CH.STATUS and e.msg is not None]
     return st, cm, ss
 
 

@@ -21,6 +21,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 PERIOD_MS = 3.0  # hold.yaml
 
@@ -55,9 +56,9 @@ def main():
     T.check(alive, "both daemons alive after the garbage")
     T.check(rc_p == 0 and rc_c == 0, f"both exit 0 on SIGTERM (plant {rc_p}, controller {rc_c})")
     ev = F.read_log(log)
-    st = [e for e in ev if e.channel == "HDRAC_STATE" and e.msg is not None]
-    cm = [e for e in ev if e.channel == "HDRAC_COMMAND" and e.msg is not None]
-    ss = [e for e in ev if e.channel == "HDRAC_STATUS" and e.msg is not None]
+    st = [e for e in ev if e.channel == CH.STATE and e.msg is not None]
+    cm = [e for e in ev if e.channel == CH.COMMAND and e.msg is not None]
+    ss = [e for e in ev if e.channel == CH.STATUS and e.msg is not None]
     answered = {e.msg.state_seq for e in cm}
     during = [e for e in st if t_start <= e.utime <= t_end]
     T.figure("datagrams", a.count)

@@ -27,6 +27,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 from hdrac_tools import harness  # noqa: E402
 
 STALL_PRIORITY = 50  # above the loggers (harness.LOGGER_PRIORITY, 20), below the daemons (80)
@@ -47,7 +48,7 @@ def scan(log, last=None):
     return out
 
 
-def largest_gap_ms(events, channel="HDRAC_STATE"):
+def largest_gap_ms(events, channel=CH.STATE):
     """The largest gap between the logger's receive times of consecutive states (a state a millisecond)."""
     t = [ts for _, ts in events.get(channel, [])]
     return max((b - a for a, b in zip(t, t[1:])), default=0) / 1000.0
@@ -111,16 +112,16 @@ def main():
     # --- hdrac-logger: nothing lost ---------------------------------------------------------------------
     last = {}
     H = scan(logs["hdrac-logger"], last)
-    states = [s for s, _ in H.get("HDRAC_STATE", [])]
+    states = [s for s, _ in H.get(CH.STATE, [])]
     gaps, missing = F.seq_gaps(states)
     repeats = sum(1 for x, y in zip(states, states[1:]) if y <= x)
     T.check(states == list(range(published)),
             f"hdrac-logger: HDRAC_STATE seq 0..{states[-1] if states else None}: {len(states)} of the plant's "
             f"{published} states, {gaps} gaps ({missing} missing), {repeats} repeats")
-    pseq = [s for s, _ in H.get("HDRAC_PLANT_STATUS", [])]
+    pseq = [s for s, _ in H.get(CH.PLANT_STATUS, [])]
     T.check(pseq == states, f"hdrac-logger: HDRAC_PLANT_STATUS: {len(pseq)}, one per state with the same seq")
-    cmds = [s for s, _ in H.get("HDRAC_COMMAND", [])]
-    ticks = len(H.get("HDRAC_TIMING", []))
+    cmds = [s for s, _ in H.get(CH.COMMAND, [])]
+    ticks = len(H.get(CH.TIMING, []))
     T.check(len(cmds) == ticks and len(set(cmds)) == len(cmds),
             f"hdrac-logger: HDRAC_COMMAND: {len(cmds)} commands, HDRAC_TIMING says {ticks} ticks answered, "
             f"{len(cmds) - len(set(cmds))} twice")
@@ -128,7 +129,7 @@ def main():
     T.check(st is not None and st["dropped"]["total"] == 0,
             f"hdrac-logger reports no drop: {st['dropped'] if st else 'no summary'}")
     if st:
-        for ch in ("HDRAC_STATE", "HDRAC_PLANT_STATUS"):
+        for ch in (CH.STATE, CH.PLANT_STATUS):
             c = st["channels"].get(ch, {})
             T.check(c.get("gaps") == 0 and c.get("repeats") == 0,
                     f"hdrac-logger's own count on {ch}: {c.get('gaps')} gaps, {c.get('repeats')} repeats")
@@ -145,8 +146,8 @@ def main():
     T.figure("lcm_logger_reported_drops", F.logger_drops(loggers[1]))
 
     # --- the daemons meanwhile -------------------------------------------------------------------------
-    ps = F.plant_status_t.decode(last["HDRAC_PLANT_STATUS"]) if "HDRAC_PLANT_STATUS" in last else None
-    cs = F.controller_status_t.decode(last["HDRAC_STATUS"]) if "HDRAC_STATUS" in last else None
+    ps = F.plant_status_t.decode(last[CH.PLANT_STATUS]) if CH.PLANT_STATUS in last else None
+    cs = F.controller_status_t.decode(last[CH.STATUS]) if CH.STATUS in last else None
     fig = {"seconds": a.seconds, "states": len(states), "commands": len(cmds), "messages": total,
            "plant_overruns": ps.overruns if ps else None, "plant_braking_periods": ps.braking_periods if ps else None,
            "plant_stale_events": ps.stale_events if ps else None,

@@ -28,6 +28,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 REALTIME_ERROR_BOUND_M = 5e-3  # measured 0.2..1.7 mm off the lossless run over 4 runs
 # When joint 1 chatters at the boundary (below; 1 run in 6 since the controller's phase lock) the wrist
@@ -146,7 +147,7 @@ def run_once(link, mode, u, wd, tag, seconds):
 def first_states(ev):
     out = {}
     for e in ev:
-        if e.channel == "HDRAC_STATE" and e.msg is not None and not e.msg.flags & F.FLAG_RESEND and e.msg.seq not in out:
+        if e.channel == CH.STATE and e.msg is not None and not e.msg.flags & F.FLAG_RESEND and e.msg.seq not in out:
             out[e.msg.seq] = e.data
     return out
 
@@ -154,8 +155,8 @@ def first_states(ev):
 def tail_figures(ev):
     """(mean position error over the last 0.3 s, joint-speed RMS over the last 1 s, (min, max) position
     error over the last 1 s, states, statuses)."""
-    ss = [e for e in ev if e.channel == "HDRAC_STATUS" and e.msg is not None]
-    st = [e for e in ev if e.channel == "HDRAC_STATE" and e.msg is not None]
+    ss = [e for e in ev if e.channel == CH.STATUS and e.msg is not None]
+    st = [e for e in ev if e.channel == CH.STATE and e.msg is not None]
     t_end = st[-1].utime
     last_err = [e.msg.position_error for e in ss if e.utime > t_end - 300_000]
     err = sum(last_err) / len(last_err) if last_err else float("inf")
@@ -220,8 +221,8 @@ def main():
     ev0, ev1 = F.read_log(log0), F.read_log(log1)
     if a.mode == "lockstep":
         s0, s1 = first_states(ev0), first_states(ev1)
-        resends = sum(1 for e in ev1 if e.channel == "HDRAC_STATE" and e.msg is not None and e.msg.flags & F.FLAG_RESEND)
-        faults = sum(1 for e in ev1 if e.channel == "HDRAC_STATE" and e.msg is not None and e.msg.flags & F.FLAG_FAULT)
+        resends = sum(1 for e in ev1 if e.channel == CH.STATE and e.msg is not None and e.msg.flags & F.FLAG_RESEND)
+        faults = sum(1 for e in ev1 if e.channel == CH.STATE and e.msg is not None and e.msg.flags & F.FLAG_FAULT)
         T.figure("lockstep_lossy_resends", resends)
         T.check(resends > 0 and faults == 0, f"the lossy run went through its resend path: {resends} resends, {faults} faults")
         T.check(len(s0) > 900, f"lossless run: {len(s0)} states")
@@ -255,8 +256,8 @@ def main():
         T.figure("realtime_lossy_status_gaps", gaps)
         T.figure("realtime_lossy_braking_states", held)
         T.check(gaps > 10, f"the lossy link lost messages: {gaps} gaps in the controller's answered seq")
-        cmd0 = [e for e in ev0 if e.channel == "HDRAC_COMMAND"]
-        cmd1 = [e for e in ev1 if e.channel == "HDRAC_COMMAND"]
+        cmd0 = [e for e in ev0 if e.channel == CH.COMMAND]
+        cmd1 = [e for e in ev1 if e.channel == CH.COMMAND]
         T.figure("realtime_commands_heard_lossless_vs_lossy", f"{len(cmd0)}/{len(cmd1)}")
     T.finish()
 

@@ -13,6 +13,8 @@ from hdrac import config_t, joint_state_t, plant_status_t
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
 import rtevidence  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools"))
+from hdrac_tools import channels as CH  # noqa: E402
 
 
 def fail(msg, bound=None):
@@ -27,13 +29,13 @@ lockstep = "--lockstep" in sys.argv[4:]
 want_states = int(sys.argv[sys.argv.index("--states") + 1]) if "--states" in sys.argv else None
 configs, states, statuses = [], [], []
 for ev in lcm.EventLog(log, "r"):
-    if ev.channel == "HDRAC_CONFIG":
+    if ev.channel == CH.CONFIG:
         c = config_t.decode(ev.data)
         if c.source == "plant":  # (the controller publishes its own)
             configs.append((ev.timestamp, c))
-    elif ev.channel == "HDRAC_STATE":
+    elif ev.channel == CH.STATE:
         states.append((ev.timestamp, joint_state_t.decode(ev.data)))
-    elif ev.channel == "HDRAC_PLANT_STATUS":
+    elif ev.channel == CH.PLANT_STATUS:
         statuses.append(plant_status_t.decode(ev.data))
 if not states:
     fail("no HDRAC_STATE in the log")

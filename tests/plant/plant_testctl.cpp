@@ -20,6 +20,7 @@
 //   --mode stale          real time: answer 1 s, keep silent 0.5 s, answer 0.7 s; check the brake engages
 //                         within stale_periods + 2 states of the last answer, holds the arm still, and releases
 //                         within 2 states (+ 2 ms of LCM latency) of the first new answer
+#include <hdrac/channels.hpp>
 #include <hdrac/common/bus.hpp>
 #include <hdrac/common/cli.hpp>
 #include <hdrac/common/clock.hpp>
@@ -89,9 +90,9 @@ struct Client {
   bool move = false;             // track a 1 Hz sine (0.3 rad on joints 1 and 4) instead of holding still
   robot::Vec6 q_start;
   bool have_start = false;
-  Client(common::Bus& b, const robot::Model& m) : bus(b), model(m), ch_cmd(b.channel("HDRAC_COMMAND")) {
-    b.subscribe("HDRAC_STATE", states);
-    b.subscribe("HDRAC_PLANT_STATUS", statuses);
+  Client(common::Bus& b, const robot::Model& m) : bus(b), model(m), ch_cmd(b.channel(hdrac::channels::kCommand)) {
+    b.subscribe(hdrac::channels::kState, states);
+    b.subscribe(hdrac::channels::kPlantStatus, statuses);
     common::prepare(st, 6);
     common::prepare(cmd, 6);
   }

@@ -12,6 +12,7 @@ import lcm
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "e2e"))
 from e2e import BUILD, ROOT, URL, check, finish  # noqa: E402  (also puts the generated types on the path)
 from hdrac import joint_torque_t  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 SITE = os.path.dirname(os.path.dirname(lcm.__file__))
 
@@ -23,12 +24,12 @@ for name in ("example2-darac", "example3-hdrac-pose"):
         continue
     logged = {}
     for ev in lcm.EventLog(golden, "r"):
-        if ev.channel == "HDRAC_COMMAND":
+        if ev.channel == CH.COMMAND:
             m = joint_torque_t.decode(ev.data)
             logged[m.state_seq] = ev.data
     got = {}
     lc = lcm.LCM(URL)
-    lc.subscribe("HDRAC_COMMAND", lambda ch, data: got.setdefault(joint_torque_t.decode(data).state_seq, data))
+    lc.subscribe(CH.COMMAND, lambda ch, data: got.setdefault(joint_torque_t.decode(data).state_seq, data))
     stop = False
 
     def pump():

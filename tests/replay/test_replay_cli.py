@@ -11,6 +11,7 @@ import lcm
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "e2e"))
 from e2e import BUILD, ROOT, check, finish  # noqa: E402  (also puts the generated types on the path)
 from hdrac import config_t, joint_torque_t  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 REPLAY = os.path.join(BUILD, "bin", "hdrac-replay")
 GOLDEN = os.path.join(ROOT, "tests", "data", "example2-hdrac.lcmlog")
@@ -37,7 +38,7 @@ check(rc == 0, f"the golden log replays: {text.strip()}")
 
 # one altered byte: the last byte of joint 3's torque of the 40th command
 events = list(lcm.EventLog(GOLDEN, "r"))
-cmd_events = [i for i, ev in enumerate(events) if ev.channel == "HDRAC_COMMAND"]
+cmd_events = [i for i, ev in enumerate(events) if ev.channel == CH.COMMAND]
 target_event, target_index = cmd_events[40], 40
 msg = joint_torque_t.decode(events[target_event].data)
 # payload: 8-byte fingerprint, utime, state_seq (int64), num_joints (int32), then the doubles
@@ -64,16 +65,16 @@ check(f"{len(cmd_events) - 1} bit-identical" in text or f"{len(cmd_events) - 2} 
 
 # no controller configuration at all
 noconf = os.path.join(OUT, "noconfig.lcmlog")
-rewrite(noconf, lambda i, ev: [] if ev.channel == "HDRAC_CONFIG" else [(ev.channel, ev.data)])
+rewrite(noconf, lambda i, ev: [] if ev.channel == CH.CONFIG else [(ev.channel, ev.data)])
 rc, text = run(noconf)
 check(rc == 2 and "no controller configuration" in text and text.count("\n") == 1,
       f"a log without a configuration is a one-line error, exit 2: {text.strip()}")
 
 # a log that starts mid-run: drop the first 100 events, configuration included; re-add the configuration
 # 150 events later, as the controller's once-a-second republication would
-conf = [ev for ev in events if ev.channel == "HDRAC_CONFIG"][-1]  # the last: it has the hold posture
+conf = [ev for ev in events if ev.channel == CH.CONFIG][-1]  # the last: it has the hold posture
 mid = os.path.join(OUT, "midrun.lcmlog")
-rewrite(mid, lambda i, ev: [] if i < 100 else ([(ev.channel, ev.data)] + ([("HDRAC_CONFIG", conf.data)] if i == 150 else [])))
+rewrite(mid, lambda i, ev: [] if i < 100 else ([(ev.channel, ev.data)] + ([(CH.CONFIG, conf.data)] if i == 150 else [])))
 rc, text = run(mid)
 print(text.strip())
 check(rc == 0 and "before a configuration" in text, "a log starting mid-run replays from its first configuration on")
@@ -86,7 +87,7 @@ other.text = other.text.replace('"position": [-0.05, 0.05, 0.8]', '"position": [
 assert other.text != config_t.decode(conf.data).text
 two = os.path.join(OUT, "twoconfigs.lcmlog")
 half = cmd_events[len(cmd_events) // 2]
-rewrite(two, lambda i, ev: [("HDRAC_CONFIG", other.encode())] + [(ev.channel, ev.data)] if i == half else [(ev.channel, ev.data)])
+rewrite(two, lambda i, ev: [(CH.CONFIG, other.encode())] + [(ev.channel, ev.data)] if i == half else [(ev.channel, ev.data)])
 rc, text = run(two)
 idx = len(cmd_events) // 2
 print(text.strip())

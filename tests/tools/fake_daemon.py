@@ -22,8 +22,10 @@ import time
 import yaml
 
 sys.path.insert(0, os.path.join(os.environ["HDRAC_BUILD_DIR"], "lcmtypes"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools"))
 import lcm  # noqa: E402
 from hdrac import config_t, controller_status_t, joint_state_t, joint_torque_t  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 FLAG_RESEND = 8
 RESEND_S = 0.2
@@ -114,7 +116,7 @@ def main():
         c.source = role
         c.text = json.dumps({"name": scenario.get("name"), "fake": True,
                              "controller": {"scheme": "fake", "period": period}})
-        lc.publish(p + "HDRAC_CONFIG", c.encode())
+        lc.publish(p + CH.CONFIG, c.encode())
 
     def die_if_due(utime):
         if die_at is not None and utime >= die_at * 1e6:
@@ -131,7 +133,7 @@ def main():
         s.velocity = [0.0] * 6
         s.torque_applied = [0.0] * 6
         s.flags = flags
-        lc.publish(p + "HDRAC_STATE", s.encode())
+        lc.publish(p + CH.STATE, s.encode())
         state["sent_at"] = time.monotonic()
 
     def done():
@@ -146,7 +148,7 @@ def main():
                 state["answered"] = True
                 if last_k is not None and state["seq"] >= last_k:
                     done()
-        lc.subscribe(p + "HDRAC_COMMAND", on_command)
+        lc.subscribe(p + CH.COMMAND, on_command)
     else:
         def on_state(_ch, data):
             m = joint_state_t.decode(data)
@@ -157,14 +159,14 @@ def main():
             time.sleep(tick_s)
             c = joint_torque_t()
             c.utime, c.state_seq, c.num_joints, c.torque, c.flags = m.utime, m.seq, 6, [0.0] * 6, 0
-            lc.publish(p + "HDRAC_COMMAND", c.encode())
+            lc.publish(p + CH.COMMAND, c.encode())
             st = controller_status_t()
             st.utime, st.state_seq = m.utime, m.seq
             st.scheme, st.variant, st.damping, st.task = "fake", "dddlsm", "rho2", "position"
             st.ee_orientation = st.target_orientation = [1.0, 0.0, 0.0, 0.0]
-            lc.publish(p + "HDRAC_STATUS", st.encode())
+            lc.publish(p + CH.STATUS, st.encode())
         if not silent:
-            lc.subscribe(p + "HDRAC_STATE", on_state)
+            lc.subscribe(p + CH.STATE, on_state)
 
     if not silent:
         config(0)

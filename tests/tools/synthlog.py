@@ -33,6 +33,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
                                 "tools"))
 
 import lcm  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 from hdrac import (cartesian_target_t, config_t, controller_status_t, controller_timing_t,  # noqa: E402
                    joint_state_t, joint_torque_t, plant_status_t)
 
@@ -71,8 +72,8 @@ EXPECTED = {
     "state_repeats": 1,
     "states_unanswered": 1,
     "compute_ns": {"p50": 499500.0, "p99": 988030.0, "max": 998000.0, "mean": 499500.0},
-    "messages": {"HDRAC_STATE": 999, "HDRAC_COMMAND": 997, "HDRAC_STATUS": 999, "HDRAC_CONFIG": 10,
-                 "HDRAC_TARGET": 1, "HDRAC_TIMING": 998, "HDRAC_PLANT_STATUS": 998, "OTHER_CHANNEL": 1},
+    "messages": {CH.STATE: 999, CH.COMMAND: 997, CH.STATUS: 999, CH.CONFIG: 10,
+                 CH.TARGET: 1, CH.TIMING: 998, CH.PLANT_STATUS: 998, "OTHER_CHANNEL": 1},
 }
 
 
@@ -135,14 +136,14 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
                 else:
                     body["plant"] = {"physics_step": 0.00025}
                 c.text = json.dumps(body)
-                put(recv, "HDRAC_CONFIG", c.encode())
+                put(recv, CH.CONFIG, c.encode())
         if k == 0:
             m = cartesian_target_t()
             m.utime = utime
             m.position = tgt
             m.orientation = [1.0, 0.0, 0.0, 0.0]
             m.use_orientation = False
-            put(recv, "HDRAC_TARGET", m.encode())
+            put(recv, CH.TARGET, m.encode())
             put(recv, "OTHER_CHANNEL", b"not an hdrac message")
         if k in DROPPED:
             continue
@@ -154,10 +155,10 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
         s.position = [0.1 * j - a / OMEGA * math.cos(OMEGA * t) for j, a in enumerate(AMPLITUDES)]
         s.torque_applied = [10.0 * math.sin(t + j) for j in range(6)]
         s.flags = 2 if 10 <= k < 20 else 0
-        put(recv, "HDRAC_STATE", s.encode())
+        put(recv, CH.STATE, s.encode())
         if k == 200:
             s.flags = 8
-            put(recv + 1, "HDRAC_STATE", s.encode())
+            put(recv + 1, CH.STATE, s.encode())
         if k != 300:
             c = joint_torque_t()
             c.utime = utime
@@ -165,7 +166,7 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
             c.num_joints = 6
             c.torque = list(s.torque_applied)
             c.flags = 0
-            put(recv + 300, "HDRAC_COMMAND", c.encode())
+            put(recv + 300, CH.COMMAND, c.encode())
         st = controller_status_t()
         st.utime = utime
         st.state_seq = s.seq
@@ -199,7 +200,7 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
         st.rejected = 2 if k >= 600 else 0
         st.rejected_seq = st.rejected_out_of_range = 1 if k >= 600 else 0
         st.faults = 1 if 700 <= k <= 704 else 0
-        put(recv + 350, "HDRAC_STATUS", st.encode())
+        put(recv + 350, CH.STATUS, st.encode())
         if with_timing:
             tm = controller_timing_t()
             tm.utime, tm.state_seq = utime, s.seq
@@ -207,15 +208,15 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
             tm.lateness_ns = 1000 * (k % 10)
             tm.latency_ns = 50000
             tm.overruns = st.overruns
-            put(recv + 360, "HDRAC_TIMING", tm.encode())
+            put(recv + 360, CH.TIMING, tm.encode())
             ps = plant_status_t()
             ps.utime, ps.seq, ps.mode, ps.flags = utime, s.seq, "realtime" if realtime else "lockstep", s.flags
             ps.rejected = 3 if k >= 800 else 0
             ps.rejected_non_finite = ps.rejected
             ps.commands_received = ps.commands_applied = k
-            put(recv + 10, "HDRAC_PLANT_STATUS", ps.encode())
+            put(recv + 10, CH.PLANT_STATUS, ps.encode())
         ci += 1
         if k == 50:
-            put(recv + 400, "HDRAC_STATUS", s.encode())
+            put(recv + 400, CH.STATUS, s.encode())
     log.close()
     return path

@@ -15,6 +15,7 @@ REPO = os.path.dirname(os.path.dirname(HERE))
 HDRAC = os.path.join(REPO, "tools", "hdrac")
 sys.path.insert(0, os.path.join(REPO, "tools"))
 from hdrac_tools import logread, metrics  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "17790"))
 URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
@@ -88,7 +89,7 @@ class Launch(unittest.TestCase):
         self.assertEqual(m["states_unanswered"], 0)
         self.assertEqual(len(log.status["utime"]), len(log.command["utime"]))
         self.assertEqual({c["source"] for c in log.configs}, {"plant", "controller"})
-        self.assertTrue(set(log.counts) <= {"HDRAC_STATE", "HDRAC_COMMAND", "HDRAC_STATUS", "HDRAC_CONFIG"})
+        self.assertTrue(set(log.counts) <= {CH.STATE, CH.COMMAND, CH.STATUS, CH.CONFIG})
 
     def test_channel_prefix_and_default_log_name(self):
         cwd = os.path.join(self.dir, "cwd")
@@ -167,7 +168,7 @@ class Launch(unittest.TestCase):
         state_t = import_types().joint_state_t
         lc = lcm.LCM(URL)
         sim = {"utime": -1}
-        lc.subscribe("HDRAC_STATE", lambda _c, d: sim.update(utime=state_t.decode(d).utime))
+        lc.subscribe(CH.STATE, lambda _c, d: sim.update(utime=state_t.decode(d).utime))
         p = subprocess.Popen([HDRAC, "launch", self.scenario, "--lcm-url", URL, "--log", self.log,
                               "--duration", str(duration), "--logger", logger], env=dict(self.env, **(env or {})),
                              stderr=subprocess.PIPE, text=True)
@@ -239,12 +240,12 @@ class Launch(unittest.TestCase):
         from hdrac_tools import launch
         run = launch.Launch(launch.parser().parse_args([self.scenario, "-q"]))
         run.state_type = launch.import_types().joint_state_t
-        run.state_channel = "HDRAC_STATE"
-        run.on_message("HDRAC_STATE", b"0123456789")  # 10 bytes: no joint_state_t
+        run.state_channel = CH.STATE
+        run.on_message(CH.STATE, b"0123456789")  # 10 bytes: no joint_state_t
         self.assertEqual((run.states, run.undecodable_states, run.last_utime), (0, 1, None))
         st = run.state_type()
         st.utime, st.num_joints = 3000, 0
-        run.on_message("HDRAC_STATE", st.encode())
+        run.on_message(CH.STATE, st.encode())
         self.assertEqual((run.states, run.undecodable_states, run.last_utime), (1, 1, 3000))
 
     def test_no_state_is_a_failure(self):

@@ -16,6 +16,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 HDRAC = os.path.join(REPO, "tools", "hdrac")
 sys.path.insert(0, os.path.join(REPO, "tools"))
 from hdrac_tools import logread, metrics, paths  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "17792"))
 URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
@@ -102,7 +103,7 @@ class LaunchDaemons(unittest.TestCase):
         m = metrics.compute(logread.read_log(self.log))
         self.assertEqual(m["state_seq_gaps"], 0)
         self.assertLessEqual(m["states_unanswered"], 1)
-        self.assertGreater(m["messages"]["HDRAC_STATE"], 100)
+        self.assertGreater(m["messages"][CH.STATE], 100)
 
     def test_realtime_1khz(self):
         r = self.launch("--realtime", "--rate", "1000", "--duration", "1.5")

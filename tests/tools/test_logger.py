@@ -16,6 +16,7 @@ import unittest
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(REPO, "tools"))
 from hdrac_tools import harness, paths  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 hdrac = paths.import_types()
 import lcm  # noqa: E402
@@ -79,7 +80,7 @@ class Logger(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         cfg = json.loads(r.stdout)
         self.assertEqual((cfg["channel_prefix"], cfg["channels"], cfg["lcm_queue"], cfg["priority"], cfg["ring_mib"]),
-                         ("A.", "A\\.HDRAC_.*", 5000, harness.LOGGER_PRIORITY, 64))
+                         ("A.", CH.pattern("A."), 5000, harness.LOGGER_PRIORITY, 64))
         self.assertEqual(cfg["lcm_url"], "udpm://239.255.76.67:7667?ttl=0")
         open(self.log, "w").close()
         r = subprocess.run([LOGGER, "--lcm-url", URL, self.log], capture_output=True, text=True)
@@ -91,33 +92,33 @@ class Logger(unittest.TestCase):
         sent = []
         seqs = list(range(0, 50)) + [53, 53, 54, 20, 55]  # a gap of 3, a repeat, one out of order
         for k in seqs:
-            for ch, data in (("T_HDRAC_STATE", state(k)), ("T_HDRAC_COMMAND", command(k))):
+            for ch, data in (("T_" + CH.STATE, state(k)), ("T_" + CH.COMMAND, command(k))):
                 self.lc.publish(ch, data)
                 sent.append((ch, data))
-        self.lc.publish("T_HDRAC_STATE", state(56, hdrac.joint_state_t.FLAG_RESEND))
-        self.lc.publish("T_HDRAC_STATE", state(56, hdrac.joint_state_t.FLAG_RESEND))
-        sent += [("T_HDRAC_STATE", state(56, 8))] * 2
-        self.lc.publish("T_HDRAC_STATE", b"not a state")
-        sent.append(("T_HDRAC_STATE", b"not a state"))
-        self.lc.publish("T_HDRAC_CONFIG", b"{}" * 10)
-        sent.append(("T_HDRAC_CONFIG", b"{}" * 10))
-        self.lc.publish("HDRAC_STATE", state(0))  # another prefix: not recorded
+        self.lc.publish("T_" + CH.STATE, state(56, hdrac.joint_state_t.FLAG_RESEND))
+        self.lc.publish("T_" + CH.STATE, state(56, hdrac.joint_state_t.FLAG_RESEND))
+        sent += [("T_" + CH.STATE, state(56, 8))] * 2
+        self.lc.publish("T_" + CH.STATE, b"not a state")
+        sent.append(("T_" + CH.STATE, b"not a state"))
+        self.lc.publish("T_" + CH.CONFIG, b"{}" * 10)
+        sent.append(("T_" + CH.CONFIG, b"{}" * 10))
+        self.lc.publish(CH.STATE, state(0))  # another prefix: not recorded
         st, err = self.stop(p, signal.SIGTERM)
         got = [(e.channel, bytes(e.data)) for e in lcm.EventLog(self.log, "r")]
         self.assertEqual(got, sent)
-        s = st["channels"]["T_HDRAC_STATE"]
+        s = st["channels"]["T_" + CH.STATE]
         self.assertEqual((s["messages"], s["gaps"], s["missing"], s["repeats"], s["out_of_order"], s["undecodable"],
                           s["resends"], s["first_seq"], s["last_seq"]), (len(seqs) + 3, 1, 3, 2, 1, 1, 2, 0, 56))
-        c = st["channels"]["T_HDRAC_COMMAND"]
+        c = st["channels"]["T_" + CH.COMMAND]
         self.assertEqual((c["seq_field"], c["gaps"], c["missing"], c["repeats"], c["out_of_order"]), ("state_seq", 1, 3, 1, 1))
-        self.assertEqual(st["channels"]["T_HDRAC_CONFIG"], {"messages": 1, "bytes": 20})
+        self.assertEqual(st["channels"]["T_" + CH.CONFIG], {"messages": 1, "bytes": 20})
         self.assertEqual((st["messages"], st["dropped"]["total"]), (len(sent), 0))
         self.assertIn("warning: T_HDRAC_STATE: seq gap 49 -> 53 (3 missing)", err)
         self.assertRegex(err, r"T_HDRAC_STATE 58 \(seq 0\.\.56\): 1 gaps \(3 missing\), 2 repeats, 1 out of order")
 
         # lcm-logplayer plays it back, every message on its channel
         heard = []
-        sub = self.lc.subscribe("T_HDRAC_.*", lambda ch, data: heard.append((ch, bytes(data))))
+        sub = self.lc.subscribe(CH.pattern("T_"), lambda ch, data: heard.append((ch, bytes(data))))
         sub.set_queue_capacity(0)  # (LCM's default of 30 would drop most of the playback here)
         play = subprocess.Popen([paths.lcm_bin("lcm-logplayer"), "-s", "20", f"--lcm-url={URL}", self.log])
         end = time.monotonic() + 20
@@ -130,11 +131,11 @@ class Logger(unittest.TestCase):
     def test_quiet_answers_counts_the_controllers_gaps_without_a_warning(self):
         p = self.start("--quiet-answers")
         for k in (0, 1, 3, 3, 4):  # the controller skipped state 2 and reported state 3 twice
-            self.lc.publish("HDRAC_COMMAND", command(k))
+            self.lc.publish(CH.COMMAND, command(k))
         for k in (0, 1, 2, 5):
-            self.lc.publish("HDRAC_STATE", state(k))
+            self.lc.publish(CH.STATE, state(k))
         st, err = self.stop(p)
-        c = st["channels"]["HDRAC_COMMAND"]
+        c = st["channels"][CH.COMMAND]
         self.assertEqual((c["gaps"], c["missing"], c["repeats"]), (1, 1, 1))
         self.assertNotIn("warning: HDRAC_COMMAND", err)
         self.assertIn("warning: HDRAC_STATE: seq gap 2 -> 5 (2 missing)", err)
@@ -146,7 +147,7 @@ class Logger(unittest.TestCase):
         p = self.start("--ring-mib", "1", "--force")
         n, size = 4000, 1000
         for k in range(n):
-            self.lc.publish("HDRAC_STATE", state(k) + b"\0" * (size - 176))  # 176 B of state, padded
+            self.lc.publish(CH.STATE, state(k) + b"\0" * (size - 176))  # 176 B of state, padded
             if k % 100 == 99:
                 time.sleep(0.002)
         time.sleep(1.5)  # the writer's drop check runs once a second
@@ -166,7 +167,7 @@ class Logger(unittest.TestCase):
         os.close(reader)
         d = st["dropped"]
         self.assertGreater(d["ring_full"], 0, err)
-        self.assertEqual(d["by_channel"]["HDRAC_STATE"], d["ring_full"])
+        self.assertEqual(d["by_channel"][CH.STATE], d["ring_full"])
         self.assertEqual(st["messages"] + d["ring_full"] + d["oversize"] + d["socket"], n, st)
         self.assertEqual(d["total"], d["ring_full"] + d["socket"])
         self.assertRegex(err, r"warning: dropped \d+ message\(s\)")
@@ -178,12 +179,12 @@ class Logger(unittest.TestCase):
         seqs = [hdrac.joint_state_t.decode(bytes(e.data)[:176]).seq for e in lcm.EventLog(out, "r")]
         self.assertEqual(len(seqs), st["messages"])
         self.assertEqual(seqs, sorted(seqs))
-        self.assertEqual(st["channels"]["HDRAC_STATE"]["missing"], seqs[-1] + 1 - len(seqs))
+        self.assertEqual(st["channels"][CH.STATE]["missing"], seqs[-1] + 1 - len(seqs))
 
     def test_a_message_larger_than_the_ring_can_hold(self):
         p = self.start("--ring-mib", "1", "--force")
-        self.lc.publish("HDRAC_CONFIG", b"x" * 600_000)  # over half the ring
-        self.lc.publish("HDRAC_CONFIG", b"y" * 1000)
+        self.lc.publish(CH.CONFIG, b"x" * 600_000)  # over half the ring
+        self.lc.publish(CH.CONFIG, b"y" * 1000)
         st, err = self.stop(p)
         self.assertEqual((st["dropped"]["oversize"], st["dropped"]["total"], st["messages"]), (1, 1, 1), err)
         self.assertEqual(st["dropped"]["by_channel"]["other"], 1)

@@ -10,6 +10,7 @@ import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import synthlog  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 HDRAC = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools", "hdrac")
 
@@ -55,7 +56,7 @@ class Metrics(unittest.TestCase):
         m = self.m
         self.assertEqual((m["scheme"], m["variant"], m["damping"], m["task"], m["name"], m["mode"]),
                          ("darac", "dddlsm", "rho2", "position", "synthetic", "lockstep"))
-        self.assertEqual(m["undecodable"], {"HDRAC_STATUS": 1})
+        self.assertEqual(m["undecodable"], {CH.STATUS: 1})
         self.assertEqual(m["configs"], {"controller": 5, "plant": 5})
         self.assertEqual(m["faults"], {"statuses_with_faults": 5, "mask": 1, "first_s": 2.8})
         self.assertEqual(m["plant_flags"]["torque_clipped"], 10)
@@ -114,7 +115,7 @@ class Metrics(unittest.TestCase):
         self.assertEqual(m["channel_prefix"], "RUN7_")
         self.assertEqual(m["scheme"], "hdrac")
         self.assertEqual(m["boundary_touches"], 3)
-        self.assertEqual(m["messages"]["RUN7_HDRAC_STATE"], 999)
+        self.assertEqual(m["messages"]["RUN7_" + CH.STATE], 999)
         self.assertEqual(metrics(path, "--channel-prefix", "RUN7_")["boundary_touches"], 3)
         r = run("metrics", path, "--channel-prefix", "OTHER_")
         self.assertEqual(r.returncode, 2)
@@ -137,7 +138,7 @@ class Metrics(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("several prefixes", r.stderr)
         self.assertIn("--channel-prefix", r.stderr)
-        self.assertEqual(metrics(both, "--channel-prefix", "B_")["messages"]["B_HDRAC_STATE"], 999)
+        self.assertEqual(metrics(both, "--channel-prefix", "B_")["messages"]["B_" + CH.STATE], 999)
 
     def test_status_strings_when_no_config_and_timing_in_the_status(self):
         path = synthlog.write(os.path.join(self.dir, "noconfig.lcmlog"), with_config=False, scheme="drrac",

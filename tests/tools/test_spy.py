@@ -16,6 +16,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 HDRAC = os.path.join(REPO, "tools", "hdrac")
 sys.path.insert(0, os.path.join(REPO, "tools"))
 from hdrac_tools import paths  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "17791"))
 URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
@@ -69,7 +70,7 @@ def main():
             while running.is_set():
                 msg.seq += 1
                 msg.utime = msg.seq * 10000
-                lc.publish("HDRAC_STATE", msg.encode())
+                lc.publish(CH.STATE, msg.encode())
                 time.sleep(0.01)
 
         publisher = threading.Thread(target=publish, daemon=True)

@@ -21,10 +21,12 @@ REPO = os.path.dirname(os.path.dirname(HERE))
 HDRAC = os.path.join(REPO, "tools", "hdrac")
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(os.environ["HDRAC_BUILD_DIR"], "lcmtypes"))
+sys.path.insert(0, os.path.join(REPO, "tools"))
 
 import chromium  # noqa: E402
 import lcm  # noqa: E402
 import hdrac as hdrac_types  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 OUT = os.environ.get("HDRAC_TEST_OUT") or tempfile.mkdtemp(prefix="hdrac-view-")
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "7700"))
@@ -32,10 +34,7 @@ URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
 READBACK_TOL = 1e-9
 FIGURES = {}
 
-CHANNEL_TYPES = {"HDRAC_STATE": "joint_state_t", "HDRAC_COMMAND": "joint_torque_t",
-                 "HDRAC_STATUS": "controller_status_t", "HDRAC_TARGET": "cartesian_target_t",
-                 "HDRAC_CONFIG": "config_t", "HDRAC_TIMING": "controller_timing_t",
-                 "HDRAC_PLANT_STATUS": "plant_status_t"}
+CHANNEL_TYPES = CH.TYPES
 
 # A UR5-like arm (standard DH d1 0.089159, a2 -0.425, a3 -0.39225, d4 0.10915, d5 0.09465, d6 0.0823)
 # written as the model library reads a chain: joint i's origin Tx(a) Rx(alpha) Tz(d) from frame i-1, axis z.
@@ -69,7 +68,7 @@ def ur5_log(path, urdf, steps=400, period_us=5000):
     c.utime, c.source = 0, "controller"
     c.text = json.dumps({"name": "ur5-synthetic", "robot": urdf, "controller": {"scheme": "hdrac", "task": "pose",
                                                                                 "damping": "rho2"}})
-    log.write_event(1, "HDRAC_CONFIG", c.encode())
+    log.write_event(1, CH.CONFIG, c.encode())
     for k in range(steps):
         t = k * period_us / 1e6
         s = hdrac_types.joint_state_t()
@@ -77,7 +76,7 @@ def ur5_log(path, urdf, steps=400, period_us=5000):
         s.position = [0.3 * j + 0.8 * math.sin(math.pi * t + j) for j in range(6)]
         s.velocity = [0.8 * math.pi * math.cos(math.pi * t + j) for j in range(6)]
         s.torque_applied = [0.0] * 6
-        log.write_event(10 + k * period_us, "HDRAC_STATE", s.encode())
+        log.write_event(10 + k * period_us, CH.STATE, s.encode())
         st = hdrac_types.controller_status_t()
         st.utime, st.state_seq = s.utime, s.seq
         st.scheme, st.variant, st.damping, st.task = "hdrac", "svd", "rho2", "pose"
@@ -85,7 +84,7 @@ def ur5_log(path, urdf, steps=400, period_us=5000):
         st.position_error = 0.1 * math.exp(-t)
         st.sigma_min, st.rho, st.rho_r = 0.05, 0.01, 0.0
         st.torque_command = [10.0 * math.sin(t + j) for j in range(6)]
-        log.write_event(20 + k * period_us, "HDRAC_STATUS", st.encode())
+        log.write_event(20 + k * period_us, CH.STATUS, st.encode())
     log.close()
     return path
 
@@ -94,7 +93,7 @@ def run(*args, timeout=120):
     return subprocess.run([HDRAC, *args], capture_output=True, text=True, timeout=timeout)
 
 
-def logged(path, channel="HDRAC_STATE"):
+def logged(path, channel=CH.STATE):
     """The decoded messages of one channel, read here with LCM's own EventLog (not the tools' reader)."""
     cls = getattr(hdrac_types, CHANNEL_TYPES[channel])
     out = []

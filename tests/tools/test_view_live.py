@@ -23,10 +23,12 @@ REPO = os.path.dirname(os.path.dirname(HERE))
 HDRAC = os.path.join(REPO, "tools", "hdrac")
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(os.environ["HDRAC_BUILD_DIR"], "lcmtypes"))
+sys.path.insert(0, os.path.join(REPO, "tools"))
 
 import chromium  # noqa: E402
 import lcm  # noqa: E402
 import hdrac as hdrac_types  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 OUT = os.environ.get("HDRAC_TEST_OUT") or tempfile.mkdtemp(prefix="hdrac-view-live-")
 PORT = int(os.environ.get("HDRAC_TEST_PORT", "7701"))
@@ -62,10 +64,10 @@ def overruns(log):
     for ev in lcm.EventLog(log, "r"):
         name = ev.channel[len(PREFIX):]
         try:
-            if name in ("HDRAC_STATUS", "HDRAC_TIMING"):
-                cls = hdrac_types.controller_status_t if name == "HDRAC_STATUS" else hdrac_types.controller_timing_t
+            if name in (CH.STATUS, CH.TIMING):
+                cls = hdrac_types.controller_status_t if name == CH.STATUS else hdrac_types.controller_timing_t
                 ctl = max(ctl, cls.decode(ev.data).overruns)
-            elif name == "HDRAC_PLANT_STATUS":
+            elif name == CH.PLANT_STATUS:
                 plant = hdrac_types.plant_status_t.decode(ev.data).overruns
         except ValueError:
             pass
@@ -156,7 +158,7 @@ class Live(unittest.TestCase):
                 self.assertEqual(view.close(), 0)
             with_view.append(sum(overruns(log)))
             self.assertEqual([d["num_joints"] for d in info], [6])
-            self.assertGreater(stats["received"]["HDRAC_STATE"], 1000)
+            self.assertGreater(stats["received"][CH.STATE], 1000)
             self.assertGreater(stats["composed"], 100)
             self.assertGreater(len(run_ages), 10, "the page showed no live state")
         ages.sort()
