@@ -31,8 +31,10 @@ from hdrac_tools import harness  # noqa: E402
 from hdrac_tools.harness import socket_stats  # noqa: E402
 from hdrac import (config_t, controller_status_t, joint_state_t, joint_torque_t, plant_status_t)  # noqa: E402
 
-FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = 1, 2, 4, 8, 16
-FAULT_STALE_STATE = 1
+FLAG_BRAKING, FLAG_TORQUE_CLIPPED, FLAG_CMD_REJECTED, FLAG_RESEND, FLAG_FAULT = (
+    joint_state_t.FLAG_BRAKING, joint_state_t.FLAG_TORQUE_CLIPPED, joint_state_t.FLAG_CMD_REJECTED,
+    joint_state_t.FLAG_RESEND, joint_state_t.FLAG_FAULT)
+FAULT_STALE_STATE = controller_status_t.FAULT_STALE_STATE
 TYPES = {CH.STATE: joint_state_t, CH.COMMAND: joint_torque_t, CH.STATUS: controller_status_t,
          CH.PLANT_STATUS: plant_status_t}
 

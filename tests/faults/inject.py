@@ -208,7 +208,7 @@ class Injector:
             base.num_joints, base.torque = 6, [0.0] * 6
         seq = base.seq if ch == "STATE" else base.state_seq
         self.serial += 1  # utime + serial: every payload distinct, even several made from one genuine message
-        utime, flags = base.utime + self.serial, base.flags & ~8  # never FLAG_RESEND
+        utime, flags = base.utime + self.serial, base.flags & ~self.t["STATE"].FLAG_RESEND
         arrays = self.joint_arrays(ch, base)
         nxt = self.state.seq + 1 if ch == "STATE" else self.state.seq
         if cls == "num_joints":

@@ -27,7 +27,7 @@ import lcm  # noqa: E402
 from hdrac import config_t, controller_status_t, joint_state_t, joint_torque_t  # noqa: E402
 from hdrac_tools import channels as CH  # noqa: E402
 
-FLAG_RESEND = 8
+FLAG_RESEND = joint_state_t.FLAG_RESEND
 RESEND_S = 0.2
 
 

@@ -154,10 +154,10 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
         s.velocity = [a * math.sin(OMEGA * t) for a in AMPLITUDES]
         s.position = [0.1 * j - a / OMEGA * math.cos(OMEGA * t) for j, a in enumerate(AMPLITUDES)]
         s.torque_applied = [10.0 * math.sin(t + j) for j in range(6)]
-        s.flags = 2 if 10 <= k < 20 else 0
+        s.flags = joint_state_t.FLAG_TORQUE_CLIPPED if 10 <= k < 20 else 0
         put(recv, CH.STATE, s.encode())
         if k == 200:
-            s.flags = 8
+            s.flags = joint_state_t.FLAG_RESEND
             put(recv + 1, CH.STATE, s.encode())
         if k != 300:
             c = joint_torque_t()
@@ -199,7 +199,7 @@ def write(path, prefix="", scheme="darac", damping="rho2", variant="dddlsm", wit
         st.overruns = 7 if k >= 900 else 0
         st.rejected = 2 if k >= 600 else 0
         st.rejected_seq = st.rejected_out_of_range = 1 if k >= 600 else 0
-        st.faults = 1 if 700 <= k <= 704 else 0
+        st.faults = controller_status_t.FAULT_STALE_STATE if 700 <= k <= 704 else 0
         put(recv + 350, CH.STATUS, st.encode())
         if with_timing:
             tm = controller_timing_t()

@@ -97,7 +97,7 @@ class Logger(unittest.TestCase):
                 sent.append((ch, data))
         self.lc.publish("T_" + CH.STATE, state(56, hdrac.joint_state_t.FLAG_RESEND))
         self.lc.publish("T_" + CH.STATE, state(56, hdrac.joint_state_t.FLAG_RESEND))
-        sent += [("T_" + CH.STATE, state(56, 8))] * 2
+        sent += [("T_" + CH.STATE, state(56, hdrac.joint_state_t.FLAG_RESEND))] * 2
         self.lc.publish("T_" + CH.STATE, b"not a state")
         sent.append(("T_" + CH.STATE, b"not a state"))
         self.lc.publish("T_" + CH.CONFIG, b"{}" * 10)
