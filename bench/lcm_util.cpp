@@ -9,7 +9,7 @@
 #include <stdexcept>
 
 #include <hdrac/channels.hpp>
-#include <hdrac/common/clock.hpp>
+#include <hdrac/runtime/clock.hpp>
 #include <hdrac/controller_timing_t.hpp>
 
 namespace hdrac::bench {

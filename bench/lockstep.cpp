@@ -22,9 +22,9 @@
 #include <stdexcept>
 
 #include <hdrac/channels.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/config_io.hpp>
-#include <hdrac/common/joint_codec.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/config/config_io.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
 #include <hdrac/config_t.hpp>
 #include <hdrac/controller_timing_t.hpp>
 #include <hdrac/joint_state_t.hpp>

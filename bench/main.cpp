@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include <hdrac/common/clock.hpp>
+#include <hdrac/runtime/clock.hpp>
 
 #include "bench.hpp"
 #include "lcm_util.hpp"

@@ -14,7 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <hdrac/common/clock.hpp>
+#include <hdrac/runtime/clock.hpp>
 
 namespace hdrac::bench {
 

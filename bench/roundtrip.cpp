@@ -13,9 +13,9 @@
 #include <stdexcept>
 
 #include <hdrac/channels.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/config_io.hpp>
-#include <hdrac/common/initial_state.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/config/config_io.hpp>
+#include <hdrac/config/initial_state.hpp>
 
 #include "bench.hpp"
 #include "lcm_util.hpp"

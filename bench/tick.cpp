@@ -11,7 +11,7 @@
 #include <random>
 #include <vector>
 
-#include <hdrac/common/clock.hpp>
+#include <hdrac/runtime/clock.hpp>
 #include <hdrac/control/controller.hpp>
 
 #include "alloc_count.h"

@@ -11,7 +11,7 @@ add_library(hdrac_control
   core/src/simulate.cpp)
 target_include_directories(hdrac_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/core/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/common/include>)
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/config/include>)
 target_link_libraries(hdrac_control PUBLIC hdrac_robot Eigen3::Eigen)
 
 install(TARGETS hdrac_control)

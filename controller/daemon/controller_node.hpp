@@ -14,7 +14,7 @@
 #include <memory>
 #include <string>
 
-#include "hdrac/common/config_io.hpp"
+#include "hdrac/config/config_io.hpp"
 #include "hdrac/control/controller.hpp"
 
 namespace hdrac::controller {

@@ -22,13 +22,13 @@
 
 #include "controller_node.hpp"
 #include "state_gate.hpp"
-#include "hdrac/common/bus.hpp"
-#include "hdrac/common/cli.hpp"
-#include "hdrac/common/clock.hpp"
-#include "hdrac/common/joint_codec.hpp"
-#include "hdrac/common/rate_loop.hpp"
-#include "hdrac/common/realtime.hpp"
-#include "hdrac/common/shutdown.hpp"
+#include "hdrac/runtime/bus.hpp"
+#include "hdrac/runtime/cli.hpp"
+#include "hdrac/runtime/clock.hpp"
+#include "hdrac/runtime/joint_codec.hpp"
+#include "hdrac/runtime/rate_loop.hpp"
+#include "hdrac/runtime/realtime.hpp"
+#include "hdrac/runtime/shutdown.hpp"
 
 using namespace hdrac;
 using namespace hdrac::common;

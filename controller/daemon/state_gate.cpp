@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "hdrac/common/joint_codec.hpp"
+#include "hdrac/runtime/joint_codec.hpp"
 
 namespace hdrac::controller {
 

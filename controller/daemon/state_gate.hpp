@@ -39,7 +39,7 @@
 
 #include <cstdint>
 
-#include "hdrac/common/bus.hpp"
+#include "hdrac/runtime/bus.hpp"
 
 namespace hdrac::controller {
 

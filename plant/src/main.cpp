@@ -16,14 +16,14 @@
 #include <time.h>
 
 #include <hdrac/channels.hpp>
-#include <hdrac/common/bus.hpp>
-#include <hdrac/common/cli.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/config_io.hpp>
-#include <hdrac/common/joint_codec.hpp>
-#include <hdrac/common/rate_loop.hpp>
-#include <hdrac/common/realtime.hpp>
-#include <hdrac/common/shutdown.hpp>
+#include <hdrac/runtime/bus.hpp>
+#include <hdrac/runtime/cli.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/config/config_io.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
+#include <hdrac/runtime/rate_loop.hpp>
+#include <hdrac/runtime/realtime.hpp>
+#include <hdrac/runtime/shutdown.hpp>
 #include <hdrac/config_t.hpp>
 #include <hdrac/joint_state_t.hpp>
 #include <hdrac/plant_status_t.hpp>

@@ -1,6 +1,6 @@
 #include "hdrac/plant/validate.hpp"
 
-#include <hdrac/common/joint_codec.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
 
 #include <cmath>
 

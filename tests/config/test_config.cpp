@@ -3,7 +3,7 @@
 #include <cstring>
 #include <string>
 
-#include "hdrac/common/config_io.hpp"
+#include "hdrac/config/config_io.hpp"
 
 #include "check_main.h"  // (check.h) last: it defines a macro named fail
 

@@ -8,7 +8,7 @@
 #include <hdrac/control/damping.hpp>
 #include <hdrac/control/dddlsm.hpp>
 #include <hdrac/control/law.hpp>
-#include <hdrac/common/initial_state.hpp>
+#include <hdrac/config/initial_state.hpp>
 #include <hdrac/control/orientation.hpp>
 #include <hdrac/control/simulate.hpp>
 

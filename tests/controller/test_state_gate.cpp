@@ -8,7 +8,7 @@
 #include "check_main.h"  // (check.h) after the standard headers: it defines a macro named fail
 
 #include "alloc_count.h"
-#include "hdrac/common/joint_codec.hpp"
+#include "hdrac/runtime/joint_codec.hpp"
 #include "state_gate.hpp"
 
 using namespace hdrac;

@@ -21,11 +21,11 @@
 //                         within stale_periods + 2 states of the last answer, holds the arm still, and releases
 //                         within 2 states (+ 2 ms of LCM latency) of the first new answer
 #include <hdrac/channels.hpp>
-#include <hdrac/common/bus.hpp>
-#include <hdrac/common/cli.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/joint_codec.hpp>
-#include <hdrac/common/realtime.hpp>
+#include <hdrac/runtime/bus.hpp>
+#include <hdrac/runtime/cli.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
+#include <hdrac/runtime/realtime.hpp>
 #include <hdrac/plant_status_t.hpp>
 #include <hdrac/robot/model.hpp>
 

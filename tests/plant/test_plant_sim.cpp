@@ -4,9 +4,9 @@
 // state from a scenario, command validation, and the cost of one physics step. HDRAC_URDF names the robot:
 // the PUMA 560 (default) runs every suite, robot/ur5.urdf and robot/panda.urdf the world suites and the
 // plant's features and allocation count.
-#include <hdrac/common/config_io.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/joint_codec.hpp>
+#include <hdrac/config/config_io.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
 
 #include <algorithm>
 #include <cmath>

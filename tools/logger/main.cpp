@@ -41,11 +41,11 @@
 #include <vector>
 
 #include <hdrac/channels.hpp>
-#include <hdrac/common/bus.hpp>  // kDefaultLcmUrl
-#include <hdrac/common/cli.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/realtime.hpp>
-#include <hdrac/common/shutdown.hpp>
+#include <hdrac/runtime/bus.hpp>  // kDefaultLcmUrl
+#include <hdrac/runtime/cli.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/runtime/realtime.hpp>
+#include <hdrac/runtime/shutdown.hpp>
 
 #include "channel_stats.hpp"
 #include "record_ring.hpp"

@@ -8,7 +8,7 @@
 #include <memory>
 #include <string>
 
-#include "hdrac/common/config_io.hpp"
+#include "hdrac/config/config_io.hpp"
 #include "replay.hpp"
 
 namespace {

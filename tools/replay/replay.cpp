@@ -12,8 +12,8 @@
 
 #include "controller_node.hpp"
 #include "state_gate.hpp"
-#include "hdrac/common/clock.hpp"
-#include "hdrac/common/joint_codec.hpp"
+#include "hdrac/runtime/clock.hpp"
+#include "hdrac/runtime/joint_codec.hpp"
 
 namespace hdrac::replay {
 namespace {

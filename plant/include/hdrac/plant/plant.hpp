@@ -5,8 +5,8 @@
 // from a PlantSetupN<N>; Plant, the 6-joint plant, is also built straight from a scenario.
 #pragma once
 
-#include <hdrac/common/config.hpp>
-#include <hdrac/common/initial_state.hpp>  // the start joints: hdrac::initial_joints(model, scenario)
+#include <hdrac/config/config.hpp>
+#include <hdrac/config/initial_state.hpp>  // the start joints: hdrac::initial_joints(model, scenario)
 #include <hdrac/robot/model.hpp>
 
 #include <cstdint>

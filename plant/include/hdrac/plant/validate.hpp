@@ -14,7 +14,7 @@
 #pragma once
 
 #include <hdrac/joint_torque_t.hpp>
-#include <hdrac/common/bus.hpp>
+#include <hdrac/runtime/bus.hpp>
 #include <hdrac/robot/model.hpp>
 
 #include <cstdint>

@@ -20,7 +20,7 @@
 #pragma once
 
 #include <Eigen/Dense>
-#include <hdrac/common/config.hpp>
+#include <hdrac/config/config.hpp>
 #include <hdrac/control/limits.hpp>
 #include <hdrac/robot/model.hpp>
 #include <stdexcept>

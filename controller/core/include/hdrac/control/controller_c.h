@@ -18,7 +18,7 @@ extern "C" {
 #define HDRAC_CTRL_S_ORIENTATION_UNDEFINED 3
 #define HDRAC_CTRL_S_NONFINITE_OUTPUT 4
 
-/* Enumerations, in the order of common/include/hdrac/common/config.hpp. */
+/* Enumerations, in the order of config/include/hdrac/config/config.hpp. */
 enum { HDRAC_SCHEME_RAC = 0, HDRAC_SCHEME_DARAC, HDRAC_SCHEME_DRRAC, HDRAC_SCHEME_HDRAC };
 enum { HDRAC_VARIANT_DDDLSM = 0, HDRAC_VARIANT_SVD, HDRAC_VARIANT_DLSM };
 enum { HDRAC_TASK_POSITION = 0, HDRAC_TASK_POSE };

@@ -1,7 +1,7 @@
 // The damping factors of section 4.4 and the velocity-damping rate rho_r of (29).
 #pragma once
 
-#include <hdrac/common/config.hpp>
+#include <hdrac/config/config.hpp>
 
 namespace hdrac::control {
 

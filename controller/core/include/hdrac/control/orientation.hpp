@@ -3,7 +3,7 @@
 #pragma once
 
 #include <Eigen/Dense>
-#include <hdrac/common/config.hpp>
+#include <hdrac/config/config.hpp>
 
 namespace hdrac::control {
 

@@ -1,10 +1,10 @@
-#include "hdrac/common/cli.hpp"
+#include "hdrac/runtime/cli.hpp"
 
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
-#include "hdrac/common/bus.hpp"
+#include "hdrac/runtime/bus.hpp"
 
 namespace hdrac::common {
 

@@ -1,4 +1,4 @@
-#include "hdrac/common/shutdown.hpp"
+#include "hdrac/runtime/shutdown.hpp"
 
 #include <csignal>
 #include <cerrno>

@@ -11,7 +11,7 @@
 #include <cstdlib>
 #include <sys/stat.h>
 
-#include "hdrac/common/config_io.hpp"
+#include "hdrac/config/config_io.hpp"
 
 namespace hdrac {
 namespace {

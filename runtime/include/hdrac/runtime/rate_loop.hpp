@@ -23,7 +23,7 @@
 #include <cstdint>
 #include <stdexcept>
 
-#include "hdrac/common/clock.hpp"
+#include "hdrac/runtime/clock.hpp"
 
 namespace hdrac::common {
 

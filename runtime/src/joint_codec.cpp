@@ -1,4 +1,4 @@
-#include "hdrac/common/joint_codec.hpp"
+#include "hdrac/runtime/joint_codec.hpp"
 
 namespace hdrac::common {
 

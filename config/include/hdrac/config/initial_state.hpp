@@ -5,7 +5,7 @@
 
 #include <hdrac/robot/model.hpp>
 
-#include "hdrac/common/config_io.hpp"
+#include "hdrac/config/config_io.hpp"
 
 namespace hdrac {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "hdrac/common/config.hpp"
+#include "hdrac/config/config.hpp"
 
 namespace hdrac {
 

@@ -1,4 +1,4 @@
-#include "hdrac/common/rate_loop.hpp"
+#include "hdrac/runtime/rate_loop.hpp"
 
 #include <algorithm>
 

@@ -1,4 +1,4 @@
-#include "hdrac/common/realtime.hpp"
+#include "hdrac/runtime/realtime.hpp"
 
 #include <sched.h>
 #include <sys/mman.h>

@@ -11,7 +11,7 @@
 #include <hdrac/joint_state_t.hpp>
 #include <hdrac/joint_torque_t.hpp>
 
-#include "hdrac/common/bus.hpp"
+#include "hdrac/runtime/bus.hpp"
 
 namespace hdrac::common {
 

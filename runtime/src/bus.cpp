@@ -1,12 +1,12 @@
-#include "hdrac/common/bus.hpp"
+#include "hdrac/runtime/bus.hpp"
 
 #include <poll.h>
 
 #include <cerrno>
 #include <cstring>
 
-#include "hdrac/common/clock.hpp"
-#include "hdrac/common/shutdown.hpp"
+#include "hdrac/runtime/clock.hpp"
+#include "hdrac/runtime/shutdown.hpp"
 
 namespace hdrac::common {
 

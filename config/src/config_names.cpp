@@ -1,6 +1,6 @@
 #include <cstring>
 
-#include "hdrac/common/config.hpp"
+#include "hdrac/config/config.hpp"
 
 namespace hdrac {
 namespace {

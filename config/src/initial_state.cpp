@@ -1,4 +1,4 @@
-#include "hdrac/common/initial_state.hpp"
+#include "hdrac/config/initial_state.hpp"
 
 #include <sstream>
 
