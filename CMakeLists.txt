@@ -48,11 +48,11 @@ get_filename_component(HDRAC_LCM_SITE "${lcm_DIR}/../../.." ABSOLUTE)  # the ven
 set(HDRAC_LCM_LOGGER "${HDRAC_LCM_SITE}/bin/lcm-logger")
 set(HDRAC_LCM_JAR "${HDRAC_LCM_SITE}/share/java/lcm.jar")
 
-# --- the rooms ------------------------------------------------------------------------------------------------------
-# Every room and every test area is part of every build: a missing one is a configure error, never a
+# --- the parts ------------------------------------------------------------------------------------------------------
+# Every part and every test area is in every build: a missing one is a configure error, never a
 # quietly smaller build or suite.
 if(HDRAC_SKIP_ROOMS OR HDRAC_SKIP_TESTS)
-  message(FATAL_ERROR "HDRAC_SKIP_ROOMS/HDRAC_SKIP_TESTS are gone: every room and test area is built; "
+  message(FATAL_ERROR "HDRAC_SKIP_ROOMS/HDRAC_SKIP_TESTS are gone: every part and test area is built; "
     "configure without them (cmake -U 'HDRAC_SKIP_*')")
 endif()
 unset(HDRAC_SKIP_ROOMS CACHE)

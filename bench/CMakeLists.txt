@@ -26,7 +26,7 @@ endif()
 
 # ctest bench.quick (label bench): the report of --quick is well-formed, has every section, and every
 # control loop's allocation count is 0. Timings are not asserted.
-# The top level calls enable_testing() after adding the rooms, so call it here too (idempotent).
+# The top level calls enable_testing() after adding the parts, so call it here too (idempotent).
 if(BUILD_TESTING)
   enable_testing()
   find_package(Python3 COMPONENTS Interpreter REQUIRED)
