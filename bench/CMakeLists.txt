@@ -1,4 +1,4 @@
-# hdrac-bench: the benchmarks (issue 8), one JSON document; its peers: Orocos KDL (liborocos-kdl-dev),
+# hdrac-bench: the benchmarks, one JSON document; its peers: Orocos KDL (liborocos-kdl-dev),
 # raw LCM, cyclictest (rt-tests). libhdrac_alloc_shim.so: an LD_PRELOAD counting allocator for the daemons.
 # (KDL is a bootstrap package: without it the configure fails rather than leave bench.quick out.)
 find_package(orocos_kdl QUIET)
@@ -10,7 +10,7 @@ add_library(hdrac_alloc_shim SHARED alloc_shim.c)
 target_include_directories(hdrac_alloc_shim PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 set_target_properties(hdrac_alloc_shim PROPERTIES C_VISIBILITY_PRESET default)
 
-add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp loop_experiment.cpp lcm_util.cpp proc.cpp
+add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp lcm_util.cpp proc.cpp
   ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
 target_include_directories(hdrac-bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay hdrac-plant hdrac-logger)
@@ -26,7 +26,7 @@ endif()
 
 # ctest bench.quick (label bench): the report of --quick is well-formed, has every section, and every
 # control loop's allocation count is 0. Timings are not asserted.
-# The top level calls enable_testing() after adding the rooms, so call it here too (idempotent).
+# The top level calls enable_testing() after adding the parts, so call it here too (idempotent).
 if(BUILD_TESTING)
   enable_testing()
   find_package(Python3 COMPONENTS Interpreter REQUIRED)

@@ -14,7 +14,7 @@
 #include <memory>
 #include <string>
 
-#include "hdrac/common/config_io.hpp"
+#include "hdrac/config/config_io.hpp"
 #include "hdrac/control/controller.hpp"
 
 namespace hdrac::controller {
@@ -41,7 +41,6 @@ class ControllerNode {
   // True once after a tick or target that changed the effective configuration.
   bool take_config_changed();
 
-  control::Status last_status() const { return last_status_; }
   int64_t ticks() const { return ticks_; }
 
  private:

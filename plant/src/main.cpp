@@ -15,14 +15,15 @@
 // opened, 3 on a fault (lockstep timeout, ODE failure).
 #include <time.h>
 
-#include <hdrac/common/bus.hpp>
-#include <hdrac/common/cli.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/config_io.hpp>
-#include <hdrac/common/joint_codec.hpp>
-#include <hdrac/common/rate_loop.hpp>
-#include <hdrac/common/realtime.hpp>
-#include <hdrac/common/shutdown.hpp>
+#include <hdrac/channels.hpp>
+#include <hdrac/runtime/bus.hpp>
+#include <hdrac/runtime/cli.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/config/config_io.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
+#include <hdrac/runtime/rate_loop.hpp>
+#include <hdrac/runtime/realtime.hpp>
+#include <hdrac/runtime/shutdown.hpp>
 #include <hdrac/config_t.hpp>
 #include <hdrac/joint_state_t.hpp>
 #include <hdrac/plant_status_t.hpp>
@@ -311,11 +312,11 @@ int main(int argc, char** argv) {
   if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
   try {
     d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);
-    d.ch_state = d.bus->channel("HDRAC_STATE");
-    d.ch_command = d.bus->channel("HDRAC_COMMAND");
-    d.ch_config = d.bus->channel("HDRAC_CONFIG");
-    d.ch_status = d.bus->channel("HDRAC_PLANT_STATUS");
-    d.bus->subscribe("HDRAC_COMMAND", d.commands);
+    d.ch_state = d.bus->channel(channels::kState);
+    d.ch_command = d.bus->channel(channels::kCommand);
+    d.ch_config = d.bus->channel(channels::kConfig);
+    d.ch_status = d.bus->channel(channels::kPlantStatus);
+    d.bus->subscribe(channels::kCommand, d.commands);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
     return 1;

@@ -12,6 +12,7 @@ import math
 import time
 
 from e2e import bound, check, finish, launch, log_metrics, replay, workdir
+from hdrac_tools import channels as CH
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--rate", type=int, required=True)
@@ -27,7 +28,7 @@ rc = launch("example2.yaml", log, "--scheme", "hdrac", "--realtime", "--rate", s
 run = (t_run, time.monotonic())
 check(rc == 0, f"launch --realtime --rate {a.rate} exits 0 (the log holds every message the launcher saw)")
 m = log_metrics(log)
-states = m["messages"].get("HDRAC_STATE", 0)
+states = m["messages"].get(CH.STATE, 0)
 periods = a.rate * a.duration
 period_ms = 1e3 / a.rate
 r = 0.1501
@@ -42,7 +43,7 @@ print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['sta
 check(states <= periods + 1, f"at most {a.rate} states per second for {dur} s, the plant ending the run: {states}")
 check(states >= 0.95 * periods, f"at least 95 % of the {periods:.0f} periods published a state: {states}",
       bound=bound(0.05 * periods * period_ms, (periods - states) * period_ms, run))
-# a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (TOOLCHAIN.md): 1 % of the
+# a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (docs/benchmarks.md): 1 % of the
 # periods at 1 kHz; at 4 kHz one such stall costs 12 periods (measured 0.2-1.3 %), so 3 %
 allowed = (0.01 if a.rate <= 1000 else 0.03) * periods
 check(m["overruns"] <= allowed, f"controller overruns at most {1 if a.rate <= 1000 else 3} % of the periods "

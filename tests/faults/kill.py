@@ -31,6 +31,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH  # noqa: E402
 
 # The hold scenario's torques are gravity compensation at one pose; a restart of either daemon must not
 # change the command by more than this, per joint (N m; the limits are 20..186 N m).
@@ -74,9 +75,9 @@ def periods_bound(a, allowed, value, window):
 
 
 def split(ev):
-    st = [e for e in ev if e.channel == "HDRAC_STATE" and e.msg is not None]
-    cm = [e for e in ev if e.channel == "HDRAC_COMMAND" and e.msg is not None]
-    ss = [e for e in ev if e.channel == "HDRAC_STATUS" and e.msg is not None]
+    st = [e for e in ev if e.channel == CH.STATE and e.msg is not None]
+    cm = [e for e in ev if e.channel == CH.COMMAND and e.msg is not None]
+    ss = [e for e in ev if e.channel == CH.STATUS and e.msg is not None]
     return st, cm, ss
 
 
@@ -111,8 +112,8 @@ def case_plant(T, a, wd, u, scen, log):
     T.figure("plant_kill_detection_periods_after_first_missing_state", round(due_ms / (PERIOD_S * 1e3), 2))
     if a.mode == "realtime":
         # the watchdog fires at the first tick after 3 periods of silence; both loops wake late by the
-        # scheduler's lateness on this non-PREEMPT_RT VM (p99 ~0.35 ms, max several ms: TOOLCHAIN.md, the
-        # soak), so 3 periods from the first missing state plus 10 ms of slack, as e2e.watchdog allows
+        # scheduler's lateness on this non-PREEMPT_RT VM (p99 ~0.15 ms, max several ms: docs/benchmarks.md,
+        # the soak), so 3 periods from the first missing state plus 10 ms of slack, as e2e.watchdog allows
         limit = 3 * PERIOD_S * 1e3 + 10.0
         T.check(due_ms <= limit, f"real time: fault {due_ms:.2f} ms after the first missing state <= 3 periods + 10 ms",
                 bound=F.bound(limit, due_ms, (mono(last.utime), mono(stale[0].utime))))

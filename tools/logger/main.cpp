@@ -40,11 +40,12 @@
 #include <thread>
 #include <vector>
 
-#include <hdrac/common/bus.hpp>  // kDefaultLcmUrl
-#include <hdrac/common/cli.hpp>
-#include <hdrac/common/clock.hpp>
-#include <hdrac/common/realtime.hpp>
-#include <hdrac/common/shutdown.hpp>
+#include <hdrac/channels.hpp>
+#include <hdrac/runtime/bus.hpp>  // kDefaultLcmUrl
+#include <hdrac/runtime/cli.hpp>
+#include <hdrac/runtime/clock.hpp>
+#include <hdrac/runtime/realtime.hpp>
+#include <hdrac/runtime/shutdown.hpp>
 
 #include "channel_stats.hpp"
 #include "record_ring.hpp"
@@ -358,7 +359,7 @@ int main(int argc, char** argv) {
     if (std::strchr(".^$|()[]{}*+?\\", c)) prefix_re += '\\';
     prefix_re += c;
   }
-  s.channels = extra[0].given ? extra[0].value : prefix_re + "HDRAC_.*";
+  s.channels = extra[0].given ? extra[0].value : prefix_re + hdrac::channels::kFamilyRegex;
   s.stats_json = extra[1].value;
   s.force = extra[2].given;
   s.quiet = extra[6].given;

@@ -5,8 +5,8 @@
 // from a PlantSetupN<N>; Plant, the 6-joint plant, is also built straight from a scenario.
 #pragma once
 
-#include <hdrac/common/config.hpp>
-#include <hdrac/common/initial_state.hpp>  // the start joints: hdrac::initial_joints(model, scenario)
+#include <hdrac/config/config.hpp>
+#include <hdrac/config/initial_state.hpp>  // the start joints: hdrac::initial_joints(model, scenario)
 #include <hdrac/robot/model.hpp>
 
 #include <cstdint>
@@ -56,7 +56,6 @@ class PlantN {
   // the start of the first period beginning at or after its time. Returns false on an ODE failure.
   bool step_period(const Vec& tau, bool brake);
 
-  int64_t period_index() const { return k_; }   // periods integrated since reset
   int64_t utime() const;                        // k * period, microseconds (exact integer arithmetic)
   double time() const;                          // s
   double period() const { return period_; }
