@@ -91,6 +91,21 @@ class Section {
       out[i] = v;
     }
   }
+  // A joint-indexed list of 1 to kMaxJoints numbers (its length is checked against the robot later).
+  void joint_list(const std::string& key, JointList& out) {
+    YAML::Node n = child(key);
+    if (!n || n.IsNull()) return;
+    const std::string want = "must be a list of one finite number per joint (at most " + std::to_string(kMaxJoints) + ")";
+    if (!n.IsSequence() || n.size() > static_cast<size_t>(kMaxJoints)) fail(full(key), want + ", got \"" + dump(n) + "\"");
+    out.resize(static_cast<Eigen::Index>(n.size()));
+    for (size_t i = 0; i < n.size(); ++i) {
+      double v;
+      if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], v) || !std::isfinite(v))
+        fail(full(key), want + ", got \"" + dump(n) + "\"");
+      out[Eigen::Index(i)] = v;
+    }
+  }
+  bool is_map(const std::string& key) const { return node_ && node_[key] && node_[key].IsMap(); }
   void done() const {
     if (!node_ || !node_.IsMap()) return;
     for (auto it = node_.begin(); it != node_.end(); ++it) {
@@ -175,7 +190,18 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
   Section top(root, "", src);
   top.text("name", s.name);
   top.text("description", s.description);
-  top.text("robot", s.robot);
+  if (top.is_map("robot")) {
+    Section r = top.section("robot");
+    s.robot_mapping = true;
+    s.robot.clear();
+    r.text("urdf", s.robot);
+    r.text("tool_link", s.tool_link);
+    r.done();
+    if (s.robot.empty()) r.fail("robot.urdf", "must name the robot's URDF");
+    if (s.tool_link.empty()) r.fail("robot.tool_link", "must name a link of the URDF");
+  } else {
+    top.text("robot", s.robot);
+  }
   top.text("robot_path", s.robot_path);
   top.number("duration", s.duration, 0, INFINITY, true);
   top.vector<3>("gravity", s.gravity);
@@ -225,7 +251,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     p.number("lockstep_max_rate", pc.lockstep_max_rate, 0, 1e7);
     p.integer("stale_periods", pc.stale_periods, 1, 1000);
     Section m = p.section("mismatch");
-    m.vector<6>("friction", pc.friction);
+    m.joint_list("friction", pc.friction);
     m.number("payload", pc.payload, 0, 100);
     m.number("torque_noise", pc.torque_noise, 0, 1000);
     int seed = static_cast<int>(pc.noise_seed);
@@ -241,7 +267,9 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     Section i = top.section("initial");
     InitialConfig& ic = s.initial;
     if (i.has("joints")) ic.has_joints = true;
-    i.vector<6>("joints", ic.joints);
+    i.joint_list("joints", ic.joints);
+    i.joint_list("velocities", ic.velocities);
+    i.number("null_speed", ic.null_speed, -100, 100);
     if (i.has("position")) ic.has_position = true;
     i.vector<3>("position", ic.position);
     i.vector<4>("orientation", ic.orientation);
@@ -273,7 +301,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     DisturbanceConfig& dc = s.disturbance;
     d.boolean("enabled", dc.enabled);
     d.number("time", dc.time, 0);
-    d.integer("joint", dc.joint, 1, 6);
+    d.integer("joint", dc.joint, 1, kMaxJoints);
     d.number("delta_velocity", dc.delta_velocity, -100, 100);
     d.done();
   }
@@ -349,7 +377,12 @@ std::string to_json(const Scenario& s) {
     o << "}";
   };
   o << "{\"name\": " << json_string(s.name) << ", \"description\": " << json_string(s.description)
-    << ", \"robot\": " << json_string(s.robot) << ", \"robot_path\": " << json_string(s.robot_path) << ", \"duration\": ";
+    << ", \"robot\": ";
+  if (s.robot_mapping)
+    o << "{\"urdf\": " << json_string(s.robot) << ", \"tool_link\": " << json_string(s.tool_link) << "}";
+  else
+    o << json_string(s.robot);
+  o << ", \"robot_path\": " << json_string(s.robot_path) << ", \"duration\": ";
   json_number(o, s.duration);
   o << ", \"gravity\": ";
   json_vector(o, s.gravity);
@@ -400,6 +433,16 @@ std::string to_json(const Scenario& s) {
   if (i.has_joints) {
     o << "\"joints\": ";
     json_vector(o, i.joints);
+    o << ", ";
+  }
+  if (i.velocities.size() > 0) {
+    o << "\"velocities\": ";
+    json_vector(o, i.velocities);
+    o << ", ";
+  }
+  if (i.null_speed != 0) {
+    o << "\"null_speed\": ";
+    json_number(o, i.null_speed);
     o << ", ";
   }
   if (i.has_position) {

@@ -36,10 +36,27 @@ robot::Vec6 start_joints(const robot::Model& m, Task task, const Eigen::Vector3d
   return q;
 }
 
-robot::Vec6 initial_joints(const robot::Model& m, const Scenario& s) {
+template <int N>
+robot::VecOf<N> joint_list(const robot::ModelN<N>& m, const JointList& v, const char* key,
+                           const robot::VecOf<N>& fallback) {
+  if (v.size() == 0) return fallback;
+  if (v.size() != N) {
+    std::ostringstream o;
+    o << key << " has " << v.size() << " entries, but " << m.source << " has " << N << " joints";
+    throw ConfigError(o.str());
+  }
+  return v;
+}
+
+template <int N>
+robot::VecOf<N> initial_joints(const robot::ModelN<N>& m, const Scenario& s) {
   const InitialConfig& ic = s.initial;
-  if (ic.has_joints) return ic.joints;
-  if (!ic.has_position) return robot::Vec6::Zero();
+  if (ic.has_joints) return joint_list(m, ic.joints, "initial.joints");
+  if (!ic.has_position) return robot::VecOf<N>::Zero();
+  if constexpr (N != 6) {
+    throw ConfigError("initial.position needs the PUMA's inverse kinematics; " + m.source + " has " +
+                      std::to_string(N) + " joints: give initial.joints");
+  } else {
   Eigen::Vector3d p = ic.position;
   if (ic.singular_offset != 0) {
     // the offset moves the wrist centre; in the pose task the tool point follows it
@@ -48,6 +65,35 @@ robot::Vec6 initial_joints(const robot::Model& m, const Scenario& s) {
     p = radial_offset(p - to_tool, ic.singular_offset) + to_tool;
   }
   return start_joints(m, s.controller.task, p, ic.orientation, ic.arm, ic.elbow);
+  }
 }
+
+template <int N>
+robot::VecOf<N> initial_velocities(const robot::ModelN<N>& m, const Scenario& s, const robot::VecOf<N>& q0) {
+  const InitialConfig& ic = s.initial;
+  robot::VecOf<N> qd = joint_list(m, ic.velocities, "initial.velocities");
+  if (ic.null_speed == 0.0) return qd;
+  if constexpr (N == 6) {
+    throw ConfigError("initial.null_speed: " + m.source + " has 6 joints, so the tool Jacobian has no null space");
+  } else {
+    robot::KinematicsN<N> k;
+    robot::forward_kinematics(m, q0, k);
+    robot::JacobianOf<N> J;
+    robot::tool_jacobian(m, k, J);
+    const Eigen::JacobiSVD<robot::JacobianOf<N>> svd(J, Eigen::ComputeFullV);
+    robot::VecOf<N> v = svd.matrixV().col(N - 1);
+    Eigen::Index i_max = 0;
+    v.cwiseAbs().maxCoeff(&i_max);
+    if (v[i_max] < 0) v = -v;
+    return qd + ic.null_speed * v;
+  }
+}
+
+template robot::VecOf<6> initial_velocities(const robot::ModelN<6>&, const Scenario&, const robot::VecOf<6>&);
+template robot::VecOf<7> initial_velocities(const robot::ModelN<7>&, const Scenario&, const robot::VecOf<7>&);
+template robot::VecOf<6> initial_joints(const robot::ModelN<6>&, const Scenario&);
+template robot::VecOf<7> initial_joints(const robot::ModelN<7>&, const Scenario&);
+template robot::VecOf<6> joint_list(const robot::ModelN<6>&, const JointList&, const char*, const robot::VecOf<6>&);
+template robot::VecOf<7> joint_list(const robot::ModelN<7>&, const JointList&, const char*, const robot::VecOf<7>&);
 
 }  // namespace hdrac

@@ -1,10 +1,21 @@
 #include "controller_node.hpp"
 
+#include <type_traits>
+#include <variant>
+
 namespace hdrac::controller {
 
 ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
-  robot::Model model = robot::Model::load(scenario_.robot_path);
-  core_ = std::make_unique<control::Controller>(std::move(model), scenario_.controller, scenario_.gravity);
+  robot::AnyModel any = robot::load_any(scenario_.robot_path, scenario_.tool_link);
+  std::visit(
+      [&](auto& model) {
+        constexpr int N = std::decay_t<decltype(model)>::dof;
+        auto core = std::make_unique<Core<N>>(
+            control::ControllerN<N>(std::move(model), scenario_.controller, scenario_.gravity));
+        if constexpr (N == 6) core6_ = std::move(core);
+        else core7_ = std::move(core);
+      },
+      any);
   config_json_ = to_json(scenario_);
 }
 
@@ -25,22 +36,32 @@ bool ControllerNode::take_config_changed() {
 
 void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd,
                           hdrac::controller_status_t& status) {
-  in_.q = Eigen::Map<const robot::Vec6>(st.position.data());
-  in_.qd = Eigen::Map<const robot::Vec6>(st.velocity.data());
+  if (core6_) tick(*core6_, st, cmd, status);
+  else tick(*core7_, st, cmd, status);
+}
+
+template <int N>
+void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd,
+                          hdrac::controller_status_t& status) {
+  control::InputN<N>& in_ = core.in;
+  const control::OutputN<N>& out_ = core.out;
+  in_.q = Eigen::Map<const robot::VecOf<N>>(st.position.data());
+  in_.qd = Eigen::Map<const robot::VecOf<N>>(st.velocity.data());
   if (!have_state_) {
     ControllerConfig& cc = scenario_.controller;
+    const bool wrist = core.ctl.wrist_task();
     bool captured = false;
-    if (cc.task == Task::Position && !cc.has_hold) {
+    if (wrist && !cc.has_hold) {
       cc.has_hold = true;
-      cc.hold_q456 = in_.q.tail<3>();
+      cc.hold_q456 = in_.q.template tail<3>();
       captured = true;
     }
     if (!scenario_.target.has_position) {
-      robot::Kinematics k;
-      robot::forward_kinematics(core_->model(), in_.q, k);
+      robot::KinematicsN<N> k;
+      robot::forward_kinematics(core.ctl.model(), in_.q, k);
       TargetConfig& tc = scenario_.target;
       tc.has_position = true;
-      tc.position = cc.task == Task::Position ? k.wrist_center : k.tool.p;
+      tc.position = wrist ? k.wrist_center : k.tool.p;
       tc.orientation = robot::quaternion_from_rotation(k.tool.R);
       tc.use_orientation = cc.task == Task::Pose;
       captured = true;
@@ -55,16 +76,16 @@ void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t&
   in_.target_orientation = tc.orientation;
   in_.use_orientation = tc.use_orientation;
   in_.hold_q456 = scenario_.controller.hold_q456;
-  last_status_ = core_->step(in_, out_);
+  last_status_ = core.ctl.step(in_, core.out);
 
   cmd.utime = st.utime;
   cmd.state_seq = st.seq;
-  cmd.num_joints = robot::kDof;
-  cmd.torque.resize(robot::kDof);  // capacity reserved by the caller: no allocation
-  for (int i = 0; i < robot::kDof; ++i) cmd.torque[i] = out_.tau[i];
+  cmd.num_joints = N;
+  cmd.torque.resize(N);  // capacity reserved by the caller: no allocation
+  for (int i = 0; i < N; ++i) cmd.torque[size_t(i)] = out_.tau[i];
   cmd.flags = last_status_ == control::Status::Ok ? 0 : hdrac::joint_torque_t::FLAG_HOLD;
 
-  const control::Diagnostics& d = out_.diag;
+  const control::DiagnosticsN<N>& d = out_.diag;
   status.utime = st.utime;
   status.state_seq = st.seq;
   for (int i = 0; i < 3; ++i) {
@@ -78,11 +99,11 @@ void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t&
   }
   status.position_error = d.position_error;
   status.orientation_error = d.orientation_error;
-  status.num_joints = robot::kDof;
-  status.qdd_command.resize(robot::kDof);  // capacity reserved by the caller (prepare): no allocation
-  status.torque_command.resize(robot::kDof);
+  status.num_joints = N;
+  status.qdd_command.resize(N);  // capacity reserved by the caller (prepare): no allocation
+  status.torque_command.resize(N);
   for (int i = 0; i < 6; ++i) status.singular_values[i] = d.singular_values[i];
-  for (int i = 0; i < robot::kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     status.qdd_command[size_t(i)] = out_.qdd[i];
     status.torque_command[size_t(i)] = out_.tau[i];
   }

@@ -25,9 +25,9 @@ class ControllerNode {
   // control::ConfigError with a one-line reason.
   explicit ControllerNode(Scenario scenario);
 
-  // One tick for a state the gate admitted: fills `cmd` and `status` (timing fields compute_ns, overruns and the
-  // counters are the caller's). On the first state it captures the hold posture of joints 4..6 (position
-  // task) and, without a configured target, the current pose as the target; config_changed() then says so.
+  // One tick for a state the gate admitted (num_joints() joints): fills `cmd` and `status` (timing fields
+  // compute_ns, overruns and the counters are the caller's). On the first state it captures the hold posture
+  // of joints 4..6 (wrist-centre position task) and, without a configured target, the current pose as the target; config_changed() then says so.
   void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd, hdrac::controller_status_t& status);
 
   // A target from HDRAC_TARGET that the gate admitted: replaces the target from the next tick on and
@@ -43,12 +43,23 @@ class ControllerNode {
 
   control::Status last_status() const { return last_status_; }
   int64_t ticks() const { return ticks_; }
+  // The robot's joint count (6 or 7, from its URDF): the size of every joint-indexed field on the wire.
+  int num_joints() const { return core6_ ? 6 : 7; }
 
  private:
+  template <int N>
+  struct Core {
+    explicit Core(control::ControllerN<N> c) : ctl(std::move(c)) {}
+    control::ControllerN<N> ctl;
+    control::InputN<N> in;
+    control::OutputN<N> out;
+  };
+  template <int N>
+  void tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd,
+            hdrac::controller_status_t& status);
   Scenario scenario_;
-  std::unique_ptr<control::Controller> core_;
-  control::Input in_;
-  control::Output out_;
+  std::unique_ptr<Core<6>> core6_;  // exactly one of the two
+  std::unique_ptr<Core<7>> core7_;
   control::Status last_status_ = control::Status::Ok;
   bool have_state_ = false;
   bool config_changed_ = false;

@@ -48,6 +48,7 @@ struct Daemon {
   MessageQueue state_q{64, 4096}, target_q{32, 1024}, config_q{8, 65536};
   std::string replay_text;
   int64_t replay_waiting = 0;  // states that came before any configuration (replay mode)
+  controller::GateConfig gate_config;
   StateGate gate;
   hdrac::joint_torque_t cmd;
   hdrac::controller_status_t status;
@@ -65,7 +66,7 @@ struct Daemon {
   Daemon(Bus& b, std::unique_ptr<ControllerNode>& n, bool replay_mode, const controller::GateConfig& g)
       : bus(b), node_ptr(n), nodep(n.get()), replay(replay_mode), ch_state(b.channel("HDRAC_STATE")), ch_target(b.channel("HDRAC_TARGET")),
         ch_command(b.channel("HDRAC_COMMAND")), ch_status(b.channel("HDRAC_STATUS")),
-        ch_config(b.channel("HDRAC_CONFIG")), ch_timing(b.channel("HDRAC_TIMING")), gate(g) {
+        ch_config(b.channel("HDRAC_CONFIG")), ch_timing(b.channel("HDRAC_TIMING")), gate_config(g), gate(g) {
     prepare(cmd, g.num_joints);
     prepare(status, g.num_joints);
     if (nodep) label_status();
@@ -94,6 +95,12 @@ struct Daemon {
         node_ptr = std::make_unique<ControllerNode>(parse_scenario(config.text, "HDRAC_CONFIG"));
         nodep = node_ptr.get();
         replay_text = config.text;
+        if (nodep->num_joints() != gate_config.num_joints) {  // another robot: states and messages resized
+          gate_config.num_joints = nodep->num_joints();
+          gate = StateGate(gate_config);
+          prepare(cmd, gate_config.num_joints);
+          prepare(status, gate_config.num_joints);
+        }
         label_status();
       } catch (const std::exception& e) {
         std::fprintf(stderr, "%s: warning: a played configuration does not load: %s\n", kProgram, e.what());
@@ -309,7 +316,7 @@ int main(int argc, char** argv) {
     if (opt.mode == Mode::Realtime) setup_realtime(kProgram);
     Bus bus(opt.lcm_url, opt.channel_prefix);
     controller::GateConfig g;
-    g.num_joints = robot::kDof;
+    g.num_joints = node ? node->num_joints() : robot::kDof;  // --replay: until a configuration names the robot
     g.lockstep = opt.mode != Mode::Realtime;
     if (node) {
       const ControllerConfig& c = node->scenario().controller;

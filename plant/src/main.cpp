@@ -1,4 +1,5 @@
-// hdrac-plant: the PUMA 560 in ODE behind the same LCM messages as the real arm.
+// hdrac-plant: the scenario's arm (6 or 7 joints, from its URDF) in ODE behind the same LCM messages as the
+// real arm.
 //
 //   --lockstep (default): publish state k, wait for the command whose state_seq is k, integrate one control
 //     period, publish k+1; utime is simulation time from 0. No answer within plant.lockstep_timeout wall
@@ -43,13 +44,15 @@ using common::mono_ns;
 constexpr const char* kProgram = "hdrac-plant";
 using S = hdrac::joint_state_t;
 
-// All the daemon's state; everything is allocated in main(), before the loop starts.
+// All the daemon's state for an N-joint arm; everything is allocated in run(), before the loop starts.
+template <int N>
 struct Daemon {
+  using Vec = robot::VecOf<N>;
   common::Mode mode;
   Scenario scenario;
-  robot::Model model;
-  std::unique_ptr<plant::Plant> plant;
-  std::unique_ptr<plant::CommandValidator> validator;
+  robot::ModelN<N> model;
+  std::unique_ptr<plant::PlantN<N>> plant;
+  std::unique_ptr<plant::CommandValidatorN<N>> validator;
   std::unique_ptr<common::Bus> bus;
   common::MessageQueue commands{256, 1024};  // entries of 1 KiB: a 6-joint command is 80 B
   std::string ch_state, ch_command, ch_config, ch_status;
@@ -62,12 +65,12 @@ struct Daemon {
   int64_t resends = 0, overruns = 0, stale_events = 0, braking_periods = 0, step_ns = 0, max_step_ns = 0;
   int64_t max_lateness_ns = 0;
   double duration = 0;        // --duration: stop after this many (sim or wall) seconds; 0: never
-  robot::Vec6 speed_limit;    // URDF velocity limits, rad/s
+  Vec speed_limit;            // URDF velocity limits, rad/s
 
   void publish_state(int32_t flags, int64_t utime) {
     state.utime = utime;
     state.seq = seq;
-    for (int i = 0; i < robot::kDof; ++i) {
+    for (int i = 0; i < N; ++i) {
       state.position[size_t(i)] = plant->q()[i];
       state.velocity[size_t(i)] = plant->qd()[i];
       state.torque_applied[size_t(i)] = plant->torque_applied()[i];
@@ -113,10 +116,10 @@ struct Daemon {
 
   // False on an ODE failure or a diverging simulation (a joint beyond 100x its speed limit: an unstable
   // controller under ideal actuators), which the caller reports as a fault before ODE itself would abort.
-  bool integrate(const robot::Vec6& tau, bool brake) {
+  bool integrate(const Vec& tau, bool brake) {
     const int64_t t0 = mono_ns();
     bool ok = plant->step_period(tau, brake);
-    for (int i = 0; i < robot::kDof; ++i)
+    for (int i = 0; i < N; ++i)
       if (!(std::abs(plant->qd()[i]) <= 100 * speed_limit[i])) ok = false;
     step_ns = mono_ns() - t0;
     if (step_ns > max_step_ns) max_step_ns = step_ns;
@@ -138,7 +141,8 @@ struct Daemon {
   int run_realtime();
 };
 
-int Daemon::run_lockstep() {
+template <int N>
+int Daemon<N>::run_lockstep() {
   const int64_t timeout_ns = std::llround(scenario.plant.lockstep_timeout * 1e9);
   int64_t next_config_utime = 1000000;  // HDRAC_CONFIG once a simulated second
   const int64_t max_k = duration > 0 ? std::llround(duration / plant->period()) : -1;
@@ -149,13 +153,13 @@ int Daemon::run_lockstep() {
   int64_t deadline = mono_ns() + timeout_ns;
   const double max_rate = scenario.plant.lockstep_max_rate;
   const int64_t pace_ns = max_rate > 0 ? std::llround(1e9 / max_rate) : 0, pace_start = mono_ns();
-  robot::Vec6 tau;
+  Vec tau;
   while (!common::stop_requested()) {
     bus->handle_until(deadline, commands.depth() - commands.pending());
     bool have = false, clipped = false;
     common::Received rx;
     while (commands.pop(rx)) {
-      robot::Vec6 t;
+      Vec t;
       bool c = false;
       const plant::Verdict v = validator->check(rx, seq, answered, t, c);
       if (v == plant::Verdict::Apply) {
@@ -205,14 +209,15 @@ int Daemon::run_lockstep() {
   return 0;
 }
 
-int Daemon::run_realtime() {
+template <int N>
+int Daemon<N>::run_realtime() {
   const int64_t period_ns = std::llround(plant->period() * 1e9);
   common::RateLoop loop(period_ns);
   const int stale = scenario.plant.stale_periods;
   publish_config(common::wall_utime());
   int64_t next_config = mono_ns() + common::kNsPerSec;
   const int64_t t_end = duration > 0 ? mono_ns() + std::llround(duration * 1e9) : INT64_MAX;
-  robot::Vec6 tau = robot::Vec6::Zero();
+  Vec tau = Vec::Zero();
   bool have = false, clipped = false, braking = true;
   publish_state(S::FLAG_BRAKING, common::wall_utime());
   loop.start();
@@ -222,7 +227,7 @@ int Daemon::run_realtime() {
     auto drain = [&]() {
       common::Received rx;
       while (commands.pop(rx)) {
-        robot::Vec6 t;
+        Vec t;
         bool c = false;
         const plant::Verdict v = validator->check(rx, seq, answered, t, c);
         if (v == plant::Verdict::Apply) {
@@ -263,6 +268,9 @@ int Daemon::run_realtime() {
   return 0;
 }
 
+template <int N>
+int run(const common::CommonOptions& opt, common::Mode mode, double duration, Scenario scenario);
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -275,27 +283,47 @@ int main(int argc, char** argv) {
   if (!common::parse_cli(argc, argv, opt, err, &extra)) common::exit_usage_error(kProgram, err);
   if (opt.help) {
     std::fputs(common::usage(kProgram,
-                             "The PUMA 560 in ODE over LCM: publishes HDRAC_STATE, applies HDRAC_COMMAND, publishes\n"
-                             "HDRAC_PLANT_STATUS after each state and HDRAC_CONFIG at start and once a second.\n"
+                             "The scenario's arm (its robot: URDF, 6 or 7 joints) in ODE over LCM: publishes HDRAC_STATE,\n"
+                             "applies HDRAC_COMMAND, publishes HDRAC_PLANT_STATUS after each state and HDRAC_CONFIG at\n"
+                             "start and once a second.\n"
                              "Reads the plant:, initial: and disturbance: blocks of the scenario (default: lockstep).",
                              &extra)
                    .c_str(),
                stdout);
     return 0;
   }
-  Daemon d;
-  d.mode = opt.mode == common::Mode::Realtime ? common::Mode::Realtime : common::Mode::Lockstep;
+  common::Mode mode = opt.mode == common::Mode::Realtime ? common::Mode::Realtime : common::Mode::Lockstep;
+  double duration = 0;
   if (extra[0].given) {
     char* end = nullptr;
-    d.duration = std::strtod(extra[0].value.c_str(), &end);
-    if (end == extra[0].value.c_str() || *end || !(d.duration >= 0) || !std::isfinite(d.duration))
+    duration = std::strtod(extra[0].value.c_str(), &end);
+    if (end == extra[0].value.c_str() || *end || !(duration >= 0) || !std::isfinite(duration))
       common::exit_usage_error(kProgram, "--duration wants seconds >= 0, got '" + extra[0].value + "'");
   }
+  Scenario scenario;
+  int dof = 0;
   try {
-    d.scenario = opt.config_file.empty() ? parse_scenario("{}", "<defaults>", opt.sets)
-                                         : load_scenario(opt.config_file, opt.sets);
-    d.model = robot::Model::load(d.scenario.robot_path);
-    d.plant = std::make_unique<plant::Plant>(d.model, d.scenario);
+    scenario = opt.config_file.empty() ? parse_scenario("{}", "<defaults>", opt.sets)
+                                       : load_scenario(opt.config_file, opt.sets);
+    dof = robot::urdf_dof(scenario.robot_path, scenario.tool_link);
+  } catch (const std::exception& e) {
+    common::exit_usage_error(kProgram, e.what());
+  }
+  if (dof == 7) return run<7>(opt, mode, duration, std::move(scenario));
+  return run<6>(opt, mode, duration, std::move(scenario));  // 6, or the model loader's error
+}
+
+namespace {
+
+template <int N>
+int run(const common::CommonOptions& opt, common::Mode mode, double duration, Scenario scenario) {
+  Daemon<N> d;
+  d.mode = mode;
+  d.duration = duration;
+  d.scenario = std::move(scenario);
+  try {
+    d.model = robot::ModelN<N>::load(d.scenario.robot_path, d.scenario.tool_link);
+    d.plant = std::make_unique<plant::PlantN<N>>(d.model, d.scenario);
   } catch (const std::exception& e) {
     common::exit_usage_error(kProgram, e.what());
   }
@@ -304,8 +332,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   const PlantConfig& pc = d.scenario.plant;
-  for (int i = 0; i < robot::kDof; ++i) d.speed_limit[i] = d.model.joints[size_t(i)].velocity > 0 ? d.model.joints[size_t(i)].velocity : 10.0;
-  d.validator = std::make_unique<plant::CommandValidator>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
+  for (int i = 0; i < N; ++i) d.speed_limit[i] = d.model.joints[size_t(i)].velocity > 0 ? d.model.joints[size_t(i)].velocity : 10.0;
+  d.validator = std::make_unique<plant::CommandValidatorN<N>>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
   // Real-time setup before the bus: LCM's receive thread (started on the first subscribe) inherits
   // SCHED_FIFO; left at SCHED_OTHER it starves on a loaded machine and commands arrive stale.
   if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
@@ -320,7 +348,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());
     return 1;
   }
-  common::prepare(d.state, robot::kDof);
+  common::prepare(d.state, N);
   d.status.mode = common::to_string(d.mode);
   d.config.source = "plant";
   d.config.text = to_json(d.scenario);
@@ -335,3 +363,5 @@ int main(int argc, char** argv) {
                (long long)d.overruns);
   return rc;
 }
+
+}  // namespace

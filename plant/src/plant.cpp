@@ -7,20 +7,24 @@
 
 namespace hdrac::plant {
 
-PlantSetup plant_setup(const robot::Model& m, const Scenario& s) {
-  PlantSetup p;
+template <int N>
+PlantSetupN<N> plant_setup(const robot::ModelN<N>& m, const Scenario& s) {
+  PlantSetupN<N> p;
   p.gravity = s.gravity;
   p.period = s.controller.period;
   p.physics_step = s.plant.physics_step;
-  p.friction = s.plant.friction;
+  p.friction = hdrac::joint_list(m, s.plant.friction, "plant.mismatch.friction");
   p.payload = s.plant.payload;
   p.torque_noise = s.plant.torque_noise;
   p.noise_seed = s.plant.noise_seed;
   p.enforce_torque_limits = s.plant.enforce_torque_limits;
   p.disturbance = s.disturbance;
   p.q0 = hdrac::initial_joints(m, s);
+  p.qd0 = hdrac::initial_velocities(m, s, p.q0);
   return p;
 }
+template PlantSetupN<6> plant_setup(const robot::ModelN<6>&, const Scenario&);
+template PlantSetupN<7> plant_setup(const robot::ModelN<7>&, const Scenario&);
 
 template <int N>
 PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
@@ -45,7 +49,7 @@ PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
 
 template <int N>
 void PlantN<N>::reset() {
-  reset(setup_.q0, Vec::Zero());
+  reset(setup_.q0, setup_.qd0);
 }
 
 template <int N>

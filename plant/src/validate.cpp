@@ -20,28 +20,31 @@ const char* to_string(Verdict v) {
   return "?";
 }
 
-CommandValidator::CommandValidator(const robot::Vec6& limits, bool enforce, bool reject_over_limit, int64_t window)
+template <int N>
+CommandValidatorN<N>::CommandValidatorN(const Vec& limits, bool enforce, bool reject_over_limit, int64_t window)
     : limits_(limits), enforce_(enforce), reject_(reject_over_limit), window_(window < kRing ? window : kRing - 1) {
-  common::prepare(msg_, robot::kDof);
+  common::prepare(msg_, N);
   for (int i = 0; i < kRing; ++i) ring_seq_[i] = ring_utime_[i] = -1;
 }
 
-void CommandValidator::record_state(int64_t seq, int64_t utime) {
+template <int N>
+void CommandValidatorN<N>::record_state(int64_t seq, int64_t utime) {
   const int i = int(seq % kRing);
   ring_seq_[i] = seq;
   ring_utime_[i] = utime;
 }
 
-Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int64_t answered, robot::Vec6& tau,
-                                bool& clipped) {
+template <int N>
+Verdict CommandValidatorN<N>::check(const common::Received& rx, int64_t newest, int64_t answered, Vec& tau,
+                                    bool& clipped) {
   ++c_.received;
   clipped = false;
-  switch (common::decode_joint_torque(rx, robot::kDof, msg_)) {
+  switch (common::decode_joint_torque(rx, N, msg_)) {
     case common::DecodeResult::Undecodable: ++c_.undecodable; return Verdict::Undecodable;
     case common::DecodeResult::WrongNumJoints: ++c_.num_joints; return Verdict::NumJoints;
     case common::DecodeResult::Ok: break;
   }
-  for (int i = 0; i < robot::kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     if (!std::isfinite(msg_.torque[size_t(i)])) {
       ++c_.non_finite;
       return Verdict::NonFinite;
@@ -56,7 +59,7 @@ Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int6
     ++c_.bad_utime;
     return Verdict::BadUtime;
   }
-  for (int i = 0; i < robot::kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     if (std::abs(msg_.torque[size_t(i)]) > kImplausibleTorque) {
       ++c_.over_limit;
       return Verdict::OverLimit;
@@ -66,7 +69,7 @@ Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int6
     ++c_.duplicates;
     return Verdict::Duplicate;
   }
-  for (int i = 0; i < robot::kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     double t = msg_.torque[size_t(i)];
     if (enforce_ && std::abs(t) > limits_[i]) {
       if (reject_) {
@@ -82,5 +85,8 @@ Verdict CommandValidator::check(const common::Received& rx, int64_t newest, int6
   ++c_.applied;
   return Verdict::Apply;
 }
+
+template class CommandValidatorN<6>;
+template class CommandValidatorN<7>;
 
 }  // namespace hdrac::plant

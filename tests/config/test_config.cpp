@@ -70,7 +70,11 @@ START_TEST(bad_configurations) {
   expect_error("target: {position: [1, 2]}", {}, "target.position must be a list of 3 numbers");
   expect_error("controller: {kp: -1}", {}, "controller.kp must be > 0");
   expect_error("controller: {kd: .nan}", {}, "controller.kd must be a finite number");
-  expect_error("disturbance: {joint: 7}", {}, "disturbance.joint must be in [1, 6]");
+  expect_error("disturbance: {joint: 8}", {}, "disturbance.joint must be in [1, 7]");
+  expect_error("initial: {joints: [0, 0, 0, 0, 0, 0, 0, 0]}", {}, "initial.joints must be a list of one finite number per joint");
+  expect_error("plant: {mismatch: {friction: [1, .inf]}}", {}, "plant.mismatch.friction must be a list of one finite");
+  expect_error("robot: {urdf: robot/ur5.urdf, tip: flange}", {}, "robot.tip is not a known key");
+  expect_error("robot: {tool_link: flange}", {}, "robot.urdf must name the robot's URDF");
   expect_error("controller: [1, 2]", {}, "controller must be a mapping");
   expect_error("a: [1,", {}, "not valid YAML");
   expect_error("", {"controller.scheme"}, "must read key=value");
@@ -100,6 +104,30 @@ START_TEST(json_round_trip_is_exact) {
 }
 END_TEST
 
+// robot: as a mapping names the URDF and its tool link, and is written back as one; the string form stays a
+// string. Joint lists keep their length.
+START_TEST(robot_mapping_round_trip) {
+  const Scenario s = parse_scenario("robot: {urdf: robot/panda.urdf, tool_link: panda_hand_tcp}\n"
+                                    "initial: {joints: [0, -0.3, 0, -2.2, 0, 2.0, 0.8], null_speed: 0.5}\n"
+                                    "plant: {mismatch: {friction: [1, 2, 3, 4, 5, 6, 7]}}\n",
+                                    src_dir() + "/scenarios/x.yaml");
+  ck_assert_str_eq(s.robot.c_str(), "robot/panda.urdf");
+  ck_assert_str_eq(s.tool_link.c_str(), "panda_hand_tcp");
+  ck_assert(s.robot_path.find("robot/panda.urdf") != std::string::npos);
+  ck_assert_int_eq(s.initial.joints.size(), 7);
+  ck_assert(s.initial.joints[6] == 0.8 && s.plant.friction[6] == 7.0 && s.initial.null_speed == 0.5);
+  const std::string j = to_json(s);
+  ck_assert_msg(j.find("\"robot\": {\"urdf\": \"robot/panda.urdf\", \"tool_link\": \"panda_hand_tcp\"}") != std::string::npos,
+                "%s", j.c_str());
+  const std::string j2 = to_json(parse_scenario(j, "HDRAC_CONFIG"));
+  ck_assert_str_eq(j2.c_str(), j.c_str());
+  const Scenario old = parse_scenario("robot: robot/puma560.urdf", "/tmp/x.yaml");
+  ck_assert(!old.robot_mapping && old.tool_link == "tool");
+  ck_assert(to_json(old).find("\"robot\": \"robot/puma560.urdf\"") != std::string::npos);
+  ck_assert_int_eq(old.plant.friction.size(), 0);
+}
+END_TEST
+
 int main() {
   Suite* a = suite_create("scenarios");
   TCase* t = tcase_create("scenarios");
@@ -113,6 +141,7 @@ int main() {
   Suite* c = suite_create("json");
   t = tcase_create("json");
   tcase_add_test(t, json_round_trip_is_exact);
+  tcase_add_test(t, robot_mapping_round_trip);
   suite_add_tcase(c, t);
   SRunner* sr = srunner_create(a);
   srunner_add_suite(sr, b);

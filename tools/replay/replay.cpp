@@ -27,6 +27,22 @@ struct LogFile {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
+// The joint count of the log's robot: num_joints of its first HDRAC_COMMAND (6 in a log without one).
+int log_num_joints(const std::string& path, const std::string& ch_cmd) {
+  LogFile f(path);
+  while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f.log)) {
+    std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> hold(ev, lcm_eventlog_free_event);
+    if (size_t(ev->channellen) != ch_cmd.size() || std::memcmp(ev->channel, ch_cmd.data(), ch_cmd.size()) != 0)
+      continue;
+    common::Received rx;
+    rx.data = static_cast<const uint8_t*>(ev->data);
+    rx.size = ev->datalen;
+    int32_t n = 0;
+    if (common::peek_i32(rx, 24, n) && n >= 6 && n <= kMaxJoints) return n;
+  }
+  return 6;
+}
+
 }  // namespace
 
 Result replay_log(const std::string& path, const std::string& prefix) {
@@ -39,19 +55,22 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   constexpr int kKeep = 256;
   std::array<hdrac::joint_state_t, kKeep> states;
   std::array<bool, kKeep> have{};
-  for (auto& s : states) common::prepare(s, 6);
+  const int n = log_num_joints(path, ch_cmd);
+  for (auto& s : states) common::prepare(s, n);
   hdrac::joint_state_t scratch;
-  common::prepare(scratch, 6);
+  common::prepare(scratch, n);
   hdrac::joint_torque_t logged, cmd;
-  common::prepare(logged, 6);
-  common::prepare(cmd, 6);
+  common::prepare(logged, n);
+  common::prepare(cmd, n);
   hdrac::controller_status_t status;
-  common::prepare(status, 6);
+  common::prepare(status, n);
   hdrac::config_t config;
   bool saw_config = false;
   // The content rules of the daemon's gate; its seq and time rules need the controller's clock, and which
   // states the controller answered the logged commands say.
-  controller::StateGate gate(controller::GateConfig{});
+  controller::GateConfig gate_config;
+  gate_config.num_joints = n;
+  controller::StateGate gate(gate_config);
 
   const int64_t t0 = common::mono_ns();
   while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f.log)) {
@@ -89,11 +108,14 @@ Result replay_log(const std::string& path, const std::string& prefix) {
       } catch (const std::exception& e) {
         throw std::runtime_error(std::string("the logged controller configuration does not load: ") + e.what());
       }
+      if (node->num_joints() != n)
+        throw std::runtime_error(path + ": the commands have " + std::to_string(n) + " joints, the configuration's robot " +
+                                 std::to_string(node->num_joints()));
       config_text = config.text;
       ++r.configs;
     } else if (is(ch_cmd)) {
       const int64_t index = r.commands++;
-      if (common::decode_joint_torque(rx, 6, logged) != common::DecodeResult::Ok) {
+      if (common::decode_joint_torque(rx, n, logged) != common::DecodeResult::Ok) {
         ++r.undecodable;
         continue;
       }
@@ -111,7 +133,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
       bool same = cmd.num_joints == logged.num_joints && cmd.flags == logged.flags && cmd.utime == logged.utime;
       Mismatch m;
       if (!same) m.what = cmd.num_joints != logged.num_joints ? "num_joints" : cmd.flags != logged.flags ? "flags" : "utime";
-      for (int j = 0; j < 6; ++j) {
+      for (int j = 0; j < n; ++j) {
         const double d = std::abs(cmd.torque[j] - logged.torque[j]);
         if (d > r.max_abs_diff || std::isnan(d)) r.max_abs_diff = std::isnan(d) ? INFINITY : std::max(r.max_abs_diff, d);
         if (!same_bits(cmd.torque[j], logged.torque[j]) && m.joint < 0 && m.what.empty()) {

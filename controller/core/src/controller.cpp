@@ -21,7 +21,33 @@ const char* to_string(Status s) {
   return "unknown";
 }
 
-std::string validate(const robot::Model& m, const ControllerConfig& c, const Vec3& gravity) {
+namespace {
+
+// True when joints 4-6 do not move the model's wrist centre (a spherical wrist): the position task then
+// moves the wrist centre with joints 1-3.
+bool has_fixed_wrist_center(const robot::Model& m) {
+  const Vec6 probes[] = {(Vec6() << 0.1, -0.7, 0.9, 0.3, 0.8, -0.4).finished(),
+                         (Vec6() << -1.2, 0.4, -0.3, 2.1, -1.3, 1.7).finished()};
+  for (const Vec6& q : probes) {
+    robot::Kinematics k;
+    robot::forward_kinematics(m, q, k);
+    robot::Mat36 Jw;
+    robot::wrist_jacobian(m, k, Jw);
+    if (Jw.rightCols<3>().norm() > 1e-9 * (1.0 + Jw.leftCols<3>().norm())) return false;
+  }
+  return true;
+}
+
+template <int N>
+bool wrist_task_of(const robot::ModelN<N>& m, const ControllerConfig& c) {
+  if constexpr (N == 6) return c.task == Task::Position && has_fixed_wrist_center(m);
+  return false;
+}
+
+}  // namespace
+
+template <int N>
+std::string validate(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity) {
   std::ostringstream e;
   auto positive = [](double x) { return std::isfinite(x) && x > 0.0; };
   if (!positive(c.period)) e << "controller.period must be a positive number of seconds (got " << c.period << ")";
@@ -44,34 +70,49 @@ std::string validate(const robot::Model& m, const ControllerConfig& c, const Vec
   if (c.variant == Variant::DDDLSM && !m.puma.valid)
     return "variant dddlsm needs the PUMA 560 shape of Figure 3 (Table I); model '" + m.name + "' (" + m.source +
            ") lacks it: use svd or dlsm";
-  if (c.task == Task::Position) {
-    // The position task moves the wrist centre with joints 1-3 only: it needs a wrist centre that joints 4-6
-    // do not move.
-    const Vec6 probes[] = {(Vec6() << 0.1, -0.7, 0.9, 0.3, 0.8, -0.4).finished(),
-                           (Vec6() << -1.2, 0.4, -0.3, 2.1, -1.3, 1.7).finished()};
-    for (const Vec6& q : probes) {
-      robot::Kinematics k;
-      robot::forward_kinematics(m, q, k);
-      robot::Mat36 Jw;
-      robot::wrist_jacobian(m, k, Jw);
-      if (Jw.rightCols<3>().norm() > 1e-9 * (1.0 + Jw.leftCols<3>().norm()))
-        return "task position needs a wrist centre that joints 4-6 do not move; model '" + m.name + "' (" +
-               m.source + ") has none: use task pose";
-    }
-  }
+  if (c.limits == Limits::Scale && (N != 6 || (c.task == Task::Position && !wrist_task_of(m, c))))
+    return "controller.limits scale is implemented for 6-joint arms in the pose task or the wrist-centre position "
+           "task; model '" + m.name + "' (" + m.source + ", " + std::to_string(N) + " joints): use limits ignore";
   return {};
 }
 
-Controller::Controller(robot::Model model, const ControllerConfig& config, const Vec3& gravity)
-    : model_(std::move(model)),
-      config_(config),
-      gravity_(gravity),
-      limits_(JointLimits::of(model_)) {
+template <int N>
+ControllerN<N>::ControllerN(robot::ModelN<N> model, const ControllerConfig& config, const Vec3& gravity)
+    : model_(std::move(model)), config_(config), gravity_(gravity) {
   const std::string why = validate(model_, config_, gravity_);
   if (!why.empty()) throw ConfigError(why);
+  if constexpr (N == 6) limits_ = JointLimits::of(model_);
+  wrist_task_ = wrist_task_of(model_, config_);
 }
 
-Status Controller::step(const Input& in, Output& out) const noexcept {
+namespace {
+
+// Any N, svd/dlsm: the tool point or tool frame by every joint (arm_task_law).
+template <int N>
+Status arm_step(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity, const InputN<N>& in,
+                OutputN<N>& out) noexcept {
+  out = OutputN<N>();
+  Vec4 q_d;
+  if (check_input(in, q_d) != Status::Ok) return Status::BadInput;
+  robot::KinematicsN<N> k;
+  robot::forward_kinematics(m, in.q, k);
+  ArmKinematics<N> t;
+  t.tool_p = k.tool.p;
+  t.tool_R = k.tool.R;
+  robot::tool_jacobian(m, k, t.J);
+  robot::tool_jdot_qdot(m, k, in.qd, t.jdqd);
+  DiagnosticsN<N>& d = out.diag;
+  d.ee_position = k.tool.p;
+  d.ee_orientation = robot::quaternion_from_rotation(k.tool.R);
+  d.wrist_center = k.wrist_center;
+  robot::VecOf<N> qdd;
+  const Status s = arm_task_law(c, in, q_d, t, qdd, d);
+  return finish_tick(s, qdd, robot::inverse_dynamics(m, k, in.qd, qdd, gravity), out);
+}
+
+// The 6-joint law of task_law: the PUMA's forms (dddlsm, the wrist-centre task) and the limit-aware law.
+Status step6(const robot::Model& model_, const ControllerConfig& config_, const Vec3& gravity_,
+             const JointLimits& limits_, const Input& in, Output& out) noexcept {
   out = Output();
   Vec4 q_d;
   if (check_input(in, q_d) != Status::Ok) return Status::BadInput;
@@ -148,5 +189,19 @@ Status Controller::step(const Input& in, Output& out) const noexcept {
   scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap);
   return finish_tick(s, qdd, tau, out);
 }
+
+}  // namespace
+
+template <int N>
+Status ControllerN<N>::step(const InputN<N>& in, OutputN<N>& out) const noexcept {
+  if constexpr (N == 6)
+    if (config_.task == Task::Pose || wrist_task_) return step6(model_, config_, gravity_, limits_, in, out);
+  return arm_step(model_, config_, gravity_, in, out);
+}
+
+template std::string validate<6>(const robot::ModelN<6>&, const ControllerConfig&, const Vec3&);
+template std::string validate<7>(const robot::ModelN<7>&, const ControllerConfig&, const Vec3&);
+template class ControllerN<6>;
+template class ControllerN<7>;
 
 }  // namespace hdrac::control

@@ -3,66 +3,18 @@
 #include <hdrac/control/law.hpp>
 #include <hdrac/control/orientation.hpp>
 
+#include "svd_law.hpp"
+
 #include <algorithm>
 #include <cmath>
 
 namespace hdrac::control {
 namespace {
 
-// The law's damping and velocity-rate settings of one tick.
-struct LawResult {
-  double sigma_min = 0, rho = 0, rho_M = 0, rho_N = 0, rho_S5 = 0, rho_r = 0;
-  bool singular = false;
-};
-
-double scheme_rho_r(Scheme s, double sigma_min, const ControllerConfig& c) {
-  switch (s) {
-    case Scheme::HDRAC: return velocity_damping_rate(sigma_min, c.period, c.delta);
-    // DRRAC (31) read as damping the next-sample velocity qd + dt qdd*: HDRAC with rho_r = 1/dt everywhere.
-    case Scheme::DRRAC: return 1.0 / c.period;
-    case Scheme::RAC:
-    case Scheme::DARAC: return 0.0;
-  }
-  return 0.0;
-}
-
-// svd / dlsm: qdd = sum_i [s_i/(s_i^2+r_i^2) (u_i^T a) - rho_r r_i^2/(s_i^2+r_i^2) (v_i^T qd)] v_i,
-// i.e. (23) with each direction's own rho (svd) or one rho (dlsm); RAC has r_i = 0, rho_r = 0. The settings
-// are fixed once per tick; solve() is linear in (a, rho_r qd), so the limit-aware law calls it once per part.
-template <int n>
-struct SvdLaw {
-  using Vec = Eigen::Matrix<double, n, 1>;
-  const Eigen::JacobiSVD<Eigen::Matrix<double, n, n>>& svd;
-  LawResult r;
-  double rho_i[n] = {};
-
-  // active false (the dddlsm form, which only reports the singular values): no settings computed
-  SvdLaw(const ControllerConfig& c, const Eigen::JacobiSVD<Eigen::Matrix<double, n, n>>& svd_, bool active)
-      : svd(svd_) {
-    if (!active) return;
-    const auto& s = svd.singularValues();
-    r.sigma_min = s[n - 1];
-    const bool damped = c.scheme != Scheme::RAC;
-    const double rho_min = damped ? damping_factor(c.damping, c.damping_params, r.sigma_min) : 0.0;
-    r.rho = r.rho_M = rho_min;
-    r.rho_r = scheme_rho_r(c.scheme, r.sigma_min, c);
-    if (!damped && !(r.sigma_min >= kRacSingularTolerance)) r.singular = true;
-    for (int i = 0; i < n; ++i)
-      if (damped) rho_i[i] = c.variant == Variant::SVD ? damping_factor(c.damping, c.damping_params, s[i]) : rho_min;
-  }
-
-  void solve(const Vec& a, const Vec& qd, double rho_r, Vec& qdd) const {
-    const auto& s = svd.singularValues();
-    const auto& U = svd.matrixU();
-    const auto& V = svd.matrixV();
-    qdd.setZero();
-    for (int i = 0; i < n; ++i) {
-      const double coef = damped_inverse(s[i], rho_i[i]) * U.col(i).dot(a) -
-                          rho_r * damped_share(s[i], rho_i[i]) * V.col(i).dot(qd);
-      qdd += coef * V.col(i);
-    }
-  }
-};
+using detail::copy_singular_values;
+using detail::LawResult;
+using detail::scheme_rho_r;
+using detail::SvdLaw;
 
 DirectionDamping direction_damping(const ControllerConfig& c, const robot::Singularity& sg, bool with_s5) {
   DirectionDamping d;
@@ -87,13 +39,10 @@ LawResult dd_settings(const ControllerConfig& c, const robot::Singularity& sg, b
   return r;
 }
 
-void copy_singular_values(const double* s, int n, Diagnostics& d) {
-  for (int i = 0; i < 6; ++i) d.singular_values[i] = i < n ? s[i] : 0.0;
-}
-
 }  // namespace
 
-Status check_input(const Input& in, Vec4& q_d) noexcept {
+template <int N>
+Status check_input(const InputN<N>& in, Vec4& q_d) noexcept {
   if (!(in.q.allFinite() && in.qd.allFinite() && in.target_position.allFinite() &&
         in.target_orientation.allFinite() && in.desired_velocity.allFinite() &&
         in.desired_acceleration.allFinite() && in.hold_q456.allFinite()))
@@ -137,7 +86,7 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
       d.orientation_error = theta;
     }
     const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    copy_singular_values(svd.singularValues().data(), 6, d);
+    copy_singular_values(svd.singularValues().data(), 6, d.singular_values);
     if (parts) {
       parts->sigma_n = svd.singularValues()[5];
       parts->u_n = svd.matrixU().col(5);
@@ -181,7 +130,7 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     const Vec3 v = J * qd3;
     const Vec3 eps = in.target_position - k.wrist_center;
     const Eigen::JacobiSVD<Mat3> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    copy_singular_values(svd.singularValues().data(), 3, d);
+    copy_singular_values(svd.singularValues().data(), 3, d.singular_values);
     if (parts) {
       parts->sigma_n = svd.singularValues()[2];
       parts->u_n.head<3>() = svd.matrixU().col(2);
@@ -246,7 +195,8 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
   return status;
 }
 
-Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept {
+template <int N>
+Status finish_tick(Status s, robot::VecOf<N>& qdd, robot::VecOf<N> tau, OutputN<N>& out) noexcept {
   if (!tau.allFinite()) {
     s = Status::NonFiniteOutput;
     qdd.setZero();
@@ -258,5 +208,10 @@ Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept {
   out.diag.torque = tau;
   return s;
 }
+
+template Status check_input<6>(const InputN<6>&, Vec4&) noexcept;
+template Status check_input<7>(const InputN<7>&, Vec4&) noexcept;
+template Status finish_tick<6>(Status, robot::Vec6&, robot::Vec6, OutputN<6>&) noexcept;
+template Status finish_tick<7>(Status, robot::Vec7&, robot::Vec7, OutputN<7>&) noexcept;
 
 }  // namespace hdrac::control

@@ -8,6 +8,11 @@
 
 namespace hdrac {
 
+// A joint-indexed list of a configuration: as many entries as the robot has joints (6 or 7), checked
+// against the model where it is used; fixed capacity, no heap.
+constexpr int kMaxJoints = 7;
+using JointList = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxJoints, 1>;
+
 enum class Scheme { RAC, DARAC, DRRAC, HDRAC };
 enum class Variant { DDDLSM, SVD, DLSM };
 enum class Task { Position, Pose };
@@ -84,7 +89,7 @@ struct PlantConfig {
   double lockstep_max_rate = 0;         // lockstep: at most this many periods per wall second (0: no limit);
                                         // pacing only, the states do not depend on it
   int stale_periods = 3;                // real-time: older commands are stale -> brake
-  Eigen::Matrix<double, 6, 1> friction = Eigen::Matrix<double, 6, 1>::Zero();  // viscous, N m s/rad
+  JointList friction;                   // viscous, N m s/rad, one per joint; empty: none
   double payload = 0.0;                 // kg at the tool point
   double torque_noise = 0.0;            // N m, standard deviation, per joint and period
   unsigned noise_seed = 1;
@@ -92,7 +97,9 @@ struct PlantConfig {
 
 struct InitialConfig {
   bool has_joints = false;
-  Eigen::Matrix<double, 6, 1> joints = Eigen::Matrix<double, 6, 1>::Zero();
+  JointList joints;  // rad, one per joint
+  JointList velocities;    // rad/s at the start, one per joint; empty: 0
+  double null_speed = 0;   // rad/s along the tool Jacobian's null space at the start (redundant arms)
   bool has_position = false;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // wrist centre (position task) or tool point (pose)
   Eigen::Vector4d orientation{1, 0, 0, 0};             // tool orientation, w x y z
@@ -122,6 +129,9 @@ struct Scenario {
   std::string description;
   std::string robot = "robot/puma560.urdf";  // as written in the file (relative to the repository root)
   std::string robot_path;                     // resolved path
+  // robot: may also be a mapping {urdf: PATH, tool_link: LINK}; the URDF's link that is the tool frame
+  std::string tool_link = "tool";
+  bool robot_mapping = false;                 // written as that mapping (and written back so)
   double duration = 3.0;
   Eigen::Vector3d gravity{0, 0, -9.81};
   ControllerConfig controller;

@@ -15,8 +15,22 @@ namespace hdrac {
 robot::Vec6 start_joints(const robot::Model& m, Task task, const Eigen::Vector3d& position,
                          const Eigen::Vector4d& orientation, int arm, int elbow);
 
-// The scenario's start joints. Throws ConfigError.
-robot::Vec6 initial_joints(const robot::Model& m, const Scenario& s);
+// The scenario's start joints: initial.joints (one per joint of the model), else initial.position (the
+// PUMA's inverse kinematics), else 0. Throws ConfigError.
+template <int N>
+robot::VecOf<N> initial_joints(const robot::ModelN<N>& m, const Scenario& s);
+
+// The scenario's start joint velocities at the start joints q0: initial.velocities (one per joint), plus
+// initial.null_speed rad/s along the unit null-space vector of the tool Jacobian at q0 (a redundant arm;
+// its sign makes the largest entry positive); 0 without either. Throws ConfigError.
+template <int N>
+robot::VecOf<N> initial_velocities(const robot::ModelN<N>& m, const Scenario& s, const robot::VecOf<N>& q0);
+
+// A joint-indexed configuration list as the model's vector: empty gives `fallback`; another length than
+// the model's joint count throws ConfigError naming `key`.
+template <int N>
+robot::VecOf<N> joint_list(const robot::ModelN<N>& m, const JointList& v, const char* key,
+                           const robot::VecOf<N>& fallback = robot::VecOf<N>::Zero());
 
 // `p` moved `offset` m horizontally, radially away from the joint-1 axis: off the N = 0 circle along its
 // degenerated direction (example 5).

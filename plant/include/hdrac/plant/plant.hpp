@@ -32,22 +32,23 @@ struct PlantSetupN {
   bool enforce_torque_limits = false;  // the noisy torque saturates at the URDF's effort
   DisturbanceConfig disturbance;  // the kick (joint 1-based)
   Vec q0 = Vec::Zero();           // start joints, rad
+  Vec qd0 = Vec::Zero();          // start joint velocities, rad/s
 };
 using PlantSetup = PlantSetupN<6>;
 
-// A scenario's plant: its plant, controller.period, gravity and disturbance blocks, and its start joints
-// (hdrac::initial_joints). Throws ConfigError.
-PlantSetup plant_setup(const robot::Model& m, const Scenario& s);
+// A scenario's plant: its plant, controller.period, gravity and disturbance blocks, and its start joints and
+// velocities (hdrac::initial_joints, hdrac::initial_velocities). Throws ConfigError.
+template <int N>
+PlantSetupN<N> plant_setup(const robot::ModelN<N>& m, const Scenario& s);
 
 template <int N>
 class PlantN {
  public:
   using Vec = robot::VecOf<N>;
   PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup);
-  template <int M = N, std::enable_if_t<M == 6, int> = 0>
-  PlantN(const robot::Model& m, const Scenario& s) : PlantN(m, plant_setup(m, s)) {}
+  PlantN(const robot::ModelN<N>& m, const Scenario& s) : PlantN(m, plant_setup(m, s)) {}
 
-  // Back to the initial state at t = 0 (and the noise generator to its seed).
+  // Back to the initial state (q0, qd0) at t = 0 (and the noise generator to its seed).
   void reset();
   void reset(const Vec& q, const Vec& qd);
 

@@ -1,6 +1,6 @@
 // Validation of HDRAC_COMMAND packets. The checks, in order:
 //   1. undecodable: wrong fingerprint, truncated, malformed;
-//   2. num_joints != 6 (read before decoding: a hostile count allocates nothing);
+//   2. num_joints other than the robot's (read before decoding: a hostile count allocates nothing);
 //   3. a NaN or Inf torque;
 //   4. a state_seq that answers no recent state: newer than the newest state, or older than `window`;
 //   5. a utime that is not the answered state's: a command echoes the utime of the state it answers
@@ -42,10 +42,13 @@ struct CommandCounters {
 constexpr int64_t kUtimeTolerance = 1000000;   // us: a command's utime within 1 s of its state's
 constexpr double kImplausibleTorque = 1e7;      // N m (the paper's ideal-actuator worst is ~3e4)
 
-class CommandValidator {
+// For an N-joint robot: commands of another num_joints are rejected (NumJoints).
+template <int N>
+class CommandValidatorN {
  public:
+  using Vec = robot::VecOf<N>;
   // limits: |tau_i| <= limits[i] when enforce; window: states older than newest - window answer nothing.
-  CommandValidator(const robot::Vec6& limits, bool enforce, bool reject_over_limit, int64_t window = 32);
+  CommandValidatorN(const Vec& limits, bool enforce, bool reject_over_limit, int64_t window = 32);
 
   // Records the utime of a published state (call for every state, resends included).
   void record_state(int64_t seq, int64_t utime);
@@ -53,13 +56,13 @@ class CommandValidator {
   // Classifies one packet. `newest` is the seq of the newest published state; `answered` the newest state
   // already answered by an applied command (-1: none); a valid command whose state_seq <= answered is a
   // Duplicate. On Apply, tau holds the torque to apply and clipped tells whether it was clipped.
-  Verdict check(const common::Received& rx, int64_t newest, int64_t answered, robot::Vec6& tau, bool& clipped);
+  Verdict check(const common::Received& rx, int64_t newest, int64_t answered, Vec& tau, bool& clipped);
 
   const CommandCounters& counters() const { return c_; }
   const hdrac::joint_torque_t& last() const { return msg_; }  // the last decoded command
 
  private:
-  robot::Vec6 limits_;
+  Vec limits_;
   bool enforce_, reject_;
   int64_t window_;
   static constexpr int kRing = 64;  // > window
@@ -67,5 +70,7 @@ class CommandValidator {
   hdrac::joint_torque_t msg_;
   CommandCounters c_;
 };
+
+using CommandValidator = CommandValidatorN<6>;
 
 }  // namespace hdrac::plant

@@ -36,7 +36,8 @@ struct LawParts {
 };
 
 // BadInput on a non-finite input or a target quaternion of (near) zero norm; else Ok and q_d normalised.
-Status check_input(const Input& in, Vec4& q_d) noexcept;
+template <int N>
+Status check_input(const InputN<N>& in, Vec4& q_d) noexcept;
 
 // The task error, a* of (7) and the scheme's solve in the configured form; the position task's joints 4-6
 // by their PD. Writes qdd* (on a bad status the brake -kd qd) and every diagnostic except ee_position,
@@ -48,6 +49,23 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
 
 // With the computed torque of qdd: a non-finite torque zeroes the command (NonFiniteOutput); fills out's
 // qdd, tau and their diagnostics. Returns the tick's status.
-Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept;
+template <int N>
+Status finish_tick(Status s, robot::VecOf<N>& qdd, robot::VecOf<N> tau, OutputN<N>& out) noexcept;
+
+// What the N-joint law reads from the kinematics at q, base frame: the tool's Jacobian and Jdot qdot (the
+// position task reads their linear rows, the tool point's).
+template <int N>
+struct ArmKinematics {
+  Vec3 tool_p = Vec3::Zero();
+  Mat3 tool_R = Mat3::Identity();
+  robot::JacobianOf<N> J = robot::JacobianOf<N>::Zero();
+  Vec6 jdqd = Vec6::Zero();
+};
+
+// The law of any N-joint arm in the svd or dlsm form (controller.hpp), the controlled point the tool point
+// in both tasks. Writes qdd* (on a bad status the brake -kd qd) and the diagnostics task_law writes.
+template <int N>
+Status arm_task_law(const ControllerConfig& c, const InputN<N>& in, const Vec4& q_d, const ArmKinematics<N>& k,
+                    robot::VecOf<N>& qdd, DiagnosticsN<N>& d) noexcept;
 
 }  // namespace hdrac::control

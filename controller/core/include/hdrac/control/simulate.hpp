@@ -14,24 +14,31 @@ struct Kick {
   double delta_velocity = 0.5;  // rad/s added to that joint's rate
 };
 
-struct IdealSimSetup {
-  Vec6 q0 = Vec6::Zero();
-  Vec6 qd0 = Vec6::Zero();
-  Input target;                 // target, desired velocity/acceleration, hold_q456; q, qd are overwritten
+template <int N>
+struct IdealSimSetupN {
+  using Vec = robot::VecOf<N>;
+  Vec q0 = Vec::Zero();
+  Vec qd0 = Vec::Zero();
+  InputN<N> target;                 // target, desired velocity/acceleration, hold_q456; q, qd are overwritten
   bool hold_from_start = true;  // hold_q456 = q0's joints 4-6 (what the daemon does)
   double duration = 3.0;        // s
   double dt = 0.0;              // s; 0 means the controller's period
   Kick kick;
 };
+using IdealSimSetup = IdealSimSetupN<6>;
 
-struct IdealSimSample {
+template <int N>
+struct IdealSimSampleN {
+  using Vec = robot::VecOf<N>;
   double t = 0;
-  Vec6 q = Vec6::Zero(), qd = Vec6::Zero();
+  Vec q = Vec::Zero(), qd = Vec::Zero();
   Status status = Status::Ok;
-  Diagnostics diag;  // of the command computed at t (qdd*, tau, errors, damping)
+  DiagnosticsN<N> diag;  // of the command computed at t (qdd*, tau, errors, damping)
 };
+using IdealSimSample = IdealSimSampleN<6>;
 
 // One sample per tick, t = 0, dt, ..., including the state at `duration` (its command computed too).
-std::vector<IdealSimSample> simulate_ideal(const Controller& c, const IdealSimSetup& setup);
+template <int N>
+std::vector<IdealSimSampleN<N>> simulate_ideal(const ControllerN<N>& c, const IdealSimSetupN<N>& setup);
 
 }  // namespace hdrac::control

@@ -1,0 +1,79 @@
+// The law of an N-joint arm (svd, dlsm): the tool point (position task) or the tool frame (pose task) by
+// every joint, the null space of a redundant task damped as a degenerated direction (svd_law.hpp).
+#include <hdrac/control/law.hpp>
+#include <hdrac/control/orientation.hpp>
+
+#include "svd_law.hpp"
+
+namespace hdrac::control {
+namespace {
+
+// qdd* of the m-row task (J, eps, Jdot qdot) and its part of the Lyapunov function (32).
+template <int m, int N>
+detail::LawResult damped_task(const ControllerConfig& c, const InputN<N>& in, const Eigen::Matrix<double, m, N>& J,
+                              const Eigen::Matrix<double, m, 1>& eps, const Eigen::Matrix<double, m, 1>& jdqd,
+                              robot::VecOf<N>& qdd, DiagnosticsN<N>& d) {
+  using TaskVec = Eigen::Matrix<double, m, 1>;
+  const TaskVec v = J * in.qd;
+  const Eigen::JacobiSVD<Eigen::Matrix<double, m, N>> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  detail::copy_singular_values(svd.singularValues().data(), detail::SvdLaw<m, N>::k, d.singular_values);
+  const detail::SvdLaw<m, N> sl(c, svd, true);
+  if (!sl.r.singular) {
+    const TaskVec a = in.desired_acceleration.template head<m>() +
+                      c.kd * (in.desired_velocity.template head<m>() - v) + c.kp * eps - jdqd;
+    sl.solve(a, in.qd, sl.r.rho_r, qdd, sl.rho_r_null);
+  }
+  const robot::MatOf<N> A = J.transpose() * J + sl.r.rho * sl.r.rho * robot::MatOf<N>::Identity();
+  d.lyapunov = 0.5 * c.kp * eps.template head<3>().squaredNorm() + 0.5 * in.qd.dot(A * in.qd);
+  return sl.r;
+}
+
+}  // namespace
+
+template <int N>
+Status arm_task_law(const ControllerConfig& c, const InputN<N>& in, const Vec4& q_d, const ArmKinematics<N>& k,
+                    robot::VecOf<N>& qdd, DiagnosticsN<N>& d) noexcept {
+  d.target_position = in.target_position;
+  d.target_orientation = q_d;
+  d.controlled_point = k.tool_p;
+  qdd.setZero();
+  Status status = Status::Ok;
+  detail::LawResult law;
+  const Vec3 ep = in.target_position - k.tool_p;
+  if (c.task == Task::Pose) {
+    d.task_dof = 6;
+    Vec6 eps;
+    eps.head<3>() = ep;
+    eps.tail<3>().setZero();
+    double theta = 0.0;
+    if (in.use_orientation) {
+      Vec3 e;
+      if (!orientation_error(c.orientation_error, k.tool_R, robot::rotation_from_quaternion(q_d), e, theta))
+        status = Status::OrientationUndefined;
+      eps.tail<3>() = e;
+      d.orientation_error = theta;
+    }
+    law = damped_task<6, N>(c, in, k.J, eps, k.jdqd, qdd, d);
+    if (in.use_orientation) d.lyapunov += c.kp * orientation_potential(c.orientation_error, theta);
+  } else {
+    d.task_dof = 3;
+    const robot::PointJacobianOf<N> J = k.J.template topRows<3>();
+    law = damped_task<3, N>(c, in, J, ep, Vec3(k.jdqd.template head<3>()), qdd, d);
+  }
+  d.position_error = ep.norm();
+  d.sigma_min = law.sigma_min;
+  d.rho = law.rho;
+  d.rho_M = law.rho_M;
+  d.rho_r = law.rho_r;
+  if (law.singular) status = Status::Singular;
+  if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
+  if (status != Status::Ok) qdd = -c.kd * in.qd;  // brake
+  return status;
+}
+
+template Status arm_task_law<6>(const ControllerConfig&, const InputN<6>&, const Vec4&, const ArmKinematics<6>&,
+                                robot::Vec6&, DiagnosticsN<6>&) noexcept;
+template Status arm_task_law<7>(const ControllerConfig&, const InputN<7>&, const Vec4&, const ArmKinematics<7>&,
+                                robot::Vec7&, DiagnosticsN<7>&) noexcept;
+
+}  // namespace hdrac::control
