@@ -5,6 +5,7 @@ The window ends at the scenario's duration as the controller's HDRAC_CONFIG stat
 run a few periods after it), or at the end of the log when no configuration says; compute(until=...) sets it.
 - final_error_m: position_error of the last HDRAC_STATUS (the controlled point: wrist centre in the position
   task, tool point in the pose task); final_orientation_error_rad likewise.
+- min_error_m, max_error_m: the smallest and largest position_error over the window.
 - time_to_1mm_s: the first status time from which position_error stays below 1 mm to the end of the log
   (null if the last sample is not below); first_within_1mm_s: the first time it is below at all.
 - departure_1mm_s: the first time the controlled point is more than 1 mm from where it was at the first
@@ -16,7 +17,7 @@ run a few periods after it), or at the end of the log when no configuration says
 - final_distance_to_nearest_boundary_point_m (position task, target inside the circle): from the final wrist
   centre to the point of the N = 0 cylinder r_xy = d2 - d3 nearest the target (same z, same azimuth).
 - joint_speed_rms_last_1s_rad_s: sqrt(mean over the HDRAC_STATE samples in (t_end - 1 s, t_end] of
-  |qdot|^2), |qdot| the Euclidean norm over the six joints.
+  |qdot|^2), |qdot| the Euclidean norm over the robot's joints (6 or 7).
 - rejected: inputs rejected, controller plus plant: the largest `rejected` in HDRAC_STATUS (cumulative) plus
   the last `rejected` of HDRAC_PLANT_STATUS when the log has it (rejected_by splits them);
   plant_rejected_command_states counts states flagged FLAG_CMD_REJECTED; controller_rejected_by_reason: the
@@ -159,6 +160,7 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         below = np.nonzero(err < SETTLE_M)[0]
         out["first_within_1mm_s"] = float(ss_t[below[0]]) if len(below) else None
         out["max_error_m"] = float(err.max())
+        out["min_error_m"] = float(err.min())
         point = ss["ee_position"] if desc["task"] == "pose" else ss["wrist_center"]
         moved = np.nonzero(np.linalg.norm(point - point[0], axis=1) > SETTLE_M)[0]
         out["departure_1mm_s"] = float(ss_t[moved[0]]) if len(moved) else None
