@@ -12,3 +12,10 @@ add_executable(test_state_gate test_state_gate.cpp ${CMAKE_SOURCE_DIR}/tests/sup
 target_include_directories(test_state_gate PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(test_state_gate PRIVATE hdrac_state_gate PkgConfig::CHECK)
 hdrac_check_suites(test_state_gate state_gate)
+
+add_executable(test_controller_arm test_controller_arm.cpp ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
+target_include_directories(test_controller_arm PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+target_link_libraries(test_controller_arm PRIVATE hdrac_control hdrac_config PkgConfig::CHECK m)
+foreach(robot puma560 ur5 panda)
+  hdrac_robot_check_suites(test_controller_arm ${robot} arm_realtime arm_laws arm_errors)
+endforeach()

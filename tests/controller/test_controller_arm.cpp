@@ -1,0 +1,280 @@
+// The controller core on any arm (HDRAC_URDF: the UR5, the Panda, the PUMA): the N-joint law (svd, dlsm,
+// tool point or tool frame) allocates nothing, damps the null space of a redundant task as a degenerated
+// direction, converges in the ideal loop, refuses the PUMA-only forms, and on the PUMA equals the 6-joint
+// law bit for bit.
+#define EIGEN_RUNTIME_NO_MALLOC
+#include <hdrac/control/law.hpp>
+#include <hdrac/control/simulate.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <check.h>  // after the standard headers: it defines a macro named fail
+
+extern "C" {
+#include "alloc_count.h"
+}
+
+using namespace hdrac;
+using namespace hdrac::control;
+
+namespace {
+
+const robot::AnyModel& any_model() {
+  static const robot::AnyModel m = robot::load_any(std::getenv("HDRAC_URDF") ? std::getenv("HDRAC_URDF") : "");
+  return m;
+}
+
+ControllerConfig cfg(Scheme s, Variant v, Task t) {
+  ControllerConfig c;
+  c.scheme = s;
+  c.variant = v;
+  c.task = t;
+  return c;
+}
+
+constexpr Scheme kSchemes[] = {Scheme::RAC, Scheme::DARAC, Scheme::DRRAC, Scheme::HDRAC};
+
+template <int N>
+robot::VecOf<N> random_vec(std::mt19937_64& g, double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  robot::VecOf<N> v;
+  for (int i = 0; i < N; ++i) v[i] = u(g);
+  return v;
+}
+
+// An input near the tool's pose at q (target 5 cm off, orientation held).
+template <int N>
+InputN<N> input_at(const robot::ModelN<N>& m, const robot::VecOf<N>& q, const robot::VecOf<N>& qd) {
+  robot::KinematicsN<N> k;
+  robot::forward_kinematics(m, q, k);
+  InputN<N> in;
+  in.q = q;
+  in.qd = qd;
+  in.target_position = k.tool.p + Vec3(0.03, -0.02, 0.04);
+  in.target_orientation = robot::quaternion_from_rotation(k.tool.R);
+  in.use_orientation = true;
+  in.hold_q456 = q.template segment<3>(3);
+  return in;
+}
+
+// Unit basis of the null space of the controlled point's (position) or tool's (pose) Jacobian at q.
+template <int N>
+Eigen::MatrixXd null_basis(const robot::ModelN<N>& m, const robot::VecOf<N>& q, Task task) {
+  robot::KinematicsN<N> k;
+  robot::forward_kinematics(m, q, k);
+  robot::JacobianOf<N> J;
+  robot::tool_jacobian(m, k, J);
+  const int rows = task == Task::Pose ? 6 : 3;
+  const Eigen::MatrixXd Jt = J.topRows(rows);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(Jt, Eigen::ComputeFullV);
+  return svd.matrixV().rightCols(N - rows);
+}
+
+template <int N>
+void no_allocation(const robot::ModelN<N>& m) {
+  std::vector<ControllerN<N>> ctls;
+  for (Scheme s : kSchemes)
+    for (Variant v : {Variant::SVD, Variant::DLSM})
+      for (Task t : {Task::Pose, Task::Position}) ctls.emplace_back(m, cfg(s, v, t));
+  std::mt19937_64 g(7);
+  std::vector<InputN<N>> inputs;
+  for (int i = 0; i < 4; ++i) inputs.push_back(input_at(m, random_vec<N>(g, 2.0), random_vec<N>(g, 1.0)));
+  inputs.push_back(input_at(m, robot::VecOf<N>::Zero(), random_vec<N>(g, 0.5)));  // often singular at 0
+  InputN<N> bad = inputs[0];
+  bad.qd[1] = NAN;
+  inputs.push_back(bad);
+  OutputN<N> out;
+  long steps = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
+  for (const ControllerN<N>& c : ctls)
+    for (const InputN<N>& in : inputs) {
+      c.step(in, out);
+      ++steps;
+    }
+  hdrac_alloc_counting(0);
+  Eigen::internal::set_is_malloc_allowed(true);
+  const long during = hdrac_alloc_count() - before;
+  ck_assert_int_eq(steps, 4 * 2 * 2 * 6);
+  ck_assert_msg(during == 0, "%ld allocations in %ld steps (%d joints)", during, steps, N);
+}
+
+// The next-sample velocity qd + dt qdd* in the task's null space: HDRAC and DRRAC remove it (rho_r = 1/dt,
+// rho(0) > 0), RAC and DARAC keep it; the tool's acceleration is the same for HDRAC and DARAC away from the
+// singularity (the null term moves no tool point).
+template <int N>
+void null_space(const robot::ModelN<N>& m) {
+  std::mt19937_64 g(11);
+  int cases = 0;
+  for (Task task : {Task::Pose, Task::Position}) {
+    if (task == Task::Pose && N == 6) continue;  // 6 x 6: no null space
+    const ControllerN<N> probe(m, cfg(Scheme::HDRAC, Variant::SVD, task));
+    if (probe.wrist_task()) continue;  // the PUMA's position task: joints 4-6 are held, not free
+    for (int trial = 0; trial < 20; ++trial) {
+      const robot::VecOf<N> q = random_vec<N>(g, 2.0), qd = random_vec<N>(g, 1.0);
+      const InputN<N> in = input_at(m, q, qd);
+      const Eigen::MatrixXd Z = null_basis(m, q, task);
+      const double dt = probe.config().period;
+      OutputN<N> out[4];
+      Status st[4];
+      for (int s = 0; s < 4; ++s) st[s] = ControllerN<N>(m, cfg(kSchemes[s], Variant::SVD, task)).step(in, out[s]);
+      if (st[0] != Status::Ok || out[3].diag.sigma_min < 0.05) continue;  // near a task singularity
+      const Eigen::VectorXd z0 = Z.transpose() * qd;
+      for (int s = 0; s < 4; ++s) {
+        ck_assert_int_eq(int(st[s]), int(Status::Ok));
+        const Eigen::VectorXd z = Z.transpose() * (qd + dt * out[s].qdd);
+        const bool removes = kSchemes[s] == Scheme::HDRAC || kSchemes[s] == Scheme::DRRAC;
+        if (removes)
+          ck_assert_msg(z.norm() < 1e-9 * (1 + qd.norm()), "%s: null-space velocity %g left", to_string(kSchemes[s]), z.norm());
+        else
+          ck_assert_msg((z - z0).norm() < 1e-9 * (1 + qd.norm()), "%s: null-space velocity changed by %g",
+                        to_string(kSchemes[s]), (z - z0).norm());
+      }
+      // HDRAC's command differs from DARAC's only in the null space (and by the task directions' rho_r,
+      // 0 here: sigma_min >= delta)
+      const robot::VecOf<N> diff = out[3].qdd - out[1].qdd;
+      const Eigen::VectorXd outside = diff - Z * (Z.transpose() * diff);
+      ck_assert_msg(outside.norm() < 1e-9 * (1 + diff.norm()), "hdrac - darac has %g outside the null space", outside.norm());
+      ck_assert(out[3].diag.rho_r == 0.0);
+      ++cases;
+    }
+  }
+  if (N == 7) ck_assert_int_ge(cases, 10);
+}
+
+// The ideal loop from a start of the scenarios to a target 10 cm away: within 1e-6 m and at rest in 4 s.
+template <int N>
+void converges(const robot::ModelN<N>& m) {
+  robot::VecOf<N> q0;
+  if constexpr (N == 7) q0 << 0, -0.3, 0, -2.2, 0, 2.0, 0.8;
+  else if (m.puma.valid) q0 << 0, -0.8, 0.9, 0.3, 0.7, 0.2;
+  else q0 << 0, -1.2, 1.5, -1.9, -1.57, 0;
+  for (Task task : {Task::Pose, Task::Position})
+    for (Variant v : {Variant::SVD, Variant::DLSM})
+      for (Scheme s : {Scheme::HDRAC, Scheme::DARAC}) {
+        const ControllerN<N> c(m, cfg(s, v, task));
+        if (task == Task::Position && c.wrist_task()) continue;  // the PUMA's: test_controller_core
+        IdealSimSetupN<N> setup;
+        setup.q0 = q0;
+        setup.duration = 4.0;
+        setup.target = input_at(m, q0, robot::VecOf<N>::Zero());
+        setup.target.target_position += Vec3(0.05, 0.05, -0.04);
+        setup.target.use_orientation = task == Task::Pose;
+        const auto r = simulate_ideal(c, setup);
+        const auto& last = r.back();
+        ck_assert_msg(last.diag.position_error < 1e-6, "%s %s %s: final error %g m", to_string(s), to_string(v),
+                      to_string(task), last.diag.position_error);
+        if (s == Scheme::HDRAC || N * 1 == (task == Task::Pose ? 6 : 3))  // no self-motion left to move
+          ck_assert_msg(last.qd.norm() < 1e-6, "%s %s %s: |qd| %g at the end", to_string(s), to_string(v),
+                        to_string(task), last.qd.norm());
+      }
+}
+
+template <int N>
+void refuses(const robot::ModelN<N>& m) {
+  if (m.puma.valid) return;
+  auto message = [&](const ControllerConfig& c) {
+    try {
+      ControllerN<N> ctl(m, c);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  ck_assert(message(cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Pose)).find("variant dddlsm needs the PUMA 560") == 0);
+  ControllerConfig c = cfg(Scheme::HDRAC, Variant::SVD, Task::Position);
+  c.limits = Limits::Scale;
+  ck_assert(message(c).find("controller.limits scale is implemented for 6-joint arms") == 0);
+  c.task = Task::Pose;
+  ck_assert((N == 6) == message(c).empty());
+  ck_assert(message(cfg(Scheme::HDRAC, Variant::SVD, Task::Position)).empty());
+}
+
+// On the PUMA (6 x 6 pose task, svd and dlsm) the N-joint law gives the 6-joint law's qdd* bit for bit.
+void same_as_task_law(const robot::Model& m) {
+  if (!m.puma.valid) return;
+  std::mt19937_64 g(3);
+  int compared = 0;
+  for (Scheme s : kSchemes)
+    for (Variant v : {Variant::SVD, Variant::DLSM})
+      for (int trial = 0; trial < 10; ++trial) {
+        const ControllerConfig c = cfg(s, v, Task::Pose);
+        const Vec6 q = random_vec<6>(g, 2.0), qd = random_vec<6>(g, 1.0);
+        Input in = input_at(m, q, qd);
+        in.desired_velocity = random_vec<6>(g, 0.1);
+        in.desired_acceleration = random_vec<6>(g, 0.1);
+        robot::Kinematics k;
+        robot::forward_kinematics(m, q, k);
+        TaskKinematics t;
+        ArmKinematics<6> a;
+        t.tool_p = a.tool_p = k.tool.p;
+        t.tool_R = a.tool_R = k.tool.R;
+        t.wrist_center = k.wrist_center;
+        t.R03 = k.frame[2].R;
+        t.R05 = k.frame[4].R;
+        robot::tool_jacobian(m, k, t.J);
+        robot::tool_jdot_qdot(m, k, qd, t.jdqd);
+        a.J = t.J;
+        a.jdqd = t.jdqd;
+        Vec4 q_d;
+        ck_assert(check_input(in, q_d) == Status::Ok);
+        Vec6 qdd6, qddn;
+        Diagnostics d6, dn;
+        const Status s6 = task_law(m, c, in, q_d, t, qdd6, d6);
+        const Status sn = arm_task_law(c, in, q_d, a, qddn, dn);
+        ck_assert_int_eq(int(s6), int(sn));
+        ck_assert_msg(std::memcmp(qdd6.data(), qddn.data(), sizeof(double) * 6) == 0, "%s %s: qdd differs by %g",
+                      to_string(s), to_string(v), (qdd6 - qddn).norm());
+        ck_assert(d6.sigma_min == dn.sigma_min && d6.rho == dn.rho && d6.rho_r == dn.rho_r);
+        ++compared;
+      }
+  ck_assert_int_eq(compared, 80);
+}
+
+template <class F>
+void on_model(F f) {
+  std::visit(f, any_model());
+}
+
+}  // namespace
+
+START_TEST(t_no_allocation) { on_model([](const auto& m) { no_allocation(m); }); }
+END_TEST
+START_TEST(t_null_space) { on_model([](const auto& m) { null_space(m); }); }
+END_TEST
+START_TEST(t_converges) { on_model([](const auto& m) { converges(m); }); }
+END_TEST
+START_TEST(t_refuses) { on_model([](const auto& m) { refuses(m); }); }
+END_TEST
+START_TEST(t_same_as_task_law) {
+  on_model([](const auto& m) {
+    if constexpr (std::decay_t<decltype(m)>::dof == 6) same_as_task_law(m);
+  });
+}
+END_TEST
+
+static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
+  Suite* s = suite_create(name);
+  TCase* tc = tcase_create(name);
+  tcase_set_timeout(tc, 120);
+  for (const TTest* t : tests) _tcase_add_test(tc, t, 0, 0, 0, 1);
+  suite_add_tcase(s, tc);
+  return s;
+}
+
+int main() {
+  SRunner* sr = srunner_create(make("arm_realtime", {t_no_allocation}));
+  srunner_add_suite(sr, make("arm_laws", {t_null_space, t_converges, t_same_as_task_law}));
+  srunner_add_suite(sr, make("arm_errors", {t_refuses}));
+  srunner_run_all(sr, CK_NORMAL);
+  const int failed = srunner_ntests_failed(sr);
+  srunner_free(sr);
+  return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+}
