@@ -17,5 +17,5 @@ add_executable(test_controller_arm test_controller_arm.cpp ${CMAKE_SOURCE_DIR}/t
 target_include_directories(test_controller_arm PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(test_controller_arm PRIVATE hdrac_control hdrac_config PkgConfig::CHECK m)
 foreach(robot puma560 ur5 panda)
-  hdrac_robot_check_suites(test_controller_arm ${robot} arm_realtime arm_laws arm_errors)
+  hdrac_robot_check_suites(test_controller_arm ${robot} arm_realtime arm_laws arm_errors arm_limits)
 endforeach()

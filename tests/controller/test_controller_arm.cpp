@@ -1,7 +1,7 @@
 // The controller core on any arm (HDRAC_URDF: the UR5, the Panda, the PUMA): the N-joint law (svd, dlsm,
 // tool point or tool frame) allocates nothing, damps the null space of a redundant task as a degenerated
-// direction, converges in the ideal loop, refuses the PUMA-only forms, and on the PUMA equals the 6-joint
-// law bit for bit.
+// direction, converges in the ideal loop, keeps the URDF's limits with controller.limits: scale, refuses the
+// PUMA-only form, and on the PUMA equals the 6-joint law bit for bit.
 #define EIGEN_RUNTIME_NO_MALLOC
 #include <hdrac/control/law.hpp>
 #include <hdrac/control/simulate.hpp>
@@ -15,6 +15,8 @@
 #include <vector>
 
 #include <check.h>  // after the standard headers: it defines a macro named fail
+
+#include "check_suite.hpp"
 
 extern "C" {
 #include "alloc_count.h"
@@ -81,7 +83,12 @@ void no_allocation(const robot::ModelN<N>& m) {
   std::vector<ControllerN<N>> ctls;
   for (Scheme s : kSchemes)
     for (Variant v : {Variant::SVD, Variant::DLSM})
-      for (Task t : {Task::Pose, Task::Position}) ctls.emplace_back(m, cfg(s, v, t));
+      for (Task t : {Task::Pose, Task::Position})
+        for (Limits l : {Limits::Ignore, Limits::Scale}) {
+          ControllerConfig c = cfg(s, v, t);
+          c.limits = l;
+          ctls.emplace_back(m, c);
+        }
   std::mt19937_64 g(7);
   std::vector<InputN<N>> inputs;
   for (int i = 0; i < 4; ++i) inputs.push_back(input_at(m, random_vec<N>(g, 2.0), random_vec<N>(g, 1.0)));
@@ -102,7 +109,7 @@ void no_allocation(const robot::ModelN<N>& m) {
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, 4 * 2 * 2 * 6);
+  ck_assert_int_eq(steps, 4 * 2 * 2 * 2 * 6);
   ck_assert_msg(during == 0, "%ld allocations in %ld steps (%d joints)", during, steps, N);
 }
 
@@ -149,13 +156,20 @@ void null_space(const robot::ModelN<N>& m) {
   if (N == 7) ck_assert_int_ge(cases, 10);
 }
 
-// The ideal loop from a start of the scenarios to a target 10 cm away: within 1e-6 m and at rest in 4 s.
+// The start joints of the robot's scenarios (the PUMA: away from its singularities).
 template <int N>
-void converges(const robot::ModelN<N>& m) {
+robot::VecOf<N> start_of(const robot::ModelN<N>& m) {
   robot::VecOf<N> q0;
   if constexpr (N == 7) q0 << 0, -0.3, 0, -2.2, 0, 2.0, 0.8;
   else if (m.puma.valid) q0 << 0, -0.8, 0.9, 0.3, 0.7, 0.2;
   else q0 << 0, -1.2, 1.5, -1.9, -1.57, 0;
+  return q0;
+}
+
+// The ideal loop from a start of the scenarios to a target 10 cm away: within 1e-6 m and at rest in 4 s.
+template <int N>
+void converges(const robot::ModelN<N>& m) {
+  const robot::VecOf<N> q0 = start_of(m);
   for (Task task : {Task::Pose, Task::Position})
     for (Variant v : {Variant::SVD, Variant::DLSM})
       for (Scheme s : {Scheme::HDRAC, Scheme::DARAC}) {
@@ -189,12 +203,59 @@ void refuses(const robot::ModelN<N>& m) {
     return std::string();
   };
   ck_assert(message(cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Pose)).find("variant dddlsm needs the PUMA 560") == 0);
-  ControllerConfig c = cfg(Scheme::HDRAC, Variant::SVD, Task::Position);
-  c.limits = Limits::Scale;
-  ck_assert(message(c).find("controller.limits scale is implemented for 6-joint arms") == 0);
-  c.task = Task::Pose;
-  ck_assert((N == 6) == message(c).empty());
+  ck_assert(message(cfg(Scheme::DARAC, Variant::DDDLSM, Task::Position)).find("variant dddlsm needs the PUMA 560") == 0);
   ck_assert(message(cfg(Scheme::HDRAC, Variant::SVD, Task::Position)).empty());
+}
+
+// controller.limits: scale on the N-joint law, in the ideal loop toward a target beyond reach (the torques
+// of the paper's law run far past the efforts there): every command keeps the URDF's efforts and next-sample
+// speeds; where the law's own command keeps them it is sent unchanged (its parts' sum: the law to rounding).
+template <int N>
+void keeps_limits(const robot::ModelN<N>& m) {
+  const robot::VecOf<N> q0 = start_of(m);
+  const JointLimitsN<N> lim = JointLimitsN<N>::of(m);
+  int scaled = 0, same = 0;
+  for (Task task : {Task::Pose, Task::Position})
+    for (Scheme s : {Scheme::HDRAC, Scheme::DARAC}) {
+      ControllerConfig c = cfg(s, Variant::SVD, task);
+      c.limits = Limits::Scale;
+      const ControllerN<N> ctl(m, c);
+      if (task == Task::Position && ctl.wrist_task()) continue;  // the PUMA's: test_controller_core
+      c.limits = Limits::Ignore;
+      const ControllerN<N> ideal(m, c);
+      IdealSimSetupN<N> setup;
+      setup.q0 = q0;
+      setup.duration = 2.0;
+      setup.target = input_at(m, q0, robot::VecOf<N>::Zero());
+      setup.target.target_position = Vec3(1.2, 0.0, 0.4);
+      setup.target.use_orientation = task == Task::Pose;
+      const auto r = simulate_ideal(ctl, setup);
+      for (const auto& x : r) {
+        ck_assert_int_eq(int(x.status), int(Status::Ok));
+        for (int i = 0; i < N; ++i) {
+          const double effort = m.joints[size_t(i)].effort;
+          ck_assert_msg(std::fabs(x.diag.torque[i]) <= effort, "%s t %g joint %d: torque %.17g beyond %g",
+                        to_string(s), x.t, i + 1, x.diag.torque[i], effort);
+          if (std::fabs(x.qd[i]) <= lim.velocity[i])
+            ck_assert(std::fabs(x.qd[i] + c.period * x.diag.qdd[i]) <= lim.velocity[i] * (1 + 1e-12));
+        }
+        InputN<N> in = setup.target;
+        in.q = x.q;
+        in.qd = x.qd;
+        OutputN<N> y;
+        ideal.step(in, y);
+        const bool kept = x.diag.limits.scale[0] == 1 && x.diag.limits.scale[1] == 1 && x.diag.limits.scale[2] == 1 &&
+                          x.diag.limits.approach_cut == 1 && x.diag.limits.approach_brake == 0;
+        if (kept) {
+          ck_assert_msg((y.qdd - x.diag.qdd).norm() <= 1e-12 * (1 + y.qdd.norm()), "t %g: |law - sent| %g", x.t,
+                        (y.qdd - x.diag.qdd).norm());
+          ++same;
+        } else {
+          ++scaled;
+        }
+      }
+    }
+  ck_assert_msg(scaled > 50 && same > 50, "%d scaled and %d unchanged commands", scaled, same);
 }
 
 // On the PUMA (6 x 6 pose task, svd and dlsm) the N-joint law gives the 6-joint law's qdd* bit for bit.
@@ -253,6 +314,8 @@ START_TEST(t_converges) { on_model([](const auto& m) { converges(m); }); }
 END_TEST
 START_TEST(t_refuses) { on_model([](const auto& m) { refuses(m); }); }
 END_TEST
+START_TEST(t_keeps_limits) { on_model([](const auto& m) { keeps_limits(m); }); }
+END_TEST
 START_TEST(t_same_as_task_law) {
   on_model([](const auto& m) {
     if constexpr (std::decay_t<decltype(m)>::dof == 6) same_as_task_law(m);
@@ -260,19 +323,11 @@ START_TEST(t_same_as_task_law) {
 }
 END_TEST
 
-static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
-  Suite* s = suite_create(name);
-  TCase* tc = tcase_create(name);
-  tcase_set_timeout(tc, 120);
-  for (const TTest* t : tests) _tcase_add_test(tc, t, 0, 0, 0, 1);
-  suite_add_tcase(s, tc);
-  return s;
-}
-
 int main() {
-  SRunner* sr = srunner_create(make("arm_realtime", {t_no_allocation}));
-  srunner_add_suite(sr, make("arm_laws", {t_null_space, t_converges, t_same_as_task_law}));
-  srunner_add_suite(sr, make("arm_errors", {t_refuses}));
+  SRunner* sr = srunner_create(make_suite("arm_realtime", {t_no_allocation}));
+  srunner_add_suite(sr, make_suite("arm_laws", {t_null_space, t_converges, t_same_as_task_law}));
+  srunner_add_suite(sr, make_suite("arm_errors", {t_refuses}));
+  srunner_add_suite(sr, make_suite("arm_limits", {t_keeps_limits}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);

@@ -20,6 +20,8 @@
 
 #include <check.h>  // after the standard headers: it defines a macro named fail
 
+#include "check_suite.hpp"
+
 extern "C" {
 #include "alloc_count.h"
 }
@@ -1286,24 +1288,15 @@ START_TEST(t_scale_example1) {
 }
 END_TEST
 
-static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
-  Suite* s = suite_create(name);
-  TCase* tc = tcase_create(name);
-  tcase_set_timeout(tc, 120);
-  for (const TTest* t : tests) _tcase_add_test(tc, t, 0, 0, 0, 1);
-  suite_add_tcase(s, tc);
-  return s;
-}
-
 int main() {
-  SRunner* sr = srunner_create(make("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors}));
-  srunner_add_suite(sr, make("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23,
+  SRunner* sr = srunner_create(make_suite("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors}));
+  srunner_add_suite(sr, make_suite("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23,
                                       t_computed_torque, t_bounded_at_singular}));
-  srunner_add_suite(sr, make("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre}));
-  srunner_add_suite(sr, make("examples", {t_example2, t_example3, t_example4, t_example5}));
-  srunner_add_suite(sr, make("realtime", {t_no_allocation, t_determinism}));
-  srunner_add_suite(sr, make("errors", {t_bad_input, t_bad_config, t_initial_pose}));
-  srunner_add_suite(sr, make("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law,
+  srunner_add_suite(sr, make_suite("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre}));
+  srunner_add_suite(sr, make_suite("examples", {t_example2, t_example3, t_example4, t_example5}));
+  srunner_add_suite(sr, make_suite("realtime", {t_no_allocation, t_determinism}));
+  srunner_add_suite(sr, make_suite("errors", {t_bad_input, t_bad_config, t_initial_pose}));
+  srunner_add_suite(sr, make_suite("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law,
                                         t_approach_bound, t_approach_levels, t_approach_rate,
                                         t_scale_feasible_is_law, t_scale_example2, t_scale_example1}));
   srunner_run_all(sr, CK_NORMAL);

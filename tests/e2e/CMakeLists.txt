@@ -18,7 +18,7 @@ hdrac_e2e(realtime_4khz test_realtime.py --rate 4000 --duration 3 --compare-lock
 hdrac_e2e(watchdog test_watchdog.py)
 hdrac_e2e(target test_target.py)
 hdrac_e2e(ur5_unreachable test_any_arm.py ur5-unreachable 6 unreachable)
-hdrac_e2e(panda_unreachable test_any_arm.py panda-unreachable 7 unreachable)
+hdrac_e2e(panda_unreachable test_any_arm.py panda-unreachable 7 unreachable --real)
 hdrac_e2e(panda_selfmotion test_any_arm.py panda-selfmotion 7 selfmotion)
 # real-time runs and wall-clock measurements: not beside other tests on 2 cores
 set_tests_properties(e2e.realtime_1khz e2e.realtime_4khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)

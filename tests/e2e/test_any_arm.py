@@ -5,7 +5,9 @@ joint count, both logs replay bit for bit, and the scenario's verdict holds:
     at most 1 mm above the smallest error DARAC reaches; DARAC keeps oscillating (RMS > 0.5 rad/s).
   selfmotion: HDRAC reaches the target within 1 mm and comes to rest (RMS < 0.01 rad/s) although the joints
     start with a velocity in the null space; DARAC's self-motion persists (RMS >= 10 x HDRAC's).
-Usage: test_any_arm.py SCENARIO JOINTS unreachable|selfmotion"""
+With --real, HDRAC once more with --actuators real (drives that clip at the URDF's effort, the limit-aware
+law): no command clipped, every torque within its effort, the log replayed bit for bit.
+Usage: test_any_arm.py SCENARIO JOINTS unreachable|selfmotion [--real]"""
 import sys
 
 import numpy as np
@@ -14,6 +16,7 @@ from e2e import check, finish, launch, log_metrics, replay, workdir
 from hdrac_tools import logread
 
 scenario, joints, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+real = "--real" in sys.argv[4:]
 d = workdir(f"any_arm_{scenario}")
 logs, m = {}, {}
 for scheme in ("hdrac", "darac"):
@@ -47,6 +50,20 @@ else:
     check(h["final_error_m"] < 1e-3, "hdrac reaches the target within 1 mm")
     check(a["joint_speed_rms_last_1s_rad_s"] >= 10 * h["joint_speed_rms_last_1s_rad_s"],
           "darac's self-motion persists: its joint-speed RMS over the last second >= 10 x hdrac's")
+
+if real:
+    logs["hdrac-real"] = f"{d}/{scenario}-hdrac-real.lcmlog"
+    check(launch(f"{scenario}.yaml", logs["hdrac-real"], "--scheme", "hdrac", "--actuators", "real") == 0,
+          "hdrac, real actuators: launch exits 0")
+    r = log_metrics(logs["hdrac-real"])
+    print(f"hdrac, real actuators: final error {r['final_error_m'] * 1e3:.4f} mm, joint-speed RMS last 1 s "
+          f"{r['joint_speed_rms_last_1s_rad_s']:.3g} rad/s, peak |torque| / effort {max(r['peak_torque_over_effort']):.4f}, "
+          f"scaled ticks {r['limit_scaled_ticks']}, clipped {r['commands_clipped']}")
+    check(r["limits"] == "scale" and r["enforce_torque_limits"], "the run has limits: scale and drives that clip")
+    check(r["commands_clipped"] == 0 and max(r["peak_torque_over_effort"]) <= 1.0,
+          "the limit-aware law keeps every torque within the URDF's effort: no command clipped")
+    check(r["limit_scaled_ticks"] > 0, "the law was scaled in some ticks")
+    check(r["states_unanswered"] == 0, "every state was answered")
 
 for scheme, log in logs.items():
     rc, out, text = replay(log)

@@ -8,20 +8,31 @@
 namespace hdrac::control {
 namespace {
 
-// qdd* of the m-row task (J, eps, Jdot qdot) and its part of the Lyapunov function (32).
+// qdd* of the m-row task (J, eps, Jdot qdot) and its part of the Lyapunov function (32); with parts, qdd*'s
+// brake and pull parts instead (law.hpp).
 template <int m, int N>
 detail::LawResult damped_task(const ControllerConfig& c, const InputN<N>& in, const Eigen::Matrix<double, m, N>& J,
                               const Eigen::Matrix<double, m, 1>& eps, const Eigen::Matrix<double, m, 1>& jdqd,
-                              robot::VecOf<N>& qdd, DiagnosticsN<N>& d) {
+                              robot::VecOf<N>& qdd, DiagnosticsN<N>& d, LawPartsN<N>* parts) {
   using TaskVec = Eigen::Matrix<double, m, 1>;
   const TaskVec v = J * in.qd;
   const Eigen::JacobiSVD<Eigen::Matrix<double, m, N>> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
   detail::copy_singular_values(svd.singularValues().data(), detail::SvdLaw<m, N>::k, d.singular_values);
   const detail::SvdLaw<m, N> sl(c, svd, true);
-  if (!sl.r.singular) {
+  constexpr int k = detail::SvdLaw<m, N>::k;
+  if (parts) {
+    parts->sigma_n = svd.singularValues()[k - 1];
+    parts->u_n.template head<m>() = svd.matrixU().col(k - 1);
+    parts->v_n = svd.matrixV().col(k - 1);
+  }
+  if (!sl.r.singular && !parts) {
     const TaskVec a = in.desired_acceleration.template head<m>() +
                       c.kd * (in.desired_velocity.template head<m>() - v) + c.kp * eps - jdqd;
     sl.solve(a, in.qd, sl.r.rho_r, qdd, sl.rho_r_null);
+  } else if (!sl.r.singular) {
+    sl.solve(-(c.kd * v) - jdqd, in.qd, sl.r.rho_r, parts->qdd[kBrake], sl.rho_r_null);
+    sl.solve(in.desired_acceleration.template head<m>() + c.kd * in.desired_velocity.template head<m>() + c.kp * eps,
+             in.qd, 0.0, parts->qdd[kPull]);
   }
   const robot::MatOf<N> A = J.transpose() * J + sl.r.rho * sl.r.rho * robot::MatOf<N>::Identity();
   d.lyapunov = 0.5 * c.kp * eps.template head<3>().squaredNorm() + 0.5 * in.qd.dot(A * in.qd);
@@ -32,11 +43,12 @@ detail::LawResult damped_task(const ControllerConfig& c, const InputN<N>& in, co
 
 template <int N>
 Status arm_task_law(const ControllerConfig& c, const InputN<N>& in, const Vec4& q_d, const ArmKinematics<N>& k,
-                    robot::VecOf<N>& qdd, DiagnosticsN<N>& d) noexcept {
+                    robot::VecOf<N>& qdd, DiagnosticsN<N>& d, LawPartsN<N>* parts) noexcept {
   d.target_position = in.target_position;
   d.target_orientation = q_d;
   d.controlled_point = k.tool_p;
   qdd.setZero();
+  if (parts) *parts = LawPartsN<N>();
   Status status = Status::Ok;
   detail::LawResult law;
   const Vec3 ep = in.target_position - k.tool_p;
@@ -53,27 +65,20 @@ Status arm_task_law(const ControllerConfig& c, const InputN<N>& in, const Vec4& 
       eps.tail<3>() = e;
       d.orientation_error = theta;
     }
-    law = damped_task<6, N>(c, in, k.J, eps, k.jdqd, qdd, d);
+    law = damped_task<6, N>(c, in, k.J, eps, k.jdqd, qdd, d, parts);
     if (in.use_orientation) d.lyapunov += c.kp * orientation_potential(c.orientation_error, theta);
   } else {
     d.task_dof = 3;
     const robot::PointJacobianOf<N> J = k.J.template topRows<3>();
-    law = damped_task<3, N>(c, in, J, ep, Vec3(k.jdqd.template head<3>()), qdd, d);
+    law = damped_task<3, N>(c, in, J, ep, Vec3(k.jdqd.template head<3>()), qdd, d, parts);
   }
   d.position_error = ep.norm();
-  d.sigma_min = law.sigma_min;
-  d.rho = law.rho;
-  d.rho_M = law.rho_M;
-  d.rho_r = law.rho_r;
-  if (law.singular) status = Status::Singular;
-  if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
-  if (status != Status::Ok) qdd = -c.kd * in.qd;  // brake
-  return status;
+  return detail::close_law(status, law, c, in.qd, qdd, parts, d);
 }
 
 template Status arm_task_law<6>(const ControllerConfig&, const InputN<6>&, const Vec4&, const ArmKinematics<6>&,
-                                robot::Vec6&, DiagnosticsN<6>&) noexcept;
+                                robot::Vec6&, DiagnosticsN<6>&, LawPartsN<6>*) noexcept;
 template Status arm_task_law<7>(const ControllerConfig&, const InputN<7>&, const Vec4&, const ArmKinematics<7>&,
-                                robot::Vec7&, DiagnosticsN<7>&) noexcept;
+                                robot::Vec7&, DiagnosticsN<7>&, LawPartsN<7>*) noexcept;
 
 }  // namespace hdrac::control

@@ -70,9 +70,6 @@ std::string validate(const robot::ModelN<N>& m, const ControllerConfig& c, const
   if (c.variant == Variant::DDDLSM && !m.puma.valid)
     return "variant dddlsm needs the PUMA 560 shape of Figure 3 (Table I); model '" + m.name + "' (" + m.source +
            ") lacks it: use svd or dlsm";
-  if (c.limits == Limits::Scale && (N != 6 || (c.task == Task::Position && !wrist_task_of(m, c))))
-    return "controller.limits scale is implemented for 6-joint arms in the pose task or the wrist-centre position "
-           "task; model '" + m.name + "' (" + m.source + ", " + std::to_string(N) + " joints): use limits ignore";
   return {};
 }
 
@@ -81,16 +78,69 @@ ControllerN<N>::ControllerN(robot::ModelN<N> model, const ControllerConfig& conf
     : model_(std::move(model)), config_(config), gravity_(gravity) {
   const std::string why = validate(model_, config_, gravity_);
   if (!why.empty()) throw ConfigError(why);
-  if constexpr (N == 6) limits_ = JointLimits::of(model_);
+  limits_ = JointLimitsN<N>::of(model_);
   wrist_task_ = wrist_task_of(model_, config_);
 }
 
 namespace {
 
+// controller.limits: scale. The law's own command (qdd, from task_law or arm_task_law with its parts), when it
+// keeps every limit, is sent as is (one Newton-Euler call, as with limits ignore); otherwise its parts are
+// scaled (limits.hpp). wrist: the position task moves the wrist centre (else the tool point).
+template <int N>
+Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& config_, const Vec3& gravity_,
+                   const JointLimitsN<N>& limits_, const robot::KinematicsN<N>& k, const InputN<N>& in,
+                   const Status s, robot::VecOf<N>& qdd, const LawPartsN<N>& parts, bool wrist,
+                   OutputN<N>& out) noexcept {
+  using Vec = robot::VecOf<N>;
+  DiagnosticsN<N>& d = out.diag;
+  const Vec tau_law = robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_);
+  const double dt = config_.period;
+  ApproachN<N> ap;
+  if (s == Status::Ok && (config_.scheme == Scheme::HDRAC || config_.scheme == Scheme::DRRAC))
+    ap = approach_direction(model_, k, config_.task == Task::Pose ? 6 : 3, parts.sigma_n, parts.u_n, parts.v_n,
+                            wrist);
+  if (within_limits(limits_, dt, in.qd, qdd, tau_law)) {
+    // the bound is evaluated (f and M r, one pass) only for a command that approaches the singularity
+    const double y = ap.active ? -ap.r.dot(in.qd + dt * qdd) : 0.0;
+    bool keeps = true;
+    if (y > 0.0) {
+      Vec f;
+      robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, &ap.r, 1, f, &ap.tau_r);
+      d.limits.approach_bound = approach_bound(limits_, f, ap);
+      d.limits.approach_speed = y;
+      keeps = y <= d.limits.approach_bound;
+    }
+    if (keeps) {
+      for (int i = 0; i < N; ++i)
+        if (std::fabs(in.qd[i]) > limits_.velocity[i]) d.limits.speed_exceeded = true;
+      return finish_tick(s, qdd, tau_law, out);
+    }
+  }
+  if (ap.active) {
+    // The bound can bind only if some share of the parts moves toward the singularity: the largest y over
+    // factors in [0, 1] (the approach brake only lowers it).
+    double y_top = -ap.r.dot(in.qd);
+    for (const Vec& p : parts.qdd) y_top += dt * std::max(0.0, -ap.r.dot(p));
+    ap.active = y_top > 0.0;
+  }
+  // f, M hold, M brake and M r in one pass; the pull's torque by linearity: tau_law = f + sum_k M qdd_k
+  const Vec in_pass[3] = {parts.qdd[kHold], parts.qdd[kBrake], ap.r};
+  Vec f, out_pass[3];
+  robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, in_pass, ap.active ? 3 : 2, f, out_pass);
+  const bool no_pull = (parts.qdd[kPull].array() == 0.0).all();
+  const Vec tau_part[kLimitParts] = {out_pass[0], out_pass[1],
+                                     no_pull ? Vec(Vec::Zero()) : Vec(tau_law - f - out_pass[0] - out_pass[1])};
+  if (ap.active) ap.tau_r = out_pass[2];
+  Vec tau;
+  scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap);
+  return finish_tick(s, qdd, tau, out);
+}
+
 // Any N, svd/dlsm: the tool point or tool frame by every joint (arm_task_law).
 template <int N>
-Status arm_step(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity, const InputN<N>& in,
-                OutputN<N>& out) noexcept {
+Status arm_step(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity,
+                const JointLimitsN<N>& limits, const InputN<N>& in, OutputN<N>& out) noexcept {
   out = OutputN<N>();
   Vec4 q_d;
   if (check_input(in, q_d) != Status::Ok) return Status::BadInput;
@@ -106,8 +156,13 @@ Status arm_step(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3
   d.ee_orientation = robot::quaternion_from_rotation(k.tool.R);
   d.wrist_center = k.wrist_center;
   robot::VecOf<N> qdd;
-  const Status s = arm_task_law(c, in, q_d, t, qdd, d);
-  return finish_tick(s, qdd, robot::inverse_dynamics(m, k, in.qd, qdd, gravity), out);
+  if (c.limits == Limits::Ignore) {
+    const Status s = arm_task_law(c, in, q_d, t, qdd, d);
+    return finish_tick(s, qdd, robot::inverse_dynamics(m, k, in.qd, qdd, gravity), out);
+  }
+  LawPartsN<N> parts;
+  const Status s = arm_task_law(c, in, q_d, t, qdd, d, &parts);
+  return scaled_tick(m, c, gravity, limits, k, in, s, qdd, parts, false, out);
 }
 
 // The 6-joint law of task_law: the PUMA's forms (dddlsm, the wrist-centre task) and the limit-aware law.
@@ -144,50 +199,10 @@ Status step6(const robot::Model& model_, const ControllerConfig& config_, const 
     const Status s = task_law(model_, config_, in, q_d, t, qdd, d);
     return finish_tick(s, qdd, robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_), out);
   }
-  // controller.limits: scale. The law's own command, when it keeps every limit, is sent as is (one Newton-Euler
-  // call, as above); otherwise its parts are scaled (limits.hpp).
+  // controller.limits: scale
   LawParts parts;
   const Status s = task_law(model_, config_, in, q_d, t, qdd, d, &parts);
-  const Vec6 tau_law = robot::inverse_dynamics(model_, k, in.qd, qdd, gravity_);
-  const double dt = config_.period;
-  Approach ap;
-  if (s == Status::Ok && (config_.scheme == Scheme::HDRAC || config_.scheme == Scheme::DRRAC))
-    ap = approach_direction(model_, k, config_.task == Task::Pose ? 6 : 3, parts.sigma_n, parts.u_n, parts.v_n);
-  if (within_limits(limits_, dt, in.qd, qdd, tau_law)) {
-    // the bound is evaluated (f and M r, one pass) only for a command that approaches the singularity
-    const double y = ap.active ? -ap.r.dot(in.qd + dt * qdd) : 0.0;
-    bool keeps = true;
-    if (y > 0.0) {
-      Vec6 f;
-      robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, &ap.r, 1, f, &ap.tau_r);
-      d.limits.approach_bound = approach_bound(limits_, f, ap);
-      d.limits.approach_speed = y;
-      keeps = y <= d.limits.approach_bound;
-    }
-    if (keeps) {
-      for (int i = 0; i < robot::kDof; ++i)
-        if (std::fabs(in.qd[i]) > limits_.velocity[i]) d.limits.speed_exceeded = true;
-      return finish_tick(s, qdd, tau_law, out);
-    }
-  }
-  if (ap.active) {
-    // The bound can bind only if some share of the parts moves toward the singularity: the largest y over
-    // factors in [0, 1] (the approach brake only lowers it).
-    double y_top = -ap.r.dot(in.qd);
-    for (const Vec6& p : parts.qdd) y_top += dt * std::max(0.0, -ap.r.dot(p));
-    ap.active = y_top > 0.0;
-  }
-  // f, M hold, M brake and M r in one pass; the pull's torque by linearity: tau_law = f + sum_k M qdd_k
-  const Vec6 in_pass[3] = {parts.qdd[kHold], parts.qdd[kBrake], ap.r};
-  Vec6 f, out_pass[3];
-  robot::inverse_dynamics_parts(model_, k, in.qd, gravity_, in_pass, ap.active ? 3 : 2, f, out_pass);
-  const bool no_pull = (parts.qdd[kPull].array() == 0.0).all();
-  const Vec6 tau_part[kLimitParts] = {out_pass[0], out_pass[1],
-                                      no_pull ? Vec6::Zero() : Vec6(tau_law - f - out_pass[0] - out_pass[1])};
-  if (ap.active) ap.tau_r = out_pass[2];
-  Vec6 tau;
-  scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap);
-  return finish_tick(s, qdd, tau, out);
+  return scaled_tick(model_, config_, gravity_, limits_, k, in, s, qdd, parts, true, out);
 }
 
 }  // namespace
@@ -196,7 +211,7 @@ template <int N>
 Status ControllerN<N>::step(const InputN<N>& in, OutputN<N>& out) const noexcept {
   if constexpr (N == 6)
     if (config_.task == Task::Pose || wrist_task_) return step6(model_, config_, gravity_, limits_, in, out);
-  return arm_step(model_, config_, gravity_, in, out);
+  return arm_step(model_, config_, gravity_, limits_, in, out);
 }
 
 template std::string validate<6>(const robot::ModelN<6>&, const ControllerConfig&, const Vec3&);

@@ -173,26 +173,7 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     d.lyapunov = 0.5 * c.kp * eps.squaredNorm() + 0.5 * qd3.dot(A * qd3);
   }
   d.position_error = (in.target_position - d.controlled_point).norm();
-  d.sigma_min = law.sigma_min;
-  d.rho = law.rho;
-  d.rho_M = law.rho_M;
-  d.rho_N = law.rho_N;
-  d.rho_S5 = law.rho_S5;
-  d.rho_r = law.rho_r;
-
-  if (law.singular) status = Status::Singular;
-  if (parts) {
-    for (const Vec6& p : parts->qdd) qdd += p;
-    if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
-    if (status != Status::Ok) {  // brake: all of it in the brake part
-      for (Vec6& p : parts->qdd) p.setZero();
-      parts->qdd[kBrake] = -c.kd * in.qd;
-    }
-  } else if (status == Status::Ok && !qdd.allFinite()) {
-    status = Status::NonFiniteOutput;
-  }
-  if (status != Status::Ok) qdd = -c.kd * in.qd;  // brake
-  return status;
+  return detail::close_law(status, law, c, in.qd, qdd, parts, d);
 }
 
 template <int N>

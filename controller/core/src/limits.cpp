@@ -31,18 +31,20 @@ bool tighten_above(double x, double d, double hi, double& s) {
 }
 
 // The running sum of the parts taken so far and the limits it keeps.
+template <int N>
 struct Levels {
-  const JointLimits& lim;
+  using Vec = robot::VecOf<N>;
+  const JointLimitsN<N>& lim;
   double dt;
-  Vec6& tau;
-  Vec6& qdd;
-  Vec6 v;  // the joint speeds at the next sample with the parts taken so far
+  Vec& tau;
+  Vec& qdd;
+  Vec v;  // the joint speeds at the next sample with the parts taken so far
 
   // Adds the largest share s in [0, 1] of (qk, tk) that keeps every effort and next-sample speed; the bound
   // that set it goes to joint and kind.
-  double take(const Vec6& qk, const Vec6& tk, int& joint, LimitKind& kind) {
+  double take(const Vec& qk, const Vec& tk, int& joint, LimitKind& kind) {
     double s = 1.0;
-    for (int i = 0; i < robot::kDof; ++i) {
+    for (int i = 0; i < N; ++i) {
       if (tighten(tau[i], tk[i], lim.effort[i], s)) {
         joint = i + 1;
         kind = LimitKind::Torque;
@@ -63,40 +65,47 @@ struct Levels {
 
 }  // namespace
 
-JointLimits JointLimits::of(const robot::Model& m) {
-  JointLimits l;
-  for (int i = 0; i < robot::kDof; ++i) {
+template <int N>
+JointLimitsN<N> JointLimitsN<N>::of(const robot::ModelN<N>& m) {
+  JointLimitsN<N> l;
+  for (int i = 0; i < N; ++i) {
     l.effort[i] = bound_of(m.joints[size_t(i)].effort);
     l.velocity[i] = bound_of(m.joints[size_t(i)].velocity);
   }
   return l;
 }
 
-Approach approach_direction(const robot::Model& m, const robot::Kinematics& k, int task_dof, double sigma_n,
-                            const Vec6& u_n, const Vec6& v_n) noexcept {
+template <int N>
+ApproachN<N> approach_direction(const robot::ModelN<N>& m, const robot::KinematicsN<N>& k, int task_dof,
+                                double sigma_n, const Vec6& u_n, const robot::VecOf<N>& v_n, bool wrist) noexcept {
   double g;
   if (task_dof == 6) {
     Vec6 jv;
     robot::tool_jdot_qdot(m, k, v_n, jv);
     g = u_n.dot(jv);
-  } else {
+  } else if (wrist) {
     robot::Vec3 jv;
     robot::wrist_jdot_qdot(m, k, v_n, jv);
     g = u_n.head<3>().dot(jv);
+  } else {
+    Vec6 jv;
+    robot::tool_jdot_qdot(m, k, v_n, jv);
+    g = u_n.head<3>().dot(jv.head<3>());
   }
-  Approach ap;
+  ApproachN<N> ap;
   if (!(std::isfinite(g) && g != 0.0 && std::isfinite(sigma_n))) return ap;
   ap.active = true;
-  ap.r = g > 0 ? v_n : Vec6(-v_n);
+  ap.r = g > 0 ? v_n : robot::VecOf<N>(-v_n);
   ap.rate = std::fabs(g);
   ap.sigma = sigma_n;
   return ap;
 }
 
-double approach_bound(const JointLimits& lim, const Vec6& f, const Approach& ap) noexcept {
+template <int N>
+double approach_bound(const JointLimitsN<N>& lim, const robot::VecOf<N>& f, const ApproachN<N>& ap) noexcept {
   // the deceleration along r (torque f + alpha M r) that every effort allows
   double a = INFINITY;
-  for (int i = 0; i < robot::kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     const double m = ap.tau_r[i];
     if (m == 0.0) continue;
     const double headroom = m > 0 ? lim.effort[i] - f[i] : lim.effort[i] + f[i];
@@ -106,25 +115,29 @@ double approach_bound(const JointLimits& lim, const Vec6& f, const Approach& ap)
   return std::sqrt(2.0 * kApproachShare * a * std::max(ap.sigma, 0.0) / ap.rate);
 }
 
-bool within_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& qdd, const Vec6& tau) noexcept {
-  for (int i = 0; i < robot::kDof; ++i)
+template <int N>
+bool within_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& qdd,
+                   const robot::VecOf<N>& tau) noexcept {
+  for (int i = 0; i < N; ++i)
     if (!(std::fabs(tau[i]) <= lim.effort[i]) || !(std::fabs(qd[i] + dt * qdd[i]) <= lim.velocity[i])) return false;
   return true;
 }
 
-void scale_to_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& f,
-                     const Vec6 (&qdd_part)[kLimitParts], const Vec6 (&tau_part)[kLimitParts], Vec6& qdd,
-                     Vec6& tau, LimitReport& r, const Approach* ap) noexcept {
+template <int N>
+void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& f,
+                     const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
+                     robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r, const ApproachN<N>* ap) noexcept {
+  using Vec = robot::VecOf<N>;
   r = LimitReport();
   tau = f;
   qdd.setZero();
-  Levels L{lim, dt, tau, qdd, qd};
-  for (int i = 0; i < robot::kDof; ++i) {
+  Levels<N> L{lim, dt, tau, qdd, qd};
+  for (int i = 0; i < N; ++i) {
     if (std::fabs(f[i]) > lim.effort[i]) r.infeasible = true;
     if (std::fabs(qd[i]) > lim.velocity[i]) r.speed_exceeded = true;
   }
   for (int k = 0; k < kPull; ++k) r.scale[k] = L.take(qdd_part[k], tau_part[k], r.joint[k], r.kind[k]);
-  Vec6 pull = qdd_part[kPull], tau_pull = tau_part[kPull];
+  Vec pull = qdd_part[kPull], tau_pull = tau_part[kPull];
   const bool bounded = ap && ap->active;
   if (bounded) {
     const double y_max = r.approach_bound = approach_bound(lim, f, *ap);
@@ -152,5 +165,19 @@ void scale_to_limits(const JointLimits& lim, double dt, const Vec6& qd, const Ve
   if (bounded) r.approach_speed = -ap->r.dot(L.v);
   if (r.infeasible) tau = tau.cwiseMax(-lim.effort).cwiseMin(lim.effort);
 }
+
+#define HDRAC_LIMITS(N)                                                                                          \
+  template struct JointLimitsN<N>;                                                                               \
+  template ApproachN<N> approach_direction(const robot::ModelN<N>&, const robot::KinematicsN<N>&, int, double,   \
+                                           const Vec6&, const robot::VecOf<N>&, bool) noexcept;                  \
+  template double approach_bound(const JointLimitsN<N>&, const robot::VecOf<N>&, const ApproachN<N>&) noexcept; \
+  template bool within_limits(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,    \
+                              const robot::VecOf<N>&) noexcept;                                                  \
+  template void scale_to_limits(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,  \
+                                const robot::VecOf<N> (&)[kLimitParts], const robot::VecOf<N> (&)[kLimitParts],  \
+                                robot::VecOf<N>&, robot::VecOf<N>&, LimitReport&, const ApproachN<N>*) noexcept;
+HDRAC_LIMITS(6)
+HDRAC_LIMITS(7)
+#undef HDRAC_LIMITS
 
 }  // namespace hdrac::control

@@ -3,6 +3,7 @@
 
 #include <hdrac/control/controller.hpp>
 #include <hdrac/control/damping.hpp>
+#include <hdrac/control/law.hpp>
 
 namespace hdrac::control::detail {
 
@@ -75,6 +76,33 @@ struct SvdLaw {
 
 inline void copy_singular_values(const double* s, int n, double (&out)[6]) {
   for (int i = 0; i < 6; ++i) out[i] = i < n ? s[i] : 0.0;
+}
+
+// The end of a law's tick: the settings into the diagnostics (rho_N, rho_S5 are the dddlsm form's own), the
+// status, with parts qdd* as their sum, and on a bad status the brake -kd qd (with parts, all in the brake).
+template <int N>
+Status close_law(Status status, const LawResult& law, const ControllerConfig& c, const robot::VecOf<N>& qd,
+                 robot::VecOf<N>& qdd, LawPartsN<N>* parts, DiagnosticsN<N>& d) {
+  d.sigma_min = law.sigma_min;
+  d.rho = law.rho;
+  d.rho_M = law.rho_M;
+  d.rho_N = law.rho_N;
+  d.rho_S5 = law.rho_S5;
+  d.rho_r = law.rho_r;
+
+  if (law.singular) status = Status::Singular;
+  if (parts) {
+    for (const auto& p : parts->qdd) qdd += p;
+    if (status == Status::Ok && !qdd.allFinite()) status = Status::NonFiniteOutput;
+    if (status != Status::Ok) {  // brake: all of it in the brake part
+      for (auto& p : parts->qdd) p.setZero();
+      parts->qdd[kBrake] = -c.kd * qd;
+    }
+  } else if (status == Status::Ok && !qdd.allFinite()) {
+    status = Status::NonFiniteOutput;
+  }
+  if (status != Status::Ok) qdd = -c.kd * qd;  // brake
+  return status;
 }
 
 }  // namespace hdrac::control::detail

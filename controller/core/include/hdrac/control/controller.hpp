@@ -19,7 +19,7 @@
 // degenerated direction at all times (section 4.2): svd/dlsm damp it with rho(0) and, in HDRAC and DRRAC,
 // with rho_r = 1/dt, which removes the null-space velocity in one sample without touching the task; RAC
 // and DARAC leave it alone (the pseudo-inverse). rho_r of the task directions comes from the smallest task
-// singular value as for N = 6. dddlsm and the limit-aware law are for the 6-joint arm.
+// singular value as for N = 6. dddlsm is for the PUMA only.
 // Computed torque (4): tau = M(q) qdd* + f(q, qd), by the model's Newton-Euler routine.
 // Limits (controller.limits): ignore, the paper's law as above; scale, the same law with qdd*'s parts scaled
 // to keep the URDF's effort and velocity limits (limits.hpp): tau = f + sum_k s_k M qdd_k.
@@ -131,7 +131,7 @@ class ControllerN {
   robot::ModelN<N> model_;
   ControllerConfig config_;
   Vec3 gravity_;
-  JointLimits limits_;
+  JointLimitsN<N> limits_;
   bool wrist_task_ = false;
 };
 using Controller = ControllerN<6>;

@@ -27,13 +27,17 @@ struct TaskKinematics {
 
 // qdd* = hold + brake + pull (limits.hpp): the parts the limit-aware law scales.
 enum LawPart { kHold = 0, kBrake = 1, kPull = 2 };
-struct LawParts {
-  Vec6 qdd[3] = {Vec6::Zero(), Vec6::Zero(), Vec6::Zero()};
-  // The task Jacobian's smallest singular value and its singular vectors (task space, first task_dof
+template <int N>
+struct LawPartsN {
+  using Vec = robot::VecOf<N>;
+  Vec qdd[3] = {Vec::Zero(), Vec::Zero(), Vec::Zero()};
+  // The task Jacobian's smallest (task) singular value and its singular vectors (task space, first task_dof
   // entries; joint space), in every variant.
   double sigma_n = 0;
-  Vec6 u_n = Vec6::Zero(), v_n = Vec6::Zero();
+  Vec6 u_n = Vec6::Zero();
+  Vec v_n = Vec::Zero();
 };
+using LawParts = LawPartsN<6>;
 
 // BadInput on a non-finite input or a target quaternion of (near) zero norm; else Ok and q_d normalised.
 template <int N>
@@ -64,8 +68,9 @@ struct ArmKinematics {
 
 // The law of any N-joint arm in the svd or dlsm form (controller.hpp), the controlled point the tool point
 // in both tasks. Writes qdd* (on a bad status the brake -kd qd) and the diagnostics task_law writes.
+// With parts, as task_law (hold is 0: no joint is held).
 template <int N>
 Status arm_task_law(const ControllerConfig& c, const InputN<N>& in, const Vec4& q_d, const ArmKinematics<N>& k,
-                    robot::VecOf<N>& qdd, DiagnosticsN<N>& d) noexcept;
+                    robot::VecOf<N>& qdd, DiagnosticsN<N>& d, LawPartsN<N>* parts = nullptr) noexcept;
 
 }  // namespace hdrac::control

@@ -52,40 +52,53 @@ struct LimitReport {
   double approach_cut = 1;             // factor of the pull's component along r
 };
 
-// The limits the law keeps. A non-positive or non-finite entry means no limit on that joint.
-struct JointLimits {
-  Vec6 effort = Vec6::Constant(INFINITY);    // N m
-  Vec6 velocity = Vec6::Constant(INFINITY);  // rad/s
-  static JointLimits of(const robot::Model& m);
+// The limits the law keeps, for N joints. A non-positive or non-finite entry means no limit on that joint.
+template <int N>
+struct JointLimitsN {
+  using Vec = robot::VecOf<N>;
+  Vec effort = Vec::Constant(INFINITY);    // N m
+  Vec velocity = Vec::Constant(INFINITY);  // rad/s
+  static JointLimitsN of(const robot::ModelN<N>& m);
 };
+using JointLimits = JointLimitsN<6>;
 
 // The degenerated direction of this tick, for the braking-distance bound.
-struct Approach {
-  bool active = false;        // the scheme has a rho_r brake and the direction is defined
-  Vec6 r = Vec6::Zero();      // unit right singular vector of sigma_n, oriented: d sigma_n/dt = rate r^T qd
-  double sigma = 0;           // sigma_n >= 0
-  double rate = 0;            // |u_n^T J'(v_n) v_n| > 0
-  Vec6 tau_r = Vec6::Zero();  // M r (no velocity terms, no gravity)
+template <int N>
+struct ApproachN {
+  using Vec = robot::VecOf<N>;
+  bool active = false;      // the scheme has a rho_r brake and the direction is defined
+  Vec r = Vec::Zero();      // unit right singular vector of sigma_n, oriented: d sigma_n/dt = rate r^T qd
+  double sigma = 0;         // sigma_n >= 0
+  double rate = 0;          // |u_n^T J'(v_n) v_n| > 0
+  Vec tau_r = Vec::Zero();  // M r (no velocity terms, no gravity)
 };
+using Approach = ApproachN<6>;
 
-// The direction of sigma_n for a task of task_dof (3: the wrist centre over joints 1-3, 6: the tool) with
-// singular vectors u_n (task space, first task_dof entries) and v_n (joint space) at kinematics k:
-// d sigma_n/dt along v_n is u_n^T J'(v_n) v_n, the Jdot qdot term at qdot = v_n. Inactive where that rate is
-// 0 or not finite. tau_r is left to the caller.
-Approach approach_direction(const robot::Model& m, const robot::Kinematics& k, int task_dof, double sigma_n,
-                            const Vec6& u_n, const Vec6& v_n) noexcept;
+// The direction of sigma_n, the smallest task singular value, for a task of task_dof (6: the tool; 3: the
+// wrist centre over joints 1-3 with wrist, else the tool point) with singular vectors u_n (task space, first
+// task_dof entries) and v_n (joint space) at kinematics k: d sigma_n/dt along v_n is u_n^T J'(v_n) v_n, the
+// Jdot qdot term at qdot = v_n. Inactive where that rate is 0 or not finite. tau_r is left to the caller.
+template <int N>
+ApproachN<N> approach_direction(const robot::ModelN<N>& m, const robot::KinematicsN<N>& k, int task_dof,
+                                double sigma_n, const Vec6& u_n, const robot::VecOf<N>& v_n,
+                                bool wrist = true) noexcept;
 
 // y_max of the header comment at f (INFINITY when no effort bounds the deceleration along r).
-double approach_bound(const JointLimits& lim, const Vec6& f, const Approach& ap) noexcept;
+template <int N>
+double approach_bound(const JointLimitsN<N>& lim, const robot::VecOf<N>& f, const ApproachN<N>& ap) noexcept;
 
 // True when tau and the next-sample speeds qd + dt qdd keep every limit.
-bool within_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& qdd, const Vec6& tau) noexcept;
+template <int N>
+bool within_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& qdd,
+                   const robot::VecOf<N>& tau) noexcept;
 
 // qdd_part[k], tau_part[k] = M qdd_part[k] (no velocity terms, no gravity); f = tau at qdd* = 0; ap active
 // needs its tau_r. Writes qdd = sum s_k qdd_part[k] (+ the approach brake along r, the pull's component along
 // r cut), tau = f + the same sum of torques (saturated when infeasible) and r.
-void scale_to_limits(const JointLimits& lim, double dt, const Vec6& qd, const Vec6& f,
-                     const Vec6 (&qdd_part)[kLimitParts], const Vec6 (&tau_part)[kLimitParts], Vec6& qdd,
-                     Vec6& tau, LimitReport& r, const Approach* ap = nullptr) noexcept;
+template <int N>
+void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& f,
+                     const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
+                     robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r,
+                     const ApproachN<N>* ap = nullptr) noexcept;
 
 }  // namespace hdrac::control
