@@ -5,14 +5,18 @@ joint count, both logs replay bit for bit, and the scenario's verdict holds:
     at most 1 mm above the smallest error DARAC reaches; DARAC keeps oscillating (RMS > 0.5 rad/s).
   selfmotion: HDRAC reaches the target within 1 mm and comes to rest (RMS < 0.01 rad/s) although the joints
     start with a velocity in the null space; DARAC's self-motion persists (RMS >= 10 x HDRAC's).
+The plots and the 3D view are drawn from both logs.
 With --real, HDRAC once more with --actuators real (drives that clip at the URDF's effort, the limit-aware
 law): no command clipped, every torque within its effort, the log replayed bit for bit.
 Usage: test_any_arm.py SCENARIO JOINTS unreachable|selfmotion [--real]"""
+import os
+import re
+import subprocess
 import sys
 
 import numpy as np
 
-from e2e import check, finish, launch, log_metrics, replay, workdir
+from e2e import HDRAC, check, finish, launch, log_metrics, replay, workdir
 from hdrac_tools import logread
 
 scenario, joints, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3]
@@ -64,6 +68,14 @@ if real:
           "the limit-aware law keeps every torque within the URDF's effort: no command clipped")
     check(r["limit_scaled_ticks"] > 0, "the law was scaled in some ticks")
     check(r["states_unanswered"] == 0, "every state was answered")
+
+plots, page = f"{d}/plots", f"{d}/{scenario}.html"
+r = subprocess.run([HDRAC, "plot", logs["hdrac"], logs["darac"], "-o", plots], capture_output=True, text=True, timeout=300)
+check(r.returncode == 0 and os.path.isfile(f"{plots}/torques.png"), f"plot draws both logs ({r.stderr.strip()[-200:]})")
+r = subprocess.run([HDRAC, "view", logs["hdrac"], logs["darac"], "-o", page], capture_output=True, text=True, timeout=300)
+counts = set(re.findall(r'"num_joints": ?(\d+)', open(page).read())) if os.path.isfile(page) else set()
+check(r.returncode == 0 and counts == {str(joints)}, f"view writes the page of both arms, {joints} joints ({counts}; "
+      f"{r.stderr.strip()[-200:]})")
 
 for scheme, log in logs.items():
     rc, out, text = replay(log)
