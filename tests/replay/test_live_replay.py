@@ -1,6 +1,7 @@
 """Live replay with LCM's own lcm-logplayer: a plant-less controller (hdrac-controller --replay) answers the
 states that lcm-logplayer plays from a golden log, taking its configuration from the played HDRAC_CONFIG;
-its commands must match the logged ones bit for bit."""
+its commands must match the logged ones bit for bit. Then the same for a fresh log of the 7-joint Panda, whose
+configuration the controller learns its joint count from."""
 import os
 import subprocess
 import sys
@@ -10,16 +11,13 @@ import time
 import lcm
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "e2e"))
-from e2e import BUILD, ROOT, URL, check, finish  # noqa: E402  (also puts the generated types on the path)
+from e2e import BUILD, ROOT, URL, check, finish, launch, workdir  # noqa: E402  (also puts the generated types on the path)
 from hdrac import joint_torque_t  # noqa: E402
 
 SITE = os.path.dirname(os.path.dirname(lcm.__file__))
 
 
-for name in ("example2-darac", "example3-hdrac-pose"):
-    golden = os.path.join(ROOT, "tests", "data", name + ".lcmlog")
-    if not os.path.exists(golden):
-        continue
+def live_replay(name, golden):
     logged = {}
     for ev in lcm.EventLog(golden, "r"):
         if ev.channel == "HDRAC_COMMAND":
@@ -52,4 +50,12 @@ for name in ("example2-darac", "example3-hdrac-pose"):
     check(len(logged) > 100 and same == len(logged), f"{name}: every logged command is reproduced byte for byte live")
     check(set(got) <= set(logged), f"{name}: no command for a state that is not in the log")
 
+
+for name in ("example2-darac", "example3-hdrac-pose"):
+    golden = os.path.join(ROOT, "tests", "data", name + ".lcmlog")
+    if os.path.exists(golden):
+        live_replay(name, golden)
+panda = os.path.join(workdir("live_replay"), "panda-selfmotion.lcmlog")
+check(launch("panda-selfmotion.yaml", panda, "--duration", "1") == 0, "panda-selfmotion: launch exits 0")
+live_replay("panda-selfmotion", panda)
 finish()
