@@ -476,6 +476,34 @@ START_TEST(validation_rules) {
 }
 END_TEST
 
+// The validator of an N-joint robot: a command of N torques applies (clipped at the URDF's efforts when
+// enforcing), one of any other count is a NumJoints rejection (6 torques to the Panda, 7 to a 6-joint arm).
+template <int N>
+void validation_joints_n() {
+  using V = robot::VecOf<N>;
+  const V lim = model_n<N>().effort_limits();
+  CommandValidatorN<N> v(lim, true, false, 32);
+  for (int64_t k = 0; k <= 3; ++k) v.record_state(k, k * 3000);
+  V tau;
+  bool c = false;
+  joint_torque_t m = cmd(1, 0.5, N);
+  m.torque[size_t(N - 1)] = -2.0 * lim[N - 1];
+  std::vector<uint8_t> b = encode(m);
+  common::Received rx{b.data(), int(b.size()), 0, 0};
+  ck_assert(v.check(rx, 3, 0, tau, c) == Verdict::Apply && c);
+  ck_assert(tau[0] == 0.5 && tau[N - 1] == -lim[N - 1]);
+  for (int n : {N - 1, N + 1, 13 - N}) {
+    b = encode(cmd(2, 0.5, n));
+    common::Received other{b.data(), int(b.size()), 0, 0};
+    ck_assert(v.check(other, 3, 1, tau, c) == Verdict::NumJoints);
+  }
+  ck_assert_int_eq(v.counters().applied, 1);
+  ck_assert_int_eq(v.counters().num_joints, 3);
+  ck_assert_int_eq(v.last().num_joints, N);  // the rejected counts never reached the decoder
+}
+START_TEST(validation_joints) { FOR_DOF(validation_joints_n); }
+END_TEST
+
 START_TEST(no_allocation_per_period) {
   // A plant with every feature on, and the validator, run after a warm-up with the heap counted.
   Scenario s = scenario({"plant.mismatch.friction=[0.1, 0.1, 0.1, 0.01, 0.01, 0.01]", "plant.mismatch.payload=1.0",
@@ -664,6 +692,7 @@ int main() {
   } else {
     srunner_add_suite(sr, suite("no_alloc", plant_no_allocation));
   }
+  srunner_add_suite(sr, suite("validate_joints", validation_joints));
   srunner_add_suite(sr, suite("features", plant_features));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
