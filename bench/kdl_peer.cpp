@@ -22,9 +22,10 @@ Vec3 ev(const KDL::Vector& v) { return Vec3(v.x(), v.y(), v.z()); }
 
 }  // namespace
 
-KDL::Chain kdl_chain(const robot::Model& m) {
+template <int N>
+KDL::Chain kdl_chain(const robot::ModelN<N>& m) {
   KDL::Chain chain;
-  for (int i = 0; i < robot::kDof; ++i) {
+  for (int i = 0; i < N; ++i) {
     const robot::Pose& o = m.joints[i].origin;
     const robot::Link& l = m.links[i];
     const KDL::Joint joint(m.joints[i].name, kv(o.p), kv(o.R.col(2)), KDL::Joint::RotAxis);
@@ -35,6 +36,9 @@ KDL::Chain kdl_chain(const robot::Model& m) {
   chain.addSegment(KDL::Segment("tool", KDL::Joint("tool_fixed", KDL::Joint::Fixed), kf(m.tool)));
   return chain;
 }
+
+template KDL::Chain kdl_chain(const robot::ModelN<6>&);
+template KDL::Chain kdl_chain(const robot::ModelN<7>&);
 
 KdlPeer::KdlPeer(const robot::Model& m, const ControllerConfig& c, const Vec3& gravity)
     : model_(m), c_(c), g_(gravity), chain_(kdl_chain(m)) {
@@ -108,5 +112,57 @@ Status KdlPeer::step(const control::Input& in, control::Output& out) {
   rne_->CartToJnt(q_, qd_, qdd_, f_ext_, tau_);
   return control::finish_tick(s, qdd, tau_.data, out);
 }
+
+template <int N>
+KdlArmPeer<N>::KdlArmPeer(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity)
+    : c_(c), chain_(kdl_chain(m)) {
+  fk_ = std::make_unique<KDL::ChainFkSolverPos_recursive>(chain_);
+  jac_ = std::make_unique<KDL::ChainJntToJacSolver>(chain_);
+  jacdot_ = std::make_unique<KDL::ChainJntToJacDotSolver>(chain_);
+  jacdot_->setHybridRepresentation();
+  rne_ = std::make_unique<KDL::ChainIdSolver_RNE>(chain_, kv(gravity));
+  q_.resize(N);
+  qd_.resize(N);
+  qdd_.resize(N);
+  tau_.resize(N);
+  qv_.resize(N);
+  J_.resize(N);
+  f_ext_.assign(chain_.getNrOfSegments(), KDL::Wrench::Zero());
+  frames_.resize(chain_.getNrOfSegments());
+}
+
+template <int N>
+Status KdlArmPeer<N>::step(const control::InputN<N>& in, control::OutputN<N>& out) {
+  out = control::OutputN<N>();
+  control::Vec4 q_d;
+  if (control::check_input(in, q_d) != Status::Ok) return Status::BadInput;
+  for (int i = 0; i < N; ++i) {
+    q_(i) = qv_.q(i) = in.q[i];
+    qd_(i) = qv_.qdot(i) = in.qd[i];
+  }
+  fk_->JntToCart(q_, frames_);
+  const KDL::Frame& tool = frames_[N];
+  control::ArmKinematics<N> k;
+  k.tool_p = ev(tool.p);
+  k.tool_R = em(tool.M);
+  jac_->JntToJac(q_, J_);
+  k.J = J_.data;
+  jacdot_->JntToJacDot(qv_, jdqd_);
+  k.jdqd << jdqd_.vel.x(), jdqd_.vel.y(), jdqd_.vel.z(), jdqd_.rot.x(), jdqd_.rot.y(), jdqd_.rot.z();
+  control::DiagnosticsN<N>& d = out.diag;
+  d.ee_position = k.tool_p;
+  {
+    double x, y, z, w;
+    tool.M.GetQuaternion(x, y, z, w);
+    d.ee_orientation = control::Vec4(w, x, y, z);
+  }
+  robot::VecOf<N> qdd;
+  const Status s = control::arm_task_law(c_, in, q_d, k, qdd, d);
+  for (int i = 0; i < N; ++i) qdd_(i) = qdd[i];
+  rne_->CartToJnt(q_, qd_, qdd_, f_ext_, tau_);
+  return control::finish_tick(s, qdd, robot::VecOf<N>(tau_.data), out);
+}
+
+template class KdlArmPeer<7>;
 
 }  // namespace hdrac::bench

@@ -28,7 +28,8 @@ using control::Vec6;
 // A KDL chain of the model, as kdl_parser builds one from a URDF: segment i has joint i (a rotation about the
 // z axis of its origin frame) and tip frame = link i; a last fixed segment carries the tool frame. Each
 // segment's inertia is its link's (mass, centre of mass, inertia about it, link frame).
-KDL::Chain kdl_chain(const robot::Model& m);
+template <int N>
+KDL::Chain kdl_chain(const robot::ModelN<N>& m);
 
 class KdlPeer {
  public:
@@ -51,6 +52,29 @@ class KdlPeer {
   robot::Model model_;
   ControllerConfig c_;
   Vec3 g_;
+  KDL::Chain chain_;
+  std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk_;
+  std::unique_ptr<KDL::ChainJntToJacSolver> jac_;
+  std::unique_ptr<KDL::ChainJntToJacDotSolver> jacdot_;
+  std::unique_ptr<KDL::ChainIdSolver_RNE> rne_;
+  KDL::JntArray q_, qd_, qdd_, tau_;
+  KDL::JntArrayVel qv_;
+  KDL::Jacobian J_;
+  KDL::Twist jdqd_;
+  KDL::Wrenches f_ext_;
+  std::vector<KDL::Frame> frames_;
+};
+
+// The peer of the N-joint law's tick (arm_task_law: svd/dlsm, the tool frame or the tool point) for any arm
+// (the bench's 7-joint rows): KDL's forward kinematics, tool Jacobian, Jdot qdot and RNE.
+template <int N>
+class KdlArmPeer {
+ public:
+  KdlArmPeer(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity);
+  control::Status step(const control::InputN<N>& in, control::OutputN<N>& out);
+
+ private:
+  ControllerConfig c_;
   KDL::Chain chain_;
   std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk_;
   std::unique_ptr<KDL::ChainJntToJacSolver> jac_;

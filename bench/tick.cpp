@@ -3,7 +3,7 @@
 // (kdl_peer.hpp), interleaved in blocks so that load on the machine falls on both alike; the same tick with
 // controller.limits: scale (the URDF's limits kept) in a third interleaved block, against the ignore tick.
 // Also the model routines one by one against KDL's, and the allocation count around the ticks (must be 0 for
-// hdrac, both ticks).
+// hdrac, both ticks); and the 7-joint Panda's tick against its KDL peer (arm_7dof).
 #include <kdl/chainiksolvervel_wdls.hpp>
 
 #include <algorithm>
@@ -146,13 +146,13 @@ std::vector<Input> inputs_for(const std::vector<Sample>& samples, Task task) {
 volatile double g_sink;
 
 // Times `ticks` calls of f(sample), one per tick, over the samples in blocks of `block` starting at `start`.
-template <class F>
-void time_block(F&& f, const std::vector<Input>& inputs, int64_t start, int64_t block, std::vector<int32_t>& ns,
-                Output& out) {
+template <class F, class In, class Out>
+void time_block(F&& f, const std::vector<In>& inputs, int64_t start, int64_t block, std::vector<int32_t>& ns,
+                Out& out) {
   double sink = 0;
   const int64_t n = int64_t(inputs.size());
   for (int64_t t = start; t < start + block; ++t) {
-    const Input& in = inputs[size_t(t % n)];
+    const In& in = inputs[size_t(t % n)];
     const int64_t t0 = mono_ns();
     f(in, out);
     const int64_t t1 = mono_ns();
@@ -332,6 +332,81 @@ void limits_cost(const robot::Model& m, const std::vector<Sample>& samples, cons
   j.end_object();
 }
 
+// The 7-joint Panda (robot/panda.urdf): the N-joint law's tick (svd, dlsm x 4 schemes x 2 tasks: the tool
+// frame, 6 x 7, and the tool point, 3 x 7) against the same law on KDL's model routines (KdlArmPeer), in
+// interleaved blocks as above; configurations uniform within the joint limits.
+void arm_cases(const Options& o, Json& j) {
+  using In = control::InputN<7>;
+  using Out = control::OutputN<7>;
+  const robot::Model7 m = robot::Model7::load(o.source_dir + "/robot/panda.urdf");
+  const Vec3 gravity(0, 0, -9.81);
+  std::mt19937_64 rng(20261217);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  const robot::Vec7 lo = m.lower_limits(), hi = m.upper_limits();
+  std::vector<In> pose_in, point_in;
+  for (int i = 0; i < o.configs; ++i) {
+    In in;
+    for (int k = 0; k < 7; ++k) {
+      in.q[k] = lo[k] + (hi[k] - lo[k]) * u01(rng);
+      in.qd[k] = u(rng);
+    }
+    robot::Kinematics7 k;
+    robot::forward_kinematics(m, in.q, k);
+    in.target_position = k.tool.p + 0.3 * Vec3(u(rng), u(rng), u(rng));
+    const Eigen::AngleAxisd turn(0.5 * M_PI * u01(rng), Vec3(u(rng), u(rng), u(rng) + 1e-3).normalized());
+    in.target_orientation = robot::quaternion_from_rotation(turn.toRotationMatrix() * k.tool.R);
+    in.use_orientation = true;
+    pose_in.push_back(in);
+    in.use_orientation = false;
+    point_in.push_back(in);
+  }
+  j.begin_object("arm_7dof");
+  j.kv("robot", "robot/panda.urdf").kv("configurations", int64_t(o.configs)).kv("ticks_per_case", o.ticks);
+  long allocs = 0;
+  double worst = 0;
+  j.begin_array("cases");
+  for (Task t : {Task::Position, Task::Pose})
+    for (Variant v : {Variant::SVD, Variant::DLSM})
+      for (Scheme sc : {Scheme::RAC, Scheme::DARAC, Scheme::DRRAC, Scheme::HDRAC}) {
+        const ControllerConfig cfg = Combo{sc, v, t}.config();
+        const control::ControllerN<7> ctl(m, cfg, gravity);
+        KdlArmPeer<7> peer(m, cfg, gravity);
+        const std::vector<In>& inputs = t == Task::Pose ? pose_in : point_in;
+        double tau_diff = 0;
+        for (const In& in : inputs) {
+          Out a, b;
+          ctl.step(in, a);
+          peer.step(in, b);
+          tau_diff = std::max(tau_diff, ((a.tau - b.tau).cwiseAbs() / (1.0 + a.tau.cwiseAbs().maxCoeff())).maxCoeff());
+        }
+        worst = std::max(worst, tau_diff);
+        std::vector<int32_t> th, tp;
+        th.reserve(size_t(o.ticks));
+        tp.reserve(size_t(o.ticks));
+        Out out;
+        for (int64_t start = 0; start < o.ticks; start += 1000) {
+          const int64_t n = std::min<int64_t>(1000, o.ticks - start);
+          hdrac_alloc_counting(1);
+          const long a0 = hdrac_alloc_count();
+          time_block([&](const In& in, Out& ot) { ctl.step(in, ot); }, inputs, start, n, th, out);
+          allocs += hdrac_alloc_count() - a0;
+          hdrac_alloc_counting(0);
+          time_block([&](const In& in, Out& ot) { peer.step(in, ot); }, inputs, start, n, tp, out);
+        }
+        const Summary sh = summarize(th), sp = summarize(tp);
+        j.begin_object();
+        j.kv("scheme", to_string(sc)).kv("variant", to_string(v)).kv("task", to_string(t));
+        write_us(j, "hdrac", sh);
+        write_us(j, "kdl_peer", sp);
+        write_ratios(j, "ratio_hdrac_over_peer", sh, sp);
+        j.kv("max_rel_torque_diff_vs_peer", tau_diff);
+        j.end_object();
+      }
+  j.end_array();
+  j.kv("allocations_in_hdrac_ticks", int64_t(allocs)).kv("max_rel_torque_diff_vs_peer", worst);
+  j.end_object();
+}
+
 }  // namespace
 
 void section_tick(const Options& o, Json& j) {
@@ -477,6 +552,7 @@ void section_tick(const Options& o, Json& j) {
     agreement(model, samples, j);
     limits_cost(model, samples, combos, o.quick ? o.ticks : std::max<int64_t>(o.ticks / 4, 1000), j);
     components(model, samples, o.quick, j);
+    arm_cases(o, j);
     j.kv("ok", true);
   } catch (const std::exception& e) {
     j.close_to(depth);

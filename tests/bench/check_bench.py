@@ -68,9 +68,14 @@ def main():
             need(all(k in (c.get(side) or {}) for k in ("p50_us", "p99_us", "max_us")),
                  f"controller_tick {c.get('scheme')}/{c.get('variant')}/{c.get('task')}: {side} p50/p99/max")
         need("ratio_hdrac_over_peer" in c, "controller_tick: ratio per case")
+    arm = tick.get("arm_7dof") or {}
+    need(len(arm.get("cases") or []) == 16, "controller_tick.arm_7dof: 16 cases (4 schemes x 2 forms x 2 tasks)")
+    need(all("ratio_hdrac_over_peer" in c for c in arm.get("cases") or []), "controller_tick.arm_7dof: ratio per case")
+    need((arm.get("max_rel_torque_diff_vs_peer") or 1.0) < 1e-9, "controller_tick.arm_7dof: torques agree with KDL's")
 
     zero = [
         (("controller_tick", "allocations", "hdrac_core_tick"), "core tick"),
+        (("controller_tick", "arm_7dof", "allocations_in_hdrac_ticks"), "7-joint core tick"),
         (("round_trip", "controller_steady_state_allocations", "main_thread"), "hdrac-controller lockstep round trips"),
         (("lockstep", "memory", "steady_state_allocations", "hdrac_controller", "main_thread"),
          "hdrac-controller lockstep loop (example 2)"),
