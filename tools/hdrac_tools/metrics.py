@@ -137,6 +137,17 @@ def _limit_figures(log, out, st, cm, ss):
         out["limit_infeasible_ticks"] = int(np.count_nonzero(ss["limit_flags"] & LIMIT_INFEASIBLE))
 
 
+def _controls_tool_point(ss, desc):
+    """The controlled point is the tool point in the pose task, and in the position task of an arm without a
+    spherical wrist (the controller moves the PUMA's wrist centre): the one whose distance to the target is
+    the last status's position_error."""
+    if desc["task"] == "pose":
+        return True
+    target, err = ss["target_position"][-1], ss["position_error"][-1]
+    return (abs(np.linalg.norm(target - ss["ee_position"][-1]) - err)
+            < abs(np.linalg.norm(target - ss["wrist_center"][-1]) - err))
+
+
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
     """until: seconds, "config" (the configured duration, else the end) or None (the end of the log)."""
     desc = log.describe()
@@ -161,7 +172,7 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["first_within_1mm_s"] = float(ss_t[below[0]]) if len(below) else None
         out["max_error_m"] = float(err.max())
         out["min_error_m"] = float(err.min())
-        point = ss["ee_position"] if desc["task"] == "pose" else ss["wrist_center"]
+        point = ss["ee_position"] if _controls_tool_point(ss, desc) else ss["wrist_center"]
         moved = np.nonzero(np.linalg.norm(point - point[0], axis=1) > SETTLE_M)[0]
         out["departure_1mm_s"] = float(ss_t[moved[0]]) if len(moved) else None
         wc = ss["wrist_center"][-1]
@@ -169,7 +180,7 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["final_wrist_center_m"] = [float(x) for x in wc]
         out["final_target_m"] = [float(x) for x in tgt]
         out["final_ee_position_m"] = [float(x) for x in ss["ee_position"][-1]]
-        controlled = wc if desc["task"] != "pose" else ss["ee_position"][-1]
+        controlled = ss["ee_position"][-1] if _controls_tool_point(ss, desc) else wc
         out["final_distance_to_target_m"] = float(np.linalg.norm(controlled - tgt))
         r_xy = np.hypot(ss["wrist_center"][:, 0], ss["wrist_center"][:, 1])
         out["final_wrist_radius_m"] = float(r_xy[-1])
