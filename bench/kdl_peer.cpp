@@ -40,8 +40,7 @@ KDL::Chain kdl_chain(const robot::ModelN<N>& m) {
 template KDL::Chain kdl_chain(const robot::ModelN<6>&);
 template KDL::Chain kdl_chain(const robot::ModelN<7>&);
 
-KdlPeer::KdlPeer(const robot::Model& m, const ControllerConfig& c, const Vec3& gravity)
-    : model_(m), c_(c), g_(gravity), chain_(kdl_chain(m)) {
+KdlSolvers::KdlSolvers(KDL::Chain chain, const Vec3& gravity) : chain_(std::move(chain)) {
   fk_ = std::make_unique<KDL::ChainFkSolverPos_recursive>(chain_);
   jac_ = std::make_unique<KDL::ChainJntToJacSolver>(chain_);
   jacdot_ = std::make_unique<KDL::ChainJntToJacDotSolver>(chain_);
@@ -57,6 +56,9 @@ KdlPeer::KdlPeer(const robot::Model& m, const ControllerConfig& c, const Vec3& g
   f_ext_.assign(chain_.getNrOfSegments(), KDL::Wrench::Zero());
   frames_.resize(chain_.getNrOfSegments());
 }
+
+KdlPeer::KdlPeer(const robot::Model& m, const ControllerConfig& c, const Vec3& gravity)
+    : KdlSolvers(kdl_chain(m), gravity), model_(m), c_(c), g_(gravity) {}
 
 void KdlPeer::set_state(const robot::Vec6& q, const robot::Vec6& qd) {
   for (int i = 0; i < robot::kDof; ++i) {
@@ -115,21 +117,7 @@ Status KdlPeer::step(const control::Input& in, control::Output& out) {
 
 template <int N>
 KdlArmPeer<N>::KdlArmPeer(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity)
-    : c_(c), chain_(kdl_chain(m)) {
-  fk_ = std::make_unique<KDL::ChainFkSolverPos_recursive>(chain_);
-  jac_ = std::make_unique<KDL::ChainJntToJacSolver>(chain_);
-  jacdot_ = std::make_unique<KDL::ChainJntToJacDotSolver>(chain_);
-  jacdot_->setHybridRepresentation();
-  rne_ = std::make_unique<KDL::ChainIdSolver_RNE>(chain_, kv(gravity));
-  q_.resize(N);
-  qd_.resize(N);
-  qdd_.resize(N);
-  tau_.resize(N);
-  qv_.resize(N);
-  J_.resize(N);
-  f_ext_.assign(chain_.getNrOfSegments(), KDL::Wrench::Zero());
-  frames_.resize(chain_.getNrOfSegments());
-}
+    : KdlSolvers(kdl_chain(m), gravity), c_(c) {}
 
 template <int N>
 Status KdlArmPeer<N>::step(const control::InputN<N>& in, control::OutputN<N>& out) {

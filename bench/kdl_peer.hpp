@@ -31,7 +31,25 @@ using control::Vec6;
 template <int N>
 KDL::Chain kdl_chain(const robot::ModelN<N>& m);
 
-class KdlPeer {
+// KDL's solvers on one chain (Jdot qdot in the hybrid representation, RNE with gravity) and their work
+// arrays, sized by the chain.
+class KdlSolvers {
+ protected:
+  KdlSolvers(KDL::Chain chain, const Vec3& gravity);
+  KDL::Chain chain_;
+  std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk_;
+  std::unique_ptr<KDL::ChainJntToJacSolver> jac_;
+  std::unique_ptr<KDL::ChainJntToJacDotSolver> jacdot_;
+  std::unique_ptr<KDL::ChainIdSolver_RNE> rne_;
+  KDL::JntArray q_, qd_, qdd_, tau_;
+  KDL::JntArrayVel qv_;
+  KDL::Jacobian J_;
+  KDL::Twist jdqd_;
+  KDL::Wrenches f_ext_;
+  std::vector<KDL::Frame> frames_;
+};
+
+class KdlPeer : private KdlSolvers {
  public:
   KdlPeer(const robot::Model& m, const ControllerConfig& c, const Vec3& gravity);
   // The tick of Controller::step with KDL's model routines; same Input, same Output fields.
@@ -52,40 +70,18 @@ class KdlPeer {
   robot::Model model_;
   ControllerConfig c_;
   Vec3 g_;
-  KDL::Chain chain_;
-  std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk_;
-  std::unique_ptr<KDL::ChainJntToJacSolver> jac_;
-  std::unique_ptr<KDL::ChainJntToJacDotSolver> jacdot_;
-  std::unique_ptr<KDL::ChainIdSolver_RNE> rne_;
-  KDL::JntArray q_, qd_, qdd_, tau_;
-  KDL::JntArrayVel qv_;
-  KDL::Jacobian J_;
-  KDL::Twist jdqd_;
-  KDL::Wrenches f_ext_;
-  std::vector<KDL::Frame> frames_;
 };
 
 // The peer of the N-joint law's tick (arm_task_law: svd/dlsm, the tool frame or the tool point) for any arm
 // (the bench's 7-joint rows): KDL's forward kinematics, tool Jacobian, Jdot qdot and RNE.
 template <int N>
-class KdlArmPeer {
+class KdlArmPeer : private KdlSolvers {
  public:
   KdlArmPeer(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity);
   control::Status step(const control::InputN<N>& in, control::OutputN<N>& out);
 
  private:
   ControllerConfig c_;
-  KDL::Chain chain_;
-  std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk_;
-  std::unique_ptr<KDL::ChainJntToJacSolver> jac_;
-  std::unique_ptr<KDL::ChainJntToJacDotSolver> jacdot_;
-  std::unique_ptr<KDL::ChainIdSolver_RNE> rne_;
-  KDL::JntArray q_, qd_, qdd_, tau_;
-  KDL::JntArrayVel qv_;
-  KDL::Jacobian J_;
-  KDL::Twist jdqd_;
-  KDL::Wrenches f_ext_;
-  std::vector<KDL::Frame> frames_;
 };
 
 }  // namespace hdrac::bench
