@@ -56,8 +56,15 @@ add_test(NAME rt_evidence.rules COMMAND ${HDRAC_VENV}/bin/python ${CMAKE_CURRENT
 set_tests_properties(rt_evidence.rules PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT
   "HDRAC_STALL_PROBE=$<TARGET_FILE:stall_probe>;HDRAC_CHECK_BOUND_FIXTURE=$<TARGET_FILE:check_bound_fixture>;PYTHONDONTWRITEBYTECODE=1")
 
-# hdrac_robot_check_suites(TARGET ROBOT SUITE...): "TARGET.ROBOT.SUITE" per suite, run on robot/ROBOT.urdf.
+# hdrac_robot_check_suites(TARGET ROBOT SUITE...): "TARGET.ROBOT.SUITE" per suite, run on robot/ROBOT.urdf;
+# links hdrac_check_main and adds "TARGET.selection" as hdrac_check_suites does.
 function(hdrac_robot_check_suites target robot)
+  target_link_libraries(${target} PRIVATE hdrac_check_main)
+  if(NOT TEST ${target}.selection)
+    list(GET ARGN 0 first)
+    add_test(NAME ${target}.selection COMMAND ${HDRAC_CHECK_SELECTION} $<TARGET_FILE:${target}> ${first})
+    set_tests_properties(${target}.selection PROPERTIES LABELS unit TIMEOUT 60)
+  endif()
   foreach(suite ${ARGN})
     add_test(NAME ${target}.${robot}.${suite} COMMAND ${target})
     set_tests_properties(${target}.${robot}.${suite} PROPERTIES ENVIRONMENT

@@ -20,6 +20,8 @@
 
 #include "check_main.h"  // (check.h) after the standard headers: it defines a macro named fail
 
+#include "check_suite.hpp"
+
 extern "C" {
 #include "alloc_count.h"
 }
@@ -1286,25 +1288,16 @@ START_TEST(t_scale_example1) {
 }
 END_TEST
 
-static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
-  Suite* s = hdrac_suite_create(name);
-  TCase* tc = tcase_create(name);
-  tcase_set_timeout(tc, 120);
-  for (const TTest* t : tests) _tcase_add_test(tc, t, 0, 0, 0, 1);
-  suite_add_tcase(s, tc);
-  return s;
-}
-
 int main() {
-  make("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors});
-  make("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23,
-                t_computed_torque, t_bounded_at_singular});
-  make("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre});
-  make("examples", {t_example2, t_example3, t_example4, t_example5});
-  make("realtime", {t_no_allocation, t_determinism});
-  make("errors", {t_bad_input, t_bad_config, t_initial_pose});
-  make("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law, t_approach_bound,
-                  t_approach_levels, t_approach_rate, t_scale_feasible_is_law, t_scale_example2,
-                  t_scale_example1});
+  make_suite("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors});
+  make_suite("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23, t_computed_torque,
+                      t_bounded_at_singular});
+  make_suite("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre});
+  make_suite("examples", {t_example2, t_example3, t_example4, t_example5});
+  make_suite("realtime", {t_no_allocation, t_determinism});
+  make_suite("errors", {t_bad_input, t_bad_config, t_initial_pose});
+  make_suite("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law, t_approach_bound,
+                        t_approach_levels, t_approach_rate, t_scale_feasible_is_law, t_scale_example2,
+                        t_scale_example1});
   return hdrac_check_main();
 }

@@ -27,16 +27,21 @@ struct TaskKinematics {
 
 // qdd* = hold + brake + pull (limits.hpp): the parts the limit-aware law scales.
 enum LawPart { kHold = 0, kBrake = 1, kPull = 2 };
-struct LawParts {
-  Vec6 qdd[3] = {Vec6::Zero(), Vec6::Zero(), Vec6::Zero()};
-  // The task Jacobian's smallest singular value and its singular vectors (task space, first task_dof
+template <int N>
+struct LawPartsN {
+  using Vec = robot::VecOf<N>;
+  Vec qdd[3] = {Vec::Zero(), Vec::Zero(), Vec::Zero()};
+  // The task Jacobian's smallest (task) singular value and its singular vectors (task space, first task_dof
   // entries; joint space), in every variant.
   double sigma_n = 0;
-  Vec6 u_n = Vec6::Zero(), v_n = Vec6::Zero();
+  Vec6 u_n = Vec6::Zero();
+  Vec v_n = Vec::Zero();
 };
+using LawParts = LawPartsN<6>;
 
 // BadInput on a non-finite input or a target quaternion of (near) zero norm; else Ok and q_d normalised.
-Status check_input(const Input& in, Vec4& q_d) noexcept;
+template <int N>
+Status check_input(const InputN<N>& in, Vec4& q_d) noexcept;
 
 // The task error, a* of (7) and the scheme's solve in the configured form; the position task's joints 4-6
 // by their PD. Writes qdd* (on a bad status the brake -kd qd) and every diagnostic except ee_position,
@@ -48,6 +53,24 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
 
 // With the computed torque of qdd: a non-finite torque zeroes the command (NonFiniteOutput); fills out's
 // qdd, tau and their diagnostics. Returns the tick's status.
-Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept;
+template <int N>
+Status finish_tick(Status s, robot::VecOf<N>& qdd, robot::VecOf<N> tau, OutputN<N>& out) noexcept;
+
+// What the N-joint law reads from the kinematics at q, base frame: the tool's Jacobian and Jdot qdot (the
+// position task reads their linear rows, the tool point's).
+template <int N>
+struct ArmKinematics {
+  Vec3 tool_p = Vec3::Zero();
+  Mat3 tool_R = Mat3::Identity();
+  robot::JacobianOf<N> J = robot::JacobianOf<N>::Zero();
+  Vec6 jdqd = Vec6::Zero();
+};
+
+// The law of any N-joint arm in the svd or dlsm form (controller.hpp), the controlled point the tool point
+// in both tasks. Writes qdd* (on a bad status the brake -kd qd) and the diagnostics task_law writes.
+// With parts, as task_law (hold is 0: no joint is held).
+template <int N>
+Status arm_task_law(const ControllerConfig& c, const InputN<N>& in, const Vec4& q_d, const ArmKinematics<N>& k,
+                    robot::VecOf<N>& qdd, DiagnosticsN<N>& d, LawPartsN<N>* parts = nullptr) noexcept;
 
 }  // namespace hdrac::control
