@@ -1,6 +1,6 @@
 """tools/hdrac view and export on real runs: example 2 with HDRAC and DARAC, launched here in lockstep (real
 daemons, real LCM, real logs), opened in headless Chromium (Debian's, SwiftShader WebGL) over the DevTools
-protocol; and a synthetic log of a 6-joint arm that is not a PUMA. Runs inside tests/netns-run.
+protocol; the 7-joint Panda from real runs; and a synthetic log of a 6-joint arm that is not a PUMA. Runs inside tests/netns-run.
 
 Writes <HDRAC_TEST_OUT>/example2.html, the screenshots (example2-end.png is the one in docs/) and
 view-figures.json (page size, load time, readback error).
@@ -264,6 +264,38 @@ class View(unittest.TestCase):
         got = page.eval("Array.from({length: 50}, (_, k) => (hdracView.seek(k), hdracView.jointAngles(0)))")
         self.assertLess(np.abs(wrap(np.array(got) - q[kept])).max(), READBACK_TOL)
         self.assertAlmostEqual(page.eval("hdracView.duration()"), (len(q) - 1) * 0.005, places=12)
+        page.close()
+
+    def test_panda_from_a_real_run(self):
+        """The 7-joint Panda, launched here (real daemons, lockstep), HDRAC beside DARAC."""
+        logs = []
+        for scheme in ("hdrac", "darac"):
+            path = os.path.join(OUT, f"panda-selfmotion-{scheme}.lcmlog")
+            r = run("launch", os.path.join(REPO, "scenarios", "panda-selfmotion.yaml"), "--scheme", scheme,
+                    "--lockstep", "--duration", "0.6", "--log", path, "--lcm-url", URL, "-q")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            logs.append(path)
+        html = os.path.join(OUT, "panda-selfmotion.html")
+        r = run("view", *logs, "-o", html)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        page, _ = self.open("file://" + html + "#t=0")
+        info = page.eval("hdracView.logs()")
+        self.assertEqual([(d["num_joints"], d["boundary"], d["robot"]) for d in info], [(7, False, "panda")] * 2)
+        q = [np.array([m.position for m in logged(p)]) for p in logs]
+        self.assertEqual({a.shape[1] for a in q}, {7})
+        got = page.eval(f"""Array.from({{length: {len(q[0])}}}, (_, k) => {{
+            const f = hdracView.seek(k); return [f, hdracView.jointAngles(0), hdracView.jointAngles(1)]; }})""",
+                        timeout=120)
+        worst = max(max(np.abs(wrap(np.array(a0) - q[0][k])).max(), np.abs(wrap(np.array(a1) - q[1][f[1]])).max())
+                    for k, (f, a0, a1) in enumerate(got))
+        FIGURES["panda_readback_max_abs_error_rad"] = worst
+        self.assertLess(worst, READBACK_TOL)
+        page.eval("hdracView.seek(hdracView.logs()[0].frames - 1)")
+        page.pump(0.3)
+        shot = png_pixels(page.screenshot(os.path.join(OUT, "panda-selfmotion-end.png")))
+        blue, area = arm_pixels(shot, page.eval("hdracView.screenPoints(0)"))
+        self.assertGreater(blue, 0.02 * area, "no arm where the Panda's frames project")
+        self.assertEqual(page.console_errors, [])
         page.close()
 
     def test_export_round_trip(self):
