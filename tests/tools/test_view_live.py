@@ -42,8 +42,8 @@ PAIRS = 3
 # shared with other test suites, load average 11-14; docs/view.md): 16 runs without the view missed
 # 0, 1 (x5), 2 (x4), 3, 3, 4, 5, 9 and 72 periods, median 2; 15 with it 1 (x5), 2 (x3), 3, 5, 5, 6, 7, 49
 # and 641, median 2. Resampling the runs without the view, the median of three exceeds another such median
-# by more than 8 in 1.2 % of draws (a false alarm; ctest runs a failing test again), and the runs with the
-# view exceed it so in 4.8 %.
+# by more than 8 in 1.2 % of draws (a false alarm, which fails make test: nothing is retried), and the runs
+# with the view exceed it so in 4.8 %.
 OVERRUN_TOLERANCE = 8
 
 
