@@ -5,6 +5,7 @@ add_library(hdrac_control
   core/src/orientation.cpp
   core/src/dddlsm.cpp
   core/src/law.cpp
+  core/src/singular.cpp
   core/src/limits.cpp
   core/src/controller.cpp
   core/src/controller_c_api.cpp

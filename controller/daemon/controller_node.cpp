@@ -1,5 +1,7 @@
 #include "controller_node.hpp"
 
+#include <hdrac/control/law.hpp>
+
 namespace hdrac::controller {
 
 ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
@@ -25,6 +27,11 @@ bool ControllerNode::take_config_changed() {
 
 void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd,
                           hdrac::controller_status_t& status) {
+  tick(st, cmd);
+  fill_status(status);
+}
+
+void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd) {
   in_.q = Eigen::Map<const robot::Vec6>(st.position.data());
   in_.qd = Eigen::Map<const robot::Vec6>(st.velocity.data());
   if (!have_state_) {
@@ -63,10 +70,16 @@ void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t&
   cmd.torque.resize(robot::kDof);  // capacity reserved by the caller: no allocation
   for (int i = 0; i < robot::kDof; ++i) cmd.torque[i] = out_.tau[i];
   cmd.flags = last_status_ == control::Status::Ok ? 0 : hdrac::joint_torque_t::FLAG_HOLD;
+  utime_ = st.utime;
+  seq_ = st.seq;
+}
 
-  const control::Diagnostics& d = out_.diag;
-  status.utime = st.utime;
-  status.state_seq = st.seq;
+void ControllerNode::fill_status(hdrac::controller_status_t& status) {
+  control::Diagnostics& d = out_.diag;
+  if (control::singular_values_deferred(core_->config()) && last_status_ != control::Status::BadInput)
+    control::deferred_singular_values(core_->model(), in_.q, d.singular_values);
+  status.utime = utime_;
+  status.state_seq = seq_;
   for (int i = 0; i < 3; ++i) {
     status.ee_position[i] = d.ee_position[i];
     status.wrist_center[i] = d.wrist_center[i];

@@ -29,6 +29,11 @@ class ControllerNode {
   // counters are the caller's). On the first state it captures the hold posture of joints 4..6 (position
   // task) and, without a configured target, the current pose as the target; config_changed() then says so.
   void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd, hdrac::controller_status_t& status);
+  // The same in two steps, so that the command can be sent before the status is built: tick fills `cmd`;
+  // fill_status then fills `status` from that tick (and computes what the core defers off the command's path:
+  // law.hpp, deferred_singular_values). tick(st, cmd, status) is the two calls in a row.
+  void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd);
+  void fill_status(hdrac::controller_status_t& status);
 
   // A target from HDRAC_TARGET that the gate admitted: replaces the target from the next tick on and
   // changes the configuration.
@@ -50,6 +55,7 @@ class ControllerNode {
   control::Input in_;
   control::Output out_;
   control::Status last_status_ = control::Status::Ok;
+  int64_t utime_ = 0, seq_ = 0;  // of the state of the last tick
   bool have_state_ = false;
   bool config_changed_ = false;
   std::string config_json_;

@@ -162,19 +162,21 @@ struct Daemon {
 
   void answer(const hdrac::joint_state_t& st, int64_t recv_mono) {
     const int64_t t0 = mono_ns();
-    node().tick(st, cmd, status);
+    node().tick(st, cmd);
     const int64_t t1 = mono_ns();
-    if (node().take_config_changed()) publish_config(st.utime);
     // The last check before sending (as libfranka's checkFinite): a non-finite torque is never sent; the
     // status says why, and the plant, without a command, holds (lockstep) or brakes (real time).
     bool finite = true;
     for (double t : cmd.torque) finite = finite && std::isfinite(t);
-    if (finite) {
-      bus.publish(ch_command, cmd);
-    } else {
+    // the command first: everything else of the tick (status, configuration, timing) is after it
+    if (finite) bus.publish(ch_command, cmd);
+    const int64_t t_sent = mono_ns();
+    node().fill_status(status);
+    if (!finite) {
       ++commands_withheld;
       status.faults |= hdrac::controller_status_t::FAULT_CORE_ERROR;
     }
+    if (node().take_config_changed()) publish_config(st.utime);
     // lockstep keeps wall-clock figures off HDRAC_STATUS (they go to HDRAC_TIMING) so that it replays
     // byte for byte
     status.compute_ns = gate.config().lockstep ? 0 : t1 - t0;
@@ -184,7 +186,7 @@ struct Daemon {
     timing.state_seq = st.seq;
     timing.compute_ns = t1 - t0;
     timing.lateness_ns = lateness_ns;
-    timing.latency_ns = mono_ns() - recv_mono;
+    timing.latency_ns = t_sent - recv_mono;
     timing.overruns = overruns;
     bus.publish(ch_timing, timing);
   }

@@ -1,7 +1,7 @@
 add_executable(test_controller_core test_controller_core.cpp ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
 target_include_directories(test_controller_core PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(test_controller_core PRIVATE hdrac_control hdrac_config PkgConfig::CHECK m)
-hdrac_check_suites(test_controller_core damping laws degenerate examples realtime errors limits)
+hdrac_check_suites(test_controller_core damping laws degenerate examples realtime errors limits singular)
 
 add_executable(test_controller_core_c test_controller_core_c.c)
 target_link_libraries(test_controller_core_c PRIVATE hdrac_control PkgConfig::CHECK m)

@@ -11,7 +11,9 @@
 #include <hdrac/common/initial_state.hpp>
 #include <hdrac/control/orientation.hpp>
 #include <hdrac/control/simulate.hpp>
+#include <hdrac/control/singular.hpp>
 
+#include <cfloat>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -1286,6 +1288,95 @@ START_TEST(t_scale_example1) {
 }
 END_TEST
 
+// The closed-form singular values of the dddlsm form (singular.hpp) against Eigen's JacobiSVD of the same
+// Jacobian: configurations 1e-1 ... 1e-5 rad from M = 0, N = 0, S5 = 0 (each, and all three) and anywhere.
+// sigma_min to 1e-12 relative where sigma_min >= 1e-4 sigma_max (nearer, the rounding of J's own entries,
+// about eps sigma_max, is what JacobiSVD sees: everywhere within 1e-12 sigma_min + 4 eps sigma_max); the larger
+// singular values (3x3) to 1e-12 of sigma_max; where the gap to the next singular value is >= 1e-2 sigma_max,
+// v_n to 1e-9 and u_n to 1e-9 + 4 eps sigma_max / sigma_min, up to the pair's common sign.
+// |det| = |M N| (3x3), |M N S5| (6x6), the closed forms the core passes.
+START_TEST(t_singular_closed_form) {
+  const robot::PumaGeometry& g = model().puma;
+  const auto N_of = [&](double q2, double q3) {
+    return std::sin(q2 + q3) * g.d4 - std::cos(q2 + q3) * g.b4 + std::cos(q2) * g.b3;
+  };
+  double worst_min = 0, worst_other = 0, worst_vec = 0, worst_u = 0, worst_det = 0;
+  int near = 0, vectors = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    Vec6 q = random_q();
+    const int kind = trial % 5;  // 0 anywhere, 1 near M = 0, 2 near N = 0, 3 near S5 = 0, 4 near all three
+    const double off = std::pow(10.0, -1.0 - (trial / 5) % 5) * (urand(-1, 1) < 0 ? -1 : 1);
+    if (kind == 1 || kind == 4) q[2] = std::atan2(g.d4, -g.b4) + off;
+    if (kind == 2 || kind == 4) {  // a root of N in q2 by bisection from a sign change on a scan
+      double a = -M_PI, fa = N_of(a, q[2]);
+      for (int i = 1; i <= 64; ++i) {
+        const double b = -M_PI + 2 * M_PI * i / 64, fb = N_of(b, q[2]);
+        if ((fa <= 0) != (fb <= 0)) {
+          double x0 = a, x1 = b;
+          for (int k = 0; k < 60; ++k) {
+            const double m = 0.5 * (x0 + x1);
+            if ((N_of(x0, q[2]) <= 0) == (N_of(m, q[2]) <= 0)) x0 = m;
+            else x1 = m;
+          }
+          q[1] = 0.5 * (x0 + x1) + off;
+          break;
+        }
+        a = b;
+        fa = fb;
+      }
+    }
+    if (kind == 3 || kind == 4) q[4] = off;
+    const robot::Singularity sg = robot::singularity(g, q);
+    for (Task t : kTasks) {
+      const TaskTerms tt = task_terms(t, q, Vec6::Zero());
+      const int n = int(tt.J.rows());
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(tt.J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      const Eigen::VectorXd& ref = svd.singularValues();
+      const double abs_det = n == 3 ? std::fabs(sg.M * sg.N) : std::fabs(sg.M * sg.N * sg.S5);
+      worst_det = std::max(worst_det, std::fabs(std::fabs(tt.J.determinant()) - abs_det) / std::pow(ref[0], n));
+      double s_min;
+      Eigen::VectorXd u(n), v(n);
+      if (n == 3) {
+        Vec3 s, u3, v3;
+        singular_values_3x3(tt.J, abs_det, s, &u3, &v3);
+        for (int i = 0; i < 2; ++i) worst_other = std::max(worst_other, std::fabs(s[i] - ref[i]) / ref[0]);
+        s_min = s[2];
+        u = u3;
+        v = v3;
+      } else {
+        Vec6 u6, v6;
+        smallest_singular_6x6(tt.J, abs_det, s_min, u6, v6);
+        u = u6;
+        v = v6;
+      }
+      const double r_min = ref[n - 1];
+      ck_assert_msg(std::fabs(s_min - r_min) <= 1e-12 * r_min + 4 * DBL_EPSILON * ref[0],
+                    "n %d kind %d: sigma_min %.17g, JacobiSVD %.17g", n, kind, s_min, r_min);
+      if (r_min >= 1e-4 * ref[0]) {
+        worst_min = std::max(worst_min, std::fabs(s_min - r_min) / r_min);
+        near += kind > 0;
+      }
+      if (ref[n - 2] - r_min >= 1e-2 * ref[0]) {
+        const double sign = u.dot(svd.matrixU().col(n - 1)) < 0 ? -1.0 : 1.0;
+        const double ev = (v - sign * svd.matrixV().col(n - 1)).norm(), eu = (u - sign * svd.matrixU().col(n - 1)).norm();
+        // u_n = J v_n / sigma_n: J v_n carries the rounding of J, eps sigma_max, as JacobiSVD's U does
+        worst_vec = std::max(worst_vec, ev);
+        worst_u = std::max(worst_u, eu / (1e-9 + 4 * DBL_EPSILON * ref[0] / r_min));
+        ++vectors;
+      }
+      ck_assert(std::fabs(u.norm() - 1) < 1e-12 && std::fabs(v.norm() - 1) < 1e-12 && u.dot(tt.J * v) >= 0);
+    }
+  }
+  std::printf("closed-form singular values vs JacobiSVD: sigma_min %.2g relative (%d near-singular cases), "
+              "the others %.2g of sigma_max, v_n %.2g, u_n %.2g of its bound (%d), |det J| vs Table I %.2g of "
+              "sigma_max^n\n", worst_min, near, worst_other, worst_vec, worst_u, vectors, worst_det);
+  ck_assert_msg(worst_min <= 1e-12, "sigma_min %.3g relative", worst_min);
+  ck_assert_msg(worst_other <= 1e-12, "sigma_1,2 %.3g of sigma_max", worst_other);
+  ck_assert_msg(worst_vec <= 1e-9 && worst_u <= 1.0, "v_n %.3g, u_n %.3g of its bound", worst_vec, worst_u);
+  ck_assert_int_ge(near, 1000);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create(name);
@@ -1306,6 +1397,7 @@ int main() {
   srunner_add_suite(sr, make("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law,
                                         t_approach_bound, t_approach_levels, t_approach_rate,
                                         t_scale_feasible_is_law, t_scale_example2, t_scale_example1}));
+  srunner_add_suite(sr, make("singular", {t_singular_closed_form}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);

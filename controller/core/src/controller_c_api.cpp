@@ -1,5 +1,6 @@
 #include <hdrac/control/controller.hpp>
 #include <hdrac/control/controller_c.h>
+#include <hdrac/control/law.hpp>
 #include <hdrac/control/damping.hpp>
 
 #include <cstring>
@@ -108,6 +109,8 @@ int hdrac_controller_step(const hdrac_controller_t* c, const hdrac_controller_in
   x.use_orientation = in->use_orientation != 0;
   hdrac::control::Output y;
   const hdrac::control::Status st = c->core.step(x, y);
+  if (st != hdrac::control::Status::BadInput && hdrac::control::singular_values_deferred(c->core.config()))
+    hdrac::control::deferred_singular_values(c->core.model(), x.q, y.diag.singular_values);
   const hdrac::control::Diagnostics& d = y.diag;
   put(y.qdd, out->qdd, 6);
   put(y.tau, out->tau, 6);

@@ -2,6 +2,7 @@
 #include <hdrac/control/dddlsm.hpp>
 #include <hdrac/control/law.hpp>
 #include <hdrac/control/orientation.hpp>
+#include <hdrac/control/singular.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -87,6 +88,9 @@ LawResult dd_settings(const ControllerConfig& c, const robot::Singularity& sg, b
   return r;
 }
 
+// the schemes whose scale mode bounds the approach to the singularity (Controller::step)
+bool has_rate_brake(Scheme s) { return s == Scheme::HDRAC || s == Scheme::DRRAC; }
+
 void copy_singular_values(const double* s, int n, Diagnostics& d) {
   for (int i = 0; i < 6; ++i) d.singular_values[i] = i < n ? s[i] : 0.0;
 }
@@ -136,12 +140,19 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
       eps.tail<3>() = e;
       d.orientation_error = theta;
     }
-    const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    copy_singular_values(svd.singularValues().data(), 6, d);
-    if (parts) {
-      parts->sigma_n = svd.singularValues()[5];
-      parts->u_n = svd.matrixU().col(5);
-      parts->v_n = svd.matrixV().col(5);
+    Eigen::JacobiSVD<Mat6> svd;  // svd and dlsm only
+    if (!dd) {
+      svd.compute(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      copy_singular_values(svd.singularValues().data(), 6, d);
+      if (parts) {
+        parts->sigma_n = svd.singularValues()[5];
+        parts->u_n = svd.matrixU().col(5);
+        parts->v_n = svd.matrixV().col(5);
+      }
+    } else if (parts && has_rate_brake(c.scheme)) {
+      // dddlsm: the status's singular values are deferred (deferred_singular_values); the bound's direction
+      // from an eigen-solve of J^T J with Table I's |det J| = |M N S5|
+      smallest_singular_6x6(J, std::fabs(sg.M * sg.N * sg.S5), parts->sigma_n, parts->u_n, parts->v_n);
     }
     const SvdLaw<6> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, true);
@@ -180,12 +191,26 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     const Vec3 qd3 = in.qd.head<3>();
     const Vec3 v = J * qd3;
     const Vec3 eps = in.target_position - k.wrist_center;
-    const Eigen::JacobiSVD<Mat3> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    copy_singular_values(svd.singularValues().data(), 3, d);
-    if (parts) {
-      parts->sigma_n = svd.singularValues()[2];
-      parts->u_n.head<3>() = svd.matrixU().col(2);
-      parts->v_n.head<3>() = svd.matrixV().col(2);
+    Eigen::JacobiSVD<Mat3> svd;  // svd and dlsm only
+    if (!dd) {
+      svd.compute(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      copy_singular_values(svd.singularValues().data(), 3, d);
+      if (parts) {
+        parts->sigma_n = svd.singularValues()[2];
+        parts->u_n.head<3>() = svd.matrixU().col(2);
+        parts->v_n.head<3>() = svd.matrixV().col(2);
+      }
+    } else {
+      // dddlsm: closed form, with Table I's |det J| = |M N|
+      Vec3 s, u, w;
+      const bool vectors = parts && has_rate_brake(c.scheme);
+      singular_values_3x3(J, std::fabs(sg.M * sg.N), s, vectors ? &u : nullptr, vectors ? &w : nullptr);
+      copy_singular_values(s.data(), 3, d);
+      if (vectors) {
+        parts->sigma_n = s[2];
+        parts->u_n.head<3>() = u;
+        parts->v_n.head<3>() = w;
+      }
     }
     const SvdLaw<3> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, false);
@@ -244,6 +269,19 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
   }
   if (status != Status::Ok) qdd = -c.kd * in.qd;  // brake
   return status;
+}
+
+bool singular_values_deferred(const ControllerConfig& c) noexcept {
+  return c.variant == Variant::DDDLSM && c.task == Task::Pose;
+}
+
+void deferred_singular_values(const robot::Model& m, const Vec6& q, double (&singular_values)[6]) noexcept {
+  robot::Kinematics k;
+  robot::forward_kinematics(m, q, k);
+  Mat6 J;
+  robot::tool_jacobian(m, k, J);
+  const Eigen::JacobiSVD<Mat6> svd(J);
+  for (int i = 0; i < 6; ++i) singular_values[i] = svd.singularValues()[i];
 }
 
 Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept {

@@ -1,4 +1,5 @@
 #include <hdrac/control/simulate.hpp>
+#include <hdrac/control/law.hpp>
 
 #include <cmath>
 
@@ -28,6 +29,8 @@ std::vector<IdealSimSample> simulate_ideal(const Controller& c, const IdealSimSe
     smp.qd = qd;
     smp.status = c.step(in, y);
     smp.diag = y.diag;
+    if (smp.status != Status::BadInput && singular_values_deferred(c.config()))
+      deferred_singular_values(c.model(), q, smp.diag.singular_values);
     out.push_back(smp);
     q += dt * qd + 0.5 * dt * dt * y.qdd;
     qd += dt * y.qdd;

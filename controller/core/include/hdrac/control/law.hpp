@@ -46,6 +46,13 @@ Status check_input(const Input& in, Vec4& q_d) noexcept;
 Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& in, const Vec4& q_d,
                 const TaskKinematics& k, Vec6& qdd, Diagnostics& d, LawParts* parts = nullptr) noexcept;
 
+// The dddlsm form of the pose task leaves Diagnostics::singular_values at 0: they need a 6x6 SVD, which costs
+// more than the rest of the tick, and nothing of the command depends on them. deferred_singular_values
+// computes them (the tool Jacobian's at q, descending; Eigen's JacobiSVD, values only) for a caller that runs
+// it once the command is out. True for the configurations that defer them.
+bool singular_values_deferred(const ControllerConfig& c) noexcept;
+void deferred_singular_values(const robot::Model& m, const Vec6& q, double (&singular_values)[6]) noexcept;
+
 // With the computed torque of qdd: a non-finite torque zeroes the command (NonFiniteOutput); fills out's
 // qdd, tau and their diagnostics. Returns the tick's status.
 Status finish_tick(Status s, Vec6& qdd, Vec6 tau, Output& out) noexcept;
