@@ -360,21 +360,19 @@ void section_lockstep(const Options& o, Json& j) {
       // Baseline: the same ticks in-process (ControllerNode on the decoded states), no log reading.
       controller::ControllerNode node(parse_scenario(d.controller_config, "logged HDRAC_CONFIG"));
       joint_torque_t cmd;
-      controller_status_t status;
       common::prepare(cmd, 6);
-      common::prepare(status, 6);
       const int reps = o.quick ? 2 : 20;
       std::vector<double> rates;
       for (int r = 0; r < reps; ++r) {
         controller::ControllerNode n2(parse_scenario(d.controller_config, "logged HDRAC_CONFIG"));
         const int64_t t0 = mono_ns();
-        for (const joint_state_t& st : d.states) n2.tick(st, cmd, status);
+        for (const joint_state_t& st : d.states) n2.tick(st, cmd);
         rates.push_back(double(d.states.size()) / (double(mono_ns() - t0) / 1e9));
       }
       const double node_rate = summarize(rates).p50;
       j.kv("node_tick_only_states_per_s", node_rate);
       j.kv("ratio_replay_over_node_tick", f1 ? ratio(sps, node_rate) : std::nan(""));
-      j.kv("what", "hdrac-replay's own states/s (log read, decode, tick, compare; p50 of 5 runs) vs ControllerNode::tick alone on the same states (p50 of repeats)");
+      j.kv("what", "hdrac-replay's own states/s (log read, decode, tick, compare; configuration loading excluded, reported as config_load_ms; p50 of 5 runs) vs the bare tick, ControllerNode::tick(state, command), alone on the same decoded states (p50 of repeats)");
     }
     j.end_object();
 

@@ -87,10 +87,10 @@ int main(int argc, char** argv) {
     if (json) {
       std::printf("{\"commands\": %lld, \"compared\": %lld, \"identical\": %lld, \"skipped_no_config\": %lld, "
                   "\"skipped_no_state\": %lld, \"states_rejected\": %lld, \"configs\": %lld, \"max_abs_diff\": %.17g, \"states_per_s\": %.0f, "
-                  "\"bit_identical\": %s}\n",
+                  "\"config_load_ms\": %.3f, \"bit_identical\": %s}\n",
                   (long long)r.commands, (long long)r.compared, (long long)r.identical, (long long)r.skipped_no_config,
                   (long long)r.skipped_no_state, (long long)r.states_rejected, (long long)r.configs, r.max_abs_diff, rate,
-                  r.has_mismatch ? "false" : "true");
+                  r.config_seconds * 1e3, r.has_mismatch ? "false" : "true");
     } else {
       std::printf("%s: %lld commands, %lld compared, %lld bit-identical, max |torque difference| %.3g N m"
                   " (%lld skipped: %lld before a configuration, %lld without their state; %lld states rejected;"

@@ -1,9 +1,13 @@
 #include "replay.hpp"
 
 #include <hdrac/config_t.hpp>
-#include <lcm/eventlog.h>
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <array>
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -17,12 +21,76 @@
 namespace hdrac::replay {
 namespace {
 
-struct LogFile {
-  lcm_eventlog_t* log;
-  explicit LogFile(const std::string& path) : log(lcm_eventlog_create(path.c_str(), "r")) {
-    if (!log) throw std::runtime_error(path + ": cannot open the log");
+// The log mapped into memory and read in place: LCM's own reader (lcm_eventlog_read_next_event) allocates
+// and fills an event per message with an fread per field (and an fseeko), which cost more than the ticks.
+// The format is LCM's event log: per event, the sync word 0xEDA1DA01, the event number and timestamp
+// (int64), the channel and data lengths (int32), all big-endian, then the channel and the data. As LCM's
+// reader: bytes up to the next sync word are skipped; a length out of range or a truncated event ends the log.
+class LogFile {
+ public:
+  struct Event {
+    const char* channel;
+    int channellen;
+    const uint8_t* data;
+    int datalen;
+  };
+  explicit LogFile(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw std::runtime_error(path + ": cannot open the log");
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+      ::close(fd);
+      throw std::runtime_error(path + ": cannot open the log");
+    }
+    size_ = size_t(st.st_size);
+    if (size_ > 0) {
+      void* m = mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+      if (m == MAP_FAILED) {
+        ::close(fd);
+        throw std::runtime_error(path + ": cannot map the log");
+      }
+      base_ = static_cast<const uint8_t*>(m);
+      madvise(m, size_, MADV_SEQUENTIAL);
+    }
+    ::close(fd);
   }
-  ~LogFile() { lcm_eventlog_destroy(log); }
+  ~LogFile() {
+    if (base_) munmap(const_cast<uint8_t*>(base_), size_);
+  }
+  LogFile(const LogFile&) = delete;
+  LogFile& operator=(const LogFile&) = delete;
+
+  bool next(Event& e) {
+    constexpr size_t kHeader = 4 + 8 + 8 + 4 + 4;
+    while (pos_ + kHeader <= size_) {
+      const uint8_t* h = base_ + pos_;
+      if (be32(h) != 0xEDA1DA01u) {
+        ++pos_;
+        continue;
+      }
+      const int64_t cl = int32_t(be32(h + 20)), dl = int32_t(be32(h + 24));
+      if (cl <= 0 || cl >= 1000 || dl < 0) {  // LCM's reader ends the log here, and so does this one
+        std::fprintf(stderr, "Log event has invalid %s length: %lld\n", cl <= 0 || cl >= 1000 ? "channel" : "data",
+                     (long long)(cl <= 0 || cl >= 1000 ? cl : dl));
+        return false;
+      }
+      if (pos_ + kHeader + size_t(cl) + size_t(dl) > size_) return false;
+      e.channel = reinterpret_cast<const char*>(h + kHeader);
+      e.channellen = int(cl);
+      e.data = h + kHeader + cl;
+      e.datalen = int(dl);
+      pos_ += kHeader + size_t(cl) + size_t(dl);
+      return true;
+    }
+    return false;
+  }
+
+ private:
+  static uint32_t be32(const uint8_t* p) {
+    return uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | uint32_t(p[3]);
+  }
+  const uint8_t* base_ = nullptr;
+  size_t size_ = 0, pos_ = 0;
 };
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
@@ -45,8 +113,6 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   hdrac::joint_torque_t logged, cmd;
   common::prepare(logged, 6);
   common::prepare(cmd, 6);
-  hdrac::controller_status_t status;
-  common::prepare(status, 6);
   hdrac::config_t config;
   bool saw_config = false;
   // The content rules of the daemon's gate; its seq and time rules need the controller's clock, and which
@@ -54,14 +120,15 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   controller::StateGate gate(controller::GateConfig{});
 
   const int64_t t0 = common::mono_ns();
-  while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f.log)) {
-    std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> hold(ev, lcm_eventlog_free_event);
+  LogFile::Event e;
+  const LogFile::Event* ev = &e;
+  while (f.next(e)) {
     ++r.events;
     const auto is = [&](const std::string& name) {
       return size_t(ev->channellen) == name.size() && std::memcmp(ev->channel, name.data(), name.size()) == 0;
     };
     common::Received rx;
-    rx.data = static_cast<const uint8_t*>(ev->data);
+    rx.data = ev->data;
     rx.size = ev->datalen;
     if (is(ch_state)) {
       const controller::Verdict v = gate.inspect_state(rx, scratch);
@@ -84,10 +151,17 @@ Result replay_log(const std::string& path, const std::string& prefix) {
       }
       if (config.source != "controller" || config.text == config_text) continue;
       saw_config = true;
-      try {
-        node = std::make_unique<controller::ControllerNode>(parse_scenario(config.text, path + " HDRAC_CONFIG"));
-      } catch (const std::exception& e) {
-        throw std::runtime_error(std::string("the logged controller configuration does not load: ") + e.what());
+      // The configuration the daemon republishes after capturing the hold posture and target from its first
+      // state is the one this node has just captured from the same state: the daemon keeps its node, and so
+      // does the replay. Any other text rebuilds the node (model and scenario loaded: timed apart).
+      if (!node || node->config_json() != config.text) {
+        const int64_t c0 = common::mono_ns();
+        try {
+          node = std::make_unique<controller::ControllerNode>(parse_scenario(config.text, path + " HDRAC_CONFIG"));
+        } catch (const std::exception& e) {
+          throw std::runtime_error(std::string("the logged controller configuration does not load: ") + e.what());
+        }
+        r.config_seconds += double(common::mono_ns() - c0) * 1e-9;
       }
       config_text = config.text;
       ++r.configs;
@@ -106,7 +180,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
         ++r.skipped_no_state;
         continue;
       }
-      node->tick(states[slot], cmd, status);
+      node->tick(states[slot], cmd);
       ++r.compared;
       bool same = cmd.num_joints == logged.num_joints && cmd.flags == logged.flags && cmd.utime == logged.utime;
       Mismatch m;
@@ -134,7 +208,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
       }
     }
   }
-  r.seconds = double(common::mono_ns() - t0) * 1e-9;
+  r.seconds = double(common::mono_ns() - t0) * 1e-9 - r.config_seconds;
   if (!saw_config)
     throw std::runtime_error(path + ": no controller configuration (HDRAC_CONFIG from the controller) in the log; "
                              "replay needs one and will not guess");

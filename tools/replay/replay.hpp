@@ -37,7 +37,8 @@ struct Result {
   double max_abs_diff = 0;    // N m, over all compared torques
   bool has_mismatch = false;
   Mismatch first;
-  double seconds = 0;         // wall time of the replay loop
+  double seconds = 0;         // wall time of the replay loop, less config_seconds
+  double config_seconds = 0;  // wall time spent building nodes from logged configurations (model and scenario)
 };
 
 // Throws std::runtime_error with a one-line reason (unreadable log, no controller configuration,
