@@ -1,8 +1,14 @@
 #include "hdrac/common/bus.hpp"
 
+#include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <linux/filter.h>
+#include <netinet/in.h>
 #include <poll.h>
+#include <sys/socket.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 
 #include "hdrac/common/clock.hpp"
@@ -54,6 +60,27 @@ void on_packet(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   static_cast<MessageQueue*>(user)->push(rbuf->data, int(rbuf->data_size), rbuf->recv_utime);
 }
 
+// The IPv4 datagram sockets open in this process, with their bound ports.
+struct UdpSocket {
+  int fd;
+  uint16_t port;
+};
+std::vector<UdpSocket> udp_sockets() {
+  std::vector<UdpSocket> out;
+  for (int fd = 0; fd < 4096; ++fd) {
+    int type = 0, domain = 0;
+    socklen_t n = sizeof type;
+    if (getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &n) != 0 || type != SOCK_DGRAM) continue;
+    n = sizeof domain;
+    if (getsockopt(fd, SOL_SOCKET, SO_DOMAIN, &domain, &n) != 0 || domain != AF_INET) continue;
+    sockaddr_in a{};
+    n = sizeof a;
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n) != 0) continue;
+    out.push_back({fd, ntohs(a.sin_port)});
+  }
+  return out;
+}
+
 std::string regex_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
@@ -66,6 +93,7 @@ std::string regex_escape(const std::string& s) {
 
 Bus::Bus(const std::string& url, const std::string& channel_prefix, int max_message_bytes)
     : url_(url.empty() ? kDefaultLcmUrl : url), prefix_(channel_prefix), tx_(size_t(max_message_bytes)) {
+  for (const UdpSocket& u : udp_sockets()) sockets_before_.push_back(u.fd);
   lcm_ = lcm_create(url_.c_str());
   if (!lcm_) {
     throw BusError("cannot open LCM on " + url_ +
@@ -111,6 +139,52 @@ int Bus::handle_until(int64_t deadline_mono_ns, int max_batch) {
       return handled;  // error on the LCM descriptor: let the caller decide
     }
   }
+}
+
+bool Bus::drop_own_packets() {
+  // udpm://group:port?options
+  if (url_.rfind("udpm://", 0) != 0) return false;
+  const size_t colon = url_.find(':', 7), q = url_.find('?');
+  const uint16_t lcm_port =
+      colon == std::string::npos ? 7667 : uint16_t(std::atoi(url_.substr(colon + 1, q == std::string::npos ? std::string::npos : q - colon - 1).c_str()));
+  int recv_fd = -1, send_port = -1, n_recv = 0, n_send = 0;
+  for (const UdpSocket& u : udp_sockets()) {
+    bool before = false;
+    for (int fd : sockets_before_) before = before || fd == u.fd;
+    if (before) continue;
+    if (u.port == lcm_port) {
+      recv_fd = u.fd;
+      ++n_recv;
+    } else if (u.port != 0) {
+      send_port = u.port;
+      ++n_send;
+    }
+  }
+  if (n_recv != 1 || n_send != 1) return false;
+  std::vector<uint32_t> local;
+  ifaddrs* ifs = nullptr;
+  if (getifaddrs(&ifs) != 0) return false;
+  for (ifaddrs* i = ifs; i; i = i->ifa_next)
+    if (i->ifa_addr && i->ifa_addr->sa_family == AF_INET && local.size() < 32)
+      local.push_back(ntohl(reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr.s_addr));
+  freeifaddrs(ifs);
+  // a datagram that loops back from an unbound send socket carries the source 0.0.0.0 (seen on lo): no
+  // other host can send that either
+  local.push_back(0);
+  // The filter sees the datagram from its UDP header: drop when the source port is ours and the source
+  // address (the IP header, SKF_NET_OFF) one of this host's or 0.0.0.0.
+  std::vector<sock_filter> f;
+  const uint8_t k = uint8_t(local.size());
+  f.push_back(BPF_STMT(BPF_LD | BPF_H | BPF_ABS, 0));
+  f.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, uint32_t(send_port), 0, uint8_t(k + 1)));
+  f.push_back(BPF_STMT(BPF_LD | BPF_W | BPF_ABS, uint32_t(SKF_NET_OFF + 12)));
+  for (uint8_t i = 0; i < k; ++i) f.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, local[i], uint8_t(k - i), 0));
+  f.push_back(BPF_STMT(BPF_RET | BPF_K, 0xFFFFFFFFu));  // accept
+  f.push_back(BPF_STMT(BPF_RET | BPF_K, 0));            // drop
+  // the port test's false branch and the last address test's false branch both land on "accept"
+  f[1].jf = uint8_t(k + 1);
+  sock_fprog prog{uint16_t(f.size()), f.data()};
+  return setsockopt(recv_fd, SOL_SOCKET, SO_ATTACH_FILTER, &prog, sizeof prog) == 0;
 }
 
 bool Bus::publish_raw(const std::string& full_channel, const void* data, int size) {

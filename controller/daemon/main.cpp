@@ -205,7 +205,9 @@ struct Daemon {
   int run_lockstep() {
     while (!stop_requested()) {
       const int64_t now = mono_ns();
-      bus.handle_until(std::max(gate.watchdog_deadline_ns(), now + 1'000'000), free_slots());
+      // one packet at a time: the state is answered as soon as it is in, without a second poll for more
+      // (anything else waiting is served on the next turn, at once)
+      bus.handle_until(std::max(gate.watchdog_deadline_ns(), now + 1'000'000), 1);
       if (stop_requested()) break;
       if (replay) drain_configs();
       drain_targets();
@@ -320,6 +322,8 @@ int main(int argc, char** argv) {
     }
     Daemon d(bus, node, replay, g);
     d.publish_config(g.lockstep ? 0 : wall_utime());
+    // its own command, status, timing and configuration no longer wake its receive thread (best effort)
+    if (!replay) bus.drop_own_packets();
     return g.lockstep ? d.run_lockstep() : d.run_realtime();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());

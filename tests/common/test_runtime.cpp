@@ -551,6 +551,45 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 }
 END_TEST
 
+// drop_own_packets: after it, a bus no longer receives what it sends itself, and still receives every
+// other sender's packets, also those of another bus in the same process; that other bus, which did not ask,
+// still receives everything, its own packets included.
+START_TEST(bus_drop_own_packets) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  Bus b(url, "");
+  MessageQueue qb(64, 256);
+  b.subscribe("HDRAC_COMMAND", qb);
+  Bus a(url, "");
+  MessageQueue qa(64, 256);
+  a.subscribe("HDRAC_COMMAND", qa);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  const std::string ch = a.channel("HDRAC_COMMAND");
+  ck_assert(a.publish(ch, m));  // the send port is chosen here
+  const auto serve = [&](int64_t want_a, int64_t want_b) {
+    const int64_t end = mono_ns() + 1'000'000'000;
+    while (mono_ns() < end && (qa.received() < want_a || qb.received() < want_b)) {
+      a.handle_until(mono_ns() + 5'000'000);
+      b.handle_pending();
+    }
+    const int64_t settle = mono_ns() + 50'000'000;  // and nothing more arrives
+    while (mono_ns() < settle) {
+      a.handle_until(settle);
+      b.handle_pending();
+    }
+  };
+  serve(1, 1);
+  ck_assert_int_eq(qa.received(), 1);  // its own, before the filter
+  ck_assert(a.drop_own_packets());
+  for (int i = 0; i < 5; ++i) ck_assert(a.publish(ch, m));
+  for (int i = 0; i < 5; ++i) ck_assert(b.publish(ch, m));
+  serve(6, 11);
+  ck_assert_int_eq(qa.received(), 1 + 5);  // b's five, none of its own
+  ck_assert_int_eq(qb.received(), 1 + 5 + 5);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = suite_create(name);
   TCase* tc = tcase_create("core");
@@ -570,7 +609,7 @@ int main() {
   srunner_add_suite(sr, make("queue", {queue_bounds_and_counts}));
   srunner_add_suite(sr, make("codec", {codec_rejects_hostile_packets}));
   srunner_add_suite(sr, make("shutdown", {sigterm_interrupts_the_loop}));
-  srunner_add_suite(sr, make("bus", {bus_round_trip_prefix_and_bad_packets}));
+  srunner_add_suite(sr, make("bus", {bus_round_trip_prefix_and_bad_packets, bus_drop_own_packets}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);

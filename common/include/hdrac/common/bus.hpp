@@ -118,8 +118,18 @@ class Bus {
 
   int64_t publish_errors() const { return publish_errors_; }  // reported in HDRAC_STATUS and HDRAC_PLANT_STATUS
 
+  // Multicast loopback hands every packet to every member of the group on this host, the sender included:
+  // LCM's receive thread wakes, reads and discards each packet this process sends (three per controller
+  // tick). This attaches a socket filter to this bus's LCM receive socket that drops, in the kernel, the
+  // packets whose source is this bus's own send socket (its UDP port and one of this host's addresses);
+  // every other sender's packets pass as before. Call after the first publish (the kernel picks the send
+  // port then). False, with nothing changed, where the sockets are not found unambiguously (not udpm, two
+  // buses created in between) or the filter is refused. Setup only: it allocates.
+  bool drop_own_packets();
+
  private:
   std::string url_, prefix_;
+  std::vector<int> sockets_before_;  // socket descriptors open before lcm_create (drop_own_packets)
   lcm_t* lcm_ = nullptr;
   std::vector<uint8_t> tx_;
   int64_t publish_errors_ = 0;
