@@ -9,6 +9,7 @@
 //            main thread's SCHED_FIFO priority.
 //   writer   ring -> lcm_eventlog_write_event(), per-channel counts and seq accounting (ChannelStats),
 //            throttled warnings, the kernel's drop count on our socket once a second. All disk I/O is here.
+//            It passes over the ring every 10 ms (woken earlier only when 1 MiB waits), not per message.
 // On SIGINT/SIGTERM the main thread dispatches what LCM still holds, the writer empties the ring and
 // flushes, the summary goes to stderr (and --stats-json), and the exit status is 0 (1 if a write failed).
 #include <fcntl.h>
@@ -92,6 +93,10 @@ std::string settings_json(const Settings& s) {
 }
 
 // State the LCM handler (main thread) and the writer share; the rest of each side is its own.
+// The writer's nap between passes over the ring, and the ring fill at which the handler wakes it early.
+constexpr int kWriterNapMs = 10;
+constexpr size_t kWakeBytes = 1 << 20;
+
 struct Shared {
   explicit Shared(size_t ring_bytes) : ring(ring_bytes) {}
   RecordRing ring;
@@ -124,8 +129,11 @@ void on_message(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
     const int k = logger::seq_channel_index(channel, len);
     sh->dropped_by[size_t(k < 0 ? kOther : k)].fetch_add(1, std::memory_order_relaxed);
   }
+  // The writer wakes itself every kWriterNapMs; woken here only when the ring fills up faster than that
+  // empties it. A wake-up per message was a third SCHED_FIFO thread switch per message, each preempting the
+  // daemons on a small machine.
   std::atomic_thread_fence(std::memory_order_seq_cst);
-  if (sh->writer_sleeping.load()) {
+  if (sh->writer_sleeping.load() && sh->ring.used() >= kWakeBytes) {
     const uint64_t one = 1;
     ssize_t r = write(sh->wake_fd, &one, sizeof one);
     (void)r;
@@ -195,7 +203,7 @@ class Writer {
       std::atomic_thread_fence(std::memory_order_seq_cst);  // pairs with the handler's: one of us sees the other
       if (sh_.ring.empty() && !sh_.done.load()) {
         pollfd p{sh_.wake_fd, POLLIN, 0};
-        if (poll(&p, 1, 100) > 0) {
+        if (poll(&p, 1, kWriterNapMs) > 0) {
           uint64_t v;
           ssize_t n = read(sh_.wake_fd, &v, sizeof v);
           (void)n;
