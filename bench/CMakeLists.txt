@@ -13,7 +13,7 @@ add_library(hdrac_alloc_shim SHARED alloc_shim.c)
 target_include_directories(hdrac_alloc_shim PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 set_target_properties(hdrac_alloc_shim PROPERTIES C_VISIBILITY_PRESET default)
 
-add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp loop_experiment.cpp lcm_util.cpp proc.cpp
+add_executable(hdrac-bench main.cpp machine.cpp tick.cpp kdl_peer.cpp roundtrip.cpp lockstep.cpp jitter.cpp scaling.cpp loop_experiment.cpp lcm_util.cpp proc.cpp
   ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
 target_include_directories(hdrac-bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay hdrac-logger)

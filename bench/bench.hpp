@@ -19,6 +19,7 @@ struct Options {
   int configs = 2000;       // distinct configurations the ticks cycle through
   int64_t round_trips = 10000;
   double jitter_seconds = 10;  // per rate, and as long for cyclictest
+  double scaling_seconds = 5;  // section scaling: the window per pair count
   int rt_priority = 80;
   std::string scenario = "scenarios/example2.yaml";
   // Experiment (--promote-lcm-threads): in section jitter, move the daemons' other threads (LCM's receive
@@ -38,6 +39,7 @@ void section_tick(const Options& o, Json& j);
 void section_round_trip(const Options& o, Json& j);
 void section_lockstep(const Options& o, Json& j);  // lockstep speed, replay throughput, daemon memory
 void section_jitter(const Options& o, Json& j);
+void section_scaling(const Options& o, Json& j);  // N real-time pairs on one host beside cyclictest
 void write_machine(Json& j);
 // Experiment (--loop-experiment): a replica of the daemon's real-time loop, two ways of waiting.
 void loop_experiment(const Options& o, Json& j);

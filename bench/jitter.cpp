@@ -209,7 +209,7 @@ void section_jitter(const Options& o, Json& j) {
       j.kv("rate_hz", hz).kv("interval_us", interval_us);
       write_us(j, "controller_lateness", sd);
       j.kv("controller_ticks_reported", int64_t(col.lateness.size()));
-      // State arrival -> command and status published: how long before the deadline the state came (the
+      // State arrival -> command published: how long before the deadline the state came (the
       // two loops' phase), plus the tick's own work.
       write_us(j, "controller_state_arrival_to_publish", summarize(col.latency));
       j.kv("controller_periods_in_window", int64_t(std::llround(window * hz)));

@@ -25,12 +25,12 @@ using namespace hdrac::bench;
 namespace {
 
 const char* kProgram = "hdrac-bench";
-const char* kSections[] = {"tick", "round_trip", "lockstep", "jitter"};
+const char* kSections[] = {"tick", "round_trip", "lockstep", "jitter", "scaling"};
 
 void usage() {
   std::printf(
       "usage: %s [-o FILE] [--quick] [--only SECTION[,SECTION...]] [--ticks N] [--round-trips N]\n"
-      "       [--jitter-seconds S] [--priority P] [--keep DIR] [--promote-lcm-threads]\n"
+      "       [--jitter-seconds S] [--scaling-seconds S] [--priority P] [--keep DIR] [--promote-lcm-threads]\n"
       "       [--logger hdrac|lcm-logger] [--plant-priority P] [--loop-experiment]\n"
       "The hdrac benchmarks, one JSON document on stdout (or in FILE):\n"
       "  tick        controller tick of every scheme x form x task vs the same tick on Orocos KDL,\n"
@@ -40,6 +40,8 @@ void usage() {
       "              time goes; hdrac-replay throughput on the recorded log; peak RSS and heap allocations\n"
       "              of each daemon's steady-state loop\n"
       "  jitter      wake-up lateness of the controller's real-time loop at 1 and 4 kHz vs cyclictest\n"
+      "  scaling     N = 1, 2, 4, 8 real-time controller/plant pairs at 1 kHz (own --channel-prefix each):\n"
+      "              missed periods and lateness per pair, cyclictest beside them\n"
       "--promote-lcm-threads: an experiment for section jitter: the daemons' LCM receive threads (left\n"
       "SCHED_OTHER by setup_realtime) are moved to SCHED_FIFO at the same priority.\n"
       "--plant-priority P: an experiment for section jitter: every thread of hdrac-plant --realtime is moved\n"
@@ -112,6 +114,8 @@ int main(int argc, char** argv) {
       o.round_trips = int64_t(number(value()));
     } else if (a == "--jitter-seconds") {
       o.jitter_seconds = number(value());
+    } else if (a == "--scaling-seconds") {
+      o.scaling_seconds = number(value());
     } else if (a == "--priority") {
       o.rt_priority = int(number(value()));
     } else if (a == "--logger") {
@@ -198,6 +202,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: loop experiment...\n", kProgram);
       loop_experiment(o, j);
     }
+  }
+  if (want("scaling")) {
+    std::fprintf(stderr, "%s: N real-time pairs at 1 kHz beside cyclictest...\n", kProgram);
+    section_scaling(o, j);
   }
   j.kv("wall_seconds", double(hdrac::common::mono_ns() - t0) / 1e9);
   j.end_object();

@@ -68,7 +68,7 @@ def main():
                    f"{pct(rt['raw_lcm_ping_pong'])} | {r(rr['p50'])} / {r(rr['p99'])} / {r(rr['max'])} |")
         ov = rt.get("controller_own_view")
         if ov:
-            out.append(f"| · inside the controller (HDRAC_TIMING): compute / arrival → command and status published, p50 | "
+            out.append(f"| · inside the controller (HDRAC_TIMING): compute / arrival → command published, p50 | "
                        f"{us(ov['compute']['p50_us'])} / {us(ov['arrival_to_publish']['p50_us'])} | | |")
         a = rt["controller_steady_state_allocations"]
         if a.get("ok"):
@@ -108,7 +108,7 @@ def main():
         rp = ls["replay"]
         out.append(f"| replay throughput (hdrac-replay --json, p50 of {rp.get('runs', 1)} runs, bit-identical: "
                    f"{str(rp['bit_identical']).lower()}) | "
-                   f"{rp['hdrac_replay_states_per_s']:.0f} states/s | ControllerNode::tick alone: "
+                   f"{rp['hdrac_replay_states_per_s']:.0f} states/s | the bare tick (ControllerNode::tick, command only) alone: "
                    f"{rp['node_tick_only_states_per_s']:.0f} states/s | {r(rp['ratio_replay_over_node_tick'])} |")
         mem = ls["memory"]
         pk = mem["peak_rss_kb"]
@@ -134,6 +134,21 @@ def main():
             if a.get("ok"):
                 out.append(f"| hdrac-controller heap allocations, real-time loop thread at {x['rate_hz']} Hz, "
                            f"{a['window_s']:.0f} s | **{a['main_thread']}** | 0 | — |")
+    sc = d.get("scaling", {})
+    if sc.get("ok"):
+        out.append("")
+        out.append(f"### N real-time pairs at 1 kHz on one host ({sc['window_s']:.0f} s each, cyclictest beside them)")
+        out.append("")
+        out.append("| N pairs | missed periods, total / worst pair (of periods per pair) | lateness p50 / p99 all pairs "
+                   "| p99 worst pair | cyclictest beside: p50 / p99 / max | ratio p99 worst pair / cyclictest |")
+        out.append("|---|---|---|---|---|---|")
+        for x in sc["pairs"]:
+            cy = x.get("cyclictest_beside") or {}
+            la = x["lateness_all_pairs"]
+            out.append(f"| {x['n']} | {x['missed_periods_total']} / {x['missed_periods_worst_pair']} "
+                       f"({x['periods_in_window_per_pair']}) | {us(la.get('p50_us'))} / {us(la.get('p99_us'))} | "
+                       f"{us(x['lateness_p99_worst_pair_us'])} | {us(cy.get('p50_us'))} / {us(cy.get('p99_us'))} / "
+                       f"{us(cy.get('max_us'))} | {r(x.get('ratio_lateness_p99_worst_pair_over_cyclictest'))} |")
     print("\n".join(out))
 
 

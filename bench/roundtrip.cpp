@@ -213,14 +213,14 @@ void section_round_trip(const Options& o, Json& j) {
     {
       const Summary tc = summarize(to_ctl.timing_compute_ns()), tl = summarize(to_ctl.timing_latency_ns());
       j.begin_object("controller_own_view");
-      j.kv("what", "HDRAC_TIMING of the measured ticks: compute_ns (the core tick) and latency_ns (state arrival in the daemon -> after its command and status publishes)");
+      j.kv("what", "HDRAC_TIMING of the measured ticks: compute_ns (the core tick) and latency_ns (state arrival in the daemon -> its command published; the status and timing are sent after it)");
       write_us(j, "compute", tc);
       write_us(j, "arrival_to_publish", tl);
       j.end_object();
     }
     j.begin_object("controller_overhead_us")
         .kv("p50", (sc2.p50 - sr.p50) / 1e3)
-        .kv("what", "controller p50 - raw p50: decode, validation, the tick, encode of command and status, the status publish")
+        .kv("what", "controller p50 - raw p50: the LCM dispatch, decode, validation, the tick, the command encode and publish")
         .end_object();
     j.begin_object("controller_steady_state_allocations");
     if (alloc_ok) {

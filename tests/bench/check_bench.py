@@ -44,7 +44,7 @@ def main():
     machine = d.get("machine", {})
     need(machine.get("cpu_model") and machine.get("kernel") and machine.get("online_cpus"),
          "machine: cpu_model, kernel and online_cpus")
-    for s in ("controller_tick", "round_trip", "lockstep", "jitter"):
+    for s in ("controller_tick", "round_trip", "lockstep", "jitter", "scaling"):
         sec = d.get(s)
         if need(isinstance(sec, dict), f"section {s} present"):
             need(sec.get("ok") is True, f"section {s} ran (ok: true){': ' + sec.get('error', '') if sec.get('error') else ''}")
@@ -68,6 +68,13 @@ def main():
             need(all(k in (c.get(side) or {}) for k in ("p50_us", "p99_us", "max_us")),
                  f"controller_tick {c.get('scheme')}/{c.get('variant')}/{c.get('task')}: {side} p50/p99/max")
         need("ratio_hdrac_over_peer" in c, "controller_tick: ratio per case")
+
+    pairs = get(("scaling", "pairs")) or []
+    need([p.get("n") for p in pairs] == [1, 2, 4, 8], "scaling: N = 1, 2, 4, 8")
+    for p in pairs:
+        need(len(p.get("per_pair") or []) == p.get("n") and all(q.get("ticks_reported", 0) > 0 for q in p["per_pair"]),
+             f"scaling N = {p.get('n')}: every pair reported its ticks")
+        need("missed_periods_total" in p and "cyclictest_beside" in p, f"scaling N = {p.get('n')}: missed periods, cyclictest")
 
     zero = [
         (("controller_tick", "allocations", "hdrac_core_tick"), "core tick"),
