@@ -4,7 +4,8 @@
 // Threads and who owns what:
 //   main     lcm_handle() dispatches on_message(), which only copies the message into the preallocated ring
 //            (RecordRing) or, when it does not fit, counts it as dropped (Shared::dropped_*). LCM's own
-//            queue for the subscription is raised from its default of 30 messages (--lcm-queue).
+//            queue for the subscription is raised from its default of 30 messages (--lcm-queue). It takes
+//            everything waiting, then naps 1 ms: at most about one wake-up a millisecond.
 //   LCM's    receive thread (udpm), started on the first subscribe: socket -> LCM's queue. It inherits the
 //            main thread's SCHED_FIFO priority.
 //   writer   ring -> lcm_eventlog_write_event(), per-channel counts and seq accounting (ChannelStats),
@@ -95,6 +96,8 @@ std::string settings_json(const Settings& s) {
 // State the LCM handler (main thread) and the writer share; the rest of each side is its own.
 // The writer's nap between passes over the ring, and the ring fill at which the handler wakes it early.
 constexpr int kWriterNapMs = 10;
+// The main thread's nap after dispatching what LCM holds.
+constexpr int kBatchMs = 1;
 constexpr size_t kWakeBytes = 1 << 20;
 
 struct Shared {
@@ -448,9 +451,18 @@ int main(int argc, char** argv) {
                  rt.locked ? "memory locked" : "memory not locked");
   const int64_t t0 = mono_ns();
 
-  while (!common::stop_requested()) {  // dispatch until a signal (its self-pipe wakes the poll)
+  // Dispatch until a signal (its self-pipe wakes the polls): everything waiting, then a nap of kBatchMs, so
+  // that this SCHED_FIFO thread wakes at most about once a millisecond however many messages come (it woke
+  // once per message, preempting the daemons of a lockstep run each time). What arrives meanwhile waits in
+  // LCM's queue (--lcm-queue).
+  while (!common::stop_requested()) {
     pollfd fds[2] = {{lcm_get_fileno(lcm), POLLIN, 0}, {common::stop_fd(), POLLIN, 0}};
-    if (poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) lcm_handle_timeout(lcm, 0);
+    if (poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) {
+      while (lcm_handle_timeout(lcm, 0) > 0 && !common::stop_requested()) {
+      }
+      pollfd nap{common::stop_fd(), POLLIN, 0};
+      poll(&nap, 1, kBatchMs);
+    }
   }
   // What LCM already holds, and whatever is still arriving (up to 0.5 s, until 10 ms pass without one).
   const int64_t drain_end = mono_ns() + 500'000'000;
