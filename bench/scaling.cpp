@@ -126,7 +126,17 @@ void section_scaling(const Options& o, Json& j) {
           if (poll(&p, 1, 5) > 0) lcm_handle(lcm);
         }
       };
-      serve_until(mono_ns() + int64_t((warm + 0.3) * 1e9));
+      // until every pair has answered (8 pairs take a while to start on two cores; 10 s at most), then warm up
+      const int64_t started_by = mono_ns() + 10'000'000'000;
+      const auto all_up = [&] {
+        for (const PairTiming& p : col.pairs)
+          if (p.ticks == 0) return false;
+        return true;
+      };
+      while (!all_up() && mono_ns() < started_by) serve_until(mono_ns() + 50'000'000);
+      j.begin_object();
+      j.kv("n", n).kv("all_pairs_answering_before_window", all_up());
+      serve_until(mono_ns() + int64_t(warm * 1e9));
       // cyclictest for the window, beside the pairs (started here, read when it ends)
       const std::string hist = o.work_dir + "/scaling-cyclictest-" + std::to_string(n) + ".hist";
       Child cy = spawn("cyclictest",
@@ -150,8 +160,6 @@ void section_scaling(const Options& o, Json& j) {
       lcm_destroy(lcm);
       lcm = nullptr;
 
-      j.begin_object();
-      j.kv("n", n);
       std::vector<int64_t> all;
       int64_t missed = 0, reported = 0, worst_missed = 0;
       double worst_p99 = 0;

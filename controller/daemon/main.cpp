@@ -168,7 +168,9 @@ struct Daemon {
     // status says why, and the plant, without a command, holds (lockstep) or brakes (real time).
     bool finite = true;
     for (double t : cmd.torque) finite = finite && std::isfinite(t);
-    // the command first: everything else of the tick (status, configuration, timing) is after it
+    // A changed configuration (the first state's captures, a new target) goes out before the command computed
+    // under it, so that a replay applies it to that command; on every other tick the command is first.
+    if (node().take_config_changed()) publish_config(st.utime);
     if (finite) bus.publish(ch_command, cmd);
     const int64_t t_sent = mono_ns();
     node().fill_status(status);
@@ -176,7 +178,6 @@ struct Daemon {
       ++commands_withheld;
       status.faults |= hdrac::controller_status_t::FAULT_CORE_ERROR;
     }
-    if (node().take_config_changed()) publish_config(st.utime);
     // lockstep keeps wall-clock figures off HDRAC_STATUS (they go to HDRAC_TIMING) so that it replays
     // byte for byte
     status.compute_ns = gate.config().lockstep ? 0 : t1 - t0;
