@@ -109,6 +109,7 @@ void Bus::subscribe(const std::string& name, MessageQueue& q, int lcm_queue_capa
   const std::string ch = regex_escape(channel(name));
   lcm_subscription_t* s = lcm_subscribe(lcm_, ch.c_str(), on_packet, &q);
   if (!s) throw BusError("cannot subscribe to " + channel(name));
+  subscribed_.push_back(channel(name));
   lcm_subscription_set_queue_capacity(s, lcm_queue_capacity > 0 ? lcm_queue_capacity : q.depth());
 }
 
@@ -141,7 +142,42 @@ int Bus::handle_until(int64_t deadline_mono_ns, int max_batch) {
   }
 }
 
-bool Bus::drop_own_packets() {
+namespace {
+// A classic BPF program with symbolic jump targets, resolved at the end.
+struct Bpf {
+  struct Ins {
+    sock_filter f;
+    int jt = -1, jf = -1;  // label numbers of a conditional jump, -1: the next instruction
+  };
+  std::vector<Ins> code;
+  std::vector<int> at;  // label -> instruction index
+  int label() {
+    at.push_back(-1);
+    return int(at.size()) - 1;
+  }
+  void place(int l) { at[size_t(l)] = int(code.size()); }
+  void stmt(uint16_t op, uint32_t k) { code.push_back({BPF_STMT(op, k)}); }
+  void jeq(uint32_t k, int jt, int jf) { code.push_back({BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, k, 0, 0), jt, jf}); }
+  // false when a jump is out of reach (255 instructions)
+  bool resolve(std::vector<sock_filter>& out) {
+    out.clear();
+    for (size_t pc = 0; pc < code.size(); ++pc) {
+      sock_filter f = code[pc].f;
+      for (int which = 0; which < 2; ++which) {
+        const int l = which ? code[pc].jf : code[pc].jt;
+        if (l < 0) continue;
+        const int off = at[size_t(l)] - int(pc) - 1;
+        if (off < 0 || off > 255) return false;
+        (which ? f.jf : f.jt) = uint8_t(off);
+      }
+      out.push_back(f);
+    }
+    return true;
+  }
+};
+}  // namespace
+
+bool Bus::filter_received() {
   // udpm://group:port?options
   if (url_.rfind("udpm://", 0) != 0) return false;
   const size_t colon = url_.find(':', 7), q = url_.find('?');
@@ -171,18 +207,62 @@ bool Bus::drop_own_packets() {
   // a datagram that loops back from an unbound send socket carries the source 0.0.0.0 (seen on lo): no
   // other host can send that either
   local.push_back(0);
-  // The filter sees the datagram from its UDP header: drop when the source port is ours and the source
-  // address (the IP header, SKF_NET_OFF) one of this host's or 0.0.0.0.
+  // The program sees the datagram from its UDP header (offset 0; the LCM packet at 8), the IP header at
+  // SKF_NET_OFF. 1: drop when the source port is ours and the source address one of this host's. 2: an LCM
+  // short message ("LC02", sequence number, channel NUL-terminated, payload) passes only when its channel is
+  // one of subscribed_, byte for byte with the NUL; everything else (fragments "LC03", anything LCM itself
+  // would discard) passes to LCM as before.
+  Bpf b;
+  const int ip = b.label(), chan = b.label(), accept = b.label(), drop = b.label();
+  b.stmt(BPF_LD | BPF_H | BPF_ABS, 0);
+  b.jeq(uint32_t(send_port), ip, chan);
+  b.place(ip);
+  b.stmt(BPF_LD | BPF_W | BPF_ABS, uint32_t(SKF_NET_OFF + 12));
+  for (uint32_t a : local) b.jeq(a, drop, -1);
+  b.place(chan);
+  if (!subscribed_.empty()) {
+    int next = b.label();
+    b.stmt(BPF_LD | BPF_W | BPF_ABS, 8);
+    b.jeq(0x4c433032u, next, accept);  // "LC02"
+    for (const std::string& name : subscribed_) {
+      b.place(next);
+      next = b.label();
+      const std::string bytes = name + '\0';
+      size_t m = 0;
+      for (; m + 4 <= bytes.size(); m += 4) {
+        b.stmt(BPF_LD | BPF_W | BPF_ABS, uint32_t(16 + m));
+        b.jeq(uint32_t(uint8_t(bytes[m])) << 24 | uint32_t(uint8_t(bytes[m + 1])) << 16 |
+                  uint32_t(uint8_t(bytes[m + 2])) << 8 | uint32_t(uint8_t(bytes[m + 3])),
+              -1, next);
+      }
+      if (m + 2 <= bytes.size()) {
+        b.stmt(BPF_LD | BPF_H | BPF_ABS, uint32_t(16 + m));
+        b.jeq(uint32_t(uint8_t(bytes[m])) << 8 | uint32_t(uint8_t(bytes[m + 1])), -1, next);
+        m += 2;
+      }
+      if (m < bytes.size()) {
+        b.stmt(BPF_LD | BPF_B | BPF_ABS, uint32_t(16 + m));
+        b.jeq(uint32_t(uint8_t(bytes[m])), -1, next);
+      }
+      b.stmt(BPF_JMP | BPF_JA, 0);
+      b.code.back().f.k = 0;
+      b.code.back().jt = -2;  // patched below: an unconditional jump to accept
+    }
+    b.place(next);
+    b.stmt(BPF_RET | BPF_K, 0);  // a short message on another channel
+  }
+  b.place(accept);
+  b.stmt(BPF_RET | BPF_K, 0xFFFFFFFFu);
+  b.place(drop);
+  b.stmt(BPF_RET | BPF_K, 0);
   std::vector<sock_filter> f;
-  const uint8_t k = uint8_t(local.size());
-  f.push_back(BPF_STMT(BPF_LD | BPF_H | BPF_ABS, 0));
-  f.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, uint32_t(send_port), 0, uint8_t(k + 1)));
-  f.push_back(BPF_STMT(BPF_LD | BPF_W | BPF_ABS, uint32_t(SKF_NET_OFF + 12)));
-  for (uint8_t i = 0; i < k; ++i) f.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, local[i], uint8_t(k - i), 0));
-  f.push_back(BPF_STMT(BPF_RET | BPF_K, 0xFFFFFFFFu));  // accept
-  f.push_back(BPF_STMT(BPF_RET | BPF_K, 0));            // drop
-  // the port test's false branch and the last address test's false branch both land on "accept"
-  f[1].jf = uint8_t(k + 1);
+  // unconditional jumps carry their offset in k
+  for (size_t pc = 0; pc < b.code.size(); ++pc)
+    if (b.code[pc].jt == -2) {
+      b.code[pc].jt = -1;
+      b.code[pc].f.k = uint32_t(b.at[size_t(accept)] - int(pc) - 1);
+    }
+  if (!b.resolve(f)) return false;
   sock_fprog prog{uint16_t(f.size()), f.data()};
   return setsockopt(recv_fd, SOL_SOCKET, SO_ATTACH_FILTER, &prog, sizeof prog) == 0;
 }

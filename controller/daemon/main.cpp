@@ -323,8 +323,8 @@ int main(int argc, char** argv) {
     }
     Daemon d(bus, node, replay, g);
     d.publish_config(g.lockstep ? 0 : wall_utime());
-    // its own command, status, timing and configuration no longer wake its receive thread (best effort)
-    if (!replay) bus.drop_own_packets();
+    // its own packets and other channels than its subscriptions no longer wake its receive thread (best effort)
+    if (!replay) bus.filter_received();
     return g.lockstep ? d.run_lockstep() : d.run_realtime();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());

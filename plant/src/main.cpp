@@ -143,7 +143,7 @@ int Daemon::run_lockstep() {
   int64_t next_config_utime = 1000000;  // HDRAC_CONFIG once a simulated second
   const int64_t max_k = duration > 0 ? std::llround(duration / plant->period()) : -1;
   publish_config(0);
-  bus->drop_own_packets();  // its own states and status no longer wake its receive thread (best effort)
+  bus->filter_received();  // only the controller's commands wake its receive thread now (best effort)
   publish_state(0, 0);
   int32_t next_flags = 0;
   int resends_here = 0;
@@ -211,7 +211,7 @@ int Daemon::run_realtime() {
   common::RateLoop loop(period_ns);
   const int stale = scenario.plant.stale_periods;
   publish_config(common::wall_utime());
-  bus->drop_own_packets();
+  bus->filter_received();
   int64_t next_config = mono_ns() + common::kNsPerSec;
   const int64_t t_end = duration > 0 ? mono_ns() + std::llround(duration * 1e9) : INT64_MAX;
   robot::Vec6 tau = robot::Vec6::Zero();

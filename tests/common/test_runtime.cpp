@@ -551,18 +551,21 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 }
 END_TEST
 
-// drop_own_packets: after it, a bus no longer receives what it sends itself, and still receives every
-// other sender's packets, also those of another bus in the same process; that other bus, which did not ask,
-// still receives everything, its own packets included.
-START_TEST(bus_drop_own_packets) {
+// filter_received: after it, a bus no longer receives what it sends itself, nor messages on channels it does
+// not subscribe to (which LCM would have read and discarded); it still receives every other sender's
+// messages on its channels, also those of another bus in the same process, fragmented ones included. That
+// other bus, which did not ask, still receives everything, its own packets included.
+START_TEST(bus_filter_received) {
   const char* url = getenv("HDRAC_TEST_LCM_URL");
   ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
   Bus b(url, "");
-  MessageQueue qb(64, 256);
+  MessageQueue qb(64, 8192), qb_other(64, 256);
   b.subscribe("HDRAC_COMMAND", qb);
+  b.subscribe("HDRAC_COMMANDX", qb_other);  // a longer name with the same start
   Bus a(url, "");
-  MessageQueue qa(64, 256);
+  MessageQueue qa(64, 8192), qa_state(64, 256);
   a.subscribe("HDRAC_COMMAND", qa);
+  a.subscribe("HDRAC_STATE", qa_state);
   hdrac::joint_torque_t m;
   prepare(m, 6);
   const std::string ch = a.channel("HDRAC_COMMAND");
@@ -581,12 +584,18 @@ START_TEST(bus_drop_own_packets) {
   };
   serve(1, 1);
   ck_assert_int_eq(qa.received(), 1);  // its own, before the filter
-  ck_assert(a.drop_own_packets());
+  ck_assert(a.filter_received());
   for (int i = 0; i < 5; ++i) ck_assert(a.publish(ch, m));
   for (int i = 0; i < 5; ++i) ck_assert(b.publish(ch, m));
-  serve(6, 11);
-  ck_assert_int_eq(qa.received(), 1 + 5);  // b's five, none of its own
-  ck_assert_int_eq(qb.received(), 1 + 5 + 5);
+  for (int i = 0; i < 3; ++i) ck_assert(b.publish(b.channel("HDRAC_COMMANDX"), m));  // not a's
+  for (int i = 0; i < 2; ++i) ck_assert(b.publish(b.channel("HDRAC_STATE"), m));     // a's second channel
+  std::vector<uint8_t> big(4000, 7);  // fragmented by LCM: passes as fragments
+  ck_assert(b.publish_raw(ch, big.data(), int(big.size())));
+  serve(1 + 5 + 1, 1 + 5 + 5 + 1);
+  ck_assert_int_eq(qa.received(), 1 + 5 + 1);  // b's five and the large one, none of its own
+  ck_assert_int_eq(qa_state.received(), 2);
+  ck_assert_int_eq(qb.received(), 1 + 5 + 5 + 1);
+  ck_assert_int_eq(qb_other.received(), 3);
 }
 END_TEST
 
@@ -609,7 +618,7 @@ int main() {
   srunner_add_suite(sr, make("queue", {queue_bounds_and_counts}));
   srunner_add_suite(sr, make("codec", {codec_rejects_hostile_packets}));
   srunner_add_suite(sr, make("shutdown", {sigterm_interrupts_the_loop}));
-  srunner_add_suite(sr, make("bus", {bus_round_trip_prefix_and_bad_packets, bus_drop_own_packets}));
+  srunner_add_suite(sr, make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received}));
   srunner_run_all(sr, CK_NORMAL);
   const int failed = srunner_ntests_failed(sr);
   srunner_free(sr);

@@ -118,18 +118,22 @@ class Bus {
 
   int64_t publish_errors() const { return publish_errors_; }  // reported in HDRAC_STATUS and HDRAC_PLANT_STATUS
 
-  // Multicast loopback hands every packet to every member of the group on this host, the sender included:
-  // LCM's receive thread wakes, reads and discards each packet this process sends (three per controller
-  // tick). This attaches a socket filter to this bus's LCM receive socket that drops, in the kernel, the
-  // packets whose source is this bus's own send socket (its UDP port and one of this host's addresses);
-  // every other sender's packets pass as before. Call after the first publish (the kernel picks the send
-  // port then). False, with nothing changed, where the sockets are not found unambiguously (not udpm, two
-  // buses created in between) or the filter is refused. Setup only: it allocates.
-  bool drop_own_packets();
+  // Multicast loopback hands every packet to every member of the group on this host, the sender included,
+  // and LCM's receive thread wakes for each packet on the group, whatever its channel: it read and discarded
+  // the controller's own command, status and timing every tick, and the plant's controller status and
+  // timing. This attaches a socket filter to this bus's LCM receive socket that drops in the kernel (1) the
+  // packets whose source is this bus's own send socket (its UDP port and one of this host's addresses) and
+  // (2) the unfragmented LCM messages on channels that no subscription of this bus names (fragmented ones,
+  // larger than about 1.4 kB, all pass, as does anything that is not LCM's short format). Call after the
+  // first publish (the kernel picks the send port then) and after the last subscribe. False, with nothing
+  // changed, where the sockets are not found unambiguously (not udpm, two buses created in between) or the
+  // filter is refused. Setup only: it allocates.
+  bool filter_received();
 
  private:
   std::string url_, prefix_;
-  std::vector<int> sockets_before_;  // socket descriptors open before lcm_create (drop_own_packets)
+  std::vector<int> sockets_before_;  // socket descriptors open before lcm_create (filter_received)
+  std::vector<std::string> subscribed_;  // full channel names (filter_received)
   lcm_t* lcm_ = nullptr;
   std::vector<uint8_t> tx_;
   int64_t publish_errors_ = 0;
