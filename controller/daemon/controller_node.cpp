@@ -3,6 +3,8 @@
 #include <type_traits>
 #include <variant>
 
+#include <hdrac/control/law.hpp>
+
 namespace hdrac::controller {
 
 ControllerNode::ControllerNode(Scenario s) : scenario_(std::move(s)) {
@@ -36,13 +38,22 @@ bool ControllerNode::take_config_changed() {
 
 void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd,
                           hdrac::controller_status_t& status) {
-  if (core6_) tick(*core6_, st, cmd, status);
-  else tick(*core7_, st, cmd, status);
+  tick(st, cmd);
+  fill_status(status);
+}
+
+void ControllerNode::tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd) {
+  if (core6_) tick(*core6_, st, cmd);
+  else tick(*core7_, st, cmd);
+}
+
+void ControllerNode::fill_status(hdrac::controller_status_t& status) {
+  if (core6_) fill_status(*core6_, status);
+  else fill_status(*core7_, status);
 }
 
 template <int N>
-void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd,
-                          hdrac::controller_status_t& status) {
+void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd) {
   control::InputN<N>& in_ = core.in;
   const control::OutputN<N>& out_ = core.out;
   in_.q = Eigen::Map<const robot::VecOf<N>>(st.position.data());
@@ -84,10 +95,20 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
   cmd.torque.resize(N);  // capacity reserved by the caller: no allocation
   for (int i = 0; i < N; ++i) cmd.torque[size_t(i)] = out_.tau[i];
   cmd.flags = last_status_ == control::Status::Ok ? 0 : hdrac::joint_torque_t::FLAG_HOLD;
+  utime_ = st.utime;
+  seq_ = st.seq;
+}
 
-  const control::DiagnosticsN<N>& d = out_.diag;
-  status.utime = st.utime;
-  status.state_seq = st.seq;
+template <int N>
+void ControllerNode::fill_status(Core<N>& core, hdrac::controller_status_t& status) {
+  const control::OutputN<N>& out_ = core.out;
+  control::DiagnosticsN<N>& d = core.out.diag;
+  if constexpr (N == 6) {
+    if (control::singular_values_deferred(core.ctl.config()) && last_status_ != control::Status::BadInput)
+      control::deferred_singular_values(core.ctl.model(), core.in.q, d.singular_values);
+  }
+  status.utime = utime_;
+  status.state_seq = seq_;
   for (int i = 0; i < 3; ++i) {
     status.ee_position[i] = d.ee_position[i];
     status.wrist_center[i] = d.wrist_center[i];

@@ -29,6 +29,11 @@ class ControllerNode {
   // compute_ns, overruns and the counters are the caller's). On the first state it captures the hold posture
   // of joints 4..6 (wrist-centre position task) and, without a configured target, the current pose as the target; config_changed() then says so.
   void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd, hdrac::controller_status_t& status);
+  // The same in two steps, so that the command can be sent before the status is built: tick fills `cmd`;
+  // fill_status then fills `status` from that tick (and computes what the core defers off the command's path:
+  // law.hpp, deferred_singular_values). tick(st, cmd, status) is the two calls in a row.
+  void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd);
+  void fill_status(hdrac::controller_status_t& status);
 
   // A target from HDRAC_TARGET that the gate admitted: replaces the target from the next tick on and
   // changes the configuration.
@@ -41,6 +46,7 @@ class ControllerNode {
   // True once after a tick or target that changed the effective configuration.
   bool take_config_changed();
 
+  control::Status last_status() const { return last_status_; }
   int64_t ticks() const { return ticks_; }
   // The robot's joint count (6 or 7, from its URDF): the size of every joint-indexed field on the wire.
   int num_joints() const { return core6_ ? 6 : 7; }
@@ -54,12 +60,14 @@ class ControllerNode {
     control::OutputN<N> out;
   };
   template <int N>
-  void tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd,
-            hdrac::controller_status_t& status);
+  void tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd);
+  template <int N>
+  void fill_status(Core<N>& core, hdrac::controller_status_t& status);
   Scenario scenario_;
   std::unique_ptr<Core<6>> core6_;  // exactly one of the two
   std::unique_ptr<Core<7>> core7_;
   control::Status last_status_ = control::Status::Ok;
+  int64_t utime_ = 0, seq_ = 0;  // of the state of the last tick
   bool have_state_ = false;
   bool config_changed_ = false;
   std::string config_json_;

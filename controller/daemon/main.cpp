@@ -170,16 +170,19 @@ struct Daemon {
 
   void answer(const hdrac::joint_state_t& st, int64_t recv_mono) {
     const int64_t t0 = mono_ns();
-    node().tick(st, cmd, status);
+    node().tick(st, cmd);
     const int64_t t1 = mono_ns();
-    if (node().take_config_changed()) publish_config(st.utime);
     // The last check before sending (as libfranka's checkFinite): a non-finite torque is never sent; the
     // status says why, and the plant, without a command, holds (lockstep) or brakes (real time).
     bool finite = true;
     for (double t : cmd.torque) finite = finite && std::isfinite(t);
-    if (finite) {
-      bus.publish(ch_command, cmd);
-    } else {
+    // A changed configuration (the first state's captures, a new target) goes out before the command computed
+    // under it, so that a replay applies it to that command; on every other tick the command is first.
+    if (node().take_config_changed()) publish_config(st.utime);
+    if (finite) bus.publish(ch_command, cmd);
+    const int64_t t_sent = mono_ns();
+    node().fill_status(status);
+    if (!finite) {
       ++commands_withheld;
       status.faults |= hdrac::controller_status_t::FAULT_CORE_ERROR;
     }
@@ -192,7 +195,7 @@ struct Daemon {
     timing.state_seq = st.seq;
     timing.compute_ns = t1 - t0;
     timing.lateness_ns = lateness_ns;
-    timing.latency_ns = mono_ns() - recv_mono;
+    timing.latency_ns = t_sent - recv_mono;
     timing.overruns = overruns;
     bus.publish(ch_timing, timing);
   }
@@ -211,7 +214,9 @@ struct Daemon {
   int run_lockstep() {
     while (!stop_requested()) {
       const int64_t now = mono_ns();
-      bus.handle_until(std::max(gate.watchdog_deadline_ns(), now + 1'000'000), free_slots());
+      // one packet at a time: the state is answered as soon as it is in, without a second poll for more
+      // (anything else waiting is served on the next turn, at once)
+      bus.handle_until(std::max(gate.watchdog_deadline_ns(), now + 1'000'000), 1);
       if (stop_requested()) break;
       if (replay) drain_configs();
       drain_targets();
@@ -326,6 +331,8 @@ int main(int argc, char** argv) {
     }
     Daemon d(bus, node, replay, g);
     d.publish_config(g.lockstep ? 0 : wall_utime());
+    // its own packets and other channels than its subscriptions no longer wake its receive thread (best effort)
+    if (!replay) bus.filter_received();
     return g.lockstep ? d.run_lockstep() : d.run_realtime();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());

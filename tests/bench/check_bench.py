@@ -44,7 +44,7 @@ def main():
     machine = d.get("machine", {})
     need(machine.get("cpu_model") and machine.get("kernel") and machine.get("online_cpus"),
          "machine: cpu_model, kernel and online_cpus")
-    for s in ("controller_tick", "round_trip", "lockstep", "jitter"):
+    for s in ("controller_tick", "round_trip", "lockstep", "jitter", "scaling"):
         sec = d.get(s)
         if need(isinstance(sec, dict), f"section {s} present"):
             need(sec.get("ok") is True, f"section {s} ran (ok: true){': ' + sec.get('error', '') if sec.get('error') else ''}")
@@ -72,6 +72,14 @@ def main():
     need(len(arm.get("cases") or []) == 16, "controller_tick.arm_7dof: 16 cases (4 schemes x 2 forms x 2 tasks)")
     need(all("ratio_hdrac_over_peer" in c for c in arm.get("cases") or []), "controller_tick.arm_7dof: ratio per case")
     need((arm.get("max_rel_torque_diff_vs_peer") or 1.0) < 1e-9, "controller_tick.arm_7dof: torques agree with KDL's")
+
+    pairs = get(("scaling", "pairs")) or []
+    need([p.get("n") for p in pairs] == [1, 2, 4, 8], "scaling: N = 1, 2, 4, 8")
+    for p in pairs:
+        # how many ticks each pair reports is a timing figure (on two cores eight pairs may starve some): not asserted
+        need(len(p.get("per_pair") or []) == p.get("n") and all("ticks_reported" in q for q in p["per_pair"]),
+             f"scaling N = {p.get('n')}: a row per pair")
+        need("missed_periods_total" in p and "cyclictest_beside" in p, f"scaling N = {p.get('n')}: missed periods, cyclictest")
 
     zero = [
         (("controller_tick", "allocations", "hdrac_core_tick"), "core tick"),

@@ -569,6 +569,54 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 }
 END_TEST
 
+// filter_received: after it, a bus no longer receives what it sends itself, nor messages on channels it does
+// not subscribe to (which LCM would have read and discarded); it still receives every other sender's
+// messages on its channels, also those of another bus in the same process, fragmented ones included. That
+// other bus, which did not ask, still receives everything, its own packets included.
+START_TEST(bus_filter_received) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  Bus b(url, "");
+  MessageQueue qb(64, 8192), qb_other(64, 256);
+  b.subscribe("HDRAC_COMMAND", qb);
+  b.subscribe("HDRAC_COMMANDX", qb_other);  // a longer name with the same start
+  Bus a(url, "");
+  MessageQueue qa(64, 8192), qa_state(64, 256);
+  a.subscribe("HDRAC_COMMAND", qa);
+  a.subscribe("HDRAC_STATE", qa_state);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  const std::string ch = a.channel("HDRAC_COMMAND");
+  ck_assert(a.publish(ch, m));  // the send port is chosen here
+  const auto serve = [&](int64_t want_a, int64_t want_b) {
+    const int64_t end = mono_ns() + 1'000'000'000;
+    while (mono_ns() < end && (qa.received() < want_a || qb.received() < want_b)) {
+      a.handle_until(mono_ns() + 5'000'000);
+      b.handle_pending();
+    }
+    const int64_t settle = mono_ns() + 50'000'000;  // and nothing more arrives
+    while (mono_ns() < settle) {
+      a.handle_until(settle);
+      b.handle_pending();
+    }
+  };
+  serve(1, 1);
+  ck_assert_int_eq(qa.received(), 1);  // its own, before the filter
+  ck_assert(a.filter_received());
+  for (int i = 0; i < 5; ++i) ck_assert(a.publish(ch, m));
+  for (int i = 0; i < 5; ++i) ck_assert(b.publish(ch, m));
+  for (int i = 0; i < 3; ++i) ck_assert(b.publish(b.channel("HDRAC_COMMANDX"), m));  // not a's
+  for (int i = 0; i < 2; ++i) ck_assert(b.publish(b.channel("HDRAC_STATE"), m));     // a's second channel
+  std::vector<uint8_t> big(4000, 7);  // fragmented by LCM: passes as fragments
+  ck_assert(b.publish_raw(ch, big.data(), int(big.size())));
+  serve(1 + 5 + 1, 1 + 5 + 5 + 1);
+  ck_assert_int_eq(qa.received(), 1 + 5 + 1);  // b's five and the large one, none of its own
+  ck_assert_int_eq(qa_state.received(), 2);
+  ck_assert_int_eq(qb.received(), 1 + 5 + 5 + 1);
+  ck_assert_int_eq(qb_other.received(), 3);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -587,6 +635,6 @@ int main() {
   make("queue", {queue_bounds_and_counts});
   make("codec", {codec_rejects_hostile_packets});
   make("shutdown", {sigterm_interrupts_the_loop});
-  make("bus", {bus_round_trip_prefix_and_bad_packets});
+  make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received});
   return hdrac_check_main();
 }

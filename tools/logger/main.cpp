@@ -4,11 +4,13 @@
 // Threads and who owns what:
 //   main     lcm_handle() dispatches on_message(), which only copies the message into the preallocated ring
 //            (RecordRing) or, when it does not fit, counts it as dropped (Shared::dropped_*). LCM's own
-//            queue for the subscription is raised from its default of 30 messages (--lcm-queue).
+//            queue for the subscription is raised from its default of 30 messages (--lcm-queue). It takes
+//            everything waiting, then naps 1 ms: at most about one wake-up a millisecond.
 //   LCM's    receive thread (udpm), started on the first subscribe: socket -> LCM's queue. It inherits the
 //            main thread's SCHED_FIFO priority.
 //   writer   ring -> lcm_eventlog_write_event(), per-channel counts and seq accounting (ChannelStats),
 //            throttled warnings, the kernel's drop count on our socket once a second. All disk I/O is here.
+//            It passes over the ring every 10 ms (woken earlier only when 1 MiB waits), not per message.
 // On SIGINT/SIGTERM the main thread dispatches what LCM still holds, the writer empties the ring and
 // flushes, the summary goes to stderr (and --stats-json), and the exit status is 0 (1 if a write failed).
 #include <fcntl.h>
@@ -93,6 +95,12 @@ std::string settings_json(const Settings& s) {
 }
 
 // State the LCM handler (main thread) and the writer share; the rest of each side is its own.
+// The writer's nap between passes over the ring, and the ring fill at which the handler wakes it early.
+constexpr int kWriterNapMs = 10;
+// The main thread's nap after dispatching what LCM holds.
+constexpr int kBatchMs = 1;
+constexpr size_t kWakeBytes = 1 << 20;
+
 struct Shared {
   explicit Shared(size_t ring_bytes) : ring(ring_bytes) {}
   RecordRing ring;
@@ -125,8 +133,11 @@ void on_message(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
     const int k = logger::seq_channel_index(channel, len);
     sh->dropped_by[size_t(k < 0 ? kOther : k)].fetch_add(1, std::memory_order_relaxed);
   }
+  // The writer wakes itself every kWriterNapMs; woken here only when the ring fills up faster than that
+  // empties it. A wake-up per message was a third SCHED_FIFO thread switch per message, each preempting the
+  // daemons on a small machine.
   std::atomic_thread_fence(std::memory_order_seq_cst);
-  if (sh->writer_sleeping.load()) {
+  if (sh->writer_sleeping.load() && sh->ring.used() >= kWakeBytes) {
     const uint64_t one = 1;
     ssize_t r = write(sh->wake_fd, &one, sizeof one);
     (void)r;
@@ -196,7 +207,7 @@ class Writer {
       std::atomic_thread_fence(std::memory_order_seq_cst);  // pairs with the handler's: one of us sees the other
       if (sh_.ring.empty() && !sh_.done.load()) {
         pollfd p{sh_.wake_fd, POLLIN, 0};
-        if (poll(&p, 1, 100) > 0) {
+        if (poll(&p, 1, kWriterNapMs) > 0) {
           uint64_t v;
           ssize_t n = read(sh_.wake_fd, &v, sizeof v);
           (void)n;
@@ -441,9 +452,18 @@ int main(int argc, char** argv) {
                  rt.locked ? "memory locked" : "memory not locked");
   const int64_t t0 = mono_ns();
 
-  while (!common::stop_requested()) {  // dispatch until a signal (its self-pipe wakes the poll)
+  // Dispatch until a signal (its self-pipe wakes the polls): everything waiting, then a nap of kBatchMs, so
+  // that this SCHED_FIFO thread wakes at most about once a millisecond however many messages come (it woke
+  // once per message, preempting the daemons of a lockstep run each time). What arrives meanwhile waits in
+  // LCM's queue (--lcm-queue).
+  while (!common::stop_requested()) {
     pollfd fds[2] = {{lcm_get_fileno(lcm), POLLIN, 0}, {common::stop_fd(), POLLIN, 0}};
-    if (poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) lcm_handle_timeout(lcm, 0);
+    if (poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) {
+      while (lcm_handle_timeout(lcm, 0) > 0 && !common::stop_requested()) {
+      }
+      pollfd nap{common::stop_fd(), POLLIN, 0};
+      poll(&nap, 1, kBatchMs);
+    }
   }
   // What LCM already holds, and whatever is still arriving (up to 0.5 s, until 10 ms pass without one).
   const int64_t drain_end = mono_ns() + 500'000'000;

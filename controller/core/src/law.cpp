@@ -2,6 +2,7 @@
 #include <hdrac/control/dddlsm.hpp>
 #include <hdrac/control/law.hpp>
 #include <hdrac/control/orientation.hpp>
+#include <hdrac/control/singular.hpp>
 
 #include "svd_law.hpp"
 
@@ -38,6 +39,9 @@ LawResult dd_settings(const ControllerConfig& c, const robot::Singularity& sg, b
   r.singular = c.scheme == Scheme::RAC && !(r.sigma_min >= kRacSingularTolerance);
   return r;
 }
+
+// the schemes whose scale mode bounds the approach to the singularity (Controller::step)
+bool has_rate_brake(Scheme s) { return s == Scheme::HDRAC || s == Scheme::DRRAC; }
 
 }  // namespace
 
@@ -85,12 +89,19 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
       eps.tail<3>() = e;
       d.orientation_error = theta;
     }
-    const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    copy_singular_values(svd.singularValues().data(), 6, d.singular_values);
-    if (parts) {
-      parts->sigma_n = svd.singularValues()[5];
-      parts->u_n = svd.matrixU().col(5);
-      parts->v_n = svd.matrixV().col(5);
+    Eigen::JacobiSVD<Mat6> svd;  // svd and dlsm only
+    if (!dd) {
+      svd.compute(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      copy_singular_values(svd.singularValues().data(), 6, d.singular_values);
+      if (parts) {
+        parts->sigma_n = svd.singularValues()[5];
+        parts->u_n = svd.matrixU().col(5);
+        parts->v_n = svd.matrixV().col(5);
+      }
+    } else if (parts && has_rate_brake(c.scheme)) {
+      // dddlsm: the status's singular values are deferred (deferred_singular_values); the bound's direction
+      // from an eigen-solve of J^T J with Table I's |det J| = |M N S5|
+      smallest_singular_6x6(J, std::fabs(sg.M * sg.N * sg.S5), parts->sigma_n, parts->u_n, parts->v_n);
     }
     const SvdLaw<6> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, true);
@@ -129,12 +140,26 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     const Vec3 qd3 = in.qd.head<3>();
     const Vec3 v = J * qd3;
     const Vec3 eps = in.target_position - k.wrist_center;
-    const Eigen::JacobiSVD<Mat3> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    copy_singular_values(svd.singularValues().data(), 3, d.singular_values);
-    if (parts) {
-      parts->sigma_n = svd.singularValues()[2];
-      parts->u_n.head<3>() = svd.matrixU().col(2);
-      parts->v_n.head<3>() = svd.matrixV().col(2);
+    Eigen::JacobiSVD<Mat3> svd;  // svd and dlsm only
+    if (!dd) {
+      svd.compute(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      copy_singular_values(svd.singularValues().data(), 3, d.singular_values);
+      if (parts) {
+        parts->sigma_n = svd.singularValues()[2];
+        parts->u_n.head<3>() = svd.matrixU().col(2);
+        parts->v_n.head<3>() = svd.matrixV().col(2);
+      }
+    } else {
+      // dddlsm: closed form, with Table I's |det J| = |M N|
+      Vec3 s, u, w;
+      const bool vectors = parts && has_rate_brake(c.scheme);
+      singular_values_3x3(J, std::fabs(sg.M * sg.N), s, vectors ? &u : nullptr, vectors ? &w : nullptr);
+      copy_singular_values(s.data(), 3, d.singular_values);
+      if (vectors) {
+        parts->sigma_n = s[2];
+        parts->u_n.head<3>() = u;
+        parts->v_n.head<3>() = w;
+      }
     }
     const SvdLaw<3> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, false);
@@ -174,6 +199,19 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
   }
   d.position_error = (in.target_position - d.controlled_point).norm();
   return detail::close_law(status, law, c, in.qd, qdd, parts, d);
+}
+
+bool singular_values_deferred(const ControllerConfig& c) noexcept {
+  return c.variant == Variant::DDDLSM && c.task == Task::Pose;
+}
+
+void deferred_singular_values(const robot::Model& m, const Vec6& q, double (&singular_values)[6]) noexcept {
+  robot::Kinematics k;
+  robot::forward_kinematics(m, q, k);
+  Mat6 J;
+  robot::tool_jacobian(m, k, J);
+  const Eigen::JacobiSVD<Mat6> svd(J);
+  for (int i = 0; i < 6; ++i) singular_values[i] = svd.singularValues()[i];
 }
 
 template <int N>
