@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <hdrac/channels.hpp>
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/controller_timing_t.hpp>
 
@@ -103,7 +104,7 @@ void section_scaling(const Options& o, Json& j) {
       if (!lcm) throw std::runtime_error("cannot open LCM on " + o.lcm_url);
       Collect col;
       col.pairs.resize(size_t(n));
-      lcm_subscription_t* sub = lcm_subscribe(lcm, "P[0-9]+_HDRAC_TIMING", on_timing, &col);
+      lcm_subscription_t* sub = lcm_subscribe(lcm, (std::string("P[0-9]+_") + hdrac::channels::kTiming).c_str(), on_timing, &col);
       lcm_subscription_set_queue_capacity(sub, 50000);
       kids.clear();
       for (int i = 1; i <= n; ++i) {

@@ -99,13 +99,13 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 // The joint count of the log's robot: num_joints of its first HDRAC_COMMAND (6 in a log without one).
 int log_num_joints(const std::string& path, const std::string& ch_cmd) {
   LogFile f(path);
-  while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f.log)) {
-    std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> hold(ev, lcm_eventlog_free_event);
-    if (size_t(ev->channellen) != ch_cmd.size() || std::memcmp(ev->channel, ch_cmd.data(), ch_cmd.size()) != 0)
+  LogFile::Event ev;
+  while (f.next(ev)) {
+    if (size_t(ev.channellen) != ch_cmd.size() || std::memcmp(ev.channel, ch_cmd.data(), ch_cmd.size()) != 0)
       continue;
     common::Received rx;
-    rx.data = static_cast<const uint8_t*>(ev->data);
-    rx.size = ev->datalen;
+    rx.data = ev.data;
+    rx.size = ev.datalen;
     int32_t n = 0;
     if (common::peek_i32(rx, 24, n) && n >= 6 && n <= kMaxJoints) return n;
   }
