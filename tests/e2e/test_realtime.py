@@ -42,19 +42,19 @@ print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['sta
 # exact one above
 check(states <= periods + 1, f"at most {a.rate} states per second for {dur} s, the plant ending the run: {states}")
 check(states >= 0.95 * periods, f"at least 95 % of the {periods:.0f} periods published a state: {states}",
-      bound=bound(0.05 * periods * period_ms, (periods - states) * period_ms, run))
+      bound=bound(0.05 * periods * period_ms, (periods - states) * period_ms, run, cumulative=True))
 # a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (docs/benchmarks.md): 1 % of the
 # periods at 1 kHz; at 4 kHz one such stall costs 12 periods (measured 0.2-1.3 %), so 3 %
 allowed = (0.01 if a.rate <= 1000 else 0.03) * periods
 check(m["overruns"] <= allowed, f"controller overruns at most {1 if a.rate <= 1000 else 3} % of the periods "
-      f"({allowed:.0f}): {m['overruns']}", bound=bound(allowed * period_ms, m["overruns"] * period_ms, run))
+      f"({allowed:.0f}): {m['overruns']}", bound=bound(allowed * period_ms, m["overruns"] * period_ms, run, cumulative=True))
 # when jitter puts two states into one controller period the older one is skipped (the controller uses the
 # newest); the controller's phase lock (controller.phase_lag) keeps its tick 0.3 ms (at most half a period)
 # after the state's arrival, which left 0.1-1.5 % unanswered over 5 runs at 1 kHz (0.2-17 % with
 # free-running loops) and 0.8 % at 4 kHz
 check(m["states_unanswered"] <= 0.03 * states,
       f"at most 3 % of the states unanswered (the controller uses the newest): {m['states_unanswered']}",
-      bound=bound(0.03 * states * period_ms, m["states_unanswered"] * period_ms, run))
+      bound=bound(0.03 * states * period_ms, m["states_unanswered"] * period_ms, run, cumulative=True))
 if a.compare_lockstep:
     ref = f"{d}/example2-hdrac-{a.rate}hz-lockstep.lcmlog"
     check(launch("example2.yaml", ref, "--scheme", "hdrac", "--rate", str(a.rate), "--duration", dur,
@@ -72,5 +72,5 @@ check(rc == 0, f"the real-time log replays bit for bit ({text.strip()[:160]})")
 # (commands whose state a stall of the machine took from the log are not compared)
 compared = out.get("compared", 0)
 check(compared > 0.85 * periods, f"the replay compared more than 85 % of the {periods:.0f} periods: {compared}",
-      bound=bound(0.15 * periods * period_ms, (periods - compared) * period_ms, run))
+      bound=bound(0.15 * periods * period_ms, (periods - compared) * period_ms, run, cumulative=True))
 finish()

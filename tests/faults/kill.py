@@ -68,10 +68,12 @@ def rt_window(events, lead_periods=0):
     return (mono(events[0].utime) - lead_periods * PERIOD_S, mono(events[-1].utime))
 
 
-def periods_bound(a, allowed, value, window):
+def periods_bound(a, allowed, value, window, cumulative=False):
     """In real time, a bound of `allowed` periods (the value in periods too) that a stall of the machine can
-    break; in lockstep none: there a failure is never excused."""
-    return F.bound(allowed * PERIOD_S * 1e3, value * PERIOD_S * 1e3, window) if a.mode == "realtime" else None
+    break (cumulative: periods lost anywhere in the window); in lockstep none: there a failure is never
+    excused."""
+    return (F.bound(allowed * PERIOD_S * 1e3, value * PERIOD_S * 1e3, window, cumulative)
+            if a.mode == "realtime" else None)
 
 
 def split(ev):
@@ -132,7 +134,7 @@ def case_plant(T, a, wd, u, scen, log):
     T.figure("answered_after_restart", f"{len(ans2)}/{len(st2)}")
     resumed = rt_window(st2)
     T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)",
-            bound=periods_bound(a, 0.1 * len(st2), len(st2) - len(ans2), resumed))
+            bound=periods_bound(a, 0.1 * len(st2), len(st2) - len(ans2), resumed, cumulative=True))
     # up to the new plant's last state: the stop takes the plant first, and the controller rightly reports the
     # silence until it is stopped too. A stale-state fault after the resume is 3 periods without a state,
     # which a stall of the machine makes.

@@ -28,24 +28,30 @@ SUMMARY_TAG = "rt-checks "
 RERUN_TAG = "rt-rerun "  # a test that ran a part of itself again says so (the wrapper lists it)
 
 
-class Bound(namedtuple("Bound", "check bound_ms value_ms t0 t1")):
+class Bound(namedtuple("Bound", "check bound_ms value_ms t0 t1 cumulative", defaults=(False,))):
     """A timing bound that a check holds a measurement to: the bound and the value (ms) and the CLOCK_MONOTONIC
-    window (s) over which the value was measured."""
+    window (s) over which the value was measured. A cumulative bound totals time lost over the window
+    (periods missed or unanswered, counted in periods times the period): every stall in the window adds to it,
+    so its evidence is their sum on one CPU, not the longest alone."""
 
     def line(self):
-        return BOUND_TAG + json.dumps({"check": self.check, "bound_ms": round(self.bound_ms, 3),
-                                       "value_ms": round(self.value_ms, 3), "window": [self.t0, self.t1]})
+        d = {"check": self.check, "bound_ms": round(self.bound_ms, 3), "value_ms": round(self.value_ms, 3),
+             "window": [self.t0, self.t1]}
+        if self.cumulative:
+            d["cumulative"] = True
+        return BOUND_TAG + json.dumps(d)
 
     def describe(self):
         return (f"{self.check!r}: bound {self.bound_ms:.3f} ms, measured {self.value_ms:.3f} ms, "
                 f"window {self.t0:.3f}..{self.t1:.3f} s")
 
 
-def bound(bound_ms, value_ms, window):
+def bound(bound_ms, value_ms, window, cumulative=False):
     """The bound of a check (pass as check(..., bound=bound(...))): `window` is (t0, t1) in
-    CLOCK_MONOTONIC seconds (time.monotonic(); mono_of_wall_us converts a log's receive times)."""
+    CLOCK_MONOTONIC seconds (time.monotonic(); mono_of_wall_us converts a log's receive times); cumulative for
+    a total of time lost over the window (Bound)."""
     t0, t1 = window
-    return Bound("", float(bound_ms), float(value_ms), float(min(t0, t1)), float(max(t0, t1)))
+    return Bound("", float(bound_ms), float(value_ms), float(min(t0, t1)), float(max(t0, t1)), bool(cumulative))
 
 
 def mono_of_wall_us(us):
@@ -162,7 +168,8 @@ def parse_output(lines):
             if dest is bounds:
                 try:
                     w = d["window"]
-                    dest.append(Bound(str(d["check"]), float(d["bound_ms"]), float(d["value_ms"]), float(w[0]), float(w[1])))
+                    dest.append(Bound(str(d["check"]), float(d["bound_ms"]), float(d["value_ms"]), float(w[0]), float(w[1]),
+                                      d.get("cumulative") is True))
                 except (KeyError, TypeError, ValueError, IndexError):
                     dest.append(None)
             else:
@@ -175,8 +182,26 @@ def overlaps(stall, b):
     return stall.start <= b.t1 and stall.start + stall.ms * 1e-3 >= b.t0
 
 
+def stalled_in_window(b, stalls):
+    """The stalls' time within the bound's window on the CPU that lost the most: Stall(cpu, t0, total ms), each
+    stall clipped to the window (stalls on two CPUs are not added: the daemons may have run on the other)."""
+    per_cpu = {}
+    for s in stalls:
+        lo, hi = max(s.start, b.t0), min(s.start + s.ms * 1e-3, b.t1)
+        if hi > lo:
+            per_cpu[s.cpu] = per_cpu.get(s.cpu, 0.0) + (hi - lo) * 1e3
+    if not per_cpu:
+        return None
+    cpu = max(per_cpu, key=per_cpu.get)
+    return Stall(cpu, b.t0, per_cpu[cpu])
+
+
 def explaining_stall(b, stalls):
-    """The longest stall that overlaps the bound's window and is longer than the bound, or None."""
+    """The longest stall that overlaps the bound's window and is longer than the bound, or None; for a
+    cumulative bound, the stalls' total in the window on one CPU when it is longer than the bound."""
+    if b.cumulative:
+        total = stalled_in_window(b, stalls)
+        return total if total is not None and total.ms > b.bound_ms else None
     fit = [s for s in stalls if overlaps(s, b) and s.ms > b.bound_ms]
     return max(fit, key=lambda s: s.ms) if fit else None
 
@@ -218,7 +243,11 @@ def decide(rc, lines, probe, attempt):
             longest = max((x.ms for x in inside), default=None)
             around = sorted((x for x in probe.stalls if overlaps(x, b._replace(t0=b.t0 - 0.1, t1=b.t1 + 0.1))),
                             key=lambda x: -x.ms)[:5]
-            reasons.append(f"no stall longer than the bound overlapped it: {b.describe()}; "
+            total = stalled_in_window(b, probe.stalls) if b.cumulative else None
+            reasons.append((f"the stalls in the window add up to {total.ms:.3f} ms on cpu {total.cpu}, no more than "
+                            f"the bound: " if total is not None else
+                            "the stalls in the window add up to no more than the bound: " if b.cumulative else
+                            "no stall longer than the bound overlapped it: ") + f"{b.describe()}; "
                            + (f"longest stall in the window {longest:.3f} ms" if inside else "no stall in the window")
                            + ("; within 0.1 s of it: " + ", ".join(f"{x.ms:.3f} ms from {x.start:.3f} s (cpu {x.cpu})"
                                                                     for x in sorted(around, key=lambda x: x.start))
@@ -231,6 +260,9 @@ def decide(rc, lines, probe, attempt):
 
 
 def evidence_text(b, s):
+    if b.cumulative:
+        return (f"{b.describe()} -- the machine's stalls in the window add up to {s.ms:.3f} ms on cpu {s.cpu} "
+                f"(> the bound's {b.bound_ms:.3f} ms)")
     return (f"{b.describe()} -- the machine stalled {s.ms:.3f} ms (> the bound's {b.bound_ms:.3f} ms) "
             f"from {s.start:.3f} s on cpu {s.cpu}")
 

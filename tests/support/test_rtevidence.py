@@ -77,6 +77,30 @@ class Decide(unittest.TestCase):
         self.assertIn("overruns", v.reasons[0])
         self.assertTrue(R.decide(1, output(WATCHDOG, other), probe((0, 100.010, 14.5), (1, 202.0, 41.0)), 1).excused)
 
+    def test_a_cumulative_bound_takes_the_stalls_sum_on_one_cpu(self):
+        # 400 unanswered states at 4 kHz against 89 ms: six stalls of 20 ms on cpu 1 add up to 120 ms
+        lost = R.Bound("at most 3 % unanswered", 89.0, 100.0, 300.0, 303.6, True)
+        six = [(1, 300.5 + 0.5 * i, 20.0) for i in range(6)]
+        v = R.decide(1, output(lost), probe(*six), 1)
+        self.assertTrue(v.excused, v.reasons)
+        self.assertEqual(v.evidence[0][1].cpu, 1)
+        self.assertAlmostEqual(v.evidence[0][1].ms, 120.0, places=6)
+        self.assertIn("add up to 120.000 ms on cpu 1", R.evidence_text(*v.evidence[0]))
+        # the same stalls split over two CPUs are not added: 60 ms each
+        split = [(i % 2, 300.5 + 0.5 * i, 20.0) for i in range(6)]
+        v = R.decide(1, output(lost), probe(*split), 1)
+        self.assertFalse(v.excused)
+        self.assertIn("add up to 60.000 ms on cpu", v.reasons[0])
+        # clipped to the window: a stall that began 50 ms before it counts for its last 10 ms only
+        v = R.decide(1, output(lost), probe((0, 299.95, 60.0), *[(0, 301.0 + 0.1 * i, 15.0) for i in range(5)]), 1)
+        self.assertFalse(v.excused)
+        self.assertIn("add up to 85.000 ms on cpu 0", v.reasons[0])
+        # and a bound that is not cumulative still needs one stall longer than itself
+        self.assertFalse(R.decide(1, output(lost._replace(cumulative=False)), probe(*six), 1).excused)
+        # the line says so, and reads back
+        self.assertEqual(R.parse_output([lost.line()])[0], [lost])
+        self.assertNotIn("cumulative", WATCHDOG.line())
+
     def test_a_failed_check_that_is_not_a_bound_is_never_excused(self):
         lines = output(WATCHDOG, failed=2)  # one more failed check, without a bound
         v = R.decide(1, lines, probe((0, 100.0, 5000.0)), 1)
