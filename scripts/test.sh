@@ -16,9 +16,9 @@ scripts/bootstrap.sh --test-venv || exit 1
 report=build/rt-evidence.jsonl  # tests/CMakeLists.txt: HDRAC_RT_EVIDENCE_REPORT
 : >"$report"
 serial='e2e|faults|bench|realtime'
-ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|$serial" "$@"
+ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|demanding|$serial" "$@"
 parallel_rc=$?
-ctest --test-dir build --output-on-failure --timeout 1200 -L "$serial" -LE soak "$@"
+ctest --test-dir build --output-on-failure --timeout 1200 -L "$serial" -LE "soak|demanding" "$@"
 serial_rc=$?
 python3 - "$report" <<'EOF'
 import json, sys

@@ -27,6 +27,9 @@ hdrac_e2e(example2_lockstep test_example2_lockstep.py)
 hdrac_e2e(real_actuators test_real_actuators.py)
 hdrac_e2e(realtime_1khz test_realtime.py REALTIME --rate 1000 --duration 4)
 hdrac_e2e(realtime_4khz test_realtime.py REALTIME --rate 4000 --duration 3 --compare-lockstep)
+# 4 kHz real time is beyond what a stock-kernel 2-vCPU VM holds (docs/testing.md): not in make test;
+# `ctest --test-dir build -L demanding` runs it
+set_property(TEST e2e.realtime_4khz APPEND PROPERTY LABELS demanding)
 hdrac_e2e(watchdog test_watchdog.py REALTIME)
 hdrac_e2e(target test_target.py REALTIME)
 hdrac_e2e(ur5_unreachable test_any_arm.py ur5-unreachable 6 unreachable)
