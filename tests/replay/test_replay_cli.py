@@ -10,7 +10,7 @@ import lcm
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "e2e"))
 from e2e import BUILD, ROOT, check, finish  # noqa: E402  (also puts the generated types on the path)
-from hdrac import config_t, joint_torque_t  # noqa: E402
+from hdrac import config_t, joint_state_t, joint_torque_t  # noqa: E402
 from hdrac_tools import channels as CH  # noqa: E402
 
 REPLAY = os.path.join(BUILD, "bin", "hdrac-replay")
@@ -93,5 +93,26 @@ idx = len(cmd_events) // 2
 print(text.strip())
 check(rc == 1 and f"first difference: command #{idx} " in text,
       f"a second configuration is applied from where it appears (first difference at command #{idx})")
+
+# a command the logger received before its state (a multicast send reaches the subscribers one after another,
+# and the controller can answer in between): the 100th command swapped with the state it answers, which
+# precedes it; the replay waits for the state and compares it all the same
+import json  # noqa: E402
+st_events = {joint_state_t.decode(ev.data).seq: i for i, ev in enumerate(events) if ev.channel == CH.STATE}
+c100 = cmd_events[100]
+s100 = st_events[joint_torque_t.decode(events[c100].data).state_seq]
+order = list(range(len(events)))
+order.remove(c100)
+order.insert(order.index(s100), c100)
+early = os.path.join(OUT, "command-before-state.lcmlog")
+out = lcm.EventLog(early, "w", overwrite=True)
+for i in order:
+    out.write_event(events[i].timestamp, events[i].channel, events[i].data)
+out.close()
+r = subprocess.run([REPLAY, early, "--json"], capture_output=True, text=True, timeout=120)
+res = json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
+full = json.loads(subprocess.run([REPLAY, GOLDEN, "--json"], capture_output=True, text=True, timeout=120).stdout)
+check(r.returncode == 0 and res.get("compared") == full["compared"] and res.get("skipped_no_state") == 0,
+      f"a command logged before its state is compared once the state comes ({res})")
 
 finish()

@@ -139,6 +139,46 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   gate_config.num_joints = n;
   controller::StateGate gate(gate_config);
 
+  // A command is compared with the command the node computes for its state. The logger may receive a command
+  // before its state (a multicast send reaches the subscribers' sockets one after another, and the controller
+  // may answer in between): such a command waits, at most kPending of them, for its state.
+  const auto compare = [&](const hdrac::joint_state_t& st, const hdrac::joint_torque_t& lg, int64_t index,
+                           int64_t event) {
+    node->tick(st, cmd);
+    ++r.compared;
+    bool same = cmd.num_joints == lg.num_joints && cmd.flags == lg.flags && cmd.utime == lg.utime;
+    Mismatch m;
+    if (!same) m.what = cmd.num_joints != lg.num_joints ? "num_joints" : cmd.flags != lg.flags ? "flags" : "utime";
+    for (int j = 0; j < n; ++j) {
+      const double d = std::abs(cmd.torque[j] - lg.torque[j]);
+      if (d > r.max_abs_diff || std::isnan(d)) r.max_abs_diff = std::isnan(d) ? INFINITY : std::max(r.max_abs_diff, d);
+      if (!same_bits(cmd.torque[j], lg.torque[j]) && m.joint < 0 && m.what.empty()) {
+        same = false;
+        m.joint = j;
+        m.what = "torque";
+        m.logged = lg.torque[j];
+        m.replayed = cmd.torque[j];
+      }
+    }
+    if (same) {
+      ++r.identical;
+    } else if (!r.has_mismatch) {
+      r.has_mismatch = true;
+      m.index = index;
+      m.event = event;
+      m.utime = lg.utime;
+      m.state_seq = lg.state_seq;
+      r.first = m;
+    }
+  };
+  constexpr int kPending = 8;
+  struct Pending {
+    hdrac::joint_torque_t cmd;
+    int64_t index = 0, event = 0;
+    bool used = false;
+  };
+  std::array<Pending, kPending> pending;
+  for (auto& q : pending) common::prepare(q.cmd, n);
   const int64_t t0 = common::mono_ns();
   LogFile::Event e;
   const LogFile::Event* ev = &e;
@@ -164,6 +204,11 @@ Result replay_log(const std::string& path, const std::string& prefix) {
       const int slot = int(((scratch.seq % kKeep) + kKeep) % kKeep);
       std::swap(states[slot], scratch);  // both keep their capacity: no allocation per state
       have[slot] = true;
+      for (auto& q : pending)
+        if (q.used && q.cmd.state_seq == states[slot].seq && node) {
+          compare(states[slot], q.cmd, q.index, q.event);
+          q.used = false;
+        }
     } else if (is(ch_config)) {
       if (config.decode(ev->data, 0, ev->datalen) != ev->datalen) {
         ++r.undecodable;
@@ -200,37 +245,24 @@ Result replay_log(const std::string& path, const std::string& prefix) {
       }
       const int slot = int(((logged.state_seq % kKeep) + kKeep) % kKeep);
       if (!have[slot] || states[slot].seq != logged.state_seq) {
-        ++r.skipped_no_state;
+        Pending* free = nullptr;
+        for (auto& q : pending)
+          if (!q.used) free = &q;
+        if (!free) {
+          ++r.skipped_no_state;
+          continue;
+        }
+        std::swap(free->cmd, logged);  // both keep their capacity
+        free->index = index;
+        free->event = r.events - 1;
+        free->used = true;
         continue;
       }
-      node->tick(states[slot], cmd);
-      ++r.compared;
-      bool same = cmd.num_joints == logged.num_joints && cmd.flags == logged.flags && cmd.utime == logged.utime;
-      Mismatch m;
-      if (!same) m.what = cmd.num_joints != logged.num_joints ? "num_joints" : cmd.flags != logged.flags ? "flags" : "utime";
-      for (int j = 0; j < n; ++j) {
-        const double d = std::abs(cmd.torque[j] - logged.torque[j]);
-        if (d > r.max_abs_diff || std::isnan(d)) r.max_abs_diff = std::isnan(d) ? INFINITY : std::max(r.max_abs_diff, d);
-        if (!same_bits(cmd.torque[j], logged.torque[j]) && m.joint < 0 && m.what.empty()) {
-          same = false;
-          m.joint = j;
-          m.what = "torque";
-          m.logged = logged.torque[j];
-          m.replayed = cmd.torque[j];
-        }
-      }
-      if (same) {
-        ++r.identical;
-      } else if (!r.has_mismatch) {
-        r.has_mismatch = true;
-        m.index = index;
-        m.event = r.events - 1;
-        m.utime = logged.utime;
-        m.state_seq = logged.state_seq;
-        r.first = m;
-      }
+      compare(states[slot], logged, index, r.events - 1);
     }
   }
+  for (auto& q : pending)
+    if (q.used) ++r.skipped_no_state;
   r.seconds = double(common::mono_ns() - t0) * 1e-9 - r.config_seconds;
   if (!saw_config)
     throw std::runtime_error(path + ": no controller configuration (HDRAC_CONFIG from the controller) in the log; "
