@@ -103,10 +103,7 @@ template <int N>
 void ControllerNode::fill_status(Core<N>& core, hdrac::controller_status_t& status) {
   const control::OutputN<N>& out_ = core.out;
   control::DiagnosticsN<N>& d = core.out.diag;
-  if constexpr (N == 6) {
-    if (control::singular_values_deferred(core.ctl.config()) && last_status_ != control::Status::BadInput)
-      control::deferred_singular_values(core.ctl.model(), core.in.q, d.singular_values);
-  }
+  control::complete_deferred(core.ctl, core.in.q, last_status_, d);
   status.utime = utime_;
   status.state_seq = seq_;
   for (int i = 0; i < 3; ++i) {

@@ -109,8 +109,7 @@ int hdrac_controller_step(const hdrac_controller_t* c, const hdrac_controller_in
   x.use_orientation = in->use_orientation != 0;
   hdrac::control::Output y;
   const hdrac::control::Status st = c->core.step(x, y);
-  if (st != hdrac::control::Status::BadInput && hdrac::control::singular_values_deferred(c->core.config()))
-    hdrac::control::deferred_singular_values(c->core.model(), x.q, y.diag.singular_values);
+  hdrac::control::complete_deferred(c->core, x.q, st, y.diag);
   const hdrac::control::Diagnostics& d = y.diag;
   put(y.qdd, out->qdd, 6);
   put(y.tau, out->tau, 6);

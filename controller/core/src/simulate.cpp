@@ -30,10 +30,7 @@ std::vector<IdealSimSampleN<N>> simulate_ideal(const ControllerN<N>& c, const Id
     smp.qd = qd;
     smp.status = c.step(in, y);
     smp.diag = y.diag;
-    if constexpr (N == 6) {  // the PUMA's dddlsm form (PUMA only) defers them
-      if (smp.status != Status::BadInput && singular_values_deferred(c.config()))
-        deferred_singular_values(c.model(), q, smp.diag.singular_values);
-    }
+    complete_deferred(c, q, smp.status, smp.diag);
     out.push_back(smp);
     q += dt * qd + 0.5 * dt * dt * y.qdd;
     qd += dt * y.qdd;

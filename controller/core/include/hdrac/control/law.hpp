@@ -58,6 +58,16 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
 bool singular_values_deferred(const ControllerConfig& c) noexcept;
 void deferred_singular_values(const robot::Model& m, const Vec6& q, double (&singular_values)[6]) noexcept;
 
+// What a tick of c at joints q with status s deferred, filled into d (the PUMA's dddlsm pose task only; a
+// rejected input has nothing to complete).
+template <int N>
+void complete_deferred(const ControllerN<N>& c, const robot::VecOf<N>& q, Status s, DiagnosticsN<N>& d) noexcept {
+  if constexpr (N == 6) {
+    if (s != Status::BadInput && singular_values_deferred(c.config()))
+      deferred_singular_values(c.model(), q, d.singular_values);
+  }
+}
+
 // With the computed torque of qdd: a non-finite torque zeroes the command (NonFiniteOutput); fills out's
 // qdd, tau and their diagnostics. Returns the tick's status.
 template <int N>
