@@ -15,6 +15,7 @@
 #include <poll.h>
 #include <sched.h>
 #include <signal.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cmath>
@@ -25,6 +26,7 @@
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/config/config_io.hpp>
 #include <hdrac/runtime/joint_codec.hpp>
+#include <hdrac/runtime/udpm_receiver.hpp>
 #include <hdrac/config_t.hpp>
 #include <hdrac/controller_timing_t.hpp>
 #include <hdrac/joint_state_t.hpp>
@@ -162,34 +164,64 @@ double json_number(const std::string& text, const std::string& key, bool& found)
   return v;
 }
 
-// Example 2 through the two daemons alone (tools/hdrac launch --logger none, no shim): simulated s per wall s
-// between the first and the last state the bench received. Returns NaN on a failure (and says why in `why`).
-double speed_without_logger(const Options& o, double duration, std::string& why) {
-  Watch w;
-  w.lcm = lcm_create(o.lcm_url.c_str());
-  if (!w.lcm) {
-    why = "cannot open LCM";
-    return std::nan("");
+// A watcher of the states on the bus that costs the run little: it reads the socket itself every few
+// milliseconds and takes the kernel's receive timestamps, which do not depend on when it reads.
+struct StateTimes {
+  std::string channel;
+  int64_t first_utime = -1, last_utime = -1, first_rx = -1, last_rx = -1, states = 0;
+};
+
+void on_timed_state(void* user, const common::LcmMessage& m) {
+  auto* w = static_cast<StateTimes*>(user);
+  if (m.size < 16 || w->channel.size() != size_t(m.channel_len) || w->channel.compare(0, w->channel.size(), m.channel) != 0)
+    return;
+  w->last_utime = get_i64_be(m.data + 8);
+  w->last_rx = m.recv_utime;
+  if (w->first_rx < 0) {
+    w->first_rx = w->last_rx;
+    w->first_utime = w->last_utime;
   }
-  lcm_subscribe(w.lcm, channels::kState, on_state, &w);
-  Child run = launch(o, "launch-nologger", {"--lockstep-rate", "0", "--logger", "none"}, {});
-  double result = std::nan("");
+  ++w->states;
+}
+
+// One unpaced lockstep run of the scenario for `duration` simulated seconds, with the logger (`log` not
+// empty) or without: simulated s per wall s between the first and the last state. NaN on a failure (why).
+double timed_run(const Options& o, const std::string& name, double duration, const std::string& log, std::string& why) {
+  common::UdpmEndpoint ep;
+  if (!common::parse_udpm_url(o.lcm_url, ep, why)) return std::nan("");
+  common::UdpmReceiver rx(ep, 1 << 16, 64, 16 << 20);
+  StateTimes w;
+  w.channel = channels::kState;
+  char dur[32];
+  std::snprintf(dur, sizeof dur, "%g", duration);
+  std::vector<std::string> flags = {"--lockstep-rate", "0", "--duration", dur, "--logger", log.empty() ? "none" : o.logger};
+  if (!log.empty()) flags.insert(flags.end(), {"--log", log});
+  Child run = launch(o, name, flags, {});
   const int64_t t_end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
-  while (!poll_exit(run) && mono_ns() < t_end) serve(w, 0.002);
-  for (int i = 0; i < 50 && lcm_handle_timeout(w.lcm, 1) > 0;) {
+  while (!poll_exit(run) && mono_ns() < t_end) {
+    pollfd p{rx.fd(), POLLIN, 0};
+    if (poll(&p, 1, 5) > 0) rx.receive(1 << 20, on_timed_state, &w);
+    const timespec nap{0, 3'000'000};
+    nanosleep(&nap, nullptr);
   }
+  rx.receive(1 << 20, on_timed_state, &w);
   if (!run.exited) {
     stop(run);
-    why = "tools/hdrac launch --logger none did not finish";
+    why = "tools/hdrac launch did not finish";
   } else if (!(WIFEXITED(run.status) && WEXITSTATUS(run.status) == 0)) {
-    why = "tools/hdrac launch --logger none ended with " + how_ended(run) + ": " + log_tail(run);
-  } else if (w.states > 1 && w.last_mono > w.first_mono) {
-    result = (double(w.last_utime - w.first_utime) / 1e6) / (double(w.last_mono - w.first_mono) / 1e9);
+    why = "tools/hdrac launch ended with " + how_ended(run) + ": " + log_tail(run);
+  } else if (w.states > 1 && w.last_rx > w.first_rx) {
+    return (double(w.last_utime - w.first_utime) / 1e6) / (double(w.last_rx - w.first_rx) / 1e6);
   } else {
     why = "no states received";
   }
-  lcm_destroy(w.lcm);
-  return result;
+  return std::nan("");
+}
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
 }  // namespace
@@ -276,20 +308,43 @@ void section_lockstep(const Options& o, Json& j) {
 
     j.begin_object("speed");
     j.kv("scenario", o.scenario).kv("periods", int64_t(d.states.size())).kv("resends", d.resends);
-    j.kv("simulated_s", sim_s).kv("wall_s", wall_s).kv("sim_s_per_wall_s", ratio(sim_s, wall_s));
-    j.kv("wall_s_including_start", run_wall);
-    j.kv("wall_s_including_start_what", "tools/hdrac launch from its start to its exit (configuration, the three starts and stops)");
+    // The speed: rounds of one run with the logger and one without, alternating, longer than example 2 so
+    // that starting and stopping weigh little, no counting allocator; the medians.
+    const int rounds = o.quick ? 2 : 3;
+    const double timed_s = 4 * duration;
+    std::vector<double> logged, alone;
+    std::string why;
+    for (int r = 0; r < rounds && why.empty(); ++r) {
+      logged.push_back(timed_run(o, "launch-logged-" + std::to_string(r), timed_s, o.work_dir + "/timed.lcmlog", why));
+      if (why.empty()) alone.push_back(timed_run(o, "launch-alone-" + std::to_string(r), timed_s, "", why));
+    }
+    const double speed = median_of(logged), speed_alone = median_of(alone);
+    j.kv("sim_s_per_wall_s", speed).kv("sim_s_per_wall_s_without_logger", speed_alone);
+    j.kv("logger_cost_ratio", ratio(speed, speed_alone));
+    j.begin_object("rounds").kv("simulated_s", timed_s);
+    j.begin_array("with_logger");
+    for (double v : logged) j.value(v);
+    j.end_array().begin_array("without_logger");
+    for (double v : alone) j.value(v);
+    j.end_array();
+    if (!why.empty()) j.kv("error", why);
+    j.kv("what", "unpaced lockstep runs of the scenario for the simulated time above (tools/hdrac launch, --logger "
+                 "hdrac and --logger none alternating, no counting allocator): simulated time between the first and "
+                 "the last HDRAC_STATE over their kernel receive times at the bench's socket; sim_s_per_wall_s and "
+                 "..._without_logger are the medians");
+    j.end_object();
     j.kv("logger", o.logger == "hdrac" ? "hdrac-logger" : o.logger);
     if (o.logger == "hdrac") j.kv("logger_sched_fifo", logger_fifo);
-    {
-      std::string why;
-      const double v = speed_without_logger(o, duration, why);
-      j.kv("sim_s_per_wall_s_without_logger", v);
-      if (!why.empty()) j.kv("without_logger_error", why);
-      j.kv("without_logger_what", "a second run of the two daemons alone (tools/hdrac launch --logger none, no counting allocator); first to last HDRAC_STATE as the bench received them");
-    }
+    j.begin_object("allocation_run")
+        .kv("simulated_s", sim_s)
+        .kv("wall_s", wall_s)
+        .kv("sim_s_per_wall_s", ratio(sim_s, wall_s))
+        .kv("wall_s_including_start", run_wall)
+        .kv("what", "the run the per-period figures below come from: example 2 under the counting allocator, with "
+                    "the logger, watched through LCM for the two allocation snapshots; first to last HDRAC_STATE "
+                    "in the log, simulated time over the logger's receive time")
+        .end_object();
     j.kv("states_without_logged_command", int64_t(d.states.size()) - int64_t(d.commands.size()));
-    j.kv("what", "first to last HDRAC_STATE in the log: simulated time over the logger's receive time");
     j.begin_object("per_period");
     write_us(j, "whole_period", s_whole);
     write_us(j, "controller_leg_state_to_command", s_ctl);
@@ -325,12 +380,13 @@ void section_lockstep(const Options& o, Json& j) {
     const double bound_nolcm = ratio(period * 1e9, s_comp.p50 + s_phys.p50);
     j.begin_object("bounds_sim_s_per_wall_s");
     j.kv("no_lcm_compute_plus_physics_p50", bound_nolcm);
-    j.kv("ratio_achieved_over_no_lcm", ratio(ratio(sim_s, wall_s), bound_nolcm));
+    j.kv("ratio_achieved_over_no_lcm", ratio(speed, bound_nolcm));
     if (g_rtt_reference.valid) {
       const double bound_raw = ratio(period * 1e9, g_rtt_reference.raw_p50_ns + s_comp.p50 + s_phys.p50);
       j.kv("raw_lcm_round_trip_p50_us", g_rtt_reference.raw_p50_ns / 1e3);
       j.kv("raw_lcm_plus_compute_plus_physics", bound_raw);
-      j.kv("ratio_achieved_over_raw_lcm_bound", ratio(ratio(sim_s, wall_s), bound_raw));
+      j.kv("ratio_achieved_over_raw_lcm_bound", ratio(speed, bound_raw));
+      j.kv("ratio_without_logger_over_raw_lcm_bound", ratio(speed_alone, bound_raw));
     } else {
       j.null("raw_lcm_plus_compute_plus_physics");
     }

@@ -3,6 +3,7 @@
 # Headers: include/hdrac/runtime/.
 add_library(hdrac_runtime
   src/bus.cpp
+  src/udpm_receiver.cpp
   src/joint_codec.cpp
   src/rate_loop.cpp
   src/realtime.cpp

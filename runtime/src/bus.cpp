@@ -13,6 +13,7 @@
 
 #include "hdrac/runtime/clock.hpp"
 #include "hdrac/runtime/shutdown.hpp"
+#include "hdrac/runtime/udpm_receiver.hpp"
 
 namespace hdrac::common {
 
@@ -56,10 +57,16 @@ bool MessageQueue::pop(Received& out) {
 
 // ---- Bus -------------------------------------------------------------------------------------------------------
 namespace {
-void on_packet(const lcm_recv_buf_t* rbuf, const char*, void* user) {
-  static_cast<MessageQueue*>(user)->push(rbuf->data, int(rbuf->data_size), rbuf->recv_utime);
-}
+// The socket's receive buffer unless the URL names one: about 1.5 s of a 4 kHz loop's traffic.
+constexpr int kRecvBufBytes = 8 << 20;
+constexpr int kRecvBatch = 16;
 
+UdpmEndpoint endpoint_of(const std::string& url) {
+  UdpmEndpoint ep;
+  std::string err;
+  if (!parse_udpm_url(url, ep, err)) throw BusError("cannot open LCM: " + err);
+  return ep;
+}
 // The IPv4 datagram sockets open in this process, with their bound ports.
 struct UdpSocket {
   int fd;
@@ -81,18 +88,14 @@ std::vector<UdpSocket> udp_sockets() {
   return out;
 }
 
-std::string regex_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (std::strchr(".^$|()[]{}*+?\\", c)) out += '\\';
-    out += c;
-  }
-  return out;
-}
 }  // namespace
 
 Bus::Bus(const std::string& url, const std::string& channel_prefix, int max_message_bytes)
-    : url_(url.empty() ? kDefaultLcmUrl : url), prefix_(channel_prefix), tx_(size_t(max_message_bytes)) {
+    : url_(url.empty() ? kDefaultLcmUrl : url),
+      prefix_(channel_prefix),
+      endpoint_(endpoint_of(url_)),
+      max_message_(max_message_bytes),
+      tx_(size_t(max_message_bytes)) {
   for (const UdpSocket& u : udp_sockets()) sockets_before_.push_back(u.fd);
   lcm_ = lcm_create(url_.c_str());
   if (!lcm_) {
@@ -105,22 +108,37 @@ Bus::~Bus() {
   if (lcm_) lcm_destroy(lcm_);
 }
 
-void Bus::subscribe(const std::string& name, MessageQueue& q, int lcm_queue_capacity) {
-  const std::string ch = regex_escape(channel(name));
-  lcm_subscription_t* s = lcm_subscribe(lcm_, ch.c_str(), on_packet, &q);
-  if (!s) throw BusError("cannot subscribe to " + channel(name));
+void Bus::subscribe(const std::string& name, MessageQueue& q) {
+  if (!rx_) {
+    try {
+      rx_ = std::make_unique<UdpmReceiver>(endpoint_, max_message_, kRecvBatch, kRecvBufBytes);
+    } catch (const std::runtime_error& e) {
+      throw BusError(std::string("cannot open LCM on ") + url_ + ": " + e.what());
+    }
+  }
+  subs_.push_back({channel(name), &q});
   subscribed_.push_back(channel(name));
-  lcm_subscription_set_queue_capacity(s, lcm_queue_capacity > 0 ? lcm_queue_capacity : q.depth());
+}
+
+void Bus::deliver(void* user, const LcmMessage& m) {
+  auto* bus = static_cast<Bus*>(user);
+  for (const Subscription& s : bus->subs_)
+    if (int(s.channel.size()) == m.channel_len && std::memcmp(s.channel.data(), m.channel, size_t(m.channel_len)) == 0) {
+      s.queue->push(m.data, m.size, m.recv_utime);
+      ++bus->delivered_;
+      return;
+    }
 }
 
 int Bus::handle_until(int64_t deadline_mono_ns, int max_batch) {
   if (max_batch < 1) max_batch = 1;
-  const int lcm_fd = lcm_get_fileno(lcm_);
+  const int rx_fd = rx_ ? rx_->fd() : -1;
   int handled = 0;
   for (;;) {
     pollfd fds[2];
-    fds[0] = {lcm_fd, POLLIN, 0};
-    int nfds = 1;
+    int nfds = 0;
+    if (rx_fd >= 0) fds[nfds++] = {rx_fd, POLLIN, 0};
+    const int stop_at = nfds;
     if (stop_fd() >= 0) fds[nfds++] = {stop_fd(), POLLIN, 0};
     const int64_t now = mono_ns();
     int64_t left = handled > 0 ? 0 : deadline_mono_ns - now;
@@ -131,13 +149,16 @@ int Bus::handle_until(int64_t deadline_mono_ns, int max_batch) {
       if (errno == EINTR && !stop_requested()) continue;
       return handled;
     }
-    if (rc == 0) return handled;                       // deadline (or batch drained)
-    if (nfds > 1 && (fds[1].revents & POLLIN)) return handled;  // stop requested
-    if (fds[0].revents & POLLIN) {
-      if (lcm_handle(lcm_) == 0) ++handled;
+    if (rc == 0) return handled;                                        // deadline (or batch drained)
+    if (nfds > stop_at && (fds[stop_at].revents & POLLIN)) return handled;  // stop requested
+    if (rx_fd >= 0 && (fds[0].revents & POLLIN)) {
+      const int64_t before = delivered_;
+      const int read = rx_->receive(max_batch - handled, &Bus::deliver, this);
+      handled += int(delivered_ - before);
       if (handled >= max_batch) return handled;
-    } else if (fds[0].revents) {
-      return handled;  // error on the LCM descriptor: let the caller decide
+      if (read == 0 && handled > 0) return handled;
+    } else if (rx_fd >= 0 && fds[0].revents) {
+      return handled;  // error on the socket: let the caller decide
     }
   }
 }
@@ -178,25 +199,19 @@ struct Bpf {
 }  // namespace
 
 bool Bus::filter_received() {
-  // udpm://group:port?options
-  if (url_.rfind("udpm://", 0) != 0) return false;
-  const size_t colon = url_.find(':', 7), q = url_.find('?');
-  const uint16_t lcm_port =
-      colon == std::string::npos ? 7667 : uint16_t(std::atoi(url_.substr(colon + 1, q == std::string::npos ? std::string::npos : q - colon - 1).c_str()));
-  int recv_fd = -1, send_port = -1, n_recv = 0, n_send = 0;
+  if (!rx_ || rx_->fd() < 0) return false;
+  const int recv_fd = rx_->fd();
+  int send_port = -1, n_send = 0;
   for (const UdpSocket& u : udp_sockets()) {
     bool before = false;
     for (int fd : sockets_before_) before = before || fd == u.fd;
-    if (before) continue;
-    if (u.port == lcm_port) {
-      recv_fd = u.fd;
-      ++n_recv;
-    } else if (u.port != 0) {
+    if (before || u.fd == recv_fd) continue;
+    if (u.port != 0) {
       send_port = u.port;
       ++n_send;
     }
   }
-  if (n_recv != 1 || n_send != 1) return false;
+  if (n_send != 1) return false;
   std::vector<uint32_t> local;
   ifaddrs* ifs = nullptr;
   if (getifaddrs(&ifs) != 0) return false;

@@ -112,16 +112,14 @@ def main():
     T.figure("genuine_states", len(seqs))
     drops = F.logger_drops(logger)
     T.check(drops == 0, f"the logger reports {drops} dropped messages")
-    # An "LC02" datagram of 8 bytes or less may become, inside LCM, a message of negative size on a channel
-    # named by stale bytes of its buffer (docs/reliability.md): hdrac-logger counts it as malformed, the
-    # controller as a rejected (oversize) packet. At most one per such datagram sent.
-    short = man.get("raw_lc02_short", 0)
+    # hdrac-logger reads the LCM socket itself: a datagram that is not an LCM message is counted as
+    # malformed, never logged; genuine traffic never is.
     st = F.logger_stats(logger)
     malformed = st["malformed"]["total"] if st else -1
-    T.figure("raw_lc02_short_sent", short)
-    T.figure("logger_malformed_from_lcm", malformed)
-    T.check(0 <= malformed <= short, f"hdrac-logger saw {malformed} malformed messages from LCM, at most the {short} "
-                                     f"short LC02 datagrams sent")
+    T.figure("raw_udp_sent", man["raw_udp"])
+    T.figure("logger_malformed", malformed)
+    T.check(0 <= malformed <= man["raw_udp"], f"hdrac-logger counted {malformed} malformed datagrams, at most the "
+                                              f"{man['raw_udp']} raw datagrams sent")
 
     # --- no stall --------------------------------------------------------------------------------------
     t = [s.utime for s in states]
@@ -168,15 +166,13 @@ def main():
         first_rej = statuses[0].msg.rejected if statuses else -1
         T.check(first_rej == 0, f"controller rejected nothing before the injection (first status: {first_rej})")
         # Every bad message that reached the controller's socket is counted. A message the kernel dropped
-        # because the socket's 4 MiB buffer was full (LCM's receive thread stalled: the raw LC03 fragments
-        # stall it, and so can a stall of the whole machine: docs/reliability.md) never reached it; the
-        # kernel reports those, and only they are excused.
+        # because the socket's buffer was full (a stall of the whole machine: docs/reliability.md) never
+        # reached it; the kernel reports those, and only they are excused.
         drops = ctl_drops or 0
         T.figure("controller_socket_drops", ctl_drops)
-        T.check(sent - drops <= rejected <= sent + short,
+        T.check(sent - drops <= rejected <= sent,
                 f"controller rejected {rejected} == sent on HDRAC_STATE + HDRAC_TARGET {sent}"
-                + (f" less at most the {drops} datagrams the kernel dropped on its socket" if drops else "")
-                + (f" (plus at most the {short} short LC02 datagrams LCM may make a message of)" if short else ""))
+                + (f" less at most the {drops} datagrams the kernel dropped on its socket" if drops else ""))
         T.figure("controller_rejected", rejected)
         T.figure("raw_udp", man["raw_udp"])
     else:

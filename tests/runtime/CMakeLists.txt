@@ -2,7 +2,7 @@
 # network namespace on its own port.
 add_executable(test_runtime test_runtime.cpp)
 target_link_libraries(test_runtime PRIVATE hdrac_runtime PkgConfig::CHECK)
-hdrac_check_suites(test_runtime cli rate_loop rate_loop_sim phase_lock queue codec)
+hdrac_check_suites(test_runtime cli rate_loop rate_loop_sim phase_lock queue codec udpm)
 
 # shutdown and bus hold waits to wall-clock bounds (hdrac_ck_assert_bound): label realtime, so they run in
 # the serial phase of make test, under rt-evidence.

@@ -24,6 +24,7 @@
 #include "hdrac/runtime/joint_codec.hpp"
 #include "hdrac/runtime/rate_loop.hpp"
 #include "hdrac/runtime/shutdown.hpp"
+#include "hdrac/runtime/udpm_receiver.hpp"
 
 using namespace hdrac::common;
 
@@ -503,6 +504,148 @@ START_TEST(sigterm_interrupts_the_loop) {
 }
 END_TEST
 
+// ---- udpm_receiver: LCM's wire format from crafted datagrams (no socket) --------------------------------
+namespace {
+struct Got {
+  std::vector<std::string> channels;
+  std::vector<std::vector<uint8_t>> data;
+  std::vector<int64_t> utime;
+};
+void got_one(void* user, const LcmMessage& m) {
+  auto* g = static_cast<Got*>(user);
+  ck_assert_int_eq(int(std::strlen(m.channel)), m.channel_len);
+  g->channels.emplace_back(m.channel, size_t(m.channel_len));
+  g->data.emplace_back(m.data, m.data + m.size);
+  g->utime.push_back(m.recv_utime);
+}
+void put32(std::vector<uint8_t>& b, uint32_t v) {
+  for (int s = 24; s >= 0; s -= 8) b.push_back(uint8_t(v >> s));
+}
+void put16(std::vector<uint8_t>& b, uint16_t v) {
+  b.push_back(uint8_t(v >> 8));
+  b.push_back(uint8_t(v));
+}
+std::vector<uint8_t> short_msg(uint32_t seq, const std::string& ch, const std::vector<uint8_t>& payload) {
+  std::vector<uint8_t> b;
+  put32(b, 0x4c433032u);
+  put32(b, seq);
+  b.insert(b.end(), ch.begin(), ch.end());
+  b.push_back(0);
+  b.insert(b.end(), payload.begin(), payload.end());
+  return b;
+}
+// The fragments of `payload` on `ch` as LCM cuts them: `part` payload bytes each, the channel in fragment 0.
+std::vector<std::vector<uint8_t>> fragments(uint32_t seq, const std::string& ch, const std::vector<uint8_t>& payload,
+                                            size_t part) {
+  std::vector<std::vector<uint8_t>> out;
+  const size_t n = (payload.size() + part - 1) / part;
+  for (size_t k = 0; k < n; ++k) {
+    std::vector<uint8_t> b;
+    put32(b, 0x4c433033u);
+    put32(b, seq);
+    put32(b, uint32_t(payload.size()));
+    put32(b, uint32_t(k * part));
+    put16(b, uint16_t(k));
+    put16(b, uint16_t(n));
+    if (k == 0) {
+      b.insert(b.end(), ch.begin(), ch.end());
+      b.push_back(0);
+    }
+    const size_t end = std::min(payload.size(), (k + 1) * part);
+    b.insert(b.end(), payload.begin() + long(k * part), payload.begin() + long(end));
+    out.push_back(b);
+  }
+  return out;
+}
+std::vector<uint8_t> bytes(size_t n, uint8_t seed) {
+  std::vector<uint8_t> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = uint8_t(seed + i * 7);
+  return v;
+}
+}  // namespace
+
+START_TEST(udpm_short_fragments_and_garbage) {
+  UdpmReceiver rx(UdpmEndpoint(), 10000, 4, 0, false);
+  Got g;
+  const auto feed = [&](const std::vector<uint8_t>& d, uint32_t addr, uint16_t port, int64_t t) {
+    return rx.feed(d.data(), int(d.size()), addr, port, t, got_one, &g);
+  };
+  // a whole message, an empty one
+  ck_assert_int_eq(feed(short_msg(1, "HDRAC_STATE", bytes(176, 1)), 1, 100, 11), 1);
+  ck_assert_int_eq(feed(short_msg(2, "X", {}), 1, 100, 12), 1);
+  ck_assert(g.channels[0] == "HDRAC_STATE" && g.data[0] == bytes(176, 1) && g.utime[0] == 11);
+  ck_assert(g.channels[1] == "X" && g.data[1].empty());
+  // fragments out of order and repeated, interleaved with another sender's: each message whole, once
+  const std::vector<uint8_t> big = bytes(4000, 3), other = bytes(2500, 9);
+  auto fa = fragments(7, "HDRAC_CONFIG", big, 1400), fb = fragments(7, "HDRAC_CONFIG", other, 1400);
+  ck_assert_int_eq(feed(fa[2], 1, 100, 20), 0);
+  ck_assert_int_eq(feed(fb[1], 2, 100, 21), 0);
+  ck_assert_int_eq(feed(fa[0], 1, 100, 22), 0);
+  ck_assert_int_eq(feed(fa[2], 1, 100, 23), 0);  // a duplicate
+  ck_assert_int_eq(feed(fb[0], 2, 100, 24), 1);
+  ck_assert_int_eq(feed(fa[1], 1, 100, 25), 1);
+  ck_assert_int_eq(int(g.data.size()), 4);
+  ck_assert(g.channels[2] == "HDRAC_CONFIG" && g.data[2] == other && g.utime[2] == 24);
+  ck_assert(g.channels[3] == "HDRAC_CONFIG" && g.data[3] == big && g.utime[3] == 25);
+  // a newer message from a sender abandons its older one, counted
+  auto f1 = fragments(8, "A", big, 1400), f2 = fragments(9, "A", other, 1400);
+  feed(f1[0], 1, 100, 30);
+  for (const auto& f : f2) feed(f, 1, 100, 31);
+  ck_assert_int_eq(rx.counters().fragments_lost, 1);
+  ck_assert(g.data.back() == other);
+  // larger than max_message_bytes: counted once, never delivered, and it takes no slot
+  const size_t before = g.data.size();
+  for (const auto& f : fragments(10, "A", bytes(20000, 5), 1400)) feed(f, 3, 100, 40);
+  ck_assert_int_eq(rx.counters().oversize, 1);
+  ck_assert_int_eq(int(feed(short_msg(11, "A", bytes(10001, 1)), 3, 100, 41)), 0);
+  ck_assert_int_eq(rx.counters().oversize, 2);
+  // garbage: short datagrams, bad magic, no NUL in the channel, an empty or overlong channel, fragment
+  // headers that contradict themselves or overrun the message
+  std::vector<std::vector<uint8_t>> bad = {{},
+                                           {0x4c, 0x43, 0x30, 0x32},
+                                           {0x4c, 0x43, 0x30, 0x32, 0, 0, 0, 1},
+                                           {1, 2, 3, 4, 5, 6, 7, 8, 9, 10},
+                                           short_msg(1, "", bytes(4, 1)),
+                                           short_msg(1, std::string(64, 'c'), bytes(4, 1))};
+  {
+    std::vector<uint8_t> b = short_msg(1, "ABC", {});
+    b.pop_back();  // no NUL
+    bad.push_back(b);
+    auto f = fragments(12, "A", bytes(3000, 1), 1400);
+    f[1][19] = 5;  // fragments_in_msg changed: no longer below it
+    f[1][17] = 9;  // fragment_no 9 >= 5... and inconsistent with the first
+    bad.push_back(f[1]);
+    auto h = fragments(13, "A", bytes(100, 1), 1400);
+    h[0][11] = 10;  // claims 10 bytes, carries 100
+    bad.push_back(h[0]);
+  }
+  const int64_t m0 = rx.counters().malformed;
+  for (const auto& b : bad) ck_assert_int_eq(rx.feed(b.data(), int(b.size()), 4, 100, 50, got_one, &g), 0);
+  ck_assert_int_eq(rx.counters().malformed - m0, int64_t(bad.size()));
+  ck_assert_int_eq(int(g.data.size()), int(before));
+  // and a genuine message still passes afterwards
+  ck_assert_int_eq(feed(short_msg(3, "HDRAC_STATE", bytes(10, 2)), 1, 100, 60), 1);
+  ck_assert_int_eq(rx.counters().messages, int64_t(g.data.size()));
+}
+END_TEST
+
+START_TEST(udpm_url) {
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert(parse_udpm_url("udpm://239.255.76.67:7667?ttl=0", ep, err));
+  ck_assert_int_eq(ep.port, 7667);
+  ck_assert_uint_eq(ep.group, 0xEFFF4C43u);
+  ck_assert(parse_udpm_url("udpm://239.1.2.3:9000?ttl=1&recv_buf_size=4096&other=x", ep, err));
+  ck_assert(ep.port == 9000 && ep.ttl == 1 && ep.recv_buf_bytes == 4096);
+  ck_assert(parse_udpm_url("udpm://239.1.2.3", ep, err) && ep.port == 7667);
+  for (const char* u : {"memq://", "udpm://10.0.0.1:7667", "udpm://239.1.2.3:0", "udpm://239.1.2.3:x",
+                        "udpm://nohost:1", "udpm://239.1.2.3:7667?ttl=300", "udpm://239.1.2.3:7667?recv_buf_size=-1"}) {
+    err.clear();
+    ck_assert_msg(!parse_udpm_url(u, ep, err) && !err.empty(), "%s accepted", u);
+  }
+}
+END_TEST
+
 // ---- bus (real LCM, private namespace) -------------------------------------------------------------------
 START_TEST(bus_round_trip_prefix_and_bad_packets) {
   at_the_daemons_priority();
@@ -634,6 +777,7 @@ int main() {
   make("phase_lock", {phase_lock_keeps_one_state_per_tick});
   make("queue", {queue_bounds_and_counts});
   make("codec", {codec_rejects_hostile_packets});
+  make("udpm", {udpm_short_fragments_and_garbage, udpm_url});
   make("shutdown", {sigterm_interrupts_the_loop});
   make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received});
   return hdrac_check_main();

@@ -65,7 +65,7 @@ class Logger(unittest.TestCase):
     def test_command_line(self):
         r = subprocess.run([LOGGER, "--help"], capture_output=True, text=True)
         self.assertEqual(r.returncode, 0)
-        for flag in ("--lcm-url", "--channel-prefix", "--print-config", "--stats-json", "--ring-mib", "--lcm-queue",
+        for flag in ("--lcm-url", "--channel-prefix", "--print-config", "--stats-json", "--ring-mib", "--recv-buf-mib",
                      "--priority", "--channels", "--force"):
             self.assertIn(flag, r.stdout)
         r = subprocess.run([LOGGER, "--bogus", "x.lcmlog"], capture_output=True, text=True)
@@ -75,12 +75,12 @@ class Logger(unittest.TestCase):
         r = subprocess.run([LOGGER, "--ring-mib", "0", "x.lcmlog"], capture_output=True, text=True)
         self.assertEqual(r.returncode, 2)
         self.assertIn("--ring-mib", r.stderr)
-        r = subprocess.run([LOGGER, "--channel-prefix", "A.", "--lcm-queue", "5000", "--print-config", "x.lcmlog"],
+        r = subprocess.run([LOGGER, "--channel-prefix", "A.", "--recv-buf-mib", "8", "--print-config", "x.lcmlog"],
                            capture_output=True, text=True)
         self.assertEqual(r.returncode, 0, r.stderr)
         cfg = json.loads(r.stdout)
-        self.assertEqual((cfg["channel_prefix"], cfg["channels"], cfg["lcm_queue"], cfg["priority"], cfg["ring_mib"]),
-                         ("A.", CH.pattern("A."), 5000, harness.LOGGER_PRIORITY, 64))
+        self.assertEqual((cfg["channel_prefix"], cfg["channels"], cfg["recv_buf_mib"], cfg["priority"], cfg["ring_mib"]),
+                         ("A.", CH.pattern("A."), 8, harness.LOGGER_PRIORITY, 64))
         self.assertEqual(cfg["lcm_url"], "udpm://239.255.76.67:7667?ttl=0")
         open(self.log, "w").close()
         r = subprocess.run([LOGGER, "--lcm-url", URL, self.log], capture_output=True, text=True)

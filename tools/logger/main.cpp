@@ -2,21 +2,21 @@
 // losing nothing silently.
 //
 // Threads and who owns what:
-//   main     lcm_handle() dispatches on_message(), which only copies the message into the preallocated ring
-//            (RecordRing) or, when it does not fit, counts it as dropped (Shared::dropped_*). LCM's own
-//            queue for the subscription is raised from its default of 30 messages (--lcm-queue). It takes
-//            everything waiting, then naps 1 ms: at most about one wake-up a millisecond.
-//   LCM's    receive thread (udpm), started on the first subscribe: socket -> LCM's queue. It inherits the
-//            main thread's SCHED_FIFO priority.
+//   main     reads the LCM socket itself (UdpmReceiver: LCM's wire format, fragments reassembled, the
+//            kernel's receive timestamps) and copies each message on a recorded channel into the
+//            preallocated ring (RecordRing) or, when it does not fit, counts it as dropped
+//            (Shared::dropped_*). It takes everything waiting, then naps 1 ms: at most about one wake-up a
+//            millisecond; meanwhile the socket's buffer (--recv-buf-mib) holds what arrives. LCM's own
+//            receive thread is not used: it woke for every datagram.
 //   writer   ring -> lcm_eventlog_write_event(), per-channel counts and seq accounting (ChannelStats),
 //            throttled warnings, the kernel's drop count on our socket once a second. All disk I/O is here.
 //            It passes over the ring every 10 ms (woken earlier only when 1 MiB waits), not per message.
-// On SIGINT/SIGTERM the main thread dispatches what LCM still holds, the writer empties the ring and
+// On SIGINT/SIGTERM the main thread takes what the socket still holds, the writer empties the ring and
 // flushes, the summary goes to stderr (and --stats-json), and the exit status is 0 (1 if a write failed).
 #include <fcntl.h>
 #include <lcm/eventlog.h>
-#include <lcm/lcm.h>
 #include <poll.h>
+#include <regex.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/eventfd.h>
@@ -48,6 +48,7 @@
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/runtime/realtime.hpp>
 #include <hdrac/runtime/shutdown.hpp>
+#include <hdrac/runtime/udpm_receiver.hpp>
 
 #include "channel_stats.hpp"
 #include "record_ring.hpp"
@@ -66,7 +67,7 @@ struct Settings {
   bool force = false, quiet = false;
   bool quiet_answers = false;  // no warnings about state_seq on the controller's channels (still counted)
   double ring_mib = 64;
-  int lcm_queue = 100000;
+  double recv_buf_mib = 32;
   int priority = 20;
 };
 
@@ -88,7 +89,7 @@ std::string settings_json(const Settings& s) {
   o << "{\"program\": \"" << kProgram << "\", \"lcm_url\": " << json_str(s.lcm_url)
     << ", \"channel_prefix\": " << json_str(s.prefix) << ", \"channels\": " << json_str(s.channels)
     << ", \"log\": " << json_str(s.log) << ", \"force\": " << (s.force ? "true" : "false")
-    << ", \"ring_mib\": " << s.ring_mib << ", \"lcm_queue\": " << s.lcm_queue << ", \"priority\": " << s.priority
+    << ", \"ring_mib\": " << s.ring_mib << ", \"recv_buf_mib\": " << s.recv_buf_mib << ", \"priority\": " << s.priority
     << ", \"stats_json\": " << json_str(s.stats_json) << ", \"quiet\": " << (s.quiet ? "true" : "false")
     << ", \"quiet_answers\": " << (s.quiet_answers ? "true" : "false") << "}";
   return o.str();
@@ -97,9 +98,13 @@ std::string settings_json(const Settings& s) {
 // State the LCM handler (main thread) and the writer share; the rest of each side is its own.
 // The writer's nap between passes over the ring, and the ring fill at which the handler wakes it early.
 constexpr int kWriterNapMs = 10;
-// The main thread's nap after dispatching what LCM holds.
+// The main thread's nap after taking what the socket holds.
 constexpr int kBatchMs = 1;
 constexpr size_t kWakeBytes = 1 << 20;
+// The largest message reassembled from fragments (larger ones are counted as oversize), and the datagrams
+// read per system call.
+constexpr int kMaxMessage = 4 << 20;
+constexpr int kRecvBatch = 32;
 
 struct Shared {
   explicit Shared(size_t ring_bytes) : ring(ring_bytes) {}
@@ -110,25 +115,48 @@ struct Shared {
   std::atomic<int64_t> received{0};     // messages the handler saw
   std::atomic<int64_t> dropped_full{0}, dropped_oversize{0};
   std::array<std::atomic<int64_t>, logger::kSeqChannels + 1> dropped_by{};
-  // Messages LCM delivered with an impossible size (2 GiB or more: its short-message parser, given a stray
-  // datagram of 8 bytes or less, takes a stale channel name from its buffer and a negative length). Not
-  // logged, not a drop: no one sent them. The first channel names are kept (no allocation here).
-  std::atomic<int64_t> malformed{0};
-  std::array<std::array<char, 64>, 16> malformed_channel{};
+  // The channels to record (--channels, anchored at both ends as LCM does), and what each channel seen
+  // so far matched: the regex runs once per channel name, not per message.
+  regex_t channels{};
+  struct Seen {
+    std::array<char, 64> name{};
+    int len = 0;
+    bool record = false;
+  };
+  std::array<Seen, 256> seen{};
+  int n_seen = 0;
+  int64_t not_recorded = 0;  // messages on other channels
+  // The receiver's counters, copied by the main thread after each read: datagrams that are not LCM's
+  // format, messages abandoned part-way (a fragment lost), messages too large to reassemble.
+  std::atomic<int64_t> malformed{0}, fragments_lost{0}, too_large{0};
 };
 
-void on_message(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+bool recorded(Shared& sh, const char* channel, int len) {
+  for (int i = 0; i < sh.n_seen; ++i)
+    if (sh.seen[size_t(i)].len == len && std::memcmp(sh.seen[size_t(i)].name.data(), channel, size_t(len)) == 0)
+      return sh.seen[size_t(i)].record;
+  const bool record = regexec(&sh.channels, channel, 0, nullptr, 0) == 0;
+  if (sh.n_seen < int(sh.seen.size())) {
+    Shared::Seen& e = sh.seen[size_t(sh.n_seen++)];
+    std::memcpy(e.name.data(), channel, size_t(len));
+    e.len = len;
+    e.record = record;
+  }
+  return record;
+}
+
+void on_message(void* user, const common::LcmMessage& m) {
   auto* sh = static_cast<Shared*>(user);
-  sh->received.fetch_add(1, std::memory_order_relaxed);
-  const size_t len = std::strlen(channel);
-  if (rbuf->data_size >= 0x80000000u) {
-    const int64_t k = sh->malformed.fetch_add(1, std::memory_order_relaxed);
-    if (k < int64_t(sh->malformed_channel.size()))
-      std::memcpy(sh->malformed_channel[size_t(k)].data(), channel, std::min<size_t>(len, 63));
+  const char* channel = m.channel;
+  const size_t len = size_t(m.channel_len);
+  if (!recorded(*sh, channel, m.channel_len)) {
+    ++sh->not_recorded;
     return;
   }
-  if (!sh->ring.push(rbuf->recv_utime, channel, uint32_t(len), rbuf->data, rbuf->data_size)) {
-    (sh->ring.oversize(uint32_t(len), rbuf->data_size) ? sh->dropped_oversize : sh->dropped_full)
+  sh->received.fetch_add(1, std::memory_order_relaxed);
+  const uint32_t data_size = uint32_t(m.size);
+  if (!sh->ring.push(m.recv_utime, channel, uint32_t(len), m.data, data_size)) {
+    (sh->ring.oversize(uint32_t(len), data_size) ? sh->dropped_oversize : sh->dropped_full)
         .fetch_add(1, std::memory_order_relaxed);
     const int k = logger::seq_channel_index(channel, len);
     sh->dropped_by[size_t(k < 0 ? kOther : k)].fetch_add(1, std::memory_order_relaxed);
@@ -282,10 +310,15 @@ class Writer {
   void check_drops() {
     const int64_t bad = sh_.malformed.load();
     if (bad > malformed_seen_) {
-      warn("LCM delivered %lld message(s) with an impossible size (%lld in all; a stray datagram it misparsed, "
-           "on %s): not logged", (long long)(bad - malformed_seen_), (long long)bad,
-           sh_.malformed_channel[size_t(std::min<int64_t>(bad, 16) - 1)].data());
+      warn("%lld datagram(s) on the group that are not LCM messages (%lld in all): not logged",
+           (long long)(bad - malformed_seen_), (long long)bad);
       malformed_seen_ = bad;
+    }
+    const int64_t lost = sh_.fragments_lost.load();
+    if (lost > fragments_seen_) {
+      warn("%lld fragmented message(s) incomplete (%lld in all): a fragment never came", (long long)(lost - fragments_seen_),
+           (long long)lost);
+      fragments_seen_ = lost;
     }
     const int64_t ring = sh_.dropped_full.load() + sh_.dropped_oversize.load();
     if (ring > ring_seen_) {
@@ -326,7 +359,7 @@ class Writer {
   lcm_eventlog_t* log_;
   const Settings& s_;
   std::vector<ChannelStats> channels_;
-  int64_t written_ = 0, write_failed_ = 0, ring_seen_ = 0, socket_drops_ = 0, malformed_seen_ = 0;
+  int64_t written_ = 0, write_failed_ = 0, ring_seen_ = 0, socket_drops_ = 0, malformed_seen_ = 0, fragments_seen_ = 0;
   bool flush_failed_ = false;
   int64_t last_warn_ = 0, suppressed_ = 0;
 };
@@ -339,7 +372,8 @@ int main(int argc, char** argv) {
       {"--stats-json", "FILE", "write the summary (counts, seq gaps and repeats, drops) as JSON at exit", "", false},
       {"--force", "", "overwrite LOG if it exists", "", false},
       {"--ring-mib", "M", "the buffer between receiving and writing, MiB (default 64)", "", false},
-      {"--lcm-queue", "N", "LCM's own queue for the subscription, messages (default 100000; LCM's is 30)", "", false},
+      {"--recv-buf-mib", "M", "the socket's receive buffer, MiB (default 32; forced past net.core.rmem_max\n"
+                              "                          where permitted): what waits while the logger naps or stalls", "", false},
       {"--priority", "P", "SCHED_FIFO priority when permitted (default 20: below the daemons' 80); 0: none", "", false},
       {"-q", "", "no start line and no summary unless something was lost (warnings always)", "", false},
       {"--quiet-answers", "", "no warnings about state_seq gaps and repeats on HDRAC_COMMAND, HDRAC_STATUS and\n"
@@ -384,11 +418,10 @@ int main(int argc, char** argv) {
                                              std::to_string(int64_t(hi)) + "], got '" + o.value + "'");
     out = v;
   };
-  double q = s.lcm_queue, prio = s.priority;
+  double prio = s.priority;
   number(extra[3], 1, 65536, s.ring_mib);
-  number(extra[4], 1, 1e8, q);
+  number(extra[4], 1, 1024, s.recv_buf_mib);
   number(extra[5], 0, 99, prio);
-  s.lcm_queue = int(q);
   s.priority = int(prio);
   if (opt.print_config) {
     std::printf("%s\n", settings_json(s).c_str());
@@ -414,21 +447,24 @@ int main(int argc, char** argv) {
     return 1;
   }
   common::install_stop_handlers();
-  lcm_t* lcm = lcm_create(s.lcm_url.c_str());
-  if (!lcm) {
-    std::fprintf(stderr, "%s: error: cannot open LCM on %s (a bad URL, or no multicast route: ip route add "
-                 "224.0.0.0/4 dev lo, or tests/netns-run)\n", kProgram, s.lcm_url.c_str());
+  const std::string anchored = "^(" + s.channels + ")$";
+  if (int rc = regcomp(&sh->channels, anchored.c_str(), REG_EXTENDED | REG_NOSUB); rc != 0) {
+    char why[256];
+    regerror(rc, &sh->channels, why, sizeof why);
+    common::exit_usage_error(kProgram, "--channels '" + s.channels + "' is not a regular expression: " + why);
+  }
+  common::UdpmEndpoint ep;
+  std::string url_err;
+  if (!common::parse_udpm_url(s.lcm_url, ep, url_err)) common::exit_usage_error(kProgram, url_err);
+  std::unique_ptr<common::UdpmReceiver> rx;
+  try {
+    rx = std::make_unique<common::UdpmReceiver>(ep, kMaxMessage, kRecvBatch, int(s.recv_buf_mib * 1024 * 1024));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: cannot open LCM on %s: %s\n", kProgram, s.lcm_url.c_str(), e.what());
     return 1;
   }
-  lcm_subscription_t* sub = lcm_subscribe(lcm, s.channels.c_str(), on_message, sh.get());
-  if (!sub) {
-    std::fprintf(stderr, "%s: error: cannot subscribe to '%s'\n", kProgram, s.channels.c_str());
-    return 1;
-  }
-  lcm_subscription_set_queue_capacity(sub, s.lcm_queue);
-  // The log is created once the subscription is in place (what arrives meanwhile waits in LCM's queue):
-  // a bound socket is no sign of that (LCM binds it, runs a self-test round trip, and only then registers
-  // the handler), the log's existence is.
+  // The log is created once the socket has joined the group (what arrives meanwhile waits in its buffer):
+  // the log's existence tells a caller that recording has begun.
   lcm_eventlog_t* log = lcm_eventlog_create(s.log.c_str(), "w");
   if (!log) {
     std::fprintf(stderr, "%s: error: cannot create %s: %s\n", kProgram, s.log.c_str(), std::strerror(errno));
@@ -446,30 +482,40 @@ int main(int argc, char** argv) {
     writer.run();
   });
   if (!s.quiet)
-    std::fprintf(stderr, "%s: recording '%s' from %s to %s (ring %.0f MiB, LCM queue %d, %s, %s)\n", kProgram,
-                 s.channels.c_str(), s.lcm_url.c_str(), s.log.c_str(), s.ring_mib, s.lcm_queue,
+    std::fprintf(stderr, "%s: recording '%s' from %s to %s (ring %.0f MiB, socket buffer %.0f MiB, %s, %s)\n",
+                 kProgram, s.channels.c_str(), s.lcm_url.c_str(), s.log.c_str(), s.ring_mib,
+                 rx->recv_buf_bytes() / 1048576.0,
                  rt.fifo ? ("SCHED_FIFO " + std::to_string(s.priority)).c_str() : "default scheduler",
                  rt.locked ? "memory locked" : "memory not locked");
   const int64_t t0 = mono_ns();
+  const auto take = [&] {
+    const int n = rx->receive(1 << 30, on_message, sh.get());
+    const common::UdpmReceiver::Counters& c = rx->counters();
+    sh->malformed.store(c.malformed);
+    sh->fragments_lost.store(c.fragments_lost);
+    sh->too_large.store(c.oversize);
+    return n;
+  };
 
-  // Dispatch until a signal (its self-pipe wakes the polls): everything waiting, then a nap of kBatchMs, so
+  // Read until a signal (its self-pipe wakes the polls): everything waiting, then a nap of kBatchMs, so
   // that this SCHED_FIFO thread wakes at most about once a millisecond however many messages come (it woke
   // once per message, preempting the daemons of a lockstep run each time). What arrives meanwhile waits in
-  // LCM's queue (--lcm-queue).
+  // the socket's buffer (--recv-buf-mib).
   while (!common::stop_requested()) {
-    pollfd fds[2] = {{lcm_get_fileno(lcm), POLLIN, 0}, {common::stop_fd(), POLLIN, 0}};
+    pollfd fds[2] = {{rx->fd(), POLLIN, 0}, {common::stop_fd(), POLLIN, 0}};
     if (poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) {
-      while (lcm_handle_timeout(lcm, 0) > 0 && !common::stop_requested()) {
-      }
+      take();
       pollfd nap{common::stop_fd(), POLLIN, 0};
       poll(&nap, 1, kBatchMs);
     }
   }
-  // What LCM already holds, and whatever is still arriving (up to 0.5 s, until 10 ms pass without one).
+  // What the socket already holds, and whatever is still arriving (up to 0.5 s, until 10 ms pass without one).
   const int64_t drain_end = mono_ns() + 500'000'000;
-  while (lcm_handle_timeout(lcm, 0) > 0) {
-  }
-  while (mono_ns() < drain_end && lcm_handle_timeout(lcm, 10) > 0) {
+  take();
+  while (mono_ns() < drain_end) {
+    pollfd p{rx->fd(), POLLIN, 0};
+    if (poll(&p, 1, 10) <= 0) break;
+    take();
   }
   sh->done.store(true);
   {
@@ -479,14 +525,15 @@ int main(int argc, char** argv) {
   }
   wt.join();
   const double wall = double(mono_ns() - t0) / 1e9;
-  lcm_unsubscribe(lcm, sub);
-  lcm_destroy(lcm);
+  const int recv_buf_bytes = rx->recv_buf_bytes();
+  rx.reset();
+  regfree(&sh->channels);
   const bool close_failed = std::fclose(log->f) != 0;
   log->f = nullptr;
   std::free(log);
 
   // The summary.
-  const int64_t full = sh->dropped_full.load(), oversize = sh->dropped_oversize.load();
+  const int64_t full = sh->dropped_full.load(), oversize = sh->dropped_oversize.load() + sh->too_large.load();
   const int64_t write_failed = writer.write_failed() + (close_failed ? 1 : 0), sock = writer.socket_dropped();
   const int64_t dropped = full + oversize + write_failed + sock;
   int64_t bytes = 0;
@@ -498,8 +545,11 @@ int main(int argc, char** argv) {
                  kProgram, (long long)writer.written(), double(bytes) / 1e6, wall, s.log.c_str(), (long long)dropped,
                  (long long)full, (long long)oversize, (long long)write_failed, (long long)sock,
                  double(sh->ring.high_water()) / (1 << 20), s.ring_mib,
-                 sh->malformed.load() ? ("; " + std::to_string(sh->malformed.load()) +
-                                         " malformed from LCM (an impossible size), not logged").c_str() : "");
+                 (sh->malformed.load() || sh->fragments_lost.load())
+                     ? ("; " + std::to_string(sh->malformed.load()) + " datagram(s) not LCM's format, " +
+                        std::to_string(sh->fragments_lost.load()) + " fragmented message(s) incomplete, not logged")
+                           .c_str()
+                     : "");
     for (const ChannelStats& c : writer.channels()) {
       if (c.kind < 0) {
         std::fprintf(stderr, "%s:   %s %lld\n", kProgram, c.name.c_str(), (long long)c.messages);
@@ -522,11 +572,11 @@ int main(int argc, char** argv) {
       << ", \"write_failed\": " << write_failed << ", \"socket\": " << sock << ", \"by_channel\": {";
     for (int k = 0; k <= kOther; ++k)
       o << (k ? ", " : "") << json_str(k == kOther ? "other" : logger::seq_channel(k).name) << ": " << sh->dropped_by[size_t(k)].load();
-    o << "}},\n \"malformed\": {\"total\": " << sh->malformed.load() << ", \"channels\": [";
-    for (int64_t k = 0; k < std::min<int64_t>(sh->malformed.load(), 16); ++k)
-      o << (k ? ", " : "") << json_str(sh->malformed_channel[size_t(k)].data());
-    o << "]},\n \"ring\": {\"bytes\": " << sh->ring.capacity() << ", \"high_water_bytes\": " << sh->ring.high_water()
-      << "}, \"lcm_queue\": " << s.lcm_queue << ", \"realtime\": {\"sched_fifo\": " << (rt.fifo ? "true" : "false")
+    o << "}},\n \"malformed\": {\"total\": " << sh->malformed.load()
+      << ", \"what\": \"datagrams on the group that are not LCM messages\"}, \"fragments_lost\": "
+      << sh->fragments_lost.load() << ", \"not_recorded\": " << sh->not_recorded
+      << ",\n \"ring\": {\"bytes\": " << sh->ring.capacity() << ", \"high_water_bytes\": " << sh->ring.high_water()
+      << "}, \"recv_buf_bytes\": " << recv_buf_bytes << ", \"realtime\": {\"sched_fifo\": " << (rt.fifo ? "true" : "false")
       << ", \"priority\": " << (rt.fifo ? s.priority : 0) << ", \"mlockall\": " << (rt.locked ? "true" : "false")
       << "},\n \"channels\": {";
     bool first = true;

@@ -1,10 +1,9 @@
 // The LCM edge of a daemon: one lcm_t, channel names with the --channel-prefix applied, receive queues that
 // the handlers only copy into, and publishing from a preallocated encode buffer.
 //
-// Threading: everything runs on the daemon's one loop thread. LCM dispatches handlers only from inside
-// handle_until()/handle_pending(), on that thread, so the queues need no lock. (LCM's udpm provider has
-// its own receive thread, which inherits the scheduling policy of the thread that subscribes first: in
-// real-time mode call setup_realtime() before constructing the Bus.)
+// Threading: everything runs on the daemon's one loop thread. Packets are read from the socket only inside
+// handle_until()/handle_pending(), on that thread (UdpmReceiver: LCM's wire format, without LCM's own
+// receive thread and its hand-over), so the queues need no lock. Sending goes through LCM.
 //
 // Receiving:
 //   MessageQueue cmd_q(32, 1024);              // 32 messages of at most 1024 bytes, allocated here once
@@ -25,9 +24,12 @@
 #include <lcm/lcm.h>
 
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "hdrac/runtime/udpm_receiver.hpp"
 
 namespace hdrac::common {
 
@@ -90,11 +92,11 @@ class Bus {
   std::string channel(const std::string& name) const { return prefix_ + name; }
 
   // Copies every packet on prefix + name into `q` (which must outlive the bus). The name is matched
-  // literally (regex characters in the prefix are escaped). LCM's own per-subscription queue (packets its
-  // receive thread holds until handle_until() dispatches them; what overflows it is lost uncounted) is set
-  // to `lcm_queue_capacity` (default 4096, LCM's own default is 30). To keep every loss visible in q's
-  // counters, serve with handle_until(deadline, q.depth() - q.pending()) and drain q after each call.
-  void subscribe(const std::string& name, MessageQueue& q, int lcm_queue_capacity = 4096);
+  // literally. The first subscription opens the receive socket (joins the group, binds the port); its
+  // kernel buffer (the URL's recv_buf_size, else 8 MiB) holds what arrives between handle_until() calls, and
+  // what overflows it is counted (socket_drops()). To keep every loss visible in q's counters too, serve with
+  // handle_until(deadline, q.depth() - q.pending()) and drain q after each call.
+  void subscribe(const std::string& name, MessageQueue& q);
 
   // Serves packets until at least one was dispatched, the monotonic deadline passed, or a stop was
   // requested (shutdown.hpp); dispatches at most `max_batch` already-waiting packets. Returns the number
@@ -117,21 +119,35 @@ class Bus {
   bool publish_raw(const std::string& full_channel, const void* data, int size);
 
   int64_t publish_errors() const { return publish_errors_; }  // reported in HDRAC_STATUS and HDRAC_PLANT_STATUS
+  // Receiving: datagrams the kernel dropped (socket buffer full), and datagrams that were not LCM's format.
+  int64_t socket_drops() const { return rx_ ? rx_->counters().kernel_drops : 0; }
+  int64_t malformed() const { return rx_ ? rx_->counters().malformed : 0; }
 
   // Multicast loopback hands every packet to every member of the group on this host, the sender included,
-  // and LCM's receive thread wakes for each packet on the group, whatever its channel: it read and discarded
-  // the controller's own command, status and timing every tick, and the plant's controller status and
-  // timing. This attaches a socket filter to this bus's LCM receive socket that drops in the kernel (1) the
+  // and the receive socket wakes its reader for each packet on the group, whatever its channel: the
+  // controller read and discarded its own command, status and timing every tick, and the plant the
+  // controller's status and timing. This attaches a socket filter to this bus's receive socket that drops in the kernel (1) the
   // packets whose source is this bus's own send socket (its UDP port and one of this host's addresses) and
   // (2) the unfragmented LCM messages on channels that no subscription of this bus names (fragmented ones,
   // larger than about 1.4 kB, all pass, as does anything that is not LCM's short format). Call after the
   // first publish (the kernel picks the send port then) and after the last subscribe. False, with nothing
   // changed, where the sockets are not found unambiguously (not udpm, two buses created in between) or the
-  // filter is refused. Setup only: it allocates.
+  // filter is refused, or nothing is subscribed. Setup only: it allocates.
   bool filter_received();
 
  private:
+  struct Subscription {
+    std::string channel;
+    MessageQueue* queue;
+  };
+  static void deliver(void* user, const LcmMessage& m);
+
   std::string url_, prefix_;
+  UdpmEndpoint endpoint_;
+  int max_message_;
+  std::unique_ptr<UdpmReceiver> rx_;
+  std::vector<Subscription> subs_;
+  int64_t delivered_ = 0;
   std::vector<int> sockets_before_;  // socket descriptors open before lcm_create (filter_received)
   std::vector<std::string> subscribed_;  // full channel names (filter_received)
   lcm_t* lcm_ = nullptr;

@@ -1,0 +1,106 @@
+// LCM's UDP multicast transport (udpm), receiving side, on the caller's own thread.
+//
+// LCM's C library reads its udpm socket in a receive thread of its own and hands each message to the
+// thread that calls lcm_handle() through a queue and a pipe: two thread wake-ups per message, and on a
+// 2-core machine a context switch each. UdpmReceiver reads the same socket format itself, in the thread
+// that polls fd(): one wake-up per message, or one per batch where the caller naps between reads. Sending
+// stays with LCM (lcm_publish sends from the caller's thread already).
+//
+// The wire format (LCM's udpm, version 2): every datagram starts with a big-endian magic and a sequence
+// number. "LC02": a whole message, the channel NUL-terminated, then the payload. "LC03": one fragment of a
+// larger message: the message's total size, this fragment's offset in the payload, its number and the
+// number of fragments; fragment 0 carries the channel (NUL-terminated) before its part of the payload.
+// Fragments are reassembled per sender (address and port), one message at a time per sender, as LCM does:
+// a fragment of a newer message from that sender abandons the older one (counted as lost).
+//
+// Everything is allocated at construction: the batch of datagram buffers and the reassembly slots.
+// receive() allocates nothing; a datagram that is not LCM's format is counted, never fatal.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hdrac::common {
+
+// udpm://GROUP:PORT?ttl=N&recv_buf_size=BYTES (LCM's URL; other options are accepted and ignored).
+struct UdpmEndpoint {
+  uint32_t group = 0;  // host order
+  uint16_t port = 7667;
+  int ttl = 0;
+  int recv_buf_bytes = 0;  // 0: not given
+};
+// False with a one-line reason when `url` is not a udpm URL this can open.
+bool parse_udpm_url(const std::string& url, UdpmEndpoint& out, std::string& err);
+
+// One complete message. The pointers stay valid until the sink returns.
+struct LcmMessage {
+  const char* channel = nullptr;  // NUL-terminated
+  int channel_len = 0;
+  const uint8_t* data = nullptr;
+  int size = 0;
+  int64_t recv_utime = 0;  // the kernel's receive time of its last datagram (SO_TIMESTAMP), wall clock, us
+};
+using LcmSink = void (*)(void* user, const LcmMessage& m);
+
+class UdpmReceiver {
+ public:
+  struct Counters {
+    int64_t datagrams = 0;       // read from the socket
+    int64_t messages = 0;        // complete messages handed to the sink
+    int64_t malformed = 0;       // datagrams that are not LCM's format (bad magic, no channel, inconsistent)
+    int64_t oversize = 0;        // messages larger than max_message_bytes (not delivered)
+    int64_t fragments_lost = 0;  // partly received messages abandoned (a newer one from the same sender, or
+                                 // no free reassembly slot)
+    int64_t kernel_drops = 0;    // datagrams the kernel dropped on this socket, its buffer full (SO_RXQ_OVFL)
+  };
+
+  // Joins the group and binds its port (SO_REUSEADDR: LCM's own processes share it). The receive buffer:
+  // the URL's recv_buf_size, else `default_recv_buf_bytes` (forced past net.core.rmem_max where permitted).
+  // Throws std::runtime_error with a one-line reason. With open_socket false no socket is opened: feed()
+  // only (tests).
+  UdpmReceiver(const UdpmEndpoint& ep, int max_message_bytes, int batch, int default_recv_buf_bytes,
+               bool open_socket = true);
+  ~UdpmReceiver();
+  UdpmReceiver(const UdpmReceiver&) = delete;
+  UdpmReceiver& operator=(const UdpmReceiver&) = delete;
+
+  int fd() const { return fd_; }
+  uint16_t port() const { return port_; }
+  int recv_buf_bytes() const { return recv_buf_bytes_; }  // what the kernel granted (SO_RCVBUF)
+
+  // Reads the datagrams waiting, at most `max_datagrams` (in batches of the constructor's `batch`), without
+  // blocking, and hands every message they complete to `sink`. Returns the datagrams read (0: none waiting).
+  int receive(int max_datagrams, LcmSink sink, void* user);
+  // One datagram from sender (address, port), host order; returns the messages it completed (0 or 1).
+  int feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t sender_port, int64_t recv_utime, LcmSink sink,
+           void* user);
+
+  const Counters& counters() const { return c_; }
+
+ private:
+  struct Slot {
+    uint64_t sender = 0;
+    uint32_t seq = 0;
+    bool busy = false;
+    uint32_t size = 0, received_bytes = 0;
+    uint16_t fragments = 0, got = 0;
+    int64_t last_use = 0;
+    char channel[64] = {};
+    int channel_len = -1;  // -1: fragment 0 not seen yet
+    std::vector<uint8_t> data;
+    std::vector<uint8_t> seen;  // per fragment number
+  };
+  int fd_ = -1;
+  uint16_t port_ = 0;
+  int recv_buf_bytes_ = 0;
+  int max_message_ = 0, batch_ = 0;
+  std::vector<uint8_t> buffers_;  // batch_ datagrams of kMaxDatagram
+  std::vector<uint8_t> control_;  // batch_ control buffers
+  std::vector<char> headers_;     // mmsghdr[batch_], iovec[batch_], sockaddr_in[batch_] (opaque here)
+  std::vector<Slot> slots_;
+  int64_t use_ = 0;
+  Counters c_;
+};
+
+}  // namespace hdrac::common
