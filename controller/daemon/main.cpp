@@ -318,7 +318,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
-    // before the bus: LCM's receive thread inherits the scheduling policy of the thread that creates it
+    // before the bus: its buffers are locked with the rest
     if (opt.mode == Mode::Realtime) setup_realtime(kProgram);
     Bus bus(opt.lcm_url, opt.channel_prefix);
     controller::GateConfig g;
@@ -331,7 +331,7 @@ int main(int argc, char** argv) {
     }
     Daemon d(bus, node, replay, g);
     d.publish_config(g.lockstep ? 0 : wall_utime());
-    // its own packets and other channels than its subscriptions no longer wake its receive thread (best effort)
+    // its own packets and other channels than its subscriptions no longer wake the loop (best effort)
     if (!replay) bus.filter_received();
     return g.lockstep ? d.run_lockstep() : d.run_realtime();
   } catch (const std::exception& e) {

@@ -148,7 +148,7 @@ int Daemon<N>::run_lockstep() {
   int64_t next_config_utime = 1000000;  // HDRAC_CONFIG once a simulated second
   const int64_t max_k = duration > 0 ? std::llround(duration / plant->period()) : -1;
   publish_config(0);
-  bus->filter_received();  // only the controller's commands wake its receive thread now (best effort)
+  bus->filter_received();  // only the controller's commands wake the loop now (best effort)
   publish_state(0, 0);
   int32_t next_flags = 0;
   int resends_here = 0;

@@ -152,13 +152,12 @@ def daemon_argv(which, scenario, sets=(), mode=None, url=None, prefix="", durati
 def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, realtime=False):
     """The logger's command line: `hdrac` (build/bin/hdrac-logger, $HDRAC_LOGGER_BIN) or `lcm-logger` (the
     wheel's, $HDRAC_LCM_LOGGER_BIN), recording `channels` (an LCM regex; default the prefix's hdrac
-    channels) from url (with LOGGER_RECV_BUF) into log, overwriting it. `realtime`: the controller answers
+    channels) from url (lcm-logger's with LOGGER_RECV_BUF; hdrac-logger has its own default) into log, overwriting it. `realtime`: the controller answers
     only the newest state, so hdrac-logger counts its state_seq gaps without warning of each."""
     channels = channels if channels is not None else hdrac_channels.pattern(prefix)
-    url = with_recv_buf(url)
     if kind == "lcm-logger":
         return program("HDRAC_LCM_LOGGER_BIN", lcm_bin("lcm-logger")) + (["-q"] if quiet else []) + [
-            "-f", f"--lcm-url={url}", f"--channel={channels}", log]
+            "-f", f"--lcm-url={with_recv_buf(url)}", f"--channel={channels}", log]
     if kind != "hdrac":
         raise ToolError(f"unknown logger {kind!r} (one of {', '.join(LOGGERS)})")
     argv = program("HDRAC_LOGGER_BIN", build_program("hdrac-logger")) + [
