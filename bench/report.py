@@ -82,14 +82,20 @@ def main():
         s = ls["speed"]
         b = s["bounds_sim_s_per_wall_s"]
         pp = s["per_period"]
-        out.append(f"| lockstep speed, example 2 ({s['periods']} periods) | {s['sim_s_per_wall_s']:.1f} sim s / wall s | "
+        rd = s.get("rounds", {})
+        out.append(f"| lockstep speed with hdrac-logger, example 2 for {rd.get('simulated_s', 0):g} simulated s, median of "
+                   f"{len(rd.get('with_logger', []))} runs | {s['sim_s_per_wall_s']:.1f} sim s / wall s | "
                    f"bound with raw LCM + compute + physics: {b.get('raw_lcm_plus_compute_plus_physics') or 0:.1f}; "
                    f"no LCM: {b['no_lcm_compute_plus_physics_p50']:.1f} | "
                    f"{r(b.get('ratio_achieved_over_raw_lcm_bound'))} / {r(b['ratio_achieved_over_no_lcm'])} |")
         if s.get("sim_s_per_wall_s_without_logger") is not None:
-            out.append(f"| lockstep speed, example 2, the two daemons without lcm-logger | "
+            out.append(f"| lockstep speed, the two daemons without a logger (runs alternating with those above) | "
                        f"{s['sim_s_per_wall_s_without_logger']:.1f} sim s / wall s | with the logger (above): "
                        f"{s['sim_s_per_wall_s']:.1f} | {r(s['sim_s_per_wall_s'] / s['sim_s_per_wall_s_without_logger'])} |")
+        ar = s.get("allocation_run")
+        if ar:
+            out.append(f"| · the run below ({s['periods']} periods, under the counting allocator, watched through LCM) | "
+                       f"{ar['sim_s_per_wall_s']:.1f} sim s / wall s | | |")
         out.append(f"| · per period, p50 / p99 / max: whole | {pct(pp['whole_period'])} | | |")
         out.append(f"| · controller leg (state → command, logger's view) | {pct(pp['controller_leg_state_to_command'])} | | |")
         out.append(f"| · plant leg (command → next state) | {pct(pp['plant_leg_command_to_next_state'])} | | |")
