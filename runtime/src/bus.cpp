@@ -59,7 +59,7 @@ bool MessageQueue::pop(Received& out) {
 namespace {
 // The socket's receive buffer unless the URL names one: about 1.5 s of a 4 kHz loop's traffic.
 constexpr int kRecvBufBytes = 8 << 20;
-constexpr int kRecvBatch = 16;
+constexpr int kRecvBatch = 4;  // a daemon finds one or two datagrams per wake-up
 
 UdpmEndpoint endpoint_of(const std::string& url) {
   UdpmEndpoint ep;

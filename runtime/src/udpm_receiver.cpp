@@ -96,7 +96,7 @@ UdpmReceiver::UdpmReceiver(const UdpmEndpoint& ep, int max_message_bytes, int ba
   slots_.resize(4);
   for (Slot& s : slots_) {
     s.data.resize(size_t(max_message_));
-    s.seen.resize(65536);
+    s.seen.resize(65536 / 8);
   }
   if (!open_socket) return;
   const auto fail = [&](const char* what) {
@@ -260,7 +260,7 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     slot->got = 0;
     slot->received_bytes = 0;
     slot->channel_len = -1;
-    std::memset(slot->seen.data(), 0, count);
+    std::memset(slot->seen.data(), 0, (size_t(count) + 7) / 8);
   }
   slot->last_use = ++use_;
   if (slot->size != size || slot->fragments != count) {
@@ -285,8 +285,9 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     if (slot->got == 0) slot->busy = false;  // a slot opened by this datagram alone
     return 0;
   }
-  if (slot->seen[no]) return 0;  // a duplicate
-  slot->seen[no] = 1;
+  const uint8_t bit = uint8_t(1u << (no & 7));
+  if (slot->seen[no >> 3] & bit) return 0;  // a duplicate
+  slot->seen[no >> 3] |= bit;
   std::memcpy(slot->data.data() + offset, p, size_t(len));
   slot->received_bytes += uint32_t(len);
   if (++slot->got < slot->fragments) return 0;

@@ -587,6 +587,16 @@ START_TEST(udpm_short_fragments_and_garbage) {
   ck_assert_int_eq(int(g.data.size()), 4);
   ck_assert(g.channels[2] == "HDRAC_CONFIG" && g.data[2] == other && g.utime[2] == 24);
   ck_assert(g.channels[3] == "HDRAC_CONFIG" && g.data[3] == big && g.utime[3] == 25);
+  // twelve fragments in reverse order, each twice
+  {
+    const std::vector<uint8_t> many = bytes(9000, 4);
+    auto f = fragments(20, "MANY", many, 800);
+    ck_assert_int_eq(int(f.size()), 12);
+    int done = 0;
+    for (size_t k = f.size(); k-- > 0;) done += feed(f[k], 5, 7, 26) + feed(f[k], 5, 7, 27);
+    ck_assert_int_eq(done, 1);
+    ck_assert(g.channels.back() == "MANY" && g.data.back() == many);
+  }
   // a newer message from a sender abandons its older one, counted
   auto f1 = fragments(8, "A", big, 1400), f2 = fragments(9, "A", other, 1400);
   feed(f1[0], 1, 100, 30);

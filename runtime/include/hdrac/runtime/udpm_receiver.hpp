@@ -89,7 +89,7 @@ class UdpmReceiver {
     char channel[64] = {};
     int channel_len = -1;  // -1: fragment 0 not seen yet
     std::vector<uint8_t> data;
-    std::vector<uint8_t> seen;  // per fragment number
+    std::vector<uint8_t> seen;  // a bit per fragment number
   };
   int fd_ = -1;
   uint16_t port_ = 0;
