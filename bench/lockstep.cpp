@@ -16,6 +16,7 @@
 #include <sched.h>
 #include <signal.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -396,40 +397,47 @@ void section_lockstep(const Options& o, Json& j) {
     // Replay throughput.
     j.begin_object("replay");
     {
+      // The longest log at hand (the last timed run with the logger, else example 2's): a replay of example 2
+      // alone takes about 2 ms, where a fresh process's first touches of its code and data weigh.
+      const std::string timed_log = o.work_dir + "/timed.lcmlog";
+      const bool use_timed = !logged.empty() && access(timed_log.c_str(), R_OK) == 0;
+      const std::string replay_log = use_timed ? timed_log : log;
+      const LogData dr = use_timed ? read_log(timed_log) : LogData();
+      const LogData& lr = use_timed ? dr : d;
       std::string out;
       int rc = 0;
-      std::vector<double> replay_rates;
+      std::vector<double> replay_rates, rates;
       bool f1 = false, f2 = false;
       double compared = 0;
+      joint_torque_t cmd;
+      common::prepare(cmd, 6);
+      // Rounds of one replay and four in-process passes of the bare tick, alternating.
       for (int r = 0; r < (o.quick ? 1 : 5); ++r) {
-        rc = run_capture({o.bin_dir + "/hdrac-replay", log, "--json"}, out, o.work_dir + "/replay.err");
+        rc = run_capture({o.bin_dir + "/hdrac-replay", replay_log, "--json"}, out, o.work_dir + "/replay.err");
         const double v = json_number(out, "states_per_s", f1);
         if (!f1 || rc != 0) break;
         replay_rates.push_back(v);
         compared = json_number(out, "compared", f2);
+        // Baseline: the same ticks in-process (ControllerNode on the decoded states), no log reading.
+        for (int k = 0; k < (o.quick ? 2 : 4); ++k) {
+          controller::ControllerNode n2(parse_scenario(lr.controller_config, "logged HDRAC_CONFIG"));
+          const int64_t t0 = mono_ns();
+          for (const joint_state_t& st : lr.states) n2.tick(st, cmd);
+          rates.push_back(double(lr.states.size()) / (double(mono_ns() - t0) / 1e9));
+        }
       }
       f1 = !replay_rates.empty();
       const double sps = f1 ? summarize(replay_rates).p50 : 0.0;
+      j.kv("log", use_timed ? "the last timed run with the logger" : "example 2's");
+      j.kv("states", int64_t(lr.states.size()));
       j.kv("exit_code", rc).kv("bit_identical", out.find("\"bit_identical\": true") != std::string::npos);
       j.kv("compared", int64_t(compared));
       j.kv("runs", int64_t(replay_rates.size()));
       if (f1) j.kv("hdrac_replay_states_per_s", sps); else j.null("hdrac_replay_states_per_s");
-      // Baseline: the same ticks in-process (ControllerNode on the decoded states), no log reading.
-      controller::ControllerNode node(parse_scenario(d.controller_config, "logged HDRAC_CONFIG"));
-      joint_torque_t cmd;
-      common::prepare(cmd, 6);
-      const int reps = o.quick ? 2 : 20;
-      std::vector<double> rates;
-      for (int r = 0; r < reps; ++r) {
-        controller::ControllerNode n2(parse_scenario(d.controller_config, "logged HDRAC_CONFIG"));
-        const int64_t t0 = mono_ns();
-        for (const joint_state_t& st : d.states) n2.tick(st, cmd);
-        rates.push_back(double(d.states.size()) / (double(mono_ns() - t0) / 1e9));
-      }
-      const double node_rate = summarize(rates).p50;
+      const double node_rate = rates.empty() ? 0.0 : summarize(rates).p50;
       j.kv("node_tick_only_states_per_s", node_rate);
       j.kv("ratio_replay_over_node_tick", f1 ? ratio(sps, node_rate) : std::nan(""));
-      j.kv("what", "hdrac-replay's own states/s (log read, decode, tick, compare; configuration loading excluded, reported as config_load_ms; p50 of 5 runs) vs the bare tick, ControllerNode::tick(state, command), alone on the same decoded states (p50 of repeats)");
+      j.kv("what", "hdrac-replay's own states/s (log read, decode, tick, compare; configuration loading excluded, reported as config_load_ms; p50 of 5 runs) vs the bare tick, ControllerNode::tick(state, command), alone on the same decoded states (p50 of 4 passes after each replay)");
     }
     j.end_object();
 

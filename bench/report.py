@@ -112,7 +112,7 @@ def main():
             out.append(f"| · share of the median period: physics / compute / LCM and the rest | "
                        f"{sh['physics']:.0%} / {sh['controller_compute']:.0%} / {sh['lcm_messaging_and_rest']:.0%} | | |")
         rp = ls["replay"]
-        out.append(f"| replay throughput (hdrac-replay --json, p50 of {rp.get('runs', 1)} runs, bit-identical: "
+        out.append(f"| replay throughput (hdrac-replay --json on {rp.get('states', 0)} states, p50 of {rp.get('runs', 1)} runs, bit-identical: "
                    f"{str(rp['bit_identical']).lower()}) | "
                    f"{rp['hdrac_replay_states_per_s']:.0f} states/s | the bare tick (ControllerNode::tick, command only) alone: "
                    f"{rp['node_tick_only_states_per_s']:.0f} states/s | {r(rp['ratio_replay_over_node_tick'])} |")

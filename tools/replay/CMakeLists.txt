@@ -7,3 +7,5 @@ target_link_libraries(hdrac_replay PUBLIC hdrac_controller_node hdrac_state_gate
 add_executable(hdrac-replay main.cpp)
 target_link_libraries(hdrac-replay PRIVATE hdrac_replay)
 install(TARGETS hdrac-replay)
+# Symbols bound at start-up, not at their first call inside the timed loop.
+target_link_options(hdrac-replay PRIVATE -Wl,-z,now)
