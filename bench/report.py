@@ -56,6 +56,20 @@ def main():
                    f"{comp['eigen_jacobisvd_6x6_values_only_ns']:.0f} | — | — |")
         out.append(f"| KDL ChainIkSolverVel_wdls (reference) | — | {comp['kdl_chainiksolvervel_wdls_ns']:.0f} | — |")
         out.append("")
+        ls = t.get("limits_scale")
+        if ls:
+            out.append("The dddlsm form with `controller.limits: scale` (`limits_scale`: scale and ignore on the same inputs, "
+                       "blocks of 1 000 ticks alternating). The pose task's HDRAC and DRRAC rows carry the 6×6 "
+                       "eigen-solve of the bound's direction (docs/control-laws.md):")
+            out.append("")
+            out.append("| scheme | form | task | scale p50 / p99 | ignore p50 / p99 |")
+            out.append("|---|---|---|---|---|")
+            for c in ls["cases"]:
+                if c["variant"] != "dddlsm":
+                    continue
+                out.append(f"| {c['scheme']} | {c['variant']} | {c['task']} | {us(c['scale']['p50_us'])} / "
+                           f"{us(c['scale']['p99_us'])} | {us(c['ignore']['p50_us'])} / {us(c['ignore']['p99_us'])} |")
+            out.append("")
     out.append("### Figures against their baselines")
     out.append("")
     out.append("| figure | value | baseline (same run) | ratio |")
