@@ -243,11 +243,10 @@ struct Daemon {
     const PhaseLock lock(period_ns, int64_t(node().scenario().controller.phase_lag * 1e9));
     loop.start();
     while (!stop_requested()) {
-      // Copy packets in until shortly before the deadline: handle_until returns after the first batch, and
-      // a loop that then slept to the deadline left LCM's own subscription queue (64) to overflow, silently,
-      // under a burst (seen with the fault injector: 15 % of the hostile states never counted, the watchdog
-      // firing). Batches never exceed the free entries of our queues, so nothing is dropped on the way in;
-      // what does not fit waits in LCM's queue (4096) for the tick. The last 100 us are slept (see
+      // Copy packets in until shortly before the deadline: handle_until returns after the first batch, and a
+      // loop that then slept to the deadline let a burst pile up unread (docs/reliability.md). Batches never
+      // exceed the free entries of our queues, so nothing is dropped on the way in; what does not fit waits
+      // in the socket's buffer for the tick. The last 100 us are slept (see
       // serve_until_ns); the phase lock puts the state's arrival before them, and what arrives in them is
       // taken below.
       while (mono_ns() < loop.serve_until_ns() && !stop_requested() && free_slots() > 0)
@@ -256,11 +255,11 @@ struct Daemon {
       if (stop_requested() || t.interrupted) continue;
       overruns = loop.overruns();
       lateness_ns = t.lateness_ns;
-      // After a stall of the loop itself (SIGSTOP, a long preemption) the kernel and LCM hold a backlog of
-      // states long gone (LCM stamps them when it reads them, so their age is not visible): the gate
+      // After a stall of the loop itself (SIGSTOP, a long preemption) the socket holds a backlog of states
+      // long gone (the queues stamp them when they are read, so their age is not visible): the gate
       // discards states for one watchdog interval, then resumes on the newest.
       gate.begin_period(mono_ns(), t.missed);
-      // Take everything waiting (our queues, then LCM's backlog, a queue's worth at a time).
+      // Take everything waiting (our queues, then the socket's backlog, a queue's worth at a time).
       Received rx;
       for (int round = 0; round < 64; ++round) {
         drain_targets();
