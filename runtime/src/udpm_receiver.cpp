@@ -1,6 +1,7 @@
 #include "hdrac/runtime/udpm_receiver.hpp"
 
 #include <arpa/inet.h>
+#include <linux/sock_diag.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <time.h>
@@ -127,6 +128,15 @@ UdpmReceiver::UdpmReceiver(const UdpmEndpoint& ep, int max_message_bytes, int ba
   setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMP, &one, sizeof one);
   setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
   port_ = ep.port;
+}
+
+int64_t UdpmReceiver::kernel_drops() const {
+  int64_t drops = c_.kernel_drops;
+  uint32_t info[SK_MEMINFO_VARS] = {};
+  socklen_t len = sizeof info;
+  if (fd_ >= 0 && getsockopt(fd_, SOL_SOCKET, SO_MEMINFO, info, &len) == 0 && len > SK_MEMINFO_DROPS * sizeof(uint32_t))
+    drops = std::max<int64_t>(drops, info[SK_MEMINFO_DROPS]);
+  return drops;
 }
 
 UdpmReceiver::~UdpmReceiver() {
@@ -271,8 +281,8 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     const int cl = channel_length(p, len);
     if (cl < 0) {
       ++c_.malformed;
+      if (slot->got > 0) ++c_.fragments_lost;  // the message it belongs to can no longer complete
       slot->busy = false;
-      ++c_.fragments_lost;
       return 0;
     }
     std::memcpy(slot->channel, p, size_t(cl) + 1);

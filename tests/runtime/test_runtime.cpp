@@ -770,6 +770,36 @@ START_TEST(bus_filter_received) {
 }
 END_TEST
 
+// A receive buffer too small for a burst: what the kernel drops is counted (SO_RXQ_OVFL), and with what
+// arrived it makes up every message sent.
+START_TEST(bus_counts_the_kernels_drops) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  std::string small = url;
+  small += (small.find('?') == std::string::npos ? "?" : "&");
+  small += "recv_buf_size=16384";
+  Bus rx(small, "D_"), tx(url, "D_");
+  MessageQueue q(512, 256);
+  rx.subscribe(hdrac::channels::kCommand, q);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  const int sent = 300;
+  for (int i = 0; i < sent; ++i) {
+    m.state_seq = i;
+    ck_assert(tx.publish(tx.channel(hdrac::channels::kCommand), m));
+  }
+  const int64_t end = mono_ns() + 200'000'000;
+  while (mono_ns() < end) rx.handle_until(mono_ns() + 10'000'000, q.depth() - q.pending());
+  std::printf("bus_counts_the_kernels_drops: %d sent, %lld received, %lld dropped by the kernel\n", sent,
+              (long long)q.received(), (long long)rx.socket_drops());
+  ck_assert_msg(rx.socket_drops() > 0, "no drop counted with a 16 KiB buffer and %d messages", sent);
+  ck_assert_msg(q.received() + rx.socket_drops() == sent, "received %lld + dropped %lld != sent %d",
+                (long long)q.received(), (long long)rx.socket_drops(), sent);
+  ck_assert_int_eq(q.dropped_full() + q.dropped_oversize(), 0);
+  ck_assert_int_eq(rx.malformed(), 0);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -789,6 +819,6 @@ int main() {
   make("codec", {codec_rejects_hostile_packets});
   make("udpm", {udpm_short_fragments_and_garbage, udpm_url});
   make("shutdown", {sigterm_interrupts_the_loop});
-  make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received});
+  make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received, bus_counts_the_kernels_drops});
   return hdrac_check_main();
 }

@@ -6,6 +6,7 @@ import json
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -189,6 +190,24 @@ class Logger(unittest.TestCase):
         self.assertEqual((st["dropped"]["oversize"], st["dropped"]["total"], st["messages"]), (1, 1, 1), err)
         self.assertEqual(st["dropped"]["by_channel"]["other"], 1)
         self.assertEqual([bytes(e.data) for e in lcm.EventLog(self.log, "r")], [b"y" * 1000])
+
+    def test_garbage_datagrams_are_counted_and_fragments_reassembled(self):
+        # The logger reads LCM's wire format itself: a datagram that is not an LCM message is counted as
+        # malformed and not logged; a message LCM fragments (here 200 kB, ~140 fragments) is logged whole.
+        p = self.start("--force")
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        garbage = [b"", b"LC02", b"LC02\0\0\0\1", b"XXXX" + bytes(40), b"LC02\0\0\0\2" + b"A" * 80,
+                   b"LC03" + bytes(16), b"LC03\0\0\0\1\0\0\0\x10\0\0\0\x20\0\0\0\1" + b"z" * 20]
+        for g in garbage:
+            sock.sendto(g, ("239.255.76.67", PORT))
+        big = bytes(range(256)) * 800
+        self.lc.publish(CH.CONFIG, big)
+        self.lc.publish(CH.STATE, state(1))
+        st, err = self.stop(p)
+        self.assertEqual(st["malformed"]["total"], len(garbage), err)
+        self.assertEqual((st["messages"], st["dropped"]["total"], st["fragments_lost"]), (2, 0, 0), err)
+        self.assertEqual(sorted(len(e.data) for e in lcm.EventLog(self.log, "r")), [176, len(big)])
+        self.assertIn(big, [bytes(e.data) for e in lcm.EventLog(self.log, "r")])
 
 
 if __name__ == "__main__":

@@ -120,7 +120,7 @@ class Bus {
 
   int64_t publish_errors() const { return publish_errors_; }  // reported in HDRAC_STATUS and HDRAC_PLANT_STATUS
   // Receiving: datagrams the kernel dropped (socket buffer full), and datagrams that were not LCM's format.
-  int64_t socket_drops() const { return rx_ ? rx_->counters().kernel_drops : 0; }
+  int64_t socket_drops() const { return rx_ ? rx_->kernel_drops() : 0; }  // a system call
   int64_t malformed() const { return rx_ ? rx_->counters().malformed : 0; }
 
   // Multicast loopback hands every packet to every member of the group on this host, the sender included,
