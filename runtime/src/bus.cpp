@@ -57,7 +57,7 @@ bool MessageQueue::pop(Received& out) {
 
 // ---- Bus -------------------------------------------------------------------------------------------------------
 namespace {
-// The socket's receive buffer unless the URL names one: about 1.5 s of a 4 kHz loop's traffic.
+// The socket's receive buffer unless the URL names one (what waits between two reads, or through a stall).
 constexpr int kRecvBufBytes = 8 << 20;
 constexpr int kRecvBatch = 4;  // a daemon finds one or two datagrams per wake-up
 
@@ -67,6 +67,7 @@ UdpmEndpoint endpoint_of(const std::string& url) {
   if (!parse_udpm_url(url, ep, err)) throw BusError("cannot open LCM: " + err);
   return ep;
 }
+
 // The IPv4 datagram sockets open in this process, with their bound ports.
 struct UdpSocket {
   int fd;
