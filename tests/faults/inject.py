@@ -98,8 +98,20 @@ class Injector:
         self.state = None     # newest genuine joint_state_t
         self.command = None   # newest genuine joint_torque_t
         self.genuine_states = 0
-        self.lc.subscribe(re.escape(self.p) + CH.STATE, self.on_state)
-        self.lc.subscribe(re.escape(self.p) + CH.COMMAND, self.on_command)
+        # Genuine values are learnt from a socket of its own (LCM's short-message format, which states and
+        # commands use), not through an LCM subscription: the raw datagrams this injector sends reach its own
+        # sockets too, and LCM 1.5.3 makes an "LC02" datagram of 8 bytes or less into a message of about
+        # 4 GiB on a stale channel, which crashed the injector's Python (SIGSEGV) when that channel was one it
+        # subscribed to.
+        m = re.match(r"udpm://([0-9.]+):(\d+)", args.lcm_url)
+        self.rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.rx.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+        self.rx.bind(("", int(m.group(2))))
+        self.rx.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                           socket.inet_aton(m.group(1)) + socket.inet_aton("0.0.0.0"))
+        self.rx.setblocking(False)
+        self.listen = {(self.p + CH.STATE).encode(): self.on_state, (self.p + CH.COMMAND).encode(): self.on_command}
         self.fp = {k: struct.unpack(">q", v._get_packed_fingerprint())[0] for k, v in types.items()}
         self.counts = {}
         self.digests = {}
@@ -131,15 +143,30 @@ class Injector:
 
     def pump(self, timeout_ms=0):
         """Handles incoming packets for timeout_ms (all of it: the pacing relies on it), then what is queued."""
-        fd = self.lc.fileno()
         end = time.monotonic() + timeout_ms / 1000.0
         while True:
             left = end - time.monotonic()
-            r, _, _ = select.select([fd], [], [], max(0.0, left))
+            r, _, _ = select.select([self.rx], [], [], max(0.0, left))
             if r:
-                self.lc.handle()
+                self.receive()
             elif left <= 0:
                 return
+
+    def receive(self):
+        """Every datagram waiting: an "LC02" message on a channel listened to goes to its handler."""
+        while True:
+            try:
+                d = self.rx.recv(65536)
+            except BlockingIOError:
+                return
+            if len(d) < 9 or d[:4] != b"LC02":
+                continue
+            nul = d.find(b"\0", 8)
+            if nul < 0:
+                continue
+            handler = self.listen.get(d[8:nul])
+            if handler:
+                handler(d[8:nul].decode(), d[nul + 1:])
 
     # ---- payloads -------------------------------------------------------------------------------------
     def valid(self, ch):
