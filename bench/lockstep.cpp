@@ -47,29 +47,6 @@ namespace {
 
 using common::mono_ns;
 
-struct Watch {
-  lcm_t* lcm = nullptr;
-  int64_t last_utime = -1, first_utime = -1;
-  int64_t first_mono = -1, last_mono = -1;  // receipt of the first and the last state (the bench's view)
-  int64_t states = 0;
-};
-
-void on_state(const lcm_recv_buf_t* rbuf, const char*, void* user) {
-  auto* w = static_cast<Watch*>(user);
-  if (rbuf->data_size >= 16) w->last_utime = get_i64_be(static_cast<const uint8_t*>(rbuf->data) + 8);
-  w->last_mono = mono_ns();
-  if (w->first_mono < 0) {
-    w->first_mono = w->last_mono;
-    w->first_utime = w->last_utime;
-  }
-  ++w->states;
-}
-
-void serve(Watch& w, double seconds) {
-  pollfd p{lcm_get_fileno(w.lcm), POLLIN, 0};
-  if (poll(&p, 1, int(seconds * 1000)) > 0) lcm_handle(w.lcm);
-}
-
 double json_number(const std::string& text, const std::string& key, bool& found);
 
 // tools/hdrac launch with the bench's LCM URL and build tree; `daemon_env` replaces the daemons' command lines.
@@ -165,10 +142,10 @@ double json_number(const std::string& text, const std::string& key, bool& found)
   return v;
 }
 
-// A watcher of the states on the bus that costs the run little: it reads the socket itself every few
+// A watcher of the states on the bus that costs a run little: it reads the socket itself every few
 // milliseconds and takes the kernel's receive timestamps, which do not depend on when it reads.
 struct StateTimes {
-  std::string channel;
+  std::string channel = channels::kState;
   int64_t first_utime = -1, last_utime = -1, first_rx = -1, last_rx = -1, states = 0;
 };
 
@@ -185,14 +162,24 @@ void on_timed_state(void* user, const common::LcmMessage& m) {
   ++w->states;
 }
 
+// Waits up to wait_ms for the socket, then takes every state waiting.
+void take_states(common::UdpmReceiver& rx, StateTimes& w, int wait_ms) {
+  pollfd p{rx.fd(), POLLIN, 0};
+  if (poll(&p, 1, wait_ms) > 0) rx.receive(1 << 20, on_timed_state, &w);
+}
+
+common::UdpmReceiver state_receiver(const Options& o) {
+  common::UdpmEndpoint ep;
+  std::string why;
+  if (!common::parse_udpm_url(o.lcm_url, ep, why)) throw std::runtime_error(why);
+  return common::UdpmReceiver(ep, 1 << 16, 64, 16 << 20);
+}
+
 // One unpaced lockstep run of the scenario for `duration` simulated seconds, with the logger (`log` not
 // empty) or without: simulated s per wall s between the first and the last state. NaN on a failure (why).
 double timed_run(const Options& o, const std::string& name, double duration, const std::string& log, std::string& why) {
-  common::UdpmEndpoint ep;
-  if (!common::parse_udpm_url(o.lcm_url, ep, why)) return std::nan("");
-  common::UdpmReceiver rx(ep, 1 << 16, 64, 16 << 20);
+  common::UdpmReceiver rx = state_receiver(o);
   StateTimes w;
-  w.channel = channels::kState;
   char dur[32];
   std::snprintf(dur, sizeof dur, "%g", duration);
   std::vector<std::string> flags = {"--lockstep-rate", "0", "--duration", dur, "--logger", log.empty() ? "none" : o.logger};
@@ -200,12 +187,11 @@ double timed_run(const Options& o, const std::string& name, double duration, con
   Child run = launch(o, name, flags, {});
   const int64_t t_end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
   while (!poll_exit(run) && mono_ns() < t_end) {
-    pollfd p{rx.fd(), POLLIN, 0};
-    if (poll(&p, 1, 5) > 0) rx.receive(1 << 20, on_timed_state, &w);
+    take_states(rx, w, 5);
     const timespec nap{0, 3'000'000};
     nanosleep(&nap, nullptr);
   }
-  rx.receive(1 << 20, on_timed_state, &w);
+  take_states(rx, w, 0);
   if (!run.exited) {
     stop(run);
     why = "tools/hdrac launch did not finish";
@@ -219,19 +205,12 @@ double timed_run(const Options& o, const std::string& name, double duration, con
   return std::nan("");
 }
 
-double median_of(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
 }  // namespace
 
 void section_lockstep(const Options& o, Json& j) {
   j.begin_object("lockstep");
   const int depth = j.depth();
   Child run;
-  Watch w;
   try {
     const std::string scenario = o.source_dir + "/" + o.scenario;
     const Scenario sc = load_scenario(scenario);
@@ -245,9 +224,8 @@ void section_lockstep(const Options& o, Json& j) {
              daemon + "-lockstep-alloc-trace.txt " + o.bin_dir + "/" + daemon;
     };
 
-    w.lcm = lcm_create(o.lcm_url.c_str());
-    if (!w.lcm) throw std::runtime_error("cannot open LCM on " + o.lcm_url);
-    lcm_subscribe(w.lcm, channels::kState, on_state, &w);
+    common::UdpmReceiver rx = state_receiver(o);
+    StateTimes w;
     const int64_t t_start = mono_ns();
     run = launch(o, "launch", {"--lockstep-rate", "0", "--logger", o.logger, "--log", log, "--summary-json", summary_path},
                  {"HDRAC_CONTROLLER_BIN=" + with_shim("hdrac-controller", ctl_alloc),
@@ -259,7 +237,7 @@ void section_lockstep(const Options& o, Json& j) {
     const int64_t end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
     while (!poll_exit(run)) {
       if (mono_ns() > end) throw std::runtime_error("tools/hdrac launch did not finish example 2 in time");
-      serve(w, 0.002);
+      take_states(rx, w, 2);
       if (snaps < 2 && w.last_utime >= snap_us[snaps]) {
         const pid_t ctl = child_named(run.pid, "hdrac-controller"), plant = child_named(run.pid, "hdrac-plant");
         if (ctl <= 0 || plant <= 0) throw std::runtime_error("the launcher's daemons were not found for the snapshot");
@@ -271,8 +249,6 @@ void section_lockstep(const Options& o, Json& j) {
     const double run_wall = double(mono_ns() - t_start) / 1e9;
     if (!(WIFEXITED(run.status) && WEXITSTATUS(run.status) == 0))
       throw std::runtime_error("tools/hdrac launch ended with " + how_ended(run) + ": " + log_tail(run));
-    lcm_destroy(w.lcm);
-    w.lcm = nullptr;
     const std::string summary = read_file(summary_path);
     const bool logger_fifo = summary.find("\"sched_fifo\": true") != std::string::npos;
 
@@ -316,10 +292,14 @@ void section_lockstep(const Options& o, Json& j) {
     std::vector<double> logged, alone;
     std::string why;
     for (int r = 0; r < rounds && why.empty(); ++r) {
-      logged.push_back(timed_run(o, "launch-logged-" + std::to_string(r), timed_s, o.work_dir + "/timed.lcmlog", why));
-      if (why.empty()) alone.push_back(timed_run(o, "launch-alone-" + std::to_string(r), timed_s, "", why));
+      const double v = timed_run(o, "launch-logged-" + std::to_string(r), timed_s, o.work_dir + "/timed.lcmlog", why);
+      if (!why.empty()) break;
+      logged.push_back(v);
+      const double u = timed_run(o, "launch-alone-" + std::to_string(r), timed_s, "", why);
+      if (why.empty()) alone.push_back(u);
     }
-    const double speed = median_of(logged), speed_alone = median_of(alone);
+    const auto median = [](const std::vector<double>& v) { return v.empty() ? std::nan("") : summarize(v).p50; };
+    const double speed = median(logged), speed_alone = median(alone);
     j.kv("sim_s_per_wall_s", speed).kv("sim_s_per_wall_s_without_logger", speed_alone);
     j.kv("logger_cost_ratio", ratio(speed, speed_alone));
     j.begin_object("rounds").kv("simulated_s", timed_s);
@@ -480,7 +460,6 @@ void section_lockstep(const Options& o, Json& j) {
     j.kv("ok", true);
   } catch (const std::exception& e) {
     stop(run);
-    if (w.lcm) lcm_destroy(w.lcm);
     j.close_to(depth);
     j.kv("ok", false).kv("error", e.what());
   }

@@ -118,7 +118,6 @@ void Bus::subscribe(const std::string& name, MessageQueue& q) {
     }
   }
   subs_.push_back({channel(name), &q});
-  subscribed_.push_back(channel(name));
 }
 
 void Bus::deliver(void* user, const LcmMessage& m) {
@@ -226,7 +225,7 @@ bool Bus::filter_received() {
   // The program sees the datagram from its UDP header (offset 0; the LCM packet at 8), the IP header at
   // SKF_NET_OFF. 1: drop when the source port is ours and the source address one of this host's. 2: an LCM
   // short message ("LC02", sequence number, channel NUL-terminated, payload) passes only when its channel is
-  // one of subscribed_, byte for byte with the NUL; everything else (fragments "LC03", anything LCM itself
+  // one of the subscriptions', byte for byte with the NUL; everything else (fragments "LC03", anything LCM itself
   // would discard) passes to LCM as before.
   Bpf b;
   const int ip = b.label(), chan = b.label(), accept = b.label(), drop = b.label();
@@ -236,11 +235,12 @@ bool Bus::filter_received() {
   b.stmt(BPF_LD | BPF_W | BPF_ABS, uint32_t(SKF_NET_OFF + 12));
   for (uint32_t a : local) b.jeq(a, drop, -1);
   b.place(chan);
-  if (!subscribed_.empty()) {
+  if (!subs_.empty()) {
     int next = b.label();
     b.stmt(BPF_LD | BPF_W | BPF_ABS, 8);
     b.jeq(0x4c433032u, next, accept);  // "LC02"
-    for (const std::string& name : subscribed_) {
+    for (const Subscription& sub : subs_) {
+      const std::string& name = sub.channel;
       b.place(next);
       next = b.label();
       const std::string bytes = name + '\0';

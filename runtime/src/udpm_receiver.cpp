@@ -126,17 +126,15 @@ UdpmReceiver::UdpmReceiver(const UdpmEndpoint& ep, int max_message_bytes, int ba
   socklen_t len = sizeof recv_buf_bytes_;
   getsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &recv_buf_bytes_, &len);
   setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMP, &one, sizeof one);
-  setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
   port_ = ep.port;
 }
 
 int64_t UdpmReceiver::kernel_drops() const {
-  int64_t drops = c_.kernel_drops;
   uint32_t info[SK_MEMINFO_VARS] = {};
   socklen_t len = sizeof info;
-  if (fd_ >= 0 && getsockopt(fd_, SOL_SOCKET, SO_MEMINFO, info, &len) == 0 && len > SK_MEMINFO_DROPS * sizeof(uint32_t))
-    drops = std::max<int64_t>(drops, info[SK_MEMINFO_DROPS]);
-  return drops;
+  if (fd_ < 0 || getsockopt(fd_, SOL_SOCKET, SO_MEMINFO, info, &len) != 0 || len <= SK_MEMINFO_DROPS * sizeof(uint32_t))
+    return 0;
+  return info[SK_MEMINFO_DROPS];
 }
 
 UdpmReceiver::~UdpmReceiver() {
@@ -173,10 +171,6 @@ int UdpmReceiver::receive(int max_datagrams, LcmSink sink, void* user) {
           timeval tv;
           std::memcpy(&tv, CMSG_DATA(c), sizeof tv);
           utime = int64_t(tv.tv_sec) * 1'000'000 + tv.tv_usec;
-        } else if (c->cmsg_type == SO_RXQ_OVFL) {
-          uint32_t drops;
-          std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
-          c_.kernel_drops = std::max<int64_t>(c_.kernel_drops, drops);
         }
       }
       if (utime == 0) {

@@ -33,10 +33,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <dirent.h>
-#include <fstream>
 #include <memory>
-#include <set>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -172,37 +170,11 @@ void on_message(void* user, const common::LcmMessage& m) {
   }
 }
 
-// Datagrams the kernel dropped on this process's UDP sockets (receive buffer full: /proc/net/udp's drops).
-int64_t socket_drops() {
-  std::set<std::string> inodes;
-  if (DIR* d = opendir("/proc/self/fd")) {
-    while (dirent* e = readdir(d)) {
-      char link[64];
-      const std::string p = std::string("/proc/self/fd/") + e->d_name;
-      const ssize_t n = readlink(p.c_str(), link, sizeof link - 1);
-      if (n > 9 && std::strncmp(link, "socket:[", 8) == 0) inodes.insert(std::string(link + 8, size_t(n) - 9));
-    }
-    closedir(d);
-  }
-  int64_t drops = 0;
-  for (const char* table : {"/proc/self/net/udp", "/proc/self/net/udp6"}) {
-    std::ifstream f(table);
-    std::string line;
-    std::getline(f, line);
-    while (std::getline(f, line)) {
-      std::istringstream in(line);
-      std::vector<std::string> col;
-      for (std::string c; in >> c;) col.push_back(c);
-      if (col.size() > 12 && inodes.count(col[9])) drops += std::atoll(col[12].c_str());
-    }
-  }
-  return drops;
-}
-
 // The writer thread's side.
 class Writer {
  public:
-  Writer(Shared& sh, lcm_eventlog_t* log, const Settings& s) : sh_(sh), log_(log), s_(s) {}
+  Writer(Shared& sh, lcm_eventlog_t* log, const Settings& s, const common::UdpmReceiver& rx)
+      : sh_(sh), log_(log), s_(s), rx_(rx) {}
 
   void run() {
     int64_t last_flush = mono_ns(), last_check = 0, unflushed = 0;
@@ -326,7 +298,7 @@ class Writer {
            (long long)(ring - ring_seen_), (long long)ring, s_.ring_mib);
       ring_seen_ = ring;
     }
-    const int64_t sock = socket_drops();
+    const int64_t sock = rx_.kernel_drops();  // a getsockopt on the main thread's socket
     if (sock > socket_drops_) {
       warn("the kernel dropped %lld datagram(s) on the logger's socket (%lld in all): its receive buffer was full",
            (long long)(sock - socket_drops_), (long long)sock);
@@ -358,6 +330,7 @@ class Writer {
   Shared& sh_;
   lcm_eventlog_t* log_;
   const Settings& s_;
+  const common::UdpmReceiver& rx_;
   std::vector<ChannelStats> channels_;
   int64_t written_ = 0, write_failed_ = 0, ring_seen_ = 0, socket_drops_ = 0, malformed_seen_ = 0, fragments_seen_ = 0;
   bool flush_failed_ = false;
@@ -472,7 +445,7 @@ int main(int argc, char** argv) {
   }
   std::setvbuf(log->f, nullptr, _IOFBF, 1 << 20);
 
-  Writer writer(*sh, log, s);
+  Writer writer(*sh, log, s, *rx);
   std::thread wt([&] {
     if (rt.fifo && s.priority > 1) {  // below the receiving side: a backlog is copied in before it is written
       sched_param sp{};

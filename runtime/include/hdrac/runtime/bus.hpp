@@ -149,7 +149,6 @@ class Bus {
   std::vector<Subscription> subs_;
   int64_t delivered_ = 0;
   std::vector<int> sockets_before_;  // socket descriptors open before lcm_create (filter_received)
-  std::vector<std::string> subscribed_;  // full channel names (filter_received)
   lcm_t* lcm_ = nullptr;
   std::vector<uint8_t> tx_;
   int64_t publish_errors_ = 0;

@@ -52,8 +52,6 @@ class UdpmReceiver {
     int64_t oversize = 0;        // messages larger than max_message_bytes (not delivered)
     int64_t fragments_lost = 0;  // partly received messages abandoned (a newer one from the same sender, or
                                  // no free reassembly slot)
-    int64_t kernel_drops = 0;    // the kernel's drop count as the last datagram read carried it (SO_RXQ_OVFL:
-                                 // it comes with the next datagram queued after a drop); kernel_drops() is current
   };
 
   // Joins the group and binds its port (SO_REUSEADDR: LCM's own processes share it). The receive buffer:
@@ -78,7 +76,8 @@ class UdpmReceiver {
            void* user);
 
   const Counters& counters() const { return c_; }
-  // Datagrams the kernel dropped on this socket so far, its buffer full (one getsockopt, SO_MEMINFO).
+  // Datagrams the kernel dropped on this socket so far, its buffer full (one getsockopt, SO_MEMINFO; the
+  // SO_RXQ_OVFL count would come only with the next datagram queued after a drop). Any thread may call it.
   int64_t kernel_drops() const;
 
  private:
