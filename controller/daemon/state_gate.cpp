@@ -109,12 +109,19 @@ Verdict StateGate::inspect_state(const common::Received& rx, hdrac::joint_state_
   return count(v == Verdict::Use ? content(out, cfg_.num_joints) : v);
 }
 
+bool StateGate::restarts_sequence(const hdrac::joint_state_t& st, int64_t now_ns) const {
+  if (!have_used_ || st.seq >= last_seq_) return false;
+  if (st.seq == 0) return true;
+  return !cfg_.lockstep && st.utime > last_utime_ && now_ns - last_recv_ns_ > watchdog_ns_;
+}
+
 Verdict StateGate::judge(const hdrac::joint_state_t& st, int64_t now_ns) {
   const Verdict v = content(st, cfg_.num_joints);
   if (v != Verdict::Use) return v;
   if (st.seq < 0) return Verdict::BadSeq;
+  const bool restart = restarts_sequence(st, now_ns);
   if (have_used_) {
-    if (st.seq < last_seq_ && st.seq != 0) return Verdict::BadSeq;
+    if (st.seq < last_seq_ && !restart) return Verdict::BadSeq;
     if (st.seq == last_seq_ && !(st.flags & hdrac::joint_state_t::FLAG_RESEND)) return Verdict::Duplicate;
     const double elapsed_ns = double(now_ns - last_recv_ns_);
     const double steps = st.seq > last_seq_ ? double(st.seq) - double(last_seq_) : 1.0;
@@ -125,7 +132,8 @@ Verdict StateGate::judge(const hdrac::joint_state_t& st, int64_t now_ns) {
   }
   if (resyncing_) return Verdict::Resyncing;
   if (have_used_ && st.seq == last_seq_) return cfg_.lockstep ? Verdict::Use : Verdict::Repeat;
-  if (have_newest_ && st.seq <= newest_.seq && st.seq != 0)
+  // a restart replaces the period's newest; after one, the newest's own restart sets the order
+  if (have_newest_ && st.seq <= newest_.seq && st.seq != 0 && !(restart && !newest_restarts_))
     return st.seq == newest_.seq ? Verdict::Duplicate : Verdict::BadSeq;
   return Verdict::Use;
 }
@@ -137,6 +145,7 @@ Verdict StateGate::admit_state(const common::Received& rx, int64_t now_ns) {
   v = judge(scratch_, now_ns);
   if (v != Verdict::Use) return count(v);
   if (have_newest_) count(Verdict::Superseded);
+  newest_restarts_ = restarts_sequence(scratch_, now_ns);
   std::swap(scratch_, newest_);  // both keep their capacity: no allocation
   have_newest_ = true;
   newest_recv_ns_ = rx.recv_mono_ns;
@@ -148,6 +157,7 @@ Verdict StateGate::admit_state(const hdrac::joint_state_t& st, int64_t recv_ns, 
   const Verdict v = judge(st, now_ns);
   if (v != Verdict::Use) return count(v);
   if (have_newest_) count(Verdict::Superseded);
+  newest_restarts_ = restarts_sequence(st, now_ns);
   newest_ = st;  // same sizes as prepared (rule 2): the vectors' storage is reused
   have_newest_ = true;
   newest_recv_ns_ = recv_ns;
@@ -157,6 +167,8 @@ Verdict StateGate::admit_state(const hdrac::joint_state_t& st, int64_t recv_ns, 
 const hdrac::joint_state_t* StateGate::take(int64_t* recv_ns) {
   if (!have_newest_) return nullptr;
   have_newest_ = false;
+  if (newest_restarts_) ++c_.restarts;
+  newest_restarts_ = false;
   have_used_ = true;
   last_seq_ = newest_.seq;
   last_utime_ = newest_.utime;

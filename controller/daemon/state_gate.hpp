@@ -8,7 +8,10 @@
 //      allocates nothing;
 //   3. a NaN or Inf position, velocity or applied torque;
 //   4. out of range: |q| > kMaxJointAngle, |qd| > kMaxJointRate, |tau| > kMaxAppliedTorque (finite but absurd);
-//   5. a negative seq, or a seq older than the last state used (seq 0 excepted: a restarted plant);
+//   5. a negative seq, or a seq older than the last state used, unless it is a restarted plant: seq 0, or,
+//      in real time, after a silence longer than the watchdog interval, a seq older than the last used
+//      with a utime newer than its (a real-time plant's utime is its wall clock, so a new plant whose
+//      first states were lost or discarded still restarts the sequence; a replayed old state does not);
 //   6. the seq of the last state used again, without FLAG_RESEND: a duplicate;
 //   7. too far ahead: a seq beyond the last used by more than the periods elapsed since it arrived plus
 //      kSeqSlack (BadSeq), or a utime beyond the last used's by more than one period per seq step plus the
@@ -85,6 +88,7 @@ struct GateCounters {
   int64_t undecodable = 0, num_joints = 0, non_finite = 0, out_of_range = 0, bad_quaternion = 0, bad_seq = 0,
           duplicate = 0, bad_utime = 0;
   int64_t stale_events = 0;  // transitions into the stale fault
+  int64_t restarts = 0;      // states used that restarted the sequence (rule 5's restarted plant)
   int64_t rejected() const {
     return undecodable + num_joints + non_finite + out_of_range + bad_quaternion + bad_seq + duplicate + bad_utime;
   }
@@ -136,12 +140,14 @@ class StateGate {
 
  private:
   Verdict judge(const hdrac::joint_state_t& st, int64_t now_ns);
+  bool restarts_sequence(const hdrac::joint_state_t& st, int64_t now_ns) const;
   Verdict count(Verdict v);
 
   GateConfig cfg_;
   int64_t watchdog_ns_, silence_ns_;
   hdrac::joint_state_t scratch_, newest_;
   bool have_newest_ = false;
+  bool newest_restarts_ = false;
   int64_t newest_recv_ns_ = 0;
   bool have_used_ = false;
   int64_t last_seq_ = -1, last_utime_ = 0, last_recv_ns_ = 0;

@@ -226,6 +226,54 @@ START_TEST(restart_at_seq_0) {
 }
 END_TEST
 
+// Real time: a plant restarted after the old one went silent, whose seq 0 the controller never used (the
+// controller's loop stalled as the new plant started, and its resync discarded the first states), restarts
+// the sequence with its next state: a lower seq with a newer utime after a silence beyond the watchdog.
+// Within the watchdog interval, or with an old utime, a lower seq stays a BadSeq.
+START_TEST(restart_after_lost_first_state) {
+  StateGate g(config(false));  // watchdog 3 periods
+  use(g, 1466, T0);            // the old plant's last state, utime 1466 periods
+  const int64_t back = T0 + 500 * P;  // the new plant's first state comes 1.5 s later
+  g.begin_period(back, 3);            // the controller's loop skipped 3 slots as it came: a resync
+  joint_state_t s0 = state(0);
+  s0.utime = (1466 + 500) * (P / 1000);
+  ck_assert(offer(g, s0, back) == Verdict::Resyncing);
+  g.begin_period(back + 3 * P, 0);
+  ck_assert(!g.resyncing());
+  joint_state_t s3 = state(3);
+  s3.utime = s0.utime + 3 * (P / 1000);
+  ck_assert(offer(g, s3, back + 3 * P) == Verdict::Use);
+  ck_assert_int_eq(g.take()->seq, 3);
+  ck_assert_int_eq(g.counters().restarts, 1);
+  joint_state_t s4 = state(4);
+  s4.utime = s3.utime + P / 1000;
+  use(g, 4, back + 4 * P);  // (state(4)'s own utime is old, but the order rules now run from seq 3)
+  ck_assert_int_eq(g.counters().restarts, 1);
+  // No silence: a lower seq with a newer utime is out of order, not a restart.
+  StateGate h(config(false));
+  use(h, 100, T0);
+  joint_state_t low = state(50);
+  low.utime = 101 * (P / 1000);
+  ck_assert(offer(h, low, T0 + P) == Verdict::BadSeq);
+  // Silence, but an old utime (a replayed state): BadSeq.
+  joint_state_t old = state(50);
+  ck_assert(offer(h, old, T0 + 100 * P) == Verdict::BadSeq);
+  // Silence and a newer utime: the restart, which also replaces an old-sequence state held this period.
+  h.begin_period(T0 + 100 * P, 0);
+  joint_state_t late = state(101);
+  ck_assert(offer(h, late, T0 + 100 * P) == Verdict::Use);
+  ck_assert(offer(h, low, T0 + 100 * P) == Verdict::Use);
+  ck_assert_int_eq(h.take()->seq, 50);
+  ck_assert_int_eq(h.counters().restarts, 1);
+  ck_assert_int_eq(h.counters().superseded, 1);
+  // Lockstep restarts only at seq 0 (its plant resends an unanswered state, seq 0 included).
+  StateGate k(config(true));
+  use(k, 100, T0);
+  ck_assert(offer(k, low, T0 + 100 * P) == Verdict::BadSeq);
+  ck_assert_int_eq(k.counters().restarts, 0);
+}
+END_TEST
+
 // A seq may exceed the last used by the periods elapsed since it arrived plus kSeqSlack (1000).
 START_TEST(too_far_ahead) {
   StateGate g(config(true));
@@ -474,7 +522,7 @@ int main() {
   Suite* s = hdrac_suite_create("state_gate");
   TCase* tc = tcase_create("rules");
   for (const TTest* t : {states_in_order_are_used, undecodable, num_joints, non_finite, out_of_range, seq_order, duplicate,
-                         lockstep_resend, restart_at_seq_0, too_far_ahead, future_utime, newest_per_period,
+                         lockstep_resend, restart_at_seq_0, restart_after_lost_first_state, too_far_ahead, future_utime, newest_per_period,
                          resync_after_stall, stale_after_n_periods, lockstep_silence, targets, inspect_content_only,
                          one_counter_per_packet_no_allocation})
     tcase_add_test(tc, t);
