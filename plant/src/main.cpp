@@ -335,7 +335,10 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
     return 0;
   }
   const PlantConfig& pc = d.scenario.plant;
-  for (int i = 0; i < N; ++i) d.speed_limit[i] = d.model.joints[size_t(i)].velocity > 0 ? d.model.joints[size_t(i)].velocity : 10.0;
+  for (int i = 0; i < N; ++i) {  // a joint without a velocity limit (+inf) is judged at 10 rad/s
+    const double v = d.model.joints[size_t(i)].velocity;
+    d.speed_limit[i] = std::isfinite(v) && v > 0 ? v : 10.0;
+  }
   d.validator = std::make_unique<plant::CommandValidatorN<N>>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
   // Real-time setup before the bus: LCM's receive thread (started on the first subscribe) inherits
   // SCHED_FIFO; left at SCHED_OTHER it starves on a loaded machine and commands arrive stale.

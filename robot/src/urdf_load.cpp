@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 #include <vector>
 
@@ -20,6 +21,7 @@ namespace {
 
 struct RawJoint {
   std::string name, type, parent, child;
+  std::string mimic;  // the joint it mimics (<mimic joint=...>), empty if none
   Pose origin;
   Vec3 axis{1, 0, 0};  // the URDF default
   bool has_limit = false;
@@ -135,6 +137,11 @@ void merge_inertial(Link& body, char& empty, const RawLink& l, const Placement& 
   body.mass = M;
 }
 
+// A continuous joint may omit its <limit>, or the limit its effort and velocity; 0 is read the same way
+// (many URDFs write effort="0" velocity="0" for "not given"). Both mean no limit: +infinity, which the
+// controller's limit-aware law and the plant's drive read alike (robot/README.md).
+double unbounded_if_unset(double limit) { return limit > 0 ? limit : std::numeric_limits<double>::infinity(); }
+
 bool moving(const std::string& type) { return type == "revolute" || type == "continuous"; }
 
 Chain read_chain(const std::string& xml, const std::string& src, const std::string& tool_link) {
@@ -177,6 +184,7 @@ Chain read_chain(const std::string& xml, const std::string& src, const std::stri
   }
 
   std::vector<RawJoint> joints;
+  std::set<std::string> joint_names;
   std::map<std::string, size_t> parent_joint;           // child link -> the joint that carries it
   std::map<std::string, std::vector<size_t>> children;  // parent link -> its child joints, in file order
   for (auto* e = robot->FirstChildElement("joint"); e; e = e->NextSiblingElement("joint")) {
@@ -192,12 +200,18 @@ Chain read_chain(const std::string& xml, const std::string& src, const std::stri
     if (!links.count(j.parent) || !links.count(j.child)) fail(src, where + " names a link that does not exist");
     j.origin = parse_origin(src, e, where);
     if (auto* a = e->FirstChildElement("axis")) j.axis = parse_vec3(src, a->Attribute("xyz"), where + " axis");
+    if (!joint_names.insert(j.name).second) fail(src, where + " is defined twice");
+    if (auto* mim = e->FirstChildElement("mimic")) {
+      j.mimic = mim->Attribute("joint") ? mim->Attribute("joint") : "";
+      if (j.mimic.empty()) fail(src, where + " has a <mimic> without a joint attribute");
+    }
     if (auto* lim = e->FirstChildElement("limit")) {
       j.has_limit = true;
       j.lower = number_attr(src, lim, "lower", where + " limit", false);
       j.upper = number_attr(src, lim, "upper", where + " limit", false);
       j.effort = number_attr(src, lim, "effort", where + " limit", j.type == "revolute");
       j.velocity = number_attr(src, lim, "velocity", where + " limit", j.type == "revolute");
+      if (j.effort < 0 || j.velocity < 0) fail(src, where + " limit effort and velocity must not be negative");
     } else if (j.type == "revolute") {
       fail(src, where + " is revolute but has no <limit>");
     }
@@ -248,6 +262,9 @@ Chain read_chain(const std::string& xml, const std::string& src, const std::stri
       P = then(P, j.origin, false);
     } else if (moving(j.type)) {
       const std::string where = "joint " + j.name;
+      if (!j.mimic.empty())
+        fail(src, where + " mimics joint " + j.mimic + " on " + chain_words +
+                      "; a <mimic> joint is supported only off the chain (held at 0 and merged)");
       const double n = j.axis.norm();
       if (!(std::abs(n - 1) < 1e-6)) fail(src, where + " axis must be a unit vector");
       Joint out;
@@ -266,8 +283,8 @@ Chain read_chain(const std::string& xml, const std::string& src, const std::stri
         out.upper = j.upper;
         if (!(j.lower < j.upper)) fail(src, where + " limit lower must be below upper");
       }
-      out.effort = j.effort;
-      out.velocity = j.velocity;
+      out.effort = unbounded_if_unset(j.effort);
+      out.velocity = unbounded_if_unset(j.velocity);
       c.joints.push_back(out);
       Link l;
       l.name = j.child;

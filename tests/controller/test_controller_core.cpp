@@ -977,6 +977,43 @@ START_TEST(t_scale_keeps_limits) {
 }
 END_TEST
 
+// A continuous joint without <limit> has no bound for the limit-aware law (the plant reads it the same way,
+// test_plant_sim.unbounded_limit): the PUMA with joint 1 so. Its bounds are +inf, the other joints' as in the
+// URDF, and on far targets joint 1 takes torques beyond the PUMA's joint-1 effort while every other joint
+// stays within its own.
+START_TEST(t_scale_unbounded_joint) {
+  std::ifstream f(std::getenv("HDRAC_URDF") ? std::getenv("HDRAC_URDF") : HDRAC_DEFAULT_URDF);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string xml = ss.str();
+  const std::string from = "<joint name=\"joint1\" type=\"revolute\">";
+  const size_t at = xml.find(from), lim = xml.find("<limit", at), lim_end = xml.find("/>", lim);
+  ck_assert(at != std::string::npos && lim != std::string::npos && lim_end < xml.find("</joint>", at));
+  xml.erase(lim, lim_end + 2 - lim);
+  xml.replace(at, from.size(), "<joint name=\"joint1\" type=\"continuous\">");
+  const robot::Model m = robot::Model::from_urdf_string(xml, "puma560-continuous.urdf");
+  const JointLimits free1 = JointLimits::of(m), puma = JointLimits::of(model());
+  ck_assert(std::isinf(free1.effort[0]) && std::isinf(free1.velocity[0]));
+  for (int i = 1; i < 6; ++i) ck_assert(free1.effort[i] == puma.effort[i] && free1.velocity[i] == puma.velocity[i]);
+  const Vec6 effort = model().effort_limits();
+  int beyond = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const Vec6 q = random_q(), qd = random_qd(0.5);
+    Input in = input_near(q, qd, Task::Position);
+    in.target_position += Vec3(urand(-0.6, 0.6), urand(-0.6, 0.6), urand(-0.6, 0.6));
+    ControllerConfig c = cfg(Scheme::HDRAC, Variant::SVD, Task::Position);
+    c.limits = Limits::Scale;
+    Output out;
+    Controller(m, c).step(in, out);
+    ck_assert(out.tau.allFinite());
+    if (out.diag.limits.infeasible) continue;
+    for (int i = 1; i < 6; ++i) ck_assert_msg(std::fabs(out.tau[i]) <= effort[i], "tau%d %g > %g", i + 1, out.tau[i], effort[i]);
+    if (std::fabs(out.tau[0]) > effort[0]) ++beyond;
+  }
+  ck_assert_msg(beyond > 0, "joint 1 never went beyond the PUMA's joint-1 effort: the test does not exercise it");
+}
+END_TEST
+
 // With limits no command reaches, scale is the paper's law: factors 1, the same qdd* and tau to rounding.
 START_TEST(t_scale_loose_is_paper_law) {
   robot::Model loose = model();
@@ -1389,7 +1426,7 @@ int main() {
   make_suite("errors", {t_bad_input, t_bad_config, t_initial_pose});
   make_suite("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law, t_approach_bound,
                         t_approach_levels, t_approach_rate, t_scale_feasible_is_law, t_scale_example2,
-                        t_scale_example1});
+                        t_scale_example1, t_scale_unbounded_joint});
   make_suite("singular", {t_singular_closed_form});
   return hdrac_check_main();
 }

@@ -504,6 +504,45 @@ void validation_joints_n() {
 START_TEST(validation_joints) { FOR_DOF(validation_joints_n); }
 END_TEST
 
+// A URDF joint without effort and velocity limits (a continuous joint with no <limit>) is unbounded for
+// the plant as for the controller: never clipped when enforcing, and braked by a motor without a torque
+// bound, which locks it. The PUMA with joint 1 made continuous and its <limit> removed.
+START_TEST(unbounded_limit) {
+  std::FILE* f = std::fopen(urdf(), "rb");
+  ck_assert(f != nullptr);
+  std::string xml;
+  char buf[4096];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) xml.append(buf, n);
+  std::fclose(f);
+  const std::string from = "<joint name=\"joint1\" type=\"revolute\">";
+  const size_t at = xml.find(from), lim = xml.find("<limit", at), lim_end = xml.find("/>", lim);
+  ck_assert(at != std::string::npos && lim != std::string::npos && lim_end != std::string::npos);
+  xml.erase(lim, lim_end + 2 - lim);
+  xml.replace(at, from.size(), "<joint name=\"joint1\" type=\"continuous\">");
+  const robot::Model m = robot::Model::from_urdf_string(xml, "puma560-continuous.urdf");
+  ck_assert(std::isinf(m.joints[0].effort) && m.joints[0].effort > 0 && std::isinf(m.joints[0].velocity));
+  ck_assert(m.joints[1].effort == model().joints[1].effort);
+  Plant p(m, plant_setup(m, scenario({"plant.enforce_torque_limits=true"})));
+  ck_assert(std::isinf(p.limits()[0]));
+  CommandValidator v(p.limits(), true, false, 32);
+  v.record_state(1, 3000);
+  joint_torque_t big = cmd(1, 0.0);
+  big.torque[0] = 5e4;                            // 500 x the PUMA's joint-1 effort: applied as is
+  big.torque[1] = -3.0 * model().joints[1].effort;  // a bounded joint: clipped
+  Vec6 tau;
+  bool c = false;
+  ck_assert(check(v, encode(big), 1, 0, tau, c) == Verdict::Apply && c);
+  ck_assert(tau[0] == 5e4 && tau[1] == -model().joints[1].effort);
+  // The brake: joint 1 turning at 2 rad/s is stopped within one period, with a finite torque.
+  p.reset(p.initial_q(), Vec6::Unit(0) * 2.0);
+  ck_assert(p.step_period(Vec6::Zero(), true));
+  std::printf("unbounded joint 1: brake torque %g N m, speed after one braked period %g rad/s\n", p.torque_applied()[0],
+              p.qd()[0]);
+  ck_assert(std::isfinite(p.torque_applied()[0]) && std::abs(p.torque_applied()[0]) > 0);
+  ck_assert_msg(std::abs(p.qd()[0]) < 1e-3, "joint 1 still at %g rad/s", p.qd()[0]);
+}
+END_TEST
+
 START_TEST(no_allocation_per_period) {
   // A plant with every feature on, and the validator, run after a warm-up with the heap counted.
   Scenario s = scenario({"plant.mismatch.friction=[0.1, 0.1, 0.1, 0.01, 0.01, 0.01]", "plant.mismatch.payload=1.0",
@@ -688,6 +727,7 @@ int main() {
   if (puma) {
     suite("initial", initial_state_from_scenarios);
     suite("validate", validation_rules);
+    suite("unbounded_limit", unbounded_limit);
     suite("no_alloc", no_allocation_per_period);
   } else {
     suite("no_alloc", plant_no_allocation);

@@ -120,6 +120,73 @@ START_TEST(bad_files) {
 }
 END_TEST
 
+/* The PUMA's URDF with the first `from` replaced by `to`, written to a temporary file. */
+static char* puma_with(const char* from, const char* to) {
+  FILE* f = fopen(HDRAC_DEFAULT_URDF, "rb");
+  ck_assert(f != NULL);
+  static char text[1 << 16];
+  const size_t n = fread(text, 1, sizeof text - 1, f);
+  fclose(f);
+  text[n] = 0;
+  char* at = strstr(text, from);
+  ck_assert_msg(at != NULL, "'%s' not in the PUMA's URDF", from);
+  static char out[(1 << 16) + 256];
+  ck_assert(n + strlen(to) < sizeof out);
+  const size_t head = (size_t)(at - text);
+  memcpy(out, text, head);
+  strcpy(out + head, to);
+  strcat(out, at + strlen(from));
+  return write_tmp(out);
+}
+
+START_TEST(urdf_rules) {
+  /* a mimic joint on the chain: refused, naming it and the joint it mimics */
+  char* p = puma_with("<parent link=\"link1\"/>", "<parent link=\"link1\"/><mimic joint=\"joint1\"/>");
+  expect_error(p, "joint joint2 mimics joint joint1");
+  unlink(p);
+  p = puma_with("<parent link=\"link1\"/>", "<parent link=\"link1\"/><mimic/>");
+  expect_error(p, "<mimic> without a joint");
+  unlink(p);
+  /* a joint name, a link name used twice */
+  p = puma_with("<joint name=\"joint2\"", "<joint name=\"joint1\"");
+  expect_error(p, "joint joint1 is defined twice");
+  unlink(p);
+  p = puma_with("<link name=\"link2\">", "<link name=\"link1\">");
+  expect_error(p, "link link1 is defined twice");
+  unlink(p);
+  /* a negative effort */
+  p = puma_with("effort=\"186.4\"", "effort=\"-1\"");
+  expect_error(p, "must not be negative");
+  unlink(p);
+  /* joint 1 continuous without its <limit>: no effort and no speed bound (+inf), an unbounded range */
+  {
+    FILE* f = fopen(HDRAC_DEFAULT_URDF, "rb");
+    ck_assert(f != NULL);
+    static char text[1 << 16], out[1 << 16];
+    const size_t n = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[n] = 0;
+    const char* from = "<joint name=\"joint1\" type=\"revolute\">";
+    char* at = strstr(text, from);
+    char* lim = at ? strstr(at, "<limit") : NULL;
+    char* lim_end = lim ? strstr(lim, "/>") : NULL;
+    ck_assert(at && lim && lim_end);
+    snprintf(out, sizeof out, "%.*s<joint name=\"joint1\" type=\"continuous\">%.*s%s", (int)(at - text), text,
+             (int)(lim - (at + strlen(from))), at + strlen(from), lim_end + 2);
+    p = write_tmp(out);
+  }
+  char err[512] = "";
+  hdrac_model_t* m = hdrac_model_load(p, err, sizeof err);
+  ck_assert_msg(m != NULL, "%s", err);
+  double lo[NMAX], hi[NMAX], eff[NMAX];
+  ck_assert_int_eq(hdrac_model_limits(m, lo, hi, eff), 0);
+  ck_assert(isinf(lo[0]) && lo[0] < 0 && isinf(hi[0]) && isinf(eff[0]) && eff[0] > 0);
+  ck_assert(eff[1] == 186.4);
+  hdrac_model_free(m);
+  unlink(p);
+}
+END_TEST
+
 /* ---------------------------------------------------------------- kinematics */
 START_TEST(jacobian_matches_finite_differences) {
   const double h = 1e-6;
@@ -633,6 +700,7 @@ int main(void) {
   if (puma) {
     tcase_add_test(t, figure3_lengths);
     tcase_add_test(t, bad_files);
+    tcase_add_test(t, urdf_rules);
   } else {
     tcase_add_test(t, ur5 ? ur5_facts : panda_facts);
   }

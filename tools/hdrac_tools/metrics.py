@@ -33,6 +33,7 @@ run a few periods after it), or at the end of the log when no configuration says
   HDRAC_STATUS, limit_scaled_ticks the statuses with any factor below 1, limit_infeasible_ticks those
   flagged LIMIT_INFEASIBLE.
 """
+import math
 import numpy as np
 
 from .logread import lookup
@@ -104,7 +105,7 @@ def _peak_over(values, limits):
     if values is None or not len(values) or not limits:
         return None
     peak = np.abs(np.asarray(values, dtype=float)).max(axis=0)
-    return [float(p / lim) if lim > 0 else None for p, lim in zip(peak, limits)]
+    return [float(p / lim) if lim is not None and 0 < lim < math.inf else None for p, lim in zip(peak, limits)]
 
 
 def _limit_figures(log, out, st, cm, ss):
@@ -113,8 +114,9 @@ def _limit_figures(log, out, st, cm, ss):
     except ToolError as e:
         out["limits_error"] = str(e)
         chain = []
-    effort = [j["effort"] for j in chain]
-    velocity = [j["velocity"] for j in chain]
+    # a joint the URDF gives no effort or velocity is unbounded (+inf in the model): None here, valid JSON
+    effort = [j["effort"] if math.isfinite(j["effort"]) else None for j in chain]
+    velocity = [j["velocity"] if math.isfinite(j["velocity"]) else None for j in chain]
     out["effort_limits_Nm"] = effort
     out["velocity_limits_rad_s"] = velocity
     out["limits"] = lookup(log.config("controller") or {}, "controller.limits") or (

@@ -66,8 +66,8 @@ struct Joint {
   Vec3 axis{0, 0, 1};           // the URDF's axis (unit), in the URDF child link's frame
   Mat3 align = Mat3::Identity();// URDF child link frame -> joint frame (align * e_z = axis); I when axis is z
   double lower = 0, upper = 0;  // position limits, rad (+-infinity for a continuous joint)
-  double effort = 0;            // torque limit, N m
-  double velocity = 0;          // speed limit, rad/s
+  double effort = 0;            // torque limit, N m (+inf: none in the URDF)
+  double velocity = 0;          // speed limit, rad/s (+inf: none in the URDF)
 };
 
 // The rigid body moved by one joint: its URDF child link with every link fixed to it merged in (links on
