@@ -54,6 +54,7 @@ struct Cyclic {
   std::string error;
   Summary s;  // ns
   int64_t overflows = 0;
+  int64_t late_by_interval = 0;  // wake-ups at least one interval late (the controller's overrun), overflows included
 };
 
 Cyclic cyclictest(const Options& o, int interval_us, int64_t loops) {
@@ -81,6 +82,7 @@ Cyclic cyclictest(const Options& o, int interval_us, int64_t loops) {
     } else if (!line.empty() && line[0] != '#' && std::sscanf(line.c_str(), "%lld %lld", &b, &n) == 2 && n > 0) {
       buckets.push_back({b, n});
       total += n;
+      if (b >= interval_us) r.late_by_interval += n;
     }
   }
   if (total == 0) {
@@ -97,6 +99,7 @@ Cyclic cyclictest(const Options& o, int interval_us, int64_t loops) {
     return double(buckets.back().first) * 1e3;
   };
   r.s.n = total + r.overflows;
+  r.late_by_interval += r.overflows;
   r.s.p50 = pct(0.5);
   r.s.p90 = pct(0.9);
   r.s.p99 = pct(0.99);
@@ -213,8 +216,12 @@ void section_jitter(const Options& o, Json& j) {
       // State arrival -> command published: how long before the deadline the state came (the
       // two loops' phase), plus the tick's own work.
       write_us(j, "controller_state_arrival_to_publish", summarize(col.latency));
-      j.kv("controller_periods_in_window", int64_t(std::llround(window * hz)));
-      j.kv("controller_overruns_in_window", col.first_overruns >= 0 ? col.last_overruns - col.first_overruns : 0);
+      const int64_t periods = int64_t(std::llround(window * hz));
+      const int64_t overruns = col.first_overruns >= 0 ? col.last_overruns - col.first_overruns : 0;
+      const double overruns_per_1000 = periods > 0 ? 1000.0 * double(overruns) / double(periods) : 0.0;
+      j.kv("controller_periods_in_window", periods);
+      j.kv("controller_overruns_in_window", overruns);
+      j.kv("controller_overruns_per_1000_periods", overruns_per_1000);
       j.kv("lcm_threads_promoted_to_fifo", promoted);
       if (o.plant_priority > 0) j.kv("plant_threads_at_priority", o.plant_priority).kv("plant_threads_moved", plant_threads_moved);
       j.kv("controller_fifo_granted", ctl_log.find("SCHED_FIFO not permitted") == std::string::npos);
@@ -222,6 +229,13 @@ void section_jitter(const Options& o, Json& j) {
       if (cy.ok) {
         write_us(j, "cyclictest", cy.s);
         j.kv("cyclictest_histogram_overflows", cy.overflows);
+        // cyclictest's wake-ups late by a whole interval: what an overrun is to the controller
+        const double cy_late = cy.s.n > 0 ? 1000.0 * double(cy.late_by_interval) / double(cy.s.n) : 0.0;
+        j.kv("cyclictest_late_by_an_interval_per_1000", cy_late);
+        if (cy_late > 0)
+          j.kv("ratio_overruns_over_cyclictest_late", overruns_per_1000 / cy_late);
+        else
+          j.null("ratio_overruns_over_cyclictest_late");
         write_ratios(j, "ratio_controller_over_cyclictest", sd, cy.s);
       } else {
         j.null("cyclictest").kv("cyclictest_error", cy.error);

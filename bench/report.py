@@ -150,6 +150,11 @@ def main():
                        f"p50 / p99 / max | {pct(x['controller_lateness'])} | cyclictest -i {x['interval_us']} "
                        f"-p {jt['priority']} -m: {pct(x['cyclictest']) if x.get('cyclictest') else '—'} | "
                        f"{r(rr.get('p50'))} / {r(rr.get('p99'))} / {r(rr.get('max'))} |")
+            if x.get("cyclictest_late_by_an_interval_per_1000") is not None:
+                out.append(f"| overruns per 1000 periods, hdrac-controller --realtime at {x['rate_hz']} Hz | "
+                           f"{x['controller_overruns_per_1000_periods']:.2f} | cyclictest wake-ups late by an interval "
+                           f"per 1000: {x['cyclictest_late_by_an_interval_per_1000']:.2f} | "
+                           f"{r(x.get('ratio_overruns_over_cyclictest_late'))} |")
             a = x["controller_loop_allocations"]
             if a.get("ok"):
                 out.append(f"| hdrac-controller heap allocations, real-time loop thread at {x['rate_hz']} Hz, "

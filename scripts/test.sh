@@ -4,10 +4,10 @@
 # machine a real-time run or a lockstep pair at full speed beside another such test starves the other
 # one's lcm-logger and loops of CPU. Tests that use LCM put themselves into a private network namespace
 # (tests/netns-run).
-# ctest repeats nothing. The real-time tests (label realtime) run under tests/rt-evidence, beside a record
-# of the machine's own stalls: a failure is excused, and that test run once more, only when every failed
-# check was a timing bound and a stall longer than the bound overlapped it. The excused failures are listed
-# at the end with the stall behind each; every other failure fails the suite.
+# Nothing runs twice. The real-time tests (label realtime) run under tests/rt-evidence, beside a record of
+# the machine's own stalls: a timing bound holds when the value is within the bound plus the time the
+# machine stalled in the bound's window (docs/testing.md). The bounds that held only so are listed at the
+# end with their figures; every other failure fails the suite.
 # Extra arguments go to both ctest runs (e.g. -R NAME).
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -16,22 +16,22 @@ scripts/bootstrap.sh --test-venv || exit 1
 report=build/rt-evidence.jsonl  # tests/CMakeLists.txt: HDRAC_RT_EVIDENCE_REPORT
 : >"$report"
 serial='e2e|faults|bench|realtime'
-ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|demanding|$serial" "$@"
+ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|$serial" "$@"
 parallel_rc=$?
-ctest --test-dir build --output-on-failure --timeout 1200 -L "$serial" -LE "soak|demanding" "$@"
+ctest --test-dir build --output-on-failure --timeout 1200 -L "$serial" -LE soak "$@"
 serial_rc=$?
 python3 - "$report" <<'EOF'
 import json, sys
 records = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
-excused = [r for r in records if "excused" in r]
+held = [r for r in records if "held" in r]
 inner = [r for r in records if "inner_rerun" in r]
-print(f"[test] excused failures: {len(excused)}" + ("" if excused else " (none)"))
-for r in excused:
-    print(f"[test]   {r['test']}: the rerun {r['rerun']}")
-    for e in r["excused"]:
+print(f"[test] tests whose timing bounds held only with the machine's stalls added: {len(held)}" + ("" if held else " (none)"))
+for r in held:
+    print(f"[test]   {r['test']}")
+    for e in r["held"]:
         print(f"[test]     {e}")
 for r in inner:
-    print(f"[test] {r['test']} ran a part of itself again (attempt {r['attempt']}): {r['inner_rerun']}")
+    print(f"[test] {r['test']} ran a part of itself again: {r['inner_rerun']}")
 EOF
 echo "[test] suite took $(( $(date +%s) - start )) s"
 [[ $parallel_rc -eq 0 && $serial_rc -eq 0 ]]

@@ -35,9 +35,9 @@ function(hdrac_check_suites target)
 endfunction()
 
 # Real-time tests: tests/rt-evidence runs each beside stall_probe (a thread per CPU at the daemons'
-# SCHED_FIFO priority timing its own wake-ups) and runs it once more only when a stall of the machine longer
-# than a failed timing bound overlapped it; every excused failure goes to HDRAC_RT_EVIDENCE_REPORT, which
-# scripts/test.sh prints. Lockstep tests are deterministic: they never run under it.
+# SCHED_FIFO priority timing its own wake-ups), once, and holds each failed timing bound to the bound plus
+# the time the machine stalled in its window; every bound that held only so goes to
+# HDRAC_RT_EVIDENCE_REPORT, which scripts/test.sh prints. Lockstep tests are deterministic: never under it.
 add_executable(stall_probe support/stall_probe.c)
 target_link_libraries(stall_probe PRIVATE Threads::Threads)
 set(HDRAC_RT_EVIDENCE_REPORT ${CMAKE_BINARY_DIR}/rt-evidence.jsonl)

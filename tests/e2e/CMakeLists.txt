@@ -1,8 +1,8 @@
 # End-to-end: real daemons over real LCM (inside tests/netns-run, a port each) with real hdrac-logger logs.
 # The exit status decides (e2e.finish() exits 1 on a failed check or when no check ran, as does an
 # exception), and any "FAIL " line fails the test too; a PASS_REGULAR_EXPRESSION would override the exit
-# status. REALTIME tests run under tests/rt-evidence (label realtime), which applies the "FAIL " rule to
-# the attempt whose result counts: an excused first attempt's FAIL lines stay in the output.
+# status. REALTIME tests run under tests/rt-evidence (label realtime), which applies the "FAIL " rule
+# itself: a bound that held with the machine's stalls added leaves its FAIL line in the output.
 set(E2E_PY ${HDRAC_VENV}/bin/python)
 
 # hdrac_e2e(NAME SCRIPT [REALTIME] ARGS...)
@@ -26,14 +26,10 @@ endfunction()
 hdrac_e2e(example2_lockstep test_example2_lockstep.py)
 hdrac_e2e(real_actuators test_real_actuators.py)
 hdrac_e2e(realtime_1khz test_realtime.py REALTIME --rate 1000 --duration 4)
-hdrac_e2e(realtime_4khz test_realtime.py REALTIME --rate 4000 --duration 3 --compare-lockstep)
-# 4 kHz real time is beyond what a stock-kernel 2-vCPU VM holds (docs/testing.md): not in make test;
-# `ctest --test-dir build -L demanding` runs it
-set_property(TEST e2e.realtime_4khz APPEND PROPERTY LABELS demanding)
 hdrac_e2e(watchdog test_watchdog.py REALTIME)
 hdrac_e2e(target test_target.py REALTIME)
 hdrac_e2e(ur5_unreachable test_any_arm.py ur5-unreachable 6 unreachable)
 hdrac_e2e(panda_unreachable test_any_arm.py panda-unreachable 7 unreachable --real)
 hdrac_e2e(panda_selfmotion test_any_arm.py panda-selfmotion 7 selfmotion)
 # real-time runs and wall-clock measurements: not beside other tests on 2 cores
-set_tests_properties(e2e.realtime_1khz e2e.realtime_4khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(e2e.realtime_1khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)

@@ -25,8 +25,8 @@ _checks = rtevidence.CheckLog()
 
 def check(cond, what, bound=None):
     """Prints ok/FAIL what. A check that holds a wall-clock measurement to a bound passes
-    bound=bound(bound_ms, value_ms, (t0, t1)) (CLOCK_MONOTONIC s): its failure may be excused by a stall of
-    the machine (tests/rt-evidence); any other failed check never is."""
+    bound=bound(bound_ms, value_ms, (t0, t1)) (CLOCK_MONOTONIC s): tests/rt-evidence holds it to the bound plus
+    the machine's own stalls in the window; any other failed check fails the test."""
     return _checks.check(cond, what, bound)
 
 

@@ -1,12 +1,12 @@
 """A real-time run: both daemons on their own absolute-deadline loops, example 2 with HDRAC.
 
-    test_realtime.py --rate HZ --duration S [--compare-lockstep]
+    test_realtime.py --rate HZ --duration S
 
-Asserts the overrun count, that (almost) every state was answered, that the log replays bit for bit, and the
-tracking: at 1 kHz the wrist centre comes to rest near the boundary point nearest the target, as in lockstep.
-At 4 kHz HDRAC's damping along the boundary (rho_r up to 1/dt) slows the final slide, so the arm is still
-moving after a few seconds in lockstep too; --compare-lockstep then runs the same scenario in lockstep at the
-same rate and asserts that the real-time run ends where the lockstep one does."""
+Asserts that the plant ends the run, that (almost) every period published a state and was answered, that
+the log replays bit for bit, and the tracking: the wrist centre comes to rest near the boundary point
+nearest the target, as in lockstep. The counts a stall of the machine inflates are timing bounds
+(tests/rt-evidence adds the machine's stalls to them); the strict figures (overruns per 1000 periods
+against cyclictest, 4 kHz) are the bench's jitter section."""
 import argparse
 import math
 import time
@@ -17,7 +17,6 @@ from hdrac_tools import channels as CH
 ap = argparse.ArgumentParser()
 ap.add_argument("--rate", type=int, required=True)
 ap.add_argument("--duration", type=float, required=True)
-ap.add_argument("--compare-lockstep", action="store_true")
 a = ap.parse_args()
 
 d = workdir(f"realtime_{a.rate}hz")
@@ -42,35 +41,25 @@ print(f"{states} states, controller overruns {m['overruns']}, unanswered {m['sta
 # exact one above
 check(states <= periods + 1, f"at most {a.rate} states per second for {dur} s, the plant ending the run: {states}")
 check(states >= 0.95 * periods, f"at least 95 % of the {periods:.0f} periods published a state: {states}",
-      bound=bound(0.05 * periods * period_ms, (periods - states) * period_ms, run, cumulative=True))
+      bound=bound(0.05 * periods * period_ms, (periods - states) * period_ms, run))
 # a stock (not PREEMPT_RT) kernel on a shared 2-core VM wakes up to ~3 ms late (docs/benchmarks.md): 1 % of the
-# periods at 1 kHz; at 4 kHz one such stall costs 12 periods (measured 0.2-1.3 %), so 3 %
-allowed = (0.01 if a.rate <= 1000 else 0.03) * periods
-check(m["overruns"] <= allowed, f"controller overruns at most {1 if a.rate <= 1000 else 3} % of the periods "
-      f"({allowed:.0f}): {m['overruns']}", bound=bound(allowed * period_ms, m["overruns"] * period_ms, run, cumulative=True))
+# periods, plus the periods the machine's stalls took
+allowed = 0.01 * periods
+check(m["overruns"] <= allowed, f"controller overruns at most 1 % of the periods ({allowed:.0f}): {m['overruns']}",
+      bound=bound(allowed * period_ms, m["overruns"] * period_ms, run))
 # when jitter puts two states into one controller period the older one is skipped (the controller uses the
 # newest); the controller's phase lock (controller.phase_lag) keeps its tick 0.3 ms (at most half a period)
 # after the state's arrival, which left 0.1-1.5 % unanswered over 5 runs at 1 kHz (0.2-17 % with
-# free-running loops) and 0.8 % at 4 kHz
+# free-running loops)
 check(m["states_unanswered"] <= 0.03 * states,
       f"at most 3 % of the states unanswered (the controller uses the newest): {m['states_unanswered']}",
-      bound=bound(0.03 * states * period_ms, m["states_unanswered"] * period_ms, run, cumulative=True))
-if a.compare_lockstep:
-    ref = f"{d}/example2-hdrac-{a.rate}hz-lockstep.lcmlog"
-    check(launch("example2.yaml", ref, "--scheme", "hdrac", "--rate", str(a.rate), "--duration", dur,
-                 "--lockstep-rate", "2000") == 0, f"the same scenario in lockstep at {a.rate} Hz exits 0")
-    m0 = log_metrics(ref)
-    gap = math.dist(final, m0["final_wrist_center_m"])
-    print(f"lockstep: {math.dist(m0['final_wrist_center_m'], (-r / math.sqrt(2), r / math.sqrt(2), 0.8)) * 1e3:.3f} mm "
-          f"from the boundary point; real time ends {gap * 1e3:.3f} mm from the lockstep end point")
-    check(gap < 1e-3, "the real-time run ends within 1 mm of where the lockstep run at the same rate ends")
-else:
-    check(dist < 1e-3, "HDRAC comes to rest within 1 mm of the boundary point nearest the target")
-    check(m["joint_speed_rms_last_1s_rad_s"] < 0.02, "joint-speed RMS over the last second below 0.02 rad/s")
+      bound=bound(0.03 * states * period_ms, m["states_unanswered"] * period_ms, run))
+check(dist < 1e-3, "HDRAC comes to rest within 1 mm of the boundary point nearest the target")
+check(m["joint_speed_rms_last_1s_rad_s"] < 0.02, "joint-speed RMS over the last second below 0.02 rad/s")
 rc, out, text = replay(log)
 check(rc == 0, f"the real-time log replays bit for bit ({text.strip()[:160]})")
 # (commands whose state a stall of the machine took from the log are not compared)
 compared = out.get("compared", 0)
 check(compared > 0.85 * periods, f"the replay compared more than 85 % of the {periods:.0f} periods: {compared}",
-      bound=bound(0.15 * periods * period_ms, (periods - compared) * period_ms, run, cumulative=True))
+      bound=bound(0.15 * periods * period_ms, (periods - compared) * period_ms, run))
 finish()

@@ -3,7 +3,7 @@
 # `soak`. The daemons and loggers are started and stopped through tools/hdrac_tools/harness.py (faultlib).
 # Each test runs inside tests/netns-run with its own LCM port; the ones that need the CPU to themselves
 # (real time, kill timing, netem) are RUN_SERIAL; the real-time ones (REALTIME, label realtime) run under
-# tests/rt-evidence. Lockstep ones never do: they are deterministic, and none of their failures is excused.
+# tests/rt-evidence. Lockstep ones never do: they are deterministic, and their counts are exact.
 set(HDRAC_FAULTS_PY ${HDRAC_VENV}/bin/python)
 set(HDRAC_FAULTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 
@@ -19,7 +19,6 @@ function(hdrac_fault_test name script)
   if(F_REALTIME)
     hdrac_rt_evidence(rt faults.${name})
     set(labels "faults;realtime")
-    math(EXPR F_TIMEOUT "${F_TIMEOUT} * 2")  # room for the one rerun an excused failure gets
   endif()
   add_test(NAME faults.${name}
     COMMAND ${rt} ${HDRAC_NETNS_RUN} ${HDRAC_FAULTS_PY} ${HDRAC_FAULTS_DIR}/${script} --port ${port} ${F_ARGS})

@@ -75,7 +75,8 @@ def torque_limits():
 class Failures:
     """The checks and figures of one fault test. check(ok, what, bound=bound(bound_ms, value_ms, (t0, t1)))
     marks a wall-clock bound (CLOCK_MONOTONIC window; mono_of_wall_us converts log times), whose failure
-    tests/rt-evidence may excuse by a stall of the machine; any other failed check it never excuses."""
+    tests/rt-evidence holds to the bound plus the machine's stalls in the window; any other failed check
+    fails the test."""
 
     def __init__(self, name):
         self.name, self.figures = name, {}

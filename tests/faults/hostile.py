@@ -126,7 +126,7 @@ def main():
     gap_at = max(range(len(t) - 1), key=lambda i: t[i + 1] - t[i], default=None)
     max_gap_ms = (t[gap_at + 1] - t[gap_at]) / 1000.0 if gap_at is not None else 0.0
     bound_ms = 200.0 if a.mode == "lockstep" else 30.0  # lockstep: the plant resends after 200 ms
-    # in real time the gap is the plant's loop held up: a timing bound (lockstep's never is excused)
+    # in real time the gap is the plant's loop held up: a timing bound (lockstep's is exact)
     T.check(max_gap_ms < bound_ms, f"largest gap between genuine states in the log {max_gap_ms:.1f} ms < {bound_ms:g} ms",
             bound=F.bound(bound_ms, max_gap_ms, (F.mono_of_wall_us(t[gap_at]), F.mono_of_wall_us(t[gap_at + 1])))
             if a.mode == "realtime" and gap_at is not None else None)

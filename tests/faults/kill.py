@@ -68,11 +68,10 @@ def rt_window(events, lead_periods=0):
     return (mono(events[0].utime) - lead_periods * PERIOD_S, mono(events[-1].utime))
 
 
-def periods_bound(a, allowed, value, window, cumulative=False):
-    """In real time, a bound of `allowed` periods (the value in periods too) that a stall of the machine can
-    break (cumulative: periods lost anywhere in the window); in lockstep none: there a failure is never
-    excused."""
-    return (F.bound(allowed * PERIOD_S * 1e3, value * PERIOD_S * 1e3, window, cumulative)
+def periods_bound(a, allowed, value, window):
+    """In real time, a bound of `allowed` periods (the value in periods too) that the machine's stalls in the
+    window add to; in lockstep none: there the count is exact."""
+    return (F.bound(allowed * PERIOD_S * 1e3, value * PERIOD_S * 1e3, window)
             if a.mode == "realtime" else None)
 
 
@@ -134,7 +133,7 @@ def case_plant(T, a, wd, u, scen, log):
     T.figure("answered_after_restart", f"{len(ans2)}/{len(st2)}")
     resumed = rt_window(st2)
     T.check(len(ans2) > 0.9 * len(st2), f"control resumed: {len(ans2)} commands for the new plant's {len(st2)} states (> 90 %)",
-            bound=periods_bound(a, 0.1 * len(st2), len(st2) - len(ans2), resumed, cumulative=True))
+            bound=periods_bound(a, 0.1 * len(st2), len(st2) - len(ans2), resumed))
     # up to the new plant's last state: the stop takes the plant first, and the controller rightly reports the
     # silence until it is stopped too. A stale-state fault after the resume is 3 periods without a state,
     # which a stall of the machine makes.

@@ -23,7 +23,6 @@ foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once valid
   if(case MATCHES "^realtime_")
     hdrac_rt_evidence(rt plant.e2e.${case})
     set(labels "e2e;realtime")
-    set(timeout 240)  # room for the one rerun an excused failure gets
   endif()
   add_test(NAME plant.e2e.${case}
     COMMAND ${rt} ${HDRAC_NETNS_RUN} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.sh ${case})

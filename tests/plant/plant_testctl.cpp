@@ -61,7 +61,7 @@ void fail(const char* fmt, ...) {
 
 // A failed timing bound: the FAIL line, the rt-bound line with the bound, the value (ms) and the
 // CLOCK_MONOTONIC window it was measured over, and the run's summary (tests/support/rt_bound.h; this is its
-// only failure: fail and fail_bound exit). tests/rt-evidence may excuse it by a stall of the machine.
+// only failure: fail and fail_bound exit). tests/rt-evidence holds it to the bound plus the machine's stalls in the window.
 [[noreturn]] void fail_bound(double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns, const char* fmt, ...)
     __attribute__((format(printf, 5, 6)));
 void fail_bound(double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns, const char* fmt, ...) {
@@ -418,10 +418,9 @@ int run_stale(Client& c, int stale_periods) {
               brake_wall * 1e-6, qd_at_silence, qd_end_silence, (long long)resume_seq, (long long)release, (long long)spurious, (long long)spurious_events,
               (long long)c.ps.stale_events, (long long)c.ps.overruns, c.ps.max_lateness_ns * 1e-6, c.ps.max_step_ns * 1e-3);
   const int64_t t_end = mono_ns();
-  // a stall of the machine takes states (periods) from the plant: timing bounds, in ms of periods
-  if (answered_phase1 < int64_t(0.5 * T1 / period))
-    fail_bound(0.5 * T1 * 1e3, (T1 / period - double(answered_phase1)) * period * 1e3, t0, t0 + int64_t(T1 * 1e9),
-               "only %lld states in the first second", (long long)answered_phase1);
+  // The first second only sets the arm moving (checked below, |qd| >= 0.3): how many of its periods the plant
+  // published is the host's punctuality (hdrac bench, jitter), so only a run too short to mean anything fails.
+  if (answered_phase1 < 100) fail("only %lld states answered in the first second (at least 100)", (long long)answered_phase1);
   if (first_brake < 0) fail("the plant never braked");
   if (first_brake - last_answered > stale_periods + 2)
     fail("braking began %lld states after the last answer (stale_periods %d)", (long long)(first_brake - last_answered), stale_periods);

@@ -22,7 +22,7 @@ int hdrac_check_main(void);
 
 /* A timing check inside a test: when `cond` is false, prints the rt-bound line (the bound and the value in
  * ms, the CLOCK_MONOTONIC window in ns; tests/support/rt_bound.h) and fails the test with the message, marked
- * as a bound. tests/rt-evidence may excuse such a failure by a stall of the machine; any other never. */
+ * as a bound. tests/rt-evidence holds it to the bound plus the machine's stalls in the window; any other fails. */
 #define hdrac_ck_assert_bound(cond, bound_ms, value_ms, t0_ns, t1_ns, ...) \
   ((cond) ? (void)0 : hdrac_bound_failed(__FILE__, __LINE__, (bound_ms), (value_ms), (t0_ns), (t1_ns), __VA_ARGS__))
 void hdrac_bound_failed(const char* file, int line, double bound_ms, double value_ms, int64_t t0_ns, int64_t t1_ns,

@@ -1,11 +1,11 @@
-"""Failed timing bounds and the evidence that may excuse them (tests/rt-evidence, docs/testing.md).
+"""Timing bounds relative to what the machine delivered (tests/rt-evidence, docs/testing.md).
 
 A real-time test judges its daemons by wall-clock bounds on a kernel without PREEMPT_RT, on a machine that
-other work shares. A failed bound is excused, and the test run once more, only when the machine itself
-stalled (tests/support/stall_probe.c: a thread per CPU at the daemons' SCHED_FIFO priority, timing its own
-wake-ups) while the bound was measured, for longer than the bound. So a check that is a timing bound says
-which bound, its size, the value measured and when (CLOCK_MONOTONIC seconds); every other check can never
-be excused.
+other work shares. A bound B on a value V measured over a window W holds when V <= B + S(W), where S(W) is
+the time the machine itself stalled within W (tests/support/stall_probe.c: a thread per CPU at the daemons'
+SCHED_FIFO priority, timing its own wake-ups; stalled_ms). So a check that is a timing bound says which
+bound, its size, the value measured and when (CLOCK_MONOTONIC seconds); every other check is judged by its
+own result alone. Nothing is ever run again.
 
 The test side: CheckLog (used by tests/e2e/e2e.py and tests/faults/faultlib.py) prints, next to its
 "FAIL what" line,
@@ -28,30 +28,25 @@ SUMMARY_TAG = "rt-checks "
 RERUN_TAG = "rt-rerun "  # a test that ran a part of itself again says so (the wrapper lists it)
 
 
-class Bound(namedtuple("Bound", "check bound_ms value_ms t0 t1 cumulative", defaults=(False,))):
+class Bound(namedtuple("Bound", "check bound_ms value_ms t0 t1")):
     """A timing bound that a check holds a measurement to: the bound and the value (ms) and the CLOCK_MONOTONIC
-    window (s) over which the value was measured. A cumulative bound totals time lost over the window
-    (periods missed or unanswered, counted in periods times the period): every stall in the window adds to it,
-    so its evidence is their sum on one CPU, not the longest alone."""
+    window (s) over which the value was measured. A delay is a value; so is time lost over the window
+    (periods missed or unanswered, counted in periods times the period)."""
 
     def line(self):
-        d = {"check": self.check, "bound_ms": round(self.bound_ms, 3), "value_ms": round(self.value_ms, 3),
-             "window": [self.t0, self.t1]}
-        if self.cumulative:
-            d["cumulative"] = True
-        return BOUND_TAG + json.dumps(d)
+        return BOUND_TAG + json.dumps({"check": self.check, "bound_ms": round(self.bound_ms, 3),
+                                       "value_ms": round(self.value_ms, 3), "window": [self.t0, self.t1]})
 
     def describe(self):
         return (f"{self.check!r}: bound {self.bound_ms:.3f} ms, measured {self.value_ms:.3f} ms, "
                 f"window {self.t0:.3f}..{self.t1:.3f} s")
 
 
-def bound(bound_ms, value_ms, window, cumulative=False):
+def bound(bound_ms, value_ms, window):
     """The bound of a check (pass as check(..., bound=bound(...))): `window` is (t0, t1) in
-    CLOCK_MONOTONIC seconds (time.monotonic(); mono_of_wall_us converts a log's receive times); cumulative for
-    a total of time lost over the window (Bound)."""
+    CLOCK_MONOTONIC seconds (time.monotonic(); mono_of_wall_us converts a log's receive times)."""
     t0, t1 = window
-    return Bound("", float(bound_ms), float(value_ms), float(min(t0, t1)), float(max(t0, t1)), bool(cumulative))
+    return Bound("", float(bound_ms), float(value_ms), float(min(t0, t1)), float(max(t0, t1)))
 
 
 def mono_of_wall_us(us):
@@ -168,8 +163,7 @@ def parse_output(lines):
             if dest is bounds:
                 try:
                     w = d["window"]
-                    dest.append(Bound(str(d["check"]), float(d["bound_ms"]), float(d["value_ms"]), float(w[0]), float(w[1]),
-                                      d.get("cumulative") is True))
+                    dest.append(Bound(str(d["check"]), float(d["bound_ms"]), float(d["value_ms"]), float(w[0]), float(w[1])))
                 except (KeyError, TypeError, ValueError, IndexError):
                     dest.append(None)
             else:
@@ -182,42 +176,41 @@ def overlaps(stall, b):
     return stall.start <= b.t1 and stall.start + stall.ms * 1e-3 >= b.t0
 
 
-def stalled_in_window(b, stalls):
-    """The stalls' time within the bound's window on the CPU that lost the most: Stall(cpu, t0, total ms), each
-    stall clipped to the window (stalls on two CPUs are not added: the daemons may have run on the other)."""
-    per_cpu = {}
-    for s in stalls:
-        lo, hi = max(s.start, b.t0), min(s.start + s.ms * 1e-3, b.t1)
-        if hi > lo:
-            per_cpu[s.cpu] = per_cpu.get(s.cpu, 0.0) + (hi - lo) * 1e3
-    if not per_cpu:
-        return None
-    cpu = max(per_cpu, key=per_cpu.get)
-    return Stall(cpu, b.t0, per_cpu[cpu])
+def stalled_ms(b, stalls):
+    """The machine's stall time within the bound's window, in ms: the length of the union of the stalls'
+    intervals (each from its missed deadline to its late wake-up), clipped to the window, over every CPU.
+    A moment counts once however many CPUs stalled in it; a stall on one CPU then one on the other both
+    count, since a bound may be broken by the controller's CPU, then the plant's."""
+    spans = sorted((max(s.start, b.t0), min(s.start + s.ms * 1e-3, b.t1)) for s in stalls)
+    total, end = 0.0, None
+    for lo, hi in spans:
+        if hi <= lo:
+            continue
+        if end is None or lo > end:
+            total += hi - lo
+            end = hi
+        elif hi > end:
+            total += hi - end
+            end = hi
+    return total * 1e3
 
 
-def explaining_stall(b, stalls):
-    """The longest stall that overlaps the bound's window and is longer than the bound, or None; for a
-    cumulative bound, the stalls' total in the window on one CPU when it is longer than the bound."""
-    if b.cumulative:
-        total = stalled_in_window(b, stalls)
-        return total if total is not None and total.ms > b.bound_ms else None
-    fit = [s for s in stalls if overlaps(s, b) and s.ms > b.bound_ms]
-    return max(fit, key=lambda s: s.ms) if fit else None
+def allowance_ms(b, stalls):
+    """What the bound allows: its own size plus the machine's stall time within its window."""
+    return b.bound_ms + stalled_ms(b, stalls)
 
 
-Verdict = namedtuple("Verdict", "excused reasons evidence")  # evidence: [(Bound, Stall)]
+ROUNDING_MS = 0.0005  # the rt-bound line rounds to 1 us; the stalls' sum carries float error below that
+Verdict = namedtuple("Verdict", "held reasons evidence")  # evidence: [(Bound, stalled ms)]
 
 
-def decide(rc, lines, probe, attempt):
-    """Whether a failed run (exit status rc, output lines) is excused by the probe's stalls. Only the first
-    attempt can be excused; only a run whose every failed check is a timing bound (its rt-checks summary
-    says so, one rt-bound line each); and only when every failed bound has a stall longer than it within
-    its window."""
+def decide(rc, lines, probe):
+    """Whether a failed run (exit status rc, output lines) holds once the machine's own stalls are added
+    to its timing bounds: only a run whose every failed check is a timing bound (its rt-checks summary says
+    so, one rt-bound line each), and only when each failed bound's value is within the bound plus the
+    stall time the probe recorded in the bound's window (allowance_ms). Nothing is run again."""
     if rc == 0:
         return Verdict(False, ["the run passed"], [])
-    if attempt > 1:
-        return Verdict(False, [f"attempt {attempt} failed: a test is run again at most once"], [])
     bounds, summaries, _ = parse_output(lines)
     if not summaries or None in summaries:
         return Verdict(False, ["the run failed without an rt-checks summary (an exception, a crash, a timeout, "
@@ -237,34 +230,25 @@ def decide(rc, lines, probe, attempt):
         return Verdict(False, ["no record of the machine's stalls (the probe did not run or wrote nothing)"], [])
     reasons, evidence = [], []
     for b in bounds:
-        s = explaining_stall(b, probe.stalls)
-        if s is None:
-            inside = [x for x in probe.stalls if overlaps(x, b)]
-            longest = max((x.ms for x in inside), default=None)
-            around = sorted((x for x in probe.stalls if overlaps(x, b._replace(t0=b.t0 - 0.1, t1=b.t1 + 0.1))),
-                            key=lambda x: -x.ms)[:5]
-            total = stalled_in_window(b, probe.stalls) if b.cumulative else None
-            reasons.append((f"the stalls in the window add up to {total.ms:.3f} ms on cpu {total.cpu}, no more than "
-                            f"the bound: " if total is not None else
-                            "the stalls in the window add up to no more than the bound: " if b.cumulative else
-                            "no stall longer than the bound overlapped it: ") + f"{b.describe()}; "
-                           + (f"longest stall in the window {longest:.3f} ms" if inside else "no stall in the window")
-                           + ("; within 0.1 s of it: " + ", ".join(f"{x.ms:.3f} ms from {x.start:.3f} s (cpu {x.cpu})"
-                                                                    for x in sorted(around, key=lambda x: x.start))
-                              if around else "; none within 0.1 s of it either"))
-        else:
-            evidence.append((b, s))
+        stalled = stalled_ms(b, probe.stalls)
+        if b.value_ms <= b.bound_ms + stalled + ROUNDING_MS:
+            evidence.append((b, stalled))
+            continue
+        around = sorted((x for x in probe.stalls if overlaps(x, b._replace(t0=b.t0 - 0.1, t1=b.t1 + 0.1))),
+                        key=lambda x: -x.ms)[:5]
+        reasons.append(f"{b.describe()}; the machine stalled {stalled:.3f} ms in the window, so the bound "
+                       f"allows {b.bound_ms + stalled:.3f} ms"
+                       + ("; stalls within 0.1 s of it: " + ", ".join(f"{x.ms:.3f} ms from {x.start:.3f} s (cpu {x.cpu})"
+                                                                      for x in sorted(around, key=lambda x: x.start))
+                          if around else "; no stall within 0.1 s of it"))
     if reasons:
         return Verdict(False, reasons, evidence)
     return Verdict(True, [], evidence)
 
 
-def evidence_text(b, s):
-    if b.cumulative:
-        return (f"{b.describe()} -- the machine's stalls in the window add up to {s.ms:.3f} ms on cpu {s.cpu} "
-                f"(> the bound's {b.bound_ms:.3f} ms)")
-    return (f"{b.describe()} -- the machine stalled {s.ms:.3f} ms (> the bound's {b.bound_ms:.3f} ms) "
-            f"from {s.start:.3f} s on cpu {s.cpu}")
+def evidence_text(b, stalled):
+    return (f"{b.describe()} -- within the bound plus the machine's {stalled:.3f} ms of stalls in the window "
+            f"({b.bound_ms + stalled:.3f} ms)")
 
 
 def stall_summary(probe, threshold_ms=None):

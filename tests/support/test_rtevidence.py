@@ -1,6 +1,7 @@
-"""The excuse rule of tests/rt-evidence on synthetic inputs: overlap of a stall and a bound's window, the
-stall's length against the bound, non-timing failures never excused, at most one rerun (the wrapper run on
-a fake test and a fake probe), and CheckLog's output (what the tests print)."""
+"""The rule of tests/rt-evidence on synthetic inputs: a failed bound holds when its value is within the
+bound plus the machine's stall time in its window (the union over CPUs, clipped to the window); a failed
+check that is not a bound always fails; one run, never two (the wrapper run on a fake test and a fake
+probe); and CheckLog's output (what the tests print)."""
 import contextlib
 import io
 import json
@@ -50,88 +51,84 @@ class Overlap(unittest.TestCase):
 
 
 class Decide(unittest.TestCase):
-    def test_a_long_stall_in_the_window_excuses(self):
-        v = R.decide(1, output(WATCHDOG), probe((1, 100.010, 14.5), (0, 100.001, 2.0)), 1)
-        self.assertTrue(v.excused, v.reasons)
-        self.assertEqual(v.evidence, [(WATCHDOG, R.Stall(1, 100.010, 14.5))])
-        self.assertIn("14.500 ms", R.evidence_text(*v.evidence[0]))
-        self.assertIn("100.010 s on cpu 1", R.evidence_text(*v.evidence[0]))
+    def test_the_stalls_in_the_window_add_to_the_bound(self):
+        # 24 ms against 13 ms: an 11 ms stall in the window is enough, 10.9 ms is not
+        v = R.decide(1, output(WATCHDOG), probe((1, 100.010, 11.0)))
+        self.assertTrue(v.held, v.reasons)
+        self.assertEqual(len(v.evidence), 1)
+        self.assertAlmostEqual(v.evidence[0][1], 11.0, places=6)
+        self.assertIn("machine's 11.000 ms of stalls in the window (24.000 ms)", R.evidence_text(*v.evidence[0]))
+        v = R.decide(1, output(WATCHDOG), probe((1, 100.010, 10.9)))
+        self.assertFalse(v.held)
+        self.assertIn("stalled 10.900 ms in the window, so the bound allows 23.900 ms", v.reasons[0])
 
-    def test_the_stall_must_be_longer_than_the_bound(self):
-        for ms in (12.9, 13.0):
-            v = R.decide(1, output(WATCHDOG), probe((0, 100.005, ms)), 1)
-            self.assertFalse(v.excused, ms)
-            self.assertIn("longest stall in the window", v.reasons[0])
-        self.assertTrue(R.decide(1, output(WATCHDOG), probe((0, 100.005, 13.001)), 1).excused)
+    def test_only_the_part_inside_the_window_counts(self):
+        # the window is 100.000..100.024 s: a 500 ms stall ending 10 ms into it counts 10 ms
+        v = R.decide(1, output(WATCHDOG), probe((0, 99.51, 500.0)))
+        self.assertFalse(v.held)
+        self.assertIn("stalled 10.000 ms", v.reasons[0])
+        # one that covers the window counts the window's 24 ms: the value can be no larger than that
+        self.assertTrue(R.decide(1, output(WATCHDOG), probe((0, 99.0, 5000.0))).held)
+        v = R.decide(1, output(WATCHDOG), probe((0, 99.0, 500.0), (0, 101.0, 500.0)))
+        self.assertFalse(v.held)
+        self.assertIn("stalled 0.000 ms", v.reasons[0])
+        self.assertIn("no stall within 0.1 s of it", v.reasons[0])
 
-    def test_the_stall_must_overlap_the_window(self):
-        v = R.decide(1, output(WATCHDOG), probe((0, 99.0, 500.0), (0, 101.0, 500.0)), 1)
-        self.assertFalse(v.excused)
-        self.assertIn("no stall in the window", v.reasons[0])
+    def test_stalls_count_once_per_moment_over_all_cpus(self):
+        # 400 unanswered states at 4 kHz (100 ms) against 89 ms
+        lost = R.Bound("at most 3 % unanswered", 89.0, 100.0, 300.0, 303.6)
+        # the same 6 ms on both CPUs at once is 6 ms, not 12
+        self.assertAlmostEqual(R.stalled_ms(lost, [R.Stall(0, 301.0, 6.0), R.Stall(1, 301.0, 6.0)]), 6.0, places=6)
+        self.assertFalse(R.decide(1, output(lost), probe((0, 301.0, 6.0), (1, 301.0, 6.0))).held)
+        # overlapping on two CPUs: the union, 301.000..301.009
+        self.assertAlmostEqual(R.stalled_ms(lost, [R.Stall(0, 301.0, 6.0), R.Stall(1, 301.004, 5.0)]), 9.0, places=6)
+        # one after the other on two CPUs: both count (the controller's CPU, then the plant's)
+        v = R.decide(1, output(lost), probe((0, 301.0, 6.0), (1, 302.0, 5.0)))
+        self.assertTrue(v.held, v.reasons)
+        self.assertAlmostEqual(v.evidence[0][1], 11.0, places=6)
+        # a stall inside another adds nothing
+        self.assertAlmostEqual(R.stalled_ms(lost, [R.Stall(0, 301.0, 20.0), R.Stall(1, 301.005, 2.0)]), 20.0, places=6)
 
-    def test_every_failed_bound_needs_its_own_stall(self):
+    def test_every_failed_bound_is_judged_in_its_own_window(self):
         other = R.Bound("overruns at most 1 %", 40.0, 52.0, 200.0, 204.0)
-        v = R.decide(1, output(WATCHDOG, other), probe((0, 100.010, 14.5)), 1)
-        self.assertFalse(v.excused)
+        v = R.decide(1, output(WATCHDOG, other), probe((0, 100.010, 14.5)))
+        self.assertFalse(v.held)
         self.assertEqual(len(v.reasons), 1)
         self.assertIn("overruns", v.reasons[0])
-        self.assertTrue(R.decide(1, output(WATCHDOG, other), probe((0, 100.010, 14.5), (1, 202.0, 41.0)), 1).excused)
+        self.assertEqual(len(v.evidence), 1)
+        self.assertTrue(R.decide(1, output(WATCHDOG, other), probe((0, 100.010, 14.5), (1, 202.0, 12.0))).held)
 
-    def test_a_cumulative_bound_takes_the_stalls_sum_on_one_cpu(self):
-        # 400 unanswered states at 4 kHz against 89 ms: six stalls of 20 ms on cpu 1 add up to 120 ms
-        lost = R.Bound("at most 3 % unanswered", 89.0, 100.0, 300.0, 303.6, True)
-        six = [(1, 300.5 + 0.5 * i, 20.0) for i in range(6)]
-        v = R.decide(1, output(lost), probe(*six), 1)
-        self.assertTrue(v.excused, v.reasons)
-        self.assertEqual(v.evidence[0][1].cpu, 1)
-        self.assertAlmostEqual(v.evidence[0][1].ms, 120.0, places=6)
-        self.assertIn("add up to 120.000 ms on cpu 1", R.evidence_text(*v.evidence[0]))
-        # the same stalls split over two CPUs are not added: 60 ms each
-        split = [(i % 2, 300.5 + 0.5 * i, 20.0) for i in range(6)]
-        v = R.decide(1, output(lost), probe(*split), 1)
-        self.assertFalse(v.excused)
-        self.assertIn("add up to 60.000 ms on cpu", v.reasons[0])
-        # clipped to the window: a stall that began 50 ms before it counts for its last 10 ms only
-        v = R.decide(1, output(lost), probe((0, 299.95, 60.0), *[(0, 301.0 + 0.1 * i, 15.0) for i in range(5)]), 1)
-        self.assertFalse(v.excused)
-        self.assertIn("add up to 85.000 ms on cpu 0", v.reasons[0])
-        # and a bound that is not cumulative still needs one stall longer than itself
-        self.assertFalse(R.decide(1, output(lost._replace(cumulative=False)), probe(*six), 1).excused)
-        # the line says so, and reads back
-        self.assertEqual(R.parse_output([lost.line()])[0], [lost])
-        self.assertNotIn("cumulative", WATCHDOG.line())
-
-    def test_a_failed_check_that_is_not_a_bound_is_never_excused(self):
+    def test_a_failed_check_that_is_not_a_bound_always_fails(self):
         lines = output(WATCHDOG, failed=2)  # one more failed check, without a bound
-        v = R.decide(1, lines, probe((0, 100.0, 5000.0)), 1)
-        self.assertFalse(v.excused)
+        v = R.decide(1, lines, probe((0, 100.0, 5000.0)))
+        self.assertFalse(v.held)
         self.assertIn("1 of the 2 failed checks are not timing bounds", v.reasons[0])
 
-    def test_no_summary_is_never_excused(self):
+    def test_no_summary_always_fails(self):
         # an exception, a crash or a timeout: the bound line alone is not enough
         lines = [WATCHDOG.line() + "\n", "Traceback (most recent call last):\n"]
-        self.assertFalse(R.decide(1, lines, probe((0, 100.0, 5000.0)), 1).excused)
-        self.assertFalse(R.decide(1, [], probe((0, 100.0, 5000.0)), 1).excused)
+        self.assertFalse(R.decide(1, lines, probe((0, 100.0, 5000.0))).held)
+        self.assertFalse(R.decide(1, [], probe((0, 100.0, 5000.0))).held)
 
     def test_summary_and_bound_lines_must_agree(self):
         lines = [WATCHDOG.line() + "\n", R.summary_line(2, 2) + "\n"]
-        self.assertFalse(R.decide(1, lines, probe((0, 100.0, 5000.0)), 1).excused)
+        self.assertFalse(R.decide(1, lines, probe((0, 100.0, 5000.0))).held)
         lines = output(WATCHDOG) + [R.BOUND_TAG + "{not json\n"]
-        self.assertFalse(R.decide(1, lines, probe((0, 100.0, 5000.0)), 1).excused)
-        self.assertFalse(R.decide(1, [R.summary_line(0, 0) + "\n"], probe((0, 100.0, 5000.0)), 1).excused)
+        self.assertFalse(R.decide(1, lines, probe((0, 100.0, 5000.0))).held)
+        self.assertFalse(R.decide(1, [R.summary_line(0, 0) + "\n"], probe((0, 100.0, 5000.0))).held)
 
-    def test_only_the_first_attempt_and_only_a_failure(self):
-        p = probe((0, 100.010, 14.5))
-        self.assertTrue(R.decide(1, output(WATCHDOG), p, 1).excused)
-        self.assertFalse(R.decide(1, output(WATCHDOG), p, 2).excused)
-        self.assertFalse(R.decide(0, output(WATCHDOG), p, 1).excused)
+    def test_only_a_failure(self):
+        self.assertFalse(R.decide(0, output(WATCHDOG), probe((0, 100.010, 14.5))).held)
 
-    def test_no_probe_record_is_no_excuse(self):
-        self.assertFalse(R.decide(1, output(WATCHDOG), None, 1).excused)
+    def test_no_probe_record_always_fails(self):
+        self.assertFalse(R.decide(1, output(WATCHDOG), None).held)
 
     def test_a_test_that_times_out_or_crashes(self):
         # ctest's timeout kills the test: no summary, whatever it printed before
-        self.assertFalse(R.decide(-9, [WATCHDOG.line() + "\n"], probe((0, 100.0, 5000.0)), 1).excused)
+        self.assertFalse(R.decide(-9, [WATCHDOG.line() + "\n"], probe((0, 100.0, 5000.0))).held)
+
+    def test_the_line_reads_back(self):
+        self.assertEqual(R.parse_output([WATCHDOG.line()])[0], [WATCHDOG])
 
 
 class Files(unittest.TestCase):
@@ -224,14 +221,15 @@ class CheckPrograms(unittest.TestCase):
         self.assertEqual((bounds[0].check, bounds[0].bound_ms, bounds[0].value_ms), ('the "fault" came 25.5 ms late', 14.0, 25.5))
         self.assertAlmostEqual(bounds[0].t1 - bounds[0].t0, 0.0255, places=6)
         self.assertEqual(summaries, [{"failed": 1, "bounds": 1}])
-        stall = (0, bounds[0].t0 + 0.001, 30.0)
-        self.assertTrue(R.decide(rc, lines, probe(stall), 1).excused)
+        stall = (0, bounds[0].t0 - 0.001, 30.0)  # covers the 25.5 ms window: allows 14 + 25.5 ms
+        self.assertTrue(R.decide(rc, lines, probe(stall)).held)
+        self.assertFalse(R.decide(rc, lines, probe((0, bounds[0].t0, 11.0))).held)
 
     def test_a_failed_assertion_is_no_bound(self):
         rc, lines = self.run_suite("plain")
         self.assertEqual(rc, 1)
         self.assertEqual(R.parse_output(lines)[:2], ([], [{"failed": 1, "bounds": 0}]))
-        self.assertFalse(R.decide(rc, lines, probe((0, 0.0, 1e9)), 1).excused)
+        self.assertFalse(R.decide(rc, lines, probe((0, 0.0, 1e9))).held)
 
     def test_passing_prints_no_summary(self):
         rc, lines = self.run_suite("pass")
@@ -253,7 +251,7 @@ FAKE_TEST = textwrap.dedent("""\
     with open({window!r}, "w") as f:
         f.write("%.6f" % (t - 0.01))
     passes_on = int(sys.argv[1])
-    c.check(n >= passes_on, "the fault came in time", bound=R.bound(20, 35, (t - 0.01, t)))
+    c.check(n >= passes_on, "the fault came in time", bound=R.bound(20, 25, (t - 0.01, t)))
     if sys.argv[2] == "other":
         c.check(False, "the log replays")
     sys.exit(c.finish_status())
@@ -279,7 +277,7 @@ FAKE_PROBE = textwrap.dedent("""\
 
 
 class Wrapper(unittest.TestCase):
-    """rt-evidence itself: reruns only an excused failure, and at most once."""
+    """rt-evidence itself: one run, judged with the machine's stalls; never a second."""
 
     def run_wrapper(self, passes_on, stall_ms, other="none"):
         with tempfile.TemporaryDirectory() as d:
@@ -303,30 +301,27 @@ class Wrapper(unittest.TestCase):
                     records = [json.loads(line) for line in f]
             return r.returncode, runs, records, r.stdout + r.stderr
 
-    def test_excused_then_passes(self):
-        rc, runs, records, out = self.run_wrapper(passes_on=2, stall_ms=2000)
-        self.assertEqual((rc, runs), (0, 2), out)
+    # the fake test fails "the fault came in time" with 25 ms against 20 ms, in a 10 ms window
+
+    def test_held_with_the_stalls_added(self):
+        rc, runs, records, out = self.run_wrapper(passes_on=2, stall_ms=2000)  # covers the window: 20 + 10 ms
+        self.assertEqual((rc, runs), (0, 1), out)
         self.assertEqual(len(records), 1, records)
-        self.assertEqual(records[0]["rerun"], "passed")
-        self.assertIn("the machine stalled 2000.000 ms", records[0]["excused"][0])
-        self.assertIn("EXCUSED: 'the fault came in time': bound 20.000 ms, measured 35.000 ms", out)
+        self.assertEqual(records[0]["test"], "fake")
+        self.assertIn("machine's 10.000 ms of stalls in the window (30.000 ms)", records[0]["held"][0])
+        self.assertIn("HELD WITH THE MACHINE'S STALLS: 'the fault came in time': bound 20.000 ms, measured 25.000 ms", out)
 
-    def test_at_most_one_rerun(self):
-        rc, runs, records, out = self.run_wrapper(passes_on=99, stall_ms=2000)
-        self.assertEqual((rc, runs), (1, 2), out)
-        self.assertIn("attempt 2 failed: a test is run again at most once", out)
-        self.assertEqual(records[0]["rerun"], "failed (exit 1)")
+    def test_a_short_stall_is_not_enough(self):
+        rc, runs, records, out = self.run_wrapper(passes_on=2, stall_ms=4)
+        self.assertEqual((rc, runs, records), (1, 1, []), out)
+        self.assertIn("stalled 4.000 ms in the window, so the bound allows 24.000 ms", out)
 
-    def test_no_stall_no_rerun(self):
+    def test_no_stall_fails_and_runs_once(self):
         rc, runs, records, out = self.run_wrapper(passes_on=2, stall_ms=0)
         self.assertEqual((rc, runs, records), (1, 1, []), out)
-        self.assertIn("not excused: no stall longer than the bound", out)
+        self.assertIn("FAILED: 'the fault came in time'", out)
 
-    def test_short_stall_no_rerun(self):
-        rc, runs, _, out = self.run_wrapper(passes_on=2, stall_ms=19.5)
-        self.assertEqual((rc, runs), (1, 1), out)
-
-    def test_non_timing_failure_no_rerun(self):
+    def test_non_timing_failure_fails(self):
         rc, runs, records, out = self.run_wrapper(passes_on=2, stall_ms=2000, other="other")
         self.assertEqual((rc, runs, records), (1, 1, []), out)
         self.assertIn("1 of the 2 failed checks are not timing bounds", out)

@@ -8,7 +8,7 @@ set_tests_properties(tools.lcmtypes PROPERTIES FIXTURES_SETUP hdrac_tools_types 
 
 # hdrac_tools_test(NAME SCRIPT [NETNS] [REALTIME]): ctest entry tools.NAME; NETNS runs it in a private network
 # namespace with a port of its own; REALTIME beside a record of the machine's stalls (rt-evidence, label
-# realtime; its unittest checks carry no bounds, so no failure is excused).
+# realtime; its unittest checks carry no bounds, so the stalls change no result).
 function(hdrac_tools_test name script)
   set(out ${CMAKE_CURRENT_BINARY_DIR}/${name})
   set(env "HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};HDRAC_TEST_OUT=${out};MPLBACKEND=Agg")
