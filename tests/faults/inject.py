@@ -51,7 +51,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "tools"))
-from hdrac_tools import channels as CH  # noqa: E402
+from hdrac_tools import busrecv, channels as CH  # noqa: E402
 
 COMMON = ["random", "truncated", "fingerprint"]
 JOINT = ["num_joints", "huge", "nan", "inf", "big", "dup", "ooo", "future"]
@@ -98,20 +98,12 @@ class Injector:
         self.state = None     # newest genuine joint_state_t
         self.command = None   # newest genuine joint_torque_t
         self.genuine_states = 0
-        # Genuine values are learnt from a socket of its own (LCM's short-message format, which states and
-        # commands use), not through an LCM subscription: the raw datagrams this injector sends reach its own
-        # sockets too, and LCM 1.5.3 makes an "LC02" datagram of 8 bytes or less into a message of about
-        # 4 GiB on a stale channel, which crashed the injector's Python (SIGSEGV) when that channel was one it
-        # subscribed to.
-        m = re.match(r"udpm://([0-9.]+):(\d+)", args.lcm_url)
-        self.rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.rx.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
-        self.rx.bind(("", int(m.group(2))))
-        self.rx.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
-                           socket.inet_aton(m.group(1)) + socket.inet_aton("0.0.0.0"))
-        self.rx.setblocking(False)
-        self.listen = {(self.p + CH.STATE).encode(): self.on_state, (self.p + CH.COMMAND).encode(): self.on_command}
+        # Genuine values are learnt from a socket of its own (hdrac_tools.busrecv), not through an LCM
+        # subscription: the raw datagrams this injector sends reach its own sockets too, and LCM 1.5.3 makes
+        # an "LC02" datagram of 8 bytes or less into a message of about 4 GiB on a stale channel, which
+        # crashed the injector's Python (SIGSEGV) when that channel was one it subscribed to.
+        self.listen = {self.p + CH.STATE: self.on_state, self.p + CH.COMMAND: self.on_command}
+        self.rx = busrecv.BusReceiver(args.lcm_url, accept=set(self.listen), rcvbuf=4 << 20)
         self.fp = {k: struct.unpack(">q", v._get_packed_fingerprint())[0] for k, v in types.items()}
         self.counts = {}
         self.digests = {}
@@ -153,20 +145,8 @@ class Injector:
                 return
 
     def receive(self):
-        """Every datagram waiting: an "LC02" message on a channel listened to goes to its handler."""
-        while True:
-            try:
-                d = self.rx.recv(65536)
-            except BlockingIOError:
-                return
-            if len(d) < 9 or d[:4] != b"LC02":
-                continue
-            nul = d.find(b"\0", 8)
-            if nul < 0:
-                continue
-            handler = self.listen.get(d[8:nul])
-            if handler:
-                handler(d[8:nul].decode(), d[nul + 1:])
+        """Every datagram waiting: a message on a channel listened to goes to its handler."""
+        self.rx.receive(lambda ch, data: self.listen[ch](ch, data))
 
     # ---- payloads -------------------------------------------------------------------------------------
     def valid(self, ch):

@@ -10,12 +10,13 @@ receives, to check the log against.
 """
 import argparse
 import os
+import re
 import signal
 import sys
 import tempfile
 import time
 
-from . import channels, harness
+from . import busrecv, channels, harness
 from .harness import DEFAULT_LCM_URL, describe_status
 from .paths import ToolError, import_types
 
@@ -124,18 +125,33 @@ def default_log(eff, args):
     return os.path.join("out", "-".join(parts) + ".lcmlog")
 
 
-def open_lcm(url):
-    import lcm
+def need_route(url):
     if harness.lcm_port(url) is not None and not harness.has_multicast_route():
         raise ToolError(f"no multicast route: LCM cannot use {url} here. Run inside a private network "
                         f"namespace (tests/netns-run tools/hdrac launch ...), or as root add one: "
                         f"ip route add 224.0.0.0/4 dev lo", code=1)
+
+
+def open_lcm(url):
+    """LCM, for sending."""
+    import lcm
+    need_route(url)
     try:
         return lcm.LCM(url)
     except RuntimeError as e:
         msg = " ".join(str(e).split())
         hint = " (no multicast route? see tests/netns-run)" if "multicast" in msg or "unreachable" in msg else ""
         raise ToolError(f"cannot create LCM on {url}{hint}: {msg[:200]}", code=1)
+
+
+def open_bus(url, prefix):
+    """The receiver of every hdrac channel under prefix (busrecv: LCM's own Python receive crashes on
+    garbage datagrams)."""
+    need_route(url)
+    try:
+        return busrecv.BusReceiver(url, accept=re.compile(channels.pattern(prefix)), rcvbuf=harness.LOGGER_RECV_BUF)
+    except (OSError, ValueError) as e:
+        raise ToolError(f"cannot listen on {url}: {e}", code=1)
 
 
 class Launch:
@@ -148,7 +164,7 @@ class Launch:
         self.last_state_wall = None
         self.first_state_wall = None
         self.port = None
-        self.lc = None
+        self.bus = None
         self.seen = {}  # channel -> messages the launcher received since the logger listens
         self.counting = False
         self.config_sources = set()  # of the HDRAC_CONFIG heard: the controller's is its sign of life
@@ -183,11 +199,7 @@ class Launch:
         self.last_utime = msg.utime
 
     def handle_pending(self):
-        try:
-            while self.lc.handle_timeout(0) > 0:
-                pass
-        except OSError:  # EINTR: a signal arrived
-            pass
+        self.bus.receive(self.on_message)
 
     def idle(self, seconds, children=()):
         """Handles LCM traffic for `seconds`, returning early when one of `children` exits."""
@@ -196,7 +208,7 @@ class Launch:
             left = end - time.monotonic()
             if left <= 0:
                 return
-            if harness.wait_any(children, self.lc.fileno(), min(left, POLL_S)):
+            if harness.wait_any(children, self.bus.fileno(), min(left, POLL_S)):
                 self.handle_pending()
             if any(c.poll() is not None for c in children):
                 return
@@ -226,11 +238,10 @@ class Launch:
 
         types = import_types()
         self.state_type, self.config_type = types.joint_state_t, types.config_t
-        lc = self.lc = open_lcm(harness.with_recv_buf(url))
+        self.bus = open_bus(url, args.channel_prefix)
         self.state_channel = args.channel_prefix + channels.STATE
         self.config_channel = args.channel_prefix + channels.CONFIG
-        # No queue limit: the launcher counts every message, to check the log against.
-        lc.subscribe(channels.pattern(args.channel_prefix), self.on_message).set_queue_capacity(0)
+        # The launcher counts every message, to check the log against.
         port = self.port = harness.lcm_port(url)
         stats_path = None
         children = []
@@ -267,6 +278,7 @@ class Launch:
             stop_failures = harness.stop_all([daemons[1], daemons[0]], children[:-2], port, idle=self.idle)
             for s, h in old.items():
                 signal.signal(s, h)
+            self.bus.close()
         stats = harness.logger_stats(stats_path) if stats_path else None
         if stats_path:
             os.unlink(stats_path)
@@ -365,7 +377,7 @@ class Launch:
                "wall_s": wall, "states_seen": self.states, "failure": failure,
                "children": {c.name: {"argv": c.argv, "pid": c.proc.pid if c.proc else None,
                                      "exit": c.returncode, "max_rss_kb": c.max_rss_kb} for c in children},
-               "logger_stats": stats}
+               "logger_stats": stats, "bus": self.bus.counters.as_dict() if self.bus else None}
         with open(path, "w") as f:
             json.dump(out, f, indent=1)
 

@@ -1,30 +1,32 @@
 """tools/hdrac view --live: the 3D page on http://127.0.0.1:PORT/, fed by a running launch over LCM.
 
 Three threads and the HTTP server's, none of which can hold up another's input:
-- the LCM thread only copies each message into a latest-wins slot per channel (no decoding, no queue);
+- the bus thread only copies each message into a latest-wins slot per channel (no decoding, no queue); it
+  reads the bus on a socket of its own (busrecv), which rejects garbage datagrams that crash LCM's Python;
 - the composer wakes for a new state at most max_rate times a second, decodes the newest state, status,
   target and configuration, runs the robot model and leaves one frame in a latest-wins outbox;
 - each page gets the newest frame pushed as a Server-Sent Event, and acknowledges each one it has put in its
   scene (POST /ack); the server sends a page a frame only while fewer than WINDOW of its frames are
   unacknowledged, so frames never pile up in a socket or a browser queue that a slow page cannot drain.
 A state that arrives before the composer took the previous one replaces it (counted as skipped). It only
-subscribes: it never publishes on LCM.
+listens: it never publishes on LCM.
 """
 import json
 import math
+import os
+import select
 import signal
 import sys
 import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-from . import channels
+from . import busrecv, channels
 from .paths import ToolError, import_types
 from .robotmodel import RobotModel, quaternions, urdf_of_config
 from .view import render_page, robot_description
 
 CHANNELS = (channels.STATE, channels.STATUS, channels.TARGET, channels.CONFIG)
-LCM_QUEUE = 2            # messages LCM may hold per subscription before it drops (the copy is immediate)
 WINDOW = 3               # frames a page may have unacknowledged
 KEEPALIVE_S = 10.0       # a comment on an idle event stream this often
 REALTIME_UTIME_FLOOR = 10**12   # µs; below: lockstep simulation time
@@ -312,21 +314,19 @@ def make_handler(page, outbox, stats):
 
 
 def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
-    import lcm
     if max_rate <= 0:
         raise ToolError("--max-rate must be positive")
     types = import_types()
     if robot is not None:
         RobotModel.load(robot)   # fail now on a bad file
+    url_in = lcm_url or os.environ.get("LCM_DEFAULT_URL") or busrecv.DEFAULT_URL
     try:
-        lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
-    except (RuntimeError, IOError, OSError) as e:
-        raise ToolError(f"cannot start LCM ({lcm_url or 'default URL'}): {e}", code=1)
+        bus = busrecv.BusReceiver(url_in, accept={prefix + name for name in CHANNELS})
+    except (OSError, ValueError) as e:
+        raise ToolError(f"cannot listen on {url_in}: {e}", code=1)
     slots, outbox = Slots(), Outbox()
     composer = Composer(slots, outbox, types, robot, max_rate)
-    for name in CHANNELS:
-        sub = lc.subscribe(prefix + name, lambda _ch, data, name=name: slots.put(name, data))
-        sub.set_queue_capacity(LCM_QUEUE)
+    n_prefix = len(prefix)
 
     def stats():
         return {"received": dict(slots.received), "composed": composer.composed, "skipped": composer.skipped,
@@ -340,11 +340,12 @@ def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
     server.daemon_threads = True
     stop = threading.Event()
 
-    def lcm_loop():
+    def bus_loop():
         while not stop.is_set():
-            lc.handle_timeout(200)
+            if select.select([bus], [], [], 0.2)[0]:
+                bus.receive(lambda ch, data: slots.put(ch[n_prefix:], data))
 
-    threads = [threading.Thread(target=lcm_loop, name="lcm", daemon=True), composer,
+    threads = [threading.Thread(target=bus_loop, name="bus", daemon=True), composer,
                threading.Thread(target=server.serve_forever, name="http", daemon=True)]
     for t in threads:
         t.start()
@@ -365,4 +366,7 @@ def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
         outbox.close()
         server.shutdown()
         server.server_close()
+        stop.set()
+        threads[0].join(1.0)
+        bus.close()
     return 0
