@@ -238,14 +238,22 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
   for (Slot& s : slots_)
     if (s.busy && s.sender == sender) slot = &s;
   if (slot && slot->seq != seq) {  // a newer message from this sender: the older is lost
-    ++c_.fragments_lost;
+    if (!slot->too_large) ++c_.fragments_lost;
     slot->busy = false;
   }
-  if (!slot || !slot->busy) {
-    if (size > uint32_t(max_message_)) {  // counted once, on its first fragment; the others are ignored
-      if (no == 0) ++c_.oversize;
-      return 0;
+  if (slot && slot->busy && slot->too_large) {
+    // A message too large to reassemble is lost (oversize) once a second fragment of it (another number, the
+    // same size and count) shows that it exists: one datagram claiming a huge size, the form of garbage
+    // headers, stays a malformed datagram, however often it is repeated.
+    if (size == slot->size && count == slot->fragments && no != slot->first_fragment && !slot->oversize_counted) {
+      ++c_.oversize;
+      slot->oversize_counted = true;
     }
+    return 0;
+  }
+  if (!slot || !slot->busy) {
+    const bool too_large = size > uint32_t(max_message_);
+    if (too_large) ++c_.malformed;  // until a second fragment confirms it
     if (!slot) {  // a free slot, else the least recently used one (its message is lost)
       for (Slot& s : slots_)
         if (!s.busy && (!slot || s.last_use < slot->last_use)) slot = &s;
@@ -253,7 +261,7 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
         slot = &slots_[0];
         for (Slot& s : slots_)
           if (s.last_use < slot->last_use) slot = &s;
-        ++c_.fragments_lost;
+        if (!slot->too_large) ++c_.fragments_lost;
       }
     }
     slot->busy = true;
@@ -261,6 +269,13 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     slot->seq = seq;
     slot->size = size;
     slot->fragments = count;
+    slot->too_large = too_large;
+    slot->oversize_counted = false;
+    slot->first_fragment = no;
+    if (too_large) {
+      slot->last_use = ++use_;
+      return 0;
+    }
     slot->got = 0;
     slot->received_bytes = 0;
     slot->channel_len = -1;

@@ -72,3 +72,7 @@ set_tests_properties(faults.soak PROPERTIES LABELS soak TIMEOUT 1200 RUN_SERIAL 
 
 # Garbage LCM fragment headers (LC03): the daemons survive and recover (the loss during it is a figure).
 hdrac_fault_test(lc03.realtime lc03.py SERIAL REALTIME)
+
+# Random datagrams on the bus during a real-time launch, as fast as one sender goes: every process exits 0,
+# the plant completes the run, the log replays bit for bit.
+hdrac_fault_test(blast.realtime blast.py SERIAL REALTIME ARGS --seconds 10)

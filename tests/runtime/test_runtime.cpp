@@ -603,12 +603,25 @@ START_TEST(udpm_short_fragments_and_garbage) {
   for (const auto& f : f2) feed(f, 1, 100, 31);
   ck_assert_int_eq(rx.counters().fragments_lost, 1);
   ck_assert(g.data.back() == other);
-  // larger than max_message_bytes: counted once, never delivered, and it takes no slot
+  // larger than max_message_bytes: counted once, never delivered
   const size_t before = g.data.size();
   for (const auto& f : fragments(10, "A", bytes(20000, 5), 1400)) feed(f, 3, 100, 40);
   ck_assert_int_eq(rx.counters().oversize, 1);
+  // one fragment claiming a huge size, however often repeated, is a malformed datagram, not a lost message;
+  // a second fragment of the same message makes it one
+  {
+    const auto huge = fragments(14, "HDRAC_STATE", bytes(30000, 6), 1400);
+    const int64_t m1 = rx.counters().malformed;
+    for (int k = 0; k < 3; ++k) feed(huge[0], 6, 100, 42);
+    ck_assert_int_eq(rx.counters().oversize, 1);
+    ck_assert_int_eq(rx.counters().malformed - m1, 1);
+    feed(huge[5], 6, 100, 43);
+    ck_assert_int_eq(rx.counters().oversize, 2);
+    for (const auto& f : huge) feed(f, 6, 100, 44);
+    ck_assert_int_eq(rx.counters().oversize, 2);
+  }
   ck_assert_int_eq(int(feed(short_msg(11, "A", bytes(10001, 1)), 3, 100, 41)), 0);
-  ck_assert_int_eq(rx.counters().oversize, 2);
+  ck_assert_int_eq(rx.counters().oversize, 3);
   // garbage: short datagrams, bad magic, no NUL in the channel, an empty or overlong channel, fragment
   // headers that contradict themselves or overrun the message
   std::vector<std::vector<uint8_t>> bad = {{},

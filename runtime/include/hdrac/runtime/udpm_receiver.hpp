@@ -49,7 +49,8 @@ class UdpmReceiver {
     int64_t datagrams = 0;       // read from the socket
     int64_t messages = 0;        // complete messages handed to the sink
     int64_t malformed = 0;       // datagrams that are not LCM's format (bad magic, no channel, inconsistent)
-    int64_t oversize = 0;        // messages larger than max_message_bytes (not delivered)
+    int64_t oversize = 0;        // messages larger than max_message_bytes (not delivered), counted when a
+                                 // second fragment shows the message exists (a lone one is malformed)
     int64_t fragments_lost = 0;  // partly received messages abandoned (a newer one from the same sender, or
                                  // no free reassembly slot)
   };
@@ -90,6 +91,9 @@ class UdpmReceiver {
     int64_t last_use = 0;
     char channel[64] = {};
     int channel_len = -1;  // -1: fragment 0 not seen yet
+    bool too_large = false;        // larger than max_message: tracked, never reassembled
+    bool oversize_counted = false;
+    uint16_t first_fragment = 0;   // of a too-large message: the number it was first seen with
     std::vector<uint8_t> data;
     std::vector<uint8_t> seen;  // a bit per fragment number
   };

@@ -1,0 +1,159 @@
+#!/usr/bin/env python3
+"""Garbage on the bus during the main command: `tools/hdrac launch scenarios/example2.yaml --realtime` while
+a second process sends seeded random datagrams to the same LCM group and port as fast as it can.
+
+    blast.py [--seconds S] [--seed N] [--port P]
+    blast.py --send --port P --seed N      (the sender alone: until SIGTERM, then prints its counts)
+
+The datagrams, in a seeded random mix: LC02 headers with random sequence numbers and channels (printable or
+not), LC02 datagrams of 8 bytes or less (which LCM 1.5.3 makes into a 4 GiB message), LC03 fragment headers
+with absurd sizes, offsets and counts (some on real channels), headers cut short, the real channels with
+garbage payloads, and pure noise. Asserts: the launch exits 0, with every child (logger, controller,
+plant) exiting 0 and the plant ending the run; the launcher's own receiver rejected garbage (its counts,
+from --summary-json); the log holds the plant's states (a timing bound: periods the machine's stalls took
+are not the blast's doing) and replays bit for bit; the sender sent at least 100 000 datagrams."""
+import argparse
+import json
+import os
+import random
+import re
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import faultlib as F  # noqa: E402
+from hdrac_tools import channels as CH, logread, metrics  # noqa: E402
+
+RATE_HZ = 1000
+
+
+def replay(log):
+    r = subprocess.run([os.path.join(F.BUILD, "bin", "hdrac-replay"), log, "--json"], capture_output=True, text=True,
+                       timeout=300)
+    out = json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
+    return r.returncode, out, r.stdout + r.stderr
+KINDS = ("lc02_random", "lc02_short", "lc03_random", "lc03_real_channel", "truncated", "real_channel_garbage", "noise")
+
+
+def datagram(rng, kind, real):
+    if kind == "lc02_random":
+        ch = rng.randbytes(rng.randint(1, 70)).replace(b"\0", b"") if rng.random() < 0.5 else \
+            bytes(rng.choice(range(0x21, 0x7f)) for _ in range(rng.randint(1, 70)))
+        return b"LC02" + rng.randbytes(4) + ch + (b"\0" if rng.random() < 0.8 else b"") + rng.randbytes(rng.randint(0, 600))
+    if kind == "lc02_short":
+        return b"LC02" + rng.randbytes(rng.randint(0, 4))
+    if kind in ("lc03_random", "lc03_real_channel"):
+        size = rng.choice((0, 1, rng.randint(1, 1 << 16), rng.randint(1, 1 << 32) - 1))
+        head = struct.pack(">4sIIIHH", b"LC03", rng.getrandbits(32), size, rng.choice((0, rng.getrandbits(32))),
+                           rng.getrandbits(16) if rng.random() < 0.5 else 0, rng.getrandbits(16))
+        ch = rng.choice(real) + b"\0" if kind == "lc03_real_channel" else b""
+        return head + ch + rng.randbytes(rng.randint(0, 1400))
+    if kind == "truncated":
+        return rng.choice((b"LC02", b"LC03")) + rng.randbytes(rng.randint(0, 15))
+    if kind == "real_channel_garbage":
+        return b"LC02" + rng.randbytes(4) + rng.choice(real) + b"\0" + rng.randbytes(rng.randint(0, 700))
+    return rng.randbytes(rng.randint(1, 1400))
+
+
+def send(port, seed):
+    """Sends until SIGTERM; prints {"sent": N, "seconds": S, "kinds": {...}}."""
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    m = re.match(r"udpm://([0-9.]+):(\d+)", F.url(port))
+    dest = (m.group(1), int(m.group(2)))
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    rng = random.Random(seed)
+    real = [c.encode() for c in (CH.STATE, CH.COMMAND, CH.STATUS, CH.TARGET, CH.CONFIG, CH.TIMING)]
+    # a pool of datagrams made in advance, so the send loop runs at the socket's speed, not the generator's
+    pool = [(k, datagram(rng, k, real)) for k in (rng.choice(KINDS) for _ in range(20000))]
+    counts = dict.fromkeys(KINDS, 0)
+    sent, errors, t0 = 0, 0, time.monotonic()
+    print("sending", flush=True)
+    while not stop:
+        for k, d in pool[rng.randrange(len(pool)):]:
+            if stop:
+                break
+            try:
+                s.sendto(d, dest)
+            except OSError:  # ENOBUFS under the load it makes
+                errors += 1
+                continue
+            sent += 1
+            counts[k] += 1
+    print(json.dumps({"sent": sent, "send_errors": errors, "seconds": time.monotonic() - t0, "kinds": counts}), flush=True)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--seed", type=int, default=20261224)
+    ap.add_argument("--port", type=int, default=F.PORT)
+    ap.add_argument("--send", action="store_true")
+    a = ap.parse_args()
+    if a.send:
+        send(a.port, a.seed)
+        return
+    T = F.Failures("blast")
+    wd = F.workdir("blast")
+    log, summary = os.path.join(wd, "run.lcmlog"), os.path.join(wd, "launch.json")
+    for p in (log, summary):
+        if os.path.exists(p):
+            os.unlink(p)
+    sender = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--send", "--port", str(a.port), "--seed", str(a.seed)],
+                              stdout=subprocess.PIPE, text=True)
+    T.check(sender.stdout.readline().strip() == "sending", "the sender started")
+    t0 = time.monotonic()
+    r = subprocess.run([os.path.join(F.SOURCE, "tools", "hdrac"), "launch", os.path.join(F.SOURCE, "scenarios", "example2.yaml"),
+                        "--realtime", "--rate", str(RATE_HZ), "--duration", f"{a.seconds:g}", "--lcm-url", F.url(a.port),
+                        "--log", log, "--summary-json", summary, "-q"],
+                       capture_output=True, text=True, timeout=a.seconds + 120)
+    run = (t0, time.monotonic())
+    sender.send_signal(signal.SIGTERM)
+    out, _ = sender.communicate(timeout=30)
+    sent = json.loads(out.strip().splitlines()[-1])
+    print(r.stdout + r.stderr)
+    print(f"sender: {sent}")
+    T.figure("datagrams_sent", sent["sent"])
+    T.figure("datagrams_per_s", round(sent["sent"] / max(sent["seconds"], 1e-9)))
+    T.check(sent["sent"] >= 100_000, f"the sender sent at least 100 000 datagrams during the run: {sent['sent']}")
+    T.check(r.returncode == 0, f"tools/hdrac launch --realtime exits 0 under the blast (exit {r.returncode})")
+    T.check(os.path.exists(summary), "the launcher wrote its summary")
+    if os.path.exists(summary):
+        with open(summary) as f:
+            sm = json.load(f)
+        exits = {name: c["exit"] for name, c in sm["children"].items()}
+        T.check(all(v == 0 for v in exits.values()) and len(exits) == 3,
+                f"every child exits 0: {exits}")
+        T.check(sm["failure"] is None, f"the launcher reports no failure ({sm['failure']})")
+        bus = sm.get("bus") or {}
+        T.figure("launcher_bus", bus)
+        T.check(bus.get("rejected", 0) > 1000, f"the launcher's receiver rejected the garbage it heard: {bus.get('rejected')}")
+    m = metrics.compute(logread.read_log(log, None)) if os.path.exists(log) else None
+    T.check(m is not None, "the log exists")
+    if m is not None:
+        periods = a.seconds * RATE_HZ
+        # the plant's states: what decodes as joint_state_t on the channel (garbage on it does not)
+        genuine = [e for e in F.read_log(log) if e.channel == CH.STATE and e.msg is not None]
+        states = len(genuine)
+        T.figure("garbage_logged_on_state_channel", m["messages"].get(CH.STATE, 0) - states)
+        period_ms = 1e3 / RATE_HZ
+        T.figure("states", states)
+        T.figure("controller_overruns", m["overruns"])
+        T.check(states <= periods + 1, f"the plant ended the run: at most {periods + 1:.0f} states: {states}")
+        T.check(states >= 0.95 * periods, f"the log holds at least 95 % of the {periods:.0f} periods' states: {states}",
+                bound=F.bound(0.05 * periods * period_ms, (periods - states) * period_ms, run))
+        rc, rep, text = replay(log)
+        T.check(rc == 0, f"the log replays bit for bit ({text.strip()[:200]})")
+        compared = rep.get("compared", 0)
+        T.check(compared > 0.85 * periods, f"the replay compared more than 85 % of the periods: {compared}",
+                bound=F.bound(0.15 * periods * period_ms, (periods - compared) * period_ms, run))
+    T.finish()
+
+
+if __name__ == "__main__":
+    main()
