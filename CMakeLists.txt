@@ -35,6 +35,7 @@ pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)  # every JSON C++ writes or reads
 
 # The lcm wheel's lcmTargets.cmake names GLib2::glib without defining it.
 if(NOT TARGET GLib2::glib)

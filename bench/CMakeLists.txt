@@ -16,7 +16,8 @@ target_include_directories(hdrac-bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support
 add_dependencies(hdrac-bench hdrac_alloc_shim hdrac-controller hdrac-replay hdrac-plant hdrac-logger)
 target_compile_definitions(hdrac-bench PRIVATE HDRAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   HDRAC_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
-target_link_libraries(hdrac-bench PRIVATE hdrac_controller_node hdrac_state_gate hdrac_plant_sim hdrac_control hdrac_config hdrac_runtime)
+target_link_libraries(hdrac-bench PRIVATE hdrac_controller_node hdrac_state_gate hdrac_plant_sim hdrac_control hdrac_config hdrac_runtime
+  nlohmann_json::nlohmann_json)
 if(orocos_kdl_FOUND)
   target_include_directories(hdrac-bench PRIVATE ${orocos_kdl_INCLUDE_DIRS})
   target_link_libraries(hdrac-bench PRIVATE ${orocos_kdl_LIBRARIES})

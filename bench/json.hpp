@@ -1,102 +1,69 @@
-// A small streaming JSON writer for the bench report: keys in insertion order, numbers in full precision,
-// non-finite numbers written as null (JSON has no NaN).
+// The bench report's JSON, built in order through nlohmann::ordered_json: keys in insertion order, numbers
+// in full precision (nlohmann's shortest round-trip form), non-finite numbers written as null (JSON has no
+// NaN). The builder interface (begin/end, kv) lets a section that throws half-way close what it opened.
 #pragma once
 
-#include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace hdrac::bench {
 
 class Json {
  public:
-  Json& begin_object(const char* key = nullptr) { return open(key, '{'); }
-  Json& end_object() { return close('}'); }
-  Json& begin_array(const char* key = nullptr) { return open(key, '['); }
-  Json& end_array() { return close(']'); }
+  using Value = nlohmann::ordered_json;
 
-  Json& kv(const char* key, double v) { prefix(key); number(v); return *this; }
-  Json& kv(const char* key, int64_t v) { prefix(key); out_ += std::to_string(v); return *this; }
-  Json& kv(const char* key, int v) { return kv(key, int64_t(v)); }
-  Json& kv(const char* key, long long v) { return kv(key, int64_t(v)); }
-  Json& kv(const char* key, bool v) { prefix(key); out_ += v ? "true" : "false"; return *this; }
-  Json& kv(const char* key, const std::string& v) { prefix(key); str(v); return *this; }
-  Json& kv(const char* key, const char* v) { prefix(key); str(v ? v : ""); return *this; }
-  Json& null(const char* key) { prefix(key); out_ += "null"; return *this; }
-  Json& value(double v) { prefix(nullptr); number(v); return *this; }
-  Json& value(const std::string& v) { prefix(nullptr); str(v); return *this; }
+  Json& begin_object(const char* key = nullptr) { return open(key, Value::object()); }
+  Json& end_object() { return close(); }
+  Json& begin_array(const char* key = nullptr) { return open(key, Value::array()); }
+  Json& end_array() { return close(); }
 
-  const std::string& text() const { return out_; }
+  Json& kv(const char* key, double v) { return put(key, v); }
+  Json& kv(const char* key, int64_t v) { return put(key, v); }
+  Json& kv(const char* key, int v) { return put(key, int64_t(v)); }
+  Json& kv(const char* key, long long v) { return put(key, int64_t(v)); }
+  Json& kv(const char* key, bool v) { return put(key, v); }
+  Json& kv(const char* key, const std::string& v) { return put(key, v); }
+  Json& kv(const char* key, const char* v) { return put(key, std::string(v ? v : "")); }
+  Json& null(const char* key) { return put(key, nullptr); }
+  Json& value(double v) { return put(nullptr, v); }
+  Json& value(const std::string& v) { return put(nullptr, v); }
+
+  std::string text() const { return root_.dump(2) + "\n"; }
   // Open levels; close_to(d) closes levels until d remain (a section that threw half-way stays valid JSON).
   int depth() const { return int(stack_.size()); }
   void close_to(int d) {
-    while (int(stack_.size()) > d) close(stack_.back().close);
+    while (int(stack_.size()) > d) close();
   }
 
  private:
-  struct Level { char close; bool first; };
-  std::vector<Level> stack_;
-  std::string out_;
+  Value root_;
+  std::vector<Value*> stack_;  // the open containers; only the innermost grows, so none of them moves
 
-  void indent() {
-    out_ += '\n';
-    out_.append(stack_.size() * 2, ' ');
-  }
-  void prefix(const char* key) {
-    if (!stack_.empty()) {
-      if (!stack_.back().first) out_ += ',';
-      stack_.back().first = false;
-      indent();
+  Value& slot(const char* key) {
+    if (stack_.empty()) return root_;
+    Value& top = *stack_.back();
+    if (top.is_array()) {
+      top.push_back(nullptr);
+      return top.back();
     }
-    if (key) {
-      str(key);
-      out_ += ": ";
-    }
+    return top[key ? key : ""];
   }
-  Json& open(const char* key, char c) {
-    prefix(key);
-    out_ += c;
-    stack_.push_back({c == '{' ? '}' : ']', true});
+  Json& put(const char* key, Value v) {
+    slot(key) = std::move(v);
     return *this;
   }
-  Json& close(char c) {
-    const bool empty = stack_.back().first;
+  Json& open(const char* key, Value empty) {
+    Value& v = slot(key);
+    v = std::move(empty);
+    stack_.push_back(&v);
+    return *this;
+  }
+  Json& close() {
     stack_.pop_back();
-    if (!empty) indent();
-    out_ += c;
-    if (stack_.empty()) out_ += '\n';
     return *this;
-  }
-  void number(double v) {
-    if (!std::isfinite(v)) {
-      out_ += "null";
-      return;
-    }
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.6g", v);
-    out_ += buf;
-  }
-  void str(const std::string& s) {
-    out_ += '"';
-    for (unsigned char c : s) {
-      switch (c) {
-        case '"': out_ += "\\\""; break;
-        case '\\': out_ += "\\\\"; break;
-        case '\n': out_ += "\\n"; break;
-        case '\t': out_ += "\\t"; break;
-        default:
-          if (c < 0x20) {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\u%04x", c);
-            out_ += buf;
-          } else {
-            out_ += char(c);
-          }
-      }
-    }
-    out_ += '"';
   }
 };
 

@@ -34,6 +34,8 @@
 #include <hdrac/joint_torque_t.hpp>
 #include <hdrac/plant/plant.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include "bench.hpp"
 #include "controller_node.hpp"
 #include "lcm_util.hpp"
@@ -47,7 +49,20 @@ namespace {
 
 using common::mono_ns;
 
-double json_number(const std::string& text, const std::string& key, bool& found);
+using nlohmann::json;
+
+// A JSON text, or a discarded value (is_discarded()) when it is not JSON.
+json parse_json(const std::string& text) { return json::parse(text, nullptr, false); }
+
+// A number at j[k0][k1]..., NaN when any key is missing or the value is not a number.
+double number_at(const json& j, std::initializer_list<const char*> keys) {
+  const json* at = &j;
+  for (const char* k : keys) {
+    if (!at->is_object() || !at->contains(k)) return std::nan("");
+    at = &(*at)[k];
+  }
+  return at->is_number() ? at->get<double>() : std::nan("");
+}
 
 // tools/hdrac launch with the bench's LCM URL and build tree; `daemon_env` replaces the daemons' command lines.
 Child launch(const Options& o, const std::string& name, const std::vector<std::string>& flags,
@@ -60,13 +75,6 @@ Child launch(const Options& o, const std::string& name, const std::vector<std::s
   return spawn(name, argv, o.work_dir + "/" + name + ".log", env);
 }
 
-// A number in the launcher's --summary-json: `key` of child `child`.
-double child_field(const std::string& summary, const std::string& child, const std::string& key) {
-  const size_t at = summary.find("\"" + child + "\": {");
-  bool found = false;
-  const double v = at == std::string::npos ? 0 : json_number(summary.substr(at), key, found);
-  return found ? v : std::nan("");
-}
 
 struct LogData {
   std::map<int64_t, int64_t> state_ts, cmd_ts;   // seq -> logger timestamp (us), first sighting
@@ -129,18 +137,6 @@ LogData read_log(const std::string& path) {
   return d;
 }
 
-// "key": number out of hdrac-replay's one-line JSON.
-double json_number(const std::string& text, const std::string& key, bool& found) {
-  const size_t k = text.find("\"" + key + "\"");
-  found = false;
-  if (k == std::string::npos) return 0;
-  const size_t c = text.find(':', k);
-  if (c == std::string::npos) return 0;
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str() + c + 1, &end);
-  found = end != text.c_str() + c + 1;
-  return v;
-}
 
 // A watcher of the states on the bus that costs a run little: it reads the socket itself every few
 // milliseconds and takes the kernel's receive timestamps, which do not depend on when it reads.
@@ -249,8 +245,9 @@ void section_lockstep(const Options& o, Json& j) {
     const double run_wall = double(mono_ns() - t_start) / 1e9;
     if (!(WIFEXITED(run.status) && WEXITSTATUS(run.status) == 0))
       throw std::runtime_error("tools/hdrac launch ended with " + how_ended(run) + ": " + log_tail(run));
-    const std::string summary = read_file(summary_path);
-    const bool logger_fifo = summary.find("\"sched_fifo\": true") != std::string::npos;
+    const json summary = parse_json(read_file(summary_path));
+    const json* rt = summary.is_object() && summary.contains("logger_stats") ? &summary["logger_stats"] : nullptr;
+    const bool logger_fifo = rt && rt->is_object() && rt->contains("realtime") && (*rt)["realtime"].value("sched_fifo", false);
 
     const LogData d = read_log(log);
     if (d.states.size() < 2) throw std::runtime_error("the log holds fewer than 2 states");
@@ -387,17 +384,19 @@ void section_lockstep(const Options& o, Json& j) {
       std::string out;
       int rc = 0;
       std::vector<double> replay_rates, rates;
-      bool f1 = false, f2 = false;
+      bool f1 = false;
       double compared = 0;
+      json replayed;
       joint_torque_t cmd;
       common::prepare(cmd, 6);
       // Rounds of one replay and four in-process passes of the bare tick, alternating.
       for (int r = 0; r < (o.quick ? 1 : 5); ++r) {
         rc = run_capture({o.bin_dir + "/hdrac-replay", replay_log, "--json"}, out, o.work_dir + "/replay.err");
-        const double v = json_number(out, "states_per_s", f1);
-        if (!f1 || rc != 0) break;
+        replayed = parse_json(out);
+        const double v = number_at(replayed, {"states_per_s"});
+        if (std::isnan(v) || rc != 0) break;
         replay_rates.push_back(v);
-        compared = json_number(out, "compared", f2);
+        compared = number_at(replayed, {"compared"});
         // Baseline: the same ticks in-process (ControllerNode on the decoded states), no log reading.
         for (int k = 0; k < (o.quick ? 2 : 4); ++k) {
           controller::ControllerNode n2(parse_scenario(lr.controller_config, "logged HDRAC_CONFIG"));
@@ -410,7 +409,7 @@ void section_lockstep(const Options& o, Json& j) {
       const double sps = f1 ? summarize(replay_rates).p50 : 0.0;
       j.kv("log", use_timed ? "the last timed run with the logger" : "example 2's");
       j.kv("states", int64_t(lr.states.size()));
-      j.kv("exit_code", rc).kv("bit_identical", out.find("\"bit_identical\": true") != std::string::npos);
+      j.kv("exit_code", rc).kv("bit_identical", replayed.is_object() && replayed.value("bit_identical", false));
       j.kv("compared", int64_t(compared));
       j.kv("runs", int64_t(replay_rates.size()));
       if (f1) j.kv("hdrac_replay_states_per_s", sps); else j.null("hdrac_replay_states_per_s");
@@ -423,8 +422,9 @@ void section_lockstep(const Options& o, Json& j) {
 
     // Memory.
     j.begin_object("memory");
-    const double ctl_rss = child_field(summary, "controller", "max_rss_kb"),
-                 plant_rss = child_field(summary, "plant", "max_rss_kb"), logger_rss = child_field(summary, "logger", "max_rss_kb");
+    const double ctl_rss = number_at(summary, {"children", "controller", "max_rss_kb"}),
+                 plant_rss = number_at(summary, {"children", "plant", "max_rss_kb"}),
+                 logger_rss = number_at(summary, {"children", "logger", "max_rss_kb"});
     j.begin_object("peak_rss_kb")
         .kv("hdrac_controller", int64_t(ctl_rss))
         .kv("hdrac_plant", int64_t(plant_rss))

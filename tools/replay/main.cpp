@@ -2,11 +2,14 @@
 #include <hdrac/config_t.hpp>
 #include <lcm/eventlog.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <exception>
 #include <memory>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "hdrac/config/config_io.hpp"
 #include "replay.hpp"
@@ -86,12 +89,18 @@ int main(int argc, char** argv) {
     const hdrac::replay::Result r = hdrac::replay::replay_log(log, prefix);
     const double rate = r.seconds > 0 ? r.compared / r.seconds : 0;
     if (json) {
-      std::printf("{\"commands\": %lld, \"compared\": %lld, \"identical\": %lld, \"skipped_no_config\": %lld, "
-                  "\"skipped_no_state\": %lld, \"states_rejected\": %lld, \"configs\": %lld, \"max_abs_diff\": %.17g, \"states_per_s\": %.0f, "
-                  "\"config_load_ms\": %.3f, \"bit_identical\": %s}\n",
-                  (long long)r.commands, (long long)r.compared, (long long)r.identical, (long long)r.skipped_no_config,
-                  (long long)r.skipped_no_state, (long long)r.states_rejected, (long long)r.configs, r.max_abs_diff, rate,
-                  r.config_seconds * 1e3, r.has_mismatch ? "false" : "true");
+      const nlohmann::ordered_json out = {{"commands", r.commands},
+                                          {"compared", r.compared},
+                                          {"identical", r.identical},
+                                          {"skipped_no_config", r.skipped_no_config},
+                                          {"skipped_no_state", r.skipped_no_state},
+                                          {"states_rejected", r.states_rejected},
+                                          {"configs", r.configs},
+                                          {"max_abs_diff", r.max_abs_diff},
+                                          {"states_per_s", std::round(rate)},
+                                          {"config_load_ms", r.config_seconds * 1e3},
+                                          {"bit_identical", !r.has_mismatch}};
+      std::printf("%s\n", out.dump().c_str());
     } else {
       std::printf("%s: %lld commands, %lld compared, %lld bit-identical, max |torque difference| %.3g N m"
                   " (%lld skipped: %lld before a configuration, %lld without their state; %lld states rejected;"
