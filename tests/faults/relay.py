@@ -11,6 +11,7 @@ arrives on one interface is, with probability 1 - loss, sent out of the other af
 import argparse
 import heapq
 import json
+import os
 import random
 import select
 import signal
@@ -45,7 +46,17 @@ def main():
     ap.add_argument("--loss", type=float, default=0.10)
     ap.add_argument("--delay", type=float, default=0.001)
     ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--priority", type=int, default=79,
+                    help="SCHED_FIFO priority when permitted (0: the default scheduler)")
     a = ap.parse_args()
+    # A wire is not scheduled. At normal priority beside two SCHED_FIFO daemons on 2 cores this process
+    # was held up for milliseconds now and then, so the link's delay was the host's mood, not --delay
+    # (docs/reliability.md); just below the daemons it delays what it forwards by --delay.
+    if a.priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(a.priority))
+        except (PermissionError, OSError):
+            print("relay: SCHED_FIFO not permitted; the delay may vary with the machine's load", file=sys.stderr)
     rng = random.Random(a.seed)
     sa = open_side(a.group, a.port, *a.a.split(":"))
     sb = open_side(a.group, a.port, *a.b.split(":"))
