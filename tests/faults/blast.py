@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Garbage on the bus during the main command: `tools/hdrac launch scenarios/example2.yaml --realtime` while
-a second process sends seeded random datagrams to the same LCM group and port as fast as it can.
+--senders processes (one per CPU by default, at nice 19: they take every cycle nothing else wants) send
+seeded random datagrams to the same LCM group and port as fast as they can.
 
-    blast.py [--seconds S] [--seed N] [--port P]
-    blast.py --send --port P --seed N      (the sender alone: until SIGTERM, then prints its counts)
+    blast.py [--seconds S] [--seed N] [--senders K] [--port P]
+    blast.py --send --port P --seed N      (one sender alone: until SIGTERM, then prints its counts)
 
 The datagrams, in a seeded random mix: LC02 headers with random sequence numbers and channels (printable or
 not), LC02 datagrams of 8 bytes or less (which LCM 1.5.3 makes into a 4 GiB message), LC03 fragment headers
@@ -11,7 +12,7 @@ with absurd sizes, offsets and counts (some on real channels), headers cut short
 garbage payloads, and pure noise. Asserts: the launch exits 0, with every child (logger, controller,
 plant) exiting 0 and the plant ending the run; the launcher's own receiver rejected garbage (its counts,
 from --summary-json); the log holds the plant's states (a timing bound: periods the machine's stalls took
-are not the blast's doing) and replays bit for bit; the sender sent at least 100 000 datagrams."""
+are not the blast's doing) and replays bit for bit; the senders sent at least 100 000 datagrams."""
 import argparse
 import json
 import os
@@ -26,7 +27,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import faultlib as F  # noqa: E402
-from hdrac_tools import channels as CH, logread, metrics  # noqa: E402
+from hdrac_tools import busrecv, channels as CH, logread, metrics  # noqa: E402
+from hdrac_tools.busrecv import FRAGMENT_HEADER, FRAGMENT_MAGIC as LC03, SHORT_MAGIC as LC02  # noqa: E402
 
 RATE_HZ = 1000
 
@@ -43,24 +45,25 @@ def datagram(rng, kind, real):
     if kind == "lc02_random":
         ch = rng.randbytes(rng.randint(1, 70)).replace(b"\0", b"") if rng.random() < 0.5 else \
             bytes(rng.choice(range(0x21, 0x7f)) for _ in range(rng.randint(1, 70)))
-        return b"LC02" + rng.randbytes(4) + ch + (b"\0" if rng.random() < 0.8 else b"") + rng.randbytes(rng.randint(0, 600))
+        return LC02 + rng.randbytes(4) + ch + (b"\0" if rng.random() < 0.8 else b"") + rng.randbytes(rng.randint(0, 600))
     if kind == "lc02_short":
-        return b"LC02" + rng.randbytes(rng.randint(0, 4))
+        return LC02 + rng.randbytes(rng.randint(0, 4))
     if kind in ("lc03_random", "lc03_real_channel"):
         size = rng.choice((0, 1, rng.randint(1, 1 << 16), rng.randint(1, 1 << 32) - 1))
-        head = struct.pack(">4sIIIHH", b"LC03", rng.getrandbits(32), size, rng.choice((0, rng.getrandbits(32))),
+        head = FRAGMENT_HEADER.pack(LC03, rng.getrandbits(32), size, rng.choice((0, rng.getrandbits(32))),
                            rng.getrandbits(16) if rng.random() < 0.5 else 0, rng.getrandbits(16))
         ch = rng.choice(real) + b"\0" if kind == "lc03_real_channel" else b""
         return head + ch + rng.randbytes(rng.randint(0, 1400))
     if kind == "truncated":
-        return rng.choice((b"LC02", b"LC03")) + rng.randbytes(rng.randint(0, 15))
+        return rng.choice((LC02, LC03)) + rng.randbytes(rng.randint(0, 15))
     if kind == "real_channel_garbage":
-        return b"LC02" + rng.randbytes(4) + rng.choice(real) + b"\0" + rng.randbytes(rng.randint(0, 700))
+        return LC02 + rng.randbytes(4) + rng.choice(real) + b"\0" + rng.randbytes(rng.randint(0, 700))
     return rng.randbytes(rng.randint(1, 1400))
 
 
 def send(port, seed):
     """Sends until SIGTERM; prints {"sent": N, "seconds": S, "kinds": {...}}."""
+    os.nice(19)
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     m = re.match(r"udpm://([0-9.]+):(\d+)", F.url(port))
@@ -93,6 +96,7 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=20261224)
     ap.add_argument("--port", type=int, default=F.PORT)
+    ap.add_argument("--senders", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--send", action="store_true")
     a = ap.parse_args()
     if a.send:
@@ -104,23 +108,29 @@ def main():
     for p in (log, summary):
         if os.path.exists(p):
             os.unlink(p)
-    sender = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--send", "--port", str(a.port), "--seed", str(a.seed)],
-                              stdout=subprocess.PIPE, text=True)
-    T.check(sender.stdout.readline().strip() == "sending", "the sender started")
+    senders = [subprocess.Popen([sys.executable, os.path.abspath(__file__), "--send", "--port", str(a.port),
+                                 "--seed", str(a.seed + k)], stdout=subprocess.PIPE, text=True)
+               for k in range(a.senders)]
+    T.check(all(p.stdout.readline().strip() == "sending" for p in senders), f"the {a.senders} sender(s) started")
     t0 = time.monotonic()
     r = subprocess.run([os.path.join(F.SOURCE, "tools", "hdrac"), "launch", os.path.join(F.SOURCE, "scenarios", "example2.yaml"),
                         "--realtime", "--rate", str(RATE_HZ), "--duration", f"{a.seconds:g}", "--lcm-url", F.url(a.port),
                         "--log", log, "--summary-json", summary, "-q"],
                        capture_output=True, text=True, timeout=a.seconds + 120)
     run = (t0, time.monotonic())
-    sender.send_signal(signal.SIGTERM)
-    out, _ = sender.communicate(timeout=30)
-    sent = json.loads(out.strip().splitlines()[-1])
+    sent = {"sent": 0, "seconds": 0.0}
+    for p in senders:
+        p.send_signal(signal.SIGTERM)
+    for p in senders:
+        out, _ = p.communicate(timeout=30)
+        one = json.loads(out.strip().splitlines()[-1])
+        print(f"sender: {one}")
+        sent["sent"] += one["sent"]
+        sent["seconds"] = max(sent["seconds"], one["seconds"])
     print(r.stdout + r.stderr)
-    print(f"sender: {sent}")
     T.figure("datagrams_sent", sent["sent"])
     T.figure("datagrams_per_s", round(sent["sent"] / max(sent["seconds"], 1e-9)))
-    T.check(sent["sent"] >= 100_000, f"the sender sent at least 100 000 datagrams during the run: {sent['sent']}")
+    T.check(sent["sent"] >= 100_000, f"the senders sent at least 100 000 datagrams during the run: {sent['sent']}")
     T.check(r.returncode == 0, f"tools/hdrac launch --realtime exits 0 under the blast (exit {r.returncode})")
     T.check(os.path.exists(summary), "the launcher wrote its summary")
     if os.path.exists(summary):
