@@ -6,92 +6,23 @@ the page only places them. The page inlines three.js (from the meshcat package's
 """
 import argparse
 import base64
-import importlib.util
-import json
 import os
-import re
 import sys
 import time
 
 import numpy as np
 
 from . import logread
-from .paths import REPO_ROOT, ToolError
+from .paths import ToolError
 from .robotmodel import RobotModel, quaternions, urdf_of_config
+from .viewpage import rel_path, render_page, robot_description
 
-VIEWER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "viewer")
-THREE_JS = ("meshcat", os.path.join("viewer", "dist", "main.min.js"))   # three.js r132 as MeshCat.THREE
 READOUT_FIELDS = ("position_error", "orientation_error", "sigma_min", "rho", "rho_r", "sing_N", "faults")
-LINK_RADIUS_PER_REACH = 0.035
 MAX_FRAMES = 20000   # per log: about 10 MB of page for a 6-joint arm
-FLOOR_BELOW_PER_REACH = 0.55
-
-
-def three_js_source():
-    package, rel = THREE_JS
-    spec = importlib.util.find_spec(package)   # locates the package without importing it
-    path = os.path.join(os.path.dirname(spec.origin), rel) if spec and spec.origin else None
-    if not path or not os.path.isfile(path):
-        raise ToolError(f"three.js ({package}/{rel}) is not installed in the venv; run make build "
-                        f"(tools/requirements-nodeps.txt)")
-    with open(path, encoding="utf-8") as f:
-        code = f.read()
-    notices = path + ".LICENSE.txt"   # the bundle's licence notices, which its first line points to
-    if os.path.isfile(notices):
-        with open(notices, encoding="utf-8") as f:
-            code = "/* " + f.read().replace("*/", "* /") + " */\n" + code
-    return code
 
 
 def b64(a):
     return base64.b64encode(np.ascontiguousarray(a, dtype="<f8").tobytes()).decode("ascii")
-
-
-def _rel(path):
-    path = os.path.abspath(path)
-    return os.path.relpath(path, REPO_ROOT) if path.startswith(REPO_ROOT + os.sep) else path
-
-
-def robot_description(model, z_range=None):
-    """What the page needs to draw a robot: its joint origins (each frame in the one before at q = 0, then
-    the tool in the last frame), effort limits, sizes and, for the PUMA 560, the workspace boundary."""
-    n = model.num_joints
-    pos0, rot0, _ = model.matrices(np.zeros(n))
-    origins = []
-    prev_p, prev_R = np.zeros(3), np.eye(3)
-    for i in range(n + 1):
-        R_rel = prev_R.T @ rot0[i]
-        p_rel = prev_R.T @ (pos0[i] - prev_p)
-        origins.append(np.concatenate([p_rel, _quaternion(R_rel)]))
-        prev_p, prev_R = pos0[i], rot0[i]
-    reach = float(sum(np.linalg.norm(o[:3]) for o in origins[1:])) or 1.0
-    floor = float(pos0[0][2] - FLOOR_BELOW_PER_REACH * reach)
-    top = float(pos0[0][2] + reach)
-    if z_range is not None:   # the heights a run reached: the floor below them, the boundary up to them
-        floor = min(floor, float(z_range[0]) - 0.05 * reach)
-        top = float(z_range[1]) + 0.1 * reach
-    rest = np.hstack([pos0, [_quaternion(R) for R in rot0]])
-    desc = {
-        "name": os.path.splitext(os.path.basename(model.path))[0],
-        "urdf": _rel(model.path),
-        "num_joints": n,
-        "effort": model.effort.tolist(),
-        "origins": [o.tolist() for o in origins],
-        "rest": rest.ravel().tolist(),
-        "reach": reach,
-        "link_radius": LINK_RADIUS_PER_REACH * reach,
-        "floor_z": floor,
-        "boundary": None,
-    }
-    if model.puma is not None:
-        # N = 0: the wrist centre on the cylinder about joint 1's axis whose radius is the shoulder offset
-        desc["boundary"] = {"radius": abs(model.puma["d2"] - model.puma["d3"]), "point": pos0[0].tolist(),
-                            "axis": rot0[0][:, 2].tolist(), "z_min": floor, "z_max": top}
-    return desc
-
-
-def _quaternion(R):
-    return quaternions(np.asarray(R)[None])[0]
 
 
 def model_of_log(log):
@@ -143,7 +74,7 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
     n = model.num_joints
     if q.ndim != 2 or q.shape[1] != n:
         raise ToolError(f"{log.path}: the states have {q.shape[1] if q.ndim == 2 else 0} joints, the robot "
-                        f"model {_rel(model.path)} has {n}")
+                        f"model {rel_path(model.path)} has {n}")
     desc = log.describe()
     task = desc.get("task") or "position"
     poses = np.empty((len(q), n + 1, 7))
@@ -194,22 +125,6 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
         "readout": {k: b64(v) for k, v in readout.items()},
         "torque": b64(torque) if torque is not None else None,
     }
-
-
-def _script_safe(text):
-    return text.replace("</", "<\\/")
-
-
-def render_page(data, title):
-    with open(os.path.join(VIEWER_DIR, "page.html"), encoding="utf-8") as f:
-        page = f.read()
-    with open(os.path.join(VIEWER_DIR, "viewer.js"), encoding="utf-8") as f:
-        app = f.read()
-    parts = {"@TITLE@": title.replace("&", "&amp;").replace("<", "&lt;"),
-             "@DATA@": _script_safe(json.dumps(data, separators=(",", ":"), allow_nan=False)),
-             "@THREE@": _script_safe(three_js_source()), "@APP@": _script_safe(app)}
-    # one pass over the template: a marker inside an inlined part is left alone
-    return re.sub("@(TITLE|DATA|THREE|APP)@", lambda m: parts[m.group(0)], page)
 
 
 def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES):

@@ -24,7 +24,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from . import busrecv, channels
 from .paths import ToolError, import_types
 from .robotmodel import RobotModel, quaternions, urdf_of_config
-from .view import render_page, robot_description
+from .viewpage import render_page, robot_description
 
 CHANNELS = (channels.STATE, channels.STATUS, channels.TARGET, channels.CONFIG)
 WINDOW = 3               # frames a page may have unacknowledged
