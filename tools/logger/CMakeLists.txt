@@ -5,5 +5,6 @@ target_include_directories(hdrac_logger_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CU
 target_link_libraries(hdrac_logger_core PUBLIC hdrac_lcmtypes_cpp)
 
 add_executable(hdrac-logger main.cpp)
-target_link_libraries(hdrac-logger PRIVATE hdrac_logger_core hdrac_runtime lcm-static Threads::Threads)
+target_link_libraries(hdrac-logger PRIVATE hdrac_logger_core hdrac_runtime lcm-static Threads::Threads
+  nlohmann_json::nlohmann_json)
 install(TARGETS hdrac-logger)

@@ -35,10 +35,11 @@
 #include <cstring>
 #include <memory>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include <hdrac/channels.hpp>
 #include <hdrac/runtime/bus.hpp>  // kDefaultLcmUrl
@@ -69,28 +70,16 @@ struct Settings {
   int priority = 20;
 };
 
-std::string json_str(const std::string& s) {
-  std::string o = "\"";
-  for (unsigned char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += char(c);
-    else if (c < 0x20) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\u%04x", c);
-      o += b;
-    } else o += char(c);
-  }
-  return o + "\"";
-}
+using Json = nlohmann::ordered_json;
+
+// Channel names come off the wire and need not be UTF-8: such bytes are written as U+FFFD, not an error.
+std::string dump(const Json& j, int indent = -1) { return j.dump(indent, ' ', false, Json::error_handler_t::replace); }
 
 std::string settings_json(const Settings& s) {
-  std::ostringstream o;
-  o << "{\"program\": \"" << kProgram << "\", \"lcm_url\": " << json_str(s.lcm_url)
-    << ", \"channel_prefix\": " << json_str(s.prefix) << ", \"channels\": " << json_str(s.channels)
-    << ", \"log\": " << json_str(s.log) << ", \"force\": " << (s.force ? "true" : "false")
-    << ", \"ring_mib\": " << s.ring_mib << ", \"recv_buf_mib\": " << s.recv_buf_mib << ", \"priority\": " << s.priority
-    << ", \"stats_json\": " << json_str(s.stats_json) << ", \"quiet\": " << (s.quiet ? "true" : "false")
-    << ", \"quiet_answers\": " << (s.quiet_answers ? "true" : "false") << "}";
-  return o.str();
+  return dump(Json{{"program", kProgram}, {"lcm_url", s.lcm_url}, {"channel_prefix", s.prefix},
+                   {"channels", s.channels}, {"log", s.log}, {"force", s.force}, {"ring_mib", s.ring_mib},
+                   {"recv_buf_mib", s.recv_buf_mib}, {"priority", s.priority}, {"stats_json", s.stats_json},
+                   {"quiet", s.quiet}, {"quiet_answers", s.quiet_answers}});
 }
 
 // State the LCM handler (main thread) and the writer share; the rest of each side is its own.
@@ -538,34 +527,45 @@ int main(int argc, char** argv) {
     }
   }
   if (!s.stats_json.empty()) {
-    std::ostringstream o;
-    o << "{\"program\": \"" << kProgram << "\", \"log\": " << json_str(s.log) << ", \"wall_s\": " << wall
-      << ", \"messages\": " << writer.written() << ", \"bytes\": " << bytes << ", \"received\": " << sh->received.load()
-      << ",\n \"dropped\": {\"total\": " << dropped << ", \"ring_full\": " << full << ", \"oversize\": " << oversize
-      << ", \"write_failed\": " << write_failed << ", \"socket\": " << sock << ", \"by_channel\": {";
+    Json by_channel = Json::object();
     for (int k = 0; k <= kOther; ++k)
-      o << (k ? ", " : "") << json_str(k == kOther ? "other" : logger::seq_channel(k).name) << ": " << sh->dropped_by[size_t(k)].load();
-    o << "}},\n \"malformed\": {\"total\": " << sh->malformed.load()
-      << ", \"what\": \"datagrams on the group that are not LCM messages\"}, \"fragments_lost\": "
-      << sh->fragments_lost.load() << ", \"not_recorded\": " << sh->not_recorded
-      << ",\n \"ring\": {\"bytes\": " << sh->ring.capacity() << ", \"high_water_bytes\": " << sh->ring.high_water()
-      << "}, \"recv_buf_bytes\": " << recv_buf_bytes << ", \"realtime\": {\"sched_fifo\": " << (rt.fifo ? "true" : "false")
-      << ", \"priority\": " << (rt.fifo ? s.priority : 0) << ", \"mlockall\": " << (rt.locked ? "true" : "false")
-      << "},\n \"channels\": {";
-    bool first = true;
+      by_channel[k == kOther ? "other" : logger::seq_channel(k).name] = sh->dropped_by[size_t(k)].load();
+    Json chans = Json::object();
     for (const ChannelStats& c : writer.channels()) {
-      o << (first ? "" : ",\n  ") << json_str(c.name) << ": {\"messages\": " << c.messages << ", \"bytes\": " << c.bytes;
-      if (c.kind >= 0)
-        o << ", \"seq_field\": \"" << logger::seq_channel(c.kind).field << "\", \"first_seq\": " << c.first_seq
-          << ", \"last_seq\": " << c.last_seq << ", \"gaps\": " << c.gaps << ", \"missing\": " << c.missing
-          << ", \"repeats\": " << c.repeats << ", \"out_of_order\": " << c.out_of_order << ", \"restarts\": " << c.restarts
-          << ", \"undecodable\": " << c.undecodable << (c.kind == 0 ? ", \"resends\": " + std::to_string(c.resends) : "");
-      o << "}";
-      first = false;
+      Json ch = {{"messages", c.messages}, {"bytes", c.bytes}};
+      if (c.kind >= 0) {
+        ch["seq_field"] = logger::seq_channel(c.kind).field;
+        ch["first_seq"] = c.first_seq;
+        ch["last_seq"] = c.last_seq;
+        ch["gaps"] = c.gaps;
+        ch["missing"] = c.missing;
+        ch["repeats"] = c.repeats;
+        ch["out_of_order"] = c.out_of_order;
+        ch["restarts"] = c.restarts;
+        ch["undecodable"] = c.undecodable;
+        if (c.kind == 0) ch["resends"] = c.resends;
+      }
+      chans[c.name] = std::move(ch);
     }
-    o << "}}\n";
+    const Json stats = {
+        {"program", kProgram},
+        {"log", s.log},
+        {"wall_s", wall},
+        {"messages", writer.written()},
+        {"bytes", bytes},
+        {"received", sh->received.load()},
+        {"dropped",
+         {{"total", dropped}, {"ring_full", full}, {"oversize", oversize}, {"write_failed", write_failed},
+          {"socket", sock}, {"by_channel", by_channel}}},
+        {"malformed", {{"total", sh->malformed.load()}, {"what", "datagrams on the group that are not LCM messages"}}},
+        {"fragments_lost", sh->fragments_lost.load()},
+        {"not_recorded", sh->not_recorded},
+        {"ring", {{"bytes", sh->ring.capacity()}, {"high_water_bytes", sh->ring.high_water()}}},
+        {"recv_buf_bytes", recv_buf_bytes},
+        {"realtime", {{"sched_fifo", rt.fifo}, {"priority", rt.fifo ? s.priority : 0}, {"mlockall", rt.locked}}},
+        {"channels", chans}};
     std::ofstream f(s.stats_json);
-    f << o.str();
+    f << dump(stats, 1) << "\n";
     if (!f) std::fprintf(stderr, "%s: error: cannot write %s\n", kProgram, s.stats_json.c_str());
   }
   return write_failed ? 1 : 0;
