@@ -26,11 +26,15 @@ constexpr int kControlBytes = 128;
 uint32_t be32(const uint8_t* p) { return uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | p[3]; }
 uint16_t be16(const uint8_t* p) { return uint16_t(p[0] << 8 | p[1]); }
 
-// The length of the NUL-terminated channel at p (at most n bytes to look at), or -1.
+// The length of the NUL-terminated channel at p (at most n bytes to look at), or -1. A channel is printable
+// ASCII without spaces (as every hdrac channel, and the rule of tools/hdrac_tools/busrecv.py): other bytes
+// would make the log's channel names text that the log tools cannot read.
 int channel_length(const uint8_t* p, int n) {
   const int lim = std::min(n, kMaxChannel + 1);
-  for (int i = 0; i < lim; ++i)
+  for (int i = 0; i < lim; ++i) {
     if (p[i] == 0) return i > 0 ? i : -1;
+    if (p[i] < 0x21 || p[i] > 0x7e) return -1;
+  }
   return -1;
 }
 

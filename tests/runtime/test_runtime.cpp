@@ -629,7 +629,9 @@ START_TEST(udpm_short_fragments_and_garbage) {
                                            {0x4c, 0x43, 0x30, 0x32, 0, 0, 0, 1},
                                            {1, 2, 3, 4, 5, 6, 7, 8, 9, 10},
                                            short_msg(1, "", bytes(4, 1)),
-                                           short_msg(1, std::string(64, 'c'), bytes(4, 1))};
+                                           short_msg(1, std::string(64, 'c'), bytes(4, 1)),
+                                           short_msg(1, "HDRAC STATE", bytes(4, 1)),        // a space
+                                           short_msg(1, "HDRAC_\xff\xfe", bytes(4, 1))};    // not ASCII
   {
     std::vector<uint8_t> b = short_msg(1, "ABC", {});
     b.pop_back();  // no NUL

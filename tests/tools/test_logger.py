@@ -209,6 +209,17 @@ class Logger(unittest.TestCase):
         self.assertEqual(sorted(len(e.data) for e in lcm.EventLog(self.log, "r")), [176, len(big)])
         self.assertIn(big, [bytes(e.data) for e in lcm.EventLog(self.log, "r")])
 
+    def test_a_channel_that_is_not_printable_ascii_is_malformed(self):
+        # "HDRAC_\xff\xfe" would match HDRAC_.*, but a log holding it could not be read by the tools (LCM's
+        # Python EventLog takes channel names as UTF-8): counted as malformed, not logged
+        p = self.start("--force")
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for name in (b"HDRAC_\xff\xfe", b"HDRAC STATE", b"HDRAC_\x01"):
+            sock.sendto(b"LC02\0\0\0\1" + name + b"\0" + b"payload", ("239.255.76.67", PORT))
+        self.lc.publish(CH.STATE, state(1))
+        st, err = self.stop(p)
+        self.assertEqual((st["messages"], st["malformed"]["total"]), (1, 3), err)
+        self.assertEqual([e.channel for e in lcm.EventLog(self.log, "r")], [CH.STATE])
 
 if __name__ == "__main__":
     if not os.access(LOGGER, os.X_OK):

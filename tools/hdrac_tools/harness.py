@@ -343,11 +343,12 @@ class Child:
         return None
 
     def output(self):
-        """What it printed, when it has an output file."""
+        """What it printed, when it has an output file (bytes that are not UTF-8, such as a channel name off
+        the wire, as U+FFFD)."""
         if not self.output_path:
             return ""
         try:
-            with open(self.output_path) as f:
+            with open(self.output_path, errors="replace") as f:
                 return f.read()
         except OSError:
             return ""
