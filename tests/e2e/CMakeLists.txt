@@ -25,7 +25,9 @@ endfunction()
 
 hdrac_e2e(example2_lockstep test_example2_lockstep.py)
 hdrac_e2e(real_actuators test_real_actuators.py)
-hdrac_e2e(realtime_1khz test_realtime.py REALTIME --rate 1000 --duration 4)
+# 6 s: in lockstep HDRAC's wrist centre comes within 1 mm of its rest point after 3.1 s (0.32 mm at 4 s);
+# a stall of the machine that brakes the plant delays the slide, which 4 s left under a second to absorb
+hdrac_e2e(realtime_1khz test_realtime.py REALTIME --rate 1000 --duration 6)
 hdrac_e2e(watchdog test_watchdog.py REALTIME)
 hdrac_e2e(target test_target.py REALTIME)
 hdrac_e2e(ur5_unreachable test_any_arm.py ur5-unreachable 6 unreachable)
