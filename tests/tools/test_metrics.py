@@ -164,6 +164,27 @@ class Metrics(unittest.TestCase):
         self.assertAlmostEqual(m["time_to_1mm_s"], 3.5, delta=200e-6)
         self.assertAlmostEqual(m["window_s"][1], 4.0, delta=200e-6)
 
+    def test_a_log_cut_off_mid_event(self):
+        # the synthetic log with its last event cut short by 7 bytes: read to the last whole event, the
+        # cut bytes named; the same figures as the whole log but the last event's channel count
+        with open(self.log, "rb") as f:
+            whole = f.read()
+        path = os.path.join(self.dir, "cut.lcmlog")
+        with open(path, "wb") as f:
+            f.write(whole[:-7])
+        import lcm
+        events = list(lcm.EventLog(self.log, "r"))
+        last = events[-1]
+        m = metrics(path)
+        # an event: sync word 4, event number 8, timestamp 8, channel and data lengths 4 + 4, then both
+        self.assertEqual(m["truncated_tail_bytes"], 28 + len(last.channel) + len(last.data) - 7)
+        expect = dict(synthlog.EXPECTED["messages"])
+        expect[last.channel] -= 1
+        if not expect[last.channel]:
+            del expect[last.channel]
+        self.assertEqual(m["messages"], expect)
+        self.assertNotIn("truncated_tail_bytes", self.m)
+
     def test_no_hdrac_channels(self):
         import lcm
         path = os.path.join(self.dir, "foreign.lcmlog")

@@ -101,6 +101,7 @@ class Log:
         self.prefix = prefix
         self.counts = {}           # every channel in the file -> message count
         self.undecodable = {}      # hdrac channel -> messages whose fingerprint did not match
+        self.truncated_tail_bytes = 0  # bytes after the last whole event (a log cut off mid-event)
         self.state = {}
         self.command = {}
         self.status = {}
@@ -188,9 +189,10 @@ def _select_prefix(path, found, prefix):
     return prefixes[0]
 
 
-def events(path, progress_label=None):
+def events(path, progress_label=None, tail=None):
     """Every event of an LCM log in file order (lcm.EventLog events: channel, timestamp µs, data), with
-    one-line errors for a missing, unreadable or corrupt file."""
+    one-line errors for a missing, unreadable or corrupt file. A last event cut short ends the reading;
+    its bytes go to tail["truncated_bytes"] when tail is a dict."""
     import lcm
     if not os.path.isfile(path):
         raise ToolError(f"{path}: no such log file")
@@ -199,7 +201,7 @@ def events(path, progress_label=None):
     except (IOError, OSError, ValueError) as e:
         raise ToolError(f"{path}: cannot open as an LCM log ({e})")
     progress = Progress(progress_label or os.path.basename(path), ev_log.size())
-    n = 0
+    n = end = 0  # end: the file offset after the last whole event
     try:
         while True:
             try:
@@ -207,7 +209,10 @@ def events(path, progress_label=None):
             except (IOError, OSError, ValueError) as e:
                 raise ToolError(f"{path}: corrupt LCM log after {n} events ({e})")
             if ev is None:
+                if tail is not None:
+                    tail["truncated_bytes"] = max(0, ev_log.size() - end)
                 break
+            end = ev_log.tell() if tail is not None else 0
             n += 1
             yield ev
             if progress.on and n % 2000 == 0:
@@ -222,7 +227,8 @@ def read_log(path, prefix=None, progress_label=None):
     types = import_types()
     counts = {}
     raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
-    for ev in events(path, progress_label):
+    tail = {}
+    for ev in events(path, progress_label, tail):
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
         split = split_channel(ev.channel)
         if split is not None:
@@ -237,6 +243,7 @@ def read_log(path, prefix=None, progress_label=None):
 
     log = Log(path, prefix)
     log.counts = counts
+    log.truncated_tail_bytes = tail.get("truncated_bytes", 0)
     decoded = {}
     for name, type_name in CHANNEL_TYPES.items():
         cls = getattr(types, type_name, None)

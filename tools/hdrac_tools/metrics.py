@@ -266,6 +266,8 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
     out["messages"] = dict(sorted(log.counts.items()))
     if log.undecodable:
         out["undecodable"] = dict(sorted(log.undecodable.items()))
+    if log.truncated_tail_bytes:
+        out["truncated_tail_bytes"] = log.truncated_tail_bytes
     out["configs"] = {src: sum(1 for c in log.configs if c["source"] == src)
                       for src in sorted({c["source"] for c in log.configs})}
     dur = config_duration(log)
