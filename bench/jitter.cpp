@@ -18,6 +18,7 @@
 
 #include <hdrac/channels.hpp>
 #include <hdrac/runtime/clock.hpp>
+#include <hdrac/controller_status_t.hpp>
 #include <hdrac/controller_timing_t.hpp>
 
 #include "bench.hpp"
@@ -34,6 +35,8 @@ struct Collect {
   bool on = false;
   std::vector<int64_t> lateness, latency;
   int64_t ticks = 0, first_overruns = -1, last_overruns = 0;
+  // HDRAC_STATUS over the window: states judged and answered (the first status in it and the last)
+  int64_t first_received = -1, first_used = 0, last_received = 0, last_used = 0;
 };
 
 void on_timing(const lcm_recv_buf_t* rbuf, const char*, void* user) {
@@ -46,6 +49,19 @@ void on_timing(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   c->latency.push_back(t.latency_ns);
   if (c->first_overruns < 0) c->first_overruns = t.overruns;
   c->last_overruns = t.overruns;
+}
+
+void on_status(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* c = static_cast<Collect*>(user);
+  if (!c->on) return;
+  controller_status_t st;
+  if (st.decode(rbuf->data, 0, int(rbuf->data_size)) != int(rbuf->data_size)) return;
+  if (c->first_received < 0) {
+    c->first_received = st.states_received;
+    c->first_used = st.states_used;
+  }
+  c->last_received = st.states_received;
+  c->last_used = st.states_used;
 }
 
 // cyclictest's histogram file: "BUCKET_US COUNT" lines, then "# Max Latencies: N" and the rest.
@@ -156,6 +172,7 @@ void section_jitter(const Options& o, Json& j) {
       Collect col;
       lcm_subscription_t* sub = lcm_subscribe(lcm, channels::kTiming, on_timing, &col);
       lcm_subscription_set_queue_capacity(sub, 20000);
+      lcm_subscription_set_queue_capacity(lcm_subscribe(lcm, channels::kStatus, on_status, &col), 20000);
       kids.clear();
       kids.push_back(spawn("hdrac-controller",
                            {o.bin_dir + "/hdrac-controller", "--realtime", "--config", scenario, "--set", ps.str(),
@@ -222,6 +239,10 @@ void section_jitter(const Options& o, Json& j) {
       j.kv("controller_periods_in_window", periods);
       j.kv("controller_overruns_in_window", overruns);
       j.kv("controller_overruns_per_1000_periods", overruns_per_1000);
+      const int64_t judged = col.last_received - std::max<int64_t>(col.first_received, 0);
+      const int64_t unanswered = judged - (col.last_used - col.first_used);
+      j.kv("controller_states_judged_in_window", judged);
+      j.kv("controller_states_unanswered_per_1000", judged > 0 ? 1000.0 * double(unanswered) / double(judged) : 0.0);
       j.kv("lcm_threads_promoted_to_fifo", promoted);
       if (o.plant_priority > 0) j.kv("plant_threads_at_priority", o.plant_priority).kv("plant_threads_moved", plant_threads_moved);
       j.kv("controller_fifo_granted", ctl_log.find("SCHED_FIFO not permitted") == std::string::npos);

@@ -155,6 +155,10 @@ def main():
                            f"{x['controller_overruns_per_1000_periods']:.2f} | cyclictest wake-ups late by an interval "
                            f"per 1000: {x['cyclictest_late_by_an_interval_per_1000']:.2f} | "
                            f"{r(x.get('ratio_overruns_over_cyclictest_late'))} |")
+            if x.get("controller_states_unanswered_per_1000") is not None:
+                out.append(f"| states unanswered per 1000, hdrac-controller --realtime at {x['rate_hz']} Hz "
+                           f"({x['controller_states_judged_in_window']} judged) | "
+                           f"{x['controller_states_unanswered_per_1000']:.2f} | — | — |")
             a = x["controller_loop_allocations"]
             if a.get("ok"):
                 out.append(f"| hdrac-controller heap allocations, real-time loop thread at {x['rate_hz']} Hz, "
