@@ -1,6 +1,9 @@
 """The controller's watchdog, real time at 1 kHz: stop the plant (SIGTERM) mid-run and check the fault and
 that commands stop; start a new plant and check that control resumes, and that the first command after
-the resume is bit-identical to the first command of the run (same start state: no hidden state, no jump)."""
+the resume is bit-identical to the first command of the run (same start state: no hidden state, no jump).
+Then a third plant starts while the controller itself is held (SIGSTOP) until 30 ms after that plant's
+first state, as a stall of the machine can hold it: the controller must take up the restarted sequence
+from the backlog it wakes to (not discard it as older than the second plant's states)."""
 import os
 import signal
 import subprocess
@@ -72,6 +75,25 @@ time.sleep(max(0.0, t_restart + 1.0 - time.monotonic()))
 t_end = time.monotonic()
 plant2.send_signal(signal.SIGTERM)
 plant2.wait(timeout=10)
+time.sleep(0.5)
+# Phase 3: the controller held while the third plant starts.
+with lock:
+    mark3 = len(events)
+ctl.send_signal(signal.SIGSTOP)
+plant3 = subprocess.Popen([os.path.join(BIN, "hdrac-plant"), *common])
+t3 = None
+deadline = time.monotonic() + 30
+while t3 is None and time.monotonic() < deadline and plant3.poll() is None:
+    time.sleep(0.002)
+    with lock:
+        t3 = next((t for t, ch, m in events[mark3:] if ch == CH.STATE), None)
+time.sleep(0.03)
+ctl.send_signal(signal.SIGCONT)
+t_cont = time.monotonic()
+time.sleep(1.0)
+t3_end = time.monotonic()
+plant3.send_signal(signal.SIGTERM)
+plant3.wait(timeout=10)
 ctl.send_signal(signal.SIGTERM)
 rc = ctl.wait(timeout=10)
 running = False
@@ -131,5 +153,18 @@ if cmds2:
     print(f"first command of the run (seq {first_run.state_seq}) {list(first_run.torque)}; "
           f"first after resume (seq {cmds2[0].state_seq}) {list(cmds2[0].torque)}")
     check(same, "the first command after the resume equals the run's first command (same start state): no torque jump")
+check(t3 is not None, "the third plant published a state while the controller was held")
+third = ev[mark3:]
+states3 = [m for t, ch, m in third if ch == CH.STATE and t <= t3_end]
+cmds3 = [m for t, ch, m in third if ch == CH.COMMAND and t_cont <= t <= t3_end]
+stat3 = [m for t, ch, m in third if ch == CH.STATUS and t_cont <= t <= t3_end]
+keys3 = {(m.seq, m.utime) for m in states3}
+print(f"third plant: {len(states3)} states, {len(cmds3)} commands in the second after SIGCONT, "
+      f"first answered seq {cmds3[0].state_seq if cmds3 else None}")
+check(all((c.state_seq, c.utime) in keys3 for c in cmds3),
+      "every command after SIGCONT answers a state of the third plant (its seq and utime)")
+check(len(cmds3) > 800, f"control resumed after the held restart ({len(cmds3)} commands in 1 s, > 800)",
+      bound=bound(200 * PERIOD * 1e3, (1000 - len(cmds3)) * PERIOD * 1e3, (t_cont, t3_end)))
+check(any(s.faults == 0 for s in stat3[-100:]), "the fault cleared after the held restart")
 check(rc == 0, "the controller exits 0 on SIGTERM")
 finish()
