@@ -31,12 +31,18 @@ class NoHdracChannels(ToolError):
     pass
 
 
+_NAMES_LONGEST_FIRST = sorted(CHANNEL_TYPES, key=len, reverse=True)
+_SPLIT = {}  # channel -> split_channel(channel): a log holds a handful of channels, read once each
+
+
 def split_channel(channel):
     """(prefix, name) when channel ends in an hdrac channel name, else None."""
-    for name in sorted(CHANNEL_TYPES, key=len, reverse=True):
-        if channel.endswith(name):
-            return channel[: -len(name)], name
-    return None
+    if channel in _SPLIT:
+        return _SPLIT[channel]
+    out = next(((channel[: -len(n)], n) for n in _NAMES_LONGEST_FIRST if channel.endswith(n)), None)
+    if len(_SPLIT) < 4096:
+        _SPLIT[channel] = out
+    return out
 
 
 class Progress:
@@ -223,18 +229,28 @@ def events(path, progress_label=None, tail=None):
 
 
 def read_log(path, prefix=None, progress_label=None):
-    """Reads a log. prefix None: the one channel prefix found in the log (error if several)."""
+    """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
+    decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
+    a Python object per message."""
     types = import_types()
     counts = {}
-    raw = {}   # (prefix, name) -> list of (logger timestamp µs, payload)
+    columns = {}  # (prefix, name) -> _Columns of a table channel
+    configs = {}  # (prefix, name) -> [(logger timestamp µs, payload)] of HDRAC_CONFIG (a few per run)
     tail = {}
     for ev in events(path, progress_label, tail):
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
         split = split_channel(ev.channel)
-        if split is not None:
-            raw.setdefault(split, []).append((ev.timestamp, ev.data))
+        if split is None:
+            continue
+        if split[1] in TABLES:
+            col = columns.get(split)
+            if col is None:
+                col = columns[split] = _Columns(getattr(types, CHANNEL_TYPES[split[1]], None), path, ev.channel)
+            col.add(ev.timestamp, ev.data)
+        else:
+            configs.setdefault(split, []).append((ev.timestamp, ev.data))
 
-    found = {p for p, _ in raw}
+    found = {p for p, _ in columns} | {p for p, _ in configs}
     if not found:
         seen = f"channels: {', '.join(sorted(counts))}" if counts else "the log is empty"
         raise NoHdracChannels(f"{path}: no hdrac channels (HDRAC_STATE, HDRAC_STATUS, ...) in this log "
@@ -244,24 +260,27 @@ def read_log(path, prefix=None, progress_label=None):
     log = Log(path, prefix)
     log.counts = counts
     log.truncated_tail_bytes = tail.get("truncated_bytes", 0)
-    decoded = {}
     for name, type_name in CHANNEL_TYPES.items():
         cls = getattr(types, type_name, None)
-        msgs = []
-        for recv, data in raw.get((prefix, name), ()) if cls is not None else ():
+        if name in TABLES:
+            col = columns.get((prefix, name)) or _Columns(cls, path, prefix + name)
+            table, bad = col.finish()
+            setattr(log, TABLES[name], table)
+            if bad:
+                log.undecodable[prefix + name] = bad
+            continue
+        for recv, data in configs.get((prefix, name), ()) if cls is not None else ():
             try:
-                msgs.append((recv, cls.decode(data)))
+                m = cls.decode(data)
             except ValueError:
                 log.undecodable[prefix + name] = log.undecodable.get(prefix + name, 0) + 1
-        decoded[name] = msgs
-        if name in TABLES:
-            setattr(log, TABLES[name], _table(path, prefix + name, cls, msgs))
-    if decoded[channels.STATUS]:
-        last = decoded[channels.STATUS][-1][1]
-        log.status_strings = {k: getattr(last, k, None) for k in ("scheme", "variant", "damping", "task", "limits")}
-    for recv, m in decoded[channels.CONFIG]:
-        log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
-                            "data": _decode_config_text(m.text)})
+                continue
+            if name == channels.CONFIG:
+                log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
+                                    "data": _decode_config_text(m.text)})
+    if log.has("status"):
+        log.status_strings = {k: log.status[k][-1] if k in log.status else None
+                              for k in ("scheme", "variant", "damping", "task", "limits")}
     return log
 
 
@@ -290,3 +309,163 @@ def _table(path, channel, cls, msgs):
             width = widths.pop() if widths else 0
             out[field] = _stack([list(v) for v in values], _NUMERIC[typename]).reshape(len(values), width)
     return out
+
+
+# The LCM encoding of each primitive, big-endian (an LCM boolean is one byte, 0 or 1).
+_WIRE = {"int8_t": ">i1", "int16_t": ">i2", "int32_t": ">i4", "int64_t": ">i8", "byte": "u1", "boolean": ">i1",
+         "float": ">f4", "double": ">f8"}
+CHUNK = 4096  # payloads of one length decoded at a time
+
+
+def _layout(cls, m):
+    """The numpy dtype of cls's encoding (its fingerprint, then each field) for messages shaped like the
+    decoded message m (its strings' lengths and its arrays' widths), or None when a field is not a number, a
+    string or a 1-D array of numbers."""
+    fields = [("_fingerprint", "V8")]
+    for field, typename, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
+        if typename == "string" and dims is None:
+            fields += [("_len_" + field, ">u4"), (field, f"V{len(getattr(m, field).encode('utf-8')) + 1}")]
+        elif typename not in _WIRE:
+            return None
+        elif dims is None:
+            fields.append((field, _WIRE[typename]))
+        elif len(dims) == 1:
+            fields.append((field, _WIRE[typename], (len(getattr(m, field)),)))
+        else:
+            return None
+    return np.dtype(fields)
+
+
+class _Columns:
+    """One channel's payloads turned into columns as they come. Payloads of one length share a layout
+    (_layout of the first of them that the generated decoder reads); CHUNK of them at a time are laid over
+    it with numpy and checked: the fingerprint, every string's length and NUL, every array's count field,
+    and the first and last rows against the generated decoder. A chunk that fails a check is decoded
+    message by message with the generated decoder, as the columns' reference. The same columns as _table
+    over every message, in log order."""
+
+    def __init__(self, cls, path, channel):
+        self.cls, self.path, self.channel = cls, path, channel
+        self.n = 0
+        self.pending = {}  # payload length -> ([index], [recv], [payload])
+        self.layouts = {}  # payload length -> dtype, or None (decode message by message)
+        self.cols = {}     # field -> column with room to grow (rows beyond self.rows unused)
+        self.rows = 0
+        self.undecodable = 0
+
+    def add(self, recv, data):
+        p = self.pending.setdefault(len(data), ([], [], []))
+        p[0].append(self.n)
+        p[1].append(recv)
+        p[2].append(data)
+        self.n += 1
+        if len(p[0]) >= CHUNK:
+            self._flush(len(data))
+
+    def _flush(self, length):
+        idx, recv, data = self.pending.pop(length)
+        cols = self._columns(length, recv, data) if self.cls is not None else None
+        if cols is None:
+            good, msgs = [], []
+            for i, r, d in zip(idx, recv, data):
+                try:
+                    m = self.cls.decode(d) if self.cls is not None else None
+                except ValueError:
+                    self.undecodable += 1
+                    continue
+                if m is not None:
+                    good.append(i)
+                    msgs.append((r, m))
+            idx, cols = good, (_table(self.path, self.channel, self.cls, msgs) if self.cls is not None
+                               else {"recv": np.array(recv, np.int64)})
+        cols["_index"] = np.asarray(idx, dtype=np.int64)
+        self._append(cols)
+
+    def _append(self, cols):
+        """Adds a chunk's rows. The columns grow in place (ndarray.resize: realloc, which moves a large block
+        by remapping it), so the peak is about the columns' own size, not twice it."""
+        n = len(cols["_index"])
+        if not n:
+            return
+        end = self.rows + n
+        for key, part in cols.items():
+            col = self.cols.get(key)
+            if col is None:
+                col = self.cols[key] = np.empty((max(end, CHUNK),) + part.shape[1:], dtype=part.dtype)
+            elif col.shape[1:] != part.shape[1:]:
+                widths = sorted({col.shape[1], part.shape[1]})
+                raise ToolError(f"{self.path}: {self.channel}.{key} changes size within the log ({widths})")
+            elif len(col) < end:  # an eighth more: realloc remaps rather than copies, so growing often is cheap
+                col.resize((max(end, len(col) + len(col) // 8),) + col.shape[1:], refcheck=False)
+            col[self.rows:end] = part
+        self.rows = end
+
+    def _columns(self, length, recv, data):
+        """The chunk's columns by its layout, or None when a row does not fit it."""
+        cls = self.cls
+        if length not in self.layouts:
+            self.layouts[length] = None
+            for d in data:  # the layout of the first payload of this length that decodes
+                try:
+                    m = cls.decode(d)
+                except ValueError:
+                    continue
+                lay = _layout(cls, m)
+                self.layouts[length] = lay if lay is not None and lay.itemsize == length else None
+                break
+        lay = self.layouts[length]
+        if lay is None:
+            return None
+        rows = np.frombuffer(b"".join(data), dtype=lay)
+        if not (rows["_fingerprint"] == np.frombuffer(cls._get_packed_fingerprint(), dtype="V8")[0]).all():
+            return None
+        out = {"recv": np.asarray(recv, dtype=np.int64)}
+        for field, typename, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
+            col = rows[field]
+            if typename == "string":
+                width = lay[field].itemsize
+                col = np.ascontiguousarray(col)
+                raw = col.view(f"S{width}")
+                if not ((rows["_len_" + field] == width).all() and (col.view(np.uint8).reshape(len(rows), width)[:, -1] == 0).all()):
+                    return None
+                # a run repeats its few names: each distinct one decoded once, the rows share its str
+                names, which = np.unique(raw, return_inverse=True)
+                out[field] = np.array([n.decode("utf-8", "replace") for n in names.tolist()], dtype=object)[which]
+            elif dims is None:
+                out[field] = col.astype(_NUMERIC[typename]) if typename != "boolean" else col != 0
+            else:
+                out[field] = (col.astype(_NUMERIC[typename]) if typename != "boolean" else col != 0).reshape(len(rows), -1)
+                count = dims[0]
+                if isinstance(count, str) and not (rows[count] == out[field].shape[1]).all():
+                    return None
+        for k in (0, len(rows) - 1):  # the generated decoder agrees, to the bit
+            try:
+                m = cls.decode(data[k])
+            except ValueError:
+                return None
+            for field in cls.__slots__:
+                if field not in out:
+                    continue
+                if out[field].dtype == object:
+                    if out[field][k] != getattr(m, field):
+                        return None
+                    continue
+                a, b = np.asarray(out[field][k]), np.asarray(getattr(m, field), dtype=out[field].dtype)
+                if a.shape != b.shape or a.tobytes() != b.tobytes():
+                    return None
+        return out
+
+    def finish(self):
+        """(columns in log order, undecodable messages)."""
+        for length in list(self.pending):
+            self._flush(length)
+        if self.cls is None or not self.rows:
+            return _table(self.path, self.channel, self.cls, []), self.undecodable
+        index = self.cols.pop("_index")[: self.rows]
+        order = None if (np.diff(index) > 0).all() else np.argsort(index, kind="stable")
+        out = {}
+        for key in list(self.cols):
+            col = self.cols.pop(key)
+            col.resize((self.rows,) + col.shape[1:], refcheck=False)  # gives back the room left
+            out[key] = col if order is None else col[order]
+        return out, self.undecodable

@@ -1,0 +1,133 @@
+"""logread's column decoding (payloads laid over numpy dtypes a chunk at a time) against the generated
+decoder, message by message: on the synthetic run, on a log whose payloads of one length mix good messages,
+garbage and a message of another shape, and across many small chunks, so that every path (a chunk by its
+layout, a chunk message by message, columns growing, rows put back in log order) is compared."""
+import os
+import random
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import synthlog  # noqa: E402
+import lcm  # noqa: E402
+from hdrac import controller_status_t, joint_state_t  # noqa: E402
+from hdrac_tools import channels as CH, logread  # noqa: E402
+
+
+def reference(path):
+    """Every table as _table over the generated decoder's messages, and the undecodable counts."""
+    types = logread.import_types()
+    msgs, bad = {}, {}
+    for ev in lcm.EventLog(path, "r"):
+        split = logread.split_channel(ev.channel)
+        if split is None or split[1] not in logread.TABLES:
+            continue
+        cls = getattr(types, logread.CHANNEL_TYPES[split[1]])
+        try:
+            msgs.setdefault(split[1], []).append((ev.timestamp, cls.decode(ev.data)))
+        except ValueError:
+            bad[ev.channel] = bad.get(ev.channel, 0) + 1
+    tables = {}
+    for name, table in logread.TABLES.items():
+        cls = getattr(types, logread.CHANNEL_TYPES[name])
+        tables[table] = logread._table(path, name, cls, msgs.get(name, []))
+    return tables, bad
+
+
+def state(seq, n=6, scale=1.0):
+    m = joint_state_t()
+    m.utime, m.seq, m.num_joints = 1000 * seq, seq, n
+    m.position = [scale * (seq + i) for i in range(n)]
+    m.velocity = [float("nan") if seq == 7 else -scale * i for i in range(n)]
+    m.torque_applied = [0.5 * i for i in range(n)]
+    m.flags = seq % 3
+    return m
+
+
+def status(seq, scheme):
+    m = controller_status_t()
+    m.utime, m.state_seq = 1000 * seq, seq
+    m.scheme, m.variant, m.damping, m.task, m.limits = scheme, "svd", "rho2", "position", "ignore"
+    m.num_joints = 6
+    for f, t, d in zip(m.__slots__, m.__typenames__, m.__dimensions__):
+        if d == ["num_joints"]:
+            setattr(m, f, [float(seq)] * 6 if t == "double" else [seq] * 6)
+    return m
+
+
+class ColumnsMatchTheDecoder(unittest.TestCase):
+    def assert_same(self, path):
+        log = logread.read_log(path, None)
+        tables, bad = reference(path)
+        for table, ref in tables.items():
+            got = getattr(log, table)
+            self.assertEqual(sorted(got), sorted(ref), table)
+            for key, col in ref.items():
+                self.assertEqual(got[key].dtype, col.dtype, (table, key))
+                self.assertEqual(got[key].shape, col.shape, (table, key))
+                if col.dtype == object:
+                    self.assertEqual(got[key].tolist(), col.tolist(), (table, key))
+                else:  # to the bit, NaN included
+                    self.assertEqual(np.ascontiguousarray(got[key]).tobytes(), np.ascontiguousarray(col).tobytes(),
+                                     (table, key))
+        self.assertEqual(log.undecodable, bad)
+        return log
+
+    def test_the_synthetic_run(self):
+        with tempfile.TemporaryDirectory() as d:
+            self.assert_same(synthlog.write(os.path.join(d, "s.lcmlog")))
+
+    def test_garbage_of_the_same_length_other_shapes_and_many_chunks(self):
+        old = logread.CHUNK
+        try:
+            for chunk in (3, 4, 5, 7):  # many chunks, the garbage at every place in one: first, inside, last
+                with self.subTest(chunk=chunk):
+                    logread.CHUNK = chunk
+                    self.mixed_log()
+        finally:
+            logread.CHUNK = old
+
+    def mixed_log(self):
+        rnd = random.Random(5)
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "mixed.lcmlog")
+            log = lcm.EventLog(path, "w", overwrite=True)
+            good = state(1).encode()
+            for k in range(40):
+                log.write_event(k, CH.STATE, state(k).encode())
+                log.write_event(k, CH.STATUS, status(k, "hdrac" if k % 2 else "darac").encode())
+                if k % 9 == 4:  # random bytes as long as a state
+                    log.write_event(k, CH.STATE, rnd.randbytes(len(good)))
+                if k % 7 == 2:  # a state but for its fingerprint
+                    log.write_event(k, CH.STATE, b"\xff" * 8 + good[8:])
+                if k % 13 == 6:  # a second state of seq k, with values near the largest double
+                    log.write_event(k, CH.STATE, state(k, scale=1e300).encode())
+                if k == 20:  # a status whose names are longer: another length, another layout
+                    log.write_event(k, CH.STATUS, status(k, "hdrac-long-name").encode())
+            log.close()
+            out = self.assert_same(path)
+        self.assertEqual(out.undecodable, {CH.STATE: 4 + 6})  # k = 4, 13, 22, 31; 2, 9, 16, 23, 30, 37
+        self.assertEqual(len(out.state["seq"]), 40 + 3)         # k = 6, 19, 32 twice
+        row7 = int(np.flatnonzero(out.state["seq"] == 7)[0])
+        self.assertTrue(np.isnan(out.state["velocity"][row7]).all())
+        self.assertEqual(out.status["scheme"][:3].tolist(), ["darac", "hdrac", "darac"])
+        self.assertEqual(out.status_strings["scheme"], "hdrac")
+
+    def test_an_array_that_changes_size_is_an_error(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "sizes.lcmlog")
+            log = lcm.EventLog(path, "w", overwrite=True)
+            log.write_event(1, CH.STATE, state(1, n=6).encode())
+            log.write_event(2, CH.STATE, state(2, n=7).encode())
+            log.close()
+            with self.assertRaisesRegex(logread.ToolError, r"HDRAC_STATE.position changes size within the log \(\[6, 7\]\)"):
+                logread.read_log(path, None)
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+    import unittest_main
+    unittest_main.main()
