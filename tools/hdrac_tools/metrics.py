@@ -92,6 +92,8 @@ def _cut(table, t, until):
     if until is None:
         return table, t
     keep = t <= until + 1e-12
+    if keep.all():  # the usual case: no copy of the columns
+        return table, t
     return {k: v[keep] for k, v in table.items()}, t[keep]
 
 
