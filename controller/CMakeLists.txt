@@ -10,7 +10,8 @@ add_library(hdrac_control
   core/src/limits.cpp
   core/src/controller.cpp
   core/src/controller_c_api.cpp
-  core/src/simulate.cpp)
+  core/src/simulate.cpp
+  core/src/trajectory.cpp)
 target_include_directories(hdrac_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/core/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/config/include>)

@@ -21,6 +21,7 @@ const char* const kTask[] = {"position", "pose"};
 const char* const kDamping[] = {"rho1", "rho2", "rho3", "rho4"};
 const char* const kOrientation[] = {"theta", "tan_half", "sin", "sin_half"};
 const char* const kLimits[] = {"ignore", "scale"};
+const char* const kTrajectory[] = {"none", "line", "circle"};
 
 }  // namespace
 
@@ -36,5 +37,7 @@ bool parse(const std::string& s, Task& v) { return parse_name(s, v, kTask); }
 bool parse(const std::string& s, Damping& v) { return parse_name(s, v, kDamping); }
 bool parse(const std::string& s, OrientationError& v) { return parse_name(s, v, kOrientation); }
 bool parse(const std::string& s, Limits& v) { return parse_name(s, v, kLimits); }
+const char* to_string(TrajectoryKind v) { return kTrajectory[static_cast<int>(v)]; }
+bool parse(const std::string& s, TrajectoryKind& v) { return parse_name(s, v, kTrajectory); }
 
 }  // namespace hdrac

@@ -1,3 +1,4 @@
+#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
@@ -135,6 +136,41 @@ void read_shape(Section s, DampingShape& d) {
   s.number("rho_max", d.rho_max, 0, INFINITY, true);
   s.number("epsilon", d.epsilon, 0, INFINITY, true);
   s.done();
+}
+
+void read_trajectory(Section t, TrajectoryConfig& tr) {
+  std::string kind;
+  t.text("kind", kind);
+  if (kind.empty()) t.fail(t.full("kind"), "must name the trajectory: line or circle");
+  if (!parse(kind, tr.kind)) t.fail(t.full("kind"), "must be one of none, line, circle, got \"" + kind + "\"");
+  t.number("start", tr.start, 0, 1e6);
+  if (t.has("from")) tr.has_from = true;
+  t.vector<3>("from", tr.from);
+  if (t.has("origin_utime")) {
+    YAML::Node n = t.child("origin_utime");
+    long long v;
+    if (!n.IsScalar() || !YAML::convert<long long>::decode(n, v) || v < 0)
+      t.fail(t.full("origin_utime"), "must be a non-negative integer (us), got \"" + n.Scalar() + "\"");
+    tr.has_origin = true;
+    tr.origin_utime = v;
+  } else {
+    t.child("origin_utime");
+  }
+  if (tr.kind == TrajectoryKind::Line) {
+    if (!t.has("to")) t.fail(t.full("to"), "is needed by a line (its end point, m)");
+    t.vector<3>("to", tr.to);
+    t.number("duration", tr.duration, 0, 1e6, true);
+  } else if (tr.kind == TrajectoryKind::Circle) {
+    if (!t.has("center")) t.fail(t.full("center"), "is needed by a circle (its centre, m)");
+    t.vector<3>("center", tr.center);
+    t.number("radius", tr.radius, 0, 100, true);
+    t.vector<3>("normal", tr.normal);
+    if (!(tr.normal.norm() > 1e-9)) t.fail(t.full("normal"), "must be a non-zero vector");
+    t.number("period", tr.period, 0, 1e6, true);
+    t.number("turns", tr.turns, 0, 1e6);
+    t.number("ramp", tr.ramp, 0, 1e6);
+  }
+  t.done();
 }
 
 bool file_exists(const std::string& p) {
@@ -305,6 +341,8 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     d.number("delta_velocity", dc.delta_velocity, -100, 100);
     d.done();
   }
+  if (top.has("trajectory")) read_trajectory(top.section("trajectory"), s.trajectory);
+  else top.child("trajectory");
   top.done();
   return s;
 }
@@ -334,6 +372,29 @@ std::string json_string(const std::string& s) {
     } else r += c;
   }
   return r + "\"";
+}
+
+nlohmann::json vec_json(const Eigen::Vector3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
+
+// Only the keys of the kind, so that a logged trajectory reads back as the same configuration.
+nlohmann::json trajectory_json(const TrajectoryConfig& t) {
+  nlohmann::json j;
+  j["kind"] = to_string(t.kind);
+  j["start"] = t.start;
+  if (t.has_from) j["from"] = vec_json(t.from);
+  if (t.has_origin) j["origin_utime"] = t.origin_utime;
+  if (t.kind == TrajectoryKind::Line) {
+    j["to"] = vec_json(t.to);
+    j["duration"] = t.duration;
+  } else if (t.kind == TrajectoryKind::Circle) {
+    j["center"] = vec_json(t.center);
+    j["radius"] = t.radius;
+    j["normal"] = vec_json(t.normal);
+    j["period"] = t.period;
+    j["turns"] = t.turns;
+    j["ramp"] = t.ramp;
+  }
+  return j;
 }
 
 }  // namespace
@@ -467,7 +528,9 @@ std::string to_json(const Scenario& s) {
   json_number(o, s.disturbance.time);
   o << ", \"joint\": " << s.disturbance.joint << ", \"delta_velocity\": ";
   json_number(o, s.disturbance.delta_velocity);
-  o << "}}\n";
+  o << "}";
+  if (s.trajectory.kind != TrajectoryKind::None) o << ",\n \"trajectory\": " << trajectory_json(s.trajectory).dump();
+  o << "}\n";
   return o.str();
 }
 

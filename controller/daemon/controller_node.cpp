@@ -4,6 +4,7 @@
 #include <variant>
 
 #include <hdrac/control/law.hpp>
+#include <hdrac/control/trajectory.hpp>
 
 namespace hdrac::controller {
 
@@ -27,6 +28,7 @@ void ControllerNode::set_target(const hdrac::cartesian_target_t& t) {
   tc.position = Eigen::Map<const Eigen::Vector3d>(t.position);
   tc.orientation = Eigen::Map<const Eigen::Vector4d>(t.orientation).normalized();
   tc.use_orientation = t.use_orientation;
+  scenario_.trajectory = TrajectoryConfig();  // a step target replaces the motion
   changed();
 }
 
@@ -67,14 +69,28 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
       cc.hold_q456 = in_.q.template tail<3>();
       captured = true;
     }
-    if (!scenario_.target.has_position) {
+    TrajectoryConfig& tr = scenario_.trajectory;
+    const bool moving = tr.kind != TrajectoryKind::None;
+    if (!scenario_.target.has_position || (moving && !tr.has_from)) {
       robot::KinematicsN<N> k;
       robot::forward_kinematics(core.ctl.model(), in_.q, k);
-      TargetConfig& tc = scenario_.target;
-      tc.has_position = true;
-      tc.position = wrist ? k.wrist_center : k.tool.p;
-      tc.orientation = robot::quaternion_from_rotation(k.tool.R);
-      tc.use_orientation = cc.task == Task::Pose;
+      const Eigen::Vector3d here = wrist ? k.wrist_center : k.tool.p;
+      if (!scenario_.target.has_position) {
+        TargetConfig& tc = scenario_.target;
+        tc.has_position = true;
+        tc.position = here;
+        tc.orientation = robot::quaternion_from_rotation(k.tool.R);
+        tc.use_orientation = cc.task == Task::Pose;
+      }
+      if (moving && !tr.has_from) {
+        tr.has_from = true;
+        tr.from = here;
+      }
+      captured = true;
+    }
+    if (moving && !tr.has_origin) {
+      tr.has_origin = true;
+      tr.origin_utime = st.utime;
       captured = true;
     }
     if (captured) changed();
@@ -83,7 +99,19 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
   ++ticks_;
 
   const TargetConfig& tc = scenario_.target;
-  in_.target_position = tc.position;
+  const TrajectoryConfig& tr = scenario_.trajectory;
+  if (tr.kind == TrajectoryKind::None) {
+    in_.target_position = tc.position;
+    in_.desired_velocity.setZero();
+    in_.desired_acceleration.setZero();
+  } else {
+    // x_d(t), x_d', x_d'' of the trajectory; the pose task holds the target orientation (omega_d = 0)
+    control::Setpoint sp;
+    control::evaluate(tr, double(st.utime - tr.origin_utime) * 1e-6, sp);
+    in_.target_position = sp.p;
+    in_.desired_velocity << sp.v, Eigen::Vector3d::Zero();
+    in_.desired_acceleration << sp.a, Eigen::Vector3d::Zero();
+  }
   in_.target_orientation = tc.orientation;
   in_.use_orientation = tc.use_orientation;
   in_.hold_q456 = scenario_.controller.hold_q456;
@@ -110,6 +138,8 @@ void ControllerNode::fill_status(Core<N>& core, hdrac::controller_status_t& stat
     status.ee_position[i] = d.ee_position[i];
     status.wrist_center[i] = d.wrist_center[i];
     status.target_position[i] = d.target_position[i];
+    status.desired_position[i] = core.in.target_position[i];
+    status.desired_velocity[i] = core.in.desired_velocity[i];
   }
   for (int i = 0; i < 4; ++i) {
     status.ee_orientation[i] = d.ee_orientation[i];

@@ -27,7 +27,10 @@ class ControllerNode {
 
   // One tick for a state the gate admitted (num_joints() joints): fills `cmd` and `status` (timing fields
   // compute_ns, overruns and the counters are the caller's). On the first state it captures the hold posture
-  // of joints 4..6 (wrist-centre position task) and, without a configured target, the current pose as the target; config_changed() then says so.
+  // of joints 4..6 (wrist-centre position task) and, without a configured target, the current pose as the target;
+  // with a trajectory, its time origin (this state's utime) and, without a configured start point, the
+  // controlled point; config_changed() then says so. With a trajectory every tick tracks its x_d(t), x_d'(t),
+  // x_d''(t) at t = (utime - origin) s (control/trajectory.hpp).
   void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd, hdrac::controller_status_t& status);
   // The same in two steps, so that the command can be sent before the status is built: tick fills `cmd`;
   // fill_status then fills `status` from that tick (and computes what the core defers off the command's path:
@@ -35,8 +38,8 @@ class ControllerNode {
   void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd);
   void fill_status(hdrac::controller_status_t& status);
 
-  // A target from HDRAC_TARGET that the gate admitted: replaces the target from the next tick on and
-  // changes the configuration.
+  // A target from HDRAC_TARGET that the gate admitted: replaces the target (and any trajectory: the step
+  // target holds from the next tick on) and changes the configuration.
   void set_target(const hdrac::cartesian_target_t& t);
 
   const Scenario& scenario() const { return scenario_; }

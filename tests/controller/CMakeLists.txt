@@ -19,3 +19,9 @@ target_link_libraries(test_controller_arm PRIVATE hdrac_control hdrac_config Pkg
 foreach(robot puma560 ur5 panda)
   hdrac_robot_check_suites(test_controller_arm ${robot} arm_realtime arm_laws arm_errors arm_limits)
 endforeach()
+
+add_executable(test_trajectory test_trajectory.cpp ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
+target_include_directories(test_trajectory PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+target_link_libraries(test_trajectory PRIVATE hdrac_controller_node hdrac_runtime PkgConfig::CHECK m)
+target_compile_definitions(test_trajectory PRIVATE HDRAC_SOURCE_DIR_FOR_TESTS="${CMAKE_SOURCE_DIR}")
+hdrac_check_suites(test_trajectory trajectory trajectory_node)

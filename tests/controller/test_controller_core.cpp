@@ -12,6 +12,7 @@
 #include <hdrac/control/orientation.hpp>
 #include <hdrac/control/simulate.hpp>
 #include <hdrac/control/singular.hpp>
+#include <hdrac/control/trajectory.hpp>
 
 #include <cfloat>
 #include <cmath>
@@ -652,7 +653,8 @@ END_TEST
 
 // --------------------------------------------------------------------------------------------- realtime
 START_TEST(t_no_allocation) {
-  // Every scheme, variant and task, near and far from singularities: step() allocates nothing (a counting
+  // Every scheme, variant and task, near and far from singularities, with a step target and tracking a
+  // trajectory (line, circle): evaluate() and step() allocate nothing (a counting
   // malloc/calloc/realloc/aligned_alloc over the whole process, and Eigen's runtime check in this unit).
   std::vector<Controller> ctls;
   for (Scheme s : kSchemes)
@@ -684,7 +686,18 @@ START_TEST(t_no_allocation) {
   Input bad = inputs[0];
   bad.qd[2] = NAN;
   inputs.push_back(bad);
+  // each input also tracking a trajectory: the set-point's evaluation and its feed-forward in the law
+  TrajectoryConfig trs[2];
+  trs[0].kind = TrajectoryKind::Line;
+  trs[0].from = Vec3(-0.1, 0.2, 0.8);
+  trs[0].to = Vec3(0.15, -0.15, 0.6);
+  trs[0].duration = 2.0;
+  trs[1].kind = TrajectoryKind::Circle;
+  trs[1].from = Vec3(0.186315, 0.108684, 0.3);
+  trs[1].center = Vec3(0.48, 0.28, 0.3);
+  trs[1].radius = 0.34;
   Output out;
+  Setpoint sp;
   long steps = 0;
   Eigen::internal::set_is_malloc_allowed(false);
   const long before = hdrac_alloc_count();
@@ -693,11 +706,18 @@ START_TEST(t_no_allocation) {
     for (const Input& in : inputs) {
       c.step(in, out);
       ++steps;
+      Input moving = in;
+      evaluate(trs[steps % 2], 0.013 * double(steps % 400), sp);
+      moving.target_position = sp.p;
+      moving.desired_velocity.head<3>() = sp.v;
+      moving.desired_acceleration.head<3>() = sp.a;
+      c.step(moving, out);
+      ++steps;
     }
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, 4 * 3 * 2 * 2 * 5);
+  ck_assert_int_eq(steps, 4 * 3 * 2 * 2 * 5 * 2);
   ck_assert_msg(during == 0, "%ld allocations in %ld steps", during, steps);
   // The counter does count: a vector push allocates.
   hdrac_alloc_counting(1);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <cstdint>
 #include <string>
 
 namespace hdrac {
@@ -117,6 +118,41 @@ struct TargetConfig {
   bool use_orientation = false;
 };
 
+// The desired motion of the controlled point (wrist centre or tool point): x_d(t), x_d'(t), x_d''(t) from a
+// closed-form time law, evaluated by the controller every tick (trajectory.hpp) and fed into a* of every
+// scheme. t is seconds since the time origin: the utime of the first state the controller answers,
+// captured then and written back (`origin_utime`), like `from`, so that a replay evaluates the same t.
+//   line:   from -> to along a straight line, minimum-jerk time law s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5,
+//           tau = (t - start) / duration, clamped to [0, 1].
+//   circle: centre, radius, unit normal; phase 0 at the radial direction of `from` projected onto the plane,
+//           the phase growing counter-clockwise about the normal. The phase rate ramps from 0 to
+//           2 pi / period over `ramp` s (a minimum-jerk ramp of the rate), holds for turns * period s, ramps
+//           down to 0 over `ramp` s; then the set-point rests. Total angle 2 pi turns + (2 pi / period) ramp.
+// Before `start` the set-point rests at the motion's first point. The pose task holds the target
+// orientation (target.orientation) with zero angular velocity and acceleration.
+enum class TrajectoryKind { None, Line, Circle };
+const char* to_string(TrajectoryKind);
+bool parse(const std::string&, TrajectoryKind&);
+
+struct TrajectoryConfig {
+  TrajectoryKind kind = TrajectoryKind::None;
+  double start = 0.0;                               // s after the time origin
+  bool has_from = false;                            // else the controlled point at the first state
+  Eigen::Vector3d from = Eigen::Vector3d::Zero();
+  bool has_origin = false;                          // captured from the first state
+  int64_t origin_utime = 0;                         // us
+  // line
+  Eigen::Vector3d to = Eigen::Vector3d::Zero();
+  double duration = 1.0;                            // s
+  // circle
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius = 0.1;                              // m
+  Eigen::Vector3d normal{0, 0, 1};                  // non-zero; its direction counts
+  double period = 4.0;                              // s per turn at full rate
+  double turns = 1.0;                               // turns at full rate
+  double ramp = 0.5;                                // s of each rate ramp
+};
+
 struct DisturbanceConfig {
   bool enabled = false;
   double time = 2.0;          // s
@@ -139,6 +175,7 @@ struct Scenario {
   InitialConfig initial;
   TargetConfig target;
   DisturbanceConfig disturbance;
+  TrajectoryConfig trajectory;
 };
 
 }  // namespace hdrac

@@ -1,0 +1,357 @@
+// The desired motion: the closed-form trajectories (control/trajectory.hpp) against their definitions and
+// their own finite differences, and the controller node tracking them (controller_node.hpp): the time origin
+// and start point captured from the first state and logged, x_d(t) in the status, a node rebuilt from the
+// logged configuration computing the same bits, a step target replacing the motion, and no allocation in
+// a tick with a trajectory. Tolerances: identities of closed forms 1e-12 (values of order 1); central
+// differences with h = 1e-5 s: truncation h^2/6 |x'''| below 1e-8 here, rounding 1e-16/h = 1e-11.
+#define EIGEN_RUNTIME_NO_MALLOC
+#include <hdrac/config/config_io.hpp>
+#include <hdrac/config/initial_state.hpp>
+#include <hdrac/control/trajectory.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "controller_node.hpp"
+
+#include "check_main.h"
+#include "check_suite.hpp"
+
+extern "C" {
+#include "alloc_count.h"
+}
+
+using namespace hdrac;
+using control::Setpoint;
+using Eigen::Vector3d;
+
+namespace {
+
+Setpoint at(const TrajectoryConfig& tr, double t) {
+  Setpoint s;
+  control::evaluate(tr, t, s);
+  return s;
+}
+
+// max over a grid of |x'(t) - (x(t+h) - x(t-h)) / 2h| and the same of x''
+void check_differences(const TrajectoryConfig& tr, double t0, double t1, double tol_v, double tol_a) {
+  const double h = 1e-5;
+  double worst_v = 0, worst_a = 0;
+  for (double t = t0; t <= t1; t += 0.0137) {
+    const Setpoint m = at(tr, t - h), c = at(tr, t), p = at(tr, t + h);
+    worst_v = std::max(worst_v, ((p.p - m.p) / (2 * h) - c.v).norm());
+    worst_a = std::max(worst_a, ((p.v - m.v) / (2 * h) - c.a).norm());
+  }
+  ck_assert_msg(worst_v < tol_v, "velocity vs central difference of the position: %.3g", worst_v);
+  ck_assert_msg(worst_a < tol_a, "acceleration vs central difference of the velocity: %.3g", worst_a);
+}
+
+TrajectoryConfig example_line() {
+  TrajectoryConfig tr;
+  tr.kind = TrajectoryKind::Line;
+  tr.has_from = true;
+  tr.from = Vector3d(-0.1, 0.2, 0.8);
+  tr.to = Vector3d(0.15, -0.15, 0.6);
+  tr.duration = 2.0;
+  return tr;
+}
+
+TrajectoryConfig example_circle() {
+  TrajectoryConfig tr;
+  tr.kind = TrajectoryKind::Circle;
+  tr.has_from = true;
+  tr.from = Vector3d(0.186315, 0.108684, 0.31);  // 1 cm above the plane: only its direction counts
+  tr.center = Vector3d(0.48, 0.28, 0.30);
+  tr.radius = 0.34;
+  tr.normal = Vector3d(0, 0, 2);  // not unit: its direction counts
+  tr.period = 4.0;
+  tr.turns = 1.0;
+  tr.ramp = 0.5;
+  return tr;
+}
+
+}  // namespace
+
+START_TEST(t_line) {
+  TrajectoryConfig tr = example_line();
+  const Vector3d d = tr.to - tr.from;
+  Setpoint s = at(tr, 0.0);
+  ck_assert(s.p == tr.from && s.v.isZero(0) && s.a.isZero(0));
+  s = at(tr, 2.0);
+  ck_assert(s.p == tr.to && s.v.isZero(0) && s.a.isZero(0));
+  s = at(tr, 7.0);
+  ck_assert(s.p == tr.to && s.v.isZero(0));
+  // the minimum-jerk law's middle: half way, peak speed 15/8 |d| / T, no acceleration
+  s = at(tr, 1.0);
+  ck_assert_double_eq_tol((s.p - (tr.from + 0.5 * d)).norm(), 0.0, 1e-15);
+  ck_assert_double_eq_tol((s.v - 1.875 / 2.0 * d).norm(), 0.0, 1e-15);
+  ck_assert_double_eq_tol(s.a.norm(), 0.0, 1e-15);
+  // a quarter of the way in time: s(1/4) = 10/64 - 15/256 + 6/1024 = 0.103515625
+  s = at(tr, 0.5);
+  ck_assert_double_eq_tol((s.p - (tr.from + 0.103515625 * d)).norm(), 0.0, 1e-15);
+  // (the law's jerk jumps from 0 to 60 |d| / T^3 = 3.6 m/s^3 at its ends: a central difference of x' that
+  // straddles one is off by up to h 3.6 / 4 = 9e-6)
+  check_differences(tr, 0.0, 2.5, 1e-8, 1.5e-5);
+  // a start delay: at rest on `from` until then, the same motion shifted after
+  tr.start = 0.75;
+  s = at(tr, 0.5);
+  ck_assert(s.p == tr.from && s.v.isZero(0));
+  ck_assert_double_eq_tol((at(tr, 1.75).p - (tr.from + 0.5 * d)).norm(), 0.0, 1e-15);
+  ck_assert(control::end_time(tr) == 2.75);
+}
+END_TEST
+
+START_TEST(t_circle) {
+  const TrajectoryConfig tr = example_circle();
+  const Vector3d n(0, 0, 1), u = Vector3d(tr.from.x() - 0.48, tr.from.y() - 0.28, 0).normalized(), w = n.cross(u);
+  const double w0 = 2 * M_PI / tr.period, end = 2 * tr.ramp + tr.turns * tr.period;
+  ck_assert_double_eq_tol(control::end_time(tr), end, 1e-15);
+  // on the circle, in its plane, at every time
+  double worst_r = 0, worst_plane = 0;
+  for (double t = -1.0; t < end + 1.0; t += 0.001) {
+    const Setpoint s = at(tr, t);
+    worst_r = std::max(worst_r, std::abs((s.p - tr.center).norm() - tr.radius));
+    worst_plane = std::max(worst_plane, std::abs((s.p - tr.center).dot(n)));
+  }
+  ck_assert_msg(worst_r < 1e-15 * 100 && worst_plane < 1e-15, "off the circle %.3g, off the plane %.3g", worst_r,
+                worst_plane);
+  // phase 0 at from's radial direction, at rest
+  Setpoint s = at(tr, 0.0);
+  ck_assert_double_eq_tol((s.p - (tr.center + tr.radius * u)).norm(), 0.0, 1e-15);
+  ck_assert(s.v.isZero(0) && s.a.isZero(0));
+  // counter-clockwise about the normal
+  s = at(tr, 0.2);
+  ck_assert(u.cross(s.v).dot(n) > 0);
+  // full rate in the middle: speed r w0, centripetal acceleration r w0^2, no tangential part
+  s = at(tr, 2.0);
+  ck_assert_double_eq_tol(s.v.norm(), tr.radius * w0, 1e-12);
+  ck_assert_double_eq_tol(s.a.norm(), tr.radius * w0 * w0, 1e-12);
+  ck_assert_double_eq_tol(s.a.dot(s.v), 0.0, 1e-12);
+  // at rest at the end, the phase 2 pi turns + w0 ramp on
+  const double phi = 2 * M_PI * tr.turns + w0 * tr.ramp;
+  for (double t : {end, end + 0.7}) {
+    s = at(tr, t);
+    ck_assert_double_eq_tol((s.p - (tr.center + tr.radius * (std::cos(phi) * u + std::sin(phi) * w))).norm(), 0.0,
+                            1e-12);
+    ck_assert(s.v.isZero(0) && s.a.isZero(0));
+  }
+  // the rate ramp ends at full rate: speed r w0 at t = ramp, half the angle of a full-rate ramp
+  s = at(tr, tr.ramp);
+  ck_assert_double_eq_tol(s.v.norm(), tr.radius * w0, 1e-12);
+  ck_assert_double_eq_tol((s.p - (tr.center + tr.radius * (std::cos(w0 * tr.ramp / 2) * u +
+                                                            std::sin(w0 * tr.ramp / 2) * w))).norm(), 0.0, 1e-12);
+  // x' and x'' are the derivatives of x and x', across the ramps' joins too
+  check_differences(tr, -0.3, end + 0.3, 1e-8, 1e-6);
+  // without ramps: full rate from the start
+  TrajectoryConfig sharp = tr;
+  sharp.ramp = 0;
+  ck_assert_double_eq_tol(at(sharp, 0.001).v.norm(), tr.radius * w0, 1e-12);
+}
+END_TEST
+
+// ------------------------------------------------------------------------------------------------ node
+namespace {
+
+const char* kLineScenario = R"(
+name: line-test
+duration: 3.0
+controller: {scheme: hdrac, variant: dddlsm, task: position, damping: rho2}
+initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
+trajectory: {kind: line, to: [0.15, -0.15, 0.6], duration: 2.0}
+)";
+const char* kCircleScenario = R"(
+name: circle-test
+duration: 3.0
+controller: {scheme: darac, variant: dddlsm, task: position, damping: rho2}
+initial: {position: [0.186315, 0.108684, 0.3], arm: right, elbow: up}
+trajectory: {kind: circle, center: [0.48, 0.28, 0.30], radius: 0.34, period: 4, ramp: 0.5}
+)";
+
+Scenario scenario(const char* text) {
+  return parse_scenario(text, std::string(HDRAC_SOURCE_DIR_FOR_TESTS) + "/scenarios/test.yaml");
+}
+
+// States of a made-up motion about the start joints (the node does not care where they come from).
+std::vector<hdrac::joint_state_t> states(const Scenario& sc, int count, int64_t utime0) {
+  const robot::Model m = robot::Model::load(sc.robot_path);
+  const robot::Vec6 q0 = initial_joints(m, sc);
+  std::vector<hdrac::joint_state_t> out(static_cast<size_t>(count));
+  for (int k = 0; k < count; ++k) {
+    hdrac::joint_state_t& st = out[size_t(k)];
+    common::prepare(st, 6);
+    st.utime = utime0 + int64_t(k) * 3000;
+    st.seq = k;
+    st.position.resize(6);
+    st.velocity.resize(6);
+    st.torque_applied.assign(6, 0.0);
+    for (int i = 0; i < 6; ++i) {
+      st.position[size_t(i)] = q0[i] + 0.05 * std::sin(0.01 * k * (i + 1));
+      st.velocity[size_t(i)] = 0.05 * 0.01 * (i + 1) / 0.003 * std::cos(0.01 * k * (i + 1));
+    }
+  }
+  return out;
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+}  // namespace
+
+START_TEST(t_node_tracks_line) {
+  const Scenario sc = scenario(kLineScenario);
+  const auto sts = states(sc, 800, 5'000'000);
+  controller::ControllerNode node(sc);
+  hdrac::joint_torque_t cmd;
+  common::prepare(cmd, 6);
+  hdrac::controller_status_t status;
+  common::prepare(status, 6);
+  node.tick(sts[0], cmd, status);
+  ck_assert(node.take_config_changed());
+  // the origin and the start point are captured from the first state and logged
+  const Scenario logged = parse_scenario(node.config_json(), "HDRAC_CONFIG");
+  const TrajectoryConfig& tr = logged.trajectory;
+  ck_assert(tr.kind == TrajectoryKind::Line && tr.has_origin && tr.has_from);
+  ck_assert_int_eq(tr.origin_utime, 5'000'000);
+  for (int i = 0; i < 3; ++i) ck_assert(same_bits(tr.from[i], status.wrist_center[i]));
+  ck_assert(to_json(logged) == node.config_json());  // the logged text reads back as itself
+  // a node rebuilt from the logged configuration (a replay joining after the first state) computes the same
+  controller::ControllerNode replayed(logged);
+  hdrac::joint_torque_t cmd2;
+  common::prepare(cmd2, 6);
+  hdrac::controller_status_t status2;
+  common::prepare(status2, 6);
+  replayed.tick(sts[0], cmd2, status2);
+  ck_assert(!replayed.take_config_changed());
+  // a step target to the same end point, for contrast
+  Scenario step_sc = sc;
+  step_sc.trajectory = TrajectoryConfig();
+  controller::ControllerNode step(step_sc);
+  hdrac::controller_status_t status3;
+  common::prepare(status3, 6);
+  step.tick(sts[0], cmd2, status3);
+  int differ = 0;
+  double worst = 0;
+  for (size_t k = 1; k < sts.size(); ++k) {
+    node.tick(sts[k], cmd, status);
+    replayed.tick(sts[k], cmd2, status2);
+    for (int i = 0; i < 6; ++i) ck_assert(same_bits(cmd.torque[size_t(i)], cmd2.torque[size_t(i)]));
+    const double t = double(sts[k].utime - 5'000'000) * 1e-6;
+    const Setpoint s = at(tr, t);
+    for (int i = 0; i < 3; ++i) {
+      ck_assert(same_bits(status.desired_position[i], s.p[i]));
+      ck_assert(same_bits(status.desired_velocity[i], s.v[i]));
+      ck_assert(same_bits(status.target_position[i], s.p[i]));
+    }
+    const Vector3d wc(status.wrist_center[0], status.wrist_center[1], status.wrist_center[2]);
+    worst = std::max(worst, std::abs(status.position_error - (s.p - wc).norm()));
+    hdrac::joint_torque_t c3;
+    common::prepare(c3, 6);
+    step.tick(sts[k], c3, status3);
+    if (k > 10 && t < 2.0 && c3.torque[0] != cmd.torque[0]) ++differ;
+    if (t > 2.0) ck_assert(status.desired_velocity[0] == 0.0 && status.desired_position[0] == 0.15);
+  }
+  ck_assert_msg(worst < 1e-15, "position_error is the tracking error |x_d - x|: off by %.3g", worst);
+  // the step target's status: the target, at rest
+  for (int i = 0; i < 3; ++i) {
+    ck_assert(status3.desired_position[i] == status3.target_position[i]);
+    ck_assert(status3.desired_velocity[i] == 0.0);
+  }
+  ck_assert_int_ge(differ, 600);  // the motion changes the command while it runs
+}
+END_TEST
+
+START_TEST(t_node_target_replaces_motion) {
+  const Scenario sc = scenario(kCircleScenario);
+  const auto sts = states(sc, 300, 0);
+  controller::ControllerNode node(sc);
+  hdrac::joint_torque_t cmd;
+  common::prepare(cmd, 6);
+  hdrac::controller_status_t status;
+  common::prepare(status, 6);
+  for (int k = 0; k < 200; ++k) node.tick(sts[size_t(k)], cmd, status);
+  ck_assert(std::abs(status.desired_velocity[0]) + std::abs(status.desired_velocity[1]) > 0.1);
+  node.take_config_changed();
+  hdrac::cartesian_target_t t{};
+  t.position[0] = 0.3, t.position[1] = 0.2, t.position[2] = 0.5;
+  t.orientation[0] = 1;
+  node.set_target(t);
+  ck_assert(node.take_config_changed());
+  ck_assert(parse_scenario(node.config_json(), "HDRAC_CONFIG").trajectory.kind == TrajectoryKind::None);
+  node.tick(sts[200], cmd, status);
+  ck_assert(status.desired_position[0] == 0.3 && status.desired_position[2] == 0.5);
+  ck_assert(status.desired_velocity[0] == 0 && status.desired_velocity[1] == 0 && status.desired_velocity[2] == 0);
+}
+END_TEST
+
+START_TEST(t_node_no_allocation) {
+  // A tick with a trajectory (evaluation, the core's law with the feed-forward, the status) allocates
+  // nothing, for both kinds; the first tick (which captures and renders the configuration) is outside.
+  long steps = 0, during = 0;
+  for (const char* text : {kLineScenario, kCircleScenario}) {
+    const Scenario sc = scenario(text);
+    const auto sts = states(sc, 400, 0);
+    controller::ControllerNode node(sc);
+    hdrac::joint_torque_t cmd;
+    common::prepare(cmd, 6);
+    hdrac::controller_status_t status;
+    common::prepare(status, 6);
+    node.tick(sts[0], cmd, status);
+    Eigen::internal::set_is_malloc_allowed(false);
+    const long before = hdrac_alloc_count();
+    hdrac_alloc_counting(1);
+    for (size_t k = 1; k < sts.size(); ++k) {
+      node.tick(sts[k], cmd);
+      node.fill_status(status);
+      ++steps;
+    }
+    hdrac_alloc_counting(0);
+    Eigen::internal::set_is_malloc_allowed(true);
+    during += hdrac_alloc_count() - before;
+  }
+  ck_assert_int_eq(steps, 2 * 399);
+  ck_assert_msg(during == 0, "%ld allocations in %ld ticks", during, steps);
+  // the counter counts
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
+  std::string* s = new std::string(100, 'x');
+  hdrac_alloc_counting(0);
+  delete s;
+  ck_assert_int_ge(hdrac_alloc_count() - before, 1);
+}
+END_TEST
+
+START_TEST(t_config_errors) {
+  const std::string base = "initial: {position: [-0.1, 0.2, 0.8]}\n";
+  const struct { const char* text; const char* says; } bad[] = {
+      {"trajectory: {to: [0, 0, 1]}", "trajectory.kind"},
+      {"trajectory: {kind: spiral}", "trajectory.kind"},
+      {"trajectory: {kind: line, duration: 2}", "trajectory.to"},
+      {"trajectory: {kind: line, to: [0, 0, 1], duration: 0}", "trajectory.duration"},
+      {"trajectory: {kind: circle, radius: 0.1}", "trajectory.center"},
+      {"trajectory: {kind: circle, center: [0, 0, 1], normal: [0, 0, 0]}", "trajectory.normal"},
+      {"trajectory: {kind: circle, center: [0, 0, 1], period: -1}", "trajectory.period"},
+      {"trajectory: {kind: line, to: [0, 0, 1], radius: 0.1}", "trajectory.radius"},
+  };
+  for (const auto& b : bad) {
+    bool threw = false;
+    try {
+      parse_scenario(base + b.text, "bad.yaml");
+    } catch (const ConfigError& e) {
+      threw = true;
+      ck_assert_msg(std::strstr(e.what(), b.says) != nullptr, "'%s': the error '%s' does not name %s", b.text,
+                    e.what(), b.says);
+    }
+    ck_assert_msg(threw, "'%s' was accepted", b.text);
+  }
+  // no trajectory: the configuration's JSON has no trajectory key (the step target as before)
+  ck_assert(to_json(parse_scenario(base, "ok.yaml")).find("trajectory") == std::string::npos);
+}
+END_TEST
+
+int main() {
+  make_suite("trajectory", {t_line, t_circle, t_config_errors});
+  make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_no_allocation});
+  return hdrac_check_main();
+}
