@@ -207,6 +207,28 @@ class Metrics(unittest.TestCase):
         self.assertNotIn("Traceback", r.stderr)
 
 
+class Projection(unittest.TestCase):
+    """P(x_d), the nearest reachable point of the PUMA's wrist centre, on points whose answer is known."""
+
+    def test_projection_onto_the_cylinder_and_the_sphere(self):
+        import numpy as np
+        from hdrac_tools.metrics import project_reachable
+        r_cyl, r_sph = 0.15, 0.9
+        xd = np.array([[0.3, 0.4, 0.2],       # reachable: itself
+                       [0.06, 0.08, 0.5],     # inside the cylinder (r_xy 0.1): radially out to r_xy 0.15
+                       [0.0, 0.0, 0.3],       # on the axis: onto the cylinder, at some azimuth
+                       [0.6, 0.8, 0.0],       # beyond the sphere (|x| 1): onto it along the ray
+                       [0.0, 0.03, 2.0]])     # beyond the sphere, its ray inside the cylinder: the rim
+        p, where = project_reachable(xd, r_cyl, r_sph)
+        self.assertEqual(where.tolist(), [0, 1, 1, 2, 2])
+        np.testing.assert_allclose(p[0], xd[0], rtol=0, atol=0)
+        np.testing.assert_allclose(p[1], [0.09, 0.12, 0.5], atol=1e-15)
+        self.assertAlmostEqual(math.hypot(p[2][0], p[2][1]), r_cyl, delta=1e-15)
+        self.assertEqual(p[2][2], 0.3)
+        np.testing.assert_allclose(p[3], [0.54, 0.72, 0.0], atol=1e-15)
+        np.testing.assert_allclose(p[4], [0.0, r_cyl, math.sqrt(r_sph ** 2 - r_cyl ** 2)], atol=1e-15)
+
+
 if __name__ == "__main__":
     if os.environ.get("HDRAC_TEST_OUT"):  # a fresh output folder per run
         shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)

@@ -32,6 +32,22 @@ run a few periods after it), or at the end of the log when no configuration says
   limit_scale_min: per level (hold, brake, pull) the smallest factor of the limit-aware law in
   HDRAC_STATUS, limit_scaled_ticks the statuses with any factor below 1, limit_infeasible_ticks those
   flagged LIMIT_INFEASIBLE.
+- path (a run whose controller configuration has a `trajectory:`): the set-point x_d is the status's
+  desired_position (target_position in older logs). tracking_error_max_m, tracking_error_rms_m: of
+  |x_d - x| over the window (x the controlled point). For the PUMA's wrist centre (position task), P(x_d)
+  is the nearest reachable point to x_d, in closed form: the radial projection onto the cylinder
+  r_xy = d2 - d3 from inside it, onto the reach sphere of radius sqrt((b3 + L4)^2 + (d2 - d3)^2),
+  L4 = sqrt(b4^2 + d4^2), from outside it (to the rim where the two meet when that ray falls inside the
+  cylinder), else x_d itself. projection_error_max_m / _rms_m: of |x - P(x_d)|
+  overall; *_out_of_reach_*: over the statuses whose x_d is out of reach, and *_after_touch_*: those from
+  the first touch of the boundary x_d is beyond on. out_of_reach_s: [first, last] time x_d is out of reach.
+  sphere_touches: entries of the wrist centre into the band R - |x| < 0.0833 mm (the radial depth of the
+  cylinder's |N| = 5 mm band), left only beyond 0.333 mm (as |N| = 10 mm), or a sign change of M;
+  max_off_boundary_m: while x_d is out of reach and after the first touch, the largest distance of x from
+  that boundary (the cylinder r_xy - (d2 - d3), the sphere R - |x|); recovery_1mm_s: from the last
+  out-of-reach status to the time the tracking error stays below 1 mm (null: never); diverged_s: the first
+  time a joint speed exceeds 20 rad/s, a fault is flagged (controller or plant), or, when the states stop
+  before the window ends, the last state (null: none of these).
 """
 import math
 import numpy as np
@@ -47,6 +63,7 @@ TOUCH_ENTER_M = 0.005
 TOUCH_EXIT_M = 0.010
 SETTLE_M = 0.001
 LAST_WINDOW_S = 1.0
+DIVERGED_RAD_S = 20.0
 
 
 def count_touches(n_values, enter=TOUCH_ENTER_M, exit_=TOUCH_EXIT_M):
@@ -144,6 +161,113 @@ def _controls_tool_point(ss, desc):
     target, err = ss["target_position"][-1], ss["position_error"][-1]
     return (abs(np.linalg.norm(target - ss["ee_position"][-1]) - err)
             < abs(np.linalg.norm(target - ss["wrist_center"][-1]) - err))
+
+
+def puma_reach(log):
+    """(cylinder radius d2 - d3, reach-sphere radius) of the PUMA a log ran, or None for another arm."""
+    from . import robotmodel
+    from .robot import urdf_path
+    try:
+        g = robotmodel.RobotModel.load(urdf_path(log.config("controller") or {})).puma
+    except ToolError:
+        return None
+    if not g:
+        return None
+    r_cyl = g["d2"] - g["d3"]
+    return r_cyl, float(np.hypot(g["b3"] + np.hypot(g["b4"], g["d4"]), r_cyl))
+
+
+def project_reachable(xd, r_cyl, r_sph):
+    """P(x_d) per row, and which rows are out of reach (0: reachable, 1: inside the cylinder, 2: beyond the
+    sphere)."""
+    xd = np.asarray(xd, dtype=float)
+    p = xd.copy()
+    where = np.zeros(len(xd), dtype=int)
+    norm = np.linalg.norm(xd, axis=1)
+    out = norm > r_sph
+    p[out] = xd[out] * (r_sph / norm[out])[:, None]
+    where[out] = 2
+    rxy = np.hypot(p[:, 0], p[:, 1])
+    inside = rxy < r_cyl
+    # radially out to the cylinder (on the axis: along +x); a point beyond the sphere whose ray meets the
+    # cylinder goes to the circle where the two meet, at its azimuth
+    scale = r_cyl / np.where(rxy > 0, rxy, 1.0)
+    p[inside, 0] = np.where(rxy[inside] > 0, p[inside, 0] * scale[inside], r_cyl)
+    p[inside, 1] = np.where(rxy[inside] > 0, p[inside, 1] * scale[inside], 0.0)
+    rim = inside & out
+    p[rim, 2] = np.sign(xd[rim, 2]) * np.sqrt(r_sph ** 2 - r_cyl ** 2)
+    where[inside & ~out] = 1
+    return p, where
+
+
+def _stats(v):
+    v = np.asarray(v, dtype=float)
+    return (float(v.max()), float(np.sqrt(np.mean(v ** 2)))) if len(v) else (None, None)
+
+
+def path_figures(log, ss, ss_t, st, st_t, until, desc):
+    out = {}
+    xd = ss["desired_position"] if "desired_position" in ss else ss["target_position"]
+    x = ss["ee_position"] if _controls_tool_point(ss, desc) else ss["wrist_center"]
+    e = np.linalg.norm(xd - x, axis=1)
+    out["tracking_error_max_m"], out["tracking_error_rms_m"] = _stats(e)
+    out["tracking_error_max_s"] = float(ss_t[int(np.argmax(e))]) if len(e) else None
+    if len(st_t):
+        speed = np.abs(st["velocity"]).max(axis=1)
+        flagged = (st["flags"] & import_types().joint_state_t.FLAG_FAULT) != 0
+        bad = np.nonzero((speed > DIVERGED_RAD_S) | flagged)[0]
+        times = [float(st_t[bad[0]])] if len(bad) else []
+        faulted = np.nonzero(ss["faults"] != 0)[0]
+        if len(faulted):
+            times.append(float(ss_t[faulted[0]]))
+        if until is not None and st_t[-1] < until - 0.05:
+            times.append(float(st_t[-1]))
+        out["diverged_s"] = min(times) if times else None
+    reach = puma_reach(log) if desc["task"] != "pose" else None
+    if reach is None or _controls_tool_point(ss, desc):
+        return out
+    r_cyl, r_sph = reach
+    out["reach_cylinder_radius_m"], out["reach_sphere_radius_m"] = float(r_cyl), r_sph
+    p, where = project_reachable(xd, r_cyl, r_sph)
+    pe = np.linalg.norm(x - p, axis=1)
+    out["projection_error_max_m"], out["projection_error_rms_m"] = _stats(pe)
+    away = where != 0
+    out["out_of_reach_s"] = [float(ss_t[away][0]), float(ss_t[away][-1])] if away.any() else None
+    out["out_of_reach_fraction"] = float(away.mean()) if len(away) else 0.0
+    out["projection_error_out_of_reach_max_m"], out["projection_error_out_of_reach_rms_m"] = _stats(pe[away])
+    rxy = np.hypot(x[:, 0], x[:, 1])
+    off_sphere = r_sph - np.linalg.norm(x, axis=1)
+    band = (np.sqrt(r_cyl ** 2 + TOUCH_ENTER_M ** 2) - r_cyl, np.sqrt(r_cyl ** 2 + TOUCH_EXIT_M ** 2) - r_cyl)
+    out["sphere_touch_band_m"] = {"enter": float(band[0]), "exit": float(band[1])}
+    m = ss["sing_M"]
+    touches, inside, first_sphere = 0, False, None
+    for i, d in enumerate(off_sphere):
+        crossed = i > 0 and m[i] * m[i - 1] < 0
+        if not inside and (d < band[0] or crossed):
+            touches += 1
+            inside = True
+            if first_sphere is None:
+                first_sphere = i
+        if inside and d > band[1]:
+            inside = False
+    out["sphere_touches"] = touches
+    n = ss["sing_N"]
+    first_cyl = next((i for i, v in enumerate(n) if abs(v) < TOUCH_ENTER_M or (i and v * n[i - 1] < 0)), None)
+    if away.any():
+        kind = 2 if (where == 2).sum() >= (where == 1).sum() else 1
+        first = first_sphere if kind == 2 else first_cyl
+        off = off_sphere if kind == 2 else rxy - r_cyl
+        out["out_of_reach_boundary"] = "sphere" if kind == 2 else "cylinder"
+        out["first_touch_s"] = float(ss_t[first]) if first is not None else None
+        after = away & (np.arange(len(away)) >= (first if first is not None else len(away)))
+        out["projection_error_after_touch_max_m"], out["projection_error_after_touch_rms_m"] = _stats(pe[after])
+        out["max_off_boundary_m"] = float(np.abs(off[after]).max()) if after.any() else None
+        last_away = np.nonzero(away)[0][-1]
+        below = e < SETTLE_M
+        later = np.nonzero(~below[last_away:])[0]
+        i = last_away + (later[-1] + 1 if len(later) else 0)
+        out["recovery_1mm_s"] = float(ss_t[i] - ss_t[last_away]) if i < len(e) else None
+    return out
 
 
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
@@ -264,6 +388,8 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         out["joint_speed_rms_last_1s_rad_s"] = None
 
     _limit_figures(log, out, st, cm, ss)
+    if len(ss_t) and lookup(log.config("controller") or {}, "trajectory.kind") not in (None, "none"):
+        out["path"] = path_figures(log, ss, ss_t, st, st_t, until, desc)
 
     out["messages"] = dict(sorted(log.counts.items()))
     if log.undecodable:
