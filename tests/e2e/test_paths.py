@@ -11,7 +11,7 @@ second below 0.01 rad/s. The lines of 1 s and 4 s are run and reported.
 circle-beyond-reach: a horizontal circle 66 mm beyond the reach sphere. HDRAC's projection error
 |x - P(x_d)| stays <= 6 mm while x_d is out of reach after its first touch of the sphere and <= 10 mm
 overall; it touches the sphere at most twice and stays within 3 mm of it; DARAC touches at least 3 times
-and leaps at least 5 mm off it; RAC diverges.
+and leaps at least 5 mm off it; RAC diverges (or the plant faults) within 0.1 s of x_d leaving the sphere.
 
 Every log of a damped scheme replays bit for bit. The figures are printed (docs/results.md quotes them)."""
 import json
@@ -78,7 +78,10 @@ for T in (1, 4):  # reported, not judged
 # --- circle-beyond-reach -------------------------------------------------------------------------------
 S = "circle-beyond-reach"
 rc, m, p, log = run(S, "rac")
-check(p.get("diverged_s") is not None, f"rac: diverges on the circle (at {p.get('diverged_s')} s)")
+enter = (p.get("out_of_reach_s") or [None])[0]
+check(p.get("diverged_s") is not None and enter is not None and p["diverged_s"] - enter <= 0.1,
+      f"rac: diverges or faults within 0.1 s of x_d leaving the reach sphere (at {p.get('diverged_s')} s, "
+      f"x_d beyond it from {enter} s)")
 
 rc, m, p, log = run(S, "hdrac")
 check(rc == 0, f"{S} hdrac: launch exits 0")

@@ -46,8 +46,8 @@ run a few periods after it), or at the end of the log when no configuration says
   max_off_boundary_m: while x_d is out of reach and after the first touch, the largest distance of x from
   that boundary (the cylinder r_xy - (d2 - d3), the sphere R - |x|); recovery_1mm_s: from the last
   out-of-reach status to the time the tracking error stays below 1 mm (null: never); diverged_s: the first
-  time a joint speed exceeds 20 rad/s, a fault is flagged (controller or plant), or, when the states stop
-  before the window ends, the last state (null: none of these).
+  time a joint speed exceeds 50 rad/s, the controller flags FAULT_CORE_ERROR or the plant FLAG_FAULT, or,
+  when the states stop before the window ends, the last state (null: none of these).
 """
 import math
 import numpy as np
@@ -63,7 +63,7 @@ TOUCH_ENTER_M = 0.005
 TOUCH_EXIT_M = 0.010
 SETTLE_M = 0.001
 LAST_WINDOW_S = 1.0
-DIVERGED_RAD_S = 20.0
+DIVERGED_RAD_S = 50.0
 
 
 def count_touches(n_values, enter=TOUCH_ENTER_M, exit_=TOUCH_EXIT_M):
@@ -217,7 +217,8 @@ def path_figures(log, ss, ss_t, st, st_t, until, desc):
         flagged = (st["flags"] & import_types().joint_state_t.FLAG_FAULT) != 0
         bad = np.nonzero((speed > DIVERGED_RAD_S) | flagged)[0]
         times = [float(st_t[bad[0]])] if len(bad) else []
-        faulted = np.nonzero(ss["faults"] != 0)[0]
+        core_error = import_types().controller_status_t.FAULT_CORE_ERROR
+        faulted = np.nonzero(ss["faults"] & core_error)[0]  # (a stale state is the host's, not the law's)
         if len(faulted):
             times.append(float(ss_t[faulted[0]]))
         if until is not None and st_t[-1] < until - 0.05:
