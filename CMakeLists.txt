@@ -34,6 +34,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
 find_package(yaml-cpp REQUIRED)
+# Ruckig, the jerk-limited set-point generator of the `waypoints` trajectory: scripts/bootstrap.sh builds the
+# pinned source release into .deps/ (its PyPI wheel's static library does not link with Debian 12's GCC)
+find_package(ruckig 0.19.4 EXACT REQUIRED CONFIG HINTS ${CMAKE_SOURCE_DIR}/.deps/ruckig-0.19.4)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)  # every JSON C++ writes or reads
 

@@ -64,6 +64,32 @@ fi
 venv .venv tools/requirements.txt tools/requirements-nodeps.txt
 SITE=$(.venv/bin/python -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
 
+# --- 2b. Ruckig ----------------------------------------------------------------------------------------
+# The jerk-limited set-point generator of the `waypoints` trajectory, pinned: its PyPI wheel's static library
+# was built with a newer libstdc++ and does not link with Debian 12's GCC 12, so the source archive of the
+# same release is built once into .deps/ (CMake finds it there: CMakeLists.txt).
+RUCKIG_VERSION=0.19.4
+RUCKIG_SHA256=71d003bf0ff9aa0031d4520b0290a5ffa6458149f5afce8be3ed6d6fba49ea64
+RUCKIG_PREFIX=$ROOT/.deps/ruckig-$RUCKIG_VERSION
+step "Ruckig $RUCKIG_VERSION (.deps/)"
+if [[ -f $RUCKIG_PREFIX/lib/cmake/ruckig/ruckig-config.cmake && -f $RUCKIG_PREFIX/lib/libruckig.a ]]; then
+  done_step "present"
+else
+  tmp=$(mktemp -d)
+  .venv/bin/python -m pip download -q --disable-pip-version-check --no-binary :all: --no-deps \
+    "ruckig==$RUCKIG_VERSION" -d "$tmp" >"$tmp/download.log" 2>&1 || { cat "$tmp/download.log" >&2; exit 1; }
+  echo "$RUCKIG_SHA256  $tmp/ruckig-$RUCKIG_VERSION.tar.gz" | sha256sum -c --quiet - ||
+    { echo "hdrac: ruckig-$RUCKIG_VERSION.tar.gz does not have the pinned SHA-256" >&2; exit 1; }
+  tar -xzf "$tmp/ruckig-$RUCKIG_VERSION.tar.gz" -C "$tmp"
+  { cmake -S "$tmp/ruckig-$RUCKIG_VERSION" -B "$tmp/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+      -DBUILD_CLOUD_CLIENT=OFF -DBUILD_PYTHON_MODULE=OFF -DBUILD_EXAMPLES=OFF -DBUILD_TESTS=OFF \
+      -DBUILD_SHARED_LIBS=OFF -DCMAKE_POSITION_INDEPENDENT_CODE=ON -DCMAKE_INSTALL_PREFIX="$RUCKIG_PREFIX" &&
+    cmake --build "$tmp/build" -j2 && cmake --install "$tmp/build"; } >"$tmp/build.log" 2>&1 ||
+    { tail -30 "$tmp/build.log" >&2; exit 1; }
+  rm -rf "$tmp"
+  done_step "built and installed"
+fi
+
 # --- 3. CMake configure -------------------------------------------------------------------------------------
 step "CMake configure (build/)"
 if [[ -f build/build.ninja ]]; then

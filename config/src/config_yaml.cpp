@@ -141,8 +141,8 @@ void read_shape(Section s, DampingShape& d) {
 void read_trajectory(Section t, TrajectoryConfig& tr) {
   std::string kind;
   t.text("kind", kind);
-  if (kind.empty()) t.fail(t.full("kind"), "must name the trajectory: line or circle");
-  if (!parse(kind, tr.kind)) t.fail(t.full("kind"), "must be one of none, line, circle, got \"" + kind + "\"");
+  if (kind.empty()) t.fail(t.full("kind"), "must name the trajectory: line, circle or waypoints");
+  if (!parse(kind, tr.kind)) t.fail(t.full("kind"), "must be one of none, line, circle, waypoints, got \"" + kind + "\"");
   t.number("start", tr.start, 0, 1e6);
   if (t.has("from")) tr.has_from = true;
   t.vector<3>("from", tr.from);
@@ -169,6 +169,23 @@ void read_trajectory(Section t, TrajectoryConfig& tr) {
     t.number("period", tr.period, 0, 1e6, true);
     t.number("turns", tr.turns, 0, 1e6);
     t.number("ramp", tr.ramp, 0, 1e6);
+  } else if (tr.kind == TrajectoryKind::Waypoints) {
+    YAML::Node n = t.child("points");
+    const std::string want = "must be a list of 1 to " + std::to_string(kMaxWaypoints) + " points [x, y, z] (m)";
+    if (!n || !n.IsSequence() || n.size() < 1 || n.size() > size_t(kMaxWaypoints)) t.fail(t.full("points"), want);
+    tr.num_points = int(n.size());
+    for (size_t k = 0; k < n.size(); ++k) {
+      if (!n[k].IsSequence() || n[k].size() != 3) t.fail(t.full("points"), want);
+      for (int i = 0; i < 3; ++i) {
+        double v;
+        if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v) || !std::isfinite(v))
+          t.fail(t.full("points"), want);
+        tr.points[k][i] = v;
+      }
+    }
+    t.number("max_velocity", tr.max_velocity, 0, 1e3, true);
+    t.number("max_acceleration", tr.max_acceleration, 0, 1e5, true);
+    t.number("max_jerk", tr.max_jerk, 0, 1e7, true);
   }
   t.done();
 }
@@ -393,6 +410,12 @@ nlohmann::json trajectory_json(const TrajectoryConfig& t) {
     j["period"] = t.period;
     j["turns"] = t.turns;
     j["ramp"] = t.ramp;
+  } else if (t.kind == TrajectoryKind::Waypoints) {
+    j["points"] = nlohmann::json::array();
+    for (int k = 0; k < t.num_points; ++k) j["points"].push_back(vec_json(t.points[k]));
+    j["max_velocity"] = t.max_velocity;
+    j["max_acceleration"] = t.max_acceleration;
+    j["max_jerk"] = t.max_jerk;
   }
   return j;
 }

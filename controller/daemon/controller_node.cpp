@@ -29,6 +29,7 @@ void ControllerNode::set_target(const hdrac::cartesian_target_t& t) {
   tc.orientation = Eigen::Map<const Eigen::Vector4d>(t.orientation).normalized();
   tc.use_orientation = t.use_orientation;
   scenario_.trajectory = TrajectoryConfig();  // a step target replaces the motion
+  motion_ready_ = false;
   changed();
 }
 
@@ -106,8 +107,12 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
     in_.desired_acceleration.setZero();
   } else {
     // x_d(t), x_d', x_d'' of the trajectory; the pose task holds the target orientation (omega_d = 0)
+    if (!motion_ready_) {  // (the first tick of a motion: waypoints are timed here, once)
+      motion_.prepare(tr);
+      motion_ready_ = true;
+    }
     control::Setpoint sp;
-    control::evaluate(tr, double(st.utime - tr.origin_utime) * 1e-6, sp);
+    motion_.evaluate(double(st.utime - tr.origin_utime) * 1e-6, sp);
     in_.target_position = sp.p;
     in_.desired_velocity << sp.v, Eigen::Vector3d::Zero();
     in_.desired_acceleration << sp.a, Eigen::Vector3d::Zero();

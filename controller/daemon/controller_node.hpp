@@ -16,6 +16,7 @@
 
 #include "hdrac/config/config_io.hpp"
 #include "hdrac/control/controller.hpp"
+#include "hdrac/control/trajectory.hpp"
 
 namespace hdrac::controller {
 
@@ -79,6 +80,8 @@ class ControllerNode {
     config_json_ = to_json(scenario_);
   }
   int64_t ticks_ = 0;
+  control::Motion motion_;  // scenario_.trajectory, prepared at its first tick
+  bool motion_ready_ = false;
 };
 
 }  // namespace hdrac::controller

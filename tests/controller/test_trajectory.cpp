@@ -152,6 +152,62 @@ START_TEST(t_circle) {
 }
 END_TEST
 
+START_TEST(t_waypoints) {
+  // Example 1's move by Ruckig within 3 m/s, 9 m/s^2, 4500 m/s^3, then on to a second point and back.
+  TrajectoryConfig tr;
+  tr.kind = TrajectoryKind::Waypoints;
+  tr.from = Vector3d(-0.1, 0.2, 0.8);
+  tr.num_points = 3;
+  tr.points[0] = Vector3d(0.15, -0.15, 0.6);
+  tr.points[1] = Vector3d(0.3, 0.1, 0.5);
+  tr.points[2] = tr.from;
+  control::Motion m;
+  ck_assert(m.prepare(tr).empty());
+  const double end = m.end_time();
+  Setpoint s;
+  m.evaluate(0.0, s);
+  ck_assert(s.p == tr.from && s.v.isZero(0));
+  // each point reached at rest, in turn, along the straight line to it, within the limits on every axis
+  const Vector3d starts[3] = {tr.from, tr.points[0], tr.points[1]};
+  for (int k = 0; k < 3; ++k) {
+    m.evaluate(m.reached(k), s);
+    ck_assert_msg((s.p - tr.points[k]).norm() < 1e-12 && s.v.norm() < 1e-12 && s.a.norm() < 1e-9,
+                  "point %d at %.4f s: off by %.3g m, at %.3g m/s", k + 1, m.reached(k), (s.p - tr.points[k]).norm(),
+                  s.v.norm());
+    ck_assert(k == 0 || m.reached(k) > m.reached(k - 1));
+  }
+  ck_assert(m.reached(2) == end);
+  double worst_line = 0, peak_v = 0, peak_a = 0;
+  for (double t = 0; t <= end + 0.5; t += 0.0005) {
+    m.evaluate(t, s);
+    peak_v = std::max(peak_v, s.v.cwiseAbs().maxCoeff());
+    peak_a = std::max(peak_a, s.a.cwiseAbs().maxCoeff());
+    const int k = t < m.reached(0) ? 0 : t < m.reached(1) ? 1 : 2;
+    const Vector3d d = (tr.points[k] - starts[k]).normalized(), r = s.p - starts[k];
+    worst_line = std::max(worst_line, (r - r.dot(d) * d).norm());
+  }
+  ck_assert_msg(worst_line < 1e-9, "off the straight line by %.3g m", worst_line);
+  ck_assert_msg(peak_v <= 3.0 * (1 + 1e-9) && peak_a <= 9.0 * (1 + 1e-9), "peak |v_i| %.6f, |a_i| %.6f", peak_v, peak_a);
+  ck_assert_msg(peak_v > 0.5 && peak_a > 8.0, "the move uses its acceleration limit (%.6f, %.6f)", peak_v, peak_a);
+  // the first move: 0.3964 s, the 133rd tick of 3 ms ends it (132 ticks still moving)
+  std::printf("waypoints: example 1's move %.4f s (%.1f ticks of 3 ms), the three %.4f s; peak |v_i| %.4f m/s, "
+              "|a_i| %.4f m/s^2\n", m.reached(0), m.reached(0) / 0.003, end, peak_v, peak_a);
+  ck_assert_msg(m.reached(0) > 132 * 0.003 && m.reached(0) <= 133 * 0.003, "example 1's move ends at %.4f s", m.reached(0));
+  m.evaluate(end + 1.0, s);
+  ck_assert(s.p == tr.from && s.v.isZero(0) && s.a.isZero(0));
+  const double h = 1e-6;
+  double worst_v = 0;
+  for (double t = 0.001; t < end; t += 0.00731) {
+    Setpoint a, b;
+    m.evaluate(t - h, a);
+    m.evaluate(t + h, b);
+    m.evaluate(t, s);
+    worst_v = std::max(worst_v, ((b.p - a.p) / (2 * h) - s.v).norm());
+  }
+  ck_assert_msg(worst_v < 1e-6, "velocity vs central difference of the position: %.3g", worst_v);
+}
+END_TEST
+
 // ------------------------------------------------------------------------------------------------ node
 namespace {
 
@@ -168,6 +224,13 @@ duration: 3.0
 controller: {scheme: darac, variant: dddlsm, task: position, damping: rho2}
 initial: {position: [0.186315, 0.108684, 0.3], arm: right, elbow: up}
 trajectory: {kind: circle, center: [0.48, 0.28, 0.30], radius: 0.34, period: 4, ramp: 0.5}
+)";
+const char* kWaypointScenario = R"(
+name: waypoint-test
+duration: 3.0
+controller: {scheme: hdrac, variant: dddlsm, task: pose, damping: rho2}
+initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
+trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}
 )";
 
 Scenario scenario(const char* text) {
@@ -287,9 +350,10 @@ END_TEST
 
 START_TEST(t_node_no_allocation) {
   // A tick with a trajectory (evaluation, the core's law with the feed-forward, the status) allocates
-  // nothing, for both kinds; the first tick (which captures and renders the configuration) is outside.
+  // nothing, for each kind (waypoints in the pose task); the first tick (which captures and renders the
+  // configuration, and times the waypoints) is outside.
   long steps = 0, during = 0;
-  for (const char* text : {kLineScenario, kCircleScenario}) {
+  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario}) {
     const Scenario sc = scenario(text);
     const auto sts = states(sc, 400, 0);
     controller::ControllerNode node(sc);
@@ -310,7 +374,7 @@ START_TEST(t_node_no_allocation) {
     Eigen::internal::set_is_malloc_allowed(true);
     during += hdrac_alloc_count() - before;
   }
-  ck_assert_int_eq(steps, 2 * 399);
+  ck_assert_int_eq(steps, 3 * 399);
   ck_assert_msg(during == 0, "%ld allocations in %ld ticks", during, steps);
   // the counter counts
   const long before = hdrac_alloc_count();
@@ -333,6 +397,9 @@ START_TEST(t_config_errors) {
       {"trajectory: {kind: circle, center: [0, 0, 1], normal: [0, 0, 0]}", "trajectory.normal"},
       {"trajectory: {kind: circle, center: [0, 0, 1], period: -1}", "trajectory.period"},
       {"trajectory: {kind: line, to: [0, 0, 1], radius: 0.1}", "trajectory.radius"},
+      {"trajectory: {kind: waypoints}", "trajectory.points"},
+      {"trajectory: {kind: waypoints, points: [[0, 0]]}", "trajectory.points"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1]], max_jerk: 0}", "trajectory.max_jerk"},
   };
   for (const auto& b : bad) {
     bool threw = false;
@@ -345,13 +412,20 @@ START_TEST(t_config_errors) {
     }
     ck_assert_msg(threw, "'%s' was accepted", b.text);
   }
+  // every kind's configuration reads back as itself
+  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario}) {
+    const std::string j = to_json(scenario(text));
+    ck_assert(j.find("\"trajectory\"") != std::string::npos);
+    const std::string again = to_json(parse_scenario(j, "HDRAC_CONFIG"));
+    ck_assert_str_eq(again.c_str(), j.c_str());
+  }
   // no trajectory: the configuration's JSON has no trajectory key (the step target as before)
   ck_assert(to_json(parse_scenario(base, "ok.yaml")).find("trajectory") == std::string::npos);
 }
 END_TEST
 
 int main() {
-  make_suite("trajectory", {t_line, t_circle, t_config_errors});
+  make_suite("trajectory", {t_line, t_circle, t_waypoints, t_config_errors});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_no_allocation});
   return hdrac_check_main();
 }

@@ -1,5 +1,8 @@
 #include <hdrac/control/trajectory.hpp>
 
+#include <ruckig/ruckig.hpp>
+
+#include <array>
 #include <cmath>
 
 namespace hdrac::control {
@@ -77,7 +80,8 @@ void evaluate(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   switch (tr.kind) {
     case TrajectoryKind::Line: line(tr, t, out); return;
     case TrajectoryKind::Circle: circle(tr, t, out); return;
-    case TrajectoryKind::None: break;
+    case TrajectoryKind::None:
+    case TrajectoryKind::Waypoints: break;  // (Motion)
   }
   out.p = tr.from;
 }
@@ -86,9 +90,83 @@ double end_time(const TrajectoryConfig& tr) noexcept {
   switch (tr.kind) {
     case TrajectoryKind::Line: return tr.start + tr.duration;
     case TrajectoryKind::Circle: return tr.start + 2.0 * tr.ramp + tr.turns * tr.period;
-    case TrajectoryKind::None: break;
+    case TrajectoryKind::None:
+    case TrajectoryKind::Waypoints: break;
   }
   return 0.0;
+}
+
+struct Motion::Segments {
+  int count = 0;
+  std::array<ruckig::Trajectory<3>, kMaxWaypoints> traj;
+  std::array<double, kMaxWaypoints + 1> t0{};  // segment k runs from t0[k] to t0[k + 1], s after the origin
+};
+
+Motion::Motion() = default;
+Motion::~Motion() = default;
+Motion::Motion(Motion&&) noexcept = default;
+Motion& Motion::operator=(Motion&&) noexcept = default;
+
+std::string Motion::prepare(const TrajectoryConfig& tr) {
+  tr_ = tr;
+  seg_.reset();
+  if (tr.kind != TrajectoryKind::Waypoints) return {};
+  auto seg = std::make_unique<Segments>();
+  ruckig::Ruckig<3> otg;
+  ruckig::InputParameter<3> in;
+  in.synchronization = ruckig::Synchronization::Phase;  // all axes in phase: a straight line to each point
+  in.max_velocity = {tr.max_velocity, tr.max_velocity, tr.max_velocity};
+  in.max_acceleration = {tr.max_acceleration, tr.max_acceleration, tr.max_acceleration};
+  in.max_jerk = {tr.max_jerk, tr.max_jerk, tr.max_jerk};
+  Eigen::Vector3d at = tr.from;
+  seg->t0[0] = tr.start;
+  for (int k = 0; k < tr.num_points; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      in.current_position[size_t(i)] = at[i];
+      in.target_position[size_t(i)] = tr.points[k][i];
+    }
+    const ruckig::Result r = otg.calculate(in, seg->traj[size_t(k)]);
+    if (r != ruckig::Result::Working && r != ruckig::Result::Finished)
+      return "waypoint " + std::to_string(k + 1) + ": Ruckig cannot time the segment (result " +
+             std::to_string(int(r)) + ")";
+    seg->t0[size_t(k) + 1] = seg->t0[size_t(k)] + seg->traj[size_t(k)].get_duration();
+    at = tr.points[k];
+  }
+  seg->count = tr.num_points;
+  seg_ = std::move(seg);
+  return {};
+}
+
+void Motion::evaluate(double t, Setpoint& out) const noexcept {
+  if (tr_.kind != TrajectoryKind::Waypoints) return control::evaluate(tr_, t, out);
+  out.v.setZero();
+  out.a.setZero();
+  if (!seg_ || seg_->count == 0 || !(t > seg_->t0[0])) {
+    out.p = tr_.from;
+    return;
+  }
+  const int n = seg_->count;
+  if (t >= seg_->t0[size_t(n)]) {
+    out.p = tr_.points[n - 1];
+    return;
+  }
+  int k = 0;
+  while (k + 1 < n && t >= seg_->t0[size_t(k) + 1]) ++k;
+  std::array<double, 3> p, v, a;
+  seg_->traj[size_t(k)].at_time(t - seg_->t0[size_t(k)], p, v, a);
+  out.p = Eigen::Vector3d(p[0], p[1], p[2]);
+  out.v = Eigen::Vector3d(v[0], v[1], v[2]);
+  out.a = Eigen::Vector3d(a[0], a[1], a[2]);
+}
+
+double Motion::reached(int k) const noexcept {
+  if (!seg_ || k < 0 || k >= seg_->count) return end_time();
+  return seg_->t0[size_t(k) + 1];
+}
+
+double Motion::end_time() const noexcept {
+  if (tr_.kind != TrajectoryKind::Waypoints) return control::end_time(tr_);
+  return seg_ ? seg_->t0[size_t(seg_->count)] : tr_.start;
 }
 
 }  // namespace hdrac::control

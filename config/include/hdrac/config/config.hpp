@@ -128,9 +128,13 @@ struct TargetConfig {
 //           the phase growing counter-clockwise about the normal. The phase rate ramps from 0 to
 //           2 pi / period over `ramp` s (a minimum-jerk ramp of the rate), holds for turns * period s, ramps
 //           down to 0 over `ramp` s; then the set-point rests. Total angle 2 pi turns + (2 pi / period) ramp.
+//   waypoints: `from`, then each of `points` in turn, each reached at rest along the straight line to it,
+//           timed by Ruckig (jerk-limited, time-optimal within max_velocity, max_acceleration, max_jerk on
+//           each axis; the segments computed once, when the motion starts, and evaluated every tick).
 // Before `start` the set-point rests at the motion's first point. The pose task holds the target
 // orientation (target.orientation) with zero angular velocity and acceleration.
-enum class TrajectoryKind { None, Line, Circle };
+enum class TrajectoryKind { None, Line, Circle, Waypoints };
+constexpr int kMaxWaypoints = 16;
 const char* to_string(TrajectoryKind);
 bool parse(const std::string&, TrajectoryKind&);
 
@@ -151,6 +155,12 @@ struct TrajectoryConfig {
   double period = 4.0;                              // s per turn at full rate
   double turns = 1.0;                               // turns at full rate
   double ramp = 0.5;                                // s of each rate ramp
+  // waypoints (fixed capacity, no heap); limits per axis, libfranka's Cartesian ones by default
+  int num_points = 0;
+  Eigen::Vector3d points[kMaxWaypoints];
+  double max_velocity = 3.0;                        // m/s
+  double max_acceleration = 9.0;                    // m/s^2
+  double max_jerk = 4500.0;                         // m/s^3
 };
 
 struct DisturbanceConfig {

@@ -7,6 +7,9 @@
 #include <Eigen/Dense>
 #include <hdrac/config/config.hpp>
 
+#include <memory>
+#include <string>
+
 namespace hdrac::control {
 
 struct Setpoint {
@@ -20,7 +23,32 @@ struct Setpoint {
 void evaluate(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept;
 
 // When the motion ends (s after the origin): start + duration (line), start + 2 ramp + turns period
-// (circle), 0 (none).
+// (circle), 0 (none; waypoints: Motion::end_time).
 double end_time(const TrajectoryConfig& tr) noexcept;
+
+// A trajectory ready to evaluate. The closed forms (line, circle) need nothing more; waypoints need their
+// segments, each a Ruckig trajectory from rest to rest (ruckig::Trajectory<3>, fixed-size), computed once
+// by prepare(), outside the tick. evaluate() is then a pure, allocation-free function of t: the same
+// trajectory gives the same bits in a live run and in its replay.
+class Motion {
+ public:
+  Motion();
+  ~Motion();
+  Motion(Motion&&) noexcept;
+  Motion& operator=(Motion&&) noexcept;
+  // Takes the trajectory (tr.from set) and computes what evaluate() needs. May allocate. Returns an empty
+  // string, or why the waypoints could not be timed (then the set-point rests on tr.from).
+  std::string prepare(const TrajectoryConfig& tr);
+  void evaluate(double t, Setpoint& out) const noexcept;
+  double end_time() const noexcept;
+  // waypoints: when point k (0-based) is reached, s after the origin (end_time() for another kind)
+  double reached(int k) const noexcept;
+  const TrajectoryConfig& trajectory() const { return tr_; }
+
+ private:
+  struct Segments;
+  TrajectoryConfig tr_;
+  std::unique_ptr<Segments> seg_;
+};
 
 }  // namespace hdrac::control
