@@ -13,10 +13,13 @@ circle-beyond-reach: a horizontal circle 66 mm beyond the reach sphere. HDRAC's 
 overall; it touches the sphere at most twice and stays within 3 mm of it; DARAC touches at least 3 times
 and leaps at least 5 mm off it; RAC diverges (or the plant faults) within 0.1 s of x_d leaving the sphere.
 
-Every log of a damped scheme replays bit for bit. The figures are printed (docs/results.md quotes them)."""
+Every log of a damped scheme replays bit for bit, and the plots of the circle draw the desired path. The
+figures are printed (the README's "Paths" quotes them)."""
 import json
+import os
+import subprocess
 
-from e2e import check, finish, launch, log_metrics, replay, workdir
+from e2e import HDRAC, check, finish, launch, log_metrics, replay, workdir
 
 d = workdir("paths")
 
@@ -101,4 +104,10 @@ replays(f"{S} darac", log)
 check(p["sphere_touches"] >= 3, f"darac: touches the sphere at least 3 times ({p['sphere_touches']})")
 check(p["max_off_boundary_m"] is not None and p["max_off_boundary_m"] >= 5e-3,
       f"darac: leaps at least 5 mm off the sphere ({(p['max_off_boundary_m'] or 0) * 1e3:.3f} mm)")
+# the plots draw the desired path beside the actual ones, and the tracking and projection errors
+r = subprocess.run([HDRAC, "plot", f"{d}/{S}-hdrac.lcmlog", f"{d}/{S}-darac.lcmlog", "-o", f"{d}/plots"],
+                   capture_output=True, text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+written = r.stdout.split()
+check(r.returncode == 0 and f"{d}/plots/path.png" in written and f"{d}/plots/xy_path.png" in written,
+      f"plot writes path.png and xy_path.png ({r.stdout.strip()} {r.stderr.strip()[-200:]})")
 finish()

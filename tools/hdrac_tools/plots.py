@@ -3,6 +3,7 @@ import os
 
 import numpy as np
 
+from .logread import lookup
 from .metrics import N0_CIRCLE_RADIUS_M, TOUCH_ENTER_M
 from .paths import ToolError, import_types
 from .robot import log_limits
@@ -47,17 +48,66 @@ def _need_status(logs, what):
         raise ToolError(f"{what}: no HDRAC_STATUS in {', '.join(missing)}")
 
 
+def _moving_setpoint(log):
+    """The logged set-point x_d (n, 3) of a run whose controller follows a trajectory, else None."""
+    cfg = log.config("controller") or {}
+    if lookup(cfg, "trajectory.kind") in (None, "none"):
+        return None
+    return log.status["desired_position"] if "desired_position" in log.status else log.status["target_position"]
+
+
+def fig_path(logs, names, path, plt):
+    """A trajectory's tracking: |x_d - x| over time and, for the PUMA's wrist centre, the projection error
+    |x - P(x_d)| to the nearest reachable point (metrics.py), with the times x_d is out of reach shaded."""
+    from .metrics import _controls_tool_point, project_reachable, puma_reach
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6.2), sharex=True)
+    for i, (log, name) in enumerate(zip(logs, names)):
+        xd = _moving_setpoint(log)
+        if xd is None:
+            continue
+        t = log.status_time()
+        desc = log.describe()
+        x = log.status["ee_position"] if _controls_tool_point(log.status, desc) else log.status["wrist_center"]
+        axes[0].plot(t, np.linalg.norm(xd - x, axis=1) * 1e3, color=f"C{i}", label=name)
+        reach = puma_reach(log) if not _controls_tool_point(log.status, desc) else None
+        if reach is not None:
+            p, where = project_reachable(xd, *reach)
+            axes[1].plot(t, np.linalg.norm(x - p, axis=1) * 1e3, color=f"C{i}", label=name)
+            if i == 0 and (where != 0).any():
+                for ax in axes:
+                    ax.fill_between(t, 0, 1, where=where != 0, color="0.85", transform=ax.get_xaxis_transform(),
+                                    label="x_d out of reach" if ax is axes[0] else None)
+    axes[0].set_ylabel("tracking error |x_d - x| (mm)")
+    axes[0].set_title("Following the path")
+    axes[1].set_ylabel("projection error |x - P(x_d)| (mm)")
+    axes[-1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    return _finish(fig, path, plt)
+
+
 def _draw_xy(ax, logs, names, legend):
     a = np.linspace(0, 2 * np.pi, 1441)
     ax.plot(N0_CIRCLE_RADIUS_M * np.cos(a), N0_CIRCLE_RADIUS_M * np.sin(a), color="0.4", lw=1.2, ls="--",
             label=f"N = 0 circle (r = {N0_CIRCLE_RADIUS_M} m)")
     targets = set()
+    drawn = set()
     for i, (log, name) in enumerate(zip(logs, names)):
         wc = log.status["wrist_center"]
         color = f"C{i}"
         ax.plot(wc[:, 0], wc[:, 1], color=color, lw=1.3, label=name)
         ax.plot(wc[0, 0], wc[0, 1], "o", color=color, ms=7, mfc="none")
         ax.plot(wc[-1, 0], wc[-1, 1], "s", color=color, ms=5)
+        xd = _moving_setpoint(log)
+        if xd is not None:  # a trajectory: the desired path once (the logs share it or each draws its own)
+            key = ("path", xd[0, 0], xd[0, 1], xd[-1, 0], xd[-1, 1])
+            if key not in drawn:
+                drawn.add(key)
+                ax.plot(xd[:, 0], xd[:, 1], color="k", lw=1.0, ls=":",
+                        label="desired path x_d" if len(drawn) == 1 else None)
+            targets.add(tuple(xd[-1, :2]))
+            continue
         for tgt in np.unique(log.status["target_position"][:, :2], axis=0):
             targets.add(tuple(tgt))
     for j, (x, y) in enumerate(sorted(targets)):
@@ -325,6 +375,8 @@ def write_plots(logs, out_dir):
     makers = [("xy_path", fig_xy_path), ("position_error", fig_position_error),
               ("wrist_joints", fig_wrist_joints), ("singularity", fig_singularity), ("torques", fig_torques),
               ("limits", fig_limits)]
+    if any(_moving_setpoint(log) is not None for log in logs):
+        makers.append(("path", fig_path))
     paths = [make(logs, names, os.path.join(out_dir, f"{key}.png"), plt) for key, make in makers]
     realtime = [i for i, log in enumerate(logs) if log.describe()["mode"] == "realtime"]
     if realtime:
