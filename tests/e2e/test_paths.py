@@ -13,7 +13,8 @@ circle-beyond-reach: a horizontal circle 66 mm beyond the reach sphere. HDRAC's 
 overall; it touches the sphere at most twice and stays within 3 mm of it; DARAC touches at least 3 times
 and leaps at least 5 mm off it; RAC diverges (or the plant faults) within 0.1 s of x_d leaving the sphere.
 
-Every log of a damped scheme replays bit for bit, and the plots of the circle draw the desired path. The
+Under --actuators real HDRAC runs both paths with no command clipped, every torque within its effort and
+every joint speed within 1.01 x its limit. Every log of a damped scheme replays bit for bit, and the plots of the circle draw the desired path. The
 figures are printed (the README's "Paths" quotes them)."""
 import json
 import os
@@ -104,6 +105,21 @@ replays(f"{S} darac", log)
 check(p["sphere_touches"] >= 3, f"darac: touches the sphere at least 3 times ({p['sphere_touches']})")
 check(p["max_off_boundary_m"] is not None and p["max_off_boundary_m"] >= 5e-3,
       f"darac: leaps at least 5 mm off the sphere ({(p['max_off_boundary_m'] or 0) * 1e3:.3f} mm)")
+# within the PUMA's limits (--actuators real: the plant clips at the efforts, the limit-aware law): HDRAC on
+# both paths, nothing clipped, every torque within its effort, every joint speed within 1.01 x its limit
+for S in ("path-through-hole", "circle-beyond-reach"):
+    rc, m, p, log = run(S, "hdrac", "--actuators", "real", tag="-real")
+    check(rc == 0 and m["limits"] == "scale" and m["enforce_torque_limits"], f"{S} --actuators real: launch exits 0")
+    replays(f"{S} hdrac --actuators real", log)
+    check(m["commands_clipped"] == 0, f"{S} --actuators real: no command clipped ({m['commands_clipped']})")
+    check(max(m["peak_torque_over_effort"]) <= 1.0,
+          f"{S} --actuators real: every torque within its effort ({max(m['peak_torque_over_effort']):.4f})")
+    check(max(m["peak_speed_over_velocity"]) <= 1.01,
+          f"{S} --actuators real: every |qd_i| <= 1.01 x its limit ({max(m['peak_speed_over_velocity']):.4f})")
+    print(f"{S} --actuators real: scaled ticks {m.get('limit_scaled_ticks')}, peak |tau|/effort "
+          f"{max(m['peak_torque_over_effort']):.4f}, peak |qd|/velocity {max(m['peak_speed_over_velocity']):.4f}")
+S = "circle-beyond-reach"
+
 # the plots draw the desired path beside the actual ones, and the tracking and projection errors
 r = subprocess.run([HDRAC, "plot", f"{d}/{S}-hdrac.lcmlog", f"{d}/{S}-darac.lcmlog", "-o", f"{d}/plots"],
                    capture_output=True, text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
