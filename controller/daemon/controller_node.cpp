@@ -33,6 +33,32 @@ void ControllerNode::set_target(const hdrac::cartesian_target_t& t) {
   changed();
 }
 
+bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
+  TrajectoryConfig tr;
+  try {
+    tr = parse_scenario("trajectory: " + text, "HDRAC_TRAJECTORY").trajectory;
+  } catch (const ConfigError& e) {
+    why = e.what();
+    return false;
+  }
+  if (tr.kind == TrajectoryKind::None) {
+    why = "HDRAC_TRAJECTORY: trajectory.kind must be line, circle or waypoints";
+    return false;
+  }
+  if (have_state_) {  // from the current set-point, now (else both are captured from the first state)
+    tr.has_from = true;
+    tr.from = core6_ ? core6_->in.target_position : core7_->in.target_position;
+    tr.has_origin = true;
+    tr.origin_utime = utime_;
+  } else {
+    tr.has_from = tr.has_origin = false;
+  }
+  scenario_.trajectory = tr;
+  motion_ready_ = false;
+  changed();
+  return true;
+}
+
 bool ControllerNode::take_config_changed() {
   const bool c = config_changed_;
   config_changed_ = false;

@@ -43,6 +43,12 @@ class ControllerNode {
   // target holds from the next tick on) and changes the configuration.
   void set_target(const hdrac::cartesian_target_t& t);
 
+  // A trajectory from HDRAC_TRAJECTORY (its trajectory: block as JSON or one-line YAML): replaces the motion or
+  // step target from the next tick on, starting from the current set-point (x_d of the last tick) at the
+  // last state's utime, and changes the configuration. False, with the reason in `why` and nothing changed,
+  // for a block the configuration parser refuses. Allocates (parsing): not a tick.
+  bool set_trajectory(const std::string& text, std::string& why);
+
   const Scenario& scenario() const { return scenario_; }
   // The effective configuration as JSON, rendered again only when it changes (the first state, a target),
   // so that republishing it once a second allocates nothing.

@@ -46,7 +46,7 @@ struct Daemon {
   ControllerNode* nodep;
   bool replay;
   const std::string ch_state, ch_target, ch_command, ch_status, ch_config, ch_timing;
-  MessageQueue state_q{64, 4096}, target_q{32, 1024}, config_q{8, 65536};
+  MessageQueue state_q{64, 4096}, target_q{32, 1024}, trajectory_q{8, 4096}, config_q{8, 65536};
   std::string replay_text;
   int64_t replay_waiting = 0;  // states that came before any configuration (replay mode)
   controller::GateConfig gate_config;
@@ -54,6 +54,8 @@ struct Daemon {
   hdrac::joint_torque_t cmd;
   hdrac::controller_status_t status;
   hdrac::cartesian_target_t target;
+  hdrac::trajectory_t trajectory;
+  std::string trajectory_why;
   hdrac::config_t config;
   hdrac::controller_timing_t timing;
   int64_t lateness_ns = 0;
@@ -74,6 +76,7 @@ struct Daemon {
     config.source = "controller";
     bus.subscribe(channels::kState, state_q);
     bus.subscribe(channels::kTarget, target_q);
+    bus.subscribe(channels::kTrajectory, trajectory_q);
     if (replay) bus.subscribe(channels::kConfig, config_q);
   }
 
@@ -111,7 +114,8 @@ struct Daemon {
 
   // Free entries in the receive queues: the most packets one handle_until() may dispatch without a drop.
   int free_slots() const {
-    int f = std::min(state_q.depth() - state_q.pending(), target_q.depth() - target_q.pending());
+    int f = std::min({state_q.depth() - state_q.pending(), target_q.depth() - target_q.pending(),
+                      trajectory_q.depth() - trajectory_q.pending()});
     if (replay) f = std::min(f, config_q.depth() - config_q.pending());
     return f;  // callers serve only while it is > 0 (it is the full depth right after a drain)
   }
@@ -124,6 +128,8 @@ struct Daemon {
     status.states_used = c.used;
     status.targets_received = c.targets;
     status.targets_used = c.targets_used;
+    status.trajectories_received = c.trajectories;
+    status.trajectories_used = c.trajectories_used;
     status.rejected_undecodable = c.undecodable;
     status.rejected_num_joints = c.num_joints;
     status.rejected_non_finite = c.non_finite;
@@ -132,8 +138,10 @@ struct Daemon {
     status.rejected_seq = c.bad_seq;
     status.rejected_duplicate = c.duplicate;
     status.rejected_utime = c.bad_utime;
-    status.dropped_oversize = state_q.dropped_oversize() + target_q.dropped_oversize() + config_q.dropped_oversize();
-    status.dropped = status.dropped_oversize + state_q.dropped_full() + target_q.dropped_full() + config_q.dropped_full();
+    status.dropped_oversize = state_q.dropped_oversize() + target_q.dropped_oversize() +
+                              trajectory_q.dropped_oversize() + config_q.dropped_oversize();
+    status.dropped = status.dropped_oversize + state_q.dropped_full() + target_q.dropped_full() +
+                     trajectory_q.dropped_full() + config_q.dropped_full();
     status.rejected = c.rejected() + status.dropped_oversize;
     status.superseded = c.superseded;
     status.repeats = c.repeats;
@@ -157,6 +165,13 @@ struct Daemon {
     Received rx;
     while (target_q.pop(rx))
       if (gate.admit_target(rx, target) == Verdict::Use && nodep) node().set_target(target);
+    // (a trajectory's block is parsed here, between ticks: an event, not part of the tick)
+    while (trajectory_q.pop(rx))
+      if (gate.admit_trajectory(rx, trajectory) == Verdict::Use && nodep) {
+        const bool ok = node().set_trajectory(trajectory.text, trajectory_why);
+        gate.trajectory_applied(ok);
+        if (!ok) std::fprintf(stderr, "%s: HDRAC_TRAJECTORY rejected: %s\n", kProgram, trajectory_why.c_str());
+      }
   }
 
   // One packet from HDRAC_STATE to the gate; true when admitted (then the gate's newest until take()).

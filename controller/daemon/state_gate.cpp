@@ -195,6 +195,18 @@ Verdict StateGate::admit_target(const common::Received& rx, hdrac::cartesian_tar
   return count(v);
 }
 
+Verdict StateGate::admit_trajectory(const common::Received& rx, hdrac::trajectory_t& out) {
+  ++c_.trajectories;
+  if (out.decode(rx.data, 0, rx.size) != rx.size) return count(Verdict::Undecodable);
+  if (out.text.size() > kMaxTrajectoryText) return count(Verdict::OutOfRange);
+  return Verdict::Use;  // counted by trajectory_applied
+}
+
+void StateGate::trajectory_applied(bool ok) {
+  if (ok) ++c_.trajectories_used;
+  count(ok ? Verdict::Use : Verdict::OutOfRange);
+}
+
 Verdict StateGate::admit_config(const common::Received& rx, hdrac::config_t& out) {
   if (out.decode(rx.data, 0, rx.size) != rx.size) return count(Verdict::Undecodable);
   return Verdict::Use;

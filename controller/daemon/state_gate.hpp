@@ -37,6 +37,7 @@
 #pragma once
 
 #include <hdrac/cartesian_target_t.hpp>
+#include <hdrac/trajectory_t.hpp>
 #include <hdrac/config_t.hpp>
 #include <hdrac/joint_state_t.hpp>
 
@@ -68,6 +69,7 @@ constexpr double kMaxJointAngle = 100.0;      // rad
 constexpr double kMaxJointRate = 100.0;       // rad/s
 constexpr double kMaxAppliedTorque = 1e7;     // N m
 constexpr double kMaxTargetDistance = 100.0;  // m from the base
+constexpr size_t kMaxTrajectoryText = 4000;    // bytes of a trajectory block
 constexpr double kQuaternionTolerance = 1e-6;  // | |q| - 1 |
 constexpr double kSeqSlack = 1000;            // seq steps beyond the periods elapsed
 constexpr double kFutureSlackUs = 10e6;       // us beyond the time elapsed
@@ -85,6 +87,7 @@ struct GateConfig {
 struct GateCounters {
   int64_t states = 0, used = 0, repeats = 0, superseded = 0, resyncing = 0;
   int64_t targets = 0, targets_used = 0;
+  int64_t trajectories = 0, trajectories_used = 0;
   int64_t undecodable = 0, num_joints = 0, non_finite = 0, out_of_range = 0, bad_quaternion = 0, bad_seq = 0,
           duplicate = 0, bad_utime = 0;
   int64_t stale_events = 0;  // transitions into the stale fault
@@ -120,6 +123,10 @@ class StateGate {
 
   // Judges one packet from HDRAC_TARGET into `out` (Use: apply it).
   Verdict admit_target(const common::Received& rx, hdrac::cartesian_target_t& out);
+  // A trajectory packet: undecodable, or a text longer than kMaxTrajectoryText (OutOfRange); its block is
+  // judged by the node (trajectory_applied: Use or OutOfRange).
+  Verdict admit_trajectory(const common::Received& rx, hdrac::trajectory_t& out);
+  void trajectory_applied(bool ok);
   Verdict check_target(const hdrac::cartesian_target_t& t);
   // Decodes one packet from HDRAC_CONFIG (--replay) into `out`: Use or Undecodable. Allocates.
   Verdict admit_config(const common::Received& rx, hdrac::config_t& out);

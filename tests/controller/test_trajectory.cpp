@@ -348,6 +348,52 @@ START_TEST(t_node_target_replaces_motion) {
 }
 END_TEST
 
+START_TEST(t_node_runtime_trajectory) {
+  // HDRAC_TRAJECTORY's block replaces a step target from the current set-point, at the last state's time;
+  // a node rebuilt from the configuration logged then computes the same commands; a bad block changes nothing.
+  Scenario sc = scenario(kLineScenario);
+  sc.trajectory = TrajectoryConfig();
+  sc.target.has_position = true;
+  sc.target.position = Vector3d(0.15, -0.15, 0.6);
+  const auto sts = states(sc, 600, 0);
+  controller::ControllerNode node(sc);
+  hdrac::joint_torque_t cmd, cmd2;
+  common::prepare(cmd, 6);
+  common::prepare(cmd2, 6);
+  hdrac::controller_status_t status;
+  common::prepare(status, 6);
+  for (int k = 0; k < 100; ++k) node.tick(sts[size_t(k)], cmd, status);
+  node.take_config_changed();
+  std::string why;
+  ck_assert(!node.set_trajectory("{kind: waypoints, points: [[0.3, 0.1]]}", why));
+  ck_assert_msg(why.find("trajectory.points") != std::string::npos, "%s", why.c_str());
+  ck_assert(!node.set_trajectory("{kind: none}", why));
+  ck_assert(!node.take_config_changed());
+  ck_assert(node.set_trajectory("{\"kind\": \"waypoints\", \"points\": [[0.3, 0.1, 0.5]], \"max_velocity\": 1.0}", why));
+  ck_assert(node.take_config_changed());
+  const Scenario logged = parse_scenario(node.config_json(), "HDRAC_CONFIG");
+  ck_assert(logged.trajectory.kind == TrajectoryKind::Waypoints && logged.trajectory.has_from);
+  ck_assert(logged.trajectory.from == Vector3d(0.15, -0.15, 0.6));
+  ck_assert_int_eq(logged.trajectory.origin_utime, sts[99].utime);
+  controller::ControllerNode replayed(logged);
+  hdrac::controller_status_t status2;
+  common::prepare(status2, 6);
+  double prev[3] = {0.15, -0.15, 0.6}, worst_step = 0;
+  for (size_t k = 100; k < sts.size(); ++k) {
+    node.tick(sts[k], cmd, status);
+    replayed.tick(sts[k], cmd2, status2);
+    for (int i = 0; i < 6; ++i) ck_assert(same_bits(cmd.torque[size_t(i)], cmd2.torque[size_t(i)]));
+    double d2 = 0;
+    for (int i = 0; i < 3; ++i) d2 += (status.desired_position[i] - prev[i]) * (status.desired_position[i] - prev[i]);
+    worst_step = std::max(worst_step, std::sqrt(d2));
+    for (int i = 0; i < 3; ++i) prev[i] = status.desired_position[i];
+  }
+  // at most sqrt(3) x 1 m/s x 3 ms per tick on the way, and it got there
+  ck_assert_msg(worst_step <= std::sqrt(3.0) * 0.003 + 1e-12 && worst_step > 1e-4, "largest step %.4g m", worst_step);
+  ck_assert(prev[0] == 0.3 && prev[1] == 0.1 && prev[2] == 0.5);
+}
+END_TEST
+
 START_TEST(t_node_no_allocation) {
   // A tick with a trajectory (evaluation, the core's law with the feed-forward, the status) allocates
   // nothing, for each kind (waypoints in the pose task); the first tick (which captures and renders the
@@ -426,6 +472,7 @@ END_TEST
 
 int main() {
   make_suite("trajectory", {t_line, t_circle, t_waypoints, t_config_errors});
-  make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_no_allocation});
+  make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_runtime_trajectory,
+                                 t_node_no_allocation});
   return hdrac_check_main();
 }

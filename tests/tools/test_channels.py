@@ -21,6 +21,7 @@ PUBLIC = {
     "HDRAC_CONFIG": "config_t",
     "HDRAC_TIMING": "controller_timing_t",
     "HDRAC_PLANT_STATUS": "plant_status_t",
+    "HDRAC_TRAJECTORY": "trajectory_t",
 }
 
 

@@ -1,4 +1,4 @@
-"""The hdrac command line: launch, target, metrics, plot, view, export, spy, replay, bench."""
+"""The hdrac command line: launch, target, path, metrics, plot, view, export, spy, replay, bench."""
 import argparse
 import json
 import os
@@ -11,6 +11,7 @@ USAGE = """usage: hdrac COMMAND [ARGS...]
 commands:
   launch SCENARIO.yaml [flags]   run plant, controller and a logger for one scenario (launch --help)
   target X Y Z [--orientation W X Y Z]   send the controller a new step target (HDRAC_TARGET)
+  path FILE.yaml                 send the controller a trajectory block (HDRAC_TRAJECTORY)
   metrics LOG                    the run's figures as one JSON object
   plot LOG... [-o DIR]           PNG figures of one log, or several overlaid
   view LOG [LOG2] [-o FILE.html] the arm in 3D: one self-contained page (a second log is a ghost arm)
@@ -88,6 +89,9 @@ def main(argv=None):
         if cmd == "target":
             from . import target
             return target.main(rest)
+        if cmd == "path":
+            from . import path
+            return path.main(rest)
         if cmd == "metrics":
             return cmd_metrics(rest)
         if cmd == "plot":

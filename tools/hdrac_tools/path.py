@@ -1,0 +1,57 @@
+"""tools/hdrac path: publish one HDRAC_TRAJECTORY, a desired motion at run time.
+
+FILE.yaml is a scenario (its trajectory: block is sent) or a trajectory block itself (kind: line, circle
+or waypoints; scenarios/README.md). The controller replaces its current motion or step target with it from
+its next tick, starting from its current set-point (a block's from and origin_utime are the
+controller's); a block it refuses is counted in HDRAC_STATUS.rejected_out_of_range and the old motion stays.
+"""
+import argparse
+import json
+import time
+
+import yaml
+
+from . import channels
+from .launch import DEFAULT_LCM_URL, open_lcm
+from .paths import ToolError, import_types
+
+MAX_TEXT = 4000  # bytes: the controller's bound (state_gate.hpp, kMaxTrajectoryText)
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="hdrac path", description=__doc__.split("\n\n")[0],
+                                epilog="Example: hdrac path scenarios/path-through-hole.yaml")
+    p.add_argument("file", metavar="FILE.yaml", help="a scenario with a trajectory: block, or the block itself")
+    p.add_argument("--lcm-url", default=DEFAULT_LCM_URL, metavar="URL")
+    p.add_argument("--channel-prefix", default="", metavar="P")
+    return p
+
+
+def block_of(path):
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as e:
+        raise ToolError(f"{path}: cannot read it as YAML ({e})")
+    if isinstance(data, dict) and isinstance(data.get("trajectory"), dict):
+        data = data["trajectory"]
+    if not isinstance(data, dict) or "kind" not in data:
+        raise ToolError(f"{path}: neither a trajectory block (kind: ...) nor a scenario with one")
+    data = {k: v for k, v in data.items() if k not in ("from", "origin_utime")}  # the controller's
+    return data
+
+
+def main(argv):
+    a = parser().parse_args(argv)
+    block = block_of(a.file)
+    text = json.dumps(block, separators=(", ", ": "))
+    if len(text.encode()) > MAX_TEXT:
+        raise ToolError(f"{a.file}: the block is {len(text.encode())} bytes as JSON, more than {MAX_TEXT}")
+    msg = import_types().trajectory_t()
+    msg.utime = int(time.time() * 1e6)
+    msg.text = text
+    lc = open_lcm(a.lcm_url)
+    channel = a.channel_prefix + channels.TRAJECTORY
+    lc.publish(channel, msg.encode())
+    print(f"hdrac path: sent {channel} {text}")
+    return 0
