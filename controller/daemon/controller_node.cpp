@@ -45,6 +45,12 @@ bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
     why = "HDRAC_TRAJECTORY: trajectory.kind must be line, circle or waypoints";
     return false;
   }
+  bool far = tr.to.norm() > kMaxTrajectoryDistance || tr.center.norm() + tr.radius > kMaxTrajectoryDistance;
+  for (int k = 0; k < tr.num_points; ++k) far = far || tr.points[k].norm() > kMaxTrajectoryDistance;
+  if (far) {
+    why = "HDRAC_TRAJECTORY: the motion leaves the 100 m around the base";
+    return false;
+  }
   if (have_state_) {  // from the current set-point, now (else both are captured from the first state)
     tr.has_from = true;
     tr.from = core6_ ? core6_->in.target_position : core7_->in.target_position;

@@ -20,6 +20,9 @@
 
 namespace hdrac::controller {
 
+// A trajectory received at run time must stay this close to the base, m (as a target: state_gate.hpp).
+constexpr double kMaxTrajectoryDistance = 100.0;
+
 class ControllerNode {
  public:
   // Loads the robot model named by the scenario and builds the core. Throws ConfigError, ModelError or

@@ -1,5 +1,5 @@
 """A run-time target: a real-time run of example 4 (target: the singular point (0, 0.1501, 0.8)); after 1.5 s
-`tools/hdrac target` sends (0, 0.25, 0.8) and then a target 500 m away (the tool itself refuses a non-unit
+`tools/hdrac target --step` sends (0, 0.25, 0.8) and then a target 500 m away (the tool itself refuses a non-unit
 quaternion). The log must hold both targets, the status must switch to the valid one within a few periods of
 its arrival, count the far one as rejected and never use it, the wrist centre must end within 1 mm of the
 valid one, and the log must replay bit for bit."""
@@ -35,7 +35,8 @@ new = (0.0, 0.25, 0.8)
 
 
 def target(*args):
-    return subprocess.run([HDRAC, "target", *args, "--lcm-url", URL], capture_output=True, text=True, timeout=30)
+    return subprocess.run([HDRAC, "target", "--step", *args, "--lcm-url", URL], capture_output=True, text=True,
+                          timeout=30)
 
 
 r = target(*map(str, new))

@@ -10,7 +10,8 @@ USAGE = """usage: hdrac COMMAND [ARGS...]
 
 commands:
   launch SCENARIO.yaml [flags]   run plant, controller and a logger for one scenario (launch --help)
-  target X Y Z [--orientation W X Y Z]   send the controller a new step target (HDRAC_TARGET)
+  target X Y Z [--step [--orientation W X Y Z]]   a jerk-limited move to a new goal (HDRAC_TRAJECTORY),
+                                 or with --step the paper's step target (HDRAC_TARGET)
   path FILE.yaml                 send the controller a trajectory block (HDRAC_TRAJECTORY)
   metrics LOG                    the run's figures as one JSON object
   plot LOG... [-o DIR]           PNG figures of one log, or several overlaid

@@ -1,8 +1,13 @@
-"""tools/hdrac target: publish one HDRAC_TARGET, the run-time step target of the controller.
+"""tools/hdrac target: a new goal for the controlled point at run time, a jerk-limited move by default.
 
-The controller validates it (finite, within 100 m of the base, unit quaternion to 1e-6) and uses it from
-its next tick on; a rejected target is counted in HDRAC_STATUS.rejected and the old target stays.
+Without --step it sends HDRAC_TRAJECTORY, a waypoints block of that one point: the controller moves its
+set-point there from where it is, timed by Ruckig within the default Cartesian limits (3 m/s, 9 m/s^2,
+4500 m/s^3 per axis), the orientation held. With --step it sends HDRAC_TARGET, the paper's step target
+(with --orientation, the pose task's orientation too). The controller validates either (finite, within 100 m
+of the base, unit quaternion to 1e-6) and uses it from its next tick on; a rejected one is counted in
+HDRAC_STATUS.rejected and the old motion stays.
 """
+import json
 import argparse
 import math
 import time
@@ -19,8 +24,11 @@ def parser():
     for axis in "xyz":
         p.add_argument(axis, type=float, metavar=axis.upper(),
                        help=f"{axis} of the controlled point's target, base frame, m (the wrist centre in the position task)")
+    p.add_argument("--step", action="store_true",
+                   help="a step target (HDRAC_TARGET), the paper's, instead of a jerk-limited move")
     p.add_argument("--orientation", nargs=4, type=float, metavar=("W", "X", "Y", "Z"),
-                   help="target tool orientation, a unit quaternion (pose task); without it the orientation is free")
+                   help="with --step: target tool orientation, a unit quaternion (pose task); without it the "
+                        "orientation is free")
     p.add_argument("--normalize", action="store_true", help="scale --orientation to unit norm before sending")
     p.add_argument("--repeat", type=int, default=1, metavar="N",
                    help="send it N times, 10 ms apart (LCM is lossy; the controller takes each, same target)")
@@ -53,11 +61,32 @@ def message(a, types):
     return t
 
 
+def move(a, types):
+    if a.orientation is not None:
+        raise ToolError("--orientation needs --step (a jerk-limited move holds the current orientation)")
+    if not all(math.isfinite(x) for x in (a.x, a.y, a.z)):
+        raise ToolError(f"position {[a.x, a.y, a.z]}: not finite")
+    t = types.trajectory_t()
+    t.utime = int(time.time() * 1e6)
+    t.text = json.dumps({"kind": "waypoints", "points": [[a.x, a.y, a.z]]})
+    return t
+
+
 def main(argv):
     a = parser().parse_args(argv)
     if a.repeat < 1:
         raise ToolError("--repeat must be at least 1")
     types = import_types()
+    if not a.step:
+        msg = move(a, types)
+        lc = open_lcm(a.lcm_url)
+        channel = a.channel_prefix + channels.TRAJECTORY
+        for i in range(a.repeat):
+            if i:
+                time.sleep(0.01)
+            lc.publish(channel, msg.encode())
+        print(f"hdrac target: sent {channel} {msg.text}" + (f" x{a.repeat}" if a.repeat > 1 else ""))
+        return 0
     msg = message(a, types)
     lc = open_lcm(a.lcm_url)
     channel = a.channel_prefix + channels.TARGET
