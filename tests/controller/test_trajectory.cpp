@@ -368,6 +368,8 @@ START_TEST(t_node_runtime_trajectory) {
   ck_assert(!node.set_trajectory("{kind: waypoints, points: [[0.3, 0.1]]}", why));
   ck_assert_msg(why.find("trajectory.points") != std::string::npos, "%s", why.c_str());
   ck_assert(!node.set_trajectory("{kind: none}", why));
+  ck_assert(!node.set_trajectory("{kind: waypoints, points: [[500, 0, 0]]}", why));
+  ck_assert_msg(why.find("100 m") != std::string::npos, "%s", why.c_str());
   ck_assert(!node.take_config_changed());
   ck_assert(node.set_trajectory("{\"kind\": \"waypoints\", \"points\": [[0.3, 0.1, 0.5]], \"max_velocity\": 1.0}", why));
   ck_assert(node.take_config_changed());
