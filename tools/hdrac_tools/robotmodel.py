@@ -35,6 +35,8 @@ def _load_library():
     lib = ctypes.CDLL(path)
     lib.hdrac_model_load.restype = ctypes.c_void_p
     lib.hdrac_model_load.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_int]
+    lib.hdrac_model_load_tool.restype = ctypes.c_void_p
+    lib.hdrac_model_load_tool.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_int]
     lib.hdrac_model_free.argtypes = [ctypes.c_void_p]
     lib.hdrac_model_free.restype = None
     lib.hdrac_model_dof.argtypes = [ctypes.c_void_p]
@@ -42,6 +44,7 @@ def _load_library():
         getattr(lib, name).argtypes = [ctypes.c_void_p] + [_dbl_p] * n
     lib.hdrac_model_fk.argtypes = [ctypes.c_void_p, _dbl_p, _dbl_p, _dbl_p, _dbl_p]
     lib.hdrac_model_frame.argtypes = [ctypes.c_void_p, _dbl_p, ctypes.c_int, _dbl_p, _dbl_p]
+    lib.hdrac_model_jacobian.argtypes = [ctypes.c_void_p, _dbl_p, _dbl_p]
     _lib = lib
     return lib
 
@@ -94,12 +97,17 @@ class RobotModel:
         self._pos = np.zeros(3)
         self._rot = np.zeros(9)
         self._wrist = np.zeros(3)
+        self._jac = np.zeros(6 * n)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path, tool_link=None):
+        """The chain from the URDF's root link to tool_link (None: the link named "tool")."""
         lib = _load_library()
         err = ctypes.create_string_buffer(1024)
-        h = lib.hdrac_model_load(os.fsencode(path), err, len(err))
+        if tool_link is None:
+            h = lib.hdrac_model_load(os.fsencode(path), err, len(err))
+        else:
+            h = lib.hdrac_model_load_tool(os.fsencode(path), tool_link.encode(), err, len(err))
         if not h:
             raise ToolError(err.value.decode(errors="replace") or f"{path}: cannot load the robot model")
         return cls(h, path)
@@ -133,6 +141,20 @@ class RobotModel:
         self._check(lib.hdrac_model_fk(self._h, qp, pp, rp, _ptr(self._wrist)), "fk")
         pos[n], rot[n] = self._pos, self._rot.reshape(3, 3)
         return pos, rot, self._wrist.copy()
+
+    def pose(self, q):
+        """The tool frame: position (3,) and rotation matrix (3, 3), base frame."""
+        lib = _load_library()
+        self._set_q(q)
+        self._check(lib.hdrac_model_fk(self._h, _ptr(self._q), _ptr(self._pos), _ptr(self._rot), None), "fk")
+        return self._pos.copy(), self._rot.reshape(3, 3).copy()
+
+    def jacobian(self, q):
+        """The tool's geometric Jacobian (6, num_joints), rows [v; w], base frame."""
+        lib = _load_library()
+        self._set_q(q)
+        self._check(lib.hdrac_model_jacobian(self._h, _ptr(self._q), _ptr(self._jac)), "jacobian")
+        return self._jac.reshape(6, self.num_joints).copy()
 
     def frames(self, q):
         """(num_joints + 1, 7): [x, y, z, qw, qx, qy, qz] of joint frames 1..n and the tool, base frame."""
