@@ -4,6 +4,8 @@
 # second run installs nothing and rebuilds nothing. Prints the time each step took.
 # `bootstrap.sh --test-venv` makes only the test venv (.venv-test, tests/requirements.txt: Pinocchio for the
 # model comparison, ~480 MB), which scripts/test.sh needs and make demo does not.
+# `bootstrap.sh --sweep-venv` makes only the sweep venv (.venv-sweep, tools/requirements-sweep.txt: the files
+# of example-robot-data, a 131 MB wheel, without its dependencies), which make sweep needs and nothing else.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -59,6 +61,10 @@ venv() {
 }
 if [[ ${1:-} == --test-venv ]]; then
   venv .venv-test tests/requirements.txt
+  exit 0
+fi
+if [[ ${1:-} == --sweep-venv ]]; then
+  venv .venv-sweep /dev/null tools/requirements-sweep.txt
   exit 0
 fi
 venv .venv tools/requirements.txt tools/requirements-nodeps.txt
