@@ -1,5 +1,5 @@
 # The two commands of the README. Everything else is reachable through tools/hdrac.
-.PHONY: all build demo test bench soak results clean
+.PHONY: all build demo test bench soak results sweep clean
 
 all: build
 
@@ -19,6 +19,14 @@ soak: build
 
 bench: build
 	@tools/hdrac bench -o out/bench.json
+
+# The any-arm sweep (docs/sweep.md): example-robot-data's arms and robot/*.urdf, through the daemons in
+# lockstep, two runs at a time, inside a private network namespace. SWEEP_ARGS is passed on, e.g.
+# make sweep SWEEP_ARGS="--arms ur10,z1 --starts 5".
+SWEEP_ARGS ?= --starts 3
+sweep: build
+	@scripts/bootstrap.sh --sweep-venv
+	@tests/netns-run tools/hdrac sweep $(SWEEP_ARGS)
 
 results: build
 	@scripts/results.sh

@@ -1,4 +1,4 @@
-"""The hdrac command line: launch, target, path, metrics, plot, view, export, spy, replay, bench."""
+"""The hdrac command line: launch, target, path, metrics, plot, view, export, spy, replay, bench, sweep."""
 import argparse
 import json
 import os
@@ -21,6 +21,7 @@ commands:
   spy [lcm-spy args]             lcm-spy with the hdrac types on its classpath
   replay LOG [args]              build/bin/hdrac-replay: recompute every logged command, compare bit for bit
   bench [-o FILE] [args]         build/bin/hdrac-bench: the benchmarks, one JSON document
+  sweep [--arms A,B] [--starts N] [--seed S]   the any-arm sweep with its oracle; a table per arm (sweep --help)
 
 The build tree is <repo>/build, or $HDRAC_BUILD_DIR."""
 
@@ -106,6 +107,9 @@ def main(argv=None):
         if cmd == "spy":
             from . import spy
             return spy.main(rest)
+        if cmd == "sweep":
+            from . import sweep
+            return sweep.main(rest)
         if cmd == "replay":
             return exec_build_program("hdrac-replay", rest, "the replay tool")
         if cmd == "bench":
