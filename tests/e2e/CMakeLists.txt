@@ -37,3 +37,5 @@ hdrac_e2e(panda_unreachable test_any_arm.py panda-unreachable 7 unreachable --re
 hdrac_e2e(panda_selfmotion test_any_arm.py panda-selfmotion 7 selfmotion)
 # real-time runs and wall-clock measurements: not beside other tests on 2 cores
 set_tests_properties(e2e.realtime_1khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)
+# a small fixed-seed sweep: the verdicts and the oracle with numbers, on the arms robot/ ships
+hdrac_e2e(sweep test_sweep.py)
