@@ -355,6 +355,13 @@ def arm_markdown(arm_name, info, runs):
                              f"{(w.get('final_orientation_error_rad') or math.nan):.2g} rad, converged at "
                              f"{w.get('converged_at_s')} s (start {w['start']})")
                 lines.append(f"| {tg} | {sc} | {ac} | {fmt_rate(rs)} | {sum(r['fault'] for r in rs)} | {worst} |")
+    rest = [r for r in runs if r["target"] == "beyond" and r["verdict"]]
+    if rest:
+        gaps = ", ".join(f"{r['gap_position_m'] * 1e3:.3g}" for r in rest)
+        glob_ = sum(r["gap_position_m"] < 1e-3 for r in rest)
+        lines += ["", f"Beyond reach, at rest at a stationary point: {len(rest)} runs, {glob_} of them at the "
+                  f"oracle's global minimum (within 1 mm); distance to the target beyond the global minimum's, "
+                  f"mm: {gaps}."]
     fails = [r for r in runs if not r["verdict"]]
     if fails:
         lines += ["", "Failures (reproduce: `tools/hdrac sweep --arms ARM --seed SEED --first-start START "
@@ -365,12 +372,52 @@ def arm_markdown(arm_name, info, runs):
     return "\n".join(lines) + "\n"
 
 
+def overview_markdown(infos, results):
+    """One table: a row per (target, scheme, actuators), a column per arm, the pass rate in each cell."""
+    arms = list(infos)
+    head = ["| target | scheme | actuators | " + " | ".join(arms) + " | all |",
+            "|---|---|---|" + "---|" * (len(arms) + 1)]
+    rows = []
+    for tg in TARGETS:
+        for sc in sorted({r["scheme"] for r in results}, key=lambda x: (x != "hdrac", x)):
+            for ac in ACTUATORS:
+                sel = [r for r in results if r["target"] == tg and r["scheme"] == sc and r["actuators"] == ac]
+                if not sel:
+                    continue
+                cells = [fmt_rate([r for r in sel if r["arm"] == n]) for n in arms]
+                rows.append(f"| {tg} | {sc} | {ac} | " + " | ".join(cells) + f" | {fmt_rate(sel)} |")
+    nofault = lambda rs: f"{sum(not r['fault'] for r in rs)}/{len(rs)}"  # noqa: E731
+    rows.append("| runs without a fault | | | " + " | ".join(nofault([r for r in results if r["arm"] == n]) for n in arms)
+                + f" | {nofault(results)} |")
+    return "\n".join(head + rows) + "\n"
+
+
+def report(out_dir):
+    """summary.md rebuilt from the per-arm JSON files a sweep wrote in out_dir."""
+    summary = json.load(open(os.path.join(out_dir, "summary.json")))
+    infos, results = {}, []
+    for name in summary["arms"]:
+        doc = json.load(open(os.path.join(out_dir, f"{name}.json")))
+        infos[name] = doc
+        results += doc["runs"]
+    md = [f"# Sweep, seed {summary['seed']}: {summary['runs']} runs in {summary['elapsed_s']:.0f} s, "
+          f"{summary['passed']} passed", "", overview_markdown(infos, results)]
+    md += [arm_markdown(n, infos[n], [r for r in results if r["arm"] == n]) for n in infos]
+    if summary["refused"]:
+        md += ["## Not loaded", ""] + [f"- {r['arm']} ({rel(r['urdf'])}): {r['reason']}" for r in summary["refused"]]
+    with open(os.path.join(out_dir, "summary.md"), "w") as f:
+        f.write("\n".join(md) + "\n")
+    print(os.path.join(out_dir, "summary.md"))
+    return 0
+
+
 def parser():
     p = argparse.ArgumentParser(prog="hdrac sweep", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arms", help="comma-separated arm names (default: all; --list shows them)")
     p.add_argument("--urdf", action="append", default=[], metavar="PATH[@TOOL]",
                    help="one more arm: a URDF and its tool link (default tool); named by the file's stem")
+    p.add_argument("--report", metavar="DIR", help="rebuild DIR/summary.md from the tables a sweep wrote there")
     p.add_argument("--list", action="store_true", help="list the arms, loaded or with the loader's reason")
     p.add_argument("--starts", type=int, default=3, help="starts per arm (default 3)")
     p.add_argument("--first-start", type=int, default=0, help="index of the first start (default 0)")
@@ -407,6 +454,8 @@ def main(argv):
         x in allowed for x in s.split(",") if x) else (_ for _ in ()).throw(ToolError(f"--{what}: one of {allowed}"))
     targets, schemes = split(a.targets, TARGETS, "targets"), split(a.schemes, SCHEMES + ("rac", "drrac"), "schemes")
     actuators = split(a.actuators, ACTUATORS, "actuators")
+    if a.report:
+        return report(a.report)
     if not 1 <= a.jobs <= 2:
         raise ToolError("--jobs: 1 or 2 (two cores)")
     arms, refused = load_arms(arm_list(a.arms.split(",") if a.arms else None, a.urdf))
@@ -483,7 +532,7 @@ def main(argv):
                               "singular_condition": SINGULAR_CONDITION, "duration_s": DURATION_S},
                "arms": {}}
     md_all = [f"# Sweep, seed {a.seed}: {len(results)} runs in {elapsed:.0f} s, "
-              f"{summary['passed']} passed", ""]
+              f"{summary['passed']} passed", "", overview_markdown(infos, results)]
     for name, info in infos.items():
         runs = [r for r in results if r["arm"] == name]
         orcs = {str(k[1]): v for k, v in oracles.items() if k[0] == name}
