@@ -330,6 +330,26 @@ def judge(arm, res, target, orc):
     return res
 
 
+def limit_violation(arm, q):
+    """How far q lies outside the URDF's position limits, rad (0 within them)."""
+    q = np.asarray(q, dtype=float)
+    v = np.maximum(arm.lower - q, q - arm.upper)
+    return float(max(0.0, np.max(np.where(arm.unlimited, 0.0, v))))
+
+
+def urdf_of(info):
+    r = info["urdf_rel"]
+    if r.startswith("example-robot-data:"):
+        return os.path.join(example_robot_data_dir() or "", r.split(":", 1)[1])
+    return r if os.path.isabs(r) else os.path.join(REPO_ROOT, r)
+
+
+def annotate(arm, runs):
+    for r in runs:
+        if r.get("final_joints") is not None:
+            r["final_limit_violation_rad"] = limit_violation(arm, r["final_joints"])
+
+
 def fmt_rate(rs):
     return f"{sum(r['verdict'] for r in rs)}/{len(rs)}" if rs else "-"
 
@@ -357,11 +377,18 @@ def arm_markdown(arm_name, info, runs):
                 lines.append(f"| {tg} | {sc} | {ac} | {fmt_rate(rs)} | {sum(r['fault'] for r in rs)} | {worst} |")
     rest = [r for r in runs if r["target"] == "beyond" and r["verdict"]]
     if rest:
-        gaps = ", ".join(f"{r['gap_position_m'] * 1e3:.3g}" for r in rest)
-        glob_ = sum(r["gap_position_m"] < 1e-3 for r in rest)
-        lines += ["", f"Beyond reach, at rest at a stationary point: {len(rest)} runs, {glob_} of them at the "
-                  f"oracle's global minimum (within 1 mm); distance to the target beyond the global minimum's, "
-                  f"mm: {gaps}."]
+        gaps = ", ".join(f"{r['gap_V']:.2g} ({r['gap_position_m'] * 1e3:.3g} mm)" for r in rest)
+        glob_ = sum(abs(r["gap_V"]) < 1e-6 for r in rest)
+        below = sum(r["gap_V"] <= -1e-6 for r in rest)
+        lines += ["", f"Beyond reach, at rest at a stationary point: {len(rest)} runs; {glob_} at the oracle's "
+                  f"minimum (|V - V_min| < 1e-6), {below} below it; V - V_min (and the tool point's distance "
+                  f"to the target beyond the minimum's): {gaps}."]
+    out_lim = [r for r in runs if (r.get("final_limit_violation_rad") or 0) > 1e-3]
+    if out_lim:
+        w = max(out_lim, key=lambda r: r["final_limit_violation_rad"])
+        lines += ["", f"{len(out_lim)} runs end outside the URDF's position limits (worst "
+                  f"{w['final_limit_violation_rad']:.3g} rad: start {w['start']} {w['target']} {w['scheme']} "
+                  f"{w['actuators']}); the oracle keeps to the limits, so their V can be below its minimum."]
     fails = [r for r in runs if not r["verdict"]]
     if fails:
         lines += ["", "Failures (reproduce: `tools/hdrac sweep --arms ARM --seed SEED --first-start START "
@@ -399,6 +426,9 @@ def report(out_dir):
     for name in summary["arms"]:
         doc = json.load(open(os.path.join(out_dir, f"{name}.json")))
         infos[name] = doc
+        arms, _ = load_arms([(name, urdf_of(doc), doc["tool"])])
+        if arms:
+            annotate(arms[0], doc["runs"])
         results += doc["runs"]
     md = [f"# Sweep, seed {summary['seed']}: {summary['runs']} runs in {summary['elapsed_s']:.0f} s, "
           f"{summary['passed']} passed", "", overview_markdown(infos, results)]
@@ -535,6 +565,7 @@ def main(argv):
               f"{summary['passed']} passed", "", overview_markdown(infos, results)]
     for name, info in infos.items():
         runs = [r for r in results if r["arm"] == name]
+        annotate(by_arm[name], runs)
         orcs = {str(k[1]): v for k, v in oracles.items() if k[0] == name}
         doc = dict(info, runs=runs, oracles=orcs, passed=sum(r["verdict"] for r in runs), total=len(runs))
         summary["arms"][name] = {"passed": doc["passed"], "total": doc["total"]}
