@@ -58,7 +58,7 @@ EXAMPLE_ROBOT_DATA_ARMS = (
     ("so100", "so_arm_description/urdf/so100.urdf", "gripper"),
     ("ur3_empty", "ur_description/urdf/ur3.urdf", "tool0"),
 )
-SCHEMES = ("hdrac", "darac")
+SCHEMES = ("hdrac", "darac")     # the default; any of launch.SCHEMES may be asked for
 ACTUATORS = ("ideal", "real")
 TARGETS = ("reachable", "beyond", "singular")
 
@@ -479,11 +479,12 @@ def rel(path):
 
 
 def main(argv):
+    from . import launch
     a = parser().parse_args(argv)
     split = lambda s, allowed, what: [x for x in s.split(",") if x] if all(  # noqa: E731
         x in allowed for x in s.split(",") if x) else (_ for _ in ()).throw(ToolError(f"--{what}: one of {allowed}"))
-    targets, schemes = split(a.targets, TARGETS, "targets"), split(a.schemes, SCHEMES + ("rac", "drrac"), "schemes")
-    actuators = split(a.actuators, ACTUATORS, "actuators")
+    targets, schemes = split(a.targets, TARGETS, "targets"), split(a.schemes, launch.SCHEMES, "schemes")
+    actuators = split(a.actuators, tuple(launch.ACTUATORS), "actuators")
     if a.report:
         return report(a.report)
     if not 1 <= a.jobs <= 2:
