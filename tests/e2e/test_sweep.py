@@ -15,7 +15,7 @@ What it asserts, with numbers:
   that is a local minimum (its tool point over 10 mm farther from the target than the oracle's global
   minimum), no command clipped; DARAC with real actuators is not at rest beyond reach on either arm, and
   those runs fail with that reason; a run that faulted fails with a fault reason;
-- the logs of the runs that did not fault replay bit for bit.
+- the logs of the runs that did not fault replay bit for bit, as the sweep reports.
 Usage: test_sweep.py"""
 import json
 import os
@@ -121,6 +121,7 @@ for arm_name in ("robot-ur5", "robot-panda"):
             rc, text = r.returncode, r.stdout + r.stderr
             rep = json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
             check(rc == 0 and rep.get("bit_identical"), f"{tag}: the log replays bit for bit ({text.strip()[:160]})")
+            check(run["replay_bit_identical"] is True, f"{tag}: the sweep reports the replay bit-identical too")
         if run["scheme"] == "hdrac" and run["actuators"] == "ideal" and run["target"] == "reachable":
             check(run["verdict"], f"{tag}: hdrac converges below 1e-6 m and 1e-6 rad within 3 s "
                   f"(at {run['converged_at_s']} s; {run['reasons']})")

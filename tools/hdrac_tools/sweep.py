@@ -27,6 +27,8 @@ Verdict per run (all must hold):
   at rest     beyond reach: joint-speed RMS over the last second < 0.01 rad/s, and a stationary point;
   no fault    the launch exits 0, no controller fault bit in any status, every state answered;
   no clip     real actuators: 0 commands clipped by the plant.
+Each log is also replayed (hdrac-replay) and whether every command was recomputed bit for bit is reported
+beside the verdict.
 """
 import argparse
 import concurrent.futures
@@ -42,7 +44,7 @@ import zlib
 
 import numpy as np
 
-from .paths import REPO_ROOT, ToolError
+from .paths import REPO_ROOT, ToolError, build_program
 
 SWEEP_VENV = os.path.join(REPO_ROOT, ".venv-sweep")
 # example-robot-data 6.0.0's 6- and 7-joint arms: name, URDF under robots/, tool link.
@@ -296,6 +298,14 @@ def run_one(job, slot, url_base_port, hdrac):
     res["commands_clipped"] = m.get("commands_clipped")
     res["final_joints"] = m.get("final_joints_rad")
     res["converged_at_s"] = convergence_time(log) if log.has("status") else None
+    rep = subprocess.run([build_program("hdrac-replay"), job["log"], "--channel-prefix", prefix, "--json"],
+                         capture_output=True, text=True, timeout=600)
+    try:
+        rj = json.loads(rep.stdout)
+    except ValueError:
+        rj = {}
+    res["replay_bit_identical"] = bool(rep.returncode == 0 and rj.get("bit_identical"))
+    res["replay_compared"] = rj.get("compared")
     return res, m
 
 
@@ -413,6 +423,10 @@ def overview_markdown(infos, results):
                     continue
                 cells = [fmt_rate([r for r in sel if r["arm"] == n]) for n in arms]
                 rows.append(f"| {tg} | {sc} | {ac} | " + " | ".join(cells) + f" | {fmt_rate(sel)} |")
+    replayed = lambda rs: f"{sum(bool(r.get('replay_bit_identical')) for r in rs)}/{len(rs)}"  # noqa: E731
+    if any("replay_bit_identical" in r for r in results):
+        rows.append("| logs replayed bit for bit | | | " + " | ".join(replayed([r for r in results if r["arm"] == n])
+                                                               for n in arms) + f" | {replayed(results)} |")
     nofault = lambda rs: f"{sum(not r['fault'] for r in rs)}/{len(rs)}"  # noqa: E731
     rows.append("| runs without a fault | | | " + " | ".join(nofault([r for r in results if r["arm"] == n]) for n in arms)
                 + f" | {nofault(results)} |")
