@@ -208,7 +208,7 @@ void StateGate::trajectory_applied(bool ok) {
 }
 
 Verdict StateGate::admit_config(const common::Received& rx, hdrac::config_t& out) {
-  if (out.decode(rx.data, 0, rx.size) != rx.size) return count(Verdict::Undecodable);
+  if (common::decode_config(rx, out) != common::DecodeResult::Ok) return count(Verdict::Undecodable);
   return Verdict::Use;
 }
 

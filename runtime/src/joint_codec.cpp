@@ -63,7 +63,53 @@ DecodeResult decode_checked(const Received& rx, int expected, T& out) {
   if (out.decode(rx.data, 0, rx.size) != rx.size) return DecodeResult::Undecodable;  // short, or trailing bytes
   return DecodeResult::Ok;
 }
+
+// `count` strings from `offset` on (an int32 length that counts the terminating NUL, then the bytes): true
+// when each length is at least 1 and within the packet; `end` is the offset after the last one.
+bool strings_fit(const Received& rx, int offset, int count, int& end) {
+  for (int i = 0; i < count; ++i) {
+    int32_t len = 0;
+    if (!peek_i32(rx, offset, len) || len < 1 || len > rx.size - offset - 4) return false;
+    offset += 4 + len;
+  }
+  end = offset;
+  return true;
+}
+
+// T's fingerprint, then `strings` strings from `offset` on; `end`: the offset after them.
+template <class T>
+bool fingerprint_and_strings(const Received& rx, int offset, int strings, int& end) {
+  int64_t hash = 0;
+  return peek_i64(rx, 0, hash) && hash == T::getHash() && strings_fit(rx, offset, strings, end);
+}
 }  // namespace
+
+DecodeResult decode_config(const Received& rx, hdrac::config_t& out) {
+  // fingerprint, utime, then source and text
+  int end = 0;
+  if (!fingerprint_and_strings<hdrac::config_t>(rx, 16, 2, end) || out.decode(rx.data, 0, rx.size) != rx.size)
+    return DecodeResult::Undecodable;
+  return DecodeResult::Ok;
+}
+
+DecodeResult decode_controller_status(const Received& rx, int expected, hdrac::controller_status_t& out) {
+  // fingerprint, utime, state_seq, the five names (scheme, variant, damping, task, limits), num_joints
+  int end = 0;
+  int32_t n = 0;
+  if (!fingerprint_and_strings<hdrac::controller_status_t>(rx, 24, 5, end) || !peek_i32(rx, end, n))
+    return DecodeResult::Undecodable;
+  if (n != expected) return DecodeResult::WrongNumJoints;
+  if (out.decode(rx.data, 0, rx.size) != rx.size) return DecodeResult::Undecodable;
+  return DecodeResult::Ok;
+}
+
+DecodeResult decode_plant_status(const Received& rx, hdrac::plant_status_t& out) {
+  // fingerprint, utime, seq, then mode
+  int end = 0;
+  if (!fingerprint_and_strings<hdrac::plant_status_t>(rx, 24, 1, end) || out.decode(rx.data, 0, rx.size) != rx.size)
+    return DecodeResult::Undecodable;
+  return DecodeResult::Ok;
+}
 
 DecodeResult decode_joint_state(const Received& rx, int expected, hdrac::joint_state_t& out) {
   return decode_checked(rx, expected, out);

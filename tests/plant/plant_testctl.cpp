@@ -156,7 +156,7 @@ struct Client {
         std::fwrite(rx.data, 1, n, record_status);
       }
       if (have_ps) ps_prev = ps;
-      if (ps.decode(rx.data, 0, rx.size) < 0) fail("undecodable HDRAC_PLANT_STATUS");
+      if (common::decode_plant_status(rx, ps) != common::DecodeResult::Ok) fail("undecodable HDRAC_PLANT_STATUS");
       have_ps = true;
     }
   }

@@ -466,6 +466,79 @@ START_TEST(codec_rejects_hostile_packets) {
 }
 END_TEST
 
+// A string length of 0 or below made lcm-gen's decode() throw std::length_error (it assigns length - 1
+// bytes first): the string-bearing messages are read through decoders that check every length.
+template <class T>
+static std::vector<uint8_t> encoded(const T& m) {
+  std::vector<uint8_t> b(size_t(m.getEncodedSize()));
+  ck_assert_int_eq(m.encode(b.data(), 0, int(b.size())), int(b.size()));
+  return b;
+}
+static void put_i32(std::vector<uint8_t>& b, size_t at, int32_t v) {
+  for (int i = 0; i < 4; ++i) b[at + size_t(i)] = uint8_t(uint32_t(v) >> (24 - 8 * i));
+}
+
+START_TEST(codec_checks_string_lengths) {
+  hdrac::config_t c;
+  c.utime = 9;
+  c.source = "controller";
+  c.text = "{\"name\": \"x\"}";
+  std::vector<uint8_t> b = encoded(c);
+  hdrac::config_t out;
+  Received rx{b.data(), int(b.size()), 0, 0};
+  ck_assert(decode_config(rx, out) == DecodeResult::Ok);
+  ck_assert(out.source == "controller" && out.text == c.text && out.utime == 9);
+  // source's length at byte 16 (fingerprint, utime): 0, -1, and one past the packet
+  for (int32_t bad : {0, -1, int32_t(b.size())}) {
+    std::vector<uint8_t> h = b;
+    put_i32(h, 16, bad);
+    Received hr{h.data(), int(h.size()), 0, 0};
+    ck_assert_msg(decode_config(hr, out) == DecodeResult::Undecodable, "source length %d", bad);
+  }
+  // text's length, after source's 4 + 11 bytes
+  std::vector<uint8_t> t = b;
+  put_i32(t, 16 + 4 + 11, 0);
+  Received txr{t.data(), int(t.size()), 0, 0};
+  ck_assert(decode_config(txr, out) == DecodeResult::Undecodable);
+  Received shortr{b.data(), 18, 0, 0};
+  ck_assert(decode_config(shortr, out) == DecodeResult::Undecodable);
+
+  hdrac::controller_status_t st;
+  prepare(st, 7);
+  st.scheme = "hdrac";
+  st.variant = "svd";
+  st.damping = "rho2";
+  st.task = "pose";
+  st.limits = "ignore";
+  st.state_seq = 41;
+  st.torque_command[6] = 2.5;
+  std::vector<uint8_t> sb = encoded(st);
+  hdrac::controller_status_t sout;
+  Received sr{sb.data(), int(sb.size()), 0, 0};
+  ck_assert(decode_controller_status(sr, 7, sout) == DecodeResult::Ok);
+  ck_assert(sout.state_seq == 41 && sout.task == "pose" && sout.torque_command[6] == 2.5);
+  ck_assert(decode_controller_status(sr, 6, sout) == DecodeResult::WrongNumJoints);
+  // num_joints after the five names: 24 + (4+6) + (4+4) + (4+5) + (4+5) + (4+7) = 71; 2^31 - 1 allocates nothing
+  std::vector<uint8_t> hs = sb;
+  put_i32(hs, 71, 0x7fffffff);
+  Received hsr{hs.data(), int(hs.size()), 0, 0};
+  ck_assert(decode_controller_status(hsr, 7, sout) == DecodeResult::WrongNumJoints);
+  put_i32(hs, 24, 0);  // scheme's length
+  ck_assert(decode_controller_status(hsr, 7, sout) == DecodeResult::Undecodable);
+  ck_assert(decode_config(sr, out) == DecodeResult::Undecodable);  // another type's fingerprint
+
+  hdrac::plant_status_t ps;
+  ps.mode = "lockstep";
+  ps.seq = 3;
+  std::vector<uint8_t> pb = encoded(ps);
+  hdrac::plant_status_t pout;
+  Received pr{pb.data(), int(pb.size()), 0, 0};
+  ck_assert(decode_plant_status(pr, pout) == DecodeResult::Ok && pout.mode == "lockstep" && pout.seq == 3);
+  put_i32(pb, 24, -5);
+  ck_assert(decode_plant_status(pr, pout) == DecodeResult::Undecodable);
+}
+END_TEST
+
 // The timed tests (shutdown, bus) run at the daemons' SCHED_FIFO priority when permitted: there a wait
 // longer than its bound means the machine stalled, which the stall record of tests/rt-evidence (a probe at
 // that priority) shows.
@@ -831,7 +904,7 @@ int main() {
                          rate_loop_sim_shift_and_serve_until});
   make("phase_lock", {phase_lock_keeps_one_state_per_tick});
   make("queue", {queue_bounds_and_counts});
-  make("codec", {codec_rejects_hostile_packets});
+  make("codec", {codec_rejects_hostile_packets, codec_checks_string_lengths});
   make("udpm", {udpm_short_fragments_and_garbage, udpm_url});
   make("shutdown", {sigterm_interrupts_the_loop});
   make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received, bus_counts_the_kernels_drops});

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hdrac/config/config_io.hpp"
+#include "hdrac/runtime/joint_codec.hpp"
 #include "replay.hpp"
 
 namespace {
@@ -29,7 +30,10 @@ int print_config(const char* prog, const std::string& log, const std::string& pr
   while (lcm_eventlog_event_t* ev = lcm_eventlog_read_next_event(f)) {
     std::unique_ptr<lcm_eventlog_event_t, void (*)(lcm_eventlog_event_t*)> e(ev, lcm_eventlog_free_event);
     if (channel != std::string(ev->channel, size_t(ev->channellen))) continue;
-    if (c.decode(ev->data, 0, ev->datalen) != ev->datalen || c.source != "controller") continue;
+    hdrac::common::Received rx;
+    rx.data = static_cast<const uint8_t*>(ev->data);
+    rx.size = ev->datalen;
+    if (hdrac::common::decode_config(rx, c) != hdrac::common::DecodeResult::Ok || c.source != "controller") continue;
     try {
       std::printf("%s\n", hdrac::to_json(hdrac::parse_scenario(c.text, log + ": HDRAC_CONFIG")).c_str());
       return 0;
