@@ -23,20 +23,15 @@
 namespace hdrac::replay {
 namespace {
 
-// The log mapped into memory and read in place: LCM's own reader (lcm_eventlog_read_next_event) allocates
-// and fills an event per message with an fread per field (and an fseeko), which cost more than the ticks.
-// The format is LCM's event log: per event, the sync word 0xEDA1DA01, the event number and timestamp
-// (int64), the channel and data lengths (int32), all big-endian, then the channel and the data. As LCM's
-// reader: bytes up to the next sync word are skipped; a length out of range or a truncated event ends the log.
-class LogFile {
+// The log mapped into memory (MappedLog) and read in place (LogView): LCM's own reader
+// (lcm_eventlog_read_next_event) allocates and fills an event per message with an fread per field (and an
+// fseeko), which cost more than the ticks. The format is LCM's event log: per event, the sync word
+// 0xEDA1DA01, the event number and timestamp (int64), the channel and data lengths (int32), all big-endian,
+// then the channel and the data. As LCM's reader: bytes up to the next sync word are skipped; a length out
+// of range or a truncated event ends the log.
+class MappedLog {
  public:
-  struct Event {
-    const char* channel;
-    int channellen;
-    const uint8_t* data;
-    int datalen;
-  };
-  explicit LogFile(const std::string& path) {
+  explicit MappedLog(const std::string& path) {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) throw std::runtime_error(path + ": cannot open the log");
     struct stat st;
@@ -57,11 +52,28 @@ class LogFile {
     }
     ::close(fd);
   }
-  ~LogFile() {
+  ~MappedLog() {
     if (base_) munmap(const_cast<uint8_t*>(base_), size_);
   }
-  LogFile(const LogFile&) = delete;
-  LogFile& operator=(const LogFile&) = delete;
+  MappedLog(const MappedLog&) = delete;
+  MappedLog& operator=(const MappedLog&) = delete;
+  const uint8_t* data() const { return base_; }
+  size_t size() const { return size_; }
+
+ private:
+  const uint8_t* base_ = nullptr;
+  size_t size_ = 0;
+};
+
+class LogView {
+ public:
+  struct Event {
+    const char* channel;
+    int channellen;
+    const uint8_t* data;
+    int datalen;
+  };
+  LogView(const uint8_t* data, size_t size) : base_(data), size_(size) {}
 
   bool next(Event& e) {
     constexpr size_t kHeader = 4 + 8 + 8 + 4 + 4;
@@ -94,16 +106,15 @@ class LogFile {
   static uint32_t be32(const uint8_t* p) {
     return uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | uint32_t(p[3]);
   }
-  const uint8_t* base_ = nullptr;
-  size_t size_ = 0, pos_ = 0;
+  const uint8_t* base_;
+  size_t size_, pos_ = 0;
 };
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 // The joint count of the log's robot: num_joints of its first HDRAC_COMMAND (6 in a log without one).
-int log_num_joints(const std::string& path, const std::string& ch_cmd) {
-  LogFile f(path);
-  LogFile::Event ev;
+int log_num_joints(LogView f, const std::string& ch_cmd) {
+  LogView::Event ev;
   while (f.next(ev)) {
     if (size_t(ev.channellen) != ch_cmd.size() || std::memcmp(ev.channel, ch_cmd.data(), ch_cmd.size()) != 0)
       continue;
@@ -119,7 +130,12 @@ int log_num_joints(const std::string& path, const std::string& ch_cmd) {
 }  // namespace
 
 Result replay_log(const std::string& path, const std::string& prefix) {
-  LogFile f(path);
+  const MappedLog log(path);
+  return replay_buffer(log.data(), log.size(), path, prefix);
+}
+
+Result replay_buffer(const uint8_t* data, size_t size, const std::string& path, const std::string& prefix) {
+  LogView f(data, size);
   const std::string ch_state = prefix + channels::kState, ch_cmd = prefix + channels::kCommand,
                     ch_config = prefix + channels::kConfig;
   Result r;
@@ -128,7 +144,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   constexpr int kKeep = 256;
   std::array<hdrac::joint_state_t, kKeep> states;
   std::array<bool, kKeep> have{};
-  const int n = log_num_joints(path, ch_cmd);
+  const int n = log_num_joints(f, ch_cmd);
   for (auto& s : states) common::prepare(s, n);
   hdrac::joint_state_t scratch;
   common::prepare(scratch, n);
@@ -184,8 +200,8 @@ Result replay_log(const std::string& path, const std::string& prefix) {
   std::array<Pending, kPending> pending;
   for (auto& q : pending) common::prepare(q.cmd, n);
   const int64_t t0 = common::mono_ns();
-  LogFile::Event e;
-  const LogFile::Event* ev = &e;
+  LogView::Event e;
+  const LogView::Event* ev = &e;
   while (f.next(e)) {
     ++r.events;
     const auto is = [&](const std::string& name) {
@@ -214,7 +230,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
           q.used = false;
         }
     } else if (is(ch_config)) {
-      if (config.decode(ev->data, 0, ev->datalen) != ev->datalen) {
+      if (common::decode_config(rx, config) != common::DecodeResult::Ok) {
         ++r.undecodable;
         continue;
       }

@@ -8,6 +8,7 @@
 // state is not in the log (a log that starts mid-run), are counted as skipped, not compared.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -44,5 +45,8 @@ struct Result {
 // Throws std::runtime_error with a one-line reason (unreadable log, no controller configuration,
 // a configuration that does not load).
 Result replay_log(const std::string& path, const std::string& channel_prefix = "");
+// The same for a log already in memory (`size` bytes at `data`); `name` stands for its path in errors and
+// resolves a relative robot path of its configuration.
+Result replay_buffer(const uint8_t* data, size_t size, const std::string& name, const std::string& channel_prefix = "");
 
 }  // namespace hdrac::replay
