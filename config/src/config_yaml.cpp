@@ -132,6 +132,13 @@ class Section {
   std::set<std::string> used_;
 };
 
+// Scales a quaternion to unit length unless it is unit already to rounding (|norm - 1| <= 1e-15, a few
+// ulp): normalizing a normalized quaternion again can change its last bits, and the JSON of a loaded
+// scenario must load back to the very same bits.
+void unit(Eigen::Vector4d& q) {
+  if (std::abs(q.norm() - 1) > 1e-15) q.normalize();
+}
+
 void read_shape(Section s, DampingShape& d) {
   s.number("rho_max", d.rho_max, 0, INFINITY, true);
   s.number("epsilon", d.epsilon, 0, INFINITY, true);
@@ -336,7 +343,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     i.number("singular_offset", ic.singular_offset, -1, 1);
     i.done();
     if (std::abs(ic.orientation.norm() - 1) > 1e-6) i.fail("initial.orientation", "must be a unit quaternion (w, x, y, z)");
-    ic.orientation.normalize();
+    unit(ic.orientation);
   }
   {
     Section t = top.section("target");
@@ -347,7 +354,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     t.boolean("use_orientation", tc.use_orientation);
     t.done();
     if (std::abs(tc.orientation.norm() - 1) > 1e-6) t.fail("target.orientation", "must be a unit quaternion (w, x, y, z)");
-    tc.orientation.normalize();
+    unit(tc.orientation);
   }
   {
     Section d = top.section("disturbance");

@@ -1,4 +1,5 @@
 // Scenario loading, --set overrides, one-line errors, and the JSON round trip the replay relies on.
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <string>
@@ -104,6 +105,20 @@ START_TEST(json_round_trip_is_exact) {
 }
 END_TEST
 
+// A quaternion that is not unit to rounding is normalized once, when it is read; its JSON then loads back
+// to the very same bits (normalizing a normalized quaternion again moved the last bits of this one).
+START_TEST(quaternion_round_trip_is_exact) {
+  const Scenario s = load_scenario(src_dir() + "/scenarios/panda-unreachable.yaml");
+  ck_assert(s.target.orientation[1] != -0.998724);  // scaled: the file's numbers are unit to 1e-6 only
+  ck_assert(std::abs(s.target.orientation.norm() - 1) < 1e-15);
+  const Scenario back = parse_scenario(to_json(s), "HDRAC_CONFIG");
+  ck_assert(std::memcmp(back.target.orientation.data(), s.target.orientation.data(), 4 * sizeof(double)) == 0);
+  ck_assert_str_eq(to_json(back).c_str(), to_json(s).c_str());
+  const Scenario exact = parse_scenario("target: {orientation: [1, 0, 0, 0]}", "x.yaml");
+  ck_assert(exact.target.orientation == Eigen::Vector4d(1, 0, 0, 0));
+}
+END_TEST
+
 // robot: as a mapping names the URDF and its tool link, and is written back as one; the string form stays a
 // string. Joint lists keep their length.
 START_TEST(robot_mapping_round_trip) {
@@ -142,6 +157,7 @@ int main() {
   t = tcase_create("json");
   tcase_add_test(t, json_round_trip_is_exact);
   tcase_add_test(t, robot_mapping_round_trip);
+  tcase_add_test(t, quaternion_round_trip_is_exact);
   suite_add_tcase(c, t);
   return hdrac_check_main();
 }
