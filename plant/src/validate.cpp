@@ -20,6 +20,13 @@ const char* to_string(Verdict v) {
   return "?";
 }
 
+namespace {
+// |a - b| <= tol, for any two int64 (the difference of a hostile utime and a genuine one may not fit).
+bool within(int64_t a, int64_t b, int64_t tol) {
+  return (a >= b ? uint64_t(a) - uint64_t(b) : uint64_t(b) - uint64_t(a)) <= uint64_t(tol);
+}
+}  // namespace
+
 template <int N>
 CommandValidatorN<N>::CommandValidatorN(const Vec& limits, bool enforce, bool reject_over_limit, int64_t window)
     : limits_(limits), enforce_(enforce), reject_(reject_over_limit), window_(window < kRing ? window : kRing - 1) {
@@ -50,12 +57,12 @@ Verdict CommandValidatorN<N>::check(const common::Received& rx, int64_t newest, 
       return Verdict::NonFinite;
     }
   }
-  if (msg_.state_seq > newest || msg_.state_seq < newest - window_) {
+  if (msg_.state_seq < 0 || msg_.state_seq > newest || msg_.state_seq < newest - window_) {
     ++c_.bad_seq;
     return Verdict::BadSeq;
   }
   const int slot = int(msg_.state_seq % kRing);
-  if (ring_seq_[slot] != msg_.state_seq || std::abs(msg_.utime - ring_utime_[slot]) > kUtimeTolerance) {
+  if (ring_seq_[slot] != msg_.state_seq || !within(msg_.utime, ring_utime_[slot], kUtimeTolerance)) {
     ++c_.bad_utime;
     return Verdict::BadUtime;
   }

@@ -476,6 +476,28 @@ START_TEST(validation_rules) {
 }
 END_TEST
 
+// Hostile numbers in the seq and utime rules: a negative state_seq within the window of a young run
+// (newest 3) answers no state (it indexed the ring before its start), and a utime of INT64_MIN is far from
+// its state's without the difference overflowing.
+START_TEST(validation_hostile_seq_and_utime) {
+  const Vec6 lim = model().effort_limits();
+  CommandValidator v(lim, true, false, 32);
+  for (int64_t k = 0; k <= 3; ++k) v.record_state(k, k * 3000);
+  Vec6 tau;
+  bool c;
+  for (int64_t seq : {-1, -5, -29}) ck_assert(check(v, encode(cmd(seq)), 3, -1, tau, c) == Verdict::BadSeq);
+  joint_torque_t m = cmd(2);
+  for (int64_t u : {INT64_MIN, INT64_MIN + 1, INT64_MAX}) {
+    m.utime = u;
+    ck_assert(check(v, encode(m), 3, -1, tau, c) == Verdict::BadUtime);
+  }
+  m.utime = 2 * 3000 - 1000000;  // 1 s early: the tolerance, still accepted
+  ck_assert(check(v, encode(m), 3, -1, tau, c) == Verdict::Apply);
+  ck_assert_int_eq(v.counters().bad_seq, 3);
+  ck_assert_int_eq(v.counters().bad_utime, 3);
+}
+END_TEST
+
 // The validator of an N-joint robot: a command of N torques applies (clipped at the URDF's efforts when
 // enforcing), one of any other count is a NumJoints rejection (6 torques to the Panda, 7 to a 6-joint arm).
 template <int N>
@@ -726,7 +748,12 @@ int main() {
   suite("step_time", physics_step_time);
   if (puma) {
     suite("initial", initial_state_from_scenarios);
-    suite("validate", validation_rules);
+    Suite* v = suite("validate", validation_rules);
+    suite_add_tcase(v, [] {
+      TCase* tc = tcase_create("hostile");
+      tcase_add_test(tc, validation_hostile_seq_and_utime);
+      return tc;
+    }());
     suite("unbounded_limit", unbounded_limit);
     suite("no_alloc", no_allocation_per_period);
   } else {

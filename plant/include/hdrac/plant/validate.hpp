@@ -2,7 +2,8 @@
 //   1. undecodable: wrong fingerprint, truncated, malformed;
 //   2. num_joints other than the robot's (read before decoding: a hostile count allocates nothing);
 //   3. a NaN or Inf torque;
-//   4. a state_seq that answers no recent state: newer than the newest state, or older than `window`;
+//   4. a state_seq that answers no recent state: negative, newer than the newest state, or older than
+//      `window`;
 //   5. a utime that is not the answered state's: a command echoes the utime of the state it answers
 //      (joint_torque_t.lcm); one more than kUtimeTolerance off is inconsistent (a stray or forged packet);
 //   6. an implausible torque, rejected in every mode as over-limit: beyond kImplausibleTorque N m, a value
