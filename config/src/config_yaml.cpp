@@ -8,6 +8,7 @@
 #include <functional>
 #include <set>
 #include <sstream>
+#include <utility>
 #include <climits>
 #include <cstdlib>
 #include <sys/stat.h>
@@ -137,6 +138,30 @@ class Section {
 // scenario must load back to the very same bits.
 void unit(Eigen::Vector4d& q) {
   if (std::abs(q.norm() - 1) > 1e-15) q.normalize();
+}
+
+// RFC 3629 UTF-8 (no overlong forms, no surrogates, nothing past U+10FFFF): the JSON of HDRAC_CONFIG and
+// --print-config must be, and YAML text is meant to be.
+bool valid_utf8(const std::string& s) {
+  const auto* p = reinterpret_cast<const unsigned char*>(s.data());
+  const size_t n = s.size();
+  for (size_t i = 0; i < n;) {
+    const unsigned c = p[i];
+    size_t len = 0;
+    unsigned lo = 0x80, hi = 0xBF;  // the allowed range of the second byte
+    if (c < 0x80) len = 1;
+    else if (c >= 0xC2 && c <= 0xDF) len = 2;
+    else if (c >= 0xE0 && c <= 0xEF) len = 3, lo = c == 0xE0 ? 0xA0 : 0x80, hi = c == 0xED ? 0x9F : 0xBF;
+    else if (c >= 0xF0 && c <= 0xF4) len = 4, lo = c == 0xF0 ? 0x90 : 0x80, hi = c == 0xF4 ? 0x8F : 0xBF;
+    else return false;
+    if (i + len > n) return false;
+    for (size_t k = 1; k < len; ++k) {
+      const unsigned b = p[i + k];
+      if (k == 1 ? (b < lo || b > hi) : (b < 0x80 || b > 0xBF)) return false;
+    }
+    i += len;
+  }
+  return true;
 }
 
 void read_shape(Section s, DampingShape& d) {
@@ -445,6 +470,9 @@ Scenario parse_scenario(const std::string& text, const std::string& src, const s
     s.name = base.substr(0, base.find('.'));
   }
   if (s.robot_path.empty() || !file_exists(s.robot_path)) s.robot_path = resolve_robot(s.robot, src);
+  for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"name", &s.name}, {"description", &s.description},
+                                   {"robot", &s.robot}, {"robot.tool_link", &s.tool_link}, {"robot_path", &s.robot_path}})
+    if (!valid_utf8(*value)) throw ConfigError(src + ": " + key + " is not valid UTF-8 text");
   return s;
 }
 

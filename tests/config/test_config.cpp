@@ -119,6 +119,24 @@ START_TEST(quaternion_round_trip_is_exact) {
 }
 END_TEST
 
+// Text that is not UTF-8 would make the JSON of HDRAC_CONFIG and --print-config invalid: a ConfigError
+// naming the key. Multi-byte UTF-8 is kept.
+START_TEST(text_must_be_utf8) {
+  for (const char* bad : {"description: caf\xe9\n", "name: \xc0\xaf\n", "description: \xed\xa0\x80\n",
+                          "robot: robot/\xff.urdf\n"}) {
+    bool threw = false;
+    try {
+      parse_scenario(bad, "x.yaml");
+    } catch (const ConfigError& e) {
+      threw = std::strstr(e.what(), "is not valid UTF-8") != nullptr;
+    }
+    ck_assert_msg(threw, "%s", bad);
+  }
+  const Scenario s = parse_scenario("description: \"caf\xc3\xa9 \xe2\x86\x92 \xf0\x9f\xa4\x96\"\n", "x.yaml");
+  ck_assert(to_json(s).find("caf\xc3\xa9 \xe2\x86\x92 \xf0\x9f\xa4\x96") != std::string::npos);
+}
+END_TEST
+
 // robot: as a mapping names the URDF and its tool link, and is written back as one; the string form stays a
 // string. Joint lists keep their length.
 START_TEST(robot_mapping_round_trip) {
@@ -152,6 +170,7 @@ int main() {
   Suite* b = hdrac_suite_create("errors");
   t = tcase_create("errors");
   tcase_add_test(t, bad_configurations);
+  tcase_add_test(t, text_must_be_utf8);
   suite_add_tcase(b, t);
   Suite* c = hdrac_suite_create("json");
   t = tcase_create("json");
