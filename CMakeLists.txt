@@ -20,6 +20,18 @@ if(HDRAC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# The fuzzing build (scripts/fuzz.sh, a tree of its own: build-fuzz/): clang with libFuzzer's coverage
+# instrumentation, AddressSanitizer and UndefinedBehaviorSanitizer in every library; the harnesses of
+# tests/fuzz/ link libFuzzer's main. Only the harnesses (target hdrac_fuzz) and what they link are built there.
+option(HDRAC_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only)" OFF)
+if(HDRAC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HDRAC_FUZZ needs clang (CC=clang-14 CXX=clang++-14); scripts/fuzz.sh configures it")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
@@ -69,6 +81,10 @@ add_subdirectory(controller)
 add_subdirectory(plant)
 add_subdirectory(tools)
 add_subdirectory(bench)
+
+if(HDRAC_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(BUILD_TESTING)
   enable_testing()

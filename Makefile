@@ -1,5 +1,5 @@
 # The two commands of the README. Everything else is reachable through tools/hdrac.
-.PHONY: all build demo test bench soak results sweep clean
+.PHONY: all build demo test bench soak results sweep fuzz clean
 
 all: build
 
@@ -17,6 +17,13 @@ test: build
 soak: build
 	@scripts/soak.sh
 
+# Coverage-guided fuzzing (tests/fuzz/, clang-14 with libFuzzer, AddressSanitizer and UBSan, in build-fuzz/):
+# each harness's corpus and regression inputs once, then FUZZ_SECONDS of fuzzing each (default 300); prints
+# per harness the executions, the coverage (edges) and the findings. `make test` runs it for 20 s each.
+FUZZ_SECONDS ?= 300
+fuzz: build
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) scripts/fuzz.sh
+
 bench: build
 	@tools/hdrac bench -o out/bench.json
 
@@ -32,4 +39,4 @@ results: build
 	@scripts/results.sh
 
 clean:
-	rm -rf build out
+	rm -rf build build-fuzz out

@@ -7,7 +7,8 @@
 # Nothing runs twice. The real-time tests (label realtime) run under tests/rt-evidence, beside a record of
 # the machine's own stalls: a timing bound holds when the value is within the bound plus the time the
 # machine stalled in the bound's window (docs/testing.md). The bounds that held only so are listed at the
-# end with their figures; every other failure fails the suite.
+# end with their figures; every other failure fails the suite. Then the fuzz harnesses, 20 s each
+# (scripts/fuzz.sh).
 # Extra arguments go to both ctest runs (e.g. -R NAME).
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +21,10 @@ ctest --test-dir build --output-on-failure -j2 --timeout 600 -LE "soak|$serial" 
 parallel_rc=$?
 ctest --test-dir build --output-on-failure --timeout 1200 -L "$serial" -LE soak "$@"
 serial_rc=$?
+# The libFuzzer harnesses (tests/fuzz/): every corpus and regression input once, then 20 s of fuzzing each;
+# without clang-14 this step fails, it is never skipped.
+FUZZ_SECONDS=20 scripts/fuzz.sh
+fuzz_rc=$?
 python3 - "$report" <<'EOF'
 import json, sys
 records = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
@@ -34,4 +39,4 @@ for r in inner:
     print(f"[test] {r['test']} ran a part of itself again: {r['inner_rerun']}")
 EOF
 echo "[test] suite took $(( $(date +%s) - start )) s"
-[[ $parallel_rc -eq 0 && $serial_rc -eq 0 ]]
+[[ $parallel_rc -eq 0 && $serial_rc -eq 0 && $fuzz_rc -eq 0 ]]
