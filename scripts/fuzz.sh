@@ -67,9 +67,10 @@ for h in "${HARNESSES[@]}"; do
   "$bin" -max_total_time="$SECONDS_EACH" -print_final_stats=1 -timeout=10 -rss_limit_mb=2048 \
     -artifact_prefix="$art" "$work" "$corpus" >>"$log" 2>&1
   rc=$?
-  execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$')
-  rate=$(grep -o 'stat::average_exec_per_sec: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$')
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | tail -1 | grep -o '[0-9]*$')
+  rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | tail -1 | grep -o '[0-9]*$')
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$')
+  seed_cov=$(grep 'INITED' "$log" | tail -1 | grep -o 'cov: [0-9]*' | grep -o '[0-9]*$')  # the corpora loaded, before fuzzing
   ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$')
   if [[ -z $execs ]]; then  # a crash ends the run before the final stats
     execs=$(grep -oE '^#[0-9]+' "$log" | tail -1 | tr -d '#')
@@ -78,8 +79,8 @@ for h in "${HARNESSES[@]}"; do
   crashes=$(new_artifacts crash) leaks=$(new_artifacts leak) ooms=$(new_artifacts oom) timeouts=$(new_artifacts timeout)
   ((rc == 0)) || problems+=("fuzzing exited $rc")
   ((crashes + leaks + ooms + timeouts == 0)) || problems+=("findings")
-  say "$(printf '%-9s %d seeds, %d regression inputs; %s s: %s executions (%s/s), cov %s edges, ft %s, +%d inputs; crashes %d, leaks %d, out-of-memory %d, timeouts %d' \
-    "$h" "$seeds" "$regs" "$SECONDS_EACH" "${execs:-?}" "${rate:-?}" "${cov:-?}" "${ft:-?}" \
+  say "$(printf '%-9s %d seeds, %d regression inputs; %s s: %s executions (%s/s), cov %s edges (%s at the start), ft %s, +%d inputs; crashes %d, leaks %d, out-of-memory %d, timeouts %d' \
+    "$h" "$seeds" "$regs" "$SECONDS_EACH" "${execs:-?}" "${rate:-?}" "${cov:-?}" "${seed_cov:-?}" "${ft:-?}" \
     $(($(ls "$work" | wc -l) - before)) "$crashes" "$leaks" "$ooms" "$timeouts")"
   if ((${#problems[@]})); then
     say "$h: FAILED (${problems[*]}); the output: $log; the inputs: $(ls "$art" | head -5 | sed "s|^|$art|" | tr '\n' ' ')"
