@@ -57,12 +57,19 @@ struct Chain {
 
 [[noreturn]] void fail(const std::string& src, const std::string& what) { throw ModelError(src + ": " + what); }
 
-Vec3 parse_vec3(const std::string& src, const char* text, const std::string& where) {
+// The largest magnitude of a length, a mass or an inertia entry (m, kg, kg m^2): far beyond any arm, and
+// small enough that the inertias folded from them (m |d|^2) and the dynamics built on them stay finite;
+// finite but larger numbers (1e201 m) made the model's mass matrix infinite.
+constexpr double kMaxMagnitude = 1e6;
+
+Vec3 parse_vec3(const std::string& src, const char* text, const std::string& where, double bound = INFINITY) {
   Vec3 v = Vec3::Zero();
   if (!text) return v;
   std::istringstream in(text);
   for (int i = 0; i < 3; ++i)
     if (!(in >> v[i]) || !std::isfinite(v[i])) fail(src, where + " needs three finite numbers, got \"" + text + "\"");
+  if (v.cwiseAbs().maxCoeff() > bound)
+    fail(src, where + " is beyond " + std::to_string(int(bound)) + " in magnitude: \"" + text + "\"");
   std::string rest;
   if (in >> rest) fail(src, where + " has more than three numbers: \"" + std::string(text) + "\"");
   return v;
@@ -78,13 +85,13 @@ Pose parse_origin(const std::string& src, const tinyxml2::XMLElement* parent, co
   Pose p;
   const tinyxml2::XMLElement* o = parent->FirstChildElement("origin");
   if (!o) return p;
-  p.p = parse_vec3(src, o->Attribute("xyz"), where + " origin xyz");
+  p.p = parse_vec3(src, o->Attribute("xyz"), where + " origin xyz", kMaxMagnitude);
   p.R = rpy_to_matrix(parse_vec3(src, o->Attribute("rpy"), where + " origin rpy"));
   return p;
 }
 
 double number_attr(const std::string& src, const tinyxml2::XMLElement* e, const char* name,
-                   const std::string& where, bool required) {
+                   const std::string& where, bool required, double bound = INFINITY) {
   const char* t = e ? e->Attribute(name) : nullptr;
   if (!t) {
     if (required) fail(src, where + " lacks attribute " + name);
@@ -93,6 +100,7 @@ double number_attr(const std::string& src, const tinyxml2::XMLElement* e, const 
   char* end = nullptr;
   double v = std::strtod(t, &end);
   if (end == t || *end != '\0' || !std::isfinite(v)) fail(src, where + " " + name + " is not a finite number: \"" + t + "\"");
+  if (std::abs(v) > bound) fail(src, where + " " + name + " is beyond " + std::to_string(int(bound)) + " in magnitude: \"" + t + "\"");
   return v;
 }
 
@@ -165,13 +173,13 @@ Chain read_chain(const std::string& xml, const std::string& src, const std::stri
     if (auto* in = e->FirstChildElement("inertial")) {
       const std::string where = std::string("link ") + name + " inertial";
       Pose o = parse_origin(src, in, where);
-      l.mass = number_attr(src, in->FirstChildElement("mass"), "value", where + " mass", true);
+      l.mass = number_attr(src, in->FirstChildElement("mass"), "value", where + " mass", true, kMaxMagnitude);
       const auto* I = in->FirstChildElement("inertia");
       if (!I) fail(src, where + " has no <inertia>");
       Mat3 Ii;
-      Ii << number_attr(src, I, "ixx", where, true), number_attr(src, I, "ixy", where, true),
-          number_attr(src, I, "ixz", where, true), 0, number_attr(src, I, "iyy", where, true),
-          number_attr(src, I, "iyz", where, true), 0, 0, number_attr(src, I, "izz", where, true);
+      Ii << number_attr(src, I, "ixx", where, true, kMaxMagnitude), number_attr(src, I, "ixy", where, true, kMaxMagnitude),
+          number_attr(src, I, "ixz", where, true, kMaxMagnitude), 0, number_attr(src, I, "iyy", where, true, kMaxMagnitude),
+          number_attr(src, I, "iyz", where, true, kMaxMagnitude), 0, 0, number_attr(src, I, "izz", where, true, kMaxMagnitude);
       Ii(1, 0) = Ii(0, 1);
       Ii(2, 0) = Ii(0, 2);
       Ii(2, 1) = Ii(1, 2);

@@ -158,6 +158,17 @@ START_TEST(urdf_rules) {
   p = puma_with("effort=\"186.4\"", "effort=\"-1\"");
   expect_error(p, "must not be negative");
   unlink(p);
+  /* finite but huge lengths, masses, inertias: beyond 1e6 in magnitude (a centre of mass 1e201 m out made the
+     mass matrix infinite) */
+  p = puma_with("<origin xyz=\"0 0.2435 0\"", "<origin xyz=\"0 1e201 0\"");
+  expect_error(p, "joint joint2 origin xyz is beyond 1000000 in magnitude");
+  unlink(p);
+  p = puma_with("<mass value=\"1.0\"/>", "<mass value=\"2e6\"/>");
+  expect_error(p, "mass value is beyond 1000000");
+  unlink(p);
+  p = puma_with("izz=\"0.35\"", "izz=\"-1e300\"");
+  expect_error(p, "izz is beyond 1000000");
+  unlink(p);
   /* joint 1 continuous without its <limit>: no effort and no speed bound (+inf), an unbounded range */
   {
     FILE* f = fopen(HDRAC_DEFAULT_URDF, "rb");
