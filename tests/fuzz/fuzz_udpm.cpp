@@ -4,9 +4,10 @@
 // Input: one byte choosing the receiver's largest message, then records (fuzz_input.hpp), one datagram
 // each; the tag picks the sender: one of 4 addresses (bits 4-5) and 4 ports (bits 0-1), 16 senders for the
 // receiver's 4 reassembly slots.
-// Properties: every message handed to the sink has a NUL-terminated channel of 1 to 63 bytes and a size
-// within the limit, and each of its bytes can be read; the counters add up (one datagram each, at most one
-// of message, malformed or oversize per datagram, a message per sink call).
+// Properties: every message handed to the sink has a NUL-terminated channel of 1 to 63 printable ASCII
+// characters without spaces and a size within the limit, and each of its bytes can be read; the counters
+// add up (one datagram each, at most one of message, malformed or oversize per datagram, a message per sink
+// call).
 #include <cstring>
 
 #include "fuzz_input.hpp"
@@ -25,6 +26,7 @@ void sink(void* user, const hdrac::common::LcmMessage& m) {
   FUZZ_CHECK(m.channel != nullptr);
   FUZZ_CHECK(m.channel_len >= 1 && m.channel_len <= 63);
   FUZZ_CHECK(std::strlen(m.channel) == size_t(m.channel_len));
+  for (int i = 0; i < m.channel_len; ++i) FUZZ_CHECK(m.channel[i] >= 0x21 && m.channel[i] <= 0x7e);
   FUZZ_CHECK(m.size >= 0 && m.size <= t->max_message);
   FUZZ_CHECK(m.size == 0 || m.data != nullptr);
   for (int i = 0; i < m.size; ++i) t->sum += m.data[i];  // AddressSanitizer checks every byte handed out
