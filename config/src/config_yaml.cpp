@@ -111,6 +111,8 @@ class Section {
   void done() const {
     if (!node_ || !node_.IsMap()) return;
     for (auto it = node_.begin(); it != node_.end(); ++it) {
+      // a key that is a list or a mapping ({[a]: 1}) has no string form: yaml-cpp's as<string>() would throw
+      if (!it->first.IsScalar()) fail(path_.empty() ? "the file" : path_, "has a key that is not a plain name");
       const std::string k = it->first.as<std::string>();
       if (!used_.count(k)) fail(full(k), "is not a known key (see scenarios/README.md)");
     }

@@ -137,6 +137,20 @@ START_TEST(text_must_be_utf8) {
 }
 END_TEST
 
+// A key that is a list or a mapping is a ConfigError, not yaml-cpp's bad-conversion exception.
+START_TEST(keys_must_be_names) {
+  for (const char* bad : {"[a, b]: 1\n", "controller: {{kp: 1}: 2}\n", "plant:\n  ? [x]\n  : 3\n"}) {
+    bool threw = false;
+    try {
+      parse_scenario(bad, "x.yaml");
+    } catch (const ConfigError& e) {
+      threw = std::strstr(e.what(), "has a key that is not a plain name") != nullptr;
+    }
+    ck_assert_msg(threw, "%s", bad);
+  }
+}
+END_TEST
+
 // robot: as a mapping names the URDF and its tool link, and is written back as one; the string form stays a
 // string. Joint lists keep their length.
 START_TEST(robot_mapping_round_trip) {
@@ -171,6 +185,7 @@ int main() {
   t = tcase_create("errors");
   tcase_add_test(t, bad_configurations);
   tcase_add_test(t, text_must_be_utf8);
+  tcase_add_test(t, keys_must_be_names);
   suite_add_tcase(b, t);
   Suite* c = hdrac_suite_create("json");
   t = tcase_create("json");

@@ -3,8 +3,8 @@
 // Input: "tool_link=NAME" and a newline, optionally, then the URDF's XML (without it the tool link is
 // "tool").
 // Properties: a bad URDF fails with ModelError alone (one line naming the source), never another
-// exception; a loaded model has the joint count its type says, finite numbers throughout, positive masses,
-// and finite kinematics, Jacobian and mass matrix at q = 0.
+// exception; a loaded model has finite geometry and inertias, unit axes, lower < upper, efforts and speeds
+// >= 0 (+inf: unbounded), positive masses, and finite kinematics, Jacobian and mass matrix at q = 0.
 #include <cmath>
 #include <string>
 
@@ -26,7 +26,7 @@ void check(const hdrac::robot::ModelN<N>& m) {
     FUZZ_CHECK(finite(j.origin.R) && finite(j.origin.p) && finite(j.axis) && finite(j.align));
     FUZZ_CHECK(std::abs(j.axis.norm() - 1) < 1e-6);
     FUZZ_CHECK(j.lower < j.upper);
-    FUZZ_CHECK(std::isfinite(j.effort) && std::isfinite(j.velocity));
+    FUZZ_CHECK(j.effort >= 0 && j.velocity >= 0);  // +inf: no bound (a continuous joint without <limit>)
     const Link& l = m.links[size_t(i)];
     FUZZ_CHECK(std::isfinite(l.mass) && l.mass > 0);
     FUZZ_CHECK(finite(l.com) && finite(l.inertia));

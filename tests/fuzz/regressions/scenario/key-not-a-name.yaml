@@ -1,0 +1,2 @@
+? Pame: ur4-unrea~chab¢le
+description: UR5, target chounda%%%%%%%%%%%%%%%%%%%%%%%%%%%tcheration N
