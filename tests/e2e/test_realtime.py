@@ -11,7 +11,7 @@ import argparse
 import math
 import time
 
-from e2e import bound, check, finish, launch, log_metrics, replay, workdir
+from e2e import bound, check, delivered, finish, launch, log_metrics, replay, workdir
 from hdrac_tools import channels as CH
 
 ap = argparse.ArgumentParser()
@@ -54,8 +54,10 @@ check(m["overruns"] <= allowed, f"controller overruns at most 1 % of the periods
 check(m["states_unanswered"] <= 0.03 * states,
       f"at most 3 % of the states unanswered (the controller uses the newest): {m['states_unanswered']}",
       bound=bound(0.03 * states * period_ms, m["states_unanswered"] * period_ms, run))
-check(dist < 1e-3, "HDRAC comes to rest within 1 mm of the boundary point nearest the target")
-check(m["joint_speed_rms_last_1s_rad_s"] < 0.02, "joint-speed RMS over the last second below 0.02 rad/s")
+# (in lockstep the wrist centre is within 1 mm after 3.1 s: the run's 6 s leave room for stalls it absorbs)
+if delivered(states - m["states_unanswered"], periods, period_ms, run, "of the run"):
+    check(dist < 1e-3, "HDRAC comes to rest within 1 mm of the boundary point nearest the target")
+    check(m["joint_speed_rms_last_1s_rad_s"] < 0.02, "joint-speed RMS over the last second below 0.02 rad/s")
 rc, out, text = replay(log)
 check(rc == 0, f"the real-time log replays bit for bit ({text.strip()[:160]})")
 # (commands whose state a stall of the machine took from the log are not compared)

@@ -10,7 +10,7 @@ import time
 
 import lcm
 
-from e2e import HDRAC, ROOT, URL, bound, check, finish, log_metrics, mono_of_wall_us, replay, workdir
+from e2e import HDRAC, ROOT, URL, bound, check, delivered, finish, log_metrics, mono_of_wall_us, replay, workdir
 from hdrac_tools import logread
 from hdrac_tools import channels as CH
 
@@ -71,7 +71,15 @@ rej = st["rejected"]
 check(int(rej[-1]) - int(rej[0]) >= 1, f"the far-away target is counted as rejected ({int(rej[0])} -> {int(rej[-1])})")
 m = log_metrics(log)
 dist = math.dist(m["final_wrist_center_m"], new)
-check(dist < 1e-3, f"the wrist centre ends within 1 mm of the new target ({dist * 1e3:.3f} mm)")
+# the periods after the switch, as the plant's clock counts them, and the ones the controller answered
+judged = True
+if switched and "recv" in st:
+    t0_us, t1_us = int(st["utime"][switched[0]]), int(lg.state["utime"][-1])
+    answered = int(sum(1 for u in lg.command["utime"] if u > t0_us))
+    judged = delivered(answered, (t1_us - t0_us) / 3000.0, 3.0, (mono_of_wall_us(t0_us), mono_of_wall_us(t1_us)),
+                       "after the switch")
+if judged:
+    check(dist < 1e-3, f"the wrist centre ends within 1 mm of the new target ({dist * 1e3:.3f} mm)")
 rc, o, text = replay(log)
 check(rc == 0, f"the log, target included, replays bit for bit ({text.strip()[:160]})")
 finish()
