@@ -12,7 +12,8 @@ with absurd sizes, offsets and counts (some on real channels), headers cut short
 garbage payloads, and pure noise. Asserts: the launch exits 0, with every child (logger, controller,
 plant) exiting 0 and the plant ending the run; the launcher's own receiver rejected garbage (its counts,
 from --summary-json); the log holds the plant's states (a timing bound: periods the machine's stalls took
-are not the blast's doing) and replays bit for bit; the senders sent at least 100 000 datagrams."""
+are not the blast's doing) and replays bit for bit; the senders sent at least 1000 datagrams per second of
+the run (as many as the machine left them: the rate is a figure, not a judgement of the host)."""
 import argparse
 import json
 import os
@@ -130,7 +131,10 @@ def main():
     print(r.stdout + r.stderr)
     T.figure("datagrams_sent", sent["sent"])
     T.figure("datagrams_per_s", round(sent["sent"] / max(sent["seconds"], 1e-9)))
-    T.check(sent["sent"] >= 100_000, f"the senders sent at least 100 000 datagrams during the run: {sent['sent']}")
+    # what the machine leaves nice-19 senders: 29 000-43 000 datagrams/s alone here, 1 600/s beside two busy
+    # loops at normal priority; the check is that the blast ran throughout, not how fast the host is
+    rate = sent["sent"] / max(a.seconds, 1e-9)
+    T.check(rate >= 1000, f"the senders sent at least 1000 datagrams per second of the run: {rate:.0f}/s")
     T.check(r.returncode == 0, f"tools/hdrac launch --realtime exits 0 under the blast (exit {r.returncode})")
     T.check(os.path.exists(summary), "the launcher wrote its summary")
     if os.path.exists(summary):
