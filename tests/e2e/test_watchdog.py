@@ -50,6 +50,20 @@ def pump():
 
 
 threading.Thread(target=pump, daemon=True).start()
+
+
+def first_state_after(mark, proc, poll_s):
+    """When the listener first heard HDRAC_STATE after event `mark` (None when proc ended or 30 s passed)."""
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(poll_s)
+        with lock:
+            t = next((t for t, ch, m in events[mark:] if ch == CH.STATE), None)
+        if t is not None:
+            return t
+    return None
+
+
 ctl = subprocess.Popen([os.path.join(BIN, "hdrac-controller"), *common])
 time.sleep(0.3)
 plant = subprocess.Popen([os.path.join(BIN, "hdrac-plant"), *common])
@@ -63,12 +77,7 @@ with lock:
 plant2 = subprocess.Popen([os.path.join(BIN, "hdrac-plant"), *common])
 # The new plant runs 1 s from its first state (its start-up, at normal priority until it has loaded the
 # model, took over 1 s on a busy machine).
-t_restart = None
-deadline = time.monotonic() + 30
-while t_restart is None and time.monotonic() < deadline and plant2.poll() is None:
-    time.sleep(0.01)
-    with lock:
-        t_restart = next((t for t, ch, m in events[mark:] if ch == CH.STATE), None)
+t_restart = first_state_after(mark, plant2, 0.01)
 check(t_restart is not None, "the new plant published a state")
 t_restart = t_restart or time.monotonic()
 time.sleep(max(0.0, t_restart + 1.0 - time.monotonic()))
@@ -81,12 +90,7 @@ with lock:
     mark3 = len(events)
 ctl.send_signal(signal.SIGSTOP)
 plant3 = subprocess.Popen([os.path.join(BIN, "hdrac-plant"), *common])
-t3 = None
-deadline = time.monotonic() + 30
-while t3 is None and time.monotonic() < deadline and plant3.poll() is None:
-    time.sleep(0.002)
-    with lock:
-        t3 = next((t for t, ch, m in events[mark3:] if ch == CH.STATE), None)
+t3 = first_state_after(mark3, plant3, 0.002)
 time.sleep(0.03)
 ctl.send_signal(signal.SIGCONT)
 t_cont = time.monotonic()
