@@ -199,7 +199,8 @@ class Launch:
         self.last_utime = msg.utime
 
     def handle_pending(self):
-        self.bus.receive(self.on_message)
+        # a bounded batch: under a flood the loop still gets back to its clock and its children
+        self.bus.receive(self.on_message, limit=4096)
 
     def idle(self, seconds, children=()):
         """Handles LCM traffic for `seconds`, returning early when one of `children` exits."""
