@@ -334,7 +334,8 @@ int main(int argc, char** argv) {
       {"--stats-json", "FILE", "write the summary (counts, seq gaps and repeats, drops) as JSON at exit", "", false},
       {"--force", "", "overwrite LOG if it exists", "", false},
       {"--ring-mib", "M", "the buffer between receiving and writing, MiB (default 64)", "", false},
-      {"--recv-buf-mib", "M", "the socket's receive buffer, MiB (default 32; forced past net.core.rmem_max\n"
+      {"--recv-buf-mib", "M", "the socket's receive buffer, MiB (default 32, or the URL's recv_buf_size\n"
+                              "                          if larger; forced past net.core.rmem_max\n"
                               "                          where permitted): what waits while the logger naps or stalls", "", false},
       {"--priority", "P", "SCHED_FIFO priority when permitted (default 20: below the daemons' 80); 0: none", "", false},
       {"-q", "", "no start line and no summary unless something was lost (warnings always)", "", false},
@@ -418,6 +419,9 @@ int main(int argc, char** argv) {
   common::UdpmEndpoint ep;
   std::string url_err;
   if (!common::parse_udpm_url(s.lcm_url, ep, url_err)) common::exit_usage_error(kProgram, url_err);
+  // A URL's recv_buf_size is sized for the daemons, which read every period; the logger naps and must
+  // outlast a host stall under a flood, so it takes the larger of the two.
+  ep.recv_buf_bytes = std::max(ep.recv_buf_bytes, int(s.recv_buf_mib * 1024 * 1024));
   std::unique_ptr<common::UdpmReceiver> rx;
   try {
     rx = std::make_unique<common::UdpmReceiver>(ep, kMaxMessage, kRecvBatch, int(s.recv_buf_mib * 1024 * 1024));
