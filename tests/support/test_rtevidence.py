@@ -236,6 +236,49 @@ class CheckPrograms(unittest.TestCase):
         self.assertEqual((rc, R.parse_output(lines)[:2]), (0, ([], [])))
 
 
+class UnittestPrograms(unittest.TestCase):
+    """A unittest program's timing bound (unittest_main.timing_bound) and its summary."""
+
+    def run_program(self, timed, behaviour):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "prog.py")
+            with open(path, "w") as f:
+                f.write(textwrap.dedent(f"""\
+                    import sys, unittest
+                    sys.path.insert(0, {os.path.dirname(os.path.abspath(R.__file__))!r})
+                    import rtevidence as R, unittest_main
+                    TIMED, BEHAVIOUR = sys.argv.pop(1), sys.argv.pop(1)
+                    class T(unittest.TestCase):
+                        def test_timed(self):
+                            unittest_main.timing_bound(TIMED != "late", "the view costs no periods",
+                                                       R.bound(24, 36, (100.0, 104.0)))
+                        def test_behaviour(self):
+                            self.assertNotEqual(BEHAVIOUR, "broken")
+                    unittest_main.main()
+                    """))
+            r = subprocess.run([sys.executable, path, timed, behaviour], capture_output=True, text=True, timeout=60)
+        return r.returncode, (r.stdout + r.stderr).splitlines()
+
+    def test_a_failed_bound_alone_is_judged_by_the_stalls(self):
+        rc, lines = self.run_program("late", "sound")
+        bounds, summaries, _ = R.parse_output(lines)
+        self.assertEqual(rc, 1)
+        self.assertEqual(bounds, [R.Bound("the view costs no periods", 24.0, 36.0, 100.0, 104.0)])
+        self.assertEqual(summaries, [{"failed": 1, "bounds": 1}])
+        self.assertTrue(R.decide(rc, lines, probe((0, 101.0, 12.0))).held)
+        self.assertFalse(R.decide(rc, lines, probe((0, 101.0, 11.0))).held)
+
+    def test_a_failed_assertion_beside_it_always_fails(self):
+        rc, lines = self.run_program("late", "broken")
+        self.assertEqual(rc, 1)
+        self.assertEqual(R.parse_output(lines)[1], [{"failed": 2, "bounds": 1}])
+        self.assertFalse(R.decide(rc, lines, probe((0, 100.0, 1e6))).held)
+
+    def test_passing_prints_no_summary(self):
+        rc, lines = self.run_program("ontime", "sound")
+        self.assertEqual((rc, R.parse_output(lines)[:2]), (0, ([], [])))
+
+
 FAKE_TEST = textwrap.dedent("""\
     import os, sys, time
     sys.path.insert(0, {here!r})

@@ -3,7 +3,9 @@ Chromium on the page), inside tests/netns-run:
 - the page shows states less than 100 ms old (median of its readings during the run);
 - the server and the page publish nothing on LCM;
 - runs with the live view open miss no more control periods than runs without it, beyond the run-to-run
-  spread measured on this machine (medians of PAIRS runs each, OVERRUN_TOLERANCE; docs/view.md).
+  spread measured on this machine (medians of PAIRS runs each, OVERRUN_TOLERANCE; docs/view.md). That is a
+  timing bound, judged by tests/rt-evidence against the stalls the machine recorded during the run with the
+  view that gave the median (unittest_main.timing_bound).
 `test_view_live.py --spread N` runs N pairs (without, with the view) and prints the overrun counts.
 """
 import json
@@ -25,7 +27,11 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(os.environ["HDRAC_BUILD_DIR"], "lcmtypes"))
 sys.path.insert(0, os.path.join(REPO, "tools"))
 
+sys.path.insert(0, os.path.join(REPO, "tests", "support"))
+
 import chromium  # noqa: E402
+import rtevidence  # noqa: E402
+import unittest_main  # noqa: E402
 import lcm  # noqa: E402
 import hdrac as hdrac_types  # noqa: E402
 from hdrac_tools import channels as CH  # noqa: E402
@@ -48,6 +54,7 @@ PAIRS = 3
 # by more than 8 in 1.2 % of draws (a false alarm, which fails make test: nothing is retried), and the runs
 # with the view exceed it so in 4.8 %.
 OVERRUN_TOLERANCE = 8
+PERIOD_MS = 3.0  # example2.yaml's controller.period: a missed period is 3 ms of the run lost
 
 
 def launch(log, check=True):
@@ -133,7 +140,7 @@ def run_with_view(view, log, check=True):
 
 class Live(unittest.TestCase):
     def test_live_view_beside_a_real_time_launch(self):
-        without, with_view, ages = [], [], []
+        without, with_view, ages, windows = [], [], [], []
         for i in range(PAIRS):
             without.append(sum(overruns(launch(os.path.join(OUT, f"without-view-{i}.lcmlog")))))
             view = LiveView()
@@ -148,7 +155,9 @@ class Live(unittest.TestCase):
                         lc.handle_timeout(100)
                     self.assertEqual(heard, [])
                 log = os.path.join(OUT, f"with-view-{i}.lcmlog")
+                t0 = time.monotonic()
                 run_ages = run_with_view(view, log)
+                windows.append((t0, time.monotonic()))
                 ages += run_ages
                 stats = view.stats()
                 view.page.pump(0.2)
@@ -172,8 +181,13 @@ class Live(unittest.TestCase):
             json.dump(figures, f, indent=2)
         print("figures:", json.dumps(figures), file=sys.stderr)
         self.assertLess(statistics.median(ages), MAX_AGE_MS)
-        self.assertLessEqual(statistics.median(with_view) - statistics.median(without), OVERRUN_TOLERANCE,
-                             figures)
+        median_run = sorted(range(PAIRS), key=lambda i: with_view[i])[PAIRS // 2]
+        allowed = statistics.median(without) + OVERRUN_TOLERANCE
+        unittest_main.timing_bound(
+            with_view[median_run] <= allowed,
+            f"the runs with the live view miss at most {OVERRUN_TOLERANCE} periods more than without it "
+            f"(median {with_view[median_run]} with, {statistics.median(without)} without)",
+            rtevidence.bound(allowed * PERIOD_MS, with_view[median_run] * PERIOD_MS, windows[median_run]))
 
 
 def spread(n):
@@ -199,6 +213,4 @@ if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--spread":
         spread(int(sys.argv[2]))
     else:
-        sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
-        import unittest_main
         unittest_main.main()
