@@ -31,16 +31,8 @@ def check(cond, what, bound=None):
 
 
 def delivered(done, expected, period_ms, window, what):
-    """Whether a real-time run delivered at least 90 % of the `expected` control periods `what` (the states
-    answered there): a timing bound, since a stall of the machine takes periods from the run. A convergence
-    within a wall-clock time is judged only on a run that delivered them; on a shorter one the failed bound
-    itself decides (it holds only when the machine's stalls in the window account for the missing periods)."""
-    ok = done >= 0.9 * expected
-    check(ok, f"the run delivered at least 90 % of the {expected:.0f} control periods {what}: {done}",
-          bound=bound(0.1 * expected * period_ms, (expected - done) * period_ms, window))
-    if not ok:
-        print(f"not judged: the convergence {what}, on {done} of {expected:.0f} periods")
-    return ok
+    """rtevidence.CheckLog.delivered: convergence is judged only on a run that delivered its periods."""
+    return _checks.delivered(done, expected, period_ms, window, what)
 
 
 def finish():

@@ -86,6 +86,10 @@ class Failures:
     def check(self, ok, what, bound=None):
         return self.log.check(ok, what, bound)
 
+    def delivered(self, done, expected, period_ms, window, what):
+        """rtevidence.CheckLog.delivered: convergence is judged only on a run that delivered its periods."""
+        return self.log.delivered(done, expected, period_ms, window, what)
+
     def figure(self, key, value):
         self.figures[key] = value
         print(f"figure {key} = {value}", flush=True)

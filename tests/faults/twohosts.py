@@ -10,7 +10,9 @@ with `tc netem loss L delay D` on both ends of the link (both directions), on sc
   realtime: 5 s wall at 3 ms. Asserts the lossy run converges like the lossless one: its final position
             error (mean over the last 0.3 s of HDRAC_STATUS) within REALTIME_ERROR_BOUND_M (5 mm) of the
             lossless run's final error, and every error of its last second within
-            REALTIME_RANGE_BOUND_M (10 mm) of it; the lossless run at rest
+            REALTIME_RANGE_BOUND_M (10 mm) of it, when both runs delivered their control periods (at least
+            90 % of the states answered across the link: (1 - loss)^2 of them on the lossy one; a timing
+            bound, since the machine's stalls take periods from a run); the lossless run at rest
             (joint-speed RMS over the last second < 0.05 rad/s), the lossy one not diverging (< 6 rad/s:
             with 1 ms delay joint 1 chatters at the boundary, see below); the loss was real (gaps in the
             controller's answered seq as heard across the link).
@@ -34,6 +36,7 @@ REALTIME_ERROR_BOUND_M = 5e-3  # measured 0.2..1.7 mm off the lossless run over 
 # When joint 1 chatters at the boundary (below; 1 run in 6 since the controller's phase lock) the wrist
 # centre swings up to 6.1 mm (measured) about the same mean
 REALTIME_RANGE_BOUND_M = 10e-3
+PERIOD_MS = 3.0  # example2.yaml's controller.period
 SPEED_RMS_BOUND = 0.05
 SPEED_DIVERGENCE_BOUND = 6.0
 
@@ -144,6 +147,11 @@ def run_once(link, mode, u, wd, tag, seconds):
     return log, rc, ctl_rc, plant, ctl
 
 
+def window(states):
+    """The CLOCK_MONOTONIC span of a real-time run's states (their utime is wall-clock)."""
+    return F.mono_of_wall_us(states[0].utime), F.mono_of_wall_us(states[-1].utime)
+
+
 def first_states(ev):
     out = {}
     for e in ev:
@@ -238,12 +246,22 @@ def main():
         T.figure("realtime_error_range_last_1s_lossy_m", b1)
         T.figure("realtime_speed_rms_last_1s_lossless", round(r0, 5))
         T.figure("realtime_speed_rms_last_1s_lossy", round(r1, 5))
-        T.check(abs(e1 - e0) <= REALTIME_ERROR_BOUND_M,
-                f"lossy final error {e1:.6f} m within {REALTIME_ERROR_BOUND_M} m of the lossless {e0:.6f} m")
-        dev = max(abs(b1[0] - e0), abs(b1[1] - e0))
-        T.check(dev <= REALTIME_RANGE_BOUND_M,
-                f"lossy position error over the whole last second within {REALTIME_RANGE_BOUND_M} m of the lossless final error (off by {dev:.6f} m)")
-        T.check(r0 < SPEED_RMS_BOUND, f"lossless joint-speed RMS over the last second {r0:.4f} rad/s < {SPEED_RMS_BOUND}")
+        cmd0 = [e for e in ev0 if e.channel == CH.COMMAND]
+        cmd1 = [e for e in ev1 if e.channel == CH.COMMAND]
+        T.figure("realtime_commands_heard_lossless_vs_lossy", f"{len(cmd0)}/{len(cmd1)}")
+        # A command reaches the plant's side when its state crossed the link and it crossed back
+        p = float(a.loss.rstrip("%")) / 100
+        ok0 = T.delivered(len(cmd0), len(st0), PERIOD_MS, window(st0), "answered across the lossless link")
+        ok1 = T.delivered(len(cmd1), len(st1) * (1 - p) ** 2, PERIOD_MS, window(st1),
+                          f"answered across the lossy link ({1 - p:.2f} squared of them)")
+        if ok0 and ok1:
+            T.check(abs(e1 - e0) <= REALTIME_ERROR_BOUND_M,
+                    f"lossy final error {e1:.6f} m within {REALTIME_ERROR_BOUND_M} m of the lossless {e0:.6f} m")
+            dev = max(abs(b1[0] - e0), abs(b1[1] - e0))
+            T.check(dev <= REALTIME_RANGE_BOUND_M,
+                    f"lossy position error over the whole last second within {REALTIME_RANGE_BOUND_M} m of the lossless final error (off by {dev:.6f} m)")
+        if ok0:
+            T.check(r0 < SPEED_RMS_BOUND, f"lossless joint-speed RMS over the last second {r0:.4f} rad/s < {SPEED_RMS_BOUND}")
         # With 1 ms each way the command often misses the plant's next tick: the effective delay varies
         # between one and two periods, and at the N = 0 boundary joint 1 (which barely moves the wrist
         # centre there) chatters at about 2 rad/s RMS (measured; 10 % loss alone leaves it at 3e-4). The
@@ -256,9 +274,6 @@ def main():
         T.figure("realtime_lossy_status_gaps", gaps)
         T.figure("realtime_lossy_braking_states", held)
         T.check(gaps > 10, f"the lossy link lost messages: {gaps} gaps in the controller's answered seq")
-        cmd0 = [e for e in ev0 if e.channel == CH.COMMAND]
-        cmd1 = [e for e in ev1 if e.channel == CH.COMMAND]
-        T.figure("realtime_commands_heard_lossless_vs_lossy", f"{len(cmd0)}/{len(cmd1)}")
     T.finish()
 
 

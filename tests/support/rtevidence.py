@@ -79,6 +79,18 @@ class CheckLog:
                 print(bound._replace(check=what).line(), flush=True)
         return ok
 
+    def delivered(self, done, expected, period_ms, window, what):
+        """Whether a real-time run delivered at least 90 % of the `expected` control periods `what` (the states
+        answered there): a timing bound, since a stall of the machine takes periods from the run. A convergence
+        within a wall-clock time is judged only on a run that delivered them; on a shorter one the failed bound
+        itself decides (it holds only when the machine's stalls in the window account for the missing periods)."""
+        ok = self.check(done >= 0.9 * expected,
+                        f"the run delivered at least 90 % of the {expected:.0f} control periods {what}: {done}",
+                        bound=bound(0.1 * expected * period_ms, (expected - done) * period_ms, window))
+        if not ok:
+            print(f"not judged: the convergence {what}, on {done} of {expected:.0f} periods", flush=True)
+        return ok
+
     def finish_status(self):
         if self.ran == 0:
             print("FAIL no check ran", flush=True)
