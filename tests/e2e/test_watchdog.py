@@ -52,6 +52,9 @@ def pump():
 threading.Thread(target=pump, daemon=True).start()
 
 
+RESUME_JUMP_REL = 1e-6
+
+
 def first_state_after(mark, proc, poll_s):
     """When the listener first heard HDRAC_STATE after event `mark` (None when proc ended or 30 s passed)."""
     deadline = time.monotonic() + 30
@@ -153,10 +156,21 @@ check(len(cmds2) > 800, f"control resumed with the new plant ({len(cmds2)} comma
 check(any(s.faults == 0 for s in stat2[-100:]), "the fault cleared after the resume")
 first_run = next(m for t, ch, m in before if ch == CH.COMMAND)
 if cmds2:
-    same = cmds2[0].state_seq == first_run.state_seq and list(cmds2[0].torque) == list(first_run.torque)
     print(f"first command of the run (seq {first_run.state_seq}) {list(first_run.torque)}; "
           f"first after resume (seq {cmds2[0].state_seq}) {list(cmds2[0].torque)}")
-    check(same, "the first command after the resume equals the run's first command (same start state): no torque jump")
+    if cmds2[0].state_seq == first_run.state_seq:
+        check(list(cmds2[0].torque) == list(first_run.torque),
+              "the first command after the resume equals the run's first command (same start state): no torque jump")
+    else:
+        # A stall of the machine took the new plant's first states from the controller, which answers the
+        # newest: a later state of a plant held by its brake since the start, a few periods of creep from the
+        # first (3e-11 relative, measured); a jump (the old plant's motion continued) is of order 1
+        scale = max(abs(x) for x in first_run.torque)
+        diff = max(abs(a - b) for a, b in zip(cmds2[0].torque, first_run.torque))
+        check(diff <= RESUME_JUMP_REL * scale,
+              f"the first command after the resume (seq {cmds2[0].state_seq}, not {first_run.state_seq}: the machine "
+              f"took the first states) is within {RESUME_JUMP_REL:g} of the run's first command relative to its "
+              f"largest torque: {diff / scale:.3g}")
 check(t3 is not None, "the third plant published a state while the controller was held")
 third = ev[mark3:]
 states3 = [m for t, ch, m in third if ch == CH.STATE and t <= t3_end]
