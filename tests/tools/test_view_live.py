@@ -84,6 +84,10 @@ def overruns(log):
     return ctl, plant
 
 
+def states_in(log):
+    return sum(1 for ev in lcm.EventLog(log, "r") if ev.channel == PREFIX + CH.STATE)
+
+
 class LiveView:
     """The server, and Chromium on its page."""
 
@@ -170,7 +174,11 @@ class Live(unittest.TestCase):
                 self.assertEqual(view.close(), 0)
             with_view.append(sum(overruns(log)))
             self.assertEqual([d["num_joints"] for d in info], [6])
-            self.assertGreater(stats["received"][CH.STATE], 1000)
+            # the server heard the run's states: all but what its socket might drop (a stall of the machine
+            # takes states from the run itself, so the log is the reference, not the run's nominal length)
+            published = states_in(log)
+            self.assertGreater(published, 0)
+            self.assertGreaterEqual(stats["received"][CH.STATE], 0.95 * published, (stats["received"], published))
             self.assertGreater(stats["composed"], 100)
             self.assertGreater(len(run_ages), 10, "the page showed no live state")
         ages.sort()
