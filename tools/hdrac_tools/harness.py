@@ -22,8 +22,8 @@ import shlex
 import signal
 import subprocess
 import time
-import urllib.parse
 
+from . import busrecv
 from . import channels as hdrac_channels
 from .paths import ToolError, build_program, lcm_bin
 
@@ -45,16 +45,12 @@ LOGGER_DRAIN_TIMEOUT_S = 20.0
 # --- LCM ---------------------------------------------------------------------------------------------
 def lcm_port(url):
     """The UDP port of a udpm:// URL (LCM's default 7667), else None."""
-    u = urllib.parse.urlsplit(url)
-    if u.scheme != "udpm":
+    if not url:
         return None
-    host_port = u.netloc or u.path.split("?")[0]
-    if ":" in host_port:
-        try:
-            return int(host_port.rsplit(":", 1)[1])
-        except ValueError:
-            return None
-    return 7667
+    try:
+        return busrecv.parse_url(url)[1]
+    except (ValueError, OSError):
+        return None
 
 
 def with_recv_buf(url, size=LOGGER_RECV_BUF):

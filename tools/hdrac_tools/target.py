@@ -72,29 +72,30 @@ def move(a, types):
     return t
 
 
+def publish(a, channel, msg):
+    """Publishes msg on channel a.repeat times, 10 ms apart."""
+    lc = open_lcm(a.lcm_url)
+    for i in range(a.repeat):
+        if i:
+            time.sleep(0.01)
+        lc.publish(channel, msg.encode())
+
+
 def main(argv):
     a = parser().parse_args(argv)
     if a.repeat < 1:
         raise ToolError("--repeat must be at least 1")
     types = import_types()
+    times = f" x{a.repeat}" if a.repeat > 1 else ""
     if not a.step:
         msg = move(a, types)
-        lc = open_lcm(a.lcm_url)
         channel = a.channel_prefix + channels.TRAJECTORY
-        for i in range(a.repeat):
-            if i:
-                time.sleep(0.01)
-            lc.publish(channel, msg.encode())
-        print(f"hdrac target: sent {channel} {msg.text}" + (f" x{a.repeat}" if a.repeat > 1 else ""))
+        publish(a, channel, msg)
+        print(f"hdrac target: sent {channel} {msg.text}{times}")
         return 0
     msg = message(a, types)
-    lc = open_lcm(a.lcm_url)
     channel = a.channel_prefix + channels.TARGET
-    for i in range(a.repeat):
-        if i:
-            time.sleep(0.01)
-        lc.publish(channel, msg.encode())
+    publish(a, channel, msg)
     print(f"hdrac target: sent {channel} position {list(msg.position)}"
-          + (f" orientation {list(msg.orientation)}" if msg.use_orientation else " (orientation free)")
-          + (f" x{a.repeat}" if a.repeat > 1 else ""))
+          + (f" orientation {list(msg.orientation)}" if msg.use_orientation else " (orientation free)") + times)
     return 0
