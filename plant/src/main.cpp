@@ -340,8 +340,7 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
     d.speed_limit[i] = std::isfinite(v) && v > 0 ? v : 10.0;
   }
   d.validator = std::make_unique<plant::CommandValidatorN<N>>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
-  // Real-time setup before the bus: LCM's receive thread (started on the first subscribe) inherits
-  // SCHED_FIFO; left at SCHED_OTHER it starves on a loaded machine and commands arrive stale.
+  // Real-time setup before the bus (common::setup_realtime).
   if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
   try {
     d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);

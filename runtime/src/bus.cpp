@@ -238,7 +238,7 @@ bool Bus::filter_received() {
   if (!subs_.empty()) {
     int next = b.label();
     b.stmt(BPF_LD | BPF_W | BPF_ABS, 8);
-    b.jeq(0x4c433032u, next, accept);  // "LC02"
+    b.jeq(kUdpmMagicShort, next, accept);
     for (const Subscription& sub : subs_) {
       const std::string& name = sub.channel;
       b.place(next);

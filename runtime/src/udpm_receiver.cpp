@@ -16,9 +16,6 @@
 namespace hdrac::common {
 namespace {
 
-constexpr uint32_t kMagicShort = 0x4c433032u;  // "LC02"
-constexpr uint32_t kMagicLong = 0x4c433033u;   // "LC03"
-constexpr int kShortHeader = 8, kLongHeader = 20;
 constexpr int kMaxDatagram = 65536;
 constexpr int kMaxChannel = 63;  // LCM's limit
 constexpr int kControlBytes = 128;
@@ -199,40 +196,40 @@ int UdpmReceiver::receive(int max_datagrams, LcmSink sink, void* user) {
 int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t sender_port, int64_t recv_utime,
                        LcmSink sink, void* user) {
   ++c_.datagrams;
-  if (n < kShortHeader) {
+  if (n < kUdpmShortHeader) {
     ++c_.malformed;
     return 0;
   }
   const uint32_t magic = be32(d);
-  if (magic == kMagicShort) {
-    const int cl = channel_length(d + kShortHeader, n - kShortHeader);
+  if (magic == kUdpmMagicShort) {
+    const int cl = channel_length(d + kUdpmShortHeader, n - kUdpmShortHeader);
     if (cl < 0) {
       ++c_.malformed;
       return 0;
     }
-    const int size = n - kShortHeader - cl - 1;
+    const int size = n - kUdpmShortHeader - cl - 1;
     if (size > max_message_) {
       ++c_.oversize;
       return 0;
     }
     LcmMessage m;
-    m.channel = reinterpret_cast<const char*>(d + kShortHeader);
+    m.channel = reinterpret_cast<const char*>(d + kUdpmShortHeader);
     m.channel_len = cl;
-    m.data = d + kShortHeader + cl + 1;
+    m.data = d + kUdpmShortHeader + cl + 1;
     m.size = size;
     m.recv_utime = recv_utime;
     ++c_.messages;
     sink(user, m);
     return 1;
   }
-  if (magic != kMagicLong || n < kLongHeader) {
+  if (magic != kUdpmMagicFragment || n < kUdpmFragmentHeader) {
     ++c_.malformed;
     return 0;
   }
   const uint32_t seq = be32(d + 4), size = be32(d + 8), offset = be32(d + 12);
   const uint16_t no = be16(d + 16), count = be16(d + 18);
-  const uint8_t* p = d + kLongHeader;
-  int len = n - kLongHeader;
+  const uint8_t* p = d + kUdpmFragmentHeader;
+  int len = n - kUdpmFragmentHeader;
   if (count == 0 || no >= count || size == 0) {
     ++c_.malformed;
     return 0;

@@ -10,8 +10,10 @@
 // number. "LC02": a whole message, the channel NUL-terminated, then the payload. "LC03": one fragment of a
 // larger message: the message's total size, this fragment's offset in the payload, its number and the
 // number of fragments; fragment 0 carries the channel (NUL-terminated) before its part of the payload.
-// Fragments are reassembled per sender (address and port), one message at a time per sender, as LCM does:
-// a fragment of a newer message from that sender abandons the older one (counted as lost).
+// Fragments are reassembled per sender (address and port), one message at a time per sender: a fragment of
+// a newer message from that sender abandons the older one (counted as lost). LCM's own receiver (since 2020)
+// keys fragments by sender and sequence number, so it also reassembles two messages one sender interleaves;
+// LCM's sender never interleaves them, since it sends each message's fragments in one call.
 //
 // Everything is allocated at construction: the batch of datagram buffers and the reassembly slots.
 // receive() allocates nothing; a datagram that is not LCM's format is counted, never fatal.
@@ -22,6 +24,12 @@
 #include <vector>
 
 namespace hdrac::common {
+
+// The wire format's magic numbers (big-endian, the datagram's first 4 bytes) and header sizes: the one
+// place they are written in C++ (tools/hdrac_tools/busrecv.py holds Python's).
+inline constexpr uint32_t kUdpmMagicShort = 0x4c433032u;     // "LC02"
+inline constexpr uint32_t kUdpmMagicFragment = 0x4c433033u;  // "LC03"
+inline constexpr int kUdpmShortHeader = 8, kUdpmFragmentHeader = 20;
 
 // udpm://GROUP:PORT?ttl=N&recv_buf_size=BYTES (LCM's URL; other options are accepted and ignored).
 struct UdpmEndpoint {
