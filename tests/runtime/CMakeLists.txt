@@ -15,3 +15,9 @@ hdrac_rt_evidence(rt test_runtime.bus)
 add_test(NAME test_runtime.bus COMMAND ${rt} ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
 set_tests_properties(test_runtime.bus PROPERTIES ENVIRONMENT
   "CK_RUN_SUITE=bus;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm;realtime" TIMEOUT 240)
+
+# udpm_receiver beside LCM's own receiver, on real sockets: no wall-clock bound, so not labelled realtime.
+hdrac_next_port(port)
+add_test(NAME test_runtime.udpm_lcm COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
+set_tests_properties(test_runtime.udpm_lcm PROPERTIES ENVIRONMENT
+  "CK_RUN_SUITE=udpm_lcm;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)

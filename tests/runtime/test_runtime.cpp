@@ -7,6 +7,9 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <lcm/lcm.h>
+#include <poll.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <initializer_list>
@@ -15,6 +18,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <hdrac/channels.hpp>
@@ -727,6 +731,61 @@ START_TEST(udpm_short_fragments_and_garbage) {
 }
 END_TEST
 
+// Every reassembly slot busy: a fifth sender's message takes the least recently used slot, whose message is
+// lost (counted); the other three complete. A fragment cut short never completes its message, and the
+// sender's next message abandons it (counted); a datagram cut inside its header is malformed.
+START_TEST(udpm_eviction_and_truncation) {
+  UdpmReceiver rx(UdpmEndpoint(), 100000, 4, 0, false);
+  Got g;
+  const auto feed = [&](const std::vector<uint8_t>& d, uint32_t addr) {
+    return rx.feed(d.data(), int(d.size()), addr, 100, 1, got_one, &g);
+  };
+  std::vector<std::vector<std::vector<uint8_t>>> f;
+  for (uint8_t k = 0; k < 5; ++k) f.push_back(fragments(1, "E", bytes(3000, k), 1400));
+  for (uint32_t k = 0; k < 4; ++k) ck_assert_int_eq(feed(f[k][1], k + 1), 0);  // 4 slots busy
+  ck_assert_int_eq(rx.counters().fragments_lost, 0);
+  ck_assert_int_eq(feed(f[4][0], 5), 0);  // sender 1's is the least recently used
+  ck_assert_int_eq(rx.counters().fragments_lost, 1);
+  for (uint32_t k = 1; k < 5; ++k)
+    for (size_t i = 0; i < f[k].size(); ++i)
+      if (!(k < 4 && i == 1)) feed(f[k][i], k + 1);
+  ck_assert_int_eq(int(g.data.size()), 4);
+  for (uint32_t k = 1; k < 5; ++k) ck_assert(g.data[k - 1] == bytes(3000, uint8_t(k)));
+  // sender 1's remaining fragments start afresh and lack fragment 1: nothing delivered
+  feed(f[0][0], 1);
+  feed(f[0][2], 1);
+  ck_assert_int_eq(int(g.data.size()), 4);
+  // a last fragment cut short: every fragment came but not every byte, so the message is malformed (counted),
+  // never delivered short; a fragment cut short before the last leaves the message open until the sender's
+  // next one abandons it (counted as lost)
+  auto t = fragments(2, "T", bytes(3000, 9), 1400);
+  const int64_t lost0 = rx.counters().fragments_lost, bad0 = rx.counters().malformed;
+  feed(t[0], 7);
+  feed(t[1], 7);
+  t[2].resize(t[2].size() - 10);
+  ck_assert_int_eq(feed(t[2], 7), 0);
+  ck_assert_int_eq(rx.counters().malformed - bad0, 1);
+  ck_assert_int_eq(int(g.data.size()), 4);
+  auto t2 = fragments(3, "T", bytes(3000, 8), 1400);
+  feed(t2[0], 7);
+  t2[1].resize(t2[1].size() - 10);
+  feed(t2[1], 7);
+  ck_assert_int_eq(feed(short_msg(3, "T", bytes(5, 1)), 7), 1);  // a short message needs no slot
+  for (const auto& d : fragments(4, "T", bytes(2000, 2), 1400)) feed(d, 7);
+  ck_assert_int_eq(rx.counters().fragments_lost - lost0, 1);
+  ck_assert(g.data.back() == bytes(2000, 2));
+  // cut inside the fragment header: malformed, and the sender's open message is unaffected
+  const int64_t m0 = rx.counters().malformed;
+  auto u = fragments(5, "U", bytes(2000, 3), 1400);
+  feed(u[0], 8);
+  std::vector<uint8_t> cut(u[1].begin(), u[1].begin() + 19);
+  ck_assert_int_eq(feed(cut, 8), 0);
+  ck_assert_int_eq(rx.counters().malformed - m0, 1);
+  ck_assert_int_eq(feed(u[1], 8), 1);
+  ck_assert(g.data.back() == bytes(2000, 3));
+}
+END_TEST
+
 START_TEST(udpm_url) {
   UdpmEndpoint ep;
   std::string err;
@@ -888,6 +947,127 @@ START_TEST(bus_counts_the_kernels_drops) {
 }
 END_TEST
 
+// ---- udpm_receiver beside LCM's own receiver, both fed by LCM's sender (real sockets, private namespace) ----
+namespace {
+using Msgs = std::vector<std::pair<std::string, std::vector<uint8_t>>>;
+void lcm_got(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+  const auto* d = static_cast<const uint8_t*>(rbuf->data);
+  static_cast<Msgs*>(user)->emplace_back(channel, std::vector<uint8_t>(d, d + rbuf->data_size));
+}
+void ours_got(void* user, const LcmMessage& m) {
+  if (std::strncmp(m.channel, "LCM_SELF_TEST", 13) == 0) return;  // what LCM's receiver sends itself on start
+  static_cast<Msgs*>(user)->emplace_back(std::string(m.channel, size_t(m.channel_len)),
+                                         std::vector<uint8_t>(m.data, m.data + m.size));
+}
+// What arrived on one channel, in order.
+std::vector<std::vector<uint8_t>> on(const Msgs& m, const std::string& ch) {
+  std::vector<std::vector<uint8_t>> out;
+  for (const auto& [c, d] : m)
+    if (c == ch) out.push_back(d);
+  return out;
+}
+}  // namespace
+
+// Messages LCM's sender publishes, from empty to 1 MB (fragmented), and two senders publishing fragmented
+// messages at once from two threads (their fragments interleave on the wire): UdpmReceiver delivers every
+// one, byte for byte what was sent and what LCM's own receiver delivers, and counts nothing as garbage.
+START_TEST(udpm_matches_lcm) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  const std::string url = std::string(env) + "&recv_buf_size=8388608";
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert_msg(parse_udpm_url(url, ep, err), "%s", err.c_str());
+  UdpmReceiver ours(ep, 2 << 20, 16, 0);
+  lcm_t* ref = lcm_create(url.c_str());
+  lcm_t* tx1 = lcm_create(url.c_str());
+  lcm_t* tx2 = lcm_create(url.c_str());
+  ck_assert(ref && tx1 && tx2);
+  Msgs got_lcm, got_ours;
+  lcm_subscribe(ref, "CONF_.*", lcm_got, &got_lcm);
+  lcm_handle_timeout(ref, 0);  // LCM opens its receive socket on the first subscribe and handle
+  const auto serve = [&](size_t want) {
+    const int64_t end = mono_ns() + 5'000'000'000;
+    while (mono_ns() < end && (got_lcm.size() < want || got_ours.size() < want)) {
+      pollfd p[2] = {{ours.fd(), POLLIN, 0}, {lcm_get_fileno(ref), POLLIN, 0}};
+      if (poll(p, 2, 10) <= 0) continue;
+      if (p[0].revents & POLLIN) ours.receive(1 << 20, ours_got, &got_ours);
+      if (p[1].revents & POLLIN) lcm_handle_timeout(ref, 0);
+    }
+  };
+  Msgs sent;
+  const size_t sizes[] = {0, 1, 100, 1300, 1500, 4000, 65000, 300000, 1000000};
+  for (size_t i = 0; i < std::size(sizes); ++i) {
+    const std::string ch = "CONF_" + std::to_string(sizes[i]);
+    const std::vector<uint8_t> d = bytes(sizes[i], uint8_t(i));
+    ck_assert_int_eq(lcm_publish(tx1, ch.c_str(), d.data(), unsigned(d.size())), 0);
+    sent.emplace_back(ch, d);
+    serve(sent.size());
+  }
+  ck_assert_int_eq(int(got_ours.size()), int(sent.size()));
+  ck_assert(got_ours == sent);
+  ck_assert(got_lcm == sent);
+  // two senders at once
+  const int each = 6;
+  std::vector<std::vector<uint8_t>> a, b;
+  for (int k = 0; k < each; ++k) {
+    a.push_back(bytes(200000 + size_t(k) * 1000, uint8_t(k)));
+    b.push_back(bytes(150000 + size_t(k) * 777, uint8_t(100 + k)));
+  }
+  std::thread ta([&] {
+    for (const auto& d : a) lcm_publish(tx1, "CONF_A", d.data(), unsigned(d.size()));
+  });
+  std::thread tb([&] {
+    for (const auto& d : b) lcm_publish(tx2, "CONF_B", d.data(), unsigned(d.size()));
+  });
+  ta.join();
+  tb.join();
+  serve(sent.size() + 2 * each);
+  ck_assert(on(got_ours, "CONF_A") == a);
+  ck_assert(on(got_ours, "CONF_B") == b);
+  ck_assert(on(got_lcm, "CONF_A") == a);
+  ck_assert(on(got_lcm, "CONF_B") == b);
+  ck_assert_int_eq(ours.counters().malformed, 0);
+  ck_assert_int_eq(ours.counters().fragments_lost, 0);
+  ck_assert_int_eq(ours.counters().oversize, 0);
+  ck_assert_int_eq(ours.kernel_drops(), 0);
+  std::printf("udpm_matches_lcm: %zu messages, %lld datagrams, identical to LCM's receiver\n", got_ours.size(),
+              (long long)ours.counters().datagrams);
+  lcm_destroy(tx2);
+  lcm_destroy(tx1);
+  lcm_destroy(ref);
+}
+END_TEST
+
+// receive(max) reads at most max datagrams, in batches of the constructor's size, and leaves the rest.
+START_TEST(udpm_batched_reads) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert(parse_udpm_url(env, ep, err));
+  UdpmReceiver ours(ep, 1 << 16, 4, 1 << 22);
+  lcm_t* tx = lcm_create(env);
+  ck_assert(tx);
+  const std::vector<uint8_t> d = bytes(50, 1);
+  for (int i = 0; i < 100; ++i) ck_assert_int_eq(lcm_publish(tx, "BATCH", d.data(), unsigned(d.size())), 0);
+  Msgs got;
+  const int64_t end = mono_ns() + 2'000'000'000;
+  pollfd p = {ours.fd(), POLLIN, 0};
+  while (mono_ns() < end && poll(&p, 1, 10) <= 0) {
+  }
+  usleep(50'000);  // all 100 queued on the loopback by now
+  ck_assert_int_eq(ours.receive(10, ours_got, &got), 10);
+  ck_assert_int_eq(int(got.size()), 10);
+  ck_assert_int_eq(ours.receive(7, ours_got, &got), 7);
+  ck_assert_int_eq(ours.receive(1000, ours_got, &got), 83);
+  ck_assert_int_eq(ours.receive(1000, ours_got, &got), 0);
+  ck_assert_int_eq(int(got.size()), 100);
+  ck_assert_int_eq(ours.counters().datagrams, 100);
+  lcm_destroy(tx);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -905,8 +1085,9 @@ int main() {
   make("phase_lock", {phase_lock_keeps_one_state_per_tick});
   make("queue", {queue_bounds_and_counts});
   make("codec", {codec_rejects_hostile_packets, codec_checks_string_lengths});
-  make("udpm", {udpm_short_fragments_and_garbage, udpm_url});
+  make("udpm", {udpm_short_fragments_and_garbage, udpm_eviction_and_truncation, udpm_url});
   make("shutdown", {sigterm_interrupts_the_loop});
   make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received, bus_counts_the_kernels_drops});
+  make("udpm_lcm", {udpm_matches_lcm, udpm_batched_reads});
   return hdrac_check_main();
 }
