@@ -62,8 +62,15 @@ def cmd_plot(argv):
     p.add_argument("logs", nargs="+", metavar="LOG")
     p.add_argument("-o", "--output", metavar="DIR", help="default: <first log without extension>-plots/")
     p.add_argument("--channel-prefix", metavar="P", default=None)
+    p.add_argument("--max-points", type=int, default=None, metavar="N",
+                   help="thin every series, as the log is read, to its minimum and maximum over each of at most "
+                        "2N buckets of samples (every extreme kept; a series of at most N samples is drawn "
+                        "unchanged), so memory does not grow with the log (default: every sample)")
     a = p.parse_args(argv)
-    logs = [logread.read_log(path, a.channel_prefix) for path in a.logs]
+    if a.max_points is not None and a.max_points < 1:
+        raise ToolError("--max-points must be at least 1")
+    thin = plots.thinning(a.max_points) if a.max_points else None
+    logs = [logread.read_log(path, a.channel_prefix, thin=thin) for path in a.logs]
     out_dir = a.output or os.path.splitext(a.logs[0])[0] + "-plots"
     for path in plots.write_plots(logs, out_dir):
         print(path)

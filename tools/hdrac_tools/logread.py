@@ -116,6 +116,10 @@ class Log:
         self.plant_status = {}
         self.configs = []          # dicts: utime, recv, source, text, data (parsed, or None)
         self.status_strings = {}   # scheme, variant, damping, task, limits of the last status
+        self.thinned = {}          # table -> rows per bucket of its envelope (read_log(thin=...)), if thinned
+        self.first_rows = {}       # thinned table -> its first row in log order (column -> value)
+        self.last_rows = {}        # thinned table -> its last row in log order
+        self.kept = {}             # thinned table -> the columns kept whole (Thinning.keep)
 
     @property
     def label(self):
@@ -141,6 +145,26 @@ class Log:
 
     def has(self, table):
         return len(getattr(self, table).get("utime", ())) > 0
+
+    def whole(self, table, key):
+        """Column key of table with every row, also when the table is thinned (a column Thinning.keep kept)."""
+        kept = self.kept.get(table, {})
+        if table in self.thinned and key not in kept:
+            raise ToolError(f"{self.path}: {table}.{key} is thinned")
+        return kept[key] if key in kept else getattr(self, table)[key]
+
+    def last_row(self, table):
+        """The table's last row in log order, as columns of one row."""
+        if table in self.last_rows:
+            return {k: np.array([v], dtype=object if isinstance(v, str) else None)
+                    for k, v in self.last_rows[table].items()}
+        return {k: v[-1:] for k, v in getattr(self, table).items()}
+
+    def first_row(self, table):
+        if table in self.first_rows:
+            return {k: np.array([v], dtype=object if isinstance(v, str) else None)
+                    for k, v in self.first_rows[table].items()}
+        return {k: v[:1] for k, v in getattr(self, table).items()}
 
     # --- configuration ------------------------------------------------------------------------------
     def config(self, source):
@@ -228,14 +252,39 @@ def events(path, progress_label=None, tail=None):
         ev_log.close()
 
 
-def read_log(path, prefix=None, progress_label=None):
+class Thinning:
+    """How read_log(thin=...) reduces its tables as it reads them, so memory does not grow with the log: the
+    rows of each table (in log order) fall into at most 2 * buckets buckets of equal row count, doubled in width
+    whenever they would be more, and each bucket keeps the minimum and the maximum of every numeric column
+    (NaN ignored) and the last value of every string. A table comes out as one row per bucket of one row (so
+    a table of at most `buckets` rows comes out unchanged) and two per wider bucket: its minima, then its
+    maxima. Every extreme of every column survives.
+
+    derive(log, table, columns) -> {name: column}: columns computed on each chunk of whole rows before they
+    are reduced (a series that is not a column's envelope, such as a norm of a difference); log holds the
+    HDRAC_CONFIG read so far. keep: {table: [column]}, or keep(log, table) -> [column]: columns kept whole
+    (Log.whole)."""
+
+    def __init__(self, buckets, derive=None, keep=None):
+        if buckets < 1:
+            raise ToolError("the thinning needs at least one bucket")
+        self.buckets, self.derive, self.keep = int(buckets), derive, keep or {}
+
+
+def _config_entry(cls, recv, data):
+    m = cls.decode(data)
+    return {"utime": m.utime, "recv": recv, "source": m.source, "text": m.text, "data": _decode_config_text(m.text)}
+
+
+def read_log(path, prefix=None, progress_label=None, thin=None):
     """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
-    a Python object per message."""
+    a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read."""
     types = import_types()
     counts = {}
     columns = {}  # (prefix, name) -> _Columns of a table channel
     configs = {}  # (prefix, name) -> [(logger timestamp µs, payload)] of HDRAC_CONFIG (a few per run)
+    partial = {}  # prefix -> Log holding the configs read so far (for thin.derive)
     tail = {}
     for ev in events(path, progress_label, tail):
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
@@ -245,10 +294,21 @@ def read_log(path, prefix=None, progress_label=None):
         if split[1] in TABLES:
             col = columns.get(split)
             if col is None:
-                col = columns[split] = _Columns(getattr(types, CHANNEL_TYPES[split[1]], None), path, ev.channel)
+                envelope = None
+                if thin is not None:
+                    p = partial.setdefault(split[0], Log(path, split[0]))
+                    envelope = _Envelope(thin, TABLES[split[1]], p)
+                col = columns[split] = _Columns(getattr(types, CHANNEL_TYPES[split[1]], None), path, ev.channel,
+                                                envelope)
             col.add(ev.timestamp, ev.data)
         else:
             configs.setdefault(split, []).append((ev.timestamp, ev.data))
+            if thin is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
+                try:
+                    partial.setdefault(split[0], Log(path, split[0])).configs.append(
+                        _config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
+                except ValueError:
+                    pass
 
     found = {p for p, _ in columns} | {p for p, _ in configs}
     if not found:
@@ -257,7 +317,8 @@ def read_log(path, prefix=None, progress_label=None):
                               f"({seen})")
     prefix = _select_prefix(path, found, prefix)
 
-    log = Log(path, prefix)
+    log = partial.get(prefix) or Log(path, prefix)  # the Log thin.derive saw, with what it noted
+    log.configs = []
     log.counts = counts
     log.truncated_tail_bytes = tail.get("truncated_bytes", 0)
     for name, type_name in CHANNEL_TYPES.items():
@@ -268,6 +329,12 @@ def read_log(path, prefix=None, progress_label=None):
             setattr(log, TABLES[name], table)
             if bad:
                 log.undecodable[prefix + name] = bad
+            if col.envelope is not None:
+                env = col.envelope
+                log.thinned[TABLES[name]] = env.width
+                log.kept[TABLES[name]] = env.kept_columns()
+                if env.first is not None:
+                    log.first_rows[TABLES[name]], log.last_rows[TABLES[name]] = env.first, env.last
             continue
         for recv, data in configs.get((prefix, name), ()) if cls is not None else ():
             try:
@@ -276,8 +343,7 @@ def read_log(path, prefix=None, progress_label=None):
                 log.undecodable[prefix + name] = log.undecodable.get(prefix + name, 0) + 1
                 continue
             if name == channels.CONFIG:
-                log.configs.append({"utime": m.utime, "recv": recv, "source": m.source, "text": m.text,
-                                    "data": _decode_config_text(m.text)})
+                log.configs.append(_config_entry(cls, recv, data))
     if log.has("status"):
         log.status_strings = {k: log.status[k][-1] if k in log.status else None
                               for k in ("scheme", "variant", "damping", "task", "limits")}
@@ -344,8 +410,9 @@ class _Columns:
     message by message with the generated decoder, as the columns' reference. The same columns as _table
     over every message, in log order."""
 
-    def __init__(self, cls, path, channel):
+    def __init__(self, cls, path, channel, envelope=None):
         self.cls, self.path, self.channel = cls, path, channel
+        self.envelope = envelope  # an _Envelope takes the chunks instead of the columns
         self.n = 0
         self.pending = {}  # payload length -> ([index], [recv], [payload])
         self.layouts = {}  # payload length -> dtype, or None (decode message by message)
@@ -386,6 +453,10 @@ class _Columns:
         by remapping it), so the peak is about the columns' own size, not twice it."""
         n = len(cols["_index"])
         if not n:
+            return
+        if self.envelope is not None:
+            if self.cls is not None:
+                self.envelope.add(cols)
             return
         end = self.rows + n
         for key, part in cols.items():
@@ -459,6 +530,8 @@ class _Columns:
         """(columns in log order, undecodable messages)."""
         for length in list(self.pending):
             self._flush(length)
+        if self.envelope is not None and self.cls is not None and self.envelope.rows:
+            return self.envelope.finish(), self.undecodable
         if self.cls is None or not self.rows:
             return _table(self.path, self.channel, self.cls, []), self.undecodable
         index = self.cols.pop("_index")[: self.rows]
@@ -469,3 +542,113 @@ class _Columns:
             col.resize((self.rows,) + col.shape[1:], refcheck=False)  # gives back the room left
             out[key] = col if order is None else col[order]
         return out, self.undecodable
+
+
+def _row(cols, k):
+    """Row k of a chunk's columns, copied out of it."""
+    return {key: v[k] if v.dtype == object else np.array(v[k]) for key, v in cols.items()}
+
+
+class _Envelope:
+    """One table's envelope per bucket of rows (Thinning), accumulated chunk by chunk."""
+
+    def __init__(self, thin, table, log):
+        self.thin, self.table, self.log = thin, table, log
+        self.size = 2 * thin.buckets
+        self.width = 1                                 # rows (log indices) per bucket
+        self.count = np.zeros(self.size, np.int64)     # rows in each bucket
+        self.newest = np.full(self.size, -1, np.int64)  # log index of each bucket's last row
+        self.lo, self.hi = {}, {}                      # column -> per-bucket minima, maxima (strings: last)
+        self.first = self.last = None                  # first and last row in log order
+        self.first_index, self.last_index = None, -1
+        self.kept = {}                                 # column -> [(indices, values)]
+        self.rows = 0
+
+    @staticmethod
+    def _start(col, size, low):
+        shape = (size,) + col.shape[1:]
+        if col.dtype == object:
+            return np.full(shape, None, dtype=object)
+        if col.dtype.kind == "f":
+            return np.full(shape, np.nan, dtype=col.dtype)
+        if col.dtype.kind == "b":
+            return np.full(shape, low, dtype=bool)
+        info = np.iinfo(col.dtype)
+        return np.full(shape, info.max if low else info.min, dtype=col.dtype)
+
+    def _merge(self):
+        """Buckets twice as wide: each pair of neighbours becomes one."""
+        half = self.size // 2
+        later = self.newest[1::2] > self.newest[0::2]
+        for key in self.lo:
+            lo, hi = self.lo[key], self.hi[key]
+            if lo.dtype == object:
+                lo[:half] = np.where(later, lo[1::2], lo[0::2])
+                lo[half:] = None
+                continue
+            fmin, fmax = (np.fmin, np.fmax) if lo.dtype.kind == "f" else (np.minimum, np.maximum)
+            lo[:half] = fmin(lo[0::2], lo[1::2])
+            hi[:half] = fmax(hi[0::2], hi[1::2])
+            lo[half:] = self._start(lo, 1, True)[0]
+            hi[half:] = self._start(hi, 1, False)[0]
+        self.count[:half] = self.count[0::2] + self.count[1::2]
+        self.count[half:] = 0
+        self.newest[:half] = np.maximum(self.newest[0::2], self.newest[1::2])
+        self.newest[half:] = -1
+        self.width *= 2
+
+    def add(self, cols):
+        idx = cols.pop("_index")
+        if self.thin.derive is not None:
+            cols.update(self.thin.derive(self.log, self.table, cols))
+        keep = self.thin.keep(self.log, self.table) if callable(self.thin.keep) else self.thin.keep.get(self.table, ())
+        for key in keep:
+            if key in cols:
+                self.kept.setdefault(key, []).append((idx, np.array(cols[key])))
+        if self.first_index is None or idx[0] < self.first_index:
+            self.first_index, self.first = int(idx[0]), _row(cols, 0)
+        if idx[-1] > self.last_index:
+            self.last_index, self.last = int(idx[-1]), _row(cols, -1)
+        self.rows += len(idx)
+        while idx[-1] // self.width >= self.size:
+            self._merge()
+        b = idx // self.width
+        starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
+        ends = np.r_[starts[1:], len(b)] - 1
+        ub = b[starts]
+        self.count[ub] += ends - starts + 1
+        newer = idx[ends] > self.newest[ub]
+        for key, v in cols.items():
+            v = np.asarray(v)
+            if key not in self.lo:
+                self.lo[key] = self._start(v, self.size, True)
+                self.hi[key] = self.lo[key] if v.dtype == object else self._start(v, self.size, False)
+            lo, hi = self.lo[key], self.hi[key]
+            if v.dtype == object:
+                lo[ub[newer]] = v[ends[newer]]
+                continue
+            if v.dtype.kind == "f":
+                lo[ub] = np.fmin(lo[ub], np.fmin.reduceat(v, starts, axis=0))
+                hi[ub] = np.fmax(hi[ub], np.fmax.reduceat(v, starts, axis=0))
+            else:
+                lo[ub] = np.minimum(lo[ub], np.minimum.reduceat(v, starts, axis=0))
+                hi[ub] = np.maximum(hi[ub], np.maximum.reduceat(v, starts, axis=0))
+        self.newest[ub[newer]] = idx[ends[newer]]
+
+    def finish(self):
+        """The envelope's rows in bucket order: one per bucket of one row, minima then maxima per wider one."""
+        used = np.flatnonzero(self.count)
+        two = self.count[used] > 1
+        pick = np.stack([np.ones(len(used), bool), two], axis=1).ravel()
+        out = {}
+        for key, lo in self.lo.items():
+            both = np.stack([lo[used], self.hi[key][used]], axis=1)
+            out[key] = both.reshape((2 * len(used),) + lo.shape[1:])[pick]
+        return out
+
+    def kept_columns(self):
+        out = {}
+        for key, parts in self.kept.items():
+            idx = np.concatenate([i for i, _ in parts])
+            out[key] = np.concatenate([v for _, v in parts])[np.argsort(idx, kind="stable")]
+        return out

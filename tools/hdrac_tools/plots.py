@@ -3,12 +3,17 @@ import os
 
 import numpy as np
 
-from .logread import lookup
+from .logread import Thinning, lookup
 from .metrics import N0_CIRCLE_RADIUS_M, TOUCH_ENTER_M
 from .paths import ToolError, import_types
 from .robot import log_limits
 
 FIGURES = ("xy_path", "position_error", "wrist_joints", "singularity", "torques", "limits")
+LIMIT_JOINTS = 16   # joints the "which joint bound the pull" panel tells apart
+MAX_TARGETS = 10000  # distinct targets a thinned log remembers for the x-y figure
+# read_log(thin=thinning(N)) keeps these whole: the timing figure's histograms need every sample
+KEEP_WHOLE = {"timing": ["compute_ns", "latency_ns", "lateness_ns"],
+              "status": ["compute_ns", "latency_ns", "lateness_ns", "recv"]}
 
 
 def _pyplot():
@@ -48,31 +53,107 @@ def _need_status(logs, what):
         raise ToolError(f"{what}: no HDRAC_STATUS in {', '.join(missing)}")
 
 
-def _moving_setpoint(log):
+def _follows_path(log):
+    return lookup(log.config("controller") or {}, "trajectory.kind") not in (None, "none")
+
+
+def _moving_setpoint(log, table=None):
     """The logged set-point x_d (n, 3) of a run whose controller follows a trajectory, else None."""
-    cfg = log.config("controller") or {}
-    if lookup(cfg, "trajectory.kind") in (None, "none"):
+    if not _follows_path(log):
         return None
-    return log.status["desired_position"] if "desired_position" in log.status else log.status["target_position"]
+    status = log.status if table is None else table
+    return status["desired_position"] if "desired_position" in status else status["target_position"]
+
+
+def _cached(log, key, make):
+    cache = log.__dict__.setdefault("_plot_cache", {})
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
+def derive(log, table, cols):
+    """The plotted series that are not a column of the log, from whole rows: computed on the whole table of
+    an unthinned log, and on each chunk of a thinned one before it is reduced (Thinning.derive), so that
+    their extremes are the true ones."""
+    from .metrics import project_reachable, puma_reach
+    out = {}
+    if table == "status":
+        xd = _moving_setpoint(log, cols)
+        if xd is not None and "wrist_center" in cols and "ee_position" in cols:
+            out["_track_tool"] = np.linalg.norm(xd - cols["ee_position"], axis=1)
+            out["_track_wc"] = np.linalg.norm(xd - cols["wrist_center"], axis=1)
+            reach = _cached(log, "reach", lambda: puma_reach(log))
+            if reach is not None:
+                p, where = project_reachable(xd, *reach)
+                out["_proj_wc"] = np.linalg.norm(cols["wrist_center"] - p, axis=1)
+                out["_out_of_reach"] = where != 0
+        if "rho" in cols and "rho_N" in cols:
+            out["_rho_differs"] = cols["rho_N"] != cols["rho"]
+        if "limit_joint" in cols and "limit_kind" in cols and np.ndim(cols["limit_joint"]) == 2:
+            joint, kind = cols["limit_joint"][:, 2], cols["limit_kind"][:, 2]
+            S = import_types().controller_status_t
+            hits = np.zeros((len(joint), 2, LIMIT_JOINTS), dtype=bool)
+            for k, kd in enumerate((S.LIMIT_TORQUE, S.LIMIT_SPEED)):
+                rows = np.flatnonzero((kind == kd) & (joint >= 0) & (joint < LIMIT_JOINTS))
+                hits[rows, k, joint[rows]] = True
+            out["_limit_hits"] = hits.reshape(len(joint), -1)
+        if "target_position" in cols and table in log.__dict__.get("_thinning", ()):
+            seen = log.__dict__.setdefault("_targets", {})
+            if len(seen) < MAX_TARGETS:
+                for tgt in np.unique(cols["target_position"][:, :2], axis=0):
+                    seen[tuple(tgt)] = None
+    elif table == "command" and "torque" in cols:
+        effort = _cached(log, "effort", lambda: _limits(log, "effort"))
+        if effort:
+            out["_torque_share"] = _largest_share(cols["torque"], effort)
+    elif table == "state" and "velocity" in cols:
+        velocity = _cached(log, "velocity", lambda: _limits(log, "velocity"))
+        if velocity:
+            out["_speed_share"] = _largest_share(cols["velocity"], velocity)
+    return out
+
+
+def thinning(points):
+    """read_log's Thinning for write_plots: each series to a min/max envelope of at most about 2 * points
+    points (so at most points samples come out unchanged)."""
+    def derive_noting(log, table, cols):
+        log.__dict__.setdefault("_thinning", set()).add(table)
+        return derive(log, table, cols)
+    def keep(log, table):   # what the timing figure needs, for a run not known to be in lockstep
+        known = log.config("controller") or log.config("plant")
+        return [] if known and log.describe()["mode"] == "lockstep" else KEEP_WHOLE.get(table, [])
+    return Thinning(points, derive=derive_noting, keep=keep)
+
+
+def _table(log, table):
+    """A table with its derived series (derive)."""
+    if table in log.thinned:
+        return getattr(log, table)
+    return _cached(log, "table:" + table, lambda: dict(getattr(log, table), **derive(log, table, getattr(log, table))))
+
+
+def _status_targets(log):
+    if "status" in log.thinned:
+        return sorted(log.__dict__.get("_targets", {}))
+    return [tuple(t) for t in np.unique(log.status["target_position"][:, :2], axis=0)]
 
 
 def fig_path(logs, names, path, plt):
     """A trajectory's tracking: |x_d - x| over time and, for the PUMA's wrist centre, the projection error
     |x - P(x_d)| to the nearest reachable point (metrics.py), with the times x_d is out of reach shaded."""
-    from .metrics import _controls_tool_point, project_reachable, puma_reach
+    from .metrics import _controls_tool_point
     fig, axes = plt.subplots(2, 1, figsize=(8, 6.2), sharex=True)
     for i, (log, name) in enumerate(zip(logs, names)):
-        xd = _moving_setpoint(log)
-        if xd is None:
+        if _moving_setpoint(log) is None:
             continue
         t = log.status_time()
-        desc = log.describe()
-        x = log.status["ee_position"] if _controls_tool_point(log.status, desc) else log.status["wrist_center"]
-        axes[0].plot(t, np.linalg.norm(xd - x, axis=1) * 1e3, color=f"C{i}", label=name)
-        reach = puma_reach(log) if not _controls_tool_point(log.status, desc) else None
-        if reach is not None:
-            p, where = project_reachable(xd, *reach)
-            axes[1].plot(t, np.linalg.norm(x - p, axis=1) * 1e3, color=f"C{i}", label=name)
+        s = _table(log, "status")
+        tool = _controls_tool_point(log.last_row("status"), log.describe())
+        axes[0].plot(t, s["_track_tool" if tool else "_track_wc"] * 1e3, color=f"C{i}", label=name)
+        if not tool and "_proj_wc" in s:
+            where = s["_out_of_reach"]
+            axes[1].plot(t, s["_proj_wc"] * 1e3, color=f"C{i}", label=name)
             if i == 0 and (where != 0).any():
                 for ax in axes:
                     ax.fill_between(t, 0, 1, where=where != 0, color="0.85", transform=ax.get_xaxis_transform(),
@@ -97,19 +178,20 @@ def _draw_xy(ax, logs, names, legend):
         wc = log.status["wrist_center"]
         color = f"C{i}"
         ax.plot(wc[:, 0], wc[:, 1], color=color, lw=1.3, label=name)
-        ax.plot(wc[0, 0], wc[0, 1], "o", color=color, ms=7, mfc="none")
-        ax.plot(wc[-1, 0], wc[-1, 1], "s", color=color, ms=5)
+        first, last = log.first_row("status"), log.last_row("status")
+        ax.plot(first["wrist_center"][0, 0], first["wrist_center"][0, 1], "o", color=color, ms=7, mfc="none")
+        ax.plot(last["wrist_center"][0, 0], last["wrist_center"][0, 1], "s", color=color, ms=5)
         xd = _moving_setpoint(log)
         if xd is not None:  # a trajectory: the desired path once (the logs share it or each draws its own)
-            key = ("path", xd[0, 0], xd[0, 1], xd[-1, 0], xd[-1, 1])
+            xd0, xd1 = _moving_setpoint(log, first)[0], _moving_setpoint(log, last)[0]
+            key = ("path", xd0[0], xd0[1], xd1[0], xd1[1])
             if key not in drawn:
                 drawn.add(key)
                 ax.plot(xd[:, 0], xd[:, 1], color="k", lw=1.0, ls=":",
                         label="desired path x_d" if len(drawn) == 1 else None)
-            targets.add(tuple(xd[-1, :2]))
+            targets.add(tuple(xd1[:2]))
             continue
-        for tgt in np.unique(log.status["target_position"][:, :2], axis=0):
-            targets.add(tuple(tgt))
+        targets.update(_status_targets(log))
     for j, (x, y) in enumerate(sorted(targets)):
         ax.plot(x, y, "x", color="k", ms=10, mew=2, label="target" if j == 0 else None)
     ax.plot([], [], "o", color="0.3", mfc="none", label="start")
@@ -200,7 +282,7 @@ def fig_singularity(logs, names, path, plt):
         a_n.plot(t, s["sing_N"], color=c, label=name)
         a_s5.plot(t, s["sing_S5"], color=c, label=name)
         a_rho.plot(t, s["rho"], color=c, label=f"{name}: ρ")
-        if np.any(s["rho_N"] != s["rho"]):
+        if np.any(_table(log, "status")["_rho_differs"]):
             a_rho.plot(t, s["rho_N"], color=c, ls="--", lw=0.9, label=f"{name}: ρ_N")
         a_rr.plot(t, s["rho_r"], color=c, label=name)
     for band in (-TOUCH_ENTER_M, TOUCH_ENTER_M):
@@ -289,18 +371,20 @@ def fig_limits(logs, names, path, plt):
         if sc is not None and len(sc):
             for ax, k in ((a_hold, 0), (a_brake, 1), (a_pull, 2)):
                 ax.plot(t, sc[:, k], color=c, lw=1, label=name)
-            joint, kind = log.status["limit_joint"][:, 2], log.status["limit_kind"][:, 2]
-            for kd, marker in ((S.LIMIT_TORQUE, "o"), (S.LIMIT_SPEED, "^")):
-                sel = kind == kd
-                if sel.any():
-                    a_which.plot(t[sel], joint[sel], marker, color=c, ms=3, ls="none",
-                                 label=f"{name}: {kinds[kd]} limit")
-        effort, velocity = _limits(log, "effort"), _limits(log, "velocity")
-        if log.has("command") and effort:
-            share = _largest_share(log.command["torque"], effort)
-            a_tau.semilogy(log.command_time(), np.maximum(share, 1e-6), color=c, lw=1, label=name)
-        if log.has("state") and velocity:
-            a_qd.plot(log.state_time(), _largest_share(log.state["velocity"], velocity), color=c, lw=1, label=name)
+            hits = _table(log, "status")["_limit_hits"].reshape(len(t), 2, LIMIT_JOINTS)
+            for k, (kd, marker) in enumerate(((S.LIMIT_TORQUE, "o"), (S.LIMIT_SPEED, "^"))):
+                if not hits[:, k].any():
+                    continue
+                # the points of every joint in one line, in time order, as one call drew them
+                rows, joints = np.nonzero(hits[:, k])
+                order = np.lexsort((joints, rows))
+                a_which.plot(t[rows[order]], joints[order], marker, color=c, ms=3, ls="none",
+                             label=f"{name}: {kinds[kd]} limit")
+        command, state = _table(log, "command"), _table(log, "state")
+        if log.has("command") and "_torque_share" in command:
+            a_tau.semilogy(log.command_time(), np.maximum(command["_torque_share"], 1e-6), color=c, lw=1, label=name)
+        if log.has("state") and "_speed_share" in state:
+            a_qd.plot(log.state_time(), state["_speed_share"], color=c, lw=1, label=name)
     for ax, k in ((a_hold, 0), (a_brake, 1), (a_pull, 2)):
         ax.set_ylim(-0.05, 1.05)
         ax.set_ylabel(f"s{k + 1}")
@@ -327,7 +411,8 @@ def fig_timing(logs, names, path, plt):
     overruns = []
     jitter_kinds = set()
     for i, (log, name) in enumerate(zip(logs, names)):
-        src = log.timing if log.has("timing") else log.status
+        table = "timing" if log.has("timing") else "status"
+        src = {k: log.whole(table, k) for k in KEEP_WHOLE[table] if k in getattr(log, table)}
         a_c.hist(src["compute_ns"] * 1e-3, bins=60, histtype="step", color=f"C{i}", lw=1.3, label=name)
         if "latency_ns" in src and np.any(src["latency_ns"] != 0):
             # real time: the phase lock keeps this near controller.phase_lag + wake-up lateness + compute
@@ -335,9 +420,9 @@ def fig_timing(logs, names, path, plt):
         if "lateness_ns" in src and np.any(src["lateness_ns"] != 0):
             a_j.hist(src["lateness_ns"] * 1e-3, bins=80, histtype="step", color=f"C{i}", lw=1.3, label=name)
             jitter_kinds.add("wake-up lateness of the controller's tick (µs)")
-        elif len(log.status["recv"]) > 2:
+        elif len(log.whole("status", "recv")) > 2:
             period = log.describe()["period"]
-            dt = np.diff(log.status["recv"]).astype(float)
+            dt = np.diff(log.whole("status", "recv")).astype(float)
             if period is None:
                 period = float(np.median(dt)) * 1e-6
             a_j.hist(dt - period * 1e6, bins=80, histtype="step", color=f"C{i}", lw=1.3,
