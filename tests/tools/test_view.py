@@ -140,6 +140,11 @@ class View(unittest.TestCase):
                     "--lockstep-rate", "300", "--log", path, "--lcm-url", URL, "-q")
             assert r.returncode == 0, r.stderr
             cls.logs[scheme] = path
+        # a trajectory: the circle beyond reach, its first 1.5 s
+        cls.circle = os.path.join(OUT, "circle.lcmlog")
+        r = run("launch", os.path.join(REPO, "scenarios", "circle-beyond-reach.yaml"), "--duration", "1.5",
+                "--lockstep", "--lockstep-rate", "300", "--log", cls.circle, "--lcm-url", URL, "-q")
+        assert r.returncode == 0, r.stderr
         cls.page = os.path.join(OUT, "example2.html")
         t0 = time.monotonic()
         r = run("view", cls.logs["hdrac"], cls.logs["darac"], "-o", cls.page)
@@ -234,6 +239,54 @@ class View(unittest.TestCase):
         blank = np.full_like(b, [238, 240, 243])
         self.assertEqual(arm_pixels(blank, page.eval("hdracView.screenPoints(0)"))[0], 0)
         page.close()
+
+    def check_desired(self, page_path, log_path, max_frames=None):
+        """The page's desired path and set-point are the log's x_d at each frame (the last status at or
+        before the frame's state), read back through the hook."""
+        states = logged(log_path)
+        status = logged(log_path, CH.STATUS)
+        st_ut = np.array([m.utime for m in status])
+        xd = np.array([m.desired_position for m in status])
+        t0 = min(states[0].utime, status[0].utime)
+        page, _ = self.open("file://" + page_path + "#t=0")
+        frames = page.eval("hdracView.logs()[0].frames")
+        if max_frames:
+            self.assertLessEqual(frames, max_frames)
+            self.assertGreater(frames, max_frames // 4)
+        else:
+            self.assertEqual(frames, len(states))
+        self.assertEqual(page.eval("hdracView.desired(0).points"), frames)
+        got = page.eval(f"""(() => {{
+            const out = [];
+            for (let k = 0; k < {frames}; ++k) {{ hdracView.seek(k); out.push([hdracView.time(), hdracView.desired(0).setpoint]); }}
+            return out; }})()""", timeout=120)
+        moved = 0
+        for k, (t, sp) in enumerate(got):
+            i = int(np.searchsorted(st_ut, round(t * 1e6) + t0, side="right")) - 1
+            self.assertGreaterEqual(i, 0)
+            self.assertIsNotNone(sp, f"no set-point at frame {k}")
+            self.assertLess(np.abs(np.array(sp) - xd[i]).max(), 1e-12, f"frame {k}")
+            moved = max(moved, float(np.linalg.norm(np.array(sp) - np.array(got[0][1]))))
+        self.assertGreater(moved, 0.01, "the set-point does not move")
+        self.assertEqual(page.console_errors, [])
+        page.close()
+
+    def test_desired_path_and_moving_setpoint(self):
+        out = os.path.join(OUT, "circle.html")
+        r = run("view", self.circle, "-o", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_desired(out, self.circle)
+        # a step target: no path, no set-point
+        page, _ = self.open("file://" + self.page + "#t=0")
+        self.assertEqual(page.eval("hdracView.desired(0)")["points"], 0)
+        self.assertIsNone(page.eval("hdracView.desired(0)")["setpoint"])
+        page.close()
+
+    def test_stream_keeps_the_last_state_of_each_span(self):
+        out = os.path.join(OUT, "circle-stream.html")
+        r = run("view", self.circle, "-o", out, "--stream", "--max-frames", "100")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_desired(out, self.circle, max_frames=100)
 
     def test_any_arm_from_its_urdf(self):
         urdf = ur5_urdf(os.path.join(OUT, "ur5like.urdf"))

@@ -128,7 +128,8 @@ class Log:
     # --- time ---------------------------------------------------------------------------------------
     @property
     def t0_utime(self):
-        firsts = [d["utime"][0] for d in (self.state, self.status) if len(d.get("utime", ())) > 0]
+        firsts = [self.first_rows[t]["utime"] if t in self.first_rows else d["utime"][0]
+                  for t, d in (("state", self.state), ("status", self.status)) if len(d.get("utime", ())) > 0]
         return int(min(firsts)) if firsts else 0
 
     def seconds(self, utime):
@@ -263,12 +264,18 @@ class Thinning:
     derive(log, table, columns) -> {name: column}: columns computed on each chunk of whole rows before they
     are reduced (a series that is not a column's envelope, such as a norm of a difference); log holds the
     HDRAC_CONFIG read so far. keep: {table: [column]}, or keep(log, table) -> [column]: columns kept whole
-    (Log.whole)."""
+    (Log.whole).
 
-    def __init__(self, buckets, derive=None, keep=None):
+    sample True: the buckets are equal spans of utime (from the first utime read, doubled in width as above),
+    and each keeps its row of the largest utime, whole: a table comes out as at most 2 * buckets of its own
+    rows in utime order. Tables sampled alike line up: the last row of one table at or before a row of
+    another (by utime) is the one the whole tables give, unless a row of the first in the same span is later
+    than every row of the second there."""
+
+    def __init__(self, buckets, derive=None, keep=None, sample=False):
         if buckets < 1:
             raise ToolError("the thinning needs at least one bucket")
-        self.buckets, self.derive, self.keep = int(buckets), derive, keep or {}
+        self.buckets, self.derive, self.keep, self.sample = int(buckets), derive, keep or {}, sample
 
 
 def _config_entry(cls, recv, data):
@@ -563,6 +570,9 @@ class _Envelope:
         self.first_index, self.last_index = None, -1
         self.kept = {}                                 # column -> [(indices, values)]
         self.rows = 0
+        if thin.sample:   # per span: newest is its row's utime, count its row's log index (-1: none yet)
+            self.newest = np.full(self.size, np.iinfo(np.int64).min, np.int64)
+            self.count = np.full(self.size, -1, np.int64)
 
     @staticmethod
     def _start(col, size, low):
@@ -598,6 +608,8 @@ class _Envelope:
         self.width *= 2
 
     def add(self, cols):
+        if self.thin.sample:
+            return self._sample(cols)
         idx = cols.pop("_index")
         if self.thin.derive is not None:
             cols.update(self.thin.derive(self.log, self.table, cols))
@@ -635,8 +647,52 @@ class _Envelope:
                 hi[ub] = np.maximum(hi[ub], np.maximum.reduceat(v, starts, axis=0))
         self.newest[ub[newer]] = idx[ends[newer]]
 
+    def _sample(self, cols):
+        idx = cols.pop("_index")
+        ut = np.asarray(cols["utime"], dtype=np.int64)
+        if self.first_index is None:
+            self.t0 = int(ut.min())
+        if self.first_index is None or idx[0] < self.first_index:
+            self.first_index, self.first = int(idx[0]), _row(cols, 0)
+        if idx[-1] > self.last_index:
+            self.last_index, self.last = int(idx[-1]), _row(cols, -1)
+        self.rows += len(idx)
+        rel = np.maximum(ut - self.t0, 0)
+        while rel.max() // self.width >= self.size:
+            self._merge_sample()
+        b = rel // self.width
+        order = np.lexsort((idx, ut, b))          # by bucket, then utime, then log order
+        last = order[np.r_[b[order][1:] != b[order][:-1], True]]   # each bucket's latest row
+        ub = b[last]
+        better = (ut[last] > self.newest[ub]) | ((ut[last] == self.newest[ub]) & (idx[last] > self.count[ub]))
+        rows, ub = last[better], ub[better]
+        for key, v in cols.items():
+            v = np.asarray(v)
+            if key not in self.lo:
+                self.lo[key] = self._start(v, self.size, True)
+            self.lo[key][ub] = v[rows]
+        self.newest[ub] = ut[rows]
+        self.count[ub] = idx[rows]
+
+    def _merge_sample(self):
+        """Spans twice as wide: each pair keeps its later row (newest: its utime; count: its log index)."""
+        half = self.size // 2
+        a, b = self.newest[0::2], self.newest[1::2]
+        later = (b > a) | ((b == a) & (self.count[1::2] > self.count[0::2]))
+        for key, col in self.lo.items():
+            col[:half] = np.where(later.reshape((-1,) + (1,) * (col.ndim - 1)), col[1::2], col[0::2])
+            col[half:] = self._start(col, 1, True)[0]
+        self.newest[:half] = np.where(later, b, a)
+        self.count[:half] = np.where(later, self.count[1::2], self.count[0::2])
+        self.newest[half:] = np.iinfo(np.int64).min
+        self.count[half:] = -1
+        self.width *= 2
+
     def finish(self):
         """The envelope's rows in bucket order: one per bucket of one row, minima then maxima per wider one."""
+        if self.thin.sample:
+            used = np.flatnonzero(self.count >= 0)
+            return {key: col[used] for key, col in self.lo.items()}
         used = np.flatnonzero(self.count)
         two = self.count[used] > 1
         pick = np.stack([np.ones(len(used), bool), two], axis=1).ravel()

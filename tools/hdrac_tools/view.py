@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from . import logread
+from . import channels, logread
 from .paths import ToolError
 from .robotmodel import RobotModel, quaternions, urdf_of_config
-from .viewpage import rel_path, render_page, robot_description
+from .viewpage import follows_path, rel_path, render_page, robot_description
 
 READOUT_FIELDS = ("position_error", "orientation_error", "sigma_min", "rho", "rho_r", "sing_N", "faults")
 MAX_FRAMES = 20000   # per log: about 10 MB of page for a 6-joint arm
@@ -65,6 +65,7 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
     if not log.has("state"):
         raise ToolError(f"{log.path}: no HDRAC_STATE in this log: nothing to show")
     count = len(log.state["utime"])
+    states = log.counts.get(log.prefix + channels.STATE, count) if "state" in log.thinned else count
     keep = np.unique(np.linspace(0, count - 1, min(count, max_frames)).round().astype(int))
     st = {k: np.asarray(v)[keep] for k, v in log.state.items()}
     q = np.asarray(st["position"], dtype=float)
@@ -91,7 +92,10 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
     if torque is None and log.has("command"):
         command, command_ut = _sorted_table(log.command)
         torque = _aligned(command, "torque", _align(st["utime"], command_ut), n)
-    target = target_q = None
+    target = target_q = desired = None
+    if "desired_position" in status and (follows_path(log.config("controller")) or np.any(
+            np.asarray(status.get("desired_velocity", 0.0)) != 0)):
+        desired = _aligned(status, "desired_position", si, 3)   # a trajectory's set-point x_d
     if "target_position" in status:
         target = _aligned(status, "target_position", si, 3)
         if task == "pose":
@@ -106,8 +110,9 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
         if isinstance(cfg, list) and len(cfg) == 3:
             target = np.tile(np.asarray(cfg, dtype=float), (len(q), 1))
     zs = poses[:, :, 2].ravel()
-    if target is not None:
-        zs = np.concatenate([zs, target[:, 2][np.isfinite(target[:, 2])]])
+    for extra in (target, desired):
+        if extra is not None:
+            zs = np.concatenate([zs, extra[:, 2][np.isfinite(extra[:, 2])]])
     robot = robot_description(model, z_range=(zs.min(), zs.max()))
     robot["task"] = task
     return {
@@ -116,20 +121,25 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
         "robot": robot,
         "task": task,
         "controlled": "tool" if task == "pose" else "wrist centre",
-        "states": count,
+        "states": states,
         "t": b64(log.seconds(st["utime"])),
         "poses": b64(poses),
         "point": b64(point),
         "target": b64(target) if target is not None else None,
         "target_orientation": b64(target_q) if target_q is not None else None,
+        "desired": b64(desired) if desired is not None else None,
         "readout": {k: b64(v) for k, v in readout.items()},
         "torque": b64(torque) if torque is not None else None,
     }
 
 
-def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES):
+def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES, stream=False):
+    """stream: each table read in bounded memory (logread.Thinning, sample=True): the frames are the last
+    state of each of at most max_frames equal spans of time, each with the last status, command and target at
+    or before it."""
     from .plots import labels
-    logs = [logread.read_log(p, prefix) for p in log_paths]
+    thin = logread.Thinning(max(1, max_frames // 2), sample=True) if stream else None
+    logs = [logread.read_log(p, prefix, thin=thin) for p in log_paths]
     data = {"version": 1, "live": None, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
             "logs": [log_scene(log, lab, max_frames) for log, lab in zip(logs, labels(logs))]}
     for d in data["logs"]:
@@ -162,6 +172,9 @@ def main(argv):
     p.add_argument("--max-frames", type=int, default=MAX_FRAMES, metavar="N",
                    help=f"at most N frames per log in the page (default {MAX_FRAMES}); a longer log shows "
                         f"every k-th state")
+    p.add_argument("--stream", action="store_true",
+                   help="read each log in memory that does not grow with it: the frames are the last state of "
+                        "each of at most --max-frames equal spans of time (instead of every k-th state)")
     p.add_argument("--live", action="store_true", help="serve the live view instead of writing a page")
     p.add_argument("--lcm-url", metavar="URL", default=None, help="live: LCM URL (default: LCM's default)")
     p.add_argument("--port", type=int, default=8765, metavar="PORT",
@@ -183,5 +196,5 @@ def main(argv):
     out = a.output or os.path.splitext(a.logs[0])[0] + ".html"
     if a.max_frames < 2:
         raise ToolError("--max-frames must be at least 2")
-    print(write_page(a.logs, out, a.channel_prefix, a.max_frames))
+    print(write_page(a.logs, out, a.channel_prefix, a.max_frames, stream=a.stream))
     return 0

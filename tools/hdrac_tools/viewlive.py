@@ -24,7 +24,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from . import busrecv, channels
 from .paths import ToolError, import_types
 from .robotmodel import RobotModel, quaternions, urdf_of_config
-from .viewpage import render_page, robot_description
+from .viewpage import follows_path, render_page, robot_description
 
 CHANNELS = (channels.STATE, channels.STATUS, channels.TARGET, channels.CONFIG)
 WINDOW = 3               # frames a page may have unacknowledged
@@ -142,6 +142,7 @@ class Composer(threading.Thread):
         self.model = None
         self.robot_key = None
         self.first_utime = None
+        self.follows = False      # the run follows a trajectory: its set-point x_d has left the target
         self.last = None          # (utime, seq) of the last state composed
         self.composed = 0
         self.skipped = 0
@@ -208,6 +209,7 @@ class Composer(threading.Thread):
                             f"{self.model.num_joints}")
         self.robot_key = key
         self.first_utime = None
+        self.follows = False
         robot = robot_description(self.model)
         robot["task"] = ctl.get("task", "position")
         self.outbox.publish("robot", json.dumps({"label": label, "robot": robot}, allow_nan=False))
@@ -227,7 +229,7 @@ class Composer(threading.Thread):
         pose_task = status is not None and getattr(status, "task", "") == "pose"
         point = pos[-1] if pose_task else wrist
         readout = {}
-        tgt = tgt_q = None
+        tgt = tgt_q = desired = None
         if status is not None:
             g = lambda name: _finite(getattr(status, name, None))  # noqa: E731
             readout = {"err": g("position_error"), "oerr": g("orientation_error"), "sigma": g("sigma_min"),
@@ -235,13 +237,19 @@ class Composer(threading.Thread):
                        "faults": int(getattr(status, "faults", 0) or 0),
                        "tau": _finite_list(getattr(status, "torque_command", []))}
             tgt = _finite_list(getattr(status, "target_position", []))
+            xd = list(getattr(status, "desired_position", []) or [])
+            # a trajectory's set-point: the run's configuration has one, or x_d has moved; from then on
+            self.follows = len(xd) == 3 and (self.follows or follows_path(self._config[1]) or any(
+                v != 0 for v in getattr(status, "desired_velocity", []) or []))
+            if self.follows:
+                desired = _finite_list(xd)
             if pose_task:
                 tgt_q = _finite_list(getattr(status, "target_orientation", []))
         elif target is not None:
             tgt = _finite_list(target.position)
         frame = {"seq": state.seq, "utime": state.utime, "t": (state.utime - self.first_utime) / 1e6,
                  "poses": _finite_list(poses), "point": _finite_list(point), "target": tgt,
-                 "target_orientation": tgt_q, "readout": readout, "dropped": self.skipped,
+                 "target_orientation": tgt_q, "desired": desired, "readout": readout, "dropped": self.skipped,
                  "composed_ms": time.time() * 1000}
         self.composed += 1
         self.outbox.publish("frame", json.dumps(frame, allow_nan=False))

@@ -32,6 +32,13 @@ def three_js_source():
     return code
 
 
+def follows_path(config):
+    """Whether a run's configuration (HDRAC_CONFIG's parsed text) gives the controller a trajectory."""
+    node = config.get("trajectory") if isinstance(config, dict) else None
+    kind = node.get("kind") if isinstance(node, dict) else None
+    return kind not in (None, "none")
+
+
 def rel_path(path):
     path = os.path.abspath(path)
     return os.path.relpath(path, REPO_ROOT) if path.startswith(REPO_ROOT + os.sep) else path

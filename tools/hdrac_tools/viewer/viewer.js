@@ -112,6 +112,20 @@
       this.targetTriad = triad(robot.reach * 0.1, ghost ? 0.6 : 1);
       this.targetTriad.visible = false;
       this.root.add(this.targetTriad);
+      // A trajectory's desired path x_d (dashed, whole) and its moving set-point.
+      this.desiredGeom = new THREE.BufferGeometry();
+      this.desiredPath = new THREE.Line(this.desiredGeom, new THREE.LineDashedMaterial(
+        {color: 0x212529, dashSize: robot.reach * 0.02, gapSize: robot.reach * 0.015, depthTest: false,
+         transparent: ghost, opacity: ghost ? 0.5 : 1}));
+      this.desiredPath.frustumCulled = false;
+      this.desiredPath.renderOrder = 9;
+      this.desiredPath.visible = false;
+      this.root.add(this.desiredPath);
+      this.setpoint = new THREE.Mesh(new THREE.OctahedronGeometry(r * 0.7),
+                                     new THREE.MeshBasicMaterial({color: 0x212529, depthTest: false}));
+      this.setpoint.renderOrder = 11;
+      this.setpoint.visible = false;
+      this.root.add(this.setpoint);
       this.trailGeom = new THREE.BufferGeometry();
       // drawn over everything: the controlled point is inside the wrist
       this.trail = new THREE.Line(this.trailGeom, new THREE.LineBasicMaterial({color: c.trail, depthTest: false}));
@@ -169,6 +183,22 @@
 
     setPoint(p) {
       this.point.position.set(p[0], p[1], p[2]);
+    }
+
+    // xyz: Float32Array of the path's points; count of them drawn
+    setDesiredPath(xyz, count) {
+      if (this.desiredGeom.attributes.position?.array !== xyz)
+        this.desiredGeom.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
+      this.desiredGeom.attributes.position.needsUpdate = true;
+      this.desiredGeom.setDrawRange(0, count);
+      this.desiredPath.computeLineDistances();
+      this.desiredPath.visible = count > 1;
+    }
+
+    setSetpoint(p) {
+      const ok = p && num(p[0]) && num(p[1]) && num(p[2]);
+      this.setpoint.visible = !!ok;
+      if (ok) this.setpoint.position.set(p[0], p[1], p[2]);
     }
 
     setTarget(p, quat) {
@@ -345,6 +375,7 @@
     this.point = f64(d.point);
     this.target = d.target ? f64(d.target) : null;
     this.targetQ = d.target_orientation ? f64(d.target_orientation) : null;
+    this.desired = d.desired ? f64(d.desired) : null;
     this.count = this.t.length;
     this.r = {};
     for (const key of Object.keys(d.readout)) this.r[key] = f64(d.readout[key]);
@@ -383,6 +414,7 @@
       arms[i].setTarget(rec.target ? Array.from(rec.target.subarray(3 * k, 3 * k + 3)) : null, tq);
       arms[i].trailGeom.setDrawRange(0, k + 1);
       arms[i].setPoint(rec.point.subarray(3 * k, 3 * k + 3));
+      if (rec.desired) arms[i].setSetpoint(rec.desired.subarray(3 * k, 3 * k + 3));
     });
     dirty = true;
   }
@@ -426,6 +458,7 @@
       recs.push(rec);
       const arm = new Arm(scene, d.robot, i, i > 0);
       arm.trailGeom.setAttribute('position', new THREE.BufferAttribute(rec.trail, 3));
+      if (rec.desired) arm.setDesiredPath(Float32Array.from(rec.desired), rec.count);
       arms.push(arm);
       state.tEnd = Math.max(state.tEnd, rec.t[rec.count - 1]);
     });
@@ -509,6 +542,8 @@
     live.trailLen = 0;
     live.arm.trailGeom.setAttribute('position', new THREE.BufferAttribute(live.trail, 3));
     live.arm.trailGeom.setDrawRange(0, 0);
+    live.desired = new Float32Array(TRAIL_LIVE_CAPACITY * 3);
+    live.desiredLen = 0;
     const pts = [new THREE.Vector3(0, 0, d.robot.floor_z)];
     for (let i = 0; i < d.robot.rest.length; i += 7)
       pts.push(new THREE.Vector3(d.robot.rest[i], d.robot.rest[i + 1], d.robot.rest[i + 2]));
@@ -528,6 +563,16 @@
     live.last = f;
     live.arm.setPoses(f.poses, 0);
     live.arm.setTarget(f.target, f.target_orientation);
+    live.arm.setSetpoint(f.desired);
+    if (f.desired) {   // a trajectory: the path x_d followed so far
+      if (live.desiredLen === TRAIL_LIVE_CAPACITY) {
+        live.desired.copyWithin(0, TRAIL_LIVE_CAPACITY * 3 / 2);
+        live.desiredLen = TRAIL_LIVE_CAPACITY / 2;
+      }
+      live.desired.set(f.desired, live.desiredLen * 3);
+      live.desiredLen += 1;
+      live.arm.setDesiredPath(live.desired, live.desiredLen);
+    }
     if (live.trailLen === TRAIL_LIVE_CAPACITY) {   // keep the newer half
       live.trail.copyWithin(0, TRAIL_LIVE_CAPACITY * 3 / 2);
       live.trailLen = TRAIL_LIVE_CAPACITY / 2;
@@ -615,6 +660,14 @@
       return state.frames.slice();
     },
     jointAngles: (i) => armAt(i).jointAngles(),
+    // arm i's desired path (points drawn, visible) and set-point (null when not shown)
+    desired: (i) => {
+      const a = armAt(i);
+      const pos = a.desiredGeom.attributes.position;
+      return {points: a.desiredPath.visible ? a.desiredGeom.drawRange.count : 0,
+              first: pos ? Array.from(pos.array.subarray(0, 3)) : null,
+              setpoint: a.setpoint.visible ? a.setpoint.position.toArray() : null};
+    },
     // page positions (CSS pixels) of the frame origins (joints 1..n, tool) of arm i
     screenPoints: (i) => {
       const box = container.getBoundingClientRect();
