@@ -28,6 +28,28 @@ class Cli(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix="hdrac-cli-", dir=os.environ.get("HDRAC_TEST_OUT"))
 
+    def test_view_and_viewlive_import_neither_the_other(self):
+        import ast
+        pkg = os.path.join(REPO, "tools", "hdrac_tools")
+
+        def imported(name):
+            tree = ast.parse(open(os.path.join(pkg, name + ".py")).read())
+            out = set()
+            for node in ast.walk(tree):
+                if isinstance(node, ast.ImportFrom):
+                    mod = node.module or ""
+                    out.add(mod.split(".")[-1])
+                    if not mod:  # from . import a, b
+                        out.update(a.name for a in node.names)
+                elif isinstance(node, ast.Import):
+                    out.update(a.name.split(".")[-1] for a in node.names)
+            return out
+        self.assertIn("viewpage", imported("view"))
+        self.assertIn("viewpage", imported("viewlive"))
+        self.assertNotIn("viewlive", imported("view"))
+        self.assertNotIn("view", imported("viewlive"))
+        self.assertFalse({"view", "viewlive"} & imported("viewpage"))
+
     def test_usage(self):
         r = run()
         self.assertEqual(r.returncode, 2)

@@ -4,7 +4,6 @@ The frames are the robot model's (robotmodel.py: the C++ library's forward kinem
 the page only places them. The page inlines three.js (from the meshcat package's bundle), its own script
 (viewer/viewer.js) and the data, so it opens offline and fetches nothing.
 """
-import argparse
 import base64
 import os
 import sys
@@ -154,47 +153,3 @@ def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES, stream=F
         f.write(page)
     os.replace(tmp, out_path)
     return out_path
-
-
-def main(argv):
-    p = argparse.ArgumentParser(
-        prog="hdrac view",
-        description="The arm in 3D. With logs: one self-contained HTML page that opens offline (play, pause, "
-                    "scrub, speed; FILE.html#t=S opens paused at S seconds); a second log is drawn as a ghost "
-                    "arm beside the first (a third beside that). With --live: the same page on http://127.0.0.1:PORT/, fed the "
-                    "HDRAC_STATE, HDRAC_STATUS and HDRAC_TARGET of a running launch.")
-    p.add_argument("logs", nargs="*", metavar="LOG", help="one log or more: the first is the arm, the others "
-                   "ghost arms beside it")
-    p.add_argument("-o", "--output", metavar="FILE.html",
-                   help="the page (default: <first log without extension>.html)")
-    p.add_argument("--channel-prefix", metavar="P", default=None,
-                   help="the channels' prefix (default: the one found in the log; live: none)")
-    p.add_argument("--max-frames", type=int, default=MAX_FRAMES, metavar="N",
-                   help=f"at most N frames per log in the page (default {MAX_FRAMES}); a longer log shows "
-                        f"every k-th state")
-    p.add_argument("--stream", action="store_true",
-                   help="read each log in memory that does not grow with it: the frames are the last state of "
-                        "each of at most --max-frames equal spans of time (instead of every k-th state)")
-    p.add_argument("--live", action="store_true", help="serve the live view instead of writing a page")
-    p.add_argument("--lcm-url", metavar="URL", default=None, help="live: LCM URL (default: LCM's default)")
-    p.add_argument("--port", type=int, default=8765, metavar="PORT",
-                   help="live: the port on 127.0.0.1 (default 8765; 0 picks a free one)")
-    p.add_argument("--robot", metavar="URDF", default=None,
-                   help="live: draw this robot from the start instead of waiting for the run's HDRAC_CONFIG")
-    p.add_argument("--max-rate", type=float, default=60.0, metavar="HZ",
-                   help="live: at most this many frames per second to the page (default 60); states in "
-                        "between are skipped")
-    a = p.parse_args(argv)
-    if a.live:
-        if a.logs or a.output:
-            raise ToolError("--live takes no LOG and no -o")
-        from . import viewlive
-        return viewlive.serve(lcm_url=a.lcm_url, prefix=a.channel_prefix or "", port=a.port,
-                              robot=a.robot, max_rate=a.max_rate)
-    if not a.logs:
-        raise ToolError("give a LOG (or two), or --live")
-    out = a.output or os.path.splitext(a.logs[0])[0] + ".html"
-    if a.max_frames < 2:
-        raise ToolError("--max-frames must be at least 2")
-    print(write_page(a.logs, out, a.channel_prefix, a.max_frames, stream=a.stream))
-    return 0
