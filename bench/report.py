@@ -19,8 +19,12 @@ def pct(s):
 
 def main():
     d = json.load(open(sys.argv[1]))
-    m = d["machine"]
     out = []
+    if "machine" not in d:   # the tools section on its own (hdrac bench --only tools)
+        tools_table(d.get("tools", {}), out)
+        print("\n".join(out))
+        return
+    m = d["machine"]
     out.append(f"Machine: {m['cpu_model']}, {m['online_cpus']} CPUs ({'VM' if m.get('hypervisor') else 'bare metal'}), "
                f"{m['kernel']}{' PREEMPT_RT' if m.get('preempt_rt') else ''}, {m.get('os', '')}; "
                f"{m.get('compiler', '')}, {m.get('build_type', '')}; Eigen {m.get('eigen')}, KDL {m.get('orocos_kdl')}, "
@@ -178,7 +182,27 @@ def main():
                        f"({x['periods_in_window_per_pair']}) | {us(la.get('p50_us'))} / {us(la.get('p99_us'))} | "
                        f"{us(x['lateness_p99_worst_pair_us'])} | {us(cy.get('p50_us'))} / {us(cy.get('p99_us'))} / "
                        f"{us(cy.get('max_us'))} | {r(x.get('ratio_lateness_p99_worst_pair_over_cyclictest'))} |")
+    tools_table(d.get("tools", {}), out)
     print("\n".join(out))
+
+
+def tools_table(tl, out):
+    """The tools section: each tool's wall time and peak RSS per log length, and the growth from the first to
+    the last length."""
+    if not tl.get("tools"):
+        return
+    logs = tl["logs"]
+    out.append("")
+    sizes = "; ".join(f"{x['minutes']:g} min, {x['bytes'] / 1e6:.0f} MB" for x in logs)
+    out.append(f"### Log tools on 1 kHz logs ({sizes}; {tl['source']} repeated)")
+    out.append("")
+    head = " | ".join(f"{x['minutes']:g} min: s / MiB" for x in logs)
+    out.append(f"| tool | {head} | time ratio | RSS ratio | length ratio |")
+    out.append("|---|" + "---|" * (len(logs) + 3))
+    for name, t in tl["tools"].items():
+        cells = " | ".join(f"{x['wall_s']:.1f} / {x['peak_rss_mib']:.0f}" + ("" if not x["exit"] else " (failed)")
+                           for x in t["runs"])
+        out.append(f"| {name} | {cells} | {r(t['time_ratio'])} | {r(t['rss_ratio'])} | {t['length_ratio']:g} |")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ commands:
   spy [lcm-spy args]             lcm-spy with the hdrac types on its classpath
   replay LOG [args]              build/bin/hdrac-replay: recompute every logged command, compare bit for bit
   bench [-o FILE] [args]         build/bin/hdrac-bench: the benchmarks, one JSON document
+  bench --only tools [-o FILE]   the log tools' time and peak memory on 1-, 4- and 10-minute logs
   sweep [--arms A,B] [--starts N] [--seed S]   the any-arm sweep with its oracle; a table per arm (sweep --help)
 
 The build tree is <repo>/build, or $HDRAC_BUILD_DIR."""
@@ -122,6 +123,16 @@ def cmd_view(argv):
     return 0
 
 
+def bench_tools(argv):
+    """bench/tools.py: the time and peak RSS of the log tools on 1-, 4- and 10-minute logs."""
+    import importlib.util
+    from .paths import REPO_ROOT
+    spec = importlib.util.spec_from_file_location("hdrac_bench_tools", os.path.join(REPO_ROOT, "bench", "tools.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.main(argv)
+
+
 def exec_build_program(name, argv, what):
     prog = build_program(name)
     if not os.access(prog, os.X_OK):
@@ -164,6 +175,13 @@ def main(argv=None):
         if cmd == "replay":
             return exec_build_program("hdrac-replay", rest, "the replay tool")
         if cmd == "bench":
+            only = [rest[i + 1] for i, x in enumerate(rest[:-1]) if x == "--only"]
+            if only and "tools" in only[-1].split(","):
+                if only[-1] != "tools":
+                    raise ToolError("--only tools runs on its own (the log tools, in Python): give the other "
+                                    "sections in another run")
+                return bench_tools([x for i, x in enumerate(rest) if x != "--only" and
+                                    not (i and rest[i - 1] == "--only")])
             return exec_build_program("hdrac-bench", rest, "the benchmarks")
         print(f"hdrac: unknown command {cmd!r}\n\n{USAGE}", file=sys.stderr)
         return 2
