@@ -229,6 +229,37 @@ class Projection(unittest.TestCase):
         np.testing.assert_allclose(p[4], [0.0, r_cyl, math.sqrt(r_sph ** 2 - r_cyl ** 2)], atol=1e-15)
 
 
+class Unchanged(unittest.TestCase):
+    """Every figure of metrics, to the last bit (the JSON text, floats as repr), as the expected documents in
+    tests/data/metrics/ hold them: the goldens, and synthetic logs of 4 s and of 80 s (20 runs back to back)."""
+    EXPECTED = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "metrics")
+
+    def check(self, path, name, cwd=None):
+        r = subprocess.run([HDRAC, "metrics", path], capture_output=True, text=True, timeout=300, cwd=cwd)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        got = json.loads(r.stdout)
+        with open(os.path.join(self.EXPECTED, name + ".json")) as f:
+            want = json.load(f)
+        got["log"], want["log"] = os.path.basename(got["log"]), os.path.basename(want["log"])
+        self.assertEqual(json.dumps(got, indent=2), json.dumps(want, indent=2), name)
+
+    def test_goldens(self):
+        repo = os.path.dirname(os.path.dirname(os.path.dirname(self.EXPECTED)))
+        names = sorted(n[:-5] for n in os.listdir(self.EXPECTED) if n.startswith("example"))
+        self.assertEqual(names, sorted(n[:-7] for n in os.listdir(os.path.join(repo, "tests", "data"))
+                                       if n.endswith(".lcmlog")))
+        for name in names:
+            self.check(os.path.join("tests", "data", name + ".lcmlog"), name, cwd=repo)
+
+    def test_synthetic_short_and_long(self):
+        import longlog
+        d = tempfile.mkdtemp(prefix="hdrac-metrics-same-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        short = synthlog.write(os.path.join(d, "synth.lcmlog"))
+        self.check(short, "synth")
+        self.check(synthlog.write(os.path.join(d, "synth-rt.lcmlog"), scheme="hdrac", realtime=True), "synth-rt")
+        self.check(longlog.write(short, os.path.join(d, "synth-long.lcmlog"), 20), "synth-long")
+
+
 if __name__ == "__main__":
     if os.environ.get("HDRAC_TEST_OUT"):  # a fresh output folder per run
         shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
