@@ -283,12 +283,14 @@ def _config_entry(cls, recv, data):
     return {"utime": m.utime, "recv": recv, "source": m.source, "text": m.text, "data": _decode_config_text(m.text)}
 
 
-def read_log(path, prefix=None, progress_label=None, thin=None):
+def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
     """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
-    a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read."""
+    a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read.
+    columns: {table: names}: of those tables only these columns (and utime, recv) are kept; the others whole."""
     types = import_types()
     counts = {}
+    only = columns
     columns = {}  # (prefix, name) -> _Columns of a table channel
     configs = {}  # (prefix, name) -> [(logger timestamp µs, payload)] of HDRAC_CONFIG (a few per run)
     partial = {}  # prefix -> Log holding the configs read so far (for thin.derive)
@@ -306,7 +308,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None):
                     p = partial.setdefault(split[0], Log(path, split[0]))
                     envelope = _Envelope(thin, TABLES[split[1]], p)
                 col = columns[split] = _Columns(getattr(types, CHANNEL_TYPES[split[1]], None), path, ev.channel,
-                                                envelope)
+                                                envelope, (only or {}).get(TABLES[split[1]]))
             col.add(ev.timestamp, ev.data)
         else:
             configs.setdefault(split, []).append((ev.timestamp, ev.data))
@@ -417,8 +419,9 @@ class _Columns:
     message by message with the generated decoder, as the columns' reference. The same columns as _table
     over every message, in log order."""
 
-    def __init__(self, cls, path, channel, envelope=None):
+    def __init__(self, cls, path, channel, envelope=None, only=None):
         self.cls, self.path, self.channel = cls, path, channel
+        self.only = None if only is None else set(only) | {"utime", "recv", "_index"}
         self.envelope = envelope  # an _Envelope takes the chunks instead of the columns
         self.n = 0
         self.pending = {}  # payload length -> ([index], [recv], [payload])
@@ -461,6 +464,8 @@ class _Columns:
         n = len(cols["_index"])
         if not n:
             return
+        if self.only is not None:
+            cols = {k: v for k, v in cols.items() if k in self.only}
         if self.envelope is not None:
             if self.cls is not None:
                 self.envelope.add(cols)

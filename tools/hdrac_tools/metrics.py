@@ -50,6 +50,8 @@ run a few periods after it), or at the end of the log when no configuration says
   when the states stop before the window ends, the last state (null: none of these).
 """
 import math
+import sys
+
 import numpy as np
 
 from .logread import lookup
@@ -103,6 +105,26 @@ def _percentiles(values):
         return None
     return {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99)),
             "max": float(v.max()), "mean": float(v.mean())}
+
+
+def columns_used():
+    """{table: columns} this module reads (each field whose quoted name appears in its source, and what
+    logread.Log itself reads), for read_log(columns=...): the rest of a long log's columns are never kept.
+    The plant's status is kept whole (its last row is reported)."""
+    import inspect
+    from . import logread
+    src = inspect.getsource(sys.modules[__name__])
+    types = import_types()
+    out = {}
+    for name, table in logread.TABLES.items():
+        cls = getattr(types, logread.CHANNEL_TYPES[name], None)
+        if cls is None or table == "plant_status":
+            continue
+        out[table] = {f for f in cls.__slots__ if f'"{f}"' in src}
+    out["status"] |= {"scheme", "variant", "damping", "task", "limits"}
+    out["status"] |= {f for f in getattr(types, logread.CHANNEL_TYPES[logread.channels.STATUS]).__slots__
+                      if f.startswith("rejected_")}   # the admission counters by reason
+    return out
 
 
 def _cut(table, t, until):
