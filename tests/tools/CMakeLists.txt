@@ -41,6 +41,7 @@ hdrac_tools_test(launch_daemons test_launch_daemons.py NETNS)
 # real daemons, one run in real time with lcm-logger: with the end-to-end tests, one at a time (label e2e)
 set_property(TEST tools.launch_daemons APPEND PROPERTY LABELS e2e)
 hdrac_tools_test(view test_view.py NETNS)
+hdrac_tools_test(viewlive_frames test_viewlive_frames.py)
 hdrac_tools_test(view_live test_view_live.py NETNS REALTIME)
 # Real daemons and a browser on 2 cores: run them in the serial phase, with the end-to-end tests.
 set_tests_properties(tools.view tools.view_live PROPERTIES LABELS "tools;e2e" RUN_SERIAL TRUE TIMEOUT 600)

@@ -142,7 +142,7 @@ class Composer(threading.Thread):
         self.model = None
         self.robot_key = None
         self.first_utime = None
-        self.follows = False      # the run follows a trajectory: its set-point x_d has left the target
+        self.follows = False      # the run follows a trajectory (its configuration has one, or x_d has moved)
         self.last = None          # (utime, seq) of the last state composed
         self.composed = 0
         self.skipped = 0
