@@ -52,6 +52,31 @@ find_package(ruckig 0.19.4 EXACT REQUIRED CONFIG HINTS ${CMAKE_SOURCE_DIR}/.deps
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)  # every JSON C++ writes or reads
 
+# MuJoCo, the plant's second engine: the mujoco-core wheel in the venv ships libmujoco.so.4.2.0 and its C
+# headers but no CMake config, so the venv's python says where they are.
+set(HDRAC_MUJOCO_VERSION 4.2.0)
+execute_process(COMMAND "${HDRAC_VENV}/bin/python" -c "import mujoco, os; print(mujoco.__version__); print(os.path.dirname(mujoco.__file__))"
+  OUTPUT_VARIABLE _hdrac_mj RESULT_VARIABLE _hdrac_mj_rc ERROR_QUIET OUTPUT_STRIP_TRAILING_WHITESPACE)
+string(REPLACE "\n" ";" _hdrac_mj "${_hdrac_mj}")
+list(LENGTH _hdrac_mj _hdrac_mj_n)
+if(NOT _hdrac_mj_rc EQUAL 0 OR NOT _hdrac_mj_n EQUAL 2)
+  message(FATAL_ERROR "MuJoCo ${HDRAC_MUJOCO_VERSION} is not in the venv ${HDRAC_VENV}: run scripts/bootstrap.sh, "
+    "or ${HDRAC_VENV}/bin/python -m pip install mujoco==${HDRAC_MUJOCO_VERSION}")
+endif()
+list(GET _hdrac_mj 0 _hdrac_mj_version)
+list(GET _hdrac_mj 1 HDRAC_MUJOCO_DIR)
+if(NOT _hdrac_mj_version STREQUAL HDRAC_MUJOCO_VERSION OR NOT EXISTS "${HDRAC_MUJOCO_DIR}/libmujoco.so.${HDRAC_MUJOCO_VERSION}"
+   OR NOT EXISTS "${HDRAC_MUJOCO_DIR}/include/mujoco/mujoco.h")
+  message(FATAL_ERROR "the venv's mujoco is ${_hdrac_mj_version} at ${HDRAC_MUJOCO_DIR}, without "
+    "libmujoco.so.${HDRAC_MUJOCO_VERSION} or include/mujoco/mujoco.h: "
+    "${HDRAC_VENV}/bin/python -m pip install mujoco==${HDRAC_MUJOCO_VERSION}")
+endif()
+add_library(hdrac::mujoco INTERFACE IMPORTED)
+set_target_properties(hdrac::mujoco PROPERTIES
+  INTERFACE_INCLUDE_DIRECTORIES "${HDRAC_MUJOCO_DIR}/include"
+  INTERFACE_LINK_LIBRARIES "-L${HDRAC_MUJOCO_DIR};-l:libmujoco.so.${HDRAC_MUJOCO_VERSION};-Wl,-rpath,${HDRAC_MUJOCO_DIR}")
+message(STATUS "MuJoCo ${_hdrac_mj_version}: ${HDRAC_MUJOCO_DIR}")
+
 # The lcm wheel's lcmTargets.cmake names GLib2::glib without defining it.
 if(NOT TARGET GLib2::glib)
   find_library(HDRAC_GLIB_LIBRARY NAMES glib-2.0 libglib-2.0.so.0 REQUIRED)
