@@ -326,6 +326,9 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
   {
     Section p = top.section("plant");
     PlantConfig& pc = s.plant;
+    p.text("engine", pc.engine);
+    if (pc.engine != "ode" && pc.engine != "mujoco")
+      p.fail("plant.engine", "must be ode or mujoco, got \"" + pc.engine + "\"");
     p.number("physics_step", pc.physics_step, 1e-6, 0.1);
     p.boolean("enforce_torque_limits", pc.enforce_torque_limits);
     std::string action = pc.reject_over_limit ? "reject" : "clip";
@@ -534,8 +537,10 @@ std::string to_json(const Scenario& s) {
   shape("rho4", d.rho4);
   o << ", \"s5_scale\": ";
   json_number(o, d.s5_scale);
-  o << "}},\n \"plant\": {\"physics_step\": ";
+  o << "}},\n \"plant\": {";
   const PlantConfig& p = s.plant;
+  if (p.engine != "ode") o << "\"engine\": " << json_string(p.engine) << ", ";  // the default stays unwritten
+  o << "\"physics_step\": ";
   json_number(o, p.physics_step);
   o << ", \"enforce_torque_limits\": " << (p.enforce_torque_limits ? "true" : "false")
     << ", \"torque_limit_action\": \"" << (p.reject_over_limit ? "reject" : "clip") << "\", \"lockstep_timeout\": ";

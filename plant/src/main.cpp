@@ -1,5 +1,5 @@
-// hdrac-plant: the scenario's arm (6 or 7 joints, from its URDF) in ODE behind the same LCM messages as the
-// real arm.
+// hdrac-plant: the scenario's arm (6 or 7 joints, from its URDF) in ODE or MuJoCo (--engine, plant.engine)
+// behind the same LCM messages as the real arm.
 //
 //   --lockstep (default): publish state k, wait for the command whose state_seq is k, integrate one control
 //     period, publish k+1; utime is simulation time from 0. No answer within plant.lockstep_timeout wall
@@ -280,13 +280,14 @@ int main(int argc, char** argv) {
   std::vector<common::CliOption> extra = {
       {"--duration", "S", "end the run: lockstep, once the state at utime S (nearest) is answered; real time,\n"
                           "                          S wall seconds after the first state; exit 0 (default 0: run until signalled)", "", false},
+      {"--engine", "ode|mujoco", "the physics engine (plant.engine; default ode)", "", false},
   };
   common::CommonOptions opt;
   std::string err;
   if (!common::parse_cli(argc, argv, opt, err, &extra)) common::exit_usage_error(kProgram, err);
   if (opt.help) {
     std::fputs(common::usage(kProgram,
-                             "The scenario's arm (its robot: URDF, 6 or 7 joints) in ODE over LCM: publishes HDRAC_STATE,\n"
+                             "The scenario's arm (its robot: URDF, 6 or 7 joints) in ODE or MuJoCo over LCM: publishes HDRAC_STATE,\n"
                              "applies HDRAC_COMMAND, publishes HDRAC_PLANT_STATUS after each state and HDRAC_CONFIG at\n"
                              "start and once a second.\n"
                              "Reads the plant:, initial: and disturbance: blocks of the scenario (default: lockstep).",
@@ -303,6 +304,7 @@ int main(int argc, char** argv) {
     if (end == extra[0].value.c_str() || *end || !(duration >= 0) || !std::isfinite(duration))
       common::exit_usage_error(kProgram, "--duration wants seconds >= 0, got '" + extra[0].value + "'");
   }
+  if (extra[1].given) opt.sets.push_back("plant.engine=" + extra[1].value);
   Scenario scenario;
   int dof = 0;
   try {
@@ -358,7 +360,8 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
   d.config.source = "plant";
   d.config.text = to_json(d.scenario);
   common::install_stop_handlers();
-  std::fprintf(stderr, "%s: %s, period %g ms, physics step %g ms (%d per period), %s%s\n", kProgram,
+  std::fprintf(stderr, "%s: %s %s, %s, period %g ms, physics step %g ms (%d per period), %s%s\n", kProgram,
+               d.plant->world().engine_name().c_str(), d.plant->world().engine_version().c_str(),
                common::to_string(d.mode), d.plant->period() * 1e3, d.plant->period() / d.plant->substeps() * 1e3,
                d.plant->substeps(), d.bus->url().c_str(),
                opt.channel_prefix.empty() ? "" : (", prefix " + opt.channel_prefix).c_str());

@@ -1,5 +1,7 @@
 #include "hdrac/plant/plant.hpp"
 
+#include "hdrac/plant/mujoco_world.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -21,6 +23,7 @@ PlantSetupN<N> plant_setup(const robot::ModelN<N>& m, const Scenario& s) {
   p.disturbance = s.disturbance;
   p.q0 = hdrac::initial_joints(m, s);
   p.qd0 = hdrac::initial_velocities(m, s, p.q0);
+  p.engine = s.plant.engine;
   return p;
 }
 template PlantSetupN<6> plant_setup(const robot::ModelN<6>&, const Scenario&);
@@ -30,7 +33,6 @@ template <int N>
 PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
     : model_(m),
       setup_(setup),
-      world_(m, WorldOptions{setup.gravity, setup.payload}),
       period_(setup.period),
       dt_(setup.physics_step) {
   if (!(period_ > 0) || !(dt_ > 0)) throw std::runtime_error("plant: the control period and physics step must be positive");
@@ -38,6 +40,14 @@ PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
   if (substeps_ < 1 || std::abs(substeps_ * dt_ - period_) > 1e-9 * period_)
     throw std::runtime_error("plant.physics_step must divide controller.period");
   dt_ = period_ / substeps_;
+  if (setup_.engine == "ode") {
+    world_ = std::make_unique<WorldN<N>>(m, WorldOptions{setup.gravity, setup.payload});
+  } else if (setup_.engine == "mujoco") {
+    if (setup_.payload != 0) throw std::runtime_error("plant.mismatch.payload is available with plant.engine: ode only");
+    world_ = std::make_unique<MujocoWorldN<N>>(m, MujocoOptions{setup.gravity, dt_}, setup_.q0);
+  } else {
+    throw std::runtime_error("plant.engine must be ode or mujoco, got \"" + setup_.engine + "\"");
+  }
   period_us_ = std::llround(period_ * 1e6);
   if (std::abs(period_us_ * 1e-6 - period_) > 1e-12) throw std::runtime_error("controller.period must be a whole number of microseconds");
   const DisturbanceConfig& kick = setup_.disturbance;
@@ -54,8 +64,8 @@ void PlantN<N>::reset() {
 
 template <int N>
 void PlantN<N>::reset(const Vec& q, const Vec& qd) {
-  world_.set_state(q, qd);
-  world_.set_brake(false, limits_);
+  world_->set_state(q, qd);
+  world_->set_brake(false, limits_);
   tau_applied_.setZero();
   k_ = 0;
   kicked_ = false;
@@ -76,9 +86,9 @@ template <int N>
 bool PlantN<N>::step_period(const Vec& tau_cmd, bool brake) {
   const DisturbanceConfig& kick = setup_.disturbance;
   if (kick.enabled && !kicked_ && double(k_) * period_ >= kick.time - 1e-12) {
-    Vec qd = world_.qd();
+    Vec qd = world_->qd();
     qd[kick.joint - 1] += kick.delta_velocity;
-    world_.set_velocity(qd);
+    world_->set_velocity(qd);
     kicked_ = true;
   }
   Vec tau = brake ? Vec::Zero() : tau_cmd;
@@ -87,13 +97,13 @@ bool PlantN<N>::step_period(const Vec& tau_cmd, bool brake) {
     if (setup_.enforce_torque_limits)  // a drive saturates whatever the noise
       for (int i = 0; i < N; ++i) tau[i] = std::clamp(tau[i], -limits_[i], limits_[i]);
   }
-  if (brake != world_.braking()) world_.set_brake(brake, limits_);
+  if (brake != world_->braking()) world_->set_brake(brake, limits_);
   Vec brake_sum = Vec::Zero();
   for (int s = 0; s < substeps_; ++s) {
     Vec t = tau;
-    for (int i = 0; i < N; ++i) t[i] -= setup_.friction[i] * world_.qd()[i];  // viscous friction
-    if (!world_.step(dt_, t)) return false;
-    brake_sum += world_.brake_torque();
+    for (int i = 0; i < N; ++i) t[i] -= setup_.friction[i] * world_->qd()[i];  // viscous friction
+    if (!world_->step(dt_, t)) return false;
+    brake_sum += world_->brake_torque();
   }
   tau_applied_ = brake ? Vec(brake_sum / substeps_) : tau;
   ++k_;

@@ -1,6 +1,7 @@
 #include "hdrac/plant/world.hpp"
 
 #include <ode/ode.h>
+#include <ode/version.h>
 
 #include <cmath>
 #include <cstdarg>
@@ -210,6 +211,11 @@ double WorldN<N>::joint_separation() const {
                                       (a1[2] - a2[2]) * (a1[2] - a2[2])));
   }
   return worst;
+}
+
+template <int N>
+std::string WorldN<N>::engine_version() const {
+  return dODE_VERSION;
 }
 
 template class WorldN<6>;

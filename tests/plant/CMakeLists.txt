@@ -29,3 +29,7 @@ foreach(case lockstep_determinism lockstep_resend_fault lockstep_drop_once valid
   set_tests_properties(plant.e2e.${case} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout} ENVIRONMENT
     "PLANT=$<TARGET_FILE:hdrac-plant>;CTL=$<TARGET_FILE:plant_testctl>;SRC=${CMAKE_SOURCE_DIR};URL=udpm://239.255.76.67:${port}?ttl=0;WORK=${CMAKE_CURRENT_BINARY_DIR}/e2e/${case};HDRAC_BUILD_DIR=${CMAKE_BINARY_DIR};PYTHON=${HDRAC_VENV}/bin/python;LCMTYPES_PY=${CMAKE_BINARY_DIR}/lcmtypes")
 endforeach()
+
+add_executable(test_mujoco test_mujoco.cpp)
+target_link_libraries(test_mujoco PRIVATE hdrac_plant_sim hdrac_config PkgConfig::CHECK hdrac::mujoco)
+hdrac_check_suites(test_mujoco mujoco_mass mujoco_urdf mujoco_open_loop mujoco_brake mujoco_bad_input)

@@ -681,7 +681,7 @@ void plant_features_n() {
   const V qs = pp.q();
   for (int k = 0; k < 50; ++k) pp.step_period(robot::inverse_dynamics(m, pp.q(), V::Zero(), V::Zero(), kG), false);
   ck_assert_msg((pp.q() - qs).cwiseAbs().maxCoeff() > 1e-3, "payload moved nothing");
-  ck_assert(std::abs(pp.world().body_link(N - 1).mass - (m.links[N - 1].mass + 2.0)) < 1e-12);
+  ck_assert(std::abs(dynamic_cast<WorldN<N>&>(pp.world()).body_link(N - 1).mass - (m.links[N - 1].mass + 2.0)) < 1e-12);
   // Noise: same seed, same bits; another seed, other bits; applied torque = command + noise.
   const V g0 = robot::inverse_dynamics(m, p.initial_q(), V::Zero(), V::Zero(), kG);
   auto run = [&](unsigned seed) {

@@ -82,6 +82,7 @@ struct ControllerConfig {
 };
 
 struct PlantConfig {
+  std::string engine = "ode";           // the physics engine: ode or mujoco
   double physics_step = 0.001;          // s; divides the control period
   bool enforce_torque_limits = false;   // the paper assumes ideal actuators
   bool reject_over_limit = false;       // when enforcing: reject instead of clip

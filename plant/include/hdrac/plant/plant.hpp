@@ -1,4 +1,5 @@
-// The plant one control period at a time: the ODE world (world.hpp) plus what a real arm adds or loses
+// The plant one control period at a time: the physics engine (the ODE world, world.hpp, or the MuJoCo
+// world, mujoco_world.hpp, chosen by PlantSetupN::engine) plus what a real arm adds or loses
 // between commands: the torque held over the period (zero-order hold), optional model mismatch (viscous
 // friction, payload, torque noise with a fixed seed), the disturbance kick, and the brake. Pure simulation:
 // no LCM, no clocks; the daemon and the tests drive it identically. PlantN<N> simulates an N-joint model
@@ -10,10 +11,12 @@
 #include <hdrac/robot/model.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <random>
 #include <string>
 #include <type_traits>
 
+#include "hdrac/plant/engine.hpp"
 #include "hdrac/plant/world.hpp"
 
 namespace hdrac::plant {
@@ -33,6 +36,7 @@ struct PlantSetupN {
   DisturbanceConfig disturbance;  // the kick (joint 1-based)
   Vec q0 = Vec::Zero();           // start joints, rad
   Vec qd0 = Vec::Zero();          // start joint velocities, rad/s
+  std::string engine = "ode";     // ode or mujoco (mujoco_world.hpp)
 };
 using PlantSetup = PlantSetupN<6>;
 
@@ -54,27 +58,28 @@ class PlantN {
 
   // Integrates one control period holding `tau` (N m, already validated and limited) or, with brake = true,
   // holding the joints by the brake motors (limited to the URDF's effort). Applies the disturbance kick at
-  // the start of the first period beginning at or after its time. Returns false on an ODE failure.
+  // the start of the first period beginning at or after its time. Returns false on an engine failure.
   bool step_period(const Vec& tau, bool brake);
 
   int64_t utime() const;                        // k * period, microseconds (exact integer arithmetic)
   double time() const;                          // s
   double period() const { return period_; }
   int substeps() const { return substeps_; }
-  const Vec& q() const { return world_.q(); }
-  const Vec& qd() const { return world_.qd(); }
+  const Vec& q() const { return world_->q(); }
+  const Vec& qd() const { return world_->qd(); }
   // Actuator torque over the last period: the command plus noise, or the brake's mean torque, N m.
   const Vec& torque_applied() const { return tau_applied_; }
   bool kicked() const { return kicked_; }
-  WorldN<N>& world() { return world_; }
+  EngineN<N>& world() { return *world_; }
+  const EngineN<N>& world() const { return *world_; }
   const Vec& limits() const { return limits_; }
   const Vec& initial_q() const { return setup_.q0; }
 
  private:
   const robot::ModelN<N>& model_;
   PlantSetupN<N> setup_;
-  WorldN<N> world_;
   double period_, dt_;
+  std::unique_ptr<EngineN<N>> world_;
   int64_t period_us_;
   int substeps_;
   Vec limits_, tau_applied_ = Vec::Zero();

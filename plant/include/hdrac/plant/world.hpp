@@ -14,6 +14,8 @@
 
 #include <hdrac/robot/model.hpp>
 
+#include "hdrac/plant/engine.hpp"
+
 #include <array>
 #include <memory>
 
@@ -33,32 +35,34 @@ struct WorldOptions {
 };
 
 template <int N>
-class WorldN {
+class WorldN final : public EngineN<N> {
  public:
   using Vec = robot::VecOf<N>;
   WorldN(const robot::ModelN<N>& model, const WorldOptions& opt = {});
-  ~WorldN();
+  ~WorldN() override;
   WorldN(const WorldN&) = delete;
   WorldN& operator=(const WorldN&) = delete;
 
   // Places every body at the pose and velocity of (q, qd) (exact, no constraint error afterwards).
-  void set_state(const Vec& q, const Vec& qd);
+  void set_state(const Vec& q, const Vec& qd) override;
   // Replaces the joint rates, keeping the pose (the disturbance kick).
-  void set_velocity(const Vec& qd);
+  void set_velocity(const Vec& qd) override;
 
   // One dWorldStep of `dt` s with the joint torques `tau` (N m, +tau turns the child link positively about
   // the joint axis, the reaction goes to the parent). When the brake is on, hinge motors drive every joint
   // rate to zero with at most brake_limit[i] N m and tau should be zero. Returns false when ODE fails.
-  bool step(double dt, const Vec& tau);
-  void set_brake(bool on, const Vec& brake_limit);
-  bool braking() const { return braking_; }
+  bool step(double dt, const Vec& tau) override;
+  void set_brake(bool on, const Vec& brake_limit) override;
+  bool braking() const override { return braking_; }
 
-  const Vec& q() const { return q_; }    // joint angles, rad (unwrapped)
-  const Vec& qd() const { return qd_; }  // joint rates, rad/s
+  const Vec& q() const override { return q_; }    // joint angles, rad (unwrapped)
+  const Vec& qd() const override { return qd_; }  // joint rates, rad/s
   // Torque the brake motors applied in the last step about each axis, N m (0 when the brake is off).
-  const Vec& brake_torque() const { return brake_tau_; }
+  const Vec& brake_torque() const override { return brake_tau_; }
   // Constraint drift: the largest distance between the two anchors of a hinge (one on each body), m.
-  double joint_separation() const;
+  double joint_separation() const override;
+  std::string engine_name() const override { return "ode"; }
+  std::string engine_version() const override;
   // The mass and inertia actually simulated for each link (payload merged into the last link).
   const robot::Link& body_link(int i) const { return links_[size_t(i)]; }
 

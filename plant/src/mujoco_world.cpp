@@ -1,0 +1,256 @@
+#include "hdrac/plant/mujoco_world.hpp"
+
+#include <mujoco/mujoco.h>
+#include <tinyxml2.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <algorithm>
+#include <sstream>
+
+namespace hdrac::plant {
+using robot::Mat3;
+using robot::Vec3;
+namespace {
+
+// MuJoCo's fatal errors would exit() without a word of the plant: report them in one line with the plant's
+// fault status.
+void mujoco_fatal(const char* msg) {
+  std::fprintf(stderr, "hdrac-plant: fault: MuJoCo error: %s; stopping\n", msg);
+  std::_Exit(3);
+}
+void mujoco_warning(const char* msg) { std::fprintf(stderr, "hdrac-plant: MuJoCo warning: %s\n", msg); }
+
+struct Handlers {
+  Handlers() {
+    mju_user_error = mujoco_fatal;
+    mju_user_warning = mujoco_warning;
+  }
+};
+
+std::string num(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+tinyxml2::XMLElement* child_named(tinyxml2::XMLElement* root, const char* tag, const std::string& name) {
+  for (tinyxml2::XMLElement* e = root->FirstChildElement(tag); e; e = e->NextSiblingElement(tag))
+    if (const char* n = e->Attribute("name"); n && name == n) return e;
+  return nullptr;
+}
+
+std::string one_line(std::string s) {
+  for (char& ch : s)
+    if (ch == '\n') ch = ' ';
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+template <int N>
+MujocoUrdf mujoco_urdf(const robot::ModelN<N>& model) {
+  static Handlers handlers;
+  tinyxml2::XMLDocument doc;
+  if (doc.LoadFile(model.source.c_str()) != tinyxml2::XML_SUCCESS)
+    throw MujocoError(model.source + ": cannot read the URDF");
+  tinyxml2::XMLElement* robot = doc.FirstChildElement("robot");
+  if (!robot) throw MujocoError(model.source + ": no <robot> element");
+  MujocoUrdf out;
+  for (const std::string& j : model.locked_joints)  // held at 0, as the model holds them
+    if (tinyxml2::XMLElement* e = child_named(robot, "joint", j)) e->SetAttribute("type", "fixed");
+  for (tinyxml2::XMLElement* link = robot->FirstChildElement("link"); link; link = link->NextSiblingElement("link")) {
+    tinyxml2::XMLElement* inertial = link->FirstChildElement("inertial");
+    tinyxml2::XMLElement* inertia = inertial ? inertial->FirstChildElement("inertia") : nullptr;
+    if (!inertia) continue;
+    auto at = [&](const char* a) { return inertia->DoubleAttribute(a, 0.0); };
+    Mat3 I;
+    I << at("ixx"), at("ixy"), at("ixz"), at("ixy"), at("iyy"), at("iyz"), at("ixz"), at("iyz"), at("izz");
+    const Vec3 e = Eigen::SelfAdjointEigenSolver<Mat3>(I).eigenvalues();  // ascending
+    if (!(e[0] > 0) || e[0] + e[1] >= e[2]) continue;  // consistent (or MuJoCo's own error for a non-positive one)
+    const double c = e[2] - e[0] - e[1] + 0.01 * I.trace();
+    for (const char* a : {"ixx", "iyy", "izz"}) inertia->SetAttribute(a, num(at(a) + c).c_str());
+    out.shifts.push_back({link->Attribute("name") ? link->Attribute("name") : "", c});
+  }
+  tinyxml2::XMLPrinter pr;
+  doc.Print(&pr);
+  out.xml = pr.CStr();
+  return out;
+}
+
+template <int N>
+struct MujocoWorldN<N>::Impl {
+  mjModel* m = nullptr;
+  mjData* d = nullptr;
+  std::array<int, N> qadr{}, dadr{};
+};
+
+template <int N>
+MujocoWorldN<N>::MujocoWorldN(const robot::ModelN<N>& model, const MujocoOptions& opt, const Vec& check_q)
+    : impl_(new Impl), model_(model) {
+  const MujocoUrdf urdf = mujoco_urdf(model);
+  char err[1024] = "";
+  mjSpec* spec = mj_parseXMLString(urdf.xml.c_str(), nullptr, err, sizeof err);
+  if (!spec) throw MujocoError(model.source + ": MuJoCo cannot read it: " + one_line(err));
+  spec->compiler.inertiafromgeom = mjINERTIAFROMGEOM_FALSE;
+  spec->compiler.balanceinertia = 0;
+  spec->compiler.discardvisual = 1;
+  {
+    std::string dir = model.source;
+    const size_t slash = dir.rfind('/');
+    dir = slash == std::string::npos ? "." : dir.substr(0, slash);
+    mjs_setString(spec->compiler.meshdir, dir.c_str());
+  }
+  spec->option.timestep = opt.timestep;
+  for (int k = 0; k < 3; ++k) spec->option.gravity[k] = opt.gravity[k];
+  spec->option.integrator = mjINT_RK4;
+  spec->option.disableflags |= mjDSBL_CONTACT;
+  for (mjsElement* e = mjs_firstElement(spec, mjOBJ_JOINT); e; e = mjs_nextElement(spec, e)) {
+    mjsJoint* j = mjs_asJoint(e);
+    j->limited = mjLIMITED_FALSE;
+    j->actfrclimited = mjLIMITED_FALSE;
+    j->armature = 0;
+    j->frictionloss = 0;
+    for (double& c : j->damping) c = 0;
+    for (double& c : j->stiffness) c = 0;
+  }
+  mjModel* m = mj_compile(spec, nullptr);
+  if (!m) {
+    const std::string why = one_line(mjs_getError(spec));
+    mj_deleteSpec(spec);
+    throw MujocoError(model.source + ": MuJoCo cannot compile it: " + why);
+  }
+  mj_deleteSpec(spec);
+  impl_->m = m;
+  for (const auto& [name, c] : urdf.shifts) {  // back to the URDF's moments: c E is the same in every frame
+    const int b = mj_name2id(m, mjOBJ_BODY, name.c_str());
+    if (b < 0) throw MujocoError(model.source + ": link " + name + " has no body of its own in MuJoCo's model");
+    for (int k = 0; k < 3; ++k) m->body_inertia[3 * b + k] -= c;
+  }
+  impl_->d = mj_makeData(m);
+  mj_setConst(m, impl_->d);
+  if (m->nv != N || m->nq != N)
+    throw MujocoError(model.source + ": MuJoCo's model has " + std::to_string(m->nv) + " degrees of freedom, the chain " +
+                      std::to_string(N) + " joints");
+  for (int i = 0; i < N; ++i) {
+    const int id = mj_name2id(m, mjOBJ_JOINT, model.joints[size_t(i)].name.c_str());
+    if (id < 0 || m->jnt_type[id] != mjJNT_HINGE)
+      throw MujocoError(model.source + ": MuJoCo's model has no hinge " + model.joints[size_t(i)].name);
+    impl_->qadr[size_t(i)] = m->jnt_qposadr[id];
+    impl_->dadr[size_t(i)] = m->jnt_dofadr[id];
+  }
+  for (const Vec& q : {Vec(Vec::Zero()), check_q}) {
+    const double e = mass_matrix_error(q);
+    if (!(e <= opt.mass_tolerance)) {
+      char b[200];
+      std::snprintf(b, sizeof b, ": MuJoCo's mass matrix differs from the model's by %.3g relative (tolerance %.3g)", e,
+                    opt.mass_tolerance);
+      throw MujocoError(model.source + b);
+    }
+  }
+  set_state(Vec::Zero(), Vec::Zero());
+}
+
+template <int N>
+MujocoWorldN<N>::~MujocoWorldN() {
+  if (impl_->d) mj_deleteData(impl_->d);
+  if (impl_->m) mj_deleteModel(impl_->m);
+}
+
+template <int N>
+std::string MujocoWorldN<N>::engine_version() const {
+  return mj_versionString();
+}
+
+template <int N>
+int MujocoWorldN<N>::nq() const {
+  return impl_->m->nq;
+}
+
+template <int N>
+void MujocoWorldN<N>::set_state(const Vec& q, const Vec& qd) {
+  for (int i = 0; i < N; ++i) {
+    impl_->d->qpos[impl_->qadr[size_t(i)]] = q[i];
+    impl_->d->qvel[impl_->dadr[size_t(i)]] = qd[i];
+  }
+  mj_forward(impl_->m, impl_->d);
+  read();
+}
+
+template <int N>
+void MujocoWorldN<N>::set_velocity(const Vec& qd) {
+  set_state(q_, qd);
+}
+
+template <int N>
+void MujocoWorldN<N>::set_brake(bool on, const Vec& limit) {
+  braking_ = on;
+  brake_limit_ = limit;
+}
+
+template <int N>
+bool MujocoWorldN<N>::step(double dt, const Vec& tau) {
+  mjModel* m = impl_->m;
+  mjData* d = impl_->d;
+  if (std::abs(dt - m->opt.timestep) > 1e-12 * m->opt.timestep) throw MujocoError("MuJoCo world: step dt differs from its timestep");
+  Vec t = tau;
+  brake_tau_.setZero();
+  if (braking_) {
+    // The torque that stops every joint within this step, M (-qd / dt) + bias, each within its limit.
+    mj_forward(m, d);
+    mjtNum M[N * N];
+    mj_fullM(m, d, M);
+    for (int i = 0; i < N; ++i) {
+      const int di = impl_->dadr[size_t(i)];
+      double s = d->qfrc_bias[di];
+      for (int j = 0; j < N; ++j) s -= M[di * N + impl_->dadr[size_t(j)]] * d->qvel[impl_->dadr[size_t(j)]] / dt;
+      brake_tau_[i] = std::clamp(s, -brake_limit_[i], brake_limit_[i]);
+    }
+    t += brake_tau_;
+  }
+  for (int i = 0; i < N; ++i) d->qfrc_applied[impl_->dadr[size_t(i)]] = t[i];
+  const int bad = d->warning[mjWARN_BADQACC].number;
+  mj_step(m, d);
+  read();
+  return d->warning[mjWARN_BADQACC].number == bad && std::isfinite(q_.sum()) && std::isfinite(qd_.sum());
+}
+
+template <int N>
+void MujocoWorldN<N>::read() {
+  for (int i = 0; i < N; ++i) {
+    q_[i] = impl_->d->qpos[impl_->qadr[size_t(i)]];
+    qd_[i] = impl_->d->qvel[impl_->dadr[size_t(i)]];
+  }
+}
+
+template <int N>
+robot::MatOf<N> MujocoWorldN<N>::mass_matrix(const Vec& q) {
+  mjModel* m = impl_->m;
+  mjData* d = mj_makeData(m);
+  for (int i = 0; i < N; ++i) d->qpos[impl_->qadr[size_t(i)]] = q[i];
+  mj_forward(m, d);
+  mjtNum M[N * N];
+  mj_fullM(m, d, M);
+  mj_deleteData(d);
+  robot::MatOf<N> out;
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) out(i, j) = M[impl_->dadr[size_t(i)] * N + impl_->dadr[size_t(j)]];
+  return out;
+}
+
+template <int N>
+double MujocoWorldN<N>::mass_matrix_error(const Vec& q) {
+  const robot::MatOf<N> ref = robot::mass_matrix(model_, q);
+  return (mass_matrix(q) - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff();
+}
+
+template MujocoUrdf mujoco_urdf(const robot::ModelN<6>&);
+template MujocoUrdf mujoco_urdf(const robot::ModelN<7>&);
+template class MujocoWorldN<6>;
+template class MujocoWorldN<7>;
+
+}  // namespace hdrac::plant
