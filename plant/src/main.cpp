@@ -359,6 +359,12 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
   d.status.mode = common::to_string(d.mode);
   d.config.source = "plant";
   d.config.text = to_json(d.scenario);
+  if (d.scenario.plant.engine != "ode") {  // the engine's version beside its name (an ODE run's config stays as it was)
+    const std::string key = "\"engine\": \"" + d.scenario.plant.engine + "\", ";
+    const size_t at = d.config.text.find(key);
+    if (at != std::string::npos)
+      d.config.text.insert(at + key.size(), "\"engine_version\": \"" + d.plant->world().engine_version() + "\", ");
+  }
   common::install_stop_handlers();
   std::fprintf(stderr, "%s: %s %s, %s, period %g ms, physics step %g ms (%d per period), %s%s\n", kProgram,
                d.plant->world().engine_name().c_str(), d.plant->world().engine_version().c_str(),

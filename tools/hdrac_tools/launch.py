@@ -52,6 +52,7 @@ def parser():
                         "controller.limits=scale). Default: as the scenario says. --set comes after it, so "
                         "'--actuators real --set controller.limits=ignore' is the paper's law on clipping drives")
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate; sets controller.period = 1/HZ")
+    p.add_argument("--engine", choices=("ode", "mujoco"), help="the plant's physics engine (plant.engine)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="simulated seconds (lockstep) or wall seconds (real time)")
     mode = p.add_mutually_exclusive_group()
@@ -91,7 +92,8 @@ def parser():
 def overrides(args):
     sets = list(ACTUATORS[args.actuators]) if args.actuators else []
     for key, value in (("controller.scheme", args.scheme), ("controller.variant", args.variant),
-                       ("controller.task", args.task), ("controller.damping", args.damping)):
+                       ("controller.task", args.task), ("controller.damping", args.damping),
+                       ("plant.engine", args.engine)):
         if value is not None:
             sets.append(f"{key}={value}")
     if args.rate is not None:

@@ -300,6 +300,11 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
         until = config_duration(log)
     out = {"log": log.path, "channel_prefix": log.prefix}
     out.update({k: desc[k] for k in ("name", "scheme", "variant", "damping", "task", "mode")})
+    # the plant's engine: a log without plant.engine is ODE's (the only engine before there were two, and
+    # the default, which the plant does not write); only a MuJoCo plant logs its version
+    plant_cfg = log.config("plant") or {}
+    out["engine"] = lookup(plant_cfg, "plant.engine") or "ode"
+    out["engine_version"] = lookup(plant_cfg, "plant.engine_version")
 
     st, st_t = _cut(log.state, log.state_time(), until) if log.has("state") else ({}, np.zeros(0))
     ss, ss_t = _cut(log.status, log.status_time(), until) if log.has("status") else ({}, np.zeros(0))
