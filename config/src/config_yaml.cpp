@@ -283,6 +283,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     s.robot.clear();
     r.text("urdf", s.robot);
     r.text("tool_link", s.tool_link);
+    r.text("mjcf", s.mjcf);
     r.done();
     if (s.robot.empty()) r.fail("robot.urdf", "must name the robot's URDF");
     if (s.tool_link.empty()) r.fail("robot.tool_link", "must name a link of the URDF");
@@ -475,6 +476,10 @@ Scenario parse_scenario(const std::string& text, const std::string& src, const s
     s.name = base.substr(0, base.find('.'));
   }
   if (s.robot_path.empty() || !file_exists(s.robot_path)) s.robot_path = resolve_robot(s.robot, src);
+  if (!s.mjcf.empty()) {
+    s.mjcf = resolve_robot(s.mjcf, src);
+    if (s.plant.engine != "mujoco") throw ConfigError(src + ": robot.mjcf needs plant.engine: mujoco");
+  }
   for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"name", &s.name}, {"description", &s.description},
                                    {"robot", &s.robot}, {"robot.tool_link", &s.tool_link}, {"robot_path", &s.robot_path}})
     if (!valid_utf8(*value)) throw ConfigError(src + ": " + key + " is not valid UTF-8 text");
@@ -503,7 +508,8 @@ std::string to_json(const Scenario& s) {
   o << "{\"name\": " << json_string(s.name) << ", \"description\": " << json_string(s.description)
     << ", \"robot\": ";
   if (s.robot_mapping)
-    o << "{\"urdf\": " << json_string(s.robot) << ", \"tool_link\": " << json_string(s.tool_link) << "}";
+    o << "{\"urdf\": " << json_string(s.robot) << ", \"tool_link\": " << json_string(s.tool_link)
+      << (s.mjcf.empty() ? "" : ", \"mjcf\": " + json_string(s.mjcf)) << "}";
   else
     o << json_string(s.robot);
   o << ", \"robot_path\": " << json_string(s.robot_path) << ", \"duration\": ";

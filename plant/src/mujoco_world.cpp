@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <algorithm>
+#include <fstream>
 #include <sstream>
 
 namespace hdrac::plant {
@@ -83,6 +84,36 @@ MujocoUrdf mujoco_urdf(const robot::ModelN<N>& model) {
 }
 
 template <int N>
+void write_mjcf(const robot::ModelN<N>& model, const std::string& path) {
+  const MujocoUrdf urdf = mujoco_urdf(model);
+  std::string xml = urdf.xml;
+  const size_t robot = xml.find("<robot");
+  const size_t open_end = robot == std::string::npos ? robot : xml.find('>', robot);
+  if (open_end == std::string::npos) throw MujocoError(model.source + ": no <robot> element");
+  // the fixed links (the tool frame) stay bodies of their own, so that robot.tool_link names one
+  xml.insert(open_end + 1, "<mujoco><compiler fusestatic=\"false\" discardvisual=\"true\" inertiafromgeom=\"false\" "
+                           "balanceinertia=\"false\"/></mujoco>");
+  const std::string tmp = path + ".urdf";
+  {
+    std::ofstream out(tmp);
+    out << xml;
+    if (!out) throw MujocoError(tmp + ": cannot write");
+  }
+  char err[1024] = "";
+  mjModel* m = mj_loadXML(tmp.c_str(), nullptr, err, sizeof err);
+  std::remove(tmp.c_str());
+  if (!m) throw MujocoError(model.source + ": MuJoCo cannot compile it: " + one_line(err));
+  for (const auto& [name, c] : urdf.shifts) {
+    const int b = mj_name2id(m, mjOBJ_BODY, name.c_str());
+    if (b >= 0)
+      for (int k = 0; k < 3; ++k) m->body_inertia[3 * b + k] -= c;
+  }
+  const int ok = mj_saveLastXML(path.c_str(), m, err, sizeof err);
+  mj_deleteModel(m);
+  if (!ok) throw MujocoError(path + ": " + one_line(err));
+}
+
+template <int N>
 struct MujocoWorldN<N>::Impl {
   mjModel* m = nullptr;
   mjData* d = nullptr;
@@ -92,18 +123,49 @@ struct MujocoWorldN<N>::Impl {
 template <int N>
 MujocoWorldN<N>::MujocoWorldN(const robot::ModelN<N>& model, const MujocoOptions& opt, const Vec& check_q)
     : impl_(new Impl), model_(model) {
-  const MujocoUrdf urdf = mujoco_urdf(model);
   char err[1024] = "";
-  mjSpec* spec = mj_parseXMLString(urdf.xml.c_str(), nullptr, err, sizeof err);
-  if (!spec) throw MujocoError(model.source + ": MuJoCo cannot read it: " + one_line(err));
-  spec->compiler.inertiafromgeom = mjINERTIAFROMGEOM_FALSE;
-  spec->compiler.balanceinertia = 0;
-  spec->compiler.discardvisual = 1;
-  {
+  mjSpec* spec = nullptr;
+  std::vector<std::pair<std::string, double>> shifts;
+  const std::string source = opt.mjcf.empty() ? model.source : opt.mjcf;
+  if (opt.mjcf.empty()) {
+    MujocoUrdf urdf = mujoco_urdf(model);
+    spec = mj_parseXMLString(urdf.xml.c_str(), nullptr, err, sizeof err);
+    if (!spec) throw MujocoError(source + ": MuJoCo cannot read it: " + one_line(err));
+    shifts = std::move(urdf.shifts);
+    spec->compiler.inertiafromgeom = mjINERTIAFROMGEOM_FALSE;
+    spec->compiler.balanceinertia = 0;
+    spec->compiler.discardvisual = 1;
     std::string dir = model.source;
     const size_t slash = dir.rfind('/');
     dir = slash == std::string::npos ? "." : dir.substr(0, slash);
     mjs_setString(spec->compiler.meshdir, dir.c_str());
+  } else {
+    static Handlers handlers;
+    spec = mj_parseXML(opt.mjcf.c_str(), nullptr, err, sizeof err);
+    if (!spec) throw MujocoError(source + ": MuJoCo cannot read it: " + one_line(err));
+    const char* tool = model.tool_link.c_str();
+    if (!mjs_findBody(spec, tool) && !mjs_findElement(spec, mjOBJ_SITE, tool)) {
+      mj_deleteSpec(spec);
+      throw MujocoError(source + ": no body or site named " + model.tool_link + " (robot.tool_link)");
+    }
+    // The same compile-time shift of inconsistent principal moments as for a URDF (an MJCF that MuJoCo
+    // wrote from the PUMA's URDF carries link 1's and link 3's moments as the URDF gives them).
+    for (mjsElement* e = mjs_firstElement(spec, mjOBJ_BODY); e; e = mjs_nextElement(spec, e)) {
+      mjsBody* b = mjs_asBody(e);
+      const bool full = !std::isnan(b->fullinertia[0]);
+      Mat3 I = Mat3::Zero();
+      if (full) {
+        const double* f = b->fullinertia;  // xx yy zz xy xz yz
+        I << f[0], f[3], f[4], f[3], f[1], f[5], f[4], f[5], f[2];
+      } else {
+        I.diagonal() << b->inertia[0], b->inertia[1], b->inertia[2];
+      }
+      const Vec3 ev = Eigen::SelfAdjointEigenSolver<Mat3>(I).eigenvalues();
+      if (!(b->mass > 0) || !(ev[0] > 0) || ev[0] + ev[1] >= ev[2]) continue;
+      const double c = ev[2] - ev[0] - ev[1] + 0.01 * I.trace();
+      for (int k = 0; k < 3; ++k) (full ? b->fullinertia : b->inertia)[k] += c;
+      shifts.push_back({mjs_getString(mjs_getName(e)), c});
+    }
   }
   spec->option.timestep = opt.timestep;
   for (int k = 0; k < 3; ++k) spec->option.gravity[k] = opt.gravity[k];
@@ -122,24 +184,24 @@ MujocoWorldN<N>::MujocoWorldN(const robot::ModelN<N>& model, const MujocoOptions
   if (!m) {
     const std::string why = one_line(mjs_getError(spec));
     mj_deleteSpec(spec);
-    throw MujocoError(model.source + ": MuJoCo cannot compile it: " + why);
+    throw MujocoError(source + ": MuJoCo cannot compile it: " + why);
   }
   mj_deleteSpec(spec);
   impl_->m = m;
-  for (const auto& [name, c] : urdf.shifts) {  // back to the URDF's moments: c E is the same in every frame
+  for (const auto& [name, c] : shifts) {  // back to the URDF's moments: c E is the same in every frame
     const int b = mj_name2id(m, mjOBJ_BODY, name.c_str());
-    if (b < 0) throw MujocoError(model.source + ": link " + name + " has no body of its own in MuJoCo's model");
+    if (b < 0) throw MujocoError(source + ": link " + name + " has no body of its own in MuJoCo's model");
     for (int k = 0; k < 3; ++k) m->body_inertia[3 * b + k] -= c;
   }
   impl_->d = mj_makeData(m);
   mj_setConst(m, impl_->d);
   if (m->nv != N || m->nq != N)
-    throw MujocoError(model.source + ": MuJoCo's model has " + std::to_string(m->nv) + " degrees of freedom, the chain " +
+    throw MujocoError(source + ": MuJoCo's model has " + std::to_string(m->nv) + " degrees of freedom, the chain " +
                       std::to_string(N) + " joints");
   for (int i = 0; i < N; ++i) {
     const int id = mj_name2id(m, mjOBJ_JOINT, model.joints[size_t(i)].name.c_str());
     if (id < 0 || m->jnt_type[id] != mjJNT_HINGE)
-      throw MujocoError(model.source + ": MuJoCo's model has no hinge " + model.joints[size_t(i)].name);
+      throw MujocoError(source + ": MuJoCo's model has no hinge " + model.joints[size_t(i)].name);
     impl_->qadr[size_t(i)] = m->jnt_qposadr[id];
     impl_->dadr[size_t(i)] = m->jnt_dofadr[id];
   }
@@ -149,7 +211,7 @@ MujocoWorldN<N>::MujocoWorldN(const robot::ModelN<N>& model, const MujocoOptions
       char b[200];
       std::snprintf(b, sizeof b, ": MuJoCo's mass matrix differs from the model's by %.3g relative (tolerance %.3g)", e,
                     opt.mass_tolerance);
-      throw MujocoError(model.source + b);
+      throw MujocoError(source + b);
     }
   }
   set_state(Vec::Zero(), Vec::Zero());
@@ -250,6 +312,8 @@ double MujocoWorldN<N>::mass_matrix_error(const Vec& q) {
 
 template MujocoUrdf mujoco_urdf(const robot::ModelN<6>&);
 template MujocoUrdf mujoco_urdf(const robot::ModelN<7>&);
+template void write_mjcf(const robot::ModelN<6>&, const std::string&);
+template void write_mjcf(const robot::ModelN<7>&, const std::string&);
 template class MujocoWorldN<6>;
 template class MujocoWorldN<7>;
 

@@ -24,6 +24,7 @@ PlantSetupN<N> plant_setup(const robot::ModelN<N>& m, const Scenario& s) {
   p.q0 = hdrac::initial_joints(m, s);
   p.qd0 = hdrac::initial_velocities(m, s, p.q0);
   p.engine = s.plant.engine;
+  p.mjcf = s.mjcf;
   return p;
 }
 template PlantSetupN<6> plant_setup(const robot::ModelN<6>&, const Scenario&);
@@ -40,11 +41,12 @@ PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
   if (substeps_ < 1 || std::abs(substeps_ * dt_ - period_) > 1e-9 * period_)
     throw std::runtime_error("plant.physics_step must divide controller.period");
   dt_ = period_ / substeps_;
+  if (setup_.engine != "mujoco" && !setup_.mjcf.empty()) throw std::runtime_error("robot.mjcf needs plant.engine: mujoco");
   if (setup_.engine == "ode") {
     world_ = std::make_unique<WorldN<N>>(m, WorldOptions{setup.gravity, setup.payload});
   } else if (setup_.engine == "mujoco") {
     if (setup_.payload != 0) throw std::runtime_error("plant.mismatch.payload is available with plant.engine: ode only");
-    world_ = std::make_unique<MujocoWorldN<N>>(m, MujocoOptions{setup.gravity, dt_}, setup_.q0);
+    world_ = std::make_unique<MujocoWorldN<N>>(m, MujocoOptions{setup.gravity, dt_, 1e-9, setup_.mjcf}, setup_.q0);
   } else {
     throw std::runtime_error("plant.engine must be ode or mujoco, got \"" + setup_.engine + "\"");
   }

@@ -215,6 +215,83 @@ START_TEST(bad_input) {
 }
 END_TEST
 
+// robot.mjcf: the MJCF MuJoCo writes from the PUMA's URDF loads with the URDF's inertias (the mass matrix
+// check passes) and simulates what the URDF does; one without the tool body, or with joints the chain
+// does not have (the Panda's nine), is refused in one line.
+START_TEST(mjcf_input) {
+  const std::string dir = std::string(getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
+  const robot::Model pm = robot::Model::load(src("robot/puma560.urdf"));
+  const std::string puma = dir + "/hdrac-puma560.xml";
+  write_mjcf(pm, puma);
+  std::ifstream in(puma);
+  const std::string xml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ck_assert(xml.find("<mujoco") != std::string::npos);
+  robot::Vec6 q;
+  q << 0.3, -0.7, 0.9, 0.2, -0.4, 1.1;
+  MujocoWorldN<6> w(pm, {kG, 0.001, 1e-9, puma}, q);
+  const double e = w.mass_matrix_error(q);
+  std::fprintf(stderr, "PUMA from its MJCF: mass matrix vs the model %.3g\n", e);
+  ck_assert(e <= 1e-9);
+  // The same held torques from the URDF and from the MJCF: the same states.
+  PlantSetupN<6> s;
+  s.engine = "mujoco";
+  s.q0 = q;
+  PlantSetupN<6> sx = s;
+  sx.mjcf = puma;
+  PlantN<6> a(pm, s), b(pm, sx);
+  const robot::Vec6 tau = robot::inverse_dynamics(pm, q, robot::Vec6::Zero(), robot::Vec6::Zero(), kG) + robot::Vec6::Constant(1.0);
+  double d = 0;
+  for (int k = 0; k < 100; ++k) {
+    ck_assert(a.step_period(tau, false) && b.step_period(tau, false));
+    d = std::max({d, (a.q() - b.q()).cwiseAbs().maxCoeff(), (a.qd() - b.qd()).cwiseAbs().maxCoeff()});
+  }
+  std::fprintf(stderr, "URDF vs MJCF, 0.3 s of held torques: max state difference %.3g\n", d);
+  ck_assert(d <= 1e-7);  // 3.3e-9 measured: the MJCF is a text copy of the compiled model
+  // No tool body or site.
+  bool threw = false;
+  try {
+    robot::Model other = pm;
+    other.tool_link = "no_such_tool";
+    MujocoWorldN<6> x(other, {kG, 0.001, 1e-9, puma}, q);
+  } catch (const MujocoError& ex) {
+    threw = std::string(ex.what()).find("no body or site named no_such_tool") != std::string::npos &&
+            std::string(ex.what()).find('\n') == std::string::npos;
+    std::fprintf(stderr, "%s\n", ex.what());
+  }
+  ck_assert(threw);
+  // The Panda as MuJoCo alone writes it: nine joints for a chain of seven.
+  char err[1000] = "";
+  mjModel* raw = mj_loadXML(src("robot/panda.urdf").c_str(), nullptr, err, sizeof err);
+  ck_assert_ptr_nonnull(raw);
+  const std::string panda = dir + "/hdrac-panda9.xml";
+  ck_assert(mj_saveLastXML(panda.c_str(), raw, err, sizeof err));
+  mj_deleteModel(raw);
+  robot::Model7 am = robot::Model7::load(src("robot/panda.urdf"));
+  am.tool_link = am.links[6].name;  // the tool frame is fused into link 7 there
+  threw = false;
+  try {
+    MujocoWorldN<7> x(am, {kG, 0.001, 1e-9, panda}, robot::VecOf<7>::Zero());
+  } catch (const MujocoError& ex) {
+    threw = std::string(ex.what()).find("9 degrees of freedom, the chain 7 joints") != std::string::npos;
+    std::fprintf(stderr, "%s\n", ex.what());
+  }
+  ck_assert(threw);
+  // A scenario names it; the ODE plant refuses it.
+  const Scenario sc = parse_scenario("{robot: {urdf: robot/puma560.urdf, mjcf: " + puma + "}, plant: {engine: mujoco}}", "<t>");
+  ck_assert_str_eq(sc.mjcf.c_str(), puma.c_str());
+  ck_assert(to_json(sc).find("\"mjcf\": \"" + puma + "\"") != std::string::npos);
+  threw = false;
+  try {
+    parse_scenario("{robot: {urdf: robot/puma560.urdf, mjcf: " + puma + "}}", "<t>");
+  } catch (const ConfigError& ex) {
+    threw = std::string(ex.what()).find("robot.mjcf needs plant.engine: mujoco") != std::string::npos;
+  }
+  ck_assert(threw);
+  std::remove(puma.c_str());
+  std::remove(panda.c_str());
+}
+END_TEST
+
 static Suite* suite(const char* name, const TTest* t, int timeout = 120) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -230,5 +307,6 @@ int main() {
   suite("mujoco_open_loop", open_loop_agreement, 240);
   suite("mujoco_brake", brake_holds);
   suite("mujoco_bad_input", bad_input);
+  suite("mujoco_mjcf", mjcf_input);
   return hdrac_check_main();
 }

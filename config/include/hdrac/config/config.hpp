@@ -178,6 +178,9 @@ struct Scenario {
   std::string robot_path;                     // resolved path
   // robot: may also be a mapping {urdf: PATH, tool_link: LINK}; the URDF's link that is the tool frame
   std::string tool_link = "tool";
+  // robot.mjcf (in the mapping): an MJCF model of the same arm for the MuJoCo plant (its joints named as the
+  // URDF's, tool_link a body or site of it); resolved like the URDF. Empty: MuJoCo compiles the URDF.
+  std::string mjcf;
   bool robot_mapping = false;                 // written as that mapping (and written back so)
   double duration = 3.0;
   Eigen::Vector3d gravity{0, 0, -9.81};

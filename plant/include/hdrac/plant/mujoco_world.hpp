@@ -34,6 +34,9 @@ struct MujocoOptions {
   robot::Vec3 gravity{0, 0, -9.81};
   double timestep = 0.001;       // s; the step() dt must equal it
   double mass_tolerance = 1e-9;  // relative, max-norm
+  // An MJCF file to load instead of the model's URDF: its hinges named as the model's joints, the model's
+  // tool_link a body or site of it, no other degree of freedom.
+  std::string mjcf;
 };
 
 // The URDF text MuJoCo compiles for a model (the model's file with the joints off the chain fixed and the
@@ -44,6 +47,10 @@ struct MujocoUrdf {
 };
 template <int N>
 MujocoUrdf mujoco_urdf(const robot::ModelN<N>& model);
+// Writes the MJCF MuJoCo makes of that URDF (mj_loadXML, the shifted moments restored, mj_saveLastXML) to
+// `path`: the form robot.mjcf reads. Throws MujocoError.
+template <int N>
+void write_mjcf(const robot::ModelN<N>& model, const std::string& path);
 
 template <int N>
 class MujocoWorldN final : public EngineN<N> {

@@ -37,6 +37,7 @@ struct PlantSetupN {
   Vec q0 = Vec::Zero();           // start joints, rad
   Vec qd0 = Vec::Zero();          // start joint velocities, rad/s
   std::string engine = "ode";     // ode or mujoco (mujoco_world.hpp)
+  std::string mjcf;               // mujoco: an MJCF model to load instead of the URDF (robot.mjcf)
 };
 using PlantSetup = PlantSetupN<6>;
 
