@@ -8,7 +8,8 @@ joint count, both logs replay bit for bit, and the scenario's verdict holds:
 The plots and the 3D view are drawn from both logs.
 With --real, HDRAC once more with --actuators real (drives that clip at the URDF's effort, the limit-aware
 law): no command clipped, every torque within its effort, the log replayed bit for bit.
-Usage: test_any_arm.py SCENARIO JOINTS unreachable|selfmotion [--real]"""
+With --engine mujoco, every run has the plant in MuJoCo (the metrics must name it).
+Usage: test_any_arm.py SCENARIO JOINTS unreachable|selfmotion [--real] [--engine ode|mujoco]"""
 import os
 import re
 import subprocess
@@ -21,12 +22,14 @@ from hdrac_tools import channels as CH, logread
 
 scenario, joints, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 real = "--real" in sys.argv[4:]
-d = workdir(f"any_arm_{scenario}")
+engine = sys.argv[sys.argv.index("--engine") + 1] if "--engine" in sys.argv[4:] else "ode"
+d = workdir(f"any_arm_{scenario}" + ("" if engine == "ode" else f"_{engine}"))
 logs, m = {}, {}
 for scheme in ("hdrac", "darac"):
     logs[scheme] = f"{d}/{scenario}-{scheme}.lcmlog"
-    check(launch(f"{scenario}.yaml", logs[scheme], "--scheme", scheme) == 0, f"{scheme}: launch exits 0")
+    check(launch(f"{scenario}.yaml", logs[scheme], "--scheme", scheme, "--engine", engine) == 0, f"{scheme}: launch exits 0")
     m[scheme] = log_metrics(logs[scheme])
+    check(m[scheme]["engine"] == engine, f"{scheme}: the plant ran on {engine} ({m[scheme]['engine']})")
     log = logread.read_log(logs[scheme], None)
     sizes = {(ch, f): set(np.asarray(tab["num_joints"]).tolist()) | {np.asarray(tab[f]).shape[1]}
              for ch, tab, fields in ((CH.STATE, log.state, ("position", "velocity", "torque_applied")),
@@ -57,7 +60,7 @@ else:
 
 if real:
     logs["hdrac-real"] = f"{d}/{scenario}-hdrac-real.lcmlog"
-    check(launch(f"{scenario}.yaml", logs["hdrac-real"], "--scheme", "hdrac", "--actuators", "real") == 0,
+    check(launch(f"{scenario}.yaml", logs["hdrac-real"], "--scheme", "hdrac", "--actuators", "real", "--engine", engine) == 0,
           "hdrac, real actuators: launch exits 0")
     r = log_metrics(logs["hdrac-real"])
     print(f"hdrac, real actuators: final error {r['final_error_m'] * 1e3:.4f} mm, joint-speed RMS last 1 s "
