@@ -37,6 +37,7 @@ struct Options {
 void section_tick(const Options& o, Json& j);
 void section_round_trip(const Options& o, Json& j);
 void section_lockstep(const Options& o, Json& j);  // lockstep speed, replay throughput, daemon memory
+void section_engines(const Options& o, Json& j);   // ODE and MuJoCo: simulated s per wall s, alone and in lockstep
 void section_jitter(const Options& o, Json& j);
 void section_scaling(const Options& o, Json& j);  // N real-time pairs on one host beside cyclictest
 void write_machine(Json& j);

@@ -173,13 +173,15 @@ common::UdpmReceiver state_receiver(const Options& o) {
 
 // One unpaced lockstep run of the scenario for `duration` simulated seconds, with the logger (`log` not
 // empty) or without: simulated s per wall s between the first and the last state. NaN on a failure (why).
-double timed_run(const Options& o, const std::string& name, double duration, const std::string& log, std::string& why) {
+double timed_run(const Options& o, const std::string& name, double duration, const std::string& log, std::string& why,
+                 const std::vector<std::string>& extra = {}) {
   common::UdpmReceiver rx = state_receiver(o);
   StateTimes w;
   char dur[32];
   std::snprintf(dur, sizeof dur, "%g", duration);
   std::vector<std::string> flags = {"--lockstep-rate", "0", "--duration", dur, "--logger", log.empty() ? "none" : o.logger};
   if (!log.empty()) flags.insert(flags.end(), {"--log", log});
+  flags.insert(flags.end(), extra.begin(), extra.end());
   Child run = launch(o, name, flags, {});
   const int64_t t_end = mono_ns() + int64_t((60.0 + 20 * duration) * 1e9);
   while (!poll_exit(run) && mono_ns() < t_end) {
@@ -463,6 +465,46 @@ void section_lockstep(const Options& o, Json& j) {
     j.close_to(depth);
     j.kv("ok", false).kv("error", e.what());
   }
+  j.end_object();
+}
+
+// Section "engines": each physics engine alone (the plant on the scenario holding the gravity torque of its
+// start pose, period by period, no LCM) and lockstep through both daemons (unpaced, no logger), simulated
+// seconds per wall second each, in the same run.
+void section_engines(const Options& o, Json& j) {
+  j.begin_object("engines");
+  bool all_ok = true;
+  const Scenario sc0 = load_scenario(o.source_dir + "/" + o.scenario);
+  const robot::Model m = robot::Model::load(sc0.robot_path);
+  const double alone_s = o.quick ? 0.3 : 10.0, lockstep_s = o.quick ? 0.5 : 12.0;
+  j.kv("scenario", o.scenario).kv("alone_simulated_s", alone_s).kv("lockstep_simulated_s", lockstep_s);
+  for (const char* engine : {"ode", "mujoco"}) {
+    Scenario sc = sc0;
+    sc.plant.engine = engine;
+    plant::Plant p(m, sc);
+    const robot::Vec6 tau = robot::inverse_dynamics(m, p.q(), robot::Vec6::Zero(), robot::Vec6::Zero(), sc.gravity);
+    const int64_t n = std::llround(alone_s / sc.controller.period);
+    bool ok = true;
+    const int64_t t0 = mono_ns();
+    for (int64_t k = 0; k < n && ok; ++k) ok = p.step_period(tau, false);
+    const double wall = double(mono_ns() - t0) / 1e9;
+    j.begin_object(engine).kv("version", p.world().engine_version());
+    all_ok = all_ok && ok;
+    if (ok)
+      j.kv("alone_sim_s_per_wall_s", alone_s / wall);
+    else
+      j.null("alone_sim_s_per_wall_s");
+    std::string why;
+    const double v = timed_run(o, std::string("engines-") + engine, lockstep_s, "", why, {"--engine", engine});
+    if (why.empty()) {
+      j.kv("lockstep_sim_s_per_wall_s", v);
+    } else {
+      j.null("lockstep_sim_s_per_wall_s").kv("lockstep_error", why);
+      all_ok = false;
+    }
+    j.end_object();
+  }
+  j.kv("ok", all_ok);
   j.end_object();
 }
 

@@ -25,7 +25,7 @@ using namespace hdrac::bench;
 namespace {
 
 const char* kProgram = "hdrac-bench";
-const char* kSections[] = {"tick", "round_trip", "lockstep", "jitter", "scaling"};
+const char* kSections[] = {"tick", "round_trip", "lockstep", "engines", "jitter", "scaling"};
 
 void usage() {
   std::printf(
@@ -39,6 +39,8 @@ void usage() {
       "  lockstep    example 2 through hdrac-plant + hdrac-controller: simulated s per wall s and where the\n"
       "              time goes; hdrac-replay throughput on the recorded log; peak RSS and heap allocations\n"
       "              of each daemon's steady-state loop\n"
+      "  engines     ODE and MuJoCo: simulated s per wall s of each engine alone (no LCM) and in lockstep\n"
+      "              through both daemons, in the same run\n"
       "  jitter      wake-up lateness of the controller's real-time loop at 1 and 4 kHz vs cyclictest\n"
       "  scaling     N = 1, 2, 4, 8 real-time controller/plant pairs at 1 kHz (own --channel-prefix each):\n"
       "              missed periods and lateness per pair, cyclictest beside them\n"
@@ -190,6 +192,10 @@ int main(int argc, char** argv) {
   if (want("lockstep")) {
     std::fprintf(stderr, "%s: lockstep example 2, replay, memory...\n", kProgram);
     section_lockstep(o, j);
+  }
+  if (want("engines")) {
+    std::fprintf(stderr, "%s: ODE and MuJoCo, alone and in lockstep...\n", kProgram);
+    section_engines(o, j);
   }
   if (want("jitter")) {
     std::fprintf(stderr, "%s: real-time loop jitter at 1 and 4 kHz vs cyclictest...\n", kProgram);
