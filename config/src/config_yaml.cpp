@@ -303,6 +303,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     c.name("damping", cc.damping, "rho1, rho2, rho3, rho4");
     c.name("orientation_error", cc.orientation_error, "theta, tan_half, sin, sin_half");
     c.name("limits", cc.limits, "ignore, scale");
+    c.boolean("position_limits", cc.position_limits);
     c.number("period", cc.period, 1e-5, 1.0);
     c.number("kp", cc.kp, 0, INFINITY, true);
     c.number("kd", cc.kd, 0, INFINITY, true);
@@ -332,6 +333,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
       p.fail("plant.engine", "must be ode or mujoco, got \"" + pc.engine + "\"");
     p.number("physics_step", pc.physics_step, 1e-6, 0.1);
     p.boolean("enforce_torque_limits", pc.enforce_torque_limits);
+    p.boolean("enforce_position_limits", pc.enforce_position_limits);
     std::string action = pc.reject_over_limit ? "reject" : "clip";
     p.text("torque_limit_action", action);
     if (action != "clip" && action != "reject")
@@ -519,7 +521,8 @@ std::string to_json(const Scenario& s) {
   o << ",\n \"controller\": {\"scheme\": \"" << to_string(c.scheme) << "\", \"variant\": \"" << to_string(c.variant)
     << "\", \"task\": \"" << to_string(c.task) << "\", \"damping\": \"" << to_string(c.damping)
     << "\", \"orientation_error\": \"" << to_string(c.orientation_error) << "\", \"limits\": \""
-    << to_string(c.limits) << "\", \"period\": ";
+    << to_string(c.limits) << "\", \"position_limits\": " << (c.position_limits ? "true" : "false")
+    << ", \"period\": ";
   json_number(o, c.period);
   o << ", \"kp\": ";
   json_number(o, c.kp);
@@ -549,6 +552,7 @@ std::string to_json(const Scenario& s) {
   o << "\"physics_step\": ";
   json_number(o, p.physics_step);
   o << ", \"enforce_torque_limits\": " << (p.enforce_torque_limits ? "true" : "false")
+    << ", \"enforce_position_limits\": " << (p.enforce_position_limits ? "true" : "false")
     << ", \"torque_limit_action\": \"" << (p.reject_over_limit ? "reject" : "clip") << "\", \"lockstep_timeout\": ";
   json_number(o, p.lockstep_timeout);
   o << ", \"lockstep_max_rate\": ";

@@ -107,6 +107,8 @@ struct Daemon {
     status.max_step_ns = rt ? max_step_ns : 0;
     status.max_lateness_ns = rt ? max_lateness_ns : 0;
     status.joint_separation = plant->world().joint_separation();
+    status.limit_hits = plant->limit_hits_total();
+    for (int i = 0; i < 7; ++i) status.joint_limit_hits[i] = i < N ? plant->limit_hits()[i] : 0;
     bus->publish(ch_status, status);
   }
 
@@ -372,9 +374,15 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
                d.plant->substeps(), d.bus->url().c_str(),
                opt.channel_prefix.empty() ? "" : (", prefix " + opt.channel_prefix).c_str());
   const int rc = d.mode == common::Mode::Realtime ? d.run_realtime() : d.run_lockstep();
-  std::fprintf(stderr, "%s: %s after %lld states (seq 0..%lld), %lld resends, %lld overruns\n", kProgram,
+  std::string hits;
+  if (pc.enforce_position_limits) {
+    hits = ", " + std::to_string(d.plant->limit_hits_total()) + " joint-limit hits (";
+    for (int i = 0; i < N; ++i) hits += (i ? " " : "") + std::to_string(d.plant->limit_hits()[i]);
+    hits += ")";
+  }
+  std::fprintf(stderr, "%s: %s after %lld states (seq 0..%lld), %lld resends, %lld overruns%s\n", kProgram,
                rc == 0 ? "done" : "stopped", (long long)d.seq + 1, (long long)d.seq, (long long)d.resends,
-               (long long)d.overruns);
+               (long long)d.overruns, hits.c_str());
   return rc;
 }
 

@@ -20,6 +20,7 @@ PlantSetupN<N> plant_setup(const robot::ModelN<N>& m, const Scenario& s) {
   p.torque_noise = s.plant.torque_noise;
   p.noise_seed = s.plant.noise_seed;
   p.enforce_torque_limits = s.plant.enforce_torque_limits;
+  p.enforce_position_limits = s.plant.enforce_position_limits;
   p.disturbance = s.disturbance;
   p.q0 = hdrac::initial_joints(m, s);
   p.qd0 = hdrac::initial_velocities(m, s, p.q0);
@@ -56,6 +57,16 @@ PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
   if (kick.enabled && (kick.joint < 1 || kick.joint > N))
     throw std::runtime_error("disturbance.joint must be 1.." + std::to_string(N));
   limits_ = m.effort_limits();
+  lower_ = Vec::Constant(-INFINITY);
+  upper_ = Vec::Constant(INFINITY);
+  if (setup_.enforce_position_limits)
+    for (int i = 0; i < N; ++i) {
+      const robot::Joint& j = m.joints[size_t(i)];
+      if (std::isfinite(j.lower) && std::isfinite(j.upper) && j.lower < j.upper) {
+        lower_[i] = j.lower;
+        upper_[i] = j.upper;
+      }
+    }
   reset();
 }
 
@@ -69,6 +80,8 @@ void PlantN<N>::reset(const Vec& q, const Vec& qd) {
   world_->set_state(q, qd);
   world_->set_brake(false, limits_);
   tau_applied_.setZero();
+  hits_.setZero();
+  on_stop_.setConstant(false);
   k_ = 0;
   kicked_ = false;
   rng_.seed(setup_.noise_seed);
@@ -105,11 +118,31 @@ bool PlantN<N>::step_period(const Vec& tau_cmd, bool brake) {
     Vec t = tau;
     for (int i = 0; i < N; ++i) t[i] -= setup_.friction[i] * world_->qd()[i];  // viscous friction
     if (!world_->step(dt_, t)) return false;
+    if (setup_.enforce_position_limits) stop_at_limits();
     brake_sum += world_->brake_torque();
   }
   tau_applied_ = brake ? Vec(brake_sum / substeps_) : tau;
   ++k_;
   return true;
+}
+
+template <int N>
+void PlantN<N>::stop_at_limits() {
+  Vec q = world_->q(), qd = world_->qd();
+  bool moved = false;
+  for (int i = 0; i < N; ++i) {
+    const bool below = q[i] < lower_[i], above = q[i] > upper_[i];
+    if (!below && !above) {
+      on_stop_[i] = false;
+      continue;
+    }
+    q[i] = below ? lower_[i] : upper_[i];
+    if (below ? qd[i] < 0 : qd[i] > 0) qd[i] = 0;
+    if (!on_stop_[i]) ++hits_[i];
+    on_stop_[i] = true;
+    moved = true;
+  }
+  if (moved) world_->set_state(q, qd);
 }
 
 template class PlantN<6>;

@@ -66,6 +66,8 @@ struct ControllerConfig {
   DampingParams damping_params;
   OrientationError orientation_error = OrientationError::Sin;
   Limits limits = Limits::Ignore;
+  // With limits: scale, also keep every joint able to stop within its URDF lower/upper limits (limits.hpp).
+  bool position_limits = false;
   double period = 0.003;   // control period Delta t, s
   double kp = 64.0;        // K_P = kp I
   double kd = 16.0;        // K_D = kd I
@@ -85,6 +87,7 @@ struct PlantConfig {
   std::string engine = "ode";           // the physics engine: ode or mujoco
   double physics_step = 0.001;          // s; divides the control period
   bool enforce_torque_limits = false;   // the paper assumes ideal actuators
+  bool enforce_position_limits = false; // hard, inelastic stops at each joint's URDF lower/upper limit
   bool reject_over_limit = false;       // when enforcing: reject instead of clip
   double lockstep_timeout = 0.2;        // wall s to wait for the answering command
   int lockstep_resends = 25;            // resends of an unanswered state before a fault

@@ -33,6 +33,7 @@ struct PlantSetupN {
   double torque_noise = 0.0;      // N m, standard deviation, per joint and period
   unsigned noise_seed = 1;
   bool enforce_torque_limits = false;  // the noisy torque saturates at the URDF's effort
+  bool enforce_position_limits = false;  // joint stops at the URDF's lower/upper limits (step_period)
   DisturbanceConfig disturbance;  // the kick (joint 1-based)
   Vec q0 = Vec::Zero();           // start joints, rad
   Vec qd0 = Vec::Zero();          // start joint velocities, rad/s
@@ -59,7 +60,10 @@ class PlantN {
 
   // Integrates one control period holding `tau` (N m, already validated and limited) or, with brake = true,
   // holding the joints by the brake motors (limited to the URDF's effort). Applies the disturbance kick at
-  // the start of the first period beginning at or after its time. Returns false on an engine failure.
+  // the start of the first period beginning at or after its time. With enforce_position_limits, after each
+  // physics step a joint beyond a finite URDF limit is put back on it and its velocity into the stop is
+  // removed, the other joints' unchanged (an inelastic stop); every entry into a stop is a hit. Returns
+  // false on an engine failure.
   bool step_period(const Vec& tau, bool brake);
 
   int64_t utime() const;                        // k * period, microseconds (exact integer arithmetic)
@@ -75,8 +79,12 @@ class PlantN {
   const EngineN<N>& world() const { return *world_; }
   const Vec& limits() const { return limits_; }
   const Vec& initial_q() const { return setup_.q0; }
+  // Entries into a joint stop since the last reset, per joint (0 without enforce_position_limits).
+  const Eigen::Matrix<int64_t, N, 1>& limit_hits() const { return hits_; }
+  int64_t limit_hits_total() const { return hits_.sum(); }
 
  private:
+  void stop_at_limits();
   const robot::ModelN<N>& model_;
   PlantSetupN<N> setup_;
   double period_, dt_;
@@ -84,6 +92,9 @@ class PlantN {
   int64_t period_us_;
   int substeps_;
   Vec limits_, tau_applied_ = Vec::Zero();
+  Vec lower_, upper_;                       // the stops, rad (+-inf: none)
+  Eigen::Matrix<int64_t, N, 1> hits_ = Eigen::Matrix<int64_t, N, 1>::Zero();
+  Eigen::Matrix<bool, N, 1> on_stop_ = Eigen::Matrix<bool, N, 1>::Constant(false);  // held by a stop last step
   int64_t k_ = 0;
   bool kicked_ = false;
   std::mt19937_64 rng_;
