@@ -15,6 +15,7 @@
 #include <hdrac/control/trajectory.hpp>
 
 #include <cfloat>
+#include <cstring>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -1436,6 +1437,173 @@ START_TEST(t_singular_closed_form) {
 }
 END_TEST
 
+// controller.position_limits on hand-made parts: joint 1 in [-1, 1], M = 2 I, f = 0, every effort 100 N m:
+// a = kPositionShare * 100 / 2 = 25 rad/s^2.
+START_TEST(t_position_bound) {
+  JointLimits lim;
+  lim.effort = Vec6::Constant(100);
+  lim.lower[0] = -1;
+  lim.upper[0] = 1;
+  lim.position = true;
+  const double dt = 0.003;
+  const robot::Mat6 M = 2 * robot::Mat6::Identity();
+  const Vec6 z = Vec6::Zero();
+  Vec6 q = z, qd = z;
+  q[0] = 0.9;
+  PositionBound pb;
+  position_bound(lim, dt, q, qd, z, M, pb);
+  ck_assert(kPositionShare == 0.5 && pb.a[0] == 25.0);
+  // up solves up^2 + a dt up - 2 a d' = 0 with d' = 0.1: the speed a stops from over d' after one sample
+  const double up = pb.up[0], a = 25;
+  ck_assert_msg(std::fabs(up * up + a * dt * up - 2 * a * 0.1) < 1e-12 && up > 2.19 && up < 2.21, "up %.15g", up);
+  ck_assert(std::fabs(pb.down[0] * pb.down[0] + a * dt * pb.down[0] - 2 * a * 1.9) < 1e-12);
+  for (int i = 1; i < 6; ++i) ck_assert(std::isinf(pb.up[i]) && std::isinf(pb.down[i]));
+  // no effort headroom on joint 1 (|f| = effort): a = 0, no move toward either limit; no efforts at all: a stop
+  // within one sample, up = 2 d' / dt
+  Vec6 f3 = z;
+  f3[0] = -100;
+  PositionBound p0;
+  position_bound(lim, dt, q, qd, f3, M, p0);
+  ck_assert(p0.a[0] == 0.0 && p0.up[0] == 0.0 && p0.down[0] == 0.0);
+  JointLimits free_lim = lim;
+  free_lim.effort = Vec6::Constant(INFINITY);
+  position_bound(free_lim, dt, q, qd, z, M, p0);
+  ck_assert(std::isinf(p0.a[0]) && std::fabs(p0.up[0] - 2 * 0.1 / dt) < 1e-9);
+
+  Vec6 qdd_p[kLimitParts], tau_p[kLimitParts], qdd, tau;
+  LimitReport r;
+  auto pull = [&](double qdd1) {
+    for (int k = 0; k < kLimitParts; ++k) qdd_p[k] = tau_p[k] = z;
+    qdd_p[2][0] = qdd1;
+    tau_p[2] = M * qdd_p[2];
+  };
+  // at speed toward the limit, beyond the bound: a brake part (at most 100 / 2 = 50 rad/s^2 by the effort),
+  // and the pull outward dropped
+  qd[0] = 2.5;
+  position_bound(lim, dt, q, qd, z, M, pb);
+  pull(30);
+  scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+  ck_assert_msg(r.scale[2] == 0.0 && r.kind[2] == LimitKind::Position && r.joint[2] == 1, "s3 %g kind %d",
+                r.scale[2], int(r.kind[2]));
+  ck_assert_msg(qdd[0] < -49.9 && qdd[0] >= -50 && std::fabs(tau[0]) <= 100, "qdd1 %g tau1 %g", qdd[0], tau[0]);
+  ck_assert(r.position_brake > 49.9);
+  // the same pull inward is not held back by the bound, only by the effort the brake has used up
+  pull(-30);
+  scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+  ck_assert_msg(r.kind[2] == LimitKind::Torque && qdd[0] <= -49.9 && tau[0] >= -100, "kind %d qdd1 %g",
+                int(r.kind[2]), qdd[0]);
+  // slower, within the bound: the inward pull passes whole; nearer the bound, the outward one is cut to reach
+  // up exactly
+  qd[0] = 1.0;
+  position_bound(lim, dt, q, qd, z, M, pb);
+  pull(-30);
+  scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+  ck_assert(r.scale[2] == 1.0 && qdd[0] == -30 && r.position_brake == 0);
+  qd[0] = 2.1;
+  position_bound(lim, dt, q, qd, z, M, pb);
+  pull(40);
+  scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+  ck_assert_msg(r.kind[2] == LimitKind::Position && std::fabs(qd[0] + dt * qdd[0] - pb.up[0]) < 1e-12,
+                "kind %d next %g up %g", int(r.kind[2]), qd[0] + dt * qdd[0], pb.up[0]);
+  // at the limit, at rest: only moves back
+  q[0] = 1;
+  qd[0] = 0;
+  position_bound(lim, dt, q, qd, z, M, pb);
+  ck_assert(pb.up[0] == 0.0);
+  pull(30);
+  scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+  ck_assert(r.scale[2] == 0.0 && qdd[0] == 0.0 && r.kind[2] == LimitKind::Position);
+  pull(-30);
+  scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+  ck_assert(r.scale[2] == 1.0 && qdd[0] == -30);
+  // beyond it (a plant without stops) likewise
+  q[0] = 1.2;
+  position_bound(lim, dt, q, qd, z, M, pb);
+  pull(30);
+  scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+  ck_assert(r.scale[2] == 0.0 && qdd[0] == 0.0);
+}
+END_TEST
+
+// The same joint as a double integrator under a zero-order hold (the plant's sampling), at 3 rad/s toward
+// each limit, pulled on beyond it: slowed so that it stops within its range, and comes to rest at the limit.
+START_TEST(t_position_stops_in_range) {
+  JointLimits lim;
+  lim.effort = Vec6::Constant(100);
+  lim.lower[0] = -1;
+  lim.upper[0] = 1;
+  lim.position = true;
+  const double dt = 0.003;
+  const robot::Mat6 M = 2 * robot::Mat6::Identity();
+  const Vec6 z = Vec6::Zero();
+  for (double side : {1.0, -1.0}) {
+    Vec6 q = z, qd = z, qdd_p[kLimitParts], tau_p[kLimitParts], qdd, tau;
+    qd[0] = 3 * side;
+    double far = 0, worst_tau = 0;
+    for (int k = 0; k < 2000; ++k) {
+      PositionBound pb;
+      position_bound(lim, dt, q, qd, z, M, pb);
+      for (int j = 0; j < kLimitParts; ++j) qdd_p[j] = tau_p[j] = z;
+      qdd_p[2][0] = 40 * side;
+      tau_p[2] = M * qdd_p[2];
+      LimitReport r;
+      scale_to_limits(lim, dt, qd, z, qdd_p, tau_p, qdd, tau, r, static_cast<const Approach*>(nullptr), &pb);
+      worst_tau = std::max(worst_tau, std::fabs(tau[0]));
+      q += dt * qd + 0.5 * dt * dt * qdd;
+      qd += dt * qdd;
+      far = std::max(far, side * q[0]);
+      ck_assert_msg(side * q[0] <= 1.0 + 1e-12, "side %g, step %d: q1 = %.17g beyond its limit", side, k, q[0]);
+    }
+    std::printf("position bound, side %+g: farthest %.9f rad of limit 1, end %.3g rad/s, peak |tau| %g N m\n", side,
+                far, qd[0], worst_tau);
+    ck_assert(worst_tau <= 100);
+    ck_assert_msg(far > 0.999 && std::fabs(qd[0]) < 1e-3, "far %.9f speed %g", far, qd[0]);
+  }
+}
+END_TEST
+
+// Off (the default), nothing changes: limits: ignore with position_limits set is the paper's law to the bit,
+// and limits: scale with the bound is the same command to the bit wherever the bound does not bind.
+START_TEST(t_position_off_is_old) {
+  ck_assert(!ControllerConfig().position_limits && !JointLimits::of(model()).position);
+  ck_assert(std::isinf(JointLimits::of(model()).upper[0]) && JointLimits::of(model(), true).upper[0] == model().joints[0].upper);
+  int binding = 0, same = 0;
+  for (Scheme sc : {Scheme::DARAC, Scheme::HDRAC}) {
+    ControllerConfig ig = cfg(sc, Variant::DDDLSM, Task::Position), ig_p = ig, sc0 = ig, sc_p = ig;
+    ig_p.position_limits = true;
+    sc0.limits = sc_p.limits = Limits::Scale;
+    sc_p.position_limits = true;
+    const Controller a(model(), ig), b(model(), ig_p), c(model(), sc0), d(model(), sc_p);
+    for (int n = 0; n < 200; ++n) {
+      Input in;
+      for (int i = 0; i < 6; ++i) {
+        const double lo = model().joints[i].lower, hi = model().joints[i].upper;
+        in.q[i] = urand(lo, hi);
+        in.qd[i] = urand(-1, 1);
+      }
+      in.target_position = Vec3(urand(-0.6, 0.6), urand(-0.6, 0.6), urand(0.1, 0.9));
+      in.hold_q456 = in.q.tail<3>();
+      Output oa, ob, oc, od;
+      a.step(in, oa);
+      b.step(in, ob);
+      ck_assert(std::memcmp(oa.tau.data(), ob.tau.data(), sizeof(double) * 6) == 0);
+      c.step(in, oc);
+      d.step(in, od);
+      bool bound = od.diag.limits.position_brake > 0;
+      for (int k = 0; k < kLimitParts; ++k) bound = bound || od.diag.limits.kind[k] == LimitKind::Position;
+      if (bound) {
+        ++binding;
+      } else {
+        ++same;
+        ck_assert(std::memcmp(oc.tau.data(), od.tau.data(), sizeof(double) * 6) == 0);
+      }
+    }
+  }
+  std::printf("position bound off vs on: %d states the same to the bit, %d where the bound binds\n", same, binding);
+  ck_assert(same > 200 && binding > 0);
+}
+END_TEST
+
 int main() {
   make_suite("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors});
   make_suite("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23, t_computed_torque,
@@ -1446,7 +1614,8 @@ int main() {
   make_suite("errors", {t_bad_input, t_bad_config, t_initial_pose});
   make_suite("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law, t_approach_bound,
                         t_approach_levels, t_approach_rate, t_scale_feasible_is_law, t_scale_example2,
-                        t_scale_example1, t_scale_unbounded_joint});
+                        t_scale_example1, t_scale_unbounded_joint, t_position_bound, t_position_stops_in_range,
+                        t_position_off_is_old});
   make_suite("singular", {t_singular_closed_form});
   return hdrac_check_main();
 }

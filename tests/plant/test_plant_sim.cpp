@@ -334,6 +334,15 @@ namespace {
 Scenario scenario(const std::vector<std::string>& sets = {}) {
   return load_scenario(source_dir() + "/scenarios/example2.yaml", sets);
 }
+std::string read_text(const char* path) {
+  std::FILE* f = std::fopen(path, "rb");
+  ck_assert(f != nullptr);
+  std::string text;
+  char buf[4096];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+  std::fclose(f);
+  return text;
+}
 }  // namespace
 
 START_TEST(initial_state_from_scenarios) {
@@ -565,6 +574,63 @@ START_TEST(unbounded_limit) {
 }
 END_TEST
 
+// plant.enforce_position_limits: joint 1 (no gravity about it, the world without gravity) driven at 2 rad/s
+// into its upper stop and pushed on stays on it, one hit; pulled off and pushed back, a second; off, or
+// with joint 1 continuous, it passes the limit and nothing is counted.
+static Plant stop_plant(const robot::Model& m, bool enforce) {
+  PlantSetup su = plant_setup(m, scenario({enforce ? "plant.enforce_position_limits=true" : "plant.enforce_position_limits=false"}));
+  su.gravity = Vec3::Zero();
+  su.q0[0] = m.joints[0].upper - 0.05;
+  su.qd0 = Vec6::Unit(0) * 2.0;
+  return Plant(m, su);
+}
+
+START_TEST(joint_stops) {
+  const robot::Model& m = model();
+  const double up = m.joints[0].upper;
+  Plant p = stop_plant(m, true);
+  const Vec6 push = Vec6::Unit(0) * 10.0;
+  double worst = -INFINITY;
+  for (int k = 0; k < 100; ++k) {
+    ck_assert(p.step_period(push, false));
+    worst = std::max(worst, p.q()[0]);
+    ck_assert_msg(p.q()[0] <= up, "period %d: joint 1 at %.17g beyond its limit %.17g", k, p.q()[0], up);
+  }
+  std::printf("joint stop: joint 1 at %.17g (limit %.17g), %.3g rad/s, hits %lld\n", p.q()[0], up, p.qd()[0],
+              (long long)p.limit_hits_total());
+  ck_assert(p.q()[0] == up && p.qd()[0] == 0.0);
+  ck_assert(p.limit_hits()[0] == 1 && p.limit_hits_total() == 1);
+  for (int k = 0; k < 20; ++k) ck_assert(p.step_period(-push, false));  // pulled off the stop
+  ck_assert(p.q()[0] < up - 1e-3 && p.qd()[0] < 0);
+  ck_assert(p.limit_hits_total() == 1);
+  for (int k = 0; k < 200 && p.limit_hits_total() == 1; ++k) ck_assert(p.step_period(push * 5, false));
+  ck_assert(p.limit_hits()[0] == 2 && p.q()[0] == up);
+  p.reset();
+  ck_assert(p.limit_hits_total() == 0);
+
+  Plant off = stop_plant(m, false);
+  for (int k = 0; k < 100; ++k) ck_assert(off.step_period(push, false));
+  ck_assert_msg(off.q()[0] > up + 0.1, "without stops joint 1 at %g", off.q()[0]);
+  ck_assert(off.limit_hits_total() == 0);
+
+  std::string xml = read_text(urdf());
+  const std::string from = "<joint name=\"joint1\" type=\"revolute\">";
+  const size_t at = xml.find(from);
+  ck_assert(at != std::string::npos);
+  xml.replace(at, from.size(), "<joint name=\"joint1\" type=\"continuous\">");
+  const robot::Model mc = robot::Model::from_urdf_string(xml, "puma560-continuous.urdf");
+  ck_assert(std::isinf(mc.joints[0].upper));
+  PlantSetup su = plant_setup(mc, scenario({"plant.enforce_position_limits=true"}));
+  su.gravity = Vec3::Zero();
+  su.q0[0] = up - 0.05;
+  su.qd0 = Vec6::Unit(0) * 2.0;
+  Plant cont(mc, su);
+  for (int k = 0; k < 100; ++k) ck_assert(cont.step_period(push, false));
+  ck_assert_msg(cont.q()[0] > up + 0.1, "continuous joint 1 at %g", cont.q()[0]);
+  ck_assert(cont.limit_hits_total() == 0);
+}
+END_TEST
+
 START_TEST(no_allocation_per_period) {
   // A plant with every feature on, and the validator, run after a warm-up with the heap counted.
   Scenario s = scenario({"plant.mismatch.friction=[0.1, 0.1, 0.1, 0.01, 0.01, 0.01]", "plant.mismatch.payload=1.0",
@@ -755,6 +821,7 @@ int main() {
       return tc;
     }());
     suite("unbounded_limit", unbounded_limit);
+    suite("joint_stops", joint_stops);
     suite("no_alloc", no_allocation_per_period);
   } else {
     suite("no_alloc", plant_no_allocation);

@@ -116,6 +116,32 @@ class ColumnsMatchTheDecoder(unittest.TestCase):
         self.assertEqual(out.status["scheme"][:3].tolist(), ["darac", "hdrac", "darac"])
         self.assertEqual(out.status_strings["scheme"], "hdrac")
 
+    def test_an_older_plant_status_is_read(self):
+        """HDRAC_PLANT_STATUS in the layout before the joint stops (plant_status_v1_t, its fingerprint): read,
+        the counters it lacks 0; a current one beside it keeps its own."""
+        from hdrac import plant_status_t, plant_status_v1_t
+        self.assertNotEqual(plant_status_t._get_packed_fingerprint(), plant_status_v1_t._get_packed_fingerprint())
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "old.lcmlog")
+            log = lcm.EventLog(path, "w", overwrite=True)
+            for k in range(5):
+                log.write_event(k, CH.STATE, state(k).encode())
+                o = plant_status_v1_t()
+                o.utime, o.seq, o.mode, o.clipped, o.publish_errors = 1000 * k, k, "lockstep", 2 * k, 7
+                log.write_event(k, CH.PLANT_STATUS, o.encode())
+            n = plant_status_t()
+            n.utime, n.seq, n.mode, n.limit_hits, n.joint_limit_hits = 5000, 5, "lockstep", 3, [0, 0, 0, 3, 0, 0, 0]
+            log.write_event(5, CH.PLANT_STATUS, n.encode())
+            log.close()
+            out = logread.read_log(path, None)
+        self.assertEqual(out.undecodable, {})
+        ps = out.plant_status
+        self.assertEqual(ps["clipped"].tolist(), [0, 2, 4, 6, 8, 0])
+        self.assertEqual(ps["publish_errors"].tolist(), [7] * 5 + [0])
+        self.assertEqual(ps["limit_hits"].tolist(), [0] * 5 + [3])
+        self.assertEqual(ps["joint_limit_hits"].shape, (6, 7))
+        self.assertEqual(ps["joint_limit_hits"][5].tolist(), [0, 0, 0, 3, 0, 0, 0])
+
     def test_an_array_that_changes_size_is_an_error(self):
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "sizes.lcmlog")

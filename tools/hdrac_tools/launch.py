@@ -29,8 +29,10 @@ VARIANTS = ("dddlsm", "svd", "dlsm")
 TASKS = ("position", "pose")
 DAMPINGS = ("rho1", "rho2", "rho3", "rho4")
 ACTUATORS = {
-    "ideal": ("plant.enforce_torque_limits=false", "controller.limits=ignore"),
-    "real": ("plant.enforce_torque_limits=true", "plant.torque_limit_action=clip", "controller.limits=scale"),
+    "ideal": ("plant.enforce_torque_limits=false", "plant.enforce_position_limits=false", "controller.limits=ignore",
+              "controller.position_limits=false"),
+    "real": ("plant.enforce_torque_limits=true", "plant.torque_limit_action=clip", "plant.enforce_position_limits=true",
+             "controller.limits=scale", "controller.position_limits=true"),
 }
 
 
@@ -46,10 +48,13 @@ def parser():
     p.add_argument("--damping", choices=DAMPINGS)
     p.add_argument("--actuators", choices=ACTUATORS,
                    help="ideal: the paper's ideal actuators (the plant applies any torque, the controller runs "
-                        "the paper's law: plant.enforce_torque_limits=false, controller.limits=ignore); real: "
-                        "the plant clips every torque at the URDF's effort (counted) and the controller runs "
-                        "the limit-aware law (plant.enforce_torque_limits=true, plant.torque_limit_action=clip, "
-                        "controller.limits=scale). Default: as the scenario says. --set comes after it, so "
+                        "the paper's law: plant.enforce_torque_limits=false, plant.enforce_position_limits=false, "
+                        "controller.limits=ignore, controller.position_limits=false); real: the plant clips every "
+                        "torque at the URDF's effort and stops every joint at its lower/upper limit (both "
+                        "counted), and the controller runs the limit-aware law with the position bound "
+                        "(plant.enforce_torque_limits=true, plant.torque_limit_action=clip, "
+                        "plant.enforce_position_limits=true, controller.limits=scale, "
+                        "controller.position_limits=true). Default: as the scenario says. --set comes after it, so "
                         "'--actuators real --set controller.limits=ignore' is the paper's law on clipping drives")
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate; sets controller.period = 1/HZ")
     p.add_argument("--engine", choices=("ode", "mujoco"), help="the plant's physics engine (plant.engine)")

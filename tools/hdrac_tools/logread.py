@@ -20,6 +20,10 @@ CHANNEL_TYPES = channels.TYPES
 TABLES = {channels.STATE: "state", channels.COMMAND: "command", channels.STATUS: "status",
           channels.TARGET: "target", channels.TIMING: "timing", channels.PLANT_STATUS: "plant_status"}
 
+# Older layouts of a channel's type (same fields in the same order as the type had then, so the same
+# fingerprint), tried in turn on a message the current type cannot decode; the fields they lack read as 0.
+LEGACY_TYPES = {channels.PLANT_STATUS: ("plant_status_v1_t",)}
+
 # A log this large (bytes) gets a progress bar on a terminal.
 PROGRESS_MIN_BYTES = 4 << 20
 
@@ -308,7 +312,9 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
                     p = partial.setdefault(split[0], Log(path, split[0]))
                     envelope = _Envelope(thin, TABLES[split[1]], p)
                 col = columns[split] = _Columns(getattr(types, CHANNEL_TYPES[split[1]], None), path, ev.channel,
-                                                envelope, (only or {}).get(TABLES[split[1]]))
+                                                envelope, (only or {}).get(TABLES[split[1]]),
+                                                [getattr(types, t) for t in LEGACY_TYPES.get(split[1], ())
+                                                 if hasattr(types, t)])
             col.add(ev.timestamp, ev.data)
         else:
             configs.setdefault(split, []).append((ev.timestamp, ev.data))
@@ -419,8 +425,8 @@ class _Columns:
     message by message with the generated decoder, as the columns' reference. The same columns as _table
     over every message, in log order."""
 
-    def __init__(self, cls, path, channel, envelope=None, only=None):
-        self.cls, self.path, self.channel = cls, path, channel
+    def __init__(self, cls, path, channel, envelope=None, only=None, legacy=()):
+        self.cls, self.path, self.channel, self.legacy = cls, path, channel, legacy
         self.only = None if only is None else set(only) | {"utime", "recv", "_index"}
         self.envelope = envelope  # an _Envelope takes the chunks instead of the columns
         self.n = 0
@@ -448,8 +454,10 @@ class _Columns:
                 try:
                     m = self.cls.decode(d) if self.cls is not None else None
                 except ValueError:
-                    self.undecodable += 1
-                    continue
+                    m = self._legacy(d)
+                    if m is None:
+                        self.undecodable += 1
+                        continue
                 if m is not None:
                     good.append(i)
                     msgs.append((r, m))
@@ -457,6 +465,19 @@ class _Columns:
                                else {"recv": np.array(recv, np.int64)})
         cols["_index"] = np.asarray(idx, dtype=np.int64)
         self._append(cols)
+
+    def _legacy(self, data):
+        """data decoded by an older layout into the current type (its other fields 0), or None."""
+        for old in self.legacy:
+            try:
+                o = old.decode(data)
+            except ValueError:
+                continue
+            m = self.cls()
+            for field in old.__slots__:
+                setattr(m, field, getattr(o, field))
+            return m
+        return None
 
     def _append(self, cols):
         """Adds a chunk's rows. The columns grow in place (ndarray.resize: realloc, which moves a large block

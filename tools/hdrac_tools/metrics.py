@@ -31,7 +31,11 @@ run a few periods after it), or at the end of the log when no configuration says
   states' torque_applied; peak_speed_over_velocity, per joint max |qdot| / velocity over HDRAC_STATE;
   limit_scale_min: per level (hold, brake, pull) the smallest factor of the limit-aware law in
   HDRAC_STATUS, limit_scaled_ticks the statuses with any factor below 1, limit_infeasible_ticks those
-  flagged LIMIT_INFEASIBLE.
+  flagged LIMIT_INFEASIBLE. Position limits: enforce_position_limits, position_limits (the plant's stops,
+  the controller's bound); joint_limit_hits, the plant's count of entries into a joint stop, and
+  joint_limit_hits_per_joint (last HDRAC_PLANT_STATUS; null in a log without them); position_range_used, per
+  joint max |q - (lower + upper)/2| / ((upper - lower)/2) over HDRAC_STATE (1 on a limit, above 1 beyond
+  it; null for a joint without limits), position_range_used_max its largest {fraction, joint}.
 - path (a run whose controller configuration has a `trajectory:`): the set-point x_d is the status's
   desired_position (target_position in older logs). tracking_error_max_m, tracking_error_rms_m: of
   |x_d - x| over the window (x the controlled point). For the PUMA's wrist centre (position task), P(x_d)
@@ -149,6 +153,21 @@ def _peak_over(values, limits):
     return [float(p / lim) if lim is not None and 0 < lim < math.inf else None for p, lim in zip(peak, limits)]
 
 
+def _range_used(q, chain):
+    """Per joint, max |q - centre| / half-range over the states (1: on a limit, above 1: beyond it); None for
+    a joint without finite lower < upper (continuous)."""
+    if q is None or not len(q) or not chain:
+        return None
+    out = []
+    for i, j in enumerate(chain[: q.shape[1]]):
+        lo, hi = j["lower"], j["upper"]
+        if j.get("type") == "continuous" or not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            out.append(None)
+            continue
+        out.append(float(np.max(np.abs(q[:, i] - 0.5 * (lo + hi))) / (0.5 * (hi - lo))))
+    return out
+
+
 def _limit_figures(log, out, st, cm, ss):
     try:
         chain = log_limits(log)
@@ -167,6 +186,16 @@ def _limit_figures(log, out, st, cm, ss):
     out["peak_torque_over_effort"] = _peak_over(cm.get("torque") if cm else None, effort)
     out["peak_applied_torque_over_effort"] = _peak_over(st.get("torque_applied") if st else None, effort)
     out["peak_speed_over_velocity"] = _peak_over(st.get("velocity") if st else None, velocity)
+    out["enforce_position_limits"] = bool(lookup(log.config("plant") or {}, "plant.enforce_position_limits"))
+    out["position_limits"] = bool(lookup(log.config("controller") or {}, "controller.position_limits"))
+    ps = out.get("plant_status", {})
+    hits = ps.get("joint_limit_hits")
+    out["joint_limit_hits"] = int(ps["limit_hits"]) if "limit_hits" in ps else None
+    out["joint_limit_hits_per_joint"] = [int(h) for h in hits[:len(chain)]] if hits is not None else None
+    out["position_range_used"] = _range_used(st.get("position") if st else None, chain)
+    peak = [(f, i + 1) for i, f in enumerate(out["position_range_used"] or []) if f is not None]
+    best = max(peak) if peak else None
+    out["position_range_used_max"] = {"fraction": best[0], "joint": best[1]} if best else None
     if ss and "limit_scale" in ss and len(ss["limit_scale"]):
         sc = ss["limit_scale"]
         out["limit_scale_min"] = [float(x) for x in sc.min(axis=0)]
@@ -379,7 +408,8 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
     if log.has("plant_status"):
         ps, _ = _cut(log.plant_status, log.seconds(log.plant_status["utime"]), until)
         if len(ps["utime"]):
-            out["plant_status"] = {k: (v[-1].item() if hasattr(v[-1], "item") else v[-1])
+            out["plant_status"] = {k: (v[-1].tolist() if getattr(v[-1], "ndim", 0) else
+                                       v[-1].item() if hasattr(v[-1], "item") else v[-1])
                                    for k, v in ps.items() if k not in ("recv", "utime", "seq")}
             if "rejected" in ps:
                 out.setdefault("rejected_by", {})["plant"] = int(ps["rejected"][-1])

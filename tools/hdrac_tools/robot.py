@@ -38,7 +38,7 @@ def tool_link(cfg):
 
 
 def chain_limits(path, tip=DEFAULT_TOOL_LINK):
-    """[{name, lower, upper, effort, velocity}] of the moving joints from the root to link `tip`, in chain
+    """[{name, type, lower, upper, effort, velocity}] of the moving joints from the root to link `tip`, in chain
     order. Raises ToolError on an unreadable file or a missing link."""
     try:
         root = ET.parse(path).getroot()
@@ -57,7 +57,7 @@ def chain_limits(path, tip=DEFAULT_TOOL_LINK):
         if j.get("type") in MOVING:
             lim = j.find("limit")
             get = (lambda k: float(lim.get(k, "0"))) if lim is not None else (lambda k: 0.0)
-            chain.append({"name": j.get("name"), "lower": get("lower"), "upper": get("upper"),
+            chain.append({"name": j.get("name"), "type": j.get("type"), "lower": get("lower"), "upper": get("upper"),
                           "effort": get("effort"), "velocity": get("velocity")})
         link = j.find("parent").get("link")
     return chain[::-1]

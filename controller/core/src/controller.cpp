@@ -78,7 +78,7 @@ ControllerN<N>::ControllerN(robot::ModelN<N> model, const ControllerConfig& conf
     : model_(std::move(model)), config_(config), gravity_(gravity) {
   const std::string why = validate(model_, config_, gravity_);
   if (!why.empty()) throw ConfigError(why);
-  limits_ = JointLimitsN<N>::of(model_);
+  limits_ = JointLimitsN<N>::of(model_, config_.limits == Limits::Scale && config_.position_limits);
   wrist_task_ = wrist_task_of(model_, config_);
 }
 
@@ -100,7 +100,11 @@ Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& confi
   if (s == Status::Ok && (config_.scheme == Scheme::HDRAC || config_.scheme == Scheme::DRRAC))
     ap = approach_direction(model_, k, config_.task == Task::Pose ? 6 : 3, parts.sigma_n, parts.u_n, parts.v_n,
                             wrist);
-  if (within_limits(limits_, dt, in.qd, qdd, tau_law)) {
+  PositionBoundN<N> pb;
+  if (limits_.position)
+    position_bound(limits_, dt, in.q, in.qd, robot::inverse_dynamics(model_, k, in.qd, Vec(Vec::Zero()), gravity_),
+                   robot::mass_matrix(model_, in.q), pb);
+  if (within_limits(limits_, dt, in.qd, qdd, tau_law) && (!limits_.position || within_position(pb, dt, in.qd, qdd))) {
     // the bound is evaluated (f and M r, one pass) only for a command that approaches the singularity
     const double y = ap.active ? -ap.r.dot(in.qd + dt * qdd) : 0.0;
     bool keeps = true;
@@ -133,7 +137,8 @@ Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& confi
                                      no_pull ? Vec(Vec::Zero()) : Vec(tau_law - f - out_pass[0] - out_pass[1])};
   if (ap.active) ap.tau_r = out_pass[2];
   Vec tau;
-  scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap);
+  scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap,
+                  limits_.position ? &pb : nullptr);
   return finish_tick(s, qdd, tau, out);
 }
 

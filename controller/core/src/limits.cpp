@@ -30,6 +30,26 @@ bool tighten_above(double x, double d, double hi, double& s) {
   return true;
 }
 
+// Two-sided, asymmetric: the largest value in [0, s] with lo <= x + s d <= hi (outside: only moves back).
+bool tighten_range(double x, double d, double lo, double hi, double& s) {
+  const double lim = d > 0 ? (hi - x) / d : d < 0 ? (lo - x) / d : INFINITY;
+  if (!(lim < s)) return false;
+  s = lim > 0 ? lim : 0.0;
+  return true;
+}
+
+// The bound on the next-sample speed toward a limit d ahead, d1 = d - dt qd / 2 (d' of the header), from
+// which deceleration a stops in time; where even that is too late (d1 <= 0 < d), the speed that lands on
+// the limit at the next sample, 2 d1 / dt <= 0; at or beyond the limit, 0.
+double stopping_speed(double d, double d1, double a, double dt) {
+  if (!(d > 0)) return 0.0;
+  if (!(d1 > 0)) return 2.0 * d1 / dt;
+  if (!(a > 0)) return 0.0;
+  if (std::isinf(a)) return 2.0 * d1 / dt;
+  const double h = 0.5 * a * dt;
+  return 2.0 * a * d1 / (h + std::sqrt(h * h + 2.0 * a * d1));
+}
+
 // The running sum of the parts taken so far and the limits it keeps.
 template <int N>
 struct Levels {
@@ -39,6 +59,7 @@ struct Levels {
   Vec& tau;
   Vec& qdd;
   Vec v;  // the joint speeds at the next sample with the parts taken so far
+  const PositionBoundN<N>* pos;
 
   // Adds the largest share s in [0, 1] of (qk, tk) that keeps every effort and next-sample speed; the bound
   // that set it goes to joint and kind.
@@ -53,6 +74,10 @@ struct Levels {
         joint = i + 1;
         kind = LimitKind::Speed;
       }
+      if (pos && tighten_range(v[i], dt * qk[i], -pos->down[i], pos->up[i], s)) {
+        joint = i + 1;
+        kind = LimitKind::Position;
+      }
     }
     if (s > 0.0) {
       tau += s * tk;
@@ -66,13 +91,56 @@ struct Levels {
 }  // namespace
 
 template <int N>
-JointLimitsN<N> JointLimitsN<N>::of(const robot::ModelN<N>& m) {
+JointLimitsN<N> JointLimitsN<N>::of(const robot::ModelN<N>& m, bool position) {
   JointLimitsN<N> l;
+  l.position = position;
   for (int i = 0; i < N; ++i) {
-    l.effort[i] = bound_of(m.joints[size_t(i)].effort);
-    l.velocity[i] = bound_of(m.joints[size_t(i)].velocity);
+    const robot::Joint& j = m.joints[size_t(i)];
+    l.effort[i] = bound_of(j.effort);
+    l.velocity[i] = bound_of(j.velocity);
+    if (position && std::isfinite(j.lower) && std::isfinite(j.upper) && j.lower < j.upper) {
+      l.lower[i] = j.lower;
+      l.upper[i] = j.upper;
+    }
   }
   return l;
+}
+
+template <int N>
+void position_bound(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& q, const robot::VecOf<N>& qd,
+                    const robot::VecOf<N>& f, const robot::MatOf<N>& M, PositionBoundN<N>& pb) noexcept {
+  pb.M = M;
+  for (int i = 0; i < N; ++i) {
+    pb.up[i] = pb.down[i] = INFINITY;
+    pb.a[i] = INFINITY;
+    if (!std::isfinite(lim.lower[i]) && !std::isfinite(lim.upper[i])) continue;
+    double a = INFINITY;
+    for (int j = 0; j < N; ++j) {
+      const double m = std::fabs(M(j, i));
+      if (m == 0.0 || !std::isfinite(lim.effort[j])) continue;
+      a = std::min(a, std::max(lim.effort[j] - std::fabs(f[j]), 0.0) / m);
+    }
+    pb.a[i] = a = kPositionShare * a;
+    const double half_travel = 0.5 * dt * qd[i];
+    if (std::isfinite(lim.upper[i])) {
+      const double d = lim.upper[i] - q[i];
+      pb.up[i] = stopping_speed(d, d - half_travel, a, dt);
+    }
+    if (std::isfinite(lim.lower[i])) {
+      const double d = q[i] - lim.lower[i];
+      pb.down[i] = stopping_speed(d, d + half_travel, a, dt);
+    }
+  }
+}
+
+template <int N>
+bool within_position(const PositionBoundN<N>& pb, double dt, const robot::VecOf<N>& qd,
+                     const robot::VecOf<N>& qdd) noexcept {
+  for (int i = 0; i < N; ++i) {
+    const double v = qd[i] + dt * qdd[i];
+    if (!(v <= pb.up[i]) || !(-v <= pb.down[i])) return false;
+  }
+  return true;
 }
 
 template <int N>
@@ -126,17 +194,32 @@ bool within_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>&
 template <int N>
 void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& f,
                      const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
-                     robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r, const ApproachN<N>* ap) noexcept {
+                     robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r, const ApproachN<N>* ap,
+                     const PositionBoundN<N>* pos) noexcept {
   using Vec = robot::VecOf<N>;
   r = LimitReport();
   tau = f;
   qdd.setZero();
-  Levels<N> L{lim, dt, tau, qdd, qd};
+  Levels<N> L{lim, dt, tau, qdd, qd, pos};
   for (int i = 0; i < N; ++i) {
     if (std::fabs(f[i]) > lim.effort[i]) r.infeasible = true;
     if (std::fabs(qd[i]) > lim.velocity[i]) r.speed_exceeded = true;
   }
   for (int k = 0; k < kPull; ++k) r.scale[k] = L.take(qdd_part[k], tau_part[k], r.joint[k], r.kind[k]);
+  if (pos) {
+    // a next-sample speed beyond its position bound after hold and brake: brought back to it, joint by joint
+    Vec b = Vec::Zero();
+    for (int i = 0; i < N; ++i) {
+      if (L.v[i] > pos->up[i]) b[i] = (pos->up[i] - L.v[i]) / dt;
+      else if (-L.v[i] > pos->down[i]) b[i] = (-pos->down[i] - L.v[i]) / dt;
+    }
+    if ((b.array() != 0.0).any()) {
+      int joint = 0;
+      LimitKind kind = LimitKind::None;
+      const Vec tb = pos->M * b;
+      r.position_brake = L.take(b, tb, joint, kind) * b.cwiseAbs().maxCoeff();
+    }
+  }
   Vec pull = qdd_part[kPull], tau_pull = tau_part[kPull];
   const bool bounded = ap && ap->active;
   if (bounded) {
@@ -175,7 +258,12 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
                               const robot::VecOf<N>&) noexcept;                                                  \
   template void scale_to_limits(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,  \
                                 const robot::VecOf<N> (&)[kLimitParts], const robot::VecOf<N> (&)[kLimitParts],  \
-                                robot::VecOf<N>&, robot::VecOf<N>&, LimitReport&, const ApproachN<N>*) noexcept;
+                                robot::VecOf<N>&, robot::VecOf<N>&, LimitReport&, const ApproachN<N>*,           \
+                                const PositionBoundN<N>*) noexcept;                                              \
+  template void position_bound(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,   \
+                               const robot::VecOf<N>&, const robot::MatOf<N>&, PositionBoundN<N>&) noexcept;     \
+  template bool within_position(const PositionBoundN<N>&, double, const robot::VecOf<N>&,                        \
+                                const robot::VecOf<N>&) noexcept;
 HDRAC_LIMITS(6)
 HDRAC_LIMITS(7)
 #undef HDRAC_LIMITS

@@ -19,6 +19,18 @@
 // the speed a fraction of the deceleration the efforts allow along r can remove before sigma_n reaches 0,
 // where the rho_r brake needs it removed. After hold and brake, an excess over y_max is removed along r in
 // that sample (as far as the limits allow); the pull's component along r is then cut to stay within y_max.
+// With controller.position_limits (PositionBoundN, docs/control-laws.md, "Joint position limits"), each joint
+// with finite URDF lower/upper limits also keeps a braking bound on its next-sample speed toward each limit:
+//   qd_i + dt qdd*_i <= up_i,   -(qd_i + dt qdd*_i) <= down_i,
+//   up_i = -a_i dt / 2 + sqrt((a_i dt / 2)^2 + 2 a_i d_i'),   d_i' = upper_i - q_i - dt qd_i / 2
+// (down_i likewise toward lower_i), the largest speed from which a constant deceleration a_i stops the joint
+// at its limit, the travel over the coming sample (at the mean of this speed and the next) included. Where
+// d_i' <= 0 < upper_i - q_i (a sampled stop travels up to a_i dt^2 / 8 farther than a continuous one),
+// up_i = 2 d_i' / dt <= 0, the speed that lands on the limit at the next sample; at or beyond a limit
+// up_i = 0: only moves back are admitted. a_i = kPositionShare * min_j headroom_j(f) / |M_ji|: a share
+// of the deceleration of joint i alone that every effort allows at f (INFINITY without efforts: then
+// up_i = 2 d_i' / dt, a stop within one sample). After hold and brake, a next-sample speed beyond its bound
+// is brought back to it by a joint-space brake part (M times it in torque), as far as the limits allow.
 // Allocation-free, deterministic; never clips a torque except in the infeasible case.
 #pragma once
 
@@ -30,7 +42,8 @@ using robot::Vec6;
 
 // the values of controller_status_t LIMIT_*; Approach: the braking-distance bound cut the pull's component
 // along the degenerated direction (the pull's factor itself was set by no other limit)
-enum class LimitKind : int { None = 0, Torque = 1, Speed = 2, Approach = 3 };
+// Position: a joint's braking bound toward its position limit (controller.position_limits)
+enum class LimitKind : int { None = 0, Torque = 1, Speed = 2, Approach = 3, Position = 4 };
 
 constexpr int kLimitParts = 3;  // hold, brake, pull
 
@@ -38,6 +51,9 @@ constexpr int kLimitParts = 3;  // hold, brake, pull
 // components, to f changing on the way and to the plant differing from the model. Examples 1 and 2 on the
 // PUMA's limits are best between 0.4 and 0.7 (docs/control-laws.md).
 constexpr double kApproachShare = 0.5;
+// The share of the deceleration a joint's efforts allow that the position bound plans with, for the same
+// reasons.
+constexpr double kPositionShare = 0.5;
 
 struct LimitReport {
   double scale[kLimitParts] = {1, 1, 1};
@@ -50,6 +66,7 @@ struct LimitReport {
   double approach_speed = 0;           // y of the command, rad/s (> 0 toward the singularity)
   double approach_brake = 0;           // rad/s^2 added along r to remove the excess over y_max
   double approach_cut = 1;             // factor of the pull's component along r
+  double position_brake = 0;           // largest |qdd_i| the position bound's brake part added, rad/s^2
 };
 
 // The limits the law keeps, for N joints. A non-positive or non-finite entry means no limit on that joint.
@@ -58,7 +75,10 @@ struct JointLimitsN {
   using Vec = robot::VecOf<N>;
   Vec effort = Vec::Constant(INFINITY);    // N m
   Vec velocity = Vec::Constant(INFINITY);  // rad/s
-  static JointLimitsN of(const robot::ModelN<N>& m);
+  Vec lower = Vec::Constant(-INFINITY);    // rad; finite only with the position bound and a limited joint
+  Vec upper = Vec::Constant(INFINITY);     // rad
+  bool position = false;                   // the position bound is kept
+  static JointLimitsN of(const robot::ModelN<N>& m, bool position = false);
 };
 using JointLimits = JointLimitsN<6>;
 
@@ -83,6 +103,27 @@ ApproachN<N> approach_direction(const robot::ModelN<N>& m, const robot::Kinemati
                                 double sigma_n, const Vec6& u_n, const robot::VecOf<N>& v_n,
                                 bool wrist = true) noexcept;
 
+// The position bound of one tick (the header comment): -down_i <= qd_i + dt qdd*_i <= up_i.
+template <int N>
+struct PositionBoundN {
+  using Vec = robot::VecOf<N>;
+  Vec up = Vec::Constant(INFINITY), down = Vec::Constant(INFINITY);  // rad/s, >= 0
+  Vec a = Vec::Constant(INFINITY);                                   // the decelerations planned with, rad/s^2
+  robot::MatOf<N> M = robot::MatOf<N>::Zero();                       // mass matrix at q (the brake's torque)
+};
+
+using PositionBound = PositionBoundN<6>;
+
+// Fills up, down and a at (q, qd) from f (tau at qdd* = 0) and the mass matrix M (stored in pb).
+template <int N>
+void position_bound(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& q, const robot::VecOf<N>& qd,
+                    const robot::VecOf<N>& f, const robot::MatOf<N>& M, PositionBoundN<N>& pb) noexcept;
+
+// True when every next-sample speed qd + dt qdd keeps the position bound.
+template <int N>
+bool within_position(const PositionBoundN<N>& pb, double dt, const robot::VecOf<N>& qd,
+                     const robot::VecOf<N>& qdd) noexcept;
+
 // y_max of the header comment at f (INFINITY when no effort bounds the deceleration along r).
 template <int N>
 double approach_bound(const JointLimitsN<N>& lim, const robot::VecOf<N>& f, const ApproachN<N>& ap) noexcept;
@@ -99,6 +140,6 @@ template <int N>
 void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& f,
                      const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
                      robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r,
-                     const ApproachN<N>* ap = nullptr) noexcept;
+                     const ApproachN<N>* ap = nullptr, const PositionBoundN<N>* pos = nullptr) noexcept;
 
 }  // namespace hdrac::control
