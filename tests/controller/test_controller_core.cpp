@@ -1566,7 +1566,7 @@ END_TEST
 // and limits: scale with the bound is the same command to the bit wherever the bound does not bind.
 START_TEST(t_position_off_is_old) {
   ck_assert(!ControllerConfig().position_limits && !JointLimits::of(model()).position);
-  ck_assert(std::isinf(JointLimits::of(model()).upper[0]) && JointLimits::of(model(), true).upper[0] == model().joints[0].upper);
+  ck_assert(std::isinf(JointLimits::of(model()).upper[0]) && JointLimits::of(model(), true).upper[0] == model().joints[0].upper - kPositionMargin);
   int binding = 0, same = 0;
   for (Scheme sc : {Scheme::DARAC, Scheme::HDRAC}) {
     ControllerConfig ig = cfg(sc, Variant::DDDLSM, Task::Position), ig_p = ig, sc0 = ig, sc_p = ig;

@@ -99,8 +99,9 @@ JointLimitsN<N> JointLimitsN<N>::of(const robot::ModelN<N>& m, bool position) {
     l.effort[i] = bound_of(j.effort);
     l.velocity[i] = bound_of(j.velocity);
     if (position && std::isfinite(j.lower) && std::isfinite(j.upper) && j.lower < j.upper) {
-      l.lower[i] = j.lower;
-      l.upper[i] = j.upper;
+      const double margin = std::min(kPositionMargin, 0.25 * (j.upper - j.lower));
+      l.lower[i] = j.lower + margin;
+      l.upper[i] = j.upper - margin;
     }
   }
   return l;

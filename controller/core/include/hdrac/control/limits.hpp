@@ -54,6 +54,10 @@ constexpr double kApproachShare = 0.5;
 // The share of the deceleration a joint's efforts allow that the position bound plans with, for the same
 // reasons.
 constexpr double kPositionShare = 0.5;
+// The position bound keeps this far inside each URDF limit (rad; at most a quarter of the range): a bound
+// that lands a joint exactly on its limit leaves it touching the plant's stop at every rounding or model
+// difference (on example-robot-data's z1, 97 hits in 5 s without it).
+constexpr double kPositionMargin = 1e-3;
 
 struct LimitReport {
   double scale[kLimitParts] = {1, 1, 1};
@@ -75,7 +79,8 @@ struct JointLimitsN {
   using Vec = robot::VecOf<N>;
   Vec effort = Vec::Constant(INFINITY);    // N m
   Vec velocity = Vec::Constant(INFINITY);  // rad/s
-  Vec lower = Vec::Constant(-INFINITY);    // rad; finite only with the position bound and a limited joint
+  Vec lower = Vec::Constant(-INFINITY);    // rad; finite only with the position bound and a limited joint,
+                                           // kPositionMargin inside the URDF's
   Vec upper = Vec::Constant(INFINITY);     // rad
   bool position = false;                   // the position bound is kept
   static JointLimitsN of(const robot::ModelN<N>& m, bool position = false);
