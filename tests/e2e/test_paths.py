@@ -13,8 +13,9 @@ circle-beyond-reach: a horizontal circle 66 mm beyond the reach sphere. HDRAC's 
 overall; it touches the sphere at most twice and stays within 3 mm of it; DARAC touches at least 3 times
 and leaps at least 5 mm off it; RAC diverges (or the plant faults) within 0.1 s of x_d leaving the sphere.
 
-Under --actuators real HDRAC runs both paths with no command clipped, every torque within its effort and
-every joint speed within 1.01 x its limit. Every log of a damped scheme replays bit for bit, and the plots of the circle draw the desired path. The
+Under --actuators real HDRAC runs both paths with no command clipped, every torque within its effort,
+every joint speed within 1.01 x its limit, 0 joint-limit hits at the plant's stops and every joint within
+its range. Every log of a damped scheme replays bit for bit, and the plots of the circle draw the desired path. The
 figures are printed (the README's "Paths" quotes them)."""
 import json
 import os
@@ -116,6 +117,10 @@ for S in ("path-through-hole", "circle-beyond-reach"):
           f"{S} --actuators real: every torque within its effort ({max(m['peak_torque_over_effort']):.4f})")
     check(max(m["peak_speed_over_velocity"]) <= 1.01,
           f"{S} --actuators real: every |qd_i| <= 1.01 x its limit ({max(m['peak_speed_over_velocity']):.4f})")
+    check(m["enforce_position_limits"] and m["position_limits"] and m["joint_limit_hits"] == 0,
+          f"{S} --actuators real: the plant's joint stops on, 0 joint-limit hits ({m['joint_limit_hits_per_joint']})")
+    check(all(u is None or u <= 1.0 for u in m["position_range_used"]),
+          f"{S} --actuators real: every joint within its range ({m['position_range_used_max']})")
     print(f"{S} --actuators real: scaled ticks {m.get('limit_scaled_ticks')}, peak |tau|/effort "
           f"{max(m['peak_torque_over_effort']):.4f}, peak |qd|/velocity {max(m['peak_speed_over_velocity']):.4f}")
 S = "circle-beyond-reach"

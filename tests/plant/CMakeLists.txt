@@ -3,7 +3,7 @@
 # one port per test (label e2e).
 add_executable(test_plant_sim test_plant_sim.cpp)
 target_link_libraries(test_plant_sim PRIVATE hdrac_plant_sim hdrac_config PkgConfig::CHECK PkgConfig::ODE)
-hdrac_check_suites(test_plant_sim angles accuracy drift trajectory step_time initial features validate unbounded_limit no_alloc
+hdrac_check_suites(test_plant_sim angles accuracy drift trajectory step_time initial features validate unbounded_limit joint_stops no_alloc
   validate_joints)
 foreach(robot ur5 panda)
   hdrac_robot_check_suites(test_plant_sim ${robot} angles accuracy drift trajectory step_time features no_alloc
