@@ -33,7 +33,7 @@ run a few periods after it), or at the end of the log when no configuration says
   HDRAC_STATUS, limit_scaled_ticks the statuses with any factor below 1, limit_infeasible_ticks those
   flagged LIMIT_INFEASIBLE. Position limits: enforce_position_limits, position_limits (the plant's stops,
   the controller's bound); joint_limit_hits, the plant's count of entries into a joint stop, and
-  joint_limit_hits_per_joint (last HDRAC_PLANT_STATUS; null in a log without them); position_range_used, per
+  joint_limit_hits_per_joint (last HDRAC_PLANT_STATUS; null without one, 0 in a log older than the stops); position_range_used, per
   joint max |q - (lower + upper)/2| / ((upper - lower)/2) over HDRAC_STATE (1 on a limit, above 1 beyond
   it; null for a joint without limits), position_range_used_max its largest {fraction, joint}.
 - path (a run whose controller configuration has a `trajectory:`): the set-point x_d is the status's
