@@ -50,6 +50,14 @@ class Metrics(unittest.TestCase):
         self.assertEqual(m["lateness_ns"]["max"], 9000.0)
         self.assertEqual(m["plant_status"]["rejected_non_finite"], 3)
         self.assertEqual(m["plant_status"]["mode"], "lockstep")
+        # the position figures: no stops in the synthetic run; joint 1 swings about 0 with amplitude
+        # AMPLITUDES[0] / OMEGA within the PUMA's +-2.7925 rad, so it uses at most that share of its half-range
+        self.assertEqual((m["joint_limit_hits"], m["joint_limit_hits_per_joint"]), (0, [0] * 6))
+        used = m["position_range_used"]
+        self.assertEqual(len(used), 6)
+        self.assertLessEqual(used[0], synthlog.AMPLITUDES[0] / synthlog.OMEGA / 2.792526803190927 + 1e-12)
+        self.assertGreater(used[0], 0.9 * synthlog.AMPLITUDES[0] / synthlog.OMEGA / 2.792526803190927)
+        self.assertEqual(m["position_range_used_max"]["fraction"], max(used))
         self.assertEqual(m["messages"], synthlog.EXPECTED["messages"])
 
     def test_extras(self):
