@@ -654,7 +654,8 @@ END_TEST
 
 // --------------------------------------------------------------------------------------------- realtime
 START_TEST(t_no_allocation) {
-  // Every scheme, variant and task, near and far from singularities, with a step target and tracking a
+  // Every scheme, variant and task (ideal, limit-aware, with the position bound), near and far from
+  // singularities and a joint limit, with a step target and tracking a
   // trajectory (line, circle): evaluate() and step() allocate nothing (a counting
   // malloc/calloc/realloc/aligned_alloc over the whole process, and Eigen's runtime check in this unit).
   std::vector<Controller> ctls;
@@ -664,6 +665,8 @@ START_TEST(t_no_allocation) {
         ctls.emplace_back(model(), cfg(s, v, t));
         ControllerConfig c = cfg(s, v, t);
         c.limits = Limits::Scale;
+        ctls.emplace_back(model(), c);
+        c.position_limits = true;
         ctls.emplace_back(model(), c);
       }
   Vec6 q_up;
@@ -682,6 +685,13 @@ START_TEST(t_no_allocation) {
     in.qd = at(r, 0.171).qd;
     in.target_position = Vec3(-0.05, 0.05, 0.8);
     in.hold_q456 = r.front().q.tail<3>();
+    inputs.push_back(in);
+  }
+  {
+    // joint 2 at 0.5 mrad of its upper limit, turning toward it: the position bound's brake part
+    Input in = inputs[2];
+    in.q[1] = model().joints[1].upper - kPositionMargin - 5e-4;
+    in.qd[1] = 2.0;
     inputs.push_back(in);
   }
   Input bad = inputs[0];
@@ -718,7 +728,7 @@ START_TEST(t_no_allocation) {
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, 4 * 3 * 2 * 2 * 5 * 2);
+  ck_assert_int_eq(steps, 4 * 3 * 2 * 3 * 6 * 2);
   ck_assert_msg(during == 0, "%ld allocations in %ld steps", during, steps);
   // The counter does count: a vector push allocates.
   hdrac_alloc_counting(1);
