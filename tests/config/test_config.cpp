@@ -24,7 +24,7 @@ START_TEST(paper_examples_load) {
     ck_assert(s.controller.kp == 64 && s.controller.kd == 16 && s.controller.period == 0.003);
     ck_assert(s.controller.delta == 0.02 && s.controller.damping == Damping::Rho2);
     ck_assert(s.controller.variant == Variant::DDDLSM && s.controller.scheme == Scheme::HDRAC);
-    ck_assert(!s.plant.enforce_torque_limits);
+    ck_assert(!s.plant.enforce_torque_limits && !s.plant.enforce_position_limits && !s.controller.position_limits);
     ck_assert_msg(s.robot_path.find("robot/puma560.urdf") != std::string::npos, "%s", s.robot_path.c_str());
     ck_assert(s.initial.has_position && s.initial.arm == -1 && s.initial.elbow == 1);
     ck_assert(s.controller.task == (n == 3 ? Task::Pose : Task::Position));
@@ -98,6 +98,11 @@ START_TEST(json_round_trip_is_exact) {
   ck_assert_str_eq(j2.c_str(), j.c_str());
   ck_assert(std::memcmp(&back.controller.kp, &s.controller.kp, sizeof(double)) == 0);
   ck_assert(std::memcmp(&back.controller.delta, &s.controller.delta, sizeof(double)) == 0);
+  Scenario lim = load_scenario(scenario(2), {"plant.enforce_position_limits=true", "controller.position_limits=true"});
+  ck_assert(lim.plant.enforce_position_limits && lim.controller.position_limits);
+  const Scenario lim_back = parse_scenario(to_json(lim), "HDRAC_CONFIG");
+  ck_assert(lim_back.plant.enforce_position_limits && lim_back.controller.position_limits);
+  ck_assert(!back.plant.enforce_position_limits && !back.controller.position_limits);
   ck_assert(back.controller.hold_q456 == s.controller.hold_q456 && back.controller.has_hold);
   ck_assert(back.controller.kp != 64.0);
   ck_assert(back.disturbance.enabled && back.target.use_orientation);
