@@ -21,7 +21,7 @@ const char* const kTask[] = {"position", "pose"};
 const char* const kDamping[] = {"rho1", "rho2", "rho3", "rho4"};
 const char* const kOrientation[] = {"theta", "tan_half", "sin", "sin_half"};
 const char* const kLimits[] = {"ignore", "scale"};
-const char* const kTrajectory[] = {"none", "line", "circle", "waypoints"};
+const char* const kTrajectory[] = {"none", "line", "circle", "waypoints", "samples"};
 
 }  // namespace
 

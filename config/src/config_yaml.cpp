@@ -1,7 +1,10 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <charconv>
+#include <memory>
+#include <system_error>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -30,6 +33,7 @@ class Section {
     throw ConfigError(src_ + ": " + key + " " + what);
   }
   std::string full(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  const std::string& src() const { return src_; }
 
   YAML::Node child(const std::string& key) {
     used_.insert(key);
@@ -172,11 +176,68 @@ void read_shape(Section s, DampingShape& d) {
   s.done();
 }
 
+std::string dir_of(const std::string& p);
+
+// One row of a samples table from its kSampleColumns numbers; `where` names the row in an error.
+void sample_row(SampleTable& st, const double* v, int n, const std::string& where, const Section& t) {
+  if (n != kSampleColumns)
+    t.fail(t.full("file"), where + " has " + std::to_string(n) + " columns, not " + std::to_string(kSampleColumns) +
+                               " (t, x, y, z, vx, vy, vz, ax, ay, az)");
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(v[i])) t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a finite number");
+  if (!(v[0] >= 0.0)) t.fail(t.full("file"), where + ": t must be >= 0");
+  if (st.rows >= kMaxSamples)
+    t.fail(t.full("file"), "has more than " + std::to_string(kMaxSamples) + " rows (" + where + ")");
+  if (st.rows > 0 && !(v[0] > st.t[size_t(st.rows - 1)]))
+    t.fail(t.full("file"), where + ": t " + std::to_string(v[0]) + " does not follow " +
+                               std::to_string(st.t[size_t(st.rows - 1)]) + " (t must be strictly increasing)");
+  const size_t k = size_t(st.rows++);
+  st.t[k] = v[0];
+  st.p[k] = Eigen::Vector3d(v[1], v[2], v[3]);
+  st.v[k] = Eigen::Vector3d(v[4], v[5], v[6]);
+  st.a[k] = Eigen::Vector3d(v[7], v[8], v[9]);
+}
+
+// The rows of a CSV file: comma-separated numbers, one row a line; blank lines and lines starting with #
+// are skipped.
+void read_samples_csv(const std::string& path, const std::string& shown, SampleTable& st, const Section& t) {
+  std::ifstream in(path);
+  if (!in) t.fail(t.full("file"), "cannot open \"" + shown + "\"");
+  std::string line;
+  for (int no = 1; std::getline(in, line); ++no) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const size_t first = line.find_first_not_of(" \t");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const std::string where = shown + " line " + std::to_string(no);
+    double v[kSampleColumns + 1];
+    int n = 0;
+    size_t pos = 0;
+    while (true) {
+      size_t end = line.find(',', pos);
+      if (end == std::string::npos) end = line.size();
+      size_t a = line.find_first_not_of(" \t", pos), b = line.find_last_not_of(" \t", end == 0 ? 0 : end - 1);
+      if (a == std::string::npos || a >= end || b == std::string::npos || b < a)
+        t.fail(t.full("file"), where + " column " + std::to_string(n + 1) + " is empty");
+      double x;
+      const auto r = std::from_chars(line.data() + a, line.data() + b + 1, x);
+      if (r.ec != std::errc() || r.ptr != line.data() + b + 1)
+        t.fail(t.full("file"), where + " column " + std::to_string(n + 1) + " is not a number: \"" +
+                                   line.substr(a, b + 1 - a) + "\"");
+      if (n < kSampleColumns + 1) v[n] = x;  // a longer row is refused by its count
+      ++n;
+      if (end == line.size()) break;
+      pos = end + 1;
+    }
+    sample_row(st, v, n, where, t);
+  }
+  if (st.rows == 0) t.fail(t.full("file"), "\"" + shown + "\" holds no rows");
+}
+
 void read_trajectory(Section t, TrajectoryConfig& tr) {
   std::string kind;
   t.text("kind", kind);
-  if (kind.empty()) t.fail(t.full("kind"), "must name the trajectory: line, circle or waypoints");
-  if (!parse(kind, tr.kind)) t.fail(t.full("kind"), "must be one of none, line, circle, waypoints, got \"" + kind + "\"");
+  if (kind.empty()) t.fail(t.full("kind"), "must name the trajectory: line, circle, waypoints or samples");
+  if (!parse(kind, tr.kind)) t.fail(t.full("kind"), "must be one of none, line, circle, waypoints, samples, got \"" + kind + "\"");
   t.number("start", tr.start, 0, 1e6);
   if (t.has("from")) tr.has_from = true;
   t.vector<3>("from", tr.from);
@@ -220,6 +281,30 @@ void read_trajectory(Section t, TrajectoryConfig& tr) {
     t.number("max_velocity", tr.max_velocity, 0, 1e3, true);
     t.number("max_acceleration", tr.max_acceleration, 0, 1e5, true);
     t.number("max_jerk", tr.max_jerk, 0, 1e7, true);
+  } else if (tr.kind == TrajectoryKind::Samples) {
+    t.text("file", tr.file);
+    auto st = std::make_shared<SampleTable>();
+    YAML::Node n = t.child("samples");
+    if (n && !n.IsNull()) {  // inline rows, as HDRAC_CONFIG carries them: the file is not read
+      if (!n.IsSequence() || n.size() < 1) t.fail(t.full("samples"), "must be a list of rows of " + std::to_string(kSampleColumns) + " numbers");
+      for (size_t k = 0; k < n.size(); ++k) {
+        const std::string where = "samples row " + std::to_string(k + 1);
+        if (!n[k].IsSequence() || n[k].size() > size_t(kSampleColumns + 1))
+          t.fail(t.full("file"), where + " is not a row of " + std::to_string(kSampleColumns) + " numbers");
+        double v[kSampleColumns + 1];
+        for (size_t i = 0; i < n[k].size(); ++i)
+          if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v[i]))
+            t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a number");
+        sample_row(*st, v, int(n[k].size()), where, t);
+      }
+    } else {
+      if (tr.file.empty()) t.fail(t.full("file"), "is needed by samples (a CSV file of t, x, y, z, vx, vy, vz, ax, ay, az)");
+      // a trajectory that came over the bus names no file the daemon would open
+      if (t.src() == "HDRAC_TRAJECTORY") t.fail(t.full("file"), "is not read at run time: give the rows inline (samples)");
+      const std::string path = tr.file[0] == '/' ? tr.file : dir_of(t.src()) + "/" + tr.file;
+      read_samples_csv(path, tr.file, *st, t);
+    }
+    tr.samples = std::move(st);
   }
   t.done();
 }
@@ -456,6 +541,15 @@ nlohmann::json trajectory_json(const TrajectoryConfig& t) {
     j["max_velocity"] = t.max_velocity;
     j["max_acceleration"] = t.max_acceleration;
     j["max_jerk"] = t.max_jerk;
+  } else if (t.kind == TrajectoryKind::Samples) {
+    if (!t.file.empty()) j["file"] = t.file;
+    j["samples"] = nlohmann::json::array();
+    for (int k = 0; t.samples && k < t.samples->rows; ++k) {
+      const size_t i = size_t(k);
+      const SampleTable& st = *t.samples;
+      j["samples"].push_back({st.t[i], st.p[i][0], st.p[i][1], st.p[i][2], st.v[i][0], st.v[i][1], st.v[i][2],
+                              st.a[i][0], st.a[i][1], st.a[i][2]});
+    }
   }
   return j;
 }

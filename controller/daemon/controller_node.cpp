@@ -42,11 +42,12 @@ bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
     return false;
   }
   if (tr.kind == TrajectoryKind::None) {
-    why = "HDRAC_TRAJECTORY: trajectory.kind must be line, circle or waypoints";
+    why = "HDRAC_TRAJECTORY: trajectory.kind must be line, circle, waypoints or samples";
     return false;
   }
   bool far = tr.to.norm() > kMaxTrajectoryDistance || tr.center.norm() + tr.radius > kMaxTrajectoryDistance;
   for (int k = 0; k < tr.num_points; ++k) far = far || tr.points[k].norm() > kMaxTrajectoryDistance;
+  for (int k = 0; tr.samples && k < tr.samples->rows; ++k) far = far || tr.samples->p[size_t(k)].norm() > kMaxTrajectoryDistance;
   if (far) {
     why = "HDRAC_TRAJECTORY: the motion leaves the 100 m around the base";
     return false;

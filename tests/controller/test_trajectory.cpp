@@ -11,7 +11,10 @@
 #include <hdrac/runtime/joint_codec.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <memory>
+#include <unistd.h>
 #include <string>
 #include <vector>
 
@@ -29,6 +32,8 @@ using control::Setpoint;
 using Eigen::Vector3d;
 
 namespace {
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 Setpoint at(const TrajectoryConfig& tr, double t) {
   Setpoint s;
@@ -208,6 +213,210 @@ START_TEST(t_waypoints) {
 }
 END_TEST
 
+namespace {
+
+// samples of a quintic c0 + c1 t + ... + c5 t^5 per axis (with its first and second derivatives)
+struct Quintic {
+  Eigen::Matrix<double, 3, 6> c;
+  Vector3d p(double t) const { return c * (Eigen::Matrix<double, 6, 1>() << 1, t, t * t, t * t * t, t * t * t * t, t * t * t * t * t).finished(); }
+  Vector3d v(double t) const { return c * (Eigen::Matrix<double, 6, 1>() << 0, 1, 2 * t, 3 * t * t, 4 * t * t * t, 5 * t * t * t * t).finished(); }
+  Vector3d a(double t) const { return c * (Eigen::Matrix<double, 6, 1>() << 0, 0, 2, 6 * t, 12 * t * t, 20 * t * t * t).finished(); }
+};
+
+TrajectoryConfig sampled(const Quintic& q, const std::vector<double>& ts) {
+  auto st = std::make_shared<SampleTable>();
+  for (double t : ts) {
+    const size_t k = size_t(st->rows++);
+    st->t[k] = t;
+    st->p[k] = q.p(t);
+    st->v[k] = q.v(t);
+    st->a[k] = q.a(t);
+  }
+  TrajectoryConfig tr;
+  tr.kind = TrajectoryKind::Samples;
+  tr.samples = st;
+  return tr;
+}
+
+}  // namespace
+
+START_TEST(t_samples) {
+  // Between two rows the interpolation is the quintic that matches x, x', x'' at both: a quintic sampled at
+  // uneven times is reproduced exactly (to rounding, values of order 1: 1e-12), and so are its derivatives.
+  Quintic q;
+  q.c << 0.1, -0.3, 0.7, 0.25, -0.4, 0.12,  //
+      -0.2, 0.5, -0.1, 0.6, 0.05, -0.08,   //
+      0.8, 0.0, 0.3, -0.45, 0.2, -0.02;
+  const TrajectoryConfig tr = sampled(q, {0.0, 0.13, 0.5, 0.51, 1.2, 2.0});
+  double worst_p = 0, worst_v = 0, worst_a = 0;
+  for (double t = 0.0005; t < 2.0; t += 0.00173) {
+    const Setpoint s = at(tr, t);
+    worst_p = std::max(worst_p, (s.p - q.p(t)).norm());
+    worst_v = std::max(worst_v, (s.v - q.v(t)).norm());
+    worst_a = std::max(worst_a, (s.a - q.a(t)).norm());
+  }
+  std::printf("samples: a sampled quintic reproduced to %.3g m, %.3g m/s, %.3g m/s^2\n", worst_p, worst_v, worst_a);
+  ck_assert_msg(worst_p < 1e-12 && worst_v < 1e-11 && worst_a < 1e-10, "off the quintic: %.3g m, %.3g m/s, %.3g m/s^2",
+                worst_p, worst_v, worst_a);
+  // a function that is not a quintic: the pieces differ, but meet at each row in x, x', x'' (the row's own)
+  auto st = std::make_shared<SampleTable>();
+  for (int k = 0; k < 9; ++k) {
+    const double t = 0.25 * k;
+    st->t[size_t(k)] = t;
+    st->p[size_t(k)] = Vector3d(std::sin(3 * t), std::cos(2 * t), t * t);
+    st->v[size_t(k)] = Vector3d(3 * std::cos(3 * t), -2 * std::sin(2 * t), 2 * t);
+    st->a[size_t(k)] = Vector3d(-9 * std::sin(3 * t), -4 * std::cos(2 * t), 2);
+  }
+  st->rows = 9;
+  TrajectoryConfig wavy;
+  wavy.kind = TrajectoryKind::Samples;
+  wavy.samples = st;
+  wavy.start = 0.5;
+  double jump_p = 0, jump_v = 0, jump_a = 0, at_row = 0;
+  for (int k = 1; k < 8; ++k) {
+    const double t = wavy.start + st->t[size_t(k)], e = 1e-9;
+    const Setpoint l = at(wavy, t - e), r = at(wavy, t + e), c = at(wavy, t);
+    jump_p = std::max(jump_p, (r.p - l.p).norm());
+    jump_v = std::max(jump_v, (r.v - l.v).norm());
+    jump_a = std::max(jump_a, (r.a - l.a).norm());
+    at_row = std::max({at_row, (c.p - st->p[size_t(k)]).norm(), (c.v - st->v[size_t(k)]).norm(),
+                       (c.a - st->a[size_t(k)]).norm()});
+  }
+  ck_assert_msg(at_row < 1e-12, "off the rows by %.3g", at_row);
+  // over 2e-9 s: x moves by |x'| 2e-9 (|x'| <= 4), x' by |x''| 2e-9 (<= 10), x'' by |x'''| 2e-9 (<= 1e3)
+  ck_assert_msg(jump_p < 1e-8 && jump_v < 1e-7 && jump_a < 1e-5, "jumps at the rows: %.3g, %.3g, %.3g", jump_p, jump_v, jump_a);
+  check_differences(wavy, 0.6, 2.4, 1e-6, 1e-4);
+  // held: before start + t_0 at the first row's x, after the last row at its x, at rest
+  Setpoint s = at(wavy, 0.2);
+  ck_assert(s.p == st->p[0] && s.v.isZero(0) && s.a.isZero(0));
+  s = at(wavy, 10.0);
+  ck_assert(s.p == st->p[8] && s.v.isZero(0) && s.a.isZero(0));
+  ck_assert(control::end_time(wavy) == 2.5);
+  // one row: held there
+  st->rows = 1;
+  s = at(wavy, 3.0);
+  ck_assert(s.p == st->p[0] && s.v.isZero(0));
+}
+END_TEST
+
+START_TEST(t_samples_file) {
+  // The committed file: path-through-hole's minimum-jerk line every 0.1 s, which the interpolation reproduces
+  // between the rows (the file's numbers are the closed form's to 17 digits: 1e-14 m).
+  const std::string dir = std::string(HDRAC_SOURCE_DIR_FOR_TESTS) + "/scenarios/";
+  const Scenario sc = load_scenario(dir + "path-through-hole-samples.yaml");
+  const Scenario line = load_scenario(dir + "path-through-hole.yaml");
+  ck_assert(sc.trajectory.kind == TrajectoryKind::Samples && sc.trajectory.samples->rows == 21);
+  TrajectoryConfig lt = line.trajectory;
+  lt.has_from = true;
+  lt.from = Vector3d(-0.1, 0.2, 0.8);
+  double worst = 0, worst_v = 0;
+  for (double t = 0; t < 2.5; t += 0.003) {
+    worst = std::max(worst, (at(sc.trajectory, t).p - at(lt, t).p).norm());
+    worst_v = std::max(worst_v, (at(sc.trajectory, t).v - at(lt, t).v).norm());
+  }
+  std::printf("samples: path-through-hole-samples.csv off the line by at most %.3g m, %.3g m/s\n", worst, worst_v);
+  ck_assert_msg(worst < 1e-14 && worst_v < 1e-13, "the samples leave the line by %.3g m, %.3g m/s", worst, worst_v);
+  ck_assert(control::end_time(sc.trajectory) == 2.0);
+  // logged inline: the configuration's JSON carries the rows and reads back as itself without the file
+  const std::string j = to_json(sc);
+  ck_assert(j.find("\"samples\"") != std::string::npos);
+  const Scenario back = parse_scenario(j, "/nonexistent/HDRAC_CONFIG");
+  ck_assert(to_json(back) == j);
+  for (int k = 0; k < 21; ++k) {
+    const size_t i = size_t(k);
+    ck_assert(same_bits(back.trajectory.samples->t[i], sc.trajectory.samples->t[i]));
+    for (int c = 0; c < 3; ++c)
+      ck_assert(same_bits(back.trajectory.samples->p[i][c], sc.trajectory.samples->p[i][c]) &&
+                same_bits(back.trajectory.samples->v[i][c], sc.trajectory.samples->v[i][c]) &&
+                same_bits(back.trajectory.samples->a[i][c], sc.trajectory.samples->a[i][c]));
+  }
+  // the largest table's JSON fits a configuration message (64 KiB) with room for the rest
+  auto big = std::make_shared<SampleTable>();
+  for (int k = 0; k < kMaxSamples; ++k) {
+    const size_t i = size_t(k);
+    big->t[i] = 1000.0 + 0.1234567890123456789 * k;
+    big->p[i] = big->v[i] = big->a[i] = Vector3d(-1.2345678901234567e-100, -0.12345678901234567, -1234.5678901234567);
+  }
+  big->rows = kMaxSamples;
+  Scenario bs = sc;
+  bs.trajectory.samples = big;
+  const std::string bj = to_json(bs);
+  std::printf("samples: a full table of %d rows of 24-character numbers: %zu bytes of configuration\n", kMaxSamples, bj.size());
+  ck_assert_msg(bj.size() < 63000, "a full table's configuration is %zu bytes", bj.size());
+  ck_assert(to_json(parse_scenario(bj, "HDRAC_CONFIG")) == bj);
+}
+END_TEST
+
+START_TEST(t_samples_errors) {
+  // Each bad file is refused at configuration time with one line naming the key, the file and the line.
+  char dir[] = "/tmp/hdrac-samples-XXXXXX";
+  ck_assert(mkdtemp(dir) != nullptr);
+  const std::string d = dir;
+  const std::string good = "0, 0, 0, 1, 0, 0, 0, 0, 0, 0\n";
+  std::string many;
+  for (int k = 0; k <= kMaxSamples; ++k) many += std::to_string(k) + ", 0, 0, 1, 0, 0, 0, 0, 0, 0\n";
+  const struct { const char* name; std::string csv; const char* says; } bad[] = {
+      {"unsorted", good + "0.2, 0, 0, 1, 0, 0, 0, 0, 0, 0\n0.1, 0, 0, 1, 0, 0, 0, 0, 0, 0\n", "line 3: t 0.1"},
+      {"repeated", good + "0, 0, 0, 1, 0, 0, 0, 0, 0, 0\n", "line 2: t 0"},
+      {"nan", good + "0.1, 0, nan, 1, 0, 0, 0, 0, 0, 0\n", "line 2 column 3 is not a finite number"},
+      {"inf", "# a comment\n" + good + "0.1, 0, 0, 1, 0, inf, 0, 0, 0, 0\n", "line 3 column 6 is not a finite number"},
+      {"short", good + "0.1, 0, 0, 1, 0, 0, 0, 0, 0\n", "line 2 has 9 columns, not 10"},
+      {"long", good + "0.1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0\n", "line 2 has 13 columns, not 10"},
+      {"word", good + "0.1, 0, zero, 1, 0, 0, 0, 0, 0, 0\n", "line 2 column 3 is not a number: \"zero\""},
+      {"empty_field", good + "0.1, 0, , 1, 0, 0, 0, 0, 0, 0\n", "line 2 column 3 is empty"},
+      {"negative_t", "-0.5, 0, 0, 1, 0, 0, 0, 0, 0, 0\n", "t must be >= 0"},
+      {"no_rows", "# only a comment\n\n", "holds no rows"},
+      {"too_many", many, "more than 200 rows"},
+  };
+  const std::string yaml = d + "/s.yaml";
+  for (const auto& b : bad) {
+    std::FILE* f = std::fopen((d + "/" + b.name + ".csv").c_str(), "w");
+    std::fputs(b.csv.c_str(), f);
+    std::fclose(f);
+    const std::string text = std::string("trajectory: {kind: samples, file: ") + b.name + ".csv}\n";
+    bool threw = false;
+    try {
+      parse_scenario(text, yaml);
+    } catch (const ConfigError& e) {
+      threw = true;
+      const std::string w = e.what();
+      ck_assert_msg(w.find("trajectory.file") != std::string::npos && w.find(b.says) != std::string::npos &&
+                        w.find('\n') == std::string::npos,
+                    "%s: the error '%s' does not say %s", b.name, e.what(), b.says);
+    }
+    ck_assert_msg(threw, "%s was accepted", b.name);
+  }
+  for (const std::string& text : {std::string("trajectory: {kind: samples}"), std::string("trajectory: {kind: samples, file: none.csv}"),
+                                   std::string("trajectory: {kind: samples, samples: [[0, 1, 2]]}"),
+                                   std::string("trajectory: {kind: samples, samples: [[0, 0, 0, .nan, 0, 0, 0, 0, 0, 0]]}")}) {
+    bool threw = false;
+    try {
+      parse_scenario(text, yaml);
+    } catch (const ConfigError& e) {
+      threw = std::string(e.what()).find("trajectory.") != std::string::npos;
+    }
+    ck_assert_msg(threw, "'%s' was accepted", text.c_str());
+  }
+  // a trajectory from the bus names no file to open; inline rows it may carry
+  controller::ControllerNode node(parse_scenario("initial: {position: [-0.1, 0.2, 0.8]}\n", yaml));
+  std::string why;
+  ck_assert(!node.set_trajectory("{kind: samples, file: /etc/passwd}", why));
+  ck_assert_msg(why.find("not read at run time") != std::string::npos, "%s", why.c_str());
+  ck_assert(node.set_trajectory("{kind: samples, samples: [[0, 0.1, 0.2, 0.5, 0, 0, 0, 0, 0, 0]]}", why));
+  ck_assert(!node.set_trajectory("{kind: samples, samples: [[0, 0.1, 200, 0.5, 0, 0, 0, 0, 0, 0]]}", why));
+  // comments, blank lines, CR LF and spaces are read
+  std::FILE* f = std::fopen((d + "/ok.csv").c_str(), "w");
+  std::fputs("# t, x, ...\r\n\r\n 0 ,0.1,0.2,0.3,0,0,0,0,0,0\r\n1e-1, 0.1, 0.2, 0.3, 0, 0, 0, 0, 0, 0\r\n", f);
+  std::fclose(f);
+  const Scenario ok = parse_scenario("trajectory: {kind: samples, file: ok.csv}\n", yaml);
+  ck_assert_int_eq(ok.trajectory.samples->rows, 2);
+  ck_assert(ok.trajectory.samples->t[1] == 0.1 && ok.trajectory.samples->p[1][2] == 0.3);
+  for (const auto& b : bad) std::remove((d + "/" + b.name + ".csv").c_str());
+  std::remove((d + "/ok.csv").c_str());
+  ::rmdir(dir);
+}
+END_TEST
+
 // ------------------------------------------------------------------------------------------------ node
 namespace {
 
@@ -231,6 +440,14 @@ duration: 3.0
 controller: {scheme: hdrac, variant: dddlsm, task: pose, damping: rho2}
 initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
 trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}
+)";
+
+const char* kSamplesScenario = R"(
+name: samples-test
+duration: 3.0
+controller: {scheme: hdrac, variant: dddlsm, task: position, damping: rho2}
+initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
+trajectory: {kind: samples, file: path-through-hole-samples.csv}
 )";
 
 Scenario scenario(const char* text) {
@@ -257,8 +474,6 @@ std::vector<hdrac::joint_state_t> states(const Scenario& sc, int count, int64_t 
   }
   return out;
 }
-
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 }  // namespace
 
@@ -398,10 +613,10 @@ END_TEST
 
 START_TEST(t_node_no_allocation) {
   // A tick with a trajectory (evaluation, the core's law with the feed-forward, the status) allocates
-  // nothing, for each kind (waypoints in the pose task); the first tick (which captures and renders the
+  // nothing, for each kind (waypoints in the pose task; samples from the committed file); the first tick (which captures and renders the
   // configuration, and times the waypoints) is outside.
   long steps = 0, during = 0;
-  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario}) {
+  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario}) {
     const Scenario sc = scenario(text);
     const auto sts = states(sc, 400, 0);
     controller::ControllerNode node(sc);
@@ -422,7 +637,7 @@ START_TEST(t_node_no_allocation) {
     Eigen::internal::set_is_malloc_allowed(true);
     during += hdrac_alloc_count() - before;
   }
-  ck_assert_int_eq(steps, 3 * 399);
+  ck_assert_int_eq(steps, 4 * 399);
   ck_assert_msg(during == 0, "%ld allocations in %ld ticks", during, steps);
   // the counter counts
   const long before = hdrac_alloc_count();
@@ -461,7 +676,7 @@ START_TEST(t_config_errors) {
     ck_assert_msg(threw, "'%s' was accepted", b.text);
   }
   // every kind's configuration reads back as itself
-  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario}) {
+  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario}) {
     const std::string j = to_json(scenario(text));
     ck_assert(j.find("\"trajectory\"") != std::string::npos);
     const std::string again = to_json(parse_scenario(j, "HDRAC_CONFIG"));
@@ -473,7 +688,7 @@ START_TEST(t_config_errors) {
 END_TEST
 
 int main() {
-  make_suite("trajectory", {t_line, t_circle, t_waypoints, t_config_errors});
+  make_suite("trajectory", {t_line, t_circle, t_waypoints, t_samples, t_samples_file, t_config_errors, t_samples_errors});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_runtime_trajectory,
                                  t_node_no_allocation});
   return hdrac_check_main();

@@ -7,6 +7,7 @@ controller's); a block it refuses is counted in HDRAC_STATUS.rejected_out_of_ran
 """
 import argparse
 import json
+import os
 import time
 
 import yaml
@@ -38,7 +39,27 @@ def block_of(path):
     if not isinstance(data, dict) or "kind" not in data:
         raise ToolError(f"{path}: neither a trajectory block (kind: ...) nor a scenario with one")
     data = {k: v for k, v in data.items() if k not in ("from", "origin_utime")}  # the controller's
+    if data.get("kind") == "samples" and "samples" not in data and isinstance(data.get("file"), str):
+        data["samples"] = samples_of(os.path.join(os.path.dirname(os.path.abspath(path)), data["file"]))
     return data
+
+
+def samples_of(csv):
+    """The rows of a samples file, sent inline (the controller opens no file named on the bus; it checks them)."""
+    rows = []
+    try:
+        with open(csv) as f:
+            for no, line in enumerate(f, 1):
+                line = line.strip()
+                if not line or line.startswith("#"):
+                    continue
+                try:
+                    rows.append([float(x) for x in line.split(",")])
+                except ValueError:
+                    raise ToolError(f"{csv} line {no}: not a row of numbers")
+    except OSError as e:
+        raise ToolError(f"{csv}: cannot read it ({e})")
+    return rows
 
 
 def main(argv):

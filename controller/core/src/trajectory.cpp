@@ -2,6 +2,7 @@
 
 #include <ruckig/ruckig.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -72,6 +73,36 @@ void circle(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   out.a = (r * ddphi) * tangent - (r * dphi * dphi) * radial;
 }
 
+// Between rows k and k + 1 (h apart), the quintic in s = (t - t_k) / h with x, h x', h^2 x'' of both rows
+// at s = 0 and 1; before the first row and after the last, that row's x at rest.
+void samples(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
+  const SampleTable* st = tr.samples.get();
+  if (!st || st->rows == 0) {
+    out.p = tr.from;
+    return;
+  }
+  const double x = t - tr.start;
+  const int n = st->rows;
+  if (!(x > st->t[0])) {
+    out.p = st->p[0];
+    return;
+  }
+  if (x >= st->t[size_t(n - 1)]) {
+    out.p = st->p[size_t(n - 1)];
+    return;
+  }
+  const size_t k = size_t(std::upper_bound(st->t.begin(), st->t.begin() + n, x) - st->t.begin()) - 1;
+  const double h = st->t[k + 1] - st->t[k], s = (x - st->t[k]) / h;
+  const Eigen::Vector3d d = st->p[k + 1] - st->p[k], v0 = h * st->v[k], v1 = h * st->v[k + 1],
+                        a0 = (h * h) * st->a[k], a1 = (h * h) * st->a[k + 1];
+  const Eigen::Vector3d c3 = 10.0 * d - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
+  const Eigen::Vector3d c4 = -15.0 * d + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
+  const Eigen::Vector3d c5 = 6.0 * d - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
+  out.p = st->p[k] + s * (v0 + s * (0.5 * a0 + s * (c3 + s * (c4 + s * c5))));
+  out.v = (v0 + s * (a0 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / h;
+  out.a = (a0 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5))) / (h * h);
+}
+
 }  // namespace
 
 void evaluate(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
@@ -80,6 +111,7 @@ void evaluate(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   switch (tr.kind) {
     case TrajectoryKind::Line: line(tr, t, out); return;
     case TrajectoryKind::Circle: circle(tr, t, out); return;
+    case TrajectoryKind::Samples: samples(tr, t, out); return;
     case TrajectoryKind::None:
     case TrajectoryKind::Waypoints: break;  // (Motion)
   }
@@ -90,6 +122,7 @@ double end_time(const TrajectoryConfig& tr) noexcept {
   switch (tr.kind) {
     case TrajectoryKind::Line: return tr.start + tr.duration;
     case TrajectoryKind::Circle: return tr.start + 2.0 * tr.ramp + tr.turns * tr.period;
+    case TrajectoryKind::Samples: return tr.samples && tr.samples->rows > 0 ? tr.start + tr.samples->t[size_t(tr.samples->rows - 1)] : tr.start;
     case TrajectoryKind::None:
     case TrajectoryKind::Waypoints: break;
   }

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 namespace hdrac {
@@ -135,10 +137,22 @@ struct TargetConfig {
 //   waypoints: `from`, then each of `points` in turn, each reached at rest along the straight line to it,
 //           timed by Ruckig (jerk-limited, time-optimal within max_velocity, max_acceleration, max_jerk on
 //           each axis; the segments computed once, when the motion starts, and evaluated every tick).
+//   samples: rows of (t, x, ẋ, ẍ) read from a CSV file at configuration time (t in s after `start`,
+//           strictly increasing), between two rows the quintic Hermite polynomial that matches x, ẋ, ẍ at
+//           both; before the first row its x at rest, after the last row the last x at rest.
 // Before `start` the set-point rests at the motion's first point. The pose task holds the target
 // orientation (target.orientation) with zero angular velocity and acceleration.
-enum class TrajectoryKind { None, Line, Circle, Waypoints };
+enum class TrajectoryKind { None, Line, Circle, Waypoints, Samples };
 constexpr int kMaxWaypoints = 16;
+// The rows a samples trajectory may hold: its rows travel inline in the trajectory's JSON on HDRAC_CONFIG,
+// which stays within the 64 KiB of a configuration message (10 numbers of at most 24 characters a row).
+constexpr int kMaxSamples = 200;
+constexpr int kSampleColumns = 10;  // t, x, y, z, vx, vy, vz, ax, ay, az
+struct SampleTable {
+  int rows = 0;
+  std::array<double, kMaxSamples> t{};
+  std::array<Eigen::Vector3d, kMaxSamples> p, v, a;
+};
 const char* to_string(TrajectoryKind);
 bool parse(const std::string&, TrajectoryKind&);
 
@@ -165,6 +179,10 @@ struct TrajectoryConfig {
   double max_velocity = 3.0;                        // m/s
   double max_acceleration = 9.0;                    // m/s^2
   double max_jerk = 4500.0;                         // m/s^3
+  // samples: the file as written (relative to the scenario file) and its rows, loaded once, shared
+  // read-only by every copy of the configuration
+  std::string file;
+  std::shared_ptr<const SampleTable> samples;
 };
 
 struct DisturbanceConfig {
