@@ -138,6 +138,7 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
     in_.target_position = tc.position;
     in_.desired_velocity.setZero();
     in_.desired_acceleration.setZero();
+    segment_ = -1;
   } else {
     // x_d(t), x_d', x_d'' of the trajectory; the pose task holds the target orientation (omega_d = 0)
     if (!motion_ready_) {  // (the first tick of a motion: waypoints are timed here, once)
@@ -145,7 +146,9 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
       motion_ready_ = true;
     }
     control::Setpoint sp;
-    motion_.evaluate(double(st.utime - tr.origin_utime) * 1e-6, sp);
+    const double t = double(st.utime - tr.origin_utime) * 1e-6;
+    motion_.evaluate(t, sp);
+    segment_ = motion_.segment(t);
     in_.target_position = sp.p;
     in_.desired_velocity << sp.v, Eigen::Vector3d::Zero();
     in_.desired_acceleration << sp.a, Eigen::Vector3d::Zero();
@@ -179,6 +182,7 @@ void ControllerNode::fill_status(Core<N>& core, hdrac::controller_status_t& stat
     status.desired_position[i] = core.in.target_position[i];
     status.desired_velocity[i] = core.in.desired_velocity[i];
   }
+  status.segment = segment_;
   for (int i = 0; i < 4; ++i) {
     status.ee_orientation[i] = d.ee_orientation[i];
     status.target_orientation[i] = d.target_orientation[i];

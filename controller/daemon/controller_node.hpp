@@ -91,6 +91,7 @@ class ControllerNode {
   int64_t ticks_ = 0;
   control::Motion motion_;  // scenario_.trajectory, prepared at its first tick
   bool motion_ready_ = false;
+  int segment_ = -1;        // the status's segment: -1 for the step target
 };
 
 }  // namespace hdrac::controller

@@ -649,6 +649,61 @@ START_TEST(t_node_no_allocation) {
 }
 END_TEST
 
+START_TEST(t_node_segment) {
+  // The status's segment: -1 for the step target, 0 on a line, the waypoint moved to, the samples' row passed.
+  struct Case { const char* text; bool step; };
+  for (const Case c : {Case{kLineScenario, true}, Case{kLineScenario, false}, Case{kWaypointScenario, false},
+                       Case{kSamplesScenario, false}}) {
+    Scenario sc = scenario(c.text);
+    if (c.step) sc.trajectory = TrajectoryConfig();
+    const auto sts = states(sc, 800, 1'000'000);
+    controller::ControllerNode node(sc);
+    hdrac::joint_torque_t cmd;
+    common::prepare(cmd, 6);
+    hdrac::controller_status_t status;
+    common::prepare(status, 6);
+    node.tick(sts[0], cmd, status);
+    control::Motion m;
+    m.prepare(parse_scenario(node.config_json(), "HDRAC_CONFIG").trajectory);
+    int seen_max = -2, changes = 0, last = status.segment;
+    for (size_t k = 0; k < sts.size(); ++k) {
+      node.tick(sts[k], cmd, status);
+      const double t = double(sts[k].utime - 1'000'000) * 1e-6;
+      int want = -1;
+      if (!c.step && sc.trajectory.kind == TrajectoryKind::Line) want = 0;
+      if (sc.trajectory.kind == TrajectoryKind::Waypoints) want = t >= m.reached(0) ? 1 : 0;
+      if (sc.trajectory.kind == TrajectoryKind::Samples) {  // the rows every 0.1 s: the last with t_k <= t
+        want = 0;
+        while (want < 20 && sc.trajectory.samples->t[size_t(want) + 1] <= t) ++want;
+      }
+      ck_assert_msg(status.segment == want, "%s: at %.3f s segment %d, not %d", sc.name.c_str(), t, status.segment, want);
+      seen_max = std::max(seen_max, int(status.segment));
+      changes += status.segment != last;
+      last = status.segment;
+    }
+    std::printf("segment: %s%s: up to %d, %d changes\n", sc.name.c_str(), c.step ? " (step)" : "", seen_max, changes);
+    if (sc.trajectory.kind == TrajectoryKind::Waypoints) ck_assert(seen_max == 1 && changes == 1);
+    if (sc.trajectory.kind == TrajectoryKind::Samples) ck_assert(seen_max == 20 && changes == 20);
+  }
+  // a step target replaces the motion: -1 from the next tick
+  const Scenario sc = scenario(kWaypointScenario);
+  const auto sts = states(sc, 3, 0);
+  controller::ControllerNode node(sc);
+  hdrac::joint_torque_t cmd;
+  common::prepare(cmd, 6);
+  hdrac::controller_status_t status;
+  common::prepare(status, 6);
+  node.tick(sts[0], cmd, status);
+  ck_assert_int_eq(status.segment, 0);
+  hdrac::cartesian_target_t tg{};
+  tg.position[0] = 0.15, tg.position[1] = -0.15, tg.position[2] = 0.6;
+  tg.orientation[0] = 1;
+  node.set_target(tg);
+  node.tick(sts[1], cmd, status);
+  ck_assert_int_eq(status.segment, -1);
+}
+END_TEST
+
 START_TEST(t_config_errors) {
   const std::string base = "initial: {position: [-0.1, 0.2, 0.8]}\n";
   const struct { const char* text; const char* says; } bad[] = {
@@ -690,6 +745,6 @@ END_TEST
 int main() {
   make_suite("trajectory", {t_line, t_circle, t_waypoints, t_samples, t_samples_file, t_config_errors, t_samples_errors});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_runtime_trajectory,
-                                 t_node_no_allocation});
+                                 t_node_no_allocation, t_node_segment});
   return hdrac_check_main();
 }

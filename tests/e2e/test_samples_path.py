@@ -4,7 +4,7 @@ controller interpolates by quintic Hermite, exact on the line's quintic time law
 HDRAC on the line itself: the set-points agree within 1e-12 m at every tick, the wrist centres within
 1e-9 m (the two differ only in rounding, 3e-14 m measured, which the slide along the N = 0 cylinder may
 amplify), and the
-path figures (largest tracking error, touches, recovery) agree. The logged configuration carries the rows
+path figures (largest tracking error, touches, recovery) agree; the status's segment is the row passed. The logged configuration carries the rows
 inline, so the log replays bit for bit without the file; `tools/hdrac path` sends such a block with its rows
 inline, and the controller refuses a block that names a file."""
 import json
@@ -44,6 +44,10 @@ check(abs(pl["tracking_error_max_m"] - ps["tracking_error_max_m"]) < 1e-6,
 check(ml["boundary_touches"] == ms["boundary_touches"], f"the same touches ({ml['boundary_touches']}, {ms['boundary_touches']})")
 check(ms["final_error_m"] < 5e-5, f"ends below 0.05 mm ({ms['final_error_m'] * 1e3:.4f} mm)")
 
+seg_l, seg_s = line.status["segment"], samp.status["segment"]
+check((seg_l == 0).all(), f"the line's status segment is 0 throughout ({sorted(set(seg_l.tolist()))})")
+check(seg_s[0] == 0 and seg_s[-1] == 20 and (np.diff(seg_s) >= 0).all() and len(set(seg_s.tolist())) == 21,
+      f"the samples' status segment passes rows 0 to 20 in turn ({seg_s[0]} .. {seg_s[-1]})")
 blocks = [c["data"].get("trajectory") for c in samp.configs if c["source"] == "controller" and c["data"]]
 check(blocks and all(b and b.get("kind") == "samples" and len(b.get("samples", [])) == 21 for b in blocks),
       f"every logged configuration carries the 21 rows inline ({len(blocks)} configurations)")

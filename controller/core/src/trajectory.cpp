@@ -192,6 +192,20 @@ void Motion::evaluate(double t, Setpoint& out) const noexcept {
   out.a = Eigen::Vector3d(a[0], a[1], a[2]);
 }
 
+int Motion::segment(double t) const noexcept {
+  if (tr_.kind == TrajectoryKind::Samples) {
+    const SampleTable* st = tr_.samples.get();
+    if (!st || st->rows == 0) return 0;
+    const auto* end = st->t.begin() + st->rows;
+    const int k = int(std::upper_bound(st->t.begin(), end, t - tr_.start) - st->t.begin()) - 1;
+    return k < 0 ? 0 : k;
+  }
+  if (tr_.kind != TrajectoryKind::Waypoints || !seg_ || seg_->count == 0) return 0;
+  int k = 0;
+  while (k + 1 < seg_->count && t >= seg_->t0[size_t(k) + 1]) ++k;
+  return k;
+}
+
 double Motion::reached(int k) const noexcept {
   if (!seg_ || k < 0 || k >= seg_->count) return end_time();
   return seg_->t0[size_t(k) + 1];

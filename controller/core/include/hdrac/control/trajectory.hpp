@@ -41,6 +41,10 @@ class Motion {
   std::string prepare(const TrajectoryConfig& tr);
   void evaluate(double t, Setpoint& out) const noexcept;
   double end_time() const noexcept;
+  // The segment the set-point is on at t (HDRAC_STATUS's segment): waypoints, the index of the point it
+  // is moving to or resting on (0-based; 0 before the start); samples, the index of the last row whose t it
+  // has passed (0 before the first); 0 for a line or a circle.
+  int segment(double t) const noexcept;
   // waypoints: when point k (0-based) is reached, s after the origin (end_time() for another kind)
   double reached(int k) const noexcept;
   const TrajectoryConfig& trajectory() const { return tr_; }
