@@ -23,7 +23,11 @@ add_custom_command(OUTPUT ${HDRAC_CHANNELS_HPP}
 lcm_add_library(hdrac_lcmtypes_cpp CPP ${cpp_headers} ${HDRAC_CHANNELS_HPP})
 target_include_directories(hdrac_lcmtypes_cpp INTERFACE $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/lcmtypes>)
 
-add_custom_target(hdrac_lcmtypes_py ALL DEPENDS ${python_sources})
+# Earlier layouts of a message (legacy/), for the Python log tools only: they read older logs with them.
+file(GLOB HDRAC_LEGACY_LCM_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/legacy/*.lcm)
+lcm_wrap_types(PYTHON_SOURCES legacy_python_sources DESTINATION ${CMAKE_BINARY_DIR}/lcmtypes ${HDRAC_LEGACY_LCM_FILES})
+
+add_custom_target(hdrac_lcmtypes_py ALL DEPENDS ${python_sources} ${legacy_python_sources})
 
 find_package(Java 11 COMPONENTS Development REQUIRED)
 include(UseJava)

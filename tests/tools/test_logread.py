@@ -47,8 +47,8 @@ def state(seq, n=6, scale=1.0):
     return m
 
 
-def status(seq, scheme):
-    m = controller_status_t()
+def status(seq, scheme, cls=controller_status_t):
+    m = cls()
     m.utime, m.state_seq = 1000 * seq, seq
     m.scheme, m.variant, m.damping, m.task, m.limits = scheme, "svd", "rho2", "position", "ignore"
     m.num_joints = 6
@@ -117,9 +117,10 @@ class ColumnsMatchTheDecoder(unittest.TestCase):
         self.assertEqual(out.status_strings["scheme"], "hdrac")
 
     def test_an_older_plant_status_is_read(self):
-        """HDRAC_PLANT_STATUS in the layout before the joint stops (plant_status_v1_t, its fingerprint): read,
+        """HDRAC_PLANT_STATUS in the layout before the joint stops (lcmtypes/legacy/plant_status_2026_12_24_t, its fingerprint): read,
         the counters it lacks 0; a current one beside it keeps its own."""
-        from hdrac import plant_status_t, plant_status_v1_t
+        from hdrac import plant_status_t
+        from hdrac_legacy.plant_status_2026_12_24_t import plant_status_2026_12_24_t as plant_status_v1_t
         self.assertNotEqual(plant_status_t._get_packed_fingerprint(), plant_status_v1_t._get_packed_fingerprint())
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "old.lcmlog")
@@ -141,6 +142,44 @@ class ColumnsMatchTheDecoder(unittest.TestCase):
         self.assertEqual(ps["limit_hits"].tolist(), [0] * 5 + [3])
         self.assertEqual(ps["joint_limit_hits"].shape, (6, 7))
         self.assertEqual(ps["joint_limit_hits"][5].tolist(), [0, 0, 0, 3, 0, 0, 0])
+
+    def test_older_status_layouts(self):
+        """A log of an earlier HDRAC_STATUS layout (lcmtypes/legacy/) is read with it: its columns are the
+        generated decoder's of that layout, the fields it lacks are absent, nothing is undecodable; a log of
+        the current layout is read with the current one."""
+        import importlib
+        for type_name in logread.LEGACY_TYPES[CH.STATUS]:
+            with self.subTest(layout=type_name), tempfile.TemporaryDirectory() as d:
+                cls = getattr(importlib.import_module(f"hdrac_legacy.{type_name}"), type_name)
+                self.assertNotEqual(cls._get_packed_fingerprint(), controller_status_t._get_packed_fingerprint())
+                path = os.path.join(d, "old.lcmlog")
+                log = lcm.EventLog(path, "w", overwrite=True)
+                msgs = []
+                for k in range(30):
+                    m = status(k, "hdrac", cls)
+                    m.wrist_center = [0.01 * k, -0.02 * k, 0.5]
+                    if "desired_position" in cls.__slots__:
+                        m.desired_position = [0.1, 0.2, 0.003 * k]
+                    msgs.append((k, m))
+                    log.write_event(k, CH.STATE, state(k).encode())
+                    log.write_event(k, CH.STATUS, m.encode())
+                log.close()
+                out = logread.read_log(path, None)
+                self.assertEqual(out.undecodable, {})
+                self.assertEqual(out.layouts, {CH.STATUS: type_name})
+                ref = logread._table(path, CH.STATUS, cls, msgs)
+                self.assertEqual(sorted(out.status), sorted(ref))
+                for key, col in ref.items():
+                    if col.dtype == object:
+                        self.assertEqual(out.status[key].tolist(), col.tolist(), key)
+                    else:
+                        self.assertEqual(np.ascontiguousarray(out.status[key]).tobytes(), np.ascontiguousarray(col).tobytes(), key)
+                self.assertNotIn("segment", out.status)
+                self.assertEqual("desired_position" in out.status, "desired_position" in cls.__slots__)
+        with tempfile.TemporaryDirectory() as d:
+            out = logread.read_log(synthlog.write(os.path.join(d, "s.lcmlog")), None)
+            self.assertEqual(out.layouts, {})
+            self.assertIn("segment", out.status)
 
     def test_an_array_that_changes_size_is_an_error(self):
         with tempfile.TemporaryDirectory() as d:

@@ -22,7 +22,9 @@ TABLES = {channels.STATE: "state", channels.COMMAND: "command", channels.STATUS:
 
 # Older layouts of a channel's type (same fields in the same order as the type had then, so the same
 # fingerprint), tried in turn on a message the current type cannot decode; the fields they lack read as 0.
-LEGACY_TYPES = {channels.PLANT_STATUS: ("plant_status_v1_t",)}
+# Earlier layouts whose later fields were counters of things that did not exist yet (0 is their true value):
+# a message in one is read into the current type, its later fields 0 (lcmtypes/legacy/).
+ZERO_FILLED_TYPES = {channels.PLANT_STATUS: ("plant_status_2026_12_24_t",)}
 
 # A log this large (bytes) gets a progress bar on a terminal.
 PROGRESS_MIN_BYTES = 4 << 20
@@ -111,6 +113,7 @@ class Log:
         self.prefix = prefix
         self.counts = {}           # every channel in the file -> message count
         self.undecodable = {}      # hdrac channel -> messages whose fingerprint did not match
+        self.layouts = {}          # hdrac channel -> the earlier layout (LEGACY_TYPES) it was read with
         self.truncated_tail_bytes = 0  # bytes after the last whole event (a log cut off mid-event)
         self.state = {}
         self.command = {}
@@ -288,6 +291,45 @@ def _config_entry(cls, recv, data):
 
 
 def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
+
+
+# Earlier layouts of a table's message (lcmtypes/legacy/), by channel: a log whose first message on the
+# channel has one of their fingerprints is read with that layout (its table lacks the later fields).
+LEGACY_TYPES = {channels.STATUS: ("controller_status_2026_12_17_t", "controller_status_2026_12_24a_t",
+                                  "controller_status_2026_12_24b_t")}
+_LEGACY = {}
+
+
+def _zero_filled_classes(name):
+    """The classes of ZERO_FILLED_TYPES[name] (those generated)."""
+    import importlib
+    out = []
+    for type_name in ZERO_FILLED_TYPES.get(name, ()):
+        try:
+            out.append(getattr(importlib.import_module(f"hdrac_legacy.{type_name}"), type_name))
+        except ImportError:
+            pass
+    return out
+
+
+def _legacy_class(name, data):
+    """The earlier layout of channel name whose fingerprint data starts with, or None."""
+    if name not in LEGACY_TYPES:
+        return None
+    if name not in _LEGACY:
+        import importlib
+        found = {}
+        for type_name in LEGACY_TYPES[name]:
+            try:
+                cls = getattr(importlib.import_module(f"hdrac_legacy.{type_name}"), type_name)
+            except ImportError:
+                continue
+            found[cls._get_packed_fingerprint()] = cls
+        _LEGACY[name] = found
+    return _LEGACY[name].get(bytes(data[:8]))
+
+
+def read_log(path, prefix=None, progress_label=None):
     """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
     a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read.
@@ -311,10 +353,11 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
                 if thin is not None:
                     p = partial.setdefault(split[0], Log(path, split[0]))
                     envelope = _Envelope(thin, TABLES[split[1]], p)
-                col = columns[split] = _Columns(getattr(types, CHANNEL_TYPES[split[1]], None), path, ev.channel,
-                                                envelope, (only or {}).get(TABLES[split[1]]),
-                                                [getattr(types, t) for t in LEGACY_TYPES.get(split[1], ())
-                                                 if hasattr(types, t)])
+                cls = getattr(types, CHANNEL_TYPES[split[1]], None)
+                if cls is not None and bytes(ev.data[:8]) != cls._get_packed_fingerprint():
+                    cls = _legacy_class(split[1], ev.data) or cls
+                col = columns[split] = _Columns(cls, path, ev.channel, envelope, (only or {}).get(TABLES[split[1]]),
+                                                _zero_filled_classes(split[1]))
             col.add(ev.timestamp, ev.data)
         else:
             configs.setdefault(split, []).append((ev.timestamp, ev.data))
@@ -342,6 +385,8 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
             col = columns.get((prefix, name)) or _Columns(cls, path, prefix + name)
             table, bad = col.finish()
             setattr(log, TABLES[name], table)
+            if col.cls is not None and col.cls is not cls:
+                log.layouts[prefix + name] = col.cls.__name__
             if bad:
                 log.undecodable[prefix + name] = bad
             if col.envelope is not None:
