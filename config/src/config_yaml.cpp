@@ -281,6 +281,7 @@ void read_trajectory(Section t, TrajectoryConfig& tr) {
     t.number("max_velocity", tr.max_velocity, 0, 1e3, true);
     t.number("max_acceleration", tr.max_acceleration, 0, 1e5, true);
     t.number("max_jerk", tr.max_jerk, 0, 1e7, true);
+    t.number("dwell", tr.dwell, 0, 1e6);
   } else if (tr.kind == TrajectoryKind::Samples) {
     t.text("file", tr.file);
     auto st = std::make_shared<SampleTable>();
@@ -541,6 +542,7 @@ nlohmann::json trajectory_json(const TrajectoryConfig& t) {
     j["max_velocity"] = t.max_velocity;
     j["max_acceleration"] = t.max_acceleration;
     j["max_jerk"] = t.max_jerk;
+    if (t.dwell != 0) j["dwell"] = t.dwell;  // (absent: the layout logged before the key)
   } else if (t.kind == TrajectoryKind::Samples) {
     if (!t.file.empty()) j["file"] = t.file;
     j["samples"] = nlohmann::json::array();

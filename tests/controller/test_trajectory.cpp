@@ -240,6 +240,39 @@ TrajectoryConfig sampled(const Quintic& q, const std::vector<double>& ts) {
 
 }  // namespace
 
+START_TEST(t_waypoints_dwell) {
+  // dwell: the set-point rests that long on each point, then the next segment runs as it would without
+  TrajectoryConfig tr;
+  tr.kind = TrajectoryKind::Waypoints;
+  tr.has_from = true;
+  tr.from = Vector3d(-0.1, 0.2, 0.8);
+  tr.num_points = 2;
+  tr.points[0] = Vector3d(0.15, -0.15, 0.6);
+  tr.points[1] = Vector3d(0.3, 0.1, 0.5);
+  control::Motion plain, dwelt;
+  ck_assert(plain.prepare(tr).empty());
+  tr.dwell = 0.5;
+  ck_assert(dwelt.prepare(tr).empty());
+  const double r0 = plain.reached(0);
+  ck_assert(dwelt.reached(0) == r0);
+  Setpoint a, b;
+  for (double t : {r0 + 1e-9, r0 + 0.25, r0 + 0.5 - 1e-9}) {
+    dwelt.evaluate(t, a);
+    ck_assert(a.p == tr.points[0] && a.v.isZero(0) && a.a.isZero(0));
+    ck_assert_int_eq(dwelt.segment(t), 0);
+  }
+  double worst = 0;
+  for (double t = r0; t < plain.end_time(); t += 0.0031) {
+    plain.evaluate(t, a);
+    dwelt.evaluate(t + 0.5, b);
+    worst = std::max({worst, (a.p - b.p).norm(), (a.v - b.v).norm()});
+  }
+  ck_assert_msg(worst < 1e-12, "the second segment shifted by the dwell differs by %.3g", worst);
+  ck_assert(std::abs(dwelt.end_time() - (plain.end_time() + 1.0)) < 1e-12);
+  ck_assert(std::abs(dwelt.reached(1) - (plain.reached(1) + 0.5)) < 1e-12);
+}
+END_TEST
+
 START_TEST(t_samples) {
   // Between two rows the interpolation is the quintic that matches x, x', x'' at both: a quintic sampled at
   // uneven times is reproduced exactly (to rounding, values of order 1: 1e-12), and so are its derivatives.
@@ -718,6 +751,7 @@ START_TEST(t_config_errors) {
       {"trajectory: {kind: waypoints}", "trajectory.points"},
       {"trajectory: {kind: waypoints, points: [[0, 0]]}", "trajectory.points"},
       {"trajectory: {kind: waypoints, points: [[0, 0, 1]], max_jerk: 0}", "trajectory.max_jerk"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1]], dwell: -1}", "trajectory.dwell"},
   };
   for (const auto& b : bad) {
     bool threw = false;
@@ -743,7 +777,7 @@ START_TEST(t_config_errors) {
 END_TEST
 
 int main() {
-  make_suite("trajectory", {t_line, t_circle, t_waypoints, t_samples, t_samples_file, t_config_errors, t_samples_errors});
+  make_suite("trajectory", {t_line, t_circle, t_waypoints, t_waypoints_dwell, t_samples, t_samples_file, t_config_errors, t_samples_errors});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_runtime_trajectory,
                                  t_node_no_allocation, t_node_segment});
   return hdrac_check_main();

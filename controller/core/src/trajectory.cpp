@@ -162,7 +162,7 @@ std::string Motion::prepare(const TrajectoryConfig& tr) {
     if (r != ruckig::Result::Working && r != ruckig::Result::Finished)
       return "waypoint " + std::to_string(k + 1) + ": Ruckig cannot time the segment (result " +
              std::to_string(int(r)) + ")";
-    seg->t0[size_t(k) + 1] = seg->t0[size_t(k)] + seg->traj[size_t(k)].get_duration();
+    seg->t0[size_t(k) + 1] = seg->t0[size_t(k)] + seg->traj[size_t(k)].get_duration() + tr.dwell;
     at = tr.points[k];
   }
   seg->count = tr.num_points;
@@ -185,8 +185,13 @@ void Motion::evaluate(double t, Setpoint& out) const noexcept {
   }
   int k = 0;
   while (k + 1 < n && t >= seg_->t0[size_t(k) + 1]) ++k;
+  const double into = t - seg_->t0[size_t(k)];
+  if (tr_.dwell > 0 && into >= seg_->traj[size_t(k)].get_duration()) {  // dwelling on point k
+    out.p = tr_.points[k];
+    return;
+  }
   std::array<double, 3> p, v, a;
-  seg_->traj[size_t(k)].at_time(t - seg_->t0[size_t(k)], p, v, a);
+  seg_->traj[size_t(k)].at_time(into, p, v, a);
   out.p = Eigen::Vector3d(p[0], p[1], p[2]);
   out.v = Eigen::Vector3d(v[0], v[1], v[2]);
   out.a = Eigen::Vector3d(a[0], a[1], a[2]);
@@ -208,7 +213,7 @@ int Motion::segment(double t) const noexcept {
 
 double Motion::reached(int k) const noexcept {
   if (!seg_ || k < 0 || k >= seg_->count) return end_time();
-  return seg_->t0[size_t(k) + 1];
+  return seg_->t0[size_t(k)] + seg_->traj[size_t(k)].get_duration();
 }
 
 double Motion::end_time() const noexcept {

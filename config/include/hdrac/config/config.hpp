@@ -136,7 +136,8 @@ struct TargetConfig {
 //           down to 0 over `ramp` s; then the set-point rests. Total angle 2 pi turns + (2 pi / period) ramp.
 //   waypoints: `from`, then each of `points` in turn, each reached at rest along the straight line to it,
 //           timed by Ruckig (jerk-limited, time-optimal within max_velocity, max_acceleration, max_jerk on
-//           each axis; the segments computed once, when the motion starts, and evaluated every tick).
+//           each axis; the segments computed once, when the motion starts, and evaluated every tick); the
+//           set-point rests `dwell` s on each point before it moves on.
 //   samples: rows of (t, x, ẋ, ẍ) read from a CSV file at configuration time (t in s after `start`,
 //           strictly increasing), between two rows the quintic Hermite polynomial that matches x, ẋ, ẍ at
 //           both; before the first row its x at rest, after the last row the last x at rest.
@@ -179,6 +180,7 @@ struct TrajectoryConfig {
   double max_velocity = 3.0;                        // m/s
   double max_acceleration = 9.0;                    // m/s^2
   double max_jerk = 4500.0;                         // m/s^3
+  double dwell = 0.0;                               // s at rest on each point before the next segment
   // samples: the file as written (relative to the scenario file) and its rows, loaded once, shared
   // read-only by every copy of the configuration
   std::string file;
