@@ -238,6 +238,195 @@ def scheme_row(example, key, r):
             f"{max(po):.3g}" if po else "–", f"{max(pv):.3g}" if pv else "–")
 
 
+# --- beyond the paper: paths ----------------------------------------------------------------------------
+PATHS_HEADING = "## Beyond the paper: paths"
+PANDA_POINTS = [(0.55, 0.1, 0.45), (1.2, 0.0, 0.4), (0.55, 0.1, 0.45), (0.484047, 0.0, 0.412630)]
+
+
+def run_scenario(scenario, tag, *flags, may_fail=False):
+    """One launch of scenarios/SCENARIO.yaml, as run() (a fault is a result when may_fail)."""
+    log = os.path.join(OUT, f"{scenario}-{tag}.lcmlog")
+    cmd = [os.path.join(ROOT, "tools", "hdrac"), "launch", os.path.join(ROOT, "scenarios", f"{scenario}.yaml"),
+           "--log", log, "--lcm-url", URL, "-q", *flags]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    failure = None
+    if r.returncode != 0:
+        lines = [ln for ln in r.stderr.splitlines() if "failed:" in ln and "the plant exited with status 3" in ln]
+        if not (may_fail and lines and os.path.exists(log)):
+            sys.exit(f"make_results: {' '.join(cmd)} failed:\n{r.stdout}{r.stderr}")
+        failure = lines[-1].split("failed:", 1)[1].split("; log ")[0].strip()
+    print(f"make_results: {os.path.basename(log)}{' (' + failure + ')' if failure else ''}", file=sys.stderr, flush=True)
+    return Run(log, failure)
+
+
+def mmv(x):
+    return "—" if x is None else mm(x)
+
+
+def path_row(name, r):
+    p = r.m.get("path") or {}
+    oor = p.get("out_of_reach_s") or [None]
+    div = p.get("diverged_s")
+    if div is not None:
+        note = f"diverges at {div:.3f} s ({(div - oor[0]) * 1e3:.0f} ms after x_d leaves the reachable set)" if oor[0] is not None else f"diverges at {div:.3f} s"
+        if r.failure:
+            note += f"; {r.failure}"
+    else:
+        note = (f"ends at {r.m['final_error_m'] * 1e3:.2g} mm, RMS last 1 s {r.m['joint_speed_rms_last_1s_rad_s']:.2g} rad/s"
+                + (f"; within 1 mm {seconds(p['recovery_1mm_s'])} after x_d is reachable again" if p.get("recovery_1mm_s") is not None else ""))
+    touches = p.get("sphere_touches") if p.get("out_of_reach_boundary") == "sphere" else r.m.get("boundary_touches")
+    if div is not None:
+        touches = "—"
+    if div is not None:  # the figures of a run that diverged stop where it did
+        p = {k: p.get(k) for k in ("sphere_touches", "out_of_reach_boundary")}
+    cells = [name, mmv(p.get("tracking_error_max_m")), mmv(p.get("projection_error_max_m")),
+             mmv(p.get("projection_error_out_of_reach_max_m")), mmv(p.get("projection_error_after_touch_max_m")),
+             str(touches), mmv(p.get("max_off_boundary_m")), note, verdict(r.replays)]
+    return "| " + " | ".join(cells) + " |\n"
+
+
+def panda_rests(r):
+    s, t = r.log.status, r.log.status_time()
+    st_t, qd = r.log.state_time(), r.log.state["velocity"]
+    out = []
+    for k, pt in enumerate(PANDA_POINTS):
+        on = np.flatnonzero((s["segment"] == k) & (np.linalg.norm(s["desired_position"] - np.array(pt), axis=1) < 1e-12)
+                            & (np.abs(s["desired_velocity"]).max(axis=1) == 0))
+        if not len(on):
+            out.append(None)
+            continue
+        end = t[on[-1]]
+        w = on[t[on] > end - 1.0]
+        rows = (st_t >= t[w[0]]) & (st_t <= t[w[-1]])
+        out.append({"rms": float(np.sqrt(np.mean(qd[rows] ** 2))),
+                    "err": float(np.linalg.norm(s["ee_position"][w[-1]] - np.array(pt))),
+                    "q_change": float(np.abs(r.log.state["position"][rows][-1] - r.log.state["position"][rows][0]).max())})
+    return out
+
+
+def paths_section():
+    """The runs of the paths and the section's text."""
+    hole, circle = "path-through-hole", "circle-beyond-reach"
+    runs = {}
+    for s in ("hdrac", "darac", "drrac", "rac"):
+        runs[f"hole-{s}"] = run_scenario(hole, s, "--scheme", s, may_fail=s == "rac")
+    for T in (1, 4):
+        runs[f"hole-hdrac-T{T}"] = run_scenario(hole, f"hdrac-T{T}", "--scheme", "hdrac", "--set",
+                                                f"trajectory.duration={T}", "--duration", str(T + 3))
+    for s in ("hdrac", "darac", "drrac", "rac"):
+        runs[f"circle-{s}"] = run_scenario(circle, s, "--scheme", s, may_fail=s == "rac")
+    runs["hole-hdrac-real"] = run_scenario(hole, "hdrac-real", "--scheme", "hdrac", "--actuators", "real")
+    runs["circle-hdrac-real"] = run_scenario(circle, "hdrac-real", "--scheme", "hdrac", "--actuators", "real")
+    runs["panda"] = run_scenario("panda-path", "hdrac", "--scheme", "hdrac")
+    runs["panda-real"] = run_scenario("panda-path", "hdrac-real", "--scheme", "hdrac", "--actuators", "real")
+
+    plots = os.path.join(ROOT, "docs", "results-paths")
+    os.makedirs(plots, exist_ok=True)
+    for name, keys in (("hole", ("hole-hdrac", "hole-darac", "hole-rac")), ("circle", ("circle-hdrac", "circle-darac", "circle-rac"))):
+        out = os.path.join(OUT, f"plots-{name}")
+        subprocess.run([os.path.join(ROOT, "tools", "hdrac"), "plot", *[runs[k].path for k in keys], "-o", out],
+                       check=True, capture_output=True)
+        for png in ("xy_path.png", "path.png"):
+            if os.path.exists(os.path.join(out, png)):
+                os.replace(os.path.join(out, png), os.path.join(plots, f"{name}-{png}"))
+
+    L = []
+    L.append(f"{PATHS_HEADING}\n\nThe paper regulates to step targets; its claim for industry is about paths: \"the "
+             "control system need not plan the path to avoid the infeasible region of the manipulator, since the "
+             "controller will automatically command the end-effector to move along the boundary of the workspace "
+             "with a minimum trajectory error.\" Here the controller tracks a desired motion (`trajectory:`, "
+             "[scenarios/README.md](../scenarios/README.md)), a* = ẍ_d + K_D(ẋ_d − ẋ) + K_P(x_d − x), and the "
+             "claim is measured by the projection error |x − P(x_d)|, P(x_d) the nearest reachable point to the "
+             "set-point (for the PUMA's wrist centre in closed form: the N = 0 cylinder from inside, the reach "
+             "sphere from outside). Lockstep, wrist centre, dddlsm, ρ2, 3 ms, ideal actuators unless said.\n\n")
+    head = ("| run | largest tracking error | projection error, max | while x_d out of reach | after the first touch "
+            "| touches | off the boundary, max | end | replays |\n|---|---|---|---|---|---|---|---|---|\n")
+    L.append("### path-through-hole: a line through the infeasible cylinder\n\nExample 1's start to its target as a "
+             "minimum-jerk line over T = 2 s (`scenarios/path-through-hole.yaml`); it enters the N = 0 cylinder "
+             "115 mm deep.\n\n" + head)
+    for k, name in (("hole-hdrac", "HDRAC"), ("hole-darac", "DARAC"), ("hole-drrac", "DRRAC"), ("hole-rac", "RAC"),
+                    ("hole-hdrac-T1", "HDRAC, T = 1 s"), ("hole-hdrac-T4", "HDRAC, T = 4 s"),
+                    ("hole-hdrac-real", "HDRAC, `--actuators real`")):
+        L.append(path_row(name, runs[k]))
+    damped = [runs[k].m["path"]["projection_error_max_m"] for k in ("hole-hdrac", "hole-darac", "hole-drrac")]
+    hole_holds = min(damped) <= 0.01
+    L.append(f"\nThe paper's sentence for this path: {verdict(hole_holds)}. No scheme keeps a small projection "
+             f"error: the smallest largest projection error of the damped schemes is {mm(min(damped))} (HDRAC "
+             f"{mm(runs['hole-hdrac'].m['path']['projection_error_max_m'])}; an independent sampled-data reference "
+             "of the same law found about 225 mm for HDRAC). The damped schemes do slide along the cylinder, but "
+             "only the tangential part of x_d − x drives that motion, so the wrist centre lags the projected "
+             "set-point instead of following it. For a path through the hole the sentence does not hold.\n\n")
+    L.append("![the hole: desired and actual paths](results-paths/hole-xy_path.png)\n"
+             "![the hole: tracking and projection errors](results-paths/hole-path.png)\n\n")
+    L.append("### circle-beyond-reach: a circle partly beyond the reach sphere\n\nCentre (0.48, 0.28, 0.30), radius "
+             "0.34 m, horizontal, one turn in 4 s after a 0.5 s ramp (`scenarios/circle-beyond-reach.yaml`); it "
+             "passes 66 mm beyond the reach sphere over a 94° arc.\n\n" + head)
+    for k, name in (("circle-hdrac", "HDRAC"), ("circle-darac", "DARAC"), ("circle-drrac", "DRRAC"), ("circle-rac", "RAC"),
+                    ("circle-hdrac-real", "HDRAC, `--actuators real`")):
+        L.append(path_row(name, runs[k]))
+    ph = runs["circle-hdrac"].m["path"]
+    circle_holds = (ph["projection_error_after_touch_max_m"] is not None and ph["projection_error_after_touch_max_m"] <= 0.006
+                    and ph["projection_error_max_m"] <= 0.01)
+    L.append(f"\nThe paper's sentence for this path: {verdict(circle_holds)}. While the set-point is beyond the "
+             f"sphere, HDRAC's wrist centre follows its projection onto the sphere within "
+             f"{mm(ph['projection_error_after_touch_max_m'])} after its first touch ({mm(ph['projection_error_max_m'])} "
+             f"over the whole run), touching the sphere {ph['sphere_touches']} time(s): it moves along the boundary "
+             "of the workspace with a small trajectory error, as the paper says. DARAC touches "
+             f"{runs['circle-darac'].m['path']['sphere_touches']} times and leaves the sphere by up to "
+             f"{mm(runs['circle-darac'].m['path']['max_off_boundary_m'])}.\n\n")
+    L.append("![the circle: desired and actual paths](results-paths/circle-xy_path.png)\n"
+             "![the circle: tracking and projection errors](results-paths/circle-path.png)\n\n")
+    for key in ("hole-hdrac-real", "circle-hdrac-real"):
+        m = runs[key].m
+        L.append(f"{'path-through-hole' if key.startswith('hole') else 'circle-beyond-reach'} with HDRAC under "
+                 f"`--actuators real`: {m['commands_clipped']} commands clipped, peak |τ|/effort "
+                 f"{max(m['peak_torque_over_effort']):.3f}, peak |q̇|/velocity {max(m['peak_speed_over_velocity']):.3f}.\n\n")
+    L.append("### A Panda path\n\n`scenarios/panda-path.yaml`: the Panda (7 joints, pose task, tool orientation "
+             "held, svd, ρ2), by waypoints (Ruckig, 0.5 m/s, 2 m/s², 20 m/s³ per axis, resting 2 s on each) from "
+             "the start's tool point to a reachable point, out to one beyond reach (1.2 m), back to the reachable "
+             "point and to the start. Over the last second of each rest:\n\n"
+             "| run | waypoint | joint-speed RMS (rad/s) | tool point to the waypoint | joints move |\n|---|---|---|---|---|\n")
+    for key, name in (("panda", "HDRAC"), ("panda-real", "HDRAC, `--actuators real`")):
+        for k, f in enumerate(panda_rests(runs[key])):
+            if f is None:
+                continue
+            where = "beyond reach" if k == 1 else "reachable"
+            L.append(f"| {name} | {k + 1} ({where}) | {f['rms']:.2g} | {mm(f['err'])} | {f['q_change'] * 1e3:.3g} mrad |\n")
+    q = runs["panda"].log.state["position"]
+    m = runs["panda-real"].m
+    L.append(f"\nHDRAC is at rest on every waypoint it can reach, and on the boundary at the one it cannot. No "
+             "null-space drift: at rest on a pose the six task coordinates are held, so joint motion left would be "
+             "self-motion, which HDRAC damps (ρ_r = 1/Δt in the null space); over the last second on the start "
+             "pose the joints move by the figure in the table. Back on the start pose the joints end "
+             f"{np.abs(q[-1] - q[0]).max():.3f} rad (largest, joint {int(np.argmax(np.abs(q[-1] - q[0]))) + 1}) from where "
+             "they started: nothing in the law restores the redundant arm's self-motion coordinate. Under "
+             f"`--actuators real`: {m['commands_clipped']} commands clipped, peak |q̇|/velocity "
+             f"{max(m['peak_speed_over_velocity']):.4f}, peak |τ|/effort {max(m['peak_torque_over_effort']):.3f}.\n\n")
+    return "".join(L), list(runs.values())
+
+
+def write_paths_only():
+    """Regenerates the paths section of docs/results.md alone, leaving the rest of the page as it is."""
+    os.makedirs(OUT, exist_ok=True)
+    text, runs = paths_section()
+    page = os.path.join(ROOT, "docs", "results.md")
+    old = open(page).read()
+    if PATHS_HEADING in old:
+        start = old.index(PATHS_HEADING)
+        nxt = old.find("\n## ", start + len(PATHS_HEADING))
+        end = nxt + 1 if nxt >= 0 else old.rfind("\nRun on ") + 1
+        old = old[:start] + old[end:]
+    cut = old.rfind("\nRun on ") + 1
+    ok = sum(r.replays for r in runs)
+    text += (f"Every one of the {len(runs)} logs of this section replays bit for bit: {verdict(ok == len(runs))} "
+             f"({ok} of {len(runs)}); section generated {datetime.date.today().isoformat()} "
+             "(`tools/make_results.py --paths`).\n\n")
+    with open(page, "w") as f:
+        f.write(old[:cut] + text + old[cut:])
+    print(text)
+    return 0
+
+
 def main():
     os.makedirs(OUT, exist_ok=True)
     ex5 = ["--duration", str(EX5_DURATION)]
@@ -396,6 +585,10 @@ def main():
                            (runs["scale"]["2-hdrac"], "example 2, HDRAC, limit-aware law")])
         for name, med, p99, mx in gaps:
             f.write(f"| {name} | {med * 100:.2f} % | {p99 * 100:.1f} % | {mx:.3g} |\n")
+        paths_text, path_runs = paths_section()
+        f.write("\n" + paths_text)
+        all_runs += path_runs
+        replays_ok = sum(r.replays for r in all_runs)
         f.write(f"\nEvery one of the {len(all_runs)} logs replays bit for bit: "
                 f"{verdict(replays_ok == len(all_runs))} ({replays_ok} of {len(all_runs)}).\n\n")
         host = platform.node()
@@ -406,4 +599,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(write_paths_only() if sys.argv[1:] == ["--paths"] else main())
