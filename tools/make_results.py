@@ -586,11 +586,11 @@ def main():
         for name, med, p99, mx in gaps:
             f.write(f"| {name} | {med * 100:.2f} % | {p99 * 100:.1f} % | {mx:.3g} |\n")
         paths_text, path_runs = paths_section()
-        f.write("\n" + paths_text)
         all_runs += path_runs
         replays_ok = sum(r.replays for r in all_runs)
         f.write(f"\nEvery one of the {len(all_runs)} logs replays bit for bit: "
                 f"{verdict(replays_ok == len(all_runs))} ({replays_ok} of {len(all_runs)}).\n\n")
+        f.write(paths_text)  # last before the host line: --paths replaces it there
         host = platform.node()
         cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
         f.write(f"Run on {host} ({cpu}), {datetime.date.today().isoformat()}. Logs: `out/results/`.\n")
