@@ -3,7 +3,8 @@
 // (kdl_peer.hpp), interleaved in blocks so that load on the machine falls on both alike; the same tick with
 // controller.limits: scale (the URDF's limits kept) in a third interleaved block, against the ignore tick.
 // Also the model routines one by one against KDL's, and the allocation count around the ticks (must be 0 for
-// hdrac, both ticks); and the 7-joint Panda's tick against its KDL peer (arm_7dof).
+// hdrac, both ticks); and the 7-joint Panda's tick against its KDL peer (arm_7dof); and the controller node's
+// tick with each kind of trajectory against the step target (trajectory_tick).
 #include <kdl/chainiksolvervel_wdls.hpp>
 
 #include <algorithm>
@@ -13,6 +14,11 @@
 
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/control/controller.hpp>
+#include <hdrac/config/config_io.hpp>
+#include <hdrac/config/initial_state.hpp>
+#include <hdrac/runtime/joint_codec.hpp>
+
+#include "controller_node.hpp"
 
 #include "alloc_count.h"
 #include "bench.hpp"
@@ -407,6 +413,87 @@ void arm_cases(const Options& o, Json& j) {
   j.end_object();
 }
 
+// The controller node's tick (controller_node.hpp: the law, the set-point, the command) with a trajectory
+// against the same node with the step target, on the same made-up states, in interleaved blocks of 1000
+// ticks; the states' utime cycles over the motion's first 1.8 s, so every trajectory tick evaluates a
+// moving set-point. Allocations counted around both.
+void trajectory_cases(const Options& o, Json& j) {
+  const std::string src = o.source_dir + "/scenarios/bench.yaml";  // (samples: the file resolves there)
+  const std::string base =
+      "controller: {scheme: hdrac, variant: dddlsm, task: position, damping: rho2}\n"
+      "initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}\ntarget: {position: [0.15, -0.15, 0.6]}\n";
+  const struct { const char* name; const char* block; } kinds[] = {
+      {"line", "trajectory: {kind: line, to: [0.15, -0.15, 0.6], duration: 2.0}\n"},
+      {"waypoints", "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}\n"},
+      {"samples", "trajectory: {kind: samples, file: path-through-hole-samples.csv}\n"},
+  };
+  const Scenario step_sc = parse_scenario(base, src);
+  const robot::Model m = robot::Model::load(step_sc.robot_path);
+  const robot::Vec6 q0 = initial_joints(m, step_sc);
+  std::vector<hdrac::joint_state_t> states(600);
+  for (size_t k = 0; k < states.size(); ++k) {
+    hdrac::joint_state_t& st = states[k];
+    common::prepare(st, 6);
+    st.utime = int64_t(k) * 3000;
+    st.seq = int64_t(k);
+    st.position.resize(6);
+    st.velocity.resize(6);
+    st.torque_applied.assign(6, 0.0);
+    for (int i = 0; i < 6; ++i) {
+      st.position[size_t(i)] = q0[i] + 0.05 * std::sin(0.01 * double(k) * (i + 1));
+      st.velocity[size_t(i)] = 0.05 * 0.01 * (i + 1) / 0.003 * std::cos(0.01 * double(k) * (i + 1));
+    }
+  }
+  j.begin_object("trajectory_tick");
+  j.kv("what", "ControllerNode::tick, hdrac dddlsm position task, with a trajectory against the step target");
+  j.kv("ticks_per_case", o.ticks);
+  long allocs = 0;
+  double worst = 0;
+  j.begin_array("cases");
+  for (const auto& kd : kinds) {
+    controller::ControllerNode with(parse_scenario(base + kd.block, src)), step(step_sc);
+    hdrac::joint_torque_t cmd;
+    common::prepare(cmd, 6);
+    with.tick(states[0], cmd);  // the first tick captures the origin and times the waypoints
+    step.tick(states[0], cmd);
+    std::vector<int32_t> tw, ts;
+    tw.reserve(size_t(o.ticks));
+    ts.reserve(size_t(o.ticks));
+    double sink = 0;
+    auto block = [&](controller::ControllerNode& node, int64_t start, int64_t n, std::vector<int32_t>& ns) {
+      for (int64_t t = start; t < start + n; ++t) {
+        const hdrac::joint_state_t& st = states[size_t(t % int64_t(states.size()))];
+        const int64_t t0 = mono_ns();
+        node.tick(st, cmd);
+        const int64_t t1 = mono_ns();
+        ns.push_back(int32_t(t1 - t0));
+        sink += cmd.torque[0];
+      }
+    };
+    for (int64_t start = 0; start < o.ticks; start += 1000) {
+      const int64_t n = std::min<int64_t>(1000, o.ticks - start);
+      hdrac_alloc_counting(1);
+      const long a0 = hdrac_alloc_count();
+      block(step, start, n, ts);
+      block(with, start, n, tw);
+      allocs += hdrac_alloc_count() - a0;
+      hdrac_alloc_counting(0);
+    }
+    g_sink = g_sink + sink;
+    const Summary sw = summarize(tw), ss = summarize(ts);
+    worst = std::max(worst, (sw.p50 - ss.p50) * 1e-3);
+    j.begin_object();
+    j.kv("kind", kd.name);
+    write_us(j, "step_target", ss);
+    write_us(j, "trajectory", sw);
+    j.kv("delta_p50_us", (sw.p50 - ss.p50) * 1e-3).kv("delta_p99_us", (sw.p99 - ss.p99) * 1e-3);
+    j.end_object();
+  }
+  j.end_array();
+  j.kv("max_delta_p50_us", worst).kv("allocations_in_node_ticks", int64_t(allocs));
+  j.end_object();
+}
+
 }  // namespace
 
 void section_tick(const Options& o, Json& j) {
@@ -553,6 +640,7 @@ void section_tick(const Options& o, Json& j) {
     limits_cost(model, samples, combos, o.quick ? o.ticks : std::max<int64_t>(o.ticks / 4, 1000), j);
     components(model, samples, o.quick, j);
     arm_cases(o, j);
+    trajectory_cases(o, j);
     j.kv("ok", true);
   } catch (const std::exception& e) {
     j.close_to(depth);
