@@ -177,6 +177,7 @@ void read_shape(Section s, DampingShape& d) {
 }
 
 std::string dir_of(const std::string& p);
+constexpr long kMaxSamplesFileBytes = 1 << 20;  // 200 rows and their comments fit many times over
 
 // One row of a samples table from its kSampleColumns numbers; `where` names the row in an error.
 void sample_row(SampleTable& st, const double* v, int n, const std::string& where, const Section& t) {
@@ -201,6 +202,10 @@ void sample_row(SampleTable& st, const double* v, int n, const std::string& wher
 // The rows of a CSV file: comma-separated numbers, one row a line; blank lines and lines starting with #
 // are skipped.
 void read_samples_csv(const std::string& path, const std::string& shown, SampleTable& st, const Section& t) {
+  struct stat info;
+  if (::stat(path.c_str(), &info) == 0 && !S_ISREG(info.st_mode)) t.fail(t.full("file"), "\"" + shown + "\" is not a regular file");
+  if (::stat(path.c_str(), &info) == 0 && info.st_size > kMaxSamplesFileBytes)
+    t.fail(t.full("file"), "\"" + shown + "\" is larger than " + std::to_string(kMaxSamplesFileBytes) + " bytes");
   std::ifstream in(path);
   if (!in) t.fail(t.full("file"), "cannot open \"" + shown + "\"");
   std::string line;

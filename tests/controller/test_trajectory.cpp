@@ -420,6 +420,7 @@ START_TEST(t_samples_errors) {
     ck_assert_msg(threw, "%s was accepted", b.name);
   }
   for (const std::string& text : {std::string("trajectory: {kind: samples}"), std::string("trajectory: {kind: samples, file: none.csv}"),
+                                   std::string("trajectory: {kind: samples, file: /dev/zero}"), std::string("trajectory: {kind: samples, file: /tmp}"),
                                    std::string("trajectory: {kind: samples, samples: [[0, 1, 2]]}"),
                                    std::string("trajectory: {kind: samples, samples: [[0, 0, 0, .nan, 0, 0, 0, 0, 0, 0]]}")}) {
     bool threw = false;
