@@ -290,9 +290,6 @@ def _config_entry(cls, recv, data):
     return {"utime": m.utime, "recv": recv, "source": m.source, "text": m.text, "data": _decode_config_text(m.text)}
 
 
-def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
-
-
 # Earlier layouts of a table's message (lcmtypes/legacy/), by channel: a log whose first message on the
 # channel has one of their fingerprints is read with that layout (its table lacks the later fields).
 LEGACY_TYPES = {channels.STATUS: ("controller_status_2026_12_17_t", "controller_status_2026_12_24a_t",
@@ -329,7 +326,7 @@ def _legacy_class(name, data):
     return _LEGACY[name].get(bytes(data[:8]))
 
 
-def read_log(path, prefix=None, progress_label=None):
+def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
     """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
     a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read.
