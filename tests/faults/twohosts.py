@@ -13,8 +13,9 @@ with `tc netem loss L delay D` on both ends of the link (both directions), on sc
             REALTIME_RANGE_BOUND_M (10 mm) of it, when both runs delivered their control periods (at least
             90 % of the states answered across the link: (1 - loss)^2 of them on the lossy one; a timing
             bound, since the machine's stalls take periods from a run); the lossless run at rest
-            (joint-speed RMS over the last second < 0.05 rad/s), the lossy one not diverging (< 6 rad/s:
-            with 1 ms delay joint 1 chatters at the boundary, see below); the loss was real (gaps in the
+            (joint-speed RMS over the last second < 0.05 rad/s), the lossy one not diverging (< 6 rad/s
+            when it delivered its periods: with 1 ms delay joint 1 chatters at the boundary, see below;
+            the plant's speed fault otherwise); the loss was real (gaps in the
             controller's answered seq as heard across the link).
   lockstep: 3 s simulated (plant.lockstep_timeout 20 ms so resends come quickly). Asserts the lossy run
             completed through resends (FLAG_RESEND > 0, no FLAG_FAULT) and that the plant's states, seq by
@@ -266,7 +267,14 @@ def main():
         # between one and two periods, and at the N = 0 boundary joint 1 (which barely moves the wrist
         # centre there) chatters at about 2 rad/s RMS (measured; 10 % loss alone leaves it at 3e-4). The
         # task-space error stays bounded (above); this bound only says nothing diverges.
-        T.check(r1 < SPEED_DIVERGENCE_BOUND, f"lossy joint-speed RMS over the last second {r1:.3f} rad/s < {SPEED_DIVERGENCE_BOUND} (no divergence)")
+        # The chatter grows with the periods a stall takes from the run (6.25 rad/s RMS on a run that answered
+        # 1096 of 1325 expected, 908 late wake-ups of the stall probe), so its bound is judged on a run that
+        # delivered them; a divergence proper ends in the plant's speed fault (exit 3, checked above)
+        if ok1:
+            T.check(r1 < SPEED_DIVERGENCE_BOUND, f"lossy joint-speed RMS over the last second {r1:.3f} rad/s < {SPEED_DIVERGENCE_BOUND} (no divergence)")
+        else:
+            print(f"not judged: the chatter bound ({r1:.3f} rad/s RMS) on a run that did not deliver its periods; "
+                  f"the plant ended without a speed fault ({rc1})", flush=True)
         # the loss was real: the controller's statuses (heard over the link) skip states it never got
         seqs = [e.msg.state_seq for e in ss1 if not e.msg.faults]
         gaps, missing = F.seq_gaps(seqs)
