@@ -48,22 +48,8 @@ class Run:
 
 
 def run(example, tag, *flags, may_fail=False):
-    """One launch. may_fail: a run that ends in a fault (RAC at a singularity drives the plant to its
-    speed-fault exit) is a result, reported as such; any other failure stops make_results."""
-    log = os.path.join(OUT, f"example{example}-{tag}.lcmlog")
-    cmd = [os.path.join(ROOT, "tools", "hdrac"), "launch", os.path.join(ROOT, "scenarios", f"example{example}.yaml"),
-           "--log", log, "--lcm-url", URL, "-q", *flags]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    failure = None
-    if r.returncode != 0:
-        # a fault of the run itself: the plant's fault exit (a joint beyond 100x its speed limit), or the
-        # lockstep giving up on a controller that sends nothing usable; never a start-up or logger failure
-        lines = [ln for ln in r.stderr.splitlines() if "failed:" in ln and "the plant exited with status 3" in ln]
-        if not (may_fail and lines and os.path.exists(log)):
-            sys.exit(f"make_results: {' '.join(cmd)} failed:\n{r.stdout}{r.stderr}")
-        failure = lines[-1].split("failed:", 1)[1].split("; log ")[0].strip()
-    print(f"make_results: {os.path.basename(log)}{' (' + failure + ')' if failure else ''}", file=sys.stderr, flush=True)
-    return Run(log, failure)
+    """One launch of scenarios/exampleN.yaml (run_scenario)."""
+    return run_scenario(f"example{example}", tag, *flags, may_fail=may_fail)
 
 
 # --- figures of a run ------------------------------------------------------------------------------------
@@ -244,13 +230,16 @@ PANDA_POINTS = [(0.55, 0.1, 0.45), (1.2, 0.0, 0.4), (0.55, 0.1, 0.45), (0.484047
 
 
 def run_scenario(scenario, tag, *flags, may_fail=False):
-    """One launch of scenarios/SCENARIO.yaml, as run() (a fault is a result when may_fail)."""
+    """One launch of scenarios/SCENARIO.yaml. may_fail: a run that ends in a fault (RAC at a singularity drives
+    the plant to its speed-fault exit) is a result, reported as such; any other failure stops make_results."""
     log = os.path.join(OUT, f"{scenario}-{tag}.lcmlog")
     cmd = [os.path.join(ROOT, "tools", "hdrac"), "launch", os.path.join(ROOT, "scenarios", f"{scenario}.yaml"),
            "--log", log, "--lcm-url", URL, "-q", *flags]
     r = subprocess.run(cmd, capture_output=True, text=True)
     failure = None
     if r.returncode != 0:
+        # a fault of the run itself: the plant's fault exit (a joint beyond 100x its speed limit), or the
+        # lockstep giving up on a controller that sends nothing usable; never a start-up or logger failure
         lines = [ln for ln in r.stderr.splitlines() if "failed:" in ln and "the plant exited with status 3" in ln]
         if not (may_fail and lines and os.path.exists(log)):
             sys.exit(f"make_results: {' '.join(cmd)} failed:\n{r.stdout}{r.stderr}")
