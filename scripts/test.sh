@@ -14,6 +14,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
 scripts/bootstrap.sh --test-venv || exit 1
+scripts/bootstrap.sh --sweep-venv || exit 1  # example-robot-data's URDFs, for e2e.joint_limits
 report=build/rt-evidence.jsonl  # tests/CMakeLists.txt: HDRAC_RT_EVIDENCE_REPORT
 : >"$report"
 serial='e2e|faults|bench|realtime'

@@ -45,6 +45,5 @@ hdrac_e2e(panda_selfmotion_mujoco test_any_arm.py panda-selfmotion 7 selfmotion 
 set_tests_properties(e2e.realtime_1khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)
 # a small fixed-seed sweep: the verdicts and the oracle with numbers, on the arms robot/ ships
 hdrac_e2e(sweep test_sweep.py)
-# joint stops and the position bound on example-robot-data's z1 (skipped without the sweep's venv)
+# joint stops and the position bound on example-robot-data's z1 (the sweep's venv; scripts/test.sh installs it)
 hdrac_e2e(joint_limits test_joint_limits.py)
-set_tests_properties(e2e.joint_limits PROPERTIES SKIP_RETURN_CODE 77)

@@ -8,7 +8,8 @@ start's orientation held.
 - --actuators real (stops and bound): 0 hits, every joint within its range, no command clipped, HDRAC comes
   to rest (joint-speed RMS over the last second below 0.01 rad/s), and the log replays bit for bit.
 
-Needs example-robot-data (scripts/bootstrap.sh --sweep-venv); without it the test is skipped (exit 77)."""
+Needs example-robot-data (scripts/bootstrap.sh --sweep-venv, which scripts/test.sh runs); without it the test
+fails and says how to install it."""
 import json
 import os
 import sys
@@ -20,8 +21,8 @@ from hdrac_tools import sweep  # noqa: E402
 
 erd = sweep.example_robot_data_dir()
 if erd is None:
-    print("SKIP: example-robot-data is not installed (scripts/bootstrap.sh --sweep-venv)")
-    sys.exit(77)
+    print("FAIL: example-robot-data is not installed: run scripts/bootstrap.sh --sweep-venv")
+    sys.exit(1)
 d = workdir("joint_limits")
 scenario = os.path.join(d, "z1-beyond.yaml")
 with open(scenario, "w") as f:
