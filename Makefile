@@ -24,8 +24,10 @@ FUZZ_SECONDS ?= 300
 fuzz: build
 	@FUZZ_SECONDS=$(FUZZ_SECONDS) scripts/fuzz.sh
 
+# The timed sections (out/bench.json), then the tick's instruction count under callgrind (out/bench-instructions.json).
 bench: build
 	@tools/hdrac bench -o out/bench.json
+	@tools/hdrac bench --only instructions -o out/bench-instructions.json
 
 # The any-arm sweep (docs/sweep.md): example-robot-data's arms and robot/*.urdf, through the daemons in
 # lockstep, two runs at a time, inside a private network namespace. SWEEP_ARGS is passed on, e.g.

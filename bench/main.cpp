@@ -77,6 +77,9 @@ std::string self_exe() {
 int main(int argc, char** argv) {
   // Hidden mode: the raw LCM responder of the round-trip baseline (started by the bench itself).
   if (argc == 6 && std::strcmp(argv[1], "--pong") == 0) return pong_main(argv[2], argv[3], argv[4], std::atoi(argv[5]));
+  // Hidden mode: the ticks of section instructions (bench/instructions.py runs it under callgrind).
+  if (argc == 4 && std::strcmp(argv[1], "--count-ticks") == 0)
+    return count_ticks_main(HDRAC_SOURCE_DIR, argv[2], std::atoll(argv[3]));
   Options o;
   std::string out_file, keep_dir;
   std::set<std::string> only;

@@ -4,12 +4,14 @@
 // controller.limits: scale (the URDF's limits kept) in a third interleaved block, against the ignore tick.
 // Also the model routines one by one against KDL's, and the allocation count around the ticks (must be 0 for
 // hdrac, both ticks); and the 7-joint Panda's tick against its KDL peer (arm_7dof); and the controller node's
-// tick with each kind of trajectory against the step target (trajectory_tick).
+// tick with each kind of trajectory against the step target (trajectory_tick). And count_ticks_main, the
+// ticks that bench/instructions.py counts under callgrind.
 #include <kdl/chainiksolvervel_wdls.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <sstream>
 #include <vector>
 
 #include <hdrac/runtime/clock.hpp>
@@ -647,6 +649,58 @@ void section_tick(const Options& o, Json& j) {
     j.kv("ok", false).kv("error", e.what());
   }
   j.end_object();
+}
+
+// The only code callgrind counts (--toggle-collect=hdrac_bench_counted_*): n ticks over the inputs, in order.
+extern "C" __attribute__((noinline)) double hdrac_bench_counted_core(const control::Controller* c,
+                                                                    const Input* in, int64_t n_in, int64_t n,
+                                                                    Output* out) {
+  double sink = 0;
+  for (int64_t t = 0; t < n; ++t) {
+    c->step(in[t % n_in], *out);
+    sink += out->tau[0];
+  }
+  return sink;
+}
+
+extern "C" __attribute__((noinline)) double hdrac_bench_counted_kdl(KdlPeer* p, const Input* in, int64_t n_in,
+                                                                   int64_t n, Output* out) {
+  double sink = 0;
+  for (int64_t t = 0; t < n; ++t) {
+    p->step(in[t % n_in], *out);
+    sink += out->tau[0];
+  }
+  return sink;
+}
+
+int count_ticks_main(const std::string& source_dir, const std::string& spec, int64_t n) {
+  // spec: hdrac|kdl:SCHEME:VARIANT:TASK, e.g. hdrac:HDRAC:dddlsm:position
+  std::vector<std::string> f;
+  std::stringstream ss(spec);
+  for (std::string x; std::getline(ss, x, ':');) f.push_back(x);
+  Combo cb{Scheme::HDRAC, Variant::DDDLSM, Task::Position};
+  if (f.size() != 4 || (f[0] != "hdrac" && f[0] != "kdl") || !hdrac::parse(f[1], cb.scheme) ||
+      !hdrac::parse(f[2], cb.variant) || !hdrac::parse(f[3], cb.task) || n <= 0) {
+    std::fprintf(stderr, "hdrac-bench --count-ticks: want hdrac|kdl:SCHEME:VARIANT:TASK and N > 0, got '%s' %lld\n",
+                 spec.c_str(), static_cast<long long>(n));
+    return 2;
+  }
+  const robot::Model model = robot::Model::load(source_dir + "/robot/puma560.urdf");
+  const Vec3 gravity(0, 0, -9.81);
+  const std::vector<Input> inputs = inputs_for(make_samples(model, 200, 20261213), cb.task);
+  const ControllerConfig cfg = cb.config();
+  Output out;
+  double sink;
+  if (f[0] == "hdrac") {
+    const control::Controller ctl(model, cfg, gravity);
+    sink = hdrac_bench_counted_core(&ctl, inputs.data(), int64_t(inputs.size()), n, &out);
+  } else {
+    KdlPeer peer(model, cfg, gravity);
+    sink = hdrac_bench_counted_kdl(&peer, inputs.data(), int64_t(inputs.size()), n, &out);
+  }
+  std::printf("{\"ticks\": %lld, \"configurations\": %zu, \"checksum\": %.17g}\n", static_cast<long long>(n),
+              inputs.size(), sink);
+  return 0;
 }
 
 }  // namespace hdrac::bench

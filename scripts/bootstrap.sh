@@ -15,7 +15,7 @@ ROOT=$PWD
 # and the benchmark and GUI-test peers (rt-tests, Orocos KDL, Xvfb, ImageMagick, Chromium for the 3D view).
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config libeigen3-dev libode-dev check libyaml-cpp-dev
   libtinyxml2-dev libglib2.0-0 default-jdk-headless python3 python3-venv iproute2 util-linux
-  rt-tests liborocos-kdl-dev xvfb imagemagick chromium nlohmann-json3-dev clang-14 libclang-rt-14-dev)
+  rt-tests liborocos-kdl-dev xvfb imagemagick chromium nlohmann-json3-dev clang-14 libclang-rt-14-dev valgrind)
 
 step_ns=0
 step() { step_ns=$(date +%s%N); printf '[bootstrap] %-28s ' "$1"; }

@@ -22,6 +22,7 @@ commands:
   replay LOG [args]              build/bin/hdrac-replay: recompute every logged command, compare bit for bit
   bench [-o FILE] [args]         build/bin/hdrac-bench: the benchmarks, one JSON document
   bench --only tools [-o FILE]   the log tools' time and peak memory on 1-, 4- and 10-minute logs
+  bench --only instructions      the tick's instruction count (callgrind), hdrac against its KDL peer
   sweep [--arms A,B] [--starts N] [--seed S]   the any-arm sweep with its oracle; a table per arm (sweep --help)
 
 The build tree is <repo>/build, or $HDRAC_BUILD_DIR."""
@@ -123,11 +124,15 @@ def cmd_view(argv):
     return 0
 
 
-def bench_tools(argv):
-    """bench/tools.py: the time and peak RSS of the log tools on 1-, 4- and 10-minute logs."""
+# The bench's sections written in Python (bench/NAME.py), each run on its own: tools (the log tools' time and
+# peak memory on 1-, 4- and 10-minute logs), instructions (the tick's instruction count under callgrind).
+PYTHON_BENCH_SECTIONS = ("tools", "instructions")
+
+
+def bench_python_section(name, argv):
     import importlib.util
     from .paths import REPO_ROOT
-    spec = importlib.util.spec_from_file_location("hdrac_bench_tools", os.path.join(REPO_ROOT, "bench", "tools.py"))
+    spec = importlib.util.spec_from_file_location(f"hdrac_bench_{name}", os.path.join(REPO_ROOT, "bench", name + ".py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod.main(argv)
@@ -176,12 +181,13 @@ def main(argv=None):
             return exec_build_program("hdrac-replay", rest, "the replay tool")
         if cmd == "bench":
             only = [rest[i + 1] for i, x in enumerate(rest[:-1]) if x == "--only"]
-            if only and "tools" in only[-1].split(","):
-                if only[-1] != "tools":
-                    raise ToolError("--only tools runs on its own (the log tools, in Python): give the other "
+            python = [x for x in only[-1].split(",") if x in PYTHON_BENCH_SECTIONS] if only else []
+            if python:
+                if only[-1] != python[0]:
+                    raise ToolError(f"--only {python[0]} runs on its own (a section in Python): give the other "
                                     "sections in another run")
-                return bench_tools([x for i, x in enumerate(rest) if x != "--only" and
-                                    not (i and rest[i - 1] == "--only")])
+                return bench_python_section(python[0], [x for i, x in enumerate(rest) if x != "--only" and
+                                                        not (i and rest[i - 1] == "--only")])
             return exec_build_program("hdrac-bench", rest, "the benchmarks")
         print(f"hdrac: unknown command {cmd!r}\n\n{USAGE}", file=sys.stderr)
         return 2
