@@ -1,9 +1,11 @@
 # The Python log tools and the launcher (tools/hdrac), tested with synthetic logs and fake daemons, with the
-# venv's Python. They need the generated Python types (and the jar, for spy): the fixture builds them.
+# venv's Python. They need the generated Python types (and the jar, for spy), the export's renderer and the
+# robot model's C API (for view): the fixture builds them.
 set(HDRAC_TOOLS_PY ${HDRAC_VENV}/bin/python)
 
 add_test(NAME tools.lcmtypes
-  COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdrac_lcmtypes_py hdrac_lcmtypes_jar hdrac_jsonrows)
+  COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdrac_lcmtypes_py hdrac_lcmtypes_jar hdrac_jsonrows
+  hdrac_robot_c)
 set_tests_properties(tools.lcmtypes PROPERTIES FIXTURES_SETUP hdrac_tools_types LABELS tools TIMEOUT 300)
 
 # hdrac_tools_test(NAME SCRIPT [NETNS] [REALTIME]): ctest entry tools.NAME; NETNS runs it in a private network
@@ -35,6 +37,7 @@ hdrac_tools_test(metrics test_metrics.py)
 hdrac_tools_test(logread test_logread.py)
 hdrac_tools_test(plot test_plot.py)
 hdrac_tools_test(export test_export.py)
+hdrac_tools_test(unreadable test_unreadable.py)
 hdrac_tools_test(launch test_launch.py NETNS)
 hdrac_tools_test(spy test_spy.py NETNS)
 hdrac_tools_test(busrecv test_busrecv.py NETNS)

@@ -53,9 +53,10 @@ class SameMessages(unittest.TestCase):
         self.assertTrue(jsonrows.available(), "libhdrac_jsonrows is not built")
         name = os.path.splitext(os.path.basename(log))[0]
         ref, new = (os.path.join(self.dir, f"{name}-{kind}.mcap") for kind in ("by-message", "windows"))
-        counts_ref = export.export(log, ref, by_message=True)
-        counts_new = export.export(log, new, by_message=False)
-        self.assertEqual(counts_ref, counts_new)
+        done_ref = export.export(log, ref, by_message=True)
+        done_new = export.export(log, new, by_message=False)
+        self.assertEqual(done_ref, done_new)
+        counts_ref = done_ref["messages"]
         a, b = contents(ref), contents(new)
         self.assertEqual(len(a[0]), sum(counts_ref.values()))
         self.assertEqual(len(a[0]), len(b[0]), name)

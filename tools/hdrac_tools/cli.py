@@ -51,6 +51,7 @@ def cmd_metrics(argv):
     if not 0 < a.touch_enter <= a.touch_exit:
         raise ToolError("need 0 < --touch-enter <= --touch-exit")
     log = logread.read_log(a.log, a.channel_prefix, columns=metrics.columns_used())
+    logread.report_unreadable(log, "metrics")
     out = metrics.compute(log, until=until, touch_enter=a.touch_enter, touch_exit=a.touch_exit)
     print(json.dumps(out, indent=a.indent if a.indent > 0 else None))
     return 0
@@ -72,6 +73,8 @@ def cmd_plot(argv):
         raise ToolError("--max-points must be at least 1")
     thin = plots.thinning(a.max_points) if a.max_points else None
     logs = [logread.read_log(path, a.channel_prefix, thin=thin) for path in a.logs]
+    for log in logs:
+        logread.report_unreadable(log, "plot")
     out_dir = a.output or os.path.splitext(a.logs[0])[0] + "-plots"
     for path in plots.write_plots(logs, out_dir):
         print(path)

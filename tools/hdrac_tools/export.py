@@ -13,6 +13,7 @@ import math
 import os
 import re
 import struct
+import sys
 
 import numpy as np
 from mcap.data_stream import RecordBuilder
@@ -232,6 +233,7 @@ class _Window:
         writer._Writer__chunk_builder = self.builder
         self.programs = {}   # (class, length) -> jsonrows.Program
         self.counts = {}     # topic -> messages so far (the sequence)
+        self.raw = {}        # topic -> messages kept as lcm.raw
         self.events = []
 
     def add(self, ev):
@@ -298,6 +300,8 @@ class _Window:
             for i in idx[left].tolist():   # a string beyond ASCII: Python decodes and escapes it
                 bodies[i] = message_body(evs[i][0], evs[i][2], self.classes, self.by_fingerprint)
         for i, (name, cls, body) in bodies.items():
+            if name == RAW_SCHEMA:
+                self.raw[evs[i][0]] = self.raw.get(evs[i][0], 0) + 1
             cid = cids[i] = self.channels.id(evs[i][0], name, cls)
             parts[i] = struct.pack("<BQHIQQ", Opcode.MESSAGE, 22 + len(body), cid, int(seq[i]), int(t_ns[i]),
                                    int(t_ns[i])) + body
@@ -312,21 +316,24 @@ class _Window:
             self.w.flush()
 
 
-def _export_by_message(log_path, w, classes, by_fingerprint):
+def _export_by_message(log_path, w, classes, by_fingerprint, tail):
     """Each event decoded and written on its own (no libhdrac_jsonrows): the reference the windows match."""
-    channels, counts = _Channels(w), {}
-    for ev in logread.events(log_path):
+    channels, counts, raw = _Channels(w), {}, {}
+    for ev in logread.events(log_path, tail=tail):
         name, cls, body = message_body(ev.channel, ev.data, classes, by_fingerprint)
+        if name == RAW_SCHEMA:
+            raw[ev.channel] = raw.get(ev.channel, 0) + 1
         cid = channels.id(ev.channel, name, cls)
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
         t_ns = int(ev.timestamp) * 1000
         w.add_message(channel_id=cid, log_time=t_ns, publish_time=t_ns, sequence=counts[ev.channel], data=body)
-    return counts
+    return counts, raw
 
 
 def export(log_path, out_path, by_message=None):
-    """by_message: True renders each message in Python (the reference), False needs libhdrac_jsonrows, None
-    uses it when built."""
+    """{"messages": {channel: count}, "raw": {channel: events kept as lcm.raw}, "truncated_bytes": those of a
+    last event cut short}. by_message: True renders each message in Python (the reference), False needs
+    libhdrac_jsonrows, None uses it when built."""
     from mcap.writer import Writer
 
     classes = hdrac_classes()
@@ -341,14 +348,15 @@ def export(log_path, out_path, by_message=None):
         with open(tmp, "wb") as f:
             w = Writer(f)
             w.start(profile="", library="hdrac export")
+            tail = {}
             if by_message:
-                counts = _export_by_message(log_path, w, classes, by_fingerprint)
+                counts, raw = _export_by_message(log_path, w, classes, by_fingerprint, tail)
             else:
                 win = _Window(w, classes, by_fingerprint)
-                for ev in logread.events(log_path):
+                for ev in logread.events(log_path, tail=tail):
                     win.add(ev)
                 win.flush()
-                counts = win.counts
+                counts, raw = win.counts, win.raw
             if not counts:
                 raise ToolError(f"{log_path}: the log holds no events")
             w.add_metadata("hdrac", {"source_log": os.path.basename(log_path)})
@@ -357,7 +365,7 @@ def export(log_path, out_path, by_message=None):
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-    return counts
+    return {"messages": counts, "raw": raw, "truncated_bytes": tail.get("truncated_bytes", 0)}
 
 
 def main(argv):
@@ -369,6 +377,11 @@ def main(argv):
     p.add_argument("-o", "--output", metavar="FILE.mcap", help="default: <LOG without extension>.mcap")
     a = p.parse_args(argv)
     out = a.output or os.path.splitext(a.log)[0] + ".mcap"
-    export(a.log, out)
+    done = export(a.log, out)
+    line = logread.unreadable_summary(os.path.basename(a.log), done["raw"],
+                                      logread.foreign_channels(done["messages"]), done["truncated_bytes"],
+                                      "payloads no hdrac type decodes, kept as lcm.raw")
+    if line:
+        print(f"hdrac export: {line}", file=sys.stderr)
     print(out)
     return 0

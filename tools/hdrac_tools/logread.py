@@ -6,6 +6,7 @@
 """
 import json
 import os
+import struct
 import sys
 
 import numpy as np
@@ -25,6 +26,10 @@ TABLES = {channels.STATE: "state", channels.COMMAND: "command", channels.STATUS:
 # Earlier layouts whose later fields were counters of things that did not exist yet (0 is their true value):
 # a message in one is read into the current type, its later fields 0 (lcmtypes/legacy/).
 ZERO_FILLED_TYPES = {channels.PLANT_STATUS: ("plant_status_2026_12_24_t",)}
+
+# What a generated decoder raises on a payload it cannot read: a fingerprint not its own, bytes too few for
+# its fields.
+DECODE_ERRORS = (ValueError, struct.error)
 
 # A log this large (bytes) gets a progress bar on a terminal.
 PROGRESS_MIN_BYTES = 4 << 20
@@ -182,6 +187,11 @@ class Log:
                 return c["data"]
         return None
 
+    def unreadable(self):
+        """unreadable_summary of this log (its undecodable payloads, foreign channels, cut tail), or None."""
+        return unreadable_summary(self.label, self.undecodable, foreign_channels(self.counts),
+                                  self.truncated_tail_bytes)
+
     def describe(self):
         """scheme, variant, damping, task, name, mode: from HDRAC_CONFIG, else from the status strings."""
         ctl = self.config("controller") or {}
@@ -212,6 +222,35 @@ class Log:
         period = lookup(ctl, "controller.period", "period")
         out["period"] = float(period) if isinstance(period, (int, float)) else None
         return out
+
+
+def unreadable_summary(label, undecodable, foreign, truncated_bytes, undecodable_what="undecodable payloads"):
+    """One line naming what of a log no tool could read, by kind and channel, or None when there was none:
+    undecodable: {channel: payloads no type decoded}; foreign: {channel: events on a channel no hdrac type
+    names}; truncated_bytes: the bytes of a last event cut short."""
+    def part(counts, what):
+        total = sum(counts.values())
+        return f"{total} {what} (" + ", ".join(f"{c} {n}" for c, n in sorted(counts.items())) + ")"
+    parts = []
+    if undecodable:
+        parts.append(part(undecodable, undecodable_what))
+    if foreign:
+        parts.append(part(foreign, "events on channels no hdrac type names"))
+    if truncated_bytes:
+        parts.append(f"the last event cut short ({truncated_bytes} bytes after the last whole one, not read)")
+    return f"{label}: " + "; ".join(parts) if parts else None
+
+
+def report_unreadable(log, tool, stream=None):
+    """Prints log.unreadable() on stderr as one line of the tool's, if the log held anything unreadable."""
+    line = log.unreadable()
+    if line:
+        print(f"hdrac {tool}: {line}", file=stream or sys.stderr)
+
+
+def foreign_channels(counts):
+    """{channel: events} of the channels that end in no hdrac channel name."""
+    return {c: n for c, n in counts.items() if split_channel(c) is None}
 
 
 def _select_prefix(path, found, prefix):
@@ -362,7 +401,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
                 try:
                     partial.setdefault(split[0], Log(path, split[0])).configs.append(
                         _config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
-                except ValueError:
+                except DECODE_ERRORS:
                     pass
 
     found = {p for p, _ in columns} | {p for p, _ in configs}
@@ -396,7 +435,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
         for recv, data in configs.get((prefix, name), ()) if cls is not None else ():
             try:
                 m = cls.decode(data)
-            except ValueError:
+            except DECODE_ERRORS:
                 log.undecodable[prefix + name] = log.undecodable.get(prefix + name, 0) + 1
                 continue
             if name == channels.CONFIG:
@@ -495,7 +534,7 @@ class _Columns:
             for i, r, d in zip(idx, recv, data):
                 try:
                     m = self.cls.decode(d) if self.cls is not None else None
-                except ValueError:
+                except DECODE_ERRORS:
                     m = self._legacy(d)
                     if m is None:
                         self.undecodable += 1
@@ -513,7 +552,7 @@ class _Columns:
         for old in self.legacy:
             try:
                 o = old.decode(data)
-            except ValueError:
+            except DECODE_ERRORS:
                 continue
             m = self.cls()
             for field in old.__slots__:
@@ -554,7 +593,7 @@ class _Columns:
             for d in data:  # the layout of the first payload of this length that decodes
                 try:
                     m = cls.decode(d)
-                except ValueError:
+                except DECODE_ERRORS:
                     continue
                 lay = _layout(cls, m)
                 self.layouts[length] = lay if lay is not None and lay.itemsize == length else None
@@ -587,7 +626,7 @@ class _Columns:
         for k in (0, len(rows) - 1):  # the generated decoder agrees, to the bit
             try:
                 m = cls.decode(data[k])
-            except ValueError:
+            except DECODE_ERRORS:
                 return None
             for field in cls.__slots__:
                 if field not in out:

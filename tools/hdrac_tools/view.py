@@ -139,6 +139,8 @@ def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES, stream=F
     from .plots import labels
     thin = logread.Thinning(max(1, max_frames // 2), sample=True) if stream else None
     logs = [logread.read_log(p, prefix, thin=thin) for p in log_paths]
+    for log in logs:
+        logread.report_unreadable(log, "view")
     data = {"version": 1, "live": None, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
             "logs": [log_scene(log, lab, max_frames) for log, lab in zip(logs, labels(logs))]}
     for d in data["logs"]:
