@@ -229,6 +229,7 @@ class _Window:
     def __init__(self, writer, classes, by_fingerprint):
         self.w, self.classes, self.by_fingerprint = writer, classes, by_fingerprint
         self.channels = _Channels(writer)
+        # the writer's private chunk builder and statistics, as mcap 1.6.0 (tools/requirements.txt) names them
         self.builder = _BulkChunk(writer._Writer__statistics)
         writer._Writer__chunk_builder = self.builder
         self.programs = {}   # (class, length) -> jsonrows.Program
@@ -268,7 +269,7 @@ class _Window:
             groups.setdefault((topic, len(data), data[:8]), []).append(i)
         t_ns = np.fromiter((t for _, t, _ in evs), np.int64, n).astype(np.uint64) * np.uint64(1000)
         parts, cids = [None] * n, np.zeros(n, np.int64)
-        rendered, single = [], []   # (topic, cls, indices, buffer, ends); event indices for message_body
+        rendered, single = [], []   # (topic, (name, cls), Program, event indices, rows); indices for message_body
         for (topic, length, fp), idx in groups.items():
             found = self.by_fingerprint.get(fp)
             prog = self._program(found[1], length, (evs[i][2] for i in idx)) if found else None
