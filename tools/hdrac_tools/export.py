@@ -378,6 +378,9 @@ def main(argv):
     p.add_argument("-o", "--output", metavar="FILE.mcap", help="default: <LOG without extension>.mcap")
     a = p.parse_args(argv)
     out = a.output or os.path.splitext(a.log)[0] + ".mcap"
+    if not jsonrows.available():
+        print("hdrac export: libhdrac_jsonrows is not built (ninja -C build hdrac_jsonrows): every message is "
+              "rendered in Python, the same MCAP, several times slower", file=sys.stderr)
     done = export(a.log, out)
     line = logread.unreadable_summary(os.path.basename(a.log), done["raw"],
                                       logread.foreign_channels(done["messages"]), done["truncated_bytes"],
