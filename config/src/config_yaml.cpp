@@ -9,14 +9,17 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <set>
 #include <sstream>
 #include <utility>
 #include <climits>
 #include <cstdlib>
+#include <cstring>
 #include <sys/stat.h>
 
 #include "hdrac/config/config_io.hpp"
+#include "hdrac/config/config_schema.hpp"
 
 namespace hdrac {
 namespace {
@@ -57,11 +60,11 @@ class Section {
     }
     out = v;
   }
-  void integer(const std::string& key, int& out, int lo, int hi) {
+  void integer(const std::string& key, long long& out, long long lo, long long hi) {
     YAML::Node n = child(key);
     if (!n || n.IsNull()) return;
-    int v;
-    if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) fail(full(key), "must be an integer, got \"" + dump(n) + "\"");
+    long long v;
+    if (!n.IsScalar() || !YAML::convert<long long>::decode(n, v)) fail(full(key), "must be an integer, got \"" + dump(n) + "\"");
     if (v < lo || v > hi) fail(full(key), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
     out = v;
   }
@@ -78,22 +81,25 @@ class Section {
     if (!n.IsScalar()) fail(full(key), "must be a string");
     out = n.Scalar();
   }
-  template <typename E>
-  void name(const std::string& key, E& out, const char* choices) {
+  // The index of the name given among `f`'s names; -1 when the key is absent or empty.
+  int choice(const std::string& key, const Field& f) {
     std::string s;
     text(key, s);
-    if (!s.empty() && !parse(s, out)) fail(full(key), "must be one of " + std::string(choices) + ", got \"" + s + "\"");
+    if (s.empty()) return -1;
+    for (int i = 0; i < f.num_names; ++i)
+      if (s == f.names[i]) return i;
+    fail(full(key), "must be one of " + f.choices() + ", got \"" + s + "\"");
   }
-  template <int N>
-  void vector(const std::string& key, Eigen::Matrix<double, N, 1>& out) {
+  void vector(const std::string& key, double* out, int size) {
     YAML::Node n = child(key);
     if (!n || n.IsNull()) return;
-    if (!n.IsSequence() || n.size() != static_cast<size_t>(N))
-      fail(full(key), "must be a list of " + std::to_string(N) + " numbers, got \"" + dump(n) + "\"");
-    for (int i = 0; i < N; ++i) {
+    const std::string N = std::to_string(size);
+    if (!n.IsSequence() || n.size() != static_cast<size_t>(size))
+      fail(full(key), "must be a list of " + N + " numbers, got \"" + dump(n) + "\"");
+    for (int i = 0; i < size; ++i) {
       double v;
       if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], v) || !std::isfinite(v))
-        fail(full(key), "must be a list of " + std::to_string(N) + " finite numbers, got \"" + dump(n) + "\"");
+        fail(full(key), "must be a list of " + N + " finite numbers, got \"" + dump(n) + "\"");
       out[i] = v;
     }
   }
@@ -170,12 +176,6 @@ bool valid_utf8(const std::string& s) {
   return true;
 }
 
-void read_shape(Section s, DampingShape& d) {
-  s.number("rho_max", d.rho_max, 0, INFINITY, true);
-  s.number("epsilon", d.epsilon, 0, INFINITY, true);
-  s.done();
-}
-
 std::string dir_of(const std::string& p);
 constexpr long kMaxSamplesFileBytes = 1 << 20;  // 200 rows and their comments fit many times over
 
@@ -238,83 +238,6 @@ void read_samples_csv(const std::string& path, const std::string& shown, SampleT
   if (st.rows == 0) t.fail(t.full("file"), "\"" + shown + "\" holds no rows");
 }
 
-void read_trajectory(Section t, TrajectoryConfig& tr) {
-  std::string kind;
-  t.text("kind", kind);
-  if (kind.empty()) t.fail(t.full("kind"), "must name the trajectory: line, circle, waypoints or samples");
-  if (!parse(kind, tr.kind)) t.fail(t.full("kind"), "must be one of none, line, circle, waypoints, samples, got \"" + kind + "\"");
-  t.number("start", tr.start, 0, 1e6);
-  if (t.has("from")) tr.has_from = true;
-  t.vector<3>("from", tr.from);
-  if (t.has("origin_utime")) {
-    YAML::Node n = t.child("origin_utime");
-    long long v;
-    if (!n.IsScalar() || !YAML::convert<long long>::decode(n, v) || v < 0)
-      t.fail(t.full("origin_utime"), "must be a non-negative integer (us), got \"" + n.Scalar() + "\"");
-    tr.has_origin = true;
-    tr.origin_utime = v;
-  } else {
-    t.child("origin_utime");
-  }
-  if (tr.kind == TrajectoryKind::Line) {
-    if (!t.has("to")) t.fail(t.full("to"), "is needed by a line (its end point, m)");
-    t.vector<3>("to", tr.to);
-    t.number("duration", tr.duration, 0, 1e6, true);
-  } else if (tr.kind == TrajectoryKind::Circle) {
-    if (!t.has("center")) t.fail(t.full("center"), "is needed by a circle (its centre, m)");
-    t.vector<3>("center", tr.center);
-    t.number("radius", tr.radius, 0, 100, true);
-    t.vector<3>("normal", tr.normal);
-    if (!(tr.normal.norm() > 1e-9)) t.fail(t.full("normal"), "must be a non-zero vector");
-    t.number("period", tr.period, 0, 1e6, true);
-    t.number("turns", tr.turns, 0, 1e6);
-    t.number("ramp", tr.ramp, 0, 1e6);
-  } else if (tr.kind == TrajectoryKind::Waypoints) {
-    YAML::Node n = t.child("points");
-    const std::string want = "must be a list of 1 to " + std::to_string(kMaxWaypoints) + " points [x, y, z] (m)";
-    if (!n || !n.IsSequence() || n.size() < 1 || n.size() > size_t(kMaxWaypoints)) t.fail(t.full("points"), want);
-    tr.num_points = int(n.size());
-    for (size_t k = 0; k < n.size(); ++k) {
-      if (!n[k].IsSequence() || n[k].size() != 3) t.fail(t.full("points"), want);
-      for (int i = 0; i < 3; ++i) {
-        double v;
-        if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v) || !std::isfinite(v))
-          t.fail(t.full("points"), want);
-        tr.points[k][i] = v;
-      }
-    }
-    t.number("max_velocity", tr.max_velocity, 0, 1e3, true);
-    t.number("max_acceleration", tr.max_acceleration, 0, 1e5, true);
-    t.number("max_jerk", tr.max_jerk, 0, 1e7, true);
-    t.number("dwell", tr.dwell, 0, 1e6);
-  } else if (tr.kind == TrajectoryKind::Samples) {
-    t.text("file", tr.file);
-    auto st = std::make_shared<SampleTable>();
-    YAML::Node n = t.child("samples");
-    if (n && !n.IsNull()) {  // inline rows, as HDRAC_CONFIG carries them: the file is not read
-      if (!n.IsSequence() || n.size() < 1) t.fail(t.full("samples"), "must be a list of rows of " + std::to_string(kSampleColumns) + " numbers");
-      for (size_t k = 0; k < n.size(); ++k) {
-        const std::string where = "samples row " + std::to_string(k + 1);
-        if (!n[k].IsSequence() || n[k].size() > size_t(kSampleColumns + 1))
-          t.fail(t.full("file"), where + " is not a row of " + std::to_string(kSampleColumns) + " numbers");
-        double v[kSampleColumns + 1];
-        for (size_t i = 0; i < n[k].size(); ++i)
-          if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v[i]))
-            t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a number");
-        sample_row(*st, v, int(n[k].size()), where, t);
-      }
-    } else {
-      if (tr.file.empty()) t.fail(t.full("file"), "is needed by samples (a CSV file of t, x, y, z, vx, vy, vz, ax, ay, az)");
-      // a trajectory that came over the bus names no file the daemon would open
-      if (t.src() == "HDRAC_TRAJECTORY") t.fail(t.full("file"), "is not read at run time: give the rows inline (samples)");
-      const std::string path = tr.file[0] == '/' ? tr.file : dir_of(t.src()) + "/" + tr.file;
-      read_samples_csv(path, tr.file, *st, t);
-    }
-    tr.samples = std::move(st);
-  }
-  t.done();
-}
-
 bool file_exists(const std::string& p) {
   struct stat st;
   return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
@@ -363,202 +286,211 @@ void apply_set(YAML::Node root, const std::string& set, const std::string& src) 
   put(root, 0);
 }
 
+
+// The sections of one file, each read once: a key's section is made when its first key is read, and every
+// section is checked for unknown keys at the end.
+class Sections {
+ public:
+  Sections(const YAML::Node& root, const std::string& src) { all_.emplace("", Section(root, "", src)); }
+  Section& at(const std::string& path) {
+    auto it = all_.find(path);
+    if (it != all_.end()) return it->second;
+    const size_t dot = path.find_last_of('.');
+    Section& parent = at(dot == std::string::npos ? "" : path.substr(0, dot));
+    Section made = parent.section(dot == std::string::npos ? path : path.substr(dot + 1));
+    return all_.emplace(path, std::move(made)).first->second;
+  }
+  void done() const {
+    for (auto it = all_.rbegin(); it != all_.rend(); ++it) it->second.done();
+  }
+
+ private:
+  std::map<std::string, Section> all_;
+};
+
+void read_points(Section& t, const std::string& key, TrajectoryConfig& tr) {
+  YAML::Node n = t.child(key);
+  const std::string want = "must be a list of 1 to " + std::to_string(kMaxWaypoints) + " points [x, y, z] (m)";
+  if (!n || !n.IsSequence() || n.size() < 1 || n.size() > size_t(kMaxWaypoints)) t.fail(t.full(key), want);
+  tr.num_points = int(n.size());
+  for (size_t k = 0; k < n.size(); ++k) {
+    if (!n[k].IsSequence() || n[k].size() != 3) t.fail(t.full(key), want);
+    for (int i = 0; i < 3; ++i) {
+      double v;
+      if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v) || !std::isfinite(v)) t.fail(t.full(key), want);
+      tr.points[k][i] = v;
+    }
+  }
+}
+
+// Inline rows, as HDRAC_CONFIG carries them (then the file is not read).
+void read_rows(Section& t, const std::string& key, TrajectoryConfig& tr) {
+  YAML::Node n = t.child(key);
+  if (!n || n.IsNull()) return;
+  if (!n.IsSequence() || n.size() < 1) t.fail(t.full(key), "must be a list of rows of " + std::to_string(kSampleColumns) + " numbers");
+  auto st = std::make_shared<SampleTable>();
+  for (size_t k = 0; k < n.size(); ++k) {
+    const std::string where = "samples row " + std::to_string(k + 1);
+    if (!n[k].IsSequence() || n[k].size() > size_t(kSampleColumns + 1))
+      t.fail(t.full("file"), where + " is not a row of " + std::to_string(kSampleColumns) + " numbers");
+    double v[kSampleColumns + 1];
+    for (size_t i = 0; i < n[k].size(); ++i)
+      if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v[i]))
+        t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a number");
+    sample_row(*st, v, int(n[k].size()), where, t);
+  }
+  tr.samples = std::move(st);
+}
+
+// One key of the table from its section into s.
+void read_field(const Field& f, Section& sec, const std::string& leaf, Scenario& s) {
+  if (f.required && !sec.has(leaf)) sec.fail(sec.full(leaf), f.required);
+  const bool given = sec.has(leaf);
+  switch (f.type) {
+    case FieldType::Number: sec.number(leaf, f.number(s), f.lo, f.hi, f.lo_open); break;
+    case FieldType::Integer: {
+      long long v = f.get_int(s);
+      sec.integer(leaf, v, f.ilo, f.ihi);
+      f.set_int(s, v);
+      break;
+    }
+    case FieldType::Boolean: sec.boolean(leaf, f.boolean(s)); break;
+    case FieldType::Text: sec.text(leaf, f.text(s)); break;
+    case FieldType::Choice: {
+      const int i = sec.choice(leaf, f);
+      if (i >= 0) f.set_choice(s, i);
+      else if (f.required) sec.fail(sec.full(leaf), f.required);
+      break;
+    }
+    case FieldType::Vector: sec.vector(leaf, f.vector(s), f.size); break;
+    case FieldType::JointList: sec.joint_list(leaf, f.joints(s)); break;
+    case FieldType::Points: read_points(sec, leaf, s.trajectory); break;
+    case FieldType::Rows: read_rows(sec, leaf, s.trajectory); break;
+  }
+  if (given && f.given) f.given(s);
+}
+
+bool starts_with(const char* key, const char* prefix) { return std::strncmp(key, prefix, std::strlen(prefix)) == 0; }
+
+// Whether the table's key applies to s as read so far (or as it is, when writing): the robot's string or
+// mapping form, the trajectory's block and its kind.
+bool applies(const Field& f, const Scenario& s, bool has_trajectory) {
+  if (std::strcmp(f.key, "robot") == 0) return !s.robot_mapping;
+  if (starts_with(f.key, "robot.")) return s.robot_mapping;
+  if (starts_with(f.key, "trajectory.")) return has_trajectory && (f.kind == TrajectoryKind::None || f.kind == s.trajectory.kind);
+  return true;
+}
+
+// Checks that tie keys together, after every key is read.
+void check(Scenario& s, Sections& sec, const std::string& src) {
+  if (s.robot_mapping) {
+    if (s.robot.empty()) sec.at("robot").fail("robot.urdf", "must name the robot's URDF");
+    if (s.tool_link.empty()) sec.at("robot").fail("robot.tool_link", "must name a link of the URDF");
+  }
+  const double ratio = s.controller.period / s.plant.physics_step;
+  if (std::abs(ratio - std::round(ratio)) > 1e-6 * ratio)
+    sec.at("plant").fail("plant.physics_step", "must divide controller.period (" + std::to_string(s.controller.period) + " s)");
+  for (auto [key, q] : {std::pair<const char*, Eigen::Vector4d*>{"initial.orientation", &s.initial.orientation},
+                        {"target.orientation", &s.target.orientation}}) {
+    if (std::abs(q->norm() - 1) > 1e-6) sec.at("").fail(key, "must be a unit quaternion (w, x, y, z)");
+    unit(*q);
+  }
+  TrajectoryConfig& tr = s.trajectory;
+  if (tr.kind == TrajectoryKind::Circle && !(tr.normal.norm() > 1e-9))
+    sec.at("trajectory").fail("trajectory.normal", "must be a non-zero vector");
+  if (tr.kind == TrajectoryKind::Samples && !tr.samples) {
+    Section& t = sec.at("trajectory");
+    if (tr.file.empty()) t.fail(t.full("file"), "is needed by samples (a CSV file of t, x, y, z, vx, vy, vz, ax, ay, az)");
+    // a trajectory that came over the bus names no file the daemon would open
+    if (src == "HDRAC_TRAJECTORY") t.fail(t.full("file"), "is not read at run time: give the rows inline (samples)");
+    auto st = std::make_shared<SampleTable>();
+    read_samples_csv(tr.file[0] == '/' ? tr.file : dir_of(src) + "/" + tr.file, tr.file, *st, t);
+    tr.samples = std::move(st);
+  }
+}
+
 Scenario from_node(const YAML::Node& root, const std::string& src) {
   Scenario s;
-  Section top(root, "", src);
-  top.text("name", s.name);
-  top.text("description", s.description);
+  Sections sec(root, src);
+  Section& top = sec.at("");
   if (top.is_map("robot")) {
-    Section r = top.section("robot");
     s.robot_mapping = true;
     s.robot.clear();
-    r.text("urdf", s.robot);
-    r.text("tool_link", s.tool_link);
-    r.text("mjcf", s.mjcf);
-    r.done();
-    if (s.robot.empty()) r.fail("robot.urdf", "must name the robot's URDF");
-    if (s.tool_link.empty()) r.fail("robot.tool_link", "must name a link of the URDF");
-  } else {
-    top.text("robot", s.robot);
   }
-  top.text("robot_path", s.robot_path);
-  top.number("duration", s.duration, 0, INFINITY, true);
-  top.vector<3>("gravity", s.gravity);
-
-  {
-    Section c = top.section("controller");
-    ControllerConfig& cc = s.controller;
-    c.name("scheme", cc.scheme, "rac, darac, drrac, hdrac");
-    c.name("variant", cc.variant, "dddlsm, svd, dlsm");
-    c.name("task", cc.task, "position, pose");
-    c.name("damping", cc.damping, "rho1, rho2, rho3, rho4");
-    c.name("orientation_error", cc.orientation_error, "theta, tan_half, sin, sin_half");
-    c.name("limits", cc.limits, "ignore, scale");
-    c.boolean("position_limits", cc.position_limits);
-    c.number("period", cc.period, 1e-5, 1.0);
-    c.number("kp", cc.kp, 0, INFINITY, true);
-    c.number("kd", cc.kd, 0, INFINITY, true);
-    c.number("delta", cc.delta, 0, INFINITY, true);
-    c.integer("watchdog_periods", cc.watchdog_periods, 1, 1000);
-    c.number("phase_lag", cc.phase_lag, 0, 1.0);
-    if (c.has("hold_q456")) {
-      c.vector<3>("hold_q456", cc.hold_q456);
-      cc.has_hold = true;
-    } else {
-      c.child("hold_q456");
-    }
-    Section d = c.section("damping_params");
-    read_shape(d.section("rho1"), cc.damping_params.rho1);
-    read_shape(d.section("rho2"), cc.damping_params.rho2);
-    read_shape(d.section("rho3"), cc.damping_params.rho3);
-    read_shape(d.section("rho4"), cc.damping_params.rho4);
-    d.number("s5_scale", cc.damping_params.s5_scale, 0, INFINITY, true);
-    d.done();
-    c.done();
+  const bool has_trajectory = top.has("trajectory");
+  if (!has_trajectory) top.child("trajectory");
+  for (const Field& f : config_fields()) {
+    if (!applies(f, s, has_trajectory)) continue;
+    const std::string key = f.key;
+    const size_t dot = key.find_last_of('.');
+    read_field(f, sec.at(dot == std::string::npos ? "" : key.substr(0, dot)),
+               dot == std::string::npos ? key : key.substr(dot + 1), s);
   }
-  {
-    Section p = top.section("plant");
-    PlantConfig& pc = s.plant;
-    p.text("engine", pc.engine);
-    if (pc.engine != "ode" && pc.engine != "mujoco")
-      p.fail("plant.engine", "must be ode or mujoco, got \"" + pc.engine + "\"");
-    p.number("physics_step", pc.physics_step, 1e-6, 0.1);
-    p.boolean("enforce_torque_limits", pc.enforce_torque_limits);
-    p.boolean("enforce_position_limits", pc.enforce_position_limits);
-    std::string action = pc.reject_over_limit ? "reject" : "clip";
-    p.text("torque_limit_action", action);
-    if (action != "clip" && action != "reject")
-      p.fail("plant.torque_limit_action", "must be clip or reject, got \"" + action + "\"");
-    pc.reject_over_limit = action == "reject";
-    p.number("lockstep_timeout", pc.lockstep_timeout, 0, 60, true);
-    p.integer("lockstep_resends", pc.lockstep_resends, 0, 100000);
-    p.number("lockstep_max_rate", pc.lockstep_max_rate, 0, 1e7);
-    p.integer("stale_periods", pc.stale_periods, 1, 1000);
-    Section m = p.section("mismatch");
-    m.joint_list("friction", pc.friction);
-    m.number("payload", pc.payload, 0, 100);
-    m.number("torque_noise", pc.torque_noise, 0, 1000);
-    int seed = static_cast<int>(pc.noise_seed);
-    m.integer("seed", seed, 0, 2147483647);
-    pc.noise_seed = static_cast<unsigned>(seed);
-    m.done();
-    p.done();
-    const double ratio = s.controller.period / pc.physics_step;
-    if (std::abs(ratio - std::round(ratio)) > 1e-6 * ratio)
-      p.fail("plant.physics_step", "must divide controller.period (" + std::to_string(s.controller.period) + " s)");
-  }
-  {
-    Section i = top.section("initial");
-    InitialConfig& ic = s.initial;
-    if (i.has("joints")) ic.has_joints = true;
-    i.joint_list("joints", ic.joints);
-    i.joint_list("velocities", ic.velocities);
-    i.number("null_speed", ic.null_speed, -100, 100);
-    if (i.has("position")) ic.has_position = true;
-    i.vector<3>("position", ic.position);
-    i.vector<4>("orientation", ic.orientation);
-    std::string arm = ic.arm < 0 ? "right" : "left", elbow = ic.elbow > 0 ? "up" : "down";
-    i.text("arm", arm);
-    i.text("elbow", elbow);
-    if (arm != "right" && arm != "left") i.fail("initial.arm", "must be right or left, got \"" + arm + "\"");
-    if (elbow != "up" && elbow != "down") i.fail("initial.elbow", "must be up or down, got \"" + elbow + "\"");
-    ic.arm = arm == "right" ? -1 : 1;
-    ic.elbow = elbow == "up" ? 1 : -1;
-    i.number("singular_offset", ic.singular_offset, -1, 1);
-    i.done();
-    if (std::abs(ic.orientation.norm() - 1) > 1e-6) i.fail("initial.orientation", "must be a unit quaternion (w, x, y, z)");
-    unit(ic.orientation);
-  }
-  {
-    Section t = top.section("target");
-    TargetConfig& tc = s.target;
-    if (t.has("position")) tc.has_position = true;
-    t.vector<3>("position", tc.position);
-    t.vector<4>("orientation", tc.orientation);
-    t.boolean("use_orientation", tc.use_orientation);
-    t.done();
-    if (std::abs(tc.orientation.norm() - 1) > 1e-6) t.fail("target.orientation", "must be a unit quaternion (w, x, y, z)");
-    unit(tc.orientation);
-  }
-  {
-    Section d = top.section("disturbance");
-    DisturbanceConfig& dc = s.disturbance;
-    d.boolean("enabled", dc.enabled);
-    d.number("time", dc.time, 0);
-    d.integer("joint", dc.joint, 1, kMaxJoints);
-    d.number("delta_velocity", dc.delta_velocity, -100, 100);
-    d.done();
-  }
-  if (top.has("trajectory")) read_trajectory(top.section("trajectory"), s.trajectory);
-  else top.child("trajectory");
-  top.done();
+  sec.done();
+  check(s, sec, src);
   return s;
 }
 
-void json_number(std::ostringstream& o, double v) {  // shortest text that parses back to the same bits
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  o.write(buf, r.ptr - buf);
-}
-template <typename V>
-void json_vector(std::ostringstream& o, const V& v) {
-  o << "[";
-  for (int i = 0; i < v.size(); ++i) {
-    if (i) o << ", ";
-    json_number(o, v[i]);
-  }
-  o << "]";
-}
-std::string json_string(const std::string& s) {
-  std::string r = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') r += '\\', r += c;
-    else if (static_cast<unsigned char>(c) < 0x20) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\u%04x", c);
-      r += b;
-    } else r += c;
-  }
-  return r + "\"";
-}
+using Json = nlohmann::ordered_json;
 
-nlohmann::json vec_json(const Eigen::Vector3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
-
-// Only the keys of the kind, so that a logged trajectory reads back as the same configuration.
-nlohmann::json trajectory_json(const TrajectoryConfig& t) {
-  nlohmann::json j;
-  j["kind"] = to_string(t.kind);
-  j["start"] = t.start;
-  if (t.has_from) j["from"] = vec_json(t.from);
-  if (t.has_origin) j["origin_utime"] = t.origin_utime;
-  if (t.kind == TrajectoryKind::Line) {
-    j["to"] = vec_json(t.to);
-    j["duration"] = t.duration;
-  } else if (t.kind == TrajectoryKind::Circle) {
-    j["center"] = vec_json(t.center);
-    j["radius"] = t.radius;
-    j["normal"] = vec_json(t.normal);
-    j["period"] = t.period;
-    j["turns"] = t.turns;
-    j["ramp"] = t.ramp;
-  } else if (t.kind == TrajectoryKind::Waypoints) {
-    j["points"] = nlohmann::json::array();
-    for (int k = 0; k < t.num_points; ++k) j["points"].push_back(vec_json(t.points[k]));
-    j["max_velocity"] = t.max_velocity;
-    j["max_acceleration"] = t.max_acceleration;
-    j["max_jerk"] = t.max_jerk;
-    if (t.dwell != 0) j["dwell"] = t.dwell;  // (absent: the layout logged before the key)
-  } else if (t.kind == TrajectoryKind::Samples) {
-    if (!t.file.empty()) j["file"] = t.file;
-    j["samples"] = nlohmann::json::array();
-    for (int k = 0; t.samples && k < t.samples->rows; ++k) {
-      const size_t i = size_t(k);
-      const SampleTable& st = *t.samples;
-      j["samples"].push_back({st.t[i], st.p[i][0], st.p[i][1], st.p[i][2], st.v[i][0], st.v[i][1], st.v[i][2],
-                              st.a[i][0], st.a[i][1], st.a[i][2]});
+Json field_json(const Field& f, const Scenario& cs) {
+  Scenario& s = const_cast<Scenario&>(cs);  // the accessors are read here, never written
+  switch (f.type) {
+    case FieldType::Number: return f.number(s);
+    case FieldType::Integer: return f.get_int(s);
+    case FieldType::Boolean: return f.boolean(s);
+    case FieldType::Text: return f.text(s);
+    case FieldType::Choice: return f.names[f.get_choice(s)];
+    case FieldType::Vector: return std::vector<double>(f.vector(s), f.vector(s) + f.size);
+    case FieldType::JointList: {
+      const JointList& v = f.joints(s);
+      return std::vector<double>(v.data(), v.data() + v.size());
+    }
+    case FieldType::Points: {
+      Json j = Json::array();
+      for (int k = 0; k < s.trajectory.num_points; ++k) {
+        const Eigen::Vector3d& p = s.trajectory.points[k];
+        j.push_back({p[0], p[1], p[2]});
+      }
+      return j;
+    }
+    case FieldType::Rows: {
+      Json j = Json::array();
+      for (int k = 0; s.trajectory.samples && k < s.trajectory.samples->rows; ++k) {
+        const size_t i = size_t(k);
+        const SampleTable& st = *s.trajectory.samples;
+        j.push_back({st.t[i], st.p[i][0], st.p[i][1], st.p[i][2], st.v[i][0], st.v[i][1], st.v[i][2], st.a[i][0],
+                     st.a[i][1], st.a[i][2]});
+      }
+      return j;
     }
   }
-  return j;
+  return nullptr;
+}
+
+// The layout of HDRAC_CONFIG: ", " and ": " between items, each top-level block on a line of its own.
+void write(std::string& out, const Json& v, int depth) {
+  if (v.is_object()) {
+    out += '{';
+    bool first = true;
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      if (!first) out += depth == 0 && it.value().is_object() && it.key() != "robot" ? ",\n " : ", ";
+      first = false;
+      out += Json(it.key()).dump(-1, ' ', false, Json::error_handler_t::replace);
+      out += ": ";
+      write(out, it.value(), depth + 1);
+    }
+    out += '}';
+  } else if (v.is_array()) {
+    out += '[';
+    for (size_t i = 0; i < v.size(); ++i) {
+      if (i) out += ", ";
+      write(out, v[i], depth + 1);
+    }
+    out += ']';
+  } else {
+    out += v.dump(-1, ' ', false, Json::error_handler_t::replace);
+  }
 }
 
 }  // namespace
@@ -598,116 +530,19 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
 }
 
 std::string to_json(const Scenario& s) {
-  std::ostringstream o;
-  const ControllerConfig& c = s.controller;
-  const DampingParams& d = c.damping_params;
-  auto shape = [&](const char* name, const DampingShape& sh) {
-    o << json_string(name) << ": {\"rho_max\": ";
-    json_number(o, sh.rho_max);
-    o << ", \"epsilon\": ";
-    json_number(o, sh.epsilon);
-    o << "}";
-  };
-  o << "{\"name\": " << json_string(s.name) << ", \"description\": " << json_string(s.description)
-    << ", \"robot\": ";
-  if (s.robot_mapping)
-    o << "{\"urdf\": " << json_string(s.robot) << ", \"tool_link\": " << json_string(s.tool_link)
-      << (s.mjcf.empty() ? "" : ", \"mjcf\": " + json_string(s.mjcf)) << "}";
-  else
-    o << json_string(s.robot);
-  o << ", \"robot_path\": " << json_string(s.robot_path) << ", \"duration\": ";
-  json_number(o, s.duration);
-  o << ", \"gravity\": ";
-  json_vector(o, s.gravity);
-  o << ",\n \"controller\": {\"scheme\": \"" << to_string(c.scheme) << "\", \"variant\": \"" << to_string(c.variant)
-    << "\", \"task\": \"" << to_string(c.task) << "\", \"damping\": \"" << to_string(c.damping)
-    << "\", \"orientation_error\": \"" << to_string(c.orientation_error) << "\", \"limits\": \""
-    << to_string(c.limits) << "\", \"position_limits\": " << (c.position_limits ? "true" : "false")
-    << ", \"period\": ";
-  json_number(o, c.period);
-  o << ", \"kp\": ";
-  json_number(o, c.kp);
-  o << ", \"kd\": ";
-  json_number(o, c.kd);
-  o << ", \"delta\": ";
-  json_number(o, c.delta);
-  o << ", \"watchdog_periods\": " << c.watchdog_periods << ", \"phase_lag\": ";
-  json_number(o, c.phase_lag);
-  if (c.has_hold) {
-    o << ", \"hold_q456\": ";
-    json_vector(o, c.hold_q456);
+  Json root = Json::object();
+  const bool has_trajectory = s.trajectory.kind != TrajectoryKind::None;
+  for (const Field& f : config_fields()) {
+    if (!applies(f, s, has_trajectory) || (f.present && !f.present(s))) continue;
+    Json* at = &root;
+    const std::string key = f.key;
+    size_t from = 0;
+    for (size_t dot; (dot = key.find('.', from)) != std::string::npos; from = dot + 1) at = &(*at)[key.substr(from, dot - from)];
+    (*at)[key.substr(from)] = field_json(f, s);
   }
-  o << ", \"damping_params\": {";
-  shape("rho1", d.rho1);
-  o << ", ";
-  shape("rho2", d.rho2);
-  o << ", ";
-  shape("rho3", d.rho3);
-  o << ", ";
-  shape("rho4", d.rho4);
-  o << ", \"s5_scale\": ";
-  json_number(o, d.s5_scale);
-  o << "}},\n \"plant\": {";
-  const PlantConfig& p = s.plant;
-  if (p.engine != "ode") o << "\"engine\": " << json_string(p.engine) << ", ";  // the default stays unwritten
-  o << "\"physics_step\": ";
-  json_number(o, p.physics_step);
-  o << ", \"enforce_torque_limits\": " << (p.enforce_torque_limits ? "true" : "false")
-    << ", \"enforce_position_limits\": " << (p.enforce_position_limits ? "true" : "false")
-    << ", \"torque_limit_action\": \"" << (p.reject_over_limit ? "reject" : "clip") << "\", \"lockstep_timeout\": ";
-  json_number(o, p.lockstep_timeout);
-  o << ", \"lockstep_max_rate\": ";
-  json_number(o, p.lockstep_max_rate);
-  o << ", \"lockstep_resends\": " << p.lockstep_resends << ", \"stale_periods\": " << p.stale_periods
-    << ", \"mismatch\": {\"friction\": ";
-  json_vector(o, p.friction);
-  o << ", \"payload\": ";
-  json_number(o, p.payload);
-  o << ", \"torque_noise\": ";
-  json_number(o, p.torque_noise);
-  o << ", \"seed\": " << p.noise_seed << "}},\n \"initial\": {";
-  const InitialConfig& i = s.initial;
-  if (i.has_joints) {
-    o << "\"joints\": ";
-    json_vector(o, i.joints);
-    o << ", ";
-  }
-  if (i.velocities.size() > 0) {
-    o << "\"velocities\": ";
-    json_vector(o, i.velocities);
-    o << ", ";
-  }
-  if (i.null_speed != 0) {
-    o << "\"null_speed\": ";
-    json_number(o, i.null_speed);
-    o << ", ";
-  }
-  if (i.has_position) {
-    o << "\"position\": ";
-    json_vector(o, i.position);
-    o << ", ";
-  }
-  o << "\"orientation\": ";
-  json_vector(o, i.orientation);
-  o << ", \"arm\": \"" << (i.arm < 0 ? "right" : "left") << "\", \"elbow\": \"" << (i.elbow > 0 ? "up" : "down")
-    << "\", \"singular_offset\": ";
-  json_number(o, i.singular_offset);
-  o << "},\n \"target\": {";
-  if (s.target.has_position) {
-    o << "\"position\": ";
-    json_vector(o, s.target.position);
-    o << ", ";
-  }
-  o << "\"orientation\": ";
-  json_vector(o, s.target.orientation);
-  o << ", \"use_orientation\": " << (s.target.use_orientation ? "true" : "false") << "},\n \"disturbance\": {\"enabled\": " << (s.disturbance.enabled ? "true" : "false") << ", \"time\": ";
-  json_number(o, s.disturbance.time);
-  o << ", \"joint\": " << s.disturbance.joint << ", \"delta_velocity\": ";
-  json_number(o, s.disturbance.delta_velocity);
-  o << "}";
-  if (s.trajectory.kind != TrajectoryKind::None) o << ",\n \"trajectory\": " << trajectory_json(s.trajectory).dump();
-  o << "}\n";
-  return o.str();
+  std::string out;
+  write(out, root, 0);
+  return out + "\n";
 }
 
 }  // namespace hdrac

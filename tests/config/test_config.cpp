@@ -1,10 +1,16 @@
 // Scenario loading, --set overrides, one-line errors, and the JSON round trip the replay relies on.
+#include <dirent.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <set>
 #include <string>
 
 #include "hdrac/config/config_io.hpp"
+#include "hdrac/config/config_schema.hpp"
 
 #include "check_main.h"  // (check.h) last: it defines a macro named fail
 
@@ -118,7 +124,8 @@ START_TEST(quaternion_round_trip_is_exact) {
   ck_assert(std::abs(s.target.orientation.norm() - 1) < 1e-15);
   const Scenario back = parse_scenario(to_json(s), "HDRAC_CONFIG");
   ck_assert(std::memcmp(back.target.orientation.data(), s.target.orientation.data(), 4 * sizeof(double)) == 0);
-  ck_assert_str_eq(to_json(back).c_str(), to_json(s).c_str());
+  const std::string j = to_json(s), j2 = to_json(back);  // named: ck_assert_str_eq keeps the pointer
+  ck_assert_str_eq(j2.c_str(), j.c_str());
   const Scenario exact = parse_scenario("target: {orientation: [1, 0, 0, 0]}", "x.yaml");
   ck_assert(exact.target.orientation == Eigen::Vector4d(1, 0, 0, 0));
 }
@@ -180,6 +187,156 @@ START_TEST(robot_mapping_round_trip) {
 }
 END_TEST
 
+// Every key's default lies within its own bounds and names.
+START_TEST(defaults_within_bounds) {
+  Scenario d;
+  for (const Field& f : config_fields()) {
+    switch (f.type) {
+      case FieldType::Number: {
+        const double v = f.number(d);
+        ck_assert_msg(std::isfinite(v) && v >= f.lo && v <= f.hi && !(f.lo_open && v == f.lo), "%s: %g", f.key, v);
+        break;
+      }
+      case FieldType::Integer: {
+        const long long v = f.get_int(d);
+        ck_assert_msg(v >= f.ilo && v <= f.ihi, "%s: %lld", f.key, v);
+        break;
+      }
+      case FieldType::Choice: {
+        const int i = f.get_choice(d);
+        ck_assert_msg(i >= 0 && i < f.num_names, "%s: %d", f.key, i);
+        break;
+      }
+      case FieldType::Vector:
+        for (int i = 0; i < f.size; ++i) ck_assert_msg(std::isfinite(f.vector(d)[i]), "%s[%d]", f.key, i);
+        break;
+      case FieldType::JointList: ck_assert_msg(f.joints(d).size() <= kMaxJoints, "%s", f.key); break;
+      default: break;
+    }
+  }
+  ck_assert(find_field("controller.kp") && find_field("controller.kp")->type == FieldType::Number);
+  ck_assert(!find_field("controller.schem"));
+}
+END_TEST
+
+// Every value of `a` the table reaches has the same bits in `b`.
+static void same_bits(const Scenario& ca, const Scenario& cb, const std::string& what) {
+  Scenario &a = const_cast<Scenario&>(ca), &b = const_cast<Scenario&>(cb);
+  for (const Field& f : config_fields()) {
+    bool same = true;
+    switch (f.type) {
+      case FieldType::Number: same = std::memcmp(&f.number(a), &f.number(b), sizeof(double)) == 0; break;
+      case FieldType::Integer: same = f.get_int(a) == f.get_int(b); break;
+      case FieldType::Boolean: same = f.boolean(a) == f.boolean(b); break;
+      case FieldType::Text: same = f.text(a) == f.text(b); break;
+      case FieldType::Choice: same = f.get_choice(a) == f.get_choice(b); break;
+      case FieldType::Vector: same = std::memcmp(f.vector(a), f.vector(b), sizeof(double) * size_t(f.size)) == 0; break;
+      case FieldType::JointList:
+        same = f.joints(a).size() == f.joints(b).size() &&
+               std::memcmp(f.joints(a).data(), f.joints(b).data(), sizeof(double) * size_t(f.joints(a).size())) == 0;
+        break;
+      case FieldType::Points:
+        same = a.trajectory.num_points == b.trajectory.num_points &&
+               std::memcmp(a.trajectory.points, b.trajectory.points, sizeof(Eigen::Vector3d) * size_t(a.trajectory.num_points)) == 0;
+        break;
+      case FieldType::Rows: {
+        const SampleTable *x = a.trajectory.samples.get(), *y = b.trajectory.samples.get();
+        same = !x == !y && (!x || (x->rows == y->rows && x->t == y->t && x->p == y->p && x->v == y->v && x->a == y->a));
+        break;
+      }
+    }
+    ck_assert_msg(same, "%s: %s differs after the JSON round trip", what.c_str(), f.key);
+  }
+}
+
+static std::vector<std::string> scenario_files() {
+  std::vector<std::string> r;
+  DIR* d = opendir((src_dir() + "/scenarios").c_str());
+  ck_assert(d);
+  while (dirent* e = readdir(d)) {
+    const std::string n = e->d_name;
+    if (n.size() > 5 && n.compare(n.size() - 5, 5, ".yaml") == 0) r.push_back(src_dir() + "/scenarios/" + n);
+  }
+  closedir(d);
+  std::sort(r.begin(), r.end());
+  return r;
+}
+
+// YAML -> configuration -> JSON -> configuration is the identity, bit for bit, for the defaults and for every
+// scenario of scenarios/; the second JSON is the first's text.
+START_TEST(json_round_trip_of_every_scenario) {
+  std::vector<std::pair<std::string, Scenario>> all = {{"(defaults)", parse_scenario("", "(defaults)")}};
+  for (const std::string& f : scenario_files()) all.emplace_back(f, load_scenario(f));
+  ck_assert_int_ge(all.size(), 13);
+  for (const auto& [what, s] : all) {
+    const std::string j = to_json(s);
+    const Scenario back = parse_scenario(j, "HDRAC_CONFIG");
+    same_bits(s, back, what);
+    const std::string j2 = to_json(back);  // named: ck_assert_str_eq keeps the pointer
+    ck_assert_str_eq(j2.c_str(), j.c_str());
+  }
+}
+END_TEST
+
+static void leaf_keys(const nlohmann::json& j, const std::string& path, std::set<std::string>& out) {
+  if (!j.is_object()) {
+    out.insert(path);
+    return;
+  }
+  for (auto it = j.begin(); it != j.end(); ++it) leaf_keys(it.value(), path.empty() ? it.key() : path + "." + it.key(), out);
+}
+
+// The schema is JSON and names every key the configuration's JSON holds, with its type and help.
+START_TEST(schema_lists_every_printed_key) {
+  const nlohmann::json schema = nlohmann::json::parse(schema_json());
+  std::set<std::string> keys;
+  for (const auto& f : schema.at("fields")) {
+    ck_assert(f.at("type").is_string() && !f.at("help").get<std::string>().empty());
+    ck_assert_msg(keys.insert(f.at("key").get<std::string>()).second, "%s twice", f.at("key").dump().c_str());
+  }
+  ck_assert_int_eq(keys.size(), config_fields().size());
+  std::set<std::string> printed;
+  for (const std::string& f : scenario_files()) leaf_keys(nlohmann::json::parse(to_json(load_scenario(f))), "", printed);
+  Scenario hold = load_scenario(scenario(2), {"controller.hold_q456=[0, 1, 2]"});
+  leaf_keys(nlohmann::json::parse(to_json(hold)), "", printed);
+  for (const std::string& k : printed) ck_assert_msg(keys.count(k), "--print-config prints %s, the schema lacks it", k.c_str());
+  for (const char* k : {"controller.hold_q456", "trajectory.points", "trajectory.samples", "robot.urdf", "plant.mismatch.seed"})
+    ck_assert_msg(printed.count(k), "%s not printed by any scenario", k);
+  const auto& scheme = *std::find_if(schema["fields"].begin(), schema["fields"].end(),
+                                     [](const nlohmann::json& f) { return f["key"] == "controller.scheme"; });
+  ck_assert(scheme["names"] == nlohmann::json::array({"rac", "darac", "drrac", "hdrac"}) && scheme["default"] == "hdrac");
+}
+END_TEST
+
+// Out of its range, every number and integer is refused with one line naming the file and the key; so is an
+// unknown name of every choice.
+START_TEST(every_key_out_of_range_is_one_line) {
+  int checked = 0;
+  for (const Field& f : config_fields()) {
+    if (std::strncmp(f.key, "trajectory.", 11) == 0 || std::strncmp(f.key, "robot.", 6) == 0) continue;
+    const std::string key = f.key, need = key + " must be";
+    if (f.type == FieldType::Number) {
+      if (std::isfinite(f.hi)) expect_error("", {key + "=" + std::to_string(f.hi * 2 + 1)}, need.c_str()), ++checked;
+      if (std::isfinite(f.lo))
+        expect_error("", {key + "=" + std::to_string(f.lo_open ? f.lo : f.lo - 1)}, need.c_str()), ++checked;
+    } else if (f.type == FieldType::Integer) {
+      expect_error("", {key + "=" + std::to_string(f.ihi + 1)}, (key + " must be in [").c_str());
+      expect_error("", {key + "=" + std::to_string(f.ilo - 1)}, (key + " must be in [").c_str());
+      checked += 2;
+    } else if (f.type == FieldType::Choice) {
+      expect_error("", {key + "=nonsense"}, (key + " must be one of " + f.choices() + ", got \"nonsense\"").c_str());
+      ++checked;
+    }
+  }
+  ck_assert_int_ge(checked, 40);
+  expect_error("trajectory: {kind: spiral}", {}, "trajectory.kind must be one of none, line, circle, waypoints, samples");
+  expect_error("trajectory: {kind: circle, center: [0, 0, 1], radius: 200}", {}, "trajectory.radius must be > 0 and <= 100");
+  expect_error("trajectory: {kind: line, to: [0, 0, 1], radius: 0.1}", {}, "trajectory.radius is not a known key");
+  expect_error("trajectory: {kind: line}", {}, "trajectory.to is needed by a line");
+  expect_error("trajectory: {start: 1}", {}, "trajectory.kind must name the trajectory");
+}
+END_TEST
+
 int main() {
   Suite* a = hdrac_suite_create("scenarios");
   TCase* t = tcase_create("scenarios");
@@ -198,5 +355,12 @@ int main() {
   tcase_add_test(t, robot_mapping_round_trip);
   tcase_add_test(t, quaternion_round_trip_is_exact);
   suite_add_tcase(c, t);
+  Suite* d = hdrac_suite_create("schema");
+  t = tcase_create("schema");
+  tcase_add_test(t, defaults_within_bounds);
+  tcase_add_test(t, json_round_trip_of_every_scenario);
+  tcase_add_test(t, schema_lists_every_printed_key);
+  tcase_add_test(t, every_key_out_of_range_is_one_line);
+  suite_add_tcase(d, t);
   return hdrac_check_main();
 }
