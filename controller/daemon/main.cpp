@@ -14,6 +14,7 @@
 #include <exception>
 
 #include <hdrac/channels.hpp>
+#include <hdrac/config/config_schema.hpp>
 #include <hdrac/config_t.hpp>
 #include <hdrac/controller_timing_t.hpp>
 
@@ -304,6 +305,10 @@ int main(int argc, char** argv) {
       {"--replay", "", "plant-less live replay: take the configuration from HDRAC_CONFIG on the bus (as\n"
                        "                          lcm-logplayer plays it) and answer the played states; publish no HDRAC_CONFIG", "", false}};
   if (!parse_cli(argc, argv, opt, err, &extra)) exit_usage_error(kProgram, err);
+  if (opt.print_schema) {
+    std::fputs(schema_json().c_str(), stdout);
+    return 0;
+  }
   const bool replay = extra[0].given;
   if (replay && opt.mode == Mode::Realtime) exit_usage_error(kProgram, "--replay answers each played state: it excludes --realtime");
   if (opt.help) {

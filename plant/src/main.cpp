@@ -21,6 +21,7 @@
 #include <hdrac/runtime/cli.hpp>
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/config/config_io.hpp>
+#include <hdrac/config/config_schema.hpp>
 #include <hdrac/runtime/joint_codec.hpp>
 #include <hdrac/runtime/rate_loop.hpp>
 #include <hdrac/runtime/realtime.hpp>
@@ -287,6 +288,10 @@ int main(int argc, char** argv) {
   common::CommonOptions opt;
   std::string err;
   if (!common::parse_cli(argc, argv, opt, err, &extra)) common::exit_usage_error(kProgram, err);
+  if (opt.print_schema) {
+    std::fputs(schema_json().c_str(), stdout);
+    return 0;
+  }
   if (opt.help) {
     std::fputs(common::usage(kProgram,
                              "The scenario's arm (its robot: URDF, 6 or 7 joints) in ODE or MuJoCo over LCM: publishes HDRAC_STATE,\n"

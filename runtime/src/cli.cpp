@@ -64,6 +64,9 @@ bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, st
     } else if (arg == "--print-config") {
       if (!no_value()) return false;
       out.print_config = true;
+    } else if (arg == "--print-schema" && shape.scenario) {
+      if (!no_value()) return false;
+      out.print_schema = true;
     } else if (arg == "--config" && shape.scenario) {
       if (!take(out.config_file)) return false;
     } else if (arg == "--set" && shape.scenario) {
@@ -139,6 +142,8 @@ std::string usage(const std::string& program, const std::string& summary, const 
   }
   line("--print-config", shape.scenario ? "print the effective configuration (after --config and --set) as JSON and exit"
                                         : "print the effective configuration as JSON and exit");
+  if (shape.scenario)
+    line("--print-schema", "print every configuration key (type, bounds, default, names, help) as JSON and exit");
   if (extra)
     for (const auto& e : *extra) line(e.flag + (e.metavar.empty() ? "" : " " + e.metavar), e.help);
   return s;

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hdrac/config/config_io.hpp"
+#include "hdrac/config/config_schema.hpp"
 #include "hdrac/runtime/joint_codec.hpp"
 #include "replay.hpp"
 
@@ -56,13 +57,15 @@ int main(int argc, char** argv) {
     if (a == "--help" || a == "-h") {
       std::printf(
           "usage: %s LOG [--channel-prefix P] [--json] [--print-config]\n"
+          "       %s --print-schema\n"
           "Recomputes every HDRAC_COMMAND of a LOG from the logged HDRAC_STATE messages and the\n"
           "controller's logged HDRAC_CONFIG, through the same code the daemon runs. Prints the count and the\n"
           "largest absolute torque difference; exits 0 only when every compared command is bit-identical\n"
           "(1: a mismatch, named; 2: bad arguments, an unreadable log or no configuration).\n"
           "--print-config prints the configuration the replay starts from (the log's first controller\n"
-          "HDRAC_CONFIG) as JSON and exits 0.\n",
-          prog);
+          "HDRAC_CONFIG) as JSON and exits 0; --print-schema every configuration key (type, bounds, default,\n"
+          "names, help) as JSON.\n",
+          prog, prog);
       return 0;
     } else if (a == "--channel-prefix" && i + 1 < argc) {
       prefix = argv[++i];
@@ -72,6 +75,9 @@ int main(int argc, char** argv) {
       json = true;
     } else if (a == "--print-config") {
       show_config = true;
+    } else if (a == "--print-schema") {
+      std::fputs(hdrac::schema_json().c_str(), stdout);
+      return 0;
     } else if (a == "--lcm-url" && i + 1 < argc) {
       ++i;  // accepted for uniformity with the other programs; a replay reads a file, not the bus
     } else if (!a.empty() && a[0] == '-') {

@@ -32,10 +32,12 @@ struct CommonOptions {
   std::vector<std::string> sets;  // "key=value", in command-line order
   Mode mode = Mode::Default;
   bool print_config = false;
+  bool print_schema = false;      // scenario programs: the configuration schema (config_schema.hpp)
   std::string positional;         // the positional argument (also config_file when the shape has a scenario)
 };
 
-// What a program takes besides --help, --lcm-url, --channel-prefix and --print-config.
+// What a program takes besides --help, --lcm-url, --channel-prefix and --print-config (and with a scenario,
+// --print-schema).
 struct CliShape {
   bool scenario = true;             // --config FILE, --set KEY=VALUE; a positional argument is the config file
   bool mode = true;                 // --lockstep | --realtime
