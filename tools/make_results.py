@@ -17,7 +17,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BUILD = os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build"))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
-from hdrac_tools import logread, metrics  # noqa: E402
+from hdrac_tools import logread, metrics, schema  # noqa: E402
 
 OUT = os.path.join(ROOT, "out", "results")
 URL = os.environ.get("HDRAC_LCM_URL", "udpm://239.255.76.67:7667?ttl=0")
@@ -25,8 +25,6 @@ R_CIRCLE = 0.2435 - 0.0934
 REAL_DURATION = 8.0      # s: runs within the limits are slower than the paper's ideal ones
 EX5_DURATION = 12.0      # s: from the singular point itself the slowest damping needs about 9 s
 ZERO_M = 1e-4            # "converges to zero": below 0.1 mm
-SCHEMES = ("rac", "darac", "drrac", "hdrac")
-DAMPINGS = ("rho1", "rho2", "rho3", "rho4")
 
 ACTUATORS = {
     "ideal": ("--actuators", "ideal"),
@@ -170,7 +168,7 @@ def claims(runs):
                  f"DRRAC {mm(e12['drrac'])} at 1.2 s",
                  verdict(1.5e-3 <= e12["drrac"] <= 2.5e-3, partly=e12["drrac"] > max(e12["darac"], e12["hdrac"]))))
     # Example 5 -------------------------------------------------------------------------------------------
-    leave = {d: time_below(runs[f"5-{d}"], 0.5) for d in DAMPINGS}
+    leave = {d: time_below(runs[f"5-{d}"], 0.5) for d in schema.names("controller.damping")}
     order = sorted(leave, key=leave.get)
     n0 = float(runs["5-rho2"].log.status["sing_N"][0])
     rows.append(("5", "from the singular point, \"the superiority of the normal-like damping factor ρ2\": it leaves "
@@ -422,10 +420,10 @@ def main():
     paper = {"1": ("darac", "hdrac"), "2": ("darac", "hdrac"), "3": ("darac", "hdrac"), "4": ("darac", "drrac", "hdrac")}
     plan = {
         # the schemes the paper compares in each example
-        "ideal": [(e, s) for e, ss in paper.items() for s in ss] + [("1", "hdrac-dlsm")] + [("5", d) for d in DAMPINGS],
+        "ideal": [(e, s) for e, ss in paper.items() for s in ss] + [("1", "hdrac-dlsm")] + [("5", d) for d in schema.names("controller.damping")],
         # every scheme within the limits
-        "scale": [(e, s) for e in ("1", "2", "3", "4") for s in SCHEMES] + [("1", "hdrac-dlsm")] +
-                 [("5", d) for d in DAMPINGS],
+        "scale": [(e, s) for e in ("1", "2", "3", "4") for s in schema.names("controller.scheme")] + [("1", "hdrac-dlsm")] +
+                 [("5", d) for d in schema.names("controller.damping")],
         # the baseline: the paper's law (HDRAC, and DARAC for contrast) clipped by the plant
         "clip": [(e, s) for e in ("1", "2", "3", "4") for s in ("darac", "hdrac")] + [("5", "rho2")],
     }

@@ -30,6 +30,7 @@ function(hdrac_tools_test name script)
 endfunction()
 
 hdrac_tools_test(cli test_cli.py)
+hdrac_tools_test(schema test_schema.py)
 hdrac_tools_test(channels test_channels.py)
 hdrac_tools_test(metrics test_metrics.py)
 hdrac_tools_test(logread test_logread.py)

@@ -16,7 +16,7 @@ import sys
 import tempfile
 import time
 
-from . import busrecv, channels, harness
+from . import busrecv, channels, harness, schema
 from .harness import DEFAULT_LCM_URL, describe_status
 from .paths import ToolError, import_types
 
@@ -24,10 +24,6 @@ POLL_S = 0.02
 # A real-time plant that has not ended the run this long after the duration is stuck or not honouring it.
 OVERTIME_S = 5.0
 
-SCHEMES = ("rac", "darac", "drrac", "hdrac")
-VARIANTS = ("dddlsm", "svd", "dlsm")
-TASKS = ("position", "pose")
-DAMPINGS = ("rho1", "rho2", "rho3", "rho4")
 ACTUATORS = {
     "ideal": ("plant.enforce_torque_limits=false", "plant.enforce_position_limits=false", "controller.limits=ignore",
               "controller.position_limits=false"),
@@ -42,10 +38,10 @@ def parser():
         description="Run one scenario: hdrac-plant, hdrac-controller and a logger over LCM, for the "
                     "scenario's duration (the plant ends the run); flags override the scenario file.")
     p.add_argument("scenario", metavar="SCENARIO.yaml")
-    p.add_argument("--scheme", choices=SCHEMES)
-    p.add_argument("--variant", choices=VARIANTS)
-    p.add_argument("--task", choices=TASKS)
-    p.add_argument("--damping", choices=DAMPINGS)
+    p.add_argument("--scheme", choices=schema.names("controller.scheme"))
+    p.add_argument("--variant", choices=schema.names("controller.variant"))
+    p.add_argument("--task", choices=schema.names("controller.task"))
+    p.add_argument("--damping", choices=schema.names("controller.damping"))
     p.add_argument("--actuators", choices=ACTUATORS,
                    help="ideal: the paper's ideal actuators (the plant applies any torque, the controller runs "
                         "the paper's law: plant.enforce_torque_limits=false, plant.enforce_position_limits=false, "
@@ -57,7 +53,7 @@ def parser():
                         "controller.position_limits=true). Default: as the scenario says. --set comes after it, so "
                         "'--actuators real --set controller.limits=ignore' is the paper's law on clipping drives")
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate; sets controller.period = 1/HZ")
-    p.add_argument("--engine", choices=("ode", "mujoco"), help="the plant's physics engine (plant.engine)")
+    p.add_argument("--engine", choices=schema.names("plant.engine"), help="the plant's physics engine (plant.engine)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="simulated seconds (lockstep) or wall seconds (real time)")
     mode = p.add_mutually_exclusive_group()

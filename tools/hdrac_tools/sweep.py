@@ -44,6 +44,7 @@ import zlib
 
 import numpy as np
 
+from . import schema
 from .paths import REPO_ROOT, ToolError, build_program
 
 SWEEP_VENV = os.path.join(REPO_ROOT, ".venv-sweep")
@@ -60,7 +61,7 @@ EXAMPLE_ROBOT_DATA_ARMS = (
     ("so100", "so_arm_description/urdf/so100.urdf", "gripper"),
     ("ur3_empty", "ur_description/urdf/ur3.urdf", "tool0"),
 )
-SCHEMES = ("hdrac", "darac")     # the default; any of launch.SCHEMES may be asked for
+SCHEMES = ("hdrac", "darac")     # the default; any scheme of the schema may be asked for
 ACTUATORS = ("ideal", "real")
 TARGETS = ("reachable", "beyond", "singular")
 
@@ -497,7 +498,7 @@ def main(argv):
     a = parser().parse_args(argv)
     split = lambda s, allowed, what: [x for x in s.split(",") if x] if all(  # noqa: E731
         x in allowed for x in s.split(",") if x) else (_ for _ in ()).throw(ToolError(f"--{what}: one of {allowed}"))
-    targets, schemes = split(a.targets, TARGETS, "targets"), split(a.schemes, launch.SCHEMES, "schemes")
+    targets, schemes = split(a.targets, TARGETS, "targets"), split(a.schemes, schema.names("controller.scheme"), "schemes")
     actuators = split(a.actuators, tuple(launch.ACTUATORS), "actuators")
     if a.report:
         return report(a.report)
