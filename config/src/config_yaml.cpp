@@ -529,7 +529,9 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   return parse_scenario(ss.str(), path, sets);
 }
 
-std::string to_json(const Scenario& s) {
+namespace {
+
+Json config_json(const Scenario& s) {
   Json root = Json::object();
   const bool has_trajectory = s.trajectory.kind != TrajectoryKind::None;
   for (const Field& f : config_fields()) {
@@ -540,9 +542,27 @@ std::string to_json(const Scenario& s) {
     for (size_t dot; (dot = key.find('.', from)) != std::string::npos; from = dot + 1) at = &(*at)[key.substr(from, dot - from)];
     (*at)[key.substr(from)] = field_json(f, s);
   }
+  return root;
+}
+
+std::string text(const Json& root) {
   std::string out;
   write(out, root, 0);
   return out + "\n";
+}
+
+}  // namespace
+
+std::string to_json(const Scenario& s) { return text(config_json(s)); }
+
+std::string to_json(const Scenario& s, const std::string& engine_version) {
+  Json root = config_json(s), plant = Json::object();
+  for (auto it = root["plant"].begin(); it != root["plant"].end(); ++it) {
+    plant[it.key()] = it.value();
+    if (it.key() == "engine") plant["engine_version"] = engine_version;
+  }
+  root["plant"] = std::move(plant);
+  return text(root);
 }
 
 }  // namespace hdrac

@@ -365,13 +365,9 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
   common::prepare(d.state, N);
   d.status.mode = common::to_string(d.mode);
   d.config.source = "plant";
-  d.config.text = to_json(d.scenario);
-  if (d.scenario.plant.engine != "ode") {  // the engine's version beside its name (an ODE run's config stays as it was)
-    const std::string key = "\"engine\": \"" + d.scenario.plant.engine + "\", ";
-    const size_t at = d.config.text.find(key);
-    if (at != std::string::npos)
-      d.config.text.insert(at + key.size(), "\"engine_version\": \"" + d.plant->world().engine_version() + "\", ");
-  }
+  // the engine's version beside its name (an ODE run's config names neither)
+  d.config.text = d.scenario.plant.engine != "ode" ? to_json(d.scenario, d.plant->world().engine_version())
+                                                    : to_json(d.scenario);
   common::install_stop_handlers();
   std::fprintf(stderr, "%s: %s %s, %s, period %g ms, physics step %g ms (%d per period), %s%s\n", kProgram,
                d.plant->world().engine_name().c_str(), d.plant->world().engine_version().c_str(),

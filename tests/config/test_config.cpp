@@ -180,6 +180,11 @@ START_TEST(robot_mapping_round_trip) {
                 "%s", j.c_str());
   const std::string j2 = to_json(parse_scenario(j, "HDRAC_CONFIG"));
   ck_assert_str_eq(j2.c_str(), j.c_str());
+  const Scenario mj = parse_scenario("plant: {engine: mujoco}", "/tmp/x.yaml");
+  const std::string with_version = to_json(mj, "4.2.0");
+  ck_assert_msg(with_version.find("\"plant\": {\"engine\": \"mujoco\", \"engine_version\": \"4.2.0\", \"physics_step\"") !=
+                    std::string::npos, "%s", with_version.c_str());
+  ck_assert(nlohmann::json::parse(with_version)["plant"]["engine_version"] == "4.2.0");
   const Scenario old = parse_scenario("robot: robot/puma560.urdf", "/tmp/x.yaml");
   ck_assert(!old.robot_mapping && old.tool_link == "tool");
   ck_assert(to_json(old).find("\"robot\": \"robot/puma560.urdf\"") != std::string::npos);

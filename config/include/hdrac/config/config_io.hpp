@@ -24,5 +24,8 @@ Scenario parse_scenario(const std::string& text, const std::string& source_name,
 
 // The effective configuration as one JSON object (all keys, defaults included).
 std::string to_json(const Scenario& s);
+// The same with plant.engine_version after plant.engine (the plant's HDRAC_CONFIG names its engine's version
+// when the engine is not the default; a key it writes and no reader takes).
+std::string to_json(const Scenario& s, const std::string& engine_version);
 
 }  // namespace hdrac
