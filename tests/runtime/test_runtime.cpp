@@ -104,13 +104,20 @@ START_TEST(cli_print_config_and_a_program_without_scenario) {
   ck_assert_msg(parse_cli(a.argc(), a.argv(), o, err), "%s", err.c_str());
   ck_assert(o.print_config && o.config_file == "s.yaml" && o.positional == "s.yaml");
   ck_assert(usage("prog", "x").find("--print-config") != std::string::npos);
+  ck_assert(!o.print_schema);
+  Argv s{"--print-schema"};
+  ck_assert_msg(parse_cli(s.argc(), s.argv(), o, err), "%s", err.c_str());
+  ck_assert(o.print_schema && !o.print_config && usage("prog", "x").find("--print-schema") != std::string::npos);
+  Argv sv{"--print-schema=1"};
+  ck_assert(!parse_cli(sv.argc(), sv.argv(), o, err));
+  ck_assert_str_eq(err.c_str(), "--print-schema takes no value");
 
   // A program that takes no scenario and no mode: its positional argument is its own, --config is unknown.
   const CliShape logger{false, false, "LOG"};
   Argv b{"--print-config", "run.lcmlog"};
   ck_assert_msg(parse_cli(b.argc(), b.argv(), o, err, nullptr, logger), "%s", err.c_str());
   ck_assert(o.print_config && o.positional == "run.lcmlog" && o.config_file.empty());
-  for (const char* flag : {"--config", "--set", "--lockstep", "--realtime"}) {
+  for (const char* flag : {"--config", "--set", "--lockstep", "--realtime", "--print-schema"}) {
     Argv c{flag, "x=1"};
     ck_assert(!parse_cli(c.argc(), c.argv(), o, err, nullptr, logger));
     const std::string want = std::string("unknown option ") + flag;  // named: check keeps the pointer
@@ -121,7 +128,8 @@ START_TEST(cli_print_config_and_a_program_without_scenario) {
   ck_assert_str_eq(err.c_str(), "unexpected argument 'b.lcmlog' (one LOG only)");
   const std::string u = usage("hdrac-logger", "logs", nullptr, logger);
   ck_assert(u.find("usage: hdrac-logger [options] LOG\n") == 0);
-  ck_assert(u.find("--set") == std::string::npos && u.find("--lockstep") == std::string::npos);
+  ck_assert(u.find("--set") == std::string::npos && u.find("--lockstep") == std::string::npos &&
+            u.find("--print-schema") == std::string::npos);
 }
 END_TEST
 
