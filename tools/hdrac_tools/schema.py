@@ -26,7 +26,3 @@ def names(key):
     if f is None or "names" not in f:
         raise ToolError(f"the configuration schema has no choice {key}")
     return tuple(f["names"])
-
-
-def default(key):
-    return fields()[key]["default"]
