@@ -21,6 +21,7 @@
 #include <hdrac/runtime/cli.hpp>
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/config/config_io.hpp>
+#include <hdrac/config/config_schema.hpp>
 #include <hdrac/runtime/joint_codec.hpp>
 #include <hdrac/runtime/rate_loop.hpp>
 #include <hdrac/runtime/realtime.hpp>
@@ -287,6 +288,10 @@ int main(int argc, char** argv) {
   common::CommonOptions opt;
   std::string err;
   if (!common::parse_cli(argc, argv, opt, err, &extra)) common::exit_usage_error(kProgram, err);
+  if (opt.print_schema) {
+    std::fputs(schema_json().c_str(), stdout);
+    return 0;
+  }
   if (opt.help) {
     std::fputs(common::usage(kProgram,
                              "The scenario's arm (its robot: URDF, 6 or 7 joints) in ODE or MuJoCo over LCM: publishes HDRAC_STATE,\n"
@@ -360,13 +365,9 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
   common::prepare(d.state, N);
   d.status.mode = common::to_string(d.mode);
   d.config.source = "plant";
-  d.config.text = to_json(d.scenario);
-  if (d.scenario.plant.engine != "ode") {  // the engine's version beside its name (an ODE run's config stays as it was)
-    const std::string key = "\"engine\": \"" + d.scenario.plant.engine + "\", ";
-    const size_t at = d.config.text.find(key);
-    if (at != std::string::npos)
-      d.config.text.insert(at + key.size(), "\"engine_version\": \"" + d.plant->world().engine_version() + "\", ");
-  }
+  // the engine's version beside its name (an ODE run's config names neither)
+  d.config.text = d.scenario.plant.engine != "ode" ? to_json(d.scenario, d.plant->world().engine_version())
+                                                    : to_json(d.scenario);
   common::install_stop_handlers();
   std::fprintf(stderr, "%s: %s %s, %s, period %g ms, physics step %g ms (%d per period), %s%s\n", kProgram,
                d.plant->world().engine_name().c_str(), d.plant->world().engine_version().c_str(),
