@@ -181,9 +181,14 @@ constexpr long kMaxSamplesFileBytes = 1 << 20;  // 200 rows and their comments f
 
 // One row of a samples table from its kSampleColumns numbers; `where` names the row in an error.
 void sample_row(SampleTable& st, const double* v, int n, const std::string& where, const Section& t) {
-  if (n != kSampleColumns)
+  if (n != kSampleColumns && n != kSampleColumnsOriented)
     t.fail(t.full("file"), where + " has " + std::to_string(n) + " columns, not " + std::to_string(kSampleColumns) +
-                               " (t, x, y, z, vx, vy, vz, ax, ay, az)");
+                               " (t, x, y, z, vx, vy, vz, ax, ay, az) or " + std::to_string(kSampleColumnsOriented) +
+                               " (then qw, qx, qy, qz, wx, wy, wz, alx, aly, alz)");
+  const bool oriented = n == kSampleColumnsOriented;
+  if (st.rows > 0 && oriented != st.oriented)
+    t.fail(t.full("file"), where + " has " + std::to_string(n) + " columns, the rows before it " +
+                               std::to_string(st.oriented ? kSampleColumnsOriented : kSampleColumns));
   for (int i = 0; i < n; ++i)
     if (!std::isfinite(v[i])) t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a finite number");
   if (!(v[0] >= 0.0)) t.fail(t.full("file"), where + ": t must be >= 0");
@@ -197,6 +202,16 @@ void sample_row(SampleTable& st, const double* v, int n, const std::string& wher
   st.p[k] = Eigen::Vector3d(v[1], v[2], v[3]);
   st.v[k] = Eigen::Vector3d(v[4], v[5], v[6]);
   st.a[k] = Eigen::Vector3d(v[7], v[8], v[9]);
+  st.oriented = oriented;
+  if (oriented) {
+    Eigen::Vector4d q(v[10], v[11], v[12], v[13]);
+    if (std::abs(q.norm() - 1) > 1e-6)
+      t.fail(t.full("file"), where + " columns 11-14 (qw, qx, qy, qz) are not a unit quaternion");
+    unit(q);
+    st.q[k] = q;
+    st.w[k] = Eigen::Vector3d(v[14], v[15], v[16]);
+    st.dw[k] = Eigen::Vector3d(v[17], v[18], v[19]);
+  }
 }
 
 // The rows of a CSV file: comma-separated numbers, one row a line; blank lines and lines starting with #
@@ -214,7 +229,7 @@ void read_samples_csv(const std::string& path, const std::string& shown, SampleT
     const size_t first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
     const std::string where = shown + " line " + std::to_string(no);
-    double v[kSampleColumns + 1];
+    double v[kSampleColumnsOriented + 1];
     int n = 0;
     size_t pos = 0;
     while (true) {
@@ -228,7 +243,7 @@ void read_samples_csv(const std::string& path, const std::string& shown, SampleT
       if (r.ec != std::errc() || r.ptr != line.data() + b + 1)
         t.fail(t.full("file"), where + " column " + std::to_string(n + 1) + " is not a number: \"" +
                                    line.substr(a, b + 1 - a) + "\"");
-      if (n < kSampleColumns + 1) v[n] = x;  // a longer row is refused by its count
+      if (n < kSampleColumnsOriented + 1) v[n] = x;  // a longer row is refused by its count
       ++n;
       if (end == line.size()) break;
       pos = end + 1;
@@ -246,6 +261,15 @@ void read_trajectory(Section t, TrajectoryConfig& tr) {
   t.number("start", tr.start, 0, 1e6);
   if (t.has("from")) tr.has_from = true;
   t.vector<3>("from", tr.from);
+  if (t.has("from_orientation")) {
+    tr.has_from_orientation = true;
+    t.vector<4>("from_orientation", tr.from_orientation);
+    if (std::abs(tr.from_orientation.norm() - 1) > 1e-6)
+      t.fail(t.full("from_orientation"), "must be a unit quaternion (w, x, y, z)");
+    unit(tr.from_orientation);
+  } else {
+    t.child("from_orientation");
+  }
   if (t.has("origin_utime")) {
     YAML::Node n = t.child("origin_utime");
     long long v;
@@ -271,33 +295,45 @@ void read_trajectory(Section t, TrajectoryConfig& tr) {
     t.number("ramp", tr.ramp, 0, 1e6);
   } else if (tr.kind == TrajectoryKind::Waypoints) {
     YAML::Node n = t.child("points");
-    const std::string want = "must be a list of 1 to " + std::to_string(kMaxWaypoints) + " points [x, y, z] (m)";
+    const std::string want = "must be a list of 1 to " + std::to_string(kMaxWaypoints) +
+                             " points [x, y, z] (m) or [x, y, z, qw, qx, qy, qz] (with the tool orientation)";
     if (!n || !n.IsSequence() || n.size() < 1 || n.size() > size_t(kMaxWaypoints)) t.fail(t.full("points"), want);
     tr.num_points = int(n.size());
     for (size_t k = 0; k < n.size(); ++k) {
-      if (!n[k].IsSequence() || n[k].size() != 3) t.fail(t.full("points"), want);
-      for (int i = 0; i < 3; ++i) {
-        double v;
-        if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v) || !std::isfinite(v))
+      if (!n[k].IsSequence() || (n[k].size() != 3 && n[k].size() != 7)) t.fail(t.full("points"), want);
+      double v[7];
+      for (size_t i = 0; i < n[k].size(); ++i)
+        if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v[i]) || !std::isfinite(v[i]))
           t.fail(t.full("points"), want);
-        tr.points[k][i] = v;
+      tr.points[k] = Eigen::Vector3d(v[0], v[1], v[2]);
+      tr.point_oriented[k] = n[k].size() == 7;
+      if (tr.point_oriented[k]) {
+        Eigen::Vector4d q(v[3], v[4], v[5], v[6]);
+        if (std::abs(q.norm() - 1) > 1e-6)
+          t.fail(t.full("points"), "point " + std::to_string(k + 1) + ": its orientation is not a unit quaternion (w, x, y, z)");
+        unit(q);
+        tr.point_orientation[k] = q;
       }
     }
     t.number("max_velocity", tr.max_velocity, 0, 1e3, true);
     t.number("max_acceleration", tr.max_acceleration, 0, 1e5, true);
     t.number("max_jerk", tr.max_jerk, 0, 1e7, true);
+    t.number("max_angular_velocity", tr.max_angular_velocity, 0, 1e3, true);
+    t.number("max_angular_acceleration", tr.max_angular_acceleration, 0, 1e5, true);
+    t.number("max_angular_jerk", tr.max_angular_jerk, 0, 1e7, true);
     t.number("dwell", tr.dwell, 0, 1e6);
   } else if (tr.kind == TrajectoryKind::Samples) {
     t.text("file", tr.file);
     auto st = std::make_shared<SampleTable>();
     YAML::Node n = t.child("samples");
     if (n && !n.IsNull()) {  // inline rows, as HDRAC_CONFIG carries them: the file is not read
-      if (!n.IsSequence() || n.size() < 1) t.fail(t.full("samples"), "must be a list of rows of " + std::to_string(kSampleColumns) + " numbers");
+      const std::string want = " of " + std::to_string(kSampleColumns) + " or " + std::to_string(kSampleColumnsOriented) + " numbers";
+      if (!n.IsSequence() || n.size() < 1) t.fail(t.full("samples"), "must be a list of rows" + want);
       for (size_t k = 0; k < n.size(); ++k) {
         const std::string where = "samples row " + std::to_string(k + 1);
-        if (!n[k].IsSequence() || n[k].size() > size_t(kSampleColumns + 1))
-          t.fail(t.full("file"), where + " is not a row of " + std::to_string(kSampleColumns) + " numbers");
-        double v[kSampleColumns + 1];
+        if (!n[k].IsSequence() || n[k].size() > size_t(kSampleColumnsOriented + 1))
+          t.fail(t.full("file"), where + " is not a row" + want);
+        double v[kSampleColumnsOriented + 1];
         for (size_t i = 0; i < n[k].size(); ++i)
           if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v[i]))
             t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a number");
@@ -523,6 +559,7 @@ std::string json_string(const std::string& s) {
 }
 
 nlohmann::json vec_json(const Eigen::Vector3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
+nlohmann::json quat_json(const Eigen::Vector4d& q) { return nlohmann::json::array({q[0], q[1], q[2], q[3]}); }
 
 // Only the keys of the kind, so that a logged trajectory reads back as the same configuration.
 nlohmann::json trajectory_json(const TrajectoryConfig& t) {
@@ -530,6 +567,7 @@ nlohmann::json trajectory_json(const TrajectoryConfig& t) {
   j["kind"] = to_string(t.kind);
   j["start"] = t.start;
   if (t.has_from) j["from"] = vec_json(t.from);
+  if (t.has_from_orientation) j["from_orientation"] = quat_json(t.from_orientation);
   if (t.has_origin) j["origin_utime"] = t.origin_utime;
   if (t.kind == TrajectoryKind::Line) {
     j["to"] = vec_json(t.to);
@@ -543,10 +581,20 @@ nlohmann::json trajectory_json(const TrajectoryConfig& t) {
     j["ramp"] = t.ramp;
   } else if (t.kind == TrajectoryKind::Waypoints) {
     j["points"] = nlohmann::json::array();
-    for (int k = 0; k < t.num_points; ++k) j["points"].push_back(vec_json(t.points[k]));
+    for (int k = 0; k < t.num_points; ++k) {
+      nlohmann::json p = vec_json(t.points[k]);
+      if (t.point_oriented[k])
+        for (int i = 0; i < 4; ++i) p.push_back(t.point_orientation[k][i]);
+      j["points"].push_back(p);
+    }
     j["max_velocity"] = t.max_velocity;
     j["max_acceleration"] = t.max_acceleration;
     j["max_jerk"] = t.max_jerk;
+    if (t.oriented()) {  // (absent without orientations: the layout logged before the keys)
+      j["max_angular_velocity"] = t.max_angular_velocity;
+      j["max_angular_acceleration"] = t.max_angular_acceleration;
+      j["max_angular_jerk"] = t.max_angular_jerk;
+    }
     if (t.dwell != 0) j["dwell"] = t.dwell;  // (absent: the layout logged before the key)
   } else if (t.kind == TrajectoryKind::Samples) {
     if (!t.file.empty()) j["file"] = t.file;
@@ -554,8 +602,14 @@ nlohmann::json trajectory_json(const TrajectoryConfig& t) {
     for (int k = 0; t.samples && k < t.samples->rows; ++k) {
       const size_t i = size_t(k);
       const SampleTable& st = *t.samples;
-      j["samples"].push_back({st.t[i], st.p[i][0], st.p[i][1], st.p[i][2], st.v[i][0], st.v[i][1], st.v[i][2],
-                              st.a[i][0], st.a[i][1], st.a[i][2]});
+      nlohmann::json row = {st.t[i], st.p[i][0], st.p[i][1], st.p[i][2], st.v[i][0], st.v[i][1], st.v[i][2],
+                            st.a[i][0], st.a[i][1], st.a[i][2]};
+      if (st.oriented) {
+        for (int c = 0; c < 4; ++c) row.push_back(st.q[i][c]);
+        for (int c = 0; c < 3; ++c) row.push_back(st.w[i][c]);
+        for (int c = 0; c < 3; ++c) row.push_back(st.dw[i][c]);
+      }
+      j["samples"].push_back(row);
     }
   }
   return j;

@@ -57,8 +57,13 @@ bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
     tr.from = core6_ ? core6_->in.target_position : core7_->in.target_position;
     tr.has_origin = true;
     tr.origin_utime = utime_;
+    const Eigen::Vector4d q = (core6_ ? core6_->in.target_orientation : core7_->in.target_orientation).normalized();
+    tr.has_from_orientation = tr.kind == TrajectoryKind::Waypoints && tr.oriented();
+    if (tr.has_from_orientation) tr.from_orientation = q;
+    // after a motion that turned the tool, what holds the orientation from now on is where it left it
+    if (oriented_motion()) scenario_.target.orientation = q;
   } else {
-    tr.has_from = tr.has_origin = false;
+    tr.has_from = tr.has_origin = tr.has_from_orientation = false;
   }
   scenario_.trajectory = tr;
   motion_ready_ = false;
@@ -105,7 +110,8 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
     }
     TrajectoryConfig& tr = scenario_.trajectory;
     const bool moving = tr.kind != TrajectoryKind::None;
-    if (!scenario_.target.has_position || (moving && !tr.has_from)) {
+    const bool turning = tr.kind == TrajectoryKind::Waypoints && tr.oriented() && !tr.has_from_orientation;
+    if (!scenario_.target.has_position || (moving && !tr.has_from) || turning) {
       robot::KinematicsN<N> k;
       robot::forward_kinematics(core.ctl.model(), in_.q, k);
       const Eigen::Vector3d here = wrist ? k.wrist_center : k.tool.p;
@@ -119,6 +125,10 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
       if (moving && !tr.has_from) {
         tr.has_from = true;
         tr.from = here;
+      }
+      if (turning) {
+        tr.has_from_orientation = true;
+        tr.from_orientation = robot::quaternion_from_rotation(k.tool.R);
       }
       captured = true;
     }
@@ -140,7 +150,8 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
     in_.desired_acceleration.setZero();
     segment_ = -1;
   } else {
-    // x_d(t), x_d', x_d'' of the trajectory; the pose task holds the target orientation (omega_d = 0)
+    // x_d(t), x_d', x_d'' of the trajectory; with orientations R_d(t), omega_d, omega_d' too, else the pose
+    // task holds the target orientation (omega_d = 0)
     if (!motion_ready_) {  // (the first tick of a motion: waypoints are timed here, once)
       motion_.prepare(tr);
       motion_ready_ = true;
@@ -150,10 +161,16 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
     motion_.evaluate(t, sp);
     segment_ = motion_.segment(t);
     in_.target_position = sp.p;
-    in_.desired_velocity << sp.v, Eigen::Vector3d::Zero();
-    in_.desired_acceleration << sp.a, Eigen::Vector3d::Zero();
+    if (tr.oriented()) {
+      in_.desired_velocity << sp.v, sp.w;
+      in_.desired_acceleration << sp.a, sp.dw;
+      in_.target_orientation = sp.q;
+    } else {
+      in_.desired_velocity << sp.v, Eigen::Vector3d::Zero();
+      in_.desired_acceleration << sp.a, Eigen::Vector3d::Zero();
+    }
   }
-  in_.target_orientation = tc.orientation;
+  if (!oriented_motion()) in_.target_orientation = tc.orientation;
   in_.use_orientation = tc.use_orientation;
   in_.hold_q456 = scenario_.controller.hold_q456;
   last_status_ = core.ctl.step(in_, core.out);
@@ -186,7 +203,9 @@ void ControllerNode::fill_status(Core<N>& core, hdrac::controller_status_t& stat
   for (int i = 0; i < 4; ++i) {
     status.ee_orientation[i] = d.ee_orientation[i];
     status.target_orientation[i] = d.target_orientation[i];
+    status.desired_orientation[i] = d.target_orientation[i];
   }
+  for (int i = 0; i < 3; ++i) status.desired_angular_velocity[i] = core.in.desired_velocity[3 + i];
   status.position_error = d.position_error;
   status.orientation_error = d.orientation_error;
   status.num_joints = N;

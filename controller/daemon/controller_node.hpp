@@ -33,8 +33,9 @@ class ControllerNode {
   // compute_ns, overruns and the counters are the caller's). On the first state it captures the hold posture
   // of joints 4..6 (wrist-centre position task) and, without a configured target, the current pose as the target;
   // with a trajectory, its time origin (this state's utime) and, without a configured start point, the
-  // controlled point; config_changed() then says so. With a trajectory every tick tracks its x_d(t), x_d'(t),
-  // x_d''(t) at t = (utime - origin) s (control/trajectory.hpp).
+  // controlled point (and, for waypoints with orientations, the tool's orientation); config_changed() then
+  // says so. With a trajectory every tick tracks its x_d(t), x_d'(t), x_d''(t) at t = (utime - origin) s
+  // (control/trajectory.hpp), and with orientations R_d(t), omega_d(t), omega_d'(t).
   void tick(const hdrac::joint_state_t& st, hdrac::joint_torque_t& cmd, hdrac::controller_status_t& status);
   // The same in two steps, so that the command can be sent before the status is built: tick fills `cmd`;
   // fill_status then fills `status` from that tick (and computes what the core defers off the command's path:
@@ -92,6 +93,7 @@ class ControllerNode {
   control::Motion motion_;  // scenario_.trajectory, prepared at its first tick
   bool motion_ready_ = false;
   int segment_ = -1;        // the status's segment: -1 for the step target
+  bool oriented_motion() const { return scenario_.trajectory.kind != TrajectoryKind::None && scenario_.trajectory.oriented(); }
 };
 
 }  // namespace hdrac::controller

@@ -73,8 +73,60 @@ void circle(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   out.a = (r * ddphi) * tangent - (r * dphi * dphi) * radial;
 }
 
+// Quaternions as Eigen::Vector4d (w x y z), Hamilton's product: a * b is the rotation R_a R_b.
+Eigen::Vector4d qmul(const Eigen::Vector4d& a, const Eigen::Vector4d& b) noexcept {
+  return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3], a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+          a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1], a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
+}
+
+// The geodesic from q0 to q1: R_1 = exp(angle [axis]x) R_0, axis in the base frame, angle in [0, pi]. For
+// q0 = +-q1 the angle is 0 and the axis `fallback` (unit).
+struct Geodesic {
+  Eigen::Vector3d axis;
+  double angle;
+};
+Geodesic geodesic(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1, const Eigen::Vector3d& fallback) noexcept {
+  Eigen::Vector4d d = qmul(q1, Eigen::Vector4d(q0[0], -q0[1], -q0[2], -q0[3]));
+  if (d[0] < 0) d = -d;
+  const double s = d.tail<3>().norm();
+  if (!(s > 1e-15)) return {fallback, 0.0};
+  return {d.tail<3>() / s, 2.0 * std::atan2(s, d[0])};
+}
+
+// exp(angle [axis]x) R_0 as a quaternion
+Eigen::Vector4d rotated(const Eigen::Vector4d& q0, const Eigen::Vector3d& axis, double angle) noexcept {
+  const double h = 0.5 * angle, sh = std::sin(h);
+  return qmul(Eigen::Vector4d(std::cos(h), sh * axis[0], sh * axis[1], sh * axis[2]), q0);
+}
+
+// The quintic on s in [0, 1] with value, first and second derivative (in s) d0 = 0, v0, a0 at 0 and d, v1, a1
+// at 1: its value, first and second derivative at s.
+template <class V>
+void quintic(const V& d, const V& v0, const V& v1, const V& a0, const V& a1, double s, V& x, V& dx, V& ddx) noexcept {
+  const V c3 = 10.0 * d - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
+  const V c4 = -15.0 * d + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
+  const V c5 = 6.0 * d - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
+  x = s * (v0 + s * (0.5 * a0 + s * (c3 + s * (c4 + s * c5))));
+  dx = v0 + s * (a0 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)));
+  ddx = a0 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5));
+}
+
+// Oriented samples between rows k and k + 1: R_d along the geodesic (slerp) from q_k to q_(k+1), its angle the
+// quintic in s with the rows' omega, omega' along the geodesic's axis (h omega_k . u, h^2 omega_k' . u, ...).
+void sample_orientation(const SampleTable& st, size_t k, double h, double s, Setpoint& out) noexcept {
+  Eigen::Vector3d fallback = st.w[k] + st.w[k + 1];
+  fallback = fallback.norm() > 1e-12 ? Eigen::Vector3d(fallback.normalized()) : Eigen::Vector3d::UnitX();
+  const Geodesic g = geodesic(st.q[k], st.q[k + 1], fallback);
+  double th, dth, ddth;
+  quintic(g.angle, h * st.w[k].dot(g.axis), h * st.w[k + 1].dot(g.axis), h * h * st.dw[k].dot(g.axis),
+          h * h * st.dw[k + 1].dot(g.axis), s, th, dth, ddth);
+  out.q = rotated(st.q[k], g.axis, th);
+  out.w = (dth / h) * g.axis;
+  out.dw = (ddth / (h * h)) * g.axis;
+}
+
 // Between rows k and k + 1 (h apart), the quintic in s = (t - t_k) / h with x, h x', h^2 x'' of both rows
-// at s = 0 and 1; before the first row and after the last, that row's x at rest.
+// at s = 0 and 1; before the first row and after the last, that row's x (and orientation) at rest.
 void samples(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   const SampleTable* st = tr.samples.get();
   if (!st || st->rows == 0) {
@@ -85,22 +137,24 @@ void samples(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   const int n = st->rows;
   if (!(x > st->t[0])) {
     out.p = st->p[0];
+    if (st->oriented) out.q = st->q[0];
     return;
   }
   if (x >= st->t[size_t(n - 1)]) {
     out.p = st->p[size_t(n - 1)];
+    if (st->oriented) out.q = st->q[size_t(n - 1)];
     return;
   }
   const size_t k = size_t(std::upper_bound(st->t.begin(), st->t.begin() + n, x) - st->t.begin()) - 1;
   const double h = st->t[k + 1] - st->t[k], s = (x - st->t[k]) / h;
   const Eigen::Vector3d d = st->p[k + 1] - st->p[k], v0 = h * st->v[k], v1 = h * st->v[k + 1],
                         a0 = (h * h) * st->a[k], a1 = (h * h) * st->a[k + 1];
-  const Eigen::Vector3d c3 = 10.0 * d - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
-  const Eigen::Vector3d c4 = -15.0 * d + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
-  const Eigen::Vector3d c5 = 6.0 * d - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
-  out.p = st->p[k] + s * (v0 + s * (0.5 * a0 + s * (c3 + s * (c4 + s * c5))));
-  out.v = (v0 + s * (a0 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / h;
-  out.a = (a0 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5))) / (h * h);
+  Eigen::Vector3d dp, dv, da;
+  quintic(d, v0, v1, a0, a1, s, dp, dv, da);
+  out.p = st->p[k] + dp;
+  out.v = dv / h;
+  out.a = da / (h * h);
+  if (st->oriented) sample_orientation(*st, k, h, s, out);
 }
 
 }  // namespace
@@ -108,6 +162,8 @@ void samples(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
 void evaluate(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   out.v.setZero();
   out.a.setZero();
+  out.w.setZero();
+  out.dw.setZero();
   switch (tr.kind) {
     case TrajectoryKind::Line: line(tr, t, out); return;
     case TrajectoryKind::Circle: circle(tr, t, out); return;
@@ -131,9 +187,58 @@ double end_time(const TrajectoryConfig& tr) noexcept {
 
 struct Motion::Segments {
   int count = 0;
+  bool oriented = false;                        // traj4 (with the angle) rather than traj
   std::array<ruckig::Trajectory<3>, kMaxWaypoints> traj;
+  std::array<ruckig::Trajectory<4>, kMaxWaypoints> traj4;
   std::array<double, kMaxWaypoints + 1> t0{};  // segment k runs from t0[k] to t0[k + 1], s after the origin
+  // oriented: segment k rotates from q_from[k] about axis[k] (base frame) to q_to[k] (= q_from[k + 1])
+  std::array<Eigen::Vector4d, kMaxWaypoints> q_from, q_to;
+  std::array<Eigen::Vector3d, kMaxWaypoints> axis;
+  double duration(int k) const { return oriented ? traj4[size_t(k)].get_duration() : traj[size_t(k)].get_duration(); }
 };
+
+namespace {
+
+// Times each segment with Ruckig from rest to rest, all DOF in phase (a straight line to each point, the
+// angle in proportion); D = 3 (the position) or 4 (and the angle along the geodesic, 0 to angle[k]).
+template <size_t D>
+std::string time_segments(const TrajectoryConfig& tr, const std::array<double, kMaxWaypoints>& angle,
+                          std::array<ruckig::Trajectory<D>, kMaxWaypoints>& traj, std::array<double, kMaxWaypoints + 1>& t0) {
+  ruckig::Ruckig<D> otg;
+  ruckig::InputParameter<D> in;
+  in.synchronization = ruckig::Synchronization::Phase;
+  for (size_t i = 0; i < 3; ++i) {
+    in.max_velocity[i] = tr.max_velocity;
+    in.max_acceleration[i] = tr.max_acceleration;
+    in.max_jerk[i] = tr.max_jerk;
+  }
+  if constexpr (D == 4) {
+    in.max_velocity[3] = tr.max_angular_velocity;
+    in.max_acceleration[3] = tr.max_angular_acceleration;
+    in.max_jerk[3] = tr.max_angular_jerk;
+  }
+  Eigen::Vector3d at = tr.from;
+  t0[0] = tr.start;
+  for (int k = 0; k < tr.num_points; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      in.current_position[size_t(i)] = at[i];
+      in.target_position[size_t(i)] = tr.points[k][i];
+    }
+    if constexpr (D == 4) {
+      in.current_position[3] = 0.0;
+      in.target_position[3] = angle[size_t(k)];
+    }
+    const ruckig::Result r = otg.calculate(in, traj[size_t(k)]);
+    if (r != ruckig::Result::Working && r != ruckig::Result::Finished)
+      return "waypoint " + std::to_string(k + 1) + ": Ruckig cannot time the segment (result " +
+             std::to_string(int(r)) + ")";
+    t0[size_t(k) + 1] = t0[size_t(k)] + traj[size_t(k)].get_duration() + tr.dwell;
+    at = tr.points[k];
+  }
+  return {};
+}
+
+}  // namespace
 
 Motion::Motion() = default;
 Motion::~Motion() = default;
@@ -145,26 +250,27 @@ std::string Motion::prepare(const TrajectoryConfig& tr) {
   seg_.reset();
   if (tr.kind != TrajectoryKind::Waypoints) return {};
   auto seg = std::make_unique<Segments>();
-  ruckig::Ruckig<3> otg;
-  ruckig::InputParameter<3> in;
-  in.synchronization = ruckig::Synchronization::Phase;  // all axes in phase: a straight line to each point
-  in.max_velocity = {tr.max_velocity, tr.max_velocity, tr.max_velocity};
-  in.max_acceleration = {tr.max_acceleration, tr.max_acceleration, tr.max_acceleration};
-  in.max_jerk = {tr.max_jerk, tr.max_jerk, tr.max_jerk};
-  Eigen::Vector3d at = tr.from;
-  seg->t0[0] = tr.start;
-  for (int k = 0; k < tr.num_points; ++k) {
-    for (int i = 0; i < 3; ++i) {
-      in.current_position[size_t(i)] = at[i];
-      in.target_position[size_t(i)] = tr.points[k][i];
+  seg->oriented = tr.oriented();
+  std::array<double, kMaxWaypoints> angle{};
+  if (seg->oriented) {
+    // each point's orientation, or the one before; its sign the nearer to the one before, as the geodesic's end
+    Eigen::Vector4d q = tr.from_orientation;
+    Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
+    for (int k = 0; k < tr.num_points; ++k) {
+      const size_t i = size_t(k);
+      Eigen::Vector4d next = tr.point_oriented[k] ? tr.point_orientation[k] : q;
+      if (next.dot(q) < 0) next = -next;
+      const Geodesic g = geodesic(q, next, axis);
+      seg->q_from[i] = q;
+      seg->q_to[i] = next;
+      seg->axis[i] = axis = g.axis;
+      angle[i] = g.angle;
+      q = next;
     }
-    const ruckig::Result r = otg.calculate(in, seg->traj[size_t(k)]);
-    if (r != ruckig::Result::Working && r != ruckig::Result::Finished)
-      return "waypoint " + std::to_string(k + 1) + ": Ruckig cannot time the segment (result " +
-             std::to_string(int(r)) + ")";
-    seg->t0[size_t(k) + 1] = seg->t0[size_t(k)] + seg->traj[size_t(k)].get_duration() + tr.dwell;
-    at = tr.points[k];
   }
+  const std::string why = seg->oriented ? time_segments<4>(tr, angle, seg->traj4, seg->t0)
+                                        : time_segments<3>(tr, angle, seg->traj, seg->t0);
+  if (!why.empty()) return why;
   seg->count = tr.num_points;
   seg_ = std::move(seg);
   return {};
@@ -174,27 +280,45 @@ void Motion::evaluate(double t, Setpoint& out) const noexcept {
   if (tr_.kind != TrajectoryKind::Waypoints) return control::evaluate(tr_, t, out);
   out.v.setZero();
   out.a.setZero();
+  out.w.setZero();
+  out.dw.setZero();
+  const bool oriented = seg_ && seg_->oriented;
   if (!seg_ || seg_->count == 0 || !(t > seg_->t0[0])) {
     out.p = tr_.from;
+    if (oriented) out.q = seg_->q_from[0];
     return;
   }
   const int n = seg_->count;
   if (t >= seg_->t0[size_t(n)]) {
     out.p = tr_.points[n - 1];
+    if (oriented) out.q = seg_->q_to[size_t(n - 1)];
     return;
   }
   int k = 0;
   while (k + 1 < n && t >= seg_->t0[size_t(k) + 1]) ++k;
-  const double into = t - seg_->t0[size_t(k)];
-  if (tr_.dwell > 0 && into >= seg_->traj[size_t(k)].get_duration()) {  // dwelling on point k
+  const size_t i = size_t(k);
+  const double into = t - seg_->t0[i];
+  if (tr_.dwell > 0 && into >= seg_->duration(k)) {  // dwelling on point k
     out.p = tr_.points[k];
+    if (oriented) out.q = seg_->q_to[i];
     return;
   }
-  std::array<double, 3> p, v, a;
-  seg_->traj[size_t(k)].at_time(into, p, v, a);
+  if (!oriented) {
+    std::array<double, 3> p, v, a;
+    seg_->traj[i].at_time(into, p, v, a);
+    out.p = Eigen::Vector3d(p[0], p[1], p[2]);
+    out.v = Eigen::Vector3d(v[0], v[1], v[2]);
+    out.a = Eigen::Vector3d(a[0], a[1], a[2]);
+    return;
+  }
+  std::array<double, 4> p, v, a;
+  seg_->traj4[i].at_time(into, p, v, a);
   out.p = Eigen::Vector3d(p[0], p[1], p[2]);
   out.v = Eigen::Vector3d(v[0], v[1], v[2]);
   out.a = Eigen::Vector3d(a[0], a[1], a[2]);
+  out.q = rotated(seg_->q_from[i], seg_->axis[i], p[3]);
+  out.w = v[3] * seg_->axis[i];
+  out.dw = a[3] * seg_->axis[i];
 }
 
 int Motion::segment(double t) const noexcept {
@@ -213,7 +337,7 @@ int Motion::segment(double t) const noexcept {
 
 double Motion::reached(int k) const noexcept {
   if (!seg_ || k < 0 || k >= seg_->count) return end_time();
-  return seg_->t0[size_t(k)] + seg_->traj[size_t(k)].get_duration();
+  return seg_->t0[size_t(k)] + seg_->duration(k);
 }
 
 double Motion::end_time() const noexcept {

@@ -149,10 +149,16 @@ constexpr int kMaxWaypoints = 16;
 // which stays within the 64 KiB of a configuration message (10 numbers of at most 24 characters a row).
 constexpr int kMaxSamples = 200;
 constexpr int kSampleColumns = 10;  // t, x, y, z, vx, vy, vz, ax, ay, az
+// with the orientation: then qw, qx, qy, qz (unit quaternion), wx, wy, wz (rad/s), alx, aly, alz (rad/s^2),
+// base frame
+constexpr int kSampleColumnsOriented = 20;
 struct SampleTable {
   int rows = 0;
+  bool oriented = false;  // every row has the orientation columns (a table has one width)
   std::array<double, kMaxSamples> t{};
   std::array<Eigen::Vector3d, kMaxSamples> p, v, a;
+  std::array<Eigen::Vector4d, kMaxSamples> q;  // w x y z, unit, the sign of each nearest the previous row's
+  std::array<Eigen::Vector3d, kMaxSamples> w, dw;
 };
 const char* to_string(TrajectoryKind);
 bool parse(const std::string&, TrajectoryKind&);
@@ -177,14 +183,33 @@ struct TrajectoryConfig {
   // waypoints (fixed capacity, no heap); limits per axis, libfranka's Cartesian ones by default
   int num_points = 0;
   Eigen::Vector3d points[kMaxWaypoints];
+  // a point's tool orientation (w x y z, unit), if it gives one; a point without keeps the one before
+  bool point_oriented[kMaxWaypoints] = {};
+  Eigen::Vector4d point_orientation[kMaxWaypoints];
   double max_velocity = 3.0;                        // m/s
   double max_acceleration = 9.0;                    // m/s^2
   double max_jerk = 4500.0;                         // m/s^3
+  // the rotation's limits, on the angle along each segment's geodesic; libfranka's by default
+  double max_angular_velocity = 2.5;                // rad/s
+  double max_angular_acceleration = 17.0;           // rad/s^2
+  double max_angular_jerk = 8500.0;                 // rad/s^3
   double dwell = 0.0;                               // s at rest on each point before the next segment
+  // the orientation the motion starts from (w x y z), when it has orientations: else the tool's at the first
+  // state (captured like from)
+  bool has_from_orientation = false;
+  Eigen::Vector4d from_orientation{1, 0, 0, 0};
   // samples: the file as written (relative to the scenario file) and its rows, loaded once, shared
   // read-only by every copy of the configuration
   std::string file;
   std::shared_ptr<const SampleTable> samples;
+  // true when the motion moves the orientation too: a waypoint with an orientation, or oriented samples
+  bool oriented() const {
+    if (kind == TrajectoryKind::Samples) return samples && samples->oriented;
+    if (kind != TrajectoryKind::Waypoints) return false;
+    for (int k = 0; k < num_points; ++k)
+      if (point_oriented[k]) return true;
+    return false;
+  }
 };
 
 struct DisturbanceConfig {

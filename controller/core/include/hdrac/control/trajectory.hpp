@@ -1,7 +1,9 @@
 // The desired motion of the controlled point: x_d(t), x_d'(t), x_d''(t) of a trajectory of the configuration
-// (config.hpp, TrajectoryConfig), in closed form. A pure function of (trajectory, t): no allocation, no
-// state, so a replay that evaluates the same t gets the same bits. The controller node evaluates it every
-// tick and hands the three to the core, where they enter a* = x_d'' + K_D (x_d' - x') + K_P (x_d - x).
+// (config.hpp, TrajectoryConfig), in closed form, and with orientations (TrajectoryConfig::oriented) the tool's
+// R_d(t), omega_d(t), omega_d'(t). A pure function of (trajectory, t): no allocation, no state, so a replay
+// that evaluates the same t gets the same bits. The controller node evaluates it every tick and hands them to
+// the core, where they enter a* = x_d'' + K_D (x_d' - x') + K_P (x_d - x) and, in the pose task,
+// omega_d' + K_D (omega_d - omega) + K_P e_o(R_d, R).
 #pragma once
 
 #include <Eigen/Dense>
@@ -16,6 +18,11 @@ struct Setpoint {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();  // m
   Eigen::Vector3d v = Eigen::Vector3d::Zero();  // m/s
   Eigen::Vector3d a = Eigen::Vector3d::Zero();  // m/s^2
+  // The orientation, set only by a trajectory with orientations (else q is the identity, untouched, and the
+  // node holds the target's): R_d as a unit quaternion (w x y z), omega_d and omega_d' in the base frame.
+  Eigen::Vector4d q{1, 0, 0, 0};
+  Eigen::Vector3d w = Eigen::Vector3d::Zero();   // rad/s
+  Eigen::Vector3d dw = Eigen::Vector3d::Zero();  // rad/s^2
 };
 
 // The set-point at t seconds after the trajectory's time origin. Needs tr.from (the node captures it
@@ -28,7 +35,9 @@ double end_time(const TrajectoryConfig& tr) noexcept;
 
 // A trajectory ready to evaluate. The closed forms (line, circle) need nothing more; waypoints need their
 // segments, each a Ruckig trajectory from rest to rest (ruckig::Trajectory<3>, fixed-size), computed once
-// by prepare(), outside the tick. evaluate() is then a pure, allocation-free function of t: the same
+// by prepare(), outside the tick. With orientations a segment has a 4th degree of freedom, the angle along
+// the geodesic from the orientation before to the point's, within the rotational limits and in phase with
+// the translation (ruckig::Trajectory<4>): the segment's move and rotation start and end together. evaluate() is then a pure, allocation-free function of t: the same
 // trajectory gives the same bits in a live run and in its replay.
 class Motion {
  public:
