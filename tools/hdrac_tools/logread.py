@@ -293,7 +293,7 @@ def _config_entry(cls, recv, data):
 # Earlier layouts of a table's message (lcmtypes/legacy/), by channel: a log whose first message on the
 # channel has one of their fingerprints is read with that layout (its table lacks the later fields).
 LEGACY_TYPES = {channels.STATUS: ("controller_status_2026_12_17_t", "controller_status_2026_12_24a_t",
-                                  "controller_status_2026_12_24b_t")}
+                                  "controller_status_2026_12_24b_t", "controller_status_2026_12_25_t")}
 _LEGACY = {}
 
 

@@ -38,7 +38,9 @@ run a few periods after it), or at the end of the log when no configuration says
   it; null for a joint without limits), position_range_used_max its largest {fraction, joint}.
 - path (a run whose controller configuration has a `trajectory:`): the set-point x_d is the status's
   desired_position (target_position in older logs). tracking_error_max_m, tracking_error_rms_m: of
-  |x_d - x| over the window (x the controlled point). For the PUMA's wrist centre (position task), P(x_d)
+  |x_d - x| over the window (x the controlled point); in the pose task orientation_tracking_error_max_rad,
+  _rms_rad, _max_s: of the angle from the tool orientation to R_d (desired_orientation; target_orientation
+  in older logs). For the PUMA's wrist centre (position task), P(x_d)
   is the nearest reachable point to x_d, in closed form: the radial projection onto the cylinder
   r_xy = d2 - d3 from inside it, onto the reach sphere of radius sqrt((b3 + L4)^2 + (d2 - d3)^2),
   L4 = sqrt(b4^2 + d4^2), from outside it (to the rim where the two meet when that ray falls inside the
@@ -256,6 +258,17 @@ def _stats(v):
     return (float(v.max()), float(np.sqrt(np.mean(v ** 2)))) if len(v) else (None, None)
 
 
+def orientation_errors(ss):
+    """Per status the angle from the tool orientation to the desired one R_d (desired_orientation; in older
+    logs target_orientation, the only one then), rad: 4 asin(|q_d - s q| / 2), s the sign nearer q_d."""
+    qd = ss["desired_orientation"] if "desired_orientation" in ss else ss["target_orientation"]
+    q = ss["ee_orientation"]
+    qd = qd / np.linalg.norm(qd, axis=1, keepdims=True)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    sign = np.where(np.sum(qd * q, axis=1) < 0, -1.0, 1.0)[:, None]
+    return 4.0 * np.arcsin(np.clip(np.linalg.norm(qd - sign * q, axis=1) / 2.0, 0.0, 1.0))
+
+
 def path_figures(log, ss, ss_t, st, st_t, until, desc):
     out = {}
     xd = ss["desired_position"] if "desired_position" in ss else ss["target_position"]
@@ -263,6 +276,10 @@ def path_figures(log, ss, ss_t, st, st_t, until, desc):
     e = np.linalg.norm(xd - x, axis=1)
     out["tracking_error_max_m"], out["tracking_error_rms_m"] = _stats(e)
     out["tracking_error_max_s"] = float(ss_t[int(np.argmax(e))]) if len(e) else None
+    if desc["task"] == "pose":
+        th = orientation_errors(ss)
+        out["orientation_tracking_error_max_rad"], out["orientation_tracking_error_rms_rad"] = _stats(th)
+        out["orientation_tracking_error_max_s"] = float(ss_t[int(np.argmax(th))]) if len(th) else None
     if len(st_t):
         speed = np.abs(st["velocity"]).max(axis=1)
         flagged = (st["flags"] & import_types().joint_state_t.FLAG_FAULT) != 0
