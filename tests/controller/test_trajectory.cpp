@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <unistd.h>
 #include <string>
@@ -52,6 +53,47 @@ void check_differences(const TrajectoryConfig& tr, double t0, double t1, double 
   }
   ck_assert_msg(worst_v < tol_v, "velocity vs central difference of the position: %.3g", worst_v);
   ck_assert_msg(worst_a < tol_a, "acceleration vs central difference of the velocity: %.3g", worst_a);
+}
+
+using Eigen::Vector4d;
+
+Eigen::Matrix3d rotation(const Vector4d& q) { return Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix(); }
+
+// w x y z of exp(angle [axis]x) R_q, the rotation by angle about axis (base frame) after q
+Vector4d turned(const Vector3d& axis, double angle, const Vector4d& q) {
+  const Eigen::Quaterniond r = Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis.normalized())) * Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+  return Vector4d(r.w(), r.x(), r.y(), r.z());
+}
+
+// the angle between two orientations, rad
+double angle_between(const Vector4d& a, const Vector4d& b) {
+  return 4.0 * std::asin(std::min(1.0, 0.5 * std::min((a - b).norm(), (a + b).norm())));
+}
+
+// omega from the central difference of R: vee((R(t+h) - R(t-h)) / 2h R(t)^T), base frame
+Vector3d rate_of(const Vector4d& before, const Vector4d& now, const Vector4d& after, double h) {
+  const Eigen::Matrix3d W = (rotation(after) - rotation(before)) / (2 * h) * rotation(now).transpose();
+  return Vector3d(W(2, 1) - W(1, 2), W(0, 2) - W(2, 0), W(1, 0) - W(0, 1)) / 2;
+}
+
+// Over a grid of t in [t0, t1]: the largest |omega_d - rate of R_d| and |omega_d' - rate of omega_d| by
+// central differences with h = 1e-6 s, and the largest jump of R_d between t - 1e-9 and t + 1e-9.
+struct RotationCheck {
+  double rate = 0, accel = 0, jump = 0, peak_w = 0, peak_dw = 0;
+};
+template <class Eval>
+RotationCheck check_rotation(const Eval& eval, double t0, double t1) {
+  const double h = 1e-6;
+  RotationCheck r;
+  for (double t = t0; t <= t1; t += 0.00137) {
+    const Setpoint m = eval(t - h), c = eval(t), p = eval(t + h), l = eval(t - 1e-9), u = eval(t + 1e-9);
+    r.rate = std::max(r.rate, (rate_of(m.q, c.q, p.q, h) - c.w).norm());
+    r.accel = std::max(r.accel, ((p.w - m.w) / (2 * h) - c.dw).norm());
+    r.jump = std::max(r.jump, angle_between(l.q, u.q));
+    r.peak_w = std::max(r.peak_w, c.w.norm());
+    r.peak_dw = std::max(r.peak_dw, c.dw.norm());
+  }
+  return r;
 }
 
 TrajectoryConfig example_line() {
@@ -273,6 +315,99 @@ START_TEST(t_waypoints_dwell) {
 }
 END_TEST
 
+namespace {
+
+// Three points: a 90 degree turn about z while moving 0.25 m, one that keeps it while moving on, and a
+// 120 degree turn about a tilted axis with a 1 cm move (there the rotation's limits set the time).
+TrajectoryConfig oriented_waypoints() {
+  TrajectoryConfig tr;
+  tr.kind = TrajectoryKind::Waypoints;
+  tr.has_from = true;
+  tr.from = Vector3d(0.4, 0.0, 0.5);
+  tr.has_from_orientation = true;
+  tr.from_orientation = Vector4d(0, 1, 0, 0);  // tool z down
+  tr.num_points = 3;
+  tr.points[0] = Vector3d(0.4, 0.25, 0.5);
+  tr.points[1] = Vector3d(0.3, 0.25, 0.4);
+  tr.points[2] = Vector3d(0.31, 0.25, 0.4);
+  tr.point_oriented[0] = true;
+  tr.point_orientation[0] = turned(Vector3d::UnitZ(), M_PI / 2, tr.from_orientation);
+  tr.point_oriented[2] = true;
+  tr.point_orientation[2] = turned(Vector3d(1, 1, 0), 2 * M_PI / 3, tr.point_orientation[0]);
+  return tr;
+}
+
+}  // namespace
+
+START_TEST(t_waypoints_orientation) {
+  // R_d along each segment's geodesic, in phase with the move (both start and end together), continuous at
+  // the joins, omega_d and omega_d' the derivatives of R_d and omega_d, within the rotational limits.
+  const TrajectoryConfig tr = oriented_waypoints();
+  ck_assert(tr.oriented());
+  control::Motion m;
+  ck_assert(m.prepare(tr).empty());
+  const auto eval = [&](double t) {
+    Setpoint s;
+    m.evaluate(t, s);
+    return s;
+  };
+  const Vector4d want[3] = {tr.point_orientation[0], tr.point_orientation[0], tr.point_orientation[2]};
+  const Vector3d starts[3] = {tr.from, tr.points[0], tr.points[1]};
+  const double angles[3] = {M_PI / 2, 0.0, 2 * M_PI / 3};
+  ck_assert(angle_between(eval(0.0).q, tr.from_orientation) == 0.0);
+  double worst_phase = 0, begin = 0;
+  for (int k = 0; k < 3; ++k) {
+    const Setpoint s = eval(m.reached(k));
+    ck_assert_msg(angle_between(s.q, want[k]) < 1e-12 && s.w.norm() < 1e-12 && s.dw.norm() < 1e-9,
+                  "point %d: %.3g rad off its orientation, at %.3g rad/s", k + 1, angle_between(s.q, want[k]), s.w.norm());
+    // the fraction of the turn done is the fraction of the move done
+    for (double t = begin; t < m.reached(k); t += 0.0011) {
+      const Setpoint c = eval(t);
+      const double moved = (c.p - starts[k]).norm() / (tr.points[k] - starts[k]).norm();
+      const double turned = angles[k] > 0 ? angle_between(c.q, k ? want[k - 1] : tr.from_orientation) / angles[k] : moved;
+      worst_phase = std::max(worst_phase, std::abs(moved - turned));
+      if (angles[k] == 0) ck_assert(c.w.isZero(0) && angle_between(c.q, want[k]) == 0.0);  // kept
+    }
+    begin = m.reached(k);
+  }
+  ck_assert_msg(worst_phase < 1e-9, "the turn leaves the move's phase by %.3g", worst_phase);
+  for (int k = 0; k < 2; ++k) {  // at the joins, at rest: R_d continues, omega_d is 0 on both sides
+    const Setpoint l = eval(m.reached(k) - 1e-9), u = eval(m.reached(k) + 1e-9);
+    ck_assert_msg(angle_between(l.q, u.q) < 1e-12 && l.w.norm() < 1e-7 && u.w.norm() < 1e-7, "join %d: %.3g rad, %.3g, %.3g rad/s",
+                  k + 1, angle_between(l.q, u.q), l.w.norm(), u.w.norm());
+  }
+  const RotationCheck r = check_rotation(eval, 0.0005, m.end_time() + 0.1);
+  std::printf("waypoints: oriented, %.4f s; R_d jumps %.3g rad at most, omega_d off the rate of R_d by %.3g rad/s, "
+              "omega_d' off the rate of omega_d by %.3g rad/s^2; peak |omega_d| %.4f rad/s, |omega_d'| %.4f rad/s^2\n",
+              m.end_time(), r.jump, r.rate, r.accel, r.peak_w, r.peak_dw);
+  ck_assert_msg(r.jump < 1e-8, "R_d jumps by %.3g rad", r.jump);  // |omega| 2e-9 s: 5e-9
+  ck_assert_msg(r.rate < 1e-6 && r.accel < 1e-5, "omega_d %.3g, omega_d' %.3g off the differences", r.rate, r.accel);
+  ck_assert_msg(r.peak_w <= 2.5 * (1 + 1e-9) && r.peak_dw <= 17.0 * (1 + 1e-9), "peaks %.6f, %.6f", r.peak_w, r.peak_dw);
+  ck_assert_msg(r.peak_w > 2.0 && r.peak_dw > 16.0, "the last turn uses the rotational limits (%.4f, %.4f)", r.peak_w, r.peak_dw);
+  // tighter limits are kept, and slow the motion
+  TrajectoryConfig slow = tr;
+  slow.max_angular_velocity = 0.5;
+  slow.max_angular_acceleration = 2.0;
+  control::Motion ms;
+  ck_assert(ms.prepare(slow).empty());
+  const RotationCheck rs = check_rotation([&](double t) { Setpoint s; ms.evaluate(t, s); return s; }, 0.0, ms.end_time());
+  ck_assert_msg(rs.peak_w <= 0.5 * (1 + 1e-9) && rs.peak_dw <= 2.0 * (1 + 1e-9) && rs.peak_w > 0.45, "slow: %.6f, %.6f",
+                rs.peak_w, rs.peak_dw);
+  ck_assert(ms.end_time() > m.end_time() + 1.0);
+  // the translation of a trajectory with orientations moves as without them where the turn is not slower
+  TrajectoryConfig plain = tr;
+  for (bool& o : plain.point_oriented) o = false;
+  ck_assert(!plain.oriented());
+  control::Motion mp;
+  ck_assert(mp.prepare(plain).empty());
+  ck_assert(std::abs(mp.reached(1) - mp.reached(0) - (m.reached(1) - m.reached(0))) < 1e-9);
+  ck_assert(eval(0.0).p == tr.from && eval(m.end_time() + 1).p == tr.points[2]);
+  Setpoint held;
+  mp.evaluate(0.3, held);
+  ck_assert(held.q == Vector4d(1, 0, 0, 0) && held.w.isZero(0));  // without orientations q is left alone
+}
+END_TEST
+
 START_TEST(t_samples) {
   // Between two rows the interpolation is the quintic that matches x, x', x'' at both: a quintic sampled at
   // uneven times is reproduced exactly (to rounding, values of order 1: 1e-12), and so are its derivatives.
@@ -329,6 +464,59 @@ START_TEST(t_samples) {
   st->rows = 1;
   s = at(wavy, 3.0);
   ck_assert(s.p == st->p[0] && s.v.isZero(0));
+}
+END_TEST
+
+START_TEST(t_samples_orientation) {
+  // Oriented rows: R_d on the geodesic (slerp) between two rows, its angle the quintic of the rows' omega and
+  // omega' along the geodesic's axis. A turn about a fixed axis by a quintic angle is reproduced exactly;
+  // one whose axis wanders meets every row and has omega_d, omega_d' the derivatives of R_d, omega_d.
+  const Vector3d u = Vector3d(1, -2, 0.5).normalized();
+  const Vector4d q0 = turned(Vector3d(0.2, 1, 0), 0.7, Vector4d(1, 0, 0, 0));
+  const auto angle = [](double t) { return 0.3 * t + 0.8 * t * t - 0.25 * t * t * t + 0.02 * t * t * t * t * t; };
+  const auto rate = [](double t) { return 0.3 + 1.6 * t - 0.75 * t * t + 0.1 * t * t * t * t; };
+  const auto accel = [](double t) { return 1.6 - 1.5 * t + 0.4 * t * t * t; };
+  const auto oriented = [&](const std::vector<double>& ts, const std::function<Vector3d(double)>& axis_at) {
+    auto st = std::make_shared<SampleTable>();
+    st->oriented = true;
+    for (double t : ts) {
+      const size_t k = size_t(st->rows++);
+      st->t[k] = t;
+      st->p[k] = st->v[k] = st->a[k] = Vector3d::Zero();
+      const Vector3d a = axis_at(t);
+      st->q[k] = turned(a, angle(t), q0);
+      st->w[k] = rate(t) * a;
+      st->dw[k] = accel(t) * a;
+    }
+    TrajectoryConfig tr;
+    tr.kind = TrajectoryKind::Samples;
+    tr.samples = st;
+    return tr;
+  };
+  const TrajectoryConfig fixed = oriented({0.0, 0.2, 0.55, 0.6, 1.3, 2.0}, [&](double) { return u; });
+  ck_assert(fixed.oriented());
+  double worst_q = 0, worst_w = 0, worst_dw = 0;
+  for (double t = 0.0005; t < 2.0; t += 0.00173) {
+    const Setpoint c = at(fixed, t);
+    worst_q = std::max(worst_q, angle_between(c.q, turned(u, angle(t), q0)));
+    worst_w = std::max(worst_w, (c.w - rate(t) * u).norm());
+    worst_dw = std::max(worst_dw, (c.dw - accel(t) * u).norm());
+  }
+  std::printf("samples: a turn by a quintic angle reproduced to %.3g rad, %.3g rad/s, %.3g rad/s^2\n", worst_q, worst_w, worst_dw);
+  ck_assert_msg(worst_q < 1e-12 && worst_w < 1e-11 && worst_dw < 1e-10, "off the turn: %.3g, %.3g, %.3g", worst_q, worst_w, worst_dw);
+  // an axis that wanders (each piece on its own geodesic): continuous, and omega_d the rate of R_d
+  const TrajectoryConfig wander = oriented({0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5},
+                                           [](double t) { return Vector3d(std::cos(t), std::sin(t), 0.5).normalized(); });
+  const RotationCheck r = check_rotation([&](double t) { return at(wander, t); }, 0.001, 1.6);
+  ck_assert_msg(r.jump < 1e-8 && r.rate < 1e-6 && r.accel < 1e-5, "wandering axis: jump %.3g, rate %.3g, accel %.3g", r.jump,
+                r.rate, r.accel);
+  for (int k = 0; k < 7; ++k)
+    ck_assert(angle_between(at(wander, wander.samples->t[size_t(k)]).q, wander.samples->q[size_t(k)]) < 1e-12);
+  // held before the first row and after the last, at rest
+  const Setpoint after = at(wander, 5.0);
+  ck_assert(after.q == wander.samples->q[6] && after.w.isZero(0) && after.dw.isZero(0));
+  // a table without the columns leaves q alone
+  ck_assert(at(sampled(Quintic{}, {0.0, 1.0}), 0.5).q == Vector4d(1, 0, 0, 0));
 }
 END_TEST
 
@@ -400,6 +588,11 @@ START_TEST(t_samples_errors) {
       {"negative_t", "-0.5, 0, 0, 1, 0, 0, 0, 0, 0, 0\n", "t must be >= 0"},
       {"no_rows", "# only a comment\n\n", "holds no rows"},
       {"too_many", many, "more than 200 rows"},
+      {"fifteen", good + "0.1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0\n", "line 2 has 15 columns, not 10"},
+      {"widths", good + "0.1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0\n", "line 2 has 20 columns, the rows before it 10"},
+      {"not_unit", "0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0\n0.1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0.9, 0, 0, 0, 0, 0, 0, 0, 0, 0\n",
+       "line 2 columns 11-14 (qw, qx, qy, qz) are not a unit quaternion"},
+      {"nan_omega", "0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, nan, 0, 0, 0, 0\n", "line 1 column 16 is not a finite number"},
   };
   const std::string yaml = d + "/s.yaml";
   for (const auto& b : bad) {
@@ -445,6 +638,18 @@ START_TEST(t_samples_errors) {
   const Scenario ok = parse_scenario("trajectory: {kind: samples, file: ok.csv}\n", yaml);
   ck_assert_int_eq(ok.trajectory.samples->rows, 2);
   ck_assert(ok.trajectory.samples->t[1] == 0.1 && ok.trajectory.samples->p[1][2] == 0.3);
+  ck_assert(!ok.trajectory.oriented());
+  // the orientation columns: read, and logged inline so that they read back as themselves
+  f = std::fopen((d + "/oriented.csv").c_str(), "w");
+  std::fputs("0, 0.1, 0.2, 0.3, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0\n"
+             "0.5, 0.1, 0.2, 0.3, 0, 0, 0, 0, 0, 0, 0, 0.7071067811865476, 0.7071067811865476, 0, 0, 0, 0.4, 0, 0, 0\n", f);
+  std::fclose(f);
+  const Scenario oq = parse_scenario("trajectory: {kind: samples, file: oriented.csv}\n", yaml);
+  ck_assert(oq.trajectory.oriented() && oq.trajectory.samples->rows == 2);
+  ck_assert(oq.trajectory.samples->q[1][1] == 0.7071067811865476 && oq.trajectory.samples->w[1][2] == 0.4);
+  const std::string oj = to_json(oq);
+  ck_assert(to_json(parse_scenario(oj, "HDRAC_CONFIG")) == oj);
+  std::remove((d + "/oriented.csv").c_str());
   for (const auto& b : bad) std::remove((d + "/" + b.name + ".csv").c_str());
   std::remove((d + "/ok.csv").c_str());
   ::rmdir(dir);
@@ -474,6 +679,15 @@ duration: 3.0
 controller: {scheme: hdrac, variant: dddlsm, task: pose, damping: rho2}
 initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
 trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}
+)";
+
+// a 60 degree turn about z while moving, then a point that keeps it
+const char* kOrientedScenario = R"(
+name: oriented-test
+duration: 3.0
+controller: {scheme: hdrac, variant: dddlsm, task: pose, damping: rho2}
+initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
+trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], max_velocity: 1.0}
 )";
 
 const char* kSamplesScenario = R"(
@@ -508,6 +722,18 @@ std::vector<hdrac::joint_state_t> states(const Scenario& sc, int count, int64_t 
   }
   return out;
 }
+
+// A node with its command and status, prepared for the robot's joints.
+struct Ticker {
+  explicit Ticker(const Scenario& sc) : node(sc) {
+    common::prepare(cmd, 6);
+    common::prepare(status, 6);
+  }
+  void tick(const hdrac::joint_state_t& st) { node.tick(st, cmd, status); }
+  controller::ControllerNode node;
+  hdrac::joint_torque_t cmd;
+  hdrac::controller_status_t status;
+};
 
 }  // namespace
 
@@ -571,6 +797,55 @@ START_TEST(t_node_tracks_line) {
     ck_assert(status3.desired_velocity[i] == 0.0);
   }
   ck_assert_int_ge(differ, 600);  // the motion changes the command while it runs
+  // without orientations the desired orientation is the target's, at rest
+  for (int i = 0; i < 4; ++i) ck_assert(status.desired_orientation[i] == status.target_orientation[i]);
+  for (int i = 0; i < 3; ++i) ck_assert(status.desired_angular_velocity[i] == 0.0);
+}
+END_TEST
+
+START_TEST(t_node_tracks_orientation) {
+  // Waypoints with orientations in the pose task: the start orientation is the tool's at the first state,
+  // logged; the status carries R_d(t) and omega_d(t) of the motion; a node rebuilt from the logged
+  // configuration computes the same bits; R_d differs from the held target while it turns.
+  const Scenario sc = scenario(kOrientedScenario);
+  const auto sts = states(sc, 700, 2'000'000);
+  Ticker live(sc);
+  live.tick(sts[0]);
+  ck_assert(live.node.take_config_changed());
+  const Scenario logged = parse_scenario(live.node.config_json(), "HDRAC_CONFIG");
+  const TrajectoryConfig& tr = logged.trajectory;
+  ck_assert(tr.oriented() && tr.has_from_orientation);
+  ck_assert(to_json(logged) == live.node.config_json());
+  ck_assert(angle_between(tr.from_orientation, Eigen::Map<const Vector4d>(live.status.ee_orientation)) < 1e-12);
+  control::Motion m;
+  ck_assert(m.prepare(tr).empty());
+  Ticker replayed(logged);
+  replayed.tick(sts[0]);
+  ck_assert(!replayed.node.take_config_changed());
+  double turned_max = 0;
+  for (size_t k = 1; k < sts.size(); ++k) {
+    live.tick(sts[k]);
+    replayed.tick(sts[k]);
+    for (int i = 0; i < 6; ++i) ck_assert(same_bits(live.cmd.torque[size_t(i)], replayed.cmd.torque[size_t(i)]));
+    Setpoint sp;
+    m.evaluate(double(sts[k].utime - 2'000'000) * 1e-6, sp);
+    const Vector4d q_d = sp.q / sp.q.norm();  // (the core normalises the orientation it is given)
+    for (int i = 0; i < 4; ++i) ck_assert(same_bits(live.status.desired_orientation[i], q_d[i]));
+    for (int i = 0; i < 3; ++i) ck_assert(same_bits(live.status.desired_angular_velocity[i], sp.w[i]));
+    turned_max = std::max(turned_max, angle_between(sp.q, tr.from_orientation));
+  }
+  std::printf("node: R_d turned up to %.4f rad from the start\n", turned_max);
+  ck_assert(std::abs(turned_max - M_PI / 3) < 1e-9);
+  // a run-time trajectory after it starts from where R_d is (and the step target holds that orientation)
+  std::string why;
+  ck_assert(live.node.set_trajectory("{kind: line, to: [0.2, 0.1, 0.5], duration: 1}", why));
+  const Scenario after = parse_scenario(live.node.config_json(), "HDRAC_CONFIG");
+  Setpoint last;
+  m.evaluate(double(sts.back().utime - 2'000'000) * 1e-6, last);
+  ck_assert(angle_between(after.target.orientation, last.q) < 1e-15);
+  ck_assert(live.node.set_trajectory("{kind: waypoints, points: [[0.2, 0.1, 0.5, 1, 0, 0, 0]]}", why));
+  const TrajectoryConfig again = parse_scenario(live.node.config_json(), "HDRAC_CONFIG").trajectory;
+  ck_assert(again.has_from_orientation && angle_between(again.from_orientation, last.q) < 1e-15);
 }
 END_TEST
 
@@ -647,31 +922,28 @@ END_TEST
 
 START_TEST(t_node_no_allocation) {
   // A tick with a trajectory (evaluation, the core's law with the feed-forward, the status) allocates
-  // nothing, for each kind (waypoints in the pose task; samples from the committed file); the first tick (which captures and renders the
+  // nothing, for each kind (waypoints in the pose task, with and without orientations; samples from the
+  // committed file); the first tick (which captures and renders the
   // configuration, and times the waypoints) is outside.
   long steps = 0, during = 0;
-  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario}) {
+  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario, kOrientedScenario}) {
     const Scenario sc = scenario(text);
     const auto sts = states(sc, 400, 0);
-    controller::ControllerNode node(sc);
-    hdrac::joint_torque_t cmd;
-    common::prepare(cmd, 6);
-    hdrac::controller_status_t status;
-    common::prepare(status, 6);
-    node.tick(sts[0], cmd, status);
+    Ticker t(sc);
+    t.tick(sts[0]);
     Eigen::internal::set_is_malloc_allowed(false);
     const long before = hdrac_alloc_count();
     hdrac_alloc_counting(1);
     for (size_t k = 1; k < sts.size(); ++k) {
-      node.tick(sts[k], cmd);
-      node.fill_status(status);
+      t.node.tick(sts[k], t.cmd);
+      t.node.fill_status(t.status);
       ++steps;
     }
     hdrac_alloc_counting(0);
     Eigen::internal::set_is_malloc_allowed(true);
     during += hdrac_alloc_count() - before;
   }
-  ck_assert_int_eq(steps, 4 * 399);
+  ck_assert_int_eq(steps, 5 * 399);
   ck_assert_msg(during == 0, "%ld allocations in %ld ticks", during, steps);
   // the counter counts
   const long before = hdrac_alloc_count();
@@ -753,6 +1025,12 @@ START_TEST(t_config_errors) {
       {"trajectory: {kind: waypoints, points: [[0, 0]]}", "trajectory.points"},
       {"trajectory: {kind: waypoints, points: [[0, 0, 1]], max_jerk: 0}", "trajectory.max_jerk"},
       {"trajectory: {kind: waypoints, points: [[0, 0, 1]], dwell: -1}", "trajectory.dwell"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1, 1, 0, 0]]}", "trajectory.points"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1], [0, 0, 1, 0.5, 0, 0, 0]]}", "point 2: its orientation is not a unit quaternion"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1, 1, 0, .nan, 0]]}", "trajectory.points"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1]], max_angular_velocity: 0}", "trajectory.max_angular_velocity"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1]], max_angular_jerk: -1}", "trajectory.max_angular_jerk"},
+      {"trajectory: {kind: waypoints, points: [[0, 0, 1]], from_orientation: [1, 1, 0, 0]}", "trajectory.from_orientation"},
   };
   for (const auto& b : bad) {
     bool threw = false;
@@ -766,7 +1044,7 @@ START_TEST(t_config_errors) {
     ck_assert_msg(threw, "'%s' was accepted", b.text);
   }
   // every kind's configuration reads back as itself
-  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario}) {
+  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario, kOrientedScenario}) {
     const std::string j = to_json(scenario(text));
     ck_assert(j.find("\"trajectory\"") != std::string::npos);
     const std::string again = to_json(parse_scenario(j, "HDRAC_CONFIG"));
@@ -778,8 +1056,9 @@ START_TEST(t_config_errors) {
 END_TEST
 
 int main() {
-  make_suite("trajectory", {t_line, t_circle, t_waypoints, t_waypoints_dwell, t_samples, t_samples_file, t_config_errors, t_samples_errors});
-  make_suite("trajectory_node", {t_node_tracks_line, t_node_target_replaces_motion, t_node_runtime_trajectory,
-                                 t_node_no_allocation, t_node_segment});
+  make_suite("trajectory", {t_line, t_circle, t_waypoints, t_waypoints_dwell, t_waypoints_orientation, t_samples,
+                            t_samples_orientation, t_samples_file, t_config_errors, t_samples_errors});
+  make_suite("trajectory_node", {t_node_tracks_line, t_node_tracks_orientation, t_node_target_replaces_motion,
+                                 t_node_runtime_trajectory, t_node_no_allocation, t_node_segment});
   return hdrac_check_main();
 }
