@@ -30,6 +30,7 @@ hdrac_e2e(paths test_paths.py)
 hdrac_e2e(path_command test_path_command.py)
 hdrac_e2e(samples_path test_samples_path.py)
 hdrac_e2e(panda_path test_panda_path.py)
+hdrac_e2e(panda_pose_path test_panda_pose_path.py)
 # 6 s: in lockstep HDRAC's wrist centre comes within 1 mm of its rest point after 3.1 s (0.32 mm at 4 s);
 # a stall of the machine that brakes the plant delays the slide, which 4 s left under a second to absorb
 hdrac_e2e(realtime_1khz test_realtime.py REALTIME --rate 1000 --duration 6)
