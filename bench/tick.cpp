@@ -416,18 +416,24 @@ void arm_cases(const Options& o, Json& j) {
 // The controller node's tick (controller_node.hpp: the law, the set-point, the command) with a trajectory
 // against the same node with the step target, on the same made-up states, in interleaved blocks of 1000
 // ticks; the states' utime cycles over the motion's first 1.8 s, so every trajectory tick evaluates a
-// moving set-point. Allocations counted around both.
+// moving set-point. Allocations counted around both. The waypoints with orientations (R_d, omega_d, omega_d'
+// on a 60 degree turn) run in the pose task, against the step target of the pose task.
 void trajectory_cases(const Options& o, Json& j) {
   const std::string src = o.source_dir + "/scenarios/bench.yaml";  // (samples: the file resolves there)
-  const std::string base =
-      "controller: {scheme: hdrac, variant: dddlsm, task: position, damping: rho2}\n"
-      "initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}\ntarget: {position: [0.15, -0.15, 0.6]}\n";
-  const struct { const char* name; const char* block; } kinds[] = {
-      {"line", "trajectory: {kind: line, to: [0.15, -0.15, 0.6], duration: 2.0}\n"},
-      {"waypoints", "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}\n"},
-      {"samples", "trajectory: {kind: samples, file: path-through-hole-samples.csv}\n"},
+  const auto base = [](const char* task) {
+    return std::string("controller: {scheme: hdrac, variant: dddlsm, task: ") + task + ", damping: rho2}\n" +
+           "initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}\n" +
+           "target: {position: [0.15, -0.15, 0.6], use_orientation: true}\n";
   };
-  const Scenario step_sc = parse_scenario(base, src);
+  const struct { const char* name; const char* task; const char* block; } kinds[] = {
+      {"line", "position", "trajectory: {kind: line, to: [0.15, -0.15, 0.6], duration: 2.0}\n"},
+      {"waypoints", "position", "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}\n"},
+      {"samples", "position", "trajectory: {kind: samples, file: path-through-hole-samples.csv}\n"},
+      {"waypoints_oriented", "pose",
+       "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], "
+       "max_velocity: 1.0}\n"},
+  };
+  const Scenario step_sc = parse_scenario(base("position"), src);
   const robot::Model m = robot::Model::load(step_sc.robot_path);
   const robot::Vec6 q0 = initial_joints(m, step_sc);
   std::vector<hdrac::joint_state_t> states(600);
@@ -445,13 +451,14 @@ void trajectory_cases(const Options& o, Json& j) {
     }
   }
   j.begin_object("trajectory_tick");
-  j.kv("what", "ControllerNode::tick, hdrac dddlsm position task, with a trajectory against the step target");
+  j.kv("what", "ControllerNode::tick, hdrac dddlsm (position task; waypoints_oriented: pose task), with a trajectory "
+              "against the step target of the same task");
   j.kv("ticks_per_case", o.ticks);
   long allocs = 0;
   double worst = 0;
   j.begin_array("cases");
   for (const auto& kd : kinds) {
-    controller::ControllerNode with(parse_scenario(base + kd.block, src)), step(step_sc);
+    controller::ControllerNode with(parse_scenario(base(kd.task) + kd.block, src)), step(parse_scenario(base(kd.task), src));
     hdrac::joint_torque_t cmd;
     common::prepare(cmd, 6);
     with.tick(states[0], cmd);  // the first tick captures the origin and times the waypoints
@@ -486,7 +493,9 @@ void trajectory_cases(const Options& o, Json& j) {
     j.kv("kind", kd.name);
     write_us(j, "step_target", ss);
     write_us(j, "trajectory", sw);
+    j.kv("task", kd.task);
     j.kv("delta_p50_us", (sw.p50 - ss.p50) * 1e-3).kv("delta_p99_us", (sw.p99 - ss.p99) * 1e-3);
+    j.kv("ratio_p50", ss.p50 > 0 ? sw.p50 / ss.p50 : 0.0);
     j.end_object();
   }
   j.end_array();
