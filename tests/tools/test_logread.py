@@ -174,12 +174,14 @@ class ColumnsMatchTheDecoder(unittest.TestCase):
                         self.assertEqual(out.status[key].tolist(), col.tolist(), key)
                     else:
                         self.assertEqual(np.ascontiguousarray(out.status[key]).tobytes(), np.ascontiguousarray(col).tobytes(), key)
-                self.assertNotIn("segment", out.status)
-                self.assertEqual("desired_position" in out.status, "desired_position" in cls.__slots__)
+                self.assertNotIn("desired_orientation", out.status)
+                for field in ("segment", "desired_position"):
+                    self.assertEqual(field in out.status, field in cls.__slots__, field)
         with tempfile.TemporaryDirectory() as d:
             out = logread.read_log(synthlog.write(os.path.join(d, "s.lcmlog")), None)
             self.assertEqual(out.layouts, {})
             self.assertIn("segment", out.status)
+            self.assertIn("desired_orientation", out.status)
 
     def test_an_array_that_changes_size_is_an_error(self):
         with tempfile.TemporaryDirectory() as d:
