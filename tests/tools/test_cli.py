@@ -80,6 +80,18 @@ class Cli(unittest.TestCase):
             self.assertEqual(r.returncode, 2, (args, r.stderr))
             self.assertRegex(r.stderr, why)
 
+    def test_path_sends_the_waypoints_orientations(self):
+        # the block of a scenario with oriented waypoints goes out as it is, less what is the controller's
+        # (sending it is e2e.path_command's part, over LCM)
+        from hdrac_tools import path
+        scenario = os.path.join(REPO, "scenarios", "panda-pose-path.yaml")
+        block = path.block_of(scenario)
+        self.assertEqual([len(p) for p in block["points"]], [7, 7, 7])
+        self.assertEqual(block["max_angular_velocity"], 1.0)
+        with open(os.path.join(self.dir, "b.yaml"), "w") as f:
+            f.write("kind: waypoints\nfrom_orientation: [1, 0, 0, 0]\npoints: [[0.3, 0.1, 0.5, 0, 1, 0, 0]]\n")
+        self.assertNotIn("from_orientation", path.block_of(os.path.join(self.dir, "b.yaml")))
+
     def test_runs_from_anywhere_through_a_symlink(self):
         link = os.path.join(self.dir, "hdrac")
         os.symlink(HDRAC, link)
