@@ -569,7 +569,8 @@ START_TEST(t_samples_file) {
 END_TEST
 
 START_TEST(t_samples_errors) {
-  // Each bad file is refused at configuration time with one line naming the key, the file and the line.
+  // Each bad file (the orientation columns' too) is refused at configuration time with one line naming the
+  // key, the file and the line.
   char dir[] = "/tmp/hdrac-samples-XXXXXX";
   ck_assert(mkdtemp(dir) != nullptr);
   const std::string d = dir;
@@ -607,7 +608,7 @@ START_TEST(t_samples_errors) {
       threw = true;
       const std::string w = e.what();
       ck_assert_msg(w.find("trajectory.file") != std::string::npos && w.find(b.says) != std::string::npos &&
-                        w.find('\n') == std::string::npos,
+                        w.find(std::string(b.name) + ".csv") != std::string::npos && w.find('\n') == std::string::npos,
                     "%s: the error '%s' does not say %s", b.name, e.what(), b.says);
     }
     ck_assert_msg(threw, "%s was accepted", b.name);

@@ -18,8 +18,9 @@ struct Setpoint {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();  // m
   Eigen::Vector3d v = Eigen::Vector3d::Zero();  // m/s
   Eigen::Vector3d a = Eigen::Vector3d::Zero();  // m/s^2
-  // The orientation, set only by a trajectory with orientations (else q is the identity, untouched, and the
-  // node holds the target's): R_d as a unit quaternion (w x y z), omega_d and omega_d' in the base frame.
+  // The orientation: R_d as a unit quaternion (w x y z), omega_d and omega_d' in the base frame. q is set only
+  // by a trajectory with orientations (else left as it was; the node then holds the target's), w and dw
+  // are 0 without.
   Eigen::Vector4d q{1, 0, 0, 0};
   Eigen::Vector3d w = Eigen::Vector3d::Zero();   // rad/s
   Eigen::Vector3d dw = Eigen::Vector3d::Zero();  // rad/s^2
