@@ -181,9 +181,14 @@ constexpr long kMaxSamplesFileBytes = 1 << 20;  // 200 rows and their comments f
 
 // One row of a samples table from its kSampleColumns numbers; `where` names the row in an error.
 void sample_row(SampleTable& st, const double* v, int n, const std::string& where, const Section& t) {
-  if (n != kSampleColumns)
+  if (n != kSampleColumns && n != kSampleColumnsOriented)
     t.fail(t.full("file"), where + " has " + std::to_string(n) + " columns, not " + std::to_string(kSampleColumns) +
-                               " (t, x, y, z, vx, vy, vz, ax, ay, az)");
+                               " (t, x, y, z, vx, vy, vz, ax, ay, az) or " + std::to_string(kSampleColumnsOriented) +
+                               " (then qw, qx, qy, qz, wx, wy, wz, alx, aly, alz)");
+  const bool oriented = n == kSampleColumnsOriented;
+  if (st.rows > 0 && oriented != st.oriented)
+    t.fail(t.full("file"), where + " has " + std::to_string(n) + " columns, the rows before it " +
+                               std::to_string(st.oriented ? kSampleColumnsOriented : kSampleColumns));
   for (int i = 0; i < n; ++i)
     if (!std::isfinite(v[i])) t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a finite number");
   if (!(v[0] >= 0.0)) t.fail(t.full("file"), where + ": t must be >= 0");
@@ -197,6 +202,16 @@ void sample_row(SampleTable& st, const double* v, int n, const std::string& wher
   st.p[k] = Eigen::Vector3d(v[1], v[2], v[3]);
   st.v[k] = Eigen::Vector3d(v[4], v[5], v[6]);
   st.a[k] = Eigen::Vector3d(v[7], v[8], v[9]);
+  st.oriented = oriented;
+  if (oriented) {
+    Eigen::Vector4d q(v[10], v[11], v[12], v[13]);
+    if (std::abs(q.norm() - 1) > 1e-6)
+      t.fail(t.full("file"), where + " columns 11-14 (qw, qx, qy, qz) are not a unit quaternion");
+    unit(q);
+    st.q[k] = q;
+    st.w[k] = Eigen::Vector3d(v[14], v[15], v[16]);
+    st.dw[k] = Eigen::Vector3d(v[17], v[18], v[19]);
+  }
 }
 
 // The rows of a CSV file: comma-separated numbers, one row a line; blank lines and lines starting with #
@@ -214,7 +229,7 @@ void read_samples_csv(const std::string& path, const std::string& shown, SampleT
     const size_t first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
     const std::string where = shown + " line " + std::to_string(no);
-    double v[kSampleColumns + 1];
+    double v[kSampleColumnsOriented + 1];
     int n = 0;
     size_t pos = 0;
     while (true) {
@@ -228,7 +243,7 @@ void read_samples_csv(const std::string& path, const std::string& shown, SampleT
       if (r.ec != std::errc() || r.ptr != line.data() + b + 1)
         t.fail(t.full("file"), where + " column " + std::to_string(n + 1) + " is not a number: \"" +
                                    line.substr(a, b + 1 - a) + "\"");
-      if (n < kSampleColumns + 1) v[n] = x;  // a longer row is refused by its count
+      if (n < kSampleColumnsOriented + 1) v[n] = x;  // a longer row is refused by its count
       ++n;
       if (end == line.size()) break;
       pos = end + 1;
@@ -310,15 +325,24 @@ class Sections {
 
 void read_points(Section& t, const std::string& key, TrajectoryConfig& tr) {
   YAML::Node n = t.child(key);
-  const std::string want = "must be a list of 1 to " + std::to_string(kMaxWaypoints) + " points [x, y, z] (m)";
+  const std::string want = "must be a list of 1 to " + std::to_string(kMaxWaypoints) +
+                           " points [x, y, z] (m) or [x, y, z, qw, qx, qy, qz] (with the tool orientation)";
   if (!n || !n.IsSequence() || n.size() < 1 || n.size() > size_t(kMaxWaypoints)) t.fail(t.full(key), want);
   tr.num_points = int(n.size());
   for (size_t k = 0; k < n.size(); ++k) {
-    if (!n[k].IsSequence() || n[k].size() != 3) t.fail(t.full(key), want);
-    for (int i = 0; i < 3; ++i) {
-      double v;
-      if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v) || !std::isfinite(v)) t.fail(t.full(key), want);
-      tr.points[k][i] = v;
+    if (!n[k].IsSequence() || (n[k].size() != 3 && n[k].size() != 7)) t.fail(t.full(key), want);
+    double v[7];
+    for (size_t i = 0; i < n[k].size(); ++i)
+      if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v[i]) || !std::isfinite(v[i]))
+        t.fail(t.full(key), want);
+    tr.points[k] = Eigen::Vector3d(v[0], v[1], v[2]);
+    tr.point_oriented[k] = n[k].size() == 7;
+    if (tr.point_oriented[k]) {
+      Eigen::Vector4d q(v[3], v[4], v[5], v[6]);
+      if (std::abs(q.norm() - 1) > 1e-6)
+        t.fail(t.full(key), "point " + std::to_string(k + 1) + ": its orientation is not a unit quaternion (w, x, y, z)");
+      unit(q);
+      tr.point_orientation[k] = q;
     }
   }
 }
@@ -327,13 +351,14 @@ void read_points(Section& t, const std::string& key, TrajectoryConfig& tr) {
 void read_rows(Section& t, const std::string& key, TrajectoryConfig& tr) {
   YAML::Node n = t.child(key);
   if (!n || n.IsNull()) return;
-  if (!n.IsSequence() || n.size() < 1) t.fail(t.full(key), "must be a list of rows of " + std::to_string(kSampleColumns) + " numbers");
+  const std::string want = " of " + std::to_string(kSampleColumns) + " or " + std::to_string(kSampleColumnsOriented) + " numbers";
+  if (!n.IsSequence() || n.size() < 1) t.fail(t.full(key), "must be a list of rows" + want);
   auto st = std::make_shared<SampleTable>();
   for (size_t k = 0; k < n.size(); ++k) {
     const std::string where = "samples row " + std::to_string(k + 1);
-    if (!n[k].IsSequence() || n[k].size() > size_t(kSampleColumns + 1))
-      t.fail(t.full("file"), where + " is not a row of " + std::to_string(kSampleColumns) + " numbers");
-    double v[kSampleColumns + 1];
+    if (!n[k].IsSequence() || n[k].size() > size_t(kSampleColumnsOriented + 1))
+      t.fail(t.full("file"), where + " is not a row" + want);
+    double v[kSampleColumnsOriented + 1];
     for (size_t i = 0; i < n[k].size(); ++i)
       if (!n[k][i].IsScalar() || !YAML::convert<double>::decode(n[k][i], v[i]))
         t.fail(t.full("file"), where + " column " + std::to_string(i + 1) + " is not a number");
@@ -396,6 +421,11 @@ void check(Scenario& s, Sections& sec, const std::string& src) {
     unit(*q);
   }
   TrajectoryConfig& tr = s.trajectory;
+  if (tr.has_from_orientation) {
+    if (std::abs(tr.from_orientation.norm() - 1) > 1e-6)
+      sec.at("trajectory").fail("trajectory.from_orientation", "must be a unit quaternion (w, x, y, z)");
+    unit(tr.from_orientation);
+  }
   if (tr.kind == TrajectoryKind::Circle && !(tr.normal.norm() > 1e-9))
     sec.at("trajectory").fail("trajectory.normal", "must be a non-zero vector");
   if (tr.kind == TrajectoryKind::Samples && !tr.samples) {
@@ -450,7 +480,10 @@ Json field_json(const Field& f, const Scenario& cs) {
       Json j = Json::array();
       for (int k = 0; k < s.trajectory.num_points; ++k) {
         const Eigen::Vector3d& p = s.trajectory.points[k];
-        j.push_back({p[0], p[1], p[2]});
+        Json point = {p[0], p[1], p[2]};
+        if (s.trajectory.point_oriented[k])
+          for (int i = 0; i < 4; ++i) point.push_back(s.trajectory.point_orientation[k][i]);
+        j.push_back(std::move(point));
       }
       return j;
     }
@@ -459,8 +492,14 @@ Json field_json(const Field& f, const Scenario& cs) {
       for (int k = 0; s.trajectory.samples && k < s.trajectory.samples->rows; ++k) {
         const size_t i = size_t(k);
         const SampleTable& st = *s.trajectory.samples;
-        j.push_back({st.t[i], st.p[i][0], st.p[i][1], st.p[i][2], st.v[i][0], st.v[i][1], st.v[i][2], st.a[i][0],
-                     st.a[i][1], st.a[i][2]});
+        Json row = {st.t[i], st.p[i][0], st.p[i][1], st.p[i][2], st.v[i][0], st.v[i][1], st.v[i][2], st.a[i][0],
+                    st.a[i][1], st.a[i][2]};
+        if (st.oriented) {
+          for (int c = 0; c < 4; ++c) row.push_back(st.q[i][c]);
+          for (int c = 0; c < 3; ++c) row.push_back(st.w[i][c]);
+          for (int c = 0; c < 3; ++c) row.push_back(st.dw[i][c]);
+        }
+        j.push_back(std::move(row));
       }
       return j;
     }
