@@ -5,6 +5,7 @@
     log.status_time()            # s from the log's first sample
 """
 import json
+import math
 import os
 import struct
 import sys
@@ -132,6 +133,7 @@ class Log:
         self.first_rows = {}       # thinned table -> its first row in log order (column -> value)
         self.last_rows = {}        # thinned table -> its last row in log order
         self.kept = {}             # thinned table -> the columns kept whole (Thinning.keep)
+        self.ends = {}             # windowed table -> its last row in log order (read_log(window=...))
 
     @property
     def label(self):
@@ -158,6 +160,11 @@ class Log:
 
     def has(self, table):
         return len(getattr(self, table).get("utime", ())) > 0
+
+    def end_seconds(self, table):
+        """The time of the table's last row in the whole log (also when the table is windowed)."""
+        last = self.ends[table]["utime"] if table in self.ends else getattr(self, table)["utime"][-1]
+        return self.seconds([last])[0]
 
     def whole(self, table, key):
         """Column key of table with every row, also when the table is thinned (a column Thinning.keep kept)."""
@@ -204,7 +211,9 @@ class Log:
         out["actuators"] = "real" if enforce is True else "ideal"
         out["name"] = lookup(ctl, "name") or lookup(plant, "name")
         mode = lookup(ctl, "mode") or lookup(plant, "mode")
-        if mode is None and len(self.plant_status.get("mode", ())):
+        if mode is None and "plant_status" in self.ends:  # the plant's status windowed: its last row
+            mode = self.ends["plant_status"].get("mode") or None
+        elif mode is None and len(self.plant_status.get("mode", ())):
             mode = self.plant_status["mode"][-1] or None
         if mode is None:
             for cfg in (ctl, plant):
@@ -324,6 +333,46 @@ class Thinning:
         self.buckets, self.derive, self.keep, self.sample = int(buckets), derive, keep or {}, sample
 
 
+class Window:
+    """What read_log(window=...) keeps of a table: the rows whose utime is at most `seconds` after the log's
+    first HDRAC_STATE or HDRAC_STATUS (Log.t0_utime), and a few beyond it (SLACK_US, so that whoever cuts at
+    exactly `seconds` cuts the same rows as in the whole table): a run's window, not its whole log. The first
+    rows in log order are the first the tables keep, so t0_utime is the whole log's; until a state or a status
+    is read, every row is kept. Of each table the last row of the whole log is noted (Log.ends). Of a table
+    in `last`, only its last row within the window (by Log.seconds(utime) <= seconds + 1e-12, once the first
+    state and the first status are read and the log's first time with them) and the rows after it."""
+
+    SLACK_US = 1000
+
+    def __init__(self, seconds, last=()):
+        if not seconds >= 0:
+            raise ToolError(f"a window of {seconds} s")
+        self.seconds = seconds
+        self.span_us = int(math.ceil(seconds * 1e6)) + self.SLACK_US
+        self.last = set(last)
+        self.first = {}  # prefix -> {"state"/"status": utime of its first row}
+
+    def last_inside(self, prefix, utime):
+        """The position in a chunk of its last row within the window, -1 if none, None while not known."""
+        firsts = self.first.get(prefix, {})
+        if len(firsts) < 2:
+            return None
+        t = (np.asarray(utime, dtype=np.int64) - min(firsts.values())) / 1e6  # as Log.seconds
+        inside = np.flatnonzero(t <= self.seconds + 1e-12)
+        return int(inside[-1]) if len(inside) else -1
+
+    def keep(self, prefix, table, utime):
+        """The rows of a chunk (in log order, the first chunk of its table first) to keep: a bool mask, or
+        None for all."""
+        firsts = self.first.setdefault(prefix, {})
+        if table in ("state", "status") and table not in firsts and len(utime):
+            firsts[table] = int(utime[0])
+        if not firsts:
+            return None
+        keep = utime <= min(firsts.values()) + self.span_us
+        return None if keep.all() else keep
+
+
 def _config_entry(cls, recv, data):
     m = cls.decode(data)
     return {"utime": m.utime, "recv": recv, "source": m.source, "text": m.text, "data": _decode_config_text(m.text)}
@@ -365,11 +414,13 @@ def _legacy_class(name, data):
     return _LEGACY[name].get(bytes(data[:8]))
 
 
-def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
+def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, window=None, tables=True):
     """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
     a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read.
-    columns: {table: names}: of those tables only these columns (and utime, recv) are kept; the others whole."""
+    columns: {table: names}: of those tables only these columns (and utime, recv) are kept; the others whole.
+    window: a Window, for tables cut to a run's window as they are read (Log.ends: their last rows' utime).
+    tables False: only the counts and the configurations are read (the tables come out empty)."""
     types = import_types()
     counts = {}
     only = columns
@@ -377,12 +428,15 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
     configs = {}  # (prefix, name) -> [(logger timestamp µs, payload)] of HDRAC_CONFIG (a few per run)
     partial = {}  # prefix -> Log holding the configs read so far (for thin.derive)
     tail = {}
+    skipped = set()  # prefixes of the table channels not read (tables False)
     for ev in events(path, progress_label, tail):
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
         split = split_channel(ev.channel)
         if split is None:
             continue
-        if split[1] in TABLES:
+        if split[1] in TABLES and not tables:
+            skipped.add(split[0])
+        elif split[1] in TABLES:
             col = columns.get(split)
             if col is None:
                 envelope = None
@@ -393,7 +447,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
                 if cls is not None and bytes(ev.data[:8]) != cls._get_packed_fingerprint():
                     cls = _legacy_class(split[1], ev.data) or cls
                 col = columns[split] = _Columns(cls, path, ev.channel, envelope, (only or {}).get(TABLES[split[1]]),
-                                                _zero_filled_classes(split[1]))
+                                                _zero_filled_classes(split[1]), window, (split[0], TABLES[split[1]]))
             col.add(ev.timestamp, ev.data)
         else:
             configs.setdefault(split, []).append((ev.timestamp, ev.data))
@@ -404,7 +458,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
                 except DECODE_ERRORS:
                     pass
 
-    found = {p for p, _ in columns} | {p for p, _ in configs}
+    found = {p for p, _ in columns} | {p for p, _ in configs} | skipped
     if not found:
         seen = f"channels: {', '.join(sorted(counts))}" if counts else "the log is empty"
         raise NoHdracChannels(f"{path}: no hdrac channels (HDRAC_STATE, HDRAC_STATUS, ...) in this log "
@@ -425,6 +479,8 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
                 log.layouts[prefix + name] = col.cls.__name__
             if bad:
                 log.undecodable[prefix + name] = bad
+            if col.tail is not None:
+                log.ends[TABLES[name]] = col.tail
             if col.envelope is not None:
                 env = col.envelope
                 log.thinned[TABLES[name]] = env.width
@@ -441,7 +497,8 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None):
             if name == channels.CONFIG:
                 log.configs.append(_config_entry(cls, recv, data))
     if log.has("status"):
-        log.status_strings = {k: log.status[k][-1] if k in log.status else None
+        last = log.ends.get("status") or {k: v[-1] for k, v in log.status.items()}
+        log.status_strings = {k: last[k] if k in last else None
                               for k in ("scheme", "variant", "damping", "task", "limits")}
     return log
 
@@ -506,8 +563,11 @@ class _Columns:
     message by message with the generated decoder, as the columns' reference. The same columns as _table
     over every message, in log order."""
 
-    def __init__(self, cls, path, channel, envelope=None, only=None, legacy=()):
+    def __init__(self, cls, path, channel, envelope=None, only=None, legacy=(), window=None, where=None):
         self.cls, self.path, self.channel, self.legacy = cls, path, channel, legacy
+        # window: a Window, where: (prefix, table); the chunks then go in log order (a payload of another
+        # length flushes the one pending), and the last row of every chunk is noted in self.tail
+        self.window, self.where, self.tail, self.tail_index = window, where, None, -1
         self.only = None if only is None else set(only) | {"utime", "recv", "_index"}
         self.envelope = envelope  # an _Envelope takes the chunks instead of the columns
         self.n = 0
@@ -518,6 +578,9 @@ class _Columns:
         self.undecodable = 0
 
     def add(self, recv, data):
+        if self.window is not None and self.pending and len(data) not in self.pending:
+            for length in list(self.pending):
+                self._flush(length)
         p = self.pending.setdefault(len(data), ([], [], []))
         p[0].append(self.n)
         p[1].append(recv)
@@ -568,6 +631,21 @@ class _Columns:
             return
         if self.only is not None:
             cols = {k: v for k, v in cols.items() if k in self.only}
+        if self.window is not None:
+            if cols["_index"][-1] > self.tail_index:
+                self.tail_index, self.tail = int(cols["_index"][-1]), _row(cols, -1)
+            keep = self.window.keep(*self.where, cols["utime"])
+            if keep is not None:
+                cols = {k: v[keep] for k, v in cols.items()}
+                n = len(cols["_index"])
+                if not n:
+                    return
+            if self.where[1] in self.window.last:
+                j = self.window.last_inside(self.where[0], cols["utime"])
+                if j is not None and j >= 0:  # the rows before it are not the last inside: dropped
+                    self.rows = 0
+                    cols = {k: v[j:] for k, v in cols.items()}
+                    n = len(cols["_index"])
         if self.envelope is not None:
             if self.cls is not None:
                 self.envelope.add(cols)

@@ -58,6 +58,7 @@ import sys
 
 import numpy as np
 
+from . import logread
 from .logread import lookup
 from .paths import ToolError, import_types
 from .robot import log_limits
@@ -116,7 +117,6 @@ def columns_used():
     logread.Log itself reads), for read_log(columns=...): the rest of a long log's columns are never kept.
     The plant's status is kept whole (its last row is reported)."""
     import inspect
-    from . import logread
     src = inspect.getsource(sys.modules[__name__])
     types = import_types()
     out = {}
@@ -322,6 +322,16 @@ def path_figures(log, ss, ss_t, st, st_t, until, desc):
     return out
 
 
+def read(path, prefix=None, until="config", progress_label=None):
+    """The log read for compute(log, until): its tables cut to the window as they are read (the plant's
+    status to its last row in the window), so memory grows with the window, not with the log. For until="config" the log is read
+    twice, the first time for its configurations only; until=None (the end of the log) reads it whole."""
+    if until == "config":
+        until = config_duration(logread.read_log(path, prefix, progress_label, tables=False))
+    window = logread.Window(until, last=("plant_status",)) if until is not None and until >= 0 else None
+    return logread.read_log(path, prefix, progress_label, columns=columns_used(), window=window)
+
+
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
     """until: seconds, "config" (the configured duration, else the end) or None (the end of the log)."""
     desc = log.describe()
@@ -459,7 +469,8 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
     dur = config_duration(log)
     if dur is not None:
         out["scenario_duration_s"] = dur
-    ends_all = [log.state_time()[-1] if log.has("state") else None, log.status_time()[-1] if log.has("status") else None]
+    ends_all = [log.end_seconds("state") if log.has("state") else None,
+                log.end_seconds("status") if log.has("status") else None]
     ends_all = [e for e in ends_all if e is not None]
     out["log_end_s"] = float(max(ends_all)) if ends_all else 0.0
     return out
