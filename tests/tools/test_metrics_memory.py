@@ -1,0 +1,65 @@
+"""tools/hdrac metrics keeps the run's window, not its log: on a synthetic run repeated back to back
+(longlog.py) to 1 and to 4 minutes, whose configured duration is the first repetition's, the 4-minute run's
+peak RSS (wait4's ru_maxrss) is within MARGIN of the 1-minute run's, and both read every message."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import longlog  # noqa: E402
+import synthlog  # noqa: E402
+
+HDRAC = os.environ.get("HDRAC_METRICS_TOOL") or os.path.join(
+    os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools", "hdrac")
+MARGIN = 1.25
+SOURCE_S = synthlog.STEPS * synthlog.PERIOD_US / 1e6
+
+
+def peak_rss_mib(argv):
+    """(stdout, peak RSS in MiB) of one child."""
+    with tempfile.TemporaryFile() as out:
+        p = subprocess.Popen(argv, stdout=out, stderr=subprocess.DEVNULL)
+        _, status, usage = os.wait4(p.pid, 0)
+        if os.waitstatus_to_exitcode(status) != 0:
+            raise AssertionError(f"{argv} failed ({os.waitstatus_to_exitcode(status)})")
+        out.seek(0)
+        return out.read().decode(), usage.ru_maxrss / 1024.0
+
+
+class MetricsMemory(unittest.TestCase):
+    def test_peak_rss_does_not_grow_with_the_log(self):
+        d = tempfile.mkdtemp(prefix="hdrac-metrics-memory-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        short = synthlog.write(os.path.join(d, "synth.lcmlog"))
+        runs = {}
+        for minutes in (1, 4):
+            repeat = int(round(minutes * 60 / SOURCE_S))
+            path = longlog.write(short, os.path.join(d, f"synth-{minutes}min.lcmlog"), repeat)
+            text, rss = peak_rss_mib([HDRAC, "metrics", path])
+            runs[minutes] = (json.loads(text), rss, repeat)
+            os.unlink(path)
+        (m1, rss1, rep1), (m4, rss4, rep4) = runs[1], runs[4]
+        # the whole of each log was read: its messages counted, its last state's time reported
+        single = json.loads(peak_rss_mib([HDRAC, "metrics", short])[0])
+        for channel, n in single["messages"].items():
+            if channel.endswith("HDRAC_CONFIG"):
+                continue  # longlog writes the configurations once
+            self.assertEqual(m1["messages"][channel], rep1 * n, channel)
+            self.assertEqual(m4["messages"][channel], rep4 * n, channel)
+        self.assertGreater(m4["log_end_s"], 3.9 * m1["log_end_s"])
+        # the figures are of the configured window, the same in both
+        self.assertEqual(m1["window_s"], m4["window_s"])
+        self.assertEqual(m1["scenario_duration_s"], SOURCE_S)
+        self.assertLessEqual(rss4, MARGIN * rss1, f"peak RSS {rss1:.1f} MiB on 1 min, {rss4:.1f} MiB on 4 min")
+
+
+if __name__ == "__main__":
+    if os.environ.get("HDRAC_TEST_OUT"):
+        shutil.rmtree(os.environ["HDRAC_TEST_OUT"], ignore_errors=True)
+        os.makedirs(os.environ["HDRAC_TEST_OUT"])
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+    import unittest_main
+    unittest_main.main()
