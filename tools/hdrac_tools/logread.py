@@ -334,11 +334,11 @@ class Thinning:
 
 
 class Window:
-    """What read_log(window=...) keeps of a table: the rows whose utime is at most `seconds` after the log's
-    first HDRAC_STATE or HDRAC_STATUS (Log.t0_utime), and a few beyond it (SLACK_US, so that whoever cuts at
-    exactly `seconds` cuts the same rows as in the whole table): a run's window, not its whole log. The first
-    rows in log order are the first the tables keep, so t0_utime is the whole log's; until a state or a status
-    is read, every row is kept. Of each table the last row of the whole log is noted (Log.ends). Of a table
+    """What read_log(window=...) keeps of a table: the rows whose time is at most `seconds` after the log's
+    first HDRAC_STATE or HDRAC_STATUS (Log.seconds(utime) <= seconds + 1e-12, as metrics cuts them): a run's
+    window, not its whole log. The first rows in log order are the first the tables keep, so t0_utime is the
+    whole log's. Until both a state and a status are read, that first time is not known: every row is kept
+    until one of them is, then those up to SLACK_US beyond `seconds` after it. Of each table the last row of the whole log is noted (Log.ends). Of a table
     in `last`, only its last row within the window (by Log.seconds(utime) <= seconds + 1e-12, once the first
     state and the first status are read and the log's first time with them) and the rows after it."""
 
@@ -357,8 +357,7 @@ class Window:
         firsts = self.first.get(prefix, {})
         if len(firsts) < 2:
             return None
-        t = (np.asarray(utime, dtype=np.int64) - min(firsts.values())) / 1e6  # as Log.seconds
-        inside = np.flatnonzero(t <= self.seconds + 1e-12)
+        inside = np.flatnonzero(self._inside(firsts, utime))
         return int(inside[-1]) if len(inside) else -1
 
     def keep(self, prefix, table, utime):
@@ -369,8 +368,15 @@ class Window:
             firsts[table] = int(utime[0])
         if not firsts:
             return None
-        keep = utime <= min(firsts.values()) + self.span_us
+        if len(firsts) == 2:  # the log's first time known: exactly the rows a cut at `seconds` keeps
+            keep = self._inside(firsts, utime)
+        else:
+            keep = utime <= min(firsts.values()) + self.span_us
         return None if keep.all() else keep
+
+    def _inside(self, firsts, utime):
+        t = (np.asarray(utime, dtype=np.int64) - min(firsts.values())) / 1e6  # as Log.seconds
+        return t <= self.seconds + 1e-12
 
 
 def _config_entry(cls, recv, data):
@@ -419,7 +425,8 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
     a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read.
     columns: {table: names}: of those tables only these columns (and utime, recv) are kept; the others whole.
-    window: a Window, for tables cut to a run's window as they are read (Log.ends: their last rows' utime).
+    window: a Window, for tables cut to a run's window as they are read (Log.ends: their last rows, every
+    column; status_strings come from it).
     tables False: only the counts and the configurations are read (the tables come out empty)."""
     types = import_types()
     counts = {}
@@ -629,11 +636,11 @@ class _Columns:
         n = len(cols["_index"])
         if not n:
             return
+        if self.window is not None and cols["_index"][-1] > self.tail_index:  # every column, kept or not
+            self.tail_index, self.tail = int(cols["_index"][-1]), _row(cols, -1)
         if self.only is not None:
             cols = {k: v for k, v in cols.items() if k in self.only}
         if self.window is not None:
-            if cols["_index"][-1] > self.tail_index:
-                self.tail_index, self.tail = int(cols["_index"][-1]), _row(cols, -1)
             keep = self.window.keep(*self.where, cols["utime"])
             if keep is not None:
                 cols = {k: v[keep] for k, v in cols.items()}

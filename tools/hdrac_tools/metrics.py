@@ -112,6 +112,9 @@ def _percentiles(values):
             "max": float(v.max()), "mean": float(v.mean())}
 
 
+STATUS_STRINGS = ("scheme", "variant", "damping", "task", "limits")  # Log.status_strings
+
+
 def columns_used():
     """{table: columns} this module reads (each field whose quoted name appears in its source, and what
     logread.Log itself reads), for read_log(columns=...): the rest of a long log's columns are never kept.
@@ -125,7 +128,7 @@ def columns_used():
         if cls is None or table == "plant_status":
             continue
         out[table] = {f for f in cls.__slots__ if f'"{f}"' in src}
-    out["status"] |= {"scheme", "variant", "damping", "task", "limits"}
+    out["status"] |= set(STATUS_STRINGS)
     out["status"] |= {f for f in getattr(types, logread.CHANNEL_TYPES[logread.channels.STATUS]).__slots__
                       if f.startswith("rejected_")}   # the admission counters by reason
     return out
@@ -329,7 +332,10 @@ def read(path, prefix=None, until="config", progress_label=None):
     if until == "config":
         until = config_duration(logread.read_log(path, prefix, progress_label, tables=False))
     window = logread.Window(until, last=("plant_status",)) if until is not None and until >= 0 else None
-    return logread.read_log(path, prefix, progress_label, columns=columns_used(), window=window)
+    columns = columns_used()
+    if window is not None:  # the status strings are the last status's (Log.ends), not a column per row
+        columns["status"] -= set(STATUS_STRINGS)
+    return logread.read_log(path, prefix, progress_label, columns=columns, window=window)
 
 
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
@@ -450,8 +456,8 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
                                ("cmd_rejected", S.FLAG_CMD_REJECTED), ("resend", S.FLAG_RESEND),
                                ("fault", S.FLAG_FAULT))}
         out["plant_rejected_command_states"] = out["plant_flags"]["cmd_rejected"]
-        answered = set(cm["state_seq"].tolist()) if cm else set()
-        out["states_unanswered"] = int(sum(1 for s in set(seq.tolist()) if s not in answered))
+        answered = cm["state_seq"] if cm else np.zeros(0, np.int64)
+        out["states_unanswered"] = int(np.setdiff1d(seq, answered).size)
     else:
         out["joint_speed_rms_last_1s_rad_s"] = None
 
