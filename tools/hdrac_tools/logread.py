@@ -338,22 +338,25 @@ class Window:
     first HDRAC_STATE or HDRAC_STATUS (Log.seconds(utime) <= seconds + 1e-12, as metrics cuts them): a run's
     window, not its whole log. The first rows in log order are the first the tables keep, so t0_utime is the
     whole log's. Until both a state and a status are read, that first time is not known: every row is kept
-    until one of them is, then those up to SLACK_US beyond `seconds` after it. Of each table the last row of the whole log is noted (Log.ends). Of a table
+    until one of them is, then those up to SLACK_US beyond `seconds` after it. seconds None: every row (the
+    window is the log). Of each table the last row of the whole log is noted (Log.ends). Of a table
     in `last`, only its last row within the window (by Log.seconds(utime) <= seconds + 1e-12, once the first
     state and the first status are read and the log's first time with them) and the rows after it."""
 
     SLACK_US = 1000
 
     def __init__(self, seconds, last=()):
-        if not seconds >= 0:
+        if seconds is not None and not seconds >= 0:
             raise ToolError(f"a window of {seconds} s")
         self.seconds = seconds
-        self.span_us = int(math.ceil(seconds * 1e6)) + self.SLACK_US
+        self.span_us = int(math.ceil(seconds * 1e6)) + self.SLACK_US if seconds is not None else None
         self.last = set(last)
         self.first = {}  # prefix -> {"state"/"status": utime of its first row}
 
     def last_inside(self, prefix, utime):
         """The position in a chunk of its last row within the window, -1 if none, None while not known."""
+        if self.seconds is None:
+            return len(utime) - 1
         firsts = self.first.get(prefix, {})
         if len(firsts) < 2:
             return None
@@ -366,7 +369,7 @@ class Window:
         firsts = self.first.setdefault(prefix, {})
         if table in ("state", "status") and table not in firsts and len(utime):
             firsts[table] = int(utime[0])
-        if not firsts:
+        if not firsts or self.seconds is None:
             return None
         if len(firsts) == 2:  # the log's first time known: exactly the rows a cut at `seconds` keeps
             keep = self._inside(firsts, utime)

@@ -328,10 +328,11 @@ def path_figures(log, ss, ss_t, st, st_t, until, desc):
 def read(path, prefix=None, until="config", progress_label=None):
     """The log read for compute(log, until): its tables cut to the window as they are read (the plant's
     status to its last row in the window), so memory grows with the window, not with the log. For until="config" the log is read
-    twice, the first time for its configurations only; until=None (the end of the log) reads it whole."""
+    twice, the first time for its configurations only; until=None (the end of the log) keeps every row of
+    the tables but the plant's status."""
     if until == "config":
         until = config_duration(logread.read_log(path, prefix, progress_label, tables=False))
-    window = logread.Window(until, last=("plant_status",)) if until is not None and until >= 0 else None
+    window = logread.Window(until, last=("plant_status",)) if until is None or until >= 0 else None
     columns = columns_used()
     if window is not None:  # the status strings are the last status's (Log.ends), not a column per row
         columns["status"] -= set(STATUS_STRINGS)
