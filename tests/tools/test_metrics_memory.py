@@ -1,6 +1,8 @@
 """tools/hdrac metrics keeps the run's window, not its log: on a synthetic run repeated back to back
 (longlog.py) to 1 and to 4 minutes, whose configured duration is the first repetition's, the 4-minute run's
-peak RSS (wait4's ru_maxrss) is within MARGIN of the 1-minute run's, and both read every message."""
+peak RSS (wait4's ru_maxrss) is within MARGIN of the 1-minute run's, and both read every message. The window
+is the first controller configuration's duration: when the last one states another, the figures are still
+those of the whole log cut at the last one's."""
 import json
 import os
 import shutil
@@ -10,8 +12,11 @@ import tempfile
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import lcm  # noqa: E402
 import longlog  # noqa: E402
 import synthlog  # noqa: E402
+from hdrac_tools import channels as CH, logread, metrics  # noqa: E402
+from hdrac_tools.paths import import_types  # noqa: E402
 
 HDRAC = os.environ.get("HDRAC_METRICS_TOOL") or os.path.join(
     os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools", "hdrac")
@@ -24,8 +29,9 @@ def peak_rss_mib(argv):
     with tempfile.TemporaryFile() as out:
         p = subprocess.Popen(argv, stdout=out, stderr=subprocess.DEVNULL)
         _, status, usage = os.wait4(p.pid, 0)
-        if os.waitstatus_to_exitcode(status) != 0:
-            raise AssertionError(f"{argv} failed ({os.waitstatus_to_exitcode(status)})")
+        p.returncode = os.waitstatus_to_exitcode(status)
+        if p.returncode != 0:
+            raise AssertionError(f"{argv} failed ({p.returncode})")
         out.seek(0)
         return out.read().decode(), usage.ru_maxrss / 1024.0
 
@@ -54,6 +60,36 @@ class MetricsMemory(unittest.TestCase):
         self.assertEqual(m1["window_s"], m4["window_s"])
         self.assertEqual(m1["scenario_duration_s"], SOURCE_S)
         self.assertLessEqual(rss4, MARGIN * rss1, f"peak RSS {rss1:.1f} MiB on 1 min, {rss4:.1f} MiB on 4 min")
+
+
+
+def with_controller_config(source, out, duration, first):
+    """source with one more controller HDRAC_CONFIG stating duration, before its first event or after its
+    last."""
+    c = import_types().config_t()
+    c.source, c.text = "controller", json.dumps({"name": "synthetic", "duration": duration})
+    src, dst = lcm.EventLog(source, "r"), lcm.EventLog(out, "w", overwrite=True)
+    evs = list(src)
+    src.close()
+    extra = (evs[0].timestamp if first else evs[-1].timestamp, CH.CONFIG, c.encode())
+    for ts, channel, data in ([extra] if first else []) + [(e.timestamp, e.channel, e.data) for e in evs] + (
+            [] if first else [extra]):
+        dst.write_event(ts, channel, data)
+    dst.close()
+    return out
+
+
+class WindowFromConfigs(unittest.TestCase):
+    def test_a_later_configuration_moves_the_window(self):
+        d = tempfile.mkdtemp(prefix="hdrac-metrics-window-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        short = synthlog.write(os.path.join(d, "synth.lcmlog"))
+        for name, duration, first in (("longer", 2.0, True), ("shorter", 2.0, False)):
+            path = with_controller_config(short, os.path.join(d, f"{name}.lcmlog"), duration, first)
+            whole = metrics.compute(logread.read_log(path, columns=metrics.columns_used()))
+            windowed = metrics.compute(metrics.read(path))
+            self.assertEqual(json.dumps(windowed), json.dumps(whole), name)
+            end = windowed["window_s"][1]
+            self.assertTrue(3.9 < end <= SOURCE_S if first else 1.9 < end <= 2.0, (name, end))
 
 
 if __name__ == "__main__":

@@ -341,20 +341,37 @@ class Window:
     until one of them is, then those up to SLACK_US beyond `seconds` after it. seconds None: every row (the
     window is the log). Of each table the last row of the whole log is noted (Log.ends). Of a table
     in `last`, only its last row within the window (by Log.seconds(utime) <= seconds + 1e-12, once the first
-    state and the first status are read and the log's first time with them) and the rows after it."""
+    state and the first status are read and the log's first time with them) and the rows after it.
+
+    from_config(data) -> seconds: the seconds are those of the first controller's HDRAC_CONFIG read (its
+    parsed text); until it is read, every row is kept. (Whoever reads so checks them against the log's last
+    configuration.)"""
 
     SLACK_US = 1000
 
-    def __init__(self, seconds, last=()):
+    def __init__(self, seconds=None, last=(), from_config=None):
+        self.from_config = from_config
+        self.known = from_config is None   # the seconds are set
+        self.last = set(last)
+        self.first = {}  # prefix -> {"state"/"status": utime of its first row}
+        self._set(seconds)
+
+    def _set(self, seconds):
         if seconds is not None and not seconds >= 0:
             raise ToolError(f"a window of {seconds} s")
         self.seconds = seconds
         self.span_us = int(math.ceil(seconds * 1e6)) + self.SLACK_US if seconds is not None else None
-        self.last = set(last)
-        self.first = {}  # prefix -> {"state"/"status": utime of its first row}
+
+    def note_config(self, entry):
+        """An HDRAC_CONFIG read (_config_entry): the first controller's sets the seconds (from_config)."""
+        if not self.known and entry["source"] == "controller" and entry["data"] is not None:
+            self._set(self.from_config(entry["data"]))
+            self.known = True
 
     def last_inside(self, prefix, utime):
         """The position in a chunk of its last row within the window, -1 if none, None while not known."""
+        if not self.known:
+            return None
         if self.seconds is None:
             return len(utime) - 1
         firsts = self.first.get(prefix, {})
@@ -369,7 +386,7 @@ class Window:
         firsts = self.first.setdefault(prefix, {})
         if table in ("state", "status") and table not in firsts and len(utime):
             firsts[table] = int(utime[0])
-        if not firsts or self.seconds is None:
+        if not firsts or not self.known or self.seconds is None:
             return None
         if len(firsts) == 2:  # the log's first time known: exactly the rows a cut at `seconds` keeps
             keep = self._inside(firsts, utime)
@@ -461,6 +478,12 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
             col.add(ev.timestamp, ev.data)
         else:
             configs.setdefault(split, []).append((ev.timestamp, ev.data))
+            if (window is not None and not window.known and split[1] == channels.CONFIG
+                    and hasattr(types, CHANNEL_TYPES[split[1]])):
+                try:
+                    window.note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
+                except DECODE_ERRORS:
+                    pass
             if thin is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
                 try:
                     partial.setdefault(split[0], Log(path, split[0])).configs.append(

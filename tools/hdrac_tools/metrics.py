@@ -145,7 +145,12 @@ def _cut(table, t, until):
 
 def config_duration(log):
     ctl = log.config("controller")
-    dur = lookup(ctl, "duration") if ctl is not None else None
+    return _duration(ctl) if ctl is not None else None
+
+
+def _duration(ctl):
+    """The duration a controller's configuration (its parsed HDRAC_CONFIG) states, or None."""
+    dur = lookup(ctl, "duration")
     return float(dur) if isinstance(dur, (int, float)) and not isinstance(dur, bool) and dur > 0 else None
 
 
@@ -327,15 +332,21 @@ def path_figures(log, ss, ss_t, st, st_t, until, desc):
 
 def read(path, prefix=None, until="config", progress_label=None):
     """The log read for compute(log, until): its tables cut to the window as they are read (the plant's
-    status to its last row in the window), so memory grows with the window, not with the log. For until="config" the log is read
-    twice, the first time for its configurations only; until=None (the end of the log) keeps every row of
-    the tables but the plant's status."""
-    if until == "config":
-        until = config_duration(logread.read_log(path, prefix, progress_label, tables=False))
-    window = logread.Window(until, last=("plant_status",)) if until is None or until >= 0 else None
+    status to its last row in the window), so memory grows with the window, not with the log. For
+    until="config" the window is the duration of the first controller's HDRAC_CONFIG read; when the log's
+    last one states another, the log is read again with that. until=None (the end of the log) keeps every
+    row of the tables but the plant's status."""
     columns = columns_used()
-    if window is not None:  # the status strings are the last status's (Log.ends), not a column per row
-        columns["status"] -= set(STATUS_STRINGS)
+    columns["status"] -= set(STATUS_STRINGS)  # the last status's (Log.ends), not a column per row
+    if until == "config":
+        window = logread.Window(last=("plant_status",), from_config=_duration)
+        log = logread.read_log(path, prefix, progress_label, columns=columns, window=window)
+        until = config_duration(log)
+        if (window.seconds == until) if window.known else until is None:
+            return log
+    window = logread.Window(until, last=("plant_status",)) if until is None or until >= 0 else None
+    if window is None:
+        columns = columns_used()
     return logread.read_log(path, prefix, progress_label, columns=columns, window=window)
 
 
