@@ -91,6 +91,29 @@ class WindowFromConfigs(unittest.TestCase):
             end = windowed["window_s"][1]
             self.assertTrue(3.9 < end <= SOURCE_S if first else 1.9 < end <= 2.0, (name, end))
 
+    def test_a_table_all_after_the_window(self):
+        """States only from 5 s on, statuses only to 10 s, the window 4 s: the state table keeps no row, the
+        log's end is still its last state's."""
+        d = tempfile.mkdtemp(prefix="hdrac-metrics-window-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        long = longlog.write(synthlog.write(os.path.join(d, "synth.lcmlog")), os.path.join(d, "long.lcmlog"), 3)
+        path = os.path.join(d, "late-states.lcmlog")
+        src, dst = lcm.EventLog(long, "r"), lcm.EventLog(path, "w", overwrite=True)
+        t0 = None
+        for e in src:
+            if e.channel in (CH.STATE, CH.STATUS):
+                utime = int.from_bytes(e.data[8:16], "big", signed=True)
+                t0 = utime if t0 is None else t0
+                if (utime - t0 < 5_000_000) if e.channel == CH.STATE else (utime - t0 > 10_000_000):
+                    continue
+            dst.write_event(e.timestamp, e.channel, e.data)
+        src.close()
+        dst.close()
+        whole = metrics.compute(logread.read_log(path, columns=metrics.columns_used()))
+        windowed = metrics.compute(metrics.read(path))
+        self.assertEqual(json.dumps(windowed), json.dumps(whole))
+        self.assertIsNone(windowed["joint_speed_rms_last_1s_rad_s"])
+        self.assertGreater(windowed["log_end_s"], 11.0)
+
 
 if __name__ == "__main__":
     if os.environ.get("HDRAC_TEST_OUT"):

@@ -529,7 +529,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
                 continue
             if name == channels.CONFIG:
                 log.configs.append(_config_entry(cls, recv, data))
-    if log.has("status"):
+    if log.has("status") or "status" in log.ends:  # (a windowed table may keep none of its rows)
         last = log.ends.get("status") or {k: v[-1] for k, v in log.status.items()}
         log.status_strings = {k: last[k] if k in last else None
                               for k in ("scheme", "variant", "damping", "task", "limits")}

@@ -487,8 +487,6 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
     dur = config_duration(log)
     if dur is not None:
         out["scenario_duration_s"] = dur
-    ends_all = [log.end_seconds("state") if log.has("state") else None,
-                log.end_seconds("status") if log.has("status") else None]
-    ends_all = [e for e in ends_all if e is not None]
+    ends_all = [log.end_seconds(t) for t in ("state", "status") if log.has(t) or t in log.ends]
     out["log_end_s"] = float(max(ends_all)) if ends_all else 0.0
     return out
