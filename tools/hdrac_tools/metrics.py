@@ -60,6 +60,7 @@ import sys
 
 import numpy as np
 
+from . import logread
 from .logread import lookup
 from .paths import ToolError, import_types
 from .robot import log_limits
@@ -113,12 +114,14 @@ def _percentiles(values):
             "max": float(v.max()), "mean": float(v.mean())}
 
 
+STATUS_STRINGS = ("scheme", "variant", "damping", "task", "limits")  # Log.status_strings
+
+
 def columns_used():
     """{table: columns} this module reads (each field whose quoted name appears in its source, and what
     logread.Log itself reads), for read_log(columns=...): the rest of a long log's columns are never kept.
     The plant's status is kept whole (its last row is reported)."""
     import inspect
-    from . import logread
     src = inspect.getsource(sys.modules[__name__])
     types = import_types()
     out = {}
@@ -127,7 +130,7 @@ def columns_used():
         if cls is None or table == "plant_status":
             continue
         out[table] = {f for f in cls.__slots__ if f'"{f}"' in src}
-    out["status"] |= {"scheme", "variant", "damping", "task", "limits"}
+    out["status"] |= set(STATUS_STRINGS)
     out["status"] |= {f for f in getattr(types, logread.CHANNEL_TYPES[logread.channels.STATUS]).__slots__
                       if f.startswith("rejected_")}   # the admission counters by reason
     return out
@@ -144,7 +147,12 @@ def _cut(table, t, until):
 
 def config_duration(log):
     ctl = log.config("controller")
-    dur = lookup(ctl, "duration") if ctl is not None else None
+    return _duration(ctl) if ctl is not None else None
+
+
+def _duration(ctl):
+    """The duration a controller's configuration (its parsed HDRAC_CONFIG) states, or None."""
+    dur = lookup(ctl, "duration")
     return float(dur) if isinstance(dur, (int, float)) and not isinstance(dur, bool) and dur > 0 else None
 
 
@@ -339,6 +347,26 @@ def path_figures(log, ss, ss_t, st, st_t, until, desc):
     return out
 
 
+def read(path, prefix=None, until="config", progress_label=None):
+    """The log read for compute(log, until): its tables cut to the window as they are read (the plant's
+    status to its last row in the window), so memory grows with the window, not with the log. For
+    until="config" the window is the duration of the first controller's HDRAC_CONFIG read; when the log's
+    last one states another, the log is read again with that. until=None (the end of the log) keeps every
+    row of the tables but the plant's status."""
+    columns = columns_used()
+    columns["status"] -= set(STATUS_STRINGS)  # the last status's (Log.ends), not a column per row
+    if until == "config":
+        window = logread.Window(last=("plant_status",), from_config=_duration)
+        log = logread.read_log(path, prefix, progress_label, columns=columns, window=window)
+        until = config_duration(log)
+        if (window.seconds == until) if window.known else until is None:
+            return log
+    window = logread.Window(until, last=("plant_status",)) if until is None or until >= 0 else None
+    if window is None:
+        columns = columns_used()
+    return logread.read_log(path, prefix, progress_label, columns=columns, window=window)
+
+
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
     """until: seconds, "config" (the configured duration, else the end) or None (the end of the log)."""
     desc = log.describe()
@@ -457,8 +485,8 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
                                ("cmd_rejected", S.FLAG_CMD_REJECTED), ("resend", S.FLAG_RESEND),
                                ("fault", S.FLAG_FAULT))}
         out["plant_rejected_command_states"] = out["plant_flags"]["cmd_rejected"]
-        answered = set(cm["state_seq"].tolist()) if cm else set()
-        out["states_unanswered"] = int(sum(1 for s in set(seq.tolist()) if s not in answered))
+        answered = cm["state_seq"] if cm else np.zeros(0, np.int64)
+        out["states_unanswered"] = int(np.setdiff1d(seq, answered).size)
     else:
         out["joint_speed_rms_last_1s_rad_s"] = None
 
@@ -476,7 +504,6 @@ def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXI
     dur = config_duration(log)
     if dur is not None:
         out["scenario_duration_s"] = dur
-    ends_all = [log.state_time()[-1] if log.has("state") else None, log.status_time()[-1] if log.has("status") else None]
-    ends_all = [e for e in ends_all if e is not None]
+    ends_all = [log.end_seconds(t) for t in ("state", "status") if log.has(t) or t in log.ends]
     out["log_end_s"] = float(max(ends_all)) if ends_all else 0.0
     return out
