@@ -1,0 +1,93 @@
+#include <cstring>
+#include <memory>
+#include <string>
+#include <variant>
+
+#include "hdrac/plant/plant.hpp"
+#include "hdrac/plant/plant_c.h"
+
+using namespace hdrac;
+
+struct hdrac_plant {
+  robot::AnyModel model;  // PlantN keeps a reference: the struct never moves
+  std::variant<std::unique_ptr<plant::PlantN<6>>, std::unique_ptr<plant::PlantN<7>>> plant;
+};
+
+namespace {
+
+void message(char* err, int err_len, const std::string& what) {
+  if (err && err_len > 0) {
+    std::strncpy(err, what.c_str(), static_cast<size_t>(err_len) - 1);
+    err[err_len - 1] = '\0';
+  }
+}
+
+template <typename F>
+int with(const hdrac_plant_t* p, F&& f) {
+  if (!p) return HDRAC_PLANT_E_ARG;
+  return std::visit([&](const auto& plant) { return f(*plant); }, p->plant);
+}
+
+}  // namespace
+
+extern "C" {
+
+hdrac_plant_t* hdrac_plant_open(const char* urdf_path, const char* tool_link, const char* engine,
+                                const double gravity[3], double period, double physics_step, const double* q0,
+                                const double* qd0, char* err, int err_len) {
+  try {
+    if (!urdf_path || !engine || !gravity || !q0 || !qd0) throw std::invalid_argument("a null argument");
+    auto p = std::make_unique<hdrac_plant>(hdrac_plant{robot::load_any(urdf_path, tool_link ? tool_link : "tool"), {}});
+    std::visit(
+        [&](const auto& model) {
+          constexpr int N = std::decay_t<decltype(model)>::dof;
+          plant::PlantSetupN<N> s;
+          s.gravity = robot::Vec3(gravity[0], gravity[1], gravity[2]);
+          s.period = period;
+          s.physics_step = physics_step;
+          s.q0 = Eigen::Map<const robot::VecOf<N>>(q0);
+          s.qd0 = Eigen::Map<const robot::VecOf<N>>(qd0);
+          s.engine = engine;
+          p->plant = std::make_unique<plant::PlantN<N>>(model, s);
+        },
+        p->model);
+    return p.release();
+  } catch (const std::exception& e) {
+    message(err, err_len, e.what());
+    return nullptr;
+  }
+}
+
+void hdrac_plant_free(hdrac_plant_t* p) { delete p; }
+
+int hdrac_plant_dof(const hdrac_plant_t* p) {
+  return with(p, [](const auto& plant) { return int(plant.q().size()); });
+}
+
+int hdrac_plant_step(hdrac_plant_t* p, const double* tau) {
+  if (!tau) return HDRAC_PLANT_E_ARG;
+  return with(p, [&](auto& plant) {
+    using Vec = std::decay_t<decltype(plant.q())>;
+    return plant.step_period(Eigen::Map<const Vec>(tau), false) ? HDRAC_PLANT_OK : HDRAC_PLANT_E_ENGINE;
+  });
+}
+
+int hdrac_plant_state(const hdrac_plant_t* p, double* q, double* qd) {
+  return with(p, [&](const auto& plant) {
+    for (int i = 0; i < plant.q().size(); ++i) {
+      if (q) q[i] = plant.q()[i];
+      if (qd) qd[i] = plant.qd()[i];
+    }
+    return HDRAC_PLANT_OK;
+  });
+}
+
+int hdrac_plant_engine(const hdrac_plant_t* p, char* out, int out_len) {
+  if (!out || out_len <= 0) return HDRAC_PLANT_E_ARG;
+  return with(p, [&](const auto& plant) {
+    message(out, out_len, plant.world().engine_name() + " " + plant.world().engine_version());
+    return HDRAC_PLANT_OK;
+  });
+}
+
+}  // extern "C"
