@@ -52,3 +52,5 @@ add_executable(test_logger_core test_logger_core.cpp)
 target_link_libraries(test_logger_core PRIVATE hdrac_logger_core PkgConfig::CHECK Threads::Threads)
 hdrac_check_suites(test_logger_core logger_core)
 hdrac_tools_test(logger test_logger.py NETNS)
+# the engines against Pinocchio: needs the test venv (.venv-test) and the plant's and the model's C APIs
+hdrac_tools_test(agree test_agree.py)

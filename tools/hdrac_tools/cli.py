@@ -1,4 +1,4 @@
-"""The hdrac command line: launch, target, path, metrics, plot, view, export, spy, replay, bench, sweep."""
+"""The hdrac command line: launch, target, path, metrics, plot, view, export, spy, replay, agree, bench, sweep."""
 import argparse
 import json
 import os
@@ -20,6 +20,8 @@ commands:
   export LOG -o FILE.mcap        the log as MCAP with JSON schemas, for Foxglove
   spy [lcm-spy args]             lcm-spy with the hdrac types on its classpath
   replay LOG [args]              build/bin/hdrac-replay: recompute every logged command, compare bit for bit
+  agree LOG [--duration S]       the log's torques open loop on ODE, MuJoCo, Pinocchio and the model: state
+                                 differences of each pair (agree --help)
   bench [-o FILE] [args]         build/bin/hdrac-bench: the benchmarks, one JSON document
   bench --only tools [-o FILE]   the log tools' time and peak memory on 1-, 4- and 10-minute logs
   sweep [--arms A,B] [--starts N] [--seed S]   the any-arm sweep with its oracle; a table per arm (sweep --help)
@@ -172,6 +174,9 @@ def main(argv=None):
         if cmd == "sweep":
             from . import sweep
             return sweep.main(rest)
+        if cmd == "agree":
+            from . import agree
+            return agree.main(rest)
         if cmd == "replay":
             return exec_build_program("hdrac-replay", rest, "the replay tool")
         if cmd == "bench":

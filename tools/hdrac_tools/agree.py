@@ -1,0 +1,269 @@
+"""tools/hdrac agree LOG: the torques a run applied, fed open loop from the run's first state to the plant's two
+engines (ODE, MuJoCo: libhdrac_plant_c, the same PlantN the daemon steps, torque held over each period) and
+to two references that integrate forward dynamics by classical RK4 at the same physics step with the same
+held torque: Pinocchio's ABA (the test venv's `pin`, tools/hdrac_tools/agree_pinocchio.py) and the
+project's own model (`forward_dynamics` of libhdrac_robot_c, an independent code path from both engines but
+not from the controller's model). After each period it compares the states of every pair: the largest
+|q_a - q_b| over the run relative to the reference's largest |q| of the run, the same for q̇, and for the
+whole state (q, q̇) relative to its largest entry. The logged states themselves are one more column ("log",
+compared up to a disturbance kick, which the log holds and the torques do not).
+
+    hdrac agree LOG [--duration S] [--physics-step S] [--no-pinocchio] [--bound A-B=REL]... [--json]
+
+--bound fails the run (exit 1) when a pair's state difference exceeds REL; pairs are named by the columns
+ode, mujoco, pinocchio, model, model+ (with --perturb), log."""
+import argparse
+import ctypes
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from . import logread
+from .paths import REPO_ROOT, ToolError, build_dir
+from .robotmodel import urdf_of_config
+
+_D = ctypes.POINTER(ctypes.c_double)
+FLAG_BRAKING = 1
+
+
+def _ptr(a):
+    return a.ctypes.data_as(_D)
+
+
+def _lib(name):
+    path = os.path.join(build_dir(), "lib", name)
+    if not os.path.isfile(path):
+        raise ToolError(f"{path} is not built; run make build (or ninja -C {build_dir()} "
+                        f"{name[3:-3]}) or set HDRAC_BUILD_DIR")
+    return ctypes.CDLL(path)
+
+
+class Run:
+    """What the open-loop runs need of a log: the model, gravity, period, physics step, the first state and
+    the torque applied over each period after it."""
+
+    def __init__(self, path, duration, physics_step=None):
+        log = logread.read_log(path, None)
+        cfg = log.config("plant") or log.config("controller")
+        if cfg is None:
+            raise ToolError(f"{path}: no HDRAC_CONFIG: the run's model, period and physics step are unknown")
+        robot = cfg.get("robot")
+        self.urdf = urdf_of_config(cfg)
+        self.tool_link = (robot.get("tool_link") if isinstance(robot, dict) else None) or "tool"
+        self.gravity = np.array(cfg.get("gravity", [0, 0, -9.81]), dtype=float)
+        self.period = float(logread.lookup(cfg, "controller.period", "period") or 0.003)
+        self.physics_step = physics_step or float(logread.lookup(cfg, "plant.physics_step") or 0.001)
+        self.substeps = int(round(self.period / self.physics_step))
+        if self.substeps < 1 or abs(self.substeps * self.physics_step - self.period) > 1e-9 * self.period:
+            raise ToolError(f"the physics step {self.physics_step:g} s does not divide the period {self.period:g} s")
+        st = log.state
+        if len(st.get("seq", ())) < 2:
+            raise ToolError(f"{path}: fewer than two states")
+        if np.any(np.diff(st["seq"]) != 1):
+            raise ToolError(f"{path}: the states are not one per period (a resend or a gap): not a lockstep log")
+        n = int(round(duration / self.period)) if duration else len(st["seq"]) - 1
+        n = min(n, len(st["seq"]) - 1)
+        if np.any(st["flags"][1:n + 1] & FLAG_BRAKING):
+            raise ToolError(f"{path}: the plant braked within the first {n} periods: no held torque to replay")
+        self.q_log = np.array(st["position"][:n + 1], dtype=float)
+        self.qd_log = np.array(st["velocity"][:n + 1], dtype=float)
+        self.torques = np.array(st["torque_applied"][1:n + 1], dtype=float)
+        self.periods = n
+        kick = cfg.get("disturbance") or {}
+        # the plant added the kick to the logged rates, not to the torque: the log column stops before it
+        self.kick_period = None
+        if kick.get("enabled") and float(kick.get("time", 0)) < n * self.period:
+            self.kick_period = int(np.ceil(float(kick["time"]) / self.period - 1e-9))
+
+
+def engine_run(run, engine):
+    lib = _lib("libhdrac_plant_c.so")
+    lib.hdrac_plant_open.restype = ctypes.c_void_p
+    lib.hdrac_plant_open.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double,
+                                     ctypes.c_double, _D, _D, ctypes.c_char_p, ctypes.c_int]
+    lib.hdrac_plant_free.argtypes = [ctypes.c_void_p]
+    lib.hdrac_plant_free.restype = None
+    lib.hdrac_plant_step.argtypes = [ctypes.c_void_p, _D]
+    lib.hdrac_plant_state.argtypes = [ctypes.c_void_p, _D, _D]
+    lib.hdrac_plant_engine.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+    err = ctypes.create_string_buffer(1024)
+    q0, qd0 = np.ascontiguousarray(run.q_log[0]), np.ascontiguousarray(run.qd_log[0])
+    h = lib.hdrac_plant_open(os.fsencode(run.urdf), run.tool_link.encode(), engine.encode(), _ptr(run.gravity),
+                             run.period, run.physics_step, _ptr(q0), _ptr(qd0), err, len(err))
+    if not h:
+        raise ToolError(f"{engine}: {err.value.decode(errors='replace')}")
+    try:
+        lib.hdrac_plant_engine(h, err, len(err))
+        version = err.value.decode()
+        n = q0.size
+        qs, qds = [q0.copy()], [qd0.copy()]
+        q, qd = np.zeros(n), np.zeros(n)
+        for k, tau in enumerate(run.torques):
+            tau = np.ascontiguousarray(tau)
+            if lib.hdrac_plant_step(h, _ptr(tau)) != 0:
+                raise ToolError(f"{engine}: the engine failed in period {k}")
+            lib.hdrac_plant_state(h, _ptr(q), _ptr(qd))
+            qs.append(q.copy())
+            qds.append(qd.copy())
+        return version, np.array(qs), np.array(qds)
+    finally:
+        lib.hdrac_plant_free(h)
+
+
+def model_run(run, perturb=0.0):
+    """RK4 of the project's model's forward dynamics (libhdrac_robot_c), the torque held per period; from the
+    run's first q plus `perturb` rad on every joint."""
+    lib = _lib("libhdrac_robot_c.so")
+    lib.hdrac_model_load_tool.restype = ctypes.c_void_p
+    lib.hdrac_model_load_tool.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_int]
+    lib.hdrac_model_free.argtypes = [ctypes.c_void_p]
+    lib.hdrac_model_free.restype = None
+    lib.hdrac_model_forward_dynamics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D, _D]
+    err = ctypes.create_string_buffer(1024)
+    h = lib.hdrac_model_load_tool(os.fsencode(run.urdf), run.tool_link.encode(), err, len(err))
+    if not h:
+        raise ToolError(f"model: {err.value.decode(errors='replace')}")
+    g = np.ascontiguousarray(run.gravity)
+    out = np.zeros(run.q_log.shape[1])
+
+    def f(q, qd, tau):
+        q, qd = np.ascontiguousarray(q), np.ascontiguousarray(qd)
+        if lib.hdrac_model_forward_dynamics(h, _ptr(q), _ptr(qd), _ptr(tau), _ptr(g), _ptr(out)) != 0:
+            raise ToolError("model: forward_dynamics failed")
+        return qd, out.copy()
+
+    try:
+        dt = run.period / run.substeps
+        q, qd = run.q_log[0] + perturb, run.qd_log[0].copy()
+        qs, qds = [q.copy()], [qd.copy()]
+        for tau in run.torques:
+            tau = np.ascontiguousarray(tau)
+            for _ in range(run.substeps):
+                k1q, k1v = f(q, qd, tau)
+                k2q, k2v = f(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau)
+                k3q, k3v = f(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau)
+                k4q, k4v = f(q + dt * k3q, qd + dt * k3v, tau)
+                q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+                qd = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            qs.append(q.copy())
+            qds.append(qd.copy())
+        return "hdrac model, RK4", np.array(qs), np.array(qds)
+    finally:
+        lib.hdrac_model_free(h)
+
+
+def pinocchio_python():
+    return os.path.join(REPO_ROOT, ".venv-test", "bin", "python")
+
+
+def pinocchio_run(run):
+    py = pinocchio_python()
+    if not os.access(py, os.X_OK):
+        raise ToolError(f"{py} not found: the Pinocchio reference needs the test venv (scripts/bootstrap.sh "
+                        f"--test-venv), or give --no-pinocchio")
+    job = {"urdf": run.urdf, "tool_link": run.tool_link, "gravity": run.gravity.tolist(),
+           "dt": run.period / run.substeps, "substeps": run.substeps, "q0": run.q_log[0].tolist(),
+           "qd0": run.qd_log[0].tolist(), "torques": run.torques.tolist()}
+    p = subprocess.run([py, os.path.join(os.path.dirname(os.path.abspath(__file__)), "agree_pinocchio.py")],
+                       input=json.dumps(job), capture_output=True, text=True)
+    if p.returncode != 0:
+        raise ToolError(f"pinocchio: {(p.stderr.strip().splitlines() or ['failed'])[-1]}")
+    out = json.loads(p.stdout)
+    return f"Pinocchio {out['version']} ABA, RK4", np.array(out["q"]), np.array(out["qd"])
+
+
+def differences(a, b, scale, upto):
+    """The largest q, q̇ and state differences after each period up to period `upto`, each relative to the
+    largest entry of scale's q, q̇ and state over the same periods."""
+    (qa, va), (qb, vb), (qs, vs) = ((q[:upto + 1], v[:upto + 1]) for q, v in (a, b, scale))
+    dq, dv = float(np.abs(qa - qb).max()), float(np.abs(va - vb).max())
+    sq, sv = float(np.abs(qs).max()), float(np.abs(vs).max())
+    return {"q": dq / sq, "qd": dv / sv, "state": max(dq, dv) / max(sq, sv), "q_abs_rad": dq, "qd_abs_rad_s": dv}
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(prog="hdrac agree", description=__doc__.split("\n\n")[0])
+    ap.add_argument("log")
+    ap.add_argument("--duration", type=float, default=1.0, help="seconds of the run to replay (default 1)")
+    ap.add_argument("--physics-step", type=float, metavar="S",
+                    help="the engines' and references' step instead of the run's plant.physics_step")
+    ap.add_argument("--no-pinocchio", action="store_true", help="leave the Pinocchio reference out")
+    ap.add_argument("--perturb", type=float, metavar="RAD",
+                    help="one more column, model+: the model's run from the first q plus RAD on every joint (how "
+                         "much the open loop amplifies a difference of the start)")
+    ap.add_argument("--bound", action="append", default=[], metavar="A-B=REL",
+                    help="fail when the state difference of columns A and B exceeds REL")
+    ap.add_argument("--json", action="store_true", help="one JSON object instead of the table")
+    a = ap.parse_args(argv)
+    bounds = []
+    for b in a.bound:
+        try:
+            pair, rel = b.split("=")
+            x, y = pair.split("-")
+            bounds.append((x, y, float(rel)))
+        except ValueError:
+            raise ToolError(f"--bound {b!r}: expected A-B=REL, e.g. mujoco-pinocchio=1e-6")
+    run = Run(a.log, a.duration, a.physics_step)
+    cols = {}
+    versions = {}
+    for name in ("ode", "mujoco"):
+        versions[name], q, qd = engine_run(run, name)
+        cols[name] = (q, qd)
+    if not a.no_pinocchio:
+        versions["pinocchio"], q, qd = pinocchio_run(run)
+        cols["pinocchio"] = (q, qd)
+    versions["model"], q, qd = model_run(run)
+    cols["model"] = (q, qd)
+    if a.perturb:
+        _, q, qd = model_run(run, a.perturb)
+        versions["model+"] = f"hdrac model, RK4, start q + {a.perturb:g} rad"
+        cols["model+"] = (q, qd)
+    cols["log"] = (run.q_log, run.qd_log)
+    log_upto = run.periods if run.kick_period is None else run.kick_period
+    names = list(cols)
+    for x, y, _ in bounds:
+        for c in (x, y):
+            if c not in cols:
+                raise ToolError(f"--bound: no column {c!r} (columns: {', '.join(names)})")
+    ref = "pinocchio" if "pinocchio" in cols else "model"
+    pairs = {}
+    for i, x in enumerate(names):
+        for y in names[i + 1:]:
+            upto = log_upto if "log" in (x, y) else run.periods
+            pairs[f"{x}-{y}"] = differences(cols[x], cols[y], cols[ref], upto)
+    report = {"log": a.log, "urdf": os.path.relpath(run.urdf, REPO_ROOT), "periods": run.periods,
+              "seconds": run.periods * run.period, "period_s": run.period, "physics_step_s": run.physics_step,
+              "engines": versions, "log_compared_periods": log_upto, "pairs": pairs,
+              "scale": {"q_rad": float(np.abs(cols[ref][0]).max()), "qd_rad_s": float(np.abs(cols[ref][1]).max())}}
+    failed = []
+    for x, y, rel in bounds:
+        d = pairs.get(f"{x}-{y}") or pairs[f"{y}-{x}"]
+        if not d["state"] <= rel:
+            failed.append(f"{x}-{y}: state difference {d['state']:.3g} > {rel:g}")
+    report["bounds"] = [{"pair": f"{x}-{y}", "bound": rel} for x, y, rel in bounds]
+    report["failed"] = failed
+    if a.json:
+        print(json.dumps(report, indent=1))
+    else:
+        print(f"{a.log}: {report['urdf']}, {run.periods} periods of {run.period * 1e3:g} ms "
+              f"({report['seconds']:.3f} s), physics step {run.physics_step * 1e3:g} ms, torque held per period")
+        for k, v in versions.items():
+            print(f"  {k}: {v}")
+        print(f"  scale ({ref}): max |q| {report['scale']['q_rad']:.4g} rad, max |q̇| "
+              f"{report['scale']['qd_rad_s']:.4g} rad/s")
+        if log_upto < run.periods:
+            print(f"  log: compared up to period {log_upto} (the disturbance kick is in the log, not in the torques)")
+        print(f"  {'pair':<20} {'q rel':>10} {'q̇ rel':>10} {'state rel':>10} {'max |Δq| rad':>13} {'max |Δq̇| rad/s':>15}")
+        for k, d in pairs.items():
+            print(f"  {k:<20} {d['q']:10.3g} {d['qd']:10.3g} {d['state']:10.3g} {d['q_abs_rad']:13.3g} "
+                  f"{d['qd_abs_rad_s']:15.3g}")
+        for f in failed:
+            print(f"  bound exceeded: {f}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
