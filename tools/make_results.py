@@ -394,6 +394,174 @@ def paths_section():
     return "".join(L), list(runs.values())
 
 
+ENGINES_HEADING = "### Why the two engines split two verdicts"
+PERTURB_RAD = 1e-9       # example 5: the start moved off the singular point by this much on joint 2
+
+
+def crossing_time(r, level):
+    """The time error falls below `level` for the last time, linearly interpolated between the two samples
+    around it (the metric's time_to_1mm_s is the later sample), or None when the run ends above it."""
+    t, e = r.log.status_time(), r.log.status["position_error"]
+    above = np.nonzero(e >= level)[0]
+    if len(above) == 0 or above[-1] + 1 >= len(e):
+        return None
+    k = int(above[-1])
+    return float(t[k] + (t[k + 1] - t[k]) * (e[k] - level) / (e[k] - e[k + 1]))
+
+
+def n_first_beyond(r, level):
+    """The first status time at which |N| exceeds level, or None."""
+    n, t = np.abs(r.log.status["sing_N"]), r.log.status_time()
+    k = np.nonzero(n > level)[0]
+    return float(t[k[0]]) if len(k) else None
+
+
+def engine_runs(base=None):
+    """The runs behind the engines' split verdicts: example 1 with HDRAC in both variants and example 5 with
+    each damping factor, on both engines (base: those of the ideal-actuator tables, keyed
+    (engine, "1-hdrac" | "1-hdrac-dlsm" | "5-rhoN"), when they exist); example 1 again at a 1 ms period; example 5
+    from a start PERTURB_RAD off the singular point on joint 2 (and -PERTURB_RAD for rho2)."""
+    runs = dict(base or {})
+    ex5 = ["--actuators", "ideal", "--duration", str(EX5_DURATION)]
+    for eng in ("ode", "mujoco"):
+        e = ("--engine", eng)
+        suffix = "" if eng == "ode" else "-mujoco"
+        for key, fl in (("1-hdrac", ("--scheme", "hdrac")), ("1-hdrac-dlsm", ("--scheme", "hdrac", "--variant", "dlsm"))):
+            if (eng, key) not in runs:
+                runs[(eng, key)] = run("1", f"{key[2:]}-ideal{suffix}", *fl, "--actuators", "ideal", *e)
+            if (eng, key + "-1ms") not in runs:
+                runs[(eng, key + "-1ms")] = run("1", f"{key[2:]}-1ms-ideal{suffix}", *fl, "--rate", "1000",
+                                                "--actuators", "ideal", *e)
+        for d in DAMPINGS:
+            if (eng, f"5-{d}") not in runs:
+                runs[(eng, f"5-{d}")] = run("5", f"{d}-ideal{suffix}", "--damping", d, *ex5, *e)
+    q0 = np.array(runs[("ode", "5-rho2")].log.state["position"][0], dtype=float)
+    for eng in ("ode", "mujoco"):
+        suffix = "" if eng == "ode" else "-mujoco"
+        for d, sign in [(d, 1) for d in DAMPINGS] + [("rho2", -1)]:
+            q = q0.copy()
+            q[1] += sign * PERTURB_RAD
+            start = "[" + ", ".join(repr(float(x)) for x in q) + "]"
+            tag = f"{d}-{'plus' if sign > 0 else 'minus'}1e-9rad-ideal{suffix}"
+            runs[(eng, f"5-{d}-{'+' if sign > 0 else '-'}")] = run("5", tag, "--damping", d, *ex5, "--engine", eng,
+                                                                  "--set", f"initial.joints={start}")
+    return runs
+
+
+def engines_section(runs):
+    """The text of ENGINES_HEADING from engine_runs()."""
+    names = {"ode": "ODE", "mujoco": "MuJoCo"}
+    L = [f"\n{ENGINES_HEADING}\n\n"]
+    # Example 5 ------------------------------------------------------------------------------------------
+    r0 = runs[("ode", "5-rho2")]
+    n0 = {e: float(runs[(e, "5-rho2")].log.status["sing_N"][0]) for e in names}
+    e0 = float(r0.log.status["position_error"][0])
+    L.append("**Example 5: the exact singular point.** The paper's example 5 starts at the singular point "
+             "(0, 0.1501, 0.8) and shows (Figure 10) each damping factor leaving it after a different delay, ρ2 "
+             "first. The start here is that point to rounding: the plant's inverse kinematics gives "
+             f"N = {n0['ode']:.3g} m on ODE and {n0['mujoco']:.3g} m on MuJoCo (a few ulps of the 0.15 m "
+             f"radius), with the whole {e0 * 1e3:.1f} mm error along the degenerated direction. There the damped "
+             "inverse has a zero singular value in that direction, so the law's q̈* has no component along it, "
+             "and the torque it asks holds the arm: only a perturbation of the state can start the departure, "
+             "which the law then amplifies (the smaller |N|, the longer the delay). Per engine, with ρ2 "
+             "(12 s; time to halve the error, final N and error; the first time |N| exceeds 1e-12 m and 1e-6 m):\n\n")
+    L.append("| start | engine | halves at | final N | final error | \\|N\\| > 1e-12 m at | \\|N\\| > 1e-6 m at |\n"
+             "|---|---|---|---|---|---|---|\n")
+
+    def t_or_never(x):
+        return seconds(x) if x is not None else "never"
+
+    for key, label in (("5-rho2", "singular point"), ("5-rho2-+", f"q2 + {PERTURB_RAD:g} rad"),
+                       ("5-rho2--", f"q2 − {PERTURB_RAD:g} rad")):
+        for e in names:
+            r = runs[(e, key)]
+            L.append(f"| {label} | {names[e]} | {seconds(time_below(r, 0.5))} | {r.m['final_N_m']:.3g} m | "
+                     f"{mm(r.m['final_error_m'])} | {t_or_never(n_first_beyond(r, 1e-12))} | "
+                     f"{t_or_never(n_first_beyond(r, 1e-6))} |\n")
+    lv = {e: {d: time_below(runs[(e, f"5-{d}-+")], 0.5) for d in DAMPINGS} for e in names}
+    orders = {e: sorted(DAMPINGS, key=lv[e].get) for e in names}
+    held = {e: orders[e][0] == "rho2" and orders[e][-1] == "rho3" and math.isfinite(lv[e][orders[e][-1]]) for e in names}
+    left_exact = {e: time_below(runs[(e, "5-rho2")], 0.5) for e in names}
+    stuck = [names[e] for e in names if not math.isfinite(left_exact[e])]
+    L.append(f"\nFrom the singular point itself, ODE's N passes 1e-12 m at "
+             f"{t_or_never(n_first_beyond(runs[('ode', '5-rho2')], 1e-12))}: ODE's own integration error (its "
+             "accelerations at rest are 1e-7 rad/s² off the model's, docs/plant.md, about 5e-13 rad in one "
+             "period) moves the arm off the point, and the law amplifies that. MuJoCo integrates the model's "
+             "equations to rounding (open loop within 1e-12 of Pinocchio, docs/plant.md), " +
+             ("and its N stays at the start's rounding for the whole run. " if stuck else "and its N moves too. ") +
+             f"Moved {PERTURB_RAD:g} rad on joint 2, either sign, the arm leaves on both engines, within "
+             f"{abs(time_below(runs[('ode', '5-rho2-+')], 0.5) - time_below(runs[('mujoco', '5-rho2-+')], 0.5)) * 1e3:.0f} ms "
+             "of each other. The paper's ordering, judged from the start q2 + 1e-9 rad (time to halve the error): " +
+             "; ".join(f"{names[e]} " + ", ".join(f"{d} {seconds(lv[e][d])}" for d in orders[e]) +
+                       f" ({verdict(held[e], partly=orders[e][0] == 'rho2')})" for e in names) +
+             ". So the split verdict is neither an engine's defect nor the law's: the law cannot leave an exact "
+             "singular point whose error lies in the degenerated direction; what frees it is a perturbation of "
+             "the state, here ODE's numerical error, and the delays of Figure 10 are set by its size. Judged from "
+             "a start perturbed by a stated amount, the claim holds on both engines.\n\n")
+    # Example 1 ------------------------------------------------------------------------------------------
+    L.append("**Example 1: DDDLSM against DLSM.** The claim (Figure 6) is a difference in the time the error "
+             "takes to settle. `time_to_1mm_s` is a sample time, so a difference below one period cannot show; "
+             "the interpolated time is where the error crosses 1 mm between the two samples around it.\n\n")
+    L.append("| period | engine | DDDLSM, sample | DLSM, sample | DDDLSM, interpolated | DLSM, interpolated | "
+             "DLSM − DDDLSM |\n|---|---|---|---|---|---|---|\n")
+    diffs = {}
+    for suf, per in (("", "3 ms"), ("-1ms", "1 ms")):
+        for e in names:
+            a, b = runs[(e, "1-hdrac" + suf)], runs[(e, "1-hdrac-dlsm" + suf)]
+            ia, ib = crossing_time(a, 1e-3), crossing_time(b, 1e-3)
+            d = None if ia is None or ib is None else ib - ia
+            diffs[(per, e)] = d
+            L.append(f"| {per} | {names[e]} | {seconds(a.m['time_to_1mm_s'])} | {seconds(b.m['time_to_1mm_s'])} | "
+                     f"{t_or_never(ia)} | {t_or_never(ib)} | "
+                     f"{'—' if d is None else f'{d * 1e3:.2f} ms'} |\n")
+    spread = [abs(crossing_time(runs[("ode", k)], 1e-3) - crossing_time(runs[("mujoco", k)], 1e-3))
+              for k in ("1-hdrac", "1-hdrac-dlsm") if crossing_time(runs[("ode", k)], 1e-3) is not None
+              and crossing_time(runs[("mujoco", k)], 1e-3) is not None]
+    d3 = [diffs[("3 ms", e)] for e in names]
+    d1 = [diffs[("1 ms", e)] for e in names]
+    if None in d3 or None in d1 or not spread:
+        L.append("\nA run did not settle below 1 mm: the difference cannot be measured.\n\n")
+    else:
+        sign = all(d > 0 for d in d3 + d1)
+        shown = all(runs[(e, "1-hdrac-dlsm-1ms")].m["time_to_1mm_s"] > runs[(e, "1-hdrac-1ms")].m["time_to_1mm_s"]
+                    for e in names)
+        L.append(f"\nAt a 3 ms period DLSM crosses 1 mm {min(d3) * 1e3:.2f} to {max(d3) * 1e3:.2f} ms after DDDLSM "
+                 f"({'on both engines' if sign else 'not with one sign'}), less than one period, while the "
+                 f"same variant's time differs by up to {max(spread) * 1e3:.2f} ms from one engine to the other: "
+                 "the sample-time verdict rests on which side of a sample each crossing falls, so ODE's one-period "
+                 "gap and MuJoCo's tie are the same sub-period difference sampled. "
+                 f"At 1 ms the difference is {min(d1) * 1e3:.2f} to {max(d1) * 1e3:.2f} ms, "
+                 f"{min(d1) / 1e-3:.1f} periods or more, and the sample times " +
+                 ("show it on both engines. " if shown else "do not show it on both engines. ") + "The paper's "
+                 "\"faster\" is " + ("a real difference of the two variants (its sign is the same on both engines "
+                                      "and both periods), but at 3 ms it is not resolvable by the time of a "
+                                      "sample; only the interpolated time resolves it." if sign else
+                                      "not a difference of one sign.") + "\n\n")
+    return "".join(L)
+
+
+def write_engines_only():
+    """Regenerates ENGINES_HEADING's part of docs/results.md alone, leaving the rest of the page as it is."""
+    os.makedirs(OUT, exist_ok=True)
+    runs = engine_runs()
+    text = engines_section(runs)
+    page = os.path.join(ROOT, "docs", "results.md")
+    old = open(page).read()
+    nxt = "\n## Within the PUMA's limits"
+    if ENGINES_HEADING in old:
+        start = old.index("\n" + ENGINES_HEADING)
+        old = old[:start] + old[old.index(nxt, start):]
+    cut = old.index(nxt)
+    ok = sum(r.replays for r in runs.values())
+    text += (f"Every one of the {len(runs)} logs of this part replays bit for bit: {verdict(ok == len(runs))} "
+             f"({ok} of {len(runs)}); generated {datetime.date.today().isoformat()} (`tools/make_results.py "
+             "--engines`).\n")
+    with open(page, "w") as f:
+        f.write(old[:cut] + text + old[cut:])
+    print(text)
+    return 0
+
+
 def write_paths_only():
     """Regenerates the paths section of docs/results.md alone, leaving the rest of the page as it is."""
     os.makedirs(OUT, exist_ok=True)
@@ -457,7 +625,12 @@ def main():
         ideal_mj[f"{ex}-{key}"] = run(ex, f"{key}-ideal-mujoco", *extra, *fl, "--engine", "mujoco", may_fail=key == "rac")
 
     ideal = runs["ideal"]
+    keys = ["1-hdrac", "1-hdrac-dlsm"] + [f"5-{d}" for d in DAMPINGS]
+    base = {**{("ode", k): ideal[k] for k in keys}, **{("mujoco", k): ideal_mj[k] for k in keys},
+            ("ode", "1-hdrac-1ms"): hd1ms}
+    eng_runs = engine_runs(base)
     all_runs = [r for a in runs.values() for r in a.values()] + [hd1ms] + list(ideal_mj.values())
+    all_runs += [r for k, r in eng_runs.items() if k not in base]
     replays_ok = sum(r.replays for r in all_runs)
 
     with open(os.path.join(ROOT, "docs", "results.md"), "w") as f:
@@ -488,9 +661,7 @@ def main():
         e5o, e5m = ideal["5-rho2"].m, ideal_mj["5-rho2"].m
         f.write(f" Example 5 with ρ2 starts at N = {float(ideal_mj['5-rho2'].log.status['sing_N'][0]):.2g} m on both "
                 f"engines and ends at N = {e5o['final_N_m']:.3g} m, error {mm(e5o['final_error_m'])} on ODE, at "
-                f"N = {e5m['final_N_m']:.3g} m, error {mm(e5m['final_error_m'])} on MuJoCo: from the singular point "
-                "itself the arm leaves only through the plant's numerical errors, which ODE's constrained bodies "
-                "make and MuJoCo's joint coordinates, here, do not.")
+                f"N = {e5m['final_N_m']:.3g} m, error {mm(e5m['final_error_m'])} on MuJoCo ([why](#why-the-two-engines-split-two-verdicts)).")
         t1 = [(r["1-hdrac"].m["time_to_1mm_s"], r["1-hdrac-dlsm"].m["time_to_1mm_s"]) for r in (ideal, ideal_mj)]
         if all(a is not None and b is not None for a, b in t1):
             f.write(" Example 1's times to 1 mm, DDDLSM and DLSM: " + ", ".join(
@@ -511,12 +682,13 @@ def main():
                 f"over several.\n\n")
         f.write(f"Example 5 starts at the singular point itself (`initial.singular_offset: 0`): its N is "
                 f"{float(ideal['5-rho2'].log.status['sing_N'][0]):.2g} m, the rounding of the start's inverse "
-                f"kinematics. The law cannot move the arm along the degenerated direction there; it leaves "
-                f"through rounding alone, as the paper says, and the delays are those of Figure 10 at their "
-                f"longest. A radial offset of 1e-4 m (N = 5.5 mm) shortens them about fivefold "
+                f"kinematics. The law cannot move the arm along the degenerated direction there; on ODE it leaves "
+                f"through ODE's own numerical error, on MuJoCo not at all (below), and the delays are those of "
+                f"Figure 10 at their longest. A radial offset of 1e-4 m (N = 5.5 mm) shortens them about fivefold "
                 f"(`--set initial.singular_offset=1e-4`).\n\n")
 
-        f.write("## Within the PUMA's limits\n\nThe plant enforces the URDF's `effort` limits by clipping every "
+        f.write(engines_section(eng_runs))
+        f.write("\n## Within the PUMA's limits\n\nThe plant enforces the URDF's `effort` limits by clipping every "
                 "command beyond them, and counts each clipped command (`--actuators real`). Two controllers: "
                 f"{ACTUATOR_TEXT['scale']}, which scales q̈*'s hold, brake and pull parts so that no torque "
                 "exceeds its effort and no joint speed its `velocity` limit at the next sample "
@@ -588,4 +760,6 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(write_paths_only() if sys.argv[1:] == ["--paths"] else main())
+    if sys.argv[1:] not in ([], ["--paths"], ["--engines"]):
+        sys.exit("usage: make_results.py [--paths | --engines]")
+    sys.exit({"--paths": write_paths_only, "--engines": write_engines_only}.get((sys.argv[1:] or [None])[0], main)())
