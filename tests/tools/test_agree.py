@@ -1,6 +1,7 @@
 """tools/hdrac agree on a golden log (example 2, HDRAC, 0.45 s of the PUMA 560): the torques the run applied,
 open loop on ODE, MuJoCo, Pinocchio (the test venv) and RK4 of the model, each pair's state difference within
 the bound docs/plant.md justifies; a bound that is exceeded fails the run, and bad input is one line."""
+import ctypes
 import json
 import os
 import subprocess
@@ -70,6 +71,33 @@ class Agree(unittest.TestCase):
         self.assertIn("bound exceeded: ode-mujoco", r.stdout)
         r = run(LOG, "--duration", "0.06", "--no-pinocchio", "--bound", "ode-mujoco=1e-3")
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+
+    def test_plant_c_api_refuses_bad_input(self):
+        lib = ctypes.CDLL(os.path.join(os.environ.get("HDRAC_BUILD_DIR", os.path.join(ROOT, "build")), "lib",
+                                       "libhdrac_plant_c.so"))
+        D = ctypes.POINTER(ctypes.c_double)
+        lib.hdrac_plant_open.restype = ctypes.c_void_p
+        lib.hdrac_plant_open.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, D, ctypes.c_double,
+                                         ctypes.c_double, D, D, ctypes.c_char_p, ctypes.c_int]
+        lib.hdrac_plant_step.argtypes = [ctypes.c_void_p, D]
+        lib.hdrac_plant_dof.argtypes = [ctypes.c_void_p]
+        lib.hdrac_plant_free.argtypes = [ctypes.c_void_p]
+        g, z = (ctypes.c_double * 3)(0, 0, -9.81), (ctypes.c_double * 6)()
+        urdf = os.path.join(ROOT, "robot", "puma560.urdf").encode()
+        err = ctypes.create_string_buffer(256)
+        for engine, step, text in ((b"bullet", 0.00025, "plant.engine must be ode or mujoco"),
+                                   (b"mujoco", 0.0007, "must divide controller.period")):
+            self.assertIsNone(lib.hdrac_plant_open(urdf, None, engine, g, 0.003, step, z, z, err, len(err)))
+            self.assertIn(text, err.value.decode())
+        self.assertIsNone(lib.hdrac_plant_open(b"/no/such.urdf", None, b"ode", g, 0.003, 0.00025, z, z, err, len(err)))
+        self.assertIsNone(lib.hdrac_plant_open(urdf, None, None, g, 0.003, 0.00025, z, z, err, len(err)))
+        h = lib.hdrac_plant_open(urdf, None, b"ode", g, 0.003, 0.00025, z, z, err, len(err))
+        self.assertTrue(h, err.value)
+        self.assertEqual(lib.hdrac_plant_dof(h), 6)
+        self.assertEqual(lib.hdrac_plant_step(h, None), -1)
+        self.assertEqual(lib.hdrac_plant_step(None, z), -1)
+        self.assertEqual(lib.hdrac_plant_step(h, z), 0)
+        lib.hdrac_plant_free(h)
 
     def test_bad_input_is_one_line(self):
         for args, text in ((["--bound", "ode=1"], "expected A-B=REL"),
