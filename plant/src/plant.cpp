@@ -44,7 +44,9 @@ PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
   dt_ = period_ / substeps_;
   if (setup_.engine != "mujoco" && !setup_.mjcf.empty()) throw std::runtime_error("robot.mjcf needs plant.engine: mujoco");
   if (setup_.engine == "ode") {
-    world_ = std::make_unique<WorldN<N>>(m, WorldOptions{setup.gravity, setup.payload});
+    WorldOptions wo{setup.gravity, setup.payload};
+    wo.erp = setup.ode_erp;
+    world_ = std::make_unique<WorldN<N>>(m, wo);
   } else if (setup_.engine == "mujoco") {
     if (setup_.payload != 0) throw std::runtime_error("plant.mismatch.payload is available with plant.engine: ode only");
     world_ = std::make_unique<MujocoWorldN<N>>(m, MujocoOptions{setup.gravity, dt_, 1e-9, setup_.mjcf}, setup_.q0);

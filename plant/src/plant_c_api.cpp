@@ -28,14 +28,11 @@ int with(const hdrac_plant_t* p, F&& f) {
   return std::visit([&](const auto& plant) { return f(*plant); }, p->plant);
 }
 
-}  // namespace
-
-extern "C" {
-
-hdrac_plant_t* hdrac_plant_open(const char* urdf_path, const char* tool_link, const char* engine,
-                                const double gravity[3], double period, double physics_step, const double* q0,
-                                const double* qd0, char* err, int err_len) {
+hdrac_plant_t* open_plant(const char* urdf_path, const char* tool_link, const char* engine, const double gravity[3],
+                          double period, double physics_step, const double* q0, const double* qd0, double ode_erp,
+                          char* err, int err_len) {
   try {
+    if (!(ode_erp >= 0 && ode_erp <= 1)) throw std::invalid_argument("ODE's ERP must be within 0..1");
     if (!urdf_path || !engine || !gravity || !q0 || !qd0) throw std::invalid_argument("a null argument");
     auto p = std::make_unique<hdrac_plant>(hdrac_plant{robot::load_any(urdf_path, tool_link ? tool_link : "tool"), {}});
     std::visit(
@@ -48,6 +45,7 @@ hdrac_plant_t* hdrac_plant_open(const char* urdf_path, const char* tool_link, co
           s.q0 = Eigen::Map<const robot::VecOf<N>>(q0);
           s.qd0 = Eigen::Map<const robot::VecOf<N>>(qd0);
           s.engine = engine;
+          s.ode_erp = ode_erp;
           p->plant = std::make_unique<plant::PlantN<N>>(model, s);
         },
         p->model);
@@ -56,6 +54,23 @@ hdrac_plant_t* hdrac_plant_open(const char* urdf_path, const char* tool_link, co
     message(err, err_len, e.what());
     return nullptr;
   }
+}
+
+}  // namespace
+
+extern "C" {
+
+hdrac_plant_t* hdrac_plant_open(const char* urdf_path, const char* tool_link, const char* engine,
+                                const double gravity[3], double period, double physics_step, const double* q0,
+                                const double* qd0, char* err, int err_len) {
+  return open_plant(urdf_path, tool_link, engine, gravity, period, physics_step, q0, qd0, plant::WorldOptions{}.erp,
+                    err, err_len);
+}
+
+hdrac_plant_t* hdrac_plant_open_ode_erp(const char* urdf_path, const char* tool_link, const double gravity[3],
+                                        double period, double physics_step, const double* q0, const double* qd0,
+                                        double ode_erp, char* err, int err_len) {
+  return open_plant(urdf_path, tool_link, "ode", gravity, period, physics_step, q0, qd0, ode_erp, err, err_len);
 }
 
 void hdrac_plant_free(hdrac_plant_t* p) { delete p; }

@@ -65,6 +65,15 @@ class Agree(unittest.TestCase):
         self.assertAlmostEqual(d[0.000125]["ode-model"]["state"] / d[0.00025]["ode-model"]["state"], 0.5, delta=0.05)
         self.assertLess(d[0.000125]["mujoco-model"]["state"], 1e-10)
 
+    def test_ode_erp(self):
+        # the plant's own ERP through the second entry point is the plant itself, to the bit
+        r = run(LOG, "--duration", "0.15", "--no-pinocchio", "--ode-erp", "0.8", "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(json.loads(r.stdout)["pairs"]["ode-ode_erp"]["state"], 0.0)
+        r = run(LOG, "--duration", "0.03", "--no-pinocchio", "--ode-erp", "1.5")
+        self.assertEqual(r.returncode, 2, r.stdout)
+        self.assertIn("ERP must be within 0..1", r.stderr)
+
     def test_exceeded_bound_fails(self):
         r = run(LOG, "--duration", "0.06", "--no-pinocchio", "--bound", "ode-mujoco=1e-12")
         self.assertEqual(r.returncode, 1, r.stderr)

@@ -8,10 +8,11 @@ not from the controller's model). After each period it compares the states of ev
 whole state (q, q̇) relative to its largest entry. The logged states themselves are one more column ("log",
 compared up to a disturbance kick, which the log holds and the torques do not).
 
-    hdrac agree LOG [--duration S] [--physics-step S] [--no-pinocchio] [--bound A-B=REL]... [--json]
+    hdrac agree LOG [--duration S] [--physics-step S] [--ode-erp ERP] [--perturb RAD] [--no-pinocchio]
+                    [--bound A-B=REL]... [--json]
 
 --bound fails the run (exit 1) when a pair's state difference exceeds REL; pairs are named by the columns
-ode, mujoco, pinocchio, model, model+ (with --perturb), log."""
+ode, mujoco, ode_erp (with --ode-erp), pinocchio, model, model+ (with --perturb), log."""
 import argparse
 import ctypes
 import json
@@ -79,11 +80,14 @@ class Run:
             self.kick_period = int(np.ceil(float(kick["time"]) / self.period - 1e-9))
 
 
-def engine_run(run, engine):
+def engine_run(run, engine, ode_erp=None):
     lib = _lib("libhdrac_plant_c.so")
     lib.hdrac_plant_open.restype = ctypes.c_void_p
     lib.hdrac_plant_open.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double,
                                      ctypes.c_double, _D, _D, ctypes.c_char_p, ctypes.c_int]
+    lib.hdrac_plant_open_ode_erp.restype = ctypes.c_void_p
+    lib.hdrac_plant_open_ode_erp.argtypes = [ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double, ctypes.c_double,
+                                             _D, _D, ctypes.c_double, ctypes.c_char_p, ctypes.c_int]
     lib.hdrac_plant_free.argtypes = [ctypes.c_void_p]
     lib.hdrac_plant_free.restype = None
     lib.hdrac_plant_step.argtypes = [ctypes.c_void_p, _D]
@@ -91,8 +95,12 @@ def engine_run(run, engine):
     lib.hdrac_plant_engine.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
     err = ctypes.create_string_buffer(1024)
     q0, qd0 = np.ascontiguousarray(run.q_log[0]), np.ascontiguousarray(run.qd_log[0])
-    h = lib.hdrac_plant_open(os.fsencode(run.urdf), run.tool_link.encode(), engine.encode(), _ptr(run.gravity),
-                             run.period, run.physics_step, _ptr(q0), _ptr(qd0), err, len(err))
+    if ode_erp is None:
+        h = lib.hdrac_plant_open(os.fsencode(run.urdf), run.tool_link.encode(), engine.encode(), _ptr(run.gravity),
+                                 run.period, run.physics_step, _ptr(q0), _ptr(qd0), err, len(err))
+    else:
+        h = lib.hdrac_plant_open_ode_erp(os.fsencode(run.urdf), run.tool_link.encode(), _ptr(run.gravity),
+                                         run.period, run.physics_step, _ptr(q0), _ptr(qd0), ode_erp, err, len(err))
     if not h:
         raise ToolError(f"{engine}: {err.value.decode(errors='replace')}")
     try:
@@ -194,6 +202,8 @@ def main(argv):
     ap.add_argument("--perturb", type=float, metavar="RAD",
                     help="one more column, model+: the model's run from the first q plus RAD on every joint (how "
                          "much the open loop amplifies a difference of the start)")
+    ap.add_argument("--ode-erp", type=float, metavar="ERP",
+                    help="one more column, ode_erp: ODE with this error reduction parameter (the plant's is 0.8)")
     ap.add_argument("--bound", action="append", default=[], metavar="A-B=REL",
                     help="fail when the state difference of columns A and B exceeds REL")
     ap.add_argument("--json", action="store_true", help="one JSON object instead of the table")
@@ -212,6 +222,10 @@ def main(argv):
     for name in ("ode", "mujoco"):
         versions[name], q, qd = engine_run(run, name)
         cols[name] = (q, qd)
+    if a.ode_erp is not None:
+        versions["ode_erp"], q, qd = engine_run(run, "ode", a.ode_erp)
+        versions["ode_erp"] += f", ERP {a.ode_erp:g}"
+        cols["ode_erp"] = (q, qd)
     if not a.no_pinocchio:
         versions["pinocchio"], q, qd = pinocchio_run(run)
         cols["pinocchio"] = (q, qd)

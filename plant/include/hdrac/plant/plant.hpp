@@ -39,6 +39,7 @@ struct PlantSetupN {
   Vec qd0 = Vec::Zero();          // start joint velocities, rad/s
   std::string engine = "ode";     // ode or mujoco (mujoco_world.hpp)
   std::string mjcf;               // mujoco: an MJCF model to load instead of the URDF (robot.mjcf)
+  double ode_erp = WorldOptions{}.erp;  // ode: error reduction (no scenario key: tools/hdrac agree varies it)
 };
 using PlantSetup = PlantSetupN<6>;
 

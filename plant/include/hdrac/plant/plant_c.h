@@ -22,6 +22,11 @@ typedef struct hdrac_plant hdrac_plant_t;
 hdrac_plant_t* hdrac_plant_open(const char* urdf_path, const char* tool_link, const char* engine,
                                 const double gravity[3], double period, double physics_step, const double* q0,
                                 const double* qd0, char* err, int err_len);
+/* The same with ODE's error reduction parameter `ode_erp` (0..1; the plant's is 0.8) instead of the plant's;
+ * only for engine "ode". */
+hdrac_plant_t* hdrac_plant_open_ode_erp(const char* urdf_path, const char* tool_link, const double gravity[3],
+                                        double period, double physics_step, const double* q0, const double* qd0,
+                                        double ode_erp, char* err, int err_len);
 void hdrac_plant_free(hdrac_plant_t* p);
 /* The number of joints n (6 or 7); negative on a null plant. */
 int hdrac_plant_dof(const hdrac_plant_t* p);
