@@ -73,6 +73,11 @@ class Run:
         self.qd_log = np.array(st["velocity"][:n + 1], dtype=float)
         self.torques = np.array(st["torque_applied"][1:n + 1], dtype=float)
         self.periods = n
+        mm = logread.lookup(cfg, "plant.mismatch") or {}
+        # what the plant added that the open-loop runs leave out (torque_applied carries the noise, not the
+        # friction or the payload): the log column then differs by it too
+        self.mismatch = [k for k in ("friction", "payload")
+                         if np.any(np.asarray(mm.get(k) or 0, dtype=float) != 0)]
         kick = cfg.get("disturbance") or {}
         # the plant added the kick to the logged rates, not to the torque: the log column stops before it
         self.kick_period = None
@@ -250,7 +255,7 @@ def main(argv):
             pairs[f"{x}-{y}"] = differences(cols[x], cols[y], cols[ref], upto)
     report = {"log": a.log, "urdf": os.path.relpath(run.urdf, REPO_ROOT), "periods": run.periods,
               "seconds": run.periods * run.period, "period_s": run.period, "physics_step_s": run.physics_step,
-              "engines": versions, "log_compared_periods": log_upto, "pairs": pairs,
+              "engines": versions, "log_compared_periods": log_upto, "log_mismatch": run.mismatch, "pairs": pairs,
               "scale": {"q_rad": float(np.abs(cols[ref][0]).max()), "qd_rad_s": float(np.abs(cols[ref][1]).max())}}
     failed = []
     for x, y, rel in bounds:
@@ -268,6 +273,8 @@ def main(argv):
             print(f"  {k}: {v}")
         print(f"  scale ({ref}): max |q| {report['scale']['q_rad']:.4g} rad, max |q̇| "
               f"{report['scale']['qd_rad_s']:.4g} rad/s")
+        if run.mismatch:
+            print(f"  log: the run's plant added {', '.join(run.mismatch)}, which the open-loop runs leave out")
         if log_upto < run.periods:
             print(f"  log: compared up to period {log_upto} (the disturbance kick is in the log, not in the torques)")
         print(f"  {'pair':<20} {'q rel':>10} {'q̇ rel':>10} {'state rel':>10} {'max |Δq| rad':>13} {'max |Δq̇| rad/s':>15}")
