@@ -687,8 +687,8 @@ def main():
                 f"Figure 10 at their longest. A radial offset of 1e-4 m (N = 5.5 mm) shortens them about fivefold "
                 f"(`--set initial.singular_offset=1e-4`).\n\n")
 
-        f.write(engines_section(eng_runs))
-        f.write("\n## Within the PUMA's limits\n\nThe plant enforces the URDF's `effort` limits by clipping every "
+        f.write(engines_section(eng_runs).lstrip("\n"))
+        f.write("## Within the PUMA's limits\n\nThe plant enforces the URDF's `effort` limits by clipping every "
                 "command beyond them, and counts each clipped command (`--actuators real`). Two controllers: "
                 f"{ACTUATOR_TEXT['scale']}, which scales q̈*'s hold, brake and pull parts so that no torque "
                 "exceeds its effort and no joint speed its `velocity` limit at the next sample "
