@@ -395,6 +395,7 @@ Scenario from_node(const YAML::Node& root, const std::string& src) {
     c.name("orientation_error", cc.orientation_error, "theta, tan_half, sin, sin_half");
     c.name("limits", cc.limits, "ignore, scale");
     c.boolean("position_limits", cc.position_limits);
+    c.boolean("arrival_rate", cc.arrival_rate);
     c.number("period", cc.period, 1e-5, 1.0);
     c.number("kp", cc.kp, 0, INFINITY, true);
     c.number("kd", cc.kd, 0, INFINITY, true);
@@ -623,6 +624,7 @@ std::string to_json(const Scenario& s) {
     << "\", \"task\": \"" << to_string(c.task) << "\", \"damping\": \"" << to_string(c.damping)
     << "\", \"orientation_error\": \"" << to_string(c.orientation_error) << "\", \"limits\": \""
     << to_string(c.limits) << "\", \"position_limits\": " << (c.position_limits ? "true" : "false")
+    << ", \"arrival_rate\": " << (c.arrival_rate ? "true" : "false")
     << ", \"period\": ";
   json_number(o, c.period);
   o << ", \"kp\": ";

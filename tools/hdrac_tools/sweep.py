@@ -76,7 +76,8 @@ CONVERGED_M, CONVERGED_RAD, CONVERGED_BY_S = 1e-6, 1e-6, 3.0
 REST_RMS_RAD_S = 0.01
 DURATION_S = 5.0
 CONTROLLER = {"variant": "svd", "task": "pose", "damping": "rho2", "period": 0.003, "kp": 64, "kd": 16,
-              "delta": 0.02}
+              "delta": 0.02, "arrival_rate": True}
+AT_LIMIT_RAD = 5e-3   # a joint this close to a limit is at it (the controller's position bound keeps 1e-3 inside)
 PHYSICS_STEP_S = 0.00025
 
 
@@ -154,8 +155,8 @@ class Arm:
         """-J^T eps with the components that push a joint at its limit outward dropped (KKT)."""
         _, g = self.value_grad(q, p_t, R_t)
         g = g.copy()
-        at_lo = ~self.unlimited & (q <= self.lower + 1e-3) & (g > 0)
-        at_hi = ~self.unlimited & (q >= self.upper - 1e-3) & (g < 0)
+        at_lo = ~self.unlimited & (q <= self.lower + AT_LIMIT_RAD) & (g > 0)
+        at_hi = ~self.unlimited & (q >= self.upper - AT_LIMIT_RAD) & (g < 0)
         g[at_lo | at_hi] = 0.0
         return g
 
@@ -240,14 +241,14 @@ def oracle(arm, p_t, R_t, seed, start_index, extra_starts=()):
 
 
 # --- runs --------------------------------------------------------------------------------------------------
-def scenario_text(arm, name, q0, target):
+def scenario_text(arm, name, q0, target, paper_rate=False):
     import yaml
     doc = {
         "name": name,
         "description": f"sweep: {arm.name}, {name}",
         "duration": DURATION_S,
         "robot": {"urdf": os.path.abspath(arm.urdf), "tool_link": arm.tool},
-        "controller": dict(CONTROLLER, scheme="hdrac"),
+        "controller": dict(CONTROLLER, scheme="hdrac", arrival_rate=not paper_rate),
         "plant": {"physics_step": PHYSICS_STEP_S},
         "initial": {"joints": [float(x) for x in q0]},
         "target": {"position": [float(x) for x in target["position"]],
@@ -469,6 +470,8 @@ def parser():
     p.add_argument("--targets", default=",".join(TARGETS), help=f"default {','.join(TARGETS)}")
     p.add_argument("--schemes", default=",".join(SCHEMES), help=f"default {','.join(SCHEMES)}")
     p.add_argument("--actuators", default=",".join(ACTUATORS), help=f"default {','.join(ACTUATORS)}")
+    p.add_argument("--paper-rate", action="store_true",
+                   help="HDRAC with the paper's rho_r (29) instead of controller.arrival_rate (the default here)")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2; at most 2)")
     p.add_argument("--port", type=int, default=7700, help="LCM port of the first slot (default 7700)")
     p.add_argument("-o", "--output", default=os.path.join(REPO_ROOT, "out", "sweep"), help="default out/sweep")
@@ -519,14 +522,15 @@ def main(argv):
         d = os.path.join(a.output, arm.name)
         os.makedirs(d, exist_ok=True)
         infos[arm.name] = {"urdf_rel": rel(arm.urdf), "tool": arm.tool, "joints": arm.n, "reach_m": reach,
-                           "seed": a.seed, "starts": a.starts, "schemes": schemes, "actuators": actuators}
+                           "seed": a.seed, "starts": a.starts, "schemes": schemes, "actuators": actuators,
+                           "arrival_rate": not a.paper_rate}
         for k in range(a.first_start, a.first_start + a.starts):
             q0, tg = make_cases(arm, a.seed, k, reach)
             for t in targets:
                 name = f"{arm.name}-s{a.seed}-{k}-{t}"
                 scen = os.path.join(d, name + ".yaml")
                 with open(scen, "w") as f:
-                    f.write(scenario_text(arm, name, q0, tg[t]))
+                    f.write(scenario_text(arm, name, q0, tg[t], a.paper_rate))
                 cases[(arm.name, k, t)] = (q0, tg[t])
                 for sc in schemes:
                     for ac in actuators:

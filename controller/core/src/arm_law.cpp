@@ -13,30 +13,39 @@ namespace {
 template <int m, int N>
 detail::LawResult damped_task(const ControllerConfig& c, const InputN<N>& in, const Eigen::Matrix<double, m, N>& J,
                               const Eigen::Matrix<double, m, 1>& eps, const Eigen::Matrix<double, m, 1>& jdqd,
-                              robot::VecOf<N>& qdd, DiagnosticsN<N>& d, LawPartsN<N>* parts) {
+                              const ArmKinematics<N>& ak, robot::VecOf<N>& qdd, DiagnosticsN<N>& d,
+                              LawPartsN<N>* parts) {
   using TaskVec = Eigen::Matrix<double, m, 1>;
   const TaskVec v = J * in.qd;
   const Eigen::JacobiSVD<Eigen::Matrix<double, m, N>> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
   detail::copy_singular_values(svd.singularValues().data(), detail::SvdLaw<m, N>::k, d.singular_values);
   const detail::SvdLaw<m, N> sl(c, svd, true);
   constexpr int k = detail::SvdLaw<m, N>::k;
+  detail::LawResult r = sl.r;
+  if (c.arrival_rate && c.scheme == Scheme::HDRAC && ak.jdot_along) {
+    const robot::VecOf<N> v_n = svd.matrixV().col(k - 1);
+    Vec6 jv;
+    ak.jdot_along(ak.jdot_ctx, v_n, jv);
+    r.rho_r = detail::arrival_rho_r(r.rho_r, c.period, svd.singularValues()[k - 1],
+                                    svd.matrixU().col(k - 1).dot(jv.template head<m>()), v_n.dot(in.qd));
+  }
   if (parts) {
     parts->sigma_n = svd.singularValues()[k - 1];
     parts->u_n.template head<m>() = svd.matrixU().col(k - 1);
     parts->v_n = svd.matrixV().col(k - 1);
   }
-  if (!sl.r.singular && !parts) {
+  if (!r.singular && !parts) {
     const TaskVec a = in.desired_acceleration.template head<m>() +
                       c.kd * (in.desired_velocity.template head<m>() - v) + c.kp * eps - jdqd;
-    sl.solve(a, in.qd, sl.r.rho_r, qdd, sl.rho_r_null);
-  } else if (!sl.r.singular) {
-    sl.solve(-(c.kd * v) - jdqd, in.qd, sl.r.rho_r, parts->qdd[kBrake], sl.rho_r_null);
+    sl.solve(a, in.qd, r.rho_r, qdd, sl.rho_r_null);
+  } else if (!r.singular) {
+    sl.solve(-(c.kd * v) - jdqd, in.qd, r.rho_r, parts->qdd[kBrake], sl.rho_r_null);
     sl.solve(in.desired_acceleration.template head<m>() + c.kd * in.desired_velocity.template head<m>() + c.kp * eps,
              in.qd, 0.0, parts->qdd[kPull]);
   }
-  const robot::MatOf<N> A = J.transpose() * J + sl.r.rho * sl.r.rho * robot::MatOf<N>::Identity();
+  const robot::MatOf<N> A = J.transpose() * J + r.rho * r.rho * robot::MatOf<N>::Identity();
   d.lyapunov = 0.5 * c.kp * eps.template head<3>().squaredNorm() + 0.5 * in.qd.dot(A * in.qd);
-  return sl.r;
+  return r;
 }
 
 }  // namespace
@@ -65,12 +74,12 @@ Status arm_task_law(const ControllerConfig& c, const InputN<N>& in, const Vec4& 
       eps.tail<3>() = e;
       d.orientation_error = theta;
     }
-    law = damped_task<6, N>(c, in, k.J, eps, k.jdqd, qdd, d, parts);
+    law = damped_task<6, N>(c, in, k.J, eps, k.jdqd, k, qdd, d, parts);
     if (in.use_orientation) d.lyapunov += c.kp * orientation_potential(c.orientation_error, theta);
   } else {
     d.task_dof = 3;
     const robot::PointJacobianOf<N> J = k.J.template topRows<3>();
-    law = damped_task<3, N>(c, in, J, ep, Vec3(k.jdqd.template head<3>()), qdd, d, parts);
+    law = damped_task<3, N>(c, in, J, ep, Vec3(k.jdqd.template head<3>()), k, qdd, d, parts);
   }
   d.position_error = ep.norm();
   return detail::close_law(status, law, c, in.qd, qdd, parts, d);

@@ -70,6 +70,8 @@ std::string validate(const robot::ModelN<N>& m, const ControllerConfig& c, const
   if (c.variant == Variant::DDDLSM && !m.puma.valid)
     return "variant dddlsm needs the PUMA 560 shape of Figure 3 (Table I); model '" + m.name + "' (" + m.source +
            ") lacks it: use svd or dlsm";
+  if (c.arrival_rate && c.variant == Variant::DDDLSM)
+    return "controller.arrival_rate needs variant svd or dlsm (the smallest singular value's direction)";
   return {};
 }
 
@@ -142,6 +144,29 @@ Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& confi
   return finish_tick(s, qdd, tau, out);
 }
 
+// J'(v) v for controller.arrival_rate: the tool's, or with wrist the wrist centre's in the first three rows
+template <int N>
+struct JdotContext {
+  const robot::ModelN<N>& m;
+  const robot::KinematicsN<N>& k;
+  bool wrist;
+};
+
+template <int N>
+void jdot_along(const void* ctx, const robot::VecOf<N>& v, Vec6& jv) {
+  const auto& c = *static_cast<const JdotContext<N>*>(ctx);
+  if constexpr (N == 6) {
+    if (c.wrist) {
+      Vec3 w;
+      robot::wrist_jdot_qdot(c.m, c.k, v, w);
+      jv.setZero();
+      jv.head<3>() = w;
+      return;
+    }
+  }
+  robot::tool_jdot_qdot(c.m, c.k, v, jv);
+}
+
 // Any N, svd/dlsm: the tool point or tool frame by every joint (arm_task_law).
 template <int N>
 Status arm_step(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3& gravity,
@@ -156,6 +181,9 @@ Status arm_step(const robot::ModelN<N>& m, const ControllerConfig& c, const Vec3
   t.tool_R = k.tool.R;
   robot::tool_jacobian(m, k, t.J);
   robot::tool_jdot_qdot(m, k, in.qd, t.jdqd);
+  const JdotContext<N> jc{m, k, false};
+  t.jdot_along = &jdot_along<N>;
+  t.jdot_ctx = &jc;
   DiagnosticsN<N>& d = out.diag;
   d.ee_position = k.tool.p;
   d.ee_orientation = robot::quaternion_from_rotation(k.tool.R);
@@ -195,6 +223,9 @@ Status step6(const robot::Model& model_, const ControllerConfig& config_, const 
     robot::wrist_jdot_qdot(model_, k, in.qd, jdqd);
     t.jdqd.head<3>() = jdqd;
   }
+  const JdotContext<6> jc{model_, k, config_.task != Task::Pose};
+  t.jdot_along = &jdot_along<6>;
+  t.jdot_ctx = &jc;
   Diagnostics& d = out.diag;
   d.ee_position = k.tool.p;
   d.ee_orientation = robot::quaternion_from_rotation(k.tool.R);

@@ -40,6 +40,17 @@ LawResult dd_settings(const ControllerConfig& c, const robot::Singularity& sg, b
   return r;
 }
 
+// controller.arrival_rate on the svd/dlsm settings r: u_n, v_n the smallest direction's singular vectors (the
+// position task's in their first three entries, the rest 0)
+LawResult with_arrival_rate(const ControllerConfig& c, const TaskKinematics& k, LawResult r, const Vec6& u_n,
+                            const Vec6& v_n, const Vec6& qd) {
+  if (!(c.arrival_rate && c.scheme == Scheme::HDRAC && k.jdot_along)) return r;
+  Vec6 jv;
+  k.jdot_along(k.jdot_ctx, v_n, jv);
+  r.rho_r = detail::arrival_rho_r(r.rho_r, c.period, r.sigma_min, u_n.dot(jv), v_n.dot(qd));
+  return r;
+}
+
 // the schemes whose scale mode bounds the approach to the singularity (Controller::step)
 bool has_rate_brake(Scheme s) { return s == Scheme::HDRAC || s == Scheme::DRRAC; }
 
@@ -105,7 +116,7 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     }
     const SvdLaw<6> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, true);
-    else law = sl.r;
+    else law = with_arrival_rate(c, k, sl.r, svd.matrixU().col(5), Vec6(svd.matrixV().col(5)), in.qd);
     // (44)-(52): qdd = xi - rho_r qd with xi the degenerated-direction solve of abar = Js-frame (a + rho_r v)
     const auto solve = [&](const Vec6& a, double rho_r, Vec6& out) {
       if (dd) {
@@ -163,7 +174,12 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
     }
     const SvdLaw<3> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, false);
-    else law = sl.r;
+    else {
+      Vec6 v_n = Vec6::Zero(), u_n = Vec6::Zero();
+      v_n.head<3>() = svd.matrixV().col(2);
+      u_n.head<3>() = svd.matrixU().col(2);
+      law = with_arrival_rate(c, k, sl.r, u_n, v_n, in.qd);
+    }
     const auto solve = [&](const Vec3& a, double rho_r, Vec3& out) {
       if (dd) {
         const Vec3 abar = k.R03.transpose() * (a + rho_r * v);

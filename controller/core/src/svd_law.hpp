@@ -5,6 +5,9 @@
 #include <hdrac/control/damping.hpp>
 #include <hdrac/control/law.hpp>
 
+#include <algorithm>
+#include <cmath>
+
 namespace hdrac::control::detail {
 
 // The law's damping and velocity-rate settings of one tick.
@@ -41,6 +44,7 @@ struct SvdLaw {
   LawResult r;
   double rho_i[n] = {};
   double rho_r_null = 0;  // rho_r0 of the null directions
+  bool whole_n = false;   // controller.arrival_rate: rho_r takes the whole velocity along v_n (share 1)
 
   // active false (the dddlsm form, which only reports the singular values): no settings computed
   SvdLaw(const ControllerConfig& c, const Svd& svd_, bool active) : svd(svd_) {
@@ -51,6 +55,7 @@ struct SvdLaw {
     const double rho_min = damped ? damping_factor(c.damping, c.damping_params, r.sigma_min) : 0.0;
     r.rho = r.rho_M = rho_min;
     r.rho_r = scheme_rho_r(c.scheme, r.sigma_min, c);
+    whole_n = c.arrival_rate && c.scheme == Scheme::HDRAC;
     if (!damped && !(r.sigma_min >= kRacSingularTolerance)) r.singular = true;
     for (int i = 0; i < k; ++i)
       if (damped) rho_i[i] = c.variant == Variant::SVD ? damping_factor(c.damping, c.damping_params, s[i]) : rho_min;
@@ -66,13 +71,24 @@ struct SvdLaw {
     const auto& V = svd.matrixV();
     qdd.setZero();
     for (int i = 0; i < k; ++i) {
-      const double coef = damped_inverse(s[i], rho_i[i]) * U.col(i).dot(a) -
-                          rho_r * damped_share(s[i], rho_i[i]) * V.col(i).dot(qd);
+      const double share = whole_n && i == k - 1 ? 1.0 : damped_share(s[i], rho_i[i]);
+      const double coef = damped_inverse(s[i], rho_i[i]) * U.col(i).dot(a) - rho_r * share * V.col(i).dot(qd);
       qdd += coef * V.col(i);
     }
     for (int i = k; i < n; ++i) qdd -= (rho_r0 * damped_share(0.0, rho_i[i]) * V.col(i).dot(qd)) * V.col(i);
   }
 };
+
+// controller.arrival_rate (HDRAC): rho_r in place of (29), the rate that removes the velocity along v_n (all of
+// it: whole_n) by the time sigma_n would reach 0 at its present rate, dsigma/dt = g (v_n^T qd) with g = u_n^T J'(v_n) v_n (the
+// first-order change of a simple singular value along v_n), at most 1/dt; 0 while sigma_n is not falling; 1/dt
+// at sigma_n = 0. (29) when g is not finite.
+inline double arrival_rho_r(double rho_r, double period, double sigma_n, double g, double vn_qd) {
+  const double rate = g * vn_qd;
+  if (!std::isfinite(rate)) return rho_r;
+  if (!(sigma_n > 0.0)) return 1.0 / period;
+  return rate < 0.0 ? std::min(1.0 / period, -rate / sigma_n) : 0.0;
+}
 
 inline void copy_singular_values(const double* s, int n, double (&out)[6]) {
   for (int i = 0; i < 6; ++i) out[i] = i < n ? s[i] : 0.0;

@@ -70,6 +70,10 @@ struct ControllerConfig {
   Limits limits = Limits::Ignore;
   // With limits: scale, also keep every joint able to stop within its URDF lower/upper limits (limits.hpp).
   bool position_limits = false;
+  // HDRAC, svd/dlsm: rho_r from the time sigma_min, at its present rate of change, would take to reach 0 instead of
+  // (29)'s deceleration region: min(1/dt, max(0, -dsigma/dt) / sigma) (docs/control-laws.md, "Arrival rate").
+  // false: the paper's (29).
+  bool arrival_rate = false;
   double period = 0.003;   // control period Delta t, s
   double kp = 64.0;        // K_P = kp I
   double kd = 16.0;        // K_D = kd I

@@ -23,6 +23,10 @@ struct TaskKinematics {
   // centre's Jacobian over joints 1-3 and jdqd.head<3>() its Jdot qdot; the rest is not read.
   Mat6 J = Mat6::Zero();
   Vec6 jdqd = Vec6::Zero();
+  // controller.arrival_rate: J'(v) v for a joint velocity v (the Jdot qdot term at qdot = v; the position
+  // task reads its first three rows), from the same provider; null: the paper's rho_r.
+  void (*jdot_along)(const void* ctx, const Vec6& v, Vec6& jv) = nullptr;
+  const void* jdot_ctx = nullptr;
 };
 
 // qdd* = hold + brake + pull (limits.hpp): the parts the limit-aware law scales.
@@ -81,6 +85,9 @@ struct ArmKinematics {
   Mat3 tool_R = Mat3::Identity();
   robot::JacobianOf<N> J = robot::JacobianOf<N>::Zero();
   Vec6 jdqd = Vec6::Zero();
+  // controller.arrival_rate: J'(v) v, as in TaskKinematics; null: the paper's rho_r.
+  void (*jdot_along)(const void* ctx, const robot::VecOf<N>& v, Vec6& jv) = nullptr;
+  const void* jdot_ctx = nullptr;
 };
 
 // The law of any N-joint arm in the svd or dlsm form (controller.hpp), the controlled point the tool point
