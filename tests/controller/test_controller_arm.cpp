@@ -88,6 +88,9 @@ void no_allocation(const robot::ModelN<N>& m) {
           ControllerConfig c = cfg(s, v, t);
           c.limits = l;
           ctls.emplace_back(m, c);
+          if (s != Scheme::HDRAC) continue;
+          c.arrival_rate = true;
+          ctls.emplace_back(m, c);
         }
   std::mt19937_64 g(7);
   std::vector<InputN<N>> inputs;
@@ -109,7 +112,7 @@ void no_allocation(const robot::ModelN<N>& m) {
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, 4 * 2 * 2 * 2 * 6);
+  ck_assert_int_eq(steps, (4 + 1) * 2 * 2 * 2 * 6);  // HDRAC also with arrival_rate
   ck_assert_msg(during == 0, "%ld allocations in %ld steps (%d joints)", during, steps, N);
 }
 
@@ -299,6 +302,60 @@ void same_as_task_law(const robot::Model& m) {
   ck_assert_int_eq(compared, 80);
 }
 
+// controller.arrival_rate in the ideal loop toward a target beyond reach (orientation held): rho_r within
+// [0, 1/dt] at every tick and not 0 at all of them; the arm at rest at the end (5 s) where the
+// tool Jacobian's J^T eps vanishes; dddlsm refuses the option.
+template <int N>
+void arrival_rate(const robot::ModelN<N>& m) {
+  const robot::VecOf<N> q0 = start_of(m);
+  for (Task task : {Task::Pose, Task::Position}) {
+    ControllerConfig c = cfg(Scheme::HDRAC, Variant::SVD, task);
+    c.arrival_rate = true;
+    const ControllerN<N> ctl(m, c);
+    if (task == Task::Position && ctl.wrist_task()) continue;
+    IdealSimSetupN<N> setup;
+    setup.q0 = q0;
+    setup.duration = 5.0;
+    setup.target = input_at(m, q0, robot::VecOf<N>::Zero());
+    setup.target.target_position = Vec3(1.2, 0.0, 0.4);
+    setup.target.use_orientation = task == Task::Pose;
+    const auto r = simulate_ideal(ctl, setup);
+    int braked = 0;
+    for (const auto& x : r) {
+      ck_assert_int_eq(int(x.status), int(Status::Ok));
+      ck_assert(x.diag.rho_r >= 0.0 && x.diag.rho_r <= 1.0 / c.period);
+      braked += x.diag.rho_r > 0.0;
+    }
+    ck_assert_int_gt(braked, 0);
+    const auto& last = r.back();
+    robot::KinematicsN<N> k;
+    robot::forward_kinematics(m, last.q, k);
+    robot::JacobianOf<N> J;
+    robot::tool_jacobian(m, k, J);
+    Vec6 eps = Vec6::Zero();
+    eps.head<3>() = setup.target.target_position - k.tool.p;
+    if (task == Task::Pose) {
+      const robot::Mat3 E = robot::rotation_from_quaternion(setup.target.target_orientation) * k.tool.R.transpose();
+      eps.tail<3>() = 0.5 * Vec3(E(2, 1) - E(1, 2), E(0, 2) - E(2, 0), E(1, 0) - E(0, 1));
+    }
+    const int rows = task == Task::Pose ? 6 : 3;
+    const double g = (J.topRows(rows).transpose() * eps.head(rows)).cwiseAbs().maxCoeff();
+    ck_assert_msg(last.qd.norm() < 1e-3, "%s: |qd| %g at 5 s", to_string(task), last.qd.norm());
+    ck_assert_msg(g < 1e-4, "%s: |J^T eps| %g at 5 s", to_string(task), g);
+  }
+  if (m.puma.valid) {
+    ControllerConfig c = cfg(Scheme::HDRAC, Variant::DDDLSM, Task::Pose);
+    c.arrival_rate = true;
+    std::string why;
+    try {
+      ControllerN<N> ctl(m, c);
+    } catch (const ConfigError& e) {
+      why = e.what();
+    }
+    ck_assert_msg(why.find("controller.arrival_rate needs variant svd or dlsm") == 0, "%s", why.c_str());
+  }
+}
+
 template <class F>
 void on_model(F f) {
   std::visit(f, any_model());
@@ -316,6 +373,8 @@ START_TEST(t_refuses) { on_model([](const auto& m) { refuses(m); }); }
 END_TEST
 START_TEST(t_keeps_limits) { on_model([](const auto& m) { keeps_limits(m); }); }
 END_TEST
+START_TEST(t_arrival_rate) { on_model([](const auto& m) { arrival_rate(m); }); }
+END_TEST
 START_TEST(t_same_as_task_law) {
   on_model([](const auto& m) {
     if constexpr (std::decay_t<decltype(m)>::dof == 6) same_as_task_law(m);
@@ -325,7 +384,7 @@ END_TEST
 
 int main() {
   make_suite("arm_realtime", {t_no_allocation});
-  make_suite("arm_laws", {t_null_space, t_converges, t_same_as_task_law});
+  make_suite("arm_laws", {t_null_space, t_converges, t_same_as_task_law, t_arrival_rate});
   make_suite("arm_errors", {t_refuses});
   make_suite("arm_limits", {t_keeps_limits});
   return hdrac_check_main();
