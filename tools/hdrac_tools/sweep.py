@@ -11,15 +11,16 @@ tool orientation held in each:
   singular    the tool pose of a configuration with sigma_min / sigma_max < SINGULAR_CONDITION (found by
               minimising that ratio from a random configuration).
 Each (start, target) runs with every scheme and actuator mode asked for (default hdrac and darac, ideal and
-real): `tools/hdrac launch` on a generated scenario (pose task, svd variant, rho2, Kp 64, Kd 16, 3 ms), at
-most --jobs at a time, each on its own LCM port and channel prefix.
+real): `tools/hdrac launch` on a generated scenario (pose task, svd variant, rho2, Kp 64, Kd 16, 3 ms,
+controller.arrival_rate on unless --paper-rate), at most --jobs at a time, each on its own LCM port and
+channel prefix.
 
 The oracle, for a beyond-reach target: V(q) = 1/2 |e_p|^2 + (1 - cos theta) over the joints within their
 limits, e_p the tool's position error, theta the angle of R_target R^T. Its gradient is -J^T eps with
 eps = [e_p; 1/2 vee(R_t R^T - R R_t^T)] (the orientation part is sin(theta) times the axis), J the model
 library's tool Jacobian. The global minimum is the smallest V that L-BFGS-B reaches from ORACLE_STARTS
 random starts plus the run's start. A run's final q is a stationary point when the projected gradient (a
-component at a joint limit dropped when it pushes outward) has max norm below STATIONARY_TOL.
+component at a joint limit, within AT_LIMIT_RAD of it, dropped when it pushes outward) has max norm below STATIONARY_TOL.
 
 Verdict per run (all must hold):
   converged   reachable and singular targets: position error < 1e-6 m and orientation error < 1e-6 rad
