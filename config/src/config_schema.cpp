@@ -134,6 +134,8 @@ std::vector<Field> make_fields() {
              "ignore: the paper's law; scale: the limit-aware law (URDF effort and velocity)"),
       boolean("controller.position_limits", BOOL(controller.position_limits),
               "with limits scale: keep every joint able to stop before its URDF lower/upper limit"),
+      boolean("controller.arrival_rate", BOOL(controller.arrival_rate),
+              "HDRAC, svd/dlsm: rho_r = min(1/dt, max(0, -dsigma/dt)/sigma) instead of (29); false: the paper's (29)"),
       number("controller.period", NUM(controller.period), 1e-5, 1.0, false, "control period, s"),
       number("controller.kp", NUM(controller.kp), 0, kInf, true, "K_P = kp I"),
       number("controller.kd", NUM(controller.kd), 0, kInf, true, "K_D = kd I"),
