@@ -222,6 +222,33 @@ def scheme_row(example, key, r):
             f"{max(po):.3g}" if po else "–", f"{max(pv):.3g}" if pv else "–")
 
 
+def at_limit_text(runs, ideal):
+    """The runs within the limits that end short of a target the ideal run reached, held at a joint's limit."""
+    held = []
+    for act, what in (("scale", "the limit-aware law"), ("clip", "clipping drives")):
+        for key, r in runs[act].items():
+            m = r.m
+            ex, name = key.split("-", 1)
+            ref = ideal.get(key) or ideal.get(f"{ex}-hdrac")
+            top = m.get("position_range_used_max") or {}
+            if (ref is None or r.failure or m["final_error_m"] <= 1e-3 or ref.m["final_error_m"] > 1e-3
+                    or top.get("fraction", 0) < 0.999):
+                continue
+            hits = m.get("joint_limit_hits", 0)
+            held.append(f"example {ex} {name.upper()} on {what} ends {mm(m['final_error_m'])} from the target with "
+                        f"joint {top['joint']} at {top['fraction']:.4f} of its range"
+                        + (f" ({hits} stop hits)" if hits else "") + f", where the ideal "
+                        f"{'run' if key in ideal else 'HDRAC run'} ends at {mm(ref.m['final_error_m'])}")
+    if not held:
+        return ""
+    return ("\nHeld at a joint limit: " + "; ".join(held) + ". `--actuators real` also enforces the URDF's joint "
+            "position limits (the plant's stops; the limit-aware law's position bound, 1 mrad inside them). On the way "
+            "to a target inside the limits these runs bring a joint to its limit and rest there: the position bound "
+            "scales the whole pull toward the target to 0 while one joint sits at its limit, instead of taking that "
+            "joint out of the solve, and on clipping drives the stop holds the joint the paper's law pushes into. "
+            "The any-arm sweep finds the same on other arms ([sweep.md](sweep.md)).\n")
+
+
 # --- beyond the paper: paths ----------------------------------------------------------------------------
 PATHS_HEADING = "## Beyond the paper: paths"
 PANDA_POINTS = [(0.55, 0.1, 0.45), (1.2, 0.0, 0.4), (0.55, 0.1, 0.45), (0.484047, 0.0, 0.412630)]
@@ -430,13 +457,13 @@ def engine_runs(base=None):
             if (eng, key + "-1ms") not in runs:
                 runs[(eng, key + "-1ms")] = run("1", f"{key[2:]}-1ms-ideal{suffix}", *fl, "--rate", "1000",
                                                 "--actuators", "ideal", *e)
-        for d in DAMPINGS:
+        for d in schema.names("controller.damping"):
             if (eng, f"5-{d}") not in runs:
                 runs[(eng, f"5-{d}")] = run("5", f"{d}-ideal{suffix}", "--damping", d, *ex5, *e)
     q0 = np.array(runs[("ode", "5-rho2")].log.state["position"][0], dtype=float)
     for eng in ("ode", "mujoco"):
         suffix = "" if eng == "ode" else "-mujoco"
-        for d, sign in [(d, 1) for d in DAMPINGS] + [("rho2", -1)]:
+        for d, sign in [(d, 1) for d in schema.names("controller.damping")] + [("rho2", -1)]:
             q = q0.copy()
             q[1] += sign * PERTURB_RAD
             start = "[" + ", ".join(repr(float(x)) for x in q) + "]"
@@ -476,8 +503,8 @@ def engines_section(runs):
             L.append(f"| {label} | {names[e]} | {seconds(time_below(r, 0.5))} | {r.m['final_N_m']:.3g} m | "
                      f"{mm(r.m['final_error_m'])} | {t_or_never(n_first_beyond(r, 1e-12))} | "
                      f"{t_or_never(n_first_beyond(r, 1e-6))} |\n")
-    lv = {e: {d: time_below(runs[(e, f"5-{d}-+")], 0.5) for d in DAMPINGS} for e in names}
-    orders = {e: sorted(DAMPINGS, key=lv[e].get) for e in names}
+    lv = {e: {d: time_below(runs[(e, f"5-{d}-+")], 0.5) for d in schema.names("controller.damping")} for e in names}
+    orders = {e: sorted(schema.names("controller.damping"), key=lv[e].get) for e in names}
     held = {e: orders[e][0] == "rho2" and orders[e][-1] == "rho3" and math.isfinite(lv[e][orders[e][-1]]) for e in names}
     left_exact = {e: time_below(runs[(e, "5-rho2")], 0.5) for e in names}
     stuck = [names[e] for e in names if not math.isfinite(left_exact[e])]
@@ -623,7 +650,7 @@ def main():
         ideal_mj[f"{ex}-{key}"] = run(ex, f"{key}-ideal-mujoco", *extra, *fl, "--engine", "mujoco", may_fail=key == "rac")
 
     ideal = runs["ideal"]
-    keys = ["1-hdrac", "1-hdrac-dlsm"] + [f"5-{d}" for d in DAMPINGS]
+    keys = ["1-hdrac", "1-hdrac-dlsm"] + [f"5-{d}" for d in schema.names("controller.damping")]
     base = {**{("ode", k): ideal[k] for k in keys}, **{("mujoco", k): ideal_mj[k] for k in keys},
             ("ode", "1-hdrac-1ms"): hd1ms}
     eng_runs = engine_runs(base)
@@ -730,6 +757,7 @@ def main():
         for key, r in runs["scale"].items():
             ex, name = key.split("-", 1)
             f.write("| " + " | ".join(scheme_row(ex, name, r)) + " |\n")
+        f.write(at_limit_text(runs, ideal))
 
         f.write("\n## The physics plant against the ideal computed-torque assumption\n\n"
                 "The paper's analysis assumes q̈ = q̈* exactly. Here the torque τ = M q̈* + f is computed from the "
