@@ -14,6 +14,8 @@
 #include <sstream>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/control/controller.hpp>
 #include <hdrac/config/config_io.hpp>
@@ -707,8 +709,8 @@ int count_ticks_main(const std::string& source_dir, const std::string& spec, int
     KdlPeer peer(model, cfg, gravity);
     sink = hdrac_bench_counted_kdl(&peer, inputs.data(), int64_t(inputs.size()), n, &out);
   }
-  std::printf("{\"ticks\": %lld, \"configurations\": %zu, \"checksum\": %.17g}\n", static_cast<long long>(n),
-              inputs.size(), sink);
+  const nlohmann::json report = {{"ticks", n}, {"configurations", inputs.size()}, {"checksum", sink}};
+  std::printf("%s\n", report.dump().c_str());
   return 0;
 }
 
