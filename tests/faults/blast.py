@@ -1,10 +1,17 @@
 #!/usr/bin/env python3
 """Garbage on the bus during the main command: `tools/hdrac launch scenarios/example2.yaml --realtime` while
---senders processes (one per CPU by default, at nice 19: they take every cycle nothing else wants) send
-seeded random datagrams to the same LCM group and port as fast as they can.
+--senders processes (one per CPU by default, at nice 19) send seeded random datagrams to the same LCM group
+and port, --rate of them a second in all (default 20 000: four times the run's own 5 000 messages a second;
+0: as fast as they can).
 
-    blast.py [--seconds S] [--seed N] [--senders K] [--port P]
-    blast.py --send --port P --seed N      (one sender alone: until SIGTERM, then prints its counts)
+    blast.py [--seconds S] [--seed N] [--senders K] [--rate R] [--port P]
+    blast.py --send --port P --seed N [--rate R]   (one sender alone: until SIGTERM, then prints its counts)
+
+Why a rate: every datagram on the group is copied to every socket joined to it, in the sender's system call,
+and held in each receiver's buffer until read. Unpaced, the senders reached 29 000-43 000 datagrams/s on one
+2-vCPU machine and 61 000/s on another, where the kernel then dropped thousands on hdrac-logger's 64 MiB
+socket buffer during the host's own stalls of up to a second (docs/testing.md): the loss the launcher rightly
+reports, and a judgement of the host, not of the code under test.
 
 The datagrams, in a seeded random mix: LC02 headers with random sequence numbers and channels (printable or
 not), LC02 datagrams of 8 bytes or less (which LCM 1.5.3 makes into a 4 GiB message), LC03 fragment headers
@@ -62,8 +69,9 @@ def datagram(rng, kind, real):
     return rng.randbytes(rng.randint(1, 1400))
 
 
-def send(port, seed):
-    """Sends until SIGTERM; prints {"sent": N, "seconds": S, "kinds": {...}}."""
+def send(port, seed, rate=0.0):
+    """Sends until SIGTERM, `rate` datagrams a second (0: as fast as the socket takes them); prints
+    {"sent": N, "seconds": S, "kinds": {...}}."""
     os.nice(19)
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
@@ -89,6 +97,10 @@ def send(port, seed):
                 continue
             sent += 1
             counts[k] += 1
+            if rate > 0 and sent % 64 == 0:
+                ahead = t0 + sent / rate - time.monotonic()
+                if ahead > 0:
+                    time.sleep(ahead)
     print(json.dumps({"sent": sent, "send_errors": errors, "seconds": time.monotonic() - t0, "kinds": counts}), flush=True)
 
 
@@ -98,10 +110,11 @@ def main():
     ap.add_argument("--seed", type=int, default=20261224)
     ap.add_argument("--port", type=int, default=F.PORT)
     ap.add_argument("--senders", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--rate", type=float, default=20000.0, help="datagrams a second, all senders together")
     ap.add_argument("--send", action="store_true")
     a = ap.parse_args()
     if a.send:
-        send(a.port, a.seed)
+        send(a.port, a.seed, a.rate)
         return
     T = F.Failures("blast")
     wd = F.workdir("blast")
@@ -110,7 +123,8 @@ def main():
         if os.path.exists(p):
             os.unlink(p)
     senders = [subprocess.Popen([sys.executable, os.path.abspath(__file__), "--send", "--port", str(a.port),
-                                 "--seed", str(a.seed + k)], stdout=subprocess.PIPE, text=True)
+                                 "--seed", str(a.seed + k), "--rate", repr(a.rate / a.senders)],
+                                stdout=subprocess.PIPE, text=True)
                for k in range(a.senders)]
     T.check(all(p.stdout.readline().strip() == "sending" for p in senders), f"the {a.senders} sender(s) started")
     t0 = time.monotonic()

@@ -8,6 +8,7 @@ loop pinned there keeps it loaded at normal priority. `make soak` (scripts/soak.
     logger_stall.py --seconds S [--port P] [--out DIR] [--stall-ms MS] [--no-stall]
 
 Asserts, from hdrac-logger's log and the daemons' own counts:
+  - the plant accounts for every period of the run: states published + overruns counted = the periods;
   - HDRAC_STATE: seq 0..N-1 without a gap or a repeat, N being the states the plant says it published;
   - HDRAC_PLANT_STATUS: one per state, same seqs;
   - HDRAC_COMMAND: as many as HDRAC_TIMING ticks, none twice;
@@ -98,9 +99,8 @@ def main():
     wall = time.monotonic() - t0
     T.check(ended and rc_p == 0, f"the plant ended the run itself after {a.seconds:g} s (exit {rc_p}, {wall:.1f} s wall)")
     T.check(ctl_alive and rc_c == 0, f"the controller ran to the end and exits 0 on SIGTERM ({rc_c})")
-    m = re.search(r"done after (\d+) states", plant.output())
-    published = int(m.group(1)) if m else -1
-    T.check(published > 0.9 * 1000 * a.seconds, f"the plant published {published} states")
+    m = re.search(r"done after (\d+) states .*?(\d+) overruns", plant.output())
+    published, overruns = (int(m.group(1)), int(m.group(2))) if m else (-1, -1)
 
     stalls = [json.loads(s.output().strip().splitlines()[-1]) for s in stallers
               if s.name.startswith("stall") and s.output().strip()]
@@ -147,6 +147,15 @@ def main():
 
     # --- the daemons meanwhile -------------------------------------------------------------------------
     ps = F.plant_status_t.decode(last[CH.PLANT_STATUS]) if CH.PLANT_STATUS in last else None
+    # How many periods the host let the plant keep is the host's punctuality (a figure); the behaviour is
+    # that every period of the run was either published or counted as an overrun, none hidden. The run ends
+    # at the first tick at or after its end, so that tick's lateness may add periods past the duration.
+    periods = round(1000 * a.seconds)
+    late = ps.max_lateness_ns / 1e6 if ps else 0.0
+    T.check(published > 0 and periods - 2 <= published + overruns <= periods + 2 + late,
+            f"the plant accounts for every period of the run: {published} states published + {overruns} "
+            f"overruns = {published + overruns} of {periods} (its largest lateness {late:.1f} ms)")
+    T.figure("plant_states_per_1000_periods", round(1000 * published / periods, 1))
     cs = F.controller_status_t.decode(last[CH.STATUS]) if CH.STATUS in last else None
     fig = {"seconds": a.seconds, "states": len(states), "commands": len(cmds), "messages": total,
            "plant_overruns": ps.overruns if ps else None, "plant_braking_periods": ps.braking_periods if ps else None,

@@ -22,6 +22,47 @@ URL = f"udpm://239.255.76.67:{PORT}?ttl=0"
 FAKE = [sys.executable, os.path.join(HERE, "fake_daemon.py")]
 
 
+class LogWitness(unittest.TestCase):
+    """The launcher holds the log to account for the genuine messages it heard (those that carry their
+    channel's type), never for garbage, which two receivers reassemble differently."""
+
+    def setUp(self):
+        import argparse
+        from hdrac_tools import launch
+        from hdrac_tools.paths import import_types
+        self.types = import_types()
+        self.launcher = launch.Launch(argparse.Namespace(quiet=True, logger="hdrac", channel_prefix=""))
+        self.launcher.fingerprints = {ch: getattr(self.types, t)._get_packed_fingerprint()
+                                      for ch, t in CH.TYPES.items()}
+        self.launcher.counting = True
+        self.launcher.state_channel, self.launcher.config_channel = CH.STATE, CH.CONFIG
+        self.launcher.state_type, self.launcher.config_type = self.types.joint_state_t, self.types.config_t
+        self.dir = tempfile.mkdtemp(prefix="hdrac-launch-witness-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        self.addCleanup(shutil.rmtree, self.dir, True)
+
+    def write_log(self, events):
+        import lcm
+        path = os.path.join(self.dir, "w.lcmlog")
+        log = lcm.EventLog(path, "w", overwrite=True)
+        for i, (ch, data) in enumerate(events):
+            log.write_event(i, ch, data)
+        log.close()
+        return path
+
+    def test_garbage_the_log_lacks_is_no_loss_and_a_genuine_message_is(self):
+        cmd = self.types.joint_torque_t()
+        cmd.num_joints = 0
+        genuine = [(CH.COMMAND, cmd.encode()) for _ in range(3)]
+        garbage = [(CH.COMMAND, b"\x00" * 40), (CH.STATE, os.urandom(300)), ("NOT_OURS", cmd.encode())]
+        for ch, data in genuine + garbage:
+            self.launcher.on_message(ch, data)
+        self.assertEqual(self.launcher.seen, {CH.COMMAND: 3})
+        self.assertIsNone(self.launcher.missing_from_log(self.write_log(genuine)))
+        lost = self.launcher.missing_from_log(self.write_log(genuine[:2] + garbage))
+        self.assertRegex(lost or "", r"the log lacks 1 of the 3 genuine messages the launcher received "
+                                     r"\(HDRAC_COMMAND 1\): hdrac-logger lost them")
+
+
 class Launch(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix=f"hdrac-launch-{self._testMethodName}-",
@@ -205,7 +246,7 @@ class Launch(unittest.TestCase):
         # most of them in LCM's queue of 30, silently: the launcher's own count finds out.
         code, err = self.run_with_logger_paused(3.0, env={"FAKE_CONTROLLER_TICK_S": "0.0002"}, logger="lcm-logger")
         self.assertEqual(code, 1, err)
-        self.assertRegex(err, r"the log lacks \d+ of the \d+ messages the launcher received \(HDRAC_COMMAND \d+"
+        self.assertRegex(err, r"the log lacks \d+ of the \d+ genuine messages the launcher received \(HDRAC_COMMAND \d+"
                               r".*lcm-logger lost them")
 
     def test_hdrac_logger_paused_keeps_everything_or_says_what_the_kernel_dropped(self):

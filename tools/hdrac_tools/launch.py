@@ -168,7 +168,8 @@ class Launch:
         self.first_state_wall = None
         self.port = None
         self.bus = None
-        self.seen = {}  # channel -> messages the launcher received since the logger listens
+        self.seen = {}  # channel -> genuine messages the launcher received since the logger listens
+        self.fingerprints = {}  # channel -> the 8-byte fingerprint its messages start with
         self.counting = False
         self.config_sources = set()  # of the HDRAC_CONFIG heard: the controller's is its sign of life
         self.undecodable_states = 0
@@ -176,8 +177,15 @@ class Launch:
     def on_signal(self, signum, _frame):
         self.signalled = signum
 
+    def genuine(self, channel, data):
+        """Whether a message carries its channel's type (its fingerprint): the one kind both receivers hold
+        to the same account. What else a blast puts on the group, fragmented garbage above all, two receivers
+        reassemble differently as soon as one of them misses a datagram of it, so it is no witness."""
+        fp = self.fingerprints.get(channel)
+        return fp is not None and data[:8] == fp
+
     def on_message(self, channel, data):
-        if self.counting:
+        if self.counting and self.genuine(channel, data):
             self.seen[channel] = self.seen.get(channel, 0) + 1
         if channel == self.state_channel:
             self.on_state(data)
@@ -242,6 +250,8 @@ class Launch:
 
         types = import_types()
         self.state_type, self.config_type = types.joint_state_t, types.config_t
+        self.fingerprints = {args.channel_prefix + ch: getattr(types, t)._get_packed_fingerprint()
+                             for ch, t in channels.TYPES.items()}
         self.bus = open_bus(url, args.channel_prefix)
         self.state_channel = args.channel_prefix + channels.STATE
         self.config_channel = args.channel_prefix + channels.CONFIG
@@ -343,14 +353,16 @@ class Launch:
                 return f"the plant ran past the duration of {duration:g} s (simulation time {self.last_utime * 1e-6:.3f} s)"
 
     def missing_from_log(self, log_path):
-        """A failure message when the log holds fewer messages on a channel than the launcher received."""
+        """A failure message when the log holds fewer genuine messages on a channel than the launcher
+        received."""
         import lcm
         logged = {}
         ev_log = lcm.EventLog(log_path, "r")
         try:
             ev = ev_log.read_next_event()
             while ev is not None:
-                logged[ev.channel] = logged.get(ev.channel, 0) + 1
+                if self.genuine(ev.channel, ev.data):
+                    logged[ev.channel] = logged.get(ev.channel, 0) + 1
                 ev = ev_log.read_next_event()
         except (IOError, OSError, ValueError) as e:
             return f"the log {log_path} is unreadable after {sum(logged.values())} events ({e})"
@@ -361,7 +373,7 @@ class Launch:
             return None
         detail = ", ".join(f"{ch} {n}" for ch, n in short.items())
         who = "hdrac-logger" if self.args.logger == "hdrac" else self.args.logger
-        return (f"the log lacks {sum(short.values())} of the {sum(self.seen.values())} messages the launcher "
+        return (f"the log lacks {sum(short.values())} of the {sum(self.seen.values())} genuine messages the launcher "
                 f"received ({detail}): {who} lost them")
 
     @staticmethod
