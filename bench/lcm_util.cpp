@@ -1,8 +1,14 @@
 #include "lcm_util.hpp"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <sstream>
@@ -101,6 +107,73 @@ int pong_main(const std::string& url, const std::string& in, const std::string& 
   std::fflush(stdout);
   for (;;)
     if (lcm_handle(p.lcm) != 0) return 1;
+}
+
+int udp_pong_main(const std::string& port_file, int bytes) {
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  if (fd < 0 || bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
+      getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+    std::perror("hdrac-bench --udp-pong: socket");
+    return 1;
+  }
+  {
+    const std::string tmp = port_file + ".tmp";
+    FILE* f = std::fopen(tmp.c_str(), "w");
+    if (!f || std::fprintf(f, "%d\n", int(ntohs(a.sin_port))) < 0 || std::fclose(f) != 0 ||
+        std::rename(tmp.c_str(), port_file.c_str()) != 0) {
+      std::perror("hdrac-bench --udp-pong: the port file");
+      return 1;
+    }
+  }
+  std::vector<uint8_t> in(65536), out(size_t(std::max(bytes, kSeqOffset + 8)), 0);
+  for (;;) {
+    sockaddr_in from{};
+    socklen_t fl = sizeof from;
+    const ssize_t n = recvfrom(fd, in.data(), in.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return 1;
+    }
+    if (n >= kSeqOffset + 8) std::memcpy(out.data() + kSeqOffset, in.data() + kSeqOffset, 8);
+    sendto(fd, out.data(), out.size(), 0, reinterpret_cast<sockaddr*>(&from), fl);
+  }
+}
+
+UdpRoundTripper::UdpRoundTripper(int port) : in_(65536) {
+  fd_ = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(uint16_t(port));
+  if (fd_ < 0 || connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    if (fd_ >= 0) close(fd_);
+    throw std::runtime_error(std::string("bare UDP socket to 127.0.0.1: ") + std::strerror(errno));
+  }
+}
+
+UdpRoundTripper::~UdpRoundTripper() {
+  if (fd_ >= 0) close(fd_);
+}
+
+int64_t UdpRoundTripper::once(const std::vector<uint8_t>& payload, size_t pad, int64_t seq, double timeout_s) {
+  out_.assign(payload.begin(), payload.end());
+  out_.resize(payload.size() + pad, 0);
+  const int64_t t0 = mono_ns();
+  if (send(fd_, out_.data(), out_.size(), 0) < 0) return -1;
+  const int64_t end = t0 + int64_t(timeout_s * 1e9);
+  for (;;) {
+    const int64_t left = end - mono_ns();
+    if (left <= 0) return -1;
+    pollfd p{fd_, POLLIN, 0};
+    if (poll(&p, 1, int(left / 1000000) + 1) <= 0) continue;
+    const ssize_t n = recv(fd_, in_.data(), in_.size(), MSG_DONTWAIT);
+    const int64_t now = mono_ns();
+    if (n >= kSeqOffset + 8 && get_i64_be(in_.data() + kSeqOffset) == seq) return now - t0;
+  }
 }
 
 bool alloc_snapshots(const std::string& path, size_t lines, double timeout_s, std::vector<AllocSnapshot>& out) {

@@ -46,6 +46,24 @@ class RoundTripper {
 // OUT carrying the request's int64 at kSeqOffset. Runs until killed.
 int pong_main(const std::string& url, const std::string& in, const std::string& out, int bytes);
 
+// The floor of the kernel path: a UDP ping-pong between two processes over loopback, no LCM. The
+// responder (hdrac-bench --udp-pong PORT_FILE BYTES) binds 127.0.0.1 on a free port, writes the port to
+// PORT_FILE, and answers every datagram with BYTES bytes carrying the request's int64 at kSeqOffset.
+int udp_pong_main(const std::string& port_file, int bytes);
+
+class UdpRoundTripper {
+ public:
+  explicit UdpRoundTripper(int port);  // the responder on 127.0.0.1:port
+  ~UdpRoundTripper();
+  // Sends `payload` padded with `pad` bytes (so that the datagram is as long as LCM's for the same message)
+  // and waits up to timeout_s for the answer carrying `seq`. Returns the round trip in ns, or -1.
+  int64_t once(const std::vector<uint8_t>& payload, size_t pad, int64_t seq, double timeout_s);
+
+ private:
+  int fd_ = -1;
+  std::vector<uint8_t> out_, in_;
+};
+
 // Reads the shim's snapshot lines ("main=N other=M"); waits up to timeout_s for at least `lines` of them.
 struct AllocSnapshot {
   long main = -1, other = -1;

@@ -35,7 +35,7 @@ void usage() {
       "The hdrac benchmarks, one JSON document on stdout (or in FILE):\n"
       "  tick        controller tick of every scheme x form x task vs the same tick on Orocos KDL,\n"
       "              allocation count around the tick (must be 0)\n"
-      "  round_trip  state -> command through hdrac-controller (lockstep) vs raw LCM ping-pong\n"
+      "  round_trip  state -> command through hdrac-controller (lockstep) vs raw LCM and bare UDP ping-pongs\n"
       "  lockstep    example 2 through hdrac-plant + hdrac-controller: simulated s per wall s and where the\n"
       "              time goes; hdrac-replay throughput on the recorded log; peak RSS and heap allocations\n"
       "              of each daemon's steady-state loop\n"
@@ -77,6 +77,7 @@ std::string self_exe() {
 int main(int argc, char** argv) {
   // Hidden mode: the raw LCM responder of the round-trip baseline (started by the bench itself).
   if (argc == 6 && std::strcmp(argv[1], "--pong") == 0) return pong_main(argv[2], argv[3], argv[4], std::atoi(argv[5]));
+  if (argc == 4 && std::strcmp(argv[1], "--udp-pong") == 0) return udp_pong_main(argv[2], std::atoi(argv[3]));
   // Hidden mode: the ticks of section instructions (bench/instructions.py runs it under callgrind).
   if (argc == 4 && std::strcmp(argv[1], "--count-ticks") == 0)
     return count_ticks_main(HDRAC_SOURCE_DIR, argv[2], std::atoll(argv[3]));

@@ -84,6 +84,14 @@ def main():
         out.append(f"| round trip state → command through hdrac-controller (lockstep), p50 / p99 / max | "
                    f"{pct(rt['controller'])} | raw LCM ping-pong {rt['state_bytes']} B / {rt['command_bytes']} B: "
                    f"{pct(rt['raw_lcm_ping_pong'])} | {r(rr['p50'])} / {r(rr['p99'])} / {r(rr['max'])} |")
+        if rt.get("bare_udp_ping_pong"):
+            rb = rt["ratio_controller_over_bare_udp"]
+            out.append(f"| · against the floor of the kernel path, p50 / p99 / max | {pct(rt['controller'])} | bare UDP "
+                       f"ping-pong over loopback, the same datagram sizes: {pct(rt['bare_udp_ping_pong'])} | "
+                       f"{r(rb['p50'])} / {r(rb['p99'])} / {r(rb['max'])} |")
+            rl = rt["ratio_raw_lcm_over_bare_udp"]
+            out.append(f"| · raw LCM ping-pong against bare UDP, p50 / p99 / max | {pct(rt['raw_lcm_ping_pong'])} | "
+                       f"{pct(rt['bare_udp_ping_pong'])} | {r(rl['p50'])} / {r(rl['p99'])} / {r(rl['max'])} |")
         ov = rt.get("controller_own_view")
         if ov:
             out.append(f"| · inside the controller (HDRAC_TIMING): compute / arrival → command published, p50 | "

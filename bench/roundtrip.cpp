@@ -1,13 +1,16 @@
 // Section "round_trip": a state published -> the answering command received, through the real
 // hdrac-controller (lockstep, example 2's configuration) driven by the bench's own publisher at 1 kHz;
-// baseline: a raw LCM ping-pong (hdrac-bench --pong) of the same message sizes and channel-name lengths on
-// the same URL, same pacing. The responders run one at a time, in alternating rounds (4, --quick 2). In the
+// baselines: a raw LCM ping-pong (hdrac-bench --pong) of the same message sizes and channel-name lengths on
+// the same URL, and a bare UDP ping-pong over loopback of the same datagram sizes (hdrac-bench --udp-pong,
+// the floor of the kernel path), same pacing. The responders run one at a time, in alternating rounds (4, --quick 2). In the
 // first controller round the daemon runs under the counting allocator (LD_PRELOAD) and the steady-state
 // window's heap allocations are reported; the controller's and the pong's peak RSS are reported too.
 #include <signal.h>
 #include <time.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <hdrac/joint_state_t.hpp>
 #include <hdrac/joint_torque_t.hpp>
 #include <stdexcept>
@@ -66,8 +69,18 @@ struct Run {
   int64_t timeouts = 0;
 };
 
+// The bare UDP driver behind RoundTripper's interface: the channel names only the padding, so that each
+// datagram is as long as LCM's LC02 datagram of the same message (8-byte header, the channel, a NUL).
+struct BareUdp {
+  UdpRoundTripper& rt;
+  int64_t once(const std::string& channel, const std::vector<uint8_t>& payload, int64_t seq, double timeout_s) {
+    return rt.once(payload, 8 + channel.size() + 1, seq, timeout_s);
+  }
+};
+
 // n requests on `channel`, one per 1 ms slot (a late answer pushes the next request to the next free slot).
-void drive(RoundTripper& rt, const std::string& channel, const robot::Vec6& q0, double period, int64_t first_seq,
+template <class Tripper>
+void drive(Tripper& rt, const std::string& channel, const robot::Vec6& q0, double period, int64_t first_seq,
            int64_t n, Run& run) {
   joint_state_t st;
   int64_t next = mono_ns();
@@ -87,7 +100,8 @@ void drive(RoundTripper& rt, const std::string& channel, const robot::Vec6& q0, 
 }
 
 // Waits until the responder answers (it has subscribed): up to timeout_s, one request every 20 ms.
-bool wait_listening(RoundTripper& rt, const std::string& channel, const robot::Vec6& q0, double period,
+template <class Tripper>
+bool wait_listening(Tripper& rt, const std::string& channel, const robot::Vec6& q0, double period,
                     int64_t& seq, double timeout_s, Child& c) {
   const int64_t end = mono_ns() + int64_t(timeout_s * 1e9);
   joint_state_t st;
@@ -127,7 +141,7 @@ void section_round_trip(const Options& o, Json& j) {
 
     RoundTripper to_pong(o.lcm_url, pong_ch), to_ctl(o.lcm_url, channels::kCommand);
     to_ctl.subscribe_timing();
-    Run raw, ctl;
+    Run raw, ctl, bare;
     long ctl_rss_kb = -1, pong_rss_kb = -1;
     std::vector<AllocSnapshot> snaps;
     bool alloc_ok = false;
@@ -153,6 +167,32 @@ void section_round_trip(const Options& o, Json& j) {
         drive(to_pong, ping_ch, q0, period, seq, per_round, raw);
         seq += per_round;
         pong_rss_kb = std::max(pong_rss_kb, proc_status_kb(c.pid, "VmHWM"));
+        stop(c);
+      }
+      // The floor: bare UDP, datagrams of the LCM ones' sizes (the answer's LC02 header and channel added).
+      {
+        const std::string port_file = o.work_dir + "/udp-pong.port";
+        std::remove(port_file.c_str());
+        const int reply_bytes = cmd_bytes + 8 + int(pong_ch.size()) + 1;
+        Child pong = spawn("udp-pong", {o.bin_dir + "/hdrac-bench", "--udp-pong", port_file, std::to_string(reply_bytes)},
+                           o.work_dir + "/udp-pong.log");
+        children.push_back(pong);
+        Child& c = children.back();
+        int port = 0;
+        for (int i = 0; i < 1000 && port <= 0 && !poll_exit(c); ++i) {
+          port = std::atoi(read_file(port_file).c_str());
+          if (port <= 0) sleep_s(0.01);
+        }
+        if (port <= 0) throw std::runtime_error("the bare UDP responder gave no port: " + how_ended(c) + " " + log_tail(c));
+        UdpRoundTripper udp(port);
+        BareUdp to_udp{udp};
+        if (!wait_listening(to_udp, ping_ch, q0, period, seq, 10.0, c))
+          throw std::runtime_error("the bare UDP responder never answered: " + how_ended(c) + " " + log_tail(c));
+        Run warm;
+        drive(to_udp, ping_ch, q0, period, seq, warmup, warm);
+        seq += warmup;
+        drive(to_udp, ping_ch, q0, period, seq, per_round, bare);
+        seq += per_round;
         stop(c);
       }
       // The controller.
@@ -198,7 +238,7 @@ void section_round_trip(const Options& o, Json& j) {
     }
     children.clear();
 
-    const Summary sr = summarize(raw.rtt), sc2 = summarize(ctl.rtt);
+    const Summary sr = summarize(raw.rtt), sc2 = summarize(ctl.rtt), sb = summarize(bare.rtt);
     g_rtt_reference.valid = sr.n > 0;
     g_rtt_reference.raw_p50_ns = sr.p50;
     g_rtt_reference.pong_rss_kb = pong_rss_kb;
@@ -211,6 +251,10 @@ void section_round_trip(const Options& o, Json& j) {
     write_us(j, "raw_lcm_ping_pong", sr);
     j.kv("raw_timeouts", raw.timeouts);
     write_ratios(j, "ratio_controller_over_raw", sc2, sr);
+    write_us(j, "bare_udp_ping_pong", sb);
+    j.kv("bare_udp_timeouts", bare.timeouts);
+    write_ratios(j, "ratio_controller_over_bare_udp", sc2, sb);
+    write_ratios(j, "ratio_raw_lcm_over_bare_udp", sr, sb);
     {
       const Summary tc = summarize(to_ctl.timing_compute_ns()), tl = summarize(to_ctl.timing_latency_ns());
       j.begin_object("controller_own_view");

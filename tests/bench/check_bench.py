@@ -105,6 +105,8 @@ def main():
             need(v == 0, f"heap allocations in the {what}: {v}, must be 0")
 
     need(isinstance(get(("round_trip", "ratio_controller_over_raw", "p50")), (int, float)), "round_trip ratio")
+    need(isinstance(get(("round_trip", "ratio_controller_over_bare_udp", "p50")), (int, float)),
+         "round_trip ratio against the bare UDP ping-pong")
     need(isinstance(get(("lockstep", "speed", "sim_s_per_wall_s")), (int, float)), "lockstep speed")
     need(isinstance(get(("lockstep", "replay", "hdrac_replay_states_per_s")), (int, float)), "replay throughput")
 
