@@ -349,7 +349,8 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
     d.speed_limit[i] = std::isfinite(v) && v > 0 ? v : 10.0;
   }
   d.validator = std::make_unique<plant::CommandValidatorN<N>>(d.plant->limits(), pc.enforce_torque_limits, pc.reject_over_limit);
-  // Real-time setup before the bus (common::setup_realtime).
+  // Before the bus: its buffers are locked with the rest, and the loop reads its socket at SCHED_FIFO from the
+  // first packet.
   if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
   try {
     d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);

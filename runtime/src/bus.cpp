@@ -14,6 +14,7 @@
 #include "hdrac/runtime/clock.hpp"
 #include "hdrac/runtime/shutdown.hpp"
 #include "hdrac/runtime/udpm_receiver.hpp"
+#include "hdrac/runtime/udpm_wire.hpp"
 
 namespace hdrac::common {
 
@@ -222,11 +223,12 @@ bool Bus::filter_received() {
   // a datagram that loops back from an unbound send socket carries the source 0.0.0.0 (seen on lo): no
   // other host can send that either
   local.push_back(0);
-  // The program sees the datagram from its UDP header (offset 0; the LCM packet at 8), the IP header at
+  // The program sees the datagram from its UDP header (offset 0; the LCM packet at kUdp), the IP header at
   // SKF_NET_OFF. 1: drop when the source port is ours and the source address one of this host's. 2: an LCM
-  // short message ("LC02", sequence number, channel NUL-terminated, payload) passes only when its channel is
-  // one of the subscriptions', byte for byte with the NUL; everything else (fragments "LC03", anything LCM itself
-  // would discard) passes to LCM as before.
+  // short message (udpm_wire.hpp) passes only when its channel is one of the subscriptions', byte for byte with
+  // the NUL; everything else (fragments, anything the receiver would count as malformed) passes to the
+  // receiver, which reassembles or counts it.
+  constexpr uint32_t kUdp = 8, kChannelAt = kUdp + kUdpmShortHeader;
   Bpf b;
   const int ip = b.label(), chan = b.label(), accept = b.label(), drop = b.label();
   b.stmt(BPF_LD | BPF_H | BPF_ABS, 0);
@@ -237,7 +239,7 @@ bool Bus::filter_received() {
   b.place(chan);
   if (!subs_.empty()) {
     int next = b.label();
-    b.stmt(BPF_LD | BPF_W | BPF_ABS, 8);
+    b.stmt(BPF_LD | BPF_W | BPF_ABS, kUdp + kUdpmMagicAt);
     b.jeq(kUdpmMagicShort, next, accept);
     for (const Subscription& sub : subs_) {
       const std::string& name = sub.channel;
@@ -246,18 +248,18 @@ bool Bus::filter_received() {
       const std::string bytes = name + '\0';
       size_t m = 0;
       for (; m + 4 <= bytes.size(); m += 4) {
-        b.stmt(BPF_LD | BPF_W | BPF_ABS, uint32_t(16 + m));
+        b.stmt(BPF_LD | BPF_W | BPF_ABS, uint32_t(kChannelAt + m));
         b.jeq(uint32_t(uint8_t(bytes[m])) << 24 | uint32_t(uint8_t(bytes[m + 1])) << 16 |
                   uint32_t(uint8_t(bytes[m + 2])) << 8 | uint32_t(uint8_t(bytes[m + 3])),
               -1, next);
       }
       if (m + 2 <= bytes.size()) {
-        b.stmt(BPF_LD | BPF_H | BPF_ABS, uint32_t(16 + m));
+        b.stmt(BPF_LD | BPF_H | BPF_ABS, uint32_t(kChannelAt + m));
         b.jeq(uint32_t(uint8_t(bytes[m])) << 8 | uint32_t(uint8_t(bytes[m + 1])), -1, next);
         m += 2;
       }
       if (m < bytes.size()) {
-        b.stmt(BPF_LD | BPF_B | BPF_ABS, uint32_t(16 + m));
+        b.stmt(BPF_LD | BPF_B | BPF_ABS, uint32_t(kChannelAt + m));
         b.jeq(uint32_t(uint8_t(bytes[m])), -1, next);
       }
       b.stmt(BPF_JMP | BPF_JA, 0);

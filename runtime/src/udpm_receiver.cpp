@@ -16,8 +16,7 @@
 namespace hdrac::common {
 namespace {
 
-constexpr int kMaxDatagram = 65536;
-constexpr int kMaxChannel = 63;  // LCM's limit
+constexpr int kMaxDatagram = kUdpmMaxDatagram;
 constexpr int kControlBytes = 128;
 
 uint32_t be32(const uint8_t* p) { return uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | p[3]; }
@@ -27,7 +26,7 @@ uint16_t be16(const uint8_t* p) { return uint16_t(p[0] << 8 | p[1]); }
 // ASCII without spaces (as every hdrac channel, and the rule of tools/hdrac_tools/busrecv.py): other bytes
 // would make the log's channel names text that the log tools cannot read.
 int channel_length(const uint8_t* p, int n) {
-  const int lim = std::min(n, kMaxChannel + 1);
+  const int lim = std::min(n, kUdpmMaxChannel + 1);
   for (int i = 0; i < lim; ++i) {
     if (p[i] == 0) return i > 0 ? i : -1;
     if (p[i] < 0x21 || p[i] > 0x7e) return -1;
@@ -95,7 +94,7 @@ UdpmReceiver::UdpmReceiver(const UdpmEndpoint& ep, int max_message_bytes, int ba
   buffers_.resize(size_t(batch_) * kMaxDatagram);
   control_.resize(size_t(batch_) * kControlBytes);
   headers_.resize(size_t(batch_) * (sizeof(mmsghdr) + sizeof(iovec) + sizeof(sockaddr_in)));
-  slots_.resize(4);
+  slots_.resize(kUdpmSlots);
   for (Slot& s : slots_) {
     s.data.resize(size_t(max_message_));
     s.seen.resize(65536 / 8);
@@ -193,6 +192,32 @@ int UdpmReceiver::receive(int max_datagrams, LcmSink sink, void* user) {
   return total;
 }
 
+UdpmReceiver::Slot& UdpmReceiver::take_slot(uint64_t sender) {
+  Slot* own = nullptr;  // the sender's least recently used open message
+  int owned = 0;
+  for (Slot& s : slots_)
+    if (s.busy && s.sender == sender) {
+      ++owned;
+      if (!own || s.last_use < own->last_use) own = &s;
+    }
+  Slot* slot = nullptr;
+  if (owned >= kUdpmSlotsPerSender) {
+    slot = own;
+  } else {
+    for (Slot& s : slots_)  // a free slot, else the least recently used one
+      if (!slot || (slot->busy && !s.busy) || (slot->busy == s.busy && s.last_use < slot->last_use)) slot = &s;
+  }
+  if (slot->busy) {
+    ++c_.evicted;
+    if (!slot->too_large) {
+      ++c_.fragments_lost;
+      c_.fragments_dropped += slot->got;
+    }
+    slot->busy = false;
+  }
+  return *slot;
+}
+
 int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t sender_port, int64_t recv_utime,
                        LcmSink sink, void* user) {
   ++c_.datagrams;
@@ -226,23 +251,20 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     ++c_.malformed;
     return 0;
   }
-  const uint32_t seq = be32(d + 4), size = be32(d + 8), offset = be32(d + 12);
-  const uint16_t no = be16(d + 16), count = be16(d + 18);
+  const uint32_t seq = be32(d + kUdpmSeqAt), size = be32(d + kUdpmSizeAt), offset = be32(d + kUdpmOffsetAt);
+  const uint16_t no = be16(d + kUdpmNumberAt), count = be16(d + kUdpmCountAt);
   const uint8_t* p = d + kUdpmFragmentHeader;
   int len = n - kUdpmFragmentHeader;
-  if (count == 0 || no >= count || size == 0) {
+  // more fragments than bytes: no sender cuts a message so (the form of garbage headers), and it takes no slot
+  if (count == 0 || no >= count || size == 0 || count > size) {
     ++c_.malformed;
     return 0;
   }
   const uint64_t sender = uint64_t(sender_addr) << 16 | sender_port;
   Slot* slot = nullptr;
   for (Slot& s : slots_)
-    if (s.busy && s.sender == sender) slot = &s;
-  if (slot && slot->seq != seq) {  // a newer message from this sender: the older is lost
-    if (!slot->too_large) ++c_.fragments_lost;
-    slot->busy = false;
-  }
-  if (slot && slot->busy && slot->too_large) {
+    if (s.busy && s.sender == sender && s.seq == seq) slot = &s;
+  if (slot && slot->too_large) {
     // A message too large to reassemble is lost (oversize) once a second fragment of it (another number, the
     // same size and count) shows that it exists: one datagram claiming a huge size, the form of garbage
     // headers, stays a malformed datagram, however often it is repeated.
@@ -252,19 +274,10 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     }
     return 0;
   }
-  if (!slot || !slot->busy) {
+  if (!slot) {
     const bool too_large = size > uint32_t(max_message_);
     if (too_large) ++c_.malformed;  // until a second fragment confirms it
-    if (!slot) {  // a free slot, else the least recently used one (its message is lost)
-      for (Slot& s : slots_)
-        if (!s.busy && (!slot || s.last_use < slot->last_use)) slot = &s;
-      if (!slot) {
-        slot = &slots_[0];
-        for (Slot& s : slots_)
-          if (s.last_use < slot->last_use) slot = &s;
-        if (!slot->too_large) ++c_.fragments_lost;
-      }
-    }
+    slot = &take_slot(sender);
     slot->busy = true;
     slot->sender = sender;
     slot->seq = seq;
@@ -291,7 +304,10 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     const int cl = channel_length(p, len);
     if (cl < 0) {
       ++c_.malformed;
-      if (slot->got > 0) ++c_.fragments_lost;  // the message it belongs to can no longer complete
+      if (slot->got > 0) {  // the message it belongs to can no longer complete
+        ++c_.fragments_lost;
+        c_.fragments_dropped += slot->got;
+      }
       slot->busy = false;
       return 0;
     }
@@ -306,7 +322,10 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     return 0;
   }
   const uint8_t bit = uint8_t(1u << (no & 7));
-  if (slot->seen[no >> 3] & bit) return 0;  // a duplicate
+  if (slot->seen[no >> 3] & bit) {
+    ++c_.duplicates;
+    return 0;
+  }
   slot->seen[no >> 3] |= bit;
   std::memcpy(slot->data.data() + offset, p, size_t(len));
   slot->received_bytes += uint32_t(len);

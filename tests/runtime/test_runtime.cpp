@@ -612,7 +612,7 @@ void put16(std::vector<uint8_t>& b, uint16_t v) {
 }
 std::vector<uint8_t> short_msg(uint32_t seq, const std::string& ch, const std::vector<uint8_t>& payload) {
   std::vector<uint8_t> b;
-  put32(b, 0x4c433032u);
+  put32(b, kUdpmMagicShort);
   put32(b, seq);
   b.insert(b.end(), ch.begin(), ch.end());
   b.push_back(0);
@@ -626,7 +626,7 @@ std::vector<std::vector<uint8_t>> fragments(uint32_t seq, const std::string& ch,
   const size_t n = (payload.size() + part - 1) / part;
   for (size_t k = 0; k < n; ++k) {
     std::vector<uint8_t> b;
-    put32(b, 0x4c433033u);
+    put32(b, kUdpmMagicFragment);
     put32(b, seq);
     put32(b, uint32_t(payload.size()));
     put32(b, uint32_t(k * part));
@@ -682,12 +682,17 @@ START_TEST(udpm_short_fragments_and_garbage) {
     ck_assert_int_eq(done, 1);
     ck_assert(g.channels.back() == "MANY" && g.data.back() == many);
   }
-  // a newer message from a sender abandons its older one, counted
+  ck_assert_int_eq(rx.counters().duplicates, 12);  // fa[2], and the twelve but the last (its repeat opens anew)
+  // a newer message from a sender leaves its older one open: both complete
   auto f1 = fragments(8, "A", big, 1400), f2 = fragments(9, "A", other, 1400);
   feed(f1[0], 1, 100, 30);
   for (const auto& f : f2) feed(f, 1, 100, 31);
-  ck_assert_int_eq(rx.counters().fragments_lost, 1);
   ck_assert(g.data.back() == other);
+  feed(f1[2], 1, 100, 32);
+  ck_assert_int_eq(feed(f1[1], 1, 100, 33), 1);
+  ck_assert(g.data.back() == big);
+  ck_assert_int_eq(rx.counters().fragments_lost, 0);
+  ck_assert_int_eq(rx.counters().evicted, 0);
   // larger than max_message_bytes: counted once, never delivered
   const size_t before = g.data.size();
   for (const auto& f : fragments(10, "A", bytes(20000, 5), 1400)) feed(f, 3, 100, 40);
@@ -754,6 +759,8 @@ START_TEST(udpm_eviction_and_truncation) {
   ck_assert_int_eq(rx.counters().fragments_lost, 0);
   ck_assert_int_eq(feed(f[4][0], 5), 0);  // sender 1's is the least recently used
   ck_assert_int_eq(rx.counters().fragments_lost, 1);
+  ck_assert_int_eq(rx.counters().evicted, 1);
+  ck_assert_int_eq(rx.counters().fragments_dropped, 1);
   for (uint32_t k = 1; k < 5; ++k)
     for (size_t i = 0; i < f[k].size(); ++i)
       if (!(k < 4 && i == 1)) feed(f[k][i], k + 1);
@@ -779,9 +786,15 @@ START_TEST(udpm_eviction_and_truncation) {
   t2[1].resize(t2[1].size() - 10);
   feed(t2[1], 7);
   ck_assert_int_eq(feed(short_msg(3, "T", bytes(5, 1)), 7), 1);  // a short message needs no slot
-  for (const auto& d : fragments(4, "T", bytes(2000, 2), 1400)) feed(d, 7);
+  auto t4 = fragments(4, "T", bytes(2000, 2), 1400), t5 = fragments(5, "T", bytes(2000, 4), 1400);
+  feed(t4[0], 7);  // the sender's second open message: a slot of its own
+  ck_assert_int_eq(rx.counters().fragments_lost - lost0, 0);
+  feed(t5[0], 7);  // its third: its least recently used, the one cut short, is given up
   ck_assert_int_eq(rx.counters().fragments_lost - lost0, 1);
+  ck_assert_int_eq(feed(t4[1], 7), 1);
   ck_assert(g.data.back() == bytes(2000, 2));
+  ck_assert_int_eq(feed(t5[1], 7), 1);
+  ck_assert(g.data.back() == bytes(2000, 4));
   // cut inside the fragment header: malformed, and the sender's open message is unaffected
   const int64_t m0 = rx.counters().malformed;
   auto u = fragments(5, "U", bytes(2000, 3), 1400);
@@ -791,6 +804,102 @@ START_TEST(udpm_eviction_and_truncation) {
   ck_assert_int_eq(rx.counters().malformed - m0, 1);
   ck_assert_int_eq(feed(u[1], 8), 1);
   ck_assert(g.data.back() == bytes(2000, 3));
+}
+END_TEST
+
+// Keyed by (sender, sequence number), as LCM's receiver: one sender interleaving the fragments of two
+// messages completes both; a third open message of that sender takes its own least recently used slot
+// (counted), never another sender's, however many it opens; with the pool full, the least recently used.
+START_TEST(udpm_one_sender_interleaves) {
+  UdpmReceiver rx(UdpmEndpoint(), 100000, 4, 0, false);
+  Got g;
+  const auto feed = [&](const std::vector<uint8_t>& d, uint32_t addr, uint16_t port) {
+    return rx.feed(d.data(), int(d.size()), addr, port, 1, got_one, &g);
+  };
+  const auto a = fragments(70, "A", bytes(9000, 1), 1000), b = fragments(71, "B", bytes(7000, 2), 1000);
+  ck_assert_int_eq(int(a.size()), 9);
+  ck_assert_int_eq(int(b.size()), 7);
+  int done = 0;
+  for (size_t k = 0; k < 9; ++k) {  // a forwards, b backwards, alternating
+    done += feed(a[k], 1, 100);
+    if (k < 7) done += feed(b[6 - k], 1, 100);
+  }
+  ck_assert_int_eq(done, 2);
+  ck_assert(g.channels[0] == "B" && g.data[0] == bytes(7000, 2));
+  ck_assert(g.channels[1] == "A" && g.data[1] == bytes(9000, 1));
+  ck_assert_int_eq(rx.counters().fragments_lost + rx.counters().evicted + rx.counters().malformed, 0);
+  // another sender's open message, then sender 1 opens 50 garbage messages: only its own slots turn over
+  const auto c = fragments(5, "C", bytes(3000, 3), 1400);
+  feed(c[0], 2, 100);
+  for (uint32_t seq = 1000; seq < 1050; ++seq) feed(fragments(seq, "G", bytes(3000, 4), 1400)[1], 1, 100);
+  ck_assert_int_eq(rx.counters().evicted, 48);
+  ck_assert_int_eq(rx.counters().fragments_lost, 48);
+  ck_assert_int_eq(feed(c[1], 2, 100), 0);
+  ck_assert_int_eq(feed(c[2], 2, 100), 1);
+  ck_assert(g.data.back() == bytes(3000, 3));
+  // the same sender address on another port is another sender
+  const auto d = fragments(5, "D", bytes(3000, 5), 1400), e = fragments(5, "E", bytes(3000, 6), 1400);
+  for (size_t k = 0; k < 3; ++k) {
+    feed(d[k], 1, 101);
+    feed(e[k], 1, 102);
+  }
+  ck_assert(g.channels[g.channels.size() - 2] == "D" && g.data[g.data.size() - 2] == bytes(3000, 5));
+  ck_assert(g.channels.back() == "E" && g.data.back() == bytes(3000, 6));
+  // the pool full (sender 1's two garbage messages, then three senders): the least recently used goes
+  const int64_t ev = rx.counters().evicted;
+  const auto h = fragments(9, "H", bytes(3000, 7), 1400);
+  feed(h[0], 3, 100);
+  feed(h[0], 4, 100);
+  ck_assert_int_eq(rx.counters().evicted - ev, 0);
+  feed(h[0], 5, 100);  // sender 1's older garbage message
+  ck_assert_int_eq(rx.counters().evicted - ev, 1);
+  feed(h[0], 6, 100);  // and its newer
+  ck_assert_int_eq(rx.counters().evicted - ev, 2);
+  for (uint32_t s = 3; s <= 6; ++s) {
+    ck_assert_int_eq(feed(h[1], s, 100), 0);
+    ck_assert_int_eq(feed(h[2], s, 100), 1);
+  }
+  ck_assert_int_eq(rx.counters().evicted - ev, 2);
+}
+END_TEST
+
+// Messages up to 1 MB (LCM cuts them into fragments of about 64 KiB): in order, reversed, shuffled with every
+// fragment but the last twice, and two of them interleaved, each complete and byte for byte; the repeats
+// counted.
+START_TEST(udpm_one_megabyte) {
+  UdpmReceiver rx(UdpmEndpoint(), 1 << 20, 4, 0, false);
+  Got g;
+  const auto feed = [&](const std::vector<uint8_t>& d, uint32_t addr) {
+    return rx.feed(d.data(), int(d.size()), addr, 100, 1, got_one, &g);
+  };
+  const std::vector<uint8_t> mb = bytes(1 << 20, 11), other = bytes(1000000, 12);
+  const auto f = fragments(1, "HDRAC_CONFIG", mb, 65000), o = fragments(2, "HDRAC_CONFIG", other, 65000);
+  ck_assert_int_eq(int(f.size()), 17);
+  int done = 0;
+  for (const auto& d : f) done += feed(d, 1);
+  for (size_t k = f.size(); k-- > 0;) done += feed(f[k], 2);
+  std::vector<size_t> order(f.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = (k * 5) % order.size();  // 17 is prime: a permutation
+  for (size_t i = 0; i < order.size(); ++i) {  // each twice but the last, which completes the message
+    done += feed(f[order[i]], 3);
+    if (i + 1 < order.size()) done += feed(f[order[i]], 3);
+  }
+  ck_assert_int_eq(done, 3);
+  for (size_t k = 0; k < o.size() || k < f.size(); ++k) {
+    if (k < f.size()) done += feed(f[f.size() - 1 - k], 4);
+    if (k < o.size()) done += feed(o[k], 4);
+  }
+  ck_assert_int_eq(done, 5);
+  ck_assert_int_eq(int(g.data.size()), 5);
+  for (int k : {0, 1, 2}) ck_assert(g.data[size_t(k)] == mb);
+  ck_assert(g.data[3] == other && g.data[4] == mb);
+  ck_assert_int_eq(rx.counters().duplicates, 16);
+  ck_assert_int_eq(rx.counters().malformed + rx.counters().fragments_lost + rx.counters().oversize, 0);
+  // one byte over the limit: never reassembled, counted once as oversize
+  const auto big = fragments(3, "HDRAC_CONFIG", bytes((1 << 20) + 1, 13), 65000);
+  for (const auto& d : big) ck_assert_int_eq(feed(d, 5), 0);
+  ck_assert_int_eq(rx.counters().oversize, 1);
+  ck_assert_int_eq(int(g.data.size()), 5);
 }
 END_TEST
 
@@ -878,7 +987,7 @@ START_TEST(bus_round_trip_prefix_and_bad_packets) {
 END_TEST
 
 // filter_received: after it, a bus no longer receives what it sends itself, nor messages on channels it does
-// not subscribe to (which LCM would have read and discarded); it still receives every other sender's
+// not subscribe to (which its receiver would have read and discarded); it still receives every other sender's
 // messages on its channels, also those of another bus in the same process, fragmented ones included. That
 // other bus, which did not ask, still receives everything, its own packets included.
 START_TEST(bus_filter_received) {
@@ -1093,7 +1202,8 @@ int main() {
   make("phase_lock", {phase_lock_keeps_one_state_per_tick});
   make("queue", {queue_bounds_and_counts});
   make("codec", {codec_rejects_hostile_packets, codec_checks_string_lengths});
-  make("udpm", {udpm_short_fragments_and_garbage, udpm_eviction_and_truncation, udpm_url});
+  make("udpm", {udpm_short_fragments_and_garbage, udpm_eviction_and_truncation, udpm_one_sender_interleaves,
+                udpm_one_megabyte, udpm_url});
   make("shutdown", {sigterm_interrupts_the_loop});
   make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received, bus_counts_the_kernels_drops});
   make("udpm_lcm", {udpm_matches_lcm, udpm_batched_reads});

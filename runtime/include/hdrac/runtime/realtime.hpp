@@ -12,9 +12,11 @@ struct RealtimeResult {
 // `stack_bytes` of stack so the loop takes no page faults. Whatever is refused is reported on stderr in
 // one line per refusal, prefixed with `program` ("hdrac-plant: warning: SCHED_FIFO not permitted
 // (Operation not permitted); running with the default scheduler"), and the daemon runs on. Call once,
-// after loading the configuration and before constructing the Bus, so the loop thread reads its socket at
-// SCHED_FIFO from the first packet and any thread started later inherits the policy (once, LCM's own
-// receive thread did not, starved, and packets arrived stale: docs/reliability.md).
+// after loading the configuration and before constructing the Bus, so the loop thread, which reads the
+// socket itself (UdpmReceiver), does so at SCHED_FIFO from the first packet, and the Bus's buffers are locked
+// with the rest. LCM starts no receive thread in a daemon: nothing subscribes through it (once, when LCM's
+// receive thread read the socket, it ran at the default policy, starved, and packets arrived stale:
+// docs/reliability.md).
 RealtimeResult setup_realtime(const char* program, int priority = 80, unsigned stack_bytes = 256 * 1024);
 
 }  // namespace hdrac::common

@@ -6,14 +6,11 @@
 // that polls fd(): one wake-up per message, or one per batch where the caller naps between reads. Sending
 // stays with LCM (lcm_publish sends from the caller's thread already).
 //
-// The wire format (LCM's udpm, version 2): every datagram starts with a big-endian magic and a sequence
-// number. "LC02": a whole message, the channel NUL-terminated, then the payload. "LC03": one fragment of a
-// larger message: the message's total size, this fragment's offset in the payload, its number and the
-// number of fragments; fragment 0 carries the channel (NUL-terminated) before its part of the payload.
-// Fragments are reassembled per sender (address and port), one message at a time per sender: a fragment of
-// a newer message from that sender abandons the older one (counted as lost). LCM's own receiver (since 2020)
-// keys fragments by sender and sequence number, so it also reassembles two messages one sender interleaves;
-// LCM's sender never interleaves them, since it sends each message's fragments in one call.
+// The wire format and the reassembly rule: udpm_wire.hpp. Fragments are reassembled per sender (address and
+// port) and message sequence number, as LCM's own receiver does since 2020, so two fragmented messages one
+// sender interleaves both complete (LCM's sender never interleaves them: it sends each message's fragments
+// in one call). Every partial message given up for another (the slot pool full, or its sender holding its
+// share of the pool) is counted.
 //
 // Everything is allocated at construction: the batch of datagram buffers and the reassembly slots.
 // receive() allocates nothing; a datagram that is not LCM's format is counted, never fatal.
@@ -23,13 +20,9 @@
 #include <string>
 #include <vector>
 
-namespace hdrac::common {
+#include "hdrac/runtime/udpm_wire.hpp"
 
-// The wire format's magic numbers (big-endian, the datagram's first 4 bytes) and header sizes: the one
-// place they are written in C++ (tools/hdrac_tools/busrecv.py holds Python's).
-inline constexpr uint32_t kUdpmMagicShort = 0x4c433032u;     // "LC02"
-inline constexpr uint32_t kUdpmMagicFragment = 0x4c433033u;  // "LC03"
-inline constexpr int kUdpmShortHeader = 8, kUdpmFragmentHeader = 20;
+namespace hdrac::common {
 
 // udpm://GROUP:PORT?ttl=N&recv_buf_size=BYTES (LCM's URL; other options are accepted and ignored).
 struct UdpmEndpoint {
@@ -59,8 +52,12 @@ class UdpmReceiver {
     int64_t malformed = 0;       // datagrams that are not LCM's format (bad magic, no channel, inconsistent)
     int64_t oversize = 0;        // messages larger than max_message_bytes (not delivered), counted when a
                                  // second fragment shows the message exists (a lone one is malformed)
-    int64_t fragments_lost = 0;  // partly received messages abandoned (a newer one from the same sender, or
-                                 // no free reassembly slot)
+    int64_t fragments_lost = 0;  // partly received messages abandoned (their slot taken for another message,
+                                 // or fragment 0 malformed)
+    int64_t fragments_dropped = 0;  // the fragments those messages held
+    int64_t duplicates = 0;         // fragments of an open message received again (ignored)
+    int64_t evicted = 0;  // slots taken from an open message for another: the pool full (its least recently
+                          // used), or the sender holding kUdpmSlotsPerSender (that sender's least recently used)
   };
 
   // Joins the group and binds its port (SO_REUSEADDR: LCM's own processes share it). The receive buffer:
@@ -112,7 +109,8 @@ class UdpmReceiver {
   std::vector<uint8_t> buffers_;  // batch_ datagrams of kMaxDatagram
   std::vector<uint8_t> control_;  // batch_ control buffers
   std::vector<char> headers_;     // mmsghdr[batch_], iovec[batch_], sockaddr_in[batch_] (opaque here)
-  std::vector<Slot> slots_;
+  std::vector<Slot> slots_;  // kUdpmSlots
+  Slot& take_slot(uint64_t sender);
   int64_t use_ = 0;
   Counters c_;
 };
