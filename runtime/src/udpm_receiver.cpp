@@ -268,7 +268,9 @@ int UdpmReceiver::feed(const uint8_t* d, int n, uint32_t sender_addr, uint16_t s
     // A message too large to reassemble is lost (oversize) once a second fragment of it (another number, the
     // same size and count) shows that it exists: one datagram claiming a huge size, the form of garbage
     // headers, stays a malformed datagram, however often it is repeated.
-    if (size == slot->size && count == slot->fragments && no != slot->first_fragment && !slot->oversize_counted) {
+    if (size != slot->size || count != slot->fragments) {
+      ++c_.malformed;
+    } else if (no != slot->first_fragment && !slot->oversize_counted) {
       ++c_.oversize;
       slot->oversize_counted = true;
     }

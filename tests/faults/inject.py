@@ -66,8 +66,9 @@ FUTURE_US = 10**12
 # Raw datagrams: the two LCM magics (short message "LC02", fragment "LC03") over random bytes, or none.
 # "lc03" garbage is kept apart: LCM 1.5.3 sizes a reassembly buffer from the claimed message size of
 # every fragment header, and 500 such datagrams cost the real-time controller ~60 % of its input.
-RAW_MAGIC = {"safe": [b"", b"LC02", b"\x00" * 4], "lc02": [b"LC02"], "lc03": [b"LC03"], "other": [b"", b"\x00" * 4],
-             "all": [b"", b"LC02", b"LC03", b"\x00" * 4]}
+LC02, LC03 = busrecv.SHORT_MAGIC, busrecv.FRAGMENT_MAGIC  # from libhdrac_udpm_c
+RAW_MAGIC = {"safe": [b"", LC02, b"\x00" * 4], "lc02": [LC02], "lc03": [LC03], "other": [b"", b"\x00" * 4],
+             "all": [b"", LC02, LC03, b"\x00" * 4]}
 
 
 def import_types(build):
@@ -287,7 +288,7 @@ class Injector:
                 raw = magic + self.rng.randbytes(self.rng.randint(0, 300))
                 udp.sendto(raw, udp_addr)
                 self.raw_udp += 1
-                self.raw_lc02_short += magic == b"LC02" and len(raw) <= 8
+                self.raw_lc02_short += magic == LC02 and len(raw) <= 8
         wall = time.monotonic() - t0
         total = sum(sum(v.values()) for v in self.counts.values())
         out = {"counts": self.counts, "total": total, "raw_udp": self.raw_udp,

@@ -1,11 +1,12 @@
 # The Python log tools and the launcher (tools/hdrac), tested with synthetic logs and fake daemons, with the
-# venv's Python. They need the generated Python types (and the jar, for spy), the export's renderer and the
-# robot model's C API (for view): the fixture builds them.
+# venv's Python. They need the generated Python types (and the jar, for spy), the export's renderer, the
+# robot model's C API (for view) and the udpm receiver's (busrecv, for every tool that listens on the bus):
+# the fixture builds them.
 set(HDRAC_TOOLS_PY ${HDRAC_VENV}/bin/python)
 
 add_test(NAME tools.lcmtypes
   COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdrac_lcmtypes_py hdrac_lcmtypes_jar hdrac_jsonrows
-  hdrac_robot_c)
+  hdrac_robot_c hdrac_udpm_c)
 set_tests_properties(tools.lcmtypes PROPERTIES FIXTURES_SETUP hdrac_tools_types LABELS tools TIMEOUT 300)
 
 # hdrac_tools_test(NAME SCRIPT [NETNS] [REALTIME]): ctest entry tools.NAME; NETNS runs it in a private network

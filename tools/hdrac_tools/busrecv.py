@@ -3,27 +3,124 @@
 
 LCM's Python receive (lcm.LCM.handle) trusts the datagrams it parses: LCM 1.5.3 turns an "LC02" datagram
 of 8 bytes or less into a message of about 4 GiB, and random LC02/LC03 headers on the group crash the
-process inside lcm._lcm (docs/reliability.md). This receiver parses both forms itself and rejects, and
-counts, everything that does not add up: a short or unknown header, a channel that is not NUL-terminated
-text of at most 63 bytes, a fragment whose offset, size or number does not fit its message, a message
-larger than max_message. Sending stays with LCM.
+process inside lcm._lcm (docs/reliability.md). This receiver reads the socket itself and hands every
+datagram to libhdrac_udpm_c (runtime/include/hdrac/runtime/udpm_c.h): the parser and reassembler of the
+daemons and hdrac-logger, so the tools complete exactly the messages they complete, and reject and count
+exactly what they reject. Sending stays with LCM.
 
-The wire format (LCM's udpm provider): a short message is "LC02", a 32-bit sequence number, the channel and
-a NUL, then the payload. A fragment is "LC03", the message's sequence number, its size, this fragment's
-offset (32 bits each), its number and the number of fragments (16 bits each); fragment 0 carries the channel
-and a NUL before its data. Integers are big-endian.
+The wire format's constants (SHORT_MAGIC, FRAGMENT_MAGIC, FRAGMENT_HEADER, MAX_CHANNEL, SLOTS,
+SLOTS_PER_SENDER) come from the library too (runtime/include/hdrac/runtime/udpm_wire.hpp); reading one
+loads it. Without the library built, BusReceiver and those constants raise ToolError naming the target.
 """
-import re
+import ctypes
+import os
 import socket
 import struct
 import urllib.parse
 
-SHORT_MAGIC = b"LC02"
-FRAGMENT_MAGIC = b"LC03"
-FRAGMENT_HEADER = struct.Struct(">4sIIIHH")
-MAX_CHANNEL = 63
+from .paths import ToolError, build_dir
+
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
-_CHANNEL_OK = re.compile(rb"[\x21-\x7e]{1,%d}" % MAX_CHANNEL)  # printable ASCII, no space
+LIBRARY = "libhdrac_udpm_c.so"
+TARGET = "hdrac_udpm_c"
+
+
+class _Wire(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_int32) for name in ("wire_bytes", "counters_bytes")] + \
+               [(name, ctypes.c_uint32) for name in ("magic_short", "magic_fragment")] + \
+               [(name, ctypes.c_int32) for name in ("magic_at", "seq_at", "short_header", "size_at", "offset_at",
+                                                    "number_at", "count_at", "fragment_header", "max_channel",
+                                                    "max_datagram", "slots", "slots_per_sender")]
+
+
+_COUNTERS = ("datagrams", "messages", "malformed", "oversize", "fragments_lost", "fragments_dropped", "duplicates",
+             "evicted")
+
+
+class _Counters(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_int64) for name in _COUNTERS]
+
+
+_lib = None
+_wire = None
+
+
+def library_path():
+    return os.path.join(build_dir(), "lib", LIBRARY)
+
+
+def _library():
+    global _lib, _wire
+    if _lib is not None:
+        return _lib
+    path = library_path()
+    try:
+        lib = ctypes.CDLL(path)
+    except OSError as e:
+        raise ToolError(f"{path} is not loadable ({e}); the tools' bus receive needs it: build it with "
+                        f"ninja -C {build_dir()} {TARGET} (or make build), or set HDRAC_BUILD_DIR") from None
+    lib.hdrac_udpm_wire.argtypes = [ctypes.POINTER(_Wire)]
+    lib.hdrac_udpm_wire.restype = None
+    lib.hdrac_udpm_new.argtypes = [ctypes.c_int32]
+    lib.hdrac_udpm_new.restype = ctypes.c_void_p
+    lib.hdrac_udpm_free.argtypes = [ctypes.c_void_p]
+    lib.hdrac_udpm_free.restype = None
+    lib.hdrac_udpm_feed.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int32, ctypes.c_uint32,
+                                    ctypes.c_uint16]
+    lib.hdrac_udpm_feed.restype = ctypes.c_int32
+    lib.hdrac_udpm_message.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p),
+                                       ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_int32)]
+    lib.hdrac_udpm_message.restype = ctypes.c_int32
+    lib.hdrac_udpm_counters.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Counters)]
+    lib.hdrac_udpm_counters.restype = None
+    w = _Wire()
+    lib.hdrac_udpm_wire(ctypes.byref(w))
+    if (w.wire_bytes, w.counters_bytes) != (ctypes.sizeof(_Wire), ctypes.sizeof(_Counters)):
+        raise ToolError(f"{path} does not match tools/hdrac_tools/busrecv.py (struct sizes {w.wire_bytes}, "
+                        f"{w.counters_bytes}; expected {ctypes.sizeof(_Wire)}, {ctypes.sizeof(_Counters)}): "
+                        f"rebuild it with ninja -C {build_dir()} {TARGET}")
+    _lib, _wire = lib, w
+    return lib
+
+
+def wire():
+    """The wire format and reassembly constants as the C++ side has them (a _Wire)."""
+    _library()
+    return _wire
+
+
+def _fragment_header(w):
+    """The LC03 header as a struct.Struct: the magic as 4 bytes, then the fields in the order of their offsets."""
+    fields = sorted([(w.seq_at, 4), (w.size_at, 4), (w.offset_at, 4), (w.number_at, 2), (w.count_at, 2)])
+    fmt, at = ">4s", w.magic_at + 4
+    for offset, width in fields:
+        if offset != at:
+            raise ToolError(f"{library_path()}: the fragment header has a gap at byte {at}")
+        fmt += "I" if width == 4 else "H"
+        at += width
+    if at != w.fragment_header:
+        raise ToolError(f"{library_path()}: the fragment header is {w.fragment_header} bytes, its fields {at}")
+    return struct.Struct(fmt)
+
+
+_CONSTANTS = {
+    "SHORT_MAGIC": lambda w: struct.pack(">I", w.magic_short),
+    "FRAGMENT_MAGIC": lambda w: struct.pack(">I", w.magic_fragment),
+    "FRAGMENT_HEADER": _fragment_header,
+    "SHORT_HEADER": lambda w: w.short_header,
+    "MAX_CHANNEL": lambda w: w.max_channel,
+    "SLOTS": lambda w: w.slots,
+    "SLOTS_PER_SENDER": lambda w: w.slots_per_sender,
+}
+
+
+def __getattr__(name):
+    make = _CONSTANTS.get(name)
+    if make is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = make(wire())
+    globals()[name] = value
+    return value
 
 
 def parse_url(url):
@@ -39,22 +136,17 @@ def parse_url(url):
     return group, int(port) if port else 7667, rbuf
 
 
-class _Partial:
-    __slots__ = ("seqno", "size", "count", "channel", "data", "have", "received")
-
-    def __init__(self, seqno, size, count):
-        self.seqno, self.size, self.count = seqno, size, count
-        self.received = 0
-        self.channel = None
-        self.data = bytearray(size)
-        self.have = set()
-
-
 class Counters:
-    __slots__ = ("datagrams", "messages", "rejected", "fragments_dropped", "filtered")
+    """datagrams read; messages delivered; rejected: datagrams not taken (malformed, oversize or a repeated
+    fragment); fragments_dropped: the fragments of partial messages given up; filtered: complete messages on
+    a channel not accepted. The reassembler's own counts beside them (malformed, oversize, duplicates,
+    fragments_lost: partial messages given up, evicted: of those, the ones whose slot another message took)."""
+    __slots__ = ("datagrams", "messages", "rejected", "fragments_dropped", "filtered", "malformed", "oversize",
+                 "duplicates", "fragments_lost", "evicted")
 
     def __init__(self):
-        self.datagrams = self.messages = self.rejected = self.fragments_dropped = self.filtered = 0
+        for k in self.__slots__:
+            setattr(self, k, 0)
 
     def as_dict(self):
         return {k: getattr(self, k) for k in self.__slots__}
@@ -65,17 +157,24 @@ class BusReceiver:
     every complete message waiting whose channel `accept` takes (a compiled regex, matched in full, or a
     set of names; None: every channel), and returns how many it delivered. fileno() for select/poll."""
 
-    def __init__(self, url, accept=None, rcvbuf=None, max_message=4 << 20, max_senders=64):
+    def __init__(self, url, accept=None, rcvbuf=None, max_message=4 << 20):
         group, port, url_rbuf = parse_url(url)
         self.port = port
-        self.max_message, self.max_senders = max_message, max_senders
+        self.max_message = max_message
+        lib = _library()
         if accept is None or hasattr(accept, "fullmatch"):
             self._accept = accept.fullmatch if accept is not None else (lambda _c: True)
         else:
             names = frozenset(accept)
             self._accept = names.__contains__
-        self.counters = Counters()
-        self._partial = {}  # sender address -> _Partial (LCM sends one fragmented message at a time)
+        self._counters = Counters()
+        self._c = _Counters()
+        self._channel, self._data, self._size = ctypes.c_void_p(), ctypes.c_void_p(), ctypes.c_int32()
+        self._addr = {}  # sender host -> its address as an integer
+        self._rx = lib.hdrac_udpm_new(int(max_message))
+        if not self._rx:
+            raise ToolError(f"cannot allocate the reassembly of messages up to {max_message} bytes")
+        self._lib = lib
         s = self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -87,13 +186,34 @@ class BusReceiver:
             s.setblocking(False)
         except OSError:
             s.close()
+            self._free()
             raise
+
+    @property
+    def counters(self):
+        """The counts so far (Counters)."""
+        self._lib.hdrac_udpm_counters(self._rx, ctypes.byref(self._c))
+        c, k = self._counters, self._c
+        c.malformed, c.oversize, c.duplicates = k.malformed, k.oversize, k.duplicates
+        c.fragments_lost, c.fragments_dropped, c.evicted = k.fragments_lost, k.fragments_dropped, k.evicted
+        c.rejected = k.malformed + k.oversize + k.duplicates
+        return c
 
     def fileno(self):
         return self.sock.fileno()
 
+    def _free(self):
+        if self._rx:
+            self._lib.hdrac_udpm_free(self._rx)
+            self._rx = None
+
     def close(self):
         self.sock.close()
+        self._free()
+
+    def __del__(self):
+        if getattr(self, "_rx", None):
+            self._free()
 
     def __enter__(self):
         return self
@@ -105,83 +225,40 @@ class BusReceiver:
         """Handles the datagrams waiting (at most `limit` of them when given); returns the messages delivered."""
         delivered = 0
         n = 0
+        c = self._counters
         while limit is None or n < limit:
             try:
                 d, sender = self.sock.recvfrom(65536)
             except (BlockingIOError, InterruptedError):
                 break
             n += 1
-            self.counters.datagrams += 1
+            c.datagrams += 1
             msg = self.parse(d, sender)
             if msg is None:
                 continue
             channel, payload = msg
             if not self._accept(channel):
-                self.counters.filtered += 1
+                c.filtered += 1
                 continue
-            self.counters.messages += 1
+            c.messages += 1
             delivered += 1
             handler(channel, payload)
         return delivered
 
-    def _channel(self, d, start):
-        """(channel, index after its NUL) or None."""
-        nul = d.find(b"\0", start, start + MAX_CHANNEL + 1)
-        if nul < 0 or _CHANNEL_OK.fullmatch(d, start, nul) is None:
-            return None
-        return d[start:nul].decode("ascii"), nul + 1
-
     def parse(self, d, sender):
-        """A complete (channel, payload) from one datagram, or None (rejected, or a fragment of a message
-        not yet complete)."""
-        magic = d[:4]
-        if magic == SHORT_MAGIC and len(d) >= 9:
-            ch = self._channel(d, 8)
-            if ch is None:
-                self.counters.rejected += 1
-                return None
-            return ch[0], bytes(d[ch[1]:])
-        if magic == FRAGMENT_MAGIC and len(d) >= FRAGMENT_HEADER.size:
-            return self._fragment(d, sender)
-        self.counters.rejected += 1
-        return None
-
-    def _fragment(self, d, sender):
-        _, seqno, size, offset, number, count = FRAGMENT_HEADER.unpack_from(d)
-        start = FRAGMENT_HEADER.size
-        if not (0 < size <= self.max_message and 0 < count and number < count and count <= size):
-            self.counters.rejected += 1
+        """A complete (channel, payload) from one datagram from sender (host, port), or None (rejected, or a
+        fragment of a message not yet complete)."""
+        host, port = sender
+        addr = self._addr.get(host)
+        if addr is None:
+            if len(self._addr) > 4096:
+                self._addr.clear()
+            addr = self._addr[host] = int.from_bytes(socket.inet_aton(host), "big")
+        lib = self._lib
+        if lib.hdrac_udpm_feed(self._rx, d, len(d), addr, port) != 1:
             return None
-        p = self._partial.get(sender)
-        if p is not None and (p.seqno != seqno or p.size != size or p.count != count):
-            self.counters.fragments_dropped += len(p.have)  # a newer message replaces an incomplete one
-            p = None
-            del self._partial[sender]
-        channel = None
-        if number == 0:
-            ch = self._channel(d, start)
-            if ch is None:
-                self.counters.rejected += 1
-                return None
-            channel, start = ch
-        data = d[start:]
-        if offset > size or len(data) > size - offset or number in (p.have if p else ()):
-            self.counters.rejected += 1
-            return None
-        if p is None:
-            if len(self._partial) >= self.max_senders:
-                oldest = next(iter(self._partial))
-                self.counters.fragments_dropped += len(self._partial.pop(oldest).have)
-            p = self._partial[sender] = _Partial(seqno, size, count)
-        if channel is not None:
-            p.channel = channel
-        p.data[offset:offset + len(data)] = data
-        p.have.add(number)
-        p.received += len(data)
-        if len(p.have) < count:
-            return None
-        del self._partial[sender]
-        if p.channel is None or p.received != size:
-            self.counters.rejected += 1
-            return None
-        return p.channel, bytes(p.data)
+        n = lib.hdrac_udpm_message(self._rx, ctypes.byref(self._channel), ctypes.byref(self._data),
+                                   ctypes.byref(self._size))
+        channel = ctypes.string_at(self._channel.value, n).decode("ascii")
+        size = self._size.value
+        return channel, ctypes.string_at(self._data.value, size) if size else b""
