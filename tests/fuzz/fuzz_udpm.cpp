@@ -3,11 +3,12 @@
 //
 // Input: one byte choosing the receiver's largest message, then records (fuzz_input.hpp), one datagram
 // each; the tag picks the sender: one of 4 addresses (bits 4-5) and 4 ports (bits 0-1), 16 senders for the
-// receiver's 4 reassembly slots.
+// receiver's 4 reassembly slots (udpm_wire.hpp: keyed by sender and sequence number, 2 per sender).
 // Properties: every message handed to the sink has a NUL-terminated channel of 1 to 63 printable ASCII
 // characters without spaces and a size within the limit, and each of its bytes can be read; the counters
-// add up (one datagram each, at most one of message, malformed or oversize per datagram, a message per sink
-// call).
+// add up (one datagram each, at most one of message, malformed, oversize or duplicate per datagram, a message
+// per sink call; a message given up held at least one fragment, and only an eviction or a malformed
+// fragment 0 gives one up).
 #include <cstring>
 
 #include "fuzz_input.hpp"
@@ -58,7 +59,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto& c = rx.counters();
   FUZZ_CHECK(c.datagrams == fed);
   FUZZ_CHECK(c.messages == t.messages && completed == t.messages);
-  FUZZ_CHECK(c.messages + c.malformed + c.oversize <= c.datagrams);
+  FUZZ_CHECK(c.messages + c.malformed + c.oversize + c.duplicates <= c.datagrams);
   FUZZ_CHECK(c.fragments_lost >= 0 && c.fragments_lost <= c.datagrams);
+  FUZZ_CHECK(c.fragments_dropped >= c.fragments_lost && c.fragments_dropped <= c.datagrams);
+  FUZZ_CHECK(c.evicted >= 0 && c.evicted <= c.datagrams && c.fragments_lost <= c.evicted + c.malformed);
   return 0;
 }

@@ -1,6 +1,7 @@
 # Check suites of the daemon runtime (hdrac_runtime). The bus suite uses real LCM inside a private
 # network namespace on its own port.
-add_executable(test_runtime test_runtime.cpp)
+add_executable(test_runtime test_runtime.cpp ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
+target_include_directories(test_runtime PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(test_runtime PRIVATE hdrac_runtime PkgConfig::CHECK)
 hdrac_check_suites(test_runtime cli rate_loop rate_loop_sim phase_lock queue codec udpm)
 

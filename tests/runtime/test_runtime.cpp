@@ -2,6 +2,7 @@
 // arithmetic exactly on a simulated one: deadlines, overruns skipped not bursted, interrupts, shifts), the
 // receive queue (bounds and drop counts), the joint-message codec (hostile num_joints, fingerprints,
 // truncation), stop handling, and the LCM bus end to end (in a netns).
+#include "alloc_count.h"
 #include "check_main.h"
 #include <sched.h>
 #include <signal.h>
@@ -903,6 +904,49 @@ START_TEST(udpm_one_megabyte) {
 }
 END_TEST
 
+// feed() allocates nothing, whatever comes: whole and fragmented messages up to 1 MB, two senders and one
+// sender interleaving, evictions, duplicates, garbage.
+namespace {
+struct Sum {
+  int64_t messages = 0;
+  uint64_t bytes = 0;
+};
+void summed(void* user, const LcmMessage& m) {
+  auto* s = static_cast<Sum*>(user);
+  ++s->messages;
+  s->bytes += uint64_t(m.size);
+}
+}  // namespace
+
+START_TEST(udpm_feed_allocates_nothing) {
+  UdpmReceiver rx(UdpmEndpoint(), 1 << 20, 4, 0, false);
+  std::vector<std::vector<uint8_t>> in;
+  for (uint32_t k = 0; k < 6; ++k) {
+    const auto f = fragments(k, "HDRAC_CONFIG", bytes(k == 0 ? 1 << 20 : 100000 + k, uint8_t(k)), 60000);
+    in.insert(in.end(), f.rbegin(), f.rend());
+    in.push_back(f[0]);  // a repeat: it opens the message anew
+  }
+  const auto a = fragments(50, "A", bytes(9000, 1), 1000), b = fragments(51, "B", bytes(7000, 2), 1000);
+  for (size_t k = 0; k < a.size(); ++k) {
+    in.push_back(a[k]);
+    if (k < b.size()) in.push_back(b[k]);
+  }
+  for (uint32_t seq = 100; seq < 120; ++seq) in.push_back(fragments(seq, "G", bytes(3000, 3), 1400)[1]);
+  in.push_back(short_msg(1, "HDRAC_STATE", bytes(176, 4)));
+  in.push_back({0x4c, 0x43, 0x30, 0x33, 1, 2, 3});
+  Sum sum;
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
+  for (size_t i = 0; i < in.size(); ++i)
+    rx.feed(in[i].data(), int(in[i].size()), 1 + uint32_t(i % 3 == 0), 100, 1, summed, &sum);
+  hdrac_alloc_counting(0);
+  ck_assert_int_eq(hdrac_alloc_count() - before, 0);
+  ck_assert_int_ge(sum.messages, 3);
+  ck_assert_int_gt(rx.counters().evicted, 0);
+  ck_assert_int_eq(rx.counters().datagrams, int64_t(in.size()));
+}
+END_TEST
+
 START_TEST(udpm_url) {
   UdpmEndpoint ep;
   std::string err;
@@ -1203,7 +1247,7 @@ int main() {
   make("queue", {queue_bounds_and_counts});
   make("codec", {codec_rejects_hostile_packets, codec_checks_string_lengths});
   make("udpm", {udpm_short_fragments_and_garbage, udpm_eviction_and_truncation, udpm_one_sender_interleaves,
-                udpm_one_megabyte, udpm_url});
+                udpm_one_megabyte, udpm_feed_allocates_nothing, udpm_url});
   make("shutdown", {sigterm_interrupts_the_loop});
   make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received, bus_counts_the_kernels_drops});
   make("udpm_lcm", {udpm_matches_lcm, udpm_batched_reads});
