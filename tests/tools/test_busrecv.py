@@ -4,6 +4,7 @@ senders and by one sender, up to 1 MB, every slot busy), and over real UDP multi
 against stock LCM: what LCM's Python module publishes (small and fragmented up to 1 MB, and fragments one
 raw sender interleaves) arrives identical here, what LCM's own receiver delivers, and what lcm-logger logs in
 the same namespace."""
+import json
 import os
 import random
 import re
@@ -347,6 +348,100 @@ class AgainstStockLcm(unittest.TestCase):
         self.assertEqual((c.rejected, c.fragments_lost, c.evicted), (0, 0, 0))
         time.sleep(0.3)  # lcm-logger writes what it holds
 
+
+class AgainstHdracLogger(unittest.TestCase):
+    """hdrac-logger (UdpmReceiver) and busrecv on the same group under garbage from four senders: fragmented
+    messages on the hdrac channels, some with a fragment missing, interleaved within and across senders so
+    that slots are evicted, random fragment headers, LC02 garbage and noise, and LCM's own fragmented
+    messages. Both complete the same messages in the same order and count the same."""
+
+    CHANNELS = [b"HDRAC_STATE", b"HDRAC_COMMAND", b"HDRAC_STATUS", b"HDRAC_TARGET", b"HDRAC_CONFIG"]
+
+    def datagrams(self, rnd):
+        events = []  # (time, sender, datagram)
+        for j in range(600):
+            sender = rnd.randrange(4)
+            body = rnd.randbytes(rnd.randint(1500, 5000))
+            f = fragments(rnd.getrandbits(32), rnd.choice(self.CHANNELS), body, 1400)
+            if rnd.random() < 0.15:
+                del f[rnd.randrange(len(f))]
+            events += [(j + rnd.uniform(0, 8), sender, d) for d in f]
+        for _ in range(3000):
+            kind = rnd.randrange(4)
+            if kind == 0:
+                size = rnd.choice((1, rnd.randint(1, 1 << 16), rnd.getrandbits(32)))
+                d = struct.pack(">4sIIIHH", b"LC03", rnd.getrandbits(32), size, rnd.choice((0, rnd.getrandbits(32))),
+                                rnd.getrandbits(16) if rnd.random() < 0.5 else 0, rnd.getrandbits(16))
+                d += (rnd.choice(self.CHANNELS) + b"\0" if rnd.random() < 0.5 else b"") + rnd.randbytes(rnd.randint(0, 1400))
+            elif kind == 1:
+                d = short(rnd.choice(self.CHANNELS), rnd.randbytes(rnd.randint(0, 700)), rnd.getrandbits(32))
+            elif kind == 2:
+                d = rnd.choice((b"LC02", b"LC03")) + rnd.randbytes(rnd.randint(0, 15))
+            else:
+                d = rnd.randbytes(rnd.randint(1, 1400))
+            events.append((rnd.uniform(0, 600), rnd.randrange(4), d))
+        events.sort(key=lambda e: e[0])
+        return [(s, d) for _, s, d in events]
+
+    def test_same_messages_as_hdrac_logger(self):
+        import lcm
+        out = os.environ.get("HDRAC_TEST_OUT") or tempfile.mkdtemp()
+        os.makedirs(out, exist_ok=True)
+        log, stats = os.path.join(out, "blast.lcmlog"), os.path.join(out, "blast-logger.json")
+        for f in (log, stats):
+            if os.path.exists(f):
+                os.unlink(f)
+        logger = subprocess.Popen([paths.build_program("hdrac-logger"), "--lcm-url", URL, "--channels", "HDRAC_.*",
+                                   "--stats-json", stats, "--priority", "0", "-q", log])
+        got = []
+        try:
+            end = time.monotonic() + 10
+            while not os.path.exists(log):
+                self.assertLess(time.monotonic(), end, "hdrac-logger did not start")
+                self.assertIsNone(logger.poll(), "hdrac-logger exited")
+                time.sleep(0.02)
+            rnd = random.Random(20261225)
+            traffic = self.datagrams(rnd)
+            socks = []
+            for _ in range(4):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+                socks.append(s)
+            tx = lcm.LCM(BIG_URL)
+            with busrecv.BusReceiver(URL, accept=re.compile("HDRAC_.*"), rcvbuf=8 << 20) as rx:
+                def drain():
+                    while select.select([rx], [], [], 0)[0]:
+                        rx.receive(lambda ch, data: got.append((ch, data)))
+                for i, (sender, d) in enumerate(traffic):
+                    socks[sender].sendto(d, (GROUP, PORT))
+                    if i % 1000 == 500:
+                        tx.publish("HDRAC_CONFIG", rnd.randbytes(70_000))
+                    if i % 100 == 99:
+                        drain()
+                        time.sleep(0.003)
+                time.sleep(0.3)
+                drain()
+                c = rx.counters
+            for s in socks:
+                s.close()
+            time.sleep(0.2)
+        finally:
+            logger.send_signal(signal.SIGINT)
+            logger.wait(timeout=20)
+        with open(stats) as f:
+            st = json.load(f)
+        logged = [(e.channel, e.data) for e in lcm.EventLog(log, "r")]
+        print(f"against hdrac-logger: {len(traffic)} datagrams sent, {len(got)} messages through busrecv "
+              f"({sum(1 for ch, d in got if len(d) >= 1500 and ch != 'HDRAC_CONFIG')} garbage ones reassembled), "
+              f"{len(logged)} logged; malformed {c.malformed} / {st['malformed']['total']}, fragments lost "
+              f"{c.fragments_lost} / {st['fragments_lost']}, evicted {c.evicted}", file=sys.stderr)
+        self.assertEqual(st["dropped"]["total"], 0, f"hdrac-logger dropped messages: {st['dropped']}")
+        self.assertEqual(len(got), len(logged))
+        self.assertEqual(got, logged)
+        self.assertEqual(c.malformed, st["malformed"]["total"])
+        self.assertEqual(c.fragments_lost, st["fragments_lost"])
+        self.assertGreater(c.evicted, 0)
+        self.assertGreater(sum(1 for ch, _ in got if ch == "HDRAC_CONFIG"), 4)
 
 if __name__ == "__main__":
     import unittest_main
