@@ -1,5 +1,6 @@
 #include "hdrac/runtime/udpm_c.h"
 
+#include <cstdint>
 #include <new>
 
 #include "hdrac/runtime/udpm_receiver.hpp"
@@ -12,15 +13,22 @@ using hdrac::common::UdpmReceiver;
 struct hdrac_udpm {
   explicit hdrac_udpm(int max_message) : rx(UdpmEndpoint(), max_message, 1, 0, false) {}
   UdpmReceiver rx;
-  bool have = false;
-  LcmMessage last;
+  const uint8_t* datagram = nullptr;
+  int datagram_len = 0;
+  hdrac_udpm_message_t* out = nullptr;
 };
 
 namespace {
 void keep(void* user, const LcmMessage& m) {
   auto* r = static_cast<hdrac_udpm*>(user);
-  r->last = m;
-  r->have = true;
+  if (!r->out) return;
+  const auto at = [r](const void* p) {
+    const uintptr_t q = reinterpret_cast<uintptr_t>(p), d = reinterpret_cast<uintptr_t>(r->datagram);
+    return q >= d && q - d < uintptr_t(r->datagram_len) ? int32_t(q - d) : int32_t(-1);
+  };
+  const int32_t channel_at = at(m.channel);
+  *r->out = hdrac_udpm_message_t{m.channel, m.data, m.channel_len, m.size, channel_at,
+                                 channel_at < 0 ? -1 : int32_t(m.data - r->datagram)};
 }
 }  // namespace
 
@@ -30,7 +38,7 @@ void hdrac_udpm_wire(hdrac_udpm_wire_t* out) {
   using namespace hdrac::common;
   if (!out) return;
   *out = hdrac_udpm_wire_t{int32_t(sizeof(hdrac_udpm_wire_t)), int32_t(sizeof(hdrac_udpm_counters_t)),
-                           kUdpmMagicShort, kUdpmMagicFragment, kUdpmMagicAt, kUdpmSeqAt, kUdpmShortHeader,
+                           int32_t(sizeof(hdrac_udpm_message_t)), kUdpmMagicShort, kUdpmMagicFragment, kUdpmMagicAt, kUdpmSeqAt, kUdpmShortHeader,
                            kUdpmSizeAt, kUdpmOffsetAt, kUdpmNumberAt, kUdpmCountAt, kUdpmFragmentHeader,
                            kUdpmMaxChannel, kUdpmMaxDatagram, kUdpmSlots, kUdpmSlotsPerSender};
 }
@@ -46,20 +54,14 @@ hdrac_udpm_t* hdrac_udpm_new(int32_t max_message_bytes) {
 
 void hdrac_udpm_free(hdrac_udpm_t* r) { delete r; }
 
-int32_t hdrac_udpm_feed(hdrac_udpm_t* r, const uint8_t* d, int32_t n, uint32_t sender_addr, uint16_t sender_port) {
+int32_t hdrac_udpm_feed(hdrac_udpm_t* r, const uint8_t* d, int32_t n, int64_t sender, hdrac_udpm_message_t* out) {
   if (!r) return 0;
-  r->have = false;
-  if (!d) n = 0;
   static const uint8_t kNone = 0;
-  return r->rx.feed(d ? d : &kNone, n < 0 ? 0 : n, sender_addr, sender_port, 0, keep, r);
-}
-
-int32_t hdrac_udpm_message(const hdrac_udpm_t* r, const char** channel, const uint8_t** data, int32_t* size) {
-  if (!r || !r->have) return -1;
-  if (channel) *channel = r->last.channel;
-  if (data) *data = r->last.data;
-  if (size) *size = r->last.size;
-  return r->last.channel_len;
+  r->datagram = d ? d : &kNone;
+  r->datagram_len = d && n > 0 ? n : 0;
+  r->out = out;
+  return r->rx.feed(r->datagram, r->datagram_len, uint32_t(uint64_t(sender) >> 16), uint16_t(sender & 0xffff), 0,
+                    keep, r);
 }
 
 void hdrac_udpm_counters(const hdrac_udpm_t* r, hdrac_udpm_counters_t* out) {

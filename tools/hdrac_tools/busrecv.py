@@ -26,7 +26,7 @@ TARGET = "hdrac_udpm_c"
 
 
 class _Wire(ctypes.Structure):
-    _fields_ = [(name, ctypes.c_int32) for name in ("wire_bytes", "counters_bytes")] + \
+    _fields_ = [(name, ctypes.c_int32) for name in ("wire_bytes", "counters_bytes", "message_bytes")] + \
                [(name, ctypes.c_uint32) for name in ("magic_short", "magic_fragment")] + \
                [(name, ctypes.c_int32) for name in ("magic_at", "seq_at", "short_header", "size_at", "offset_at",
                                                     "number_at", "count_at", "fragment_header", "max_channel",
@@ -39,6 +39,11 @@ _COUNTERS = ("datagrams", "messages", "malformed", "oversize", "fragments_lost",
 
 class _Counters(ctypes.Structure):
     _fields_ = [(name, ctypes.c_int64) for name in _COUNTERS]
+
+
+class _Message(ctypes.Structure):
+    _fields_ = [("channel", ctypes.c_void_p), ("data", ctypes.c_void_p), ("channel_len", ctypes.c_int32),
+                ("size", ctypes.c_int32), ("channel_at", ctypes.c_int32), ("data_at", ctypes.c_int32)]
 
 
 _lib = None
@@ -65,20 +70,18 @@ def _library():
     lib.hdrac_udpm_new.restype = ctypes.c_void_p
     lib.hdrac_udpm_free.argtypes = [ctypes.c_void_p]
     lib.hdrac_udpm_free.restype = None
-    lib.hdrac_udpm_feed.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int32, ctypes.c_uint32,
-                                    ctypes.c_uint16]
+    # called once per datagram: no argtypes (their conversion doubles the call's cost); every argument is
+    # a ctypes object, bytes or a small int (receive() and parse() below)
     lib.hdrac_udpm_feed.restype = ctypes.c_int32
-    lib.hdrac_udpm_message.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p),
-                                       ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_int32)]
-    lib.hdrac_udpm_message.restype = ctypes.c_int32
     lib.hdrac_udpm_counters.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Counters)]
     lib.hdrac_udpm_counters.restype = None
     w = _Wire()
     lib.hdrac_udpm_wire(ctypes.byref(w))
-    if (w.wire_bytes, w.counters_bytes) != (ctypes.sizeof(_Wire), ctypes.sizeof(_Counters)):
-        raise ToolError(f"{path} does not match tools/hdrac_tools/busrecv.py (struct sizes {w.wire_bytes}, "
-                        f"{w.counters_bytes}; expected {ctypes.sizeof(_Wire)}, {ctypes.sizeof(_Counters)}): "
-                        f"rebuild it with ninja -C {build_dir()} {TARGET}")
+    theirs = (w.wire_bytes, w.counters_bytes, w.message_bytes)
+    ours = (ctypes.sizeof(_Wire), ctypes.sizeof(_Counters), ctypes.sizeof(_Message))
+    if theirs != ours:
+        raise ToolError(f"{path} does not match tools/hdrac_tools/busrecv.py (struct sizes {theirs}, expected "
+                        f"{ours}): rebuild it with ninja -C {build_dir()} {TARGET}")
     _lib, _wire = lib, w
     return lib
 
@@ -169,11 +172,15 @@ class BusReceiver:
             self._accept = names.__contains__
         self._counters = Counters()
         self._c = _Counters()
-        self._channel, self._data, self._size = ctypes.c_void_p(), ctypes.c_void_p(), ctypes.c_int32()
-        self._addr = {}  # sender host -> its address as an integer
-        self._rx = lib.hdrac_udpm_new(int(max_message))
-        if not self._rx:
+        self._msg = _Message()
+        self._out = ctypes.pointer(self._msg)
+        self._senders = {}  # (host, port) -> c_int64(address << 16 | port)
+        self._names = {}    # channel bytes -> str
+        rx = lib.hdrac_udpm_new(int(max_message))
+        if not rx:
             raise ToolError(f"cannot allocate the reassembly of messages up to {max_message} bytes")
+        self._rx = ctypes.c_void_p(rx)
+        self._feed = lib.hdrac_udpm_feed
         self._lib = lib
         s = self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -203,7 +210,7 @@ class BusReceiver:
         return self.sock.fileno()
 
     def _free(self):
-        if self._rx:
+        if self._rx is not None:
             self._lib.hdrac_udpm_free(self._rx)
             self._rx = None
 
@@ -212,7 +219,7 @@ class BusReceiver:
         self._free()
 
     def __del__(self):
-        if getattr(self, "_rx", None):
+        if getattr(self, "_rx", None) is not None:
             self._free()
 
     def __enter__(self):
@@ -246,19 +253,27 @@ class BusReceiver:
         return delivered
 
     def parse(self, d, sender):
-        """A complete (channel, payload) from one datagram from sender (host, port), or None (rejected, or a
-        fragment of a message not yet complete)."""
-        host, port = sender
-        addr = self._addr.get(host)
-        if addr is None:
-            if len(self._addr) > 4096:
-                self._addr.clear()
-            addr = self._addr[host] = int.from_bytes(socket.inet_aton(host), "big")
-        lib = self._lib
-        if lib.hdrac_udpm_feed(self._rx, d, len(d), addr, port) != 1:
+        """A complete (channel, payload) from one datagram (bytes) from sender (host, port), or None
+        (rejected, or a fragment of a message not yet complete)."""
+        key = self._senders.get(sender)
+        if key is None:
+            if len(self._senders) > 4096:
+                self._senders.clear()
+            host, port = sender
+            key = self._senders[sender] = ctypes.c_int64(int.from_bytes(socket.inet_aton(host), "big") << 16 | port)
+        if self._feed(self._rx, d, len(d), key, self._out) != 1:
             return None
-        n = lib.hdrac_udpm_message(self._rx, ctypes.byref(self._channel), ctypes.byref(self._data),
-                                   ctypes.byref(self._size))
-        channel = ctypes.string_at(self._channel.value, n).decode("ascii")
-        size = self._size.value
-        return channel, ctypes.string_at(self._data.value, size) if size else b""
+        m = self._msg
+        at = m.channel_at
+        if at >= 0:  # a whole message, inside d
+            name = d[at:at + m.channel_len]
+            payload = d[m.data_at:m.data_at + m.size]
+        else:
+            name = ctypes.string_at(m.channel, m.channel_len)
+            payload = ctypes.string_at(m.data, m.size) if m.size else b""
+        channel = self._names.get(name)
+        if channel is None:
+            if len(self._names) > 4096:
+                self._names.clear()
+            channel = self._names[name] = name.decode("ascii")
+        return channel, payload

@@ -13,10 +13,10 @@ extern "C" {
 
 typedef struct hdrac_udpm hdrac_udpm_t;
 
-/* The wire format and the reassembly rule (udpm_wire.hpp). The *_bytes fields are the sizes of the two
+/* The wire format and the reassembly rule (udpm_wire.hpp). The *_bytes fields are the sizes of the three
  * structs, for a caller to check its own declarations against. */
 typedef struct {
-  int32_t wire_bytes, counters_bytes;
+  int32_t wire_bytes, counters_bytes, message_bytes;
   uint32_t magic_short, magic_fragment;
   int32_t magic_at, seq_at, short_header;
   int32_t size_at, offset_at, number_at, count_at, fragment_header;
@@ -35,14 +35,19 @@ void hdrac_udpm_wire(hdrac_udpm_wire_t* out);
 hdrac_udpm_t* hdrac_udpm_new(int32_t max_message_bytes);
 void hdrac_udpm_free(hdrac_udpm_t* r);
 
-/* One datagram of n bytes from sender (address, port), host order: 1 when it completed a message, 0
- * otherwise (a fragment of an open message, or counted as malformed, oversize or a duplicate). */
-int32_t hdrac_udpm_feed(hdrac_udpm_t* r, const uint8_t* d, int32_t n, uint32_t sender_addr, uint16_t sender_port);
+/* The message a datagram completed. channel (NUL-terminated, channel_len bytes) and data (size bytes) stay
+ * valid until the next feed; for a whole message ("LC02") they point into the datagram itself, at the
+ * offsets channel_at and data_at, which are -1 for a message reassembled from fragments. */
+typedef struct {
+  const char* channel;
+  const uint8_t* data;
+  int32_t channel_len, size, channel_at, data_at;
+} hdrac_udpm_message_t;
 
-/* The message the last feed completed: its channel (NUL-terminated, channel_len bytes), payload and size.
- * The pointers stay valid until the next feed, and a whole message's point into that feed's datagram.
- * Returns the channel's length, or -1 when the last feed completed none. */
-int32_t hdrac_udpm_message(const hdrac_udpm_t* r, const char** channel, const uint8_t** data, int32_t* size);
+/* One datagram of n bytes from sender (address << 16 | port, host order): 1 when it completed a message,
+ * then written to *out (when not NULL), 0 otherwise (a fragment of an open message, or counted as
+ * malformed, oversize or a duplicate). */
+int32_t hdrac_udpm_feed(hdrac_udpm_t* r, const uint8_t* d, int32_t n, int64_t sender, hdrac_udpm_message_t* out);
 
 void hdrac_udpm_counters(const hdrac_udpm_t* r, hdrac_udpm_counters_t* out);
 
