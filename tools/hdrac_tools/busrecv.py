@@ -181,6 +181,7 @@ class BusReceiver:
             raise ToolError(f"cannot allocate the reassembly of messages up to {max_message} bytes")
         self._rx = ctypes.c_void_p(rx)
         self._feed = lib.hdrac_udpm_feed
+        self._max_datagram = wire().max_datagram
         self._lib = lib
         s = self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -235,7 +236,7 @@ class BusReceiver:
         c = self._counters
         while limit is None or n < limit:
             try:
-                d, sender = self.sock.recvfrom(65536)
+                d, sender = self.sock.recvfrom(self._max_datagram)
             except (BlockingIOError, InterruptedError):
                 break
             n += 1
