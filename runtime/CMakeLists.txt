@@ -6,6 +6,8 @@ target_include_directories(hdrac_udpm PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
 add_library(hdrac_udpm_c SHARED src/udpm_c_api.cpp)
+target_include_directories(hdrac_udpm_c PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(hdrac_udpm_c PRIVATE hdrac_udpm)
 
 # hdrac_runtime: the daemon runtime both daemons link (LCM bus and receive queues, safe decoding, fixed-rate

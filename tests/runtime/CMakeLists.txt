@@ -22,3 +22,8 @@ hdrac_next_port(port)
 add_test(NAME test_runtime.udpm_lcm COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
 set_tests_properties(test_runtime.udpm_lcm PROPERTIES ENVIRONMENT
   "CK_RUN_SUITE=udpm_lcm;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)
+
+# The udpm receiver's C API from C (the library busrecv.py loads).
+add_executable(test_udpm_c test_udpm_c.c)
+target_link_libraries(test_udpm_c PRIVATE hdrac_udpm_c PkgConfig::CHECK)
+hdrac_check_suites(test_udpm_c udpm_c)
