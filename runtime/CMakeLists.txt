@@ -9,6 +9,9 @@ add_library(hdrac_udpm_c SHARED src/udpm_c_api.cpp)
 target_include_directories(hdrac_udpm_c PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(hdrac_udpm_c PRIVATE hdrac_udpm)
+# only the C API is exported: the C++ of its static libraries stays inside
+set_target_properties(hdrac_udpm_c PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_link_options(hdrac_udpm_c PRIVATE -Wl,--exclude-libs,ALL)
 
 # hdrac_runtime: the daemon runtime both daemons link (LCM bus and receive queues, safe decoding, fixed-rate
 # loop, real-time setup, SIGINT/SIGTERM handling, the common command line), namespace hdrac::common.

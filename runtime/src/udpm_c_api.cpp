@@ -38,9 +38,9 @@ void hdrac_udpm_wire(hdrac_udpm_wire_t* out) {
   using namespace hdrac::common;
   if (!out) return;
   *out = hdrac_udpm_wire_t{int32_t(sizeof(hdrac_udpm_wire_t)), int32_t(sizeof(hdrac_udpm_counters_t)),
-                           int32_t(sizeof(hdrac_udpm_message_t)), kUdpmMagicShort, kUdpmMagicFragment, kUdpmMagicAt, kUdpmSeqAt, kUdpmShortHeader,
-                           kUdpmSizeAt, kUdpmOffsetAt, kUdpmNumberAt, kUdpmCountAt, kUdpmFragmentHeader,
-                           kUdpmMaxChannel, kUdpmMaxDatagram, kUdpmSlots, kUdpmSlotsPerSender};
+                           int32_t(sizeof(hdrac_udpm_message_t)), kUdpmMagicShort, kUdpmMagicFragment, kUdpmMagicAt,
+                           kUdpmSeqAt, kUdpmShortHeader, kUdpmSizeAt, kUdpmOffsetAt, kUdpmNumberAt, kUdpmCountAt,
+                           kUdpmFragmentHeader, kUdpmMaxChannel, kUdpmMaxDatagram, kUdpmSlots, kUdpmSlotsPerSender};
 }
 
 hdrac_udpm_t* hdrac_udpm_new(int32_t max_message_bytes) {

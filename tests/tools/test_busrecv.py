@@ -372,7 +372,8 @@ class AgainstHdracLogger(unittest.TestCase):
                 size = rnd.choice((1, rnd.randint(1, 1 << 16), rnd.getrandbits(32)))
                 d = struct.pack(">4sIIIHH", b"LC03", rnd.getrandbits(32), size, rnd.choice((0, rnd.getrandbits(32))),
                                 rnd.getrandbits(16) if rnd.random() < 0.5 else 0, rnd.getrandbits(16))
-                d += (rnd.choice(self.CHANNELS) + b"\0" if rnd.random() < 0.5 else b"") + rnd.randbytes(rnd.randint(0, 1400))
+                ch = rnd.choice(self.CHANNELS) + b"\0" if rnd.random() < 0.5 else b""
+                d += ch + rnd.randbytes(rnd.randint(0, 1400))
             elif kind == 1:
                 d = short(rnd.choice(self.CHANNELS), rnd.randbytes(rnd.randint(0, 700)), rnd.getrandbits(32))
             elif kind == 2:

@@ -11,6 +11,8 @@
 extern "C" {
 #endif
 
+#define HDRAC_UDPM_API __attribute__((visibility("default")))
+
 typedef struct hdrac_udpm hdrac_udpm_t;
 
 /* The wire format and the reassembly rule (udpm_wire.hpp). The *_bytes fields are the sizes of the three
@@ -28,12 +30,12 @@ typedef struct {
   int64_t datagrams, messages, malformed, oversize, fragments_lost, fragments_dropped, duplicates, evicted;
 } hdrac_udpm_counters_t;
 
-void hdrac_udpm_wire(hdrac_udpm_wire_t* out);
+HDRAC_UDPM_API void hdrac_udpm_wire(hdrac_udpm_wire_t* out);
 
 /* A reassembler for messages of at most max_message_bytes (its slots allocated here); NULL when that
  * allocation fails or max_message_bytes < 1. */
-hdrac_udpm_t* hdrac_udpm_new(int32_t max_message_bytes);
-void hdrac_udpm_free(hdrac_udpm_t* r);
+HDRAC_UDPM_API hdrac_udpm_t* hdrac_udpm_new(int32_t max_message_bytes);
+HDRAC_UDPM_API void hdrac_udpm_free(hdrac_udpm_t* r);
 
 /* The message a datagram completed. channel (NUL-terminated, channel_len bytes) and data (size bytes) stay
  * valid until the next feed; for a whole message ("LC02") they point into the datagram itself, at the
@@ -47,9 +49,10 @@ typedef struct {
 /* One datagram of n bytes from sender (address << 16 | port, host order): 1 when it completed a message,
  * then written to *out (when not NULL), 0 otherwise (a fragment of an open message, or counted as
  * malformed, oversize or a duplicate). */
-int32_t hdrac_udpm_feed(hdrac_udpm_t* r, const uint8_t* d, int32_t n, int64_t sender, hdrac_udpm_message_t* out);
+HDRAC_UDPM_API int32_t hdrac_udpm_feed(hdrac_udpm_t* r, const uint8_t* d, int32_t n, int64_t sender,
+                                       hdrac_udpm_message_t* out);
 
-void hdrac_udpm_counters(const hdrac_udpm_t* r, hdrac_udpm_counters_t* out);
+HDRAC_UDPM_API void hdrac_udpm_counters(const hdrac_udpm_t* r, hdrac_udpm_counters_t* out);
 
 #ifdef __cplusplus
 }
