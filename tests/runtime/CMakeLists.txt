@@ -1,6 +1,7 @@
 # Check suites of the daemon runtime (hdrac_runtime). The bus suite uses real LCM inside a private
 # network namespace on its own port.
-add_executable(test_runtime test_runtime.cpp)
+add_executable(test_runtime test_runtime.cpp ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
+target_include_directories(test_runtime PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(test_runtime PRIVATE hdrac_runtime PkgConfig::CHECK)
 hdrac_check_suites(test_runtime cli rate_loop rate_loop_sim phase_lock queue codec udpm)
 
@@ -21,3 +22,8 @@ hdrac_next_port(port)
 add_test(NAME test_runtime.udpm_lcm COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
 set_tests_properties(test_runtime.udpm_lcm PROPERTIES ENVIRONMENT
   "CK_RUN_SUITE=udpm_lcm;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)
+
+# The udpm receiver's C API from C (the library busrecv.py loads).
+add_executable(test_udpm_c test_udpm_c.c)
+target_link_libraries(test_udpm_c PRIVATE hdrac_udpm_c PkgConfig::CHECK)
+hdrac_check_suites(test_udpm_c udpm_c)
