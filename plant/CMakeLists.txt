@@ -5,6 +5,7 @@
 add_library(hdrac_plant_sim
   src/world.cpp
   src/mujoco_world.cpp
+  src/payload.cpp
   src/plant.cpp
   src/validate.cpp)
 target_include_directories(hdrac_plant_sim PUBLIC

@@ -1,5 +1,7 @@
 #include "hdrac/plant/mujoco_world.hpp"
 
+#include "hdrac/plant/payload.hpp"
+
 #include <mujoco/mujoco.h>
 #include <tinyxml2.h>
 
@@ -122,7 +124,7 @@ struct MujocoWorldN<N>::Impl {
 
 template <int N>
 MujocoWorldN<N>::MujocoWorldN(const robot::ModelN<N>& model, const MujocoOptions& opt, const Vec& check_q)
-    : impl_(new Impl), model_(model) {
+    : impl_(new Impl), model_(with_payload(model, opt.payload)) {
   char err[1024] = "";
   mjSpec* spec = nullptr;
   std::vector<std::pair<std::string, double>> shifts;
@@ -194,17 +196,20 @@ MujocoWorldN<N>::MujocoWorldN(const robot::ModelN<N>& model, const MujocoOptions
     for (int k = 0; k < 3; ++k) m->body_inertia[3 * b + k] -= c;
   }
   impl_->d = mj_makeData(m);
-  mj_setConst(m, impl_->d);
   if (m->nv != N || m->nq != N)
     throw MujocoError(source + ": MuJoCo's model has " + std::to_string(m->nv) + " degrees of freedom, the chain " +
                       std::to_string(N) + " joints");
+  int last_body = -1;
   for (int i = 0; i < N; ++i) {
     const int id = mj_name2id(m, mjOBJ_JOINT, model.joints[size_t(i)].name.c_str());
     if (id < 0 || m->jnt_type[id] != mjJNT_HINGE)
       throw MujocoError(source + ": MuJoCo's model has no hinge " + model.joints[size_t(i)].name);
     impl_->qadr[size_t(i)] = m->jnt_qposadr[id];
     impl_->dadr[size_t(i)] = m->jnt_dofadr[id];
+    last_body = m->jnt_bodyid[id];
   }
+  if (opt.payload > 0) add_payload(last_body, opt.payload);
+  mj_setConst(m, impl_->d);
   for (const Vec& q : {Vec(Vec::Zero()), check_q}) {
     const double e = mass_matrix_error(q);
     if (!(e <= opt.mass_tolerance)) {
@@ -215,6 +220,37 @@ MujocoWorldN<N>::MujocoWorldN(const robot::ModelN<N>& model, const MujocoOptions
     }
   }
   set_state(Vec::Zero(), Vec::Zero());
+}
+
+template <int N>
+void MujocoWorldN<N>::add_payload(int body, double kg) {
+  mjModel* m = impl_->m;
+  mjData* d = impl_->d;
+  for (int i = 0; i < N; ++i) d->qpos[impl_->qadr[size_t(i)]] = 0;
+  mj_kinematics(m, d);
+  robot::KinematicsN<N> k;
+  robot::forward_kinematics(model_, Vec::Zero(), k);
+  const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Rb(d->xmat + 9 * body);
+  const Vec3 p = Rb.transpose() * (k.tool.p - Vec3(d->xpos[3 * body], d->xpos[3 * body + 1], d->xpos[3 * body + 2]));
+  double ri[9];
+  mju_quat2Mat(ri, m->body_iquat + 4 * body);
+  const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Ri(ri);
+  robot::Link l;
+  l.mass = m->body_mass[body];
+  l.com = Vec3(m->body_ipos[3 * body], m->body_ipos[3 * body + 1], m->body_ipos[3 * body + 2]);
+  l.inertia = Ri * Vec3(m->body_inertia[3 * body], m->body_inertia[3 * body + 1], m->body_inertia[3 * body + 2]).asDiagonal() *
+              Ri.transpose();
+  l = with_point_mass(l, p, kg);
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(l.inertia);
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> axes = es.eigenvectors();
+  if (axes.determinant() < 0) axes.col(2) *= -1;
+  mju_mat2Quat(m->body_iquat + 4 * body, axes.data());
+  for (int c = 0; c < 3; ++c) {
+    m->body_inertia[3 * body + c] = es.eigenvalues()[c];
+    m->body_ipos[3 * body + c] = l.com[c];
+  }
+  m->body_mass[body] = l.mass;
+  m->body_sameframe[body] = mjSAMEFRAME_NONE;  // the inertial frame has moved off the body's
 }
 
 template <int N>

@@ -48,8 +48,8 @@ PlantN<N>::PlantN(const robot::ModelN<N>& m, const PlantSetupN<N>& setup)
     wo.erp = setup.ode_erp;
     world_ = std::make_unique<WorldN<N>>(m, wo);
   } else if (setup_.engine == "mujoco") {
-    if (setup_.payload != 0) throw std::runtime_error("plant.mismatch.payload is available with plant.engine: ode only");
-    world_ = std::make_unique<MujocoWorldN<N>>(m, MujocoOptions{setup.gravity, dt_, 1e-9, setup_.mjcf}, setup_.q0);
+    world_ = std::make_unique<MujocoWorldN<N>>(m, MujocoOptions{setup.gravity, dt_, 1e-9, setup_.mjcf, setup_.payload},
+                                               setup_.q0);
   } else {
     throw std::runtime_error("plant.engine must be ode or mujoco, got \"" + setup_.engine + "\"");
   }

@@ -1,5 +1,7 @@
 #include "hdrac/plant/world.hpp"
 
+#include "hdrac/plant/payload.hpp"
+
 #include <ode/ode.h>
 #include <ode/version.h>
 
@@ -36,8 +38,6 @@ Mat3 from_ode(const dReal* R) {
 }
 Vec3 v3(const dReal* p) { return Vec3(p[0], p[1], p[2]); }
 
-// Inertia of a point mass m at offset d about the origin: m (|d|^2 E - d d^T).
-Mat3 point_inertia(double m, const Vec3& d) { return m * (d.squaredNorm() * Mat3::Identity() - d * d.transpose()); }
 }  // namespace
 
 template <int N>
@@ -66,15 +66,7 @@ WorldN<N>::WorldN(const robot::ModelN<N>& model, const WorldOptions& opt) : impl
   dWorldSetAutoDisableFlag(w.world, 0);
 
   links_ = model.links;
-  if (opt.payload > 0) {  // a point mass at the tool point, merged into the last link (parallel-axis theorem)
-    robot::Link& l = links_[N - 1];
-    const Vec3 p = model.tool.p;  // tool point in the last joint frame
-    const double M = l.mass + opt.payload;
-    const Vec3 c = (l.mass * l.com + opt.payload * p) / M;
-    l.inertia = l.inertia + point_inertia(l.mass, l.com - c) + point_inertia(opt.payload, p - c);
-    l.com = c;
-    l.mass = M;
-  }
+  if (opt.payload > 0) links_[N - 1] = with_point_mass(links_[N - 1], model.tool.p, opt.payload);
 
   robot::KinematicsN<N> k;
   robot::forward_kinematics(model, Vec::Zero(), k);

@@ -32,4 +32,4 @@ endforeach()
 
 add_executable(test_mujoco test_mujoco.cpp)
 target_link_libraries(test_mujoco PRIVATE hdrac_plant_sim hdrac_config PkgConfig::CHECK hdrac::mujoco)
-hdrac_check_suites(test_mujoco mujoco_mass mujoco_urdf mujoco_open_loop mujoco_brake mujoco_bad_input mujoco_mjcf)
+hdrac_check_suites(test_mujoco mujoco_mass mujoco_urdf mujoco_open_loop mujoco_payload mujoco_brake mujoco_bad_input mujoco_mjcf)

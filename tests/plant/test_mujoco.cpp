@@ -1,7 +1,7 @@
 // Check suites of the MuJoCo world: its mass matrix against the model's (PUMA 560, Panda, UR5), the URDFs
 // as MuJoCo alone sees them (the PUMA's inconsistent inertias, the Panda's finger joints), the same held
 // torques open loop on ODE, on MuJoCo and on an RK4 integration of the model's forward dynamics, the
-// brake, the plant's engine selection, and the bad inputs (a URDF MuJoCo cannot compile, a model whose
+// brake, the payload, the plant's engine selection, and the bad inputs (a URDF MuJoCo cannot compile, a model whose
 // degrees of freedom are not the chain's, a wrong step).
 #include <hdrac/config/config_io.hpp>
 
@@ -15,6 +15,7 @@
 #include <string>
 
 #include "hdrac/plant/mujoco_world.hpp"
+#include "hdrac/plant/payload.hpp"
 #include "hdrac/plant/plant.hpp"
 #include "hdrac/plant/world.hpp"
 
@@ -100,15 +101,17 @@ void rk4(const robot::ModelN<N>& m, Vec<N>& q, Vec<N>& qd, const Vec<N>& tau, do
 // 1 s of held torques (gravity at the start pose plus M(q0) times 2 rad/s^2 sines, a new value each 3 ms period)
 // open loop on ODE, MuJoCo and the reference (RK4 at 0.1 ms); the largest state difference over the run,
 // relative to the largest |state| (q in rad, qd in rad/s, one vector).
+// With a payload, both engines carry it and the reference is the model with it merged (with_payload).
 template <int N>
-void open_loop(const std::string& urdf, double max_mj_ref, double max_ode_mj) {
-  const robot::ModelN<N> m = robot::ModelN<N>::load(src(urdf));
+void open_loop(const std::string& urdf, double max_mj_ref, double max_ode_mj, double payload = 0) {
+  const robot::ModelN<N> m0 = robot::ModelN<N>::load(src(urdf)), m = with_payload(m0, payload);
   PlantSetupN<N> s;
   s.gravity = kG;
+  s.payload = payload;
   for (int i = 0; i < N; ++i) s.q0[i] = 0.3 * std::sin(1.0 + i);
   PlantSetupN<N> sm = s;
   sm.engine = "mujoco";
-  PlantN<N> ode(m, s), mj(m, sm);
+  PlantN<N> ode(m0, s), mj(m0, sm);
   Vec<N> q = s.q0, qd = Vec<N>::Zero();
   const Vec<N> g0 = robot::inverse_dynamics(m, s.q0, Vec<N>::Zero(), Vec<N>::Zero(), kG);
   const robot::MatOf<N> M0 = robot::mass_matrix(m, s.q0);
@@ -129,9 +132,9 @@ void open_loop(const std::string& urdf, double max_mj_ref, double max_ode_mj) {
     d_mr = std::max(d_mr, (xm - xr).cwiseAbs().maxCoeff());
     d_or = std::max(d_or, (xo - xr).cwiseAbs().maxCoeff());
   }
-  std::fprintf(stderr, "%s, 1 s open loop, max state difference relative to max |state| %.3g: ODE-MuJoCo %.3g, MuJoCo-reference "
-              "%.3g, ODE-reference %.3g\n",
-              urdf.c_str(), scale, d_om / scale, d_mr / scale, d_or / scale);
+  std::fprintf(stderr, "%s, payload %g kg, 1 s open loop, max state difference relative to max |state| %.3g: ODE-MuJoCo %.3g, "
+              "MuJoCo-reference %.3g, ODE-reference %.3g\n",
+              urdf.c_str(), payload, scale, d_om / scale, d_mr / scale, d_or / scale);
   ck_assert_msg(d_mr / scale <= max_mj_ref, "MuJoCo vs the reference: %.3g", d_mr / scale);
   ck_assert_msg(d_om / scale <= max_ode_mj, "ODE vs MuJoCo: %.3g", d_om / scale);
   // ODE's first-order step is what separates the two engines.
@@ -143,6 +146,40 @@ START_TEST(open_loop_agreement) {
   open_loop<6>("robot/puma560.urdf", 1e-6, 3e-3);
   open_loop<7>("robot/panda.urdf", 1e-6, 3e-3);
   open_loop<6>("robot/ur5.urdf", 1e-6, 3e-3);
+}
+END_TEST
+
+// plant.mismatch.payload on MuJoCo: the point mass at the tool point, as ODE merges it. The start-up check
+// (mass matrix against the model with the payload, 1e-9) passes, MuJoCo's gravity torques at rest are the
+// payload model's (without the payload the arm sags), and the same held torques with 0.5 kg give ODE's and
+// the reference's trajectory within the bounds without a payload (with 2 kg the PUMA's open loop reaches
+// 107 rad/s, where MuJoCo's 1 ms RK4 itself is 1.8e-6 off the 0.1 ms reference).
+template <int N>
+void payload_n(const std::string& urdf) {
+  const robot::ModelN<N> m0 = robot::ModelN<N>::load(src(urdf)), m = with_payload(m0, 2.0);
+  Vec<N> q;
+  for (int i = 0; i < N; ++i) q[i] = 0.4 * std::cos(0.5 + i);
+  MujocoWorldN<N> w(m0, {kG, 0.001, 1e-9, "", 2.0}, q), bare(m0, {kG, 0.001}, q);
+  const double e = w.mass_matrix_error(q);
+  ck_assert_msg(e <= 1e-9, "%s: mass matrix with the payload vs with_payload: %.3g", urdf.c_str(), e);
+  ck_assert((robot::mass_matrix(m, q) - robot::mass_matrix(m0, q)).cwiseAbs().maxCoeff() > 1e-3);
+  // held at rest by the payload model's gravity torques: MuJoCo's accelerations vanish
+  const Vec<N> g = robot::inverse_dynamics(m, q, Vec<N>::Zero(), Vec<N>::Zero(), kG);
+  w.set_state(q, Vec<N>::Zero());
+  bare.set_state(q, Vec<N>::Zero());
+  ck_assert(w.step(0.001, g) && bare.step(0.001, g));
+  const double held = w.qd().cwiseAbs().maxCoeff(), sags = bare.qd().cwiseAbs().maxCoeff();
+  std::fprintf(stderr, "%s, 2 kg payload: mass matrix %.3g relative; after 1 ms under the payload model's gravity torques "
+              "|qd| %.3g rad/s with the payload, %.3g without\n", urdf.c_str(), e, held, sags);
+  ck_assert_msg(held < 1e-12, "%.3g", held);
+  ck_assert_msg(sags > 1e-4, "%.3g", sags);
+  open_loop<N>(urdf, 1e-6, 3e-3, 0.5);
+}
+
+START_TEST(payload) {
+  payload_n<6>("robot/puma560.urdf");
+  payload_n<7>("robot/panda.urdf");
+  payload_n<6>("robot/ur5.urdf");
 }
 END_TEST
 
@@ -190,18 +227,6 @@ START_TEST(bad_input) {
   }
   ck_assert(threw);
   std::remove(path.c_str());
-  // A payload is ODE's only.
-  const robot::Model m = robot::Model::load(src("robot/puma560.urdf"));
-  PlantSetupN<6> s;
-  s.engine = "mujoco";
-  s.payload = 1;
-  threw = false;
-  try {
-    PlantN<6> p(m, s);
-  } catch (const std::runtime_error& e) {
-    threw = std::string(e.what()).find("payload") != std::string::npos;
-  }
-  ck_assert(threw);
   // The scenario key.
   ck_assert_str_eq(parse_scenario("{plant: {engine: mujoco}}", "<t>").plant.engine.c_str(), "mujoco");
   ck_assert_str_eq(parse_scenario("{}", "<t>").plant.engine.c_str(), "ode");
@@ -305,6 +330,7 @@ int main() {
   suite("mujoco_mass", mass_matrices_agree);
   suite("mujoco_urdf", urdfs_as_mujoco_reads_them);
   suite("mujoco_open_loop", open_loop_agreement, 240);
+  suite("mujoco_payload", payload, 240);
   suite("mujoco_brake", brake_holds);
   suite("mujoco_bad_input", bad_input);
   suite("mujoco_mjcf", mjcf_input);

@@ -11,7 +11,9 @@
 // its principal axes, and c is taken off the compiled principal moments again: MuJoCo simulates the URDF's
 // inertia exactly. The constructor checks that MuJoCo's mass matrix at q = 0 and at `check_q` equals
 // robot::mass_matrix to `mass_tolerance` relative (max-norm), and throws MujocoError (one line) otherwise,
-// or when MuJoCo cannot compile the model.
+// or when MuJoCo cannot compile the model. A payload is merged into the compiled body of the last joint
+// (with_payload's point mass, placed by the tool point's position at q = 0), and the check is then against the
+// model with the same payload.
 #pragma once
 
 #include <hdrac/robot/model.hpp>
@@ -37,6 +39,7 @@ struct MujocoOptions {
   // An MJCF file to load instead of the model's URDF: its hinges named as the model's joints, the model's
   // tool_link a body or site of it, no other degree of freedom.
   std::string mjcf;
+  double payload = 0.0;  // kg at the tool point, merged into the last link (plant.mismatch.payload)
 };
 
 // The URDF text MuJoCo compiles for a model (the model's file with the joints off the chain fixed and the
@@ -75,15 +78,16 @@ class MujocoWorldN final : public EngineN<N> {
 
   // MuJoCo's joint-space mass matrix at q (the state is restored afterwards).
   robot::MatOf<N> mass_matrix(const Vec& q);
-  // max|M_mujoco(q) - robot::mass_matrix(q)| / max|robot::mass_matrix(q)|
+  // max|M_mujoco(q) - robot::mass_matrix(q)| / max|robot::mass_matrix(q)|, the model's payload merged
   double mass_matrix_error(const Vec& q);
   int nq() const;
 
  private:
   void read();
+  void add_payload(int body, double kg);
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  const robot::ModelN<N>& model_;
+  const robot::ModelN<N> model_;  // with the payload
   Vec q_ = Vec::Zero(), qd_ = Vec::Zero(), brake_tau_ = Vec::Zero(), brake_limit_ = Vec::Zero();
   bool braking_ = false;
 };
