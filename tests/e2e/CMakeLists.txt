@@ -42,6 +42,8 @@ hdrac_e2e(panda_selfmotion test_any_arm.py panda-selfmotion 7 selfmotion)
 hdrac_e2e(ur5_unreachable_mujoco test_any_arm.py ur5-unreachable 6 unreachable --engine mujoco)
 hdrac_e2e(panda_unreachable_mujoco test_any_arm.py panda-unreachable 7 unreachable --real --engine mujoco)
 hdrac_e2e(panda_selfmotion_mujoco test_any_arm.py panda-selfmotion 7 selfmotion --engine mujoco)
+# --actuators real and the payload, the same scenarios on ODE and on MuJoCo: the plant's counters and verdicts
+hdrac_e2e(limits_engines test_limits_engines.py)
 # real-time runs and wall-clock measurements: not beside other tests on 2 cores
 set_tests_properties(e2e.realtime_1khz e2e.watchdog e2e.target PROPERTIES RUN_SERIAL TRUE)
 # a small fixed-seed sweep: the verdicts and the oracle with numbers, on the arms robot/ ships
