@@ -60,3 +60,6 @@ hdrac_check_suites(test_logger_core logger_core)
 hdrac_tools_test(logger test_logger.py NETNS)
 # the engines against Pinocchio: needs the test venv (.venv-test) and the plant's and the model's C APIs
 hdrac_tools_test(agree test_agree.py)
+# the same on the Panda, from two lockstep runs of the real daemons it makes itself: one at a time (label e2e)
+hdrac_tools_test(agree_panda test_agree_panda.py NETNS)
+set_property(TEST tools.agree_panda APPEND PROPERTY LABELS e2e)

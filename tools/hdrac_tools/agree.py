@@ -8,17 +8,27 @@ not from the controller's model). After each period it compares the states of ev
 whole state (q, q̇) relative to its largest entry. The logged states themselves are one more column ("log",
 compared up to a disturbance kick, which the log holds and the torques do not).
 
-    hdrac agree LOG [--duration S] [--physics-step S] [--ode-erp ERP] [--perturb RAD] [--no-pinocchio]
-                    [--bound A-B=REL]... [--json]
+    hdrac agree LOG [--duration S] [--physics-step S] [--ode-erp ERP] [--ode-divisors K,K,...] [--perturb RAD]
+                    [--no-pinocchio] [--bound A-B=REL]... [--json]
 
 --bound fails the run (exit 1) when a pair's state difference exceeds REL; pairs are named by the columns
-ode, mujoco, ode_erp (with --ode-erp), pinocchio, model, model+ (with --perturb), log."""
+ode, mujoco, ode_erp (with --ode-erp), ode/K (with --ode-divisors), pinocchio, model, model+ (with --perturb),
+log.
+
+--ode-divisors runs ODE again at the physics step divided by each K (the references stay at the run's step,
+where they are exact to rounding) and reports ODE's convergence: its state difference to the reference at
+each step, the order between successive steps (log of the ratio of differences over log of the ratio of
+steps), ODE's wall time per simulated second, the difference left when the two finest steps are extrapolated
+to a step of 0 at first order (Richardson), and, from the last order, the step and the time per simulated
+second that a difference of 1e-6 would take."""
 import argparse
 import ctypes
 import json
 import os
+import math
 import subprocess
 import sys
+import time
 
 import numpy as np
 
@@ -85,7 +95,9 @@ class Run:
             self.kick_period = int(np.ceil(float(kick["time"]) / self.period - 1e-9))
 
 
-def engine_run(run, engine, ode_erp=None):
+def engine_run(run, engine, ode_erp=None, physics_step=None):
+    """The engine's states after each period, its version, and its wall seconds over the periods (the ctypes
+    call per period included)."""
     lib = _lib("libhdrac_plant_c.so")
     lib.hdrac_plant_open.restype = ctypes.c_void_p
     lib.hdrac_plant_open.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double,
@@ -100,12 +112,13 @@ def engine_run(run, engine, ode_erp=None):
     lib.hdrac_plant_engine.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
     err = ctypes.create_string_buffer(1024)
     q0, qd0 = np.ascontiguousarray(run.q_log[0]), np.ascontiguousarray(run.qd_log[0])
+    step = physics_step or run.physics_step
     if ode_erp is None:
         h = lib.hdrac_plant_open(os.fsencode(run.urdf), run.tool_link.encode(), engine.encode(), _ptr(run.gravity),
-                                 run.period, run.physics_step, _ptr(q0), _ptr(qd0), err, len(err))
+                                 run.period, step, _ptr(q0), _ptr(qd0), err, len(err))
     else:
         h = lib.hdrac_plant_open_ode_erp(os.fsencode(run.urdf), run.tool_link.encode(), _ptr(run.gravity),
-                                         run.period, run.physics_step, _ptr(q0), _ptr(qd0), ode_erp, err, len(err))
+                                         run.period, step, _ptr(q0), _ptr(qd0), ode_erp, err, len(err))
     if not h:
         raise ToolError(f"{engine}: {err.value.decode(errors='replace')}")
     try:
@@ -114,14 +127,18 @@ def engine_run(run, engine, ode_erp=None):
         n = q0.size
         qs, qds = [q0.copy()], [qd0.copy()]
         q, qd = np.zeros(n), np.zeros(n)
-        for k, tau in enumerate(run.torques):
-            tau = np.ascontiguousarray(tau)
-            if lib.hdrac_plant_step(h, _ptr(tau)) != 0:
+        torques = [np.ascontiguousarray(tau) for tau in run.torques]
+        wall = 0.0
+        for k, tau in enumerate(torques):
+            t0 = time.perf_counter()
+            ok = lib.hdrac_plant_step(h, _ptr(tau))
+            wall += time.perf_counter() - t0
+            if ok != 0:
                 raise ToolError(f"{engine}: the engine failed in period {k}")
             lib.hdrac_plant_state(h, _ptr(q), _ptr(qd))
             qs.append(q.copy())
             qds.append(qd.copy())
-        return version, np.array(qs), np.array(qds)
+        return version, np.array(qs), np.array(qds), wall
     finally:
         lib.hdrac_plant_free(h)
 
@@ -197,6 +214,38 @@ def differences(a, b, scale, upto):
     return {"q": dq / sq, "qd": dv / sv, "state": max(dq, dv) / max(sq, sv), "q_abs_rad": dq, "qd_abs_rad_s": dv}
 
 
+def convergence(run, ode, ref, divisors, states, target=1e-6):
+    """ODE's state difference to `ref` at the run's step (ode: its column) and at the step divided by each
+    of `divisors` (states: {K: (q, q̇, wall s)}), the order between successive steps, the wall time per
+    simulated second, and the step and time per simulated second a difference of `target` would need at the
+    last order."""
+    seconds = run.periods * run.period
+    rows = [{"divisor": 1, "physics_step_s": run.physics_step,
+             "state": differences(ode[:2], ref, ref, run.periods)["state"], "wall_per_sim_s": ode[2] / seconds}]
+    for k in divisors:
+        q, qd, wall = states[k]
+        rows.append({"divisor": k, "physics_step_s": run.physics_step / k,
+                     "state": differences((q, qd), ref, ref, run.periods)["state"], "wall_per_sim_s": wall / seconds})
+    for a, b in zip(rows, rows[1:]):
+        b["order"] = (math.log(a["state"] / b["state"]) / math.log(a["physics_step_s"] / b["physics_step_s"])
+                      if a["state"] > 0 and b["state"] > 0 else None)
+    out = {"reference_step_s": run.physics_step, "steps": rows, "target": target}
+    # Richardson's extrapolation of the two finest steps for a first-order error: what is left of ODE's
+    # difference once the term in h is cancelled (a floor of the torque's or the joints' modelling would stay)
+    prev = (ode[0], ode[1]) if len(divisors) == 1 else states[divisors[-2]][:2]
+    fine_q, fine_qd = states[divisors[-1]][:2]
+    r = rows[-2]["physics_step_s"] / rows[-1]["physics_step_s"]
+    extrap = (fine_q + (fine_q - prev[0]) / (r - 1), fine_qd + (fine_qd - prev[1]) / (r - 1))
+    out["first_order_extrapolation_state"] = differences(extrap, ref, ref, run.periods)["state"]
+    last = rows[-1]
+    p = last.get("order")
+    if p and p > 0 and last["state"] > target:
+        h = last["physics_step_s"] * (target / last["state"]) ** (1 / p)
+        out["target_step_s"] = h
+        out["target_wall_per_sim_s"] = last["wall_per_sim_s"] * last["physics_step_s"] / h
+    return out
+
+
 def main(argv):
     ap = argparse.ArgumentParser(prog="hdrac agree", description=__doc__.split("\n\n")[0])
     ap.add_argument("log")
@@ -209,6 +258,9 @@ def main(argv):
                          "much the open loop amplifies a difference of the start)")
     ap.add_argument("--ode-erp", type=float, metavar="ERP",
                     help="one more column, ode_erp: ODE with this error reduction parameter (the plant's is 0.8)")
+    ap.add_argument("--ode-divisors", metavar="K,K,...",
+                    help="ODE again at the physics step divided by each K (whole numbers > 1): columns ode/K and "
+                         "ODE's order of convergence against the reference")
     ap.add_argument("--bound", action="append", default=[], metavar="A-B=REL",
                     help="fail when the state difference of columns A and B exceeds REL")
     ap.add_argument("--json", action="store_true", help="one JSON object instead of the table")
@@ -221,16 +273,31 @@ def main(argv):
             bounds.append((x, y, float(rel)))
         except ValueError:
             raise ToolError(f"--bound {b!r}: expected A-B=REL, e.g. mujoco-pinocchio=1e-6")
+    divisors = []
+    if a.ode_divisors is not None:
+        try:
+            divisors = [int(k) for k in a.ode_divisors.split(",")]
+        except ValueError:
+            divisors = [0]
+        if not divisors or any(k < 2 for k in divisors) or divisors != sorted(set(divisors)):
+            raise ToolError(f"--ode-divisors {a.ode_divisors!r}: expected increasing whole numbers above 1, e.g. 4,16,64")
     run = Run(a.log, a.duration, a.physics_step)
     cols = {}
     versions = {}
+    walls = {}
     for name in ("ode", "mujoco"):
-        versions[name], q, qd = engine_run(run, name)
+        versions[name], q, qd, walls[name] = engine_run(run, name)
         cols[name] = (q, qd)
     if a.ode_erp is not None:
-        versions["ode_erp"], q, qd = engine_run(run, "ode", a.ode_erp)
+        versions["ode_erp"], q, qd, _ = engine_run(run, "ode", a.ode_erp)
         versions["ode_erp"] += f", ERP {a.ode_erp:g}"
         cols["ode_erp"] = (q, qd)
+    fine = {}
+    for k in divisors:
+        versions[f"ode/{k}"], q, qd, wall = engine_run(run, "ode", physics_step=run.physics_step / k)
+        versions[f"ode/{k}"] += f", physics step {run.physics_step / k * 1e3:g} ms"
+        cols[f"ode/{k}"] = (q, qd)
+        fine[k] = (q, qd, wall)
     if not a.no_pinocchio:
         versions["pinocchio"], q, qd = pinocchio_run(run)
         cols["pinocchio"] = (q, qd)
@@ -257,6 +324,9 @@ def main(argv):
               "seconds": run.periods * run.period, "period_s": run.period, "physics_step_s": run.physics_step,
               "engines": versions, "log_compared_periods": log_upto, "log_mismatch": run.mismatch, "pairs": pairs,
               "scale": {"q_rad": float(np.abs(cols[ref][0]).max()), "qd_rad_s": float(np.abs(cols[ref][1]).max())}}
+    if divisors:
+        report["ode_convergence"] = convergence(run, (*cols["ode"], walls["ode"]), cols[ref], divisors, fine)
+        report["ode_convergence"]["reference"] = ref
     failed = []
     for x, y, rel in bounds:
         d = pairs.get(f"{x}-{y}") or pairs[f"{y}-{x}"]
@@ -281,6 +351,18 @@ def main(argv):
         for k, d in pairs.items():
             print(f"  {k:<20} {d['q']:10.3g} {d['qd']:10.3g} {d['state']:10.3g} {d['q_abs_rad']:13.3g} "
                   f"{d['qd_abs_rad_s']:15.3g}")
+        if divisors:
+            c = report["ode_convergence"]
+            print(f"  ODE's convergence against {ref} (at {run.physics_step * 1e3:g} ms):")
+            print(f"  {'physics step ms':>16} {'state rel':>10} {'order':>6} {'wall s per sim s':>17}")
+            for r in c["steps"]:
+                order = "" if r.get("order") is None else f"{r['order']:.3f}"
+                print(f"  {r['physics_step_s'] * 1e3:16.6g} {r['state']:10.3g} {order:>6} {r['wall_per_sim_s']:17.3g}")
+            print(f"  the two finest steps extrapolated to h = 0 at first order (Richardson): state rel "
+                  f"{c['first_order_extrapolation_state']:.3g}")
+            if "target_step_s" in c:
+                print(f"  a difference of {c['target']:g} at the last order: physics step {c['target_step_s'] * 1e3:.3g} ms, "
+                      f"{c['target_wall_per_sim_s']:.3g} wall s per simulated s")
         for f in failed:
             print(f"  bound exceeded: {f}")
     return 1 if failed else 0
