@@ -118,7 +118,7 @@ struct Daemon {
     bus->publish(ch_config, config);
   }
 
-  // False on an ODE failure or a diverging simulation (a joint beyond 100x its speed limit: an unstable
+  // False on a failure of the engine or a diverging simulation (a joint beyond 100x its speed limit: an unstable
   // controller under ideal actuators), which the caller reports as a fault before ODE itself would abort.
   bool integrate(const Vec& tau, bool brake) {
     const int64_t t0 = mono_ns();
@@ -133,7 +133,7 @@ struct Daemon {
   }
 
   static constexpr const char* kDiverged =
-      "the simulation failed or diverged (ODE error, or a joint beyond 100x its speed limit)";
+      "the simulation failed or diverged (an error of the physics engine, or a joint beyond 100x its speed limit)";
 
   int fault(const char* what, int64_t utime) {
     publish_state(S::FLAG_FAULT | pending_flags, utime);

@@ -14,8 +14,9 @@ On each run: the plant's clipped count is its count of FLAG_TORQUE_CLIPPED state
 status but joint_separation (0 in MuJoCo's joint coordinates) is the same on both engines (except the clip
 count of the first), the log replays bit for bit. A second MuJoCo run of the 0.5 kg scenario gives the same
 bytes. Then the faults: the plant alone, with no controller, exits 3 after its resends on either engine with
-the same one-line reason and a last state flagged FAULT; a payload beyond the schema's range is refused in
-one line on both."""
+the same one-line reason and a last state flagged FAULT; RAC on path-through-hole, whose controller stops
+answering, faults the plant at the same state with the same counters on both; a payload beyond the schema's
+range is refused in one line on both."""
 import os
 import signal
 import subprocess
@@ -152,6 +153,22 @@ for e in ENGINES:
     check(len(states) == 5 and states[-1].flags & FLAG_FAULT and all(s.seq == 0 for s in states),
           f"no controller, {e}: state 0, its 3 resends and a last state flagged FAULT ({len(states)} states)")
 check(reasons["ode"] == reasons["mujoco"], "no controller: the same reason on both engines")
+
+# RAC on path-through-hole: the controller stops answering as x_d leaves the reachable set (state 208 on
+# both, measured), and the plant faults after its 25 resends, on either engine with the same counters.
+ends = {}
+for e in ENGINES:
+    log = f"{d}/rac-hole-{e}.lcmlog"
+    rc = launch("path-through-hole.yaml", log, "--scheme", "rac", "--engine", e)
+    raw = payloads(log, {CH.STATE, CH.PLANT_STATUS})
+    st = plant_status_t.decode(raw[CH.PLANT_STATUS][-1])
+    ends[e] = {f: getattr(st, f) for f in COUNTERS}
+    last_state = joint_state_t.decode(raw[CH.STATE][-1])
+    print(f"rac on path-through-hole, {e}: launch rc {rc}, last state seq {last_state.seq}, resends {st.resends}")
+    check(rc != 0 and last_state.flags & FLAG_FAULT and st.resends == 25 and st.rejected == 0,
+          f"rac on path-through-hole, {e}: the run fails with the plant's fault after 25 resends, nothing rejected")
+check(ends["ode"] == ends["mujoco"] and ends["ode"]["seq"] > 100,
+      f"rac on path-through-hole: the same last counters on both engines (faulted at state {ends['ode']['seq']})")
 for e in ENGINES:
     r = subprocess.run([os.path.join(BIN, "hdrac-plant"), "--config", example2, "--engine", e,
                         "--set", "plant.mismatch.payload=1000", "--duration", "1"], capture_output=True, text=True,
