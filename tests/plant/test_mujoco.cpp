@@ -272,6 +272,11 @@ START_TEST(mjcf_input) {
   }
   std::fprintf(stderr, "URDF vs MJCF, 0.3 s of held torques: max state difference %.3g\n", d);
   ck_assert(d <= 1e-7);  // 3.3e-9 measured: the MJCF is a text copy of the compiled model
+  // A payload on the MJCF (its tool a body of its own there, not fused into link 6): the same merge.
+  MujocoWorldN<6> wp(pm, {kG, 0.001, 1e-9, puma, 1.0}, q);
+  const double ep = wp.mass_matrix_error(q);
+  std::fprintf(stderr, "PUMA from its MJCF with 1 kg: mass matrix vs the payload model %.3g\n", ep);
+  ck_assert(ep <= 1e-9);
   // No tool body or site.
   bool threw = false;
   try {
