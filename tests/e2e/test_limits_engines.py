@@ -103,16 +103,16 @@ name = "ex2-payload2"
 same_counters(name)
 err = [m[name, e]["final_error_m"] for e in ENGINES]
 # measured: 137.135 mm on both, 6.0e-9 m apart; 79.389 mm without the payload
-check(all(0.13 < x < 0.145 for x in err) and final_error_diff(name) < 1e-7,
+check(all(0.13 < x < 0.145 for x in err) and final_error_diff(name) < 2e-8,
       f"{name}: the payload moves HDRAC's rest from 79.4 to 137.1 mm off on both engines ({err}, "
-      f"{final_error_diff(name):.3g} m apart, at most 0.1 um)")
+      f"{final_error_diff(name):.3g} m apart, at most 2e-8)")
 check(all(m[name, e]["joint_speed_rms_last_1s_rad_s"] < 0.01 for e in ENGINES), f"{name}: at rest on both")
 
 # the limit-aware law with a payload: the stops, the law's scaling, nothing clipped
-for name, hits, bound in (("ex2-real-payload05", 2, 1e-5), ("panda-real-payload1", 0, 1e-7)):
+for name, hits, bound in (("ex2-real-payload05", 2, 3e-6), ("panda-real-payload1", 0, 3e-9)):
     same_counters(name)
     o = last[name, "ode"]
-    # measured: 84.2540 / 84.2550 mm (1.0e-6 m apart) and 424.2645 mm on both (7.7e-11 m apart)
+    # measured: 84.2540 / 84.2550 mm (9.4e-7 m apart) and 424.2645 mm on both (7.6e-10 m apart)
     check(o.clipped == 0 and o.limit_hits == hits and final_error_diff(name) < bound,
           f"{name}: nothing clipped, {hits} stop hits, the rest points {final_error_diff(name):.3g} m apart (at most "
           f"{bound:g})")
