@@ -520,6 +520,98 @@ START_TEST(t_samples_orientation) {
 }
 END_TEST
 
+START_TEST(t_samples_tilted_axis) {
+  // A top: the tool spins at psi(t) about an axis tilted 40 degrees from the vertical, and that axis turns
+  // about the vertical at phi(t), R(t) = Rz(phi) exp(psi [a0]x) R0. omega = phi' z + psi' a(t), a(t) = Rz(phi) a0,
+  // is never along the geodesic between two rows (the chord's axis): the across-axis part is phi' z x a(t)
+  // over a row's h. Sampled every 0.1 s with the exact R, omega, omega', the rows must be met in all three
+  // and the pieces between them follow the top to the Hermite quintic's h^6 order.
+  const double tilt = 40.0 * M_PI / 180.0;
+  const Vector3d z = Vector3d::UnitZ(), a0(std::sin(tilt), 0.0, std::cos(tilt));
+  const Vector4d q0 = turned(Vector3d(0.3, -1, 0.2), 2.1, Vector4d(1, 0, 0, 0));
+  const auto phi = [](double t) { return Vector3d(0.9 * t + 0.1 * t * t, 0.9 + 0.2 * t, 0.2); };  // value, rate, accel
+  const auto psi = [](double t) { return Vector3d(2.0 * t - 0.15 * t * t, 2.0 - 0.3 * t, -0.3); };
+  struct Pose {
+    Vector4d q;
+    Vector3d w, dw;
+  };
+  const auto top = [&](double t) {
+    const Vector3d f = phi(t), p = psi(t);
+    const Vector3d a = Eigen::AngleAxisd(f[0], z) * a0;
+    Pose r;
+    r.q = turned(z, f[0], turned(a0, p[0], q0));
+    r.w = f[1] * z + p[1] * a;
+    r.dw = f[2] * z + p[2] * a + p[1] * f[1] * z.cross(a);
+    return r;
+  };
+  const auto sampled_top = [&](double h) {
+    auto st = std::make_shared<SampleTable>();
+    st->oriented = true;
+    for (int k = 0; k * h <= 2.0 + 1e-9; ++k) {
+      const double t = h * k;
+      const Pose r = top(t);
+      const size_t i = size_t(st->rows++);
+      st->t[i] = t;
+      st->p[i] = st->v[i] = st->a[i] = Vector3d::Zero();
+      st->q[i] = i > 0 && r.q.dot(st->q[i - 1]) < 0 ? Vector4d(-r.q) : r.q;
+      st->w[i] = r.w;
+      st->dw[i] = r.dw;
+    }
+    TrajectoryConfig tr;
+    tr.kind = TrajectoryKind::Samples;
+    tr.samples = st;
+    return tr;
+  };
+  const auto off_top = [&](const TrajectoryConfig& tr) {  // largest distance from the top: rad, rad/s, rad/s^2
+    Vector3d worst = Vector3d::Zero();
+    for (double t = 0.0005; t < 2.0; t += 0.00173) {
+      const Setpoint c = at(tr, t);
+      const Pose r = top(t);
+      worst = worst.cwiseMax(Vector3d(angle_between(c.q, r.q), (c.w - r.w).norm(), (c.dw - r.dw).norm()));
+    }
+    return worst;
+  };
+  const TrajectoryConfig tr = sampled_top(0.1);
+  const SampleTable* st = tr.samples.get();
+  ck_assert_int_eq(st->rows, 21);
+  // at the rows, from either side
+  double row_q = 0, row_w = 0, row_dw = 0, across = 0;
+  for (int k = 1; k < 20; ++k) {
+    const double t = st->t[size_t(k)];
+    for (double e : {-1e-12, 1e-12}) {
+      const Setpoint c = at(tr, t + e);
+      row_q = std::max(row_q, angle_between(c.q, st->q[size_t(k)]));
+      row_w = std::max(row_w, (c.w - st->w[size_t(k)]).norm());
+      row_dw = std::max(row_dw, (c.dw - st->dw[size_t(k)]).norm());
+    }
+    const Pose r = top(t), n = top(t + 0.1);
+    const Eigen::Quaterniond dq = Eigen::Quaterniond(n.q[0], n.q[1], n.q[2], n.q[3]) *
+                                  Eigen::Quaterniond(r.q[0], r.q[1], r.q[2], r.q[3]).conjugate();
+    const Vector3d chord = dq.vec().normalized();  // the geodesic's axis from this row to the next
+    across = std::max(across, (r.w - r.w.dot(chord) * chord).norm());
+  }
+  // between the rows, against the top; with rows twice as dense, R_d's error falls as h^6 (64x)
+  const Vector3d off = off_top(tr), off_dense = off_top(sampled_top(0.05));
+  const double worst_q = off[0], worst_w = off[1], worst_dw = off[2];
+  const RotationCheck rc = check_rotation([&](double t) { return at(tr, t); }, 0.001, 1.99);
+  std::printf("samples: a top about a tilted axis (|omega| across the chord up to %.3g rad/s): at the rows off by "
+              "%.3g rad, %.3g rad/s, %.3g rad/s^2; between them %.3g rad, %.3g rad/s, %.3g rad/s^2; omega_d off the "
+              "rate of R_d by %.3g, omega_d' off the rate of omega_d by %.3g, R_d jumps %.3g\n",
+              across, row_q, row_w, row_dw, worst_q, worst_w, worst_dw, rc.rate, rc.accel, rc.jump);
+  std::printf("samples: the top every 0.05 s: %.3g rad, %.3g rad/s, %.3g rad/s^2 (R_d's error %.1fx smaller)\n", off_dense[0],
+              off_dense[1], off_dense[2], off[0] / off_dense[0]);
+  ck_assert_msg(across > 0.05, "the test's omega lies along the chords (%.3g rad/s across)", across);
+  ck_assert_msg(row_q < 1e-11 && row_w < 1e-10 && row_dw < 1e-9, "off the rows: %.3g rad, %.3g rad/s, %.3g rad/s^2", row_q,
+                row_w, row_dw);
+  ck_assert_msg(worst_q < 5e-9 && worst_w < 1e-7 && worst_dw < 1e-5, "off the top: %.3g rad, %.3g rad/s, %.3g rad/s^2",
+                worst_q, worst_w, worst_dw);
+  ck_assert_msg(off[0] > 30 * off_dense[0], "R_d's error does not fall as h^6: %.3g at h = 0.1 s, %.3g at 0.05 s", off[0],
+                off_dense[0]);
+  ck_assert_msg(rc.jump < 1e-8 && rc.rate < 1e-6 && rc.accel < 1e-5, "R_d jump %.3g, rate %.3g, accel %.3g", rc.jump, rc.rate,
+                rc.accel);
+}
+END_TEST
+
 START_TEST(t_samples_file) {
   // The committed file: path-through-hole's minimum-jerk line every 0.1 s, which the interpolation reproduces
   // between the rows (the file's numbers are the closed form's to 17 digits: 1e-14 m).
@@ -697,6 +789,20 @@ duration: 3.0
 controller: {scheme: hdrac, variant: dddlsm, task: position, damping: rho2}
 initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
 trajectory: {kind: samples, file: path-through-hole-samples.csv}
+)";
+
+// samples with the orientation columns, inline, in the pose task: the axis of omega turns between the rows
+const char* kOrientedSamplesScenario = R"(
+name: oriented-samples-test
+duration: 3.0
+controller: {scheme: hdrac, variant: dddlsm, task: pose, damping: rho2}
+initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
+trajectory:
+  kind: samples
+  samples:
+    - [0.0, 0.2, 0.1, 0.5, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0.5, 0, 0, 0]
+    - [0.5, 0.2, 0.1, 0.5, 0, 0, 0, 0, 0, 0, 0.98, 0, 0.198997487421324, 0, 0.3, 0.4, 0.2, 0.1, 0, 0]
+    - [1.0, 0.2, 0.1, 0.5, 0, 0, 0, 0, 0, 0, 0.9, 0.3, 0.3, 0.1, 0, 0, 0, 0, 0, 0]
 )";
 
 Scenario scenario(const char* text) {
@@ -924,11 +1030,13 @@ END_TEST
 START_TEST(t_node_no_allocation) {
   // A tick with a trajectory (evaluation, the core's law with the feed-forward, the status) allocates
   // nothing, for each kind (waypoints in the pose task, with and without orientations; samples from the
-  // committed file); the first tick (which captures and renders the
+  // committed file, and with orientations); the first tick (which captures and renders the
   // configuration, and times the waypoints) is outside.
   long steps = 0, during = 0;
-  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario, kOrientedScenario}) {
+  for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario, kOrientedScenario,
+                           kOrientedSamplesScenario}) {
     const Scenario sc = scenario(text);
+    ck_assert(text != kOrientedSamplesScenario || (sc.trajectory.oriented() && sc.trajectory.samples->rows == 3));
     const auto sts = states(sc, 400, 0);
     Ticker t(sc);
     t.tick(sts[0]);
@@ -944,7 +1052,7 @@ START_TEST(t_node_no_allocation) {
     Eigen::internal::set_is_malloc_allowed(true);
     during += hdrac_alloc_count() - before;
   }
-  ck_assert_int_eq(steps, 5 * 399);
+  ck_assert_int_eq(steps, 6 * 399);
   ck_assert_msg(during == 0, "%ld allocations in %ld ticks", during, steps);
   // the counter counts
   const long before = hdrac_alloc_count();
@@ -1058,7 +1166,7 @@ END_TEST
 
 int main() {
   make_suite("trajectory", {t_line, t_circle, t_waypoints, t_waypoints_dwell, t_waypoints_orientation, t_samples,
-                            t_samples_orientation, t_samples_file, t_config_errors, t_samples_errors});
+                            t_samples_orientation, t_samples_tilted_axis, t_samples_file, t_config_errors, t_samples_errors});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_tracks_orientation, t_node_target_replaces_motion,
                                  t_node_runtime_trajectory, t_node_no_allocation, t_node_segment});
   return hdrac_check_main();

@@ -111,18 +111,65 @@ void quintic(const V& d, const V& v0, const V& v1, const V& a0, const V& a1, dou
   ddx = a0 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5));
 }
 
-// Oriented samples between rows k and k + 1: R_d along the geodesic (slerp) from q_k to q_(k+1), its angle the
-// quintic in s with the rows' omega, omega' along the geodesic's axis (h omega_k . u, h^2 omega_k' . u, ...).
+// The rotation vector r of R = exp([r]x) R_0 and its base-frame rates: omega = J(r) r', omega' = J(r) r'' +
+// J(r)' r', with J the left Jacobian of SO(3), J(r) = I + alpha [r]x + beta [r]x^2, alpha = (1 - cos th) / th^2,
+// beta = (th - sin th) / th^3, th = |r|; and J(r)' r' = (r . r') (alpha'/th r x r' + beta'/th r x (r x r'))
+// + beta r' x (r x r'). Below th = 0.05 their series to th^4 (both forms agree to 1e-11 there; the closed ones
+// lose digits below it).
+struct LeftJacobian {
+  double alpha, beta, dalpha, dbeta;  // alpha, beta, alpha'(th) / th, beta'(th) / th
+};
+LeftJacobian left_jacobian(double th) noexcept {
+  const double t2 = th * th;
+  if (th < 0.05)
+    return {0.5 - t2 / 24.0 + t2 * t2 / 720.0, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
+            -1.0 / 12.0 + t2 / 180.0 - t2 * t2 / 6720.0, -1.0 / 60.0 + t2 / 1260.0 - t2 * t2 / 60480.0};
+  const double c = std::cos(th), s = std::sin(th), t4 = t2 * t2;
+  return {(1.0 - c) / t2, (th - s) / (t2 * th), (th * s - 2.0 * (1.0 - c)) / t4, (1.0 - c) / t4 - 3.0 * (th - s) / (t4 * th)};
+}
+Eigen::Vector3d jacobian_times(const Eigen::Vector3d& r, const LeftJacobian& j, const Eigen::Vector3d& x) noexcept {
+  const Eigen::Vector3d rx = r.cross(x);
+  return x + j.alpha * rx + j.beta * r.cross(rx);
+}
+// J(r)' r' for r' = dr
+Eigen::Vector3d jacobian_rate_times(const Eigen::Vector3d& r, const LeftJacobian& j, const Eigen::Vector3d& dr) noexcept {
+  const Eigen::Vector3d rx = r.cross(dr);
+  return r.dot(dr) * (j.dalpha * rx + j.dbeta * r.cross(rx)) + j.beta * dr.cross(rx);
+}
+// J(r)^-1 x = x - [r]x x / 2 + gamma [r]x^2 x, gamma = (1 - (th / 2) cot(th / 2)) / th^2 (th <= pi here)
+Eigen::Vector3d jacobian_solve(const Eigen::Vector3d& r, const Eigen::Vector3d& x) noexcept {
+  const double th = r.norm(), t2 = th * th;
+  const double gamma = th < 0.05 ? 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+                                 : (1.0 - 0.5 * th * std::cos(0.5 * th) / std::sin(0.5 * th)) / t2;
+  const Eigen::Vector3d rx = r.cross(x);
+  return x - 0.5 * rx + gamma * r.cross(rx);
+}
+
+// exp([r]x) R_q as a quaternion
+Eigen::Vector4d exp_times(const Eigen::Vector3d& r, const Eigen::Vector4d& q) noexcept {
+  const double th = r.norm(), k = th < 1e-4 ? 0.5 - th * th / 48.0 : std::sin(0.5 * th) / th;
+  return qmul(Eigen::Vector4d(std::cos(0.5 * th), k * r[0], k * r[1], k * r[2]), q);
+}
+
+// Oriented samples between rows k and k + 1: R_d = exp([r(s)]x) R_k, r the quintic in s from 0 to the
+// geodesic's rotation vector r_1 (R_(k+1) = exp([r_1]x) R_k) whose rate and rate of rate at both ends give each
+// row's omega and omega' in full: h omega_k, h^2 omega_k' at s = 0 (J(0) = I, J(0)' r' = 0), and
+// h J(r_1)^-1 omega_(k+1), h^2 J(r_1)^-1 (omega_(k+1)' - J(r_1)' r_1') at s = 1.
 void sample_orientation(const SampleTable& st, size_t k, double h, double s, Setpoint& out) noexcept {
-  Eigen::Vector3d fallback = st.w[k] + st.w[k + 1];
-  fallback = fallback.norm() > 1e-12 ? Eigen::Vector3d(fallback.normalized()) : Eigen::Vector3d::UnitX();
-  const Geodesic g = geodesic(st.q[k], st.q[k + 1], fallback);
-  double th, dth, ddth;
-  quintic(g.angle, h * st.w[k].dot(g.axis), h * st.w[k + 1].dot(g.axis), h * h * st.dw[k].dot(g.axis),
-          h * h * st.dw[k + 1].dot(g.axis), s, th, dth, ddth);
-  out.q = rotated(st.q[k], g.axis, th);
-  out.w = (dth / h) * g.axis;
-  out.dw = (ddth / (h * h)) * g.axis;
+  const Geodesic g = geodesic(st.q[k], st.q[k + 1], Eigen::Vector3d::UnitX());
+  const Eigen::Vector3d r1 = g.angle * g.axis;
+  const LeftJacobian j1 = left_jacobian(g.angle);
+  const Eigen::Vector3d dr1 = jacobian_solve(r1, st.w[k + 1]);
+  const Eigen::Vector3d ddr1 = jacobian_solve(r1, st.dw[k + 1] - jacobian_rate_times(r1, j1, dr1));
+  Eigen::Vector3d r, dr, ddr;
+  quintic(r1, Eigen::Vector3d(h * st.w[k]), Eigen::Vector3d(h * dr1), Eigen::Vector3d((h * h) * st.dw[k]),
+          Eigen::Vector3d((h * h) * ddr1), s, r, dr, ddr);
+  dr /= h;
+  ddr /= h * h;
+  const LeftJacobian j = left_jacobian(r.norm());
+  out.q = exp_times(r, st.q[k]);
+  out.w = jacobian_times(r, j, dr);
+  out.dw = jacobian_times(r, j, ddr) + jacobian_rate_times(r, j, dr);
 }
 
 // Between rows k and k + 1 (h apart), the quintic in s = (t - t_k) / h with x, h x', h^2 x'' of both rows
