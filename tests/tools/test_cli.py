@@ -73,7 +73,8 @@ class Cli(unittest.TestCase):
                           (["0", "0.2", "0.8", "--step", "--orientation", "1", "0", "0", "0.1"],
                            "norm 1.00498756.*--normalize"),
                           (["0", "0.2", "0.8", "--step", "--orientation", "0", "0", "0", "0"], "not a quaternion"),
-                          (["0", "0.2", "0.8", "--orientation", "1", "0", "0", "0"], "--orientation needs --step"),
+                          (["0", "0.2", "0.8", "--orientation", "1", "0", "0", "0.1"], "norm 1.00498756.*--normalize"),
+                          (["0", "0.2", "0.8", "--orientation", "0", "0", "nan", "1"], "not a quaternion"),
                           (["0", "inf", "0.8"], "not finite"),
                           (["0", "0.2", "0.8", "--repeat", "0"], "--repeat must be at least 1")):
             r = run("target", *args)

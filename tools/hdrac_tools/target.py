@@ -2,7 +2,9 @@
 
 Without --step it sends HDRAC_TRAJECTORY, a waypoints block of that one point: the controller moves its
 set-point there from where it is, timed by Ruckig within the default Cartesian limits (3 m/s, 9 m/s^2,
-4500 m/s^3 per axis), the orientation held. With --step it sends HDRAC_TARGET, the paper's step target
+4500 m/s^3 per axis), the orientation held; with --orientation the point is [x, y, z, qw, qx, qy, qz] and
+the pose task turns R_d along the geodesic from the current one to it, in phase with the move (2.5 rad/s,
+17 rad/s^2, 8500 rad/s^3). With --step it sends HDRAC_TARGET, the paper's step target
 (with --orientation, the pose task's orientation too). The controller validates either (finite, within 100 m
 of the base, unit quaternion to 1e-6) and uses it from its next tick on; a rejected one is counted in
 HDRAC_STATUS.rejected and the old motion stays.
@@ -27,8 +29,9 @@ def parser():
     p.add_argument("--step", action="store_true",
                    help="a step target (HDRAC_TARGET), the paper's, instead of a jerk-limited move")
     p.add_argument("--orientation", nargs=4, type=float, metavar=("W", "X", "Y", "Z"),
-                   help="with --step: target tool orientation, a unit quaternion (pose task); without it the "
-                        "orientation is free")
+                   help="target tool orientation, a unit quaternion (pose task): a move turns the tool to it, "
+                        "--step makes it the step target's; without it a move holds the current orientation and "
+                        "a step leaves it free")
     p.add_argument("--normalize", action="store_true", help="scale --orientation to unit norm before sending")
     p.add_argument("--repeat", type=int, default=1, metavar="N",
                    help="send it N times, 10 ms apart (LCM is lossy; the controller takes each, same target)")
@@ -37,21 +40,26 @@ def parser():
     return p
 
 
+def orientation(a):
+    """--orientation as the controller takes it: a unit quaternion (to 1e-6), or scaled to one by --normalize"""
+    q = list(a.orientation)
+    n = math.sqrt(sum(x * x for x in q))
+    if not all(math.isfinite(x) for x in q) or n == 0:
+        raise ToolError(f"--orientation {q}: not a quaternion")
+    if a.normalize:
+        return [x / n for x in q]
+    if abs(n - 1) > 1e-6:
+        raise ToolError(f"--orientation has norm {n:.9g}, the controller wants a unit quaternion "
+                        "(to 1e-6); pass --normalize to scale it")
+    return q
+
+
 def message(a, types):
     t = types.cartesian_target_t()
     t.utime = int(time.time() * 1e6)
     t.position = [a.x, a.y, a.z]
     if a.orientation is not None:
-        q = list(a.orientation)
-        n = math.sqrt(sum(x * x for x in q))
-        if not all(math.isfinite(x) for x in q) or n == 0:
-            raise ToolError(f"--orientation {q}: not a quaternion")
-        if a.normalize:
-            q = [x / n for x in q]
-        elif abs(n - 1) > 1e-6:
-            raise ToolError(f"--orientation has norm {n:.9g}, the controller wants a unit quaternion "
-                            "(to 1e-6); pass --normalize to scale it")
-        t.orientation = q
+        t.orientation = orientation(a)
         t.use_orientation = True
     else:
         t.orientation = [1.0, 0.0, 0.0, 0.0]
@@ -62,13 +70,12 @@ def message(a, types):
 
 
 def move(a, types):
-    if a.orientation is not None:
-        raise ToolError("--orientation needs --step (a jerk-limited move holds the current orientation)")
     if not all(math.isfinite(x) for x in (a.x, a.y, a.z)):
         raise ToolError(f"position {[a.x, a.y, a.z]}: not finite")
+    point = [a.x, a.y, a.z] + (orientation(a) if a.orientation is not None else [])
     t = types.trajectory_t()
     t.utime = int(time.time() * 1e6)
-    t.text = json.dumps({"kind": "waypoints", "points": [[a.x, a.y, a.z]]})
+    t.text = json.dumps({"kind": "waypoints", "points": [point]})
     return t
 
 
