@@ -351,6 +351,71 @@ class View(unittest.TestCase):
         self.assertEqual(page.console_errors, [])
         page.close()
 
+    def test_setpoint_frame_beside_the_tool_frame(self):
+        """A pose-task trajectory that turns the tool (panda-pose-path, its first 3 s: the 60 degree turn):
+        the set-point's frame is HDRAC_STATUS.desired_orientation at every frame, drawn beside the tool
+        frame, which is the model's tool orientation of the frame's q; the checkbox hides it."""
+        log = os.path.join(OUT, "panda-pose-path.lcmlog")
+        r = run("launch", os.path.join(REPO, "scenarios", "panda-pose-path.yaml"), "--duration", "3",
+                "--lockstep", "--lockstep-rate", "300", "--log", log, "--lcm-url", URL, "-q")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        html = os.path.join(OUT, "panda-pose-path.html")
+        r = run("view", log, "-o", html)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        states, status = logged(log), logged(log, CH.STATUS)
+        st_ut = np.array([m.utime for m in status])
+        qd = np.array([m.desired_orientation for m in status])
+        ee = np.array([m.ee_orientation for m in status])
+        t0 = min(states[0].utime, status[0].utime)
+        page, _ = self.open("file://" + html + "#t=0")
+        frames = page.eval("hdracView.logs()[0].frames")
+        self.assertEqual(frames, len(states))
+        got = page.eval(f"""Array.from({{length: {frames}}}, (_, k) => {{
+            hdracView.seek(k); const d = hdracView.desired(0); return [hdracView.time(), d.orientation, d.tool]; }})""",
+                        timeout=120)
+        worst_qd = worst_tool = turned = 0.0
+        for k, (t, q, tool) in enumerate(got):
+            i = int(np.searchsorted(st_ut, round(t * 1e6) + t0, side="right")) - 1
+            self.assertIsNotNone(q, f"no set-point frame at frame {k}")
+            worst_qd = max(worst_qd, float(np.abs(np.array(q) - qd[i]).max()))
+            # the tool frame of the state, the status's tool pose of the same state (up to the sign)
+            if status[i].state_seq == states[k].seq:
+                worst_tool = max(worst_tool, min(np.abs(np.array(tool) - ee[i]).max(), np.abs(np.array(tool) + ee[i]).max()))
+            turned = max(turned, 2 * math.acos(min(1.0, abs(float(np.dot(q, got[0][1]))))))
+        FIGURES["setpoint_frame"] = {"frames": frames, "max_abs_error": worst_qd, "tool_frame_max_abs_error": worst_tool,
+                                     "turn_rad": turned}
+        self.assertLess(worst_qd, 1e-12)
+        self.assertLess(worst_tool, 1e-9)
+        self.assertGreater(turned, 0.5, "the set-point's frame does not turn")
+        # drawn: hiding it changes the pixels about the tool
+        page.eval(f"hdracView.seek({frames // 2})")
+        page.pump(0.3)
+        shown = png_pixels(page.screenshot(os.path.join(OUT, "panda-pose-path-setpoint-frame.png")))
+        page.eval("document.getElementById('setframe').click()")
+        page.pump(0.3)
+        self.assertIsNone(page.eval("hdracView.desired(0).orientation"))
+        hidden = png_pixels(page.screenshot(os.path.join(OUT, "panda-pose-path-no-setpoint-frame.png")))
+        x, y = np.asarray(page.eval("hdracView.screenPoints(0)"))[-1].astype(int)
+        box = (slice(max(y - 120, 0), y + 120), slice(max(x - 120, 0), x + 120))
+        diff = np.abs(shown - hidden).sum(axis=2) > 30
+        r = page.eval("(() => { const b = document.getElementById('setframe').getBoundingClientRect(); "
+                      "return [b.left, b.top, b.right, b.bottom]; })()")
+        diff[max(int(r[1]) - 4, 0):int(r[3]) + 5, max(int(r[0]) - 4, 0):int(r[2]) + 5] = False   # the checkbox
+        changed = int(diff[box].sum())
+        elsewhere = int(diff.sum()) - changed
+        FIGURES["setpoint_frame"].update({"pixels_changed_about_the_tool": changed, "pixels_changed_elsewhere": elsewhere})
+        self.assertGreater(changed, 50, "hiding the set-point's frame changes nothing about the tool")
+        self.assertEqual(elsewhere, 0)
+        self.assertEqual(page.console_errors, [])
+        page.close()
+        # a step target, a position-task path: no set-point frame
+        circle = os.path.join(OUT, "circle-frame.html")
+        self.assertEqual(run("view", self.circle, "-o", circle).returncode, 0)
+        for url in (self.page, circle):
+            page, _ = self.open("file://" + url + "#t=0")
+            self.assertIsNone(page.eval("hdracView.desired(0).orientation"), url)
+            page.close()
+
     def test_export_round_trip(self):
         from mcap.reader import make_reader
         for scheme, path in self.logs.items():

@@ -1,5 +1,6 @@
 """tools/hdrac view --live: the frames its composer makes of the newest messages (no bus, no browser): the
-set-point x_d of a run that follows a trajectory, and none for a step target."""
+set-point x_d of a run that follows a trajectory (and in the pose task its frame R_d), and none for a step
+target."""
 import json
 import os
 import sys
@@ -35,13 +36,14 @@ def state(k):
     return s.encode()
 
 
-def status(k, xd, vd):
+def status(k, xd, vd, task="position", qd=(1.0, 0.0, 0.0, 0.0)):
     st = T.controller_status_t()
     st.utime, st.state_seq = 1000 * k, k
-    st.scheme, st.variant, st.damping, st.task = "hdrac", "dddlsm", "rho2", "position"
+    st.scheme, st.variant, st.damping, st.task = "hdrac", "dddlsm", "rho2", task
     st.target_position = [0.4, 0.1, 0.5]
     st.target_orientation = [1.0, 0.0, 0.0, 0.0]
     st.desired_position, st.desired_velocity = list(xd), list(vd)
+    st.desired_orientation = list(qd)
     st.torque_command = [0.0] * 6
     return st.encode()
 
@@ -75,6 +77,19 @@ class Frames(unittest.TestCase):
         frames = self.compose([{CH.CONFIG: config("line"), CH.STATE: state(k),
                                 CH.STATUS: status(k, xd[k], [0.0] * 3)} for k in range(3)])
         self.assertEqual([f["desired"] for f in frames], xd)
+        self.assertEqual([f["desired_orientation"] for f in frames], [None] * 3)  # position task: no R_d
+
+    def test_a_pose_trajectory_sends_its_setpoint_frame(self):
+        xd = [[0.4, 0.1, 0.5], [0.41, 0.1, 0.5], [0.42, 0.11, 0.5]]
+        qd = [[1.0, 0.0, 0.0, 0.0], [0.9998, 0.02, 0.0, 0.0], [0.9992, 0.04, 0.0, 0.0]]
+        frames = self.compose([{CH.CONFIG: config("waypoints"), CH.STATE: state(k),
+                                CH.STATUS: status(k, xd[k], [0.0] * 3, "pose", qd[k])} for k in range(3)])
+        self.assertEqual([f["desired"] for f in frames], xd)
+        self.assertEqual([f["desired_orientation"] for f in frames], qd)
+        # a step target in the pose task: neither
+        frames = self.compose([{CH.CONFIG: config("none"), CH.STATE: state(k),
+                                CH.STATUS: status(k, xd[0], [0.0] * 3, "pose", qd[1])} for k in range(3)])
+        self.assertEqual([(f["desired"], f["desired_orientation"]) for f in frames], [(None, None)] * 3)
 
     def test_a_moving_setpoint_without_configuration(self):
         xd = [[0.4, 0.1, 0.5], [0.41, 0.1, 0.5], [0.42, 0.1, 0.5]]

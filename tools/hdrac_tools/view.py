@@ -91,10 +91,12 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
     if torque is None and log.has("command"):
         command, command_ut = _sorted_table(log.command)
         torque = _aligned(command, "torque", _align(st["utime"], command_ut), n)
-    target = target_q = desired = None
+    target = target_q = desired = desired_q = None
     if "desired_position" in status and (follows_path(log.config("controller")) or np.any(
             np.asarray(status.get("desired_velocity", 0.0)) != 0)):
         desired = _aligned(status, "desired_position", si, 3)   # a trajectory's set-point x_d
+        if task == "pose" and "desired_orientation" in status:
+            desired_q = _aligned(status, "desired_orientation", si, 4)   # and its frame R_d
     if "target_position" in status:
         target = _aligned(status, "target_position", si, 3)
         if task == "pose":
@@ -127,6 +129,7 @@ def log_scene(log, label, max_frames=MAX_FRAMES):
         "target": b64(target) if target is not None else None,
         "target_orientation": b64(target_q) if target_q is not None else None,
         "desired": b64(desired) if desired is not None else None,
+        "desired_orientation": b64(desired_q) if desired_q is not None else None,
         "readout": {k: b64(v) for k, v in readout.items()},
         "torque": b64(torque) if torque is not None else None,
     }

@@ -229,7 +229,7 @@ class Composer(threading.Thread):
         pose_task = status is not None and getattr(status, "task", "") == "pose"
         point = pos[-1] if pose_task else wrist
         readout = {}
-        tgt = tgt_q = desired = None
+        tgt = tgt_q = desired = desired_q = None
         if status is not None:
             g = lambda name: _finite(getattr(status, name, None))  # noqa: E731
             readout = {"err": g("position_error"), "oerr": g("orientation_error"), "sigma": g("sigma_min"),
@@ -245,11 +245,14 @@ class Composer(threading.Thread):
                 desired = _finite_list(xd)
             if pose_task:
                 tgt_q = _finite_list(getattr(status, "target_orientation", []))
+                qd = list(getattr(status, "desired_orientation", []) or [])
+                if self.follows and len(qd) == 4:
+                    desired_q = _finite_list(qd)
         elif target is not None:
             tgt = _finite_list(target.position)
         frame = {"seq": state.seq, "utime": state.utime, "t": (state.utime - self.first_utime) / 1e6,
                  "poses": _finite_list(poses), "point": _finite_list(point), "target": tgt,
-                 "target_orientation": tgt_q, "desired": desired, "readout": readout, "dropped": self.skipped,
+                 "target_orientation": tgt_q, "desired": desired, "desired_orientation": desired_q, "readout": readout, "dropped": self.skipped,
                  "composed_ms": time.time() * 1000}
         self.composed += 1
         self.outbox.publish("frame", json.dumps(frame, allow_nan=False))

@@ -47,13 +47,17 @@
     return mesh;
   }
 
-  function triad(len, opacity) {
+  // x red, y green, z blue; over: drawn over everything (a frame inside the tool's)
+  function triad(len, opacity, over) {
     const g = new THREE.Group();
     const axes = [[new THREE.Vector3(len, 0, 0), 0xd62828], [new THREE.Vector3(0, len, 0), 0x2b9348],
                   [new THREE.Vector3(0, 0, len), 0x1d4ed8]];
     for (const [end, color] of axes) {
-      const m = new THREE.MeshBasicMaterial({color: color, transparent: opacity < 1, opacity: opacity});
-      g.add(rod(new THREE.Vector3(), end, len * 0.04, m));
+      const m = new THREE.MeshBasicMaterial({color: color, transparent: opacity < 1, opacity: opacity,
+                                             depthTest: !over});
+      const r = rod(new THREE.Vector3(), end, len * (over ? 0.07 : 0.04), m);
+      if (over) r.renderOrder = 12;
+      g.add(r);
     }
     return g;
   }
@@ -126,6 +130,11 @@
       this.setpoint.renderOrder = 11;
       this.setpoint.visible = false;
       this.root.add(this.setpoint);
+      // its frame R_d (HDRAC_STATUS.desired_orientation), shorter and thicker than the tool's, over it
+      this.setpointTriad = triad(robot.reach * 0.08, ghost ? 0.45 : 0.75, true);
+      this.setpointTriad.visible = false;
+      this.showSetpointFrame = true;
+      this.root.add(this.setpointTriad);
       this.trailGeom = new THREE.BufferGeometry();
       // drawn over everything: the controlled point is inside the wrist
       this.trail = new THREE.Line(this.trailGeom, new THREE.LineBasicMaterial({color: c.trail, depthTest: false}));
@@ -195,10 +204,22 @@
       this.desiredPath.visible = count > 1;
     }
 
-    setSetpoint(p) {
+    // p: x_d; quat: R_d [w x y z], or null without one
+    setSetpoint(p, quat) {
       const ok = p && num(p[0]) && num(p[1]) && num(p[2]);
       this.setpoint.visible = !!ok;
       if (ok) this.setpoint.position.set(p[0], p[1], p[2]);
+      this.setpointQ = ok && quat && num(quat[0]) && num(quat[1]) && num(quat[2]) && num(quat[3]);
+      this.setpointTriad.visible = this.setpointQ && this.showSetpointFrame;
+      if (this.setpointQ) {
+        this.setpointTriad.position.copy(this.setpoint.position);
+        this.setpointTriad.quaternion.set(quat[1], quat[2], quat[3], quat[0]);
+      }
+    }
+
+    setSetpointFrameShown(on) {
+      this.showSetpointFrame = on;
+      this.setpointTriad.visible = !!this.setpointQ && on;
     }
 
     setTarget(p, quat) {
@@ -333,6 +354,7 @@
     play: document.getElementById('play'), scrub: document.getElementById('scrub'),
     time: document.getElementById('time'), speed: document.getElementById('speed'),
     overlay: document.getElementById('overlay'), readout: document.getElementById('readout'),
+    setframe: document.getElementById('setframe'),
     live: document.getElementById('live'),
   };
   const SCRUB_STEPS = 10000;
@@ -376,6 +398,7 @@
     this.target = d.target ? f64(d.target) : null;
     this.targetQ = d.target_orientation ? f64(d.target_orientation) : null;
     this.desired = d.desired ? f64(d.desired) : null;
+    this.desiredQ = d.desired_orientation ? f64(d.desired_orientation) : null;
     this.count = this.t.length;
     this.r = {};
     for (const key of Object.keys(d.readout)) this.r[key] = f64(d.readout[key]);
@@ -414,7 +437,8 @@
       arms[i].setTarget(rec.target ? Array.from(rec.target.subarray(3 * k, 3 * k + 3)) : null, tq);
       arms[i].trailGeom.setDrawRange(0, k + 1);
       arms[i].setPoint(rec.point.subarray(3 * k, 3 * k + 3));
-      if (rec.desired) arms[i].setSetpoint(rec.desired.subarray(3 * k, 3 * k + 3));
+      if (rec.desired)
+        arms[i].setSetpoint(rec.desired.subarray(3 * k, 3 * k + 3), rec.desiredQ ? rec.desiredQ.subarray(4 * k, 4 * k + 4) : null);
     });
     dirty = true;
   }
@@ -563,7 +587,7 @@
     live.last = f;
     live.arm.setPoses(f.poses, 0);
     live.arm.setTarget(f.target, f.target_orientation);
-    live.arm.setSetpoint(f.desired);
+    live.arm.setSetpoint(f.desired, f.desired_orientation);
     if (f.desired) {   // a trajectory: the path x_d followed so far
       if (live.desiredLen === TRAIL_LIVE_CAPACITY) {
         live.desired.copyWithin(0, TRAIL_LIVE_CAPACITY * 3 / 2);
@@ -625,6 +649,11 @@
     requestAnimationFrame(loop);
   }
 
+  ui.setframe.addEventListener('change', () => {
+    (DATA.live ? (live.arm ? [live.arm] : []) : arms).forEach((a) => a.setSetpointFrameShown(ui.setframe.checked));
+    dirty = true;
+  });
+
   resize();
   if (DATA.live) startLive(); else startStatic();
   requestAnimationFrame(loop);
@@ -660,13 +689,17 @@
       return state.frames.slice();
     },
     jointAngles: (i) => armAt(i).jointAngles(),
-    // arm i's desired path (points drawn, visible) and set-point (null when not shown)
+    // arm i's desired path (points drawn, visible), set-point and its frame R_d [w x y z] (null when not
+    // shown), and the tool frame's orientation
     desired: (i) => {
       const a = armAt(i);
       const pos = a.desiredGeom.attributes.position;
+      const wxyz = (q) => [q.w, q.x, q.y, q.z];
       return {points: a.desiredPath.visible ? a.desiredGeom.drawRange.count : 0,
               first: pos ? Array.from(pos.array.subarray(0, 3)) : null,
-              setpoint: a.setpoint.visible ? a.setpoint.position.toArray() : null};
+              setpoint: a.setpoint.visible ? a.setpoint.position.toArray() : null,
+              orientation: a.setpointTriad.visible ? wxyz(a.setpointTriad.quaternion) : null,
+              tool: wxyz(a.links[a.n].quaternion)};
     },
     // page positions (CSS pixels) of the frame origins (joints 1..n, tool) of arm i
     screenPoints: (i) => {
