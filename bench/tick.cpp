@@ -421,7 +421,8 @@ void arm_cases(const Options& o, Json& j) {
 // against the same node with the step target, on the same made-up states, in interleaved blocks of 1000
 // ticks; the states' utime cycles over the motion's first 1.8 s, so every trajectory tick evaluates a
 // moving set-point. Allocations counted around both. The waypoints with orientations (R_d, omega_d, omega_d'
-// on a 60 degree turn) run in the pose task, against the step target of the pose task.
+// on a 60 degree turn) and the samples with them (the axis of omega turning between the rows) run in the pose
+// task, against the step target of the pose task.
 void trajectory_cases(const Options& o, Json& j) {
   const std::string src = o.source_dir + "/scenarios/bench.yaml";  // (samples: the file resolves there)
   const auto base = [](const char* task) {
@@ -436,6 +437,11 @@ void trajectory_cases(const Options& o, Json& j) {
       {"waypoints_oriented", "pose",
        "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], "
        "max_velocity: 1.0}\n"},
+      {"samples_oriented", "pose",
+       "trajectory: {kind: samples, samples: ["
+       "[0.0, 0.15, -0.15, 0.6, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0.5, 0, 0, 0], "
+       "[0.9, 0.2, -0.1, 0.6, 0.1, 0.1, 0, 0, 0, 0, 0.98, 0, 0.198997487421324, 0, 0.3, 0.4, 0.2, 0.1, 0, 0], "
+       "[1.8, 0.25, -0.05, 0.6, 0, 0, 0, 0, 0, 0, 0.9, 0.3, 0.3, 0.1, 0, 0, 0, 0, 0, 0]]}\n"},
   };
   const Scenario step_sc = parse_scenario(base("position"), src);
   const robot::Model m = robot::Model::load(step_sc.robot_path);
@@ -455,8 +461,8 @@ void trajectory_cases(const Options& o, Json& j) {
     }
   }
   j.begin_object("trajectory_tick");
-  j.kv("what", "ControllerNode::tick, hdrac dddlsm (position task; waypoints_oriented: pose task), with a trajectory "
-              "against the step target of the same task");
+  j.kv("what", "ControllerNode::tick, hdrac dddlsm (position task; waypoints_oriented, samples_oriented: pose task), "
+              "with a trajectory against the step target of the same task");
   j.kv("ticks_per_case", o.ticks);
   long allocs = 0;
   double worst = 0;

@@ -74,8 +74,8 @@ def main():
     need((arm.get("max_rel_torque_diff_vs_peer") or 1.0) < 1e-9, "controller_tick.arm_7dof: torques agree with KDL's")
     traj = tick.get("trajectory_tick") or {}
     kinds = {c.get("kind"): c for c in traj.get("cases") or []}
-    need(sorted(kinds) == ["line", "samples", "waypoints", "waypoints_oriented"],
-         f"controller_tick.trajectory_tick: line, samples, waypoints, waypoints_oriented, got {sorted(kinds)}")
+    need(sorted(kinds) == ["line", "samples", "samples_oriented", "waypoints", "waypoints_oriented"],
+         f"controller_tick.trajectory_tick: line, samples, samples_oriented, waypoints, waypoints_oriented, got {sorted(kinds)}")
     need(all(all(k in c for k in ("step_target", "trajectory", "delta_p50_us", "ratio_p50")) for c in kinds.values()),
          "controller_tick.trajectory_tick: per kind the step target, the trajectory, delta and ratio of p50")
     need(traj.get("allocations_in_node_ticks") == 0, "controller_tick.trajectory_tick: no allocation in a node tick")
