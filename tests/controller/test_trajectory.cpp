@@ -515,6 +515,46 @@ START_TEST(t_samples_orientation) {
   // held before the first row and after the last, at rest
   const Setpoint after = at(wander, 5.0);
   ck_assert(after.q == wander.samples->q[6] && after.w.isZero(0) && after.dw.isZero(0));
+  // rows more than half a turn apart (7 rad/s about a fixed axis, rows 0.5 s apart: 3.5 rad; from -8 rad/s at
+  // 2 rad/s^2: 3.75, 3.25, 2.75 rad) are turned the way their omega say, and reproduced; rows 3 rad apart at
+  // rest on both go the short way
+  const auto spin = [&](double rate, double h, double accel) {
+    auto sp = std::make_shared<SampleTable>();
+    sp->oriented = true;
+    for (int k = 0; k < 4; ++k) {
+      const size_t i = size_t(sp->rows++);
+      const double t = h * k;
+      sp->t[i] = t;
+      sp->p[i] = sp->v[i] = sp->a[i] = Vector3d::Zero();
+      Vector4d q = turned(u, rate * t + 0.5 * accel * t * t, q0);
+      if (i > 0 && q.dot(sp->q[i - 1]) < 0) q = -q;
+      sp->q[i] = q;
+      sp->w[i] = (rate + accel * t) * u;
+      sp->dw[i] = accel * u;
+    }
+    TrajectoryConfig tr;
+    tr.kind = TrajectoryKind::Samples;
+    tr.samples = sp;
+    return tr;
+  };
+  const TrajectoryConfig fast = spin(7.0, 0.5, 0.0), slowing = spin(-8.0, 0.5, 2.0);
+  double fast_q = 0, fast_w = 0;
+  for (double t = 0.001; t < 1.5; t += 0.00173) {
+    const Setpoint c = at(fast, t), d = at(slowing, t);
+    fast_q = std::max({fast_q, angle_between(c.q, turned(u, 7.0 * t, q0)), angle_between(d.q, turned(u, -8.0 * t + t * t, q0))});
+    fast_w = std::max({fast_w, (c.w - 7.0 * u).norm(), (d.w - (-8.0 + 2.0 * t) * u).norm()});
+  }
+  std::printf("samples: rows up to 3.75 rad apart, turned the rows' way: off by %.3g rad, %.3g rad/s\n", fast_q, fast_w);
+  ck_assert_msg(fast_q < 1e-12 && fast_w < 1e-11, "more than half a turn between rows: off by %.3g rad, %.3g rad/s", fast_q, fast_w);
+  const TrajectoryConfig still = oriented({0.0, 1.0}, [&](double) { return u; });
+  auto rest = std::make_shared<SampleTable>(*still.samples);
+  rest->q[1] = turned(u, 3.0, rest->q[0]);
+  rest->w[0] = rest->w[1] = rest->dw[0] = rest->dw[1] = Vector3d::Zero();
+  TrajectoryConfig short_way = still;
+  short_way.samples = rest;
+  const Setpoint mid = at(short_way, 0.5);
+  ck_assert_msg(angle_between(mid.q, turned(u, 1.5, rest->q[0])) < 1e-12 && mid.w.dot(u) > 0,
+                "rows 3 rad apart at rest: not the short way (%.3g rad off)", angle_between(mid.q, turned(u, 1.5, rest->q[0])));
   // a table without the columns leaves q alone
   ck_assert(at(sampled(Quintic{}, {0.0, 1.0}), 0.5).q == Vector4d(1, 0, 0, 0));
 }

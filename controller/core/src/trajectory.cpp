@@ -136,7 +136,7 @@ Eigen::Vector3d jacobian_rate_times(const Eigen::Vector3d& r, const LeftJacobian
   const Eigen::Vector3d rx = r.cross(dr);
   return r.dot(dr) * (j.dalpha * rx + j.dbeta * r.cross(rx)) + j.beta * dr.cross(rx);
 }
-// J(r)^-1 x = x - [r]x x / 2 + gamma [r]x^2 x, gamma = (1 - (th / 2) cot(th / 2)) / th^2 (th <= pi here)
+// J(r)^-1 x = x - [r]x x / 2 + gamma [r]x^2 x, gamma = (1 - (th / 2) cot(th / 2)) / th^2 (th < 2 pi)
 Eigen::Vector3d jacobian_solve(const Eigen::Vector3d& r, const Eigen::Vector3d& x) noexcept {
   const double th = r.norm(), t2 = th * th;
   const double gamma = th < 0.05 ? 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
@@ -152,13 +152,18 @@ Eigen::Vector4d exp_times(const Eigen::Vector3d& r, const Eigen::Vector4d& q) no
 }
 
 // Oriented samples between rows k and k + 1: R_d = exp([r(s)]x) R_k, r the quintic in s from 0 to the
-// geodesic's rotation vector r_1 (R_(k+1) = exp([r_1]x) R_k) whose rate and rate of rate at both ends give each
-// row's omega and omega' in full: h omega_k, h^2 omega_k' at s = 0 (J(0) = I, J(0)' r' = 0), and
-// h J(r_1)^-1 omega_(k+1), h^2 J(r_1)^-1 (omega_(k+1)' - J(r_1)' r_1') at s = 1.
+// rotation vector r_1 (R_(k+1) = exp([r_1]x) R_k) whose rate and rate of rate at both ends give each row's
+// omega and omega' in full: h omega_k, h^2 omega_k' at s = 0 (J(0) = I, J(0)' r' = 0), and
+// h J(r_1)^-1 omega_(k+1), h^2 J(r_1)^-1 (omega_(k+1)' - J(r_1)' r_1') at s = 1. r_1 is the geodesic's,
+// angle u, or the other way round, (angle - 2 pi) u, whichever is nearer the turn the rows' omega make
+// over h (the trapezoid h (omega_k + omega_(k+1)) . u / 2): rows more than half a turn apart are turned the
+// way their omega say.
 void sample_orientation(const SampleTable& st, size_t k, double h, double s, Setpoint& out) noexcept {
   const Geodesic g = geodesic(st.q[k], st.q[k + 1], Eigen::Vector3d::UnitX());
-  const Eigen::Vector3d r1 = g.angle * g.axis;
-  const LeftJacobian j1 = left_jacobian(g.angle);
+  const double turn = 0.5 * h * (st.w[k] + st.w[k + 1]).dot(g.axis), other = g.angle - 2.0 * M_PI;
+  const double angle = std::abs(other - turn) < std::abs(g.angle - turn) ? other : g.angle;
+  const Eigen::Vector3d r1 = angle * g.axis;
+  const LeftJacobian j1 = left_jacobian(std::abs(angle));
   const Eigen::Vector3d dr1 = jacobian_solve(r1, st.w[k + 1]);
   const Eigen::Vector3d ddr1 = jacobian_solve(r1, st.dw[k + 1] - jacobian_rate_times(r1, j1, dr1));
   Eigen::Vector3d r, dr, ddr;
