@@ -555,6 +555,18 @@ START_TEST(t_samples_orientation) {
   const Setpoint mid = at(short_way, 0.5);
   ck_assert_msg(angle_between(mid.q, turned(u, 1.5, rest->q[0])) < 1e-12 && mid.w.dot(u) > 0,
                 "rows 3 rad apart at rest: not the short way (%.3g rad off)", angle_between(mid.q, turned(u, 1.5, rest->q[0])));
+  // the same orientation on two rows whose omega turn a full turn between them, not about the geodesic's
+  // (any) axis: beyond 7/8 of a turn the short way, where J(r_1)^-1 stays bounded
+  auto full = std::make_shared<SampleTable>(*rest);
+  full->q[1] = full->q[0];
+  full->w[0] = full->w[1] = -2.0 * M_PI * Vector3d(1, 0.3, 0).normalized();
+  TrajectoryConfig round = still;
+  round.samples = full;
+  for (double t : {0.25, 0.5, 0.75}) {
+    const Setpoint c = at(round, t);
+    ck_assert_msg(c.q.allFinite() && c.w.allFinite() && c.dw.allFinite() && c.w.norm() < 20.0,
+                  "a full turn between rows: omega_d %.3g rad/s", c.w.norm());
+  }
   // a table without the columns leaves q alone
   ck_assert(at(sampled(Quintic{}, {0.0, 1.0}), 0.5).q == Vector4d(1, 0, 0, 0));
 }

@@ -157,11 +157,13 @@ Eigen::Vector4d exp_times(const Eigen::Vector3d& r, const Eigen::Vector4d& q) no
 // h J(r_1)^-1 omega_(k+1), h^2 J(r_1)^-1 (omega_(k+1)' - J(r_1)' r_1') at s = 1. r_1 is the geodesic's,
 // angle u, or the other way round, (angle - 2 pi) u, whichever is nearer the turn the rows' omega make
 // over h (the trapezoid h (omega_k + omega_(k+1)) . u / 2): rows more than half a turn apart are turned the
-// way their omega say.
+// way their omega say, up to kMaxSampleTurn (J(r_1)^-1 grows without bound towards a full turn).
+constexpr double kMaxSampleTurn = 1.75 * M_PI;  // rad
 void sample_orientation(const SampleTable& st, size_t k, double h, double s, Setpoint& out) noexcept {
   const Geodesic g = geodesic(st.q[k], st.q[k + 1], Eigen::Vector3d::UnitX());
   const double turn = 0.5 * h * (st.w[k] + st.w[k + 1]).dot(g.axis), other = g.angle - 2.0 * M_PI;
-  const double angle = std::abs(other - turn) < std::abs(g.angle - turn) ? other : g.angle;
+  const bool round = -other <= kMaxSampleTurn && std::abs(other - turn) < std::abs(g.angle - turn);
+  const double angle = round ? other : g.angle;
   const Eigen::Vector3d r1 = angle * g.axis;
   const LeftJacobian j1 = left_jacobian(std::abs(angle));
   const Eigen::Vector3d dr1 = jacobian_solve(r1, st.w[k + 1]);
