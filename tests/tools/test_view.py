@@ -170,16 +170,24 @@ class View(unittest.TestCase):
     def test_page_loads_offline_plays_from_zero(self):
         url = "file://" + self.page
         page, wall = self.open(url)
-        first = page.eval("[hdracView.time(), hdracView.playing()]")
+        # All in the page's own clock: on a loaded machine the test may see the page seconds after it began
+        # to play, or after the end of the 4 s run (then it has stopped at the end, having played it all).
+        first = page.eval("[hdracView.time(), hdracView.playing(), hdracView.sincePlayOrigin(), hdracView.duration()]")
         page.pump(1.0)
-        later = page.eval("[hdracView.time(), hdracView.playing()]")
+        later = page.eval("[hdracView.time(), hdracView.playing(), hdracView.sincePlayOrigin()]")
         FIGURES["page_load_ms"] = round(page.eval("hdracView.loadMs"), 1)
         FIGURES["open_to_ready_s"] = round(wall, 3)
         self.assertEqual(page.console_errors, [])
         self.assertEqual({u.split("#")[0] for u in page.requests}, {url}, page.requests)
-        self.assertTrue(first[1], "not playing when opened")
-        self.assertLess(first[0], wall + 0.5, "did not start from t = 0")
-        self.assertGreater(later[0], first[0] + 0.5, "time does not advance while playing")
+        t, playing, since, end = first
+        self.assertIsNotNone(since, "it never played by itself")
+        # t = 0 was `since` ms ago: the time shown is what has been played since, to a drawing interval
+        self.assertLessEqual(t, min(end, since / 1000 + 1e-3), "did not start from t = 0")
+        self.assertGreater(t, min(end, since / 1000) - 1.0, "time does not advance at speed 1 while playing")
+        if playing:
+            self.assertGreater(later[0], t + 0.5 * min(1.0, end - t), "time does not advance while playing")
+        else:
+            self.assertEqual(t, end, "stopped before the end of the run")
         logs = page.eval("hdracView.logs()")
         self.assertEqual([(d["num_joints"], d["boundary"], d["robot"]) for d in logs],
                          [(6, True, "puma560")] * 2)

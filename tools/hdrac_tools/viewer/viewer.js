@@ -638,6 +638,8 @@
         let t = state.t + (now - state.lastWall) / 1000 * state.speed;
         if (t >= state.tEnd) { t = state.tEnd; setPlaying(false); }
         showStatic(t);
+      } else {
+        state.playOrigin = now - state.t * 1000 / state.speed;   // when t = 0 was, at this speed
       }
       state.lastWall = now;
     }
@@ -673,6 +675,8 @@
     time: () => state.t,
     duration: () => state.tEnd,
     playing: () => state.playing,
+    // milliseconds since playback, as last started, was at t = 0 (null before it first played)
+    sincePlayOrigin: () => (state.playOrigin === undefined ? null : performance.now() - state.playOrigin),
     frame: (i) => state.frames[i || 0],
     seek: (k) => {
       if (DATA.live) throw new Error('seek: not in live mode');
