@@ -53,9 +53,8 @@ def cmd_metrics(argv):
             raise ToolError(f"--until {a.until!r}: expected seconds, config or end")
     if not 0 < a.touch_enter <= a.touch_exit:
         raise ToolError("need 0 < --touch-enter <= --touch-exit")
-    log = metrics.read(a.log, a.channel_prefix, until)
+    log, out = metrics.figures(a.log, a.channel_prefix, until, a.touch_enter, a.touch_exit)
     logread.report_unreadable(log, "metrics")
-    out = metrics.compute(log, until=until, touch_enter=a.touch_enter, touch_exit=a.touch_exit)
     print(json.dumps(out, indent=a.indent if a.indent > 0 else None))
     return 0
 

@@ -134,6 +134,7 @@ class Log:
         self.last_rows = {}        # thinned table -> its last row in log order
         self.kept = {}             # thinned table -> the columns kept whole (Thinning.keep)
         self.ends = {}             # windowed table -> its last row in log order (read_log(window=...))
+        self.sink = None           # what read_log(sink=...) gave this prefix's chunks to
 
     @property
     def label(self):
@@ -143,7 +144,8 @@ class Log:
     @property
     def t0_utime(self):
         firsts = [self.first_rows[t]["utime"] if t in self.first_rows else d["utime"][0]
-                  for t, d in (("state", self.state), ("status", self.status)) if len(d.get("utime", ())) > 0]
+                  for t, d in (("state", self.state), ("status", self.status))
+                  if t in self.first_rows or len(d.get("utime", ())) > 0]
         return int(min(firsts)) if firsts else 0
 
     def seconds(self, utime):
@@ -440,14 +442,18 @@ def _legacy_class(name, data):
     return _LEGACY[name].get(bytes(data[:8]))
 
 
-def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, window=None, tables=True):
+def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, window=None, tables=True, sink=None):
     """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
     a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read.
     columns: {table: names}: of those tables only these columns (and utime, recv) are kept; the others whole.
     window: a Window, for tables cut to a run's window as they are read (Log.ends: their last rows, every
     column; status_strings come from it).
-    tables False: only the counts and the configurations are read (the tables come out empty)."""
+    tables False: only the counts and the configurations are read (the tables come out empty).
+    sink (with a window): sink(prefix) -> an object whose add(table, columns) takes each windowed chunk of the
+    prefix's tables in log order (but those of window.last) instead of the table, and whose
+    note_config(entry) takes each HDRAC_CONFIG as it is read; the table comes out empty, Log.sink is the
+    chosen prefix's."""
     types = import_types()
     counts = {}
     only = columns
@@ -456,6 +462,14 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
     partial = {}  # prefix -> Log holding the configs read so far (for thin.derive)
     tail = {}
     skipped = set()  # prefixes of the table channels not read (tables False)
+    sinks = {}  # prefix -> sink(prefix)
+    if sink is not None and window is None:
+        raise ToolError("read_log(sink=...) needs a window")
+
+    def sink_of(p):
+        if p not in sinks:
+            sinks[p] = sink(p)
+        return sinks[p]
     for ev in events(path, progress_label, tail):
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
         split = split_channel(ev.channel)
@@ -474,7 +488,8 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
                 if cls is not None and bytes(ev.data[:8]) != cls._get_packed_fingerprint():
                     cls = _legacy_class(split[1], ev.data) or cls
                 col = columns[split] = _Columns(cls, path, ev.channel, envelope, (only or {}).get(TABLES[split[1]]),
-                                                _zero_filled_classes(split[1]), window, (split[0], TABLES[split[1]]))
+                                                _zero_filled_classes(split[1]), window, (split[0], TABLES[split[1]]),
+                                                sink_of(split[0]) if sink is not None else None)
             col.add(ev.timestamp, ev.data)
         else:
             configs.setdefault(split, []).append((ev.timestamp, ev.data))
@@ -482,6 +497,12 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
                     and hasattr(types, CHANNEL_TYPES[split[1]])):
                 try:
                     window.note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
+                except DECODE_ERRORS:
+                    pass
+            if sink is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
+                try:
+                    sink_of(split[0]).note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp,
+                                                                ev.data))
                 except DECODE_ERRORS:
                     pass
             if thin is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
@@ -502,6 +523,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
     log.configs = []
     log.counts = counts
     log.truncated_tail_bytes = tail.get("truncated_bytes", 0)
+    log.sink = sinks.get(prefix)
     for name, type_name in CHANNEL_TYPES.items():
         cls = getattr(types, type_name, None)
         if name in TABLES:
@@ -596,8 +618,9 @@ class _Columns:
     message by message with the generated decoder, as the columns' reference. The same columns as _table
     over every message, in log order."""
 
-    def __init__(self, cls, path, channel, envelope=None, only=None, legacy=(), window=None, where=None):
+    def __init__(self, cls, path, channel, envelope=None, only=None, legacy=(), window=None, where=None, sink=None):
         self.cls, self.path, self.channel, self.legacy = cls, path, channel, legacy
+        self.sink = sink if sink is not None and where[1] not in window.last else None
         # window: a Window, where: (prefix, table); the chunks then go in log order (a payload of another
         # length flushes the one pending), and the last row of every chunk is noted in self.tail
         self.window, self.where, self.tail, self.tail_index = window, where, None, -1
@@ -682,6 +705,10 @@ class _Columns:
         if self.envelope is not None:
             if self.cls is not None:
                 self.envelope.add(cols)
+            return
+        if self.sink is not None:
+            if self.cls is not None:
+                self.sink.add(self.where[1], cols)
             return
         end = self.rows + n
         for key, part in cols.items():

@@ -367,6 +367,38 @@ def read(path, prefix=None, until="config", progress_label=None):
     return logread.read_log(path, prefix, progress_label, columns=columns, window=window)
 
 
+def figures(path, prefix=None, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M,
+            progress_label=None):
+    """(log, compute(read(path, prefix, until), until, ...)) with the figures accumulated as the log is read
+    (metrics_stream), so memory does not grow with the window; the log's tables come out empty but the plant's
+    status. When the stream cannot give the figures exactly (metrics_stream), they are computed from the
+    tables read as read() reads them."""
+    from .metrics_stream import Stream
+    columns = columns_used()
+    if until == "config":
+        window = logread.Window(last=("plant_status",), from_config=_duration)
+    elif until is None or until >= 0:
+        window = logread.Window(until, last=("plant_status",))
+    else:
+        window = None
+    if window is not None:
+        log = logread.read_log(path, prefix, progress_label, columns=columns, window=window,
+                               sink=lambda _p: Stream(window, touch_enter, touch_exit))
+        end = config_duration(log) if until == "config" else until
+        same = (window.seconds == end) if window.known else end is None
+        if not same:  # the last configuration states another duration than the first
+            window = logread.Window(end, last=("plant_status",)) if end is None or end >= 0 else None
+            if window is not None:
+                log = logread.read_log(path, prefix, progress_label, columns=columns, window=window,
+                                       sink=lambda _p: Stream(window, touch_enter, touch_exit))
+        if window is not None and log.sink is not None:
+            out = log.sink.figures(log, end)
+            if out is not None:
+                return log, out
+    log = read(path, prefix, until, progress_label)
+    return log, compute(log, until=until, touch_enter=touch_enter, touch_exit=touch_exit)
+
+
 def compute(log, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M):
     """until: seconds, "config" (the configured duration, else the end) or None (the end of the log)."""
     desc = log.describe()
