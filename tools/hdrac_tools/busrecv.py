@@ -18,6 +18,10 @@ import socket
 import struct
 import urllib.parse
 
+# What a generated decoder raises on a payload it cannot read: a fingerprint not its own (ValueError), bytes too
+# few for its fields or a count no format can hold (struct.error).
+DECODE_ERRORS = (ValueError, struct.error)
+
 SHORT_MAGIC = b"LC02"
 FRAGMENT_MAGIC = b"LC03"
 FRAGMENT_HEADER = struct.Struct(">4sIIIHH")
@@ -185,3 +189,27 @@ class BusReceiver:
             self.counters.rejected += 1
             return None
         return p.channel, bytes(p.data)
+
+
+class Decoder:
+    """Decodes the payloads a tool takes off the bus with their generated types, and counts by channel those
+    that do not decode (a foreign type, a truncated or hostile payload) instead of raising."""
+
+    def __init__(self):
+        self.undecodable = {}  # channel -> payloads that did not decode
+
+    def decode(self, cls, channel, data):
+        """The message, or None (counted) when data is not one of cls."""
+        try:
+            return cls.decode(data)
+        except DECODE_ERRORS:
+            self.undecodable[channel] = self.undecodable.get(channel, 0) + 1
+            return None
+
+    def summary(self):
+        """"N undecodable payloads (CHANNEL n, ...)", or None when every payload decoded."""
+        if not self.undecodable:
+            return None
+        total = sum(self.undecodable.values())
+        return f"{total} undecodable payloads (" + ", ".join(
+            f"{c} {n}" for c, n in sorted(self.undecodable.items())) + ")"

@@ -171,7 +171,7 @@ class Launch:
         self.seen = {}  # channel -> messages the launcher received since the logger listens
         self.counting = False
         self.config_sources = set()  # of the HDRAC_CONFIG heard: the controller's is its sign of life
-        self.undecodable_states = 0
+        self.decoder = busrecv.Decoder()  # counts the states and configurations heard that do not decode
 
     def on_signal(self, signum, _frame):
         self.signalled = signum
@@ -182,16 +182,13 @@ class Launch:
         if channel == self.state_channel:
             self.on_state(data)
         elif channel == self.config_channel:
-            try:
-                self.config_sources.add(self.config_type.decode(data).source)
-            except ValueError:
-                pass
+            config = self.decoder.decode(self.config_type, channel, data)
+            if config is not None:
+                self.config_sources.add(config.source)
 
     def on_state(self, data):
-        try:
-            msg = self.state_type.decode(data)
-        except ValueError:  # not a joint_state_t (a foreign or hostile packet): not the plant's clock
-            self.undecodable_states += 1
+        msg = self.decoder.decode(self.state_type, self.state_channel, data)
+        if msg is None:  # not a joint_state_t (a foreign or hostile packet): not the plant's clock
             return
         self.states += 1
         now = time.monotonic()
@@ -294,6 +291,9 @@ class Launch:
         for extra in stop_failures[1:]:
             self.say(extra)
         wall = time.monotonic() - wall0
+        heard = self.decoder.summary()
+        if heard:
+            self.say(f"note: the launcher heard {heard} on the bus")
         if args.summary_json:
             self.write_summary(args.summary_json, children, log_path, wall, failure, stats)
         where = f"log {log_path}" if args.logger != "none" else "no log"

@@ -7,13 +7,12 @@
 import json
 import math
 import os
-import struct
 import sys
 
 import numpy as np
 import yaml
 
-from . import channels
+from . import busrecv, channels
 from .paths import ToolError, import_types
 
 # Channel name (without prefix) -> name of the generated type.
@@ -28,9 +27,7 @@ TABLES = {channels.STATE: "state", channels.COMMAND: "command", channels.STATUS:
 # a message in one is read into the current type, its later fields 0 (lcmtypes/legacy/).
 ZERO_FILLED_TYPES = {channels.PLANT_STATUS: ("plant_status_2026_12_24_t",)}
 
-# What a generated decoder raises on a payload it cannot read: a fingerprint not its own, bytes too few for
-# its fields.
-DECODE_ERRORS = (ValueError, struct.error)
+DECODE_ERRORS = busrecv.DECODE_ERRORS
 
 # A log this large (bytes) gets a progress bar on a terminal.
 PROGRESS_MIN_BYTES = 4 << 20

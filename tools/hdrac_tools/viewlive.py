@@ -132,10 +132,39 @@ class Outbox:
             self.cond.notify_all()
 
 
+class Undecodable(busrecv.Decoder):
+    """busrecv.Decoder shared by the bus thread (payloads of another type's fingerprint, never put in a slot)
+    and the composer (payloads of the channel's fingerprint that do not decode); each channel named on stderr
+    the first time."""
+
+    def __init__(self):
+        super().__init__()
+        self.lock = threading.Lock()
+
+    def count(self, channel):
+        with self.lock:
+            n = self.undecodable[channel] = self.undecodable.get(channel, 0) + 1
+        if n == 1:
+            print(f"hdrac view: an undecodable payload on {channel} (ignored; /stats counts them)",
+                  file=sys.stderr, flush=True)
+
+    def decode(self, cls, channel, data):
+        try:
+            return cls.decode(data)
+        except busrecv.DECODE_ERRORS:
+            self.count(channel)
+            return None
+
+    def counts(self):
+        with self.lock:
+            return dict(self.undecodable)
+
+
 class Composer(threading.Thread):
-    def __init__(self, slots, outbox, types, robot_path, max_rate):
+    def __init__(self, slots, outbox, types, robot_path, max_rate, undecodable=None, prefix=""):
         super().__init__(name="composer", daemon=True)
         self.slots, self.outbox, self.types = slots, outbox, types
+        self.undecodable, self.prefix = undecodable or Undecodable(), prefix
         self.fixed_robot = robot_path
         self.min_interval = 1.0 / max_rate
         self.stop = threading.Event()
@@ -160,11 +189,12 @@ class Composer(threading.Thread):
             seen = version
             try:
                 self.compose(raw)
-            except ToolError as e:
-                if str(e) != self.error:
-                    self.error = str(e)
-                    print(f"hdrac view: {e}", file=sys.stderr, flush=True)
-                    self.outbox.publish("problem", json.dumps({"error": str(e)}))
+            except Exception as e:  # a message that decodes but cannot be drawn: said, and the next one tried
+                text = str(e) if isinstance(e, ToolError) else f"a message that cannot be drawn ({type(e).__name__}: {e})"
+                if text != self.error:
+                    self.error = text
+                    print(f"hdrac view: {text}", file=sys.stderr, flush=True)
+                    self.outbox.publish("problem", json.dumps({"error": text}))
             next_at = max(next_at + self.min_interval, time.monotonic())
             delay = next_at - time.monotonic()
             if delay > 0:
@@ -174,10 +204,7 @@ class Composer(threading.Thread):
         data = raw.get(name)
         if data is None:
             return None
-        try:
-            return getattr(self.types, channels.TYPES[name]).decode(data)
-        except ValueError:
-            return None
+        return self.undecodable.decode(getattr(self.types, channels.TYPES[name]), self.prefix + name, data)
 
     def _ensure_robot(self, raw, state):
         if raw.get(channels.CONFIG) is not self._config[0]:
@@ -332,13 +359,21 @@ def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
         bus = busrecv.BusReceiver(url_in, accept={prefix + name for name in CHANNELS})
     except (OSError, ValueError) as e:
         raise ToolError(f"cannot listen on {url_in}: {e}", code=1)
-    slots, outbox = Slots(), Outbox()
-    composer = Composer(slots, outbox, types, robot, max_rate)
+    slots, outbox, undecodable = Slots(), Outbox(), Undecodable()
+    composer = Composer(slots, outbox, types, robot, max_rate, undecodable, prefix)
     n_prefix = len(prefix)
+    fingerprints = {prefix + name: getattr(types, channels.TYPES[name])._get_packed_fingerprint() for name in CHANNELS}
 
     def stats():
         return {"received": dict(slots.received), "composed": composer.composed, "skipped": composer.skipped,
-                "robot": composer.robot_key[0] if composer.robot_key else None, "error": composer.error}
+                "robot": composer.robot_key[0] if composer.robot_key else None, "error": composer.error,
+                "undecodable": undecodable.counts()}
+
+    def on_message(channel, data):
+        if data[:8] != fingerprints[channel]:  # another type's payload: it never replaces the last good one
+            undecodable.count(channel)
+            return
+        slots.put(channel[n_prefix:], data)
 
     page = render_page({"version": 1, "live": {"events": "/events", "ack": "/ack"}, "logs": []}, "hdrac view: live")
     try:
@@ -351,7 +386,7 @@ def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
     def bus_loop():
         while not stop.is_set():
             if select.select([bus], [], [], 0.2)[0]:
-                bus.receive(lambda ch, data: slots.put(ch[n_prefix:], data))
+                bus.receive(on_message)
 
     threads = [threading.Thread(target=bus_loop, name="bus", daemon=True), composer,
                threading.Thread(target=server.serve_forever, name="http", daemon=True)]
@@ -377,4 +412,7 @@ def serve(lcm_url=None, prefix="", port=8765, robot=None, max_rate=60.0):
         stop.set()
         threads[0].join(1.0)
         bus.close()
+        heard = undecodable.summary()
+        if heard:
+            print(f"hdrac view: {heard}", file=sys.stderr, flush=True)
     return 0
