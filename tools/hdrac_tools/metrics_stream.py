@@ -66,16 +66,23 @@ class Counts:
         self.values, self.counts = values, counts
         self.n += len(v)
 
+    @property
+    def nbytes(self):
+        return self.values.nbytes + self.counts.nbytes
+
     def exact_mean(self):
         """Whether every partial sum of the series as floats is an integer below 2**53, so any order of
         summing gives numpy's mean."""
         return not len(self.values) or float(np.abs(self.values).max()) * self.n < 2.0 ** 53
 
     def percentiles(self):
-        """metrics._percentiles of the series (the values in sorted order; the sum is exact)."""
+        """metrics._percentiles of the series: numpy's percentiles of its values in sorted order (they depend on
+        the values, not their order), its exact mean. One float64 array of the series, partitioned in place."""
         if not self.n:
             return None
-        return M._percentiles(np.repeat(self.values, self.counts))
+        v = np.repeat(self.values.astype(float), self.counts)
+        p50, p99 = (float(np.percentile(v, q, overwrite_input=True)) for q in (50, 99))
+        return {"p50": p50, "p99": p99, "max": float(v.max()), "mean": float(v.mean())}
 
 
 class Runs:
@@ -109,6 +116,10 @@ class Runs:
             last = np.r_[begin[1:], len(s)] - 1
             s, e = s[begin], reach[last]
         self.starts, self.ends, self.pending = [s], [e], 0
+
+    @property
+    def nbytes(self):
+        return sum(a.nbytes for a in self.starts + self.ends)
 
     def runs(self):
         self._merge()
@@ -425,6 +436,23 @@ class Stream:
             after = away & (idx >= first_of[0])
             if after.any():
                 p["off_max"][kind] = _max(p["off_max"][kind], np.abs(off[after]).max())
+
+    def kept_bytes(self):
+        """The bytes of what the stream holds that grows with the window: the path's columns, the counts per
+        value, the sequence runs, the last second of states."""
+        n = 0
+        if self.ss is not None:
+            n += self.ss["compute_ns"].nbytes
+            p = self.ss.get("path")
+            if p is not None:
+                n += sum(c.nbytes for c in (p["e"], p["th"], p["pe"], p["where"]) if c is not None)
+        if self.tm is not None:
+            n += sum(v.nbytes for k, v in self.tm.items() if k != "overruns")
+        if self.st is not None:
+            n += self.st["seq"].nbytes + sum(u.nbytes + v.nbytes for u, v in self.st["tail"])
+        if self.cm is not None:
+            n += self.cm["answered"].nbytes
+        return n
 
     # --- the end --------------------------------------------------------------------------------------------
     def seconds(self, utime):
