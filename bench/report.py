@@ -187,8 +187,8 @@ def main():
 
 
 def tools_table(tl, out):
-    """The tools section: each tool's wall time and peak RSS per log length, and the growth from the first to
-    the last length."""
+    """The tools section: each tool's wall time, CPU time (when the report has it) and peak RSS per log length,
+    and the growth from the first to the last length."""
     if not tl.get("tools"):
         return
     logs = tl["logs"]
@@ -196,12 +196,13 @@ def tools_table(tl, out):
     sizes = "; ".join(f"{x['minutes']:g} min, {x['bytes'] / 1e6:.0f} MB" for x in logs)
     out.append(f"### Log tools on 1 kHz logs ({sizes}; {tl['source']} repeated)")
     out.append("")
-    head = " | ".join(f"{x['minutes']:g} min: s / MiB" for x in logs)
+    cpu = all("cpu_s" in x for t in tl["tools"].values() for x in t["runs"])
+    head = " | ".join(f"{x['minutes']:g} min: {'wall s / CPU s' if cpu else 's'} / MiB" for x in logs)
     out.append(f"| tool | {head} | time ratio | RSS ratio | length ratio |")
     out.append("|---|" + "---|" * (len(logs) + 3))
     for name, t in tl["tools"].items():
-        cells = " | ".join(f"{x['wall_s']:.1f} / {x['peak_rss_mib']:.0f}" + ("" if not x["exit"] else " (failed)")
-                           for x in t["runs"])
+        cells = " | ".join(f"{x['wall_s']:.1f} / " + (f"{x['cpu_s']:.1f} / " if cpu else "")
+                           + f"{x['peak_rss_mib']:.0f}" + ("" if not x["exit"] else " (failed)") for x in t["runs"])
         out.append(f"| {name} | {cells} | {r(t['time_ratio'])} | {r(t['rss_ratio'])} | {t['length_ratio']:g} |")
 
 

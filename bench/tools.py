@@ -5,7 +5,9 @@ The logs are one lockstep run of scenarios/circle-beyond-reach.yaml at 1 kHz for
 every figure and the desired path are drawn), repeated back to back (tests/tools/longlog.py) to each length;
 --source LOG uses a given log instead of the run. Each tool runs once per log, one at a time, as a child
 whose peak RSS is its own (wait4's ru_maxrss). The figures are not timing-sensitive like the real-time
-sections, but a shared machine moves them: the report says what else was running only if you note it.
+sections, but a shared machine moves them: the report says what else was running only if you note it. Each run
+also gives its CPU time (user + system, wait4's rusage) and the load average when it ended: on a machine
+shared with other jobs the wall time is the CPU time stretched by the load, the CPU time is the tool's own.
 """
 import argparse
 import json
@@ -31,7 +33,7 @@ MINUTES = (1, 4, 10)
 
 
 def timed(argv):
-    """(wall s, peak RSS MiB, exit code) of one child."""
+    """(wall s, CPU s (user + system), peak RSS MiB, exit code) of one child."""
     t0 = time.monotonic()
     with open(os.devnull, "wb") as null:
         p = subprocess.Popen(argv, stdout=null, stderr=subprocess.PIPE)
@@ -42,7 +44,7 @@ def timed(argv):
     wall = time.monotonic() - t0
     if p.returncode != 0:
         sys.stderr.write(err)
-    return wall, usage.ru_maxrss / 1024.0, p.returncode
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0, p.returncode
 
 
 def source_seconds(path):
@@ -94,15 +96,17 @@ def main(argv=None):
             for m, path in zip(minutes, logs):
                 dest = os.path.join(work, f"{tool}-{m:g}min")
                 argv = [HDRAC] + [x.format(log=path, out=dest) for x in TOOLS[tool]]
-                wall, rss, code = timed(argv)
-                runs.append({"minutes": m, "wall_s": round(wall, 2), "peak_rss_mib": round(rss, 1), "exit": code})
-                print(f"tools: {tool} {m:g} min: {wall:.1f} s, {rss:.0f} MiB" + (f", exit {code}" if code else ""),
-                      file=sys.stderr)
+                wall, cpu, rss, code = timed(argv)
+                runs.append({"minutes": m, "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
+                             "peak_rss_mib": round(rss, 1), "exit": code, "loadavg": round(os.getloadavg()[0], 1)})
+                print(f"tools: {tool} {m:g} min: {wall:.1f} s wall, {cpu:.1f} s CPU, {rss:.0f} MiB"
+                      + (f", exit {code}" if code else ""), file=sys.stderr)
             first, last = runs[0], runs[-1]
             span = last["minutes"] / first["minutes"]
             out["tools"][tool] = {
                 "argv": TOOLS[tool], "runs": runs,
                 "time_ratio": round(last["wall_s"] / first["wall_s"], 2) if first["wall_s"] else None,
+                "cpu_ratio": round(last["cpu_s"] / first["cpu_s"], 2) if first["cpu_s"] else None,
                 "rss_ratio": round(last["peak_rss_mib"] / first["peak_rss_mib"], 2),
                 "length_ratio": span,
                 "slope_s_per_min": round(float(np.polyfit([r["minutes"] for r in runs],

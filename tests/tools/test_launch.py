@@ -242,11 +242,12 @@ class Launch(unittest.TestCase):
         run.state_type = launch.import_types().joint_state_t
         run.state_channel = CH.STATE
         run.on_message(CH.STATE, b"0123456789")  # 10 bytes: no joint_state_t
-        self.assertEqual((run.states, run.undecodable_states, run.last_utime), (0, 1, None))
+        run.on_message(CH.STATE, run.state_type._get_packed_fingerprint() + b"\0" * 4)  # its own, cut short
+        self.assertEqual((run.states, run.decoder.undecodable, run.last_utime), (0, {CH.STATE: 2}, None))
         st = run.state_type()
         st.utime, st.num_joints = 3000, 0
         run.on_message(CH.STATE, st.encode())
-        self.assertEqual((run.states, run.undecodable_states, run.last_utime), (1, 1, 3000))
+        self.assertEqual((run.states, run.decoder.undecodable, run.last_utime), (1, {CH.STATE: 2}, 3000))
 
     def test_no_state_is_a_failure(self):
         r = self.launch("--startup-timeout", "1", env={"FAKE_PLANT_SILENT": "1"})

@@ -237,11 +237,6 @@ class _Window:
         self.raw = {}        # topic -> messages kept as lcm.raw
         self.events = []
 
-    def add(self, ev):
-        self.events.append((ev.channel, ev.timestamp, ev.data))
-        if len(self.events) >= WINDOW:
-            self.flush()
-
     def _program(self, cls, length, payloads):
         key = (cls, length)
         if key not in self.programs:
@@ -261,12 +256,13 @@ class _Window:
         n = len(evs)
         if not n:
             return
-        groups, seq = {}, np.empty(n, np.uint32)
+        groups, seq = {}, [0] * n
         counts = self.counts
         for i, (topic, _, data) in enumerate(evs):
             c = counts[topic] = counts.get(topic, 0) + 1
-            seq[i] = c & 0xFFFFFFFF
+            seq[i] = c
             groups.setdefault((topic, len(data), data[:8]), []).append(i)
+        seq = (np.array(seq, np.int64) & 0xFFFFFFFF).astype(np.uint32)
         t_ns = np.fromiter((t for _, t, _ in evs), np.int64, n).astype(np.uint64) * np.uint64(1000)
         parts, cids = [None] * n, np.zeros(n, np.int64)
         rendered, single = [], []   # (topic, (name, cls), Program, event indices, rows); indices for message_body
@@ -354,8 +350,12 @@ def export(log_path, out_path, by_message=None):
                 counts, raw = _export_by_message(log_path, w, classes, by_fingerprint, tail)
             else:
                 win = _Window(w, classes, by_fingerprint)
-                for ev in logread.events(log_path, tail=tail):
-                    win.add(ev)
+                pending = win.events
+                for _, timestamp, channel, data in logread.event_tuples(log_path, tail=tail):
+                    pending.append((channel, timestamp, data))
+                    if len(pending) >= WINDOW:
+                        win.flush()
+                        pending = win.events
                 win.flush()
                 counts, raw = win.counts, win.raw
             if not counts:

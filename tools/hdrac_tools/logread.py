@@ -279,6 +279,14 @@ def events(path, progress_label=None, tail=None):
     one-line errors for a missing, unreadable or corrupt file. A last event cut short ends the reading;
     its bytes go to tail["truncated_bytes"] when tail is a dict."""
     import lcm
+    for tup in event_tuples(path, progress_label, tail):
+        yield lcm.Event(*tup)
+
+
+def event_tuples(path, progress_label=None, tail=None):
+    """events(), as the tuples (event number, timestamp µs, channel, data) LCM's reader gives, without an
+    lcm.Event made of each (for the tools that read every event of a long log)."""
+    import lcm
     if not os.path.isfile(path):
         raise ToolError(f"{path}: no such log file")
     try:
@@ -286,22 +294,28 @@ def events(path, progress_label=None, tail=None):
     except (IOError, OSError, ValueError) as e:
         raise ToolError(f"{path}: cannot open as an LCM log ({e})")
     progress = Progress(progress_label or os.path.basename(path), ev_log.size())
+    raw = getattr(ev_log, "c_eventlog", None)
+    read = raw.read_next_event if raw is not None else (
+        lambda: (lambda e: (e.eventnum, e.timestamp, e.channel, e.data) if e is not None else None)(
+            ev_log.read_next_event()))
+    tell = raw.ftell if raw is not None else ev_log.tell
     n = end = 0  # end: the file offset after the last whole event
     try:
         while True:
             try:
-                ev = ev_log.read_next_event()
+                tup = read()
             except (IOError, OSError, ValueError) as e:
                 raise ToolError(f"{path}: corrupt LCM log after {n} events ({e})")
-            if ev is None:
+            if not tup:
                 if tail is not None:
                     tail["truncated_bytes"] = max(0, ev_log.size() - end)
                 break
-            end = ev_log.tell() if tail is not None else 0
+            if tail is not None:
+                end = tell()
             n += 1
-            yield ev
+            yield tup
             if progress.on and n % 2000 == 0:
-                progress.update(ev_log.tell())
+                progress.update(tell())
     finally:
         progress.close()
         ev_log.close()
@@ -467,9 +481,14 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
         if p not in sinks:
             sinks[p] = sink(p)
         return sinks[p]
-    for ev in events(path, progress_label, tail):
-        counts[ev.channel] = counts.get(ev.channel, 0) + 1
-        split = split_channel(ev.channel)
+    route = {}  # channel -> the add of its table's _Columns, once it has one
+    for _, timestamp, channel, data in event_tuples(path, progress_label, tail):
+        counts[channel] = counts.get(channel, 0) + 1
+        add = route.get(channel)
+        if add is not None:
+            add(timestamp, data)
+            continue
+        split = split_channel(channel)
         if split is None:
             continue
         if split[1] in TABLES and not tables:
@@ -482,30 +501,31 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
                     p = partial.setdefault(split[0], Log(path, split[0]))
                     envelope = _Envelope(thin, TABLES[split[1]], p)
                 cls = getattr(types, CHANNEL_TYPES[split[1]], None)
-                if cls is not None and bytes(ev.data[:8]) != cls._get_packed_fingerprint():
-                    cls = _legacy_class(split[1], ev.data) or cls
-                col = columns[split] = _Columns(cls, path, ev.channel, envelope, (only or {}).get(TABLES[split[1]]),
+                if cls is not None and bytes(data[:8]) != cls._get_packed_fingerprint():
+                    cls = _legacy_class(split[1], data) or cls
+                col = columns[split] = _Columns(cls, path, channel, envelope, (only or {}).get(TABLES[split[1]]),
                                                 _zero_filled_classes(split[1]), window, (split[0], TABLES[split[1]]),
                                                 sink_of(split[0]) if sink is not None else None)
-            col.add(ev.timestamp, ev.data)
+            route[channel] = col.add
+            col.add(timestamp, data)
         else:
-            configs.setdefault(split, []).append((ev.timestamp, ev.data))
+            configs.setdefault(split, []).append((timestamp, data))
             if (window is not None and not window.known and split[1] == channels.CONFIG
                     and hasattr(types, CHANNEL_TYPES[split[1]])):
                 try:
-                    window.note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
+                    window.note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), timestamp, data))
                 except DECODE_ERRORS:
                     pass
             if sink is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
                 try:
-                    sink_of(split[0]).note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp,
-                                                                ev.data))
+                    sink_of(split[0]).note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), timestamp,
+                                                                data))
                 except DECODE_ERRORS:
                     pass
             if thin is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
                 try:
                     partial.setdefault(split[0], Log(path, split[0])).configs.append(
-                        _config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
+                        _config_entry(getattr(types, CHANNEL_TYPES[split[1]]), timestamp, data))
                 except DECODE_ERRORS:
                     pass
 
@@ -631,16 +651,20 @@ class _Columns:
         self.undecodable = 0
 
     def add(self, recv, data):
-        if self.window is not None and self.pending and len(data) not in self.pending:
-            for length in list(self.pending):
-                self._flush(length)
-        p = self.pending.setdefault(len(data), ([], [], []))
-        p[0].append(self.n)
-        p[1].append(recv)
-        p[2].append(data)
+        length = len(data)
+        p = self.pending.get(length)
+        if p is None:
+            if self.window is not None and self.pending:
+                for pending in list(self.pending):
+                    self._flush(pending)
+            p = self.pending[length] = ([], [], [])
+        index, recvs, payloads = p
+        index.append(self.n)
+        recvs.append(recv)
+        payloads.append(data)
         self.n += 1
-        if len(p[0]) >= CHUNK:
-            self._flush(len(data))
+        if len(index) >= CHUNK:
+            self._flush(length)
 
     def _flush(self, length):
         idx, recv, data = self.pending.pop(length)
