@@ -1,5 +1,6 @@
-"""The bench's tools section: the wall time and peak RSS of the log tools (metrics, plot, view, export) on
-1 kHz logs of 1, 4 and 10 minutes, and how they grow. Run by `tools/hdrac bench --only tools [-o FILE]`.
+"""The bench's tools section: the wall time and peak RSS of the log tools (metrics with the configured window
+and with the whole log as its window, plot, view, export) on 1 kHz logs of 1, 4 and 10 minutes, and how they
+grow. Run by `tools/hdrac bench --only tools [-o FILE]`.
 
 The logs are one lockstep run of scenarios/circle-beyond-reach.yaml at 1 kHz for 60 s (a trajectory, so
 every figure and the desired path are drawn), repeated back to back (tests/tools/longlog.py) to each length;
@@ -25,6 +26,7 @@ HDRAC = os.path.join(REPO, "tools", "hdrac")
 SCENARIO = os.path.join(REPO, "scenarios", "circle-beyond-reach.yaml")
 TOOLS = {  # name -> arguments after the log (OUT: a path in the work directory)
     "metrics": ["metrics", "{log}"],
+    "metrics-end": ["metrics", "{log}", "--until", "end"],   # the window the whole log
     "plot": ["plot", "{log}", "--max-points", "2000", "-o", "{out}"],
     "view": ["view", "{log}", "--stream", "-o", "{out}.html"],
     "export": ["export", "{log}", "-o", "{out}.mcap"],

@@ -66,10 +66,11 @@ def cmd_plot(argv):
     p.add_argument("logs", nargs="+", metavar="LOG")
     p.add_argument("-o", "--output", metavar="DIR", help="default: <first log without extension>-plots/")
     p.add_argument("--channel-prefix", metavar="P", default=None)
-    p.add_argument("--max-points", type=int, default=None, metavar="N",
+    p.add_argument("--max-points", type=int, default=plots.MAX_POINTS, metavar="N",
                    help="thin every series, as the log is read, to its minimum and maximum over each of at most "
                         "2N buckets of samples (every extreme kept; a series of at most N samples is drawn "
-                        "unchanged), so memory does not grow with the log (default: every sample)")
+                        f"unchanged), so memory does not grow with the log (default {plots.MAX_POINTS}, over ten "
+                        "times the figures' width in pixels)")
     a = p.parse_args(argv)
     if a.max_points is not None and a.max_points < 1:
         raise ToolError("--max-points must be at least 1")

@@ -114,6 +114,9 @@ def derive(log, table, cols):
     return out
 
 
+MAX_POINTS = 20000   # plot's default --max-points: a series of at most this many samples is drawn unchanged
+
+
 def thinning(points):
     """read_log's Thinning for write_plots: each series to a min/max envelope of at most about 2 * points
     points (so at most points samples come out unchanged)."""
