@@ -11,11 +11,14 @@ chunk and the configurations read by then say, and Stream.figures returns None w
 or when the last second of states reaches rows already let go (utime going back): metrics then reads the
 log into tables and computes from them.
 """
+import math
+
 import numpy as np
 
 from . import metrics as M
 from .logread import lookup
-from .paths import import_types
+from .paths import ToolError, import_types
+from .robot import log_limits
 
 
 def _first(mask):
@@ -235,11 +238,9 @@ class Stream:
                            "backwards": 0, "repeats": 0, "flags": dict.fromkeys(("braking", "torque_clipped",
                            "cmd_rejected", "resend", "fault"), 0), "vel_max": None, "tau_max": None,
                            "q_max": None, "q_min": None, "seq": Runs(), "tail": [], "dropped_max_utime": None,
-                           "newest": None, "diverged_utime": None, "cols": set(c)}
+                           "newest": None, "diverged_utime": None}
         seq = np.asarray(c["seq"], dtype=np.int64)
-        d = np.diff(np.r_[seq[:1] if s["prev_seq"] is None else [s["prev_seq"]], seq])
-        if s["prev_seq"] is None:
-            d = d[1:]
+        d = np.diff(seq) if s["prev_seq"] is None else np.diff(np.r_[s["prev_seq"], seq])
         s["prev_seq"] = int(seq[-1])
         s["gaps"] += int(np.count_nonzero(d > 1))
         s["missing"] += int(np.sum(d[d > 1] - 1))
@@ -276,7 +277,7 @@ class Stream:
     def _command(self, c):
         m = self.cm
         if m is None:
-            m = self.cm = {"answered": Runs(), "tau_max": None, "has_torque": "torque" in c}
+            m = self.cm = {"answered": Runs(), "tau_max": None}
         m["answered"].add(c["state_seq"])
         if "torque" in c:
             m["tau_max"] = _max(m["tau_max"], np.abs(np.asarray(c["torque"], dtype=float)).max(axis=0))
@@ -313,12 +314,13 @@ class Stream:
             self.assumed = self._assume(c)
             task, tool, reach, path = self.assumed
             s = self.ss = {
-                "first_utime": int(c["utime"][0]), "point0": {k: np.array(c[k][0]) for k in ("ee_position", "wrist_center")},
+                "first_utime": int(c["utime"][0]),
+                "point0": {k: np.array(c[k][0]) for k in ("ee_position", "wrist_center")},
                 "first_below": None, "settle": int(c["utime"][0]), "settle_next": False,
                 "err_max": None, "err_min": None, "moved": {"ee_position": None, "wrist_center": None},
                 "circle_min": None, "touch": (0, False, None), "sign": (0, None), "absn_min": None,
                 "rejected": None, "by_reason": {}, "overruns": None, "compute_ns": Counts(),
-                "faulted": 0, "mask": 0, "first_fault": None, "cols": set(c),
+                "faulted": 0, "mask": 0, "first_fault": None,
                 "scale_min": None, "scaled": 0, "infeasible": 0}
             if path:
                 s["path"] = {"e": Column(), "e_max": None, "th": Column() if task == "pose" else None, "th_max": None,
@@ -605,12 +607,12 @@ class Stream:
     def _limit_figures(self, log, out):
         st, cm, ss = self.st, self.cm, self.ss
         try:
-            chain = M.log_limits(log)
-        except M.ToolError as e:
+            chain = log_limits(log)
+        except ToolError as e:
             out["limits_error"] = str(e)
             chain = []
-        effort = [j["effort"] if np.isfinite(j["effort"]) else None for j in chain]
-        velocity = [j["velocity"] if np.isfinite(j["velocity"]) else None for j in chain]
+        effort = [j["effort"] if math.isfinite(j["effort"]) else None for j in chain]
+        velocity = [j["velocity"] if math.isfinite(j["velocity"]) else None for j in chain]
         out["effort_limits_Nm"] = effort
         out["velocity_limits_rad_s"] = velocity
         out["limits"] = lookup(log.config("controller") or {}, "controller.limits") or (

@@ -190,7 +190,8 @@ class Composer(threading.Thread):
             try:
                 self.compose(raw)
             except Exception as e:  # a message that decodes but cannot be drawn: said, and the next one tried
-                text = str(e) if isinstance(e, ToolError) else f"a message that cannot be drawn ({type(e).__name__}: {e})"
+                text = (str(e) if isinstance(e, ToolError)
+                        else f"a message that cannot be drawn ({type(e).__name__}: {e})")
                 if text != self.error:
                     self.error = text
                     print(f"hdrac view: {text}", file=sys.stderr, flush=True)
