@@ -288,6 +288,17 @@ class View(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.check_desired(out, self.circle, max_frames=100)
 
+    def test_the_page_reads_only_its_columns(self):
+        """view reads a log whole but only view.COLUMNS: every scene the same, to the bit, as from every column."""
+        from hdrac_tools import logread, view
+        urdf = ur5_urdf(os.path.join(OUT, "ur5like-columns.urdf"))
+        for path in (self.logs["hdrac"], self.circle, ur5_log(os.path.join(OUT, "ur5like-columns.lcmlog"), urdf)):
+            for frames in (view.MAX_FRAMES, 50):
+                whole = view.log_scene(logread.read_log(path), "x", frames)
+                some = view.log_scene(logread.read_log(path, columns=view.COLUMNS, window=logread.Window(None)),
+                                      "x", frames)
+                self.assertEqual(json.dumps(some, sort_keys=True), json.dumps(whole, sort_keys=True), (path, frames))
+
     def test_any_arm_from_its_urdf(self):
         urdf = ur5_urdf(os.path.join(OUT, "ur5like.urdf"))
         log = ur5_log(os.path.join(OUT, "ur5like.lcmlog"), urdf)

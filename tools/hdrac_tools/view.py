@@ -18,6 +18,10 @@ from .viewpage import follows_path, rel_path, render_page, robot_description
 
 READOUT_FIELDS = ("position_error", "orientation_error", "sigma_min", "rho", "rho_r", "sing_N", "faults")
 MAX_FRAMES = 20000   # per log: about 10 MB of page for a 6-joint arm
+# What log_scene reads of each table (read_log keeps utime and recv too): a whole log read without the rest
+COLUMNS = {"state": {"position", "num_joints"}, "status": set(READOUT_FIELDS) | {
+    "torque_command", "desired_position", "desired_velocity", "target_position", "target_orientation"},
+    "command": {"torque"}, "target": {"position"}, "timing": set(), "plant_status": {"mode"}}
 
 
 def b64(a):
@@ -137,8 +141,11 @@ def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES, stream=F
     state of each of at most max_frames equal spans of time, each with the last status, command and target at
     or before it."""
     from .plots import labels
-    thin = logread.Thinning(max(1, max_frames // 2), sample=True) if stream else None
-    logs = [logread.read_log(p, prefix, thin=thin) for p in log_paths]
+    if stream:
+        thin = logread.Thinning(max(1, max_frames // 2), sample=True)
+        logs = [logread.read_log(p, prefix, thin=thin) for p in log_paths]
+    else:   # the columns the page uses, every row (the last row of each table whole, for the status strings)
+        logs = [logread.read_log(p, prefix, columns=COLUMNS, window=logread.Window(None)) for p in log_paths]
     for log in logs:
         logread.report_unreadable(log, "view")
     data = {"version": 1, "live": None, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
