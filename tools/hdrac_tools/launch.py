@@ -381,7 +381,8 @@ class Launch:
                "wall_s": wall, "states_seen": self.states, "failure": failure,
                "children": {c.name: {"argv": c.argv, "pid": c.proc.pid if c.proc else None,
                                      "exit": c.returncode, "max_rss_kb": c.max_rss_kb} for c in children},
-               "logger_stats": stats, "bus": self.bus.counters.as_dict() if self.bus else None}
+               "logger_stats": stats, "bus": self.bus.counters.as_dict() if self.bus else None,
+               "undecodable": dict(sorted(self.decoder.undecodable.items()))}
         with open(path, "w") as f:
             json.dump(out, f, indent=1)
 
