@@ -20,6 +20,10 @@ import urllib.parse
 
 from .paths import ToolError, build_dir
 
+# What a generated decoder raises on a payload it cannot read: a fingerprint not its own (ValueError), bytes too
+# few for its fields or a count no format can hold (struct.error).
+DECODE_ERRORS = (ValueError, struct.error)
+
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
 LIBRARY = "libhdrac_udpm_c.so"
 TARGET = "hdrac_udpm_c"
@@ -278,3 +282,27 @@ class BusReceiver:
                 self._names.clear()
             channel = self._names[name] = name.decode("ascii")
         return channel, payload
+
+
+class Decoder:
+    """Decodes the payloads a tool takes off the bus with their generated types, and counts by channel those
+    that do not decode (a foreign type, a truncated or hostile payload) instead of raising."""
+
+    def __init__(self):
+        self.undecodable = {}  # channel -> payloads that did not decode
+
+    def decode(self, cls, channel, data):
+        """The message, or None (counted) when data is not one of cls."""
+        try:
+            return cls.decode(data)
+        except DECODE_ERRORS:
+            self.undecodable[channel] = self.undecodable.get(channel, 0) + 1
+            return None
+
+    def summary(self):
+        """"N undecodable payloads (CHANNEL n, ...)", or None when every payload decoded."""
+        if not self.undecodable:
+            return None
+        total = sum(self.undecodable.values())
+        return f"{total} undecodable payloads (" + ", ".join(
+            f"{c} {n}" for c, n in sorted(self.undecodable.items())) + ")"

@@ -7,13 +7,12 @@
 import json
 import math
 import os
-import struct
 import sys
 
 import numpy as np
 import yaml
 
-from . import channels
+from . import busrecv, channels
 from .paths import ToolError, import_types
 
 # Channel name (without prefix) -> name of the generated type.
@@ -28,9 +27,7 @@ TABLES = {channels.STATE: "state", channels.COMMAND: "command", channels.STATUS:
 # a message in one is read into the current type, its later fields 0 (lcmtypes/legacy/).
 ZERO_FILLED_TYPES = {channels.PLANT_STATUS: ("plant_status_2026_12_24_t",)}
 
-# What a generated decoder raises on a payload it cannot read: a fingerprint not its own, bytes too few for
-# its fields.
-DECODE_ERRORS = (ValueError, struct.error)
+DECODE_ERRORS = busrecv.DECODE_ERRORS
 
 # A log this large (bytes) gets a progress bar on a terminal.
 PROGRESS_MIN_BYTES = 4 << 20
@@ -134,6 +131,7 @@ class Log:
         self.last_rows = {}        # thinned table -> its last row in log order
         self.kept = {}             # thinned table -> the columns kept whole (Thinning.keep)
         self.ends = {}             # windowed table -> its last row in log order (read_log(window=...))
+        self.sink = None           # what read_log(sink=...) gave this prefix's chunks to
 
     @property
     def label(self):
@@ -143,7 +141,8 @@ class Log:
     @property
     def t0_utime(self):
         firsts = [self.first_rows[t]["utime"] if t in self.first_rows else d["utime"][0]
-                  for t, d in (("state", self.state), ("status", self.status)) if len(d.get("utime", ())) > 0]
+                  for t, d in (("state", self.state), ("status", self.status))
+                  if t in self.first_rows or len(d.get("utime", ())) > 0]
         return int(min(firsts)) if firsts else 0
 
     def seconds(self, utime):
@@ -280,6 +279,14 @@ def events(path, progress_label=None, tail=None):
     one-line errors for a missing, unreadable or corrupt file. A last event cut short ends the reading;
     its bytes go to tail["truncated_bytes"] when tail is a dict."""
     import lcm
+    for tup in event_tuples(path, progress_label, tail):
+        yield lcm.Event(*tup)
+
+
+def event_tuples(path, progress_label=None, tail=None):
+    """events(), as the tuples (event number, timestamp µs, channel, data) LCM's reader gives, without an
+    lcm.Event made of each (for the tools that read every event of a long log)."""
+    import lcm
     if not os.path.isfile(path):
         raise ToolError(f"{path}: no such log file")
     try:
@@ -287,22 +294,28 @@ def events(path, progress_label=None, tail=None):
     except (IOError, OSError, ValueError) as e:
         raise ToolError(f"{path}: cannot open as an LCM log ({e})")
     progress = Progress(progress_label or os.path.basename(path), ev_log.size())
+    raw = getattr(ev_log, "c_eventlog", None)
+    read = raw.read_next_event if raw is not None else (
+        lambda: (lambda e: (e.eventnum, e.timestamp, e.channel, e.data) if e is not None else None)(
+            ev_log.read_next_event()))
+    tell = raw.ftell if raw is not None else ev_log.tell
     n = end = 0  # end: the file offset after the last whole event
     try:
         while True:
             try:
-                ev = ev_log.read_next_event()
+                tup = read()
             except (IOError, OSError, ValueError) as e:
                 raise ToolError(f"{path}: corrupt LCM log after {n} events ({e})")
-            if ev is None:
+            if not tup:
                 if tail is not None:
                     tail["truncated_bytes"] = max(0, ev_log.size() - end)
                 break
-            end = ev_log.tell() if tail is not None else 0
+            if tail is not None:
+                end = tell()
             n += 1
-            yield ev
+            yield tup
             if progress.on and n % 2000 == 0:
-                progress.update(ev_log.tell())
+                progress.update(tell())
     finally:
         progress.close()
         ev_log.close()
@@ -440,14 +453,18 @@ def _legacy_class(name, data):
     return _LEGACY[name].get(bytes(data[:8]))
 
 
-def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, window=None, tables=True):
+def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, window=None, tables=True, sink=None):
     """Reads a log. prefix None: the one channel prefix found in the log (error if several). The tables are
     decoded as the log is read, a chunk of payloads at a time (_Columns), so memory holds the columns, not
     a Python object per message. thin: a Thinning, for tables reduced to their envelopes as they are read.
     columns: {table: names}: of those tables only these columns (and utime, recv) are kept; the others whole.
     window: a Window, for tables cut to a run's window as they are read (Log.ends: their last rows, every
     column; status_strings come from it).
-    tables False: only the counts and the configurations are read (the tables come out empty)."""
+    tables False: only the counts and the configurations are read (the tables come out empty).
+    sink (with a window): sink(prefix) -> an object whose add(table, columns) takes each windowed chunk of the
+    prefix's tables in log order (but those of window.last) instead of the table, and whose
+    note_config(entry) takes each HDRAC_CONFIG as it is read; the table comes out empty, Log.sink is the
+    chosen prefix's."""
     types = import_types()
     counts = {}
     only = columns
@@ -456,9 +473,22 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
     partial = {}  # prefix -> Log holding the configs read so far (for thin.derive)
     tail = {}
     skipped = set()  # prefixes of the table channels not read (tables False)
-    for ev in events(path, progress_label, tail):
-        counts[ev.channel] = counts.get(ev.channel, 0) + 1
-        split = split_channel(ev.channel)
+    sinks = {}  # prefix -> sink(prefix)
+    if sink is not None and window is None:
+        raise ToolError("read_log(sink=...) needs a window")
+
+    def sink_of(p):
+        if p not in sinks:
+            sinks[p] = sink(p)
+        return sinks[p]
+    route = {}  # channel -> the add of its table's _Columns, once it has one
+    for _, timestamp, channel, data in event_tuples(path, progress_label, tail):
+        counts[channel] = counts.get(channel, 0) + 1
+        add = route.get(channel)
+        if add is not None:
+            add(timestamp, data)
+            continue
+        split = split_channel(channel)
         if split is None:
             continue
         if split[1] in TABLES and not tables:
@@ -471,23 +501,31 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
                     p = partial.setdefault(split[0], Log(path, split[0]))
                     envelope = _Envelope(thin, TABLES[split[1]], p)
                 cls = getattr(types, CHANNEL_TYPES[split[1]], None)
-                if cls is not None and bytes(ev.data[:8]) != cls._get_packed_fingerprint():
-                    cls = _legacy_class(split[1], ev.data) or cls
-                col = columns[split] = _Columns(cls, path, ev.channel, envelope, (only or {}).get(TABLES[split[1]]),
-                                                _zero_filled_classes(split[1]), window, (split[0], TABLES[split[1]]))
-            col.add(ev.timestamp, ev.data)
+                if cls is not None and bytes(data[:8]) != cls._get_packed_fingerprint():
+                    cls = _legacy_class(split[1], data) or cls
+                col = columns[split] = _Columns(cls, path, channel, envelope, (only or {}).get(TABLES[split[1]]),
+                                                _zero_filled_classes(split[1]), window, (split[0], TABLES[split[1]]),
+                                                sink_of(split[0]) if sink is not None else None)
+            route[channel] = col.add
+            col.add(timestamp, data)
         else:
-            configs.setdefault(split, []).append((ev.timestamp, ev.data))
+            configs.setdefault(split, []).append((timestamp, data))
             if (window is not None and not window.known and split[1] == channels.CONFIG
                     and hasattr(types, CHANNEL_TYPES[split[1]])):
                 try:
-                    window.note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
+                    window.note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), timestamp, data))
+                except DECODE_ERRORS:
+                    pass
+            if sink is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
+                try:
+                    sink_of(split[0]).note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), timestamp,
+                                                                data))
                 except DECODE_ERRORS:
                     pass
             if thin is not None and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]]):
                 try:
                     partial.setdefault(split[0], Log(path, split[0])).configs.append(
-                        _config_entry(getattr(types, CHANNEL_TYPES[split[1]]), ev.timestamp, ev.data))
+                        _config_entry(getattr(types, CHANNEL_TYPES[split[1]]), timestamp, data))
                 except DECODE_ERRORS:
                     pass
 
@@ -502,6 +540,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
     log.configs = []
     log.counts = counts
     log.truncated_tail_bytes = tail.get("truncated_bytes", 0)
+    log.sink = sinks.get(prefix)
     for name, type_name in CHANNEL_TYPES.items():
         cls = getattr(types, type_name, None)
         if name in TABLES:
@@ -596,8 +635,9 @@ class _Columns:
     message by message with the generated decoder, as the columns' reference. The same columns as _table
     over every message, in log order."""
 
-    def __init__(self, cls, path, channel, envelope=None, only=None, legacy=(), window=None, where=None):
+    def __init__(self, cls, path, channel, envelope=None, only=None, legacy=(), window=None, where=None, sink=None):
         self.cls, self.path, self.channel, self.legacy = cls, path, channel, legacy
+        self.sink = sink if sink is not None and where[1] not in window.last else None
         # window: a Window, where: (prefix, table); the chunks then go in log order (a payload of another
         # length flushes the one pending), and the last row of every chunk is noted in self.tail
         self.window, self.where, self.tail, self.tail_index = window, where, None, -1
@@ -611,16 +651,20 @@ class _Columns:
         self.undecodable = 0
 
     def add(self, recv, data):
-        if self.window is not None and self.pending and len(data) not in self.pending:
-            for length in list(self.pending):
-                self._flush(length)
-        p = self.pending.setdefault(len(data), ([], [], []))
-        p[0].append(self.n)
-        p[1].append(recv)
-        p[2].append(data)
+        length = len(data)
+        p = self.pending.get(length)
+        if p is None:
+            if self.window is not None and self.pending:
+                for pending in list(self.pending):
+                    self._flush(pending)
+            p = self.pending[length] = ([], [], [])
+        index, recvs, payloads = p
+        index.append(self.n)
+        recvs.append(recv)
+        payloads.append(data)
         self.n += 1
-        if len(p[0]) >= CHUNK:
-            self._flush(len(data))
+        if len(index) >= CHUNK:
+            self._flush(length)
 
     def _flush(self, length):
         idx, recv, data = self.pending.pop(length)
@@ -682,6 +726,10 @@ class _Columns:
         if self.envelope is not None:
             if self.cls is not None:
                 self.envelope.add(cols)
+            return
+        if self.sink is not None:
+            if self.cls is not None:
+                self.sink.add(self.where[1], cols)
             return
         end = self.rows + n
         for key, part in cols.items():
