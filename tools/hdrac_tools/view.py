@@ -20,7 +20,7 @@ READOUT_FIELDS = ("position_error", "orientation_error", "sigma_min", "rho", "rh
 MAX_FRAMES = 20000   # per log: about 10 MB of page for a 6-joint arm
 # What log_scene reads of each table (read_log keeps utime and recv too): a whole log read without the rest
 COLUMNS = {"state": {"position", "num_joints"}, "status": set(READOUT_FIELDS) | {
-    "torque_command", "desired_position", "desired_velocity", "target_position", "target_orientation"},
+    "torque_command", "desired_position", "desired_velocity", "desired_orientation", "target_position", "target_orientation"},
     "command": {"torque"}, "target": {"position"}, "timing": set(), "plant_status": {"mode"}}
 
 
