@@ -222,7 +222,8 @@ void ControllerNode::fill_status(Core<N>& core, hdrac::controller_status_t& stat
     status.limit_kind[k] = static_cast<int32_t>(d.limits.kind[k]);
   }
   status.limit_flags = (d.limits.infeasible ? hdrac::controller_status_t::LIMIT_INFEASIBLE : 0) |
-                       (d.limits.speed_exceeded ? hdrac::controller_status_t::LIMIT_SPEED_EXCEEDED : 0);
+                       (d.limits.speed_exceeded ? hdrac::controller_status_t::LIMIT_SPEED_EXCEEDED : 0) |
+                       (d.limits.resolved > 0 ? hdrac::controller_status_t::LIMIT_RESOLVED : 0);
   status.sing_M = d.M;
   status.sing_N = d.N;
   status.sing_S5 = d.S5;

@@ -12,8 +12,8 @@ tool orientation held in each:
               minimising that ratio from a random configuration).
 Each (start, target) runs with every scheme and actuator mode asked for (default hdrac and darac, ideal and
 real): `tools/hdrac launch` on a generated scenario (pose task, svd variant, rho2, Kp 64, Kd 16, 3 ms,
-controller.arrival_rate on unless --paper-rate), at most --jobs at a time, each on its own LCM port and
-channel prefix.
+controller.arrival_rate on unless --paper-rate; with real actuators controller.position_resolve on unless
+--no-position-resolve), at most --jobs at a time, each on its own LCM port and channel prefix.
 
 The oracle, for a beyond-reach target: V(q) = 1/2 |e_p|^2 + (1 - cos theta) over the joints within their
 limits, e_p the tool's position error, theta the angle of R_target R^T. Its gradient is -J^T eps with
@@ -243,14 +243,15 @@ def oracle(arm, p_t, R_t, seed, start_index, extra_starts=()):
 
 
 # --- runs --------------------------------------------------------------------------------------------------
-def scenario_text(arm, name, q0, target, paper_rate=False):
+def scenario_text(arm, name, q0, target, paper_rate=False, position_resolve=True):
     import yaml
     doc = {
         "name": name,
         "description": f"sweep: {arm.name}, {name}",
         "duration": DURATION_S,
         "robot": {"urdf": os.path.abspath(arm.urdf), "tool_link": arm.tool},
-        "controller": dict(CONTROLLER, scheme="hdrac", arrival_rate=not paper_rate),
+        # position_resolve acts only with the position bound, i.e. with --actuators real
+        "controller": dict(CONTROLLER, scheme="hdrac", arrival_rate=not paper_rate, position_resolve=position_resolve),
         "plant": {"physics_step": PHYSICS_STEP_S},
         "initial": {"joints": [float(x) for x in q0]},
         "target": {"position": [float(x) for x in target["position"]],
@@ -474,6 +475,9 @@ def parser():
     p.add_argument("--actuators", default=",".join(ACTUATORS), help=f"default {','.join(ACTUATORS)}")
     p.add_argument("--paper-rate", action="store_true",
                    help="HDRAC with the paper's rho_r (29) instead of controller.arrival_rate (the default here)")
+    p.add_argument("--no-position-resolve", action="store_true",
+                   help="real actuators: the position bound scales the whole pull (controller.position_resolve "
+                        "off; on is the default here)")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2; at most 2)")
     p.add_argument("--port", type=int, default=7700, help="LCM port of the first slot (default 7700)")
     p.add_argument("-o", "--output", default=os.path.join(REPO_ROOT, "out", "sweep"), help="default out/sweep")
@@ -525,14 +529,14 @@ def main(argv):
         os.makedirs(d, exist_ok=True)
         infos[arm.name] = {"urdf_rel": rel(arm.urdf), "tool": arm.tool, "joints": arm.n, "reach_m": reach,
                            "seed": a.seed, "starts": a.starts, "schemes": schemes, "actuators": actuators,
-                           "arrival_rate": not a.paper_rate}
+                           "arrival_rate": not a.paper_rate, "position_resolve": not a.no_position_resolve}
         for k in range(a.first_start, a.first_start + a.starts):
             q0, tg = make_cases(arm, a.seed, k, reach)
             for t in targets:
                 name = f"{arm.name}-s{a.seed}-{k}-{t}"
                 scen = os.path.join(d, name + ".yaml")
                 with open(scen, "w") as f:
-                    f.write(scenario_text(arm, name, q0, tg[t], a.paper_rate))
+                    f.write(scenario_text(arm, name, q0, tg[t], a.paper_rate, not a.no_position_resolve))
                 cases[(arm.name, k, t)] = (q0, tg[t])
                 for sc in schemes:
                     for ac in actuators:

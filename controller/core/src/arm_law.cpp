@@ -39,9 +39,19 @@ detail::LawResult damped_task(const ControllerConfig& c, const InputN<N>& in, co
                       c.kd * (in.desired_velocity.template head<m>() - v) + c.kp * eps - jdqd;
     sl.solve(a, in.qd, r.rho_r, qdd, sl.rho_r_null);
   } else if (!r.singular) {
-    sl.solve(-(c.kd * v) - jdqd, in.qd, r.rho_r, parts->qdd[kBrake], sl.rho_r_null);
-    sl.solve(in.desired_acceleration.template head<m>() + c.kd * in.desired_velocity.template head<m>() + c.kp * eps,
-             in.qd, 0.0, parts->qdd[kPull]);
+    const TaskVec a_brake = -(c.kd * v) - jdqd;
+    sl.solve(a_brake, in.qd, r.rho_r, parts->qdd[kBrake], sl.rho_r_null);
+    const TaskVec a_pull =
+        in.desired_acceleration.template head<m>() + c.kd * in.desired_velocity.template head<m>() + c.kp * eps;
+    sl.solve(a_pull, in.qd, 0.0, parts->qdd[kPull]);
+    if (c.position_resolve) {
+      parts->task_dof = m;
+      parts->J.template topRows<m>() = J;
+      parts->a_task[kBrake].template head<m>() = a_brake;
+      parts->a_task[kPull].template head<m>() = a_pull;
+      parts->rho_r = r.rho_r;
+      parts->rho_r0 = sl.rho_r_null;
+    }
   }
   const robot::MatOf<N> A = J.transpose() * J + r.rho * r.rho * robot::MatOf<N>::Identity();
   d.lyapunov = 0.5 * c.kp * eps.template head<3>().squaredNorm() + 0.5 * in.qd.dot(A * in.qd);

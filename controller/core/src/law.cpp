@@ -135,8 +135,17 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
         const Vec6 a = in.desired_acceleration + c.kd * (in.desired_velocity - v) + c.kp * eps - k.jdqd;
         solve(a, law.rho_r, qdd);
       } else {
-        solve(-(c.kd * v) - k.jdqd, law.rho_r, parts->qdd[kBrake]);
-        solve(in.desired_acceleration + c.kd * in.desired_velocity + c.kp * eps, 0.0, parts->qdd[kPull]);
+        const Vec6 a_brake = -(c.kd * v) - k.jdqd;
+        solve(a_brake, law.rho_r, parts->qdd[kBrake]);
+        const Vec6 a_pull = in.desired_acceleration + c.kd * in.desired_velocity + c.kp * eps;
+        solve(a_pull, 0.0, parts->qdd[kPull]);
+        if (c.position_resolve) {
+          parts->task_dof = 6;
+          parts->J = J;
+          parts->a_task[kBrake] = a_brake;
+          parts->a_task[kPull] = a_pull;
+          parts->rho_r = law.rho_r;
+        }
       }
     }
     const Mat6 A = J.transpose() * J + law.rho * law.rho * Mat6::Identity();
@@ -204,10 +213,19 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
       parts->qdd[kHold].tail<3>() = hold;
       if (!law.singular) {
         Vec3 brake, pull;
-        solve(-(c.kd * v) - jdqd, law.rho_r, brake);
-        solve(in.desired_acceleration.head<3>() + c.kd * in.desired_velocity.head<3>() + c.kp * eps, 0.0, pull);
+        const Vec3 a_brake = -(c.kd * v) - jdqd;
+        solve(a_brake, law.rho_r, brake);
+        const Vec3 a_pull = in.desired_acceleration.head<3>() + c.kd * in.desired_velocity.head<3>() + c.kp * eps;
+        solve(a_pull, 0.0, pull);
         parts->qdd[kBrake].head<3>() = brake;
         parts->qdd[kPull].head<3>() = pull;
+        if (c.position_resolve) {
+          parts->task_dof = 3;
+          parts->J.topLeftCorner<3, 3>() = J;
+          parts->a_task[kBrake].head<3>() = a_brake;
+          parts->a_task[kPull].head<3>() = a_pull;
+          parts->rho_r = law.rho_r;
+        }
       }
     }
     const Mat3 A = J.transpose() * J + law.rho * law.rho * Mat3::Identity();

@@ -9,6 +9,7 @@ namespace {
 // Kept below the limit by this share of it, so that rounding in tau = f + s M qdd never lands a command a
 // few ulp beyond an effort (which the plant would clip).
 constexpr double kMargin = 1e-9;
+constexpr int kBrake = 1;
 constexpr int kPull = kLimitParts - 1;
 
 double bound_of(double limit) { return std::isfinite(limit) && limit > 0 ? limit * (1.0 - kMargin) : INFINITY; }
@@ -64,6 +65,13 @@ struct Levels {
   // Adds the largest share s in [0, 1] of (qk, tk) that keeps every effort and next-sample speed; the bound
   // that set it goes to joint and kind.
   double take(const Vec& qk, const Vec& tk, int& joint, LimitKind& kind) {
+    const double s = share(qk, tk, joint, kind);
+    add(qk, tk, s);
+    return s;
+  }
+
+  // That share, not added.
+  double share(const Vec& qk, const Vec& tk, int& joint, LimitKind& kind) const {
     double s = 1.0;
     for (int i = 0; i < N; ++i) {
       if (tighten(tau[i], tk[i], lim.effort[i], s)) {
@@ -79,13 +87,25 @@ struct Levels {
         kind = LimitKind::Position;
       }
     }
+    return s;
+  }
+
+  void add(const Vec& qk, const Vec& tk, double s) {
     if (s > 0.0) {
       tau += s * tk;
       qdd += s * qk;
       v += (dt * s) * qk;
     }
-    return s;
   }
+};
+
+// A candidate part, its torque and the factor and bound it gets.
+template <int N>
+struct Part {
+  robot::VecOf<N> qdd, tau;
+  double cut = 1, s = 0;
+  int joint = 0;
+  LimitKind kind = LimitKind::None;
 };
 
 }  // namespace
@@ -196,7 +216,7 @@ template <int N>
 void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& f,
                      const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
                      robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r, const ApproachN<N>* ap,
-                     const PositionBoundN<N>* pos) noexcept {
+                     const PositionBoundN<N>* pos, const PullSolverN<N>* resolve) noexcept {
   using Vec = robot::VecOf<N>;
   r = LimitReport();
   tau = f;
@@ -206,7 +226,40 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
     if (std::fabs(f[i]) > lim.effort[i]) r.infeasible = true;
     if (std::fabs(qd[i]) > lim.velocity[i]) r.speed_exceeded = true;
   }
-  for (int k = 0; k < kPull; ++k) r.scale[k] = L.take(qdd_part[k], tau_part[k], r.joint[k], r.kind[k]);
+  // A part whose factor a joint's position bound sets, re-solved without that joint: it keeps the share of the
+  // part it was admitted, the others solve the rest of the part's task; the candidate with the largest factor.
+  using Mask = typename PullSolverN<N>::Mask;
+  const auto resolve_part = [&](int part, Part<N>& best, auto&& judge) {
+    if (!(resolve && pos) || best.kind != LimitKind::Position) return;
+    Mask fixed = Mask::Constant(false);
+    Vec fixed_qdd = Vec::Zero();
+    Part<N> p = best;
+    for (int pass = 0; pass < N && p.kind == LimitKind::Position && p.s < 1.0; ++pass) {
+      const int j = p.joint - 1;
+      if (j < 0 || fixed[j]) break;
+      fixed[j] = true;
+      fixed_qdd[j] = p.s * p.qdd[j];
+      Part<N> next;
+      if (!resolve->solve(resolve->ctx, part, fixed, fixed_qdd, next.qdd) || !next.qdd.allFinite()) break;
+      next.tau = pos->M * next.qdd;
+      judge(next);
+      p = next;
+      if (p.s > best.s) {
+        best = p;
+        r.resolved |= 1 << part;
+      }
+    }
+  };
+  const auto plain = [&](Part<N>& p) { p.s = L.share(p.qdd, p.tau, p.joint, p.kind); };
+  for (int k = 0; k < kPull; ++k) {
+    Part<N> best{qdd_part[k], tau_part[k]};
+    plain(best);
+    if (k == kBrake) resolve_part(k, best, plain);
+    L.add(best.qdd, best.tau, best.s);
+    r.scale[k] = best.s;
+    r.joint[k] = best.joint;
+    r.kind[k] = best.kind;
+  }
   if (pos) {
     // a next-sample speed beyond its position bound after hold and brake: brought back to it, joint by joint
     Vec b = Vec::Zero();
@@ -221,7 +274,6 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
       r.position_brake = L.take(b, tb, joint, kind) * b.cwiseAbs().maxCoeff();
     }
   }
-  Vec pull = qdd_part[kPull], tau_pull = tau_part[kPull];
   const bool bounded = ap && ap->active;
   if (bounded) {
     const double y_max = r.approach_bound = approach_bound(lim, f, *ap);
@@ -234,16 +286,28 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
       LimitKind kind = LimitKind::None;
       r.approach_brake = alpha * L.take(alpha * ap->r, alpha * ap->tau_r, joint, kind);
     }
-    // the pull's component along r, cut where it would take the approach beyond the bound
-    const double pr = ap->r.dot(pull);
-    tighten_above(-ap->r.dot(L.v), -dt * pr, y_max, r.approach_cut);
-    pull -= ((1.0 - r.approach_cut) * pr) * ap->r;
-    tau_pull -= ((1.0 - r.approach_cut) * pr) * ap->tau_r;
   }
+  // the pull's component along r, cut where it would take the approach beyond the bound; then its factor
+  const auto judge = [&](Part<N>& p) {
+    if (bounded) {
+      const double pr = ap->r.dot(p.qdd);
+      tighten_above(-ap->r.dot(L.v), -dt * pr, r.approach_bound, p.cut);
+      p.qdd -= ((1.0 - p.cut) * pr) * ap->r;
+      p.tau -= ((1.0 - p.cut) * pr) * ap->tau_r;
+    }
+    plain(p);
+  };
+  Part<N> best{qdd_part[kPull], tau_part[kPull]};
+  judge(best);
+  if (!r.infeasible) resolve_part(kPull, best, judge);
+  r.approach_cut = best.cut;
   if (r.infeasible) {
     r.scale[kPull] = 0.0;  // no pull toward the target while the arm cannot be held
   } else {
-    r.scale[kPull] = L.take(pull, tau_pull, r.joint[kPull], r.kind[kPull]);
+    L.add(best.qdd, best.tau, best.s);
+    r.scale[kPull] = best.s;
+    r.joint[kPull] = best.joint;
+    r.kind[kPull] = best.kind;
     if (r.approach_cut < 1.0 && r.kind[kPull] == LimitKind::None) r.kind[kPull] = LimitKind::Approach;
   }
   if (bounded) r.approach_speed = -ap->r.dot(L.v);
@@ -260,7 +324,7 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
   template void scale_to_limits(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,  \
                                 const robot::VecOf<N> (&)[kLimitParts], const robot::VecOf<N> (&)[kLimitParts],  \
                                 robot::VecOf<N>&, robot::VecOf<N>&, LimitReport&, const ApproachN<N>*,           \
-                                const PositionBoundN<N>*) noexcept;                                              \
+                                const PositionBoundN<N>*, const PullSolverN<N>*) noexcept;                       \
   template void position_bound(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,   \
                                const robot::VecOf<N>&, const robot::MatOf<N>&, PositionBoundN<N>&) noexcept;     \
   template bool within_position(const PositionBoundN<N>&, double, const robot::VecOf<N>&,                        \

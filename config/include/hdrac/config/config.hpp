@@ -70,6 +70,10 @@ struct ControllerConfig {
   Limits limits = Limits::Ignore;
   // With limits: scale, also keep every joint able to stop within its URDF lower/upper limits (limits.hpp).
   bool position_limits = false;
+  // With position_limits: a joint whose position bound stops the pull is taken out of the pull's solve (its share
+  // of the pull fixed at what the bound admits) and the task re-solved by the other joints, joint by joint
+  // (limits.hpp). false: the pull is scaled as a whole.
+  bool position_resolve = false;
   // HDRAC, svd/dlsm: rho_r from the time sigma_min, at its present rate of change, would take to reach 0 instead of
   // (29)'s deceleration region: min(1/dt, max(0, -dsigma/dt) / sigma) (docs/control-laws.md, "Arrival rate").
   // false: the paper's (29).

@@ -31,6 +31,11 @@
 // of the deceleration of joint i alone that every effort allows at f (INFINITY without efforts: then
 // up_i = 2 d_i' / dt, a stop within one sample). After hold and brake, a next-sample speed beyond its bound
 // is brought back to it by a joint-space brake part (M times it in torque), as far as the limits allow.
+// With a PullSolverN (controller.position_resolve), a brake or pull part whose factor a joint's position
+// bound sets is re-solved without that joint: its share of the part is fixed at the share the bound admitted
+// (0 at the limit), moved to the task's right-hand side, and the other joints solve the rest; repeated while
+// another joint's position bound sets the factor (at most N passes), the candidate with the largest factor
+// kept.
 // Allocation-free, deterministic; never clips a torque except in the infeasible case.
 #pragma once
 
@@ -71,6 +76,7 @@ struct LimitReport {
   double approach_brake = 0;           // rad/s^2 added along r to remove the excess over y_max
   double approach_cut = 1;             // factor of the pull's component along r
   double position_brake = 0;           // largest |qdd_i| the position bound's brake part added, rad/s^2
+  int resolved = 0;                    // bit k: part k was re-solved without a joint (PullSolverN)
 };
 
 // The limits the law keeps, for N joints. A non-positive or non-finite entry means no limit on that joint.
@@ -129,6 +135,17 @@ template <int N>
 bool within_position(const PositionBoundN<N>& pb, double dt, const robot::VecOf<N>& qd,
                      const robot::VecOf<N>& qdd) noexcept;
 
+// A part (kBrake = 1, kPull = 2) re-solved with some joints' shares of it fixed: solve(ctx, part, fixed,
+// fixed_qdd, qdd) writes a part whose fixed joints are fixed_qdd's and whose others solve the part's task
+// acceleration less what the fixed ones give; false where it has none (the caller keeps the part it has).
+template <int N>
+struct PullSolverN {
+  using Vec = robot::VecOf<N>;
+  using Mask = Eigen::Matrix<bool, N, 1>;
+  bool (*solve)(const void* ctx, int part, const Mask& fixed, const Vec& fixed_qdd, Vec& qdd) noexcept = nullptr;
+  const void* ctx = nullptr;
+};
+
 // y_max of the header comment at f (INFINITY when no effort bounds the deceleration along r).
 template <int N>
 double approach_bound(const JointLimitsN<N>& lim, const robot::VecOf<N>& f, const ApproachN<N>& ap) noexcept;
@@ -140,11 +157,13 @@ bool within_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>&
 
 // qdd_part[k], tau_part[k] = M qdd_part[k] (no velocity terms, no gravity); f = tau at qdd* = 0; ap active
 // needs its tau_r. Writes qdd = sum s_k qdd_part[k] (+ the approach brake along r, the pull's component along
-// r cut), tau = f + the same sum of torques (saturated when infeasible) and r.
+// r cut), tau = f + the same sum of torques (saturated when infeasible) and r. resolve (with pos) re-solves a
+// brake or pull part that a position bound stops; a re-solved part's torque is pos->M times it.
 template <int N>
 void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& f,
                      const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
                      robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r,
-                     const ApproachN<N>* ap = nullptr, const PositionBoundN<N>* pos = nullptr) noexcept;
+                     const ApproachN<N>* ap = nullptr, const PositionBoundN<N>* pos = nullptr,
+                     const PullSolverN<N>* resolve = nullptr) noexcept;
 
 }  // namespace hdrac::control

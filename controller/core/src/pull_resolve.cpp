@@ -1,0 +1,74 @@
+#include "pull_resolve.hpp"
+
+#include <hdrac/control/damping.hpp>
+
+#include <algorithm>
+
+namespace hdrac::control {
+namespace {
+
+// The solve of svd_law.hpp on J with the fixed joints' columns taken out: k = min(m, free joints) task
+// directions, the rest null; qd read on the free joints only.
+template <int m, int N>
+bool solve_free(const PullResolveContext<N>& x, const Eigen::Matrix<double, m, N>& J,
+                const Eigen::Matrix<double, m, 1>& a, double rho_r, double rho_r0,
+                const typename PullSolverN<N>::Mask& fixed, const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& out) {
+  const ControllerConfig& c = x.c;
+  Eigen::Matrix<double, m, N> Jf = J;
+  robot::VecOf<N> qd = x.qd;
+  int free = 0;
+  for (int i = 0; i < N; ++i) {
+    if (fixed[i] || !(J.col(i).squaredNorm() > 0.0)) {
+      Jf.col(i).setZero();
+      qd[i] = 0.0;
+    } else {
+      ++free;
+    }
+  }
+  const Eigen::Matrix<double, m, 1> rhs = a - (J - Jf) * fixed_qdd;
+  out.setZero();
+  if (free > 0) {
+    const Eigen::JacobiSVD<Eigen::Matrix<double, m, N>> svd(Jf, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const auto& s = svd.singularValues();
+    const auto& U = svd.matrixU();
+    const auto& V = svd.matrixV();
+    const int k = std::min(m, free);
+    const bool damped = c.scheme != Scheme::RAC;
+    if (!damped && !(s[k - 1] >= kRacSingularTolerance)) return false;
+    const double rho_min = damped ? damping_factor(c.damping, c.damping_params, s[k - 1]) : 0.0;
+    const double rho_null = damped ? damping_factor(c.damping, c.damping_params, 0.0) : 0.0;
+    const bool whole_n = c.arrival_rate && c.scheme == Scheme::HDRAC;
+    for (int i = 0; i < k; ++i) {
+      const double rho =
+          damped && c.variant == Variant::SVD ? damping_factor(c.damping, c.damping_params, s[i]) : rho_min;
+      const double share = whole_n && i == k - 1 ? 1.0 : damped_share(s[i], rho);
+      out += (damped_inverse(s[i], rho) * U.col(i).dot(rhs) - rho_r * share * V.col(i).dot(qd)) * V.col(i);
+    }
+    if (rho_r0 != 0.0)
+      for (int i = k; i < N; ++i) out -= (rho_r0 * damped_share(0.0, rho_null) * V.col(i).dot(qd)) * V.col(i);
+  }
+  for (int i = 0; i < N; ++i)
+    if (fixed[i]) out[i] = fixed_qdd[i];
+  return true;
+}
+
+}  // namespace
+
+template <int N>
+bool resolve_pull(const void* ctx, int part, const typename PullSolverN<N>::Mask& fixed,
+                  const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& qdd) noexcept {
+  const auto& x = *static_cast<const PullResolveContext<N>*>(ctx);
+  if (part != kBrake && part != kPull) return false;
+  const double rho_r = part == kBrake ? x.parts.rho_r : 0.0, rho_r0 = part == kBrake ? x.parts.rho_r0 : 0.0;
+  const Vec6& a = x.parts.a_task[part];
+  if (x.parts.task_dof == 6) return solve_free<6, N>(x, x.parts.J, a, rho_r, rho_r0, fixed, fixed_qdd, qdd);
+  const Eigen::Matrix<double, 3, N> J = x.parts.J.template topRows<3>();
+  return solve_free<3, N>(x, J, Vec3(a.head<3>()), rho_r, rho_r0, fixed, fixed_qdd, qdd);
+}
+
+template bool resolve_pull<6>(const void*, int, const PullSolverN<6>::Mask&, const robot::Vec6&,
+                              robot::Vec6&) noexcept;
+template bool resolve_pull<7>(const void*, int, const PullSolverN<7>::Mask&, const robot::Vec7&,
+                              robot::Vec7&) noexcept;
+
+}  // namespace hdrac::control
