@@ -32,6 +32,7 @@ START_TEST(paper_examples_load) {
     ck_assert(s.controller.variant == Variant::DDDLSM && s.controller.scheme == Scheme::HDRAC);
     ck_assert(!s.plant.enforce_torque_limits && !s.plant.enforce_position_limits && !s.controller.position_limits);
     ck_assert(!s.controller.arrival_rate);
+    ck_assert(!s.controller.position_resolve);
     ck_assert_msg(s.robot_path.find("robot/puma560.urdf") != std::string::npos, "%s", s.robot_path.c_str());
     ck_assert(s.initial.has_position && s.initial.arm == -1 && s.initial.elbow == 1);
     ck_assert(s.controller.task == (n == 3 ? Task::Pose : Task::Position));
@@ -114,6 +115,10 @@ START_TEST(json_round_trip_is_exact) {
   ck_assert(arr.controller.arrival_rate);
   ck_assert(parse_scenario(to_json(arr), "HDRAC_CONFIG").controller.arrival_rate);
   ck_assert(!back.controller.arrival_rate);
+  const Scenario res = load_scenario(scenario(2), {"controller.position_resolve=true"});
+  ck_assert(res.controller.position_resolve);
+  ck_assert(parse_scenario(to_json(res), "HDRAC_CONFIG").controller.position_resolve);
+  ck_assert(!back.controller.position_resolve);
   ck_assert(back.controller.hold_q456 == s.controller.hold_q456 && back.controller.has_hold);
   ck_assert(back.controller.kp != 64.0);
   ck_assert(back.disturbance.enabled && back.target.use_orientation);

@@ -88,6 +88,11 @@ void no_allocation(const robot::ModelN<N>& m) {
           ControllerConfig c = cfg(s, v, t);
           c.limits = l;
           ctls.emplace_back(m, c);
+          if (l == Limits::Scale) {
+            ControllerConfig p = c;
+            p.position_limits = p.position_resolve = true;
+            ctls.emplace_back(m, p);
+          }
           if (s != Scheme::HDRAC) continue;
           c.arrival_rate = true;
           ctls.emplace_back(m, c);
@@ -96,6 +101,19 @@ void no_allocation(const robot::ModelN<N>& m) {
   std::vector<InputN<N>> inputs;
   for (int i = 0; i < 4; ++i) inputs.push_back(input_at(m, random_vec<N>(g, 2.0), random_vec<N>(g, 1.0)));
   inputs.push_back(input_at(m, robot::VecOf<N>::Zero(), random_vec<N>(g, 0.5)));  // often singular at 0
+  {
+    // every joint at its upper limit, the target beyond them: the position bound stops brake and pull
+    const JointLimitsN<N> lim = JointLimitsN<N>::of(m, true);
+    robot::VecOf<N> q = robot::VecOf<N>::Zero();
+    for (int i = 0; i < N; ++i)
+      if (std::isfinite(lim.upper[i])) q[i] = lim.upper[i];
+    const robot::VecOf<N> qt = q + robot::VecOf<N>::Constant(0.3);
+    robot::KinematicsN<N> kt;
+    robot::forward_kinematics(m, qt, kt);
+    InputN<N> in = input_at(m, q, robot::VecOf<N>::Constant(0.05));
+    in.target_position = kt.tool.p;
+    inputs.push_back(in);
+  }
   InputN<N> bad = inputs[0];
   bad.qd[1] = NAN;
   inputs.push_back(bad);
@@ -112,7 +130,8 @@ void no_allocation(const robot::ModelN<N>& m) {
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, (4 + 1) * 2 * 2 * 2 * 6);  // HDRAC also with arrival_rate
+  // the limit-aware law also with the position bound re-solved, HDRAC also with arrival_rate
+  ck_assert_int_eq(steps, (4 * 3 + 2) * 2 * 2 * 7);
   ck_assert_msg(during == 0, "%ld allocations in %ld steps (%d joints)", during, steps, N);
 }
 
@@ -356,6 +375,116 @@ void arrival_rate(const robot::ModelN<N>& m) {
   }
 }
 
+// controller.position_resolve: joint j held at its bound's limit (kPositionMargin inside the URDF's), at
+// rest, the target the tool pose with joint j 0.4 rad beyond it and every other joint 0.1 rad off: with the
+// option off the position bound scales the pull to 0; with it on the pull is re-solved without joint j, so
+// the tool point moves toward the target, joint j does not move outward, and the command keeps every effort,
+// speed and position bound. Where no position bound binds, on and off give the same command to the bit.
+template <int N>
+void position_resolve(const robot::ModelN<N>& m) {
+  const JointLimitsN<N> lim = JointLimitsN<N>::of(m, true);
+  const robot::VecOf<N> q0 = start_of(m);
+  std::vector<Variant> variants = {Variant::SVD, Variant::DLSM};
+  if (m.puma.valid) variants.push_back(Variant::DDDLSM);
+  int binding = 0, resolved = 0, same = 0;
+  double worst_progress = INFINITY, worst_out = -INFINITY, smallest_scale = INFINITY;
+  for (Task task : {Task::Pose, Task::Position})
+    for (Variant v : variants)
+      for (Scheme s : {Scheme::HDRAC, Scheme::DARAC, Scheme::DRRAC}) {
+        ControllerConfig c = cfg(s, v, task);
+        c.limits = Limits::Scale;
+        c.position_limits = true;
+        const ControllerN<N> off(m, c);
+        c.position_resolve = true;
+        const ControllerN<N> on(m, c);
+        const char* what = task == Task::Pose ? "pose" : "position";
+        for (int j = 0; j < N; ++j) {
+          if (!std::isfinite(lim.upper[j])) continue;
+          robot::VecOf<N> q = q0, qt = q0;
+          q[j] = lim.upper[j];
+          for (int i = 0; i < N; ++i) qt[i] = q[i] + (i == j ? 0.4 : 0.1 * ((i % 2) ? 1 : -1));
+          robot::KinematicsN<N> kt;
+          robot::forward_kinematics(m, qt, kt);
+          InputN<N> in = input_at(m, q, robot::VecOf<N>::Zero());
+          const bool wrist = on.wrist_task();  // the PUMA's position task moves the wrist centre
+          in.target_position = wrist ? kt.wrist_center : kt.tool.p;
+          in.target_orientation = robot::quaternion_from_rotation(kt.tool.R);
+          in.use_orientation = task == Task::Pose;
+          OutputN<N> a, b;
+          off.step(in, a);
+          ck_assert_int_eq(int(on.step(in, b)), int(Status::Ok));
+          const LimitReport& ra = a.diag.limits;
+          if (!(ra.kind[2] == LimitKind::Position && ra.joint[2] == j + 1 && ra.scale[2] < 1e-9)) continue;
+          ++binding;
+          const LimitReport& rb = b.diag.limits;
+          // toward the target: eps^T J qdd > 0, eps = [e_p; 1/2 vee(R_t R^T - R R_t^T)] (the pose task; e_p
+          // alone in the position task), i.e. V = |e_p|^2 / 2 + (1 - cos theta) starts to fall (qd = 0)
+          robot::KinematicsN<N> k;
+          robot::forward_kinematics(m, q, k);
+          robot::JacobianOf<N> J;
+          robot::tool_jacobian(m, k, J);
+          if (wrist) {
+            robot::PointJacobianOf<N> Jw;
+            robot::wrist_jacobian(m, k, Jw);
+            J.template topRows<3>() = Jw;
+          }
+          Vec6 eps = Vec6::Zero();
+          eps.head<3>() = in.target_position - (wrist ? k.wrist_center : k.tool.p);
+          if (task == Task::Pose) {
+            const Mat3 S = kt.tool.R * k.tool.R.transpose() - k.tool.R * kt.tool.R.transpose();
+            eps.tail<3>() = 0.5 * Vec3(S(2, 1), S(0, 2), S(1, 0));
+          }
+          const double toward = eps.dot(J * b.diag.qdd), toward_off = eps.dot(J * a.diag.qdd);
+          ck_assert_msg(std::fabs(toward_off) < 1e-6, "off: eps^T J qdd = %g", toward_off);
+          // every bound at the next sample
+          PositionBoundN<N> pb;
+          const robot::VecOf<N> f = robot::inverse_dynamics(m, q, in.qd, robot::VecOf<N>::Zero(), on.gravity());
+          position_bound(lim, c.period, q, in.qd, f, robot::mass_matrix(m, q), pb);
+          const robot::VecOf<N> next = in.qd + c.period * b.diag.qdd;
+          ck_assert_msg(next[j] <= 1e-12, "%s %s joint %d: next-sample speed %g outward", to_string(s), what, j + 1,
+                        next[j]);
+          for (int i = 0; i < N; ++i) {
+            ck_assert_msg(next[i] <= pb.up[i] + 1e-12 && -next[i] <= pb.down[i] + 1e-12,
+                          "joint %d: next-sample speed %g outside [-%g, %g]", i + 1, next[i], pb.down[i], pb.up[i]);
+            ck_assert(std::fabs(next[i]) <= lim.velocity[i]);
+            ck_assert_msg(std::fabs(b.diag.torque[i]) <= lim.effort[i], "joint %d: torque %g beyond %g", i + 1,
+                          b.diag.torque[i], lim.effort[i]);
+          }
+          worst_out = std::max(worst_out, next[j]);
+          if ((rb.resolved & (1 << 2)) != 0) {
+            ++resolved;
+            ck_assert_msg(rb.scale[2] > 0.01 && toward > 0.0, "%s %s %s joint %d: pull factor %g, eps^T J qdd %g",
+                          to_string(s), to_string(v), what, j + 1, rb.scale[2], toward);
+            worst_progress = std::min(worst_progress, toward);
+            smallest_scale = std::min(smallest_scale, rb.scale[2]);
+          }
+        }
+        // away from the limits nothing binds: the same command to the bit
+        std::mt19937_64 g(11);
+        for (int trial = 0; trial < 20; ++trial) {
+          const robot::VecOf<N> q = q0 + random_vec<N>(g, 0.2);
+          InputN<N> in = input_at(m, q, random_vec<N>(g, 0.3));
+          in.use_orientation = task == Task::Pose;
+          OutputN<N> a, b;
+          off.step(in, a);
+          on.step(in, b);
+          bool bound = a.diag.limits.position_brake > 0;
+          for (int k = 0; k < kLimitParts; ++k) bound = bound || a.diag.limits.kind[k] == LimitKind::Position;
+          if (bound) continue;
+          ++same;
+          ck_assert(std::memcmp(a.tau.data(), b.tau.data(), sizeof(double) * N) == 0);
+          ck_assert(std::memcmp(a.qdd.data(), b.qdd.data(), sizeof(double) * N) == 0);
+          ck_assert_int_eq(b.diag.limits.resolved, 0);
+        }
+      }
+  std::printf("position_resolve (%d joints): %d cases where the bound stops the pull, %d re-solved (pull factor >= "
+              "%.3g, eps^T J qdd >= %.3g), the held joint's next speed <= %.3g rad/s; "
+              "%d commands the same to the bit where nothing binds\n",
+              N, binding, resolved, smallest_scale, worst_progress, worst_out, same);
+  ck_assert_msg(binding >= 6 && resolved >= binding / 2, "%d binding, %d re-solved", binding, resolved);
+  ck_assert_int_ge(same, 100);
+}
+
 template <class F>
 void on_model(F f) {
   std::visit(f, any_model());
@@ -373,6 +502,8 @@ START_TEST(t_refuses) { on_model([](const auto& m) { refuses(m); }); }
 END_TEST
 START_TEST(t_keeps_limits) { on_model([](const auto& m) { keeps_limits(m); }); }
 END_TEST
+START_TEST(t_position_resolve) { on_model([](const auto& m) { position_resolve(m); }); }
+END_TEST
 START_TEST(t_arrival_rate) { on_model([](const auto& m) { arrival_rate(m); }); }
 END_TEST
 START_TEST(t_same_as_task_law) {
@@ -386,6 +517,6 @@ int main() {
   make_suite("arm_realtime", {t_no_allocation});
   make_suite("arm_laws", {t_null_space, t_converges, t_same_as_task_law, t_arrival_rate});
   make_suite("arm_errors", {t_refuses});
-  make_suite("arm_limits", {t_keeps_limits});
+  make_suite("arm_limits", {t_keeps_limits, t_position_resolve});
   return hdrac_check_main();
 }

@@ -668,6 +668,8 @@ START_TEST(t_no_allocation) {
         ctls.emplace_back(model(), c);
         c.position_limits = true;
         ctls.emplace_back(model(), c);
+        c.position_resolve = true;
+        ctls.emplace_back(model(), c);
       }
   Vec6 q_up;
   q_up << 0, -M_PI / 2, M_PI / 2, 0, 0, 0;
@@ -692,6 +694,11 @@ START_TEST(t_no_allocation) {
     Input in = inputs[2];
     in.q[1] = model().joints[1].upper - kPositionMargin - 5e-4;
     in.qd[1] = 2.0;
+    inputs.push_back(in);
+    // at its limit, at rest, the target beyond it: the bound stops the pull (re-solved with the option)
+    in.q[1] = model().joints[1].upper - kPositionMargin;
+    in.qd.setZero();
+    in.target_position = Vec3(0.0, 0.0, 2.0);
     inputs.push_back(in);
   }
   Input bad = inputs[0];
@@ -728,7 +735,7 @@ START_TEST(t_no_allocation) {
   hdrac_alloc_counting(0);
   Eigen::internal::set_is_malloc_allowed(true);
   const long during = hdrac_alloc_count() - before;
-  ck_assert_int_eq(steps, 4 * 3 * 2 * 3 * 6 * 2);
+  ck_assert_int_eq(steps, 4 * 3 * 2 * 4 * 7 * 2);
   ck_assert_msg(during == 0, "%ld allocations in %ld steps", during, steps);
   // The counter does count: a vector push allocates.
   hdrac_alloc_counting(1);
