@@ -13,8 +13,9 @@ What it asserts, with numbers:
 - the outcomes of this seed: with ideal actuators HDRAC converges to both reachable targets below 1e-6 m and
   1e-6 rad within 3 s; with real actuators HDRAC comes to rest beyond the UR5's reach at a stationary point
   that is a local minimum (its tool point over 10 mm farther from the target than the oracle's global
-  minimum), no command clipped; DARAC with real actuators is not at rest beyond reach on either arm, and
-  those runs fail with that reason; a run that faulted fails with a fault reason;
+  minimum), no command clipped; DARAC is not at rest beyond reach with ideal actuators on either arm, nor
+  with real ones on the UR5, and those runs fail with that reason; a run that faulted fails with a fault
+  reason;
 - the logs of the runs that did not fault replay bit for bit, as the sweep reports.
 Usage: test_sweep.py"""
 import json
@@ -129,7 +130,10 @@ for arm_name in ("robot-ur5", "robot-panda"):
             check(run["verdict"] and run["gap_position_m"] > 0.01,
                   f"{tag}: hdrac rests at a stationary point (|J^T eps| {run['stationarity']:.2e}), a local minimum "
                   f"{run['gap_position_m'] * 1e3:.1f} mm worse than the global one ({run['reasons']})")
-        if run["scheme"] == "darac" and run["actuators"] == "real" and run["target"] == "beyond":
+        # DARAC beyond reach: never at rest with ideal actuators; with real ones on the UR5 neither (on the Panda
+        # the joints held at their limits, their share of the parts re-solved by the others, let it rest)
+        if (run["scheme"] == "darac" and run["target"] == "beyond"
+                and (run["actuators"] == "ideal" or arm_name == "robot-ur5")):
             check(not run["verdict"] and any(x.startswith("not at rest") for x in run["reasons"]),
                   f"{tag}: darac is not at rest beyond reach (RMS {rms:.3g} rad/s), and the run fails so")
 finish()
