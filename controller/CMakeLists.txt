@@ -8,7 +8,7 @@ add_library(hdrac_control
   core/src/arm_law.cpp
   core/src/singular.cpp
   core/src/limits.cpp
-  core/src/pull_resolve.cpp
+  core/src/part_resolve.cpp
   core/src/controller.cpp
   core/src/controller_c_api.cpp
   core/src/simulate.cpp)

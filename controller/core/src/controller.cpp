@@ -4,7 +4,7 @@
 #include <hdrac/control/law.hpp>
 #include <hdrac/control/orientation.hpp>
 
-#include "pull_resolve.hpp"
+#include "part_resolve.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -141,10 +141,10 @@ Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& confi
                                      no_pull ? Vec(Vec::Zero()) : Vec(tau_law - f - out_pass[0] - out_pass[1])};
   if (ap.active) ap.tau_r = out_pass[2];
   Vec tau;
-  const PullResolveContext<N> rc{config_, parts, in.qd};
-  PullSolverN<N> solver;
+  const PartResolveContext<N> rc{config_, parts, in.qd};
+  PartSolverN<N> solver;
   scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap,
-                  limits_.position ? &pb : nullptr, limits_.position ? pull_solver(rc, solver) : nullptr);
+                  limits_.position ? &pb : nullptr, limits_.position ? part_solver(rc, solver) : nullptr);
   return finish_tick(s, qdd, tau, out);
 }
 

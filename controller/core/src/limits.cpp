@@ -216,7 +216,7 @@ template <int N>
 void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>& qd, const robot::VecOf<N>& f,
                      const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
                      robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r, const ApproachN<N>* ap,
-                     const PositionBoundN<N>* pos, const PullSolverN<N>* resolve) noexcept {
+                     const PositionBoundN<N>* pos, const PartSolverN<N>* resolve) noexcept {
   using Vec = robot::VecOf<N>;
   r = LimitReport();
   tau = f;
@@ -228,7 +228,7 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
   }
   // A part whose factor a joint's position bound sets, re-solved without that joint: it keeps the share of the
   // part it was admitted, the others solve the rest of the part's task; the candidate with the largest factor.
-  using Mask = typename PullSolverN<N>::Mask;
+  using Mask = typename PartSolverN<N>::Mask;
   const auto resolve_part = [&](int part, Part<N>& best, auto&& judge) {
     if (!(resolve && pos) || best.kind != LimitKind::Position) return;
     Mask fixed = Mask::Constant(false);
@@ -324,7 +324,7 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
   template void scale_to_limits(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,  \
                                 const robot::VecOf<N> (&)[kLimitParts], const robot::VecOf<N> (&)[kLimitParts],  \
                                 robot::VecOf<N>&, robot::VecOf<N>&, LimitReport&, const ApproachN<N>*,           \
-                                const PositionBoundN<N>*, const PullSolverN<N>*) noexcept;                       \
+                                const PositionBoundN<N>*, const PartSolverN<N>*) noexcept;                       \
   template void position_bound(const JointLimitsN<N>&, double, const robot::VecOf<N>&, const robot::VecOf<N>&,   \
                                const robot::VecOf<N>&, const robot::MatOf<N>&, PositionBoundN<N>&) noexcept;     \
   template bool within_position(const PositionBoundN<N>&, double, const robot::VecOf<N>&,                        \

@@ -31,7 +31,7 @@
 // of the deceleration of joint i alone that every effort allows at f (INFINITY without efforts: then
 // up_i = 2 d_i' / dt, a stop within one sample). After hold and brake, a next-sample speed beyond its bound
 // is brought back to it by a joint-space brake part (M times it in torque), as far as the limits allow.
-// With a PullSolverN (controller.position_resolve), a brake or pull part whose factor a joint's position
+// With a PartSolverN (controller.position_resolve), a brake or pull part whose factor a joint's position
 // bound sets is re-solved without that joint: its share of the part is fixed at the share the bound admitted
 // (0 at the limit), moved to the task's right-hand side, and the other joints solve the rest; repeated while
 // another joint's position bound sets the factor (at most N passes), the candidate with the largest factor
@@ -76,7 +76,7 @@ struct LimitReport {
   double approach_brake = 0;           // rad/s^2 added along r to remove the excess over y_max
   double approach_cut = 1;             // factor of the pull's component along r
   double position_brake = 0;           // largest |qdd_i| the position bound's brake part added, rad/s^2
-  int resolved = 0;                    // bit k: part k was re-solved without a joint (PullSolverN)
+  int resolved = 0;                    // bit k: part k was re-solved without a joint (PartSolverN)
 };
 
 // The limits the law keeps, for N joints. A non-positive or non-finite entry means no limit on that joint.
@@ -139,7 +139,7 @@ bool within_position(const PositionBoundN<N>& pb, double dt, const robot::VecOf<
 // fixed_qdd, qdd) writes a part whose fixed joints are fixed_qdd's and whose others solve the part's task
 // acceleration less what the fixed ones give; false where it has none (the caller keeps the part it has).
 template <int N>
-struct PullSolverN {
+struct PartSolverN {
   using Vec = robot::VecOf<N>;
   using Mask = Eigen::Matrix<bool, N, 1>;
   bool (*solve)(const void* ctx, int part, const Mask& fixed, const Vec& fixed_qdd, Vec& qdd) noexcept = nullptr;
@@ -164,6 +164,6 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
                      const robot::VecOf<N> (&qdd_part)[kLimitParts], const robot::VecOf<N> (&tau_part)[kLimitParts],
                      robot::VecOf<N>& qdd, robot::VecOf<N>& tau, LimitReport& r,
                      const ApproachN<N>* ap = nullptr, const PositionBoundN<N>* pos = nullptr,
-                     const PullSolverN<N>* resolve = nullptr) noexcept;
+                     const PartSolverN<N>* resolve = nullptr) noexcept;
 
 }  // namespace hdrac::control

@@ -1,4 +1,4 @@
-#include "pull_resolve.hpp"
+#include "part_resolve.hpp"
 
 #include <hdrac/control/damping.hpp>
 
@@ -10,9 +10,9 @@ namespace {
 // The solve of svd_law.hpp on J with the fixed joints' columns taken out: k = min(m, free joints) task
 // directions, the rest null; qd read on the free joints only.
 template <int m, int N>
-bool solve_free(const PullResolveContext<N>& x, const Eigen::Matrix<double, m, N>& J,
+bool solve_free(const PartResolveContext<N>& x, const Eigen::Matrix<double, m, N>& J,
                 const Eigen::Matrix<double, m, 1>& a, double rho_r, double rho_r0,
-                const typename PullSolverN<N>::Mask& fixed, const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& out) {
+                const typename PartSolverN<N>::Mask& fixed, const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& out) {
   const ControllerConfig& c = x.c;
   Eigen::Matrix<double, m, N> Jf = J;
   robot::VecOf<N> qd = x.qd;
@@ -55,9 +55,9 @@ bool solve_free(const PullResolveContext<N>& x, const Eigen::Matrix<double, m, N
 }  // namespace
 
 template <int N>
-bool resolve_pull(const void* ctx, int part, const typename PullSolverN<N>::Mask& fixed,
-                  const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& qdd) noexcept {
-  const auto& x = *static_cast<const PullResolveContext<N>*>(ctx);
+bool resolve_without(const void* ctx, int part, const typename PartSolverN<N>::Mask& fixed,
+                     const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& qdd) noexcept {
+  const auto& x = *static_cast<const PartResolveContext<N>*>(ctx);
   if (part != kBrake && part != kPull) return false;
   const double rho_r = part == kBrake ? x.parts.rho_r : 0.0, rho_r0 = part == kBrake ? x.parts.rho_r0 : 0.0;
   const Vec6& a = x.parts.a_task[part];
@@ -66,9 +66,9 @@ bool resolve_pull(const void* ctx, int part, const typename PullSolverN<N>::Mask
   return solve_free<3, N>(x, J, Vec3(a.head<3>()), rho_r, rho_r0, fixed, fixed_qdd, qdd);
 }
 
-template bool resolve_pull<6>(const void*, int, const PullSolverN<6>::Mask&, const robot::Vec6&,
-                              robot::Vec6&) noexcept;
-template bool resolve_pull<7>(const void*, int, const PullSolverN<7>::Mask&, const robot::Vec7&,
-                              robot::Vec7&) noexcept;
+template bool resolve_without<6>(const void*, int, const PartSolverN<6>::Mask&, const robot::Vec6&,
+                                 robot::Vec6&) noexcept;
+template bool resolve_without<7>(const void*, int, const PartSolverN<7>::Mask&, const robot::Vec7&,
+                                 robot::Vec7&) noexcept;
 
 }  // namespace hdrac::control

@@ -1,5 +1,5 @@
 // controller.position_resolve: the brake or the pull re-solved without the joints a position bound stops
-// (limits.hpp, PullSolverN), by the damped SVD solve of the task Jacobian with those joints' columns taken out.
+// (limits.hpp, PartSolverN), by the damped SVD solve of the task Jacobian with those joints' columns taken out.
 #pragma once
 
 #include <hdrac/control/law.hpp>
@@ -8,26 +8,26 @@
 namespace hdrac::control {
 
 template <int N>
-struct PullResolveContext {
+struct PartResolveContext {
   const ControllerConfig& c;
   const LawPartsN<N>& parts;
   const robot::VecOf<N>& qd;
 };
 
-// PullSolverN<N>::solve over a PullResolveContext<N>: rhs = a_task[part] - J fixed_qdd, solved by the free
+// PartSolverN<N>::solve over a PartResolveContext<N>: rhs = a_task[part] - J fixed_qdd, solved by the free
 // joints in svd_law.hpp's form (the brake with its rho_r on the free joints' velocities, the pull without)
 // and the scheme's damping (svd: each singular value its own; dlsm and dddlsm: one, from the smallest of the
 // free joints' min(task_dof, free) singular values; RAC: none, and false when that value is below
 // kRacSingularTolerance). The fixed joints get fixed_qdd.
 template <int N>
-bool resolve_pull(const void* ctx, int part, const typename PullSolverN<N>::Mask& fixed,
-                  const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& qdd) noexcept;
+bool resolve_without(const void* ctx, int part, const typename PartSolverN<N>::Mask& fixed,
+                     const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& qdd) noexcept;
 
-// The solver of a tick, or nullptr where the option is off or the law gave no task (a bad status).
+// The solver of a tick, or nullptr where the option is off or the law solved no task (RAC at a singularity).
 template <int N>
-const PullSolverN<N>* pull_solver(const PullResolveContext<N>& ctx, PullSolverN<N>& storage) noexcept {
+const PartSolverN<N>* part_solver(const PartResolveContext<N>& ctx, PartSolverN<N>& storage) noexcept {
   if (!ctx.c.position_resolve || ctx.parts.task_dof == 0) return nullptr;
-  storage.solve = &resolve_pull<N>;
+  storage.solve = &resolve_without<N>;
   storage.ctx = &ctx;
   return &storage;
 }
