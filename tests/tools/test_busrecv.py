@@ -102,6 +102,15 @@ class Parse(unittest.TestCase):
         self.assertEqual(self.rx.counters.malformed, len(bad))
         self.assertEqual(self.rx.parse(short(b"A" * 63, b"x"), SENDER), ("A" * 63, b"x"))
 
+    def test_counts_outlive_close(self):
+        # the launcher writes its summary after it closed the bus
+        self.assertIsNone(self.rx.parse(b"noise", SENDER))
+        self.rx.parse(short(b"X", b"y"), SENDER)
+        before = self.rx.counters.as_dict()
+        self.rx.close()
+        self.assertEqual(self.rx.counters.as_dict(), before)
+        self.assertEqual(before["rejected"], 1)
+
     def test_fragments_in_any_order(self):
         body = bytes(range(256)) * 40  # 10 240 bytes in 3 fragments
         parts = [fragment(7, len(body), 0, 0, 3, body[:4000], b"HDRAC_CONFIG"),

@@ -203,8 +203,9 @@ class BusReceiver:
 
     @property
     def counters(self):
-        """The counts so far (Counters)."""
-        self._lib.hdrac_udpm_counters(self._rx, ctypes.byref(self._c))
+        """The counts so far (Counters); after close(), the counts at the close."""
+        if self._rx is not None:
+            self._lib.hdrac_udpm_counters(self._rx, ctypes.byref(self._c))
         c, k = self._counters, self._c
         c.malformed, c.oversize, c.duplicates = k.malformed, k.oversize, k.duplicates
         c.fragments_lost, c.fragments_dropped, c.evicted = k.fragments_lost, k.fragments_dropped, k.evicted
@@ -221,6 +222,8 @@ class BusReceiver:
 
     def close(self):
         self.sock.close()
+        if self._rx is not None:
+            self._lib.hdrac_udpm_counters(self._rx, ctypes.byref(self._c))
         self._free()
 
     def __del__(self):

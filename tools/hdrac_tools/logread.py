@@ -537,7 +537,7 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
     prefix = _select_prefix(path, found, prefix)
 
     log = partial.get(prefix) or Log(path, prefix)  # the Log thin.derive saw, with what it noted
-    log.configs = []
+    configs_read = []  # log.configs once every table is finished: the last chunks' derive still sees the noted ones
     log.counts = counts
     log.truncated_tail_bytes = tail.get("truncated_bytes", 0)
     log.sink = sinks.get(prefix)
@@ -567,7 +567,8 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
                 log.undecodable[prefix + name] = log.undecodable.get(prefix + name, 0) + 1
                 continue
             if name == channels.CONFIG:
-                log.configs.append(_config_entry(cls, recv, data))
+                configs_read.append(_config_entry(cls, recv, data))
+    log.configs = configs_read
     if log.has("status") or "status" in log.ends:  # (a windowed table may keep none of its rows)
         last = log.ends.get("status") or {k: v[-1] for k, v in log.status.items()}
         log.status_strings = {k: last[k] if k in last else None
