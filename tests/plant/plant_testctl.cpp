@@ -371,9 +371,18 @@ int run_stale(Client& c, int stale_periods) {
   int64_t spurious = 0, spurious_events = 0, states = 0, answered_phase1 = 0, answered = 0;
   bool was_braking = true;
   double qd_end_silence = 1e9, qd_at_silence = 0;
+  // The silence begins after T1 of wall time, at a state where the --move sine (simulated time, seq x period)
+  // is near its fastest, so that the arm is moving however many periods the host let the plant keep (one run
+  // that kept a quarter of them stopped the commands near the sine's turn, at 0.12 rad/s); at T1 + 3 s at the
+  // latest. The later phases count from it.
+  double t_silence = -1;
   while (c.next_state(1.0)) {
     ++states;
-    const double t = double(mono_ns() - t0) * 1e-9;
+    const double wall = double(mono_ns() - t0) * 1e-9;
+    if (t_silence < 0 && wall >= T1 &&
+        (!c.move || std::abs(std::cos(2 * M_PI * double(c.st.seq) * g_period)) >= 0.9 || wall >= T1 + 3.0))
+      t_silence = wall;
+    const double t = t_silence < 0 ? std::min(wall, T1 * (1 - 1e-12)) : T1 + (wall - t_silence);
     const bool braking = c.st.flags & S::FLAG_BRAKING;
     // Braking while answering (a latency spike beyond stale_periods on a loaded machine) is spurious; the
     // start (before the first answers land) and the brake release after the silence are not.
