@@ -105,8 +105,10 @@ def main():
     stalls = [json.loads(s.output().strip().splitlines()[-1]) for s in stallers
               if s.name.startswith("stall") and s.output().strip()]
     if not a.no_stall:
-        T.check(len(stalls) == len(stallers) // 2 and all(s["stalls"] >= a.seconds - 1 for s in stalls),
-                f"every CPU stalled {a.stall_ms:g} ms once a second: {stalls}")
+        # that the stalls happened (a stall the host itself delayed past its second is skipped, not bursted):
+        # the test's premise, not a judgement of the host
+        T.check(len(stalls) == len(stallers) // 2 and all(s["stalls"] >= 0.9 * (a.seconds - 1) for s in stalls),
+                f"every CPU stalled {a.stall_ms:g} ms once a second, in at least 90 % of the seconds: {stalls}")
         T.figure("stalls", stalls)
 
     # --- hdrac-logger: nothing lost ---------------------------------------------------------------------
