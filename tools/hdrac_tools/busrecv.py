@@ -222,8 +222,7 @@ class BusReceiver:
 
     def close(self):
         self.sock.close()
-        if self._rx is not None:
-            self._lib.hdrac_udpm_counters(self._rx, ctypes.byref(self._c))
+        _ = self.counters  # refreshed once more: the last counts outlive the close
         self._free()
 
     def __del__(self):
