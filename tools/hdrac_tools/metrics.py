@@ -156,29 +156,41 @@ def _duration(ctl):
     return float(dur) if isinstance(dur, (int, float)) and not isinstance(dur, bool) and dur > 0 else None
 
 
-def _peak_over(values, limits):
-    if values is None or not len(values) or not limits:
+def _abs_peak(values):
+    """Per joint, the largest |value| over the rows, or None."""
+    if values is None or not len(values):
         return None
-    peak = np.abs(np.asarray(values, dtype=float)).max(axis=0)
+    return np.abs(np.asarray(values, dtype=float)).max(axis=0)
+
+
+def _peak_over(peak, limits):
+    """Per joint, peak / limit (None where the limit is unbounded), or None."""
+    if peak is None or not limits:
+        return None
     return [float(p / lim) if lim is not None and 0 < lim < math.inf else None for p, lim in zip(peak, limits)]
 
 
-def _range_used(q, chain):
-    """Per joint, max |q - centre| / half-range over the states (1: on a limit, above 1: beyond it); None for
-    a joint without finite lower < upper (continuous)."""
-    if q is None or not len(q) or not chain:
+def _range_used(q_max, q_min, chain):
+    """Per joint, max |q - centre| / half-range over the states (1: on a limit, above 1: beyond it), from each
+    joint's extremes (q - centre is monotonic in q, so its largest |.| is at one of them); None for a joint
+    without finite lower < upper (continuous)."""
+    if q_max is None or not chain:
         return None
     out = []
-    for i, j in enumerate(chain[: q.shape[1]]):
+    for i, j in enumerate(chain[: len(q_max)]):
         lo, hi = j["lower"], j["upper"]
         if j.get("type") == "continuous" or not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             out.append(None)
             continue
-        out.append(float(np.max(np.abs(q[:, i] - 0.5 * (lo + hi))) / (0.5 * (hi - lo))))
+        out.append(float(np.max(np.abs(np.array([q_max[i], q_min[i]]) - 0.5 * (lo + hi)))) / (0.5 * (hi - lo)))
     return out
 
 
-def _limit_figures(log, out, st, cm, ss):
+def limit_figures(log, out, peaks, q_extremes, scale):
+    """The limits' figures, from what the rows reduce to (the tables here, metrics_stream's accumulators as it
+    reads): peaks = per-joint max |commanded torque|, |applied torque|, |velocity| (each None when absent);
+    q_extremes = (per-joint max q, min q) or None; scale = (per-joint min limit_scale, scaled ticks,
+    infeasible ticks) or None."""
     try:
         chain = log_limits(log)
     except ToolError as e:
@@ -193,24 +205,36 @@ def _limit_figures(log, out, st, cm, ss):
         log.status_strings.get("limits") or "ignore")
     out["enforce_torque_limits"] = bool(lookup(log.config("plant") or {}, "plant.enforce_torque_limits"))
     out["commands_clipped"] = int(out.get("plant_status", {}).get("clipped", 0))
-    out["peak_torque_over_effort"] = _peak_over(cm.get("torque") if cm else None, effort)
-    out["peak_applied_torque_over_effort"] = _peak_over(st.get("torque_applied") if st else None, effort)
-    out["peak_speed_over_velocity"] = _peak_over(st.get("velocity") if st else None, velocity)
+    tau_peak, applied_peak, speed_peak = peaks
+    out["peak_torque_over_effort"] = _peak_over(tau_peak, effort)
+    out["peak_applied_torque_over_effort"] = _peak_over(applied_peak, effort)
+    out["peak_speed_over_velocity"] = _peak_over(speed_peak, velocity)
     out["enforce_position_limits"] = bool(lookup(log.config("plant") or {}, "plant.enforce_position_limits"))
     out["position_limits"] = bool(lookup(log.config("controller") or {}, "controller.position_limits"))
     ps = out.get("plant_status", {})
     hits = ps.get("joint_limit_hits")
     out["joint_limit_hits"] = int(ps["limit_hits"]) if "limit_hits" in ps else None
     out["joint_limit_hits_per_joint"] = [int(h) for h in hits[:len(chain)]] if hits is not None else None
-    out["position_range_used"] = _range_used(st.get("position") if st else None, chain)
+    out["position_range_used"] = _range_used(*q_extremes, chain) if q_extremes is not None else None
     peak = [(f, i + 1) for i, f in enumerate(out["position_range_used"] or []) if f is not None]
     best = max(peak) if peak else None
     out["position_range_used_max"] = {"fraction": best[0], "joint": best[1]} if best else None
+    if scale is not None:
+        out["limit_scale_min"] = [float(x) for x in scale[0]]
+        out["limit_scaled_ticks"], out["limit_infeasible_ticks"] = scale[1], scale[2]
+
+
+def _limit_figures(log, out, st, cm, ss):
+    q = st.get("position") if st else None
+    scale = None
     if ss and "limit_scale" in ss and len(ss["limit_scale"]):
         sc = ss["limit_scale"]
-        out["limit_scale_min"] = [float(x) for x in sc.min(axis=0)]
-        out["limit_scaled_ticks"] = int(np.count_nonzero((sc < 1.0).any(axis=1)))
-        out["limit_infeasible_ticks"] = int(np.count_nonzero(ss["limit_flags"] & import_types().controller_status_t.LIMIT_INFEASIBLE))
+        scale = (sc.min(axis=0), int(np.count_nonzero((sc < 1.0).any(axis=1))),
+                 int(np.count_nonzero(ss["limit_flags"] & import_types().controller_status_t.LIMIT_INFEASIBLE)))
+    limit_figures(log, out, (_abs_peak(cm.get("torque") if cm else None),
+                             _abs_peak(st.get("torque_applied") if st else None),
+                             _abs_peak(st.get("velocity") if st else None)),
+                  (q.max(axis=0), q.min(axis=0)) if q is not None and len(q) else None, scale)
 
 
 def _controls_tool_point(ss, desc):

@@ -11,14 +11,12 @@ chunk and the configurations read by then say, and Stream.figures returns None w
 or when the last second of states reaches rows already let go (utime going back): metrics then reads the
 log into tables and computes from them.
 """
-import math
 
 import numpy as np
 
 from . import metrics as M
 from .logread import lookup
-from .paths import ToolError, import_types
-from .robot import log_limits
+from .paths import import_types
 
 
 def _first(mask):
@@ -606,37 +604,11 @@ class Stream:
 
     def _limit_figures(self, log, out):
         st, cm, ss = self.st, self.cm, self.ss
-        try:
-            chain = log_limits(log)
-        except ToolError as e:
-            out["limits_error"] = str(e)
-            chain = []
-        effort = [j["effort"] if math.isfinite(j["effort"]) else None for j in chain]
-        velocity = [j["velocity"] if math.isfinite(j["velocity"]) else None for j in chain]
-        out["effort_limits_Nm"] = effort
-        out["velocity_limits_rad_s"] = velocity
-        out["limits"] = lookup(log.config("controller") or {}, "controller.limits") or (
-            log.status_strings.get("limits") or "ignore")
-        out["enforce_torque_limits"] = bool(lookup(log.config("plant") or {}, "plant.enforce_torque_limits"))
-        out["commands_clipped"] = int(out.get("plant_status", {}).get("clipped", 0))
-        out["peak_torque_over_effort"] = _peak(cm["tau_max"] if cm else None, effort)
-        out["peak_applied_torque_over_effort"] = _peak(st["tau_max"] if st else None, effort)
-        out["peak_speed_over_velocity"] = _peak(st["vel_max"] if st else None, velocity)
-        out["enforce_position_limits"] = bool(lookup(log.config("plant") or {}, "plant.enforce_position_limits"))
-        out["position_limits"] = bool(lookup(log.config("controller") or {}, "controller.position_limits"))
-        ps = out.get("plant_status", {})
-        hits = ps.get("joint_limit_hits")
-        out["joint_limit_hits"] = int(ps["limit_hits"]) if "limit_hits" in ps else None
-        out["joint_limit_hits_per_joint"] = [int(h) for h in hits[:len(chain)]] if hits is not None else None
-        out["position_range_used"] = _range_used(st["q_max"], st["q_min"], chain) if st and st["q_max"] is not None \
-            else None
-        peak = [(f, i + 1) for i, f in enumerate(out["position_range_used"] or []) if f is not None]
-        best = max(peak) if peak else None
-        out["position_range_used_max"] = {"fraction": best[0], "joint": best[1]} if best else None
-        if ss and ss["scale_min"] is not None:
-            out["limit_scale_min"] = [float(x) for x in ss["scale_min"]]
-            out["limit_scaled_ticks"] = ss["scaled"]
-            out["limit_infeasible_ticks"] = ss["infeasible"]
+        M.limit_figures(log, out, (cm["tau_max"] if cm else None, st["tau_max"] if st else None,
+                                   st["vel_max"] if st else None),
+                        (st["q_max"], st["q_min"]) if st and st["q_max"] is not None else None,
+                        (ss["scale_min"], ss["scaled"], ss["infeasible"])
+                        if ss and ss["scale_min"] is not None else None)
 
     def _path_figures(self, until):
         p = self.ss["path"]
@@ -687,25 +659,6 @@ class Stream:
             t = self.seconds(at)[0] if i < len(e) else None
             out["recovery_1mm_s"] = float(t - self.seconds(p["away_last"])[0]) if i < len(e) else None
         return out
-
-
-def _peak(peak, limits):
-    if peak is None or not limits:
-        return None
-    return [float(p / lim) if lim is not None and 0 < lim < np.inf else None for p, lim in zip(peak, limits)]
-
-
-def _range_used(q_max, q_min, chain):
-    """metrics._range_used from each joint's extremes (q - centre is monotonic in q, so its largest |.| is
-    at one of them)."""
-    out = []
-    for i, j in enumerate(chain[: len(q_max)]):
-        lo, hi = j["lower"], j["upper"]
-        if j.get("type") == "continuous" or not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-            out.append(None)
-            continue
-        out.append(float(np.max(np.abs(np.array([q_max[i], q_min[i]]) - 0.5 * (lo + hi)))) / (0.5 * (hi - lo)))
-    return out
 
 
 def _touches(n_values, enter, exit_, touches, inside, prev):
