@@ -115,6 +115,19 @@ bool wait_listening(Tripper& rt, const std::string& channel, const robot::Vec6& 
   return false;
 }
 
+// Waits for a responder, warms it up, then times n round trips into `run`; seq moves past them.
+template <class Tripper>
+void measure(Tripper& rt, const std::string& channel, const robot::Vec6& q0, double period, int64_t& seq,
+             int64_t warmup, int64_t n, Child& c, const char* who, Run& run) {
+  if (!wait_listening(rt, channel, q0, period, seq, 10.0, c))
+    throw std::runtime_error(std::string("the ") + who + " never answered: " + how_ended(c) + " " + log_tail(c));
+  Run warm;
+  drive(rt, channel, q0, period, seq, warmup, warm);
+  seq += warmup;
+  drive(rt, channel, q0, period, seq, n, run);
+  seq += n;
+}
+
 }  // namespace
 
 void section_round_trip(const Options& o, Json& j) {
@@ -159,13 +172,7 @@ void section_round_trip(const Options& o, Json& j) {
                            o.work_dir + "/pong.log");
         children.push_back(pong);
         Child& c = children.back();
-        if (!wait_listening(to_pong, ping_ch, q0, period, seq, 10.0, c))
-          throw std::runtime_error("the pong responder never answered: " + how_ended(c) + " " + log_tail(c));
-        Run warm;
-        drive(to_pong, ping_ch, q0, period, seq, warmup, warm);
-        seq += warmup;
-        drive(to_pong, ping_ch, q0, period, seq, per_round, raw);
-        seq += per_round;
+        measure(to_pong, ping_ch, q0, period, seq, warmup, per_round, c, "pong responder", raw);
         pong_rss_kb = std::max(pong_rss_kb, proc_status_kb(c.pid, "VmHWM"));
         stop(c);
       }
@@ -186,13 +193,7 @@ void section_round_trip(const Options& o, Json& j) {
         if (port <= 0) throw std::runtime_error("the bare UDP responder gave no port: " + how_ended(c) + " " + log_tail(c));
         UdpRoundTripper udp(port);
         BareUdp to_udp{udp};
-        if (!wait_listening(to_udp, ping_ch, q0, period, seq, 10.0, c))
-          throw std::runtime_error("the bare UDP responder never answered: " + how_ended(c) + " " + log_tail(c));
-        Run warm;
-        drive(to_udp, ping_ch, q0, period, seq, warmup, warm);
-        seq += warmup;
-        drive(to_udp, ping_ch, q0, period, seq, per_round, bare);
-        seq += per_round;
+        measure(to_udp, ping_ch, q0, period, seq, warmup, per_round, c, "bare UDP responder", bare);
         stop(c);
       }
       // The controller.
