@@ -17,6 +17,7 @@ const char* const kLimits[] = {"ignore", "scale"};
 const char* const kTrajectory[] = {"none", "line", "circle", "waypoints", "samples"};
 const char* const kEngine[] = {"ode", "mujoco"};
 const char* const kLimitAction[] = {"clip", "reject"};
+const char* const kSampleInterval[] = {"period", "measured"};
 const char* const kArm[] = {"right", "left"};
 const char* const kElbow[] = {"up", "down"};
 const char* const kFieldType[] = {"number", "integer", "boolean", "text", "choice", "vector", "joint_list",
@@ -140,6 +141,11 @@ std::vector<Field> make_fields() {
       boolean("controller.arrival_rate", BOOL(controller.arrival_rate),
               "HDRAC, svd/dlsm: rho_r = min(1/dt, max(0, -dsigma/dt)/sigma) instead of (29); false: the paper's (29)"),
       number("controller.period", NUM(controller.period), 1e-5, 1.0, false, "control period, s"),
+      choice("controller.sample_interval", kSampleInterval,
+             [](const Scenario& s) { return s.controller.measured_interval ? 1 : 0; },
+             [](Scenario& s, int i) { s.controller.measured_interval = i == 1; },
+             "the law's dt: measured, the time since the last answered state (whole periods, at most "
+             "watchdog_periods); period, always controller.period"),
       number("controller.kp", NUM(controller.kp), 0, kInf, true, "K_P = kp I"),
       number("controller.kd", NUM(controller.kd), 0, kInf, true, "K_D = kd I"),
       number("controller.delta", NUM(controller.delta), 0, kInf, true, "deceleration region of (29)"),

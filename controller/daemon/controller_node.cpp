@@ -1,5 +1,7 @@
 #include "controller_node.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <type_traits>
 #include <variant>
 
@@ -173,6 +175,7 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
   if (!oriented_motion()) in_.target_orientation = tc.orientation;
   in_.use_orientation = tc.use_orientation;
   in_.hold_q456 = scenario_.controller.hold_q456;
+  in_.sample_interval = sample_interval(st.utime);
   last_status_ = core.ctl.step(in_, core.out);
 
   cmd.utime = st.utime;
@@ -183,6 +186,22 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
   cmd.flags = last_status_ == control::Status::Ok ? 0 : hdrac::joint_torque_t::FLAG_HOLD;
   utime_ = st.utime;
   seq_ = st.seq;
+  have_previous_ = true;
+}
+
+double ControllerNode::sample_interval(int64_t utime) const {
+  const ControllerConfig& c = scenario_.controller;
+  if (!c.measured_interval || !have_previous_) return 0.0;
+  const double periods = std::round(double(utime - utime_) * 1e-6 / c.period);
+  if (!(periods > 1.0)) return 0.0;
+  return std::min(periods, double(c.watchdog_periods)) * c.period;
+}
+
+void ControllerNode::follow(const ControllerNode& before) {
+  if (!before.have_previous_) return;
+  utime_ = before.utime_;
+  seq_ = before.seq_;
+  have_previous_ = true;
 }
 
 template <int N>

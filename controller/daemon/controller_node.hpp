@@ -60,6 +60,11 @@ class ControllerNode {
   // True once after a tick or target that changed the effective configuration.
   bool take_config_changed();
 
+  // A node rebuilt from a configuration the daemon republished (the replay, after a target or trajectory)
+  // takes up where `before` left off: the state its last tick answered, from which the next tick's sampling
+  // interval is measured (controller.sample_interval).
+  void follow(const ControllerNode& before);
+
   control::Status last_status() const { return last_status_; }
   int64_t ticks() const { return ticks_; }
   // The robot's joint count (6 or 7, from its URDF): the size of every joint-indexed field on the wire.
@@ -83,6 +88,10 @@ class ControllerNode {
   control::Status last_status_ = control::Status::Ok;
   int64_t utime_ = 0, seq_ = 0;  // of the state of the last tick
   bool have_state_ = false;
+  bool have_previous_ = false;   // utime_ is a state this node (or the one it follows) answered
+  // The core's sample_interval for a state at `utime`: the time since the last answered state in whole periods
+  // (1 to watchdog_periods; 0, the period, for 1 or less and for the first state); 0 with sample_interval period.
+  double sample_interval(int64_t utime) const;
   bool config_changed_ = false;
   std::string config_json_;
   void changed() {

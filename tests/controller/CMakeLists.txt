@@ -25,3 +25,10 @@ target_include_directories(test_trajectory PRIVATE ${CMAKE_SOURCE_DIR}/tests/sup
 target_link_libraries(test_trajectory PRIVATE hdrac_controller_node hdrac_runtime PkgConfig::CHECK m)
 target_compile_definitions(test_trajectory PRIVATE HDRAC_SOURCE_DIR_FOR_TESTS="${CMAKE_SOURCE_DIR}")
 hdrac_check_suites(test_trajectory trajectory trajectory_node)
+
+# The node closed on the ODE plant in one process, each command held several periods (test_closed_loop.cpp).
+add_executable(test_closed_loop test_closed_loop.cpp)
+target_include_directories(test_closed_loop PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+target_link_libraries(test_closed_loop PRIVATE hdrac_controller_node hdrac_plant_sim hdrac_runtime PkgConfig::CHECK PkgConfig::ODE m)
+target_compile_definitions(test_closed_loop PRIVATE HDRAC_SOURCE_DIR_FOR_TESTS="${CMAKE_SOURCE_DIR}")
+hdrac_check_suites(test_closed_loop held_command)

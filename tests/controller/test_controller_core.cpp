@@ -1621,12 +1621,103 @@ START_TEST(t_position_off_is_old) {
 }
 END_TEST
 
+START_TEST(t_held_command) {
+  // A command held for k periods (a controller that answers every k-th state) at example 2's boundary point,
+  // 1 kHz: HDRAC's rho_r there is about 1/dt, which removes the degenerate velocity in one period; held k >= 3
+  // periods it reverses it (k - 1) times over, and the rest diverges (measured: |qd| 39 rad/s after 0.1 s at
+  // k = 3). With the held time as the sample interval (what the daemon passes, controller.sample_interval:
+  // measured) the arm stays at rest at the nearest boundary point (within 0.05 mm; measured 0.2-5 um), for
+  // k = 3, 4 and for holds alternating 3, 4 told the previous hold (max |qd| 0.010-0.047 rad/s, from
+  // 0.004-0.012 at the start).
+  const Vec3 from(-0.1, 0.2, 0.8), target(-0.05, 0.05, 0.8);
+  const Vec3 nearest(-0.1501 / std::sqrt(2.0), 0.1501 / std::sqrt(2.0), 0.8);
+  for (Scheme sc : {Scheme::HDRAC, Scheme::DRRAC})
+    for (Variant v : {Variant::DDDLSM, Variant::SVD}) {
+      ControllerConfig c = cfg(sc, v, Task::Position);
+      c.period = 0.001;
+      const Controller ctl(model(), c);
+      IdealSimSetup su;
+      su.q0 = start(Task::Position, from);
+      su.target.target_position = target;
+      su.duration = 4.0;
+      const auto rest = simulate_ideal(ctl, su);
+      ck_assert(rest.back().qd.norm() < 0.02);
+      for (int pattern : {3, 4, 34})
+        for (bool told : {false, true}) {
+          Input in = su.target;
+          in.hold_q456 = su.q0.tail<3>();
+          Vec6 q = rest.back().q, qd = rest.back().qd;
+          int previous = 1;
+          double top = 0;
+          Output y;
+          for (int i = 0; i < 1000 && std::isfinite(top) && top < 1e3; ++i) {
+            const int k = pattern == 34 ? 3 + (i & 1) : pattern;
+            in.q = q;
+            in.qd = qd;
+            in.sample_interval = told ? previous * c.period : 0.0;
+            ctl.step(in, y);
+            const double dt = k * c.period;
+            q += dt * qd + 0.5 * dt * dt * y.qdd;
+            qd += dt * y.qdd;
+            previous = k;
+            top = std::max(top, qd.norm());
+          }
+          if (told) {
+            ck_assert_msg(top < 0.1 && qd.norm() < 5e-3, "scheme %d variant %d holds %d: max |qd| %g, end %g", int(sc),
+                          int(v), pattern, top, qd.norm());
+            robot::Kinematics k;
+            robot::forward_kinematics(model(), q, k);
+            const double off = (k.wrist_center - nearest).norm();
+            std::printf("scheme %d variant %d holds %d: max |qd| %.3g rad/s, %.3g mm from the nearest point\n", int(sc),
+                        int(v), pattern, top, off * 1e3);
+            ck_assert_msg(off < 5e-5, "scheme %d variant %d holds %d: %g m from the nearest point", int(sc), int(v),
+                          pattern, off);
+          } else {
+            ck_assert_msg(!(top < 10.0), "scheme %d variant %d holds %d at the fixed period: max |qd| %g", int(sc),
+                          int(v), pattern, top);
+          }
+        }
+    }
+}
+END_TEST
+
+START_TEST(t_sample_interval_is_period) {
+  // sample_interval = k dt is the law of a controller whose period is k dt, to the bit; 0, a negative or a
+  // non-finite interval, or the period itself, is the configured period's law.
+  for (Scheme sc : {Scheme::HDRAC, Scheme::DRRAC})
+    for (Task t : {Task::Position, Task::Pose}) {
+      ControllerConfig c = cfg(sc, Variant::SVD, t);
+      c.period = 0.001;
+      ControllerConfig c3 = c;
+      c3.period = 0.003;
+      const Controller a(model(), c), b(model(), c3);
+      for (int n = 0; n < 50; ++n) {
+        Input in = input_near(random_q(), random_qd(1.0), t);
+        Output o0, o1, o2, o3, ob;
+        a.step(in, o0);
+        in.sample_interval = c.period;
+        a.step(in, o1);
+        in.sample_interval = -1.0;
+        a.step(in, o2);
+        in.sample_interval = NAN;
+        a.step(in, o3);
+        ck_assert(same_bits(o0, o1) && same_bits(o0, o2) && same_bits(o0, o3));
+        in.sample_interval = 0.0;
+        b.step(in, ob);
+        in.sample_interval = 0.003;
+        a.step(in, o1);
+        ck_assert(same_bits(o1, ob));
+      }
+    }
+}
+END_TEST
+
 int main() {
   make_suite("damping", {t_damping_peak_25, t_damping_values, t_orientation_errors});
   make_suite("laws", {t_dddlsm_zero_damping_is_inverse, t_far_all_equal, t_svd_forms_match_23, t_computed_torque,
                       t_bounded_at_singular});
   make_suite("degenerate", {t_eq28_one_sample, t_lyapunov, t_lyapunov_wrist_centre});
-  make_suite("examples", {t_example2, t_example3, t_example4, t_example5});
+  make_suite("examples", {t_example2, t_example3, t_example4, t_example5, t_held_command, t_sample_interval_is_period});
   make_suite("realtime", {t_no_allocation, t_determinism});
   make_suite("errors", {t_bad_input, t_bad_config, t_initial_pose});
   make_suite("limits", {t_scale_parts, t_scale_keeps_limits, t_scale_loose_is_paper_law, t_approach_bound,

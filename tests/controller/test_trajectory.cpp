@@ -1216,10 +1216,72 @@ START_TEST(t_config_errors) {
 }
 END_TEST
 
+START_TEST(t_node_sample_interval) {
+  // The node's sampling interval (controller.sample_interval: measured) is the time since the state its last
+  // tick answered, in whole periods, at most watchdog_periods (3): the command is the core's with that
+  // interval, to the bit. The first state, and every state one period after the last, take the period; with
+  // sample_interval: period every tick does. A node rebuilt from the republished configuration (the replay,
+  // after a target) that follows the first computes the same; one that does not differs at the first gap.
+  // DRRAC, whose rho_r = 1/dt acts everywhere (HDRAC's only near a singularity).
+  Scenario sc = scenario(kLineScenario);
+  sc.controller.scheme = Scheme::DRRAC;
+  sc.trajectory = TrajectoryConfig();
+  sc.target.has_position = true;
+  sc.target.position = Eigen::Vector3d(0.15, -0.15, 0.6);
+  Scenario fixed_sc = sc;
+  fixed_sc.controller.measured_interval = false;
+  ck_assert(sc.controller.measured_interval && sc.controller.watchdog_periods == 3);  // the defaults
+  const auto all = states(sc, 40, 2'000'000);
+  const size_t pick[] = {0, 1, 2, 5, 6, 11, 13, 14, 17};
+  const double expect[] = {0, 0, 0, 3, 0, 3, 2, 0, 3};  // periods (0: the period itself)
+  Ticker a(sc), p(fixed_sc);
+  std::unique_ptr<Ticker> follower, loner;
+  const robot::Model m = robot::Model::load(sc.robot_path);
+  for (size_t i = 0; i < sizeof(pick) / sizeof(pick[0]); ++i) {
+    const hdrac::joint_state_t& st = all[pick[i]];
+    a.tick(st);
+    p.tick(st);
+    const Scenario logged = parse_scenario(a.node.config_json(), "HDRAC_CONFIG");
+    ck_assert(logged.controller.measured_interval);
+    // the core's command for this state with the expected interval, and with the period
+    const control::Controller core(m, logged.controller);
+    control::Input in;
+    for (int j = 0; j < 6; ++j) {
+      in.q[j] = st.position[size_t(j)];
+      in.qd[j] = st.velocity[size_t(j)];
+    }
+    in.target_position = logged.target.position;
+    in.target_orientation = logged.target.orientation;
+    in.use_orientation = logged.target.use_orientation;
+    in.hold_q456 = logged.controller.hold_q456;
+    control::Output with, without;
+    in.sample_interval = expect[i] * sc.controller.period;
+    core.step(in, with);
+    in.sample_interval = 0;
+    core.step(in, without);
+    for (int j = 0; j < 6; ++j) {
+      ck_assert_msg(same_bits(a.cmd.torque[size_t(j)], with.tau[j]), "state %zu joint %d", pick[i], j);
+      ck_assert(same_bits(p.cmd.torque[size_t(j)], without.tau[j]));
+    }
+    if (expect[i] > 0) ck_assert(a.cmd.torque[0] != p.cmd.torque[0]);
+    if (i == 2) {  // rebuilt from the logged configuration after the third state
+      follower = std::make_unique<Ticker>(logged);
+      follower->node.follow(a.node);
+      loner = std::make_unique<Ticker>(logged);
+    } else if (i > 2) {
+      follower->tick(st);
+      loner->tick(st);
+      for (int j = 0; j < 6; ++j) ck_assert(same_bits(follower->cmd.torque[size_t(j)], a.cmd.torque[size_t(j)]));
+      if (i == 3) ck_assert(loner->cmd.torque[0] != a.cmd.torque[0]);
+    }
+  }
+}
+END_TEST
+
 int main() {
   make_suite("trajectory", {t_line, t_circle, t_waypoints, t_waypoints_dwell, t_waypoints_orientation, t_samples,
                             t_samples_orientation, t_samples_tilted_axis, t_samples_file, t_config_errors, t_samples_errors});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_tracks_orientation, t_node_target_replaces_motion,
-                                 t_node_runtime_trajectory, t_node_no_allocation, t_node_segment});
+                                 t_node_runtime_trajectory, t_node_no_allocation, t_node_segment, t_node_sample_interval});
   return hdrac_check_main();
 }

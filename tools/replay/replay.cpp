@@ -242,7 +242,12 @@ Result replay_buffer(const uint8_t* data, size_t size, const std::string& path, 
       if (!node || node->config_json() != config.text) {
         const int64_t c0 = common::mono_ns();
         try {
-          node = std::make_unique<controller::ControllerNode>(parse_scenario(config.text, path + " HDRAC_CONFIG"));
+          Scenario sc = parse_scenario(config.text, path + " HDRAC_CONFIG");
+          // logged before controller.sample_interval existed: those controllers always used the period
+          if (config.text.find("\"sample_interval\"") == std::string::npos) sc.controller.measured_interval = false;
+          auto next = std::make_unique<controller::ControllerNode>(std::move(sc));
+          if (node) next->follow(*node);
+          node = std::move(next);
         } catch (const std::exception& e) {
           throw std::runtime_error(std::string("the logged controller configuration does not load: ") + e.what());
         }

@@ -249,9 +249,17 @@ Status step6(const robot::Model& model_, const ControllerConfig& config_, const 
 
 template <int N>
 Status ControllerN<N>::step(const InputN<N>& in, OutputN<N>& out) const noexcept {
+  // Another sampling interval than the period: the same law with that Delta t (a copy on the stack)
+  ControllerConfig held;
+  const ControllerConfig* c = &config_;
+  if (in.sample_interval > 0.0 && std::isfinite(in.sample_interval) && in.sample_interval != config_.period) {
+    held = config_;
+    held.period = in.sample_interval;
+    c = &held;
+  }
   if constexpr (N == 6)
-    if (config_.task == Task::Pose || wrist_task_) return step6(model_, config_, gravity_, limits_, in, out);
-  return arm_step(model_, config_, gravity_, limits_, in, out);
+    if (c->task == Task::Pose || wrist_task_) return step6(model_, *c, gravity_, limits_, in, out);
+  return arm_step(model_, *c, gravity_, limits_, in, out);
 }
 
 template std::string validate<6>(const robot::ModelN<6>&, const ControllerConfig&, const Vec3&);

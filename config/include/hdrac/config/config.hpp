@@ -79,6 +79,10 @@ struct ControllerConfig {
   // false: the paper's (29).
   bool arrival_rate = false;
   double period = 0.003;   // control period Delta t, s
+  // The law's Delta t at each tick. true (measured): the time since the state the last tick answered, in whole
+  // periods from 1 to watchdog_periods, i.e. how long the plant held the last command; when no state is missed it
+  // is the period. false (period): always the period, however many states went unanswered.
+  bool measured_interval = true;
   double kp = 64.0;        // K_P = kp I
   double kd = 16.0;        // K_D = kd I
   double delta = 0.02;     // deceleration region of (29)

@@ -69,6 +69,10 @@ struct InputN {
   Vec6 desired_velocity = Vec6::Zero();      // [r_d'; omega_d]; the position task reads the linear part
   Vec6 desired_acceleration = Vec6::Zero();  // [r_d''; alpha_d]
   Vec3 hold_q456 = Vec3::Zero();         // wrist-centre position task: the posture joints 4-6 are held at, rad
+  // The law's sampling interval Delta t, s: how long this tick's command will be held. Not positive (or not
+  // finite): the configured period. The daemon passes the time since the last state it answered
+  // (controller.sample_interval: measured).
+  double sample_interval = 0.0;
 };
 using Input = InputN<6>;
 
