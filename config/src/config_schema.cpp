@@ -144,7 +144,7 @@ std::vector<Field> make_fields() {
       choice("controller.sample_interval", kSampleInterval,
              [](const Scenario& s) { return s.controller.measured_interval ? 1 : 0; },
              [](Scenario& s, int i) { s.controller.measured_interval = i == 1; },
-             "the law's dt: measured, the time since the last answered state (whole periods, at most "
+             "the law's dt: measured, the periods since the last answered state (its seq; at most "
              "watchdog_periods); period, always controller.period"),
       number("controller.kp", NUM(controller.kp), 0, kInf, true, "K_P = kp I"),
       number("controller.kd", NUM(controller.kd), 0, kInf, true, "K_D = kd I"),

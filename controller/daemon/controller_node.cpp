@@ -175,7 +175,7 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
   if (!oriented_motion()) in_.target_orientation = tc.orientation;
   in_.use_orientation = tc.use_orientation;
   in_.hold_q456 = scenario_.controller.hold_q456;
-  in_.sample_interval = sample_interval(st.utime);
+  in_.sample_interval = sample_interval(st.seq);
   last_status_ = core.ctl.step(in_, core.out);
 
   cmd.utime = st.utime;
@@ -189,12 +189,10 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
   have_previous_ = true;
 }
 
-double ControllerNode::sample_interval(int64_t utime) const {
+double ControllerNode::sample_interval(int64_t seq) const {
   const ControllerConfig& c = scenario_.controller;
-  if (!c.measured_interval || !have_previous_) return 0.0;
-  const double periods = std::round(double(utime - utime_) * 1e-6 / c.period);
-  if (!(periods > 1.0)) return 0.0;
-  return std::min(periods, double(c.watchdog_periods)) * c.period;
+  if (!c.measured_interval || !have_previous_ || seq - seq_ <= 1) return 0.0;
+  return double(std::min<int64_t>(seq - seq_, c.watchdog_periods)) * c.period;
 }
 
 void ControllerNode::follow(const ControllerNode& before) {

@@ -88,10 +88,11 @@ class ControllerNode {
   control::Status last_status_ = control::Status::Ok;
   int64_t utime_ = 0, seq_ = 0;  // of the state of the last tick
   bool have_state_ = false;
-  bool have_previous_ = false;   // utime_ is a state this node (or the one it follows) answered
-  // The core's sample_interval for a state at `utime`: the time since the last answered state in whole periods
-  // (1 to watchdog_periods; 0, the period, for 1 or less and for the first state); 0 with sample_interval period.
-  double sample_interval(int64_t utime) const;
+  bool have_previous_ = false;   // seq_ is a state this node (or the one it follows) answered
+  // The core's sample_interval for the state numbered `seq`: the plant's periods since the state the last tick
+  // answered (seq counts one a period), at most watchdog_periods; 0 (the period) for one or fewer, for the
+  // first state, and with sample_interval: period.
+  double sample_interval(int64_t seq) const;
   bool config_changed_ = false;
   std::string config_json_;
   void changed() {

@@ -41,10 +41,9 @@ Run run(bool measured, int pattern, double held) {
   st.position.resize(6);
   st.velocity.resize(6);
   st.torque_applied.assign(6, 0.0);
-  int64_t seq = 0;
   const auto answer = [&]() {
     st.utime = p.utime();
-    st.seq = seq++;
+    st.seq = p.utime() / 1000;  // one a period, as the real-time plant counts the periods it integrates
     for (int i = 0; i < 6; ++i) {
       st.position[size_t(i)] = p.q()[i];
       st.velocity[size_t(i)] = p.qd()[i];

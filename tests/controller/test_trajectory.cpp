@@ -1217,8 +1217,8 @@ START_TEST(t_config_errors) {
 END_TEST
 
 START_TEST(t_node_sample_interval) {
-  // The node's sampling interval (controller.sample_interval: measured) is the time since the state its last
-  // tick answered, in whole periods, at most watchdog_periods (3): the command is the core's with that
+  // The node's sampling interval (controller.sample_interval: measured) is the plant's periods (seq) since the
+  // state its last tick answered, at most watchdog_periods (3), times the period: the command is the core's with that
   // interval, to the bit. The first state, and every state one period after the last, take the period; with
   // sample_interval: period every tick does. A node rebuilt from the republished configuration (the replay,
   // after a target) that follows the first computes the same; one that does not differs at the first gap.

@@ -79,9 +79,9 @@ struct ControllerConfig {
   // false: the paper's (29).
   bool arrival_rate = false;
   double period = 0.003;   // control period Delta t, s
-  // The law's Delta t at each tick. true (measured): the time since the state the last tick answered, in whole
-  // periods from 1 to watchdog_periods, i.e. how long the plant held the last command; when no state is missed it
-  // is the period. false (period): always the period, however many states went unanswered.
+  // The law's Delta t at each tick. true (measured): the plant's periods since the state the last tick answered
+  // (the states' seq), from 1 to watchdog_periods, times the period, i.e. how long the plant held the last
+  // command; when no state is missed it is the period. false (period): always the period.
   bool measured_interval = true;
   double kp = 64.0;        // K_P = kp I
   double kd = 16.0;        // K_D = kd I
