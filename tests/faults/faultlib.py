@@ -8,6 +8,7 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import re
 import signal
 import sys
@@ -104,6 +105,11 @@ class Failures:
             print(f"{self.name}: {len(self.items)} check(s) failed:", *self.items, sep="\n  ", flush=True)
         elif status == 0:
             print(f"{self.name}: all checks passed", flush=True)
+        for d in _MADE:
+            if status == 0 and not self.items:
+                shutil.rmtree(d, ignore_errors=True)
+            else:
+                print(f"{self.name}: its logs and outputs are kept in {d}", flush=True)
         sys.exit(status)
 
 
@@ -285,8 +291,14 @@ class Listener:
             pass
 
 
+_MADE = []  # the work directories workdir() created: removed when the test passes, kept when it fails
+
+
 def workdir(name):
-    d = os.environ.get("HDRAC_FAULT_WORKDIR") or tempfile.mkdtemp(prefix=f"hdrac-{name}-")
+    d = os.environ.get("HDRAC_FAULT_WORKDIR")
+    if not d:
+        d = tempfile.mkdtemp(prefix=f"hdrac-{name}-")
+        _MADE.append(d)
     os.makedirs(d, exist_ok=True)
     return d
 

@@ -307,6 +307,27 @@ class View(unittest.TestCase):
                                       "x", frames)
                 self.assertEqual(json.dumps(some, sort_keys=True), json.dumps(whole, sort_keys=True), (path, frames))
 
+    def test_the_page_keeps_only_the_rows_of_its_frames(self):
+        """Without --stream view reads a log twice and keeps only the rows its frames use (view.read_scene_log):
+        every scene the same, to the bit, as from the whole log, at frame counts that keep every state, a few
+        of them, or one; and it keeps at most about two rows per frame of each table."""
+        from hdrac_tools import logread, view
+        urdf = ur5_urdf(os.path.join(OUT, "ur5like-rows.urdf"))
+        for path in (self.logs["hdrac"], self.circle, ur5_log(os.path.join(OUT, "ur5like-rows.lcmlog"), urdf)):
+            full = logread.read_log(path)
+            for frames in (view.MAX_FRAMES, 50, 7, 1):
+                whole = view.log_scene(full, "x", frames)
+                log, states = view.read_scene_log(path, max_frames=frames)
+                self.assertEqual(states, len(full.state["utime"]))
+                some = view.log_scene(log, "x", frames, states)
+                self.assertEqual(json.dumps(some, sort_keys=True), json.dumps(whole, sort_keys=True), (path, frames))
+                shown = min(states, frames)
+                self.assertEqual(len(log.state["utime"]), shown)
+                for table in ("status", "command", "target"):
+                    self.assertLessEqual(len(getattr(log, table).get("utime", ())), shown + 2, (path, frames, table))
+                if frames < states:
+                    self.assertLess(len(log.status["utime"]), len(full.status["utime"]))
+
     def test_any_arm_from_its_urdf(self):
         urdf = ur5_urdf(os.path.join(OUT, "ur5like.urdf"))
         log = ur5_log(os.path.join(OUT, "ur5like.lcmlog"), urdf)

@@ -61,14 +61,125 @@ def _sorted_table(table):
     return {k: np.asarray(v)[order] for k, v in table.items()}, np.asarray(table["utime"])[order]
 
 
-def log_scene(log, label, max_frames=MAX_FRAMES):
+class _StateTimes:
+    """read_log sink of the first pass: each state's place in the log (_index) and utime, nothing else."""
+
+    def __init__(self):
+        self.index, self.utime = [], []
+
+    def add(self, table, cols):
+        if table == "state":
+            self.index.append(np.asarray(cols["_index"]))
+            self.utime.append(np.asarray(cols["utime"]))
+
+    def note_config(self, entry):
+        pass
+
+
+class _SceneRows:
+    """read_log sink of the second pass: of the states, the frames log_scene would choose (by their _index);
+    of every other table, the rows log_scene's alignment can pick: per span (K[j-1], K[j]] of the kept states'
+    utimes K the row of the largest utime, the later in the log on a tie (the last row at or before K[j] is the
+    largest of the spans up to j), plus the table's first row (so that has() answers as for the whole table)
+    and, of the statuses, the first with a desired velocity (log_scene asks whether any has one). Extra real
+    rows never change what the alignment picks: a span's largest is kept beside them."""
+
+    def __init__(self, kept_index, kept_utimes):
+        self.kept_index = kept_index
+        self.K = np.sort(kept_utimes)
+        self.tables = {}
+
+    def add(self, table, cols):
+        cols = {k: np.asarray(v) for k, v in cols.items()}
+        if table == "state":
+            pick = np.isin(cols["_index"], self.kept_index)
+        else:
+            u, idx = cols["utime"], cols["_index"]
+            j = np.searchsorted(self.K, u, side="left")
+            pick = np.zeros(len(u), bool)
+            inside = np.flatnonzero(j < len(self.K))
+            if len(inside):  # the last row of each span in (span, utime, _index) order
+                order = inside[np.lexsort((idx[inside], u[inside], j[inside]))]
+                last = np.append(j[order][1:] != j[order][:-1], True)
+                pick[order[last]] = True
+            if table not in self.tables and len(u):
+                pick[np.argmin(idx)] = True
+            if table == "status" and "desired_velocity" in cols and not self.tables.get("_moving"):
+                moving = np.flatnonzero(np.any(cols["desired_velocity"].reshape(len(u), -1) != 0, axis=1))
+                if len(moving):
+                    pick[moving[0]] = True
+                    self.tables["_moving"] = True
+        part = {k: v[pick] for k, v in cols.items()}
+        have = self.tables.get(table)
+        if have is None:
+            self.tables[table] = part
+            return
+        try:
+            both = {k: np.concatenate([have[k], part[k]]) for k in have}
+        except ValueError:
+            raise ToolError(f"a column of {table} changes size within the log")
+        if table != "state":  # reduce to the spans' last rows again (and the first row, and the moving one)
+            u, idx = both["utime"], both["_index"]
+            j = np.searchsorted(self.K, u, side="left")
+            order = np.lexsort((idx, u, j))
+            keep = np.zeros(len(u), bool)
+            keep[order[np.append(j[order][1:] != j[order][:-1], True)]] = True
+            keep[j >= len(self.K)] = False
+            keep[np.argmin(idx)] = True
+            if table == "status" and "desired_velocity" in both:
+                moving = np.flatnonzero(np.any(both["desired_velocity"].reshape(len(u), -1) != 0, axis=1))
+                if len(moving):
+                    keep[moving[np.argmin(idx[moving])]] = True
+            both = {k: v[keep] for k, v in both.items()}
+        self.tables[table] = both
+
+    def note_config(self, entry):
+        pass
+
+    def table(self, name):
+        """The kept rows in log order, without _index."""
+        t = self.tables.get(name)
+        if t is None:
+            return None
+        order = np.argsort(t["_index"], kind="stable")
+        return {k: v[order] for k, v in t.items() if k != "_index"}
+
+
+def read_scene_log(path, prefix=None, max_frames=MAX_FRAMES):
+    """The log as log_scene needs it, in memory that holds the chosen rows and 16 bytes a state: two passes,
+    the first for the states' times, the second keeping only what the frames use (_SceneRows). log_scene
+    gives the same scene, to the bit, as from the whole log. Returns (log, states read)."""
+    times = {}
+    first = logread.read_log(path, prefix, columns=COLUMNS, window=logread.Window(None),
+                             sink=lambda p: times.setdefault(p, _StateTimes()))
+    st = times.get(first.prefix) or _StateTimes()
+    index = np.concatenate(st.index) if st.index else np.zeros(0, np.int64)
+    utime = np.concatenate(st.utime) if st.utime else np.zeros(0, np.int64)
+    order = np.argsort(index, kind="stable")
+    index, utime = index[order], utime[order]
+    count = len(index)
+    keep = np.unique(np.linspace(0, count - 1, min(count, max_frames)).round().astype(int)) if count else []
+    rows = {}
+    log = logread.read_log(path, first.prefix, columns=COLUMNS, window=logread.Window(None),
+                           sink=lambda p: rows.setdefault(p, _SceneRows(index[keep], utime[keep])))
+    sink = rows.get(log.prefix)
+    for name in logread.TABLES.values():
+        t = sink.table(name) if sink is not None else None
+        if t is not None:
+            setattr(log, name, t)
+    return log, count
+
+
+def log_scene(log, label, max_frames=MAX_FRAMES, states=None):
     """The page's data for one log: per state (frame) its time, the model's frames at its q, the controlled
     point, the target, and the status readout at that state. A log of more than max_frames states keeps
-    max_frames of them, evenly spread from the first to the last."""
+    max_frames of them, evenly spread from the first to the last. states: how many the log has, when `log`
+    holds only the chosen ones (read_scene_log)."""
     if not log.has("state"):
         raise ToolError(f"{log.path}: no HDRAC_STATE in this log: nothing to show")
     count = len(log.state["utime"])
-    states = log.counts.get(log.prefix + channels.STATE, count) if "state" in log.thinned else count
+    if states is None:
+        states = log.counts.get(log.prefix + channels.STATE, count) if "state" in log.thinned else count
     keep = np.unique(np.linspace(0, count - 1, min(count, max_frames)).round().astype(int))
     st = {k: np.asarray(v)[keep] for k, v in log.state.items()}
     q = np.asarray(st["position"], dtype=float)
@@ -147,12 +258,13 @@ def write_page(log_paths, out_path, prefix=None, max_frames=MAX_FRAMES, stream=F
     if stream:
         thin = logread.Thinning(max(1, max_frames // 2), sample=True)
         logs = [logread.read_log(p, prefix, thin=thin) for p in log_paths]
-    else:   # the columns the page uses, every row (the last row of each table whole, for the status strings)
-        logs = [logread.read_log(p, prefix, columns=COLUMNS, window=logread.Window(None)) for p in log_paths]
+        counts = [None] * len(logs)
+    else:   # the rows the frames use of the columns the page uses (the last row of each table whole)
+        logs, counts = zip(*[read_scene_log(p, prefix, max_frames) for p in log_paths])
     for log in logs:
         logread.report_unreadable(log, "view")
     data = {"version": 1, "live": None, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "logs": [log_scene(log, lab, max_frames) for log, lab in zip(logs, labels(logs))]}
+            "logs": [log_scene(log, lab, max_frames, n) for log, lab, n in zip(logs, labels(logs), counts)]}
     for d in data["logs"]:
         if d["states"] > max_frames:
             print(f"hdrac view: {d['path']}: {d['states']} states, {max_frames} of them shown (--max-frames)",
