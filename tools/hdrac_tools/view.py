@@ -150,7 +150,7 @@ def read_scene_log(path, prefix=None, max_frames=MAX_FRAMES):
     the first for the states' times, the second keeping only what the frames use (_SceneRows). log_scene
     gives the same scene, to the bit, as from the whole log. Returns (log, states read)."""
     times = {}
-    first = logread.read_log(path, prefix, columns=COLUMNS, window=logread.Window(None),
+    first = logread.read_log(path, prefix, columns={t: set() for t in COLUMNS}, window=logread.Window(None),
                              sink=lambda p: times.setdefault(p, _StateTimes()))
     st = times.get(first.prefix) or _StateTimes()
     index = np.concatenate(st.index) if st.index else np.zeros(0, np.int64)
