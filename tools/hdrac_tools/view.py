@@ -92,46 +92,29 @@ class _SceneRows:
     def add(self, table, cols):
         cols = {k: np.asarray(v) for k, v in cols.items()}
         if table == "state":
-            pick = np.isin(cols["_index"], self.kept_index)
-        else:
-            u, idx = cols["utime"], cols["_index"]
-            j = np.searchsorted(self.K, u, side="left")
-            pick = np.zeros(len(u), bool)
-            inside = np.flatnonzero(j < len(self.K))
-            if len(inside):  # the last row of each span in (span, utime, _index) order
-                order = inside[np.lexsort((idx[inside], u[inside], j[inside]))]
-                last = np.append(j[order][1:] != j[order][:-1], True)
-                pick[order[last]] = True
-            if table not in self.tables and len(u):
-                pick[np.argmin(idx)] = True
-            if table == "status" and "desired_velocity" in cols and not self.tables.get("_moving"):
-                moving = np.flatnonzero(np.any(cols["desired_velocity"].reshape(len(u), -1) != 0, axis=1))
-                if len(moving):
-                    pick[moving[0]] = True
-                    self.tables["_moving"] = True
-        part = {k: v[pick] for k, v in cols.items()}
+            cols = {k: v[np.isin(cols["_index"], self.kept_index)] for k, v in cols.items()}
         have = self.tables.get(table)
-        if have is None:
-            self.tables[table] = part
-            return
-        try:
-            both = {k: np.concatenate([have[k], part[k]]) for k in have}
-        except ValueError:
-            raise ToolError(f"a column of {table} changes size within the log")
-        if table != "state":  # reduce to the spans' last rows again (and the first row, and the moving one)
-            u, idx = both["utime"], both["_index"]
-            j = np.searchsorted(self.K, u, side="left")
-            order = np.lexsort((idx, u, j))
-            keep = np.zeros(len(u), bool)
-            keep[order[np.append(j[order][1:] != j[order][:-1], True)]] = True
-            keep[j >= len(self.K)] = False
-            keep[np.argmin(idx)] = True
-            if table == "status" and "desired_velocity" in both:
-                moving = np.flatnonzero(np.any(both["desired_velocity"].reshape(len(u), -1) != 0, axis=1))
-                if len(moving):
-                    keep[moving[np.argmin(idx[moving])]] = True
-            both = {k: v[keep] for k, v in both.items()}
-        self.tables[table] = both
+        if have is not None:
+            try:
+                cols = {k: np.concatenate([have[k], cols[k]]) for k in have}
+            except ValueError:
+                raise ToolError(f"a column of {table} changes size within the log")
+        self.tables[table] = cols if table == "state" or not len(cols["utime"]) else self._reduced(table, cols)
+
+    def _reduced(self, table, t):
+        """t's rows that the alignment can pick, its first row and (statuses) its first with a desired velocity."""
+        u, idx = t["utime"], t["_index"]
+        j = np.searchsorted(self.K, u, side="left")
+        order = np.lexsort((idx, u, j))
+        keep = np.zeros(len(u), bool)
+        keep[order[np.append(j[order][1:] != j[order][:-1], True)]] = True  # each span's last
+        keep[j >= len(self.K)] = False
+        keep[np.argmin(idx)] = True
+        if table == "status" and "desired_velocity" in t:
+            moving = np.flatnonzero(np.any(t["desired_velocity"].reshape(len(u), -1) != 0, axis=1))
+            if len(moving):
+                keep[moving[np.argmin(idx[moving])]] = True
+        return {k: v[keep] for k, v in t.items()}
 
     def note_config(self, entry):
         pass
