@@ -1,7 +1,7 @@
-# hdrac_udpm: LCM's UDP multicast wire format, read and reassembled on the caller's thread (udpm_wire.hpp,
-# udpm_receiver.hpp). hdrac_udpm_c: its parser and reassembler through a C API (udpm_c.h), as the shared
+# hdrac_udpm: LCM's UDP multicast wire format, read and reassembled, and sent as LCM 1.5 sends it, on the
+# caller's thread (udpm_wire.hpp, udpm_receiver.hpp, udpm_sender.hpp). hdrac_udpm_c: its parser and reassembler through a C API (udpm_c.h), as the shared
 # library libhdrac_udpm_c.so, which the Python tools load (tools/hdrac_tools/busrecv.py).
-add_library(hdrac_udpm src/udpm_receiver.cpp)
+add_library(hdrac_udpm src/udpm_receiver.cpp src/udpm_sender.cpp)
 target_include_directories(hdrac_udpm PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 

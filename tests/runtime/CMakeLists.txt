@@ -23,6 +23,14 @@ add_test(NAME test_runtime.udpm_lcm COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:tes
 set_tests_properties(test_runtime.udpm_lcm PROPERTIES ENVIRONMENT
   "CK_RUN_SUITE=udpm_lcm;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)
 
+# hdrac's udpm sender beside LCM's, and heard by LCM's receiver. No wall-clock bound.
+foreach(suite udpm_sender)
+  hdrac_next_port(port)
+  add_test(NAME test_runtime.${suite} COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
+  set_tests_properties(test_runtime.${suite} PROPERTIES ENVIRONMENT
+    "CK_RUN_SUITE=${suite};HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)
+endforeach()
+
 # The udpm receiver's C API from C (the library busrecv.py loads).
 add_executable(test_udpm_c test_udpm_c.c)
 target_link_libraries(test_udpm_c PRIVATE hdrac_udpm_c PkgConfig::CHECK)

@@ -9,7 +9,10 @@
 #include <unistd.h>
 
 #include <lcm/lcm.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <poll.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -30,6 +33,7 @@
 #include "hdrac/runtime/rate_loop.hpp"
 #include "hdrac/runtime/shutdown.hpp"
 #include "hdrac/runtime/udpm_receiver.hpp"
+#include "hdrac/runtime/udpm_sender.hpp"
 
 using namespace hdrac::common;
 
@@ -1229,6 +1233,239 @@ START_TEST(udpm_batched_reads) {
 }
 END_TEST
 
+// ---- udpm_sender: hdrac's sender beside LCM's, and heard by LCM's receiver (real sockets, private namespace) --
+namespace {
+// A socket on the group that keeps every datagram as it came: what a sender put on the wire.
+struct Tap {
+  int fd = -1;
+  explicit Tap(const UdpmEndpoint& ep) {
+    fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+    const int one = 1, buf = 64 << 20;
+    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &buf, sizeof buf) != 0)
+      setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &buf, sizeof buf);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(ep.port);
+    ck_assert(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+    ip_mreq mr{};
+    mr.imr_multiaddr.s_addr = htonl(ep.group);
+    ck_assert(setsockopt(fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mr, sizeof mr) == 0);
+  }
+  ~Tap() { close(fd); }
+  // Every datagram that arrives until `want` came (or 2 s passed), with the source port of each.
+  std::vector<std::vector<uint8_t>> take(size_t want, std::vector<uint16_t>* ports = nullptr) {
+    std::vector<std::vector<uint8_t>> out;
+    std::vector<uint8_t> b(kUdpmMaxDatagram);
+    const int64_t end = mono_ns() + 2'000'000'000;
+    while (out.size() < want && mono_ns() < end) {
+      pollfd p{fd, POLLIN, 0};
+      if (poll(&p, 1, 10) <= 0) continue;
+      sockaddr_in from{};
+      socklen_t fl = sizeof from;
+      const ssize_t n = recvfrom(fd, b.data(), b.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
+      if (n < 0) continue;
+      out.emplace_back(b.begin(), b.begin() + n);
+      if (ports) ports->push_back(ntohs(from.sin_port));
+    }
+    return out;
+  }
+};
+// Sizes around every boundary of LCM's rule for the 7-byte channel "CONF_X" plus NUL: 65499 bytes go whole,
+// a fragment carries 65487.
+const size_t kSenderSizes[] = {0, 1, 100, 1500, 4000, 65000, 65491, 65492, 65493, 65494, 130966, 130967, 130968,
+                               300000, 1000000};
+}  // namespace
+
+// The framing rule alone: counts at the boundaries, and the parts of each datagram.
+START_TEST(udpm_sender_framing) {
+  ck_assert_int_eq(udpm_datagram_count(6, 0), 1);
+  ck_assert_int_eq(udpm_datagram_count(6, 65492), 1);
+  ck_assert_int_eq(udpm_datagram_count(6, 65493), 2);
+  ck_assert_int_eq(udpm_datagram_count(6, 2 * 65487 - 7), 2);
+  ck_assert_int_eq(udpm_datagram_count(6, 2 * 65487 - 6), 3);
+  ck_assert_int_eq(udpm_datagram_count(6, 1000000), 16);
+  ck_assert_int_eq(udpm_datagram_count(0, 10), 0);    // no channel
+  ck_assert_int_eq(udpm_datagram_count(64, 10), 0);   // longer than LCM's 63
+  ck_assert_int_eq(udpm_datagram_count(63, 10), 1);
+  ck_assert_int_eq(udpm_datagram_count(6, -1), 0);
+  ck_assert_int_eq(udpm_datagram_count(6, 0x7fffffff), 32793);  // an int never needs more than 65535
+  const std::vector<uint8_t> d = bytes(200000, 9);
+  uint8_t h[kUdpmFragmentHeader];
+  iovec parts[3];
+  size_t covered = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int n = udpm_datagram(77, "CONF_X", 6, d.data(), int(d.size()), k, h, parts);
+    ck_assert_int_eq(n, k == 0 ? 3 : 2);
+    ck_assert_int_eq(h[0] << 24 | h[1] << 16 | h[2] << 8 | h[3], int(kUdpmMagicFragment));
+    ck_assert_int_eq(h[7], 77);
+    ck_assert_int_eq(h[16] << 8 | h[17], k);
+    ck_assert_int_eq(h[18] << 8 | h[19], 4);
+    const int offset = h[12] << 24 | h[13] << 16 | h[14] << 8 | h[15];
+    const iovec& payload = parts[n - 1];
+    ck_assert_int_eq(offset, int(covered));
+    ck_assert(payload.iov_base == d.data() + offset);
+    size_t total = 0;
+    for (int i = 0; i < n; ++i) total += parts[i].iov_len;
+    ck_assert_int_le(int(total), kUdpmFragmentHeader + kUdpmFragmentPayload);
+    if (k < 3) ck_assert_int_eq(int(total), kUdpmFragmentHeader + kUdpmFragmentPayload);
+    covered += payload.iov_len;
+  }
+  ck_assert_int_eq(int(covered), int(d.size()));
+  ck_assert_int_eq(udpm_datagram(77, "CONF_X", 6, d.data(), int(d.size()), 4, h, parts), 0);
+}
+END_TEST
+
+// Datagram for datagram, byte for byte, what LCM's lcm_publish puts on the wire: the same messages from a
+// fresh lcm_t and a fresh UdpmSender give the same datagrams (sequence numbers from 0 included), and every
+// datagram of the sender carries its port.
+START_TEST(udpm_sender_sends_what_lcm_sends) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert_msg(parse_udpm_url(env, ep, err), "%s", err.c_str());
+  Tap tap(ep);
+  lcm_t* ref = lcm_create(env);
+  ck_assert(ref);
+  UdpmSender ours(ep);
+  ck_assert_int_ne(ours.port(), 0);
+  size_t datagrams = 0;
+  for (size_t i = 0; i < std::size(kSenderSizes); ++i) {
+    const std::vector<uint8_t> d = bytes(kSenderSizes[i], uint8_t(i));
+    const size_t n = size_t(udpm_datagram_count(6, int(d.size())));
+    ck_assert_int_eq(lcm_publish(ref, "CONF_X", d.data(), unsigned(d.size())), 0);
+    const auto theirs = tap.take(n);
+    ck_assert(ours.publish("CONF_X", d.data(), int(d.size())));
+    std::vector<uint16_t> ports;
+    const auto mine = tap.take(n, &ports);
+    ck_assert_int_eq(int(theirs.size()), int(n));
+    ck_assert_msg(mine == theirs, "size %zu: the datagrams differ from LCM's", d.size());
+    for (uint16_t p : ports) ck_assert_int_eq(p, ours.port());
+    datagrams += n;
+  }
+  ck_assert(tap.take(1).empty());  // nothing more
+  ck_assert_int_eq(ours.messages(), int(std::size(kSenderSizes)));
+  ck_assert_int_eq(ours.datagrams(), int(datagrams));
+  ck_assert_int_eq(ours.errors(), 0);
+  // what LCM refuses, refused: a channel of 64 bytes (no sequence number taken, as in LCM)
+  ck_assert(!ours.publish(std::string(64, 'C'), "x", 1));
+  ck_assert_int_ne(lcm_publish(ref, std::string(64, 'C').c_str(), "x", 1), 0);
+  ck_assert_int_eq(ours.errors(), 1);
+  ck_assert(ours.publish("CONF_X", "y", 1) && lcm_publish(ref, "CONF_X", "y", 1) == 0);
+  const auto last = tap.take(2);
+  ck_assert_int_eq(int(last.size()), 2);
+  ck_assert(last[0] == last[1]);
+  std::printf("udpm_sender_sends_what_lcm_sends: %zu messages, %zu datagrams, identical to LCM's\n",
+              std::size(kSenderSizes) + 1, datagrams + 1);
+  lcm_destroy(ref);
+}
+END_TEST
+
+// LCM's own receiver (lcm_handle) and UdpmReceiver hear UdpmSender: every message from empty to 1 MB, two
+// senders publishing fragmented messages at once from two threads, and one sender interleaving the fragments
+// of two messages (one forwards, one backwards); every message identical to what was sent.
+START_TEST(udpm_sender_heard_by_lcm) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  const std::string url = std::string(env) + "&recv_buf_size=8388608";
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert_msg(parse_udpm_url(url, ep, err), "%s", err.c_str());
+  UdpmReceiver rx(ep, 2 << 20, 16, 0);
+  lcm_t* ref = lcm_create(url.c_str());
+  ck_assert(ref);
+  Msgs got_lcm, got_ours;
+  lcm_subscribe(ref, "CONF_.*", lcm_got, &got_lcm);
+  lcm_handle_timeout(ref, 0);
+  const auto serve = [&](size_t want) {
+    const int64_t end = mono_ns() + 5'000'000'000;
+    while (mono_ns() < end && (got_lcm.size() < want || got_ours.size() < want)) {
+      pollfd p[2] = {{rx.fd(), POLLIN, 0}, {lcm_get_fileno(ref), POLLIN, 0}};
+      if (poll(p, 2, 10) <= 0) continue;
+      if (p[0].revents & POLLIN) rx.receive(1 << 20, ours_got, &got_ours);
+      if (p[1].revents & POLLIN) lcm_handle_timeout(ref, 0);
+    }
+  };
+  UdpmSender tx1(ep), tx2(ep);
+  Msgs sent;
+  for (size_t i = 0; i < std::size(kSenderSizes); ++i) {
+    const std::string ch = "CONF_" + std::to_string(kSenderSizes[i]);
+    const std::vector<uint8_t> d = bytes(kSenderSizes[i], uint8_t(i));
+    ck_assert(tx1.publish(ch, d.data(), int(d.size())));
+    sent.emplace_back(ch, d);
+    serve(sent.size());
+  }
+  ck_assert_int_eq(int(got_ours.size()), int(sent.size()));
+  ck_assert(got_ours == sent);
+  ck_assert(got_lcm == sent);
+  const int each = 6;
+  std::vector<std::vector<uint8_t>> a, b;
+  for (int k = 0; k < each; ++k) {
+    a.push_back(bytes(200000 + size_t(k) * 1000, uint8_t(k)));
+    b.push_back(bytes(150000 + size_t(k) * 777, uint8_t(100 + k)));
+  }
+  std::thread ta([&] {
+    for (const auto& d : a) tx1.publish("CONF_A", d.data(), int(d.size()));
+  });
+  std::thread tb([&] {
+    for (const auto& d : b) tx2.publish("CONF_B", d.data(), int(d.size()));
+  });
+  ta.join();
+  tb.join();
+  serve(sent.size() + 2 * each);
+  ck_assert(on(got_ours, "CONF_A") == a);
+  ck_assert(on(got_ours, "CONF_B") == b);
+  ck_assert(on(got_lcm, "CONF_A") == a);
+  ck_assert(on(got_lcm, "CONF_B") == b);
+  // one sender, two messages' fragments interleaved on the wire
+  const std::vector<uint8_t> c = bytes(400000, 50), e = bytes(300000, 60);
+  const uint32_t sc = tx1.take_seq(), se = tx1.take_seq();
+  const int nc = udpm_datagram_count(6, int(c.size())), ne = udpm_datagram_count(6, int(e.size()));
+  ck_assert_int_eq(nc, 7);
+  ck_assert_int_eq(ne, 5);
+  for (int k = 0; k < nc; ++k) {
+    ck_assert(tx1.send_datagram(sc, "CONF_C", c.data(), int(c.size()), k));
+    if (k < ne) ck_assert(tx1.send_datagram(se, "CONF_E", e.data(), int(e.size()), ne - 1 - k));
+  }
+  serve(sent.size() + 2 * each + 2);
+  ck_assert(on(got_ours, "CONF_C") == std::vector<std::vector<uint8_t>>{c});
+  ck_assert(on(got_ours, "CONF_E") == std::vector<std::vector<uint8_t>>{e});
+  ck_assert(on(got_lcm, "CONF_C") == std::vector<std::vector<uint8_t>>{c});
+  ck_assert(on(got_lcm, "CONF_E") == std::vector<std::vector<uint8_t>>{e});
+  ck_assert_int_eq(int(got_lcm.size()), int(sent.size()) + 2 * each + 2);
+  ck_assert_int_eq(rx.counters().malformed, 0);
+  ck_assert_int_eq(rx.counters().fragments_lost, 0);
+  ck_assert_int_eq(rx.counters().oversize, 0);
+  ck_assert_int_eq(rx.kernel_drops(), 0);
+  std::printf("udpm_sender_heard_by_lcm: %zu messages, each identical in LCM's receiver and in UdpmReceiver\n",
+              got_lcm.size());
+  lcm_destroy(ref);
+}
+END_TEST
+
+// UdpmSender::publish allocates nothing, whole or fragmented.
+START_TEST(udpm_sender_allocates_nothing) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert(parse_udpm_url(env, ep, err));
+  UdpmSender tx(ep);
+  const std::string ch = "CONF_ALLOC";
+  const std::vector<uint8_t> small = bytes(300, 1), big = bytes(150000, 2);
+  bool ok = true;
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
+  for (int i = 0; i < 50; ++i) ok = tx.publish(ch, small.data(), int(small.size())) && ok;
+  ok = tx.publish(ch, big.data(), int(big.size())) && ok;
+  hdrac_alloc_counting(0);
+  ck_assert(ok);
+  ck_assert_int_eq(hdrac_alloc_count() - before, 0);
+  ck_assert_int_eq(tx.datagrams(), 50 + 3);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -1251,5 +1488,7 @@ int main() {
   make("shutdown", {sigterm_interrupts_the_loop});
   make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received, bus_counts_the_kernels_drops});
   make("udpm_lcm", {udpm_matches_lcm, udpm_batched_reads});
+  make("udpm_sender", {udpm_sender_framing, udpm_sender_sends_what_lcm_sends, udpm_sender_heard_by_lcm,
+                       udpm_sender_allocates_nothing});
   return hdrac_check_main();
 }

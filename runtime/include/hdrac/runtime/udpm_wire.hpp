@@ -1,6 +1,7 @@
-// LCM's UDP multicast wire format (udpm, version 2) and hdrac's rule for reassembling it: the one place
-// they are written. UdpmReceiver parses and reassembles with them, Bus's socket filter matches on them, and
-// the C API (udpm_c.h) hands them to Python (tools/hdrac_tools/busrecv.py).
+// LCM's UDP multicast wire format (udpm, version 2), how LCM 1.5 cuts a message into it, and hdrac's rule for
+// reassembling it: the one place they are written. UdpmSender frames with them, UdpmReceiver parses and
+// reassembles with them, the receive socket's filter matches on them, and the C API (udpm_c.h) hands them to
+// Python (tools/hdrac_tools/busrecv.py).
 //
 // Every datagram starts with a magic and the message's sequence number, big-endian, 32 bits each.
 // "LC02": a whole message: the header, the channel NUL-terminated, then the payload.
@@ -21,6 +22,16 @@ inline constexpr int kUdpmSizeAt = 8, kUdpmOffsetAt = 12, kUdpmNumberAt = 16, kU
 inline constexpr int kUdpmFragmentHeader = 20;
 inline constexpr int kUdpmMaxChannel = 63;  // LCM's limit, without the NUL
 inline constexpr int kUdpmMaxDatagram = 65536;
+
+// Sending, as LCM 1.5's lcm_udpm_publish on Linux: a message whose channel, NUL and payload take at most
+// kUdpmShortMaxPayload bytes goes whole; a larger one in ceil((channel + 1 + size) / kUdpmFragmentPayload)
+// fragments (at most kUdpmMaxFragments), each carrying kUdpmFragmentPayload bytes of channel, NUL and payload
+// but the last; fragment 0 carries the channel, NUL and the first kUdpmFragmentPayload - channel - 1 payload
+// bytes, fragment k > 0 the payload from its offset on. The size field is the payload's size (without the
+// channel). Every message, whole or fragmented, takes the sender's next sequence number, from 0.
+inline constexpr int kUdpmShortMaxPayload = 65499;
+inline constexpr int kUdpmFragmentPayload = 65487;
+inline constexpr int kUdpmMaxFragments = 65535;
 
 // Reassembly: a partial message is keyed by (sender address, sender port, sequence number), as LCM's own
 // receiver keys it, in a pool of kUdpmSlots; a sender holds at most kUdpmSlotsPerSender of them (its next
