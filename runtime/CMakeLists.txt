@@ -13,11 +13,16 @@ target_link_libraries(hdrac_udpm_c PRIVATE hdrac_udpm)
 set_target_properties(hdrac_udpm_c PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_options(hdrac_udpm_c PRIVATE -Wl,--exclude-libs,ALL)
 
-# hdrac_runtime: the daemon runtime both daemons link (LCM bus and receive queues, safe decoding, fixed-rate
-# loop, real-time setup, SIGINT/SIGTERM handling, the common command line), namespace hdrac::common.
+# hdrac_runtime: the daemon runtime both daemons link (the transports, LCM bus and receive queues, safe
+# decoding, fixed-rate loop, real-time setup, SIGINT/SIGTERM handling, the common command line), namespace
+# hdrac::common.
 # Headers: include/hdrac/runtime/.
 add_library(hdrac_runtime
   src/bus.cpp
+  src/transport.cpp
+  src/udpm_transport.cpp
+  src/lcm_transport.cpp
+  src/receive_filter.cpp
   src/joint_codec.cpp
   src/rate_loop.cpp
   src/realtime.cpp

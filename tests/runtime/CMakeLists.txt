@@ -23,8 +23,8 @@ add_test(NAME test_runtime.udpm_lcm COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:tes
 set_tests_properties(test_runtime.udpm_lcm PROPERTIES ENVIRONMENT
   "CK_RUN_SUITE=udpm_lcm;HDRAC_TEST_LCM_URL=udpm://239.255.76.67:${port}?ttl=0" LABELS "unit;lcm" TIMEOUT 120)
 
-# hdrac's udpm sender beside LCM's, and heard by LCM's receiver. No wall-clock bound.
-foreach(suite udpm_sender)
+# hdrac's udpm sender beside LCM's, and heard by LCM's receiver; Bus over both transports. No wall-clock bound.
+foreach(suite udpm_sender transport)
   hdrac_next_port(port)
   add_test(NAME test_runtime.${suite} COMMAND ${HDRAC_NETNS_RUN} $<TARGET_FILE:test_runtime>)
   set_tests_properties(test_runtime.${suite} PROPERTIES ENVIRONMENT

@@ -1466,6 +1466,105 @@ START_TEST(udpm_sender_allocates_nothing) {
 }
 END_TEST
 
+// ---- transport: Bus over each transport, and the two on one group (real sockets, private namespace) ----
+namespace {
+// Serves the buses until every queue holds its count (or 2 s pass), then 50 ms more: nothing else comes.
+void serve_all(std::initializer_list<Bus*> buses, std::initializer_list<std::pair<MessageQueue*, int64_t>> want) {
+  const auto done = [&] {
+    for (auto [q, n] : want)
+      if (q->received() < n) return false;
+    return true;
+  };
+  const int64_t end = mono_ns() + 2'000'000'000;
+  while (mono_ns() < end && !done())
+    for (Bus* b : buses) b->handle_until(mono_ns() + 2'000'000);
+  const int64_t settle = mono_ns() + 50'000'000;
+  while (mono_ns() < settle)
+    for (Bus* b : buses) b->handle_until(mono_ns() + 2'000'000);
+}
+}  // namespace
+
+// A bus on udpm and a bus on lcm hear each other, prefix for prefix, small and large messages alike.
+START_TEST(transport_udpm_and_lcm_interoperate) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  const std::string big_buf = std::string(url) + "&recv_buf_size=8388608";  // LCM's default holds 212 kB
+  Bus u(url, "T_", TransportKind::Udpm, 300000), l(big_buf, "T_", TransportKind::Lcm, 300000);
+  ck_assert(u.transport() == TransportKind::Udpm && l.transport() == TransportKind::Lcm);
+  MessageQueue qu(64, 300000), ql(64, 300000);
+  u.subscribe("HDRAC_STATE", qu);
+  l.subscribe("HDRAC_COMMAND", ql);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  for (int i = 0; i < 10; ++i) {
+    m.state_seq = i;
+    ck_assert(u.publish(u.channel("HDRAC_COMMAND"), m));
+    ck_assert(l.publish_raw(l.channel("HDRAC_STATE"), &i, int(sizeof i)));
+  }
+  const std::vector<uint8_t> big = bytes(250000, 3);
+  ck_assert(u.publish_raw(u.channel("HDRAC_COMMAND"), big.data(), int(big.size())));
+  ck_assert(l.publish_raw(l.channel("HDRAC_STATE"), big.data(), int(big.size())));
+  serve_all({&u, &l}, {{&qu, 11}, {&ql, 11}});
+  ck_assert_int_eq(qu.received(), 11);
+  ck_assert_int_eq(ql.received(), 11);
+  Received rx;
+  hdrac::joint_torque_t out;
+  prepare(out, 6);
+  for (int i = 0; i < 10; ++i) {
+    ck_assert(ql.pop(rx));
+    ck_assert(decode_joint_torque(rx, 6, out) == DecodeResult::Ok);
+    ck_assert_int_eq(out.state_seq, i);
+    ck_assert(qu.pop(rx));
+    ck_assert_int_eq(rx.size, int(sizeof i));
+    ck_assert_int_eq(std::memcmp(rx.data, &i, sizeof i), 0);
+  }
+  ck_assert(ql.pop(rx) && rx.size == int(big.size()) && std::memcmp(rx.data, big.data(), big.size()) == 0);
+  ck_assert(qu.pop(rx) && rx.size == int(big.size()) && std::memcmp(rx.data, big.data(), big.size()) == 0);
+  ck_assert_int_eq(u.publish_errors() + l.publish_errors(), 0);
+  ck_assert_int_eq(u.malformed(), 0);
+  // LCM refuses a channel longer than 63 bytes; so does udpm: counted
+  ck_assert(!u.publish_raw(std::string(64, 'C'), "x", 1));
+  ck_assert(!l.publish_raw(std::string(64, 'C'), "x", 1));
+  ck_assert_int_eq(u.publish_errors(), 1);
+  ck_assert_int_eq(l.publish_errors(), 1);
+  ck_assert(!l.filter_received());  // LCM's sockets are LCM's
+}
+END_TEST
+
+// The udpm bus's filter, attached before it ever published (its send port is known from the start): it no
+// longer receives what it sends itself nor short messages on channels it does not subscribe to; it still
+// receives every other sender's messages on its channels, another udpm bus's in the same process and an lcm
+// bus's, large ones included. The other bus, which did not ask, still receives everything, its own included.
+START_TEST(transport_udpm_filter_before_publishing) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  Bus a(url, "", TransportKind::Udpm, 200000), b(url, "", TransportKind::Udpm, 200000), l(url, "", TransportKind::Lcm);
+  MessageQueue qa(64, 200000), qa_state(64, 256), qb(64, 200000), qb_other(64, 256);
+  a.subscribe("HDRAC_COMMAND", qa);
+  a.subscribe("HDRAC_STATE", qa_state);
+  b.subscribe("HDRAC_COMMAND", qb);
+  b.subscribe("HDRAC_COMMANDX", qb_other);
+  ck_assert(a.filter_received());
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  const std::string ch = "HDRAC_COMMAND";
+  for (int i = 0; i < 5; ++i) ck_assert(a.publish(ch, m));
+  for (int i = 0; i < 5; ++i) ck_assert(b.publish(ch, m));
+  for (int i = 0; i < 3; ++i) ck_assert(b.publish(std::string("HDRAC_COMMANDX"), m));  // not a's
+  for (int i = 0; i < 2; ++i) ck_assert(b.publish(std::string("HDRAC_STATE"), m));     // a's second channel
+  for (int i = 0; i < 4; ++i) ck_assert(l.publish(ch, m));
+  const std::vector<uint8_t> big = bytes(150000, 7);  // fragments pass the filter
+  ck_assert(b.publish_raw(ch, big.data(), int(big.size())));
+  ck_assert(a.publish_raw(ch, big.data(), int(big.size())));  // a's own: fragments, dropped by source
+  serve_all({&a, &b, &l}, {{&qa, 10}, {&qa_state, 2}, {&qb, 16}, {&qb_other, 3}});
+  ck_assert_int_eq(qa.received(), 5 + 4 + 1);  // b's, l's and b's large one: none of its own
+  ck_assert_int_eq(qa_state.received(), 2);
+  ck_assert_int_eq(qb.received(), 5 + 5 + 4 + 2);
+  ck_assert_int_eq(qb_other.received(), 3);
+  ck_assert_int_eq(a.malformed() + b.malformed(), 0);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -1490,5 +1589,6 @@ int main() {
   make("udpm_lcm", {udpm_matches_lcm, udpm_batched_reads});
   make("udpm_sender", {udpm_sender_framing, udpm_sender_sends_what_lcm_sends, udpm_sender_heard_by_lcm,
                        udpm_sender_allocates_nothing});
+  make("transport", {transport_udpm_and_lcm_interoperate, transport_udpm_filter_before_publishing});
   return hdrac_check_main();
 }

@@ -1,9 +1,10 @@
-// The LCM edge of a daemon: one lcm_t, channel names with the --channel-prefix applied, receive queues that
-// the handlers only copy into, and publishing from a preallocated encode buffer.
+// The LCM edge of a daemon: one Transport (transport.hpp: udpm, hdrac's own sockets, by default; lcm, stock
+// LCM), channel names with the --channel-prefix applied, receive queues that the handlers only copy into,
+// and publishing from a preallocated encode buffer.
 //
-// Threading: everything runs on the daemon's one loop thread. Packets are read from the socket only inside
-// handle_until()/handle_pending(), on that thread (UdpmReceiver: LCM's wire format, without LCM's own
-// receive thread and its hand-over), so the queues need no lock. Sending goes through LCM.
+// Threading: everything runs on the daemon's one loop thread. Messages are taken from the transport only
+// inside handle_until()/handle_pending(), on that thread, so the queues need no lock. Sending happens in
+// publish(), on that thread too.
 //
 // Receiving:
 //   MessageQueue cmd_q(32, 1024);              // 32 messages of at most 1024 bytes, allocated here once
@@ -21,14 +22,13 @@
 // fixed-size messages; strings are encoded from the caller's std::string) and sends it.
 #pragma once
 
-#include <lcm/lcm.h>
-
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "hdrac/runtime/transport.hpp"
 #include "hdrac/runtime/udpm_receiver.hpp"
 
 namespace hdrac::common {
@@ -79,21 +79,23 @@ class MessageQueue {
 
 class Bus {
  public:
-  // Opens LCM on `url` (empty: kDefaultLcmUrl). Throws BusError with a one-line reason on failure
+  // Opens the transport on `url` (empty: kDefaultLcmUrl). Throws BusError with a one-line reason on failure
   // (a bad URL, or no multicast route: `ip route add 224.0.0.0/4 dev lo`, or run under tests/netns-run).
-  Bus(const std::string& url, const std::string& channel_prefix, int max_message_bytes = 65536);
+  Bus(const std::string& url, const std::string& channel_prefix, TransportKind transport = kDefaultTransport,
+      int max_message_bytes = 65536);
   ~Bus();
   Bus(const Bus&) = delete;
   Bus& operator=(const Bus&) = delete;
 
   const std::string& url() const { return url_; }
+  TransportKind transport() const { return transport_->kind(); }
   const std::string& prefix() const { return prefix_; }
   // The full channel name for `name` (prefix + name). Call at setup; keep the string.
   std::string channel(const std::string& name) const { return prefix_ + name; }
 
   // Copies every packet on prefix + name into `q` (which must outlive the bus). The name is matched
   // literally. The first subscription opens the receive socket (joins the group, binds the port); its
-  // kernel buffer (the URL's recv_buf_size, else 8 MiB) holds what arrives between handle_until() calls, and
+  // kernel buffer (udpm: the URL's recv_buf_size, else 8 MiB) holds what arrives between handle_until() calls, and
   // what overflows it is counted (socket_drops()). To keep every loss visible in q's counters too, serve with
   // handle_until(deadline, q.depth() - q.pending()) and drain q after each call.
   void subscribe(const std::string& name, MessageQueue& q);
@@ -118,21 +120,23 @@ class Bus {
   }
   bool publish_raw(const std::string& full_channel, const void* data, int size);
 
-  int64_t publish_errors() const { return publish_errors_; }  // reported in HDRAC_STATUS and HDRAC_PLANT_STATUS
-  // Receiving: datagrams the kernel dropped (socket buffer full), and datagrams that were not LCM's format.
-  int64_t socket_drops() const { return rx_ ? rx_->kernel_drops() : 0; }  // a system call
-  int64_t malformed() const { return rx_ ? rx_->counters().malformed : 0; }
+  // reported in HDRAC_STATUS and HDRAC_PLANT_STATUS
+  int64_t publish_errors() const { return publish_errors_ + transport_->publish_errors(); }
+  // Receiving: datagrams the kernel dropped (socket buffer full), and datagrams that were not LCM's format
+  // (udpm only: stock LCM reports neither).
+  int64_t socket_drops() const { return transport_->kernel_drops(); }  // a system call
+  int64_t malformed() const { return transport_->receive_counters().malformed; }
 
   // Multicast loopback hands every packet to every member of the group on this host, the sender included,
   // and the receive socket wakes its reader for each packet on the group, whatever its channel: the
   // controller read and discarded its own command, status and timing every tick, and the plant the
   // controller's status and timing. This attaches a socket filter to this bus's receive socket that drops in the kernel (1) the
-  // packets whose source is this bus's own send socket (its UDP port and one of this host's addresses) and
-  // (2) the unfragmented LCM messages on channels that no subscription of this bus names (fragmented ones,
-  // larger than about 1.4 kB, all pass, as does anything that is not LCM's short format). Call after the
-  // first publish (the kernel picks the send port then) and after the last subscribe. False, with nothing
-  // changed, where the sockets are not found unambiguously (not udpm, two buses created in between) or the
-  // filter is refused, or nothing is subscribed. Setup only: it allocates.
+  // packets whose source is this bus's own send socket (its UDP port, bound when the bus was opened, and one
+  // of this host's addresses) and (2) the unfragmented LCM messages on channels that no subscription of this
+  // bus names (fragmented ones, larger than about 64 kB, all pass, as does anything that is not LCM's short
+  // format): receive_filter.hpp. Call after the last subscribe. False, with nothing changed, with the lcm
+  // transport (LCM's own sockets), when nothing is subscribed, or when the kernel refuses the filter. Setup
+  // only: it allocates.
   bool filter_received();
 
  private:
@@ -143,13 +147,9 @@ class Bus {
   static void deliver(void* user, const LcmMessage& m);
 
   std::string url_, prefix_;
-  UdpmEndpoint endpoint_;
-  int max_message_;
-  std::unique_ptr<UdpmReceiver> rx_;
+  std::unique_ptr<Transport> transport_;
   std::vector<Subscription> subs_;
   int64_t delivered_ = 0;
-  std::vector<int> sockets_before_;  // socket descriptors open before lcm_create (filter_received)
-  lcm_t* lcm_ = nullptr;
   std::vector<uint8_t> tx_;
   int64_t publish_errors_ = 0;
 };
