@@ -339,7 +339,7 @@ int main(int argc, char** argv) {
   try {
     // before the bus: its buffers are locked with the rest
     if (opt.mode == Mode::Realtime) setup_realtime(kProgram);
-    Bus bus(opt.lcm_url, opt.channel_prefix);
+    Bus bus(opt.lcm_url, opt.channel_prefix, opt.transport);
     controller::GateConfig g;
     g.num_joints = node ? node->num_joints() : robot::kDof;  // --replay: until a configuration names the robot
     g.lockstep = opt.mode != Mode::Realtime;

@@ -353,7 +353,7 @@ int run(const common::CommonOptions& opt, common::Mode mode, double duration, Sc
   // first packet.
   if (d.mode == common::Mode::Realtime) common::setup_realtime(kProgram);
   try {
-    d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix);
+    d.bus = std::make_unique<common::Bus>(opt.lcm_url, opt.channel_prefix, opt.transport);
     d.ch_state = d.bus->channel(channels::kState);
     d.ch_command = d.bus->channel(channels::kCommand);
     d.ch_config = d.bus->channel(channels::kConfig);

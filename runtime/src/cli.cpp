@@ -59,6 +59,13 @@ bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, st
         error = "--lcm-url must not be empty";
         return false;
       }
+    } else if (arg == "--transport") {
+      std::string name;
+      if (!take(name)) return false;
+      if (!parse_transport(name, out.transport)) {
+        error = "--transport wants udpm or lcm, got '" + name + "'";
+        return false;
+      }
     } else if (arg == "--channel-prefix") {
       if (!take(out.channel_prefix)) return false;
     } else if (arg == "--print-config") {
@@ -131,6 +138,8 @@ std::string usage(const std::string& program, const std::string& summary, const 
   };
   line("-h, --help", "print this help and exit");
   line("--lcm-url URL", std::string("LCM URL (default ") + kDefaultLcmUrl + ")");
+  line("--transport T", std::string("udpm (hdrac's own sockets) or lcm (stock LCM), default ") +
+                            to_string(kDefaultTransport));
   line("--channel-prefix P", "prefix every channel name with P (default: none)");
   if (shape.scenario) {
     line("--config FILE", "the scenario / configuration file (YAML)");

@@ -64,6 +64,13 @@ START_TEST(cli_defaults_and_flags) {
   ck_assert_str_eq(o.lcm_url.c_str(), "udpm://239.255.76.67:7667?ttl=0");
   ck_assert(o.channel_prefix.empty() && o.config_file.empty() && o.sets.empty());
   ck_assert(o.mode == Mode::Default && !o.help);
+  ck_assert(o.transport == kDefaultTransport);
+  Argv t{"--transport", "lcm"}, t2{"--transport=udpm"};
+  ck_assert_msg(parse_cli(t.argc(), t.argv(), o, err), "%s", err.c_str());
+  ck_assert(o.transport == TransportKind::Lcm);
+  ck_assert_msg(parse_cli(t2.argc(), t2.argv(), o, err), "%s", err.c_str());
+  ck_assert(o.transport == TransportKind::Udpm);
+  ck_assert(usage("prog", "x").find("--transport T") != std::string::npos);
 
   std::vector<CliOption> extra = {{"--duration", "S", "stop after S", "", false}, {"--verbose", "", "more", "", false}};
   Argv a{"--lcm-url", "udpm://239.255.76.67:7701?ttl=0", "--channel-prefix=A_", "--set", "plant.payload=1",
@@ -91,6 +98,8 @@ START_TEST(cli_errors_are_one_line) {
       {Argv{"--lockstep", "--realtime"}, "--lockstep and --realtime exclude each other"},
       {Argv{"a.yaml", "b.yaml"}, "unexpected argument 'b.yaml' (one configuration file only)"},
       {Argv{"--help=3"}, "--help takes no value"},
+      {Argv{"--transport", "zmq"}, "--transport wants udpm or lcm, got 'zmq'"},
+      {Argv{"--transport"}, "--transport needs a value"},
   };
   for (auto [a, want] : bad) {
     CommonOptions o;

@@ -2,8 +2,8 @@
 // losing nothing silently.
 //
 // Threads and who owns what:
-//   main     reads the LCM socket itself (UdpmReceiver: LCM's wire format, fragments reassembled, the
-//            kernel's receive timestamps) and copies each message on a recorded channel into the
+//   main     reads the LCM socket itself (the udpm transport's UdpmReceiver: LCM's wire format, fragments
+//            reassembled, the kernel's receive timestamps; with --transport lcm, LCM's lcm_handle) and copies each message on a recorded channel into the
 //            preallocated ring (RecordRing) or, when it does not fit, counts it as dropped
 //            (Shared::dropped_*). It takes everything waiting, then naps 1 ms: at most about one wake-up a
 //            millisecond; meanwhile the socket's buffer (--recv-buf-mib) holds what arrives. LCM's own
@@ -47,6 +47,7 @@
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/runtime/realtime.hpp>
 #include <hdrac/runtime/shutdown.hpp>
+#include <hdrac/runtime/transport.hpp>
 #include <hdrac/runtime/udpm_receiver.hpp>
 
 #include "channel_stats.hpp"
@@ -63,6 +64,7 @@ constexpr int kOther = logger::kSeqChannels;  // drop-count slot of every channe
 
 struct Settings {
   std::string lcm_url, prefix, channels, log, stats_json;
+  common::TransportKind transport = common::kDefaultTransport;
   bool force = false, quiet = false;
   bool quiet_answers = false;  // no warnings about state_seq on the controller's channels (still counted)
   double ring_mib = 64;
@@ -76,7 +78,8 @@ using Json = nlohmann::ordered_json;
 std::string dump(const Json& j, int indent = -1) { return j.dump(indent, ' ', false, Json::error_handler_t::replace); }
 
 std::string settings_json(const Settings& s) {
-  return dump(Json{{"program", kProgram}, {"lcm_url", s.lcm_url}, {"channel_prefix", s.prefix},
+  return dump(Json{{"program", kProgram}, {"lcm_url", s.lcm_url}, {"transport", common::to_string(s.transport)},
+                   {"channel_prefix", s.prefix},
                    {"channels", s.channels}, {"log", s.log}, {"force", s.force}, {"ring_mib", s.ring_mib},
                    {"recv_buf_mib", s.recv_buf_mib}, {"priority", s.priority}, {"stats_json", s.stats_json},
                    {"quiet", s.quiet}, {"quiet_answers", s.quiet_answers}});
@@ -162,7 +165,7 @@ void on_message(void* user, const common::LcmMessage& m) {
 // The writer thread's side.
 class Writer {
  public:
-  Writer(Shared& sh, lcm_eventlog_t* log, const Settings& s, const common::UdpmReceiver& rx)
+  Writer(Shared& sh, lcm_eventlog_t* log, const Settings& s, const common::Transport& rx)
       : sh_(sh), log_(log), s_(s), rx_(rx) {}
 
   void run() {
@@ -319,7 +322,7 @@ class Writer {
   Shared& sh_;
   lcm_eventlog_t* log_;
   const Settings& s_;
-  const common::UdpmReceiver& rx_;
+  const common::Transport& rx_;
   std::vector<ChannelStats> channels_;
   int64_t written_ = 0, write_failed_ = 0, ring_seen_ = 0, socket_drops_ = 0, malformed_seen_ = 0, fragments_seen_ = 0;
   bool flush_failed_ = false;
@@ -360,6 +363,7 @@ int main(int argc, char** argv) {
   }
   Settings s;
   s.lcm_url = opt.lcm_url;
+  s.transport = opt.transport;
   s.prefix = opt.channel_prefix;
   s.log = opt.positional;
   std::string prefix_re;
@@ -421,10 +425,11 @@ int main(int argc, char** argv) {
   if (!common::parse_udpm_url(s.lcm_url, ep, url_err)) common::exit_usage_error(kProgram, url_err);
   // A URL's recv_buf_size is sized for the daemons, which read every period; the logger naps and must
   // outlast a host stall under a flood, so it takes the larger of the two.
-  ep.recv_buf_bytes = std::max(ep.recv_buf_bytes, int(s.recv_buf_mib * 1024 * 1024));
-  std::unique_ptr<common::UdpmReceiver> rx;
+  const int recv_buf = int(s.recv_buf_mib * 1024 * 1024);
+  std::unique_ptr<common::Transport> rx;
   try {
-    rx = std::make_unique<common::UdpmReceiver>(ep, kMaxMessage, kRecvBatch, int(s.recv_buf_mib * 1024 * 1024));
+    rx = common::open_transport(s.transport, s.lcm_url, kMaxMessage, kRecvBatch, recv_buf, recv_buf);
+    rx->listen("");  // every channel: the regex is matched here, once per channel name
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: cannot open LCM on %s: %s\n", kProgram, s.lcm_url.c_str(), e.what());
     return 1;
@@ -456,7 +461,7 @@ int main(int argc, char** argv) {
   const int64_t t0 = mono_ns();
   const auto take = [&] {
     const int n = rx->receive(1 << 30, on_message, sh.get());
-    const common::UdpmReceiver::Counters& c = rx->counters();
+    const common::UdpmReceiver::Counters c = rx->receive_counters();
     sh->malformed.store(c.malformed);
     sh->fragments_lost.store(c.fragments_lost);
     sh->too_large.store(c.oversize);

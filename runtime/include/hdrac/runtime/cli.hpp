@@ -1,6 +1,7 @@
 // The command line every hdrac daemon shares:
 //   --help | -h            print usage, exit 0
 //   --lcm-url URL          default kDefaultLcmUrl (bus.hpp)
+//   --transport udpm|lcm   hdrac's own sockets or stock LCM (transport.hpp), default kDefaultTransport
 //   --channel-prefix P     prefix of every channel name, default empty
 //   --config FILE          scenario / configuration YAML (a single positional argument means the same)
 //   --set key=value        override one configuration key, repeatable, applied in order
@@ -19,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "hdrac/runtime/transport.hpp"
+
 namespace hdrac::common {
 
 enum class Mode { Default, Lockstep, Realtime };
@@ -28,6 +31,7 @@ struct CommonOptions {
   bool help = false;
   std::string lcm_url;          // filled with kDefaultLcmUrl when not given
   std::string channel_prefix;
+  TransportKind transport = kDefaultTransport;
   std::string config_file;      // empty when not given
   std::vector<std::string> sets;  // "key=value", in command-line order
   Mode mode = Mode::Default;
@@ -36,7 +40,7 @@ struct CommonOptions {
   std::string positional;         // the positional argument (also config_file when the shape has a scenario)
 };
 
-// What a program takes besides --help, --lcm-url, --channel-prefix and --print-config (and with a scenario,
+// What a program takes besides --help, --lcm-url, --transport, --channel-prefix and --print-config (and with a scenario,
 // --print-schema).
 struct CliShape {
   bool scenario = true;             // --config FILE, --set KEY=VALUE; a positional argument is the config file
@@ -52,7 +56,8 @@ struct CliOption {
   bool given = false;   // filled by parse_cli (a repeated flag keeps the last value)
 };
 
-// Parses argv[1..]. Returns false with a one-line reason in `error` on an unknown flag, a missing value,
+// Parses argv[1..]. Returns false with a one-line reason in `error` on an unknown flag, a missing value, an
+// unknown transport,
 // a --set without '=', both --lockstep and --realtime, or a second positional argument.
 bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error,
                std::vector<CliOption>* extra = nullptr, const CliShape& shape = {});
