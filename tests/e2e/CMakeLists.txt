@@ -24,6 +24,7 @@ function(hdrac_e2e name script)
 endfunction()
 
 hdrac_e2e(example2_lockstep test_example2_lockstep.py)
+hdrac_e2e(transports test_transports.py)
 hdrac_e2e(example2_mujoco test_example2_mujoco.py)
 hdrac_e2e(real_actuators test_real_actuators.py)
 hdrac_e2e(paths test_paths.py)

@@ -127,10 +127,10 @@ def program(env_name, default):
     return shlex.split(override) if override else [default]
 
 
-def daemon_argv(which, scenario, sets=(), mode=None, url=None, prefix="", duration=None):
+def daemon_argv(which, scenario, sets=(), mode=None, url=None, prefix="", duration=None, transport=None):
     """hdrac-controller or hdrac-plant ($HDRAC_CONTROLLER_BIN / $HDRAC_PLANT_BIN) on a scenario: --config,
-    one --set per override, --lockstep|--realtime, --lcm-url, --channel-prefix, and for the plant --duration
-    (it ends the run itself)."""
+    one --set per override, --lockstep|--realtime, --lcm-url, --transport, --channel-prefix, and for the plant
+    --duration (it ends the run itself)."""
     argv = program(f"HDRAC_{which.upper()}_BIN", build_program(f"hdrac-{which}")) + ["--config", scenario]
     for s in sets:
         argv += ["--set", s]
@@ -138,6 +138,8 @@ def daemon_argv(which, scenario, sets=(), mode=None, url=None, prefix="", durati
         argv.append(f"--{mode}")
     if url:
         argv += ["--lcm-url", url]
+    if transport:
+        argv += ["--transport", transport]
     if prefix:
         argv += ["--channel-prefix", prefix]
     if duration is not None:
@@ -145,11 +147,12 @@ def daemon_argv(which, scenario, sets=(), mode=None, url=None, prefix="", durati
     return argv
 
 
-def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, realtime=False):
+def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, realtime=False, transport=None):
     """The logger's command line: `hdrac` (build/bin/hdrac-logger, $HDRAC_LOGGER_BIN) or `lcm-logger` (the
     wheel's, $HDRAC_LCM_LOGGER_BIN), recording `channels` (an LCM regex; default the prefix's hdrac
     channels) from url (lcm-logger's with LOGGER_RECV_BUF; hdrac-logger has its own default) into log, overwriting it. `realtime`: the controller answers
-    only the newest state, so hdrac-logger counts its state_seq gaps without warning of each."""
+    only the newest state, so hdrac-logger counts its state_seq gaps without warning of each. `transport`:
+    hdrac-logger's --transport (lcm-logger is LCM's)."""
     channels = channels if channels is not None else hdrac_channels.pattern(prefix)
     if kind == "lcm-logger":
         return program("HDRAC_LCM_LOGGER_BIN", lcm_bin("lcm-logger")) + (["-q"] if quiet else []) + [
@@ -158,6 +161,8 @@ def logger_argv(kind, url, log, prefix="", channels=None, stats_json=None, quiet
         raise ToolError(f"unknown logger {kind!r} (one of {', '.join(LOGGERS)})")
     argv = program("HDRAC_LOGGER_BIN", build_program("hdrac-logger")) + [
         "--force", "--lcm-url", url, "--channels", channels, "--priority", str(LOGGER_PRIORITY)]
+    if transport:
+        argv += ["--transport", transport]
     if prefix:
         argv += ["--channel-prefix", prefix]
     if stats_json:
@@ -362,7 +367,7 @@ def settled(seconds=LCM_SETTLE_S):
 
 
 def logger_child(kind, url, log, prefix="", channels=None, stats_json=None, quiet=True, realtime=False,
-                 name="logger", **kw):
+                 name="logger", transport=None, **kw):
     """A logger Child under the logger priority policy. An existing log is removed (it would be overwritten):
     hdrac-logger creating it again is the sign that it has subscribed."""
     if kind == "hdrac":
@@ -370,7 +375,7 @@ def logger_child(kind, url, log, prefix="", channels=None, stats_json=None, quie
             os.unlink(log)
         kw.setdefault("ready", lambda: os.path.exists(log))
         kw.setdefault("ready_what", f"created {log}")
-    return Child(name, logger_argv(kind, url, log, prefix, channels, stats_json, quiet, realtime),
+    return Child(name, logger_argv(kind, url, log, prefix, channels, stats_json, quiet, realtime, transport),
                  priority=LOGGER_PRIORITY, **kw)
 
 

@@ -72,6 +72,9 @@ def parser():
                         "kept off the CPU); none: no log (measurements of the daemons alone)")
     p.add_argument("--lcm-url", metavar="URL",
                    help=f"default $LCM_DEFAULT_URL, else {DEFAULT_LCM_URL}")
+    p.add_argument("--transport", choices=("udpm", "lcm"),
+                   help="the daemons' and hdrac-logger's --transport: udpm (their default, hdrac's own sockets) "
+                        "or lcm (stock LCM)")
     p.add_argument("--channel-prefix", metavar="P", default="")
     p.add_argument("--grace", type=float, default=1.0, metavar="S",
                    help="when a child dies, the others run on this long before they are stopped (default 1)")
@@ -242,8 +245,10 @@ class Launch:
         log_path = args.log or default_log(eff, args)
         if os.path.dirname(log_path):
             os.makedirs(os.path.dirname(log_path), exist_ok=True)
-        controller_argv = harness.daemon_argv("controller", args.scenario, sets, mode, url, args.channel_prefix)
-        plant_argv = harness.daemon_argv("plant", args.scenario, sets, mode, url, args.channel_prefix, duration)
+        controller_argv = harness.daemon_argv("controller", args.scenario, sets, mode, url, args.channel_prefix,
+                                              transport=args.transport)
+        plant_argv = harness.daemon_argv("plant", args.scenario, sets, mode, url, args.channel_prefix, duration,
+                                         transport=args.transport)
 
         types = import_types()
         self.state_type, self.config_type = types.joint_state_t, types.config_t
@@ -261,7 +266,8 @@ class Launch:
                 fd, stats_path = tempfile.mkstemp(prefix="hdrac-logger-", suffix=".json")
                 os.close(fd)
             children.append(harness.logger_child(args.logger, url, log_path, args.channel_prefix,
-                                                 stats_json=stats_path, quiet=args.quiet, realtime=args.realtime))
+                                                 stats_json=stats_path, quiet=args.quiet, realtime=args.realtime,
+                                                 transport=args.transport))
         children += [harness.Child("controller", controller_argv, ready=lambda: "controller" in self.config_sources,
                                    ready_what="published its HDRAC_CONFIG"),
                      harness.Child("plant", plant_argv)]
