@@ -1,14 +1,24 @@
 #include "hdrac/runtime/udpm_c.h"
 
 #include <cstdint>
+#include <cstring>
 #include <new>
+#include <stdexcept>
+#include <string>
 
 #include "hdrac/runtime/udpm_receiver.hpp"
+#include "hdrac/runtime/udpm_sender.hpp"
 #include "hdrac/runtime/udpm_wire.hpp"
 
 using hdrac::common::LcmMessage;
 using hdrac::common::UdpmEndpoint;
 using hdrac::common::UdpmReceiver;
+using hdrac::common::UdpmSender;
+
+struct hdrac_udpm_sender {
+  explicit hdrac_udpm_sender(const UdpmEndpoint& ep) : tx(ep) {}
+  UdpmSender tx;
+};
 
 struct hdrac_udpm {
   explicit hdrac_udpm(int max_message) : rx(UdpmEndpoint(), max_message, 1, 0, false) {}
@@ -69,6 +79,43 @@ void hdrac_udpm_counters(const hdrac_udpm_t* r, hdrac_udpm_counters_t* out) {
   const UdpmReceiver::Counters& c = r->rx.counters();
   *out = hdrac_udpm_counters_t{c.datagrams,      c.messages,          c.malformed,  c.oversize,
                                c.fragments_lost, c.fragments_dropped, c.duplicates, c.evicted};
+}
+
+hdrac_udpm_sender_t* hdrac_udpm_sender_new(const char* url, char* err, int32_t err_len) {
+  std::string why;
+  UdpmEndpoint ep;
+  try {
+    if (url && hdrac::common::parse_udpm_url(url, ep, why)) return new hdrac_udpm_sender(ep);
+    if (!url) why = "no URL";
+  } catch (const std::exception& e) {
+    why = e.what();
+  }
+  if (err && err_len > 0) {
+    std::strncpy(err, why.c_str(), size_t(err_len) - 1);
+    err[err_len - 1] = 0;
+  }
+  return nullptr;
+}
+
+void hdrac_udpm_sender_free(hdrac_udpm_sender_t* s) { delete s; }
+
+int32_t hdrac_udpm_sender_port(const hdrac_udpm_sender_t* s) { return s ? s->tx.port() : 0; }
+
+int32_t hdrac_udpm_publish(hdrac_udpm_sender_t* s, const char* channel, const uint8_t* data, int32_t n) {
+  if (!s || !channel || (n > 0 && !data)) return 0;
+  return s->tx.publish(channel, data, n) ? 1 : 0;
+}
+
+uint32_t hdrac_udpm_take_seq(hdrac_udpm_sender_t* s) { return s ? s->tx.take_seq() : 0; }
+
+int32_t hdrac_udpm_send_datagram(hdrac_udpm_sender_t* s, uint32_t seq, const char* channel, const uint8_t* data,
+                                 int32_t n, int32_t number) {
+  if (!s || !channel || (n > 0 && !data)) return 0;
+  return s->tx.send_datagram(seq, channel, data, n, number) ? 1 : 0;
+}
+
+int32_t hdrac_udpm_datagram_count(int32_t channel_len, int32_t size) {
+  return hdrac::common::udpm_datagram_count(channel_len, size);
 }
 
 }  // extern "C"

@@ -1,7 +1,8 @@
 /* C API over UdpmReceiver's parser and reassembler (udpm_receiver.hpp, feed() only: no socket), for other
  * languages: tools/hdrac_tools/busrecv.py loads it (libhdrac_udpm_c.so) with ctypes, so the tools that
  * listen on the bus reassemble LCM's fragments by the daemons' and hdrac-logger's rule, and take the wire
- * format's constants from here. */
+ * format's constants from here. And over UdpmSender (udpm_sender.hpp), the daemons' sender, which
+ * tests/tools/test_udpm_sender.py holds to LCM's Python module and lcm-logger. */
 #ifndef HDRAC_RUNTIME_UDPM_C_H
 #define HDRAC_RUNTIME_UDPM_C_H
 
@@ -53,6 +54,23 @@ HDRAC_UDPM_API int32_t hdrac_udpm_feed(hdrac_udpm_t* r, const uint8_t* d, int32_
                                        hdrac_udpm_message_t* out);
 
 HDRAC_UDPM_API void hdrac_udpm_counters(const hdrac_udpm_t* r, hdrac_udpm_counters_t* out);
+
+/* The daemons' sender on a udpm URL (its own socket); NULL with a one-line reason in err (err_len bytes,
+ * NUL-terminated) when the URL is not one or the socket cannot be opened. */
+typedef struct hdrac_udpm_sender hdrac_udpm_sender_t;
+HDRAC_UDPM_API hdrac_udpm_sender_t* hdrac_udpm_sender_new(const char* url, char* err, int32_t err_len);
+HDRAC_UDPM_API void hdrac_udpm_sender_free(hdrac_udpm_sender_t* s);
+/* The source port of its datagrams. */
+HDRAC_UDPM_API int32_t hdrac_udpm_sender_port(const hdrac_udpm_sender_t* s);
+/* One message (UdpmSender::publish): 1 when sent, 0 when it cannot be framed or a send failed. */
+HDRAC_UDPM_API int32_t hdrac_udpm_publish(hdrac_udpm_sender_t* s, const char* channel, const uint8_t* data, int32_t n);
+/* The next sequence number, taken, and datagram `number` of message `seq` (UdpmSender::send_datagram: a
+ * caller that orders the datagrams itself); 1 when sent. */
+HDRAC_UDPM_API uint32_t hdrac_udpm_take_seq(hdrac_udpm_sender_t* s);
+HDRAC_UDPM_API int32_t hdrac_udpm_send_datagram(hdrac_udpm_sender_t* s, uint32_t seq, const char* channel,
+                                                const uint8_t* data, int32_t n, int32_t number);
+/* The datagrams a message takes (udpm_datagram_count): 1 whole, more in fragments, 0 when it cannot be sent. */
+HDRAC_UDPM_API int32_t hdrac_udpm_datagram_count(int32_t channel_len, int32_t size);
 
 #ifdef __cplusplus
 }
