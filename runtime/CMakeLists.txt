@@ -22,6 +22,7 @@ add_library(hdrac_runtime
   src/transport.cpp
   src/udpm_transport.cpp
   src/lcm_transport.cpp
+  src/memory_transport.cpp
   src/receive_filter.cpp
   src/joint_codec.cpp
   src/rate_loop.cpp

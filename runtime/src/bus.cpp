@@ -65,6 +65,11 @@ Bus::Bus(const std::string& url, const std::string& channel_prefix, TransportKin
   }
 }
 
+Bus::Bus(std::unique_ptr<Transport> transport, const std::string& channel_prefix, int max_message_bytes)
+    : url_("memory"), prefix_(channel_prefix), transport_(std::move(transport)), tx_(size_t(max_message_bytes)) {
+  if (!transport_) throw BusError("no transport");
+}
+
 Bus::~Bus() = default;
 
 void Bus::subscribe(const std::string& name, MessageQueue& q) {

@@ -1,5 +1,7 @@
 #include "hdrac/runtime/transport.hpp"
 
+#include <stdexcept>
+
 #include "transports.hpp"
 
 namespace hdrac::common {
@@ -8,6 +10,7 @@ const char* to_string(TransportKind k) {
   switch (k) {
     case TransportKind::Udpm: return "udpm";
     case TransportKind::Lcm: return "lcm";
+    case TransportKind::Memory: return "memory";
   }
   return "?";
 }
@@ -22,6 +25,7 @@ bool parse_transport(const std::string& name, TransportKind& out) {
 std::unique_ptr<Transport> open_transport(TransportKind kind, const std::string& url, int max_message_bytes,
                                           int recv_batch, int default_recv_buf_bytes, int min_recv_buf_bytes) {
   if (kind == TransportKind::Lcm) return open_lcm_transport(url);
+  if (kind == TransportKind::Memory) throw std::runtime_error("the memory transport opens on a MemoryBus (memory_transport.hpp)");
   return open_udpm_transport(url, max_message_bytes, recv_batch, default_recv_buf_bytes, min_recv_buf_bytes);
 }
 

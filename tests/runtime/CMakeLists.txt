@@ -3,7 +3,7 @@
 add_executable(test_runtime test_runtime.cpp ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
 target_include_directories(test_runtime PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(test_runtime PRIVATE hdrac_runtime PkgConfig::CHECK)
-hdrac_check_suites(test_runtime cli rate_loop rate_loop_sim phase_lock queue codec udpm)
+hdrac_check_suites(test_runtime cli rate_loop rate_loop_sim phase_lock queue codec udpm memory)
 
 # shutdown and bus hold waits to wall-clock bounds (hdrac_ck_assert_bound): label realtime, so they run in
 # the serial phase of make test, under rt-evidence.

@@ -30,6 +30,7 @@
 #include "hdrac/runtime/cli.hpp"
 #include "hdrac/runtime/clock.hpp"
 #include "hdrac/runtime/joint_codec.hpp"
+#include "hdrac/runtime/memory_transport.hpp"
 #include "hdrac/runtime/rate_loop.hpp"
 #include "hdrac/runtime/shutdown.hpp"
 #include "hdrac/runtime/udpm_receiver.hpp"
@@ -1475,6 +1476,111 @@ START_TEST(udpm_sender_allocates_nothing) {
 }
 END_TEST
 
+// ---- memory: the in-process transport ----------------------------------------------------------------------
+// Two buses on one MemoryBus: each hears the other, and itself until its filter; the filter keeps only the
+// other buses' messages on its channels; order is publish order; nothing waits, nothing is lost uncounted.
+START_TEST(memory_round_trip_filter_and_order) {
+  MemoryBus hub;
+  Bus a(open_memory_transport(hub), "P_"), b(open_memory_transport(hub), "P_"), c(open_memory_transport(hub), "P_");
+  ck_assert(a.transport() == TransportKind::Memory && a.url() == "memory");
+  MessageQueue qa(64, 256), qb(64, 256), qc(64, 256);
+  a.subscribe(hdrac::channels::kCommand, qa);
+  b.subscribe(hdrac::channels::kState, qb);
+  c.subscribe(hdrac::channels::kCommand, qc);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  ck_assert(a.publish(a.channel(hdrac::channels::kCommand), m));
+  ck_assert_int_eq(a.handle_pending(), 1);  // its own, as multicast loopback hands it back
+  ck_assert_int_eq(qa.received(), 1);
+  ck_assert(a.filter_received());
+  for (int i = 0; i < 6; ++i) {
+    m.state_seq = i;
+    Bus& from = i % 2 ? b : a;  // a and b take turns on the command channel
+    ck_assert(from.publish(from.channel(hdrac::channels::kCommand), m));
+  }
+  ck_assert(b.publish_raw(b.channel("HDRAC_OTHER"), "x", 1));  // a's filter drops it, c has no queue for it
+  ck_assert_int_eq(a.handle_until(mono_ns() - 1), 3);  // b's three; a's own dropped
+  ck_assert_int_eq(c.handle_pending(), 1 + 6);
+  ck_assert_int_eq(b.handle_pending(), 0);  // no state was published; b's filterless inbox held the rest
+  Received rx;
+  hdrac::joint_torque_t out;
+  prepare(out, 6);
+  ck_assert(qa.pop(rx));  // the one before the filter
+  for (int i = 1; i < 6; i += 2) {
+    ck_assert(qa.pop(rx) && decode_joint_torque(rx, 6, out) == DecodeResult::Ok);
+    ck_assert_int_eq(out.state_seq, i);
+  }
+  ck_assert(!qa.pop(rx));
+  ck_assert(qc.pop(rx));
+  for (int i = 0; i < 6; ++i) {
+    ck_assert(qc.pop(rx) && decode_joint_torque(rx, 6, out) == DecodeResult::Ok);
+    ck_assert_int_eq(out.state_seq, i);  // publish order, whoever published
+  }
+  // nothing waiting: handle_until waits out its deadline on the eventfd
+  const int64_t t = mono_ns();
+  ck_assert_int_eq(a.handle_until(t + 20'000'000), 0);
+  ck_assert_int_ge(mono_ns() - t, 19'000'000);
+  ck_assert_int_eq(a.socket_drops() + b.socket_drops() + c.socket_drops(), 0);
+  ck_assert(!a.publish_raw(std::string(64, 'C'), "x", 1));  // LCM's channel limit holds here too
+  ck_assert_int_eq(a.publish_errors(), 1);
+}
+END_TEST
+
+// A full inbox counts what it cannot hold (socket_drops, as a full socket buffer), a message larger than
+// the transport's largest counts as oversize, full inbox or not; the rest arrives, in order.
+START_TEST(memory_counts_what_it_drops) {
+  MemoryBus hub;
+  auto t = open_memory_transport(hub, 100, 4);
+  Transport* tr = t.get();
+  Bus rx(std::move(t), ""), tx(open_memory_transport(hub), "");
+  MessageQueue q(32, 256);
+  rx.subscribe("CH", q);
+  for (int i = 0; i < 10; ++i) ck_assert(tx.publish_raw("CH", &i, int(sizeof i)));
+  std::vector<uint8_t> big(101, 1);
+  ck_assert(tx.publish_raw("CH", big.data(), int(big.size())));
+  ck_assert_int_eq(rx.handle_pending(), 4);
+  ck_assert_int_eq(rx.socket_drops(), 6);
+  ck_assert_int_eq(tr->receive_counters().oversize, 1);
+  ck_assert_int_eq(q.received(), 4);
+  Received r;
+  for (int i = 0; i < 4; ++i) {
+    ck_assert(q.pop(r) && r.size == int(sizeof i) && std::memcmp(r.data, &i, sizeof i) == 0);
+  }
+  ck_assert_int_eq(rx.handle_pending(), 0);
+}
+END_TEST
+
+// After setup, publishing and serving allocate nothing.
+START_TEST(memory_allocates_nothing) {
+  MemoryBus hub;
+  Bus a(open_memory_transport(hub), ""), b(open_memory_transport(hub), "");
+  MessageQueue qa(8, 512), qb(8, 512);
+  a.subscribe(hdrac::channels::kState, qa);
+  b.subscribe(hdrac::channels::kCommand, qb);
+  a.filter_received();
+  b.filter_received();
+  const std::string cs = a.channel(hdrac::channels::kState), cc = b.channel(hdrac::channels::kCommand);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  int served = 0;
+  Received r;
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
+  for (int i = 0; i < 100; ++i) {
+    m.state_seq = i;
+    a.publish(cc, m);
+    served += b.handle_pending();
+    b.publish(cs, m);
+    served += a.handle_pending();
+    while (qa.pop(r) || qb.pop(r)) {
+    }
+  }
+  hdrac_alloc_counting(0);
+  ck_assert_int_eq(hdrac_alloc_count() - before, 0);
+  ck_assert_int_eq(served, 200);
+}
+END_TEST
+
 // ---- transport: Bus over each transport, and the two on one group (real sockets, private namespace) ----
 namespace {
 // Serves the buses until every queue holds its count (or 2 s pass), then 50 ms more: nothing else comes.
@@ -1598,6 +1704,7 @@ int main() {
   make("udpm_lcm", {udpm_matches_lcm, udpm_batched_reads});
   make("udpm_sender", {udpm_sender_framing, udpm_sender_sends_what_lcm_sends, udpm_sender_heard_by_lcm,
                        udpm_sender_allocates_nothing});
+  make("memory", {memory_round_trip_filter_and_order, memory_counts_what_it_drops, memory_allocates_nothing});
   make("transport", {transport_udpm_and_lcm_interoperate, transport_udpm_filter_before_publishing});
   return hdrac_check_main();
 }

@@ -83,6 +83,8 @@ class Bus {
   // (a bad URL, or no multicast route: `ip route add 224.0.0.0/4 dev lo`, or run under tests/netns-run).
   Bus(const std::string& url, const std::string& channel_prefix, TransportKind transport = kDefaultTransport,
       int max_message_bytes = 65536);
+  // A bus over a transport opened by the caller (memory_transport.hpp, for tests); url() is "memory".
+  Bus(std::unique_ptr<Transport> transport, const std::string& channel_prefix, int max_message_bytes = 65536);
   ~Bus();
   Bus(const Bus&) = delete;
   Bus& operator=(const Bus&) = delete;

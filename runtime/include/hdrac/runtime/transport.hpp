@@ -9,6 +9,7 @@
 //         malformed datagrams (LCM does not report them) and has no filter_received.
 //
 // Both speak the same wire format (udpm_wire.hpp) on the same URL, so any mix of the two interoperates.
+//   memory  in-process, for tests (memory_transport.hpp): not on the command line, not on a URL.
 #pragma once
 
 #include <cstdint>
@@ -20,10 +21,10 @@
 
 namespace hdrac::common {
 
-enum class TransportKind { Udpm, Lcm };
+enum class TransportKind { Udpm, Lcm, Memory };
 inline constexpr TransportKind kDefaultTransport = TransportKind::Udpm;
 const char* to_string(TransportKind);
-// "udpm" or "lcm"; false otherwise.
+// "udpm" or "lcm" (what a command line may name); false otherwise.
 bool parse_transport(const std::string& name, TransportKind& out);
 
 class Transport {
@@ -61,7 +62,7 @@ class Transport {
 // Opens `kind` on `url` (a udpm:// URL). The udpm receive side (opened by the first listen): messages of at
 // most max_message_bytes, read `recv_batch` datagrams a system call, a socket buffer of the URL's
 // recv_buf_size, else default_recv_buf_bytes, and at least min_recv_buf_bytes (lcm: LCM's, from the URL).
-// Throws std::runtime_error with a one-line reason.
+// Throws std::runtime_error with a one-line reason (also for Memory, which opens on a MemoryBus).
 std::unique_ptr<Transport> open_transport(TransportKind kind, const std::string& url, int max_message_bytes,
                                           int recv_batch, int default_recv_buf_bytes, int min_recv_buf_bytes = 0);
 
