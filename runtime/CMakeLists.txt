@@ -1,7 +1,7 @@
-# hdrac_udpm: LCM's UDP multicast wire format, read and reassembled on the caller's thread (udpm_wire.hpp,
-# udpm_receiver.hpp). hdrac_udpm_c: its parser and reassembler through a C API (udpm_c.h), as the shared
+# hdrac_udpm: LCM's UDP multicast wire format, read and reassembled, and sent as LCM 1.5 sends it, on the
+# caller's thread (udpm_wire.hpp, udpm_receiver.hpp, udpm_sender.hpp). hdrac_udpm_c: its parser and reassembler through a C API (udpm_c.h), as the shared
 # library libhdrac_udpm_c.so, which the Python tools load (tools/hdrac_tools/busrecv.py).
-add_library(hdrac_udpm src/udpm_receiver.cpp)
+add_library(hdrac_udpm src/udpm_receiver.cpp src/udpm_sender.cpp)
 target_include_directories(hdrac_udpm PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
@@ -13,11 +13,17 @@ target_link_libraries(hdrac_udpm_c PRIVATE hdrac_udpm)
 set_target_properties(hdrac_udpm_c PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_options(hdrac_udpm_c PRIVATE -Wl,--exclude-libs,ALL)
 
-# hdrac_runtime: the daemon runtime both daemons link (LCM bus and receive queues, safe decoding, fixed-rate
-# loop, real-time setup, SIGINT/SIGTERM handling, the common command line), namespace hdrac::common.
+# hdrac_runtime: the daemon runtime both daemons link (the transports, LCM bus and receive queues, safe
+# decoding, fixed-rate loop, real-time setup, SIGINT/SIGTERM handling, the common command line), namespace
+# hdrac::common.
 # Headers: include/hdrac/runtime/.
 add_library(hdrac_runtime
   src/bus.cpp
+  src/transport.cpp
+  src/udpm_transport.cpp
+  src/lcm_transport.cpp
+  src/memory_transport.cpp
+  src/receive_filter.cpp
   src/joint_codec.cpp
   src/rate_loop.cpp
   src/realtime.cpp

@@ -9,7 +9,10 @@
 #include <unistd.h>
 
 #include <lcm/lcm.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <poll.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -27,9 +30,11 @@
 #include "hdrac/runtime/cli.hpp"
 #include "hdrac/runtime/clock.hpp"
 #include "hdrac/runtime/joint_codec.hpp"
+#include "hdrac/runtime/memory_transport.hpp"
 #include "hdrac/runtime/rate_loop.hpp"
 #include "hdrac/runtime/shutdown.hpp"
 #include "hdrac/runtime/udpm_receiver.hpp"
+#include "hdrac/runtime/udpm_sender.hpp"
 
 using namespace hdrac::common;
 
@@ -60,6 +65,13 @@ START_TEST(cli_defaults_and_flags) {
   ck_assert_str_eq(o.lcm_url.c_str(), "udpm://239.255.76.67:7667?ttl=0");
   ck_assert(o.channel_prefix.empty() && o.config_file.empty() && o.sets.empty());
   ck_assert(o.mode == Mode::Default && !o.help);
+  ck_assert(o.transport == kDefaultTransport);
+  Argv t{"--transport", "lcm"}, t2{"--transport=udpm"};
+  ck_assert_msg(parse_cli(t.argc(), t.argv(), o, err), "%s", err.c_str());
+  ck_assert(o.transport == TransportKind::Lcm);
+  ck_assert_msg(parse_cli(t2.argc(), t2.argv(), o, err), "%s", err.c_str());
+  ck_assert(o.transport == TransportKind::Udpm);
+  ck_assert(usage("prog", "x").find("--transport T") != std::string::npos);
 
   std::vector<CliOption> extra = {{"--duration", "S", "stop after S", "", false}, {"--verbose", "", "more", "", false}};
   Argv a{"--lcm-url", "udpm://239.255.76.67:7701?ttl=0", "--channel-prefix=A_", "--set", "plant.payload=1",
@@ -87,6 +99,8 @@ START_TEST(cli_errors_are_one_line) {
       {Argv{"--lockstep", "--realtime"}, "--lockstep and --realtime exclude each other"},
       {Argv{"a.yaml", "b.yaml"}, "unexpected argument 'b.yaml' (one configuration file only)"},
       {Argv{"--help=3"}, "--help takes no value"},
+      {Argv{"--transport", "zmq"}, "--transport wants udpm or lcm, got 'zmq'"},
+      {Argv{"--transport"}, "--transport needs a value"},
   };
   for (auto [a, want] : bad) {
     CommonOptions o;
@@ -1229,6 +1243,443 @@ START_TEST(udpm_batched_reads) {
 }
 END_TEST
 
+// ---- udpm_sender: hdrac's sender beside LCM's, and heard by LCM's receiver (real sockets, private namespace) --
+namespace {
+// A socket on the group that keeps every datagram as it came: what a sender put on the wire.
+struct Tap {
+  int fd = -1;
+  explicit Tap(const UdpmEndpoint& ep) {
+    fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+    const int one = 1, buf = 64 << 20;
+    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &buf, sizeof buf) != 0)
+      setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &buf, sizeof buf);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(ep.port);
+    ck_assert(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+    ip_mreq mr{};
+    mr.imr_multiaddr.s_addr = htonl(ep.group);
+    ck_assert(setsockopt(fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mr, sizeof mr) == 0);
+  }
+  ~Tap() { close(fd); }
+  // Every datagram that arrives until `want` came (or 2 s passed), with the source port of each.
+  std::vector<std::vector<uint8_t>> take(size_t want, std::vector<uint16_t>* ports = nullptr) {
+    std::vector<std::vector<uint8_t>> out;
+    std::vector<uint8_t> b(kUdpmMaxDatagram);
+    const int64_t end = mono_ns() + 2'000'000'000;
+    while (out.size() < want && mono_ns() < end) {
+      pollfd p{fd, POLLIN, 0};
+      if (poll(&p, 1, 10) <= 0) continue;
+      sockaddr_in from{};
+      socklen_t fl = sizeof from;
+      const ssize_t n = recvfrom(fd, b.data(), b.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
+      if (n < 0) continue;
+      out.emplace_back(b.begin(), b.begin() + n);
+      if (ports) ports->push_back(ntohs(from.sin_port));
+    }
+    return out;
+  }
+};
+// Sizes around every boundary of LCM's rule for the 7-byte channel "CONF_X" plus NUL: 65499 bytes go whole,
+// a fragment carries 65487.
+const size_t kSenderSizes[] = {0, 1, 100, 1500, 4000, 65000, 65491, 65492, 65493, 65494, 130966, 130967, 130968,
+                               300000, 1000000};
+}  // namespace
+
+// The framing rule alone: counts at the boundaries, and the parts of each datagram.
+START_TEST(udpm_sender_framing) {
+  ck_assert_int_eq(udpm_datagram_count(6, 0), 1);
+  ck_assert_int_eq(udpm_datagram_count(6, 65492), 1);
+  ck_assert_int_eq(udpm_datagram_count(6, 65493), 2);
+  ck_assert_int_eq(udpm_datagram_count(6, 2 * 65487 - 7), 2);
+  ck_assert_int_eq(udpm_datagram_count(6, 2 * 65487 - 6), 3);
+  ck_assert_int_eq(udpm_datagram_count(6, 1000000), 16);
+  ck_assert_int_eq(udpm_datagram_count(0, 10), 0);    // no channel
+  ck_assert_int_eq(udpm_datagram_count(64, 10), 0);   // longer than LCM's 63
+  ck_assert_int_eq(udpm_datagram_count(63, 10), 1);
+  ck_assert_int_eq(udpm_datagram_count(6, -1), 0);
+  ck_assert_int_eq(udpm_datagram_count(6, 0x7fffffff), 32793);  // an int never needs more than 65535
+  const std::vector<uint8_t> d = bytes(200000, 9);
+  uint8_t h[kUdpmFragmentHeader];
+  iovec parts[3];
+  size_t covered = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int n = udpm_datagram(77, "CONF_X", 6, d.data(), int(d.size()), k, h, parts);
+    ck_assert_int_eq(n, k == 0 ? 3 : 2);
+    ck_assert_int_eq(h[0] << 24 | h[1] << 16 | h[2] << 8 | h[3], int(kUdpmMagicFragment));
+    ck_assert_int_eq(h[7], 77);
+    ck_assert_int_eq(h[16] << 8 | h[17], k);
+    ck_assert_int_eq(h[18] << 8 | h[19], 4);
+    const int offset = h[12] << 24 | h[13] << 16 | h[14] << 8 | h[15];
+    const iovec& payload = parts[n - 1];
+    ck_assert_int_eq(offset, int(covered));
+    ck_assert(payload.iov_base == d.data() + offset);
+    size_t total = 0;
+    for (int i = 0; i < n; ++i) total += parts[i].iov_len;
+    ck_assert_int_le(int(total), kUdpmFragmentHeader + kUdpmFragmentPayload);
+    if (k < 3) ck_assert_int_eq(int(total), kUdpmFragmentHeader + kUdpmFragmentPayload);
+    covered += payload.iov_len;
+  }
+  ck_assert_int_eq(int(covered), int(d.size()));
+  ck_assert_int_eq(udpm_datagram(77, "CONF_X", 6, d.data(), int(d.size()), 4, h, parts), 0);
+}
+END_TEST
+
+// Datagram for datagram, byte for byte, what LCM's lcm_publish puts on the wire: the same messages from a
+// fresh lcm_t and a fresh UdpmSender give the same datagrams (sequence numbers from 0 included), and every
+// datagram of the sender carries its port.
+START_TEST(udpm_sender_sends_what_lcm_sends) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert_msg(parse_udpm_url(env, ep, err), "%s", err.c_str());
+  Tap tap(ep);
+  lcm_t* ref = lcm_create(env);
+  ck_assert(ref);
+  UdpmSender ours(ep);
+  ck_assert_int_ne(ours.port(), 0);
+  size_t datagrams = 0;
+  for (size_t i = 0; i < std::size(kSenderSizes); ++i) {
+    const std::vector<uint8_t> d = bytes(kSenderSizes[i], uint8_t(i));
+    const size_t n = size_t(udpm_datagram_count(6, int(d.size())));
+    ck_assert_int_eq(lcm_publish(ref, "CONF_X", d.data(), unsigned(d.size())), 0);
+    const auto theirs = tap.take(n);
+    ck_assert(ours.publish("CONF_X", d.data(), int(d.size())));
+    std::vector<uint16_t> ports;
+    const auto mine = tap.take(n, &ports);
+    ck_assert_int_eq(int(theirs.size()), int(n));
+    ck_assert_msg(mine == theirs, "size %zu: the datagrams differ from LCM's", d.size());
+    for (uint16_t p : ports) ck_assert_int_eq(p, ours.port());
+    datagrams += n;
+  }
+  ck_assert(tap.take(1).empty());  // nothing more
+  ck_assert_int_eq(ours.messages(), int(std::size(kSenderSizes)));
+  ck_assert_int_eq(ours.datagrams(), int(datagrams));
+  ck_assert_int_eq(ours.errors(), 0);
+  // what LCM refuses, refused: a channel of 64 bytes (no sequence number taken, as in LCM)
+  ck_assert(!ours.publish(std::string(64, 'C'), "x", 1));
+  ck_assert_int_ne(lcm_publish(ref, std::string(64, 'C').c_str(), "x", 1), 0);
+  ck_assert_int_eq(ours.errors(), 1);
+  ck_assert(ours.publish("CONF_X", "y", 1) && lcm_publish(ref, "CONF_X", "y", 1) == 0);
+  const auto last = tap.take(2);
+  ck_assert_int_eq(int(last.size()), 2);
+  ck_assert(last[0] == last[1]);
+  std::printf("udpm_sender_sends_what_lcm_sends: %zu messages, %zu datagrams, identical to LCM's\n",
+              std::size(kSenderSizes) + 1, datagrams + 1);
+  lcm_destroy(ref);
+}
+END_TEST
+
+// LCM's own receiver (lcm_handle) and UdpmReceiver hear UdpmSender: every message from empty to 1 MB, two
+// senders publishing fragmented messages at once from two threads, and one sender interleaving the fragments
+// of two messages (one forwards, one backwards); every message identical to what was sent.
+START_TEST(udpm_sender_heard_by_lcm) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  const std::string url = std::string(env) + "&recv_buf_size=8388608";
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert_msg(parse_udpm_url(url, ep, err), "%s", err.c_str());
+  UdpmReceiver rx(ep, 2 << 20, 16, 0);
+  lcm_t* ref = lcm_create(url.c_str());
+  ck_assert(ref);
+  Msgs got_lcm, got_ours;
+  lcm_subscribe(ref, "CONF_.*", lcm_got, &got_lcm);
+  lcm_handle_timeout(ref, 0);
+  const auto serve = [&](size_t want) {
+    const int64_t end = mono_ns() + 5'000'000'000;
+    while (mono_ns() < end && (got_lcm.size() < want || got_ours.size() < want)) {
+      pollfd p[2] = {{rx.fd(), POLLIN, 0}, {lcm_get_fileno(ref), POLLIN, 0}};
+      if (poll(p, 2, 10) <= 0) continue;
+      if (p[0].revents & POLLIN) rx.receive(1 << 20, ours_got, &got_ours);
+      if (p[1].revents & POLLIN) lcm_handle_timeout(ref, 0);
+    }
+  };
+  UdpmSender tx1(ep), tx2(ep);
+  Msgs sent;
+  for (size_t i = 0; i < std::size(kSenderSizes); ++i) {
+    const std::string ch = "CONF_" + std::to_string(kSenderSizes[i]);
+    const std::vector<uint8_t> d = bytes(kSenderSizes[i], uint8_t(i));
+    ck_assert(tx1.publish(ch, d.data(), int(d.size())));
+    sent.emplace_back(ch, d);
+    serve(sent.size());
+  }
+  ck_assert_int_eq(int(got_ours.size()), int(sent.size()));
+  ck_assert(got_ours == sent);
+  ck_assert(got_lcm == sent);
+  const int each = 6;
+  std::vector<std::vector<uint8_t>> a, b;
+  for (int k = 0; k < each; ++k) {
+    a.push_back(bytes(200000 + size_t(k) * 1000, uint8_t(k)));
+    b.push_back(bytes(150000 + size_t(k) * 777, uint8_t(100 + k)));
+  }
+  std::thread ta([&] {
+    for (const auto& d : a) tx1.publish("CONF_A", d.data(), int(d.size()));
+  });
+  std::thread tb([&] {
+    for (const auto& d : b) tx2.publish("CONF_B", d.data(), int(d.size()));
+  });
+  ta.join();
+  tb.join();
+  serve(sent.size() + 2 * each);
+  ck_assert(on(got_ours, "CONF_A") == a);
+  ck_assert(on(got_ours, "CONF_B") == b);
+  ck_assert(on(got_lcm, "CONF_A") == a);
+  ck_assert(on(got_lcm, "CONF_B") == b);
+  // one sender, two messages' fragments interleaved on the wire
+  const std::vector<uint8_t> c = bytes(400000, 50), e = bytes(300000, 60);
+  const uint32_t sc = tx1.take_seq(), se = tx1.take_seq();
+  const int nc = udpm_datagram_count(6, int(c.size())), ne = udpm_datagram_count(6, int(e.size()));
+  ck_assert_int_eq(nc, 7);
+  ck_assert_int_eq(ne, 5);
+  for (int k = 0; k < nc; ++k) {
+    ck_assert(tx1.send_datagram(sc, "CONF_C", c.data(), int(c.size()), k));
+    if (k < ne) ck_assert(tx1.send_datagram(se, "CONF_E", e.data(), int(e.size()), ne - 1 - k));
+  }
+  serve(sent.size() + 2 * each + 2);
+  ck_assert(on(got_ours, "CONF_C") == std::vector<std::vector<uint8_t>>{c});
+  ck_assert(on(got_ours, "CONF_E") == std::vector<std::vector<uint8_t>>{e});
+  ck_assert(on(got_lcm, "CONF_C") == std::vector<std::vector<uint8_t>>{c});
+  ck_assert(on(got_lcm, "CONF_E") == std::vector<std::vector<uint8_t>>{e});
+  ck_assert_int_eq(int(got_lcm.size()), int(sent.size()) + 2 * each + 2);
+  ck_assert_int_eq(rx.counters().malformed, 0);
+  ck_assert_int_eq(rx.counters().fragments_lost, 0);
+  ck_assert_int_eq(rx.counters().oversize, 0);
+  ck_assert_int_eq(rx.kernel_drops(), 0);
+  std::printf("udpm_sender_heard_by_lcm: %zu messages, each identical in LCM's receiver and in UdpmReceiver\n",
+              got_lcm.size());
+  lcm_destroy(ref);
+}
+END_TEST
+
+// UdpmSender::publish allocates nothing, whole or fragmented.
+START_TEST(udpm_sender_allocates_nothing) {
+  const char* env = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert(parse_udpm_url(env, ep, err));
+  UdpmSender tx(ep);
+  const std::string ch = "CONF_ALLOC";
+  const std::vector<uint8_t> small = bytes(300, 1), big = bytes(150000, 2);
+  bool ok = true;
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
+  for (int i = 0; i < 50; ++i) ok = tx.publish(ch, small.data(), int(small.size())) && ok;
+  ok = tx.publish(ch, big.data(), int(big.size())) && ok;
+  hdrac_alloc_counting(0);
+  ck_assert(ok);
+  ck_assert_int_eq(hdrac_alloc_count() - before, 0);
+  ck_assert_int_eq(tx.datagrams(), 50 + 3);
+}
+END_TEST
+
+// ---- memory: the in-process transport ----------------------------------------------------------------------
+// Two buses on one MemoryBus: each hears the other, and itself until its filter; the filter keeps only the
+// other buses' messages on its channels; order is publish order; nothing waits, nothing is lost uncounted.
+START_TEST(memory_round_trip_filter_and_order) {
+  MemoryBus hub;
+  Bus a(open_memory_transport(hub), "P_"), b(open_memory_transport(hub), "P_"), c(open_memory_transport(hub), "P_");
+  ck_assert(a.transport() == TransportKind::Memory && a.url() == "memory");
+  MessageQueue qa(64, 256), qb(64, 256), qc(64, 256);
+  a.subscribe(hdrac::channels::kCommand, qa);
+  b.subscribe(hdrac::channels::kState, qb);
+  c.subscribe(hdrac::channels::kCommand, qc);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  ck_assert(a.publish(a.channel(hdrac::channels::kCommand), m));
+  ck_assert_int_eq(a.handle_pending(), 1);  // its own, as multicast loopback hands it back
+  ck_assert_int_eq(qa.received(), 1);
+  ck_assert(a.filter_received());
+  for (int i = 0; i < 6; ++i) {
+    m.state_seq = i;
+    Bus& from = i % 2 ? b : a;  // a and b take turns on the command channel
+    ck_assert(from.publish(from.channel(hdrac::channels::kCommand), m));
+  }
+  ck_assert(b.publish_raw(b.channel("HDRAC_OTHER"), "x", 1));  // a's filter drops it, c has no queue for it
+  ck_assert_int_eq(a.handle_until(mono_ns() - 1), 3);  // b's three; a's own dropped
+  ck_assert_int_eq(c.handle_pending(), 1 + 6);
+  ck_assert_int_eq(b.handle_pending(), 0);  // no state was published; b's filterless inbox held the rest
+  Received rx;
+  hdrac::joint_torque_t out;
+  prepare(out, 6);
+  ck_assert(qa.pop(rx));  // the one before the filter
+  for (int i = 1; i < 6; i += 2) {
+    ck_assert(qa.pop(rx) && decode_joint_torque(rx, 6, out) == DecodeResult::Ok);
+    ck_assert_int_eq(out.state_seq, i);
+  }
+  ck_assert(!qa.pop(rx));
+  ck_assert(qc.pop(rx));
+  for (int i = 0; i < 6; ++i) {
+    ck_assert(qc.pop(rx) && decode_joint_torque(rx, 6, out) == DecodeResult::Ok);
+    ck_assert_int_eq(out.state_seq, i);  // publish order, whoever published
+  }
+  // nothing waiting: handle_until waits out its deadline on the eventfd
+  const int64_t t = mono_ns();
+  ck_assert_int_eq(a.handle_until(t + 20'000'000), 0);
+  ck_assert_int_ge(mono_ns() - t, 19'000'000);
+  ck_assert_int_eq(a.socket_drops() + b.socket_drops() + c.socket_drops(), 0);
+  ck_assert(!a.publish_raw(std::string(64, 'C'), "x", 1));  // LCM's channel limit holds here too
+  ck_assert_int_eq(a.publish_errors(), 1);
+}
+END_TEST
+
+// A full inbox counts what it cannot hold (socket_drops, as a full socket buffer), a message larger than
+// the transport's largest counts as oversize, full inbox or not; the rest arrives, in order.
+START_TEST(memory_counts_what_it_drops) {
+  MemoryBus hub;
+  auto t = open_memory_transport(hub, 100, 4);
+  Transport* tr = t.get();
+  Bus rx(std::move(t), ""), tx(open_memory_transport(hub), "");
+  MessageQueue q(32, 256);
+  rx.subscribe("CH", q);
+  for (int i = 0; i < 10; ++i) ck_assert(tx.publish_raw("CH", &i, int(sizeof i)));
+  std::vector<uint8_t> big(101, 1);
+  ck_assert(tx.publish_raw("CH", big.data(), int(big.size())));
+  ck_assert_int_eq(rx.handle_pending(), 4);
+  ck_assert_int_eq(rx.socket_drops(), 6);
+  ck_assert_int_eq(tr->receive_counters().oversize, 1);
+  ck_assert_int_eq(q.received(), 4);
+  Received r;
+  for (int i = 0; i < 4; ++i) {
+    ck_assert(q.pop(r) && r.size == int(sizeof i) && std::memcmp(r.data, &i, sizeof i) == 0);
+  }
+  ck_assert_int_eq(rx.handle_pending(), 0);
+}
+END_TEST
+
+// After setup, publishing and serving allocate nothing.
+START_TEST(memory_allocates_nothing) {
+  MemoryBus hub;
+  Bus a(open_memory_transport(hub), ""), b(open_memory_transport(hub), "");
+  MessageQueue qa(8, 512), qb(8, 512);
+  a.subscribe(hdrac::channels::kState, qa);
+  b.subscribe(hdrac::channels::kCommand, qb);
+  a.filter_received();
+  b.filter_received();
+  const std::string cs = a.channel(hdrac::channels::kState), cc = b.channel(hdrac::channels::kCommand);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  int served = 0;
+  Received r;
+  const long before = hdrac_alloc_count();
+  hdrac_alloc_counting(1);
+  for (int i = 0; i < 100; ++i) {
+    m.state_seq = i;
+    a.publish(cc, m);
+    served += b.handle_pending();
+    b.publish(cs, m);
+    served += a.handle_pending();
+    while (qa.pop(r) || qb.pop(r)) {
+    }
+  }
+  hdrac_alloc_counting(0);
+  ck_assert_int_eq(hdrac_alloc_count() - before, 0);
+  ck_assert_int_eq(served, 200);
+}
+END_TEST
+
+// ---- transport: Bus over each transport, and the two on one group (real sockets, private namespace) ----
+namespace {
+// Serves the buses until every queue holds its count (or 2 s pass), then 50 ms more: nothing else comes.
+void serve_all(std::initializer_list<Bus*> buses, std::initializer_list<std::pair<MessageQueue*, int64_t>> want) {
+  const auto done = [&] {
+    for (auto [q, n] : want)
+      if (q->received() < n) return false;
+    return true;
+  };
+  const int64_t end = mono_ns() + 2'000'000'000;
+  while (mono_ns() < end && !done())
+    for (Bus* b : buses) b->handle_until(mono_ns() + 2'000'000);
+  const int64_t settle = mono_ns() + 50'000'000;
+  while (mono_ns() < settle)
+    for (Bus* b : buses) b->handle_until(mono_ns() + 2'000'000);
+}
+}  // namespace
+
+// A bus on udpm and a bus on lcm hear each other, prefix for prefix, small and large messages alike.
+START_TEST(transport_udpm_and_lcm_interoperate) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  const std::string big_buf = std::string(url) + "&recv_buf_size=8388608";  // LCM's default holds 212 kB
+  Bus u(url, "T_", TransportKind::Udpm, 300000), l(big_buf, "T_", TransportKind::Lcm, 300000);
+  ck_assert(u.transport() == TransportKind::Udpm && l.transport() == TransportKind::Lcm);
+  MessageQueue qu(64, 300000), ql(64, 300000);
+  u.subscribe("HDRAC_STATE", qu);
+  l.subscribe("HDRAC_COMMAND", ql);
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  for (int i = 0; i < 10; ++i) {
+    m.state_seq = i;
+    ck_assert(u.publish(u.channel("HDRAC_COMMAND"), m));
+    ck_assert(l.publish_raw(l.channel("HDRAC_STATE"), &i, int(sizeof i)));
+  }
+  const std::vector<uint8_t> big = bytes(250000, 3);
+  ck_assert(u.publish_raw(u.channel("HDRAC_COMMAND"), big.data(), int(big.size())));
+  ck_assert(l.publish_raw(l.channel("HDRAC_STATE"), big.data(), int(big.size())));
+  serve_all({&u, &l}, {{&qu, 11}, {&ql, 11}});
+  ck_assert_int_eq(qu.received(), 11);
+  ck_assert_int_eq(ql.received(), 11);
+  Received rx;
+  hdrac::joint_torque_t out;
+  prepare(out, 6);
+  for (int i = 0; i < 10; ++i) {
+    ck_assert(ql.pop(rx));
+    ck_assert(decode_joint_torque(rx, 6, out) == DecodeResult::Ok);
+    ck_assert_int_eq(out.state_seq, i);
+    ck_assert(qu.pop(rx));
+    ck_assert_int_eq(rx.size, int(sizeof i));
+    ck_assert_int_eq(std::memcmp(rx.data, &i, sizeof i), 0);
+  }
+  ck_assert(ql.pop(rx) && rx.size == int(big.size()) && std::memcmp(rx.data, big.data(), big.size()) == 0);
+  ck_assert(qu.pop(rx) && rx.size == int(big.size()) && std::memcmp(rx.data, big.data(), big.size()) == 0);
+  ck_assert_int_eq(u.publish_errors() + l.publish_errors(), 0);
+  ck_assert_int_eq(u.malformed(), 0);
+  // LCM refuses a channel longer than 63 bytes; so does udpm: counted
+  ck_assert(!u.publish_raw(std::string(64, 'C'), "x", 1));
+  ck_assert(!l.publish_raw(std::string(64, 'C'), "x", 1));
+  ck_assert_int_eq(u.publish_errors(), 1);
+  ck_assert_int_eq(l.publish_errors(), 1);
+  ck_assert(!l.filter_received());  // LCM's sockets are LCM's
+}
+END_TEST
+
+// The udpm bus's filter, attached before it ever published (its send port is known from the start): it no
+// longer receives what it sends itself nor short messages on channels it does not subscribe to; it still
+// receives every other sender's messages on its channels, another udpm bus's in the same process and an lcm
+// bus's, large ones included. The other bus, which did not ask, still receives everything, its own included.
+START_TEST(transport_udpm_filter_before_publishing) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  Bus a(url, "", TransportKind::Udpm, 200000), b(url, "", TransportKind::Udpm, 200000), l(url, "", TransportKind::Lcm);
+  MessageQueue qa(64, 200000), qa_state(64, 256), qb(64, 200000), qb_other(64, 256);
+  a.subscribe("HDRAC_COMMAND", qa);
+  a.subscribe("HDRAC_STATE", qa_state);
+  b.subscribe("HDRAC_COMMAND", qb);
+  b.subscribe("HDRAC_COMMANDX", qb_other);
+  ck_assert(a.filter_received());
+  hdrac::joint_torque_t m;
+  prepare(m, 6);
+  const std::string ch = "HDRAC_COMMAND";
+  for (int i = 0; i < 5; ++i) ck_assert(a.publish(ch, m));
+  for (int i = 0; i < 5; ++i) ck_assert(b.publish(ch, m));
+  for (int i = 0; i < 3; ++i) ck_assert(b.publish(std::string("HDRAC_COMMANDX"), m));  // not a's
+  for (int i = 0; i < 2; ++i) ck_assert(b.publish(std::string("HDRAC_STATE"), m));     // a's second channel
+  for (int i = 0; i < 4; ++i) ck_assert(l.publish(ch, m));
+  const std::vector<uint8_t> big = bytes(150000, 7);  // fragments pass the filter
+  ck_assert(b.publish_raw(ch, big.data(), int(big.size())));
+  ck_assert(a.publish_raw(ch, big.data(), int(big.size())));  // a's own: fragments, dropped by source
+  serve_all({&a, &b, &l}, {{&qa, 10}, {&qa_state, 2}, {&qb, 16}, {&qb_other, 3}});
+  ck_assert_int_eq(qa.received(), 5 + 4 + 1);  // b's, l's and b's large one: none of its own
+  ck_assert_int_eq(qa_state.received(), 2);
+  ck_assert_int_eq(qb.received(), 5 + 5 + 4 + 2);
+  ck_assert_int_eq(qb_other.received(), 3);
+  ck_assert_int_eq(a.malformed() + b.malformed(), 0);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -1251,5 +1702,9 @@ int main() {
   make("shutdown", {sigterm_interrupts_the_loop});
   make("bus", {bus_round_trip_prefix_and_bad_packets, bus_filter_received, bus_counts_the_kernels_drops});
   make("udpm_lcm", {udpm_matches_lcm, udpm_batched_reads});
+  make("udpm_sender", {udpm_sender_framing, udpm_sender_sends_what_lcm_sends, udpm_sender_heard_by_lcm,
+                       udpm_sender_allocates_nothing});
+  make("memory", {memory_round_trip_filter_and_order, memory_counts_what_it_drops, memory_allocates_nothing});
+  make("transport", {transport_udpm_and_lcm_interoperate, transport_udpm_filter_before_publishing});
   return hdrac_check_main();
 }
