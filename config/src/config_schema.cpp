@@ -236,6 +236,17 @@ std::vector<Field> make_fields() {
       only_if(vector("trajectory.from_orientation", 4, VEC(trajectory.from_orientation),
                      "the motion's start tool orientation, unit quaternion w x y z (default: the first state's)"),
               IF(s.trajectory.has_from_orientation), GIVEN(trajectory.has_from_orientation)),
+      only_if(vector("trajectory.from_velocity", 6, VEC(trajectory.from_velocity),
+                     "line or waypoints: the set-point's velocity the motion starts with, m/s then rad/s, base frame "
+                     "(a run-time replacement's, captured; absent: at rest)"),
+              IF(s.trajectory.has_from_rates), GIVEN(trajectory.has_from_rates)),
+      only_if(vector("trajectory.from_acceleration", 6, VEC(trajectory.from_acceleration),
+                     "line or waypoints: the set-point's acceleration the motion starts with, m/s^2 then rad/s^2, "
+                     "base frame (a run-time replacement's, captured; absent: at rest)"),
+              IF(s.trajectory.has_from_rates), GIVEN(trajectory.has_from_rates)),
+      only_if(boolean("trajectory.from_rest", BOOL(trajectory.from_rest),
+                      "a run-time block: start at rest, not with the current set-point's velocity and acceleration"),
+              IF(s.trajectory.from_rest)),
       only_if(integer("trajectory.origin_utime", INT(trajectory.origin_utime), 0, LLONG_MAX,
                       "the time origin, us (captured from the first state)"),
               IF(s.trajectory.has_origin), GIVEN(trajectory.has_origin)),

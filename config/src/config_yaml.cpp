@@ -426,6 +426,17 @@ void check(Scenario& s, Sections& sec, const std::string& src) {
       sec.at("trajectory").fail("trajectory.from_orientation", "must be a unit quaternion (w, x, y, z)");
     unit(tr.from_orientation);
   }
+  if (tr.has_from_rates) {
+    const char* key = "trajectory.from_velocity";
+    if (tr.kind != TrajectoryKind::Line && tr.kind != TrajectoryKind::Waypoints)
+      sec.at("trajectory").fail(key, "is taken by a line or waypoints only (a circle and samples start at rest)");
+    if (tr.start != 0)
+      sec.at("trajectory").fail(key, "needs start 0 (the motion would rest on its start point until start)");
+    if (tr.from_velocity.cwiseAbs().maxCoeff() > 1e3)
+      sec.at("trajectory").fail(key, "must be at most 1000 (m/s, rad/s) in each component");
+    if (tr.from_acceleration.cwiseAbs().maxCoeff() > 1e5)
+      sec.at("trajectory").fail("trajectory.from_acceleration", "must be at most 1e5 (m/s^2, rad/s^2) in each component");
+  }
   if (tr.kind == TrajectoryKind::Circle && !(tr.normal.norm() > 1e-9))
     sec.at("trajectory").fail("trajectory.normal", "must be a non-zero vector");
   if (tr.kind == TrajectoryKind::Samples && !tr.samples) {

@@ -54,11 +54,26 @@ bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
     why = "HDRAC_TRAJECTORY: the motion leaves the 100 m around the base";
     return false;
   }
+  tr.has_from_rates = false;
+  tr.from_velocity.setZero();
+  tr.from_acceleration.setZero();
   if (have_state_) {  // from the current set-point, now (else both are captured from the first state)
     tr.has_from = true;
     tr.from = core6_ ? core6_->in.target_position : core7_->in.target_position;
     tr.has_origin = true;
     tr.origin_utime = utime_;
+    // with its velocity and acceleration (a waypoints block its angular ones too), unless the block says
+    // from_rest; the configuration says so only when they are not zero, so a start at rest is logged as before
+    const bool line = tr.kind == TrajectoryKind::Line, waypoints = tr.kind == TrajectoryKind::Waypoints;
+    if ((line || waypoints) && tr.start == 0 && !tr.from_rest) {
+      tr.from_velocity = core6_ ? core6_->in.desired_velocity : core7_->in.desired_velocity;
+      tr.from_acceleration = core6_ ? core6_->in.desired_acceleration : core7_->in.desired_acceleration;
+      if (line) {
+        tr.from_velocity.tail<3>().setZero();
+        tr.from_acceleration.tail<3>().setZero();
+      }
+      tr.has_from_rates = (tr.from_velocity.array() != 0.0).any() || (tr.from_acceleration.array() != 0.0).any();
+    }
     const Eigen::Vector4d q = (core6_ ? core6_->in.target_orientation : core7_->in.target_orientation).normalized();
     tr.has_from_orientation = tr.kind == TrajectoryKind::Waypoints && tr.oriented();
     if (tr.has_from_orientation) tr.from_orientation = q;

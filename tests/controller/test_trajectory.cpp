@@ -1192,6 +1192,10 @@ START_TEST(t_config_errors) {
       {"trajectory: {kind: waypoints, points: [[0, 0, 1]], max_angular_velocity: 0}", "trajectory.max_angular_velocity"},
       {"trajectory: {kind: waypoints, points: [[0, 0, 1]], max_angular_jerk: -1}", "trajectory.max_angular_jerk"},
       {"trajectory: {kind: waypoints, points: [[0, 0, 1]], from_orientation: [1, 1, 0, 0]}", "trajectory.from_orientation"},
+      {"trajectory: {kind: circle, center: [0, 0, 1], from_velocity: [0.1, 0, 0, 0, 0, 0]}", "trajectory.from_velocity"},
+      {"trajectory: {kind: line, to: [0, 0, 1], start: 1, from_velocity: [0.1, 0, 0, 0, 0, 0]}", "needs start 0"},
+      {"trajectory: {kind: line, to: [0, 0, 1], from_velocity: [0.1, 0, 0]}", "trajectory.from_velocity"},
+      {"trajectory: {kind: line, to: [0, 0, 1], from_acceleration: [0, 0, 0, 0, 0, 1e6]}", "trajectory.from_acceleration"},
   };
   for (const auto& b : bad) {
     bool threw = false;
@@ -1278,10 +1282,157 @@ START_TEST(t_node_sample_interval) {
 }
 END_TEST
 
+namespace {
+
+// The set-point of the configuration a node logged, at the utime of a state.
+Setpoint setpoint_of(const Scenario& logged, int64_t utime) {
+  control::Motion m;
+  ck_assert(m.prepare(logged.trajectory).empty());
+  Setpoint sp;
+  m.evaluate(double(utime - logged.trajectory.origin_utime) * 1e-6, sp);
+  return sp;
+}
+
+Vector3d vec(const double* x) { return Vector3d(x[0], x[1], x[2]); }
+
+}  // namespace
+
+START_TEST(t_node_continuous_replacement) {
+  // A block that replaces a motion mid-way starts from the set-point's velocity and acceleration, linear and
+  // angular (logged as from_velocity, from_acceleration): at the switch the new motion's x_d, v_d, a_d, R_d,
+  // omega_d and omega_d' are the old one's at the last tick (to 1e-9), the first tick after it changes v_d and
+  // omega_d by no more than a_d dt and the jerk limit allow, and a node rebuilt from the logged configuration
+  // computes the same commands. With from_rest: true the replacement starts at rest, as before the rates
+  // existed: the configuration carries no rates and v_d steps to 0.
+  const double dt = 0.003;
+  struct Case {
+    const char* scenario;
+    const char* block;
+    bool oriented;
+  } cases[] = {
+      {kLineScenario, "{kind: waypoints, points: [[0.3, 0.1, 0.5]], max_velocity: 1.0}", false},
+      {kLineScenario, "{kind: line, to: [0.3, 0.1, 0.5], duration: 1.5}", false},
+      // mid-way through the 60 degree turn about z, a turn about x to another point
+      {kOrientedScenario, "{kind: waypoints, points: [[0.2, 0.1, 0.5, 0.9238795325112867, 0.3826834323650898, 0, 0]]}", true},
+  };
+  for (const Case& c : cases) {
+    const Scenario sc = scenario(c.scenario);
+    const auto sts = states(sc, 500, 1'000'000);
+    Ticker live(sc), rest(sc);
+    const int switch_at = c.oriented ? 120 : 300;  // mid-way: 0.36 s into the turn, 0.9 s into the line
+    for (int k = 0; k < switch_at; ++k) {
+      live.tick(sts[size_t(k)]);
+      rest.tick(sts[size_t(k)]);
+    }
+    const Scenario before = parse_scenario(live.node.config_json(), "HDRAC_CONFIG");
+    const Setpoint old_sp = setpoint_of(before, sts[size_t(switch_at - 1)].utime);
+    ck_assert_msg(old_sp.v.norm() > 0.05, "the old motion moves at the switch (%.3g m/s)", old_sp.v.norm());
+    if (c.oriented) ck_assert_msg(old_sp.w.norm() > 0.1, "the old motion turns at the switch (%.3g rad/s)", old_sp.w.norm());
+    std::string why;
+    ck_assert_msg(live.node.set_trajectory(c.block, why), "%s", why.c_str());
+    const std::string at_rest = std::string(c.block).insert(std::string(c.block).size() - 1, ", from_rest: true");
+    ck_assert_msg(rest.node.set_trajectory(at_rest, why), "%s", why.c_str());
+    const Scenario logged = parse_scenario(live.node.config_json(), "HDRAC_CONFIG");
+    ck_assert(to_json(logged) == live.node.config_json());
+    const TrajectoryConfig& tr = logged.trajectory;
+    ck_assert(tr.has_from_rates && tr.oriented() == c.oriented);
+    for (int i = 0; i < 3; ++i) {
+      ck_assert(same_bits(tr.from_velocity[i], live.status.desired_velocity[i]));
+      ck_assert(same_bits(tr.from_velocity[3 + i], c.oriented ? live.status.desired_angular_velocity[i] : 0.0));
+    }
+    // at the switch
+    const Setpoint s0 = setpoint_of(logged, sts[size_t(switch_at - 1)].utime);
+    const double dp = (s0.p - old_sp.p).norm(), dv = (s0.v - old_sp.v).norm(), da = (s0.a - old_sp.a).norm();
+    const double dq = c.oriented ? angle_between(s0.q, old_sp.q) : 0, dw = (s0.w - old_sp.w).norm(),
+                 ddw = (s0.dw - old_sp.dw).norm();
+    std::printf("%s: at the switch x_d %.2g m, v_d %.2g m/s, a_d %.2g m/s^2, R_d %.2g rad, omega_d %.2g rad/s, "
+                "omega_d' %.2g rad/s^2 from the old motion's\n", c.block, dp, dv, da, dq, dw, ddw);
+    ck_assert(dp < 1e-12 && dv < 1e-9 && da < 1e-9 && dq < 1e-9 && dw < 1e-9 && ddw < 1e-9);
+    // the new motion's omega_d is the rate of its R_d, omega_d' that of omega_d, over its first second
+    if (c.oriented) {
+      control::Motion m;
+      ck_assert(m.prepare(tr).empty());
+      const RotationCheck rc = check_rotation([&](double t) { Setpoint sp; m.evaluate(t, sp); return sp; }, 0.0005, 1.0);
+      std::printf("  omega_d vs the rate of R_d %.2g rad/s, omega_d' vs that of omega_d %.2g rad/s^2, R_d jumps %.2g rad\n",
+                  rc.rate, rc.accel, rc.jump);
+      ck_assert(rc.rate < 1e-6 && rc.accel < 1e-5 && rc.jump < 1e-8);
+      Setpoint end;
+      m.evaluate(m.end_time() + 0.1, end);
+      ck_assert(angle_between(end.q, tr.point_orientation[0]) < 1e-9 && end.w.norm() == 0);
+    }
+    // the first tick after it, live, rebuilt from the log, and from rest
+    Ticker replayed(logged);
+    replayed.node.follow(live.node);
+    const Vector3d v_last = vec(live.status.desired_velocity), w_last = vec(live.status.desired_angular_velocity);
+    double worst_v = 0, worst_w = 0;
+    Vector3d v_prev = v_last, w_prev = w_last;
+    for (int k = switch_at; k < switch_at + 100; ++k) {
+      live.tick(sts[size_t(k)]);
+      replayed.tick(sts[size_t(k)]);
+      for (int i = 0; i < 6; ++i) ck_assert(same_bits(live.cmd.torque[size_t(i)], replayed.cmd.torque[size_t(i)]));
+      worst_v = std::max(worst_v, (vec(live.status.desired_velocity) - v_prev).norm());
+      worst_w = std::max(worst_w, (vec(live.status.desired_angular_velocity) - w_prev).norm());
+      v_prev = vec(live.status.desired_velocity);
+      w_prev = vec(live.status.desired_angular_velocity);
+      if (k == switch_at) rest.tick(sts[size_t(k)]);
+    }
+    // a tick changes v_d by at most (|a_d| + jerk dt) dt per axis
+    const double bound_v = std::sqrt(3.0) * (tr.max_acceleration + 1e-9) * dt,
+                 bound_w = std::sqrt(3.0) * (tr.max_angular_acceleration + 1e-9) * dt;
+    const double rest_step = (vec(rest.status.desired_velocity) - v_last).norm();
+    std::printf("  largest change between ticks: v_d %.3g m/s (bound %.3g), omega_d %.3g rad/s (bound %.3g); from "
+                "rest v_d steps %.3g m/s\n", worst_v, bound_v, worst_w, bound_w, rest_step);
+    ck_assert(worst_v <= bound_v && worst_w <= bound_w);
+    ck_assert(rest_step > 0.8 * v_last.norm());
+    const Scenario rest_logged = parse_scenario(rest.node.config_json(), "HDRAC_CONFIG");
+    ck_assert(!rest_logged.trajectory.has_from_rates && rest_logged.trajectory.from_rest);
+    ck_assert(rest.node.config_json().find("from_velocity") == std::string::npos);
+  }
+}
+END_TEST
+
+START_TEST(t_rates_at_rest) {
+  // A start whose rates are all zero is the start at rest, bit for bit, for waypoints with and without
+  // orientations and for a line; so is a replacement of a motion at rest (nothing logged).
+  for (const char* text : {kWaypointScenario, kOrientedScenario, kLineScenario}) {
+    Scenario sc = scenario(text);
+    TrajectoryConfig& tr = sc.trajectory;
+    tr.has_from = tr.has_from_orientation = true;
+    tr.from = Vector3d(-0.1, 0.2, 0.8);
+    tr.from_orientation = Vector4d(0, 1, 0, 0);
+    TrajectoryConfig zero = tr;
+    zero.has_from_rates = true;
+    control::Motion a, b;
+    ck_assert(a.prepare(tr).empty() && b.prepare(zero).empty());
+    ck_assert(!zero.starts_moving() && zero.oriented() == tr.oriented());
+    ck_assert(same_bits(a.end_time(), b.end_time()));
+    for (double t = 0; t < a.end_time() + 0.1; t += 0.0071) {
+      Setpoint x, y;
+      a.evaluate(t, x);
+      b.evaluate(t, y);
+      for (int i = 0; i < 3; ++i)
+        ck_assert(same_bits(x.p[i], y.p[i]) && same_bits(x.v[i], y.v[i]) && same_bits(x.a[i], y.a[i]) &&
+                  same_bits(x.w[i], y.w[i]));
+      for (int i = 0; i < 4; ++i) ck_assert(same_bits(x.q[i], y.q[i]));
+    }
+  }
+  Scenario sc = scenario(kLineScenario);
+  sc.trajectory = TrajectoryConfig();
+  const auto sts = states(sc, 5, 0);
+  Ticker t(sc);
+  for (const auto& st : sts) t.tick(st);
+  std::string why;
+  ck_assert(t.node.set_trajectory("{kind: waypoints, points: [[0.3, 0.1, 0.5]]}", why));
+  ck_assert(t.node.config_json().find("from_velocity") == std::string::npos);
+  ck_assert(!parse_scenario(t.node.config_json(), "HDRAC_CONFIG").trajectory.has_from_rates);
+}
+END_TEST
+
 int main() {
   make_suite("trajectory", {t_line, t_circle, t_waypoints, t_waypoints_dwell, t_waypoints_orientation, t_samples,
-                            t_samples_orientation, t_samples_tilted_axis, t_samples_file, t_config_errors, t_samples_errors});
+                            t_samples_orientation, t_samples_tilted_axis, t_samples_file, t_config_errors, t_samples_errors, t_rates_at_rest});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_tracks_orientation, t_node_target_replaces_motion,
-                                 t_node_runtime_trajectory, t_node_no_allocation, t_node_segment, t_node_sample_interval});
+                                 t_node_runtime_trajectory, t_node_no_allocation, t_node_segment, t_node_sample_interval,
+                                 t_node_continuous_replacement});
   return hdrac_check_main();
 }

@@ -3,7 +3,8 @@
 FILE.yaml is a scenario (its trajectory: block is sent) or a trajectory block itself (kind: line, circle,
 waypoints, whose points may carry the tool orientation [x, y, z, qw, qx, qy, qz], or samples;
 scenarios/README.md). The controller replaces its current motion or step target with it from
-its next tick, starting from its current set-point (a block's from, from_orientation and origin_utime
+its next tick, starting from its current set-point, with its velocity and acceleration unless the block
+says from_rest: true (a block's from, from_orientation, from_velocity, from_acceleration and origin_utime
 are the controller's); a block it refuses is counted in HDRAC_STATUS.rejected_out_of_range and the old motion stays.
 """
 import argparse
@@ -39,7 +40,8 @@ def block_of(path):
         data = data["trajectory"]
     if not isinstance(data, dict) or "kind" not in data:
         raise ToolError(f"{path}: neither a trajectory block (kind: ...) nor a scenario with one")
-    data = {k: v for k, v in data.items() if k not in ("from", "from_orientation", "origin_utime")}  # the controller's
+    data = {k: v for k, v in data.items() if k not in ("from", "from_orientation", "from_velocity",
+                                                "from_acceleration", "origin_utime")}  # the controller's
     if data.get("kind") == "samples" and "samples" not in data and isinstance(data.get("file"), str):
         data["samples"] = samples_of(os.path.join(os.path.dirname(os.path.abspath(path)), data["file"]))
     return data

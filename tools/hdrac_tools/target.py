@@ -1,7 +1,7 @@
 """tools/hdrac target: a new goal for the controlled point at run time, a jerk-limited move by default.
 
 Without --step it sends HDRAC_TRAJECTORY, a waypoints block of that one point: the controller moves its
-set-point there from where it is, timed by Ruckig within the default Cartesian limits (3 m/s, 9 m/s^2,
+set-point there from where it is, with the set-point's velocity and acceleration (--from-rest: at rest), timed by Ruckig within the default Cartesian limits (3 m/s, 9 m/s^2,
 4500 m/s^3 per axis), the orientation held; with --orientation the point is [x, y, z, qw, qx, qy, qz] and
 the pose task turns R_d along the geodesic from the current one to it, in phase with the move (2.5 rad/s,
 17 rad/s^2, 8500 rad/s^3). With --step it sends HDRAC_TARGET, the paper's step target
@@ -32,6 +32,8 @@ def parser():
                    help="target tool orientation, a unit quaternion (pose task): a move turns the tool to it, "
                         "--step makes it the step target's; without it a move holds the current orientation and "
                         "a step leaves it free")
+    p.add_argument("--from-rest", action="store_true",
+                   help="start the move at rest, not with the current set-point's velocity and acceleration")
     p.add_argument("--normalize", action="store_true", help="scale --orientation to unit norm before sending")
     p.add_argument("--repeat", type=int, default=1, metavar="N",
                    help="send it N times, 10 ms apart (LCM is lossy; the controller takes each, same target)")
@@ -75,7 +77,10 @@ def move(a, types):
     point = [a.x, a.y, a.z] + (orientation(a) if a.orientation is not None else [])
     t = types.trajectory_t()
     t.utime = int(time.time() * 1e6)
-    t.text = json.dumps({"kind": "waypoints", "points": [point]})
+    block = {"kind": "waypoints", "points": [point]}
+    if a.from_rest:
+        block["from_rest"] = True
+    t.text = json.dumps(block)
     return t
 
 

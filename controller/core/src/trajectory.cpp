@@ -20,9 +20,32 @@ Blend blend(double tau) noexcept {
           t2 * t2 * (2.5 - 3.0 * tau + t2)};
 }
 
+// The quintic on s in [0, 1] with value, first and second derivative (in s) d0 = 0, v0, a0 at 0 and d, v1, a1
+// at 1: its value, first and second derivative at s.
+template <class V>
+void quintic(const V& d, const V& v0, const V& v1, const V& a0, const V& a1, double s, V& x, V& dx, V& ddx) noexcept {
+  const V c3 = 10.0 * d - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
+  const V c4 = -15.0 * d + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
+  const V c5 = 6.0 * d - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
+  x = s * (v0 + s * (0.5 * a0 + s * (c3 + s * (c4 + s * c5))));
+  dx = v0 + s * (a0 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)));
+  ddx = a0 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5));
+}
+
 void line(const TrajectoryConfig& tr, double t, Setpoint& out) noexcept {
   const Eigen::Vector3d d = tr.to - tr.from;
   const double tau = (t - tr.start) / tr.duration;
+  if (tr.starts_moving() && tau >= 0.0 && tau < 1.0) {  // from the start's velocity and acceleration
+    const double T = tr.duration;
+    const Eigen::Vector3d v0 = T * tr.from_velocity.head<3>(), a0 = (T * T) * tr.from_acceleration.head<3>(),
+                          rest = Eigen::Vector3d::Zero();
+    Eigen::Vector3d x, dx, ddx;
+    quintic(d, v0, rest, a0, rest, tau, x, dx, ddx);
+    out.p = tr.from + x;
+    out.v = dx / T;
+    out.a = ddx / (T * T);
+    return;
+  }
   if (!(tau > 0.0)) {
     out.p = tr.from;
     return;
@@ -97,18 +120,6 @@ Geodesic geodesic(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1, const Ei
 Eigen::Vector4d rotated(const Eigen::Vector4d& q0, const Eigen::Vector3d& axis, double angle) noexcept {
   const double h = 0.5 * angle, sh = std::sin(h);
   return qmul(Eigen::Vector4d(std::cos(h), sh * axis[0], sh * axis[1], sh * axis[2]), q0);
-}
-
-// The quintic on s in [0, 1] with value, first and second derivative (in s) d0 = 0, v0, a0 at 0 and d, v1, a1
-// at 1: its value, first and second derivative at s.
-template <class V>
-void quintic(const V& d, const V& v0, const V& v1, const V& a0, const V& a1, double s, V& x, V& dx, V& ddx) noexcept {
-  const V c3 = 10.0 * d - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
-  const V c4 = -15.0 * d + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
-  const V c5 = 6.0 * d - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
-  x = s * (v0 + s * (0.5 * a0 + s * (c3 + s * (c4 + s * c5))));
-  dx = v0 + s * (a0 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)));
-  ddx = a0 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5));
 }
 
 // The rotation vector r of R = exp([r]x) R_0 and its base-frame rates: omega = J(r) r', omega' = J(r) r'' +
@@ -242,40 +253,59 @@ double end_time(const TrajectoryConfig& tr) noexcept {
 struct Motion::Segments {
   int count = 0;
   bool oriented = false;                        // traj4 (with the angle) rather than traj
+  bool turning = false;                         // oriented, segment 0 starting with a velocity or acceleration: first
   std::array<ruckig::Trajectory<3>, kMaxWaypoints> traj;
   std::array<ruckig::Trajectory<4>, kMaxWaypoints> traj4;
+  // turning: segment 0 with the rotation vector r of R_d = exp([r]x) R_from in place of the angle, DOF 3..5
+  // its components on the columns of `frame` (the geodesic's axis first)
+  ruckig::Trajectory<6> first;
+  Eigen::Matrix3d frame = Eigen::Matrix3d::Identity();
   std::array<double, kMaxWaypoints + 1> t0{};  // segment k runs from t0[k] to t0[k + 1], s after the origin
   // oriented: segment k rotates from q_from[k] about axis[k] (base frame) to q_to[k] (= q_from[k + 1])
   std::array<Eigen::Vector4d, kMaxWaypoints> q_from, q_to;
   std::array<Eigen::Vector3d, kMaxWaypoints> axis;
-  double duration(int k) const { return oriented ? traj4[size_t(k)].get_duration() : traj[size_t(k)].get_duration(); }
+  double duration(int k) const {
+    if (k == 0 && turning) return first.get_duration();
+    return oriented ? traj4[size_t(k)].get_duration() : traj[size_t(k)].get_duration();
+  }
 };
 
 namespace {
 
-// Times each segment with Ruckig from rest to rest, all DOF in phase (a straight line to each point, the
-// angle in proportion); D = 3 (the position) or 4 (and the angle along the geodesic, 0 to angle[k]).
+// The limits of each DOF: the Cartesian ones on 0..2, the rotational ones on the rest.
+template <size_t D>
+void set_limits(const TrajectoryConfig& tr, ruckig::InputParameter<D>& in) {
+  in.synchronization = ruckig::Synchronization::Phase;
+  for (size_t i = 0; i < D; ++i) {
+    in.max_velocity[i] = i < 3 ? tr.max_velocity : tr.max_angular_velocity;
+    in.max_acceleration[i] = i < 3 ? tr.max_acceleration : tr.max_angular_acceleration;
+    in.max_jerk[i] = i < 3 ? tr.max_jerk : tr.max_angular_jerk;
+  }
+}
+
+std::string cannot_time(int k, ruckig::Result r) {
+  return "waypoint " + std::to_string(k + 1) + ": Ruckig cannot time the segment (result " + std::to_string(int(r)) + ")";
+}
+
+// Times segments first.. with Ruckig to rest, all DOF in phase (a straight line to each point, the angle in
+// proportion); D = 3 (the position) or 4 (and the angle along the geodesic, 0 to angle[k]). Each starts at
+// rest, but segment 0 of the position alone starts with the trajectory's from_velocity and from_acceleration
+// (then the DOF are in phase only if those are along the line).
 template <size_t D>
 std::string time_segments(const TrajectoryConfig& tr, const std::array<double, kMaxWaypoints>& angle,
-                          std::array<ruckig::Trajectory<D>, kMaxWaypoints>& traj, std::array<double, kMaxWaypoints + 1>& t0) {
+                          std::array<ruckig::Trajectory<D>, kMaxWaypoints>& traj, std::array<double, kMaxWaypoints + 1>& t0,
+                          int first) {
   ruckig::Ruckig<D> otg;
   ruckig::InputParameter<D> in;
-  in.synchronization = ruckig::Synchronization::Phase;
-  for (size_t i = 0; i < 3; ++i) {
-    in.max_velocity[i] = tr.max_velocity;
-    in.max_acceleration[i] = tr.max_acceleration;
-    in.max_jerk[i] = tr.max_jerk;
-  }
-  if constexpr (D == 4) {
-    in.max_velocity[3] = tr.max_angular_velocity;
-    in.max_acceleration[3] = tr.max_angular_acceleration;
-    in.max_jerk[3] = tr.max_angular_jerk;
-  }
-  Eigen::Vector3d at = tr.from;
-  t0[0] = tr.start;
-  for (int k = 0; k < tr.num_points; ++k) {
+  set_limits(tr, in);
+  Eigen::Vector3d at = first == 0 ? tr.from : tr.points[first - 1];
+  if (first == 0) t0[0] = tr.start;
+  for (int k = first; k < tr.num_points; ++k) {
+    const bool moving = D == 3 && k == 0 && tr.starts_moving();
     for (int i = 0; i < 3; ++i) {
       in.current_position[size_t(i)] = at[i];
+      in.current_velocity[size_t(i)] = moving ? tr.from_velocity[i] : 0.0;
+      in.current_acceleration[size_t(i)] = moving ? tr.from_acceleration[i] : 0.0;
       in.target_position[size_t(i)] = tr.points[k][i];
     }
     if constexpr (D == 4) {
@@ -283,12 +313,40 @@ std::string time_segments(const TrajectoryConfig& tr, const std::array<double, k
       in.target_position[3] = angle[size_t(k)];
     }
     const ruckig::Result r = otg.calculate(in, traj[size_t(k)]);
-    if (r != ruckig::Result::Working && r != ruckig::Result::Finished)
-      return "waypoint " + std::to_string(k + 1) + ": Ruckig cannot time the segment (result " +
-             std::to_string(int(r)) + ")";
+    if (r != ruckig::Result::Working && r != ruckig::Result::Finished) return cannot_time(k, r);
     t0[size_t(k) + 1] = t0[size_t(k)] + traj[size_t(k)].get_duration() + tr.dwell;
     at = tr.points[k];
   }
+  return {};
+}
+
+// Segment 0 of an oriented motion that starts turning: the position and the rotation vector r (R_d = exp([r]x)
+// R_from, omega_d = J(r) r', omega_d' = J(r) r'' + J(r)' r') from the start's rates to rest at angle u, in
+// the components of r on (u, e1, e2). At r = 0, J = I and J' r' = 0: r'(0) and r''(0) are the start's omega
+// and omega'.
+std::string time_turning_start(const TrajectoryConfig& tr, const Eigen::Vector3d& u, double angle,
+                               ruckig::Trajectory<6>& traj, Eigen::Matrix3d& frame, std::array<double, kMaxWaypoints + 1>& t0) {
+  const Eigen::Vector3d e1 = u.unitOrthogonal();
+  frame << u, e1, u.cross(e1);
+  const Eigen::Vector3d w = frame.transpose() * tr.from_velocity.tail<3>(),
+                        dw = frame.transpose() * tr.from_acceleration.tail<3>();
+  ruckig::Ruckig<6> otg;
+  ruckig::InputParameter<6> in;
+  set_limits(tr, in);
+  for (size_t i = 0; i < 3; ++i) {
+    in.current_position[i] = tr.from[int(i)];
+    in.current_velocity[i] = tr.from_velocity[int(i)];
+    in.current_acceleration[i] = tr.from_acceleration[int(i)];
+    in.target_position[i] = tr.points[0][int(i)];
+    in.current_position[3 + i] = 0.0;
+    in.current_velocity[3 + i] = w[int(i)];
+    in.current_acceleration[3 + i] = dw[int(i)];
+    in.target_position[3 + i] = i == 0 ? angle : 0.0;
+  }
+  const ruckig::Result r = otg.calculate(in, traj);
+  if (r != ruckig::Result::Working && r != ruckig::Result::Finished) return cannot_time(0, r);
+  t0[0] = tr.start;
+  t0[1] = tr.start + traj.get_duration() + tr.dwell;
   return {};
 }
 
@@ -322,8 +380,11 @@ std::string Motion::prepare(const TrajectoryConfig& tr) {
       q = next;
     }
   }
-  const std::string why = seg->oriented ? time_segments<4>(tr, angle, seg->traj4, seg->t0)
-                                        : time_segments<3>(tr, angle, seg->traj, seg->t0);
+  seg->turning = seg->oriented && tr.starts_moving();
+  std::string why = seg->turning ? time_turning_start(tr, seg->axis[0], angle[0], seg->first, seg->frame, seg->t0) : std::string();
+  if (why.empty())
+    why = seg->oriented ? time_segments<4>(tr, angle, seg->traj4, seg->t0, seg->turning ? 1 : 0)
+                        : time_segments<3>(tr, angle, seg->traj, seg->t0, 0);
   if (!why.empty()) return why;
   seg->count = tr.num_points;
   seg_ = std::move(seg);
@@ -337,7 +398,9 @@ void Motion::evaluate(double t, Setpoint& out) const noexcept {
   out.w.setZero();
   out.dw.setZero();
   const bool oriented = seg_ && seg_->oriented;
-  if (!seg_ || seg_->count == 0 || !(t > seg_->t0[0])) {
+  // a motion that starts moving is on its first segment at the origin already
+  const bool moving = tr_.starts_moving();
+  if (!seg_ || seg_->count == 0 || !(t > seg_->t0[0] || (moving && t == seg_->t0[0]))) {
     out.p = tr_.from;
     if (oriented) out.q = seg_->q_from[0];
     return;
@@ -363,6 +426,21 @@ void Motion::evaluate(double t, Setpoint& out) const noexcept {
     out.p = Eigen::Vector3d(p[0], p[1], p[2]);
     out.v = Eigen::Vector3d(v[0], v[1], v[2]);
     out.a = Eigen::Vector3d(a[0], a[1], a[2]);
+    return;
+  }
+  if (k == 0 && seg_->turning) {
+    std::array<double, 6> p, v, a;
+    seg_->first.at_time(into, p, v, a);
+    out.p = Eigen::Vector3d(p[0], p[1], p[2]);
+    out.v = Eigen::Vector3d(v[0], v[1], v[2]);
+    out.a = Eigen::Vector3d(a[0], a[1], a[2]);
+    const Eigen::Vector3d r = seg_->frame * Eigen::Vector3d(p[3], p[4], p[5]),
+                          dr = seg_->frame * Eigen::Vector3d(v[3], v[4], v[5]),
+                          ddr = seg_->frame * Eigen::Vector3d(a[3], a[4], a[5]);
+    const LeftJacobian j = left_jacobian(r.norm());
+    out.q = exp_times(r, seg_->q_from[0]);
+    out.w = jacobian_times(r, j, dr);
+    out.dw = jacobian_times(r, j, ddr) + jacobian_rate_times(r, j, dr);
     return;
   }
   std::array<double, 4> p, v, a;

@@ -210,14 +210,32 @@ struct TrajectoryConfig {
   // state (captured like from)
   bool has_from_orientation = false;
   Eigen::Vector4d from_orientation{1, 0, 0, 0};
+  // line and waypoints: the set-point's velocity and acceleration the motion starts with, linear then angular
+  // (m/s, rad/s; m/s^2, rad/s^2; base frame), captured when a run-time block replaces a motion mid-way; without
+  // them (every log from before they existed) the motion starts at rest
+  bool has_from_rates = false;
+  Eigen::Matrix<double, 6, 1> from_velocity = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 6, 1> from_acceleration = Eigen::Matrix<double, 6, 1>::Zero();
+  // a run-time block that starts at rest rather than with the set-point's rates
+  bool from_rest = false;
   // samples: the file as written (relative to the scenario file) and its rows, loaded once, shared
   // read-only by every copy of the configuration
   std::string file;
   std::shared_ptr<const SampleTable> samples;
-  // true when the motion moves the orientation too: a waypoint with an orientation, or oriented samples
+  // a start with a non-zero velocity or acceleration; the same of the angular part
+  bool starts_moving() const {
+    return has_from_rates && ((from_velocity.array() != 0.0).any() || (from_acceleration.array() != 0.0).any());
+  }
+  bool starts_turning() const {
+    return has_from_rates &&
+           ((from_velocity.tail<3>().array() != 0.0).any() || (from_acceleration.tail<3>().array() != 0.0).any());
+  }
+  // true when the motion moves the orientation too: a waypoint with an orientation, oriented samples, or
+  // waypoints that start turning (they come to rest on the orientation of the start)
   bool oriented() const {
     if (kind == TrajectoryKind::Samples) return samples && samples->oriented;
     if (kind != TrajectoryKind::Waypoints) return false;
+    if (starts_turning()) return true;
     for (int k = 0; k < num_points; ++k)
       if (point_oriented[k]) return true;
     return false;
