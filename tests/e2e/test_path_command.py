@@ -1,7 +1,8 @@
 """tools/hdrac path and target at run time, lockstep through both daemons: example 1 runs to its step target
 while a waypoints block (one point, 1 m/s) is sent on HDRAC_TRAJECTORY, three times 0.4 s apart, and later
 `tools/hdrac target X Y Z` (a jerk-limited move by default, 3 m/s). The controller replaces the step by the
-motion from its current set-point, then that motion by the next: the set-point never jumps (at most
+motion from its current set-point (with its velocity and acceleration), then that motion by the next: the
+set-point never jumps, nor does its velocity (at most
 sqrt(3) x 3 m/s x 3 ms per tick, against the step's 0.47 m), rests on the first point, the wrist centre
 ends on the second, the logged configurations carry both blocks, the status counts them, and the log
 replays bit for bit."""
@@ -52,6 +53,14 @@ print(f"set-point: {xd[0].tolist()} until {t[first]:.3f} s, largest step between
 check(first > 0 and np.allclose(xd[:first], [0.15, -0.15, 0.6]), "before the path: the step target")
 check(step.max() <= 3.0 * 0.003 * np.sqrt(3) + 1e-9,
       f"the set-point never jumps: at most sqrt(3) x 3 m/s x 3 ms per tick ({step.max() * 1e3:.3f} mm)")
+vd = s["desired_velocity"]
+switches = np.nonzero(np.diff(s["trajectories_used"]) > 0)[0] + 1
+dv = [float(np.linalg.norm(vd[i] - vd[i - 1])) for i in switches]
+moving = [float(np.linalg.norm(vd[i - 1])) for i in switches]
+print(f"at the {len(switches)} switches v_d was {[round(x, 4) for x in moving]} m/s and changed by "
+      f"{[round(x, 4) for x in dv]} m/s")
+check(len(switches) == used and max(dv) <= np.sqrt(3) * 9.0 * 0.003 + 1e-12,
+      f"v_d changes at a switch by at most a tick of the default 9 m/s^2 per axis ({max(dv):.4f} m/s)")
 rest1 = np.nonzero(np.linalg.norm(xd - goal1, axis=1) < 1e-12)[0]
 check(len(rest1) > 10, f"the set-point rests on the path's point before the move ({len(rest1)} ticks)")
 check(np.linalg.norm(xd[-1] - goal) < 1e-12, "the set-point ends on the new point")

@@ -5,17 +5,18 @@ orientation (60 degrees about the vertical, slowly: 0.25 rad/s); while the tool 
 the default 3 m/s and 2.5 rad/s); once that one rests, a second `target` moves the tool back to the first
 block's pose.
 
-- Each motion starts from the controller's current set-point, mid-turn too: its logged from_orientation is
-  the R_d of the tick before, and x_d and R_d move by no more than Ruckig's first tick from rest at the
-  switch (JUMP_BOUND), and by no more than the limits allow on any tick.
-- The logged desired orientation follows each new path: on the geodesic from where the motion started to
-  its point's orientation, resting there, ending on the last target's.
+- Each motion starts from the controller's current set-point, mid-turn too: its logged from and
+  from_orientation are the x_d and R_d of the tick before, and x_d and R_d move by no more than a tick's
+  worth at the set-point's speed at the switch (JUMP_BOUND beyond it), and by no more than the limits allow on any tick.
+- The mid-turn replacement starts with the set-point's velocity and acceleration too (logged as
+  from_velocity, from_acceleration: the v_d and omega_d of the tick before): v_d and omega_d change at the
+  switch by no more than a tick of the new motion's acceleration limits, where a start at rest stepped
+  omega_d by 0.28 rad/s. The motions that start at rest (the first, and the last, sent once the second
+  rests) log no rates and keep R_d on the geodesic from where they started to their point's orientation.
 - The tool follows: the orientation tracking error (metrics' orientation_errors, the angle from the tool to
   R_d) below ORIENTATION_BOUND_RAD over the run, below 1 mrad over the last second, the position within 1 mm.
 - The controller counts the three blocks received and used, the logged configurations carry them with the
-  orientation they start from, and the log replays bit for bit.
-
-A motion starts from rest: the mid-turn replacement keeps R_d but not omega_d (printed, not judged)."""
+  orientation they start from, and the log replays bit for bit."""
 import json
 import os
 import subprocess
@@ -27,12 +28,14 @@ from e2e import HDRAC, ROOT, URL, check, finish, log_metrics, replay, workdir
 from hdrac_tools import logread, metrics
 
 PERIOD = 0.003
-# MEASURED (lockstep, 25 Dec 2026): orientation tracking error max 13.0 mrad (RMS 1.57 mrad), 0.12 s after the
-# mid-turn replacement, where omega_d steps by 0.28 rad/s (the new motion starts from rest, along another axis);
-# with the first motion left to rest instead, 1.36 mrad, in a move's turn at up to 2.5 rad/s. Over the last
-# second 1e-11 rad and 2e-12 m. The bound leaves 3x.
-ORIENTATION_BOUND_RAD = 0.04
-JUMP_BOUND = 1e-4  # m and rad: Ruckig's first tick from rest is jerk dt^3 / 6 (2e-5 m, 4e-5 rad here)
+# MEASURED (lockstep, 25 Dec 2026): with the replacement starting at rest, orientation tracking error max 13.0
+# mrad (RMS 1.57 mrad), 0.12 s after the mid-turn replacement, where omega_d stepped by 0.28 rad/s (along another
+# axis). Continuing from the set-point's velocity and acceleration: max 1.46 mrad (RMS 0.30 mrad), 0.11 s after
+# it, omega_d changing there by 0.048 rad/s, one tick of the move's 17 rad/s^2; as much as a turn at up to
+# 2.5 rad/s that starts at rest (1.36 mrad). Over the last second 8e-11 rad and 1.5e-11 m. The bound leaves 3x.
+ORIENTATION_BOUND_RAD = 0.005
+JUMP_BOUND = 1e-4  # m and rad beyond a tick at the set-point's speed: Ruckig's first tick from rest is jerk dt^3 / 6 (4e-5)
+MAX_ACCELERATION, MAX_ANGULAR_ACCELERATION = 9.0, 17.0  # the move's default limits, per axis
 START_Q = [0.000365, -0.998724, 0.007292, -0.049978]
 P1, Q1 = [0.55, 0.1, 0.45], [0.025305090, -0.868566036, -0.493046762, -0.043099702]
 P2, Q2 = [0.45, -0.1, 0.5], [0.080878743, 0.942517782, -0.253227794, -0.202471095]
@@ -104,6 +107,10 @@ for c in configs:
         starts.append(b)
 check(len(starts) == 3 and all("from_orientation" in b for b in starts),
       f"the logged configurations carry three blocks, each with the orientation it starts from ({len(starts)})")
+check(len(starts) == 3 and "from_velocity" not in starts[0] and "from_velocity" in starts[1]
+      and "from_velocity" not in starts[2],
+      f"only the mid-turn replacement logs the set-point's rates it starts with "
+      f"({['from_velocity' in b for b in starts]})")
 ends = [(P1, Q1), (P2, Q2), (P1, Q1)]
 for k, (b, (p, q)) in enumerate(zip(starts, ends), 1):
     pt = np.array(b["points"], float)
@@ -120,10 +127,26 @@ for k, (i, b, end, (p, q)) in enumerate(zip(switch, starts, bounds, ends), 1):
           f"by {dw:.4f} rad/s (from {np.linalg.norm(wd[i - 1]):.4f})")
     check(angle(b["from_orientation"], qd[i - 1])[0] < 1e-12 and np.linalg.norm(np.array(b["from"]) - xd[i - 1]) < 1e-12,
           f"motion {k} starts from the set-point of the tick before (its logged from and from_orientation)")
-    check(dp < JUMP_BOUND and dq < JUMP_BOUND, f"motion {k}: no jump in x_d ({dp:.3g} m) or R_d ({dq:.3g} rad)")
+    reach_p = float(np.linalg.norm(s["desired_velocity"][i - 1])) * PERIOD + JUMP_BOUND
+    reach_q = float(np.linalg.norm(wd[i - 1])) * PERIOD + JUMP_BOUND
+    check(dp < reach_p and dq < reach_q,
+          f"motion {k}: no jump in x_d ({dp:.3g} m, at most {reach_p:.3g}) or R_d ({dq:.3g} rad, at most {reach_q:.3g})")
     seg = slice(i, end)
-    off = np.abs(angle(qd[seg], b["from_orientation"]) + angle(qd[seg], q) - angle(b["from_orientation"], q)[0])
-    check(off.max() < 1e-9, f"motion {k}: R_d stays on the geodesic from there to its point's ({off.max():.3g} rad off)")
+    if "from_velocity" in b:
+        v0, a0 = np.array(b["from_velocity"]), np.array(b["from_acceleration"])
+        check(np.array_equal(v0, np.concatenate([s["desired_velocity"][i - 1], wd[i - 1]])),
+              f"motion {k} starts with the v_d and omega_d of the tick before (its logged from_velocity)")
+        dv = float(np.linalg.norm(s["desired_velocity"][i] - s["desired_velocity"][i - 1]))
+        bound_v, bound_w = np.sqrt(3) * MAX_ACCELERATION * PERIOD, np.sqrt(3) * MAX_ANGULAR_ACCELERATION * PERIOD
+        check(dv <= bound_v + 1e-12 and dw <= bound_w + 1e-12,
+              f"motion {k}: v_d changed by {dv:.4f} m/s (at most {bound_v:.4f}) and omega_d by {dw:.4f} rad/s "
+              f"(at most {bound_w:.4f}) at the switch, from {np.linalg.norm(a0[3:]):.3f} rad/s^2")
+        ends_on = angle(qd[end - 1], q)[0]
+        check(ends_on < 1e-9, f"motion {k}: R_d comes to rest on its point's orientation ({ends_on:.3g} rad)")
+    else:
+        off = np.abs(angle(qd[seg], b["from_orientation"]) + angle(qd[seg], q) - angle(b["from_orientation"], q)[0])
+        check(off.max() < 1e-9,
+              f"motion {k}: R_d stays on the geodesic from there to its point's ({off.max():.3g} rad off)")
     rest = np.nonzero((angle(qd[seg], q) < 1e-9) & (np.linalg.norm(xd[seg] - p, axis=1) < 1e-12))[0]
     if k == 1:
         turned = float(angle(qd[switch[1] - 1], START_Q)[0] / angle(START_Q, Q1)[0])
@@ -153,6 +176,12 @@ print("figures: " + json.dumps({
     "orientation_error_last_1s_max_rad": float(th[last].max()), "position_error_last_1s_max_m": float(e[last].max()),
     "end_tool_to_target_rad": float(angle(s["ee_orientation"][-1], Q1)[0]),
     "joint_speed_rms_last_1s": m.get("joint_speed_rms_last_1s_rad_s")}))
+after = (t >= t[switch[1]]) & (t < t[switch[1]] + 0.5)
+print(f"orientation tracking error over the 0.5 s after the mid-turn replacement: max {th[after].max() * 1e3:.3f} mrad "
+      f"(before the switch {th[first:switch[1]].max() * 1e3:.3f} mrad)")
+check(th[after].max() < ORIENTATION_BOUND_RAD,
+      f"the orientation tracking error after the mid-turn replacement < {ORIENTATION_BOUND_RAD} rad "
+      f"({th[after].max():.3g} rad)")
 o_max = path.get("orientation_tracking_error_max_rad")
 check(o_max is not None and th.max() == o_max, "metrics reports the orientation tracking error of the run-time motions")
 check(o_max is not None and o_max < ORIENTATION_BOUND_RAD,
