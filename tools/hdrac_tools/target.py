@@ -30,8 +30,9 @@ def parser():
                    help="a step target (HDRAC_TARGET), the paper's, instead of a jerk-limited move")
     p.add_argument("--orientation", nargs=4, type=float, metavar=("W", "X", "Y", "Z"),
                    help="target tool orientation, a unit quaternion (pose task): a move turns the tool to it, "
-                        "--step makes it the step target's; without it a move holds the current orientation and "
-                        "a step leaves it free")
+                        "--step makes it the step target's; without it a move keeps the current orientation (one "
+                        "that replaces a turn brings the tool to rest on the orientation it had then) and a step "
+                        "leaves it free")
     p.add_argument("--from-rest", action="store_true",
                    help="start the move at rest, not with the current set-point's velocity and acceleration")
     p.add_argument("--normalize", action="store_true", help="scale --orientation to unit norm before sending")

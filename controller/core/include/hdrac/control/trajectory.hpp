@@ -38,7 +38,10 @@ double end_time(const TrajectoryConfig& tr) noexcept;
 // segments, each a Ruckig trajectory from rest to rest (ruckig::Trajectory<3>, fixed-size), computed once
 // by prepare(), outside the tick. With orientations a segment has a 4th degree of freedom, the angle along
 // the geodesic from the orientation before to the point's, within the rotational limits and in phase with
-// the translation (ruckig::Trajectory<4>): the segment's move and rotation start and end together. evaluate() is then a pure, allocation-free function of t: the same
+// the translation (ruckig::Trajectory<4>): the segment's move and rotation start and end together. A
+// trajectory that starts moving (from_velocity, from_acceleration) times its first segment from that state;
+// with orientations the rotation vector of R_d relative to the start replaces the angle there
+// (ruckig::Trajectory<6>), so that omega_d may start about any axis. evaluate() is then a pure, allocation-free function of t: the same
 // trajectory gives the same bits in a live run and in its replay.
 class Motion {
  public:
