@@ -41,8 +41,9 @@ void section_engines(const Options& o, Json& j);   // ODE and MuJoCo: simulated 
 void section_jitter(const Options& o, Json& j);
 void section_scaling(const Options& o, Json& j);  // N real-time pairs on one host beside cyclictest
 void write_machine(Json& j);
-// Hidden mode --count-ticks SPEC N: N controller ticks of one case (spec hdrac|kdl:SCHEME:VARIANT:TASK), the
-// only code bench/instructions.py counts under callgrind. Prints the tick count and a checksum.
+// Hidden mode --count-ticks SPEC N: N controller ticks of one case (spec hdrac|kdl:SCHEME:VARIANT:TASK, or
+// node:KIND, the controller node's tick with a trajectory_tick kind or step_position, step_pose), the only code
+// bench/instructions.py counts under callgrind. Prints the tick count and a checksum.
 int count_ticks_main(const std::string& source_dir, const std::string& spec, int64_t n);
 
 // The ns percentile of the tick of one configuration (filled by section_tick) for other sections' baselines.

@@ -8,6 +8,12 @@ after comparison of a change to the law are stable across runs and machines of t
 flags, Eigen): two runs of the same build give the same counts. Each case runs `hdrac-bench --count-ticks
 SPEC N` under callgrind with collection switched on only inside the counted loop
 (`--toggle-collect=hdrac_bench_counted_*`), so the set-up (model, samples, controller) is not counted.
+
+The trajectory cases count the controller node's tick (`--count-ticks node:KIND`: the set-point, the law,
+the command) with each kind of section tick's trajectory_tick, over the same made-up states (the motion's
+first 1.8 s), against the node with the step target of the same task: the set-point's cost in instructions;
+and waypoints_oriented_moving, the oriented waypoints started mid-turn (from_velocity, from_acceleration, as a
+run-time replacement logs them), whose first segment times the rotation vector.
 """
 import argparse
 import json
@@ -25,6 +31,10 @@ CASES = [(scheme, variant, task)
          for variant in ("dddlsm", "svd")
          for scheme in ("hdrac", "rac")]
 TICKS = 2000
+# (kind, task) of section tick's trajectory_tick: bench/tick.cpp, kTrajectoryKinds
+TRAJECTORY_CASES = [("line", "position"), ("waypoints", "position"), ("samples", "position"),
+                    ("waypoints_oriented", "pose"), ("samples_oriented", "pose"),
+                    ("waypoints_oriented_moving", "pose")]  # (and this one only here: started mid-turn)
 
 
 def bench_binary():
@@ -78,11 +88,26 @@ def main(argv=None):
             cases.append(case)
             print(f"instructions: {spec}: hdrac {h / a.ticks:.0f}, kdl peer {k / a.ticks:.0f} per tick, "
                   f"ratio {h / k:.3f}", file=sys.stderr)
+        steps = {task: count(binary, f"node:step_{task}", a.ticks, work) for task in ("position", "pose")}
+        trajectories = []
+        for kind, task in TRAJECTORY_CASES:
+            n, n_sum = count(binary, f"node:{kind}", a.ticks, work)
+            s = steps[task][0]
+            trajectories.append({"kind": kind, "task": task,
+                                 "node_instructions_per_tick": round(n / a.ticks, 1),
+                                 "step_target_instructions_per_tick": round(s / a.ticks, 1),
+                                 "delta_per_tick": round((n - s) / a.ticks, 1),
+                                 "checksums": [n_sum, steps[task][1]]})
+            print(f"instructions: node {kind} ({task}): {n / a.ticks:.0f} per tick, step target {s / a.ticks:.0f}, "
+                  f"delta {(n - s) / a.ticks:+.0f}", file=sys.stderr)
         vg = subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
         doc = {"instructions": {
             "what": "instructions executed per controller tick (valgrind --tool=callgrind, Ir inside the counted "
                     "loop only), hdrac's core tick against its KDL peer, PUMA 560, 200 configurations",
             "tool": vg, "ticks_per_case": a.ticks, "cases": cases,
+            "trajectory_cases_what": "instructions per ControllerNode::tick (command only), hdrac dddlsm, with each "
+                                     "kind of trajectory_tick's trajectory against the step target of its task",
+            "trajectory_cases": trajectories,
             "wall_seconds": round(time.monotonic() - t0, 1)}}
         text = json.dumps(doc, indent=2)
         if a.output:

@@ -5,7 +5,8 @@
 // Also the model routines one by one against KDL's, and the allocation count around the ticks (must be 0 for
 // hdrac, both ticks); and the 7-joint Panda's tick against its KDL peer (arm_7dof); and the controller node's
 // tick with each kind of trajectory against the step target (trajectory_tick). And count_ticks_main, the
-// ticks that bench/instructions.py counts under callgrind.
+// ticks that bench/instructions.py counts under callgrind (the core's, its KDL peer's, and the node's with
+// each kind of trajectory).
 #include <kdl/chainiksolvervel_wdls.hpp>
 
 #include <algorithm>
@@ -417,33 +418,43 @@ void arm_cases(const Options& o, Json& j) {
   j.end_object();
 }
 
-// The controller node's tick (controller_node.hpp: the law, the set-point, the command) with a trajectory
-// against the same node with the step target, on the same made-up states, in interleaved blocks of 1000
-// ticks; the states' utime cycles over the motion's first 1.8 s, so every trajectory tick evaluates a
-// moving set-point. Allocations counted around both. The waypoints with orientations (R_d, omega_d, omega_d'
-// on a 60 degree turn) and the samples with them (the axis of omega turning between the rows) run in the pose
-// task, against the step target of the pose task.
-void trajectory_cases(const Options& o, Json& j) {
-  const std::string src = o.source_dir + "/scenarios/bench.yaml";  // (samples: the file resolves there)
-  const auto base = [](const char* task) {
-    return std::string("controller: {scheme: hdrac, variant: dddlsm, task: ") + task + ", damping: rho2}\n" +
-           "initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}\n" +
-           "target: {position: [0.15, -0.15, 0.6], use_orientation: true}\n";
-  };
-  const struct { const char* name; const char* task; const char* block; } kinds[] = {
-      {"line", "position", "trajectory: {kind: line, to: [0.15, -0.15, 0.6], duration: 2.0}\n"},
-      {"waypoints", "position", "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}\n"},
-      {"samples", "position", "trajectory: {kind: samples, file: path-through-hole-samples.csv}\n"},
-      {"waypoints_oriented", "pose",
-       "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], "
-       "max_velocity: 1.0}\n"},
-      {"samples_oriented", "pose",
-       "trajectory: {kind: samples, samples: ["
-       "[0.0, 0.15, -0.15, 0.6, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0.5, 0, 0, 0], "
-       "[0.9, 0.2, -0.1, 0.6, 0.1, 0.1, 0, 0, 0, 0, 0.98, 0, 0.198997487421324, 0, 0.3, 0.4, 0.2, 0.1, 0, 0], "
-       "[1.8, 0.25, -0.05, 0.6, 0, 0, 0, 0, 0, 0, 0.9, 0.3, 0.3, 0.1, 0, 0, 0, 0, 0, 0]]}\n"},
-  };
-  const Scenario step_sc = parse_scenario(base("position"), src);
+// The trajectory kinds of trajectory_tick and of the instructions section's node cases.
+struct TrajectoryKindCase {
+  const char* name;
+  const char* task;
+  const char* block;
+};
+const TrajectoryKindCase kTrajectoryKinds[] = {
+    {"line", "position", "trajectory: {kind: line, to: [0.15, -0.15, 0.6], duration: 2.0}\n"},
+    {"waypoints", "position", "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6], [0.3, 0.1, 0.5]], max_velocity: 1.0}\n"},
+    {"samples", "position", "trajectory: {kind: samples, file: path-through-hole-samples.csv}\n"},
+    {"waypoints_oriented", "pose",
+     "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], "
+     "max_velocity: 1.0}\n"},
+    {"samples_oriented", "pose",
+     "trajectory: {kind: samples, samples: ["
+     "[0.0, 0.15, -0.15, 0.6, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0.5, 0, 0, 0], "
+     "[0.9, 0.2, -0.1, 0.6, 0.1, 0.1, 0, 0, 0, 0, 0.98, 0, 0.198997487421324, 0, 0.3, 0.4, 0.2, 0.1, 0, 0], "
+     "[1.8, 0.25, -0.05, 0.6, 0, 0, 0, 0, 0, 0, 0.9, 0.3, 0.3, 0.1, 0, 0, 0, 0, 0, 0]]}\n"},
+};
+
+// Counted only in instructions: waypoints_oriented started mid-turn, as a run-time replacement logs it (its
+// first segment the position and the rotation vector timed from the start's rates).
+const TrajectoryKindCase kReplacementKind = {
+    "waypoints_oriented_moving", "pose",
+    "trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], "
+    "max_velocity: 1.0, from_velocity: [0.2, 0, 0, 0, 0.3, 0], from_acceleration: [0, 0.5, 0, 0.4, 0, 0]}\n"};
+
+// The node's scenario without its trajectory: hdrac dddlsm in `task`, the step target.
+std::string node_base(const char* task) {
+  return std::string("controller: {scheme: hdrac, variant: dddlsm, task: ") + task + ", damping: rho2}\n" +
+         "initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}\n" +
+         "target: {position: [0.15, -0.15, 0.6], use_orientation: true}\n";
+}
+
+// 600 made-up states 3 ms apart about the start joints: the first 1.8 s of the motion.
+std::vector<hdrac::joint_state_t> node_states(const std::string& src) {
+  const Scenario step_sc = parse_scenario(node_base("position"), src);
   const robot::Model m = robot::Model::load(step_sc.robot_path);
   const robot::Vec6 q0 = initial_joints(m, step_sc);
   std::vector<hdrac::joint_state_t> states(600);
@@ -460,6 +471,20 @@ void trajectory_cases(const Options& o, Json& j) {
       st.velocity[size_t(i)] = 0.05 * 0.01 * (i + 1) / 0.003 * std::cos(0.01 * double(k) * (i + 1));
     }
   }
+  return states;
+}
+
+// The controller node's tick (controller_node.hpp: the law, the set-point, the command) with a trajectory
+// against the same node with the step target, on the same made-up states, in interleaved blocks of 1000
+// ticks; the states' utime cycles over the motion's first 1.8 s, so every trajectory tick evaluates a
+// moving set-point. Allocations counted around both. The waypoints with orientations (R_d, omega_d, omega_d'
+// on a 60 degree turn) and the samples with them (the axis of omega turning between the rows) run in the pose
+// task, against the step target of the pose task.
+void trajectory_cases(const Options& o, Json& j) {
+  const std::string src = o.source_dir + "/scenarios/bench.yaml";  // (samples: the file resolves there)
+  const auto base = node_base;
+  const auto& kinds = kTrajectoryKinds;
+  const std::vector<hdrac::joint_state_t> states = node_states(src);
   j.begin_object("trajectory_tick");
   j.kv("what", "ControllerNode::tick, hdrac dddlsm (position task; waypoints_oriented, samples_oriented: pose task), "
               "with a trajectory against the step target of the same task");
@@ -690,8 +715,46 @@ extern "C" __attribute__((noinline)) double hdrac_bench_counted_kdl(KdlPeer* p, 
   return sink;
 }
 
+extern "C" __attribute__((noinline)) double hdrac_bench_counted_node(controller::ControllerNode* node,
+                                                                    const hdrac::joint_state_t* st, int64_t n_st,
+                                                                    int64_t n, hdrac::joint_torque_t* cmd) {
+  double sink = 0;
+  for (int64_t t = 0; t < n; ++t) {
+    node->tick(st[t % n_st], *cmd);
+    sink += cmd->torque[0];
+  }
+  return sink;
+}
+
+// spec node:KIND: n ticks of the controller node with trajectory_tick's KIND, or step_position, step_pose (the
+// step target of that task), over its states from the first (whose tick, which captures the origin and
+// times the waypoints, is not counted)
+static int count_node_ticks(const std::string& source_dir, const std::string& kind, int64_t n) {
+  std::string text;
+  if (kind == "step_position" || kind == "step_pose") text = node_base(kind == "step_pose" ? "pose" : "position");
+  for (const TrajectoryKindCase& kd : kTrajectoryKinds)
+    if (kind == kd.name) text = node_base(kd.task) + kd.block;
+  if (kind == kReplacementKind.name) text = node_base(kReplacementKind.task) + kReplacementKind.block;
+  if (text.empty() || n <= 0) {
+    std::fprintf(stderr, "hdrac-bench --count-ticks: want node:KIND (step_position, step_pose, a trajectory_tick "
+                         "kind or waypoints_oriented_moving) and N > 0, got '%s' %lld\n", kind.c_str(), static_cast<long long>(n));
+    return 2;
+  }
+  const std::string src = source_dir + "/scenarios/bench.yaml";
+  const std::vector<hdrac::joint_state_t> states = node_states(src);
+  controller::ControllerNode node(parse_scenario(text, src));
+  hdrac::joint_torque_t cmd;
+  common::prepare(cmd, 6);
+  node.tick(states[0], cmd);
+  const double sink = hdrac_bench_counted_node(&node, states.data(), int64_t(states.size()), n, &cmd);
+  const nlohmann::json report = {{"ticks", n}, {"states", states.size()}, {"checksum", sink}};
+  std::printf("%s\n", report.dump().c_str());
+  return 0;
+}
+
 int count_ticks_main(const std::string& source_dir, const std::string& spec, int64_t n) {
-  // spec: hdrac|kdl:SCHEME:VARIANT:TASK, e.g. hdrac:HDRAC:dddlsm:position
+  // spec: hdrac|kdl:SCHEME:VARIANT:TASK, e.g. hdrac:HDRAC:dddlsm:position, or node:KIND
+  if (spec.rfind("node:", 0) == 0) return count_node_ticks(source_dir, spec.substr(5), n);
   std::vector<std::string> f;
   std::stringstream ss(spec);
   for (std::string x; std::getline(ss, x, ':');) f.push_back(x);
