@@ -835,6 +835,15 @@ initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
 trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], max_velocity: 1.0}
 )";
 
+// the same, started mid-turn (as a run-time replacement logs it): the first segment times the rotation vector
+const char* kOrientedMovingScenario = R"(
+name: oriented-moving-test
+duration: 3.0
+controller: {scheme: hdrac, variant: dddlsm, task: pose, damping: rho2}
+initial: {position: [-0.1, 0.2, 0.8], arm: right, elbow: up}
+trajectory: {kind: waypoints, points: [[0.15, -0.15, 0.6, 0.8660254037844387, 0, 0, 0.5], [0.3, 0.1, 0.5]], max_velocity: 1.0, from_velocity: [0.2, 0, 0, 0, 0.3, 0], from_acceleration: [0, 0.5, 0, 0.4, 0, 0]}
+)";
+
 const char* kSamplesScenario = R"(
 name: samples-test
 duration: 3.0
@@ -1081,12 +1090,12 @@ END_TEST
 
 START_TEST(t_node_no_allocation) {
   // A tick with a trajectory (evaluation, the core's law with the feed-forward, the status) allocates
-  // nothing, for each kind (waypoints in the pose task, with and without orientations; samples from the
-  // committed file, and with orientations); the first tick (which captures and renders the
+  // nothing, for each kind (waypoints in the pose task, with and without orientations, and started mid-turn;
+  // samples from the committed file, and with orientations); the first tick (which captures and renders the
   // configuration, and times the waypoints) is outside.
   long steps = 0, during = 0;
   for (const char* text : {kLineScenario, kCircleScenario, kWaypointScenario, kSamplesScenario, kOrientedScenario,
-                           kOrientedSamplesScenario}) {
+                           kOrientedSamplesScenario, kOrientedMovingScenario}) {
     const Scenario sc = scenario(text);
     ck_assert(text != kOrientedSamplesScenario || (sc.trajectory.oriented() && sc.trajectory.samples->rows == 3));
     const auto sts = states(sc, 400, 0);
@@ -1104,7 +1113,7 @@ START_TEST(t_node_no_allocation) {
     Eigen::internal::set_is_malloc_allowed(true);
     during += hdrac_alloc_count() - before;
   }
-  ck_assert_int_eq(steps, 6 * 399);
+  ck_assert_int_eq(steps, 7 * 399);
   ck_assert_msg(during == 0, "%ld allocations in %ld ticks", during, steps);
   // the counter counts
   const long before = hdrac_alloc_count();
