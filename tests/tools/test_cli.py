@@ -92,6 +92,24 @@ class Cli(unittest.TestCase):
         with open(os.path.join(self.dir, "b.yaml"), "w") as f:
             f.write("kind: waypoints\nfrom_orientation: [1, 0, 0, 0]\npoints: [[0.3, 0.1, 0.5, 0, 1, 0, 0]]\n")
         self.assertNotIn("from_orientation", path.block_of(os.path.join(self.dir, "b.yaml")))
+        # the start's rates are the controller's too; from_rest is the user's
+        with open(os.path.join(self.dir, "c.yaml"), "w") as f:
+            f.write("kind: line\nto: [0.3, 0.1, 0.5]\nfrom_velocity: [1, 0, 0, 0, 0, 0]\n"
+                    "from_acceleration: [0, 0, 0, 0, 0, 0]\nfrom_rest: true\n")
+        block = path.block_of(os.path.join(self.dir, "c.yaml"))
+        self.assertEqual(block, {"kind": "line", "to": [0.3, 0.1, 0.5], "from_rest": True})
+
+    def test_target_from_rest(self):
+        import json
+        from hdrac_tools import target
+
+        class Types:
+            class trajectory_t:
+                pass
+        for argv, want in ((["0.3", "0.1", "0.5"], {"kind": "waypoints", "points": [[0.3, 0.1, 0.5]]}),
+                           (["0.3", "0.1", "0.5", "--from-rest"],
+                            {"kind": "waypoints", "points": [[0.3, 0.1, 0.5]], "from_rest": True})):
+            self.assertEqual(json.loads(target.move(target.parser().parse_args(argv), Types).text), want)
 
     def test_runs_from_anywhere_through_a_symlink(self):
         link = os.path.join(self.dir, "hdrac")

@@ -321,7 +321,7 @@ std::string time_segments(const TrajectoryConfig& tr, const std::array<double, k
 }
 
 // Segment 0 of an oriented motion that starts turning: the position and the rotation vector r (R_d = exp([r]x)
-// R_from, omega_d = J(r) r', omega_d' = J(r) r'' + J(r)' r') from the start's rates to rest at angle u, in
+// R_from, omega_d = J(r) r', omega_d' = J(r) r'' + J(r)' r') from the start's rates to rest at r = angle u, in
 // the components of r on (u, e1, e2). At r = 0, J = I and J' r' = 0: r'(0) and r''(0) are the start's omega
 // and omega'.
 std::string time_turning_start(const TrajectoryConfig& tr, const Eigen::Vector3d& u, double angle,
