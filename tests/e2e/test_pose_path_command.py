@@ -7,7 +7,8 @@ block's pose.
 
 - Each motion starts from the controller's current set-point, mid-turn too: its logged from and
   from_orientation are the x_d and R_d of the tick before, and x_d and R_d move by no more than a tick's
-  worth at the set-point's speed at the switch (JUMP_BOUND beyond it), and by no more than the limits allow on any tick.
+  worth at the set-point's speed at the switch (JUMP_BOUND beyond it), and by no more than the limits allow
+  on any tick.
 - The mid-turn replacement starts with the set-point's velocity and acceleration too (logged as
   from_velocity, from_acceleration: the v_d and omega_d of the tick before): v_d and omega_d change at the
   switch by no more than a tick of the new motion's acceleration limits, where a start at rest stepped
@@ -31,8 +32,9 @@ PERIOD = 0.003
 # MEASURED (lockstep, 25 Dec 2026): with the replacement starting at rest, orientation tracking error max 13.0
 # mrad (RMS 1.57 mrad), 0.12 s after the mid-turn replacement, where omega_d stepped by 0.28 rad/s (along another
 # axis). Continuing from the set-point's velocity and acceleration: max 1.46 mrad (RMS 0.30 mrad), 0.11 s after
-# it, omega_d changing there by 0.048 rad/s, one tick of the move's 17 rad/s^2; as much as a turn at up to
-# 2.5 rad/s that starts at rest (1.36 mrad). Over the last second 8e-11 rad and 1.5e-11 m. The bound leaves 3x.
+# it, omega_d changing there by 0.048 rad/s, one tick of the move's 17 rad/s^2; about what a turn at up to
+# 2.5 rad/s that starts at rest leaves (1.36 mrad). Over the last second 8e-11 to 1.8e-9 rad and 1.5e-11 to
+# 3.1e-10 m (two runs). The bound leaves 3x.
 ORIENTATION_BOUND_RAD = 0.005
 JUMP_BOUND = 1e-4  # m and rad beyond a tick at the set-point's speed: Ruckig's first tick from rest is jerk dt^3 / 6 (4e-5)
 MAX_ACCELERATION, MAX_ANGULAR_ACCELERATION = 9.0, 17.0  # the move's default limits, per axis
