@@ -31,7 +31,7 @@ from hdrac_tools import logread, metrics
 PERIOD = 0.003
 # MEASURED (lockstep, 25 Dec 2026): with the replacement starting at rest, orientation tracking error max 13.0
 # mrad (RMS 1.57 mrad), 0.12 s after the mid-turn replacement, where omega_d stepped by 0.28 rad/s (along another
-# axis). Continuing from the set-point's velocity and acceleration: max 1.46 mrad (RMS 0.30 mrad), 0.11 s after
+# axis). Continuing from the set-point's velocity and acceleration: max 1.46-1.48 mrad (RMS 0.30 mrad), 0.11 s after
 # it, omega_d changing there by 0.048 rad/s, one tick of the move's 17 rad/s^2; about what a turn at up to
 # 2.5 rad/s that starts at rest leaves (1.36 mrad). Over the last second 8e-11 to 1.8e-9 rad and 1.5e-11 to
 # 3.1e-10 m (two runs). The bound leaves 3x.
