@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Writes docs/results.md from fresh runs: each section-5 example of the paper, each scheme the paper
-compares, through both daemons in lockstep (ODE plant, torque held over each 3 ms period), beside the
-paper's own words; once with the paper's ideal actuators and once within the PUMA's limits (the
-limit-aware law, and the paper's law on clipping drives as the baseline). Every figure and every sentence
+compares, through both daemons in lockstep (the plant on ODE and again on MuJoCo, torque held over each
+3 ms period), beside the paper's own words; once with the paper's ideal actuators and once within the
+PUMA's limits (the limit-aware law with controller.position_resolve, and the paper's law on clipping drives
+as the baseline). Every figure and every sentence
 of the page comes from these runs. Run by `make results` (scripts/results.sh), which puts it inside a
 private network namespace."""
 import datetime
@@ -25,14 +26,20 @@ R_CIRCLE = 0.2435 - 0.0934
 REAL_DURATION = 8.0      # s: runs within the limits are slower than the paper's ideal ones
 EX5_DURATION = 12.0      # s: from the singular point itself the slowest damping needs about 9 s
 ZERO_M = 1e-4            # "converges to zero": below 0.1 mm
+LIMIT_RESOLVED = 4       # controller_status_t.limit_flags: the pull was re-solved without a joint at its bound
 
+# the limit-aware law with a joint its position bound stops taken out of the part's solve
+# (controller.position_resolve, which `--actuators real` leaves off and tools/hdrac sweep turns on)
 ACTUATORS = {
     "ideal": ("--actuators", "ideal"),
-    "scale": ("--actuators", "real", "--duration", str(REAL_DURATION)),
-    "clip": ("--actuators", "real", "--set", "controller.limits=ignore", "--duration", str(REAL_DURATION)),
+    "scale": ("--actuators", "real", "--set", "controller.position_resolve=true"),
+    "clip": ("--actuators", "real", "--set", "controller.limits=ignore"),
+    "plain": ("--actuators", "real"),  # the limit-aware law without the re-solve, for the runs held at a limit
 }
-ACTUATOR_TEXT = {"scale": "the limit-aware law (`--actuators real`)",
+ACTUATOR_TEXT = {"scale": "the limit-aware law with the position bound re-solved (`--actuators real --set "
+                          "controller.position_resolve=true`)",
                  "clip": "the paper's law on clipping drives (`--actuators real --set controller.limits=ignore`)"}
+ENGINE_NAME = {"ode": "ODE", "mujoco": "MuJoCo"}
 
 
 class Run:
@@ -222,31 +229,133 @@ def scheme_row(example, key, r):
             f"{max(po):.3g}" if po else "–", f"{max(pv):.3g}" if pv else "–")
 
 
-def at_limit_text(runs, ideal):
-    """The runs within the limits that end short of a target the ideal run reached, held at a joint's limit."""
+def ideal_ref(key, ideal):
+    return ideal.get(key) or ideal.get(f"{key.split('-', 1)[0]}-hdrac")
+
+
+def held_at_limit(act_runs, ideal):
+    """The keys of the runs within the limits that end short of a target the ideal run reached (1 mm), a joint
+    at its limit (0.999 of its range or more)."""
+    out = []
+    for key, r in act_runs.items():
+        ref, top = ideal_ref(key, ideal), r.m.get("position_range_used_max") or {}
+        if (ref is not None and not r.failure and r.m["final_error_m"] > 1e-3 and ref.m["final_error_m"] <= 1e-3
+                and top.get("fraction", 0) >= 0.999):
+            out.append(key)
+    return out
+
+
+def resolved_ticks(r):
+    flags = r.log.status["limit_flags"]
+    return int(np.count_nonzero(flags & LIMIT_RESOLVED)), len(flags)
+
+
+def held_sentence(key, r, ideal, what):
+    m, top = r.m, r.m["position_range_used_max"]
+    ex, name = key.split("-", 1)
+    hits = m.get("joint_limit_hits", 0)
+    ref = ideal_ref(key, ideal)
+    return (f"example {ex} {name.upper()} on {what} ends {mm(m['final_error_m'])} from the target with joint "
+            f"{top['joint']} at {top['fraction']:.4f} of its range" + (f" ({hits} stop hits)" if hits else "") +
+            f", RMS {m['joint_speed_rms_last_1s_rad_s']:.2g} rad/s over the last second, where the ideal "
+            f"{'run' if key in ideal else 'HDRAC run'} ends at {mm(ref.m['final_error_m'])}")
+
+
+def at_limit_text(runs, ideal, plain, engine):
+    """The runs within the limits that end short of a target the ideal run reached, held at a joint's limit,
+    and, for the limit-aware law, the same run without the re-solve (plain: {(engine, key): Run})."""
     held = []
-    for act, what in (("scale", "the limit-aware law"), ("clip", "clipping drives")):
-        for key, r in runs[act].items():
-            m = r.m
-            ex, name = key.split("-", 1)
-            ref = ideal.get(key) or ideal.get(f"{ex}-hdrac")
-            top = m.get("position_range_used_max") or {}
-            if (ref is None or r.failure or m["final_error_m"] <= 1e-3 or ref.m["final_error_m"] > 1e-3
-                    or top.get("fraction", 0) < 0.999):
-                continue
-            hits = m.get("joint_limit_hits", 0)
-            held.append(f"example {ex} {name.upper()} on {what} ends {mm(m['final_error_m'])} from the target with "
-                        f"joint {top['joint']} at {top['fraction']:.4f} of its range"
-                        + (f" ({hits} stop hits)" if hits else "") + f", where the ideal "
-                        f"{'run' if key in ideal else 'HDRAC run'} ends at {mm(ref.m['final_error_m'])}")
+    scale_held = held_at_limit(runs["scale"], ideal)
+    for key in scale_held:
+        r, p = runs["scale"][key], plain[engine, key]
+        n, total = resolved_ticks(r)
+        top = p.m.get("position_range_used_max") or {}
+        held.append(held_sentence(key, r, ideal, "the limit-aware law") +
+                    f"; the pull was re-solved (LIMIT_RESOLVED) on {n} of {total} ticks, and without the re-solve "
+                    f"(`--actuators real` alone) the same run ends {mm(p.m['final_error_m'])} from the target"
+                    + (f" with joint {top['joint']} at {top['fraction']:.4f} of its range" if top else "")
+                    + (f" ({p.failure})" if p.failure else ""))
+    for key in held_at_limit(runs["clip"], ideal):
+        held.append(held_sentence(key, runs["clip"][key], ideal, "clipping drives"))
     if not held:
         return ""
-    return ("\nHeld at a joint limit: " + "; ".join(held) + ". `--actuators real` also enforces the URDF's joint "
-            "position limits (the plant's stops; the limit-aware law's position bound, 1 mrad inside them). On the way "
-            "to a target inside the limits these runs bring a joint to its limit and rest there: the position bound "
-            "scales the whole pull toward the target to 0 while one joint sits at its limit, instead of taking that "
-            "joint out of the solve, and on clipping drives the stop holds the joint the paper's law pushes into. "
-            "The any-arm sweep finds the same on other arms ([sweep.md](sweep.md)).\n")
+    text = ("\nHeld at a joint limit: " + "; ".join(held) + ". `--actuators real` also enforces the URDF's joint "
+            "position limits (the plant's stops; the limit-aware law's position bound, 1 mrad inside them).")
+    if scale_held:
+        closer = sum(runs["scale"][k].m["final_error_m"] < plain[engine, k].m["final_error_m"] for k in scale_held)
+        text += (" Without the re-solve the position bound scales the whole pull toward the target to 0 while one "
+                 "joint sits at its limit, and the arm stops where that joint stopped; with "
+                 "`controller.position_resolve` that joint leaves the pull's solve and the other joints re-solve the "
+                 "task (docs/control-laws.md, \"Re-solving without a joint at its limit\"): here that brings the "
+                 f"rest point closer to the target in {closer} of {len(scale_held)} such run(s), and the joint stays "
+                 "at its limit, since the target needs it beyond.")
+    text += (" On clipping drives the controller has no position bound (the re-solve does nothing there) and the "
+             "plant's stop holds the joint the paper's law pushes into. The any-arm sweep finds the same on other "
+             "arms ([sweep.md](sweep.md)).\n")
+    return text
+
+
+def limits_engines_section(runs, runs_mj, plain):
+    """Within the limits on both engines: the claims judged on each, every run's figures side by side, and the
+    differences."""
+    L = ["\n### The same limits with the plant in MuJoCo\n\nThe limit-aware runs and the baseline again with "
+         "`--engine mujoco`. Clipping at the efforts, the joint stops and their hit counts are the plant's own "
+         "around either engine (docs/plant.md), so a difference is the engines' integration of the same commands. "
+         "The paper's claims under the limit-aware law, one verdict per engine:\n\n"
+         "| example | the paper's words | ODE | holds | MuJoCo | holds |\n|---|---|---|---|---|---|\n"]
+    rows_o, rows_m = claims(runs["scale"]), claims(runs_mj["scale"])
+    for (ex, words, mo, vo), (_, _, mm_, vm) in zip(rows_o, rows_m):
+        L.append(f"| {ex} | {words} | {mo} | {vo} | {mm_} | {vm} |\n")
+    same = sum(vo == vm for (_, _, _, vo), (_, _, _, vm) in zip(rows_o, rows_m))
+    L.append(f"\nThe verdicts agree on {same} of {len(rows_o)} claims.")
+    differ = [f"example {ex} ({words[:40].rstrip()}…: ODE {vo}, MuJoCo {vm})"
+              for (ex, words, _, vo), (_, _, _, vm) in zip(rows_o, rows_m) if vo != vm]
+    if differ:
+        L.append(" They differ on " + "; ".join(differ) + ".")
+    L.append("\n\nEvery run within the limits, ODE / MuJoCo:\n\n"
+             "| example | scheme | controller | final error | touches | RMS last 1 s (rad/s) | commands clipped "
+             "| stop hits | peak \\|τ\\|/effort | peak \\|q̇\\|/velocity |\n|---|---|---|---|---|---|---|---|---|---|\n")
+    diffs = {"error": [], "touches": [], "clipped": [], "hits": [], "fault": []}
+    for act, what in (("scale", "limit-aware"), ("clip", "clipping drives")):
+        for key, ro in runs[act].items():
+            rm = runs_mj[act][key]
+            ex, name = key.split("-", 1)
+            mo, mj = ro.m, rm.m
+
+            def both(f):
+                return f"{f(ro)} / {f(rm)}"
+
+            fault = lambda r: f" ({r.failure} at {r.m['log_end_s']:.2f} s)" if r.failure else ""
+            L.append(f"| {ex} | {name} | {what} | {mm(mo['final_error_m'])}{fault(ro)} / {mm(mj['final_error_m'])}"
+                     f"{fault(rm)} | {both(lambda r: r.m['boundary_touches'])} | "
+                     f"{both(lambda r: format(r.m['joint_speed_rms_last_1s_rad_s'], '.3g'))} | "
+                     f"{both(lambda r: r.m['commands_clipped'])} | {both(lambda r: r.m.get('joint_limit_hits', 0))} | "
+                     f"{both(lambda r: format(max(r.m.get('peak_torque_over_effort') or [0]), '.3g'))} | "
+                     f"{both(lambda r: format(max(r.m.get('peak_speed_over_velocity') or [0]), '.3g'))} |\n")
+            tag = f"example {ex} {name} ({what})"
+            if bool(ro.failure) != bool(rm.failure):
+                diffs["fault"].append(f"{tag}: {'ODE' if ro.failure else 'MuJoCo'} alone faults")
+            if abs(mo["final_error_m"] - mj["final_error_m"]) > 1e-4:
+                diffs["error"].append(f"{tag} {mm(mo['final_error_m'])} / {mm(mj['final_error_m'])}")
+            if mo["boundary_touches"] != mj["boundary_touches"]:
+                diffs["touches"].append(f"{tag} {mo['boundary_touches']} / {mj['boundary_touches']}")
+            if mo["commands_clipped"] != mj["commands_clipped"]:
+                diffs["clipped"].append(f"{tag} {mo['commands_clipped']} / {mj['commands_clipped']}")
+            if mo.get("joint_limit_hits_per_joint") != mj.get("joint_limit_hits_per_joint"):
+                diffs["hits"].append(f"{tag} {mo.get('joint_limit_hits_per_joint')} / "
+                                     f"{mj.get('joint_limit_hits_per_joint')}")
+    n = len(runs["scale"]) + len(runs["clip"])
+    what = {"fault": "a fault on one engine only", "error": "final errors more than 0.1 mm apart",
+            "touches": "touch counts", "clipped": "clipped commands", "hits": "stop hits per joint"}
+    L.append(f"\nOf the {n} runs, the two engines differ in: " + "; ".join(
+        f"{what[k]} in {len(v)} ({', '.join(v)})" if v else f"{what[k]} in none" for k, v in diffs.items()) + ".")
+    e5 = [(d, time_below(runs_mj["scale"][f"5-{d}"], 0.5), runs_mj["scale"][f"5-{d}"].m["final_error_m"])
+          for d in schema.names("controller.damping")]
+    L.append(" Example 5 from the exact singular point, the limit-aware law on MuJoCo: " + ", ".join(
+        f"{d} halves the error at {seconds(t)}, ends {mm(e)} off" for d, t, e in e5) + ".\n")
+    L.append(at_limit_text(runs_mj, runs_mj["ideal"], plain, "mujoco").replace("Held at a joint limit:",
+                                                                                "On MuJoCo, held at a joint limit:"))
+    return "".join(L)
 
 
 # --- beyond the paper: paths ----------------------------------------------------------------------------
@@ -609,9 +718,40 @@ def write_paths_only():
     return 0
 
 
+def launch_flags(act, ex):
+    """The launch flags of an actuator setting for example `ex`: its --actuators and --set flags first, then
+    the duration (example 5 needs longer from the singular point; within the limits the runs are slower)."""
+    fl = list(ACTUATORS[act])
+    if ex == "5":
+        return fl + ["--duration", str(EX5_DURATION)]
+    return fl + (["--duration", str(REAL_DURATION)] if act != "ideal" else [])
+
+
+def key_flags(ex, key):
+    if ex == "5":
+        return ("--damping", key)
+    if key == "hdrac-dlsm":
+        return ("--scheme", "hdrac", "--variant", "dlsm")
+    return ("--scheme", key)
+
+
+def engine_flags(engine):
+    return ("--engine", engine) if engine != "ode" else ()
+
+
+def plan_runs(plan, engine="ode"):
+    """Every (example, key) of the plan under each actuator setting, on one engine: {setting: {key: Run}}."""
+    out = {a: {} for a in plan}
+    suffix = "" if engine == "ode" else f"-{engine}"
+    for act, items in plan.items():
+        for ex, key in items:
+            out[act][f"{ex}-{key}"] = run(ex, f"{key}-{act}{suffix}", *key_flags(ex, key), *launch_flags(act, ex),
+                                          *engine_flags(engine), may_fail=act != "ideal" or key == "rac")
+    return out
+
+
 def main():
     os.makedirs(OUT, exist_ok=True)
-    ex5 = ["--duration", str(EX5_DURATION)]
     paper = {"1": ("darac", "hdrac"), "2": ("darac", "hdrac"), "3": ("darac", "hdrac"), "4": ("darac", "drrac", "hdrac")}
     plan = {
         # the schemes the paper compares in each example
@@ -622,39 +762,26 @@ def main():
         # the baseline: the paper's law (HDRAC, and DARAC for contrast) clipped by the plant
         "clip": [(e, s) for e in ("1", "2", "3", "4") for s in ("darac", "hdrac")] + [("5", "rho2")],
     }
-    runs = {a: {} for a in ACTUATORS}
-    for act, items in plan.items():
-        for ex, key in items:
-            fl = list(ACTUATORS[act])
-            if ex == "5":
-                fl = ["--actuators", fl[1]] + fl[2:4] * (act == "clip") + ex5
-                extra = ("--damping", key)
-            elif key == "hdrac-dlsm":
-                extra = ("--scheme", "hdrac", "--variant", "dlsm")
-            else:
-                extra = ("--scheme", key)
-            runs[act][f"{ex}-{key}"] = run(ex, f"{key}-{act}", *extra, *fl, may_fail=act != "ideal" or key == "rac")
+    runs = plan_runs(plan)
     # the ideal example 1 at a 1 ms period: the first touch is a matter of the period
     hd1ms = run("1", "hdrac-1ms-ideal", "--scheme", "hdrac", "--rate", "1000", "--actuators", "ideal")
-    # the same ideal-actuator runs with the plant in MuJoCo: each claim judged on both engines
-    ideal_mj = {}
-    for ex, key in plan["ideal"]:
-        fl = list(ACTUATORS["ideal"])
-        if ex == "5":
-            fl = ["--actuators", fl[1]] + ex5
-            extra = ("--damping", key)
-        elif key == "hdrac-dlsm":
-            extra = ("--scheme", "hdrac", "--variant", "dlsm")
-        else:
-            extra = ("--scheme", key)
-        ideal_mj[f"{ex}-{key}"] = run(ex, f"{key}-ideal-mujoco", *extra, *fl, "--engine", "mujoco", may_fail=key == "rac")
+    # the same runs with the plant in MuJoCo: each claim judged on both engines, within the limits too
+    runs_mj = plan_runs(plan, "mujoco")
+    ideal_mj = runs_mj["ideal"]
+    # the limit-aware runs held at a joint limit, again without the re-solve (the law as `--actuators real` runs it)
+    plain = {}
+    for e, rs in (("ode", runs), ("mujoco", runs_mj)):
+        for k in held_at_limit(rs["scale"], rs["ideal"]):
+            ex, key = k.split("-", 1)
+            plain[e, k] = run(ex, f"{key}-plain" + ("" if e == "ode" else f"-{e}"), *key_flags(ex, key),
+                              *launch_flags("plain", ex), *engine_flags(e), may_fail=True)
 
     ideal = runs["ideal"]
     keys = ["1-hdrac", "1-hdrac-dlsm"] + [f"5-{d}" for d in schema.names("controller.damping")]
     base = {**{("ode", k): ideal[k] for k in keys}, **{("mujoco", k): ideal_mj[k] for k in keys},
             ("ode", "1-hdrac-1ms"): hd1ms}
     eng_runs = engine_runs(base)
-    all_runs = [r for a in runs.values() for r in a.values()] + [hd1ms] + list(ideal_mj.values())
+    all_runs = [r for rs in (runs, runs_mj) for a in rs.values() for r in a.values()] + [hd1ms] + list(plain.values())
     all_runs += [r for k, r in eng_runs.items() if k not in base]
     replays_ok = sum(r.replays for r in all_runs)
 
@@ -757,7 +884,8 @@ def main():
         for key, r in runs["scale"].items():
             ex, name = key.split("-", 1)
             f.write("| " + " | ".join(scheme_row(ex, name, r)) + " |\n")
-        f.write(at_limit_text(runs, ideal))
+        f.write(at_limit_text(runs, ideal, plain, "ode"))
+        f.write(limits_engines_section(runs, runs_mj, plain))
 
         f.write("\n## The physics plant against the ideal computed-torque assumption\n\n"
                 "The paper's analysis assumes q̈ = q̈* exactly. Here the torque τ = M q̈* + f is computed from the "
