@@ -33,3 +33,9 @@ endforeach()
 add_executable(test_mujoco test_mujoco.cpp)
 target_link_libraries(test_mujoco PRIVATE hdrac_plant_sim hdrac_config PkgConfig::CHECK hdrac::mujoco)
 hdrac_check_suites(test_mujoco mujoco_mass mujoco_urdf mujoco_open_loop mujoco_payload mujoco_brake mujoco_bad_input mujoco_mjcf)
+
+# The plant's C API (libhdrac_plant_c, what tools/hdrac agree loads): the payload on both engines.
+add_executable(test_plant_c test_plant_c.c)
+target_link_libraries(test_plant_c PRIVATE hdrac_plant_c PkgConfig::CHECK m)
+target_include_directories(test_plant_c PRIVATE ${CMAKE_SOURCE_DIR}/plant/include)
+hdrac_check_suites(test_plant_c plant_c_payload)
