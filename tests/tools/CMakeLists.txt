@@ -6,7 +6,7 @@ set(HDRAC_TOOLS_PY ${HDRAC_VENV}/bin/python)
 
 add_test(NAME tools.lcmtypes
   COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdrac_lcmtypes_py hdrac_lcmtypes_jar hdrac_jsonrows
-  hdrac_robot_c hdrac_udpm_c)
+  hdrac_robot_c hdrac_udpm_c hdrac_plant_c)
 set_tests_properties(tools.lcmtypes PROPERTIES FIXTURES_SETUP hdrac_tools_types LABELS tools TIMEOUT 300)
 
 # hdrac_tools_test(NAME SCRIPT [NETNS] [REALTIME]): ctest entry tools.NAME; NETNS runs it in a private network
@@ -65,3 +65,6 @@ hdrac_tools_test(agree test_agree.py)
 # the same on the Panda, from two lockstep runs of the real daemons it makes itself: one at a time (label e2e)
 hdrac_tools_test(agree_panda test_agree_panda.py NETNS)
 set_property(TEST tools.agree_panda APPEND PROPERTY LABELS e2e)
+# with a payload: two lockstep runs of the daemons (label e2e)
+hdrac_tools_test(agree_payload test_agree_payload.py NETNS)
+set_property(TEST tools.agree_payload APPEND PROPERTY LABELS e2e)

@@ -6,7 +6,10 @@ project's own model (`forward_dynamics` of libhdrac_robot_c, an independent code
 not from the controller's model). After each period it compares the states of every pair: the largest
 |q_a - q_b| over the run relative to the reference's largest |q| of the run, the same for q̇, and for the
 whole state (q, q̇) relative to its largest entry. The logged states themselves are one more column ("log",
-compared up to a disturbance kick, which the log holds and the torques do not).
+compared up to a disturbance kick, which the log holds and the torques do not). A run's payload
+(plant.mismatch.payload) is in every column: both engines carry it (hdrac_plant_open_payload), the model's
+RK4 integrates the model with it merged (hdrac_plant_model_forward_dynamics), Pinocchio adds the point mass
+to its own model's last joint at the tool frame.
 
     hdrac agree LOG [--duration S] [--physics-step S] [--ode-erp ERP] [--ode-divisors K,K,...] [--perturb RAD]
                     [--no-pinocchio] [--bound A-B=REL]... [--json]
@@ -84,10 +87,12 @@ class Run:
         self.torques = np.array(st["torque_applied"][1:n + 1], dtype=float)
         self.periods = n
         mm = logread.lookup(cfg, "plant.mismatch") or {}
+        # the payload (kg at the tool point) is in every open-loop run: the engines carry it as the plant did,
+        # the references integrate the model with it merged
+        self.payload = float(mm.get("payload") or 0)
         # what the plant added that the open-loop runs leave out (torque_applied carries the noise, not the
-        # friction or the payload): the log column then differs by it too
-        self.mismatch = [k for k in ("friction", "payload")
-                         if np.any(np.asarray(mm.get(k) or 0, dtype=float) != 0)]
+        # friction): the log column then differs by it too
+        self.mismatch = [k for k in ("friction",) if np.any(np.asarray(mm.get(k) or 0, dtype=float) != 0)]
         kick = cfg.get("disturbance") or {}
         # the plant added the kick to the logged rates, not to the torque: the log column stops before it
         self.kick_period = None
@@ -102,6 +107,9 @@ def engine_run(run, engine, ode_erp=None, physics_step=None):
     lib.hdrac_plant_open.restype = ctypes.c_void_p
     lib.hdrac_plant_open.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double,
                                      ctypes.c_double, _D, _D, ctypes.c_char_p, ctypes.c_int]
+    lib.hdrac_plant_open_payload.restype = ctypes.c_void_p
+    lib.hdrac_plant_open_payload.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double,
+                                             ctypes.c_double, _D, _D, ctypes.c_double, ctypes.c_char_p, ctypes.c_int]
     lib.hdrac_plant_open_ode_erp.restype = ctypes.c_void_p
     lib.hdrac_plant_open_ode_erp.argtypes = [ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double, ctypes.c_double,
                                              _D, _D, ctypes.c_double, ctypes.c_char_p, ctypes.c_int]
@@ -113,9 +121,12 @@ def engine_run(run, engine, ode_erp=None, physics_step=None):
     err = ctypes.create_string_buffer(1024)
     q0, qd0 = np.ascontiguousarray(run.q_log[0]), np.ascontiguousarray(run.qd_log[0])
     step = physics_step or run.physics_step
+    if ode_erp is not None and run.payload:
+        raise ToolError("--ode-erp: not with a payload (the run's plant.mismatch.payload)")
     if ode_erp is None:
-        h = lib.hdrac_plant_open(os.fsencode(run.urdf), run.tool_link.encode(), engine.encode(), _ptr(run.gravity),
-                                 run.period, step, _ptr(q0), _ptr(qd0), err, len(err))
+        h = lib.hdrac_plant_open_payload(os.fsencode(run.urdf), run.tool_link.encode(), engine.encode(),
+                                         _ptr(run.gravity), run.period, step, _ptr(q0), _ptr(qd0), run.payload, err,
+                                         len(err))
     else:
         h = lib.hdrac_plant_open_ode_erp(os.fsencode(run.urdf), run.tool_link.encode(), _ptr(run.gravity),
                                          run.period, step, _ptr(q0), _ptr(qd0), ode_erp, err, len(err))
@@ -143,9 +154,42 @@ def engine_run(run, engine, ode_erp=None, physics_step=None):
         lib.hdrac_plant_free(h)
 
 
+def payload_dynamics(run):
+    """The forward dynamics of the model with the run's payload merged (hdrac_plant_model_forward_dynamics of a
+    plant of libhdrac_plant_c, which merges it as the engines do), and what frees it."""
+    lib = _lib("libhdrac_plant_c.so")
+    lib.hdrac_plant_open_payload.restype = ctypes.c_void_p
+    lib.hdrac_plant_open_payload.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, _D, ctypes.c_double,
+                                             ctypes.c_double, _D, _D, ctypes.c_double, ctypes.c_char_p, ctypes.c_int]
+    lib.hdrac_plant_free.argtypes = [ctypes.c_void_p]
+    lib.hdrac_plant_free.restype = None
+    lib.hdrac_plant_model_forward_dynamics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D]
+    err = ctypes.create_string_buffer(1024)
+    q0, qd0 = np.ascontiguousarray(run.q_log[0]), np.ascontiguousarray(run.qd_log[0])
+    h = lib.hdrac_plant_open_payload(os.fsencode(run.urdf), run.tool_link.encode(), b"mujoco", _ptr(run.gravity),
+                                     run.period, run.physics_step, _ptr(q0), _ptr(qd0), run.payload, err, len(err))
+    if not h:
+        raise ToolError(f"model: {err.value.decode(errors='replace')}")
+    out = np.zeros(q0.size)
+
+    def fd(q, qd, tau):
+        if lib.hdrac_plant_model_forward_dynamics(h, _ptr(q), _ptr(qd), _ptr(tau), _ptr(out)) != 0:
+            raise ToolError("model: forward dynamics failed")
+        return out.copy()
+
+    return fd, lambda: lib.hdrac_plant_free(h)
+
+
 def model_run(run, perturb=0.0):
-    """RK4 of the project's model's forward dynamics (libhdrac_robot_c), the torque held per period; from the
-    run's first q plus `perturb` rad on every joint."""
+    """RK4 of the project's model's forward dynamics (libhdrac_robot_c; with a payload, the model with it
+    merged, libhdrac_plant_c), the torque held per period; from the run's first q plus `perturb` rad on every
+    joint."""
+    if run.payload:
+        fd, free = payload_dynamics(run)
+        try:
+            return rk4_run(run, perturb, fd, f"hdrac model with {run.payload:g} kg at the tool point, RK4")
+        finally:
+            free()
     lib = _lib("libhdrac_robot_c.so")
     lib.hdrac_model_load_tool.restype = ctypes.c_void_p
     lib.hdrac_model_load_tool.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_int]
@@ -159,30 +203,38 @@ def model_run(run, perturb=0.0):
     g = np.ascontiguousarray(run.gravity)
     out = np.zeros(run.q_log.shape[1])
 
-    def f(q, qd, tau):
-        q, qd = np.ascontiguousarray(q), np.ascontiguousarray(qd)
+    def fd(q, qd, tau):
         if lib.hdrac_model_forward_dynamics(h, _ptr(q), _ptr(qd), _ptr(tau), _ptr(g), _ptr(out)) != 0:
             raise ToolError("model: forward_dynamics failed")
-        return qd, out.copy()
+        return out.copy()
 
     try:
-        dt = run.period / run.substeps
-        q, qd = run.q_log[0] + perturb, run.qd_log[0].copy()
-        qs, qds = [q.copy()], [qd.copy()]
-        for tau in run.torques:
-            tau = np.ascontiguousarray(tau)
-            for _ in range(run.substeps):
-                k1q, k1v = f(q, qd, tau)
-                k2q, k2v = f(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau)
-                k3q, k3v = f(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau)
-                k4q, k4v = f(q + dt * k3q, qd + dt * k3v, tau)
-                q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-                qd = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-            qs.append(q.copy())
-            qds.append(qd.copy())
-        return "hdrac model, RK4", np.array(qs), np.array(qds)
+        return rk4_run(run, perturb, fd, "hdrac model, RK4")
     finally:
         lib.hdrac_model_free(h)
+
+
+def rk4_run(run, perturb, fd, name):
+    """Classical RK4 of qdd = fd(q, qd, tau) at the physics step, each period's torque held over its steps."""
+    def f(q, qd, tau):
+        q, qd = np.ascontiguousarray(q), np.ascontiguousarray(qd)
+        return qd, fd(q, qd, tau)
+
+    dt = run.period / run.substeps
+    q, qd = run.q_log[0] + perturb, run.qd_log[0].copy()
+    qs, qds = [q.copy()], [qd.copy()]
+    for tau in run.torques:
+        tau = np.ascontiguousarray(tau)
+        for _ in range(run.substeps):
+            k1q, k1v = f(q, qd, tau)
+            k2q, k2v = f(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau)
+            k3q, k3v = f(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau)
+            k4q, k4v = f(q + dt * k3q, qd + dt * k3v, tau)
+            q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            qd = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        qs.append(q.copy())
+        qds.append(qd.copy())
+    return name, np.array(qs), np.array(qds)
 
 
 def pinocchio_python():
@@ -196,13 +248,14 @@ def pinocchio_run(run):
                         f"--test-venv), or give --no-pinocchio")
     job = {"urdf": run.urdf, "tool_link": run.tool_link, "gravity": run.gravity.tolist(),
            "dt": run.period / run.substeps, "substeps": run.substeps, "q0": run.q_log[0].tolist(),
-           "qd0": run.qd_log[0].tolist(), "torques": run.torques.tolist()}
+           "qd0": run.qd_log[0].tolist(), "torques": run.torques.tolist(), "payload": run.payload}
     p = subprocess.run([py, os.path.join(os.path.dirname(os.path.abspath(__file__)), "agree_pinocchio.py")],
                        input=json.dumps(job), capture_output=True, text=True)
     if p.returncode != 0:
         raise ToolError(f"pinocchio: {(p.stderr.strip().splitlines() or ['failed'])[-1]}")
     out = json.loads(p.stdout)
-    return f"Pinocchio {out['version']} ABA, RK4", np.array(out["q"]), np.array(out["qd"])
+    with_kg = f", {run.payload:g} kg at the tool frame" if run.payload else ""
+    return f"Pinocchio {out['version']} ABA{with_kg}, RK4", np.array(out["q"]), np.array(out["qd"])
 
 
 def differences(a, b, scale, upto):
@@ -322,7 +375,8 @@ def main(argv):
             pairs[f"{x}-{y}"] = differences(cols[x], cols[y], cols[ref], upto)
     report = {"log": a.log, "urdf": os.path.relpath(run.urdf, REPO_ROOT), "periods": run.periods,
               "seconds": run.periods * run.period, "period_s": run.period, "physics_step_s": run.physics_step,
-              "engines": versions, "log_compared_periods": log_upto, "log_mismatch": run.mismatch, "pairs": pairs,
+              "engines": versions, "payload_kg": run.payload, "log_compared_periods": log_upto,
+              "log_mismatch": run.mismatch, "pairs": pairs,
               "scale": {"q_rad": float(np.abs(cols[ref][0]).max()), "qd_rad_s": float(np.abs(cols[ref][1]).max())}}
     if divisors:
         report["ode_convergence"] = convergence(run, (*cols["ode"], walls["ode"]), cols[ref], divisors, fine)
@@ -341,6 +395,8 @@ def main(argv):
               f"({report['seconds']:.3f} s), physics step {run.physics_step * 1e3:g} ms, torque held per period")
         for k, v in versions.items():
             print(f"  {k}: {v}")
+        if run.payload:
+            print(f"  payload: {run.payload:g} kg at the tool point (the run's plant.mismatch.payload), in every column")
         print(f"  scale ({ref}): max |q| {report['scale']['q_rad']:.4g} rad, max |q̇| "
               f"{report['scale']['qd_rad_s']:.4g} rad/s")
         if run.mismatch:

@@ -3,11 +3,12 @@ step, each period's torque held over its steps. Run by the test venv's Python (.
 PyPI `pin`), which has no lcm: it reads one JSON object on stdin
 
     {"urdf": PATH, "tool_link": NAME, "gravity": [3], "dt": S, "substeps": K, "q0": [n], "qd0": [n],
-     "torques": [[n], ...]}
+     "torques": [[n], ...], "payload": KG}
 
 and writes {"version": ..., "q": [[n], ...], "qd": [[n], ...]} (the start, then one row after each period)
 on stdout. The model is Pinocchio's own from the URDF, the joints off the chain root -> tool_link (the
-Panda's fingers) locked at 0, as hdrac's model holds them."""
+Panda's fingers) locked at 0, as hdrac's model holds them; a payload (kg, optional) is a point mass at the
+tool frame."""
 import json
 import sys
 
@@ -27,9 +28,18 @@ def chain_model(urdf, tool, gravity):
     return model
 
 
+def add_payload(model, tool, kg):
+    """kg as a point mass at the tool frame, added to the inertia of the joint the frame rides on (Pinocchio's
+    own spatial-inertia sum)."""
+    frame = model.frames[model.getFrameId(tool)]
+    model.inertias[frame.parentJoint] += pin.Inertia(kg, frame.placement.translation, np.zeros((3, 3)))
+
+
 def main():
     job = json.load(sys.stdin)
     model = chain_model(job["urdf"], job["tool_link"], job["gravity"])
+    if job.get("payload"):
+        add_payload(model, job["tool_link"], float(job["payload"]))
     data = model.createData()
     q = np.array(job["q0"], dtype=float)
     qd = np.array(job["qd0"], dtype=float)
