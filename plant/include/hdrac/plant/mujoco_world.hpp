@@ -38,7 +38,7 @@ struct MujocoOptions {
   double mass_tolerance = 1e-9;  // relative, max-norm
   // An MJCF file to load instead of the model's URDF: its hinges named as the model's joints, the model's
   // tool_link a body or site of it, no other degree of freedom.
-  std::string mjcf;
+  std::string mjcf{};
   double payload = 0.0;  // kg at the tool point, merged into the last link (plant.mismatch.payload)
 };
 
