@@ -289,9 +289,9 @@ def at_limit_text(runs, ideal, plain, engine):
                  "task (docs/control-laws.md, \"Re-solving without a joint at its limit\"): here that brings the "
                  f"rest point closer to the target in {closer} of {len(scale_held)} such run(s), and the joint stays "
                  "at its limit, since the target needs it beyond.")
-    text += (" On clipping drives the controller has no position bound (the re-solve does nothing there) and the "
-             "plant's stop holds the joint the paper's law pushes into. The any-arm sweep finds the same on other "
-             "arms ([sweep.md](sweep.md)).\n")
+    text += (" On clipping drives the controller runs the paper's law, with no position bound, and the plant's stop "
+             "holds the joint the law pushes into. The any-arm sweep measures the re-solve on other arms "
+             "([sweep.md](sweep.md#the-position-bound-re-solved)).\n")
     return text
 
 
@@ -316,6 +316,7 @@ def limits_engines_section(runs, runs_mj, plain):
              "| example | scheme | controller | final error | touches | RMS last 1 s (rad/s) | commands clipped "
              "| stop hits | peak \\|τ\\|/effort | peak \\|q̇\\|/velocity |\n|---|---|---|---|---|---|---|---|---|---|\n")
     diffs = {"error": [], "touches": [], "clipped": [], "hits": [], "fault": []}
+    moving, stays = [], []  # of the final errors apart: still oscillating on both; example 5 held on one engine
     for act, what in (("scale", "limit-aware"), ("clip", "clipping drives")):
         for key, ro in runs[act].items():
             rm = runs_mj[act][key]
@@ -337,6 +338,10 @@ def limits_engines_section(runs, runs_mj, plain):
                 diffs["fault"].append(f"{tag}: {'ODE' if ro.failure else 'MuJoCo'} alone faults")
             if abs(mo["final_error_m"] - mj["final_error_m"]) > 1e-4:
                 diffs["error"].append(f"{tag} {mm(mo['final_error_m'])} / {mm(mj['final_error_m'])}")
+                if min(mo["joint_speed_rms_last_1s_rad_s"], mj["joint_speed_rms_last_1s_rad_s"]) > 0.1:
+                    moving.append(tag)
+                elif ex == "5" and max(time_below(r, 0.5) for r in (ro, rm)) == math.inf:
+                    stays.append(tag)
             if mo["boundary_touches"] != mj["boundary_touches"]:
                 diffs["touches"].append(f"{tag} {mo['boundary_touches']} / {mj['boundary_touches']}")
             if mo["commands_clipped"] != mj["commands_clipped"]:
@@ -349,10 +354,28 @@ def limits_engines_section(runs, runs_mj, plain):
             "touches": "touch counts", "clipped": "clipped commands", "hits": "stop hits per joint"}
     L.append(f"\nOf the {n} runs, the two engines differ in: " + "; ".join(
         f"{what[k]} in {len(v)} ({', '.join(v)})" if v else f"{what[k]} in none" for k, v in diffs.items()) + ".")
-    e5 = [(d, time_below(runs_mj["scale"][f"5-{d}"], 0.5), runs_mj["scale"][f"5-{d}"].m["final_error_m"])
-          for d in schema.names("controller.damping")]
-    L.append(" Example 5 from the exact singular point, the limit-aware law on MuJoCo: " + ", ".join(
-        f"{d} halves the error at {seconds(t)}, ends {mm(e)} off" for d, t, e in e5) + ".\n")
+    if diffs["error"]:
+        L.append(f" Of the final errors apart, {len(moving)} are runs still oscillating on both engines (joint-speed "
+                 "RMS over the last second above 0.1 rad/s), whose final error is one sample of the oscillation, and "
+                 f"{len(stays)} are example 5 runs that never halve their error on one engine.")
+    ex5 = {e: [rs["scale"][f"5-{d}"] for d in schema.names("controller.damping")] for e, rs in (("ODE", runs),
+                                                                                                 ("MuJoCo", runs_mj))}
+    n_left = {}
+    for e, rs in ex5.items():
+        left = [r for r in rs if math.isfinite(time_below(r, 0.5))]
+        n_left[e] = len(left)
+        L.append(f" Example 5 from the exact singular point under the limit-aware law, {e}: "
+                 + (f"every damping factor leaves (halves the error by {seconds(max(time_below(r, 0.5) for r in left))})"
+                    if len(left) == len(rs) else
+                    f"{len(rs) - len(left)} of {len(rs)} damping factors never halve the error (final error "
+                    f"{mm(max(r.m['final_error_m'] for r in rs))}, peak \\|q̇\\|/velocity "
+                    f"{max(max(r.m['peak_speed_over_velocity']) for r in rs):.2g})") + ".")
+    if n_left["ODE"] == len(ex5["ODE"]) and n_left["MuJoCo"] == 0:
+        L.append(" As with ideal actuators ([why](#why-the-two-engines-split-two-verdicts)): the law cannot leave an "
+                 "exact singular point whose error lies in the degenerated direction; ODE's own integration error "
+                 "perturbs the state and frees it, MuJoCo integrates the model to rounding and does not, within the "
+                 "limits as without them.")
+    L.append("\n")
     L.append(at_limit_text(runs_mj, runs_mj["ideal"], plain, "mujoco").replace("Held at a joint limit:",
                                                                                 "On MuJoCo, held at a joint limit:"))
     return "".join(L)
