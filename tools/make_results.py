@@ -287,8 +287,8 @@ def at_limit_text(runs, ideal, plain, engine):
                  "joint sits at its limit, and the arm stops where that joint stopped; with "
                  "`controller.position_resolve` that joint leaves the pull's solve and the other joints re-solve the "
                  "task (docs/control-laws.md, \"Re-solving without a joint at its limit\"): here that brings the "
-                 f"rest point closer to the target in {closer} of {len(scale_held)} such run(s), and the joint stays "
-                 "at its limit, since the target needs it beyond.")
+                 f"rest point closer to the target in {closer} of {len(scale_held)} such run(s), with the joint still "
+                 "at its limit.")
     text += (" On clipping drives the controller runs the paper's law, with no position bound, and the plant's stop "
              "holds the joint the law pushes into. The any-arm sweep measures the re-solve on other arms "
              "([sweep.md](sweep.md#the-position-bound-re-solved)).\n")
@@ -308,7 +308,7 @@ def limits_engines_section(runs, runs_mj, plain):
         L.append(f"| {ex} | {words} | {mo} | {vo} | {mm_} | {vm} |\n")
     same = sum(vo == vm for (_, _, _, vo), (_, _, _, vm) in zip(rows_o, rows_m))
     L.append(f"\nThe verdicts agree on {same} of {len(rows_o)} claims.")
-    differ = [f"example {ex} ({words[:40].rstrip()}…: ODE {vo}, MuJoCo {vm})"
+    differ = [f"example {ex} ({words.split(':')[0] if ':' in words[:12] else 'claim'}: ODE {vo}, MuJoCo {vm})"
               for (ex, words, _, vo), (_, _, _, vm) in zip(rows_o, rows_m) if vo != vm]
     if differ:
         L.append(" They differ on " + "; ".join(differ) + ".")
