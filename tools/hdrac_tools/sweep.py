@@ -121,12 +121,14 @@ class Arm:
         self.model = RobotModel.load(urdf, tool)
         self.n = self.model.num_joints
         lo, hi = self.model.lower.copy(), self.model.upper.copy()
-        unlimited = ~np.isfinite(lo) | ~np.isfinite(hi) | (hi - lo >= 4 * math.pi - 1e-6) | (hi <= lo)
-        self.unlimited = unlimited
-        self.lower = np.where(unlimited, -2 * math.pi, lo)
-        self.upper = np.where(unlimited, 2 * math.pi, hi)
-        self.sample_lo = np.where(unlimited, -UNLIMITED_SPAN_RAD, lo + LIMIT_MARGIN_RAD)
-        self.sample_hi = np.where(unlimited, UNLIMITED_SPAN_RAD, hi - LIMIT_MARGIN_RAD)
+        # limited as the controller's position bound and the plant's stops are: finite lower < upper, whatever
+        # the width; a continuous joint gets the box +-2 pi (one turn each way) for the oracle's search only
+        self.limited = np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
+        self.lower = np.where(self.limited, lo, -2 * math.pi)
+        self.upper = np.where(self.limited, hi, 2 * math.pi)
+        wide = ~self.limited | (hi - lo >= 4 * math.pi - 1e-6)
+        self.sample_lo = np.where(wide, -UNLIMITED_SPAN_RAD, lo + LIMIT_MARGIN_RAD)
+        self.sample_hi = np.where(wide, UNLIMITED_SPAN_RAD, hi - LIMIT_MARGIN_RAD)
         self.base = self.model.matrices(np.zeros(self.n))[0][0]   # joint 1's origin (fixed by joint 1)
 
     def random_q(self, rng):
@@ -157,8 +159,8 @@ class Arm:
         """-J^T eps with the components that push a joint at its limit outward dropped (KKT)."""
         _, g = self.value_grad(q, p_t, R_t)
         g = g.copy()
-        at_lo = ~self.unlimited & (q <= self.lower + AT_LIMIT_RAD) & (g > 0)
-        at_hi = ~self.unlimited & (q >= self.upper - AT_LIMIT_RAD) & (g < 0)
+        at_lo = self.limited & (q <= self.lower + AT_LIMIT_RAD) & (g > 0)
+        at_hi = self.limited & (q >= self.upper - AT_LIMIT_RAD) & (g < 0)
         g[at_lo | at_hi] = 0.0
         return g
 
@@ -348,7 +350,7 @@ def limit_violation(arm, q):
     """How far q lies outside the URDF's position limits, rad (0 within them)."""
     q = np.asarray(q, dtype=float)
     v = np.maximum(arm.lower - q, q - arm.upper)
-    return float(max(0.0, np.max(np.where(arm.unlimited, 0.0, v))))
+    return float(max(0.0, np.max(np.where(arm.limited, v, 0.0))))
 
 
 def urdf_of(info):
