@@ -386,7 +386,7 @@ void position_resolve(const robot::ModelN<N>& m) {
   const robot::VecOf<N> q0 = start_of(m);
   std::vector<Variant> variants = {Variant::SVD, Variant::DLSM};
   if (m.puma.valid) variants.push_back(Variant::DDDLSM);
-  int binding = 0, resolved = 0, same = 0;
+  int binding = 0, resolved = 0, same = 0, moving = 0;
   double worst_progress = INFINITY, worst_out = -INFINITY, smallest_scale = INFINITY;
   for (Task task : {Task::Pose, Task::Position})
     for (Variant v : variants)
@@ -398,14 +398,21 @@ void position_resolve(const robot::ModelN<N>& m) {
         c.position_resolve = true;
         const ControllerN<N> on(m, c);
         const char* what = task == Task::Pose ? "pose" : "position";
-        for (int j = 0; j < N; ++j) {
+        std::mt19937_64 gv(5);
+        for (int jv = 0; jv < 2 * N; ++jv) {
+          // each joint at its bound, at rest and then with the others moving (the brake then acts)
+          const int j = jv % N;
           if (!std::isfinite(lim.upper[j])) continue;
-          robot::VecOf<N> q = q0, qt = q0;
+          robot::VecOf<N> q = q0, qt = q0, qd = robot::VecOf<N>::Zero();
           q[j] = lim.upper[j];
+          if (jv >= N) {
+            qd = random_vec<N>(gv, 0.2);
+            qd[j] = 0.0;
+          }
           for (int i = 0; i < N; ++i) qt[i] = q[i] + (i == j ? 0.4 : 0.1 * ((i % 2) ? 1 : -1));
           robot::KinematicsN<N> kt;
           robot::forward_kinematics(m, qt, kt);
-          InputN<N> in = input_at(m, q, robot::VecOf<N>::Zero());
+          InputN<N> in = input_at(m, q, qd);
           const bool wrist = on.wrist_task();  // the PUMA's position task moves the wrist centre
           in.target_position = wrist ? kt.wrist_center : kt.tool.p;
           in.target_orientation = robot::quaternion_from_rotation(kt.tool.R);
@@ -417,6 +424,12 @@ void position_resolve(const robot::ModelN<N>& m) {
           if (!(ra.kind[2] == LimitKind::Position && ra.joint[2] == j + 1 && ra.scale[2] < 1e-9)) continue;
           ++binding;
           const LimitReport& rb = b.diag.limits;
+          // at its bound and driven outward by the pull: out of the brake's solve and the pull's, whatever
+          // limit sets their factors
+          ck_assert_msg((rb.removed[1] >> j & 1) && (rb.removed[2] >> j & 1),
+                        "%s %s %s joint %d: removed from the brake %#x, from the pull %#x", to_string(s), to_string(v),
+                        what, j + 1, rb.removed[1], rb.removed[2]);
+          if (jv >= N) ++moving;
           // toward the target: eps^T J qdd > 0, eps = [e_p; 1/2 vee(R_t R^T - R R_t^T)] (the pose task; e_p
           // alone in the position task), i.e. V = |e_p|^2 / 2 + (1 - cos theta) starts to fall (qd = 0)
           robot::KinematicsN<N> k;
@@ -435,7 +448,7 @@ void position_resolve(const robot::ModelN<N>& m) {
             eps.tail<3>() = 0.5 * Vec3(S(2, 1), S(0, 2), S(1, 0));
           }
           const double toward = eps.dot(J * b.diag.qdd), toward_off = eps.dot(J * a.diag.qdd);
-          ck_assert_msg(std::fabs(toward_off) < 1e-6, "off: eps^T J qdd = %g", toward_off);
+          if (jv < N) ck_assert_msg(std::fabs(toward_off) < 1e-6, "off: eps^T J qdd = %g", toward_off);
           // every bound at the next sample
           PositionBoundN<N> pb;
           const robot::VecOf<N> f = robot::inverse_dynamics(m, q, in.qd, robot::VecOf<N>::Zero(), on.gravity());
@@ -451,7 +464,7 @@ void position_resolve(const robot::ModelN<N>& m) {
                           b.diag.torque[i], lim.effort[i]);
           }
           worst_out = std::max(worst_out, next[j]);
-          if ((rb.resolved & (1 << 2)) != 0) {
+          if ((rb.resolved & (1 << 2)) != 0 && jv < N) {
             ++resolved;
             ck_assert_msg(rb.scale[2] > 0.01 && toward > 0.0, "%s %s %s joint %d: pull factor %g, eps^T J qdd %g",
                           to_string(s), to_string(v), what, j + 1, rb.scale[2], toward);
@@ -475,13 +488,15 @@ void position_resolve(const robot::ModelN<N>& m) {
           ck_assert(std::memcmp(a.tau.data(), b.tau.data(), sizeof(double) * N) == 0);
           ck_assert(std::memcmp(a.qdd.data(), b.qdd.data(), sizeof(double) * N) == 0);
           ck_assert_int_eq(b.diag.limits.resolved, 0);
+          for (int k = 0; k < kLimitParts; ++k) ck_assert_int_eq(b.diag.limits.removed[k], 0);
         }
       }
-  std::printf("position_resolve (%d joints): %d cases where the bound stops the pull, %d re-solved (pull factor >= "
-              "%.3g, eps^T J qdd >= %.3g), the held joint's next speed <= %.3g rad/s; "
-              "%d commands the same to the bit where nothing binds\n",
-              N, binding, resolved, smallest_scale, worst_progress, worst_out, same);
-  ck_assert_msg(binding >= 6 && resolved >= binding / 2, "%d binding, %d re-solved", binding, resolved);
+  std::printf("position_resolve (%d joints): %d cases where the bound stops the pull (%d with the arm moving), "
+              "%d at rest re-solved (pull factor >= %.3g, eps^T J qdd >= %.3g), the held joint's next speed <= %.3g "
+              "rad/s; %d commands the same to the bit where nothing binds\n",
+              N, binding, moving, resolved, smallest_scale, worst_progress, worst_out, same);
+  ck_assert_msg(binding >= 6 && moving >= 6 && resolved == binding - moving, "%d binding, %d moving, %d re-solved",
+                binding, moving, resolved);
   ck_assert_int_ge(same, 100);
 }
 

@@ -141,7 +141,7 @@ Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& confi
                                      no_pull ? Vec(Vec::Zero()) : Vec(tau_law - f - out_pass[0] - out_pass[1])};
   if (ap.active) ap.tau_r = out_pass[2];
   Vec tau;
-  const PartResolveContext<N> rc{config_, parts, in.qd};
+  const PartResolveContext<N> rc{config_, parts, in.qd, model_, k, wrist};
   PartSolverN<N> solver;
   scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap,
                   limits_.position ? &pb : nullptr, limits_.position ? part_solver(rc, solver) : nullptr);

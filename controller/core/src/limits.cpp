@@ -134,6 +134,7 @@ void position_bound(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>
   for (int i = 0; i < N; ++i) {
     pb.up[i] = pb.down[i] = INFINITY;
     pb.a[i] = INFINITY;
+    pb.d_up[i] = pb.d_down[i] = INFINITY;
     if (!std::isfinite(lim.lower[i]) && !std::isfinite(lim.upper[i])) continue;
     double a = INFINITY;
     for (int j = 0; j < N; ++j) {
@@ -144,11 +145,11 @@ void position_bound(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N>
     pb.a[i] = a = kPositionShare * a;
     const double half_travel = 0.5 * dt * qd[i];
     if (std::isfinite(lim.upper[i])) {
-      const double d = lim.upper[i] - q[i];
+      const double d = pb.d_up[i] = lim.upper[i] - q[i];
       pb.up[i] = stopping_speed(d, d - half_travel, a, dt);
     }
     if (std::isfinite(lim.lower[i])) {
-      const double d = q[i] - lim.lower[i];
+      const double d = pb.d_down[i] = q[i] - lim.lower[i];
       pb.down[i] = stopping_speed(d, d + half_travel, a, dt);
     }
   }
@@ -226,14 +227,47 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
     if (std::fabs(f[i]) > lim.effort[i]) r.infeasible = true;
     if (std::fabs(qd[i]) > lim.velocity[i]) r.speed_exceeded = true;
   }
-  // A part whose factor a joint's position bound sets, re-solved without that joint: it keeps the share of the
-  // part it was admitted, the others solve the rest of the part's task; the candidate with the largest factor.
+  // The joints at a limit that the pull drives outward (kResolveMargin): out of the brake's and the pull's
+  // solve, whichever limit sets their factors.
   using Mask = typename PartSolverN<N>::Mask;
+  Mask at_limit = Mask::Constant(false);
+  if (resolve && pos)
+    for (int i = 0; i < N; ++i) {
+      const double p = qdd_part[kPull][i];
+      at_limit[i] = (p > 0.0 && pos->d_up[i] <= kResolveMargin) || (p < 0.0 && pos->d_down[i] <= kResolveMargin);
+    }
+  const auto mask_bits = [](const Mask& m) {
+    int b = 0;
+    for (int i = 0; i < N; ++i)
+      if (m[i]) b |= 1 << i;
+    return b;
+  };
+  // A part re-solved without the joints at a limit, and then without each joint whose position bound sets its
+  // factor: a joint taken out keeps the share of the part its bound admitted, the others solve the rest of the
+  // part's task; after the first, the candidate with the largest factor.
   const auto resolve_part = [&](int part, Part<N>& best, auto&& judge) {
-    if (!(resolve && pos) || best.kind != LimitKind::Position) return;
+    if (!(resolve && pos)) return;
     Mask fixed = Mask::Constant(false);
     Vec fixed_qdd = Vec::Zero();
     Part<N> p = best;
+    if (at_limit.any()) {
+      for (int i = 0; i < N; ++i) {
+        if (!at_limit[i]) continue;
+        double s = 1.0;
+        tighten_range(L.v[i], dt * best.qdd[i], -pos->down[i], pos->up[i], s);
+        fixed[i] = true;
+        fixed_qdd[i] = s * best.qdd[i];
+      }
+      Part<N> next;
+      if (!resolve->solve(resolve->ctx, part, fixed, fixed_qdd, next.qdd) || !next.qdd.allFinite()) return;
+      next.tau = pos->M * next.qdd;
+      judge(next);
+      best = p = next;
+      r.resolved |= 1 << part;
+      r.removed[part] = mask_bits(fixed);
+    } else if (best.kind != LimitKind::Position) {
+      return;
+    }
     for (int pass = 0; pass < N && p.kind == LimitKind::Position && p.s < 1.0; ++pass) {
       const int j = p.joint - 1;
       if (j < 0 || fixed[j]) break;
@@ -247,6 +281,7 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
       if (p.s > best.s) {
         best = p;
         r.resolved |= 1 << part;
+        r.removed[part] = mask_bits(fixed);
       }
     }
   };

@@ -12,13 +12,18 @@ struct PartResolveContext {
   const ControllerConfig& c;
   const LawPartsN<N>& parts;
   const robot::VecOf<N>& qd;
+  const robot::ModelN<N>& m;
+  const robot::KinematicsN<N>& k;
+  bool wrist;  // the task is the wrist centre (the PUMA's position task): its J'(v) v for the arrival rate
 };
 
 // PartSolverN<N>::solve over a PartResolveContext<N>: rhs = a_task[part] - J fixed_qdd, solved by the free
-// joints in svd_law.hpp's form (the brake with its rho_r on the free joints' velocities, the pull without)
-// and the scheme's damping (svd: each singular value its own; dlsm and dddlsm: one, from the smallest of the
-// free joints' min(task_dof, free) singular values; RAC: none, and false when that value is below
-// kRacSingularTolerance). The fixed joints get fixed_qdd.
+// joints in svd_law.hpp's form (the brake with its rho_r terms on the free joints' velocities, the pull
+// without) and the scheme's damping (svd: each singular value its own; dlsm and dddlsm: one, from the smallest
+// of the free joints' min(task_dof, free) singular values; RAC: none, and false when that value is below
+// kRacSingularTolerance). The brake's rho_r is the scheme's for that smallest value sigma_k, the reduced
+// Jacobian's own degenerated direction (HDRAC: (29), or with controller.arrival_rate the arrival rate along
+// its v_k). The fixed joints get fixed_qdd.
 template <int N>
 bool resolve_without(const void* ctx, int part, const typename PartSolverN<N>::Mask& fixed,
                      const robot::VecOf<N>& fixed_qdd, robot::VecOf<N>& qdd) noexcept;

@@ -35,7 +35,9 @@
 // bound sets is re-solved without that joint: its share of the part is fixed at the share the bound admitted
 // (0 at the limit), moved to the task's right-hand side, and the other joints solve the rest; repeated while
 // another joint's position bound sets the factor (at most N passes), the candidate with the largest factor
-// kept.
+// kept. A joint at a limit (within kResolveMargin of the bound) that the pull drives outward is taken out of
+// the brake and the pull alike, before their factors, whatever limit sets them; the re-solved parts are then
+// taken even where their factor is lower, so the set taken out is a function of the tick's state alone.
 // Allocation-free, deterministic; never clips a torque except in the infeasible case.
 #pragma once
 
@@ -63,6 +65,9 @@ constexpr double kPositionShare = 0.5;
 // that lands a joint exactly on its limit leaves it touching the plant's stop at every rounding or model
 // difference (on example-robot-data's z1, 97 hits in 5 s without it).
 constexpr double kPositionMargin = 1e-3;
+// controller.position_resolve: a joint this close to the bound (rad, the bound kPositionMargin inside the
+// URDF's limit) that the pull drives outward is at its limit: the brake and the pull are solved without it.
+constexpr double kResolveMargin = 1e-3;
 
 struct LimitReport {
   double scale[kLimitParts] = {1, 1, 1};
@@ -77,6 +82,7 @@ struct LimitReport {
   double approach_cut = 1;             // factor of the pull's component along r
   double position_brake = 0;           // largest |qdd_i| the position bound's brake part added, rad/s^2
   int resolved = 0;                    // bit k: part k was re-solved without a joint (PartSolverN)
+  int removed[kLimitParts] = {0, 0, 0};  // per part, bit i: joint i + 1 taken out of its solve
 };
 
 // The limits the law keeps, for N joints. A non-positive or non-finite entry means no limit on that joint.
@@ -120,6 +126,7 @@ struct PositionBoundN {
   using Vec = robot::VecOf<N>;
   Vec up = Vec::Constant(INFINITY), down = Vec::Constant(INFINITY);  // rad/s, >= 0
   Vec a = Vec::Constant(INFINITY);                                   // the decelerations planned with, rad/s^2
+  Vec d_up = Vec::Constant(INFINITY), d_down = Vec::Constant(INFINITY);  // distance to each bound, rad
   robot::MatOf<N> M = robot::MatOf<N>::Zero();                       // mass matrix at q (the brake's torque)
 };
 
