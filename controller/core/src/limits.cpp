@@ -227,14 +227,15 @@ void scale_to_limits(const JointLimitsN<N>& lim, double dt, const robot::VecOf<N
     if (std::fabs(f[i]) > lim.effort[i]) r.infeasible = true;
     if (std::fabs(qd[i]) > lim.velocity[i]) r.speed_exceeded = true;
   }
-  // The joints at a limit that the pull drives outward (kResolveMargin): out of the brake's and the pull's
-  // solve, whichever limit sets their factors.
+  // The joints at a limit that the pull drives outward, its solve and its task force alike (kResolveMargin): out
+  // of the brake's and the pull's solve, whichever limit sets their factors.
   using Mask = typename PartSolverN<N>::Mask;
   Mask at_limit = Mask::Constant(false);
   if (resolve && pos)
     for (int i = 0; i < N; ++i) {
-      const double p = qdd_part[kPull][i];
-      at_limit[i] = (p > 0.0 && pos->d_up[i] <= kResolveMargin) || (p < 0.0 && pos->d_down[i] <= kResolveMargin);
+      const double p = qdd_part[kPull][i], w = resolve->task_force[i];
+      at_limit[i] = (p > 0.0 && w > 0.0 && pos->d_up[i] <= kResolveMargin) ||
+                    (p < 0.0 && w < 0.0 && pos->d_down[i] <= kResolveMargin);
     }
   const auto mask_bits = [](const Mask& m) {
     int b = 0;

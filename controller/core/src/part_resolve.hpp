@@ -34,6 +34,9 @@ const PartSolverN<N>* part_solver(const PartResolveContext<N>& ctx, PartSolverN<
   if (!ctx.c.position_resolve || ctx.parts.task_dof == 0) return nullptr;
   storage.solve = &resolve_without<N>;
   storage.ctx = &ctx;
+  storage.task_force.setZero();
+  for (int r = 0; r < ctx.parts.task_dof; ++r)
+    storage.task_force += ctx.parts.a_task[kPull][r] * ctx.parts.J.row(r).transpose();
   return &storage;
 }
 

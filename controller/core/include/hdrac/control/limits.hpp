@@ -35,8 +35,8 @@
 // bound sets is re-solved without that joint: its share of the part is fixed at the share the bound admitted
 // (0 at the limit), moved to the task's right-hand side, and the other joints solve the rest; repeated while
 // another joint's position bound sets the factor (at most N passes), the candidate with the largest factor
-// kept. A joint at a limit (within kResolveMargin of the bound) that the pull drives outward is taken out of
-// the brake and the pull alike, before their factors, whatever limit sets them; the re-solved parts are then
+// kept. A joint at a limit (within kResolveMargin of the bound) that the pull drives outward, its solve and its
+// task force (PartSolverN::task_force) alike, is taken out of the brake and the pull alike, before their factors, whatever limit sets them; the re-solved parts are then
 // taken even where their factor is lower, so the set taken out is a function of the tick's state alone.
 // Allocation-free, deterministic; never clips a torque except in the infeasible case.
 #pragma once
@@ -66,7 +66,8 @@ constexpr double kPositionShare = 0.5;
 // difference (on example-robot-data's z1, 97 hits in 5 s without it).
 constexpr double kPositionMargin = 1e-3;
 // controller.position_resolve: a joint this close to the bound (rad, the bound kPositionMargin inside the
-// URDF's limit) that the pull drives outward is at its limit: the brake and the pull are solved without it.
+// URDF's limit) that the pull drives outward (its solve and its task force) is at its limit: the brake and the
+// pull are solved without it.
 constexpr double kResolveMargin = 1e-3;
 
 struct LimitReport {
@@ -151,6 +152,9 @@ struct PartSolverN {
   using Mask = Eigen::Matrix<bool, N, 1>;
   bool (*solve)(const void* ctx, int part, const Mask& fixed, const Vec& fixed_qdd, Vec& qdd) noexcept = nullptr;
   const void* ctx = nullptr;
+  // J^T a_pull: the pull's task acceleration on each joint's column, whose sign is the one a least-squares
+  // solve with the joint held would push it (at rest, -K_P times the gradient of V = |eps|^2 / 2)
+  Vec task_force = Vec::Zero();
 };
 
 // y_max of the header comment at f (INFINITY when no effort bounds the deceleration along r).
