@@ -82,8 +82,17 @@ bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
   } else {
     tr.has_from = tr.has_origin = tr.has_from_orientation = false;
   }
+  control::Motion motion;
+  if (have_state_) {  // timed now, off the tick; a block Ruckig cannot time is refused, nothing changed
+    const std::string failed = motion.prepare(tr);
+    if (!failed.empty()) {
+      why = "HDRAC_TRAJECTORY: " + failed;
+      return false;
+    }
+  }
   scenario_.trajectory = tr;
-  motion_ready_ = false;
+  motion_ready_ = have_state_;
+  if (motion_ready_) motion_ = std::move(motion);
   changed();
   return true;
 }

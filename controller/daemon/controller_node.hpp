@@ -50,8 +50,9 @@ class ControllerNode {
   // A trajectory from HDRAC_TRAJECTORY (its trajectory: block as JSON or one-line YAML): replaces the motion or
   // step target from the next tick on, starting from the current set-point (x_d of the last tick, and for a
   // line or waypoints its velocity and acceleration, unless the block says from_rest) at the last state's
-  // utime, and changes the configuration. False, with the reason in `why` and nothing changed,
-  // for a block the configuration parser refuses. Allocates (parsing): not a tick.
+  // utime, and changes the configuration. False, with the reason in `why` and nothing changed, for a block
+  // the configuration parser refuses or, once a state was seen, one whose waypoints Ruckig cannot time (they
+  // are timed here). Allocates (parsing, timing): not a tick.
   bool set_trajectory(const std::string& text, std::string& why);
 
   const Scenario& scenario() const { return scenario_; }

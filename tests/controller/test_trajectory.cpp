@@ -1042,7 +1042,8 @@ END_TEST
 
 START_TEST(t_node_runtime_trajectory) {
   // HDRAC_TRAJECTORY's block replaces a step target from the current set-point, at the last state's time;
-  // a node rebuilt from the configuration logged then computes the same commands; a bad block changes nothing.
+  // a node rebuilt from the configuration logged then computes the same commands; a bad block (one the
+  // parser refuses, or one Ruckig cannot time) changes nothing.
   Scenario sc = scenario(kLineScenario);
   sc.trajectory = TrajectoryConfig();
   sc.target.has_position = true;
@@ -1062,6 +1063,9 @@ START_TEST(t_node_runtime_trajectory) {
   ck_assert(!node.set_trajectory("{kind: none}", why));
   ck_assert(!node.set_trajectory("{kind: waypoints, points: [[500, 0, 0]]}", why));
   ck_assert_msg(why.find("100 m") != std::string::npos, "%s", why.c_str());
+  // a block Ruckig cannot time (a segment of days, beyond its longest trajectory) is refused as it arrives
+  ck_assert(!node.set_trajectory("{kind: waypoints, points: [[0.3, 0.1, 0.5]], max_velocity: 1e-6}", why));
+  ck_assert_msg(why.find("Ruckig cannot time") != std::string::npos, "%s", why.c_str());
   ck_assert(!node.take_config_changed());
   ck_assert(node.set_trajectory("{\"kind\": \"waypoints\", \"points\": [[0.3, 0.1, 0.5]], \"max_velocity\": 1.0}", why));
   ck_assert(node.take_config_changed());
