@@ -136,8 +136,9 @@ std::vector<Field> make_fields() {
       boolean("controller.position_limits", BOOL(controller.position_limits),
               "with limits scale: keep every joint able to stop before its URDF lower/upper limit"),
       boolean("controller.position_resolve", BOOL(controller.position_resolve),
-              "with position_limits: a joint whose position bound stops the pull leaves the pull's solve, the others "
-              "re-solve the task; false: the whole pull is scaled"),
+              "with position_limits: a joint whose position bound stops the brake or the pull (or that is within 1 mrad "
+              "of it with the pull driving it outward) leaves their solves, the others re-solve the task; false: the "
+              "whole pull is scaled"),
       boolean("controller.arrival_rate", BOOL(controller.arrival_rate),
               "HDRAC, svd/dlsm: rho_r = min(1/dt, max(0, -dsigma/dt)/sigma) instead of (29); false: the paper's (29)"),
       number("controller.period", NUM(controller.period), 1e-5, 1.0, false, "control period, s"),
