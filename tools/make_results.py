@@ -187,6 +187,19 @@ def claims(runs):
     return rows
 
 
+def engines_claims(rows_o, rows_m):
+    """The claims' table, one verdict per engine (claims() of the ODE and the MuJoCo runs), and how many agree."""
+    L = ["| example | the paper's words | ODE | holds | MuJoCo | holds |\n|---|---|---|---|---|---|\n"]
+    for (ex, words, mo, vo), (_, _, mm_, vm) in zip(rows_o, rows_m):
+        L.append(f"| {ex} | {words} | {mo} | {vo} | {mm_} | {vm} |\n")
+    same = sum(vo == vm for (_, _, _, vo), (_, _, _, vm) in zip(rows_o, rows_m))
+    L.append(f"\nThe verdicts agree on {same} of {len(rows_o)} claims.")
+    differ = [f"example {ex} ({words.split(':')[0] if ':' in words[:12] else 'claim'}: ODE {vo}, MuJoCo {vm})"
+              for (ex, words, _, vo), (_, _, _, vm) in zip(rows_o, rows_m) if vo != vm]
+    if differ:
+        L.append(" They differ on " + "; ".join(differ) + ".")
+    return "".join(L)
+
 def write_table(f, rows, header="| example | the paper's words | measured | holds |\n|---|---|---|---|\n"):
     f.write(header)
     for r in rows:
@@ -301,17 +314,8 @@ def limits_engines_section(runs, runs_mj, plain):
     L = ["\n### The same limits with the plant in MuJoCo\n\nThe limit-aware runs and the baseline again with "
          "`--engine mujoco`. Clipping at the efforts, the joint stops and their hit counts are the plant's own "
          "around either engine (docs/plant.md), so a difference is the engines' integration of the same commands. "
-         "The paper's claims under the limit-aware law, one verdict per engine:\n\n"
-         "| example | the paper's words | ODE | holds | MuJoCo | holds |\n|---|---|---|---|---|---|\n"]
-    rows_o, rows_m = claims(runs["scale"]), claims(runs_mj["scale"])
-    for (ex, words, mo, vo), (_, _, mm_, vm) in zip(rows_o, rows_m):
-        L.append(f"| {ex} | {words} | {mo} | {vo} | {mm_} | {vm} |\n")
-    same = sum(vo == vm for (_, _, _, vo), (_, _, _, vm) in zip(rows_o, rows_m))
-    L.append(f"\nThe verdicts agree on {same} of {len(rows_o)} claims.")
-    differ = [f"example {ex} ({words.split(':')[0] if ':' in words[:12] else 'claim'}: ODE {vo}, MuJoCo {vm})"
-              for (ex, words, _, vo), (_, _, _, vm) in zip(rows_o, rows_m) if vo != vm]
-    if differ:
-        L.append(" They differ on " + "; ".join(differ) + ".")
+         "The paper's claims under the limit-aware law, one verdict per engine:\n\n",
+         engines_claims(claims(runs["scale"]), claims(runs_mj["scale"]))]
     L.append("\n\nEvery run within the limits, ODE / MuJoCo:\n\n"
              "| example | scheme | controller | final error | touches | RMS last 1 s (rad/s) | commands clipped "
              "| stop hits | peak \\|τ\\|/effort | peak \\|q̇\\|/velocity |\n|---|---|---|---|---|---|---|---|---|---|\n")
@@ -823,16 +827,7 @@ def main():
         f.write("\n### The same claims with the plant in MuJoCo\n\nThe ideal-actuator runs again with "
                 "`--engine mujoco` (MuJoCo 4.2.0, RK4 at the same 0.25 ms step; docs/plant.md), each claim's "
                 "figure on ODE beside MuJoCo's, one verdict per engine.\n\n")
-        rows_o, rows_m = claims(ideal), claims(ideal_mj)
-        f.write("| example | the paper's words | ODE | holds | MuJoCo | holds |\n|---|---|---|---|---|---|\n")
-        for (ex, words, mo, vo), (_, _, mm_, vm) in zip(rows_o, rows_m):
-            f.write(f"| {ex} | {words} | {mo} | {vo} | {mm_} | {vm} |\n")
-        same = sum(vo == vm for (_, _, _, vo), (_, _, _, vm) in zip(rows_o, rows_m))
-        f.write(f"\nThe verdicts agree on {same} of {len(rows_o)} claims.")
-        differ = [f"example {ex} ({words.split(':')[0] if ':' in words[:12] else 'claim'}: ODE {vo}, MuJoCo {vm})"
-                  for (ex, words, _, vo), (_, _, _, vm) in zip(rows_o, rows_m) if vo != vm]
-        if differ:
-            f.write(" They differ on " + "; ".join(differ) + ".")
+        f.write(engines_claims(claims(ideal), claims(ideal_mj)))
         e5o, e5m = ideal["5-rho2"].m, ideal_mj["5-rho2"].m
         f.write(f" Example 5 with ρ2 starts at N = {float(ideal_mj['5-rho2'].log.status['sing_N'][0]):.2g} m on both "
                 f"engines and ends at N = {e5o['final_N_m']:.3g} m, error {mm(e5o['final_error_m'])} on ODE, at "

@@ -75,3 +75,19 @@ def payloads(log, channels=None):
         if channels is None or ev.channel in channels:
             out.setdefault(ev.channel, []).append(bytes(ev.data))
     return out
+
+
+def deterministic(log):
+    """{(channel,): [payload, ...]} of every channel but HDRAC_TIMING (wall-clock figures), HDRAC_CONFIG as
+    (channel, source): its two publishers' order at the same simulated instant is a race. Two lockstep runs
+    of a scenario give the same, count for count and byte for byte."""
+    from hdrac import config_t
+    from hdrac_tools import channels as CH
+    out = {}
+    for ch, msgs in payloads(log).items():
+        if ch == CH.TIMING:
+            continue
+        for data in msgs:
+            key = (ch, config_t.decode(data).source) if ch == CH.CONFIG else (ch,)
+            out.setdefault(key, []).append(data)
+    return out

@@ -3,8 +3,7 @@ and once with DARAC: the paper's verdict in metrics, bit-exact replay of both lo
 determinism (a second HDRAC run gives byte-identical payloads on every deterministic channel)."""
 import math
 
-from e2e import check, finish, launch, log_metrics, payloads, replay, workdir
-from hdrac import config_t  # (after e2e, which puts the generated types on the path)
+from e2e import check, deterministic, finish, launch, log_metrics, replay, workdir
 from hdrac_tools import channels as CH
 
 d = workdir("example2_lockstep")
@@ -41,16 +40,6 @@ check(launch("example2.yaml", again, "--scheme", "hdrac") == 0, "hdrac again: la
 # count for count and byte for byte, on every channel but HDRAC_TIMING (wall-clock figures). HDRAC_CONFIG
 # has two publishers, whose order at the same simulated instant is a race: it is compared per source.
 
-
-def deterministic(log):
-    out = {}
-    for ch, msgs in payloads(log).items():
-        if ch == CH.TIMING:
-            continue
-        for data in msgs:
-            key = (ch, config_t.decode(data).source) if ch == CH.CONFIG else (ch,)
-            out.setdefault(key, []).append(data)
-    return out
 
 
 p1, p2 = deterministic(logs["hdrac"]), deterministic(again)

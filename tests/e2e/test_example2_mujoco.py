@@ -8,7 +8,7 @@ import math
 import os
 import subprocess
 
-from e2e import BIN, ROOT, check, finish, launch, log_metrics, payloads, replay, workdir
+from e2e import BIN, ROOT, check, deterministic, finish, launch, log_metrics, replay, workdir
 from hdrac import config_t  # (after e2e, which puts the generated types on the path)
 from hdrac_tools import channels as CH
 
@@ -49,16 +49,6 @@ for scheme in ("hdrac", "darac"):
 again = f"{d}/example2-hdrac-mujoco-again.lcmlog"
 check(launch("example2.yaml", again, "--scheme", "hdrac", "--engine", "mujoco") == 0, "hdrac on mujoco again: launch exits 0")
 
-
-def deterministic(log):
-    out = {}
-    for ch, msgs in payloads(log).items():
-        if ch == CH.TIMING:
-            continue
-        for data in msgs:
-            key = (ch, config_t.decode(data).source) if ch == CH.CONFIG else (ch,)
-            out.setdefault(key, []).append(data)
-    return out
 
 
 p1, p2 = deterministic(logs["mujoco", "hdrac"]), deterministic(again)

@@ -2,8 +2,7 @@
 sockets) and --transport lcm (stock LCM) with hdrac-logger, and udpm recorded by LCM's own lcm-logger. Each
 log replays bit for bit, and the three carry the same messages, byte for byte, on every deterministic
 channel: the wire does not reach the law."""
-from e2e import check, finish, launch, payloads, replay, workdir
-from hdrac import config_t  # (after e2e, which puts the generated types on the path)
+from e2e import check, deterministic, finish, launch, replay, workdir
 from hdrac_tools import channels as CH
 
 d = workdir("transports")
@@ -17,18 +16,6 @@ for name, flags in runs.items():
     logs[name] = f"{d}/example2-{name.replace(', ', '-')}.lcmlog"
     check(launch("example2.yaml", logs[name], "--scheme", "hdrac", *flags) == 0, f"{name}: launch exits 0")
 
-
-def deterministic(log):
-    """Every channel but HDRAC_TIMING (wall-clock figures); HDRAC_CONFIG per source (two publishers race at
-    the same simulated instant)."""
-    out = {}
-    for ch, msgs in payloads(log).items():
-        if ch == CH.TIMING:
-            continue
-        for data in msgs:
-            key = (ch, config_t.decode(data).source) if ch == CH.CONFIG else (ch,)
-            out.setdefault(key, []).append(data)
-    return out
 
 
 for name, log in logs.items():

@@ -36,6 +36,7 @@ import time
 import numpy as np
 
 from . import logread
+from .rk4 import rk4_step
 from .paths import REPO_ROOT, ToolError, build_dir
 from .robotmodel import urdf_of_config
 
@@ -226,12 +227,7 @@ def rk4_run(run, perturb, fd, name):
     for tau in run.torques:
         tau = np.ascontiguousarray(tau)
         for _ in range(run.substeps):
-            k1q, k1v = f(q, qd, tau)
-            k2q, k2v = f(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau)
-            k3q, k3v = f(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau)
-            k4q, k4v = f(q + dt * k3q, qd + dt * k3v, tau)
-            q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-            qd = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            q, qd = rk4_step(f, q, qd, tau, dt)
         qs.append(q.copy())
         qds.append(qd.copy())
     return name, np.array(qs), np.array(qds)

@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 import pinocchio as pin
+from rk4 import rk4_step  # (this directory: the script's)
 
 
 def chain_model(urdf, tool, gravity):
@@ -54,12 +55,7 @@ def main():
     for row in job["torques"]:
         tau = np.array(row, dtype=float)
         for _ in range(k):
-            k1q, k1v = f(q, qd, tau)
-            k2q, k2v = f(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau)
-            k3q, k3v = f(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau)
-            k4q, k4v = f(q + dt * k3q, qd + dt * k3v, tau)
-            q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-            qd = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            q, qd = rk4_step(f, q, qd, tau, dt)
         qs.append(q.tolist())
         qds.append(qd.tolist())
     json.dump({"version": pin.__version__, "q": qs, "qd": qds}, sys.stdout)
