@@ -1141,76 +1141,99 @@ std::vector<std::vector<uint8_t>> on(const Msgs& m, const std::string& ch) {
     if (c == ch) out.push_back(d);
   return out;
 }
+
+// UdpmReceiver and LCM's own receiver on the test's group (HDRAC_TEST_LCM_URL), each with what it got.
+struct BothReceivers {
+  UdpmEndpoint ep;
+  std::string url;
+  std::unique_ptr<UdpmReceiver> ours;
+  lcm_t* ref = nullptr;
+  Msgs got_lcm, got_ours;
+  BothReceivers() {
+    const char* env = getenv("HDRAC_TEST_LCM_URL");
+    ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
+    url = std::string(env) + "&recv_buf_size=8388608";
+    std::string err;
+    ck_assert_msg(parse_udpm_url(url, ep, err), "%s", err.c_str());
+    ours = std::make_unique<UdpmReceiver>(ep, 2 << 20, 16, 0);
+    ref = lcm_create(url.c_str());
+    ck_assert(ref);
+    lcm_subscribe(ref, "CONF_.*", lcm_got, &got_lcm);
+    lcm_handle_timeout(ref, 0);  // LCM opens its receive socket on the first subscribe and handle
+  }
+  ~BothReceivers() { lcm_destroy(ref); }
+  // until both have `want` messages, at most 5 s
+  void serve(size_t want) {
+    const int64_t end = mono_ns() + 5'000'000'000;
+    while (mono_ns() < end && (got_lcm.size() < want || got_ours.size() < want)) {
+      pollfd p[2] = {{ours->fd(), POLLIN, 0}, {lcm_get_fileno(ref), POLLIN, 0}};
+      if (poll(p, 2, 10) <= 0) continue;
+      if (p[0].revents & POLLIN) ours->receive(1 << 20, ours_got, &got_ours);
+      if (p[1].revents & POLLIN) lcm_handle_timeout(ref, 0);
+    }
+  }
+  // publish(sender 0 or 1, channel, data): one message each of `sizes` from sender 0, then two senders at once
+  // from two threads (6 fragmented messages each, interleaving on the wire); both receivers get every one,
+  // identical. Returns the messages sent.
+  template <typename Publish>
+  size_t sizes_and_two_senders(const size_t* sizes, size_t count, Publish publish) {
+    Msgs sent;
+    for (size_t i = 0; i < count; ++i) {
+      const std::string ch = "CONF_" + std::to_string(sizes[i]);
+      const std::vector<uint8_t> d = bytes(sizes[i], uint8_t(i));
+      publish(0, ch, d);
+      sent.emplace_back(ch, d);
+      serve(sent.size());
+    }
+    ck_assert_int_eq(int(got_ours.size()), int(sent.size()));
+    ck_assert(got_ours == sent);
+    ck_assert(got_lcm == sent);
+    const int each = 6;
+    std::vector<std::vector<uint8_t>> a, b;
+    for (int k = 0; k < each; ++k) {
+      a.push_back(bytes(200000 + size_t(k) * 1000, uint8_t(k)));
+      b.push_back(bytes(150000 + size_t(k) * 777, uint8_t(100 + k)));
+    }
+    std::thread ta([&] {
+      for (const auto& d : a) publish(0, "CONF_A", d);
+    });
+    std::thread tb([&] {
+      for (const auto& d : b) publish(1, "CONF_B", d);
+    });
+    ta.join();
+    tb.join();
+    serve(sent.size() + 2 * each);
+    ck_assert(on(got_ours, "CONF_A") == a);
+    ck_assert(on(got_ours, "CONF_B") == b);
+    ck_assert(on(got_lcm, "CONF_A") == a);
+    ck_assert(on(got_lcm, "CONF_B") == b);
+    return sent.size() + 2 * each;
+  }
+  void nothing_lost() {
+    ck_assert_int_eq(ours->counters().malformed, 0);
+    ck_assert_int_eq(ours->counters().fragments_lost, 0);
+    ck_assert_int_eq(ours->counters().oversize, 0);
+    ck_assert_int_eq(ours->kernel_drops(), 0);
+  }
+};
 }  // namespace
 
 // Messages LCM's sender publishes, from empty to 1 MB (fragmented), and two senders publishing fragmented
 // messages at once from two threads (their fragments interleave on the wire): UdpmReceiver delivers every
 // one, byte for byte what was sent and what LCM's own receiver delivers, and counts nothing as garbage.
 START_TEST(udpm_matches_lcm) {
-  const char* env = getenv("HDRAC_TEST_LCM_URL");
-  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
-  const std::string url = std::string(env) + "&recv_buf_size=8388608";
-  UdpmEndpoint ep;
-  std::string err;
-  ck_assert_msg(parse_udpm_url(url, ep, err), "%s", err.c_str());
-  UdpmReceiver ours(ep, 2 << 20, 16, 0);
-  lcm_t* ref = lcm_create(url.c_str());
-  lcm_t* tx1 = lcm_create(url.c_str());
-  lcm_t* tx2 = lcm_create(url.c_str());
-  ck_assert(ref && tx1 && tx2);
-  Msgs got_lcm, got_ours;
-  lcm_subscribe(ref, "CONF_.*", lcm_got, &got_lcm);
-  lcm_handle_timeout(ref, 0);  // LCM opens its receive socket on the first subscribe and handle
-  const auto serve = [&](size_t want) {
-    const int64_t end = mono_ns() + 5'000'000'000;
-    while (mono_ns() < end && (got_lcm.size() < want || got_ours.size() < want)) {
-      pollfd p[2] = {{ours.fd(), POLLIN, 0}, {lcm_get_fileno(ref), POLLIN, 0}};
-      if (poll(p, 2, 10) <= 0) continue;
-      if (p[0].revents & POLLIN) ours.receive(1 << 20, ours_got, &got_ours);
-      if (p[1].revents & POLLIN) lcm_handle_timeout(ref, 0);
-    }
-  };
-  Msgs sent;
+  BothReceivers both;
+  lcm_t* tx[2] = {lcm_create(both.url.c_str()), lcm_create(both.url.c_str())};
+  ck_assert(tx[0] && tx[1]);
   const size_t sizes[] = {0, 1, 100, 1300, 1500, 4000, 65000, 300000, 1000000};
-  for (size_t i = 0; i < std::size(sizes); ++i) {
-    const std::string ch = "CONF_" + std::to_string(sizes[i]);
-    const std::vector<uint8_t> d = bytes(sizes[i], uint8_t(i));
-    ck_assert_int_eq(lcm_publish(tx1, ch.c_str(), d.data(), unsigned(d.size())), 0);
-    sent.emplace_back(ch, d);
-    serve(sent.size());
-  }
-  ck_assert_int_eq(int(got_ours.size()), int(sent.size()));
-  ck_assert(got_ours == sent);
-  ck_assert(got_lcm == sent);
-  // two senders at once
-  const int each = 6;
-  std::vector<std::vector<uint8_t>> a, b;
-  for (int k = 0; k < each; ++k) {
-    a.push_back(bytes(200000 + size_t(k) * 1000, uint8_t(k)));
-    b.push_back(bytes(150000 + size_t(k) * 777, uint8_t(100 + k)));
-  }
-  std::thread ta([&] {
-    for (const auto& d : a) lcm_publish(tx1, "CONF_A", d.data(), unsigned(d.size()));
+  both.sizes_and_two_senders(sizes, std::size(sizes), [&](int k, const std::string& ch, const std::vector<uint8_t>& d) {
+    ck_assert_int_eq(lcm_publish(tx[k], ch.c_str(), d.data(), unsigned(d.size())), 0);
   });
-  std::thread tb([&] {
-    for (const auto& d : b) lcm_publish(tx2, "CONF_B", d.data(), unsigned(d.size()));
-  });
-  ta.join();
-  tb.join();
-  serve(sent.size() + 2 * each);
-  ck_assert(on(got_ours, "CONF_A") == a);
-  ck_assert(on(got_ours, "CONF_B") == b);
-  ck_assert(on(got_lcm, "CONF_A") == a);
-  ck_assert(on(got_lcm, "CONF_B") == b);
-  ck_assert_int_eq(ours.counters().malformed, 0);
-  ck_assert_int_eq(ours.counters().fragments_lost, 0);
-  ck_assert_int_eq(ours.counters().oversize, 0);
-  ck_assert_int_eq(ours.kernel_drops(), 0);
-  std::printf("udpm_matches_lcm: %zu messages, %lld datagrams, identical to LCM's receiver\n", got_ours.size(),
-              (long long)ours.counters().datagrams);
-  lcm_destroy(tx2);
-  lcm_destroy(tx1);
-  lcm_destroy(ref);
+  both.nothing_lost();
+  std::printf("udpm_matches_lcm: %zu messages, %lld datagrams, identical to LCM's receiver\n", both.got_ours.size(),
+              (long long)both.ours->counters().datagrams);
+  lcm_destroy(tx[1]);
+  lcm_destroy(tx[0]);
 }
 END_TEST
 
@@ -1376,58 +1399,15 @@ END_TEST
 // senders publishing fragmented messages at once from two threads, and one sender interleaving the fragments
 // of two messages (one forwards, one backwards); every message identical to what was sent.
 START_TEST(udpm_sender_heard_by_lcm) {
-  const char* env = getenv("HDRAC_TEST_LCM_URL");
-  ck_assert_msg(env != nullptr, "HDRAC_TEST_LCM_URL not set");
-  const std::string url = std::string(env) + "&recv_buf_size=8388608";
-  UdpmEndpoint ep;
-  std::string err;
-  ck_assert_msg(parse_udpm_url(url, ep, err), "%s", err.c_str());
-  UdpmReceiver rx(ep, 2 << 20, 16, 0);
-  lcm_t* ref = lcm_create(url.c_str());
-  ck_assert(ref);
-  Msgs got_lcm, got_ours;
-  lcm_subscribe(ref, "CONF_.*", lcm_got, &got_lcm);
-  lcm_handle_timeout(ref, 0);
-  const auto serve = [&](size_t want) {
-    const int64_t end = mono_ns() + 5'000'000'000;
-    while (mono_ns() < end && (got_lcm.size() < want || got_ours.size() < want)) {
-      pollfd p[2] = {{rx.fd(), POLLIN, 0}, {lcm_get_fileno(ref), POLLIN, 0}};
-      if (poll(p, 2, 10) <= 0) continue;
-      if (p[0].revents & POLLIN) rx.receive(1 << 20, ours_got, &got_ours);
-      if (p[1].revents & POLLIN) lcm_handle_timeout(ref, 0);
-    }
-  };
-  UdpmSender tx1(ep), tx2(ep);
-  Msgs sent;
-  for (size_t i = 0; i < std::size(kSenderSizes); ++i) {
-    const std::string ch = "CONF_" + std::to_string(kSenderSizes[i]);
-    const std::vector<uint8_t> d = bytes(kSenderSizes[i], uint8_t(i));
-    ck_assert(tx1.publish(ch, d.data(), int(d.size())));
-    sent.emplace_back(ch, d);
-    serve(sent.size());
-  }
-  ck_assert_int_eq(int(got_ours.size()), int(sent.size()));
-  ck_assert(got_ours == sent);
-  ck_assert(got_lcm == sent);
-  const int each = 6;
-  std::vector<std::vector<uint8_t>> a, b;
-  for (int k = 0; k < each; ++k) {
-    a.push_back(bytes(200000 + size_t(k) * 1000, uint8_t(k)));
-    b.push_back(bytes(150000 + size_t(k) * 777, uint8_t(100 + k)));
-  }
-  std::thread ta([&] {
-    for (const auto& d : a) tx1.publish("CONF_A", d.data(), int(d.size()));
-  });
-  std::thread tb([&] {
-    for (const auto& d : b) tx2.publish("CONF_B", d.data(), int(d.size()));
-  });
-  ta.join();
-  tb.join();
-  serve(sent.size() + 2 * each);
-  ck_assert(on(got_ours, "CONF_A") == a);
-  ck_assert(on(got_ours, "CONF_B") == b);
-  ck_assert(on(got_lcm, "CONF_A") == a);
-  ck_assert(on(got_lcm, "CONF_B") == b);
+  BothReceivers both;
+  UdpmSender tx[2] = {UdpmSender(both.ep), UdpmSender(both.ep)};
+  const size_t sent = both.sizes_and_two_senders(kSenderSizes, std::size(kSenderSizes),
+                                                 [&](int k, const std::string& ch, const std::vector<uint8_t>& d) {
+                                                   ck_assert(tx[k].publish(ch, d.data(), int(d.size())));
+                                                 });
+  UdpmSender& tx1 = tx[0];
+  Msgs& got_ours = both.got_ours;
+  Msgs& got_lcm = both.got_lcm;
   // one sender, two messages' fragments interleaved on the wire
   const std::vector<uint8_t> c = bytes(400000, 50), e = bytes(300000, 60);
   const uint32_t sc = tx1.take_seq(), se = tx1.take_seq();
@@ -1438,19 +1418,15 @@ START_TEST(udpm_sender_heard_by_lcm) {
     ck_assert(tx1.send_datagram(sc, "CONF_C", c.data(), int(c.size()), k));
     if (k < ne) ck_assert(tx1.send_datagram(se, "CONF_E", e.data(), int(e.size()), ne - 1 - k));
   }
-  serve(sent.size() + 2 * each + 2);
+  both.serve(sent + 2);
   ck_assert(on(got_ours, "CONF_C") == std::vector<std::vector<uint8_t>>{c});
   ck_assert(on(got_ours, "CONF_E") == std::vector<std::vector<uint8_t>>{e});
   ck_assert(on(got_lcm, "CONF_C") == std::vector<std::vector<uint8_t>>{c});
   ck_assert(on(got_lcm, "CONF_E") == std::vector<std::vector<uint8_t>>{e});
-  ck_assert_int_eq(int(got_lcm.size()), int(sent.size()) + 2 * each + 2);
-  ck_assert_int_eq(rx.counters().malformed, 0);
-  ck_assert_int_eq(rx.counters().fragments_lost, 0);
-  ck_assert_int_eq(rx.counters().oversize, 0);
-  ck_assert_int_eq(rx.kernel_drops(), 0);
+  ck_assert_int_eq(int(got_lcm.size()), int(sent) + 2);
+  both.nothing_lost();
   std::printf("udpm_sender_heard_by_lcm: %zu messages, each identical in LCM's receiver and in UdpmReceiver\n",
               got_lcm.size());
-  lcm_destroy(ref);
 }
 END_TEST
 
