@@ -62,6 +62,11 @@ bool parse_cli(int argc, char** argv, CommonOptions& out, std::string& error, st
     } else if (arg == "--transport") {
       std::string name;
       if (!take(name)) return false;
+      if (name == "memory") {
+        error = "--transport memory joins buses within one process (tests of whole nodes); a daemon speaks to "
+                "other processes: use udpm or lcm";
+        return false;
+      }
       if (!parse_transport(name, out.transport)) {
         error = "--transport wants udpm or lcm, got '" + name + "'";
         return false;

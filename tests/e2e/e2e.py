@@ -63,7 +63,8 @@ def log_metrics(log):
 
 def replay(log):
     r = subprocess.run([os.path.join(BIN, "hdrac-replay"), log, "--json"], capture_output=True, text=True, timeout=300)
-    out = json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
+    first = r.stdout.strip().splitlines()[0] if r.stdout.strip() else ""  # (then a line on the first mismatch)
+    out = json.loads(first) if first.startswith("{") else {}
     return r.returncode, out, r.stdout + r.stderr
 
 

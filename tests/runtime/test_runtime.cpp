@@ -100,6 +100,8 @@ START_TEST(cli_errors_are_one_line) {
       {Argv{"a.yaml", "b.yaml"}, "unexpected argument 'b.yaml' (one configuration file only)"},
       {Argv{"--help=3"}, "--help takes no value"},
       {Argv{"--transport", "zmq"}, "--transport wants udpm or lcm, got 'zmq'"},
+      {Argv{"--transport", "memory"}, "--transport memory joins buses within one process (tests of whole nodes); a "
+                                      "daemon speaks to other processes: use udpm or lcm"},
       {Argv{"--transport"}, "--transport needs a value"},
   };
   for (auto [a, want] : bad) {

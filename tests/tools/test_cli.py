@@ -66,6 +66,12 @@ class Cli(unittest.TestCase):
             self.assertEqual(r.returncode, 0, cmd)
             self.assertIn(f"usage: hdrac {cmd}", r.stdout)
 
+    def test_launch_refuses_the_memory_transport(self):
+        r = run("launch", os.path.join(REPO, "scenarios", "example2.yaml"), "--transport", "memory")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("--transport memory joins buses within one process", r.stderr)
+        self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+
     def test_target_refuses_what_the_controller_would_reject(self):
         # (sending a valid one is e2e.target's part, over LCM)
         for args, why in ((["0", "0.2"], "the following arguments are required|expected 3 arguments"),

@@ -72,9 +72,9 @@ def parser():
                         "kept off the CPU); none: no log (measurements of the daemons alone)")
     p.add_argument("--lcm-url", metavar="URL",
                    help=f"default $LCM_DEFAULT_URL, else {DEFAULT_LCM_URL}")
-    p.add_argument("--transport", choices=("udpm", "lcm"),
+    p.add_argument("--transport", choices=("udpm", "lcm", "memory"),
                    help="the daemons' and hdrac-logger's --transport: udpm (their default, hdrac's own sockets) "
-                        "or lcm (stock LCM)")
+                        "or lcm (stock LCM); memory joins buses within one process, so separate daemons refuse it")
     p.add_argument("--channel-prefix", metavar="P", default="")
     p.add_argument("--grace", type=float, default=1.0, metavar="S",
                    help="when a child dies, the others run on this long before they are stopped (default 1)")
@@ -407,4 +407,7 @@ class Launch:
 
 def main(argv):
     args = parser().parse_args(argv)
+    if args.transport == "memory":
+        raise ToolError("--transport memory joins buses within one process (tests of whole nodes); the launcher "
+                        "starts the daemons as separate processes: use udpm or lcm")
     return Launch(args).run()
