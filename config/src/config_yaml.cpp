@@ -615,4 +615,6 @@ std::string to_json(const Scenario& s, const std::string& engine_version) {
   return text(root);
 }
 
+void apply_lockstep(Scenario& s) { s.controller.measured_interval = false; }
+
 }  // namespace hdrac

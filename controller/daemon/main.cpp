@@ -326,9 +326,7 @@ int main(int argc, char** argv) {
   if (!replay) try {
     Scenario s = opt.config_file.empty() ? parse_scenario("", "(defaults)", opt.sets)
                                          : load_scenario(opt.config_file, opt.sets);
-    // Lockstep: the plant holds each command exactly one period, so the law's interval is the period (logged
-    // so), also for a replay of a log that lost states
-    if (opt.mode != Mode::Realtime) s.controller.measured_interval = false;
+    if (opt.mode != Mode::Realtime) apply_lockstep(s);
     node = std::make_unique<ControllerNode>(std::move(s));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", kProgram, e.what());

@@ -317,6 +317,7 @@ int main(int argc, char** argv) {
   try {
     scenario = opt.config_file.empty() ? parse_scenario("{}", "<defaults>", opt.sets)
                                        : load_scenario(opt.config_file, opt.sets);
+    if (mode != common::Mode::Realtime) apply_lockstep(scenario);
     dof = robot::urdf_dof(scenario.robot_path, scenario.tool_link);
   } catch (const std::exception& e) {
     common::exit_usage_error(kProgram, e.what());

@@ -22,6 +22,10 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
 Scenario parse_scenario(const std::string& text, const std::string& source_name,
                         const std::vector<std::string>& sets = {});
 
+// What a lockstep run makes of a configuration, in both daemons alike: its plant holds every command exactly one
+// period, so the law's interval is the period (controller.sample_interval: period), and so it is logged.
+void apply_lockstep(Scenario& s);
+
 // The effective configuration as one JSON object (all keys, defaults included).
 std::string to_json(const Scenario& s);
 // The same with plant.engine_version after plant.engine (the plant's HDRAC_CONFIG names its engine's version
