@@ -49,7 +49,6 @@ detail::LawResult damped_task(const ControllerConfig& c, const InputN<N>& in, co
       parts->J.template topRows<m>() = J;
       parts->a_task[kBrake].template head<m>() = a_brake;
       parts->a_task[kPull].template head<m>() = a_pull;
-      parts->rho_r = r.rho_r;
       parts->rho_r0 = sl.rho_r_null;
     }
   }

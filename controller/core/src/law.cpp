@@ -144,7 +144,6 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
           parts->J = J;
           parts->a_task[kBrake] = a_brake;
           parts->a_task[kPull] = a_pull;
-          parts->rho_r = law.rho_r;
         }
       }
     }
@@ -224,7 +223,6 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
           parts->J.topLeftCorner<3, 3>() = J;
           parts->a_task[kBrake].head<3>() = a_brake;
           parts->a_task[kPull].head<3>() = a_pull;
-          parts->rho_r = law.rho_r;
         }
       }
     }

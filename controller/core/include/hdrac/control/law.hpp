@@ -42,11 +42,12 @@ struct LawPartsN {
   Vec v_n = Vec::Zero();
   // controller.position_resolve: the task Jacobian (the first task_dof rows; the PUMA's position task: the wrist
   // centre's over joints 1-3), the task accelerations of the brake and the pull parts (first task_dof entries)
-  // and the brake's velocity-damping rates (the task directions', the null directions'); else 0.
+  // and the brake's velocity-damping rate of the null directions (the task directions' come from the re-solve's
+  // own sigma_k); else 0.
   int task_dof = 0;
   robot::JacobianOf<N> J = robot::JacobianOf<N>::Zero();
   Vec6 a_task[3] = {Vec6::Zero(), Vec6::Zero(), Vec6::Zero()};
-  double rho_r = 0, rho_r0 = 0;
+  double rho_r0 = 0;
 };
 using LawParts = LawPartsN<6>;
 
