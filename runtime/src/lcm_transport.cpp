@@ -1,7 +1,13 @@
 // The lcm transport (transport.hpp): stock LCM, sending and receiving.
+#include <arpa/inet.h>
+#include <dirent.h>
 #include <lcm/lcm.h>
+#include <netinet/in.h>
 #include <poll.h>
+#include <sys/socket.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 #include <vector>
@@ -11,10 +17,47 @@
 namespace hdrac::common {
 namespace {
 
+// The process's UDP sockets bound to `port`. LCM's receive socket is the one its lcm_create or first
+// subscription adds (LCM's API does not hand it out).
+std::vector<int> udp_sockets_on(uint16_t port) {
+  std::vector<int> fds;
+  DIR* d = opendir("/proc/self/fd");
+  if (!d) return fds;
+  while (const dirent* e = readdir(d)) {
+    if (e->d_name[0] == '.') continue;
+    const int fd = std::atoi(e->d_name);
+    int type = 0;
+    socklen_t len = sizeof type;
+    if (getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) != 0 || type != SOCK_DGRAM) continue;
+    sockaddr_in a{};
+    len = sizeof a;
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0 && a.sin_family == AF_INET &&
+        ntohs(a.sin_port) == port)
+      fds.push_back(fd);
+  }
+  closedir(d);
+  return fds;
+}
+
+int added(const std::vector<int>& before, const std::vector<int>& after) {
+  for (int fd : after)
+    if (std::find(before.begin(), before.end(), fd) == before.end()) return fd;
+  return -1;
+}
+
 class LcmTransport final : public Transport {
  public:
-  explicit LcmTransport(const std::string& url) : lcm_(lcm_create(url.c_str())) {
+  // A udpm URL's receive socket gets the udpm transport's buffer: the URL's recv_buf_size, else
+  // default_recv_buf_bytes, at least min_recv_buf_bytes (LCM alone leaves the kernel's default, 208 KiB,
+  // which a reader kept off the CPU for some tens of ms overflows).
+  LcmTransport(const std::string& url, int default_recv_buf_bytes, int min_recv_buf_bytes)
+      : udpm_(parse_udpm_url(url, ep_, err_)), before_(udpm_ ? udp_sockets_on(ep_.port) : std::vector<int>()),
+        lcm_(lcm_create(url.c_str())) {
     if (!lcm_) throw std::runtime_error("lcm_create failed (a bad URL, or no multicast route: ip route add 224.0.0.0/4 dev lo, or tests/netns-run)");
+    if (udpm_) {
+      want_buf_ = std::max(ep_.recv_buf_bytes > 0 ? ep_.recv_buf_bytes : default_recv_buf_bytes, min_recv_buf_bytes);
+      found_socket();
+    }
   }
   ~LcmTransport() override { lcm_destroy(lcm_); }
 
@@ -36,9 +79,15 @@ class LcmTransport final : public Transport {
       if (std::strchr(".^$|()[]{}*+?\\", c)) re += '\\';
       re += c;
     }
-    if (!lcm_subscribe(lcm_, channel.empty() ? ".*" : re.c_str(), &LcmTransport::got, this))
-      throw std::runtime_error("lcm_subscribe(" + channel + ") failed");
+    const bool first = fd_ < 0;
+    if (first && udpm_ && sock_ < 0) before_ = udp_sockets_on(ep_.port);
+    lcm_subscription_t* sub = lcm_subscribe(lcm_, channel.empty() ? ".*" : re.c_str(), &LcmTransport::got, this);
+    if (!sub) throw std::runtime_error("lcm_subscribe(" + channel + ") failed");
+    // LCM's receive thread drops a message, uncounted, once 30 wait for lcm_handle on the subscription: no
+    // limit here, so what the socket delivered reaches receive() and the caller's counted queues.
+    lcm_subscription_set_queue_capacity(sub, 0);
     fd_ = lcm_get_fileno(lcm_);
+    if (first && udpm_ && sock_ < 0) found_socket();
   }
   int fd() const override { return fd_; }
 
@@ -58,11 +107,16 @@ class LcmTransport final : public Transport {
   }
 
   UdpmReceiver::Counters receive_counters() const override { return c_; }
-  int64_t kernel_drops() const override { return 0; }
-  int recv_buf_bytes() const override { return 0; }
+  int64_t kernel_drops() const override { return socket_drops(sock_); }
+  int recv_buf_bytes() const override { return recv_buf_; }
   bool filter_received(const std::vector<std::string>&) override { return false; }
 
  private:
+  void found_socket() {
+    sock_ = added(before_, udp_sockets_on(ep_.port));
+    if (sock_ >= 0 && want_buf_ > 0) recv_buf_ = set_receive_buffer(sock_, want_buf_);
+  }
+
   static void got(const lcm_recv_buf_t* rbuf, const char* channel, void* self) {
     auto* t = static_cast<LcmTransport*>(self);
     if (!t->sink_) return;
@@ -76,9 +130,15 @@ class LcmTransport final : public Transport {
     t->sink_(t->user_, m);
   }
 
+  UdpmEndpoint ep_;
+  std::string err_;
+  bool udpm_;
+  std::vector<int> before_;  // our UDP sockets on the port before lcm_create, then before the first subscription
   lcm_t* lcm_;
   std::vector<std::string> listened_;
-  int fd_ = -1;
+  int fd_ = -1;    // LCM's notification pipe
+  int sock_ = -1;  // LCM's receive socket (read by LCM's thread), -1 if not found
+  int want_buf_ = 0, recv_buf_ = 0;
   LcmSink sink_ = nullptr;
   void* user_ = nullptr;
   UdpmReceiver::Counters c_;
@@ -86,6 +146,8 @@ class LcmTransport final : public Transport {
 
 }  // namespace
 
-std::unique_ptr<Transport> open_lcm_transport(const std::string& url) { return std::make_unique<LcmTransport>(url); }
+std::unique_ptr<Transport> open_lcm_transport(const std::string& url, int default_recv_buf_bytes, int min_recv_buf_bytes) {
+  return std::make_unique<LcmTransport>(url, default_recv_buf_bytes, min_recv_buf_bytes);
+}
 
 }  // namespace hdrac::common

@@ -24,7 +24,7 @@ bool parse_transport(const std::string& name, TransportKind& out) {
 
 std::unique_ptr<Transport> open_transport(TransportKind kind, const std::string& url, int max_message_bytes,
                                           int recv_batch, int default_recv_buf_bytes, int min_recv_buf_bytes) {
-  if (kind == TransportKind::Lcm) return open_lcm_transport(url);
+  if (kind == TransportKind::Lcm) return open_lcm_transport(url, default_recv_buf_bytes, min_recv_buf_bytes);
   if (kind == TransportKind::Memory) throw std::runtime_error("the memory transport opens on a MemoryBus (memory_transport.hpp)");
   return open_udpm_transport(url, max_message_bytes, recv_batch, default_recv_buf_bytes, min_recv_buf_bytes);
 }

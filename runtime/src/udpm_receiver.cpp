@@ -120,22 +120,29 @@ UdpmReceiver::UdpmReceiver(const UdpmEndpoint& ep, int max_message_bytes, int ba
   mr.imr_interface.s_addr = htonl(INADDR_ANY);
   if (setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mr, sizeof mr) != 0)
     fail("joining the group (no multicast route? ip route add 224.0.0.0/4 dev lo, or tests/netns-run)");
-  const int want = ep.recv_buf_bytes > 0 ? ep.recv_buf_bytes : default_recv_buf_bytes;
-  if (want > 0 && setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &want, sizeof want) != 0)
-    setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &want, sizeof want);  // capped at net.core.rmem_max
-  socklen_t len = sizeof recv_buf_bytes_;
-  getsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &recv_buf_bytes_, &len);
+  recv_buf_bytes_ = set_receive_buffer(fd_, ep.recv_buf_bytes > 0 ? ep.recv_buf_bytes : default_recv_buf_bytes);
   setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMP, &one, sizeof one);
   port_ = ep.port;
 }
 
-int64_t UdpmReceiver::kernel_drops() const {
+int set_receive_buffer(int fd, int bytes) {
+  if (bytes > 0 && setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &bytes, sizeof bytes) != 0)
+    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &bytes, sizeof bytes);
+  int granted = 0;
+  socklen_t len = sizeof granted;
+  getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &granted, &len);
+  return granted;
+}
+
+int64_t socket_drops(int fd) {
   uint32_t info[SK_MEMINFO_VARS] = {};
   socklen_t len = sizeof info;
-  if (fd_ < 0 || getsockopt(fd_, SOL_SOCKET, SO_MEMINFO, info, &len) != 0 || len <= SK_MEMINFO_DROPS * sizeof(uint32_t))
+  if (fd < 0 || getsockopt(fd, SOL_SOCKET, SO_MEMINFO, info, &len) != 0 || len <= SK_MEMINFO_DROPS * sizeof(uint32_t))
     return 0;
   return info[SK_MEMINFO_DROPS];
 }
+
+int64_t UdpmReceiver::kernel_drops() const { return socket_drops(fd_); }
 
 UdpmReceiver::~UdpmReceiver() {
   if (fd_ >= 0) close(fd_);

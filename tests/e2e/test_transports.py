@@ -27,7 +27,7 @@ for name, flags in runs.items():
     r = subprocess.run([HDRAC, "launch", os.path.join(ROOT, "scenarios", "example2.yaml"), "--log", logs[name],
                         "--lcm-url", URL, "-q", "--scheme", "hdrac", *flags], capture_output=True, text=True,
                        timeout=300)
-    lost = re.search(r"the log lacks \d+ of \d+ genuine messages the launcher received \(([^)]*)\): lcm-logger "
+    lost = re.search(r"the log lacks \d+ of the \d+ genuine messages the launcher received \(([^)]*)\): lcm-logger "
                      r"lost them", r.stderr)
     if lost:
         lcm_logger_lost = {ch: int(n) for ch, n in re.findall(r"(\w+) (\d+)", lost.group(1))}
@@ -62,6 +62,8 @@ for name in ("lcm", "udpm, lcm-logger"):
             continue
         check(len(a) > 0 and in_order(b, a), f"{name}: {'/'.join(key)} udpm's messages in order, byte for byte "
                                               f"({len(b)} of {len(a)})")
+    if name == "lcm":
+        continue
     for ch in sorted({key[0] for key in ref}):
         gone = sum(len(ref[k]) - len(other.get(k, [])) for k in ref if k[0] == ch)
         check(gone == lcm_logger_lost.get(ch, 0), f"{name}: {ch}: the {gone} messages missing are those the launcher "

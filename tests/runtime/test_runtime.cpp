@@ -1658,6 +1658,63 @@ START_TEST(transport_udpm_filter_before_publishing) {
 }
 END_TEST
 
+// The lcm transport sizes LCM's own receive socket as udpm sizes its (LCM alone leaves the kernel's 208 KiB),
+// keeps every message the socket delivered until it is read (LCM alone drops all past 30 waiting), and counts
+// what the kernel drops on the socket: a burst into a buffer of the kernel's minimum is either received
+// or counted as dropped, datagram for datagram (sent in bursts of 100: loopback's own backlog drops what a
+// longer burst overflows, which no socket counts).
+START_TEST(transport_lcm_socket_buffer_and_drops) {
+  const char* url = getenv("HDRAC_TEST_LCM_URL");
+  ck_assert_msg(url != nullptr, "HDRAC_TEST_LCM_URL not set");
+  const int want = 1 << 20;
+  auto u = open_transport(TransportKind::Udpm, url, 65536, 16, want, 0);
+  auto l = open_transport(TransportKind::Lcm, url, 65536, 16, want, 0);
+  u->listen("SIZED");
+  l->listen("SIZED");
+  ck_assert_int_ge(l->recv_buf_bytes(), want);
+  ck_assert_int_eq(l->recv_buf_bytes(), u->recv_buf_bytes());
+  ck_assert_int_eq(l->kernel_drops(), 0);
+
+  UdpmEndpoint ep;
+  std::string err;
+  ck_assert(parse_udpm_url(url, ep, err));
+  UdpmSender tx(ep);
+  const std::vector<uint8_t> payload = bytes(1000, 5);
+  const auto count = [](void* n, const LcmMessage&) { ++*static_cast<int64_t*>(n); };
+  // 200 messages wait while nobody calls receive(): LCM alone would keep 30 of them.
+  for (int i = 0; i < 200; ++i) {
+    ck_assert(tx.publish("SIZED", payload.data(), int(payload.size())));
+    if (i % 100 == 99) usleep(2000);
+  }
+  usleep(200000);
+  int64_t waited = 0;
+  for (int64_t end = mono_ns() + 2'000'000'000; mono_ns() < end && waited < 200;) l->receive(1 << 20, count, &waited);
+  ck_assert_int_eq(waited, 200);
+  ck_assert_int_eq(l->kernel_drops(), 0);
+
+  auto tiny = open_transport(TransportKind::Lcm, std::string(url) + "&recv_buf_size=1", 65536, 16, want, 0);
+  tiny->listen("BURST");
+  ck_assert_int_gt(tiny->recv_buf_bytes(), 0);
+  ck_assert_int_lt(tiny->recv_buf_bytes(), 16384);
+
+  const int sent = 4000;
+  for (int i = 0; i < sent; ++i) {
+    ck_assert(tx.publish("BURST", payload.data(), int(payload.size())));
+    if (i % 100 == 99) usleep(2000);  // within loopback's backlog (net.core.netdev_max_backlog, 1000), which counts per CPU, not per socket
+  }
+  int64_t got = 0;
+  const int64_t end = mono_ns() + 3'000'000'000;
+  while (mono_ns() < end && got + tiny->kernel_drops() < sent) {
+    pollfd p{tiny->fd(), POLLIN, 0};
+    poll(&p, 1, 10);
+    tiny->receive(1 << 20, count, &got);
+  }
+  std::fprintf(stderr, "lcm transport, %d-byte buffer: %lld of %d received, %lld dropped by the kernel\n",
+              tiny->recv_buf_bytes(), (long long)got, sent, (long long)tiny->kernel_drops());
+  ck_assert_int_eq(got + tiny->kernel_drops(), sent);
+}
+END_TEST
+
 static Suite* make(const char* name, std::initializer_list<const TTest*> tests) {
   Suite* s = hdrac_suite_create(name);
   TCase* tc = tcase_create("core");
@@ -1683,6 +1740,7 @@ int main() {
   make("udpm_sender", {udpm_sender_framing, udpm_sender_sends_what_lcm_sends, udpm_sender_heard_by_lcm,
                        udpm_sender_allocates_nothing});
   make("memory", {memory_round_trip_filter_and_order, memory_counts_what_it_drops, memory_allocates_nothing});
-  make("transport", {transport_udpm_and_lcm_interoperate, transport_udpm_filter_before_publishing});
+  make("transport", {transport_udpm_and_lcm_interoperate, transport_udpm_filter_before_publishing,
+                     transport_lcm_socket_buffer_and_drops});
   return hdrac_check_main();
 }

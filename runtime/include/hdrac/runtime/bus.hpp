@@ -97,7 +97,7 @@ class Bus {
 
   // Copies every packet on prefix + name into `q` (which must outlive the bus). The name is matched
   // literally. The first subscription opens the receive socket (joins the group, binds the port); its
-  // kernel buffer (udpm: the URL's recv_buf_size, else 8 MiB) holds what arrives between handle_until() calls, and
+  // kernel buffer (the URL's recv_buf_size, else 8 MiB) holds what arrives between handle_until() calls, and
   // what overflows it is counted (socket_drops()). To keep every loss visible in q's counters too, serve with
   // handle_until(deadline, q.depth() - q.pending()) and drain q after each call.
   void subscribe(const std::string& name, MessageQueue& q);

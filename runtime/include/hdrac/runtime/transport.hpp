@@ -61,7 +61,8 @@ class Transport {
 
 // Opens `kind` on `url` (a udpm:// URL). The udpm receive side (opened by the first listen): messages of at
 // most max_message_bytes, read `recv_batch` datagrams a system call, a socket buffer of the URL's
-// recv_buf_size, else default_recv_buf_bytes, and at least min_recv_buf_bytes (lcm: LCM's, from the URL).
+// recv_buf_size, else default_recv_buf_bytes, and at least min_recv_buf_bytes (lcm: LCM's own receive socket,
+// found among the process's descriptors, gets the same buffer, and its drops are counted the same way).
 // Throws std::runtime_error with a one-line reason (also for Memory, which opens on a MemoryBus).
 std::unique_ptr<Transport> open_transport(TransportKind kind, const std::string& url, int max_message_bytes,
                                           int recv_batch, int default_recv_buf_bytes, int min_recv_buf_bytes = 0);

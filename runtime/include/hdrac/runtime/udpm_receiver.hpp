@@ -34,6 +34,12 @@ struct UdpmEndpoint {
 // False with a one-line reason when `url` is not a udpm URL this can open.
 bool parse_udpm_url(const std::string& url, UdpmEndpoint& out, std::string& err);
 
+// Sizes fd's receive buffer to `bytes` (SO_RCVBUFFORCE where permitted, else SO_RCVBUF, which the kernel
+// caps at net.core.rmem_max) and returns what the kernel granted.
+int set_receive_buffer(int fd, int bytes);
+// The datagrams the kernel dropped on fd for a full receive buffer (SO_MEMINFO); 0 if it cannot tell.
+int64_t socket_drops(int fd);
+
 // One complete message. The pointers stay valid until the sink returns.
 struct LcmMessage {
   const char* channel = nullptr;  // NUL-terminated
