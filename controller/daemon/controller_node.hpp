@@ -66,6 +66,13 @@ class ControllerNode {
   // takes up where `before` left off: the state its last tick answered, from which the next tick's sampling
   // interval is measured (controller.sample_interval).
   void follow(const ControllerNode& before);
+  // The controller answered the state numbered `seq`, on which this node did not tick (a replay whose log
+  // lacks that state, or its command): the next tick measures its sampling interval from it.
+  void answered(int64_t seq) {
+    if (have_previous_ && seq <= seq_) return;
+    seq_ = seq;
+    have_previous_ = true;
+  }
 
   control::Status last_status() const { return last_status_; }
   int64_t ticks() const { return ticks_; }

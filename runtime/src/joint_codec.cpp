@@ -41,7 +41,6 @@ void prepare(hdrac::controller_status_t& m, int n) {
   m.torque_command.assign(size_t(n), 0.0);
 }
 
-namespace {
 bool peek_i64(const Received& rx, int offset, int64_t& out) {
   if (offset < 0 || rx.size < offset + 8) return false;
   uint64_t v = 0;
@@ -49,6 +48,8 @@ bool peek_i64(const Received& rx, int offset, int64_t& out) {
   out = int64_t(v);
   return true;
 }
+
+namespace {
 
 // Both types start with the fingerprint (8 bytes), utime (8), a seq field (8) and num_joints (4).
 constexpr int kNumJointsOffset = 24;

@@ -1,6 +1,7 @@
 """hdrac-replay against doctored copies of a golden log: one altered byte inside a logged torque makes it
 fail and name that very message; a log with no controller configuration is a clear error; a log cut so it
-starts mid-run replays what it can; a log with two configurations applies both."""
+starts mid-run replays what it can; a log with two configurations applies both; with the sampling interval
+measured, a log that lost a state or a command the controller answered still replays bit for bit."""
 import os
 import struct
 import subprocess
@@ -10,7 +11,7 @@ import lcm
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "e2e"))
 from e2e import BUILD, ROOT, check, finish  # noqa: E402  (also puts the generated types on the path)
-from hdrac import config_t, joint_state_t, joint_torque_t  # noqa: E402
+from hdrac import config_t, controller_status_t, joint_state_t, joint_torque_t  # noqa: E402
 from hdrac_tools import channels as CH  # noqa: E402
 
 REPLAY = os.path.join(BUILD, "bin", "hdrac-replay")
@@ -114,5 +115,56 @@ res = json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
 full = json.loads(subprocess.run([REPLAY, GOLDEN, "--json"], capture_output=True, text=True, timeout=120).stdout)
 check(r.returncode == 0 and res.get("compared") == full["compared"] and res.get("skipped_no_state") == 0,
       f"a command logged before its state is compared once the state comes ({res})")
+
+# controller.sample_interval measured: the law's dt is the plant's periods since the state the previous tick
+# answered. The golden's controller answered every state, so its configuration with `measured` replays the
+# same commands. A log that lost an answered state, or a command, must not make the replay take the gap for
+# a longer hold: the commands (and the status after each tick) say which states the controller answered.
+def with_measured(ev):
+    if ev.channel != CH.CONFIG:
+        return ev.data
+    c = config_t.decode(ev.data)
+    if c.source != "controller":
+        return ev.data
+    j = json.loads(c.text)
+    j["controller"]["sample_interval"] = "measured"
+    c.text = json.dumps(j)
+    return c.encode()
+
+
+def replay_json(log):
+    r = subprocess.run([REPLAY, log, "--json"], capture_output=True, text=True, timeout=120)
+    return r.returncode, (json.loads(r.stdout.splitlines()[0]) if r.stdout.strip().startswith("{") else {})
+
+
+def status_for(command_data):
+    """The status the controller publishes after a tick, reduced to what the replay reads of it: the state the
+    tick answered."""
+    st = controller_status_t()
+    st.state_seq = joint_torque_t.decode(command_data).state_seq
+    st.num_joints = 6
+    st.qdd_command, st.torque_command = [0.0] * 6, [0.0] * 6
+    return st.encode()
+
+
+cut_state = st_events[joint_torque_t.decode(events[cmd_events[120]].data).state_seq]
+cut_command = cmd_events[90]
+cases = (("nothing", None, False, 0), ("the state of command #120", cut_state, False, 0),
+         ("command #90, its status logged", cut_command, True, 0),
+         ("command #90 and every status (a gap the log cannot tell from a state the controller skipped)",
+          cut_command, False, 1))
+for k, (name, cut, statuses, rc_want) in enumerate(cases):
+    log = os.path.join(OUT, f"measured-{k}.lcmlog")
+    rewrite(log, lambda i, ev: ([] if i == cut else [(ev.channel, with_measured(ev))]) +
+            ([(CH.STATUS, status_for(ev.data))] if statuses and ev.channel == CH.COMMAND else []))
+    rc, res = replay_json(log)
+    want = full["compared"] - (cut is not None)
+    if rc_want:
+        check(rc == 1 and res.get("compared") == want and res.get("identical") == want - 1,
+              f"sample_interval measured, the log lacks {name}: the next command differs ({res})")
+        continue
+    check(rc == 0 and res.get("compared") == want and res.get("identical") == want and
+          res.get("skipped_no_state") == (cut == cut_state),
+          f"sample_interval measured, the log lacks {name}: {want} commands bit for bit ({res})")
 
 finish()

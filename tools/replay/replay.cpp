@@ -2,6 +2,7 @@
 
 #include <hdrac/channels.hpp>
 #include <hdrac/config_t.hpp>
+#include <hdrac/controller_status_t.hpp>
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -137,7 +138,7 @@ Result replay_log(const std::string& path, const std::string& prefix) {
 Result replay_buffer(const uint8_t* data, size_t size, const std::string& path, const std::string& prefix) {
   LogView f(data, size);
   const std::string ch_state = prefix + channels::kState, ch_cmd = prefix + channels::kCommand,
-                    ch_config = prefix + channels::kConfig;
+                    ch_config = prefix + channels::kConfig, ch_status = prefix + channels::kStatus;
   Result r;
   std::unique_ptr<controller::ControllerNode> node;
   std::string config_text;
@@ -199,6 +200,17 @@ Result replay_buffer(const uint8_t* data, size_t size, const std::string& path, 
   };
   std::array<Pending, kPending> pending;
   for (auto& q : pending) common::prepare(q.cmd, n);
+  // States are logged in seq order: once the state numbered `seq` is in, a command still waiting for an
+  // earlier state will not get it. The controller answered that state all the same, and the node's next
+  // tick measures its sampling interval from it.
+  const auto lost_before = [&](int64_t seq) {
+    for (auto& q : pending)
+      if (q.used && q.cmd.state_seq < seq) {
+        if (node) node->answered(q.cmd.state_seq);
+        q.used = false;
+        ++r.skipped_no_state;
+      }
+  };
   const int64_t t0 = common::mono_ns();
   LogView::Event e;
   const LogView::Event* ev = &e;
@@ -224,6 +236,7 @@ Result replay_buffer(const uint8_t* data, size_t size, const std::string& path, 
       const int slot = int(((scratch.seq % kKeep) + kKeep) % kKeep);
       std::swap(states[slot], scratch);  // both keep their capacity: no allocation per state
       have[slot] = true;
+      lost_before(states[slot].seq);
       for (auto& q : pending)
         if (q.used && q.cmd.state_seq == states[slot].seq && node) {
           compare(states[slot], q.cmd, q.index, q.event);
@@ -283,7 +296,17 @@ Result replay_buffer(const uint8_t* data, size_t size, const std::string& path, 
         free->used = true;
         continue;
       }
+      lost_before(logged.state_seq);
       compare(states[slot], logged, index, r.events - 1);
+    } else if (is(ch_status) && node) {
+      // A status follows its tick's command: one with no command before it answered a state whose command
+      // the log lacks (or the controller withheld, a torque not finite).
+      int64_t hash = 0, seq = 0;
+      if (!common::peek_i64(rx, 0, hash) || hash != hdrac::controller_status_t::getHash() || !common::peek_i64(rx, 16, seq))
+        continue;
+      bool waiting = false;
+      for (auto& q : pending) waiting = waiting || (q.used && q.cmd.state_seq == seq);
+      if (!waiting) node->answered(seq);
     }
   }
   for (auto& q : pending)

@@ -44,5 +44,6 @@ DecodeResult decode_plant_status(const Received& rx, hdrac::plant_status_t& out)
 
 // Big-endian int32 at `offset` of a packet; false when the packet is too short.
 bool peek_i32(const Received& rx, int offset, int32_t& out);
+bool peek_i64(const Received& rx, int offset, int64_t& out);
 
 }  // namespace hdrac::common
