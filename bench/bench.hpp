@@ -22,14 +22,17 @@ struct Options {
   double scaling_seconds = 5;  // section scaling: the window per pair count
   int rt_priority = 80;
   std::string scenario = "scenarios/example2.yaml";
-  // Experiment (--promote-lcm-threads): in section jitter, move the daemons' other threads (LCM's receive
-  // thread, created before setup_realtime and so left SCHED_OTHER) to SCHED_FIFO at rt_priority.
+  // Experiment (--promote-lcm-threads, with --transport lcm): in section jitter, move the daemons' other
+  // threads (LCM's receive thread, created before setup_realtime and so left SCHED_OTHER) to SCHED_FIFO at
+  // rt_priority.
   bool promote_lcm_threads = false;
   // Experiment (--plant-priority P): in section jitter, every thread of hdrac-plant --realtime is moved to
   // SCHED_FIFO P (0: left as the plant sets itself).
   int plant_priority = 0;
   // Section lockstep: the logger tools/hdrac launch runs (--logger hdrac|lcm-logger; default hdrac).
   std::string logger = "hdrac";
+  // The daemons' and the launcher's --transport (udpm, the default, or lcm: stock LCM on both sides).
+  std::string transport = "udpm";
 };
 
 // Each writes one member object of the report (its key included). Failures inside a section are written

@@ -176,13 +176,13 @@ void section_jitter(const Options& o, Json& j) {
       kids.clear();
       kids.push_back(spawn("hdrac-controller",
                            {o.bin_dir + "/hdrac-controller", "--realtime", "--config", scenario, "--set", ps.str(),
-                            "--lcm-url", o.lcm_url},
+                            "--lcm-url", o.lcm_url, "--transport", o.transport},
                            o.work_dir + "/controller-rt-" + std::to_string(hz) + ".log",
                            {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + alloc_file}));
       sleep_s(0.3);
       kids.push_back(spawn("hdrac-plant",
                            {o.bin_dir + "/hdrac-plant", "--realtime", "--config", scenario, "--set", ps.str(),
-                            "--lcm-url", o.lcm_url},
+                            "--lcm-url", o.lcm_url, "--transport", o.transport},
                            o.work_dir + "/plant-rt-" + std::to_string(hz) + ".log"));
       Child& ctl = kids[0];
       Child& plant = kids[1];

@@ -68,7 +68,7 @@ double number_at(const json& j, std::initializer_list<const char*> keys) {
 Child launch(const Options& o, const std::string& name, const std::vector<std::string>& flags,
              const std::vector<std::string>& daemon_env) {
   std::vector<std::string> argv = {o.source_dir + "/tools/hdrac", "launch", o.source_dir + "/" + o.scenario,
-                                   "--lockstep", "--lcm-url", o.lcm_url, "-q"};
+                                   "--lockstep", "--lcm-url", o.lcm_url, "--transport", o.transport, "-q"};
   argv.insert(argv.end(), flags.begin(), flags.end());
   std::vector<std::string> env = {"HDRAC_BUILD_DIR=" + o.bin_dir + "/.."};
   env.insert(env.end(), daemon_env.begin(), daemon_env.end());

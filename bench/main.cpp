@@ -31,7 +31,7 @@ void usage() {
   std::printf(
       "usage: %s [-o FILE] [--quick] [--only SECTION[,SECTION...]] [--ticks N] [--round-trips N]\n"
       "       [--jitter-seconds S] [--scaling-seconds S] [--priority P] [--keep DIR] [--promote-lcm-threads]\n"
-      "       [--logger hdrac|lcm-logger] [--plant-priority P]\n"
+      "       [--logger hdrac|lcm-logger] [--plant-priority P] [--transport udpm|lcm]\n"
       "The hdrac benchmarks, one JSON document on stdout (or in FILE):\n"
       "  tick        controller tick of every scheme x form x task vs the same tick on Orocos KDL,\n"
       "              allocation count around the tick (must be 0)\n"
@@ -44,8 +44,9 @@ void usage() {
       "  jitter      wake-up lateness of the controller's real-time loop at 1 and 4 kHz vs cyclictest\n"
       "  scaling     N = 1, 2, 4, 8 real-time controller/plant pairs at 1 kHz (own --channel-prefix each):\n"
       "              missed periods and lateness per pair, cyclictest beside them\n"
-      "--promote-lcm-threads: an experiment for section jitter: the daemons' LCM receive threads (left\n"
-      "SCHED_OTHER by setup_realtime) are moved to SCHED_FIFO at the same priority.\n"
+      "--transport udpm|lcm: the daemons' and the launcher's transport (default udpm; lcm: stock LCM).\n"
+      "--promote-lcm-threads: an experiment for section jitter, with --transport lcm: the daemons' LCM\n"
+      "receive threads (left SCHED_OTHER by setup_realtime) are moved to SCHED_FIFO at the same priority.\n"
       "--plant-priority P: an experiment for section jitter: every thread of hdrac-plant --realtime is moved\n"
       "to SCHED_FIFO P (e.g. below the controller's).\n"
       "--logger hdrac|lcm-logger: the logger of section lockstep (tools/hdrac launch --logger; default hdrac).\n"
@@ -127,6 +128,9 @@ int main(int argc, char** argv) {
       if (o.logger != "hdrac" && o.logger != "lcm-logger") die_usage("--logger wants hdrac or lcm-logger");
     } else if (a == "--plant-priority") {
       o.plant_priority = int(number(value()));
+    } else if (a == "--transport") {
+      o.transport = value();
+      if (o.transport != "udpm" && o.transport != "lcm") die_usage("--transport wants udpm or lcm");
     } else if (a == "--promote-lcm-threads") {
       o.promote_lcm_threads = true;
     } else if (a == "--keep") {
@@ -137,6 +141,9 @@ int main(int argc, char** argv) {
       die_usage("unknown argument " + a);
     }
   }
+  if (o.promote_lcm_threads && o.transport != "lcm")
+    die_usage("--promote-lcm-threads moves the daemons' LCM receive threads: it needs --transport lcm (under udpm "
+              "the daemons read their socket on their own thread and have none)");
   if (o.quick) {
     o.ticks = std::min<int64_t>(o.ticks, 2000);
     o.configs = 500;
@@ -184,6 +191,7 @@ int main(int argc, char** argv) {
   j.kv("quick", o.quick);
   write_machine(j);
   j.kv("lcm_url", o.lcm_url);
+  j.kv("transport", o.transport);
   j.kv("network", "private namespace (tests/netns-run): loopback + 224.0.0.0/4 route only");
   if (want("tick")) {
     std::fprintf(stderr, "%s: controller tick...\n", kProgram);

@@ -203,7 +203,7 @@ void section_round_trip(const Options& o, Json& j) {
         if (with_shim) env = {"LD_PRELOAD=" + shim, "HDRAC_ALLOC_SHIM_OUT=" + alloc_file};
         Child ctl_c = spawn("hdrac-controller",
                             {o.bin_dir + "/hdrac-controller", "--config", o.source_dir + "/" + o.scenario, "--lcm-url",
-                             o.lcm_url},
+                             o.lcm_url, "--transport", o.transport},
                             o.work_dir + "/controller-rtt.log", env);
         children.push_back(ctl_c);
         Child& c = children.back();

@@ -111,11 +111,13 @@ void section_scaling(const Options& o, Json& j) {
         const std::string prefix = "P" + std::to_string(i) + "_", tag = std::to_string(n) + "-" + std::to_string(i);
         kids.push_back(spawn("hdrac-controller",
                              {o.bin_dir + "/hdrac-controller", "--realtime", "--config", scenario, "--set",
-                              "controller.period=0.001", "--lcm-url", o.lcm_url, "--channel-prefix", prefix},
+                              "controller.period=0.001", "--lcm-url", o.lcm_url, "--channel-prefix", prefix,
+                              "--transport", o.transport},
                              o.work_dir + "/scaling-controller-" + tag + ".log"));
         kids.push_back(spawn("hdrac-plant",
                              {o.bin_dir + "/hdrac-plant", "--realtime", "--config", scenario, "--set",
-                              "controller.period=0.001", "--lcm-url", o.lcm_url, "--channel-prefix", prefix},
+                              "controller.period=0.001", "--lcm-url", o.lcm_url, "--channel-prefix", prefix,
+                              "--transport", o.transport},
                              o.work_dir + "/scaling-plant-" + tag + ".log"));
       }
       const int fd = lcm_get_fileno(lcm);

@@ -140,6 +140,18 @@ class Cli(unittest.TestCase):
             self.assertEqual(r.returncode, 127, cmd)
             self.assertIn(f"{empty}/bin/{prog} is not built", r.stderr)
 
+    def test_bench_refuses_an_experiment_its_transport_makes_empty(self):
+        bench = os.path.join(os.environ.get("HDRAC_BUILD_DIR", os.path.join(REPO, "build")), "bin", "hdrac-bench")
+        if not os.path.exists(bench):
+            self.fail(f"{bench} is not built")
+        for args, why in ((["--promote-lcm-threads"], "it needs --transport lcm"),
+                          (["--promote-lcm-threads", "--transport", "udpm"], "it needs --transport lcm"),
+                          (["--transport", "tcp"], "--transport wants udpm or lcm")):
+            r = subprocess.run([bench, *args], capture_output=True, text=True, timeout=30)
+            self.assertEqual(r.returncode, 2, args)
+            self.assertIn(why, r.stderr)
+            self.assertEqual(r.stderr.count("\n"), 1, r.stderr)
+
     def test_spy_needs_the_jar(self):
         empty = os.path.join(self.dir, "nojar")
         os.makedirs(empty)
