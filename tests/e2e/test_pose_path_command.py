@@ -49,7 +49,7 @@ scenario = f"{d}/panda-hold.yaml"
 with open(scenario, "w") as f:
     f.write(f"""name: panda-hold
 duration: 14.0
-robot: {{urdf: {os.path.join(ROOT, 'robot', 'panda.urdf')}, tool_link: tool}}
+robot: {{urdf: robot/panda.urdf, tool_link: tool}}
 controller: {{scheme: hdrac, variant: svd, task: pose, damping: rho2, period: {PERIOD}, kp: 64, kd: 16, delta: 0.02}}
 plant: {{physics_step: 0.00025}}
 initial: {{joints: [0, -0.3, 0, -2.2, 0, 2.0, 0.8]}}
