@@ -20,6 +20,14 @@ foreach(robot puma560 ur5 panda)
   hdrac_robot_check_suites(test_controller_arm ${robot} arm_realtime arm_laws arm_errors arm_limits)
 endforeach()
 
+# controller.position_resolve's rules on scale_to_limits and the re-solve itself (the core's internal
+# part_resolve.hpp).
+add_executable(test_controller_resolve test_controller_resolve.cpp)
+target_include_directories(test_controller_resolve PRIVATE ${CMAKE_SOURCE_DIR}/tests/support
+  ${CMAKE_SOURCE_DIR}/controller/core/src)
+target_link_libraries(test_controller_resolve PRIVATE hdrac_control hdrac_config PkgConfig::CHECK m)
+hdrac_check_suites(test_controller_resolve part_resolve)
+
 add_executable(test_trajectory test_trajectory.cpp ${CMAKE_SOURCE_DIR}/tests/support/alloc_count.c)
 target_include_directories(test_trajectory PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_link_libraries(test_trajectory PRIVATE hdrac_controller_node hdrac_runtime PkgConfig::CHECK m)
