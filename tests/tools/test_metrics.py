@@ -215,6 +215,76 @@ class Metrics(unittest.TestCase):
         self.assertNotIn("Traceback", r.stderr)
 
 
+def with_sing_n(source, out, n_of_index):
+    """source with each controller status's sing_N replaced by n_of_index(k), k the status's place among them
+    (the one status that does not decode is copied as it is)."""
+    import lcm
+    from hdrac_tools.paths import import_types
+    cls = import_types().controller_status_t
+    src, dst = lcm.EventLog(source, "r"), lcm.EventLog(out, "w", overwrite=True)
+    k = 0
+    for e in src:
+        data = e.data
+        if e.channel == CH.STATUS:
+            try:
+                st = cls.decode(data)
+            except ValueError:
+                st = None
+            if st is not None:
+                st.sing_N = n_of_index(k)
+                data = st.encode()
+                k += 1
+        dst.write_event(e.timestamp, e.channel, data)
+    src.close()
+    dst.close()
+    return out
+
+
+class Touches(unittest.TestCase):
+    """boundary_touches counts entries into the |N| band from outside it: a run that starts in the band has
+    not touched it until it leaves (|N| > 10 mm) and comes back (|N| < 5 mm)."""
+    SERIES = {  # name: (sing_N by status index over a 5-repetition log of 5000 statuses, touches)
+        "starts inside, stays": (lambda k: 0.0, 0),
+        "starts inside, drifts within the exit band": (lambda k: 0.008 * math.sin(k / 300.0), 0),
+        "starts inside, leaves for good": (lambda k: 0.0 if k < 2000 else 0.05, 0),
+        "starts outside, enters once": (lambda k: -0.1 if k < 4200 else -0.002, 1),
+        "starts inside, leaves, comes back": (lambda k: 0.001 if k < 1000 else 0.05 if k < 4500 else 0.002, 1),
+        "starts inside, leaves, crosses N = 0": (lambda k: 0.0 if k < 1000 else 0.02 if k < 4500 else -0.02, 1),
+    }
+
+    def test_synthetic_series(self):
+        from hdrac_tools import metrics as M
+        import numpy as np
+        for name, (n_of, want) in self.SERIES.items():
+            n = np.array([n_of(k) for k in range(5000)])
+            self.assertEqual(M.count_touches(n), want, name)
+
+    def test_a_start_in_the_band_is_no_touch(self):
+        from hdrac_tools.metrics import count_touches as metrics_count
+        self.assertEqual(metrics_count([0.001, 0.002, 0.004]), 0)
+        self.assertEqual(metrics_count([0.02, 0.004]), 1)
+        self.assertEqual(metrics_count([0.001, 0.011, 0.004]), 1)
+        self.assertEqual(metrics_count([0.001, 0.009, 0.004]), 0)   # never left: 9 mm is within the exit band
+        self.assertEqual(metrics_count([0.007, 0.004]), 1)          # 7 mm is outside the 5 mm entry band
+        self.assertEqual(metrics_count([-0.02, 0.02]), 1)           # a sign change alone
+        self.assertEqual(metrics_count([]), 0)
+
+    def test_streamed_and_from_tables(self):
+        """The same counts from `tools/hdrac metrics` (accumulated chunk by chunk, the series crossing the 4096
+        rows of a chunk) and from the tables, on logs whose statuses carry the series."""
+        import longlog
+        from hdrac_tools import metrics as M
+        d = tempfile.mkdtemp(prefix="hdrac-metrics-touches-", dir=os.environ.get("HDRAC_TEST_OUT"))
+        long = longlog.write(synthlog.write(os.path.join(d, "synth.lcmlog")), os.path.join(d, "long.lcmlog"), 5)
+        for i, (name, (n_of, want)) in enumerate(self.SERIES.items()):
+            path = with_sing_n(long, os.path.join(d, f"series{i}.lcmlog"), n_of)
+            m = metrics(path, "--until", "end")
+            self.assertGreater(m["messages"][CH.STATUS], 4096, name)
+            self.assertEqual(m["boundary_touches"], want, name)
+            tables = M.compute(M.read(path, until=None), until=None)
+            self.assertEqual(tables["boundary_touches"], want, name)
+
+
 class Projection(unittest.TestCase):
     """P(x_d), the nearest reachable point of the PUMA's wrist centre, on points whose answer is known."""
 

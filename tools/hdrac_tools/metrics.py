@@ -12,7 +12,8 @@ run a few periods after it), or at the end of the log when no configuration says
   status (example 5: the delay in leaving the singular point).
 - boundary_touches: entries into the band around the N = 0 circle, counted on sing_N with hysteresis: an
   entry when |N| < touch_enter_m (or N changes sign between two samples), the band is left only when
-  |N| > touch_exit_m. Defaults 5 mm and 10 mm. In wrist-centre terms |N| = sqrt(r_xy^2 - (d2 - d3)^2), so
+  |N| > touch_exit_m. Defaults 5 mm and 10 mm. A run that starts in the band has not touched it: only a
+  later return, once it has left, counts. In wrist-centre terms |N| = sqrt(r_xy^2 - (d2 - d3)^2), so
   |N| = 5 mm is r_xy within 0.08 mm of the circle's radius d2 - d3 = 0.1501 m.
 - final_distance_to_nearest_boundary_point_m (position task, target inside the circle): from the final wrist
   centre to the point of the N = 0 cylinder r_xy = d2 - d3 nearest the target (same z, same azimuth).
@@ -48,7 +49,8 @@ run a few periods after it), or at the end of the log when no configuration says
   overall; *_out_of_reach_*: over the statuses whose x_d is out of reach, and *_after_touch_*: those from
   the first touch of the boundary x_d is beyond on. out_of_reach_s: [first, last] time x_d is out of reach.
   sphere_touches: entries of the wrist centre into the band R - |x| < 0.0833 mm (the radial depth of the
-  cylinder's |N| = 5 mm band), left only beyond 0.333 mm (as |N| = 10 mm), or a sign change of M;
+  cylinder's |N| = 5 mm band), left only beyond 0.333 mm (as |N| = 10 mm), or a sign change of M (a start
+  in the band is no entry, as for boundary_touches); first_touch_s: the first status in the band;
   max_off_boundary_m: while x_d is out of reach and after the first touch, the largest distance of x from
   that boundary (the cylinder r_xy - (d2 - d3), the sphere R - |x|); recovery_1mm_s: from the last
   out-of-reach status to the time the tracking error stays below 1 mm (null: never); diverged_s: the first
@@ -75,19 +77,33 @@ LAST_WINDOW_S = 1.0
 DIVERGED_RAD_S = 50.0
 
 
-def count_touches(n_values, enter=TOUCH_ENTER_M, exit_=TOUCH_EXIT_M):
-    touches = 0
-    inside = False
-    prev = None
-    for n in n_values:
-        crossed = prev is not None and np.sign(n) != np.sign(prev) and n != 0 and prev != 0
-        if not inside and (abs(n) < enter or crossed):
-            touches += 1
+def band_entries(depth, crossed, enter, exit_, count=0, inside=None):
+    """Entries into a band with hysteresis, carried across chunks: (count, inside). A sample is in the band
+    when depth < enter or crossed (the sign change since the sample before), and stays in until depth > exit_.
+    A touch is an entry from outside: a series that starts in the band (inside None: no sample before)
+    counts it only when it leaves and comes back."""
+    for d, x in zip(depth, crossed):
+        hit = d < enter or x
+        if inside is None:
+            inside = bool(hit)
+        elif not inside and hit:
+            count += 1
             inside = True
-        if inside and abs(n) > exit_:
+        if inside and d > exit_:
             inside = False
-        prev = n
-    return touches
+    return count, inside
+
+
+def n_crossings(n_values, prev=None):
+    """Per sample of sing_N, whether it changed sign (neither value 0) since the sample before (prev: the
+    last of an earlier chunk)."""
+    n = np.asarray(n_values, dtype=float)
+    before = np.r_[[prev if prev is not None else 0.0], n[:-1]]
+    return (np.sign(n) != np.sign(before)) & (n != 0) & (before != 0)
+
+
+def count_touches(n_values, enter=TOUCH_ENTER_M, exit_=TOUCH_EXIT_M):
+    return band_entries(np.abs(n_values), n_crossings(n_values), enter, exit_)[0]
 
 
 def sign_changes(values):
@@ -285,6 +301,11 @@ def project_reachable(xd, r_cyl, r_sph):
     return p, where
 
 
+def _first_true(mask):
+    i = np.flatnonzero(mask)
+    return int(i[0]) if len(i) else None
+
+
 def _stats(v):
     v = np.asarray(v, dtype=float)
     return (float(v.max()), float(np.sqrt(np.mean(v ** 2)))) if len(v) else (None, None)
@@ -341,19 +362,11 @@ def path_figures(log, ss, ss_t, st, st_t, until, desc):
     band = (np.sqrt(r_cyl ** 2 + TOUCH_ENTER_M ** 2) - r_cyl, np.sqrt(r_cyl ** 2 + TOUCH_EXIT_M ** 2) - r_cyl)
     out["sphere_touch_band_m"] = {"enter": float(band[0]), "exit": float(band[1])}
     m = ss["sing_M"]
-    touches, inside, first_sphere = 0, False, None
-    for i, d in enumerate(off_sphere):
-        crossed = i > 0 and m[i] * m[i - 1] < 0
-        if not inside and (d < band[0] or crossed):
-            touches += 1
-            inside = True
-            if first_sphere is None:
-                first_sphere = i
-        if inside and d > band[1]:
-            inside = False
-    out["sphere_touches"] = touches
+    m_crossed = np.r_[False, m[1:] * m[:-1] < 0]
+    out["sphere_touches"] = band_entries(off_sphere, m_crossed, band[0], band[1])[0]
+    first_sphere = _first_true((off_sphere < band[0]) | m_crossed)
     n = ss["sing_N"]
-    first_cyl = next((i for i, v in enumerate(n) if abs(v) < TOUCH_ENTER_M or (i and v * n[i - 1] < 0)), None)
+    first_cyl = _first_true((np.abs(n) < TOUCH_ENTER_M) | np.r_[False, n[1:] * n[:-1] < 0])
     if away.any():
         kind = 2 if (where == 2).sum() >= (where == 1).sum() else 1
         first = first_sphere if kind == 2 else first_cyl

@@ -316,7 +316,7 @@ class Stream:
                 "point0": {k: np.array(c[k][0]) for k in ("ee_position", "wrist_center")},
                 "first_below": None, "settle": int(c["utime"][0]), "settle_next": False,
                 "err_max": None, "err_min": None, "moved": {"ee_position": None, "wrist_center": None},
-                "circle_min": None, "touch": (0, False, None), "sign": (0, None), "absn_min": None,
+                "circle_min": None, "touch": (0, None, None), "sign": (0, None), "absn_min": None,
                 "rejected": None, "by_reason": {}, "overruns": None, "compute_ns": Counts(),
                 "faulted": 0, "mask": 0, "first_fault": None,
                 "scale_min": None, "scaled": 0, "infeasible": 0}
@@ -324,7 +324,7 @@ class Stream:
                 s["path"] = {"e": Column(), "e_max": None, "th": Column() if task == "pose" else None, "th_max": None,
                              "core_error": None, "pe": Column() if reach is not None and not tool else None,
                              "where": Column(np.int8), "away_first": None, "away_last": None,
-                             "sphere": (0, False, None, None), "cyl_first": None, "prev_n": None, "rows": 0,
+                             "sphere": (0, None, None, None), "cyl_first": None, "prev_n": None, "rows": 0,
                              "away_last_index": None, "settle": None,
                              "off_max": {1: None, 2: None}}
         task, tool, reach, path = self.assumed
@@ -349,7 +349,9 @@ class Stream:
         r_xy = np.hypot(c["wrist_center"][:, 0], c["wrist_center"][:, 1])
         s["circle_min"] = _min(s["circle_min"], (r_xy - M.N0_CIRCLE_RADIUS_M).min())
         n = c["sing_N"]
-        s["touch"] = _touches(n, self.enter, self.exit, *s["touch"])
+        count, inside, prev = s["touch"]
+        s["touch"] = M.band_entries(np.abs(n), M.n_crossings(n, prev), self.enter, self.exit, count, inside) + (
+            n[-1],)
         s["sign"] = _sign_changes(n, *s["sign"])
         s["absn_min"] = _min(s["absn_min"], np.abs(n).min())
         s["rejected"] = _max(s["rejected"], int(c["rejected"].max()))
@@ -408,15 +410,11 @@ class Stream:
         band = (np.sqrt(r_cyl ** 2 + M.TOUCH_ENTER_M ** 2) - r_cyl, np.sqrt(r_cyl ** 2 + M.TOUCH_EXIT_M ** 2) - r_cyl)
         m = c["sing_M"]
         touches, inside, first, prev_m = p["sphere"]
-        for i, d in enumerate(off_sphere):
-            crossed = (i > 0 and m[i] * m[i - 1] < 0) if i else (prev_m is not None and m[0] * prev_m < 0)
-            if not inside and (d < band[0] or crossed):
-                touches += 1
-                inside = True
-                if first is None:
-                    first = (base + i, int(ut[i]))
-            if inside and d > band[1]:
-                inside = False
+        crossed = m * np.r_[[prev_m if prev_m is not None else 0.0], m[:-1]] < 0
+        touches, inside = M.band_entries(off_sphere, crossed, band[0], band[1], touches, inside)
+        if first is None:
+            i = _first((off_sphere < band[0]) | crossed)
+            first = (base + i, int(ut[i])) if i is not None else None
         p["sphere"] = (touches, inside, first, m[-1])
         n = c["sing_N"]
         if p["cyl_first"] is None:
@@ -659,19 +657,6 @@ class Stream:
             t = self.seconds(at)[0] if i < len(e) else None
             out["recovery_1mm_s"] = float(t - self.seconds(p["away_last"])[0]) if i < len(e) else None
         return out
-
-
-def _touches(n_values, enter, exit_, touches, inside, prev):
-    """metrics.count_touches carried across chunks: (touches, inside, the last value)."""
-    for n in n_values:
-        crossed = prev is not None and np.sign(n) != np.sign(prev) and n != 0 and prev != 0
-        if not inside and (abs(n) < enter or crossed):
-            touches += 1
-            inside = True
-        if inside and abs(n) > exit_:
-            inside = False
-        prev = n
-    return touches, inside, prev
 
 
 def _sign_changes(values, count, last):
