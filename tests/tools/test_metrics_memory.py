@@ -148,7 +148,7 @@ class StreamedAsTables(unittest.TestCase):
         dst.close()
         from hdrac_tools.metrics_stream import Stream
         window = logread.Window(None, last=("plant_status",))
-        log = logread.read_log(path, columns=metrics.columns_used(), window=window, sink=lambda _p: Stream(window))
+        log = logread.read_log(path, columns=metrics.columns_used(), window=window, sink=lambda p: Stream(window, p))
         self.assertIsNone(log.sink.figures(log, None))
         log, got = metrics.figures(path, until=None)
         self.assertTrue(log.has("state"))   # read into tables

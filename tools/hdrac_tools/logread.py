@@ -358,15 +358,30 @@ class Window:
 
     from_config(data) -> seconds: the seconds are those of the first controller's HDRAC_CONFIG read (its
     parsed text); until it is read, every row is kept. (Whoever reads so checks them against the log's last
-    configuration.)"""
+    configuration.)
+
+    settle_rows: a log may lack a controller configuration, a state or a status. Once a prefix's tables have
+    given that many rows while the window still waits for one of them, it settles on what the log has said:
+    no configuration, the seconds None (what metrics takes without one); no state or no status, the first
+    time that of the first of them read (0 without either, as Log.t0_utime). When the log says otherwise
+    later (a controller configuration stating seconds, a first state or status that moves the first time of
+    a window with seconds), `contradicted` says how: what was cut by the settled window is not the log's
+    window, and the log must be read again, with `firsts` (prefix -> the log's first times, as the first
+    reading's `first`: taken as whole) and the seconds it learned.
+    """
 
     SLACK_US = 1000
 
-    def __init__(self, seconds=None, last=(), from_config=None):
+    def __init__(self, seconds=None, last=(), from_config=None, settle_rows=None, firsts=None):
         self.from_config = from_config
         self.known = from_config is None   # the seconds are set
         self.last = set(last)
-        self.first = {}  # prefix -> {"state"/"status": utime of its first row}
+        self.first = {p: dict(f) for p, f in (firsts or {}).items()}  # prefix -> {"state"/"status": utime}
+        self.whole = set(self.first)       # prefixes whose first time is the log's (firsts, or settled)
+        self.settle_rows = settle_rows
+        self.waited = {}                   # prefix -> rows read while the window waited
+        self.settled_end = False           # the seconds are None for want of a configuration
+        self.contradicted = None
         self._set(seconds)
 
     def _set(self, seconds):
@@ -377,9 +392,45 @@ class Window:
 
     def note_config(self, entry):
         """An HDRAC_CONFIG read (_config_entry): the first controller's sets the seconds (from_config)."""
-        if not self.known and entry["source"] == "controller" and entry["data"] is not None:
+        if entry["source"] != "controller" or entry["data"] is None:
+            return
+        if not self.known:
             self._set(self.from_config(entry["data"]))
             self.known = True
+        elif self.settled_end:
+            self.settled_end = False
+            seconds = self.from_config(entry["data"])
+            if seconds is not None and self.contradicted is None:
+                self.contradicted = f"a controller configuration stating {seconds} s after {self.settle_rows} rows"
+
+    def t0(self, prefix):
+        """The utime of the log's first time for prefix, None while not known."""
+        firsts = self.first.get(prefix, {})
+        if len(firsts) == 2 or prefix in self.whole:
+            return min(firsts.values()) if firsts else 0
+        return None
+
+    def _note_first(self, prefix, table, utime):
+        firsts = self.first.setdefault(prefix, {})
+        if table not in ("state", "status") or table in firsts or not len(utime):
+            return
+        before = self.t0(prefix)
+        firsts[table] = int(utime[0])
+        if (prefix in self.whole and self.seconds is not None and self.contradicted is None
+                and min(firsts.values()) != before):
+            self.contradicted = f"the first {table} after {self.settle_rows} rows moves the log's first time"
+
+    def _wait(self, prefix, n):
+        """Counts n rows read while the window waits; settles it after settle_rows."""
+        if self.settle_rows is None or (self.known and self.t0(prefix) is not None):
+            return
+        self.waited[prefix] = self.waited.get(prefix, 0) + n
+        if self.waited[prefix] < self.settle_rows:
+            return
+        if not self.known:
+            self._set(None)
+            self.known = self.settled_end = True
+        self.whole.add(prefix)
 
     def last_inside(self, prefix, utime):
         """The position in a chunk of its last row within the window, -1 if none, None while not known."""
@@ -387,28 +438,29 @@ class Window:
             return None
         if self.seconds is None:
             return len(utime) - 1
-        firsts = self.first.get(prefix, {})
-        if len(firsts) < 2:
+        t0 = self.t0(prefix)
+        if t0 is None:
             return None
-        inside = np.flatnonzero(self._inside(firsts, utime))
+        inside = np.flatnonzero(self._inside(t0, utime))
         return int(inside[-1]) if len(inside) else -1
 
     def keep(self, prefix, table, utime):
         """The rows of a chunk (in log order, the first chunk of its table first) to keep: a bool mask, or
         None for all."""
-        firsts = self.first.setdefault(prefix, {})
-        if table in ("state", "status") and table not in firsts and len(utime):
-            firsts[table] = int(utime[0])
+        self._note_first(prefix, table, utime)
+        self._wait(prefix, len(utime))
+        firsts = self.first[prefix]
         if not firsts or not self.known or self.seconds is None:
             return None
-        if len(firsts) == 2:  # the log's first time known: exactly the rows a cut at `seconds` keeps
-            keep = self._inside(firsts, utime)
+        t0 = self.t0(prefix)
+        if t0 is not None:  # the log's first time known: exactly the rows a cut at `seconds` keeps
+            keep = self._inside(t0, utime)
         else:
             keep = utime <= min(firsts.values()) + self.span_us
         return None if keep.all() else keep
 
-    def _inside(self, firsts, utime):
-        t = (np.asarray(utime, dtype=np.int64) - min(firsts.values())) / 1e6  # as Log.seconds
+    def _inside(self, t0, utime):
+        t = (np.asarray(utime, dtype=np.int64) - t0) / 1e6  # as Log.seconds
         return t <= self.seconds + 1e-12
 
 
@@ -510,8 +562,8 @@ def read_log(path, prefix=None, progress_label=None, thin=None, columns=None, wi
             col.add(timestamp, data)
         else:
             configs.setdefault(split, []).append((timestamp, data))
-            if (window is not None and not window.known and split[1] == channels.CONFIG
-                    and hasattr(types, CHANNEL_TYPES[split[1]])):
+            if (window is not None and (not window.known or window.settled_end)
+                    and split[1] == channels.CONFIG and hasattr(types, CHANNEL_TYPES[split[1]])):
                 try:
                     window.note_config(_config_entry(getattr(types, CHANNEL_TYPES[split[1]]), timestamp, data))
                 except DECODE_ERRORS:

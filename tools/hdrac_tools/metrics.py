@@ -404,30 +404,37 @@ def read(path, prefix=None, until="config", progress_label=None):
     return logread.read_log(path, prefix, progress_label, columns=columns, window=window)
 
 
+SETTLE_ROWS = 20_000   # rows a stream holds while it waits for a configuration, a state or a status
+
+
 def figures(path, prefix=None, until="config", touch_enter=TOUCH_ENTER_M, touch_exit=TOUCH_EXIT_M,
             progress_label=None):
     """(log, compute(read(path, prefix, until), until, ...)) with the figures accumulated as the log is read
     (metrics_stream), so memory does not grow with the window; the log's tables come out empty but the plant's
-    status. When the stream cannot give the figures exactly (metrics_stream), they are computed from the
-    tables read as read() reads them."""
+    status. A log without a controller configuration, a state or a status: after SETTLE_ROWS rows the stream
+    stops waiting for it (logread.Window.settle_rows); when the log brings it later after all and it changes
+    the window, the log is read again with the window the first reading learned. When the stream cannot give
+    the figures exactly (metrics_stream), they are computed from the tables read as read() reads them."""
     from .metrics_stream import Stream
     columns = columns_used()
     if until == "config":
-        window = logread.Window(last=("plant_status",), from_config=_duration)
+        window = logread.Window(last=("plant_status",), from_config=_duration, settle_rows=SETTLE_ROWS)
     elif until is None or until >= 0:
-        window = logread.Window(until, last=("plant_status",))
+        window = logread.Window(until, last=("plant_status",), settle_rows=SETTLE_ROWS)
     else:
         window = None
     if window is not None:
         log = logread.read_log(path, prefix, progress_label, columns=columns, window=window,
-                               sink=lambda _p: Stream(window, touch_enter, touch_exit))
+                               sink=lambda p: Stream(window, p, touch_enter, touch_exit))
         end = config_duration(log) if until == "config" else until
         same = (window.seconds == end) if window.known else end is None
-        if not same:  # the last configuration states another duration than the first
-            window = logread.Window(end, last=("plant_status",)) if end is None or end >= 0 else None
+        if not same or window.contradicted:  # another duration than the first's, or a late one
+            firsts = {log.prefix: window.first.get(log.prefix, {})}
+            window = (logread.Window(end, last=("plant_status",), firsts=firsts)
+                      if end is None or end >= 0 else None)
             if window is not None:
-                log = logread.read_log(path, prefix, progress_label, columns=columns, window=window,
-                                       sink=lambda _p: Stream(window, touch_enter, touch_exit))
+                log = logread.read_log(path, log.prefix, progress_label, columns=columns, window=window,
+                                       sink=lambda p: Stream(window, p, touch_enter, touch_exit))
         if window is not None and log.sink is not None:
             out = log.sink.figures(log, end)
             if out is not None:

@@ -168,18 +168,20 @@ class Column:
 
 
 class Stream:
-    """One prefix's figures as its chunks come (logread.read_log(window=w, sink=lambda p: Stream(w, ...))). The
-    chunks are cut to the window's seconds (None: the log's end) as compute cuts its tables, once those seconds
-    and the log's first time (its first state and first status) are known; held until then."""
+    """One prefix's figures as its chunks come (logread.read_log(window=w, sink=lambda p: Stream(w, p, ...))).
+    The chunks are cut to the window's seconds (None: the log's end) as compute cuts its tables, once those
+    seconds and the log's first time (its first state and first status) are known; held until then, or until
+    the window settles (Window.settle_rows) for a log that lacks one of them."""
 
     TAIL_MARGIN_US = 1_000_000   # the states kept beyond the last second, so a late row a little back in time
     #                              is still among them
 
-    def __init__(self, window, touch_enter=M.TOUCH_ENTER_M, touch_exit=M.TOUCH_EXIT_M):
-        self.window, self.until, self.enter, self.exit = window, None, touch_enter, touch_exit
+    def __init__(self, window, prefix=None, touch_enter=M.TOUCH_ENTER_M, touch_exit=M.TOUCH_EXIT_M):
+        self.window, self.prefix, self.until, self.enter, self.exit = window, prefix, None, touch_enter, touch_exit
         self.types = import_types()
         self.configs = []
         self.held = []        # (table, columns) until the first time is known
+        self.held_rows = self.held_rows_max = 0
         self.firsts = {}      # "state"/"status" -> utime of its first row
         self.t0 = None
         self.assumed = None   # (task, tool point, reach, path) the status chunks are accumulated for
@@ -204,15 +206,21 @@ class Stream:
             self.firsts[table] = int(cols["utime"][0])
         if self.t0 is None:
             self.held.append((table, cols))
-            if len(self.firsts) == 2 and self.window.known:
+            self.held_rows += len(cols["utime"])
+            self.held_rows_max = max(self.held_rows_max, self.held_rows)
+            if self.window.known and self.window.t0(self.prefix) is not None:
                 self._release()
             return
         self._take(table, cols)
 
+    def _first_utime(self):
+        t0 = self.window.t0(self.prefix)
+        return t0 if t0 is not None else min(self.firsts.values()) if self.firsts else 0
+
     def _release(self):
-        self.t0 = min(self.firsts.values()) if self.firsts else 0
+        self.t0 = self._first_utime()
         self.until = self.window.seconds if self.window.known else None
-        held, self.held = self.held, []
+        held, self.held, self.held_rows = self.held, [], 0
         for table, cols in held:
             self._take(table, cols)
 
@@ -464,6 +472,8 @@ class Stream:
         cannot give it exactly."""
         if self.t0 is None:
             self._release()
+        elif self.until is None:  # nothing was cut by it: a first state or status read late still counts
+            self.t0 = self._first_utime()
         log.first_rows.update({t: {"utime": u} for t, u in self.firsts.items()})  # the log's first time
         if self.n["status"]:
             last = {k: np.asarray([v]) for k, v in self.last["status"].items()}
