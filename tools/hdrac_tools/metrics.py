@@ -429,8 +429,7 @@ def figures(path, prefix=None, until="config", touch_enter=TOUCH_ENTER_M, touch_
         end = config_duration(log) if until == "config" else until
         same = (window.seconds == end) if window.known else end is None
         if not same or window.contradicted:  # another duration than the first's, or a late one
-            firsts = {log.prefix: window.first.get(log.prefix, {})}
-            window = (logread.Window(end, last=("plant_status",), firsts=firsts)
+            window = (logread.Window(end, last=("plant_status",), settle_rows=SETTLE_ROWS, firsts=window.first)
                       if end is None or end >= 0 else None)
             if window is not None:
                 log = logread.read_log(path, log.prefix, progress_label, columns=columns, window=window,
