@@ -176,7 +176,7 @@ class Stream:
     TAIL_MARGIN_US = 1_000_000   # the states kept beyond the last second, so a late row a little back in time
     #                              is still among them
 
-    def __init__(self, window, prefix=None, touch_enter=M.TOUCH_ENTER_M, touch_exit=M.TOUCH_EXIT_M):
+    def __init__(self, window, prefix, touch_enter=M.TOUCH_ENTER_M, touch_exit=M.TOUCH_EXIT_M):
         self.window, self.prefix, self.until, self.enter, self.exit = window, prefix, None, touch_enter, touch_exit
         self.types = import_types()
         self.configs = []
