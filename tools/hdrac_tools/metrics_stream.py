@@ -168,18 +168,20 @@ class Column:
 
 
 class Stream:
-    """One prefix's figures as its chunks come (logread.read_log(window=w, sink=lambda p: Stream(w, ...))). The
-    chunks are cut to the window's seconds (None: the log's end) as compute cuts its tables, once those seconds
-    and the log's first time (its first state and first status) are known; held until then."""
+    """One prefix's figures as its chunks come (logread.read_log(window=w, sink=lambda p: Stream(w, p, ...))).
+    The chunks are cut to the window's seconds (None: the log's end) as compute cuts its tables, once those
+    seconds and the log's first time (its first state and first status) are known; held until then, or until
+    the window settles (Window.settle_rows) for a log that lacks one of them."""
 
     TAIL_MARGIN_US = 1_000_000   # the states kept beyond the last second, so a late row a little back in time
     #                              is still among them
 
-    def __init__(self, window, touch_enter=M.TOUCH_ENTER_M, touch_exit=M.TOUCH_EXIT_M):
-        self.window, self.until, self.enter, self.exit = window, None, touch_enter, touch_exit
+    def __init__(self, window, prefix, touch_enter=M.TOUCH_ENTER_M, touch_exit=M.TOUCH_EXIT_M):
+        self.window, self.prefix, self.until, self.enter, self.exit = window, prefix, None, touch_enter, touch_exit
         self.types = import_types()
         self.configs = []
         self.held = []        # (table, columns) until the first time is known
+        self.held_rows = self.held_rows_max = 0
         self.firsts = {}      # "state"/"status" -> utime of its first row
         self.t0 = None
         self.assumed = None   # (task, tool point, reach, path) the status chunks are accumulated for
@@ -204,15 +206,21 @@ class Stream:
             self.firsts[table] = int(cols["utime"][0])
         if self.t0 is None:
             self.held.append((table, cols))
-            if len(self.firsts) == 2 and self.window.known:
+            self.held_rows += len(cols["utime"])
+            self.held_rows_max = max(self.held_rows_max, self.held_rows)
+            if self.window.known and self.window.t0(self.prefix) is not None:
                 self._release()
             return
         self._take(table, cols)
 
+    def _first_utime(self):
+        t0 = self.window.t0(self.prefix)
+        return t0 if t0 is not None else min(self.firsts.values()) if self.firsts else 0
+
     def _release(self):
-        self.t0 = min(self.firsts.values()) if self.firsts else 0
+        self.t0 = self._first_utime()
         self.until = self.window.seconds if self.window.known else None
-        held, self.held = self.held, []
+        held, self.held, self.held_rows = self.held, [], 0
         for table, cols in held:
             self._take(table, cols)
 
@@ -316,7 +324,7 @@ class Stream:
                 "point0": {k: np.array(c[k][0]) for k in ("ee_position", "wrist_center")},
                 "first_below": None, "settle": int(c["utime"][0]), "settle_next": False,
                 "err_max": None, "err_min": None, "moved": {"ee_position": None, "wrist_center": None},
-                "circle_min": None, "touch": (0, False, None), "sign": (0, None), "absn_min": None,
+                "circle_min": None, "touch": (0, None, None), "sign": (0, None), "absn_min": None,
                 "rejected": None, "by_reason": {}, "overruns": None, "compute_ns": Counts(),
                 "faulted": 0, "mask": 0, "first_fault": None,
                 "scale_min": None, "scaled": 0, "infeasible": 0}
@@ -324,7 +332,7 @@ class Stream:
                 s["path"] = {"e": Column(), "e_max": None, "th": Column() if task == "pose" else None, "th_max": None,
                              "core_error": None, "pe": Column() if reach is not None and not tool else None,
                              "where": Column(np.int8), "away_first": None, "away_last": None,
-                             "sphere": (0, False, None, None), "cyl_first": None, "prev_n": None, "rows": 0,
+                             "sphere": (0, None, None, None), "cyl_first": None, "prev_n": None, "rows": 0,
                              "away_last_index": None, "settle": None,
                              "off_max": {1: None, 2: None}}
         task, tool, reach, path = self.assumed
@@ -349,7 +357,9 @@ class Stream:
         r_xy = np.hypot(c["wrist_center"][:, 0], c["wrist_center"][:, 1])
         s["circle_min"] = _min(s["circle_min"], (r_xy - M.N0_CIRCLE_RADIUS_M).min())
         n = c["sing_N"]
-        s["touch"] = _touches(n, self.enter, self.exit, *s["touch"])
+        count, inside, prev = s["touch"]
+        s["touch"] = M.band_entries(np.abs(n), M.n_crossings(n, prev), self.enter, self.exit, count, inside) + (
+            n[-1],)
         s["sign"] = _sign_changes(n, *s["sign"])
         s["absn_min"] = _min(s["absn_min"], np.abs(n).min())
         s["rejected"] = _max(s["rejected"], int(c["rejected"].max()))
@@ -408,15 +418,11 @@ class Stream:
         band = (np.sqrt(r_cyl ** 2 + M.TOUCH_ENTER_M ** 2) - r_cyl, np.sqrt(r_cyl ** 2 + M.TOUCH_EXIT_M ** 2) - r_cyl)
         m = c["sing_M"]
         touches, inside, first, prev_m = p["sphere"]
-        for i, d in enumerate(off_sphere):
-            crossed = (i > 0 and m[i] * m[i - 1] < 0) if i else (prev_m is not None and m[0] * prev_m < 0)
-            if not inside and (d < band[0] or crossed):
-                touches += 1
-                inside = True
-                if first is None:
-                    first = (base + i, int(ut[i]))
-            if inside and d > band[1]:
-                inside = False
+        crossed = m * np.r_[[prev_m if prev_m is not None else 0.0], m[:-1]] < 0
+        touches, inside = M.band_entries(off_sphere, crossed, band[0], band[1], touches, inside)
+        if first is None:
+            i = _first((off_sphere < band[0]) | crossed)
+            first = (base + i, int(ut[i])) if i is not None else None
         p["sphere"] = (touches, inside, first, m[-1])
         n = c["sing_N"]
         if p["cyl_first"] is None:
@@ -466,6 +472,8 @@ class Stream:
         cannot give it exactly."""
         if self.t0 is None:
             self._release()
+        elif self.until is None:  # nothing was cut by it: a first state or status read late still counts
+            self.t0 = self._first_utime()
         log.first_rows.update({t: {"utime": u} for t, u in self.firsts.items()})  # the log's first time
         if self.n["status"]:
             last = {k: np.asarray([v]) for k, v in self.last["status"].items()}
@@ -659,19 +667,6 @@ class Stream:
             t = self.seconds(at)[0] if i < len(e) else None
             out["recovery_1mm_s"] = float(t - self.seconds(p["away_last"])[0]) if i < len(e) else None
         return out
-
-
-def _touches(n_values, enter, exit_, touches, inside, prev):
-    """metrics.count_touches carried across chunks: (touches, inside, the last value)."""
-    for n in n_values:
-        crossed = prev is not None and np.sign(n) != np.sign(prev) and n != 0 and prev != 0
-        if not inside and (abs(n) < enter or crossed):
-            touches += 1
-            inside = True
-        if inside and abs(n) > exit_:
-            inside = False
-        prev = n
-    return touches, inside, prev
 
 
 def _sign_changes(values, count, last):
