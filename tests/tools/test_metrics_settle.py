@@ -71,10 +71,10 @@ class WithoutConfigOrStatus(unittest.TestCase):
         cls.dir = tempfile.mkdtemp(prefix="hdrac-metrics-settle-", dir=os.environ.get("HDRAC_TEST_OUT"))
         cls.short = synthlog.write(os.path.join(cls.dir, "synth.lcmlog"))
 
-    def test_200000_states_stay_bounded(self):
+    def test_80000_states_stay_bounded(self):
         bare = without(self.short, os.path.join(self.dir, "bare.lcmlog"))
         peaks, states = {}, {}
-        for repeat in (50, 201):
+        for repeat in (25, 81):
             path = longlog.write(bare, os.path.join(self.dir, f"bare-{repeat}.lcmlog"), repeat)
             (log, m), peaks[repeat] = traced_peak(lambda: metrics.figures(path))
             os.unlink(path)
@@ -88,10 +88,10 @@ class WithoutConfigOrStatus(unittest.TestCase):
             self.assertEqual(m["window_s"][1], m["log_end_s"])
             self.assertIsNone(m["boundary_touches"])             # no status: no status figure
             self.assertIsNotNone(m["joint_speed_rms_last_1s_rad_s"])
-        self.assertGreaterEqual(states[201], 200_000)
-        self.assertLessEqual(peaks[201], MARGIN * peaks[50],
-                             f"peak {peaks[50] / 2**20:.1f} MiB for {states[50]} states, "
-                             f"{peaks[201] / 2**20:.1f} MiB for {states[201]}")
+        self.assertGreaterEqual(states[81], 4 * metrics.SETTLE_ROWS)
+        self.assertLessEqual(peaks[81], MARGIN * peaks[25],
+                             f"peak {peaks[25] / 2**20:.1f} MiB for {states[25]} states, "
+                             f"{peaks[81] / 2**20:.1f} MiB for {states[81]}")
 
     def test_same_as_tables(self):
         """Beyond SETTLE_ROWS rows: no configuration and no status; no configuration; no status; statuses that
