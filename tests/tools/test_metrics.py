@@ -323,7 +323,7 @@ class Unchanged(unittest.TestCase):
 
     def test_goldens(self):
         repo = os.path.dirname(os.path.dirname(os.path.dirname(self.EXPECTED)))
-        names = sorted(n[:-5] for n in os.listdir(self.EXPECTED) if n.startswith("example"))
+        names = sorted(n[:-5] for n in os.listdir(self.EXPECTED) if not n.startswith("synth"))
         self.assertEqual(names, sorted(n[:-7] for n in os.listdir(os.path.join(repo, "tests", "data"))
                                        if n.endswith(".lcmlog")))
         for name in names:
