@@ -83,6 +83,11 @@ Field joints(const char* key, JointList& (*ref)(Scenario&), const char* help) {
   f.joints = ref;
   return f;
 }
+// the kinds whose rotation is timed within the max_angular_* limits
+bool turn_limited(const Scenario& s) {
+  const TrajectoryKind k = s.trajectory.kind;
+  return (k == TrajectoryKind::Waypoints || k == TrajectoryKind::Line) && s.trajectory.oriented();
+}
 Field of_kind(Field f, TrajectoryKind k) {
   f.kind = k;
   return f;
@@ -278,17 +283,19 @@ std::vector<Field> make_fields() {
               K::Waypoints),
       of_kind(number("trajectory.max_jerk", NUM(trajectory.max_jerk), 0, 1e7, true, "waypoints: m/s^3 on each axis"),
               K::Waypoints),
-      of_kind(only_if(number("trajectory.max_angular_velocity", NUM(trajectory.max_angular_velocity), 0, 1e3, true,
-                             "waypoints with orientations: rad/s of the turn"),
-                      IF(s.trajectory.oriented())),
-              K::Waypoints),
-      of_kind(only_if(number("trajectory.max_angular_acceleration", NUM(trajectory.max_angular_acceleration), 0, 1e5,
-                             true, "waypoints with orientations: rad/s^2 of the turn"),
-                      IF(s.trajectory.oriented())),
-              K::Waypoints),
-      of_kind(only_if(number("trajectory.max_angular_jerk", NUM(trajectory.max_angular_jerk), 0, 1e7, true,
-                             "waypoints with orientations: rad/s^3 of the turn"),
-                      IF(s.trajectory.oriented())),
+      only_if(number("trajectory.max_angular_velocity", NUM(trajectory.max_angular_velocity), 0, 1e3, true,
+                     "waypoints with orientations, a line that brings a turn to rest: rad/s of the turn"),
+              IF(turn_limited(s))),
+      only_if(number("trajectory.max_angular_acceleration", NUM(trajectory.max_angular_acceleration), 0, 1e5, true,
+                     "waypoints with orientations, a line that brings a turn to rest: rad/s^2 of the turn"),
+              IF(turn_limited(s))),
+      only_if(number("trajectory.max_angular_jerk", NUM(trajectory.max_angular_jerk), 0, 1e7, true,
+                     "waypoints with orientations, a line that brings a turn to rest: rad/s^3 of the turn"),
+              IF(turn_limited(s))),
+      of_kind(only_if(boolean("trajectory.norm_limits", BOOL(trajectory.norm_limits),
+                              "waypoints that start turning: the rotational limits bound the norms of omega_d and "
+                              "omega_d' on the first segment (set by the node; absent: each component's)"),
+                      IF(s.trajectory.norm_limits)),
               K::Waypoints),
       of_kind(only_if(number("trajectory.dwell", NUM(trajectory.dwell), 0, 1e6, false,
                              "waypoints: s at rest on each point before the next segment"),

@@ -68,14 +68,19 @@ bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
     if ((line || waypoints) && tr.start == 0 && !tr.from_rest) {
       tr.from_velocity = core6_ ? core6_->in.desired_velocity : core7_->in.desired_velocity;
       tr.from_acceleration = core6_ ? core6_->in.desired_acceleration : core7_->in.desired_acceleration;
-      if (line) {
-        tr.from_velocity.tail<3>().setZero();
-        tr.from_acceleration.tail<3>().setZero();
-      }
       tr.has_from_rates = (tr.from_velocity.array() != 0.0).any() || (tr.from_acceleration.array() != 0.0).any();
+      // a turn's limits bound the norms of omega_d and omega_d'; a line brings the turn it replaces to rest
+      // within the limits of the turn
+      if (waypoints && tr.starts_turning()) tr.norm_limits = true;
+      const TrajectoryConfig& was = scenario_.trajectory;
+      if (line && tr.starts_turning() && was.kind == TrajectoryKind::Waypoints) {
+        tr.max_angular_velocity = was.max_angular_velocity;
+        tr.max_angular_acceleration = was.max_angular_acceleration;
+        tr.max_angular_jerk = was.max_angular_jerk;
+      }
     }
     const Eigen::Vector4d q = (core6_ ? core6_->in.target_orientation : core7_->in.target_orientation).normalized();
-    tr.has_from_orientation = tr.kind == TrajectoryKind::Waypoints && tr.oriented();
+    tr.has_from_orientation = (waypoints || line) && tr.oriented();
     if (tr.has_from_orientation) tr.from_orientation = q;
     // after a motion that turned the tool, what holds the orientation from now on is where it left it
     if (oriented_motion()) scenario_.target.orientation = q;
@@ -136,7 +141,8 @@ void ControllerNode::tick(Core<N>& core, const hdrac::joint_state_t& st, hdrac::
     }
     TrajectoryConfig& tr = scenario_.trajectory;
     const bool moving = tr.kind != TrajectoryKind::None;
-    const bool turning = tr.kind == TrajectoryKind::Waypoints && tr.oriented() && !tr.has_from_orientation;
+    const bool turning = (tr.kind == TrajectoryKind::Waypoints || tr.kind == TrajectoryKind::Line) && tr.oriented() &&
+                         !tr.has_from_orientation;
     if (!scenario_.target.has_position || (moving && !tr.has_from) || turning) {
       robot::KinematicsN<N> k;
       robot::forward_kinematics(core.ctl.model(), in_.q, k);

@@ -1441,11 +1441,147 @@ START_TEST(t_rates_at_rest) {
 }
 END_TEST
 
+START_TEST(t_norm_limits) {
+  // A turn replanned from a moving start (waypoints, from_velocity, from_acceleration): with norm_limits (set
+  // by the node on every such block) |omega_d| and |omega_d'| stay within max_angular_velocity and
+  // max_angular_acceleration over a 0.1 ms sampling, for a start omega_d along the turn's axis, against it,
+  // across it and along diagonals; without it (a log from before the key) each rotation-vector component
+  // has the whole limit, the meaning those logs had, and |omega_d'| reaches sqrt(3) times its limit on the
+  // diagonals (|omega_d| 1.5 % over its limit here). The linear
+  // limits are per axis by definition (replanned or not): each component of v_d stays within max_velocity.
+  const Vector4d q0(1, 0, 0, 0), q1 = turned(Vector3d::UnitZ(), 1.0, q0);
+  const double w0 = 2.4, dw0 = 10.0;
+  const Vector3d dirs[] = {Vector3d::UnitZ(), -Vector3d::UnitZ(), Vector3d::UnitX(), Vector3d(1, 1, 1).normalized(),
+                           Vector3d(1, -1, 1).normalized()};
+  double old_worst = 0, old_worst_dw = 0;
+  for (const Vector3d& d : dirs) {
+    for (const bool accelerating : {false, true}) {
+      TrajectoryConfig tr;
+      tr.kind = TrajectoryKind::Waypoints;
+      tr.has_from = tr.has_from_orientation = tr.has_from_rates = true;
+      tr.from = Vector3d(0.3, 0.1, 0.5);
+      tr.from_orientation = q0;
+      tr.num_points = 1;
+      tr.points[0] = Vector3d(0.35, 0.12, 0.48);
+      tr.point_oriented[0] = true;
+      tr.point_orientation[0] = q1;
+      tr.from_velocity << 0.1, 0, 0, w0 * d;
+      if (accelerating) tr.from_acceleration.tail<3>() = dw0 * Vector3d(d.y(), d.z(), d.x());
+      double peak[2][2] = {};
+      for (const bool norm : {false, true}) {
+        tr.norm_limits = norm;
+        control::Motion m;
+        ck_assert(m.prepare(tr).empty());
+        for (double t = 0; t <= m.end_time() + 1e-3; t += 1e-4) {
+          Setpoint sp;
+          m.evaluate(t, sp);
+          peak[norm][0] = std::max(peak[norm][0], sp.w.norm());
+          peak[norm][1] = std::max(peak[norm][1], sp.dw.norm());
+        }
+        Setpoint end;
+        m.evaluate(m.end_time() + 0.01, end);
+        ck_assert(angle_between(end.q, q1) < 1e-9 && end.w.norm() == 0);
+      }
+      std::printf("start omega_d %.1f rad/s along (%.2f %.2f %.2f)%s: peak |omega_d| %.4f rad/s, |omega_d'| %.3f "
+                  "rad/s^2 (per component: %.4f, %.3f)\n", w0, d.x(), d.y(), d.z(), accelerating ? ", accelerating" : "",
+                  peak[1][0], peak[1][1], peak[0][0], peak[0][1]);
+      ck_assert(peak[1][0] <= tr.max_angular_velocity * (1 + 1e-9));
+      ck_assert(peak[1][1] <= tr.max_angular_acceleration * (1 + 1e-9));
+      std::fflush(stdout);
+      old_worst = std::max(old_worst, peak[0][0]);
+      old_worst_dw = std::max(old_worst_dw, peak[0][1]);
+    }
+  }
+  ck_assert_msg(old_worst > 2.5 * 1.01 && old_worst_dw > 17.0 * 1.7, "the per-component limits exceed the norms (%.4f "
+                "rad/s, %.3f rad/s^2)", old_worst, old_worst_dw);
+  // the position: from a start velocity along a diagonal, per axis
+  TrajectoryConfig tr;
+  tr.kind = TrajectoryKind::Waypoints;
+  tr.has_from = tr.has_from_rates = true;
+  tr.from = Vector3d(0.3, 0.1, 0.5);
+  tr.num_points = 1;
+  tr.points[0] = Vector3d(0.6, 0.4, 0.8);
+  tr.max_velocity = 1.0;
+  tr.from_velocity.head<3>() = 0.95 * Vector3d(1, -1, 1);
+  control::Motion m;
+  ck_assert(m.prepare(tr).empty());
+  double axis = 0, norm = 0;
+  for (double t = 0; t <= m.end_time(); t += 1e-4) {
+    Setpoint sp;
+    m.evaluate(t, sp);
+    axis = std::max(axis, sp.v.cwiseAbs().maxCoeff());
+    norm = std::max(norm, sp.v.norm());
+  }
+  std::printf("position from 0.95 m/s per axis on a diagonal: peak |v_d| component %.4f m/s, norm %.4f m/s (max_velocity 1)\n",
+              axis, norm);
+  ck_assert(axis <= tr.max_velocity * (1 + 1e-9));
+}
+END_TEST
+
+START_TEST(t_node_line_stops_turn) {
+  // A line that replaces a turn mid-way brings omega_d to rest within the turn's limits while it runs: the
+  // node logs the turn's omega_d, omega_d' and R_d with the line, so R_d and omega_d are continuous at the
+  // switch, omega_d is the rate of R_d, and omega_d reaches 0; a node rebuilt from the logged configuration
+  // computes the same commands.
+  const double dt = 0.003;
+  const Scenario sc = scenario(kOrientedScenario);
+  const auto sts = states(sc, 500, 1'000'000);
+  Ticker live(sc);
+  const int switch_at = 120;
+  for (int k = 0; k < switch_at; ++k) live.tick(sts[size_t(k)]);
+  const Scenario before = parse_scenario(live.node.config_json(), "HDRAC_CONFIG");
+  const Setpoint old_sp = setpoint_of(before, sts[size_t(switch_at - 1)].utime);
+  ck_assert_msg(old_sp.w.norm() > 0.1, "the old motion turns at the switch (%.3g rad/s)", old_sp.w.norm());
+  std::string why;
+  ck_assert_msg(live.node.set_trajectory("{kind: line, to: [0.3, 0.1, 0.5], duration: 1.5}", why), "%s", why.c_str());
+  const Scenario logged = parse_scenario(live.node.config_json(), "HDRAC_CONFIG");
+  ck_assert(to_json(logged) == live.node.config_json());
+  const TrajectoryConfig& tr = logged.trajectory;
+  ck_assert(tr.kind == TrajectoryKind::Line && tr.oriented() && tr.has_from_orientation);
+  const Setpoint s0 = setpoint_of(logged, sts[size_t(switch_at - 1)].utime);
+  const double dq = angle_between(s0.q, old_sp.q), dw = (s0.w - old_sp.w).norm(), ddw = (s0.dw - old_sp.dw).norm(),
+               dv = (s0.v - old_sp.v).norm();
+  std::printf("line replacing a turn: at the switch R_d %.2g rad, omega_d %.2g rad/s, omega_d' %.2g rad/s^2, v_d %.2g "
+              "m/s from the turn's (omega_d %.3f rad/s)\n", dq, dw, ddw, dv, old_sp.w.norm());
+  ck_assert(dq < 1e-9 && dw < 1e-9 && ddw < 1e-9 && dv < 1e-9);
+  control::Motion m;
+  ck_assert(m.prepare(tr).empty());
+  const RotationCheck rc = check_rotation([&](double t) { Setpoint sp; m.evaluate(t, sp); return sp; }, 0.0005, 1.0);
+  std::printf("  omega_d vs the rate of R_d %.2g rad/s, omega_d' vs that of omega_d %.2g rad/s^2, R_d jumps %.2g rad, "
+              "peak |omega_d| %.3f rad/s, |omega_d'| %.3f rad/s^2\n", rc.rate, rc.accel, rc.jump, rc.peak_w, rc.peak_dw);
+  ck_assert(rc.rate < 1e-6 && rc.accel < 1e-5 && rc.jump < 1e-8);
+  ck_assert(rc.peak_dw <= tr.max_angular_acceleration * (1 + 1e-9));
+  ck_assert(rc.peak_w <= std::max(old_sp.w.norm(), tr.max_angular_velocity) * (1 + 1e-9));
+  // on the node: every tick after the switch, live and rebuilt from the log
+  Ticker replayed(logged);
+  replayed.node.follow(live.node);
+  Vector3d w_prev = vec(live.status.desired_angular_velocity);
+  double worst_w = 0;
+  int rested_at = -1;
+  for (int k = switch_at; k < 500; ++k) {
+    live.tick(sts[size_t(k)]);
+    replayed.tick(sts[size_t(k)]);
+    for (int i = 0; i < 6; ++i) ck_assert(same_bits(live.cmd.torque[size_t(i)], replayed.cmd.torque[size_t(i)]));
+    const Vector3d w = vec(live.status.desired_angular_velocity);
+    worst_w = std::max(worst_w, (w - w_prev).norm());
+    w_prev = w;
+    if (rested_at < 0 && w.norm() == 0.0) rested_at = k;
+  }
+  std::printf("  largest change of omega_d between ticks %.3g rad/s (bound %.3g); omega_d 0 from %.3f s after the switch\n",
+              worst_w, tr.max_angular_acceleration * dt, (rested_at - switch_at + 1) * dt);
+  ck_assert(worst_w <= tr.max_angular_acceleration * dt * (1 + 1e-9));
+  ck_assert(rested_at > switch_at && w_prev.norm() == 0.0);
+  Setpoint end;
+  m.evaluate(m.end_time() + 0.1, end);
+  ck_assert(end.w.norm() == 0 && end.dw.norm() == 0);
+}
+END_TEST
+
 int main() {
   make_suite("trajectory", {t_line, t_circle, t_waypoints, t_waypoints_dwell, t_waypoints_orientation, t_samples,
-                            t_samples_orientation, t_samples_tilted_axis, t_samples_file, t_config_errors, t_samples_errors, t_rates_at_rest});
+                            t_samples_orientation, t_samples_tilted_axis, t_samples_file, t_config_errors, t_samples_errors, t_rates_at_rest, t_norm_limits});
   make_suite("trajectory_node", {t_node_tracks_line, t_node_tracks_orientation, t_node_target_replaces_motion,
                                  t_node_runtime_trajectory, t_node_no_allocation, t_node_segment, t_node_sample_interval,
-                                 t_node_continuous_replacement});
+                                 t_node_continuous_replacement, t_node_line_stops_turn});
   return hdrac_check_main();
 }

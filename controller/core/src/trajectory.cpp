@@ -260,6 +260,9 @@ struct Motion::Segments {
   // its components on the columns of `frame` (the geodesic's axis first)
   ruckig::Trajectory<6> first;
   Eigen::Matrix3d frame = Eigen::Matrix3d::Identity();
+  // a line that starts turning: the rotation vector r of R_d = exp([r]x) R_from from the start's rates to rest
+  bool stopping = false;
+  ruckig::Trajectory<3> stop;
   std::array<double, kMaxWaypoints + 1> t0{};  // segment k runs from t0[k] to t0[k + 1], s after the origin
   // oriented: segment k rotates from q_from[k] about axis[k] (base frame) to q_to[k] (= q_from[k + 1])
   std::array<Eigen::Vector4d, kMaxWaypoints> q_from, q_to;
@@ -282,6 +285,70 @@ void set_limits(const TrajectoryConfig& tr, ruckig::InputParameter<D>& in) {
     in.max_jerk[i] = i < 3 ? tr.max_jerk : tr.max_angular_jerk;
   }
 }
+
+// A norm limit's shares among the three components of a rotation vector: sigma, |sigma| = 1, each sigma_i at
+// least the start's |w_i| / v (with the rise its acceleration still gives, dw_i^2 / (2 j sigma_i), when it
+// speeds the component up) and |dw_i| / a, the rest of the budget along f (the displacement's direction, unit,
+// or 0: all of it in proportion to the start's). Components limited to v sigma_i, a sigma_i, j sigma_i keep
+// |r'| <= v, |r''| <= a, |r'''| <= j. A start whose components' needs exceed the norm gets them in proportion.
+Eigen::Vector3d shares(const Eigen::Vector3d& w, const Eigen::Vector3d& dw, const Eigen::Vector3d& f, double v, double a,
+                       double j) noexcept {
+  constexpr double kFloor = 1e-6;  // a component at rest keeps a limit Ruckig can divide by
+  Eigen::Vector3d sigma = Eigen::Vector3d::Constant(kFloor);
+  for (int pass = 0; pass < 3; ++pass) {
+    Eigen::Vector3d b;
+    for (int i = 0; i < 3; ++i) {
+      const double rise = w[i] * dw[i] > 0 ? dw[i] * dw[i] / (2.0 * j * sigma[i]) : 0.0;
+      b[i] = std::max((std::abs(w[i]) + rise) / v, std::abs(dw[i]) / a);
+    }
+    const double nb = b.squaredNorm();
+    Eigen::Vector3d next;
+    if (nb >= 1.0 || f.isZero()) next = nb > 0 ? Eigen::Vector3d(b / std::sqrt(nb)) : Eigen::Vector3d(f);
+    else next = (b.array().square() + (1.0 - nb) * f.array().square()).sqrt().matrix();
+    next = next.cwiseMax(kFloor);
+    sigma = next / next.norm();
+  }
+  return sigma;
+}
+
+// The rotational limits of DOF 3..5 of in (a rotation vector's components): their shares of each norm.
+template <size_t D>
+void set_turn_limits(const TrajectoryConfig& tr, const Eigen::Vector3d& sigma, double accel_scale, ruckig::InputParameter<D>& in,
+                     size_t first) {
+  for (size_t i = 0; i < 3; ++i) {
+    in.max_velocity[first + i] = tr.max_angular_velocity * sigma[int(i)];
+    in.max_acceleration[first + i] = tr.max_angular_acceleration * accel_scale * sigma[int(i)];
+    in.max_jerk[first + i] = tr.max_angular_jerk * sigma[int(i)];
+  }
+}
+
+// omega_d and omega_d' of R_d = exp([r]x) R_0 from r, r', r''
+void rotation_rates(const Eigen::Vector3d& r, const Eigen::Vector3d& dr, const Eigen::Vector3d& ddr, Setpoint& out) noexcept {
+  const LeftJacobian j = left_jacobian(r.norm());
+  out.w = jacobian_times(r, j, dr);
+  out.dw = jacobian_times(r, j, ddr) + jacobian_rate_times(r, j, dr);
+}
+
+// The largest |omega_d'| of a rotation-vector trajectory (DOF first..first + 2 in frame) over n + 1 instants
+template <size_t D>
+double peak_angular_acceleration(const ruckig::Trajectory<D>& traj, const Eigen::Matrix3d& frame, size_t first, int n) {
+  double peak = 0;
+  std::array<double, D> p, v, a;
+  Setpoint sp;
+  for (int k = 0; k <= n; ++k) {
+    traj.at_time(traj.get_duration() * k / n, p, v, a);
+    rotation_rates(frame * Eigen::Vector3d(p[first], p[first + 1], p[first + 2]),
+                   frame * Eigen::Vector3d(v[first], v[first + 1], v[first + 2]),
+                   frame * Eigen::Vector3d(a[first], a[first + 1], a[first + 2]), sp);
+    peak = std::max(peak, sp.dw.norm());
+  }
+  return peak;
+}
+
+// omega_d' = J(r) r'' + J(r)' r': the second term, quadratic in r', can take |omega_d'| past |r''|'s limit.
+// Timed again with the acceleration shares scaled down until the peak over a fine sampling is within it.
+constexpr int kAccelerationChecks = 4000;  // instants sampled per timing
+constexpr int kRetimings = 6;
 
 std::string cannot_time(int k, ruckig::Result r) {
   return "waypoint " + std::to_string(k + 1) + ": Ruckig cannot time the segment (result " + std::to_string(int(r)) + ")";
@@ -343,10 +410,51 @@ std::string time_turning_start(const TrajectoryConfig& tr, const Eigen::Vector3d
     in.current_acceleration[3 + i] = dw[int(i)];
     in.target_position[3 + i] = i == 0 ? angle : 0.0;
   }
-  const ruckig::Result r = otg.calculate(in, traj);
-  if (r != ruckig::Result::Working && r != ruckig::Result::Finished) return cannot_time(0, r);
+  const Eigen::Vector3d sigma = shares(w, dw, angle > 0 ? Eigen::Vector3d(Eigen::Vector3d::UnitX()) : Eigen::Vector3d(Eigen::Vector3d::Zero()),
+                                       tr.max_angular_velocity, tr.max_angular_acceleration, tr.max_angular_jerk);
+  double scale = 1.0;
+  for (int pass = 0;; ++pass) {
+    if (tr.norm_limits) set_turn_limits(tr, sigma, scale, in, 3);
+    const ruckig::Result r = otg.calculate(in, traj);
+    if (r != ruckig::Result::Working && r != ruckig::Result::Finished) return cannot_time(0, r);
+    if (!tr.norm_limits || pass == kRetimings) break;
+    const double peak = peak_angular_acceleration(traj, frame, 3, kAccelerationChecks);
+    if (peak <= tr.max_angular_acceleration) break;
+    scale *= tr.max_angular_acceleration / peak * (1.0 - 1e-6);
+  }
   t0[0] = tr.start;
   t0[1] = tr.start + traj.get_duration() + tr.dwell;
+  return {};
+}
+
+// A line that starts turning: r from 0 with r' = omega_d, r'' = omega_d' (the start's) to rest, anywhere,
+// within the rotational limits on the norms (Ruckig's velocity interface: no target orientation).
+std::string time_stop(const TrajectoryConfig& tr, ruckig::Trajectory<3>& traj) {
+  const Eigen::Vector3d w = tr.from_velocity.tail<3>(), dw = tr.from_acceleration.tail<3>();
+  const Eigen::Vector3d sigma =
+      shares(w, dw, Eigen::Vector3d::Zero(), tr.max_angular_velocity, tr.max_angular_acceleration, tr.max_angular_jerk);
+  ruckig::Ruckig<3> otg;
+  ruckig::InputParameter<3> in;
+  in.control_interface = ruckig::ControlInterface::Velocity;
+  in.synchronization = ruckig::Synchronization::Phase;
+  for (size_t i = 0; i < 3; ++i) {
+    in.current_position[i] = 0.0;
+    in.current_velocity[i] = w[int(i)];
+    in.current_acceleration[i] = dw[int(i)];
+    in.target_velocity[i] = 0.0;
+    in.target_acceleration[i] = 0.0;
+  }
+  double scale = 1.0;
+  for (int pass = 0;; ++pass) {
+    set_turn_limits(tr, sigma, scale, in, 0);
+    const ruckig::Result r = otg.calculate(in, traj);
+    if (r != ruckig::Result::Working && r != ruckig::Result::Finished)
+      return "the turn cannot be brought to rest (Ruckig result " + std::to_string(int(r)) + ")";
+    if (pass == kRetimings) break;
+    const double peak = peak_angular_acceleration(traj, Eigen::Matrix3d::Identity(), 0, kAccelerationChecks);
+    if (peak <= tr.max_angular_acceleration) break;
+    scale *= tr.max_angular_acceleration / peak * (1.0 - 1e-6);
+  }
   return {};
 }
 
@@ -360,6 +468,15 @@ Motion& Motion::operator=(Motion&&) noexcept = default;
 std::string Motion::prepare(const TrajectoryConfig& tr) {
   tr_ = tr;
   seg_.reset();
+  if (tr.kind == TrajectoryKind::Line && tr.starts_turning()) {
+    auto seg = std::make_unique<Segments>();
+    seg->stopping = true;
+    seg->q_from[0] = tr.from_orientation;
+    const std::string why = time_stop(tr, seg->stop);
+    if (!why.empty()) return why;
+    seg_ = std::move(seg);
+    return {};
+  }
   if (tr.kind != TrajectoryKind::Waypoints) return {};
   auto seg = std::make_unique<Segments>();
   seg->oriented = tr.oriented();
@@ -392,7 +509,18 @@ std::string Motion::prepare(const TrajectoryConfig& tr) {
 }
 
 void Motion::evaluate(double t, Setpoint& out) const noexcept {
-  if (tr_.kind != TrajectoryKind::Waypoints) return control::evaluate(tr_, t, out);
+  if (tr_.kind != TrajectoryKind::Waypoints) {
+    control::evaluate(tr_, t, out);
+    if (seg_ && seg_->stopping) {
+      std::array<double, 3> p, v, a;
+      seg_->stop.at_time(std::clamp(t - tr_.start, 0.0, seg_->stop.get_duration()), p, v, a);
+      const Eigen::Vector3d r(p[0], p[1], p[2]);
+      out.q = exp_times(r, seg_->q_from[0]);
+      if (t - tr_.start < seg_->stop.get_duration())
+        rotation_rates(r, Eigen::Vector3d(v[0], v[1], v[2]), Eigen::Vector3d(a[0], a[1], a[2]), out);
+    }
+    return;
+  }
   out.v.setZero();
   out.a.setZero();
   out.w.setZero();
@@ -437,10 +565,8 @@ void Motion::evaluate(double t, Setpoint& out) const noexcept {
     const Eigen::Vector3d r = seg_->frame * Eigen::Vector3d(p[3], p[4], p[5]),
                           dr = seg_->frame * Eigen::Vector3d(v[3], v[4], v[5]),
                           ddr = seg_->frame * Eigen::Vector3d(a[3], a[4], a[5]);
-    const LeftJacobian j = left_jacobian(r.norm());
     out.q = exp_times(r, seg_->q_from[0]);
-    out.w = jacobian_times(r, j, dr);
-    out.dw = jacobian_times(r, j, ddr) + jacobian_rate_times(r, j, dr);
+    rotation_rates(r, dr, ddr, out);
     return;
   }
   std::array<double, 4> p, v, a;
@@ -473,6 +599,7 @@ double Motion::reached(int k) const noexcept {
 }
 
 double Motion::end_time() const noexcept {
+  if (seg_ && seg_->stopping) return std::max(control::end_time(tr_), tr_.start + seg_->stop.get_duration());
   if (tr_.kind != TrajectoryKind::Waypoints) return control::end_time(tr_);
   return seg_ ? seg_->t0[size_t(seg_->count)] : tr_.start;
 }

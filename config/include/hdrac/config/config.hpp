@@ -218,6 +218,10 @@ struct TrajectoryConfig {
   Eigen::Matrix<double, 6, 1> from_acceleration = Eigen::Matrix<double, 6, 1>::Zero();
   // a run-time block that starts at rest rather than with the set-point's rates
   bool from_rest = false;
+  // waypoints that start turning: the rotational limits bound |omega_d| and |omega_d'| on the first segment (each
+  // rotation-vector component gets its share of them); without it (every log from before it existed) each
+  // component gets the whole limit
+  bool norm_limits = false;
   // samples: the file as written (relative to the scenario file) and its rows, loaded once, shared
   // read-only by every copy of the configuration
   std::string file;
@@ -231,9 +235,10 @@ struct TrajectoryConfig {
            ((from_velocity.tail<3>().array() != 0.0).any() || (from_acceleration.tail<3>().array() != 0.0).any());
   }
   // true when the motion moves the orientation too: a waypoint with an orientation, oriented samples, or
-  // waypoints that start turning (they come to rest on the orientation of the start)
+  // a line or waypoints that start turning (they come to rest from the start's omega_d)
   bool oriented() const {
     if (kind == TrajectoryKind::Samples) return samples && samples->oriented;
+    if (kind == TrajectoryKind::Line) return starts_turning();  // it brings the turn it replaced to rest
     if (kind != TrajectoryKind::Waypoints) return false;
     if (starts_turning()) return true;
     for (int k = 0; k < num_points; ++k)
