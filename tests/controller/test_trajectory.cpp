@@ -10,6 +10,7 @@
 #include <hdrac/control/trajectory.hpp>
 #include <hdrac/runtime/joint_codec.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -1453,7 +1454,7 @@ START_TEST(t_norm_limits) {
   const double w0 = 2.4, dw0 = 10.0;
   const Vector3d dirs[] = {Vector3d::UnitZ(), -Vector3d::UnitZ(), Vector3d::UnitX(), Vector3d(1, 1, 1).normalized(),
                            Vector3d(1, -1, 1).normalized()};
-  double old_worst = 0, old_worst_dw = 0;
+  double old_worst = 0, old_worst_dw = 0, prepare_s[2] = {};  // (the slowest prepare, printed, not judged)
   for (const Vector3d& d : dirs) {
     for (const bool accelerating : {false, true}) {
       TrajectoryConfig tr;
@@ -1471,7 +1472,9 @@ START_TEST(t_norm_limits) {
       for (const bool norm : {false, true}) {
         tr.norm_limits = norm;
         control::Motion m;
+        const auto t0 = std::chrono::steady_clock::now();
         ck_assert(m.prepare(tr).empty());
+        prepare_s[norm] = std::max(prepare_s[norm], std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         for (double t = 0; t <= m.end_time() + 1e-3; t += 1e-4) {
           Setpoint sp;
           m.evaluate(t, sp);
@@ -1492,6 +1495,7 @@ START_TEST(t_norm_limits) {
       old_worst_dw = std::max(old_worst_dw, peak[0][1]);
     }
   }
+  std::printf("slowest prepare: %.3f ms with norm_limits, %.3f ms without\n", prepare_s[1] * 1e3, prepare_s[0] * 1e3);
   ck_assert_msg(old_worst > 2.5 * 1.01 && old_worst_dw > 17.0 * 1.7, "the per-component limits exceed the norms (%.4f "
                 "rad/s, %.3f rad/s^2)", old_worst, old_worst_dw);
   // the position: from a start velocity along a diagonal, per axis

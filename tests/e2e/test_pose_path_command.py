@@ -17,7 +17,11 @@ block's pose.
 - The tool follows: the orientation tracking error (metrics' orientation_errors, the angle from the tool to
   R_d) below ORIENTATION_BOUND_RAD over the run, below 1 mrad over the last second, the position within 1 mm.
 - The controller counts the three blocks received and used, the logged configurations carry them with the
-  orientation they start from, and the log replays bit for bit."""
+  orientation they start from, and the log replays bit for bit.
+- A second run replaces the same turn mid-way by a line: the line logs the turn's R_d, omega_d and limits and
+  brings omega_d to rest within them (no tick changes it by more than 1 rad/s^2 x dt; it reaches 0 and stays
+  there), the orientation tracking error after the switch stays below ORIENTATION_BOUND_RAD, and that log
+  replays bit for bit too."""
 import json
 import os
 import subprocess
@@ -34,7 +38,11 @@ PERIOD = 0.003
 # axis). Continuing from the set-point's velocity and acceleration: max 1.46-1.48 mrad (RMS 0.30 mrad), 0.11 s after
 # it, omega_d changing there by 0.048 rad/s, one tick of the move's 17 rad/s^2; about what a turn at up to
 # 2.5 rad/s that starts at rest leaves (1.36 mrad). Over the last second 8e-11 to 1.8e-9 rad and 1.5e-11 to
-# 3.1e-10 m (two runs). The bound leaves 3x.
+# 3.1e-10 m (two runs). The bound leaves 3x. With the replanned turn's limits on the norms (norm_limits): omega_d
+# changes at the switch by 0.034 rad/s, max 1.378 mrad. The line that replaces the turn: with omega_d stepped to 0
+# (the build before the line brought the turn to rest) 0.25 rad/s at the switch and max 11.8 mrad over the second
+# after it; brought to rest, at most 0.003 rad/s a tick, at rest 0.351 s after the switch, max 0.097 mrad (the turn
+# before it 0.061 mrad).
 ORIENTATION_BOUND_RAD = 0.005
 JUMP_BOUND = 1e-4  # m and rad beyond a tick at the set-point's speed: Ruckig's first tick from rest is jerk dt^3 / 6 (4e-5)
 MAX_ACCELERATION, MAX_ANGULAR_ACCELERATION = 9.0, 17.0  # the move's default limits, per axis
@@ -194,4 +202,51 @@ check(e[last].max() < 1e-3, f"the position tracking error over the last second <
 rc, res, text = replay(log)
 check(rc == 0 and res.get("bit_identical") and res.get("compared", 0) > 4600,
       f"the log replays bit for bit ({text.strip()[:200]})")
+# A line that replaces the turn mid-way: the same start and turn, then `tools/hdrac path` of a line to P1. The
+# line logs the turn's omega_d, omega_d' and R_d and brings the turn to rest within its limits (1 rad/s^2,
+# 10 rad/s^3 here) while it moves: omega_d changes at the switch by at most a tick of that acceleration, reaches 0
+# and stays there; the tool follows.
+log2 = f"{d}/panda-pose-line.lcmlog"
+line_block = f"{d}/line.yaml"
+with open(line_block, "w") as f:
+    f.write(f"kind: line\nto: {P1}\nduration: 2.0\n")
+run = subprocess.Popen([HDRAC, "launch", scenario, "--log", log2, "--lcm-url", URL, "-q", "--duration", "8"],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+time.sleep(1.5)
+sent = [subprocess.run([HDRAC, "path", block, "--lcm-url", URL], capture_output=True, text=True, timeout=60)]
+time.sleep(0.8)
+sent.append(subprocess.run([HDRAC, "path", line_block, "--lcm-url", URL], capture_output=True, text=True, timeout=60))
+out, _ = run.communicate(timeout=300)
+check(run.returncode == 0 and all(r.returncode == 0 for r in sent), f"the line run: launch and path exit 0 ({out.strip()[-300:]})")
+L = logread.read_log(log2, None)
+s, t = L.status, L.status_time()
+qd, wd = s["desired_orientation"], s["desired_angular_velocity"]
+check(int(s["trajectories_used"][-1]) == 2, f"the controller used the turn and the line ({int(s['trajectories_used'][-1])})")
+first, i = (int(np.argmax(s["trajectories_used"] >= k)) for k in (1, 2))
+lines = [c["data"]["trajectory"] for c in L.configs
+         if c["source"] == "controller" and c["data"] and c["data"].get("trajectory", {}).get("kind") == "line"]
+b = lines[-1] if lines else {}
+check("from_orientation" in b and "from_velocity" in b and np.any(np.array(b["from_velocity"])[3:] != 0)
+      and b.get("max_angular_acceleration") == 1.0,
+      f"the line logs the turn's R_d, omega_d and its limits ({sorted(b)})")
+w_before = float(np.linalg.norm(wd[i - 1]))
+dw = float(np.linalg.norm(wd[i] - wd[i - 1]))
+dq = float(angle(qd[i], qd[i - 1])[0])
+steps = np.linalg.norm(np.diff(wd[i - 1:], axis=0), axis=1)
+rest = np.nonzero(np.linalg.norm(wd[i:], axis=1) == 0)[0]
+print(f"line: omega_d at the switch {w_before:.4f} rad/s, changed on its first tick by {dw:.3g} rad/s, R_d by "
+      f"{dq * 1e3:.4f} mrad; largest change of omega_d between ticks {steps.max():.3g} rad/s; omega_d 0 from "
+      f"{(rest[0] + 1) * PERIOD if len(rest) else float('nan'):.3f} s after the switch")
+check(w_before > 0.05, f"the line replaces the turn mid-turn (|omega_d| {w_before:.3f} rad/s)")
+check(steps.max() <= 1.0 * PERIOD * (1 + 1e-9) and dq < w_before * PERIOD + JUMP_BOUND,
+      f"omega_d and R_d continuous at the switch and after ({steps.max():.3g} rad/s per tick, at most {PERIOD:.3g})")
+check(len(rest) > 0 and np.all(np.linalg.norm(wd[i + rest[0]:], axis=1) == 0), "omega_d reaches 0 and stays there")
+th = metrics.orientation_errors(s)
+after = (t >= t[i]) & (t < t[i] + 1.0)
+print(f"line: orientation tracking error over the 1 s after the switch max {th[after].max() * 1e3:.3f} mrad, over the "
+      f"turn before it {th[first:i].max() * 1e3:.3f} mrad")
+check(th[after].max() < ORIENTATION_BOUND_RAD, f"the orientation tracking error after the line's switch < "
+      f"{ORIENTATION_BOUND_RAD} rad ({th[after].max():.3g} rad)")
+rc, res, text = replay(log2)
+check(rc == 0 and res.get("bit_identical"), f"the line run replays bit for bit ({text.strip()[:200]})")
 finish()
