@@ -73,7 +73,7 @@ bool ControllerNode::set_trajectory(const std::string& text, std::string& why) {
       // within the limits of the turn
       if (waypoints && tr.starts_turning()) tr.norm_limits = true;
       const TrajectoryConfig& was = scenario_.trajectory;
-      if (line && tr.starts_turning() && was.kind == TrajectoryKind::Waypoints) {
+      if (line && tr.starts_turning() && (was.kind == TrajectoryKind::Waypoints || was.kind == TrajectoryKind::Line)) {
         tr.max_angular_velocity = was.max_angular_velocity;
         tr.max_angular_acceleration = was.max_angular_acceleration;
         tr.max_angular_jerk = was.max_angular_jerk;

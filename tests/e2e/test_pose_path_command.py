@@ -39,10 +39,10 @@ PERIOD = 0.003
 # it, omega_d changing there by 0.048 rad/s, one tick of the move's 17 rad/s^2; about what a turn at up to
 # 2.5 rad/s that starts at rest leaves (1.36 mrad). Over the last second 8e-11 to 1.8e-9 rad and 1.5e-11 to
 # 3.1e-10 m (two runs). The bound leaves 3x. With the replanned turn's limits on the norms (norm_limits): omega_d
-# changes at the switch by 0.034 rad/s, max 1.378 mrad. The line that replaces the turn: with omega_d stepped to 0
+# changes at the switch by 0.034 rad/s, max 1.378 to 1.385 mrad (two runs). The line that replaces the turn: with omega_d stepped to 0
 # (the build before the line brought the turn to rest) 0.25 rad/s at the switch and max 11.8 mrad over the second
-# after it; brought to rest, at most 0.003 rad/s a tick, at rest 0.351 s after the switch, max 0.097 mrad (the turn
-# before it 0.061 mrad).
+# after it; brought to rest, at most 0.003 rad/s a tick, at rest 0.351 s after the switch, max 0.097 to 0.101
+# mrad (two runs; the turn before it 0.061 mrad).
 ORIENTATION_BOUND_RAD = 0.005
 JUMP_BOUND = 1e-4  # m and rad beyond a tick at the set-point's speed: Ruckig's first tick from rest is jerk dt^3 / 6 (4e-5)
 MAX_ACCELERATION, MAX_ANGULAR_ACCELERATION = 9.0, 17.0  # the move's default limits, per axis
