@@ -1371,14 +1371,16 @@ END_TEST
 // about eps sigma_max, is what JacobiSVD sees: everywhere within 1e-12 sigma_min + 4 eps sigma_max); the larger
 // singular values (3x3) to 1e-12 of sigma_max; where the gap to the next singular value is >= 1e-2 sigma_max,
 // v_n to 1e-9 and u_n to 1e-9 + 4 eps sigma_max / sigma_min, up to the pair's common sign.
-// |det| = |M N| (3x3), |M N S5| (6x6), the closed forms the core passes.
+// |det| = |M N| (3x3), |M N S5| (6x6), the closed forms the core passes. The 6x6 triplet is the direct form's
+// where it holds and the eigen-solve's where it does not (at most 10 of the 2000 configurations).
+
 START_TEST(t_singular_closed_form) {
   const robot::PumaGeometry& g = model().puma;
   const auto N_of = [&](double q2, double q3) {
     return std::sin(q2 + q3) * g.d4 - std::cos(q2 + q3) * g.b4 + std::cos(q2) * g.b3;
   };
   double worst_min = 0, worst_other = 0, worst_vec = 0, worst_u = 0, worst_det = 0;
-  int near = 0, vectors = 0;
+  int near = 0, vectors = 0, fallbacks[5] = {0, 0, 0, 0, 0};
   for (int trial = 0; trial < 2000; ++trial) {
     Vec6 q = random_q();
     const int kind = trial % 5;  // 0 anywhere, 1 near M = 0, 2 near N = 0, 3 near S5 = 0, 4 near all three
@@ -1421,8 +1423,19 @@ START_TEST(t_singular_closed_form) {
         u = u3;
         v = v3;
       } else {
-        Vec6 u6, v6;
-        smallest_singular_6x6(tt.J, abs_det, s_min, u6, v6);
+        Vec6 u6, v6, ue, ve;
+        const bool direct = smallest_singular_6x6(tt.J, abs_det, s_min, u6, v6);
+        double s_e;
+        smallest_singular_6x6_eigen(tt.J, abs_det, s_e, ue, ve);
+        if (direct) {
+          double s_d;
+          Vec6 ud, vd;
+          ck_assert(smallest_singular_6x6_direct(tt.J, abs_det, s_d, ud, vd));
+          ck_assert(s_d == s_min && ud == u6 && vd == v6);
+        } else {
+          ck_assert(s_e == s_min && ue == u6 && ve == v6);
+          ++fallbacks[kind];
+        }
         u = u6;
         v = v6;
       }
@@ -1447,10 +1460,51 @@ START_TEST(t_singular_closed_form) {
   std::printf("closed-form singular values vs JacobiSVD: sigma_min %.2g relative (%d near-singular cases), "
               "the others %.2g of sigma_max, v_n %.2g, u_n %.2g of its bound (%d), |det J| vs Table I %.2g of "
               "sigma_max^n\n", worst_min, near, worst_other, worst_vec, worst_u, vectors, worst_det);
+  std::printf("6x6: the eigen-solve in %d of 2000 (anywhere %d, near M = 0 %d, N = 0 %d, S5 = 0 %d, all three %d)\n",
+              fallbacks[0] + fallbacks[1] + fallbacks[2] + fallbacks[3] + fallbacks[4], fallbacks[0], fallbacks[1],
+              fallbacks[2], fallbacks[3], fallbacks[4]);
+  ck_assert_int_le(fallbacks[0] + fallbacks[1] + fallbacks[2] + fallbacks[3] + fallbacks[4], 10);
   ck_assert_msg(worst_min <= 1e-12, "sigma_min %.3g relative", worst_min);
   ck_assert_msg(worst_other <= 1e-12, "sigma_1,2 %.3g of sigma_max", worst_other);
   ck_assert_msg(worst_vec <= 1e-9 && worst_u <= 1.0, "v_n %.3g, u_n %.3g of its bound", worst_vec, worst_u);
   ck_assert_int_ge(near, 1000);
+}
+END_TEST
+
+// The direct 6x6 form refuses, and the eigen-solve answers, where its own checks fail: a determinant that is
+// not J's; a smallest singular value repeated (the inertia below 1.1 mu counts two); a J with a NaN.
+START_TEST(t_singular_direct_fallback) {
+  const Vec6 q(0.3, -0.7, 0.4, 1.1, 0.8, -0.5);
+  const TaskTerms tt = task_terms(Task::Pose, q, Vec6::Zero());
+  const Mat6 J = tt.J;
+  const robot::Singularity sg = robot::singularity(model().puma, q);
+  const double abs_det = std::fabs(sg.M * sg.N * sg.S5);
+  double s, s_e;
+  Vec6 u, v, ue, ve;
+  ck_assert(smallest_singular_6x6_direct(J, abs_det, s, u, v));
+  ck_assert(smallest_singular_6x6(J, abs_det, s, u, v));
+  Eigen::JacobiSVD<Mat6> svd(J);
+  ck_assert(std::fabs(s - svd.singularValues()[5]) <= 1e-12 * svd.singularValues()[5]);
+  // abs_det 1 % off: |det| / (sigma_1 ... sigma_5) no longer |J v_n|
+  s = -1;
+  ck_assert(!smallest_singular_6x6_direct(J, 1.01 * abs_det, s, u, v));
+  ck_assert(s == -1);
+  ck_assert(!smallest_singular_6x6(J, 1.01 * abs_det, s, u, v));
+  smallest_singular_6x6_eigen(J, 1.01 * abs_det, s_e, ue, ve);
+  ck_assert(s == s_e && u == ue && v == ve);
+  // a repeated smallest singular value: an orthogonal U diag(2, 1.5, 1, 0.7, 0.3, 0.3) V^T
+  const Eigen::HouseholderQR<Mat6> qa(J), qb(J.transpose() + Mat6::Identity());
+  const Mat6 U = qa.householderQ(), V = qb.householderQ();
+  Vec6 d;
+  d << 2, 1.5, 1, 0.7, 0.3, 0.3;
+  const Mat6 Jr = U * d.asDiagonal() * V.transpose();
+  ck_assert(!smallest_singular_6x6_direct(Jr, 2 * 1.5 * 0.7 * 0.09, s, u, v));
+  ck_assert(!smallest_singular_6x6(Jr, 2 * 1.5 * 0.7 * 0.09, s, u, v));
+  ck_assert(std::fabs(s - 0.3) < 1e-14 && std::fabs((Jr * v).norm() - 0.3) < 1e-14);
+  // a NaN in J
+  Mat6 Jn = J;
+  Jn(2, 3) = NAN;
+  ck_assert(!smallest_singular_6x6_direct(Jn, abs_det, s, u, v));
 }
 END_TEST
 
@@ -1724,6 +1778,6 @@ int main() {
                         t_approach_levels, t_approach_rate, t_scale_feasible_is_law, t_scale_example2,
                         t_scale_example1, t_scale_unbounded_joint, t_position_bound, t_position_stops_in_range,
                         t_position_off_is_old});
-  make_suite("singular", {t_singular_closed_form});
+  make_suite("singular", {t_singular_closed_form, t_singular_direct_fallback});
   return hdrac_check_main();
 }

@@ -122,6 +122,7 @@ Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& confi
     if (keeps) {
       for (int i = 0; i < N; ++i)
         if (std::fabs(in.qd[i]) > limits_.velocity[i]) d.limits.speed_exceeded = true;
+      d.limits.direction_fallback = parts.direction_fallback;
       return finish_tick(s, qdd, tau_law, out);
     }
   }
@@ -145,6 +146,7 @@ Status scaled_tick(const robot::ModelN<N>& model_, const ControllerConfig& confi
   PartSolverN<N> solver;
   scale_to_limits(limits_, dt, in.qd, f, parts.qdd, tau_part, qdd, tau, d.limits, &ap,
                   limits_.position ? &pb : nullptr, limits_.position ? part_solver(rc, solver) : nullptr);
+  d.limits.direction_fallback = parts.direction_fallback;
   return finish_tick(s, qdd, tau, out);
 }
 

@@ -111,8 +111,9 @@ Status task_law(const robot::Model& m, const ControllerConfig& c, const Input& i
       }
     } else if (parts && has_rate_brake(c.scheme)) {
       // dddlsm: the status's singular values are deferred (deferred_singular_values); the bound's direction
-      // from an eigen-solve of J^T J with Table I's |det J| = |M N S5|
-      smallest_singular_6x6(J, std::fabs(sg.M * sg.N * sg.S5), parts->sigma_n, parts->u_n, parts->v_n);
+      // with Table I's |det J| = |M N S5|
+      parts->direction_fallback =
+          !smallest_singular_6x6(J, std::fabs(sg.M * sg.N * sg.S5), parts->sigma_n, parts->u_n, parts->v_n);
     }
     const SvdLaw<6> sl(c, svd, !dd);
     if (dd) law = dd_settings(c, sg, true);

@@ -1,8 +1,10 @@
 #include <hdrac/control/singular.hpp>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace hdrac::control {
 namespace {
@@ -87,8 +89,110 @@ void singular_values_3x3(const Mat3& J, double abs_det, Vec3& s, Vec3* u_n, Vec3
   *u_n = n > 0 ? Vec3(Jv / n) : null_vector(J * J.transpose());
 }
 
-void smallest_singular_6x6(const robot::Mat6& J, double abs_det, double& sigma_n, robot::Vec6& u_n,
-                           robot::Vec6& v_n) noexcept {
+namespace {
+
+using robot::Mat6;
+using robot::Vec6;
+
+// sigma_1 ... sigma_5 of J from its unit approximate smallest right singular vector x: the product of the
+// singular values of J on x's orthogonal complement (the first five columns of the reflector that takes e_6
+// to x), as the product of the diagonal of their modified Gram-Schmidt R. Exact when x is; wrong by the
+// square of x's angle otherwise (J maps the two complements to orthogonal spaces).
+double complement_product(const Mat6& J, const Vec6& x) {
+  Vec6 w = x;
+  w[5] += x[5] < 0 ? -1.0 : 1.0;  // H = I - 2 w w^T / w^T w, H e_6 = -+x
+  const Vec6 Jw = J * w;
+  Eigen::Matrix<double, 6, 5> P = J.leftCols<5>() - (2.0 / w.squaredNorm()) * Jw * w.head<5>().transpose();
+  double prod = 1.0;
+  for (int i = 0; i < 5; ++i) {
+    const double r = P.col(i).norm();
+    prod *= r;
+    if (!(r > 0)) return 0.0;
+    P.col(i) /= r;
+    for (int j = i + 1; j < 5; ++j) P.col(j) -= P.col(i).dot(P.col(j)) * P.col(i);
+  }
+  return prod;
+}
+
+// The number of eigenvalues of the symmetric A below 0 by Sylvester's law of inertia (the signs of an
+// unpivoted LDL^T's pivots); -1 when a pivot is not clearly away from 0 (|d| <= tiny) and the count is unsure.
+int negative_eigenvalues(Mat6 A, double tiny) {
+  int neg = 0;
+  for (int k = 0; k < 6; ++k) {
+    const double d = A(k, k);
+    if (!(std::fabs(d) > tiny)) return -1;
+    neg += d < 0;
+    for (int i = k + 1; i < 6; ++i) {
+      const double l = A(i, k) / d;
+      for (int j = k + 1; j <= i; ++j) A(i, j) -= l * A(j, k);
+    }
+  }
+  return neg;
+}
+
+}  // namespace
+
+bool smallest_singular_6x6_direct(const Mat6& J, double abs_det, double& sigma_n, Vec6& u_n,
+                                  Vec6& v_n) noexcept {
+  constexpr double eps = std::numeric_limits<double>::epsilon();
+  const Mat6 G = J.transpose() * J;
+  const double scale = G.trace();  // >= lambda_max
+  if (!(scale > 0) || !std::isfinite(scale)) return false;
+  // inverse iteration on J^T J through J's own LU (backward stable: a step's error lies along the smallest
+  // directions, however near singular J is), on a pair of vectors, then the smaller Ritz vector of the pair
+  const Eigen::PartialPivLU<Mat6> lu(J);
+  Vec6 a = Vec6::Constant(1.0 / std::sqrt(6.0)), b;
+  b << 1, -1, 1, -1, 1, -1;
+  b /= std::sqrt(6.0);
+  for (int it = 0; it < kInverseSteps; ++it) {
+    a = lu.solve(lu.transpose().solve(a));
+    b = lu.solve(lu.transpose().solve(b));
+    a /= a.norm();
+    b -= a.dot(b) * a;
+    b /= b.norm();
+  }
+  double s5_unused, s6_unused;
+  Vec6 x;
+  smallest_pair<6>(J, a, b, 0.0, s5_unused, s6_unused, x);
+  // Rayleigh-quotient steps on J^T J - mu I (cubic convergence to the eigenvalue the pair led nearest), then
+  // one more inverse step through J's LU, which takes off the rounding of J^T J that those carry
+  double mu = (J * x).squaredNorm();
+  for (int it = 0; it < kRayleighSteps; ++it) {
+    Mat6 A = G;
+    A.diagonal().array() -= mu;
+    const Vec6 y = Eigen::PartialPivLU<Mat6>(A).solve(x);
+    const double yn = y.norm();
+    if (!(yn > 0) || !std::isfinite(yn)) break;  // mu an eigenvalue to rounding: x is its vector
+    x = y / yn;
+    mu = (J * x).squaredNorm();
+  }
+  x = lu.solve(lu.transpose().solve(x));
+  x /= x.norm();
+  if (!x.allFinite()) return false;
+  mu = (J * x).squaredNorm();
+  // accuracy: x's residual in J^T J (its angle to an eigenvector is at most res / the eigenvalues' gap: below
+  // 1e-10 wherever sigma_{n-1} - sigma_n >= 1e-2 sigma_max), and the eigenvalue it belongs to the smallest:
+  // one eigenvalue of J^T J below a shift above mu + res (1.1 mu + 64 eps |J|_F^2)
+  const Vec6 Jx = J * x;
+  const double res = (J.transpose() * Jx - mu * x).norm();
+  if (!(res <= 2e-15 * scale)) return false;
+  Mat6 A = G;
+  A.diagonal().array() -= 1.1 * mu + 64 * eps * scale;
+  if (negative_eigenvalues(A, 16 * eps * scale) != 1) return false;
+  // sigma_n = |det J| / (sigma_1 ... sigma_5), to the relative accuracy of the product, however small; it
+  // must agree with |J x| (to the rounding of J x, and x's angle), or abs_det is not J's determinant
+  const double prod = complement_product(J, x);
+  const double s = prod > 0 ? abs_det / prod : 0.0;
+  const double jx = Jx.norm();
+  if (!(std::fabs(s - jx) <= 1e-8 * jx + 16 * eps * std::sqrt(scale))) return false;
+  sigma_n = s;
+  v_n = x;
+  u_n = jx > 0 ? Vec6(Jx / jx) : Vec6::Zero();
+  return true;
+}
+
+void smallest_singular_6x6_eigen(const robot::Mat6& J, double abs_det, double& sigma_n, robot::Vec6& u_n,
+                                 robot::Vec6& v_n) noexcept {
   const Eigen::SelfAdjointEigenSolver<robot::Mat6> es(J.transpose() * J);
   const auto& l = es.eigenvalues();  // ascending
   double prod = 1.0;
@@ -99,6 +203,13 @@ void smallest_singular_6x6(const robot::Mat6& J, double abs_det, double& sigma_n
   const robot::Vec6 Jv = J * v_n;
   const double n = Jv.norm();
   u_n = n > 0 ? robot::Vec6(Jv / n) : robot::Vec6::Zero();
+}
+
+bool smallest_singular_6x6(const robot::Mat6& J, double abs_det, double& sigma_n, robot::Vec6& u_n,
+                           robot::Vec6& v_n) noexcept {
+  if (smallest_singular_6x6_direct(J, abs_det, sigma_n, u_n, v_n)) return true;
+  smallest_singular_6x6_eigen(J, abs_det, sigma_n, u_n, v_n);
+  return false;
 }
 
 }  // namespace hdrac::control

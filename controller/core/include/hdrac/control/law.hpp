@@ -40,6 +40,7 @@ struct LawPartsN {
   double sigma_n = 0;
   Vec6 u_n = Vec6::Zero();
   Vec v_n = Vec::Zero();
+  bool direction_fallback = false;  // dddlsm pose task: the direct form failed its check; from the eigen-solve
   // controller.position_resolve: the task Jacobian (the first task_dof rows; the PUMA's position task: the wrist
   // centre's over joints 1-3), the task accelerations of the brake and the pull parts (first task_dof entries)
   // and the brake's velocity-damping rate of the null directions (the task directions' come from the re-solve's

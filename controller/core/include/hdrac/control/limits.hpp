@@ -84,6 +84,7 @@ struct LimitReport {
   double position_brake = 0;           // largest |qdd_i| the position bound's brake part added, rad/s^2
   int resolved = 0;                    // bit k: part k was re-solved without a joint (PartSolverN)
   int removed[kLimitParts] = {0, 0, 0};  // per part, bit i: joint i + 1 taken out of its solve
+  bool direction_fallback = false;     // sigma_n, u_n, v_n from the eigen-solve (singular.hpp)
 };
 
 // The limits the law keeps, for N joints. A non-positive or non-finite entry means no limit on that joint.
