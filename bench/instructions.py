@@ -14,6 +14,11 @@ the command) with each kind of section tick's trajectory_tick, over the same mad
 first 1.8 s), against the node with the step target of the same task: the set-point's cost in instructions;
 and waypoints_oriented_moving, the oriented waypoints started mid-turn (from_velocity, from_acceleration, as a
 run-time replacement logs them), whose first segment times the rotation vector.
+
+The limits cases count the core tick with controller.limits: scale (`hdrac:SCHEME:VARIANT:TASK:scale`) against
+the same tick with ignore, for the schemes whose braking-distance bound needs the smallest singular triplet; and
+the singular cases count that triplet alone (`singular:direct`, `singular:eigen`: singular.hpp's direct form,
+with the eigen-solve where it refuses, against the eigen-solve alone) on the same configurations' tool Jacobians.
 """
 import argparse
 import json
@@ -31,6 +36,7 @@ CASES = [(scheme, variant, task)
          for variant in ("dddlsm", "svd")
          for scheme in ("hdrac", "rac")]
 TICKS = 2000
+LIMITS_CASES = [(scheme, "dddlsm", task) for task in ("pose", "position") for scheme in ("hdrac", "drrac")]
 # (kind, task) of section tick's trajectory_tick: bench/tick.cpp, kTrajectoryKinds
 TRAJECTORY_CASES = [("line", "position"), ("waypoints", "position"), ("samples", "position"),
                     ("waypoints_oriented", "pose"), ("samples_oriented", "pose"),
@@ -53,6 +59,7 @@ def count(binary, spec, ticks, work):
     report = json.loads(r.stdout)
     if report["ticks"] != ticks:
         raise RuntimeError(f"{spec}: ran {report['ticks']} ticks, asked {ticks}")
+    count.last_report = report
     with open(out) as f:
         m = re.search(r"^summary:\s*(\d+)", f.read(), re.M)
     if not m:
@@ -100,6 +107,26 @@ def main(argv=None):
                                  "checksums": [n_sum, steps[task][1]]})
             print(f"instructions: node {kind} ({task}): {n / a.ticks:.0f} per tick, step target {s / a.ticks:.0f}, "
                   f"delta {(n - s) / a.ticks:+.0f}", file=sys.stderr)
+        limits_cases = []
+        for scheme, variant, task in LIMITS_CASES:
+            spec = f"hdrac:{scheme}:{variant}:{task}"
+            i, i_sum = count(binary, spec, a.ticks, work)
+            sc, sc_sum = count(binary, spec + ":scale", a.ticks, work)
+            fallbacks = count.last_report.get("direction_fallbacks", 0)
+            limits_cases.append({"scheme": scheme, "variant": variant, "task": task,
+                                 "ignore_instructions_per_tick": round(i / a.ticks, 1),
+                                 "scale_instructions_per_tick": round(sc / a.ticks, 1),
+                                 "direction_fallbacks": fallbacks, "checksums": [i_sum, sc_sum]})
+            print(f"instructions: {spec}: ignore {i / a.ticks:.0f}, scale {sc / a.ticks:.0f} per tick "
+                  f"({fallbacks} of the configurations from the eigen-solve)", file=sys.stderr)
+        d, d_sum = count(binary, "singular:direct", a.ticks, work)
+        refused = count.last_report["direct_refused"]
+        e, e_sum = count(binary, "singular:eigen", a.ticks, work)
+        singular = {"direct_instructions_per_call": round(d / a.ticks, 1),
+                    "eigen_instructions_per_call": round(e / a.ticks, 1), "ratio_direct_over_eigen": round(d / e, 4),
+                    "direct_refused": refused, "checksums": [d_sum, e_sum]}
+        print(f"instructions: smallest singular triplet 6x6: direct {d / a.ticks:.0f}, eigen-solve {e / a.ticks:.0f} "
+              f"per call, ratio {d / e:.3f} ({refused} refused)", file=sys.stderr)
         vg = subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
         doc = {"instructions": {
             "what": "instructions executed per controller tick (valgrind --tool=callgrind, Ir inside the counted "
@@ -108,6 +135,13 @@ def main(argv=None):
             "trajectory_cases_what": "instructions per ControllerNode::tick (command only), hdrac dddlsm, with each "
                                      "kind of trajectory_tick's trajectory against the step target of its task",
             "trajectory_cases": trajectories,
+            "limits_cases_what": "instructions per core tick with controller.limits: scale against ignore, dddlsm, "
+                                 "HDRAC and DRRAC (the schemes with the braking-distance bound)",
+            "limits_cases": limits_cases,
+            "singular_what": "instructions per call of the pose task's smallest singular triplet (singular.hpp) on "
+                             "the 200 configurations' tool Jacobians: direct form (eigen-solve where it refuses) "
+                             "against the eigen-solve alone",
+            "singular": singular,
             "wall_seconds": round(time.monotonic() - t0, 1)}}
         text = json.dumps(doc, indent=2)
         if a.output:

@@ -5,8 +5,8 @@
 // Also the model routines one by one against KDL's, and the allocation count around the ticks (must be 0 for
 // hdrac, both ticks); and the 7-joint Panda's tick against its KDL peer (arm_7dof); and the controller node's
 // tick with each kind of trajectory against the step target (trajectory_tick). And count_ticks_main, the
-// ticks that bench/instructions.py counts under callgrind (the core's, its KDL peer's, and the node's with
-// each kind of trajectory).
+// ticks that bench/instructions.py counts under callgrind (the core's, its KDL peer's, with either limits mode,
+// and the node's with each kind of trajectory; and the two forms of the pose task's smallest singular triplet).
 #include <kdl/chainiksolvervel_wdls.hpp>
 
 #include <algorithm>
@@ -19,6 +19,7 @@
 
 #include <hdrac/runtime/clock.hpp>
 #include <hdrac/control/controller.hpp>
+#include <hdrac/control/singular.hpp>
 #include <hdrac/config/config_io.hpp>
 #include <hdrac/config/initial_state.hpp>
 #include <hdrac/runtime/joint_codec.hpp>
@@ -726,6 +727,53 @@ extern "C" __attribute__((noinline)) double hdrac_bench_counted_node(controller:
   return sink;
 }
 
+extern "C" __attribute__((noinline)) double hdrac_bench_counted_singular(bool direct, const robot::Mat6* J,
+                                                                        const double* abs_det, int64_t n_in,
+                                                                        int64_t n) {
+  double sink = 0, s;
+  Vec6 u, v;
+  for (int64_t t = 0; t < n; ++t) {
+    const int64_t i = t % n_in;
+    if (direct) {
+      if (!control::smallest_singular_6x6_direct(J[i], abs_det[i], s, u, v)) control::smallest_singular_6x6_eigen(J[i], abs_det[i], s, u, v);
+    } else {
+      control::smallest_singular_6x6_eigen(J[i], abs_det[i], s, u, v);
+    }
+    sink += s + v[0];
+  }
+  return sink;
+}
+
+// spec singular:direct|eigen: n calls of the dddlsm pose task's smallest singular triplet (singular.hpp) on the
+// tool Jacobians of the core cases' 200 configurations, the direct form (the eigen-solve where it refuses) or
+// the eigen-solve alone
+static int count_singular(const std::string& source_dir, const std::string& form, int64_t n) {
+  if ((form != "direct" && form != "eigen") || n <= 0) {
+    std::fprintf(stderr, "hdrac-bench --count-ticks: want singular:direct|eigen and N > 0, got '%s' %lld\n",
+                 form.c_str(), static_cast<long long>(n));
+    return 2;
+  }
+  const robot::Model model = robot::Model::load(source_dir + "/robot/puma560.urdf");
+  const std::vector<Sample> samples = make_samples(model, 200, 20261213);
+  std::vector<robot::Mat6> J(samples.size());
+  std::vector<double> abs_det(samples.size());
+  int64_t refused = 0;
+  for (size_t i = 0; i < samples.size(); ++i) {
+    robot::Kinematics k;
+    robot::forward_kinematics(model, samples[i].q, k);
+    robot::tool_jacobian(model, k, J[i]);
+    const robot::Singularity sg = robot::singularity(model.puma, samples[i].q);
+    abs_det[i] = std::fabs(sg.M * sg.N * sg.S5);
+    double s;
+    Vec6 u, v;
+    refused += !control::smallest_singular_6x6_direct(J[i], abs_det[i], s, u, v);
+  }
+  const double sink = hdrac_bench_counted_singular(form == "direct", J.data(), abs_det.data(), int64_t(J.size()), n);
+  const nlohmann::json report = {{"ticks", n}, {"configurations", J.size()}, {"direct_refused", refused}, {"checksum", sink}};
+  std::printf("%s\n", report.dump().c_str());
+  return 0;
+}
+
 // spec node:KIND: n ticks of the controller node with trajectory_tick's KIND, or step_position, step_pose (the
 // step target of that task), over its states from the first (whose tick, which captures the origin and
 // times the waypoints, is not counted)
@@ -753,32 +801,41 @@ static int count_node_ticks(const std::string& source_dir, const std::string& ki
 }
 
 int count_ticks_main(const std::string& source_dir, const std::string& spec, int64_t n) {
-  // spec: hdrac|kdl:SCHEME:VARIANT:TASK, e.g. hdrac:HDRAC:dddlsm:position, or node:KIND
+  // spec: hdrac|kdl:SCHEME:VARIANT:TASK[:scale], e.g. hdrac:HDRAC:dddlsm:position (scale: controller.limits:
+  // scale, the URDF's limits; hdrac only), node:KIND, or singular:FORM
   if (spec.rfind("node:", 0) == 0) return count_node_ticks(source_dir, spec.substr(5), n);
+  if (spec.rfind("singular:", 0) == 0) return count_singular(source_dir, spec.substr(9), n);
   std::vector<std::string> f;
   std::stringstream ss(spec);
   for (std::string x; std::getline(ss, x, ':');) f.push_back(x);
   Combo cb{Scheme::HDRAC, Variant::DDDLSM, Task::Position};
-  if (f.size() != 4 || (f[0] != "hdrac" && f[0] != "kdl") || !hdrac::parse(f[1], cb.scheme) ||
+  const bool scale = f.size() == 5 && f[4] == "scale" && f[0] == "hdrac";
+  if ((f.size() != 4 && !scale) || (f[0] != "hdrac" && f[0] != "kdl") || !hdrac::parse(f[1], cb.scheme) ||
       !hdrac::parse(f[2], cb.variant) || !hdrac::parse(f[3], cb.task) || n <= 0) {
-    std::fprintf(stderr, "hdrac-bench --count-ticks: want hdrac|kdl:SCHEME:VARIANT:TASK and N > 0, got '%s' %lld\n",
+    std::fprintf(stderr, "hdrac-bench --count-ticks: want hdrac|kdl:SCHEME:VARIANT:TASK, or hdrac:SCHEME:VARIANT:TASK:scale, and N > 0, got '%s' %lld\n",
                  spec.c_str(), static_cast<long long>(n));
     return 2;
   }
   const robot::Model model = robot::Model::load(source_dir + "/robot/puma560.urdf");
   const Vec3 gravity(0, 0, -9.81);
   const std::vector<Input> inputs = inputs_for(make_samples(model, 200, 20261213), cb.task);
-  const ControllerConfig cfg = cb.config();
+  const ControllerConfig cfg = cb.config(scale ? Limits::Scale : Limits::Ignore);
   Output out;
   double sink;
+  int64_t fallbacks = 0;  // configurations whose bound direction came from the eigen-solve (singular.hpp)
   if (f[0] == "hdrac") {
     const control::Controller ctl(model, cfg, gravity);
+    for (const Input& in : inputs) {
+      ctl.step(in, out);
+      fallbacks += out.diag.limits.direction_fallback;
+    }
     sink = hdrac_bench_counted_core(&ctl, inputs.data(), int64_t(inputs.size()), n, &out);
   } else {
     KdlPeer peer(model, cfg, gravity);
     sink = hdrac_bench_counted_kdl(&peer, inputs.data(), int64_t(inputs.size()), n, &out);
   }
-  const nlohmann::json report = {{"ticks", n}, {"configurations", inputs.size()}, {"checksum", sink}};
+  nlohmann::json report = {{"ticks", n}, {"configurations", inputs.size()}, {"checksum", sink}};
+  if (scale) report["direction_fallbacks"] = fallbacks;
   std::printf("%s\n", report.dump().c_str());
   return 0;
 }

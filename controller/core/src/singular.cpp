@@ -1,7 +1,6 @@
 #include <hdrac/control/singular.hpp>
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -118,17 +117,81 @@ double complement_product(const Mat6& J, const Vec6& x) {
 // unpivoted LDL^T's pivots); -1 when a pivot is not clearly away from 0 (|d| <= tiny) and the count is unsure.
 int negative_eigenvalues(Mat6 A, double tiny) {
   int neg = 0;
+  #pragma GCC unroll 6
   for (int k = 0; k < 6; ++k) {
     const double d = A(k, k);
     if (!(std::fabs(d) > tiny)) return -1;
     neg += d < 0;
+    #pragma GCC unroll 6
     for (int i = k + 1; i < 6; ++i) {
       const double l = A(i, k) / d;
+      #pragma GCC unroll 6
       for (int j = k + 1; j <= i; ++j) A(i, j) -= l * A(j, k);
     }
   }
   return neg;
 }
+
+// PA = LU of a 6x6 by partial pivoting, L unit lower and U in a, p the row order. A pivot below tiny in
+// magnitude becomes +-tiny, so that a solve with a singular A stays finite (inverse iteration wants the
+// direction of its result, which such a pivot does not spoil).
+struct Lu6 {
+  Mat6 a;
+  int p[6];
+  Lu6(const Mat6& A, double tiny) : a(A) {
+    #pragma GCC unroll 6
+    for (int k = 0; k < 6; ++k) {
+      int m = k;
+      #pragma GCC unroll 6
+      for (int i = k + 1; i < 6; ++i)
+        if (std::fabs(a(i, k)) > std::fabs(a(m, k))) m = i;
+      p[k] = m;
+      if (m != k) a.row(k).swap(a.row(m));
+      if (!(std::fabs(a(k, k)) >= tiny)) a(k, k) = a(k, k) < 0 ? -tiny : tiny;
+      const double inv = 1.0 / a(k, k);
+      #pragma GCC unroll 6
+      for (int i = k + 1; i < 6; ++i) a(i, k) *= inv;
+      #pragma GCC unroll 6
+      for (int j = k + 1; j < 6; ++j)
+        #pragma GCC unroll 6
+        for (int i = k + 1; i < 6; ++i) a(i, j) -= a(i, k) * a(k, j);
+    }
+  }
+  Vec6 solve(Vec6 b) const {  // A x = b
+    #pragma GCC unroll 6
+    for (int k = 0; k < 6; ++k) std::swap(b[k], b[p[k]]);
+    #pragma GCC unroll 6
+    for (int k = 0; k < 6; ++k)
+      #pragma GCC unroll 6
+      for (int i = k + 1; i < 6; ++i) b[i] -= a(i, k) * b[k];
+    #pragma GCC unroll 6
+    for (int k = 5; k >= 0; --k) {
+      b[k] /= a(k, k);
+      #pragma GCC unroll 6
+      for (int i = 0; i < k; ++i) b[i] -= a(i, k) * b[k];
+    }
+    return b;
+  }
+  Vec6 solve_transposed(Vec6 b) const {  // A^T x = b: U^T L^T P x = b
+    #pragma GCC unroll 6
+    for (int k = 0; k < 6; ++k) {
+      #pragma GCC unroll 6
+      for (int i = 0; i < k; ++i) b[k] -= a(i, k) * b[i];
+      b[k] /= a(k, k);
+    }
+    #pragma GCC unroll 6
+    for (int k = 5; k >= 0; --k)
+      #pragma GCC unroll 6
+      for (int i = k + 1; i < 6; ++i) b[k] -= a(i, k) * b[i];
+    #pragma GCC unroll 6
+    for (int k = 5; k >= 0; --k) std::swap(b[k], b[p[k]]);
+    return b;
+  }
+  Vec6 normal_step(const Vec6& x) const {  // (A^T A)^-1 x, normalized
+    const Vec6 y = solve(solve_transposed(x));
+    return y / y.norm();
+  }
+};
 
 }  // namespace
 
@@ -140,14 +203,13 @@ bool smallest_singular_6x6_direct(const Mat6& J, double abs_det, double& sigma_n
   if (!(scale > 0) || !std::isfinite(scale)) return false;
   // inverse iteration on J^T J through J's own LU (backward stable: a step's error lies along the smallest
   // directions, however near singular J is), on a pair of vectors, then the smaller Ritz vector of the pair
-  const Eigen::PartialPivLU<Mat6> lu(J);
+  const Lu6 lu(J, eps * std::sqrt(scale));
   Vec6 a = Vec6::Constant(1.0 / std::sqrt(6.0)), b;
   b << 1, -1, 1, -1, 1, -1;
   b /= std::sqrt(6.0);
   for (int it = 0; it < kInverseSteps; ++it) {
-    a = lu.solve(lu.transpose().solve(a));
-    b = lu.solve(lu.transpose().solve(b));
-    a /= a.norm();
+    a = lu.normal_step(a);
+    b = lu.normal_step(b);
     b -= a.dot(b) * a;
     b /= b.norm();
   }
@@ -160,14 +222,13 @@ bool smallest_singular_6x6_direct(const Mat6& J, double abs_det, double& sigma_n
   for (int it = 0; it < kRayleighSteps; ++it) {
     Mat6 A = G;
     A.diagonal().array() -= mu;
-    const Vec6 y = Eigen::PartialPivLU<Mat6>(A).solve(x);
+    const Vec6 y = Lu6(A, eps * eps * scale).solve(x);
     const double yn = y.norm();
-    if (!(yn > 0) || !std::isfinite(yn)) break;  // mu an eigenvalue to rounding: x is its vector
+    if (!(yn > 0) || !std::isfinite(yn)) break;
     x = y / yn;
     mu = (J * x).squaredNorm();
   }
-  x = lu.solve(lu.transpose().solve(x));
-  x /= x.norm();
+  x = lu.normal_step(x);
   if (!x.allFinite()) return false;
   mu = (J * x).squaredNorm();
   // accuracy: x's residual in J^T J (its angle to an eigenvector is at most res / the eigenvalues' gap: below
