@@ -30,7 +30,7 @@ void singular_values_3x3(const robot::Mat3& J, double abs_det, robot::Vec3& s, r
 // smallest_singular_6x6_eigen: v_5 and v_6 from a symmetric eigen-solve of J^T J (Eigen's tridiagonal QR,
 // iterative), sigma_5 from their 2x2 Gram matrix.
 // smallest_singular_6x6: the direct form, the eigen-solve where it fails; returns whether the direct form
-// held. None iterates to a tolerance or allocates.
+// held. The direct form's step count is fixed; none allocates.
 inline constexpr int kInverseSteps = 3, kRayleighSteps = 4;
 bool smallest_singular_6x6_direct(const robot::Mat6& J, double abs_det, double& sigma_n, robot::Vec6& u_n,
                                   robot::Vec6& v_n) noexcept;
