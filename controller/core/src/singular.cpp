@@ -225,8 +225,11 @@ bool smallest_singular_6x6_direct(const Mat6& J, double abs_det, double& sigma_n
     const Vec6 y = Lu6(A, eps * eps * scale).solve(x);
     const double yn = y.norm();
     if (!(yn > 0) || !std::isfinite(yn)) break;
-    x = y / yn;
+    const Vec6 x1 = y / yn;
+    const double moved = std::min((x1 - x).squaredNorm(), (x1 + x).squaredNorm());
+    x = x1;
     mu = (J * x).squaredNorm();
+    if (moved < 1e-20) break;  // x moved by < 1e-10: after a cubic step its error is of the order of rounding
   }
   x = lu.normal_step(x);
   if (!x.allFinite()) return false;

@@ -21,8 +21,9 @@ void singular_values_3x3(const robot::Mat3& J, double abs_det, robot::Vec3& s, r
 // (u_n^T J v_n = sigma_n >= 0), sigma_n = abs_det / (sigma_1 ... sigma_5), u_n = J v_n / |J v_n|.
 //
 // smallest_singular_6x6_direct: v_n from a fixed number of steps, no eigen-solve: kInverseSteps of inverse
-// iteration on J^T J through J's LU on a pair of vectors, the pair's smaller Ritz vector, kRayleighSteps
-// Rayleigh-quotient steps (a 6x6 LU of J^T J - mu I each) and one more inverse step; sigma_1 ... sigma_5 as
+// iteration on J^T J through J's LU on a pair of vectors, the pair's smaller Ritz vector, up to
+// kRayleighSteps Rayleigh-quotient steps (a 6x6 LU of J^T J - mu I each; fewer once a step moves v_n by less
+// than 1e-10) and one more inverse step; sigma_1 ... sigma_5 as
 // the product of J's singular values on v_n's complement (Gram-Schmidt). It returns false, and writes
 // nothing, when its own check fails: v_n's residual in J^T J above 2e-15 |J|_F^2, the eigenvalue it found
 // not the smallest (the inertia of J^T J - 1.1 mu I), or abs_det / (sigma_1 ... sigma_5) not |J v_n|
@@ -30,7 +31,7 @@ void singular_values_3x3(const robot::Mat3& J, double abs_det, robot::Vec3& s, r
 // smallest_singular_6x6_eigen: v_5 and v_6 from a symmetric eigen-solve of J^T J (Eigen's tridiagonal QR,
 // iterative), sigma_5 from their 2x2 Gram matrix.
 // smallest_singular_6x6: the direct form, the eigen-solve where it fails; returns whether the direct form
-// held. The direct form's step count is fixed; none allocates.
+// held. The direct form's step count is bounded; none allocates.
 inline constexpr int kInverseSteps = 3, kRayleighSteps = 4;
 bool smallest_singular_6x6_direct(const robot::Mat6& J, double abs_det, double& sigma_n, robot::Vec6& u_n,
                                   robot::Vec6& v_n) noexcept;
